@@ -1,0 +1,70 @@
+"""Input checks shared by the API and the CLI.
+
+Every bad input raises :class:`InputError` (a ``ValueError``) with a one-line message that names the
+offending quantity; the CLI turns it into ``huntcrossley: error: ...`` and exit status 2.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+class InputError(ValueError):
+    """A bad argument or data value, with a one-line message naming the problem."""
+
+
+def finite(name: str, value) -> float:
+    """Return ``value`` as a float, raising :class:`InputError` if it is not a finite number."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise InputError(f"{name} must be finite, got {v}")
+    return v
+
+
+def positive(name: str, value) -> float:
+    """Return ``value`` as a float > 0."""
+    v = finite(name, value)
+    if v <= 0:
+        raise InputError(f"{name} must be positive, got {v:g}")
+    return v
+
+
+def nonnegative(name: str, value) -> float:
+    """Return ``value`` as a float >= 0."""
+    v = finite(name, value)
+    if v < 0:
+        raise InputError(f"{name} must be non-negative, got {v:g}")
+    return v
+
+
+def positive_int(name: str, value) -> int:
+    """Return ``value`` as an int >= 1."""
+    if isinstance(value, bool) or not float(value).is_integer():
+        raise InputError(f"{name} must be a whole number, got {value!r}")
+    v = int(value)
+    if v < 1:
+        raise InputError(f"{name} must be at least 1, got {v}")
+    return v
+
+
+def in_unit_interval(name: str, value, *, open_left: bool = True) -> float:
+    """Return ``value`` in (0, 1] (or [0, 1] with ``open_left=False``)."""
+    v = finite(name, value)
+    if v > 1 or v < 0 or (open_left and v == 0):
+        lo = "(0" if open_left else "[0"
+        raise InputError(f"{name} must be in {lo}, 1], got {v:g}")
+    return v
+
+
+def finite_array(name: str, values) -> np.ndarray:
+    """Return ``values`` as a 1-D float array with no NaN or infinity."""
+    a = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(a)):
+        bad = int(np.count_nonzero(~np.isfinite(a)))
+        raise InputError(f"{name} has {bad} non-finite value(s)")
+    return a

@@ -1,0 +1,179 @@
+"""Chebyshev approximation of the Hunt-Crossley law (paper section II, SPEC.md section 2).
+
+``F ~ sum_i alpha_i T_i(xb) + sum_i beta_i T_i(xb) dd`` with ``xb = N_d d - 1`` and
+``N_d = 2 / L_d``, so that depths in ``[0, L_d]`` map onto ``[-1, 1]``; ``T_i`` are Chebyshev
+polynomials of the first kind, ``i = 0 .. m-1`` for ``m`` terms. In regression form
+``F = theta^T phi`` with ``theta = [alpha, beta]`` and ``phi = [T(xb), T(xb) dd]``; ``phi`` is zero
+out of contact (``d <= 0``), since the polynomials do not vanish at ``xb = -1``.
+Beyond ``L_d`` the polynomials extrapolate: choose ``L_d`` at or above the deepest expected contact.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from scipy.special import gammaln, gammasgn
+
+from huntcrossley._validate import InputError, positive, positive_int
+from huntcrossley.contact import HuntCrossley
+
+__all__ = [
+    "ChebyshevBasis",
+    "chebyshev_moments",
+    "project",
+]
+
+
+def chebyshev_moments(n, terms):
+    """Weighted moments ``I_i = integral_{-1}^{1} (1 + x)^n T_i(x) / sqrt(1 - x^2) dx``.
+
+    With ``x = cos t`` the integral is ``2^n integral_0^pi cos^(2n)(t/2) cos(i t) dt``, which has the
+    closed form (Gradshteyn & Ryzhik 3.631.9)
+    ``I_i = pi 2^-n Gamma(2n + 1) / (Gamma(n + i + 1) Gamma(n - i + 1))``.
+    It is exact where Gauss-Chebyshev quadrature converges only algebraically for non-integer
+    ``n`` (the integrand has a branch point at ``x = -1``). For integer ``n < i`` the moment is 0.
+
+    Parameters
+    ----------
+    n : float
+        Exponent, > 0.
+    terms : int
+        Number of moments, i = 0 .. terms-1.
+
+    Returns
+    -------
+    ndarray, shape (terms,)
+    """
+    n = positive("n", n)
+    terms = positive_int("terms", terms)
+    i = np.arange(terms, dtype=float)
+    b = n - i + 1.0
+    pole = (b <= 0) & (b == np.floor(b))  # 1/Gamma vanishes at the poles
+    b_safe = np.where(pole, 0.5, b)
+    log_mag = (
+        math.log(math.pi) - n * math.log(2.0) + gammaln(2 * n + 1) - gammaln(n + i + 1)
+        - gammaln(b_safe)
+    )
+    sign = gammasgn(b_safe)
+    return np.where(pole, 0.0, sign * np.exp(log_mag))
+
+
+def project(K, B, n, *, terms=3, L_delta=None, n_delta=None):
+    """Chebyshev projection coefficients of a Hunt-Crossley law (paper section II, SPEC.md section 2).
+
+    ``alpha_i = N_pi K integral_{-1}^{1} d(xb)^n T_i(xb) / sqrt(1 - xb^2) dxb`` with
+    ``d(xb) = (xb + 1) / N_d``, ``N_pi = 1/pi`` for i = 0 and ``2/pi`` otherwise; ``beta_i`` the same
+    with ``B``. (The paper prints the integrals with ``dxb`` over ``[0, L_d]``; SPEC.md 2 corrects it.)
+
+    Parameters
+    ----------
+    K, B, n : float
+        Hunt-Crossley parameters.
+    terms : int
+        Number of Chebyshev terms ``m`` (T_0 .. T_{m-1}).
+    L_delta, n_delta : float
+        Penetration limit ``L_d`` in metres, or its scaling ``N_d = 2 / L_d``; give one.
+
+    Returns
+    -------
+    alpha, beta : ndarray, shape (terms,)
+    """
+    model = HuntCrossley(K, B, n)
+    basis = ChebyshevBasis(terms=terms, L_delta=L_delta, n_delta=n_delta)
+    moments = chebyshev_moments(model.n, basis.terms)
+    n_pi = np.full(basis.terms, 2.0 / math.pi)
+    n_pi[0] = 1.0 / math.pi
+    shape = n_pi * moments * basis.n_delta ** (-model.n)
+    return model.K * shape, model.B * shape
+
+
+@njit(cache=True, nogil=True)
+def fill_regressor(out, d, dd, n_delta, terms):
+    """Write ``phi(d, dd)`` into ``out`` (length ``2 terms``); zero out of contact. Compiled kernel."""
+    if not d > 0.0:
+        for j in range(2 * terms):
+            out[j] = 0.0
+        return
+    xb = n_delta * d - 1.0
+    out[0] = 1.0
+    out[terms] = dd
+    if terms > 1:
+        out[1] = xb
+        out[terms + 1] = xb * dd
+    t_prev = 1.0
+    t = xb
+    for j in range(2, terms):
+        t_prev, t = t, 2.0 * xb * t - t_prev  # T_{j} = 2 x T_{j-1} - T_{j-2}
+        out[j] = t
+        out[terms + j] = t * dd
+
+
+@dataclass(frozen=True)
+class ChebyshevBasis:
+    """The section II regressor ``phi(d, dd) = [T_0..T_{m-1}(xb), T_0..T_{m-1}(xb) dd]``.
+
+    Parameters
+    ----------
+    terms : int
+        Number of Chebyshev terms ``m`` (>= 1); theta has ``2 m`` entries.
+    L_delta : float, optional
+        Penetration limit in metres (> 0).
+    n_delta : float, optional
+        ``N_d = 2 / L_d`` (> 0). Give exactly one of ``L_delta`` and ``n_delta``.
+    """
+
+    terms: int = 3
+    L_delta: float | None = None
+    n_delta: float | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "terms", positive_int("terms", self.terms))
+        if (self.L_delta is None) == (self.n_delta is None):
+            if self.L_delta is None:
+                object.__setattr__(self, "n_delta", 20.0)  # the paper's N_d (section VI)
+            else:
+                raise InputError("give L_delta or n_delta, not both")
+        if self.n_delta is None:
+            object.__setattr__(self, "L_delta", positive("L_delta", self.L_delta))
+            object.__setattr__(self, "n_delta", 2.0 / self.L_delta)
+        else:
+            object.__setattr__(self, "n_delta", positive("n_delta", self.n_delta))
+            object.__setattr__(self, "L_delta", 2.0 / self.n_delta)
+
+    @property
+    def size(self) -> int:
+        """Length of theta and phi, ``2 m``."""
+        return 2 * self.terms
+
+    def normalise(self, d):
+        """``xb = N_d d - 1``."""
+        return self.n_delta * np.asarray(d, dtype=float) - 1.0
+
+    def polynomials(self, d):
+        """``T_0(xb) .. T_{m-1}(xb)`` as an array of shape ``d.shape + (m,)`` (zero out of contact)."""
+        d = np.asarray(d, dtype=float)
+        t = np.polynomial.chebyshev.chebvander(self.normalise(d).ravel(), self.terms - 1)
+        t = t.reshape(d.shape + (self.terms,))
+        return np.where((d > 0)[..., None], t, 0.0)
+
+    def regressor(self, d, dd):
+        """``phi(d, dd)``, shape ``broadcast(d, dd).shape + (2 m,)``; zero where ``d <= 0``."""
+        d, dd = np.broadcast_arrays(np.asarray(d, dtype=float), np.asarray(dd, dtype=float))
+        t = self.polynomials(d)
+        return np.concatenate([t, t * dd[..., None]], axis=-1)
+
+    def force(self, theta, d, dd):
+        """``theta^T phi(d, dd)``, the approximated contact force."""
+        theta = np.asarray(theta, dtype=float)
+        if theta.shape != (self.size,):
+            raise InputError(f"theta must have {self.size} entries for {self.terms} terms")
+        return self.regressor(d, dd) @ theta
+
+    def project(self, model: HuntCrossley):
+        """``theta = [alpha, beta]`` for a Hunt-Crossley ``model`` (see :func:`project`)."""
+        alpha, beta = project(model.K, model.B, model.n, terms=self.terms, n_delta=self.n_delta)
+        return np.concatenate([alpha, beta])
+

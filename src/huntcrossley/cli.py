@@ -1,0 +1,186 @@
+"""The ``huntcrossley`` command line.
+
+Every subcommand has ``--help``; those that report numbers take ``--json`` for machine-readable
+output on stdout. Bad input prints one line ``huntcrossley: error: ...`` on stderr and exits 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from huntcrossley._validate import InputError
+
+PROG = "huntcrossley"
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (no usage dump) and exit status 2."""
+
+    def error(self, message):
+        raise _UsageError(f"{message} (see '{self.prog} --help')")
+
+
+class _UsageError(Exception):
+    pass
+
+
+def _number(kind):
+    """argparse type: a finite float, optionally positive / non-negative."""
+
+    def parse(text):
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+        if kind == "positive" and v <= 0:
+            raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+        if kind == "nonnegative" and v < 0:
+            raise argparse.ArgumentTypeError(f"must be non-negative, got {text}")
+        return v
+
+    parse.__name__ = f"{kind} number"
+    return parse
+
+
+def _count(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
+    return v
+
+
+finite = _number("finite")
+positive = _number("positive")
+nonnegative = _number("nonnegative")
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        return _jsonable(obj.item())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def emit_json(obj):
+    """Print ``obj`` as JSON on stdout (NaN and infinities become null)."""
+    json.dump(_jsonable(obj), sys.stdout, indent=2)
+    sys.stdout.write("\n")
+
+
+# --- subcommands -----------------------------------------------------------------------------
+
+
+def cmd_chebyshev(args):
+    from huntcrossley.chebyshev import ChebyshevBasis, project
+
+    if args.L_delta is not None and args.n_delta is not None:
+        raise InputError("give --L-delta or --n-delta, not both")
+    n_delta = args.n_delta if args.L_delta is None else 2.0 / args.L_delta
+    if n_delta is None:
+        n_delta = 20.0
+    basis = ChebyshevBasis(terms=args.terms, n_delta=n_delta)
+    alpha, beta = project(args.K, args.B, args.n, terms=basis.terms, n_delta=basis.n_delta)
+    result = {
+        "K": args.K,
+        "B": args.B,
+        "n": args.n,
+        "terms": basis.terms,
+        "n_delta": basis.n_delta,
+        "L_delta": basis.L_delta,
+        "alpha": alpha,
+        "beta": beta,
+        "theta": np.concatenate([alpha, beta]),
+    }
+    if args.json:
+        emit_json(result)
+        return 0
+    print(
+        f"Chebyshev projection of K={args.K:g}, B={args.B:g}, n={args.n:g} "
+        f"({basis.terms} terms, N_d={basis.n_delta:g}, L_d={basis.L_delta:g} m)"
+    )
+    for i, (a, b) in enumerate(zip(alpha, beta, strict=True)):
+        print(f"  T_{i}:  alpha_{i} = {a:.6g}   beta_{i} = {b:.6g}")
+    print("theta = [" + ", ".join(f"{v:.4f}" for v in result["theta"]) + "]")
+    return 0
+
+
+def cmd_figure(args):
+    from huntcrossley import figures
+
+    if args.number != 1:
+        raise InputError(
+            f"figure {args.number} is not available from 'figure'; Figs. 2-6 come from "
+            "the 'compare', 'guape' and 'teleop' subcommands"
+        )
+    paths = figures.save(figures.figure_1(), args.out, "figure1_chebyshev")
+    for p in paths:
+        print(p)
+    return 0
+
+
+def build_parser():
+    """The argparse parser for every subcommand."""
+    parser = _Parser(
+        prog=PROG,
+        description="Hunt-Crossley parameter estimation and time-delayed teleoperation.",
+    )
+    from huntcrossley import __version__
+
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    p = sub.add_parser("chebyshev", help="Chebyshev projection theta of a Hunt-Crossley law (II)")
+    p.add_argument("--K", type=nonnegative, default=300.0, help="stiffness (default 300)")
+    p.add_argument("--B", type=nonnegative, default=122.0, help="damping (default 122)")
+    p.add_argument("--n", type=positive, default=1.5, help="exponent (default 1.5)")
+    p.add_argument("--terms", type=_count, default=3, help="Chebyshev terms (default 3)")
+    p.add_argument("--n-delta", type=positive, default=None, help="N_d = 2/L_d (default 20)")
+    p.add_argument("--L-delta", type=positive, default=None, help="penetration limit L_d in m")
+    p.add_argument("--json", action="store_true", help="JSON on stdout")
+    p.set_defaults(func=cmd_chebyshev)
+
+    p = sub.add_parser("figure", help="draw one of the paper's figures (PNG and SVG)")
+    p.add_argument("number", type=int, help="figure number (1)")
+    p.add_argument("--out", default="out", help="output directory (default ./out)")
+    p.set_defaults(func=cmd_figure)
+
+    return parser
+
+
+def main(argv=None):
+    """Entry point of the ``huntcrossley`` command; returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        return args.func(args)
+    except _UsageError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    except (InputError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # output piped into e.g. `head`
+        sys.stderr.close()
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

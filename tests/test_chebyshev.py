@@ -1,0 +1,118 @@
+"""Chebyshev approximation (paper section II, SPEC.md section 2)."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from huntcrossley import ChebyshevBasis, HuntCrossley, InputError, chebyshev_moments, project
+from huntcrossley.chebyshev import fill_regressor
+
+PAPER_THETA = [4.0263, 4.8316, 0.6902, 1.6374, 1.9649, 0.2807]  # SPEC.md 2 check value
+
+
+def test_paper_check_value():
+    alpha, beta = project(300, 122, 1.5, terms=3, n_delta=20)
+    np.testing.assert_allclose(np.concatenate([alpha, beta]), PAPER_THETA, atol=5e-5)
+    # the paper's own print: 4.026, 4.831, 0.690, 1.63738, 1.964, 0.280
+    assert beta[0] == pytest.approx(1.63738, abs=5e-6)
+
+
+def _quad_projection(scale, n, i, L):
+    """The corrected depth-integral form of SPEC.md 2, by adaptive quadrature."""
+    nd = 2.0 / L
+    n_pi = 1 / math.pi if i == 0 else 2 / math.pi
+
+    def integrand(x):  # x = xb, T_i(x) = cos(i arccos x)
+        return nd**-n * math.cos(i * math.acos(x))
+
+    # the algebraic weight carries (1 + x)^n / sqrt(1 - x^2) exactly
+    val, _ = quad(integrand, -1, 1, weight="alg", wvar=(n - 0.5, -0.5), epsabs=1e-14, epsrel=1e-12)
+    return n_pi * scale * val
+
+
+@pytest.mark.parametrize("n", [0.7, 1.0, 1.5, 2.3, 3.0])
+@pytest.mark.parametrize("L", [0.1, 0.02, 0.35])
+def test_projection_matches_scipy_quad(n, L):
+    alpha, beta = project(300.0, 122.0, n, terms=7, L_delta=L)
+    for i in range(7):
+        ref_a = _quad_projection(300.0, n, i, L)
+        ref_b = _quad_projection(122.0, n, i, L)
+        scale = abs(alpha[0])
+        assert alpha[i] == pytest.approx(ref_a, rel=1e-11, abs=1e-13 * scale)
+        assert beta[i] == pytest.approx(ref_b, rel=1e-11, abs=1e-13 * scale)
+
+
+def test_depth_integral_form_equals_normalised_form():
+    # SPEC.md 2: N_pi K N_d * integral_0^L d^n T_i(N_d d - 1) / sqrt(1 - (N_d d - 1)^2) dd
+    L, n = 0.1, 1.5
+    nd = 2 / L
+    for i in range(4):
+        def f(d, i=i):
+            return math.cos(i * math.acos(min(1.0, max(-1.0, nd * d - 1))))
+        # in depth, 1 / sqrt(1 - x^2) = (d (L - d))^-1/2 / N_d; d^n joins the algebraic weight
+        val, _ = quad(f, 0, L, weight="alg", wvar=(n - 0.5, -0.5), epsrel=1e-13)
+        n_pi = 1 / math.pi if i == 0 else 2 / math.pi
+        ref = n_pi * 300 * nd * val / nd
+        assert project(300, 0, n, terms=4, L_delta=L)[0][i] == pytest.approx(ref, rel=1e-10)
+
+
+def test_moments_closed_form_small_cases():
+    # integral (1+x)^1 T_1 / sqrt(1-x^2) = pi/2 ; integral (1+x)^0 T_0 ... = pi
+    np.testing.assert_allclose(chebyshev_moments(1.0, 3), [math.pi, math.pi / 2, 0.0], atol=1e-15)
+
+
+def test_polynomial_environment_reproduced_exactly():
+    # K d^2 is a degree-2 polynomial: 3 terms reproduce it exactly, the 4th and 5th vanish
+    basis = ChebyshevBasis(terms=5, L_delta=0.1)
+    model = HuntCrossley(300.0, 122.0, 2.0, clip_tensile=False)
+    theta = basis.project(model)
+    np.testing.assert_allclose(theta[[3, 4, 8, 9]], 0.0, atol=1e-13)
+    d = np.linspace(0.001, 0.1, 50)
+    dd = np.linspace(-0.3, 0.3, 50)
+    np.testing.assert_allclose(basis.force(theta, d, dd), model.force(d, dd), rtol=1e-12)
+
+
+def test_approximation_error_shrinks_with_terms():
+    model = HuntCrossley(300.0, 122.0, 1.5)
+    d = np.linspace(0.0005, 0.1, 500)
+    errs = []
+    for m in (3, 4, 5, 8):
+        b = ChebyshevBasis(terms=m, n_delta=20)
+        errs.append(np.max(np.abs(b.force(b.project(model), d, 0.0) - model.force(d, 0.0))))
+    assert errs == sorted(errs, reverse=True)
+    # coefficients of (1 + x)^1.5 decay like i^-(2n+1) = i^-4, so the error falls like m^-3
+    assert errs[-1] < (3 / 8) ** 3 * errs[0]
+
+
+def test_regressor_layout_and_out_of_contact_zero():
+    b = ChebyshevBasis(terms=4, n_delta=20)
+    d, dd = 0.03, 0.2
+    x = 20 * d - 1
+    t = [1, x, 2 * x * x - 1, 4 * x**3 - 3 * x]
+    np.testing.assert_allclose(b.regressor(d, dd), t + [v * dd for v in t], rtol=1e-14)
+    np.testing.assert_array_equal(b.regressor(0.0, 1.0), np.zeros(8))
+    np.testing.assert_array_equal(b.regressor(-0.01, 1.0), np.zeros(8))
+    out = np.empty(8)
+    fill_regressor(out, d, dd, 20.0, 4)
+    np.testing.assert_allclose(out, b.regressor(d, dd), rtol=1e-14)
+    fill_regressor(out, -1.0, dd, 20.0, 4)
+    np.testing.assert_array_equal(out, 0.0)
+
+
+@pytest.mark.parametrize(
+    "kwargs,what",
+    [({"terms": 0}, "terms"), ({"L_delta": 0.0}, "L_delta"), ({"n_delta": -1.0}, "n_delta"),
+     ({"L_delta": math.nan}, "L_delta"), ({"terms": 2.5}, "terms")],
+)
+def test_bad_basis_settings(kwargs, what):
+    with pytest.raises(InputError, match=rf"^{what} "):
+        ChebyshevBasis(**kwargs)
+
+
+def test_bad_projection_inputs():
+    with pytest.raises(InputError, match="^n "):
+        project(300, 122, 0.0, terms=3, n_delta=20)
+    with pytest.raises(InputError, match="^K "):
+        project(-300, 122, 1.5, terms=3, n_delta=20)
