@@ -7,6 +7,7 @@ output on stdout. Bad input prints one line ``huntcrossley: error: ...`` on stde
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -135,6 +136,32 @@ def cmd_figure(args):
     return 0
 
 
+def cmd_compare(args):
+    from huntcrossley import figures
+    from huntcrossley.comparison import compare, format_table
+    from huntcrossley.scenarios import COMPARISON
+
+    setup = COMPARISON.with_(
+        duration=args.duration, seed=args.seed, noise_force=args.noise_force,
+        noise_position=args.noise_position, noise_velocity=args.noise_velocity,
+    )
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
+    traj, results = compare(setup, methods, progress=sys.stderr)
+    paths = []
+    if args.out:
+        paths += figures.save(figures.figure_2(traj, results, setup), args.out, "figure2_nonlinear")
+        paths += figures.save(figures.figure_3(traj, results, setup), args.out, "figure3_linearised")
+    if args.json:
+        emit_json({"setup": dataclasses.asdict(setup),
+                   "methods": {k: r.as_dict() for k, r in results.items()},
+                   "figures": [str(p) for p in paths]})
+        return 0
+    print(format_table(results, setup))
+    for p in paths:
+        print(p)
+    return 0
+
+
 def build_parser():
     """The argparse parser for every subcommand."""
     parser = _Parser(
@@ -162,7 +189,27 @@ def build_parser():
     p.add_argument("--out", default="out", help="output directory (default ./out)")
     p.set_defaults(func=cmd_figure)
 
+    p = sub.add_parser("compare", help="section III: all estimators side by side (Table I, Figs. 2-3)")
+    p.add_argument("--duration", type=positive, default=20.0, help="simulated seconds (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    p.add_argument("--noise-force", type=nonnegative, default=0.01, help="force noise sigma, N (0.01)")
+    p.add_argument("--noise-position", type=nonnegative, default=1e-5,
+                   help="position noise sigma, m (1e-5)")
+    p.add_argument("--noise-velocity", type=nonnegative, default=1e-3,
+                   help="velocity noise sigma, m/s (1e-3)")
+    p.add_argument("--methods", default=None,
+                   help="comma-separated subset (default: all): " + ", ".join(_method_names()))
+    p.add_argument("--out", default=None, help="directory for Figs. 2 and 3 (PNG and SVG)")
+    p.add_argument("--json", action="store_true", help="JSON on stdout")
+    p.set_defaults(func=cmd_compare)
+
     return parser
+
+
+def _method_names():
+    from huntcrossley.comparison import METHODS
+
+    return METHODS
 
 
 def main(argv=None):

@@ -81,3 +81,90 @@ def figure_1(model=None, *, terms=(3, 4, 5), n_delta=20.0, samples=400):
     )
     fig.tight_layout()
     return fig
+
+
+def _thin(n, max_points=4000):
+    return slice(None, None, max(1, n // max_points))
+
+
+def _hc_panels(axes, t, results, names, truth):
+    """K, B, n against time for the named methods, with the truth dashed."""
+    sl = _thin(len(t))
+    for row, (key, true) in enumerate(zip(("K", "B", "n"), truth, strict=True)):
+        ax = axes[row]
+        for name in names:
+            h = results[name].history
+            ax.plot(t[sl], getattr(h, key)[sl], label=name, lw=1.2)
+        ax.axhline(true, color="k", ls="--", lw=1, label="truth")
+        ax.set_ylabel(key)
+        lo, hi = (0.5 * true, 1.5 * true)
+        ax.set_ylim(lo, hi)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, ncol=3)
+
+
+def moving_rms(x, width):
+    """Trailing root-mean-square of ``x`` over ``width`` samples (NaN samples ignored)."""
+    sq = np.where(np.isfinite(x), x * x, 0.0)
+    ok = np.isfinite(x).astype(float)
+    c, m = np.concatenate([[0.0], np.cumsum(sq)]), np.concatenate([[0.0], np.cumsum(ok)])
+    idx = np.arange(1, len(x) + 1)
+    lo = np.maximum(idx - width, 0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.sqrt((c[idx] - c[lo]) / (m[idx] - m[lo]))
+
+
+def _error_panel(ax, t, traj, results, names):
+    sl = _thin(len(t))
+    width = max(1, int(round(0.05 / (t[1] - t[0]))))
+    for name in names:
+        rms = moving_rms(results[name].history.predicted - traj.force, width)
+        ax.semilogy(t[sl], np.maximum(rms[sl], 1e-15), label=name, lw=1.0)
+    ax.set_ylabel("force error, 50 ms RMS (N)")
+    ax.set_xlabel("time (s)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, ncol=2)
+
+
+def figure_2(traj, results, setup):
+    """Fig. 2: the nonlinear estimators' K, B, n over time and their force error (section III)."""
+    names = [m for m in ("gradient_descent", "lm", "ekf", "ukf") if m in results]
+    fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
+    if names:
+        _hc_panels(axes, traj.t, results, names, (setup.K, setup.B, setup.n))
+        _error_panel(axes[3], traj.t, traj, results, names)
+    fig.suptitle("Fig. 2: nonlinear Hunt-Crossley parameter identification")
+    fig.tight_layout()
+    return fig
+
+
+def figure_3(traj, results, setup):
+    """Fig. 3: the linearised estimators' parameters over time and their force error (section III)."""
+    hc_names = [m for m in ("haddadi", "quadpoly") if m in results]
+    cheb = [m for m in ("chebyshev_rls", "chebyshev_kf") if m in results]
+    fig, axes = plt.subplots(5, 1, figsize=(9, 12), sharex=True)
+    if hc_names:
+        _hc_panels(axes[:3], traj.t, results, hc_names, (setup.K, setup.B, setup.n))
+    sl = _thin(len(traj.t))
+    ax = axes[3]
+    for name, style in zip(cheb, ("-", ":"), strict=False):
+        th = results[name].history.theta
+        for j in range(th.shape[1]):
+            ax.plot(traj.t[sl], th[sl, j], style, color=f"C{j}", lw=1.2,
+                    label=f"{name} theta_{j}" if j == 0 else (f"theta_{j}" if name == cheb[0] else None))
+    if cheb:
+        settled = [results[n].history.theta[len(traj.t) // 4:] for n in cheb]
+        ax.set_ylim(*_robust_limits(np.concatenate(settled)))
+        ax.legend(fontsize=7, ncol=5, loc="upper right")
+    ax.set_ylabel("Chebyshev theta")
+    ax.grid(alpha=0.3)
+    _error_panel(axes[4], traj.t, traj, results, hc_names + cheb)
+    fig.suptitle(f"Fig. 3: linearised HC identification, K={setup.K:g}, B={setup.B:g}, n={setup.n:g}")
+    fig.tight_layout()
+    return fig
+
+
+def _robust_limits(values):
+    lo, hi = np.nanmin(values), np.nanmax(values)
+    pad = 0.1 * (hi - lo + 1e-12)
+    return lo - pad, hi + pad

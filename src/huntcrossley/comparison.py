@@ -1,0 +1,279 @@
+"""The section III comparison study: every estimator on the same record, Table I's numbers.
+
+Definitions (the paper gives none; docs/estimators.md repeats them):
+
+convergence
+    The reference is the mean of the estimate over the final quarter of the run. The estimate has
+    converged at ``t_c``, the earliest time from which its 1 s trailing average stays within
+    ``tol`` (default 5 %) of the reference until the end, provided ``t_c`` falls before the final
+    quarter: each of K, B, n on its own, or the Chebyshev theta as a vector (Euclidean norm).
+mean and variance
+    Of each parameter over ``[t_c, end]`` when converged, else over the final quarter.
+force MSE
+    Mean of ``(F_pred - F_true)^2`` over the second half of the run, where ``F_pred`` is the force
+    the estimator predicted for each sample *before* that sample's update and ``F_true`` the
+    noise-free environment force.
+approximation floor
+    For the linear-in-parameters methods: the force MSE of the best fixed fit of the method's
+    model (in its own least-squares criterion) to the noise-free record. No online estimate of that
+    model can beat it for long, except by tracking.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from huntcrossley._validate import InputError
+from huntcrossley.chebyshev import ChebyshevBasis
+from huntcrossley.contact import HuntCrossley
+from huntcrossley.estimators import ESTIMATORS, make
+from huntcrossley.scenarios import COMPARISON, ComparisonSetup, comparison_trajectory
+
+__all__ = [
+    "METHODS",
+    "MethodResult",
+    "PAPER_TABLE_I",
+    "VARIANTS",
+    "approximation_floor",
+    "build_estimator",
+    "compare",
+    "convergence_time",
+    "format_table",
+]
+
+#: Table I of the paper as far as the extraction can be read (SPEC.md 3): mean, variance, MSE
+PAPER_TABLE_I = {
+    "haddadi": {"converged": True, "K": (299.231, 1.633), "B": (121.285, 4.207),
+                "n": (1.499, 1.350e-6), "force_mse": 1.219e-5},
+    "quadpoly": {"converged": True, "force_mse": 8.064e-3},
+    "chebyshev_rls": {"converged": True, "force_mse": 1.922e-3},
+    "chebyshev_kf": {"converged": True, "force_mse": 5.820e-5},
+    "gradient_descent": {"converged": True, "K": (312.532, 1.379e-2), "B": (127.644, 1.551e-2),
+                         "n": (1.513, 5.574e-6), "force_mse": 2.233e-5},
+    "lm": {"converged": True, "K": (299.081, 1.207), "B": (119.974, 2.365), "n": (1.499, 1.011e-6),
+           "force_mse": 1.104e-5},
+    "ekf": {"converged": False, "force_mse": 2.014e-7},
+    "ukf": {"converged": False, "force_mse": 1.758e-5},
+}
+
+
+#: the paper's own EKF/UKF formulation (K, B linear in the state, no rate measurement), with the
+#: same tuning as the defaults mapped to linear units (q_K = K^2 q_lnK), to show what converges
+VARIANTS = {
+    "ekf_paper": ("ekf", {"log_params": False, "use_rate": False,
+                          "p0": (1e-6, 1e-2, 1e4, 1e4, 0.25), "q": (1e-12, 1e-6, 1e-4, 1.5e-4, 1e-12)}),
+    "ukf_paper": ("ukf", {"log_params": False, "use_rate": False,
+                          "p0": (1e-6, 1e-2, 1e4, 1e4, 0.25), "q": (1e-12, 1e-6, 1e-4, 1.5e-4, 1e-12)}),
+}
+METHODS = list(ESTIMATORS) + list(VARIANTS)
+
+
+@dataclass
+class MethodResult:
+    """One row of Table I, plus the histories behind Figs. 2 and 3."""
+
+    name: str
+    converged: bool
+    convergence_time: float | None
+    stats: dict  # parameter name -> {"mean", "var"}
+    force_mse: float
+    floor: float | None
+    counts: dict
+    seconds: float
+    history: object = field(repr=False, default=None)
+
+    def as_dict(self):
+        """JSON-ready form (histories left out)."""
+        out = {"converged": self.converged, "convergence_time": self.convergence_time,
+               "force_mse": self.force_mse, "approximation_floor": self.floor,
+               "samples": self.counts, "seconds": self.seconds}
+        if "theta" in self.stats:
+            out["theta"] = self.stats["theta"]["mean"]
+            out["theta_var"] = self.stats["theta"]["var"]
+        else:
+            out.update({k: v for k, v in self.stats.items()})
+        return out
+
+
+def convergence_time(t, values, tol=0.05, smooth=1.0, vector=False):
+    """Earliest time from which the (smoothed) estimate stays within ``tol`` of its reference.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Sample times, uniformly spaced.
+    values : ndarray, shape (N, p)
+        Estimate history.
+    tol : float
+        Relative band.
+    smooth : float
+        Length (s) of the trailing moving average applied first, so that steady-state jitter from
+        sensor noise does not count as not having converged.
+    vector : bool
+        Measure the whole vector, ``|x - ref| <= tol |ref|`` (for Chebyshev theta, whose entries
+        may be near zero), instead of each entry against its own reference.
+
+    Returns
+    -------
+    float or None
+        ``t_c``, or None if the estimate only settles within the final quarter (or never).
+    """
+    values = np.asarray(values, dtype=float)
+    n = len(t)
+    width = max(1, min(n // 8, int(round(smooth / (t[1] - t[0]))))) if n > 1 else 1
+    csum = np.cumsum(np.vstack([np.zeros((1, values.shape[1])), values]), axis=0)
+    idx = np.arange(1, n + 1)
+    lo = np.maximum(idx - width, 0)
+    smoothed = (csum[idx] - csum[lo]) / (idx - lo)[:, None]
+    ref = values[n - n // 4:].mean(axis=0)
+    with np.errstate(invalid="ignore"):
+        if vector:
+            inside = np.linalg.norm(smoothed - ref, axis=1) <= tol * np.linalg.norm(ref)
+        else:
+            inside = (np.abs(smoothed - ref) <= tol * np.abs(ref)).all(axis=1)
+    if not inside[-1]:
+        return None
+    outside = np.flatnonzero(~inside)
+    k = 0 if outside.size == 0 else outside[-1] + 1
+    if k >= n - n // 4:
+        return None
+    return float(t[k])
+
+
+def approximation_floor(name, traj, setup: ComparisonSetup):
+    """Force MSE of the best fixed fit of a linear method's model to the noise-free record."""
+    d, dd, f = traj.d, traj.dd, traj.force
+    if name == "haddadi":
+        A = np.stack([np.ones_like(d), dd, np.log(d)], axis=1)
+        th = np.linalg.lstsq(A, np.log(f), rcond=None)[0]
+        K = math.exp(th[0])
+        pred = HuntCrossley(K, max(th[1] * K, 0.0), th[2], clip_tensile=False).force(d, dd)
+    elif name == "quadpoly":
+        A = np.stack([d, d * d, d * dd, d * d * dd], axis=1)
+        pred = A @ np.linalg.lstsq(A, f, rcond=None)[0]
+    elif name in ("chebyshev_rls", "chebyshev_kf"):
+        A = ChebyshevBasis(terms=setup.terms, L_delta=setup.L_delta).regressor(d, dd)
+        pred = A @ np.linalg.lstsq(A, f, rcond=None)[0]
+    else:
+        return None
+    return float(np.mean((pred - f) ** 2))
+
+
+def build_estimator(name, setup: ComparisonSetup = COMPARISON):
+    """The estimator (or paper-form variant) ``name`` with the study's settings."""
+    base, settings = VARIANTS.get(name, (name, {}))
+    settings = dict(settings)
+    if base.startswith("chebyshev"):
+        settings.update(terms=setup.terms, L_delta=setup.L_delta)
+    if base in ("ekf", "ukf"):
+        settings["dt"] = setup.dt
+    return make(base, **settings)
+
+
+def compare(setup: ComparisonSetup = COMPARISON, methods=None, *, tol=0.05, progress=None,
+            keep_history=True):
+    """Run the section III study: each method over the same simulated record.
+
+    Parameters
+    ----------
+    setup : ComparisonSetup
+        Scenario, noise and seed.
+    methods : sequence of str, optional
+        Estimator names (default: all eight, in Table I's order, then :data:`VARIANTS`).
+    tol : float
+        Convergence band (see module docstring).
+    progress : file-like, optional
+        Where to report progress (one line per method); None for silence.
+    keep_history : bool
+        Keep each method's :class:`~huntcrossley.estimators.History` (for the figures).
+
+    Returns
+    -------
+    traj : Trajectory
+    results : dict of name -> MethodResult
+    """
+    methods = list(methods or METHODS)
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise InputError(f"unknown method(s) {', '.join(unknown)}; choose from {', '.join(METHODS)}")
+    traj = comparison_trajectory(setup)
+    noise_free = setup.with_(noise_force=0.0, noise_position=0.0, noise_velocity=0.0)
+    clean = traj if setup == noise_free else comparison_trajectory(noise_free)
+    half = len(traj.t) // 2
+    results = {}
+    for i, name in enumerate(methods, 1):
+        if progress is not None:
+            print(f"[{i}/{len(methods)}] {name} ...", end="", file=progress, flush=True)
+        est = build_estimator(name, setup)
+        start = time.perf_counter()
+        hist = est.run(traj.d_meas, traj.dd_meas, traj.force_meas)
+        seconds = time.perf_counter() - start
+        if est.estimates_hc:
+            series = {"K": hist.K, "B": hist.B, "n": hist.n}
+            values = np.stack([hist.K, hist.B, hist.n], axis=1)
+        else:
+            series = {"theta": hist.theta}
+            values = hist.theta
+        t_c = convergence_time(traj.t, values, tol, vector=not est.estimates_hc)
+        window = slice(int(round(t_c / setup.dt)) if t_c is not None else len(traj.t) * 3 // 4, None)
+        stats = {k: {"mean": np.mean(v[window], axis=0), "var": np.var(v[window], axis=0)}
+                 for k, v in series.items()}
+        for k in stats:
+            for s in ("mean", "var"):
+                if np.ndim(stats[k][s]) == 0:
+                    stats[k][s] = float(stats[k][s])
+                else:
+                    stats[k][s] = stats[k][s].tolist()
+        err = hist.predicted[half:] - traj.force[half:]
+        results[name] = MethodResult(
+            name=name, converged=t_c is not None, convergence_time=t_c, stats=stats,
+            force_mse=float(np.mean(err**2)), floor=approximation_floor(name, clean, setup),
+            counts=hist.counts, seconds=seconds, history=hist if keep_history else None,
+        )
+        if progress is not None:
+            print(f" {seconds:.2f} s", file=progress, flush=True)
+    return traj, results
+
+
+def format_table(results, setup: ComparisonSetup):
+    """Table I as text: ours and, below each row, the paper's."""
+    lines = [
+        f"Table I: {setup.duration:g} s at {1 / setup.dt:g} Hz, noise sigma F={setup.noise_force:g} N, "
+        f"x={setup.noise_position:g} m, v={setup.noise_velocity:g} m/s, seed {setup.seed}; "
+        f"truth K={setup.K:g}, B={setup.B:g}, n={setup.n:g}",
+        f"{'method':18s} {'conv.':>5s} {'t_c(s)':>7s} {'K mean (var)':>22s} {'B mean (var)':>22s} "
+        f"{'n mean (var)':>20s} {'force MSE':>10s} {'floor':>9s}",
+    ]
+
+    def cell(entry, width, digits):
+        if entry is None:
+            return " " * (width - 1) + "-"
+        mean, var = entry
+        return f"{mean:.{digits}f} ({var:.3g})".rjust(width)
+
+    for name, r in results.items():
+        hc = "K" in r.stats
+        lines.append(
+            f"{name:18s} {'yes' if r.converged else 'no':>5s} "
+            f"{(f'{r.convergence_time:.2f}' if r.converged else '-'):>7s} "
+            f"{cell((r.stats['K']['mean'], r.stats['K']['var']) if hc else None, 22, 3)} "
+            f"{cell((r.stats['B']['mean'], r.stats['B']['var']) if hc else None, 22, 3)} "
+            f"{cell((r.stats['n']['mean'], r.stats['n']['var']) if hc else None, 20, 4)} "
+            f"{r.force_mse:10.3e} {(f'{r.floor:9.2e}' if r.floor is not None else '-'):>9s}"
+        )
+        if not hc:
+            lines.append(" " * 19 + "theta = [" + ", ".join(f"{v:.4f}" for v in r.stats["theta"]["mean"])
+                         + "]")
+        p = PAPER_TABLE_I.get(VARIANTS.get(name, (name,))[0] if name in VARIANTS else name)
+        if p:
+            lines.append(
+                f"{'  paper':18s} {'yes' if p['converged'] else 'no':>5s} {'':>7s} "
+                f"{cell(p.get('K'), 22, 3)} {cell(p.get('B'), 22, 3)} {cell(p.get('n'), 20, 4)} "
+                f"{p['force_mse']:10.3e}"
+            )
+    return "\n".join(lines)
+

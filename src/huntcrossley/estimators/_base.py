@@ -1,0 +1,191 @@
+"""The interface every online estimator offers, and its bad-sample policy.
+
+An estimator takes one sample at a time, ``update(d, dd, force)``, as a 1 kHz control loop calls it,
+or a whole record at once, ``run(d, dd, force)``; both go through the same compiled step kernel.
+
+Bad-sample policy. Each sample gets a status code:
+
+====  ==============  ===============================================================
+code  name            meaning
+====  ==============  ===============================================================
+0     used            the estimate was updated
+1     non-finite      d, dd or force is NaN or infinite: skipped
+2     out-of-contact  d <= 0: skipped (no contact force to learn from)
+3     gated           outside the method's validity region (e.g. Haddadi's limits)
+4     rejected        the update would have produced a non-finite state: undone
+====  ==============  ===============================================================
+
+A skipped, gated or rejected sample leaves the state exactly as it was. With ``strict=True``,
+codes 1 and 2 raise :class:`~huntcrossley.InputError` instead (state still untouched).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from huntcrossley._validate import InputError
+
+USED, NON_FINITE, OUT_OF_CONTACT, GATED, REJECTED = range(5)
+STATUS_NAMES = ("used", "non-finite", "out-of-contact", "gated", "rejected")
+
+
+@njit(cache=True, nogil=True)
+def screen(d, dd, force):
+    """Status of a sample before any method looks at it: USED, NON_FINITE or OUT_OF_CONTACT."""
+    if not (math.isfinite(d) and math.isfinite(dd) and math.isfinite(force)):
+        return NON_FINITE
+    if not d > 0.0:
+        return OUT_OF_CONTACT
+    return USED
+
+
+@njit(cache=True, nogil=True)
+def skipped_prediction(status):
+    """The prediction reported for a skipped sample: NaN if non-finite, 0 N out of contact."""
+    return math.nan if status == NON_FINITE else 0.0
+
+
+@dataclass
+class History:
+    """What :meth:`Estimator.run` returns: the estimate after every sample.
+
+    Attributes
+    ----------
+    theta : ndarray, shape (N, p)
+        The method's own parameter vector after each sample.
+    predicted : ndarray, shape (N,)
+        Force predicted for each sample *before* that sample's update (NaN where undefined).
+    status : ndarray of int8, shape (N,)
+        Per-sample status code (see module docstring).
+    K, B, n : ndarray, shape (N,), or None
+        Hunt-Crossley parameters after each sample, for methods that define them.
+    """
+
+    theta: np.ndarray
+    predicted: np.ndarray
+    status: np.ndarray
+    K: np.ndarray | None = None
+    B: np.ndarray | None = None
+    n: np.ndarray | None = None
+    counts: dict = field(default_factory=dict)
+
+
+def _counts(status):
+    return {name: int(np.count_nonzero(status == code)) for code, name in enumerate(STATUS_NAMES)}
+
+
+class Estimator:
+    """Base class: bookkeeping and the bad-sample policy. Subclasses supply the kernels.
+
+    Subclasses implement ``_init_state()``, ``_step(d, dd, force) -> (status, predicted)``,
+    ``_run(d, dd, force, theta_hist, predicted, status)``, ``predict(d, dd)`` and, where the method
+    defines Hunt-Crossley parameters, ``_hc_from_theta(theta_rows) -> (K, B, n)``.
+    """
+
+    #: name used by the CLI and :func:`huntcrossley.estimators.make`
+    name = ""
+    #: True where the method estimates K, B, n (otherwise only theta)
+    estimates_hc = True
+    #: names of the entries of ``theta``
+    parameter_names: tuple = ()
+
+    def __init__(self, *, strict=False):
+        self.strict = bool(strict)
+        self.reset()
+
+    def reset(self):
+        """Return to the initial estimate and clear the counters."""
+        self.counts = dict.fromkeys(STATUS_NAMES, 0)
+        self._init_state()
+
+    # --- one sample ---------------------------------------------------------------------------
+    def update(self, d, dd, force):
+        """Feed one sample (depth m, rate m/s, force N). Returns True if the estimate was updated.
+
+        Follows the bad-sample policy of the module docstring; never leaves a non-finite state.
+        """
+        d = float(d)
+        dd = float(dd)
+        force = float(force)
+        if self.strict:
+            if not (math.isfinite(d) and math.isfinite(dd) and math.isfinite(force)):
+                raise InputError(f"non-finite sample: d={d}, dd={dd}, force={force}")
+            if not d > 0.0:
+                raise InputError(f"sample out of contact: d={d} <= 0")
+        status, self.last_prediction = self._step(d, dd, force)
+        self.counts[STATUS_NAMES[status]] += 1
+        return status == USED
+
+    # --- a whole record -----------------------------------------------------------------------
+    def run(self, d, dd, force):
+        """Feed a record sample by sample, continuing from the current state.
+
+        Parameters
+        ----------
+        d, dd, force : array_like, shape (N,)
+            Depth (m), depth rate (m/s), measured force (N).
+
+        Returns
+        -------
+        History
+        """
+        d = np.ascontiguousarray(d, dtype=float)
+        dd = np.ascontiguousarray(dd, dtype=float)
+        force = np.ascontiguousarray(force, dtype=float)
+        if not (d.ndim == dd.ndim == force.ndim == 1) or not (len(d) == len(dd) == len(force)):
+            raise InputError("d, dd and force must be 1-D arrays of the same length")
+        if self.strict:
+            bad = ~(np.isfinite(d) & np.isfinite(dd) & np.isfinite(force))
+            if bad.any():
+                raise InputError(f"{int(bad.sum())} non-finite sample(s), first at index {bad.argmax()}")
+            if (d <= 0).any():
+                raise InputError(f"{int((d <= 0).sum())} sample(s) out of contact (d <= 0)")
+        n = len(d)
+        theta_hist = np.empty((n, len(self.theta)))
+        predicted = np.empty(n)
+        status = np.empty(n, dtype=np.int8)
+        self._run(d, dd, force, theta_hist, predicted, status)
+        counts = _counts(status)
+        for k, v in counts.items():
+            self.counts[k] += v
+        hist = History(theta=theta_hist, predicted=predicted, status=status, counts=counts)
+        if self.estimates_hc:
+            hist.K, hist.B, hist.n = self._hc_from_theta(theta_hist)
+        return hist
+
+    # --- the estimate -------------------------------------------------------------------------
+    @property
+    def K(self):
+        """Current stiffness estimate (N/m^n)."""
+        return float(self._hc()[0])
+
+    @property
+    def B(self):
+        """Current damping estimate (N s/m^(n+1))."""
+        return float(self._hc()[1])
+
+    @property
+    def n(self):
+        """Current exponent estimate."""
+        return float(self._hc()[2])
+
+    def _hc(self):
+        if not self.estimates_hc:
+            raise AttributeError(f"{self.name} estimates theta, not K, B, n")
+        K, B, n = self._hc_from_theta(self.theta[None, :])
+        return K[0], B[0], n[0]
+
+    def _hc_from_theta(self, theta_rows):
+        return theta_rows[:, 0], theta_rows[:, 1], theta_rows[:, 2]
+
+    def __repr__(self):
+        est = (
+            f"K={self.K:.4g}, B={self.B:.4g}, n={self.n:.4g}"
+            if self.estimates_hc
+            else "theta=" + np.array2string(self.theta, precision=4)
+        )
+        return f"<{type(self).__name__} {est}, used={self.counts['used']}>"

@@ -1,0 +1,322 @@
+"""Estimators linear in their parameters (paper section III; SPEC.md section 3).
+
+Four regressions share one recursive update, :func:`gaussian_update`: the Kalman filter for a
+random-walk parameter vector, ``P- = P / lambda + q I``, ``g = P- phi / (r + phi^T P- phi)``,
+``theta += g (y - phi^T theta)``, ``P = P- - g (P- phi)^T``. With ``q = 0, r = 1`` it is exactly the
+exponentially weighted RLS of SPEC.md 3 (``g = P phi / (lambda + phi^T P phi)``,
+``P = (P - g phi^T P) / lambda``); with ``lambda = 1`` it is the Kalman filter.
+
+=================  =============================  ===========================================
+method             y                              phi
+=================  =============================  ===========================================
+``haddadi``        ``ln F``                       ``[1, dd, ln d]``  (theta = [ln K, B/K, n])
+``quadpoly``       ``F``                          ``[d, d^2, d dd, d^2 dd]``
+``chebyshev_rls``  ``F``                          section II ``phi(d, dd)``, by EWRLS
+``chebyshev_kf``   ``F``                          section II ``phi(d, dd)``, by Kalman filter
+=================  =============================  ===========================================
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from huntcrossley._validate import in_unit_interval, nonnegative, positive
+from huntcrossley.chebyshev import ChebyshevBasis, fill_regressor
+from huntcrossley.estimators._base import GATED, REJECTED, USED, Estimator, screen, skipped_prediction
+
+HADDADI, QUADPOLY, CHEBYSHEV = 0, 1, 2
+
+__all__ = ["Haddadi", "QuadPoly", "ChebyshevRLS", "ChebyshevKF", "gaussian_update"]
+
+
+@njit(cache=True, nogil=True)
+def gaussian_update(theta, P, phi, y, lam, q, r, p_max):
+    """One Kalman / EWRLS step in place (module docstring); False, state untouched, if non-finite.
+
+    ``p_max`` bounds the trace of P: past it the forgetting is suspended for this step, so that
+    P cannot wind up without bound when the data stop exciting some direction.
+    """
+    p = theta.shape[0]
+    Pm = P / lam
+    trace = 0.0
+    for i in range(p):
+        trace += Pm[i, i]
+    if trace > p_max:
+        Pm = P.copy()
+    for i in range(p):
+        Pm[i, i] += q
+    Pphi = Pm @ phi
+    s = r + phi @ Pphi
+    err = y - phi @ theta
+    if not (s > 0.0 and math.isfinite(s) and math.isfinite(err)):
+        return False
+    g = Pphi / s
+    theta_new = theta + g * err
+    P_new = Pm - np.outer(g, Pphi)
+    P_new = 0.5 * (P_new + P_new.T)  # keep P symmetric against round-off
+    if not (np.all(np.isfinite(theta_new)) and np.all(np.isfinite(P_new))):
+        return False
+    theta[:] = theta_new
+    P[:, :] = P_new
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _regress(kind, phi, d, dd, force, n_delta, terms):
+    """Fill ``phi`` for one in-contact sample and return the regression target ``y``."""
+    if kind == HADDADI:
+        phi[0] = 1.0
+        phi[1] = dd
+        phi[2] = math.log(d)
+        return math.log(force) if force > 0.0 else -math.inf
+    if kind == QUADPOLY:
+        phi[0] = d
+        phi[1] = d * d
+        phi[2] = d * dd
+        phi[3] = d * d * dd
+        return force
+    fill_regressor(phi, d, dd, n_delta, terms)
+    return force
+
+
+@njit(cache=True, nogil=True)
+def _predict(kind, theta, d, dd, n_delta, terms, phi):
+    """Force the current estimate predicts at (d, dd)."""
+    if not d > 0.0:
+        return 0.0
+    if kind == HADDADI:  # the Hunt-Crossley law with K = e^theta0, B = theta1 K, n = theta2
+        return math.exp(theta[0]) * d ** theta[2] * (1.0 + theta[1] * dd)
+    _regress(kind, phi, d, dd, 0.0, n_delta, terms)
+    return phi @ theta
+
+
+@njit(cache=True, nogil=True)
+def _step(kind, theta, P, d, dd, force, lam, q, r, p_max, n_delta, terms, d_min, f_min, z_max):
+    """Status and pre-update prediction for one sample; updates theta, P in place when used."""
+    status = screen(d, dd, force)
+    if status != USED:
+        return status, skipped_prediction(status)
+    phi = np.empty(theta.shape[0])
+    predicted = _predict(kind, theta, d, dd, n_delta, terms, phi)
+    if kind == HADDADI and not (d > d_min and force > f_min and abs(theta[1] * dd) < z_max):
+        return GATED, predicted
+    y = _regress(kind, phi, d, dd, force, n_delta, terms)
+    if not gaussian_update(theta, P, phi, y, lam, q, r, p_max):
+        return REJECTED, predicted
+    return USED, predicted
+
+
+@njit(cache=True, nogil=True)
+def _run(kind, theta, P, d, dd, force, lam, q, r, p_max, n_delta, terms, d_min, f_min, z_max,
+         theta_hist, predicted, status):
+    for k in range(d.shape[0]):
+        status[k], predicted[k] = _step(kind, theta, P, d[k], dd[k], force[k], lam, q, r, p_max,
+                                        n_delta, terms, d_min, f_min, z_max)
+        theta_hist[k, :] = theta
+
+
+class _LinearEstimator(Estimator):
+    """Shared plumbing of the four linear-in-parameters estimators."""
+
+    _kind = -1
+    _n_delta = 1.0
+    _terms = 1
+    _d_min = 0.0
+    _f_min = 0.0
+    _z_max = math.inf
+
+    def __init__(self, *, theta0, p0, forgetting=1.0, q=0.0, r=1.0, p_max=1e12, strict=False):
+        self.theta0 = np.array(theta0, dtype=float)
+        self.p0 = positive("p0", p0)
+        self.forgetting = in_unit_interval("forgetting", forgetting)
+        self.q = nonnegative("q", q)
+        self.r = positive("r", r)
+        self.p_max = positive("p_max", p_max)
+        super().__init__(strict=strict)
+
+    def _init_state(self):
+        self.theta = self.theta0.copy()
+        self.P = self.p0 * np.eye(len(self.theta0))
+
+    def _args(self):
+        return (self.forgetting, self.q, self.r, self.p_max, self._n_delta, self._terms,
+                self._d_min, self._f_min, self._z_max)
+
+    def _step(self, d, dd, force):
+        return _step(self._kind, self.theta, self.P, d, dd, force, *self._args())
+
+    def _run(self, d, dd, force, theta_hist, predicted, status):
+        _run(self._kind, self.theta, self.P, d, dd, force, *self._args(), theta_hist, predicted, status)
+
+    def predict(self, d, dd):
+        """Force (N) the current estimate predicts at depth ``d`` and rate ``dd``."""
+        phi = np.empty(len(self.theta))
+        return float(_predict(self._kind, self.theta, float(d), float(dd), self._n_delta,
+                              self._terms, phi))
+
+
+class Haddadi(_LinearEstimator):
+    """Log-linearised Hunt-Crossley with EWRLS (Haddadi & Hashtrudi-Zaad 2012; SPEC.md 3).
+
+    ``ln F = ln K + n ln d + ln(1 + (B/K) dd)`` with ``ln(1 + z) ~ z`` gives ``y = ln F``,
+    ``phi = [1, dd, ln d]``, ``theta = [ln K, B/K, n]``. The approximation holds only for
+    ``d > d_min``, ``F > f_min`` and ``|(B/K) dd| < z_max`` (with the current B/K): other samples
+    are gated out (status 3, counted in ``counts['gated']``).
+
+    Parameters
+    ----------
+    forgetting : float
+        EWRLS forgetting factor lambda in (0, 1].
+    p0 : float
+        Initial covariance ``P0 = p0 I``.
+    theta0 : sequence of 3 floats
+        Initial ``[ln K, B/K, n]``.
+    d_min, f_min, z_max : float
+        Validity limits (m, N, dimensionless).
+    p_max : float
+        Bound on trace(P) (see :func:`gaussian_update`).
+    strict : bool
+        Raise on non-finite or out-of-contact samples instead of skipping them.
+    """
+
+    name = "haddadi"
+    parameter_names = ("ln K", "B/K", "n")
+    _kind = HADDADI
+
+    def __init__(self, *, forgetting=0.999, p0=1e3, theta0=(0.0, 0.0, 1.0), d_min=1e-3, f_min=1e-3,
+                 z_max=0.2, p_max=1e8, strict=False):
+        self._d_min = nonnegative("d_min", d_min)
+        self._f_min = nonnegative("f_min", f_min)
+        self._z_max = positive("z_max", z_max)
+        if len(theta0) != 3:
+            raise ValueError("theta0 must have 3 entries [ln K, B/K, n]")
+        super().__init__(theta0=theta0, p0=p0, forgetting=forgetting, p_max=p_max, strict=strict)
+
+    def _hc_from_theta(self, theta_rows):
+        K = np.exp(theta_rows[:, 0])
+        return K, theta_rows[:, 1] * K, theta_rows[:, 2].copy()
+
+
+class QuadPoly(_LinearEstimator):
+    """Quadratic-polynomial linearisation with EWRLS (after Schindeler & Hashtrudi-Zaad 2018).
+
+    The method's idea: replace the nonlinear depth term ``d^n`` by a quadratic polynomial in the
+    penetration, here ``d^n ~ c1 d + c2 d^2`` (no constant term, since ``d^n`` vanishes at 0), so
+    ``F ~ a1 d + a2 d^2 + (b1 d + b2 d^2) dd`` is linear in ``theta = [a1, a2, b1, b2]``
+    (``a = K c``, ``b = B c``). K, B, n are recovered by fitting ``K d^n`` to the stiffness
+    polynomial and ``B d^n`` to the damping polynomial in log space over the depth range used so
+    far (16 log-spaced depths): ``ln(a1 d + a2 d^2) = ln K + n ln d`` by least squares.
+
+    Parameters
+    ----------
+    forgetting, p0, p_max, strict
+        As for :class:`Haddadi`.
+    """
+
+    name = "quadpoly"
+    parameter_names = ("a1", "a2", "b1", "b2")
+    _kind = QUADPOLY
+
+    def __init__(self, *, forgetting=0.999, p0=1e8, p_max=1e14, strict=False):
+        super().__init__(theta0=np.zeros(4), p0=p0, forgetting=forgetting, p_max=p_max, strict=strict)
+
+    def _init_state(self):
+        super()._init_state()
+        self.depth_range = [math.inf, 0.0]
+
+    def _step(self, d, dd, force):
+        status, predicted = super()._step(d, dd, force)
+        if status == USED:
+            self.depth_range = [min(self.depth_range[0], d), max(self.depth_range[1], d)]
+        return status, predicted
+
+    def _run(self, d, dd, force, theta_hist, predicted, status):
+        super()._run(d, dd, force, theta_hist, predicted, status)
+        used = d[status == USED]
+        if used.size:
+            self.depth_range = [min(self.depth_range[0], used.min()), max(self.depth_range[1], used.max())]
+
+    def _hc_from_theta(self, theta_rows):
+        lo, hi = self.depth_range
+        if not hi > 0:
+            nan = np.full(len(theta_rows), math.nan)
+            return nan, nan.copy(), nan.copy()
+        lo = min(lo, hi / 1.5)  # a usable spread even when the depth barely varied
+        depths = np.geomspace(lo, hi, 16)
+        basis = np.stack([depths, depths**2])  # (2, 16)
+        ln_d = np.log(depths)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ln_k = np.log(theta_rows[:, :2] @ basis)  # (N, 16); NaN where the polynomial is <= 0
+            ln_b = np.log(theta_rows[:, 2:] @ basis)
+        ln_d_c = ln_d - ln_d.mean()
+        n = (ln_k - ln_k.mean(axis=1, keepdims=True)) @ ln_d_c / (ln_d_c @ ln_d_c)
+        K = np.exp(ln_k.mean(axis=1) - n * ln_d.mean())
+        B = np.exp(ln_b.mean(axis=1) - n * ln_d.mean())
+        return K, B, n
+
+
+class _ChebyshevEstimator(_LinearEstimator):
+    estimates_hc = False
+    _kind = CHEBYSHEV
+
+    def __init__(self, *, terms, L_delta, n_delta, p0, forgetting, q, r, p_max, strict):
+        if L_delta is None and n_delta is None:
+            n_delta = 20.0
+        self.basis = ChebyshevBasis(terms=terms, L_delta=L_delta, n_delta=n_delta)
+        self._n_delta = self.basis.n_delta
+        self._terms = self.basis.terms
+        self.parameter_names = tuple(f"alpha_{i}" for i in range(self._terms)) + tuple(
+            f"beta_{i}" for i in range(self._terms)
+        )
+        super().__init__(theta0=np.zeros(self.basis.size), p0=p0, forgetting=forgetting, q=q, r=r,
+                         p_max=p_max, strict=strict)
+
+
+class ChebyshevRLS(_ChebyshevEstimator):
+    """Section II Chebyshev regression ``F = theta^T phi`` by exponentially weighted RLS.
+
+    Parameters
+    ----------
+    terms : int
+        Chebyshev terms m (theta has 2 m entries).
+    L_delta, n_delta : float
+        Penetration limit, or ``N_d = 2 / L_d`` (default N_d = 20).
+    forgetting, p0, p_max, strict
+        As for :class:`Haddadi`.
+    """
+
+    name = "chebyshev_rls"
+
+    def __init__(self, *, terms=3, L_delta=None, n_delta=None, forgetting=0.999, p0=1e4, p_max=1e10,
+                 strict=False):
+        super().__init__(terms=terms, L_delta=L_delta, n_delta=n_delta, p0=p0, forgetting=forgetting,
+                         q=0.0, r=1.0, p_max=p_max, strict=strict)
+
+
+class ChebyshevKF(_ChebyshevEstimator):
+    """Section II Chebyshev regression by a Kalman filter with a random-walk parameter model.
+
+    ``theta_k = theta_{k-1} + w``, ``w ~ N(0, q I)``; ``F_k = theta_k^T phi_k + v``, ``v ~ N(0, r)``.
+
+    Parameters
+    ----------
+    terms, L_delta, n_delta
+        As for :class:`ChebyshevRLS`.
+    q : float
+        Parameter random-walk variance per sample.
+    r : float
+        Force measurement variance (N^2).
+    p0, p_max, strict
+        As for :class:`Haddadi`.
+    """
+
+    name = "chebyshev_kf"
+
+    def __init__(self, *, terms=3, L_delta=None, n_delta=None, q=1e-9, r=1e-4, p0=1e2, p_max=1e10,
+                 strict=False):
+        super().__init__(terms=terms, L_delta=L_delta, n_delta=n_delta, p0=p0, forgetting=1.0,
+                         q=q, r=r, p_max=p_max, strict=strict)
+

@@ -1,0 +1,134 @@
+"""The paper's scenarios, with every value the paper leaves open chosen here, in one place.
+
+Section III (comparison study): a second-order remote device ``m x'' + c x' + k x = u - F_e``
+tracks ``x_d = 0.1 + 0.05 sin(2 t)`` m into a stationary Hunt-Crossley environment whose surface is
+at 0 (so ``d = x``), at 1 kHz. The values the paper does not give are :data:`COMPARISON`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from huntcrossley._validate import InputError, nonnegative, positive
+from huntcrossley.contact import HuntCrossley
+
+__all__ = ["ComparisonSetup", "COMPARISON", "Trajectory", "comparison_trajectory"]
+
+
+@dataclass(frozen=True)
+class ComparisonSetup:
+    """Section III settings. The paper states the trajectory, material and rate; the rest is ours.
+
+    Attributes
+    ----------
+    K, B, n : float
+        Material (paper: 300, 122, 1.5).
+    dt : float
+        Control and estimation period (paper: 1 kHz).
+    duration : float
+        Simulated time (s).
+    offset, amplitude, omega : float
+        ``x_d = offset + amplitude sin(omega t)`` (paper: 0.1, 0.05, 2).
+    mass, damping, stiffness : float
+        The remote device (chosen: 0.5 kg, 2 N s/m, 5 N/m, as SPEC.md 6's devices).
+    kp, kv : float
+        Tracking controller gains (chosen: natural frequency 20 rad/s, critically damped); the
+        controller is computed-torque with measured-force compensation.
+    noise_force, noise_position, noise_velocity : float
+        Sensor noise standard deviations (N, m, m/s), white Gaussian. Chosen to match a
+        6-axis force sensor of the Nano17 class (0.01 N), an optical encoder (10 um) and a
+        filtered velocity estimate (1 mm/s).
+    terms, L_delta : int, float
+        Chebyshev terms and penetration limit for this study (chosen: 4 terms, whose approximation
+        floor over this record, 1.9e-6 N^2, lies below Table I's Chebyshev errors, where 3 terms'
+        floor, 1.9e-4 N^2, lies above the paper's KF value; L_d = 0.2 m so the deepest contact,
+        0.15 m, lies inside [0, L_d]).
+    seed : int
+        Seed of the noise generator.
+    """
+
+    K: float = 300.0
+    B: float = 122.0
+    n: float = 1.5
+    dt: float = 1e-3
+    duration: float = 20.0
+    offset: float = 0.1
+    amplitude: float = 0.05
+    omega: float = 2.0
+    mass: float = 0.5
+    damping: float = 2.0
+    stiffness: float = 5.0
+    kp: float = 400.0
+    kv: float = 40.0
+    noise_force: float = 0.01
+    noise_position: float = 1e-5
+    noise_velocity: float = 1e-3
+    terms: int = 4
+    L_delta: float = 0.2
+    seed: int = 0
+
+    def __post_init__(self):
+        HuntCrossley(self.K, self.B, self.n)
+        for name in ("dt", "duration", "mass", "L_delta"):
+            positive(name, getattr(self, name))
+        for name in ("noise_force", "noise_position", "noise_velocity", "damping", "stiffness"):
+            nonnegative(name, getattr(self, name))
+        if self.duration < 10 * self.dt:
+            raise InputError(f"duration must be at least 10 samples, got {self.duration:g} s")
+
+    def with_(self, **changes):
+        """A copy with some settings changed."""
+        return replace(self, **changes)
+
+
+COMPARISON = ComparisonSetup()
+
+
+@dataclass
+class Trajectory:
+    """A simulated contact record: true and measured depth, rate and force at each sample."""
+
+    t: np.ndarray
+    d: np.ndarray
+    dd: np.ndarray
+    force: np.ndarray
+    d_meas: np.ndarray
+    dd_meas: np.ndarray
+    force_meas: np.ndarray
+
+
+def comparison_trajectory(setup: ComparisonSetup = COMPARISON) -> Trajectory:
+    """Simulate the section III contact (see :class:`ComparisonSetup`).
+
+    The device is integrated by semi-implicit Euler at ``dt``; the controller sees measured
+    position, velocity and force, ``u = m (x_d'' + kp (x_d - x) + kv (x_d' - x')) + c x' + k x + F``.
+    """
+    s = setup
+    material = HuntCrossley(s.K, s.B, s.n)
+    steps = int(round(s.duration / s.dt))
+    t = np.arange(steps) * s.dt
+    rng = np.random.default_rng(s.seed)
+    noise = rng.standard_normal((3, steps)) * np.array(
+        [[s.noise_position], [s.noise_velocity], [s.noise_force]]
+    )
+    x = s.offset
+    v = s.amplitude * s.omega
+    d = np.empty(steps)
+    dd = np.empty(steps)
+    f = np.empty(steps)
+    for k in range(steps):
+        d[k], dd[k] = x, v
+        f[k] = material.force(x, v)
+        xm, vm, fm = x + noise[0, k], v + noise[1, k], f[k] + noise[2, k]
+        tk = t[k]
+        xd = s.offset + s.amplitude * math.sin(s.omega * tk)
+        vd = s.amplitude * s.omega * math.cos(s.omega * tk)
+        ad = -s.amplitude * s.omega**2 * math.sin(s.omega * tk)
+        u = s.mass * (ad + s.kp * (xd - xm) + s.kv * (vd - vm)) + s.damping * vm + s.stiffness * xm + fm
+        a = (u - f[k] - s.damping * v - s.stiffness * x) / s.mass
+        v += a * s.dt
+        x += v * s.dt
+    return Trajectory(t, d, dd, f, d + noise[0], dd + noise[1], f + noise[2])

@@ -1,0 +1,115 @@
+"""The section III study: what the issue says it must show, against the truth and Table I."""
+
+import json
+
+import numpy as np
+import pytest
+
+from huntcrossley.cli import main
+from huntcrossley.comparison import PAPER_TABLE_I, compare, convergence_time
+from huntcrossley.scenarios import COMPARISON, comparison_trajectory
+
+TRUTH = {"K": 300.0, "B": 122.0, "n": 1.5}
+NOISE_FREE = COMPARISON.with_(noise_force=0.0, noise_position=0.0, noise_velocity=0.0)
+
+
+@pytest.fixture(scope="module")
+def noise_free():
+    return compare(NOISE_FREE, keep_history=False)[1]
+
+
+@pytest.fixture(scope="module")
+def noisy():
+    return compare(COMPARISON, keep_history=False)[1]
+
+
+def rel_err(result, key):
+    return abs(result.stats[key]["mean"] - TRUTH[key]) / TRUTH[key]
+
+
+@pytest.mark.parametrize("name,tol", [("haddadi", 0.01), ("lm", 0.01), ("gradient_descent", 0.05),
+                                      ("ekf", 0.05), ("ukf", 0.01)])
+def test_noise_free_recovery(noise_free, name, tol):
+    r = noise_free[name]
+    assert r.converged
+    for key in TRUTH:
+        assert rel_err(r, key) < tol, (name, key, r.stats[key])
+
+
+@pytest.mark.parametrize("name", ["chebyshev_rls", "chebyshev_kf"])
+def test_noise_free_chebyshev_converges(noise_free, name):
+    assert noise_free[name].converged
+    assert len(noise_free[name].stats["theta"]["mean"]) == 2 * COMPARISON.terms
+
+
+@pytest.mark.parametrize("name", list(PAPER_TABLE_I))
+def test_noise_free_force_mse_at_or_below_table_i_or_its_floor(noise_free, name):
+    r = noise_free[name]
+    paper = PAPER_TABLE_I[name]["force_mse"]
+    if r.force_mse > paper:
+        # only allowed where the method's own approximation cannot reach the paper's value
+        assert r.floor is not None and r.floor > paper, (name, r.force_mse, r.floor, paper)
+
+
+def test_haddadi_floor_is_the_log_linearisation():
+    # the ln(1+z) ~ z floor: above the paper's 1.219e-5, near the 2.4e-5 the issue measured
+    r = compare(NOISE_FREE, ["haddadi"], keep_history=False)[1]["haddadi"]
+    assert 2.0e-5 < r.floor < 3.0e-5
+    assert r.force_mse >= 0.9 * r.floor
+
+
+@pytest.mark.parametrize("name", ["haddadi", "lm", "gradient_descent", "ekf", "ukf"])
+def test_noisy_estimates_within_a_few_percent(noisy, name):
+    r = noisy[name]
+    for key in TRUTH:
+        assert rel_err(r, key) < 0.05, (name, key, r.stats[key])
+
+
+def test_paper_formulation_ekf_differs_and_fails_to_converge(noisy):
+    # the paper's EKF formulation (K, B linear, no rate measurement) does not identify n
+    assert noisy["ekf_paper"].stats["n"]["mean"] < 1.0
+    assert rel_err(noisy["ekf"], "n") < 0.01
+
+
+def test_seeded_runs_are_deterministic():
+    short = COMPARISON.with_(duration=1.0)
+    a = comparison_trajectory(short)
+    b = comparison_trajectory(short)
+    c = comparison_trajectory(short.with_(seed=1))
+    np.testing.assert_array_equal(a.force_meas, b.force_meas)
+    assert not np.array_equal(a.force_meas, c.force_meas)
+    ra = compare(short, ["lm", "chebyshev_kf"], keep_history=False)[1]
+    rb = compare(short, ["lm", "chebyshev_kf"], keep_history=False)[1]
+    assert ra["lm"].stats == rb["lm"].stats and ra["lm"].force_mse == rb["lm"].force_mse
+
+
+def test_trajectory_stays_in_the_stated_depth_range():
+    tr = comparison_trajectory(NOISE_FREE.with_(duration=5.0))
+    assert 0.049 < tr.d.min() and tr.d.max() < 0.151
+    # the force is the Hunt-Crossley law of the true state
+    np.testing.assert_allclose(tr.force, tr.d**1.5 * (300 + 122 * tr.dd), rtol=1e-12)
+
+
+def test_convergence_time_definition():
+    t = np.arange(1000) * 0.01
+    step = np.where(t < 3.0, 0.0, 1.0)[:, None]  # settles at t = 3 s exactly
+    tc = convergence_time(t, step + 1.0, tol=0.05, smooth=0.0)
+    assert tc == pytest.approx(3.0)
+    assert convergence_time(t, (1.0 + (t > 9.0))[:, None], smooth=0.0) is None  # settles too late
+
+
+def test_compare_cli_json(capsys, tmp_path):
+    assert main(["compare", "--duration", "2", "--methods", "haddadi,chebyshev_kf", "--json",
+                 "--out", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    h = out["methods"]["haddadi"]
+    assert set(h) >= {"converged", "convergence_time", "K", "B", "n", "force_mse"}
+    assert set(h["K"]) == {"mean", "var"}
+    assert len(out["methods"]["chebyshev_kf"]["theta"]) == 8
+    assert sorted(p.rsplit("/", 1)[1] for p in out["figures"]) == [
+        "figure2_nonlinear.png", "figure2_nonlinear.svg", "figure3_linearised.png",
+        "figure3_linearised.svg"]
+
+
+def test_compare_cli_bad_method():
+    assert main(["compare", "--methods", "haddadi,nope"]) == 2

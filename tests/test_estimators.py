@@ -1,0 +1,199 @@
+"""The eight estimators of section III: exact recoveries, agreement with scipy, the bad-sample
+policy, and one-sample updates equal to batch runs."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import least_squares
+
+from huntcrossley import ChebyshevBasis, InputError
+from huntcrossley.estimators import ESTIMATORS, make
+from huntcrossley.estimators.nonlinear import lm_solve
+
+
+def excitation(n=4000, dt=1e-3, seed=None):
+    """Depth and rate of a two-tone probe inside [0.02, 0.09] m."""
+    t = np.arange(n) * dt
+    d = 0.055 + 0.025 * np.sin(2 * t) + 0.01 * np.sin(7.3 * t)
+    dd = 0.05 * np.cos(2 * t) + 0.073 * np.cos(7.3 * t)
+    return d, dd
+
+
+def hc_force(d, dd, K=300.0, B=122.0, n=1.5):
+    return d**n * (K + B * dd)
+
+
+def test_haddadi_exact_on_log_linear_environment():
+    # F = K d^n exp((B/K) dd) makes ln F = ln K + n ln d + (B/K) dd exactly linear
+    d, dd = excitation()
+    K, B, n = 250.0, 90.0, 1.4
+    f = K * d**n * np.exp(B / K * dd)
+    est = make("haddadi", forgetting=1.0, p0=1e10, p_max=1e12)
+    est.run(d, dd, f)
+    assert est.K == pytest.approx(K, rel=1e-6)
+    assert est.B == pytest.approx(B, rel=1e-6)
+    assert est.n == pytest.approx(n, rel=1e-6)
+
+
+def test_haddadi_gates_and_counts():
+    d, dd = excitation(500)
+    f = hc_force(d, dd)
+    d = d.copy()
+    d[:50] = 5e-4  # below d_min = 1 mm
+    est = make("haddadi")
+    h = est.run(d, dd, hc_force(d, dd))
+    assert h.counts["gated"] == 50 and est.counts["gated"] == 50
+    assert (h.status[:50] == 3).all()
+    del f
+
+
+def test_quadpoly_exact_on_quadratic_environment():
+    d, dd = excitation()
+    a1, a2, b1, b2 = 20.0, 900.0, 8.0, 300.0
+    f = a1 * d + a2 * d**2 + (b1 * d + b2 * d**2) * dd
+    est = make("quadpoly", forgetting=1.0, p0=1e12)
+    est.run(d, dd, f)
+    np.testing.assert_allclose(est.theta, [a1, a2, b1, b2], rtol=1e-6)
+
+
+def test_quadpoly_recovers_power_law_on_pure_power():
+    # for F = K d^2 (B = 0, a quadratic without the linear term) the log-space refit is exact
+    d, dd = excitation()
+    est = make("quadpoly", forgetting=1.0, p0=1e12)
+    est.run(d, dd, 400.0 * d**2 + 50.0 * d**2 * dd)
+    assert est.n == pytest.approx(2.0, rel=1e-6)
+    assert est.K == pytest.approx(400.0, rel=1e-6)
+    assert est.B == pytest.approx(50.0, rel=1e-5)
+
+
+@pytest.mark.parametrize("name", ["chebyshev_rls", "chebyshev_kf"])
+def test_chebyshev_exact_on_chebyshev_environment(name):
+    # the environment force is itself a 3-term Chebyshev regression: theta is recoverable exactly
+    basis = ChebyshevBasis(terms=3, L_delta=0.1)
+    theta = np.array([4.0, 5.0, 0.7, 1.6, 2.0, 0.3])
+    d, dd = excitation()
+    t = np.polynomial.chebyshev.chebvander(20 * d - 1, 2)  # T_0..T_2 by numpy, independently
+    f = t @ theta[:3] + (t @ theta[3:]) * dd
+    kw = {"forgetting": 1.0, "p0": 1e10} if name == "chebyshev_rls" else {"q": 0.0, "r": 1e-6}
+    est = make(name, terms=3, L_delta=0.1, **kw)
+    est.run(d, dd, f)
+    np.testing.assert_allclose(est.theta, theta, rtol=1e-5, atol=1e-6)
+    assert est.predict(0.05, 0.1) == pytest.approx(float(basis.force(theta, 0.05, 0.1)), rel=1e-6)
+    with pytest.raises(AttributeError):
+        _ = est.K
+
+
+def test_lm_window_matches_scipy_least_squares():
+    rng = np.random.default_rng(3)
+    d, dd = excitation(500)
+    h = hc_force(d, dd) + rng.normal(0, 0.01, d.size)
+    theta = np.array([250.0, 100.0, 1.3])
+    lm_solve(theta, np.log(d), dd, h, 500, 100, 1e-12, 0.0)
+
+    def residual(p):
+        return d ** p[2] * (p[0] + p[1] * dd) - h
+
+    ref = least_squares(residual, [250.0, 100.0, 1.3], method="lm", xtol=1e-15, ftol=1e-15,
+                        gtol=1e-15).x
+    np.testing.assert_allclose(theta, ref, rtol=1e-6)
+
+
+def test_lm_noise_free_exact():
+    d, dd = excitation(2000)
+    est = make("lm")
+    est.run(d, dd, hc_force(d, dd))
+    np.testing.assert_allclose([est.K, est.B, est.n], [300.0, 122.0, 1.5], rtol=1e-9)
+
+
+def _record(n=600, seed=0):
+    rng = np.random.default_rng(seed)
+    d, dd = excitation(n)
+    return d, dd, hc_force(d, dd) + rng.normal(0, 0.01, n)
+
+
+def _state(est):
+    return {k: np.array(v, copy=True) for k, v in vars(est).items() if isinstance(v, np.ndarray)}
+
+
+@pytest.mark.parametrize("name", list(ESTIMATORS))
+def test_update_one_by_one_equals_batch(name):
+    d, dd, f = _record()
+    a, b = make(name), make(name)
+    for x in zip(d, dd, f, strict=True):
+        a.update(*x)
+    hist = b.run(d, dd, f)
+    np.testing.assert_array_equal(a.theta, b.theta)
+    np.testing.assert_array_equal(hist.theta[-1], b.theta)
+    assert a.counts == b.counts
+
+
+BAD = [(math.nan, 0.1, 1.0), (0.05, math.inf, 1.0), (0.05, 0.1, -math.inf), (0.0, 0.1, 1.0),
+       (-0.01, 0.1, 1.0), (math.nan, math.nan, math.nan)]
+
+
+@pytest.mark.parametrize("name", list(ESTIMATORS))
+def test_bad_samples_never_touch_the_state(name):
+    d, dd, f = _record(300)
+    est = make(name)
+    est.run(d, dd, f)
+    before = _state(est)
+    for sample in BAD:
+        assert est.update(*sample) is False
+    after = _state(est)
+    assert before.keys() == after.keys()
+    for k in before:
+        np.testing.assert_array_equal(before[k], after[k])
+    assert est.counts["non-finite"] == 4 and est.counts["out-of-contact"] == 2
+
+
+@pytest.mark.parametrize("name", list(ESTIMATORS))
+def test_bad_samples_in_a_record_are_as_if_absent(name):
+    d, dd, f = _record(400)
+    bad_at = [17, 120, 121, 333]
+    d2, dd2, f2 = (np.insert(a, bad_at, np.nan) for a in (d, dd, f))
+    d2[[50, 51]] = [-0.02, 0.0]  # two out-of-contact samples too
+    dd2[[50, 51]] = 0.1
+    f2[[50, 51]] = 0.0
+    clean_idx = np.ones(len(d2), bool)
+    clean_idx[[i + k for k, i in enumerate(bad_at)] + [50, 51]] = False
+    a, b = make(name), make(name)
+    a.run(d2, dd2, f2)
+    b.run(d2[clean_idx], dd2[clean_idx], f2[clean_idx])
+    np.testing.assert_array_equal(a.theta, b.theta)
+    assert np.all(np.isfinite(a.theta))
+
+
+@pytest.mark.parametrize("name", list(ESTIMATORS))
+def test_strict_mode_raises_and_keeps_state(name):
+    est = make(name, strict=True)
+    d, dd, f = _record(50)
+    est.run(d, dd, f)
+    theta = est.theta.copy()
+    with pytest.raises(InputError, match="non-finite"):
+        est.update(math.nan, 0.0, 1.0)
+    with pytest.raises(InputError, match="out of contact"):
+        est.update(-0.01, 0.0, 1.0)
+    with pytest.raises(InputError, match="non-finite"):
+        est.run([0.05, math.nan], [0.0, 0.0], [1.0, 1.0])
+    np.testing.assert_array_equal(est.theta, theta)
+
+
+@pytest.mark.parametrize("name", list(ESTIMATORS))
+def test_reset_returns_to_the_start(name):
+    fresh = make(name)
+    est = make(name)
+    est.run(*_record(100))
+    est.reset()
+    np.testing.assert_array_equal(est.theta, fresh.theta)
+    assert all(v == 0 for v in est.counts.values())
+
+
+def test_unknown_method():
+    with pytest.raises(InputError, match="unknown method 'kalman'"):
+        make("kalman")
+
+
+def test_mismatched_arrays():
+    with pytest.raises(InputError, match="same length"):
+        make("lm").run([0.1, 0.1], [0.0], [1.0, 1.0])
