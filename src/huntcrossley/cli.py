@@ -162,6 +162,34 @@ def cmd_compare(args):
     return 0
 
 
+def cmd_guape(args):
+    from huntcrossley import figures
+    from huntcrossley.scenarios import GUAPE
+    from huntcrossley.simulate import simulate_guape
+
+    setup = GUAPE.with_(duration=args.duration)
+    run = simulate_guape(setup)
+    result = run.summary()
+    if args.out:
+        result["figures"] = [str(p) for p in figures.save(figures.figure_guape(run, setup), args.out,
+                                                           "guape")]
+    if args.json:
+        emit_json(result)
+        return 0
+    fmt = ", ".join
+    print(f"GuAPE, {setup.duration:g} s at {1 / setup.dt:g} Hz, paper's gains")
+    print("  theta (projection) = [" + fmt(f"{v:.4f}" for v in result["theta_true"]) + "]")
+    print("  theta_hat (final)  = [" + fmt(f"{v:.4f}" for v in result["theta_hat"]) + "]")
+    print(f"  force MSE (2nd half) = {result['force_mse']:.3e} N^2")
+    print(f"  tracking RMSE = {result['tracking_rmse']:.3e} m")
+    since = result["M_pd_since"]
+    print(f"  M positive definite since {since:.3f} s" if since is not None
+          else "  M never positive definite")
+    for p in result.get("figures", []):
+        print(p)
+    return 0
+
+
 def build_parser():
     """The argparse parser for every subcommand."""
     parser = _Parser(
@@ -202,6 +230,12 @@ def build_parser():
     p.add_argument("--out", default=None, help="directory for Figs. 2 and 3 (PNG and SVG)")
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("guape", help="section IV: the follower alone under GuAPE")
+    p.add_argument("--duration", type=positive, default=10.0, help="simulated seconds (default 10)")
+    p.add_argument("--out", default=None, help="directory for the figure (PNG and SVG)")
+    p.add_argument("--json", action="store_true", help="JSON on stdout")
+    p.set_defaults(func=cmd_guape)
 
     return parser
 

@@ -168,3 +168,32 @@ def _robust_limits(values):
     lo, hi = np.nanmin(values), np.nanmax(values)
     pad = 0.1 * (hi - lo + 1e-12)
     return lo - pad, hi + pad
+
+
+def figure_guape(run, setup):
+    """GuAPE alone (section IV): theta_hat against theta, M's smallest eigenvalue, tracking error."""
+    fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
+    t = run.t
+    sl = _thin(len(t))
+    p = run.theta_hat.shape[1]
+    m = p // 2
+    for j in range(p):
+        label = f"alpha_{j}" if j < m else f"beta_{j - m}"
+        axes[0].plot(t[sl], run.theta_hat[sl, j], color=f"C{j}", label=label)
+        axes[0].axhline(run.theta_true[j], color=f"C{j}", ls="--", lw=0.8)
+    axes[0].set_ylabel("theta_hat (dashed: projection)")
+    axes[0].legend(fontsize=8, ncol=6)
+    axes[1].semilogy(t[sl], np.maximum(run.lambda_min[sl], 1e-12))
+    axes[1].set_ylabel("smallest eigenvalue of M")
+    axes[2].plot(t[sl], 1e3 * (run.x[sl, 0] - run.y_r[sl]), label="x1 - y_r")
+    axes[2].set_ylabel("tracking error (mm)")
+    axes[2].set_xlabel("time (s)")
+    ax2 = axes[2].twinx()
+    width = max(1, int(round(0.05 / (t[1] - t[0]))))
+    ax2.semilogy(t[sl], moving_rms(run.force_hat - run.force, width)[sl], color="C3", lw=0.8)
+    ax2.set_ylabel("force error, 50 ms RMS (N)", color="C3")
+    for a in axes:
+        a.grid(alpha=0.3)
+    fig.suptitle(f"GuAPE (section IV): K={setup.K:g}, B={setup.B:g}, n={setup.n:g}, x_e={setup.x_e:g} m")
+    fig.tight_layout()
+    return fig

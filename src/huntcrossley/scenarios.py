@@ -132,3 +132,63 @@ def comparison_trajectory(setup: ComparisonSetup = COMPARISON) -> Trajectory:
         v += a * s.dt
         x += v * s.dt
     return Trajectory(t, d, dd, f, d + noise[0], dd + noise[1], f + noise[2])
+
+
+@dataclass(frozen=True)
+class GuapeSetup:
+    """The follower alone under GuAPE (section IV), with the values the paper leaves open.
+
+    Attributes
+    ----------
+    K, B, n : float
+        Environment (paper: 300, 122, 1.5).
+    x_e : float
+        Surface position (paper, section VI: 0.01 m).
+    mass, damping, stiffness : float
+        The device (chosen: 0.5 kg, 2 N s/m, 5 N/m, i.e. a1 = 10, a2 = 4, b = 2).
+    terms, n_delta : int, float
+        Chebyshev basis (paper: 3 terms, N_d = 20).
+    depth, amplitude, omegas : float, float, tuple
+        The reference command ``r = x_e + depth + amplitude (sin(w1 t) + 0.5 sin(w2 t))`` (chosen to
+        press about 4 cm into the material, the depth the section VI teleoperator reaches, with two
+        tones inside the loop's 20 rad/s bandwidth, fast enough to excite the damping terms).
+    prior_scale : float
+        ``theta_hat(0) = prior_scale x`` the projected theta (SPEC.md 6: 1.5, deliberately wrong).
+    duration, dt : float
+        10 s at 1 kHz.
+    """
+
+    K: float = 300.0
+    B: float = 122.0
+    n: float = 1.5
+    x_e: float = 0.01
+    mass: float = 0.5
+    damping: float = 2.0
+    stiffness: float = 5.0
+    terms: int = 3
+    n_delta: float = 20.0
+    depth: float = 0.04
+    amplitude: float = 0.015
+    omegas: tuple = (5.0, 13.0)
+    prior_scale: float = 1.5
+    duration: float = 10.0
+    dt: float = 1e-3
+
+    def __post_init__(self):
+        HuntCrossley(self.K, self.B, self.n)
+        for name in ("mass", "duration", "dt", "n_delta"):
+            positive(name, getattr(self, name))
+        if self.duration < 10 * self.dt:
+            raise InputError(f"duration must be at least 10 samples, got {self.duration:g} s")
+
+    def with_(self, **changes):
+        """A copy with some settings changed."""
+        return replace(self, **changes)
+
+    def command(self, t):
+        """The reference command r(t) (m)."""
+        w1, w2 = self.omegas
+        return self.x_e + self.depth + self.amplitude * (np.sin(w1 * t) + 0.5 * np.sin(w2 * t))
+
+
+GUAPE = GuapeSetup()

@@ -1,0 +1,62 @@
+"""Second-order devices: ``m x'' + c x' + k x = u - F_ext`` (paper sections IV and VI).
+
+In the paper's notation ``x1' = x2``, ``x2' = -a1 x1 - a2 x2 + b (u - F_e)`` with
+``a1 = k / m``, ``a2 = c / m``, ``b = 1 / m``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from numba import njit
+
+from huntcrossley._validate import nonnegative, positive
+
+__all__ = ["MassSpringDamper", "euler_step"]
+
+
+@njit(cache=True, nogil=True)
+def euler_step(x, a1, a2, b, u, f_ext, dt):
+    """One explicit Euler step of the device state ``x = [position, velocity]`` in place."""
+    acc = -a1 * x[0] - a2 * x[1] + b * (u - f_ext)
+    x[0] += dt * x[1]
+    x[1] += dt * acc
+
+
+@dataclass(frozen=True)
+class MassSpringDamper:
+    """A mass-spring-damper device.
+
+    Parameters
+    ----------
+    mass : float
+        kg (> 0).
+    damping : float
+        N s/m (>= 0).
+    stiffness : float
+        N/m (>= 0).
+    """
+
+    mass: float = 0.5
+    damping: float = 2.0
+    stiffness: float = 5.0
+
+    def __post_init__(self):
+        positive("mass", self.mass)
+        nonnegative("damping", self.damping)
+        nonnegative("stiffness", self.stiffness)
+
+    @property
+    def a1(self):
+        """``k / m``."""
+        return self.stiffness / self.mass
+
+    @property
+    def a2(self):
+        """``c / m``."""
+        return self.damping / self.mass
+
+    @property
+    def b(self):
+        """``1 / m``."""
+        return 1.0 / self.mass

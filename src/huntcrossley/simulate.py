@@ -1,0 +1,123 @@
+"""Closed-loop simulations: the follower under GuAPE (section IV).
+
+The device is integrated by the same explicit Euler step as the controller's filters, at the
+control period, so that the swapping filter's identity holds to round-off (see ``guape``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from huntcrossley.chebyshev import ChebyshevBasis
+from huntcrossley.contact import HuntCrossley
+from huntcrossley.guape import GuAPE, GuapeGains
+from huntcrossley.plant import MassSpringDamper, euler_step
+from huntcrossley.scenarios import GUAPE, GuapeSetup
+
+__all__ = ["ChebyshevEnvironment", "GuapeRun", "pd_since", "simulate_guape"]
+
+
+@dataclass(frozen=True)
+class ChebyshevEnvironment:
+    """An environment whose force is exactly ``theta^T phi(d, dd)``: inside GuAPE's model class."""
+
+    basis: ChebyshevBasis
+    theta: np.ndarray
+
+    def force(self, d, dd):
+        """``theta^T phi(d, dd)`` (zero out of contact)."""
+        return float(self.basis.force(self.theta, d, dd))
+
+
+@dataclass
+class GuapeRun:
+    """Histories of one GuAPE simulation, one row per control period."""
+
+    t: np.ndarray
+    x: np.ndarray  # (N, 2) device position, velocity
+    r: np.ndarray
+    y_r: np.ndarray
+    u: np.ndarray
+    theta_hat: np.ndarray  # (N, p), before each step's update
+    lambda_min: np.ndarray
+    force: np.ndarray  # environment force
+    force_hat: np.ndarray  # phi^T theta_hat
+    theta_true: np.ndarray
+    controller: GuAPE
+
+    def summary(self, pd_tol=1e-8):
+        """The numbers the CLI reports (force MSE and tracking over the second half)."""
+        half = self.t >= self.t[-1] / 2
+        q_r = self.controller._gains[4]
+        err = self.force_hat[half] - self.force[half]
+        return {
+            "theta_true": self.theta_true,
+            "theta_hat": self.controller.theta.copy(),
+            "force_mse": float(np.mean(err**2)),
+            "tracking_rmse": float(np.sqrt(np.mean((self.x[:, 0] - self.y_r) ** 2))),
+            "M_pd_since": pd_since(self.t, self.lambda_min, pd_tol),
+            "lambda_min_final": float(self.lambda_min[-1]),
+            "Q_rank": int(np.linalg.matrix_rank(self.controller.Q, tol=1e-8 * np.max(q_r))),
+        }
+
+
+def pd_since(t, lambda_min, tol=1e-8):
+    """First time from which the smallest eigenvalue of M stays above ``tol`` (None if never)."""
+    ok = np.asarray(lambda_min) > tol
+    if not ok[-1]:
+        return None
+    bad = np.flatnonzero(~ok)
+    return float(t[0] if bad.size == 0 else t[min(bad[-1] + 1, len(t) - 1)])
+
+
+def simulate_guape(setup: GuapeSetup = GUAPE, *, environment=None, gains=None, implicit=True,
+                   monitor=True, theta0=None):
+    """Simulate the follower tracking ``setup.command`` into an environment under GuAPE.
+
+    Parameters
+    ----------
+    setup : GuapeSetup
+    environment : object with ``force(d, dd)``, optional
+        Default: the Hunt-Crossley material of ``setup``.
+    gains : GuapeGains, optional
+        Default: the paper's.
+    implicit : bool
+        Integrate theta_hat implicitly (False: the naive explicit step, which diverges).
+    monitor : bool
+        Record the smallest eigenvalue of M at each step.
+    theta0 : array_like, optional
+        Initial estimate; default ``setup.prior_scale`` x the projected theta.
+
+    Returns
+    -------
+    GuapeRun
+    """
+    device = MassSpringDamper(setup.mass, setup.damping, setup.stiffness)
+    basis = ChebyshevBasis(terms=setup.terms, n_delta=setup.n_delta)
+    material = HuntCrossley(setup.K, setup.B, setup.n)
+    theta_true = basis.project(material)
+    env = environment if environment is not None else material
+    if theta0 is None:
+        theta0 = setup.prior_scale * theta_true
+    ctrl = GuAPE(device.a1, device.a2, device.b, basis=basis, x_e=setup.x_e, theta0=theta0,
+                 gains=gains or GuapeGains(), dt=setup.dt, implicit=implicit)
+    steps = int(round(setup.duration / setup.dt))
+    t = np.arange(steps) * setup.dt
+    r = setup.command(t)
+    x = np.zeros(2)
+    ctrl.reset(x)
+    hist = {k: np.empty(steps) for k in ("u", "y_r", "lambda_min", "force", "force_hat")}
+    xs = np.empty((steps, 2))
+    thetas = np.empty((steps, basis.size))
+    for k in range(steps):
+        xs[k] = x
+        thetas[k] = ctrl.theta
+        f = env.force(x[0] - setup.x_e, x[1])
+        u = ctrl.step(x, r[k], monitor=monitor)
+        hist["u"][k], hist["y_r"][k], hist["lambda_min"][k], hist["force_hat"][k] = (
+            u, ctrl.out[3], ctrl.out[4], ctrl.out[5])
+        hist["force"][k] = f
+        euler_step(x, device.a1, device.a2, device.b, u, f, setup.dt)
+    return GuapeRun(t=t, x=xs, r=r, theta_hat=thetas, theta_true=theta_true, controller=ctrl, **hist)
