@@ -190,6 +190,44 @@ def cmd_guape(args):
     return 0
 
 
+PAPER_SECTION_VI = {"theta_hat": [4.315, 5.255, 0.940, 1.999, 2.614, 0.548], "force_mse": 4.425e-7,
+                    "switch_time": 2.5}
+
+
+def cmd_teleop(args):
+    from huntcrossley import figures
+    from huntcrossley.scenarios import TELEOP
+    from huntcrossley.teleop import simulate_teleop
+
+    setup = TELEOP.with_(rtt=args.rtt, duration=args.duration)
+    run = simulate_teleop(setup)
+    result = run.summary()
+    result["paper"] = PAPER_SECTION_VI
+    if args.out:
+        paths = figures.save(figures.figure_5(run), args.out, "figure5_teleoperation")
+        paths += figures.save(figures.figure_6(run), args.out, "figure6_parameters")
+        result["figures"] = [str(p) for p in paths]
+    if args.json:
+        emit_json(result)
+        return 0
+    fmt = ", ".join
+    print(f"Teleoperation, RTT {setup.rtt:g} s, {setup.duration:g} s at {1 / setup.dt:g} Hz"
+          + ("" if run.completed else "  (DIVERGED: record cut short)"))
+    print("  theta (projection)  = [" + fmt(f"{v:.4f}" for v in result["theta_true"]) + "]")
+    print("  theta_hat (final)   = [" + fmt(f"{v:.4f}" for v in result["theta_hat"]) + "]")
+    print("  paper's theta_hat   = [" + fmt(f"{v:.3f}" for v in PAPER_SECTION_VI["theta_hat"]) + "]")
+    sw = result["switch_time"]
+    print(f"  switch (sigmoid midpoint) at {sw:.2f} s (paper: about 2.5 s)" if sw is not None
+          else "  no hand-over: the estimate never met the tolerance")
+    if result["force_mse"] is not None:
+        print(f"  force MSE after the hand-over = {result['force_mse']:.3e} N^2 (paper: 4.425e-7); "
+              f"corrected Smith output: {result['force_mse_corrected']:.3e}")
+    print(f"  tracking RMSE (follower - delayed master) = {result['tracking_rmse']:.3e} m")
+    for p in result.get("figures", []):
+        print(p)
+    return 0
+
+
 def build_parser():
     """The argparse parser for every subcommand."""
     parser = _Parser(
@@ -236,6 +274,14 @@ def build_parser():
     p.add_argument("--out", default=None, help="directory for the figure (PNG and SVG)")
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_guape)
+
+    p = sub.add_parser("teleop", help="sections V-VI: time-delayed teleoperation (Figs. 5-6)")
+    p.add_argument("--rtt", type=nonnegative, default=2.0,
+                   help="round-trip delay, s, a whole number of 1 ms samples (default 2)")
+    p.add_argument("--duration", type=positive, default=10.0, help="simulated seconds (default 10)")
+    p.add_argument("--out", default=None, help="directory for Figs. 5 and 6 (PNG and SVG)")
+    p.add_argument("--json", action="store_true", help="JSON on stdout")
+    p.set_defaults(func=cmd_teleop)
 
     return parser
 

@@ -197,3 +197,71 @@ def figure_guape(run, setup):
     fig.suptitle(f"GuAPE (section IV): K={setup.K:g}, B={setup.B:g}, n={setup.n:g}, x_e={setup.x_e:g} m")
     fig.tight_layout()
     return fig
+
+
+def figure_5(run):
+    """Fig. 5: the teleoperator's positions, forces and the blended force at the hand-over."""
+    s = run.setup
+    t = run.t
+    sl = _thin(len(t))
+    fig, axes = plt.subplots(3, 1, figsize=(9, 9.5), sharex=True)
+    ax = axes[0]
+    ax.plot(t[sl], 1e3 * run.x_m[sl], label="master x_m (= user x_u)")
+    ax.plot(t[sl], 1e3 * run.x_f[sl], label="follower x_f")
+    ax.plot(t[sl], 1e3 * run.r[sl], ":", label="delayed master (follower reference)")
+    ax.axhline(1e3 * s.x_e, color="k", ls="--", lw=1, label="contact x_e")
+    ax.set_ylabel("position (mm)")
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    ax.plot(t[sl], run.F_u[sl], label="user F_u")
+    ax.plot(t[sl], run.F_render[sl], label="rendered (Smith model)")
+    ax.plot(t[sl], run.F_e[sl], label="environment at follower F_e")
+    ax.plot(t[sl], run.F_corrected[sl], lw=0.8, alpha=0.7, label="corrected Smith (not rendered)")
+    ax.set_ylabel("force (N)")
+    ax.set_ylim(-0.5, 1.5 * max(np.nanmax(run.F_u), 1.0))
+    ax.legend(fontsize=8, ncol=2)
+    ax = axes[2]
+    ax.plot(t[sl], run.F1[sl], "--", label="F1 = theta_1^T phi (a priori)")
+    ax.plot(t[sl], run.F2[sl], "--", label="F2 = theta_2^T phi (received)")
+    ax.plot(t[sl], run.F_render[sl], "k", lw=1.5, label="F = a F2 + (1 - a) F1")
+    ax.plot(t[sl], run.F_env_master[sl], ":", color="C3", label="HC law at master")
+    ax.set_ylabel("force (N)")
+    ax.set_xlabel("time (s)")
+    twin = ax.twinx()
+    twin.plot(t[sl], run.alpha[sl], color="0.5", lw=1)
+    twin.set_ylabel("blend a", color="0.5")
+    twin.set_ylim(-0.05, 1.05)
+    ax.legend(fontsize=8, loc="lower right")
+    for a in axes:
+        a.grid(alpha=0.3)
+    if run.switch_time is not None:
+        for a in axes:
+            a.axvline(run.switch_time, color="0.7", lw=0.8)
+    fig.suptitle(f"Fig. 5: {s.rtt:g} s RTT teleoperation with GuAPE and a Smith predictor")
+    fig.tight_layout()
+    return fig
+
+
+def figure_6(run):
+    """Fig. 6: the follower's theta_hat against the projected theta, and M's smallest eigenvalue."""
+    t = run.t
+    sl = _thin(len(t))
+    p = run.theta_hat.shape[1]
+    m = p // 2
+    fig, axes = plt.subplots(2, 1, figsize=(9, 7), sharex=True, height_ratios=(2, 1))
+    for j in range(p):
+        label = f"alpha_{j}" if j < m else f"beta_{j - m}"
+        axes[0].plot(t[sl], run.theta_hat[sl, j], color=f"C{j}", label=label)
+        axes[0].axhline(run.theta_true[j], color=f"C{j}", ls="--", lw=0.8)
+    axes[0].set_ylabel("theta_hat (dashed: projection)")
+    axes[0].legend(fontsize=8, ncol=6)
+    lam = run.lambda_min
+    if np.any(np.isfinite(lam)):
+        axes[1].semilogy(t[sl], np.maximum(lam[sl], 1e-12))
+    axes[1].set_ylabel("smallest eigenvalue of M")
+    axes[1].set_xlabel("time (s)")
+    for a in axes:
+        a.grid(alpha=0.3)
+    fig.suptitle(f"Fig. 6: parameter convergence for {run.setup.rtt:g} s RTT using GuAPE")
+    fig.tight_layout()
+    return fig

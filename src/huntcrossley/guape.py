@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from huntcrossley._validate import InputError, positive
+from huntcrossley._validate import InputError, nonnegative, positive
 from huntcrossley.chebyshev import ChebyshevBasis, fill_regressor
 from huntcrossley.estimators._linalg import cholesky, cholesky_solve
 
@@ -69,6 +69,11 @@ class GuapeGains:
         Paper: Lambda_r = -10 I6 (negative definite; the accumulation gain is ``-Lambda_r``).
     lambda_x : float or array
         Paper: Lambda_x = -20 I2 (negative definite).
+    forgetting : float
+        Forgetting rate sigma (1/s) of the data accumulation, an extension (0 is the paper's):
+        ``Q' = gamma_r (Q_r - Q) W^T R_x W - sigma Q`` and likewise ``psi``, which keeps
+        ``psi = Q theta``. Without it Q saturates at Q_r within the first second of contact and
+        theta_hat freezes on that data.
     c1, c2 : float
         Backstepping gains (not in the paper; chosen 20, 20).
     omega, zeta : float
@@ -83,14 +88,15 @@ class GuapeGains:
     k_x: float | tuple = 2.0
     lambda_r: float | tuple = -10.0
     lambda_x: float | tuple = -20.0
+    forgetting: float = 0.0
     c1: float = 20.0
     c2: float = 20.0
     omega: float = 20.0
     zeta: float = 1.0
 
     def diagonals(self, p):
-        """The gains as arrays: (gamma_theta[p], gamma_x[2], r_x[2], gamma_psi[p], q_r[p],
-        gamma_r[p], k_x[2], lambda_x[2])."""
+        """The gains as the kernel takes them: (gamma_theta[p], gamma_x[2], r_x[2], gamma_psi[p],
+        q_r[p], gamma_r[p], k_x[2], lambda_x[2], forgetting)."""
 
         def diag(name, value, size, sign):
             v = np.broadcast_to(np.asarray(value, dtype=float), (size,)).copy()
@@ -108,12 +114,13 @@ class GuapeGains:
             -diag("lambda_r", self.lambda_r, p, -1),
             diag("k_x", self.k_x, 2, 1),
             diag("lambda_x", self.lambda_x, 2, -1),
+            nonnegative("forgetting", self.forgetting),
         )
 
 
 @njit(cache=True, nogil=True)
 def guape_step(xr, xhat, W, eps, Q, psi, theta, x, r, dt, a1, a2, b, c1, c2, A_r, B_r, x_e, n_delta,
-               terms, g_theta, g_x, r_x, g_psi, q_r, g_r, k_x, l_x, implicit, monitor, out):
+               terms, g_theta, g_x, r_x, g_psi, q_r, g_r, k_x, l_x, sigma, implicit, monitor, out):
     """One control period of GuAPE (module docstring). Updates the state arrays in place.
 
     ``x`` is the measured device state; ``r`` the reference command. Writes
@@ -198,11 +205,11 @@ def guape_step(xr, xhat, W, eps, Q, psi, theta, x, r, dt, a1, a2, b, c1, c2, A_r
             s = 0.0
             for k in range(p):
                 s += ((q_r[i] if i == k else 0.0) - Q[i, k]) * S[k, j]
-            Q_new[i, j] += dt * g_r[i] * s
+            Q_new[i, j] += dt * (g_r[i] * s - sigma * Q[i, j])
         s = 0.0
         for k in range(p):
             s += ((q_r[i] if i == k else 0.0) - Q[i, k]) * sv[k]
-        psi_new[i] += dt * g_r[i] * s
+        psi_new[i] += dt * (g_r[i] * s - sigma * psi[i])
     if not (np.all(np.isfinite(theta_new)) and np.all(np.isfinite(Q_new)) and math.isfinite(xh0)
             and math.isfinite(xh1) and math.isfinite(u)):
         return False

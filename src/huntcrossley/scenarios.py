@@ -192,3 +192,87 @@ class GuapeSetup:
 
 
 GUAPE = GuapeSetup()
+
+
+@dataclass(frozen=True)
+class TeleopSetup:
+    """The section VI teleoperator, with the values the paper leaves open (SPEC.md 5, 6).
+
+    Attributes
+    ----------
+    K, B, n, x_e : float
+        Environment (paper: 300, 122, 1.5, surface at 0.01 m, known a priori).
+    mass, damping, stiffness : float
+        Master and follower, identical (chosen: 1.5 kg, 4 N s/m, 5 N/m).
+    c1, c2, reference_omega : float
+        The follower's backstepping gains and reference-model natural frequency (critically
+        damped), chosen with the devices by ``benchmarks/teleop_sweep.py``: the lowest worst-case
+        force MSE over round trips of 0, 0.5 and 2 s (1.3e-5 N^2, against 5.7e-5 for SPEC.md 6's
+        0.5 kg, 2 N s/m devices with 20 rad/s).
+    rtt : float
+        Round-trip delay (paper: 2 s), split evenly (the forward half rounded down to a sample).
+    duration, dt : float
+        10 s at 1 kHz (paper).
+    user_bias, user_amplitude, user_omega : float
+        User force ``F_u = 2.5 + 0.5 sin(6 t)`` N (paper).
+    terms, n_delta : int, float
+        Chebyshev basis (paper: 3 terms, N_d = 20).
+    prior_scale : float
+        The a-priori set ``theta_1 = prior_scale x`` the projection (paper: "too large"; 1.5).
+    handover_tol, handover_window : float
+        The hand-over starts when the follower's RMS error between estimated and measured force
+        over the last ``handover_window`` s, all in contact, falls under ``handover_tol`` N
+        (chosen: 0.01 N over 0.5 s).
+    gamma, beta_offset : float
+        Sigmoid slope (1/s) and the delay from the ready signal's arrival to the midpoint
+        ``beta`` (s) (chosen: 10 /s, 0.5 s).
+    """
+
+    K: float = 300.0
+    B: float = 122.0
+    n: float = 1.5
+    x_e: float = 0.01
+    mass: float = 1.5
+    damping: float = 4.0
+    stiffness: float = 5.0
+    c1: float = 20.0
+    c2: float = 20.0
+    reference_omega: float = 40.0
+    rtt: float = 2.0
+    duration: float = 10.0
+    dt: float = 1e-3
+    user_bias: float = 2.5
+    user_amplitude: float = 0.5
+    user_omega: float = 6.0
+    terms: int = 3
+    n_delta: float = 20.0
+    prior_scale: float = 1.5
+    handover_tol: float = 0.01
+    handover_window: float = 0.5
+    gamma: float = 10.0
+    beta_offset: float = 0.5
+
+    def __post_init__(self):
+        HuntCrossley(self.K, self.B, self.n)
+        for name in ("mass", "duration", "dt", "n_delta", "handover_tol", "handover_window", "gamma"):
+            positive(name, getattr(self, name))
+        nonnegative("beta_offset", self.beta_offset)
+        rtt = nonnegative("rtt", self.rtt)
+        samples = rtt / self.dt
+        if abs(samples - round(samples)) > 1e-9 * max(1.0, samples):
+            raise InputError(f"rtt must be a whole number of {self.dt:g} s samples, got {rtt:g} s")
+        if self.duration < 10 * self.dt:
+            raise InputError(f"duration must be at least 10 samples, got {self.duration:g} s")
+
+    @property
+    def delays(self):
+        """(forward, backward) delay in samples; they add up to the round trip exactly."""
+        total = int(round(self.rtt / self.dt))
+        return total // 2, total - total // 2
+
+    def with_(self, **changes):
+        """A copy with some settings changed."""
+        return replace(self, **changes)
+
+
+TELEOP = TeleopSetup()
