@@ -228,6 +228,45 @@ def cmd_teleop(args):
     return 0
 
 
+def cmd_fit(args):
+    from pathlib import Path
+
+    from huntcrossley.fit import fit_record
+    from huntcrossley.io import load
+
+    record = load(args.file, time_col=args.time_col, position_col=args.position_col,
+                  force_col=args.force_col, rate_col=args.rate_col, position_unit=args.position_unit,
+                  contact_offset=args.contact_offset, force_topic=args.force_topic,
+                  position_topic=args.position_topic, axis=args.axis)
+    result = fit_record(record, method=args.method, max_depth=args.max_depth)
+    out = result.as_dict()
+    out["file"] = str(args.file)
+    out["rate_derived"] = record.rate_derived
+    if args.out:
+        from huntcrossley import figures
+
+        stem = "fit_" + Path(args.file).stem
+        out["figures"] = [str(p) for p in figures.save(figures.figure_fit(result), args.out, stem)]
+    if args.json:
+        emit_json(out)
+        return 0
+    lo, hi = result.depth_range
+    print(f"{args.file}: {result.samples_used} samples in contact, depth {1e3 * lo:.3g}-{1e3 * hi:.3g} mm"
+          + (" (rate derived by a smoothing spline)" if record.rate_derived else ""))
+    for name in ("K", "B", "n"):
+        value = out[name]
+        if value is None:
+            print(f"  {name} = not identifiable: {result.reasons['B']}")
+            continue
+        ci = out["ci95"][name]
+        flag = "" if result.identifiable[name] else f"  (not identifiable: {result.reasons[name]})"
+        print(f"  {name} = {value:.6g}   95% CI [{ci[0]:.6g}, {ci[1]:.6g}]{flag}")
+    print(f"  force RMSE = {result.force_rmse:.4g} N, R^2 = {result.r2:.5f}")
+    for p in out.get("figures", []):
+        print(p)
+    return 0
+
+
 def build_parser():
     """The argparse parser for every subcommand."""
     parser = _Parser(
@@ -282,6 +321,28 @@ def build_parser():
     p.add_argument("--out", default=None, help="directory for Figs. 5 and 6 (PNG and SVG)")
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_teleop)
+
+    p = sub.add_parser("fit", help="fit K, B, n to a recorded CSV or ROS bag, with identifiability")
+    p.add_argument("file", help="CSV file (instrument export or plain), ROS 1 .bag or ROS 2 bag")
+    p.add_argument("--method", default="batch",
+                   help="batch (nonlinear least squares, default) or an online estimator's name")
+    p.add_argument("--time-col", default=None, help="time column (default: found by name)")
+    p.add_argument("--position-col", default=None,
+                   help="position or depth column (default: found by name)")
+    p.add_argument("--force-col", default=None, help="force column (default: found by name)")
+    p.add_argument("--rate-col", default=None,
+                   help="depth-rate column (default: derived by a smoothing spline)")
+    p.add_argument("--position-unit", choices=("m", "mm"), default=None,
+                   help="unit of position (default: the column's own, else m)")
+    p.add_argument("--contact-offset", type=finite, default=0.0,
+                   help="surface position in metres: depth = position - offset (default 0)")
+    p.add_argument("--max-depth", type=positive, default=None, help="use depths up to this (m)")
+    p.add_argument("--force-topic", default=None, help="bag: geometry_msgs/WrenchStamped topic")
+    p.add_argument("--position-topic", default=None, help="bag: PointStamped or PoseStamped topic")
+    p.add_argument("--axis", choices=("x", "y", "z"), default="z", help="bag: axis (default z)")
+    p.add_argument("--out", default=None, help="directory for the data-against-model figure")
+    p.add_argument("--json", action="store_true", help="JSON on stdout")
+    p.set_defaults(func=cmd_fit)
 
     return parser
 

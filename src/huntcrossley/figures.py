@@ -265,3 +265,26 @@ def figure_6(run):
     fig.suptitle(f"Fig. 6: parameter convergence for {run.setup.rtt:g} s RTT using GuAPE")
     fig.tight_layout()
     return fig
+
+
+def figure_fit(result, title=""):
+    """Recorded force against depth with the fitted law, and the residuals."""
+    fig, axes = plt.subplots(2, 1, figsize=(8, 7), sharex=True, height_ratios=(2, 1))
+    order = np.argsort(result.d)
+    d, f = result.d[order], result.force[order]
+    model = result.predict(d, result.dd[order])
+    axes[0].plot(1e3 * d, f, ".", ms=3, color="0.4", label=f"data ({result.samples_used} samples)")
+    label = f"K={result.K:.4g}, n={result.n:.4g}" + (f", B={result.B:.4g}" if result.B is not None
+                                                      else ", B not identifiable")
+    axes[0].plot(1e3 * d, model, "C3", lw=2, label=label)
+    axes[0].set_ylabel("force (N)")
+    axes[0].legend(fontsize=9)
+    axes[1].plot(1e3 * d, f - model, ".", ms=3)
+    axes[1].axhline(0, color="0.5", lw=0.8)
+    axes[1].set_ylabel("residual (N)")
+    axes[1].set_xlabel("depth (mm)")
+    for a in axes:
+        a.grid(alpha=0.3)
+    fig.suptitle(title or f"Hunt-Crossley fit: RMSE {result.force_rmse:.3g} N, R^2 {result.r2:.4f}")
+    fig.tight_layout()
+    return fig

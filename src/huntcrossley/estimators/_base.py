@@ -15,6 +15,10 @@ code  name            meaning
 4     rejected        the update would have produced a non-finite state: undone
 ====  ==============  ===============================================================
 
+A sample beyond physical plausibility (``|d| > 100 m``, ``|dd| > 1e4 m/s`` or
+``|force| > 1e9 N``) is rejected outright, and so is an update that would take K, B or n outside
+``|K|, |B| <= 1e15``, ``0.01 <= n <= 10`` (``theta`` within ``1e15`` for the linear methods).
+
 A skipped, gated or rejected sample leaves the state exactly as it was. With ``strict=True``,
 codes 1 and 2 raise :class:`~huntcrossley.InputError` instead (state still untouched).
 """
@@ -33,14 +37,28 @@ USED, NON_FINITE, OUT_OF_CONTACT, GATED, REJECTED = range(5)
 STATUS_NAMES = ("used", "non-finite", "out-of-contact", "gated", "rejected")
 
 
+D_MAX, RATE_MAX, FORCE_MAX = 100.0, 1e4, 1e9
+PARAM_MAX, N_MIN, N_MAX = 1e15, 0.01, 10.0
+
+
 @njit(cache=True, nogil=True)
 def screen(d, dd, force):
-    """Status of a sample before any method looks at it: USED, NON_FINITE or OUT_OF_CONTACT."""
+    """Status of a sample before any method looks at it: USED, NON_FINITE, OUT_OF_CONTACT or
+    REJECTED (implausible magnitude)."""
     if not (math.isfinite(d) and math.isfinite(dd) and math.isfinite(force)):
         return NON_FINITE
     if not d > 0.0:
         return OUT_OF_CONTACT
+    if d > D_MAX or abs(dd) > RATE_MAX or abs(force) > FORCE_MAX:
+        return REJECTED
     return USED
+
+
+@njit(cache=True, nogil=True)
+def plausible_hc(K, B, n):
+    """True if (K, B, n) is finite and inside the plausibility box of the module docstring."""
+    return (math.isfinite(K) and math.isfinite(B) and abs(K) <= PARAM_MAX and abs(B) <= PARAM_MAX
+            and N_MIN <= n <= N_MAX)
 
 
 @njit(cache=True, nogil=True)

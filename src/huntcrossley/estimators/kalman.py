@@ -25,8 +25,17 @@ import numpy as np
 from numba import njit
 
 from huntcrossley._validate import finite_array, positive
-from huntcrossley.estimators._base import REJECTED, USED, Estimator, screen, skipped_prediction
-from huntcrossley.estimators._linalg import cholesky
+from huntcrossley.estimators._base import (
+    D_MAX,
+    RATE_MAX,
+    REJECTED,
+    USED,
+    Estimator,
+    plausible_hc,
+    screen,
+    skipped_prediction,
+)
+from huntcrossley.estimators._linalg import cholesky, cholesky_solve
 
 __all__ = ["EKF", "UKF"]
 
@@ -75,12 +84,32 @@ def _prediction(x, log_params, d, dd):
 
 
 @njit(cache=True, nogil=True)
-def _commit(x, P, x_new, P_new):
+def _commit(x, P, x_new, P_new, log_params):
     if not (np.all(np.isfinite(x_new)) and np.all(np.isfinite(P_new))):
+        return REJECTED
+    if log_params and (abs(x_new[2]) > 30.0 or abs(x_new[3]) > 30.0):
+        return REJECTED  # keep e^(ln K), e^(ln B) within the plausibility box
+    K, B, n = _params(x_new, log_params)
+    if not plausible_hc(K, B, n) or not abs(x_new[0]) <= D_MAX or not abs(x_new[1]) <= RATE_MAX:
         return REJECTED
     x[:] = x_new
     P[:, :] = 0.5 * (P_new + P_new.T)
     return USED
+
+
+@njit(cache=True, nogil=True)
+def _gain(S, C):
+    """Kalman gain ``C S^-1`` by Cholesky; ``(False, _)`` if S is not positive definite."""
+    m = S.shape[0]
+    L = np.empty((m, m))
+    Kg = np.empty(C.shape)
+    if not cholesky(S, L):
+        return False, Kg
+    col = np.empty(m)
+    for i in range(C.shape[0]):
+        cholesky_solve(L, C[i], col)
+        Kg[i] = col
+    return True, Kg
 
 
 @njit(cache=True, nogil=True)
@@ -123,12 +152,16 @@ def _ekf_step(x, P, started, d, dd, force, dt, q, r, log_params, m):
     H = np.empty((m, 5))
     _jacobian(xp, log_params, m, H)
     S = H @ Pp @ H.T + np.diag(r[:m])
+    if not np.all(np.isfinite(S)):
+        return REJECTED, predicted
     PHt = Pp @ H.T
-    Kg = np.linalg.solve(S, PHt.T).T
+    ok, Kg = _gain(S, PHt)
+    if not ok:
+        return REJECTED, predicted
     x_new = xp + Kg @ (z - hx)
     IKH = np.eye(5) - Kg @ H
     P_new = IKH @ Pp @ IKH.T + Kg @ np.diag(r[:m]) @ Kg.T  # Joseph form
-    return _commit(x, P, x_new, P_new), predicted
+    return _commit(x, P, x_new, P_new, log_params), predicted
 
 
 @njit(cache=True, nogil=True)
@@ -177,10 +210,14 @@ def _ukf_step(x, P, started, d, dd, force, dt, q, r, log_params, m, wm, wc, spre
     z[1] = d
     if m == 3:
         z[2] = dd
-    Kg = np.linalg.solve(S, Pxz.T).T
+    if not (np.all(np.isfinite(S)) and np.all(np.isfinite(Pxz))):
+        return REJECTED, predicted
+    ok, Kg = _gain(S, Pxz)
+    if not ok:
+        return REJECTED, predicted
     x_new = xp + Kg @ (z - zp)
     P_new = Pp - Kg @ S @ Kg.T
-    return _commit(x, P, x_new, P_new), predicted
+    return _commit(x, P, x_new, P_new, log_params), predicted
 
 
 @njit(cache=True, nogil=True)

@@ -25,7 +25,15 @@ from numba import njit
 
 from huntcrossley._validate import in_unit_interval, nonnegative, positive
 from huntcrossley.chebyshev import ChebyshevBasis, fill_regressor
-from huntcrossley.estimators._base import GATED, REJECTED, USED, Estimator, screen, skipped_prediction
+from huntcrossley.estimators._base import (
+    GATED,
+    PARAM_MAX,
+    REJECTED,
+    USED,
+    Estimator,
+    screen,
+    skipped_prediction,
+)
 
 HADDADI, QUADPOLY, CHEBYSHEV = 0, 1, 2
 
@@ -33,8 +41,9 @@ __all__ = ["Haddadi", "QuadPoly", "ChebyshevRLS", "ChebyshevKF", "gaussian_updat
 
 
 @njit(cache=True, nogil=True)
-def gaussian_update(theta, P, phi, y, lam, q, r, p_max):
-    """One Kalman / EWRLS step in place (module docstring); False, state untouched, if non-finite.
+def gaussian_update(theta, P, phi, y, lam, q, r, p_max, theta_max=1e15):
+    """One Kalman / EWRLS step in place (module docstring); False, state untouched, if it would be
+    non-finite or put an entry of theta beyond ``theta_max`` in magnitude.
 
     ``p_max`` bounds the trace of P: past it the forgetting is suspended for this step, so that
     P cannot wind up without bound when the data stop exciting some direction.
@@ -57,7 +66,8 @@ def gaussian_update(theta, P, phi, y, lam, q, r, p_max):
     theta_new = theta + g * err
     P_new = Pm - np.outer(g, Pphi)
     P_new = 0.5 * (P_new + P_new.T)  # keep P symmetric against round-off
-    if not (np.all(np.isfinite(theta_new)) and np.all(np.isfinite(P_new))):
+    if not (np.all(np.isfinite(theta_new)) and np.all(np.isfinite(P_new))
+            and np.all(np.abs(theta_new) <= theta_max)):
         return False
     theta[:] = theta_new
     P[:, :] = P_new
@@ -104,7 +114,9 @@ def _step(kind, theta, P, d, dd, force, lam, q, r, p_max, n_delta, terms, d_min,
     if kind == HADDADI and not (d > d_min and force > f_min and abs(theta[1] * dd) < z_max):
         return GATED, predicted
     y = _regress(kind, phi, d, dd, force, n_delta, terms)
-    if not gaussian_update(theta, P, phi, y, lam, q, r, p_max):
+    # Haddadi's theta = [ln K, B/K, n]: keep e^theta0 and d^n representable
+    theta_max = 50.0 if kind == HADDADI else PARAM_MAX
+    if not gaussian_update(theta, P, phi, y, lam, q, r, p_max, theta_max):
         return REJECTED, predicted
     return USED, predicted
 

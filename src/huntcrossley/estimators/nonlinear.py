@@ -13,7 +13,14 @@ import numpy as np
 from numba import njit
 
 from huntcrossley._validate import finite_array, nonnegative, positive, positive_int
-from huntcrossley.estimators._base import REJECTED, USED, Estimator, screen, skipped_prediction
+from huntcrossley.estimators._base import (
+    REJECTED,
+    USED,
+    Estimator,
+    plausible_hc,
+    screen,
+    skipped_prediction,
+)
 from huntcrossley.estimators._linalg import cholesky, cholesky_solve
 
 __all__ = ["GradientDescent", "MiniBatchLM", "gd_descend", "lm_solve"]
@@ -99,7 +106,7 @@ def _gd_step(theta, window, ring, d, dd, h, iterations, scale2):
     _push(window, ring, d, dd, h)
     saved0, saved1, saved2 = theta[0], theta[1], theta[2]
     gd_descend(theta, window[0], window[1], window[2], ring[1], iterations, scale2)
-    if not (math.isfinite(theta[0]) and math.isfinite(theta[1]) and math.isfinite(theta[2])):
+    if not plausible_hc(theta[0], theta[1], theta[2]):
         theta[0], theta[1], theta[2] = saved0, saved1, saved2
         return REJECTED, predicted
     return USED, predicted
@@ -284,7 +291,7 @@ def _lm_step(theta, window, ring, d, dd, h, min_samples, max_iter, xtol, gtol):
     # the window is used as a set: order does not change the least-squares cost
     saved0, saved1, saved2 = theta[0], theta[1], theta[2]
     lm_solve(theta, window[0], window[1], window[2], ring[1], max_iter, xtol, gtol)
-    if not (math.isfinite(theta[0]) and math.isfinite(theta[1]) and math.isfinite(theta[2])):
+    if not plausible_hc(theta[0], theta[1], theta[2]):
         theta[0], theta[1], theta[2] = saved0, saved1, saved2
         return REJECTED, predicted
     return USED, predicted
