@@ -15,8 +15,9 @@ sample = st.one_of(st.tuples(any_float, any_float, any_float), plausible)
 
 
 def finite_state(est):
-    arrays = [v for v in vars(est).values() if isinstance(v, np.ndarray) and v.dtype.kind == "f"]
-    return np.all(np.isfinite(est.theta)) and all(np.all(np.isfinite(a)) for a in arrays)
+    """The estimate and what it is built from: theta, and P, x, the LM/GD window where present."""
+    arrays = [getattr(est, name) for name in ("theta", "P", "x", "window") if hasattr(est, name)]
+    return all(np.all(np.isfinite(a)) for a in arrays)
 
 
 @pytest.mark.parametrize("name", list(ESTIMATORS))

@@ -43,7 +43,7 @@ from huntcrossley._validate import InputError, nonnegative, positive
 from huntcrossley.chebyshev import ChebyshevBasis, fill_regressor
 from huntcrossley.estimators._linalg import cholesky, cholesky_solve
 
-__all__ = ["GuAPE", "GuapeGains", "reference_model"]
+__all__ = ["GuAPE", "GuapeGains", "guape_step", "guape_workspace", "reference_model"]
 
 
 def reference_model(omega=20.0, zeta=1.0):
@@ -118,17 +118,25 @@ class GuapeGains:
         )
 
 
+def guape_workspace(p):
+    """Scratch arrays for :func:`guape_step`, allocated once per controller (not per step)."""
+    return (np.zeros(p), np.zeros((p, p)), np.zeros(p), np.zeros(p), np.zeros((p, p)),
+            np.zeros((p, p)), np.zeros(p), np.zeros((2, p)), np.zeros((p, 2)), np.zeros((p, p)),
+            np.zeros(p))
+
+
 @njit(cache=True, nogil=True)
 def guape_step(xr, xhat, W, eps, Q, psi, theta, x, r, dt, a1, a2, b, c1, c2, A_r, B_r, x_e, n_delta,
-               terms, g_theta, g_x, r_x, g_psi, q_r, g_r, k_x, l_x, sigma, implicit, monitor, out):
+               terms, g_theta, g_x, r_x, g_psi, q_r, g_r, k_x, l_x, sigma, implicit, monitor, out, ws):
     """One control period of GuAPE (module docstring). Updates the state arrays in place.
 
-    ``x`` is the measured device state; ``r`` the reference command. Writes
+    ``x`` is the measured device state; ``r`` the reference command; ``ws`` a
+    :func:`guape_workspace`. Writes
     ``out = [u, z1, z2, y_r, lambda_min(M) (NaN unless monitor), phi^T theta_hat]``.
     Returns False (state untouched) if the step would produce a non-finite state.
     """
+    phi, M, rhs, theta_new, A, L, bvec, W_new, T, Q_new, psi_new = ws
     p = theta.shape[0]
-    phi = np.empty(p)
     fill_regressor(phi, x[0] - x_e, x[1], n_delta, terms)
     # reference model and backstepping control
     yr, yr_d = xr[0], xr[1]
@@ -136,82 +144,78 @@ def guape_step(xr, xhat, W, eps, Q, psi, theta, x, r, dt, a1, a2, b, c1, c2, A_r
     z1 = x[0] - yr
     alpha1 = -c1 * z1 + yr_d
     z2 = x[1] - alpha1
-    f_hat = phi @ theta
+    f_hat = 0.0
+    wth0 = 0.0
+    wth1 = 0.0
+    for i in range(p):
+        f_hat += phi[i] * theta[i]
+        wth0 += W[0, i] * theta[i]
+        wth1 += W[1, i] * theta[i]
     u = (-z1 - c2 * z2 + a1 * x[0] + a2 * x[1] + b * f_hat - c1 * x[1] + c1 * yr_d + yr_dd) / b
     # swapping-filter signals: varsigma = K_x (e - eps) = W theta_err
     e0 = x[0] - xhat[0]
     e1 = x[1] - xhat[1]
-    vs0 = k_x[0] * (e0 - eps[0])
-    vs1 = k_x[1] * (e1 - eps[1])
-    # M = W^T Gamma_x W + Q^T Gamma_psi Q, and the known part of theta_hat'
-    M = np.empty((p, p))
+    yw0 = k_x[0] * (e0 - eps[0]) + wth0  # varsigma + W theta_hat: the measured W theta
+    yw1 = k_x[1] * (e1 - eps[1]) + wth1
+    # M = W^T Gamma_x W + Q^T Gamma_psi Q (symmetric), and the known part of theta_hat'
     for i in range(p):
-        for j in range(p):
+        for j in range(i, p):
             s = g_x[0] * W[0, i] * W[0, j] + g_x[1] * W[1, i] * W[1, j]
             for k in range(p):
                 s += Q[k, i] * g_psi[k] * Q[k, j]
             M[i, j] = s
-    wth0 = W[0] @ theta
-    wth1 = W[1] @ theta
-    yw0 = vs0 + wth0  # measured W theta
-    yw1 = vs1 + wth1
-    rhs = np.empty(p)
+            M[j, i] = s
     for i in range(p):
         s = -z2 * b * phi[i] + W[0, i] * g_x[0] * yw0 + W[1, i] * g_x[1] * yw1
         for k in range(p):
             s += Q[k, i] * g_psi[k] * psi[k]
         rhs[i] = s
-    theta_new = np.empty(p)
     if implicit:
         # (Gamma_theta^-1 + dt M) theta_{k+1} = Gamma_theta^-1 theta_k + dt rhs
-        A = dt * M
-        bvec = np.empty(p)
         for i in range(p):
+            for j in range(p):
+                A[i, j] = dt * M[i, j]
             A[i, i] += 1.0 / g_theta[i]
             bvec[i] = theta[i] / g_theta[i] + dt * rhs[i]
-        L = np.empty((p, p))
         if not cholesky(A, L):
             return False
         cholesky_solve(L, bvec, theta_new)
     else:
         # naive explicit Euler: theta_{k+1} = theta_k + dt Gamma_theta (rhs - M theta_k)
-        mth = M @ theta
         for i in range(p):
-            theta_new[i] = theta[i] + dt * g_theta[i] * (rhs[i] - mth[i])
+            mth = 0.0
+            for j in range(p):
+                mth += M[i, j] * theta[j]
+            theta_new[i] = theta[i] + dt * g_theta[i] * (rhs[i] - mth)
     # G = [0; -b phi^T]; W_{k+1} = W + dt (Lambda_x W + K_x G)
-    W_new = np.empty((2, p))
-    for i in range(p):
-        W_new[0, i] = W[0, i] + dt * l_x[0] * W[0, i]
-        W_new[1, i] = W[1, i] + dt * (l_x[1] * W[1, i] - k_x[1] * b * phi[i])
-    # xhat_{k+1}: A x + B_u (u - phi^T theta_hat) - Lambda_x e, plus K_x^-1 W_{k+1} (theta_{k+1} - theta_k)
     dth0 = 0.0
     dth1 = 0.0
     for i in range(p):
+        W_new[0, i] = W[0, i] + dt * l_x[0] * W[0, i]
+        W_new[1, i] = W[1, i] + dt * (l_x[1] * W[1, i] - k_x[1] * b * phi[i])
         dth0 += W_new[0, i] * (theta_new[i] - theta[i])
         dth1 += W_new[1, i] * (theta_new[i] - theta[i])
+    # xhat_{k+1}: A x + B_u (u - phi^T theta_hat) - Lambda_x e, plus K_x^-1 W_{k+1} (theta_{k+1} - theta_k)
     xh0 = xhat[0] + dt * (x[1] - l_x[0] * e0) + dth0 / k_x[0]
     xh1 = xhat[1] + dt * (-a1 * x[0] - a2 * x[1] + b * (u - f_hat) - l_x[1] * e1) + dth1 / k_x[1]
-    # data accumulation with W_k, theta_k: dQ = dt gamma_r (Q_r - Q) W^T R_x W
-    S = np.empty((p, p))
-    sv = np.empty(p)
+    # data accumulation with W_k, theta_k: dQ = dt gamma_r (Q_r - Q) W^T R_x W, computed as
+    # T = (Q_r - Q) W^T (p x 2) times R_x W, since W^T R_x W has rank 2
     for i in range(p):
-        sv[i] = W[0, i] * r_x[0] * yw0 + W[1, i] * r_x[1] * yw1
-        for j in range(p):
-            S[i, j] = W[0, i] * r_x[0] * W[0, j] + W[1, i] * r_x[1] * W[1, j]
-    Q_new = Q.copy()
-    psi_new = psi.copy()
-    for i in range(p):
-        for j in range(p):
-            s = 0.0
+        for c in range(2):
+            s = q_r[i] * W[c, i]
             for k in range(p):
-                s += ((q_r[i] if i == k else 0.0) - Q[i, k]) * S[k, j]
-            Q_new[i, j] += dt * (g_r[i] * s - sigma * Q[i, j])
-        s = 0.0
-        for k in range(p):
-            s += ((q_r[i] if i == k else 0.0) - Q[i, k]) * sv[k]
-        psi_new[i] += dt * (g_r[i] * s - sigma * psi[i])
-    if not (np.all(np.isfinite(theta_new)) and np.all(np.isfinite(Q_new)) and math.isfinite(xh0)
-            and math.isfinite(xh1) and math.isfinite(u)):
+                s -= Q[i, k] * W[c, k]
+            T[i, c] = s * r_x[c]
+    total = 0.0
+    for i in range(p):
+        for j in range(p):
+            v = Q[i, j] + dt * (g_r[i] * (T[i, 0] * W[0, j] + T[i, 1] * W[1, j]) - sigma * Q[i, j])
+            Q_new[i, j] = v
+            total += v
+        v = psi[i] + dt * (g_r[i] * (T[i, 0] * yw0 + T[i, 1] * yw1) - sigma * psi[i])
+        psi_new[i] = v
+        total += v + theta_new[i]
+    if not (math.isfinite(total) and math.isfinite(xh0) and math.isfinite(xh1) and math.isfinite(u)):
         return False
     out[0] = u
     out[1] = z1
@@ -220,14 +224,17 @@ def guape_step(xr, xhat, W, eps, Q, psi, theta, x, r, dt, a1, a2, b, c1, c2, A_r
     out[4] = np.linalg.eigvalsh(M)[0] if monitor else math.nan
     out[5] = f_hat
     # commit
-    theta[:] = theta_new
-    W[:, :] = W_new
+    for i in range(p):
+        theta[i] = theta_new[i]
+        psi[i] = psi_new[i]
+        W[0, i] = W_new[0, i]
+        W[1, i] = W_new[1, i]
+        for j in range(p):
+            Q[i, j] = Q_new[i, j]
     xhat[0] = xh0
     xhat[1] = xh1
     eps[0] += dt * l_x[0] * eps[0]
     eps[1] += dt * l_x[1] * eps[1]
-    Q[:, :] = Q_new
-    psi[:] = psi_new
     xr[0] += dt * yr_d
     xr[1] += dt * yr_dd
     return True
@@ -277,6 +284,7 @@ class GuAPE:
         self._gains = self.gains.diagonals(p)
         self.A_r, self.B_r = reference_model(self.gains.omega, self.gains.zeta)
         self.out = np.zeros(6)
+        self._ws = guape_workspace(p)
         self.reset()
 
     def reset(self, x0=None):
@@ -304,7 +312,7 @@ class GuAPE:
         ok = guape_step(self.xr, self.xhat, self.W, self.eps, self.Q, self.psi, self.theta, x,
                         float(r), self.dt, self.a1, self.a2, self.b, self.gains.c1, self.gains.c2,
                         self.A_r, self.B_r, self.x_e, self.basis.n_delta, self.basis.terms, *g,
-                        self.implicit, monitor, self.out)
+                        self.implicit, monitor, self.out, self._ws)
         if not ok:
             raise FloatingPointError("GuAPE step diverged (non-finite state)")
         return float(self.out[0])

@@ -33,7 +33,7 @@ from numba import njit
 
 from huntcrossley.chebyshev import ChebyshevBasis, fill_regressor
 from huntcrossley.contact import HuntCrossley
-from huntcrossley.guape import GuapeGains, guape_step, reference_model
+from huntcrossley.guape import GuapeGains, guape_step, guape_workspace, reference_model
 from huntcrossley.plant import MassSpringDamper, euler_step
 from huntcrossley.scenarios import TELEOP, TeleopSetup
 
@@ -56,7 +56,7 @@ def _hc(d, dd, K, B, n):
 def _teleop_loop(steps, dt, d_fwd, d_bwd, a1, a2, b, x_e, K, B, n, n_delta, terms, user_bias,
                  user_amp, user_omega, theta1, tol, window, gamma, beta_offset, c1, c2, A_r, B_r,
                  g_theta, g_x, r_x, g_psi, q_r, g_r, k_x, l_x, sigma, monitor,
-                 xr, xhat, W, eps, Q, psi, theta, sig, theta_sent, ready_sent):
+                 xr, xhat, W, eps, Q, psi, theta, sig, theta_sent, ready_sent, ws):
     p = theta.shape[0]
     xm = np.zeros(2)
     xf = np.zeros(2)
@@ -81,7 +81,7 @@ def _teleop_loop(steps, dt, d_fwd, d_bwd, a1, a2, b, x_e, K, B, n, n_delta, term
         fe = _hc(xf[0] - x_e, xf[1], K, B, n)
         if not guape_step(xr, xhat, W, eps, Q, psi, theta, xf, r, dt, a1, a2, b, c1, c2, A_r, B_r,
                           x_e, n_delta, terms, g_theta, g_x, r_x, g_psi, q_r, g_r, k_x, l_x, sigma, True,
-                          monitor, out):
+                          monitor, out, ws):
             return k  # diverged: the record ends here
         slot = k % window
         err_sq[slot] = (out[5] - fe) ** 2
@@ -229,6 +229,6 @@ def simulate_teleop(setup: TeleopSetup = TELEOP, *, gains=None, monitor=True):
                         setup.K, setup.B, setup.n, basis.n_delta, basis.terms, setup.user_bias,
                         setup.user_amplitude, setup.user_omega, theta_prior, setup.handover_tol,
                         window, setup.gamma, setup.beta_offset, gains.c1, gains.c2, A_r, B_r, *g,
-                        monitor, *state, sig, theta_sent, ready_sent)
+                        monitor, *state, sig, theta_sent, ready_sent, guape_workspace(p))
     return TeleopRun(setup=setup, signals=sig[:done], theta_hat=theta_sent[:done], theta_true=theta_true,
                      theta_prior=theta_prior, completed=done == steps)

@@ -117,8 +117,13 @@ class Estimator:
 
     def reset(self):
         """Return to the initial estimate and clear the counters."""
-        self.counts = dict.fromkeys(STATUS_NAMES, 0)
+        self._counts = [0] * len(STATUS_NAMES)
         self._init_state()
+
+    @property
+    def counts(self):
+        """Samples seen so far, by status (see the module docstring)."""
+        return dict(zip(STATUS_NAMES, self._counts, strict=True))
 
     # --- one sample ---------------------------------------------------------------------------
     def update(self, d, dd, force):
@@ -135,7 +140,7 @@ class Estimator:
             if not d > 0.0:
                 raise InputError(f"sample out of contact: d={d} <= 0")
         status, self.last_prediction = self._step(d, dd, force)
-        self.counts[STATUS_NAMES[status]] += 1
+        self._counts[status] += 1
         return status == USED
 
     # --- a whole record -----------------------------------------------------------------------
@@ -168,8 +173,8 @@ class Estimator:
         status = np.empty(n, dtype=np.int8)
         self._run(d, dd, force, theta_hist, predicted, status)
         counts = _counts(status)
-        for k, v in counts.items():
-            self.counts[k] += v
+        for code, name in enumerate(STATUS_NAMES):
+            self._counts[code] += counts[name]
         hist = History(theta=theta_hist, predicted=predicted, status=status, counts=counts)
         if self.estimates_hc:
             hist.K, hist.B, hist.n = self._hc_from_theta(theta_hist)

@@ -83,37 +83,72 @@ def _prediction(x, log_params, d, dd):
     return d**n * (K + B * dd)
 
 
+NX = 5  # state size
+NS = 2 * NX + 1  # sigma points
+# the state packed in one buffer (one array keeps a compiled call from Python cheap):
+# x (5) | P (5 x 5) | q (5) | r (3) | wm (11) | wc (11) | settings: dt, log_params, m, spread, started
+O_X, O_P, O_Q, O_R, O_WM, O_WC, O_CFG = 0, 5, 30, 35, 38, 49, 60
+BUFFER_SIZE = 65
+
+
+@njit(cache=True, nogil=True)
+def state_views(buf):
+    """x, P, q, r, wm, wc and the settings vector, as views of ``buf``."""
+    return (buf[O_X:O_P], buf[O_P:O_Q].reshape((NX, NX)), buf[O_Q:O_R], buf[O_R:O_WM],
+            buf[O_WM:O_WC], buf[O_WC:O_CFG], buf[O_CFG:BUFFER_SIZE])
+
+
 @njit(cache=True, nogil=True)
 def _commit(x, P, x_new, P_new, log_params):
-    if not (np.all(np.isfinite(x_new)) and np.all(np.isfinite(P_new))):
-        return REJECTED
+    """Accept the update unless it is non-finite or leaves the plausibility box."""
+    for i in range(NX):
+        if not math.isfinite(x_new[i]):
+            return REJECTED
+        for j in range(NX):
+            if not math.isfinite(P_new[i, j]):
+                return REJECTED
     if log_params and (abs(x_new[2]) > 30.0 or abs(x_new[3]) > 30.0):
         return REJECTED  # keep e^(ln K), e^(ln B) within the plausibility box
     K, B, n = _params(x_new, log_params)
     if not plausible_hc(K, B, n) or not abs(x_new[0]) <= D_MAX or not abs(x_new[1]) <= RATE_MAX:
         return REJECTED
-    x[:] = x_new
-    P[:, :] = 0.5 * (P_new + P_new.T)
+    for i in range(NX):
+        x[i] = x_new[i]
+        for j in range(NX):
+            P[i, j] = 0.5 * (P_new[i, j] + P_new[j, i])
     return USED
 
 
 @njit(cache=True, nogil=True)
-def _gain(S, C):
-    """Kalman gain ``C S^-1`` by Cholesky; ``(False, _)`` if S is not positive definite."""
-    m = S.shape[0]
+def _update(xp, Pp, zp, S, C, z, m, x, P, log_params):
+    """Shared measurement update: gain ``C S^-1``, ``x = xp + K (z - zp)``, ``P = Pp - K S K^T``."""
     L = np.empty((m, m))
-    Kg = np.empty(C.shape)
     if not cholesky(S, L):
-        return False, Kg
+        return REJECTED
+    Kg = np.empty((NX, m))
     col = np.empty(m)
-    for i in range(C.shape[0]):
+    for i in range(NX):
         cholesky_solve(L, C[i], col)
-        Kg[i] = col
-    return True, Kg
+        for a in range(m):
+            Kg[i, a] = col[a]
+    x_new = np.empty(NX)
+    P_new = np.empty((NX, NX))
+    for i in range(NX):
+        acc = xp[i]
+        for a in range(m):
+            acc += Kg[i, a] * (z[a] - zp[a])
+        x_new[i] = acc
+        for j in range(NX):
+            # K S K^T = K C^T (since K = C S^-1 and S is symmetric)
+            acc = Pp[i, j]
+            for a in range(m):
+                acc -= Kg[i, a] * C[j, a]
+            P_new[i, j] = acc
+    return _commit(x, P, x_new, P_new, log_params)
 
 
 @njit(cache=True, nogil=True)
-def _begin(x, started, d, dd, force, log_params):
+def _begin(x, cfg, d, dd, force, log_params):
     """Screen a sample and predict its force; the first good one sets the state's d, dd.
 
     Returns ``(status, predicted, proceed)``; the filter step runs only when ``proceed``.
@@ -122,110 +157,141 @@ def _begin(x, started, d, dd, force, log_params):
     if status != USED:
         return status, skipped_prediction(status), False
     predicted = _prediction(x, log_params, d, dd)
-    if not started[0]:
+    if cfg[4] == 0.0:
         x[0] = d
         x[1] = dd
-        started[0] = True
+        cfg[4] = 1.0
         return USED, predicted, False
     return USED, predicted, True
 
 
 @njit(cache=True, nogil=True)
-def _ekf_step(x, P, started, d, dd, force, dt, q, r, log_params, m):
-    status, predicted, proceed = _begin(x, started, d, dd, force, log_params)
+def _measurement(d, dd, force, m):
+    z = np.empty(m)
+    z[0] = force
+    z[1] = d
+    if m == 3:
+        z[2] = dd
+    return z
+
+
+@njit(cache=True, nogil=True)
+def _ekf_update(x, P, q, r, cfg, d, dd, force):
+    dt, log_params, m = cfg[0], cfg[1] != 0.0, int(cfg[2])
+    status, predicted, proceed = _begin(x, cfg, d, dd, force, log_params)
     if not proceed:
         return status, predicted
-    # predict: F = [[1, dt], [0, 1]] on (d, dd), identity on the parameters
-    Fm = np.eye(5)
-    Fm[0, 1] = dt
+    # predict with F = I + dt e_0 e_1^T: Pp = F P F^T + Q (row 0 += dt row 1, then column 0 likewise)
     xp = x.copy()
     xp[0] += dt * x[1]
-    Pp = Fm @ P @ Fm.T + np.diag(q)
-    # update with z = [F, d, (dd)]
-    z = np.empty(m)
-    z[0] = force
-    z[1] = d
-    if m == 3:
-        z[2] = dd
+    Pp = P.copy()
+    for j in range(NX):
+        Pp[0, j] += dt * P[1, j]
+    for i in range(NX):
+        Pp[i, 0] += dt * Pp[i, 1]
+    for i in range(NX):
+        Pp[i, i] += q[i]
+    # linearised measurement
     hx = np.empty(m)
     _measure(xp, log_params, m, hx)
-    H = np.empty((m, 5))
+    H = np.empty((m, NX))
     _jacobian(xp, log_params, m, H)
-    S = H @ Pp @ H.T + np.diag(r[:m])
-    if not np.all(np.isfinite(S)):
-        return REJECTED, predicted
-    PHt = Pp @ H.T
-    ok, Kg = _gain(S, PHt)
-    if not ok:
-        return REJECTED, predicted
-    x_new = xp + Kg @ (z - hx)
-    IKH = np.eye(5) - Kg @ H
-    P_new = IKH @ Pp @ IKH.T + Kg @ np.diag(r[:m]) @ Kg.T  # Joseph form
-    return _commit(x, P, x_new, P_new, log_params), predicted
+    C = np.zeros((NX, m))  # Pp H^T
+    for i in range(NX):
+        for a in range(m):
+            acc = 0.0
+            for k in range(NX):
+                acc += Pp[i, k] * H[a, k]
+            C[i, a] = acc
+    S = np.empty((m, m))
+    for a in range(m):
+        for b in range(m):
+            acc = r[a] if a == b else 0.0
+            for k in range(NX):
+                acc += H[a, k] * C[k, b]
+            S[a, b] = acc
+    z = _measurement(d, dd, force, m)
+    return _update(xp, Pp, hx, S, C, z, m, x, P, log_params), predicted
 
 
 @njit(cache=True, nogil=True)
-def _ekf_run(x, P, started, d, dd, force, dt, q, r, log_params, m, theta_hist, predicted, status):
-    for k in range(d.shape[0]):
-        status[k], predicted[k] = _ekf_step(x, P, started, d[k], dd[k], force[k], dt, q, r,
-                                            log_params, m)
-        theta_hist[k, 0], theta_hist[k, 1], theta_hist[k, 2] = _params(x, log_params)
-
-
-@njit(cache=True, nogil=True)
-def _ukf_step(x, P, started, d, dd, force, dt, q, r, log_params, m, wm, wc, spread):
-    status, predicted, proceed = _begin(x, started, d, dd, force, log_params)
+def _ukf_update(x, P, q, r, wm, wc, cfg, d, dd, force):
+    dt, log_params, m, spread = cfg[0], cfg[1] != 0.0, int(cfg[2]), cfg[3]
+    status, predicted, proceed = _begin(x, cfg, d, dd, force, log_params)
     if not proceed:
         return status, predicted
-    nx = 5
-    L = np.empty((nx, nx))
-    if not cholesky(spread * P, L):
+    # Merwe sigma points of (x, P), propagated through the transition
+    A = np.empty((NX, NX))
+    for i in range(NX):
+        for j in range(NX):
+            A[i, j] = spread * P[i, j]
+    L = np.empty((NX, NX))
+    if not cholesky(A, L):
         return REJECTED, predicted
-    # Merwe sigma points, propagated through the transition
-    sig = np.empty((2 * nx + 1, nx))
-    sig[0] = x
-    for i in range(nx):
-        sig[1 + i] = x + L[:, i]
-        sig[1 + nx + i] = x - L[:, i]
-    for s in range(2 * nx + 1):
+    sig = np.empty((NS, NX))
+    for j in range(NX):
+        sig[0, j] = x[j]
+        for i in range(NX):
+            sig[1 + i, j] = x[j] + L[j, i]
+            sig[1 + NX + i, j] = x[j] - L[j, i]
+    xp = np.zeros(NX)
+    for s in range(NS):
         sig[s, 0] += dt * sig[s, 1]
-    xp = wm @ sig
-    Pp = np.diag(q).copy()
-    for s in range(2 * nx + 1):
-        dx = sig[s] - xp
-        Pp += wc[s] * np.outer(dx, dx)
-    # the propagated points through the measurement
-    Z = np.empty((2 * nx + 1, m))
-    for s in range(2 * nx + 1):
+        for j in range(NX):
+            xp[j] += wm[s] * sig[s, j]
+    Pp = np.zeros((NX, NX))
+    for i in range(NX):
+        Pp[i, i] = q[i]
+    dx = np.empty(NX)
+    for s in range(NS):
+        for j in range(NX):
+            dx[j] = sig[s, j] - xp[j]
+        for i in range(NX):
+            for j in range(NX):
+                Pp[i, j] += wc[s] * dx[i] * dx[j]
+    # the same points through the measurement
+    Z = np.empty((NS, m))
+    zp = np.zeros(m)
+    for s in range(NS):
         _measure(sig[s], log_params, m, Z[s])
-    zp = wm @ Z
-    S = np.diag(r[:m]).copy()
-    Pxz = np.zeros((nx, m))
-    for s in range(2 * nx + 1):
-        dz = Z[s] - zp
-        S += wc[s] * np.outer(dz, dz)
-        Pxz += wc[s] * np.outer(sig[s] - xp, dz)
-    z = np.empty(m)
-    z[0] = force
-    z[1] = d
-    if m == 3:
-        z[2] = dd
-    if not (np.all(np.isfinite(S)) and np.all(np.isfinite(Pxz))):
-        return REJECTED, predicted
-    ok, Kg = _gain(S, Pxz)
-    if not ok:
-        return REJECTED, predicted
-    x_new = xp + Kg @ (z - zp)
-    P_new = Pp - Kg @ S @ Kg.T
-    return _commit(x, P, x_new, P_new, log_params), predicted
+        for a in range(m):
+            zp[a] += wm[s] * Z[s, a]
+    S = np.zeros((m, m))
+    for a in range(m):
+        S[a, a] = r[a]
+    C = np.zeros((NX, m))  # cross covariance Pxz
+    dz = np.empty(m)
+    for s in range(NS):
+        for a in range(m):
+            dz[a] = Z[s, a] - zp[a]
+        for a in range(m):
+            for b in range(m):
+                S[a, b] += wc[s] * dz[a] * dz[b]
+        for i in range(NX):
+            for a in range(m):
+                C[i, a] += wc[s] * (sig[s, i] - xp[i]) * dz[a]
+    z = _measurement(d, dd, force, m)
+    return _update(xp, Pp, zp, S, C, z, m, x, P, log_params), predicted
 
 
 @njit(cache=True, nogil=True)
-def _ukf_run(x, P, started, d, dd, force, dt, q, r, log_params, m, wm, wc, spread, theta_hist,
-             predicted, status):
+def _step(kind, buf, d, dd, force):
+    """One sample, from Python; ``kind`` 0 is the EKF, 1 the UKF."""
+    x, P, q, r, wm, wc, cfg = state_views(buf)
+    if kind == 0:
+        return _ekf_update(x, P, q, r, cfg, d, dd, force)
+    return _ukf_update(x, P, q, r, wm, wc, cfg, d, dd, force)
+
+
+@njit(cache=True, nogil=True)
+def _run(kind, buf, d, dd, force, theta_hist, predicted, status):
+    x, P, q, r, wm, wc, cfg = state_views(buf)
+    log_params = cfg[1] != 0.0
     for k in range(d.shape[0]):
-        status[k], predicted[k] = _ukf_step(x, P, started, d[k], dd[k], force[k], dt, q, r,
-                                            log_params, m, wm, wc, spread)
+        if kind == 0:
+            status[k], predicted[k] = _ekf_update(x, P, q, r, cfg, d[k], dd[k], force[k])
+        else:
+            status[k], predicted[k] = _ukf_update(x, P, q, r, wm, wc, cfg, d[k], dd[k], force[k])
         theta_hist[k, 0], theta_hist[k, 1], theta_hist[k, 2] = _params(x, log_params)
 
 
@@ -259,10 +325,27 @@ class _JointKalman(Estimator):
 
     def _init_state(self):
         K, B, n = self.theta0
-        self.x = np.array([0.0, 0.0, math.log(K) if self.log_params else K,
-                           math.log(B) if self.log_params else B, n])
-        self.P = np.diag(self.p0)
-        self.started = np.zeros(1, dtype=np.bool_)
+        self._buf = np.zeros(BUFFER_SIZE)
+        self.x, self.P, q, r, wm, wc, cfg = state_views(self._buf)
+        self.x[:] = [0.0, 0.0, math.log(K) if self.log_params else K,
+                     math.log(B) if self.log_params else B, n]
+        self.P[:, :] = np.diag(self.p0)
+        q[:] = self.q
+        r[:] = self.r
+        wm[:], wc[:] = self._weights()
+        cfg[:] = [self.dt, float(self.log_params), self._m, self._spread(), 0.0]  # last: started
+
+    def _weights(self):
+        return np.zeros(NS), np.zeros(NS)
+
+    def _spread(self):
+        return 0.0
+
+    def _step(self, d, dd, force):
+        return _step(self._kind, self._buf, d, dd, force)
+
+    def _run(self, d, dd, force, theta_hist, predicted, status):
+        _run(self._kind, self._buf, d, dd, force, theta_hist, predicted, status)
 
     @property
     def theta(self):
@@ -296,20 +379,13 @@ class EKF(_JointKalman):
     """
 
     name = "ekf"
+    _kind = 0
 
     def __init__(self, *, theta0=(100.0, 100.0, 1.0), dt=1e-3, p0=(1e-6, 1e-2, 4.0, 4.0, 0.25),
                  q=(1e-12, 1e-6, 1e-9, 1e-8, 1e-12), r=(1e-4, 1e-10, 1e-6), log_params=True,
                  use_rate=True, strict=False):
         super().__init__(theta0=theta0, dt=dt, p0=p0, q=q, r=r, log_params=log_params,
                          use_rate=use_rate, strict=strict)
-
-    def _step(self, d, dd, force):
-        return _ekf_step(self.x, self.P, self.started, d, dd, force, self.dt, self.q, self.r,
-                         self.log_params, self._m)
-
-    def _run(self, d, dd, force, theta_hist, predicted, status):
-        _ekf_run(self.x, self.P, self.started, d, dd, force, self.dt, self.q, self.r, self.log_params,
-                 self._m, theta_hist, predicted, status)
 
 
 class UKF(_JointKalman):
@@ -320,6 +396,7 @@ class UKF(_JointKalman):
     """
 
     name = "ukf"
+    _kind = 1
 
     def __init__(self, *, theta0=(100.0, 100.0, 1.0), dt=1e-3, p0=(1e-6, 1e-2, 4.0, 4.0, 0.25),
                  q=(1e-12, 1e-6, 1e-9, 1e-8, 1e-12), r=(1e-4, 1e-10, 1e-6), log_params=True,
@@ -337,10 +414,8 @@ class UKF(_JointKalman):
         super().__init__(theta0=theta0, dt=dt, p0=p0, q=q, r=r, log_params=log_params,
                          use_rate=use_rate, strict=strict)
 
-    def _step(self, d, dd, force):
-        return _ukf_step(self.x, self.P, self.started, d, dd, force, self.dt, self.q, self.r,
-                         self.log_params, self._m, self.wm, self.wc, self.spread)
+    def _weights(self):
+        return self.wm, self.wc
 
-    def _run(self, d, dd, force, theta_hist, predicted, status):
-        _ukf_run(self.x, self.P, self.started, d, dd, force, self.dt, self.q, self.r, self.log_params,
-                 self._m, self.wm, self.wc, self.spread, theta_hist, predicted, status)
+    def _spread(self):
+        return self.spread

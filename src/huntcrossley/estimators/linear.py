@@ -40,37 +40,59 @@ HADDADI, QUADPOLY, CHEBYSHEV = 0, 1, 2
 __all__ = ["Haddadi", "QuadPoly", "ChebyshevRLS", "ChebyshevKF", "gaussian_update"]
 
 
+# settings vector layout (one array, so a compiled call carries few arguments)
+LAM, Q_RW, R_MEAS, P_MAX, N_DELTA, TERMS, D_MIN, F_MIN, Z_MAX, THETA_MAX = range(10)
+
+
 @njit(cache=True, nogil=True)
-def gaussian_update(theta, P, phi, y, lam, q, r, p_max, theta_max=1e15):
+def gaussian_update(theta, P, phi, y, lam, q, r, p_max, theta_max, work, P_new):
     """One Kalman / EWRLS step in place (module docstring); False, state untouched, if it would be
     non-finite or put an entry of theta beyond ``theta_max`` in magnitude.
 
     ``p_max`` bounds the trace of P: past it the forgetting is suspended for this step, so that
-    P cannot wind up without bound when the data stop exciting some direction.
+    P cannot wind up without bound when the data stop exciting some direction. ``work`` (2 x p) and
+    ``P_new`` (p x p) are scratch space.
     """
     p = theta.shape[0]
-    Pm = P / lam
     trace = 0.0
     for i in range(p):
-        trace += Pm[i, i]
-    if trace > p_max:
-        Pm = P.copy()
+        trace += P[i, i]
+    forget = 1.0 / lam if trace / lam <= p_max else 1.0
+    # work[0] = P- phi with P- = P / lambda + q I; work[1] = the new theta (rows indexed, not
+    # sliced: creating array views costs more than this whole update)
+    s = r
+    err = y
     for i in range(p):
-        Pm[i, i] += q
-    Pphi = Pm @ phi
-    s = r + phi @ Pphi
-    err = y - phi @ theta
+        acc = 0.0
+        for j in range(p):
+            acc += P[i, j] * phi[j]
+        work[0, i] = forget * acc + q * phi[i]
+        s += phi[i] * work[0, i]
+        err -= phi[i] * theta[i]
     if not (s > 0.0 and math.isfinite(s) and math.isfinite(err)):
         return False
-    g = Pphi / s
-    theta_new = theta + g * err
-    P_new = Pm - np.outer(g, Pphi)
-    P_new = 0.5 * (P_new + P_new.T)  # keep P symmetric against round-off
-    if not (np.all(np.isfinite(theta_new)) and np.all(np.isfinite(P_new))
-            and np.all(np.abs(theta_new) <= theta_max)):
+    total = 0.0
+    for i in range(p):
+        v = theta[i] + work[0, i] / s * err
+        if not abs(v) <= theta_max:  # also catches NaN
+            return False
+        work[1, i] = v
+    inv_s = 1.0 / s
+    for i in range(p):
+        for j in range(i, p):
+            # P = P- - g (P- phi)^T with g = P- phi / s: symmetric by construction
+            v = forget * 0.5 * (P[i, j] + P[j, i]) - work[0, i] * work[0, j] * inv_s
+            if i == j:
+                v += q
+            P_new[i, j] = v
+            P_new[j, i] = v
+            total += v
+    if not math.isfinite(total):  # a NaN or infinity anywhere propagates into the sum
         return False
-    theta[:] = theta_new
-    P[:, :] = P_new
+    for i in range(p):
+        theta[i] = work[1, i]
+        for j in range(p):
+            P[i, j] = P_new[i, j]
     return True
 
 
@@ -100,34 +122,75 @@ def _predict(kind, theta, d, dd, n_delta, terms, phi):
     if kind == HADDADI:  # the Hunt-Crossley law with K = e^theta0, B = theta1 K, n = theta2
         return math.exp(theta[0]) * d ** theta[2] * (1.0 + theta[1] * dd)
     _regress(kind, phi, d, dd, 0.0, n_delta, terms)
-    return phi @ theta
+    acc = 0.0
+    for i in range(theta.shape[0]):
+        acc += phi[i] * theta[i]
+    return acc
 
 
 @njit(cache=True, nogil=True)
-def _step(kind, theta, P, d, dd, force, lam, q, r, p_max, n_delta, terms, d_min, f_min, z_max):
-    """Status and pre-update prediction for one sample; updates theta, P in place when used."""
+def state_views(buf, p):
+    """The state packed in one buffer, as views: theta (p), P (p x p), cfg (10), work (3 x p),
+    P_new (p x p), depth_range (2). One array keeps a compiled call from Python cheap."""
+    o = 0
+    theta = buf[o:o + p]
+    o += p
+    P = buf[o:o + p * p].reshape((p, p))
+    o += p * p
+    cfg = buf[o:o + 10]
+    o += 10
+    work = buf[o:o + 3 * p].reshape((3, p))
+    o += 3 * p
+    P_new = buf[o:o + p * p].reshape((p, p))
+    o += p * p
+    depth_range = buf[o:o + 2]
+    return theta, P, cfg, work, P_new, depth_range
+
+
+def buffer_size(p):
+    """Length of the buffer :func:`state_views` unpacks."""
+    return 2 * p * p + 4 * p + 12
+
+
+@njit(cache=True, nogil=True)
+def _update(kind, theta, P, cfg, work, P_new, depth_range, d, dd, force):
+    """Status and pre-update prediction for one sample; updates theta, P in place when used, and
+    ``depth_range`` = [shallowest, deepest] depth used."""
     status = screen(d, dd, force)
     if status != USED:
         return status, skipped_prediction(status)
-    phi = np.empty(theta.shape[0])
-    predicted = _predict(kind, theta, d, dd, n_delta, terms, phi)
-    if kind == HADDADI and not (d > d_min and force > f_min and abs(theta[1] * dd) < z_max):
+    phi = work[2]
+    terms = int(cfg[TERMS])
+    predicted = _predict(kind, theta, d, dd, cfg[N_DELTA], terms, phi)
+    if kind == HADDADI and not (d > cfg[D_MIN] and force > cfg[F_MIN] and abs(theta[1] * dd) < cfg[Z_MAX]):
         return GATED, predicted
-    y = _regress(kind, phi, d, dd, force, n_delta, terms)
-    # Haddadi's theta = [ln K, B/K, n]: keep e^theta0 and d^n representable
-    theta_max = 50.0 if kind == HADDADI else PARAM_MAX
-    if not gaussian_update(theta, P, phi, y, lam, q, r, p_max, theta_max):
+    y = _regress(kind, phi, d, dd, force, cfg[N_DELTA], terms)
+    if not gaussian_update(theta, P, phi, y, cfg[LAM], cfg[Q_RW], cfg[R_MEAS], cfg[P_MAX],
+                           cfg[THETA_MAX], work, P_new):
         return REJECTED, predicted
+    depth_range[0] = min(depth_range[0], d)
+    depth_range[1] = max(depth_range[1], d)
     return USED, predicted
 
 
 @njit(cache=True, nogil=True)
-def _run(kind, theta, P, d, dd, force, lam, q, r, p_max, n_delta, terms, d_min, f_min, z_max,
-         theta_hist, predicted, status):
+def _step(kind, buf, p, d, dd, force):
+    """One sample, from Python: the state arrives as one buffer (see :func:`state_views`)."""
+    if screen(d, dd, force) != USED:  # skip unpacking for what will be skipped anyway
+        status = screen(d, dd, force)
+        return status, skipped_prediction(status)
+    theta, P, cfg, work, P_new, depth_range = state_views(buf, p)
+    return _update(kind, theta, P, cfg, work, P_new, depth_range, d, dd, force)
+
+
+@njit(cache=True, nogil=True)
+def _run(kind, buf, p, d, dd, force, theta_hist, predicted, status):
+    theta, P, cfg, work, P_new, depth_range = state_views(buf, p)
     for k in range(d.shape[0]):
-        status[k], predicted[k] = _step(kind, theta, P, d[k], dd[k], force[k], lam, q, r, p_max,
-                                        n_delta, terms, d_min, f_min, z_max)
-        theta_hist[k, :] = theta
+        status[k], predicted[k] = _update(kind, theta, P, cfg, work, P_new, depth_range, d[k], dd[k],
+                                          force[k])
+        for i in range(p):
+            theta_hist[k, i] = theta[i]
 
 
 class _LinearEstimator(Estimator):
@@ -150,24 +213,28 @@ class _LinearEstimator(Estimator):
         super().__init__(strict=strict)
 
     def _init_state(self):
-        self.theta = self.theta0.copy()
-        self.P = self.p0 * np.eye(len(self.theta0))
-
-    def _args(self):
-        return (self.forgetting, self.q, self.r, self.p_max, self._n_delta, self._terms,
-                self._d_min, self._f_min, self._z_max)
+        p = len(self.theta0)
+        self._p = p
+        self._buf = np.zeros(buffer_size(p))
+        self.theta, self.P, cfg, self._work, _, self.depth_range = state_views(self._buf, p)
+        self.theta[:] = self.theta0
+        self.P[:, :] = self.p0 * np.eye(p)
+        # Haddadi's theta = [ln K, B/K, n]: keep e^theta0 and d^n representable
+        theta_max = 50.0 if self._kind == HADDADI else PARAM_MAX
+        cfg[:] = [self.forgetting, self.q, self.r, self.p_max, self._n_delta, self._terms,
+                  self._d_min, self._f_min, self._z_max, theta_max]
+        self.depth_range[:] = [np.inf, 0.0]  # shallowest and deepest depth used
 
     def _step(self, d, dd, force):
-        return _step(self._kind, self.theta, self.P, d, dd, force, *self._args())
+        return _step(self._kind, self._buf, self._p, d, dd, force)
 
     def _run(self, d, dd, force, theta_hist, predicted, status):
-        _run(self._kind, self.theta, self.P, d, dd, force, *self._args(), theta_hist, predicted, status)
+        _run(self._kind, self._buf, self._p, d, dd, force, theta_hist, predicted, status)
 
     def predict(self, d, dd):
         """Force (N) the current estimate predicts at depth ``d`` and rate ``dd``."""
-        phi = np.empty(len(self.theta))
-        return float(_predict(self._kind, self.theta, float(d), float(dd), self._n_delta,
-                              self._terms, phi))
+        return float(_predict(self._kind, self.theta, float(d), float(dd), self._n_delta, self._terms,
+                              self._work[2]))
 
 
 class Haddadi(_LinearEstimator):
@@ -234,22 +301,6 @@ class QuadPoly(_LinearEstimator):
 
     def __init__(self, *, forgetting=0.999, p0=1e8, p_max=1e14, strict=False):
         super().__init__(theta0=np.zeros(4), p0=p0, forgetting=forgetting, p_max=p_max, strict=strict)
-
-    def _init_state(self):
-        super()._init_state()
-        self.depth_range = [math.inf, 0.0]
-
-    def _step(self, d, dd, force):
-        status, predicted = super()._step(d, dd, force)
-        if status == USED:
-            self.depth_range = [min(self.depth_range[0], d), max(self.depth_range[1], d)]
-        return status, predicted
-
-    def _run(self, d, dd, force, theta_hist, predicted, status):
-        super()._run(d, dd, force, theta_hist, predicted, status)
-        used = d[status == USED]
-        if used.size:
-            self.depth_range = [min(self.depth_range[0], used.min()), max(self.depth_range[1], used.max())]
 
     def _hc_from_theta(self, theta_rows):
         lo, hi = self.depth_range
