@@ -9,7 +9,7 @@ from scipy.optimize import least_squares
 
 from huntcrossley import ChebyshevBasis, InputError
 from huntcrossley.estimators import ESTIMATORS, make
-from huntcrossley.estimators.nonlinear import lm_solve
+from huntcrossley.estimators.nonlinear import LM_FTOL, LM_TAU, lm_solve
 
 
 def excitation(n=4000, dt=1e-3, seed=None):
@@ -89,7 +89,7 @@ def test_lm_window_matches_scipy_least_squares():
     d, dd = excitation(500)
     h = hc_force(d, dd) + rng.normal(0, 0.01, d.size)
     theta = np.array([250.0, 100.0, 1.3])
-    lm_solve(theta, np.log(d), dd, h, 500, 100, 1e-12, 0.0)
+    lm_solve(theta, np.log(d), dd, h, 500, 100, 1e-12, 0.0, LM_TAU, LM_FTOL)
 
     def residual(p):
         return d ** p[2] * (p[0] + p[1] * dd) - h
@@ -197,3 +197,36 @@ def test_unknown_method():
 def test_mismatched_arrays():
     with pytest.raises(InputError, match="same length"):
         make("lm").run([0.1, 0.1], [0.0], [1.0, 1.0])
+
+
+@pytest.mark.parametrize("name", ["ekf", "ukf"])
+def test_kalman_filters_match_filterpy(name):
+    # filterpy, the reference library, on the same augmented model, tuning and data
+    kalman = pytest.importorskip("filterpy.kalman")
+    from huntcrossley.bench import _filterpy_model
+
+    d, dd, f = _record(60)
+    ours = make(name, theta0=(280.0, 110.0, 1.45))  # near the truth: no step leaves the box
+    fx, hx, jac, m = _filterpy_model(ours)
+    if name == "ukf":
+        points = kalman.MerweScaledSigmaPoints(5, alpha=ours.alpha, beta=2.0, kappa=0.0)
+        peer = kalman.UnscentedKalmanFilter(5, m, ours.dt, hx, fx, points)
+    else:
+        peer = kalman.ExtendedKalmanFilter(5, m)
+        peer.F = np.eye(5)
+        peer.F[0, 1] = ours.dt
+    peer.x = ours.x.copy()
+    peer.x[:2] = [d[0], dd[0]]
+    peer.P, peer.Q, peer.R = ours.P.copy(), np.diag(ours.q), np.diag(ours.r[:m])
+    ours.update(d[0], dd[0], f[0])
+    compared = 0
+    for k in range(1, 20):
+        ours.update(d[k], dd[k], f[k])
+        peer.predict()
+        z = np.array([f[k], d[k], dd[k]])
+        peer.update(z) if name == "ukf" else peer.update(z, jac, hx)
+        assert ours.counts["rejected"] == 0
+        np.testing.assert_allclose(ours.x, peer.x, rtol=1e-7, atol=1e-12)
+        np.testing.assert_allclose(ours.P, peer.P, rtol=1e-6, atol=1e-15)
+        compared += 1
+    assert compared == 19

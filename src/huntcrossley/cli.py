@@ -267,6 +267,17 @@ def cmd_fit(args):
     return 0
 
 
+def cmd_bench(args):
+    from huntcrossley.bench import format_rows, run_benchmarks
+
+    rows = run_benchmarks(quick=args.quick, progress=sys.stderr)
+    if args.json:
+        emit_json({"quick": args.quick, "cases": [r.as_dict() for r in rows]})
+        return 0
+    print(format_rows(rows))
+    return 0
+
+
 def build_parser():
     """The argparse parser for every subcommand."""
     parser = _Parser(
@@ -343,6 +354,12 @@ def build_parser():
     p.add_argument("--out", default=None, help="directory for the data-against-model figure")
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_fit)
+
+    p = sub.add_parser("bench", help="benchmarks: latency, throughput, and peers side by side")
+    p.add_argument("--quick", action="store_true",
+                   help="shorter records; skip compile and CLI wall-time cases (about 30 s)")
+    p.add_argument("--json", action="store_true", help="JSON on stdout")
+    p.set_defaults(func=cmd_bench)
 
     return parser
 

@@ -26,7 +26,7 @@ from scipy.special import stdtrit
 
 from huntcrossley._validate import InputError
 from huntcrossley.estimators import ESTIMATORS, make
-from huntcrossley.estimators.nonlinear import lm_solve
+from huntcrossley.estimators.nonlinear import LM_FTOL, LM_TAU, lm_solve
 from huntcrossley.io import Record
 
 __all__ = ["FitResult", "MIN_SAMPLES", "VIF_LIMIT", "fit_record"]
@@ -101,7 +101,7 @@ def _solve(d, dd, force, with_b, theta0):
     if not with_b:
         theta[1] = 0.0
     ln_d = np.log(d)
-    lm_solve(theta, ln_d, rate, force, len(d), 500, 1e-13, 0.0)
+    lm_solve(theta, ln_d, rate, force, len(d), 500, 1e-13, 0.0, LM_TAU, LM_FTOL)
     return theta
 
 

@@ -16,8 +16,12 @@ code  name            meaning
 ====  ==============  ===============================================================
 
 A sample beyond physical plausibility (``|d| > 100 m``, ``|dd| > 1e4 m/s`` or
-``|force| > 1e9 N``) is rejected outright, and so is an update that would take K, B or n outside
-``|K|, |B| <= 1e15``, ``0.01 <= n <= 10`` (``theta`` within ``1e15`` for the linear methods).
+``|force| > 1e9 N``) is rejected outright. Estimates stay inside the box ``|K|, |B| <= 1e15``,
+``0.01 <= n <= 10``: gradient descent and LM project their solution onto it (clipping: their next
+solve, over nearly the same window, would fail the same way if refused); the EKF and UKF refuse a
+step that leaves it (projecting would let the covariance carry on from a clipped state, which
+derails them); the linear methods refuse an update that would put an entry of theta beyond
+``1e15`` (``50`` for Haddadi's logarithmic theta).
 
 A skipped, gated or rejected sample leaves the state exactly as it was. With ``strict=True``,
 codes 1 and 2 raise :class:`~huntcrossley.InputError` instead (state still untouched).
@@ -55,10 +59,14 @@ def screen(d, dd, force):
 
 
 @njit(cache=True, nogil=True)
-def plausible_hc(K, B, n):
-    """True if (K, B, n) is finite and inside the plausibility box of the module docstring."""
-    return (math.isfinite(K) and math.isfinite(B) and abs(K) <= PARAM_MAX and abs(B) <= PARAM_MAX
-            and N_MIN <= n <= N_MAX)
+def project_hc(theta):
+    """Clip ``theta = [K, B, n]`` into the plausibility box in place; False if it is not finite."""
+    if not (math.isfinite(theta[0]) and math.isfinite(theta[1]) and math.isfinite(theta[2])):
+        return False
+    theta[0] = min(max(theta[0], -PARAM_MAX), PARAM_MAX)
+    theta[1] = min(max(theta[1], -PARAM_MAX), PARAM_MAX)
+    theta[2] = min(max(theta[2], N_MIN), N_MAX)
+    return True
 
 
 @njit(cache=True, nogil=True)

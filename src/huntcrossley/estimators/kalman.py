@@ -27,11 +27,13 @@ from numba import njit
 from huntcrossley._validate import finite_array, positive
 from huntcrossley.estimators._base import (
     D_MAX,
+    N_MAX,
+    N_MIN,
+    PARAM_MAX,
     RATE_MAX,
     REJECTED,
     USED,
     Estimator,
-    plausible_hc,
     screen,
     skipped_prediction,
 )
@@ -107,10 +109,12 @@ def _commit(x, P, x_new, P_new, log_params):
         for j in range(NX):
             if not math.isfinite(P_new[i, j]):
                 return REJECTED
-    if log_params and (abs(x_new[2]) > 30.0 or abs(x_new[3]) > 30.0):
-        return REJECTED  # keep e^(ln K), e^(ln B) within the plausibility box
-    K, B, n = _params(x_new, log_params)
-    if not plausible_hc(K, B, n) or not abs(x_new[0]) <= D_MAX or not abs(x_new[1]) <= RATE_MAX:
+    if not (abs(x_new[0]) <= D_MAX and abs(x_new[1]) <= RATE_MAX):
+        return REJECTED
+    # a step out of the plausibility box is refused (projecting onto the box instead lets the
+    # covariance update carry on from a clipped state, which derails the filter)
+    bound = 30.0 if log_params else PARAM_MAX  # e^30 = 1e13: e^(ln K) stays inside the box
+    if not (abs(x_new[2]) <= bound and abs(x_new[3]) <= bound and N_MIN <= x_new[4] <= N_MAX):
         return REJECTED
     for i in range(NX):
         x[i] = x_new[i]
@@ -249,7 +253,18 @@ def _ukf_update(x, P, q, r, wm, wc, cfg, d, dd, force):
         for i in range(NX):
             for j in range(NX):
                 Pp[i, j] += wc[s] * dx[i] * dx[j]
-    # the same points through the measurement
+    # sigma points redrawn from the prior (xp, Pp), so the process noise reaches the update
+    for i in range(NX):
+        for j in range(NX):
+            A[i, j] = spread * Pp[i, j]
+    if not cholesky(A, L):
+        return REJECTED, predicted
+    for j in range(NX):
+        sig[0, j] = xp[j]
+        for i in range(NX):
+            sig[1 + i, j] = xp[j] + L[j, i]
+            sig[1 + NX + i, j] = xp[j] - L[j, i]
+    # and through the measurement
     Z = np.empty((NS, m))
     zp = np.zeros(m)
     for s in range(NS):
@@ -390,6 +405,9 @@ class EKF(_JointKalman):
 
 class UKF(_JointKalman):
     """Unscented Kalman filter on ``x = [d, dd, K, B, n]`` with Merwe's scaled sigma points.
+
+    The sigma points for the measurement update are redrawn from the predicted mean and covariance
+    (process noise included), as filterpy does.
 
     Same model and options as :class:`EKF`; ``alpha``, ``beta``, ``kappa`` set the sigma points
     (``lambda = alpha^2 (5 + kappa) - 5``), as in filterpy's ``MerweScaledSigmaPoints``.

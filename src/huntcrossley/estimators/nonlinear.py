@@ -17,13 +17,17 @@ from huntcrossley.estimators._base import (
     REJECTED,
     USED,
     Estimator,
-    plausible_hc,
+    project_hc,
     screen,
     skipped_prediction,
 )
 from huntcrossley.estimators._linalg import cholesky, cholesky_solve
 
-__all__ = ["GradientDescent", "MiniBatchLM", "gd_descend", "lm_solve"]
+__all__ = ["GradientDescent", "LM_FTOL", "LM_TAU", "MiniBatchLM", "gd_descend", "lm_solve"]
+
+#: Levenberg-Marquardt: initial damping factor (Nielsen's tau) and relative-reduction tolerance;
+#: explicit arguments of lm_solve, since defaulted arguments make compiled calls from Python slow
+LM_TAU, LM_FTOL = 1e-3, 1e-12
 
 
 def _theta0(values):
@@ -106,7 +110,7 @@ def _gd_step(theta, window, ring, d, dd, h, iterations, scale2):
     _push(window, ring, d, dd, h)
     saved0, saved1, saved2 = theta[0], theta[1], theta[2]
     gd_descend(theta, window[0], window[1], window[2], ring[1], iterations, scale2)
-    if not plausible_hc(theta[0], theta[1], theta[2]):
+    if not project_hc(theta):
         theta[0], theta[1], theta[2] = saved0, saved1, saved2
         return REJECTED, predicted
     return USED, predicted
@@ -213,14 +217,16 @@ def _raise_damping(mu, nu, A, tau):
 
 
 @njit(cache=True, nogil=True)
-def lm_solve(theta, ln_d, dd, h, count, max_iter, xtol, gtol, tau=1e-3):
+def lm_solve(theta, ln_d, dd, h, count, max_iter, xtol, gtol, tau, ftol):
     """Levenberg-Marquardt (Marquardt's diagonal scaling, Nielsen's damping update) in place.
 
     The damping starts at zero (the Gauss-Newton step, right for a warm start) and is raised to
-    ``tau max diag(J^T J)`` at the first step that fails to reduce the cost.
+    ``tau max diag(J^T J)`` at the first step that fails to reduce the cost. An undamped step whose
+    predicted reduction is below ``ftol`` times the cost is taken and ends the solve.
 
     Minimises ``sum_k (d_k^n (K + B dd_k) - h_k)^2`` over the first ``count`` samples, from
-    ``theta``. Stops when the step is below ``xtol (|theta| + xtol)`` or ``|g|_inf < gtol``.
+    ``theta``. Stops when the step is below ``xtol (|theta| + xtol)``, ``|g|_inf < gtol`` or the
+    predicted reduction below ``ftol`` (relative).
     Returns the number of iterations; ``theta`` is left unchanged if no step reduced the cost.
     """
     A = np.empty((3, 3))
@@ -255,12 +261,18 @@ def lm_solve(theta, ln_d, dd, h, count, max_iter, xtol, gtol, tau=1e-3):
             trial[i] = theta[i] + step[i]
             if abs(step[i]) > xtol * (abs(theta[i]) + xtol):
                 small = False
-        # the normal equations at the trial come in the same pass as its cost, ready if accepted
-        new_cost = _lm_normal(trial, ln_d, dd, h, count, A_trial, g_trial)
-        # gain ratio: actual reduction over the linear model's (cost = sum r^2, so no 1/2)
+        # reduction the linear model predicts (cost = sum r^2, so no 1/2)
         predicted_red = 0.0
         for i in range(3):
             predicted_red += step[i] * (mu * max(A[i, i], 1e-300) * step[i] - g[i])
+        if mu == 0.0 and 0.0 <= predicted_red <= ftol * cost:
+            # a Gauss-Newton step that promises no relative reduction above ftol: converged; take
+            # it without paying for another pass over the window
+            for i in range(3):
+                theta[i] = trial[i]
+            break
+        # the normal equations at the trial come in the same pass as its cost, ready if accepted
+        new_cost = _lm_normal(trial, ln_d, dd, h, count, A_trial, g_trial)
         if new_cost < cost and predicted_red > 0.0:
             rho = (cost - new_cost) / predicted_red
             cost = new_cost
@@ -290,8 +302,8 @@ def _lm_step(theta, window, ring, d, dd, h, min_samples, max_iter, xtol, gtol):
         return USED, predicted
     # the window is used as a set: order does not change the least-squares cost
     saved0, saved1, saved2 = theta[0], theta[1], theta[2]
-    lm_solve(theta, window[0], window[1], window[2], ring[1], max_iter, xtol, gtol)
-    if not plausible_hc(theta[0], theta[1], theta[2]):
+    lm_solve(theta, window[0], window[1], window[2], ring[1], max_iter, xtol, gtol, LM_TAU, LM_FTOL)
+    if not project_hc(theta):
         theta[0], theta[1], theta[2] = saved0, saved1, saved2
         return REJECTED, predicted
     return USED, predicted
