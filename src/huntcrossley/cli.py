@@ -278,6 +278,22 @@ def cmd_bench(args):
     return 0
 
 
+def cmd_reproduce(args):
+    from huntcrossley.reproduce import run_all
+
+    done = run_all(args.out, quick=args.quick, progress=sys.stderr)
+    from pathlib import Path
+
+    print(Path(args.out) / "report.html")
+    print(Path(args.out) / "results.json")
+    failed = [e.key for e in done if e.error]
+    if failed:
+        print(f"{PROG}: error: experiment(s) failed: {', '.join(failed)} (see the report)",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
 def build_parser():
     """The argparse parser for every subcommand."""
     parser = _Parser(
@@ -289,6 +305,11 @@ def build_parser():
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
+
+    p = sub.add_parser("reproduce", help="run every experiment of the paper into one HTML report")
+    p.add_argument("--out", default="out", help="output directory (default ./out)")
+    p.add_argument("--quick", action="store_true", help="shorter experiments, under a minute")
+    p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("chebyshev", help="Chebyshev projection theta of a Hunt-Crossley law (II)")
     p.add_argument("--K", type=nonnegative, default=300.0, help="stiffness (default 300)")
