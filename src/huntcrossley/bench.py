@@ -92,8 +92,6 @@ def bench_estimators(n, repeats):
         target, meets = None, None
         if name in LINEAR:
             target, meets = "<= 3 us", med <= 3.0
-        if name == "gradient_descent":
-            target, meets = "(the 1000-iteration target: see gradient_descent paper setting)", None
         rows.append(Case(f"{name}: update latency", med, "us", p99=float(np.percentile(lat, 99)),
                          target=target, meets=meets))
         bmed = float(np.median(batch))
@@ -108,7 +106,8 @@ def bench_estimators(n, repeats):
     lat = _latency(est, d[: min(n, 5000)], dd[: min(n, 5000)], f[: min(n, 5000)])
     med = float(np.median(lat))
     rows.append(Case("gradient_descent (window 1, 1000 iterations): update", med, "us",
-                     p99=float(np.percentile(lat, 99)), target="<= 100 us", meets=med <= 100.0))
+                     p99=float(np.percentile(lat, 99)), target="<= 100 us", meets=med <= 100.0,
+                     note="descent stops once a step no longer changes theta beyond round-off"))
     return rows
 
 

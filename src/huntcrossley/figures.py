@@ -170,19 +170,24 @@ def _robust_limits(values):
     return lo - pad, hi + pad
 
 
+def _theta_panel(ax, t, theta_hat, theta_true):
+    """theta_hat(t), each entry against its projection (dashed, same colour)."""
+    sl = _thin(len(t))
+    p = theta_hat.shape[1]
+    for j in range(p):
+        label = f"alpha_{j}" if j < p // 2 else f"beta_{j - p // 2}"
+        ax.plot(t[sl], theta_hat[sl, j], color=f"C{j}", label=label)
+        ax.axhline(theta_true[j], color=f"C{j}", ls="--", lw=0.8)
+    ax.set_ylabel("theta_hat (dashed: projection)")
+    ax.legend(fontsize=8, ncol=6)
+
+
 def figure_guape(run, setup):
     """GuAPE alone (section IV): theta_hat against theta, M's smallest eigenvalue, tracking error."""
     fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
     t = run.t
     sl = _thin(len(t))
-    p = run.theta_hat.shape[1]
-    m = p // 2
-    for j in range(p):
-        label = f"alpha_{j}" if j < m else f"beta_{j - m}"
-        axes[0].plot(t[sl], run.theta_hat[sl, j], color=f"C{j}", label=label)
-        axes[0].axhline(run.theta_true[j], color=f"C{j}", ls="--", lw=0.8)
-    axes[0].set_ylabel("theta_hat (dashed: projection)")
-    axes[0].legend(fontsize=8, ncol=6)
+    _theta_panel(axes[0], t, run.theta_hat, run.theta_true)
     axes[1].semilogy(t[sl], np.maximum(run.lambda_min[sl], 1e-12))
     axes[1].set_ylabel("smallest eigenvalue of M")
     axes[2].plot(t[sl], 1e3 * (run.x[sl, 0] - run.y_r[sl]), label="x1 - y_r")
@@ -246,15 +251,8 @@ def figure_6(run):
     """Fig. 6: the follower's theta_hat against the projected theta, and M's smallest eigenvalue."""
     t = run.t
     sl = _thin(len(t))
-    p = run.theta_hat.shape[1]
-    m = p // 2
     fig, axes = plt.subplots(2, 1, figsize=(9, 7), sharex=True, height_ratios=(2, 1))
-    for j in range(p):
-        label = f"alpha_{j}" if j < m else f"beta_{j - m}"
-        axes[0].plot(t[sl], run.theta_hat[sl, j], color=f"C{j}", label=label)
-        axes[0].axhline(run.theta_true[j], color=f"C{j}", ls="--", lw=0.8)
-    axes[0].set_ylabel("theta_hat (dashed: projection)")
-    axes[0].legend(fontsize=8, ncol=6)
+    _theta_panel(axes[0], t, run.theta_hat, run.theta_true)
     lam = run.lambda_min
     if np.any(np.isfinite(lam)):
         axes[1].semilogy(t[sl], np.maximum(lam[sl], 1e-12))

@@ -18,8 +18,16 @@ from huntcrossley.contact import HuntCrossley
 __all__ = ["ComparisonSetup", "COMPARISON", "Trajectory", "comparison_trajectory"]
 
 
+class _Settings:
+    """Shared by the scenario settings: a copy with some values changed, validated again."""
+
+    def with_(self, **changes):
+        """A copy with some settings changed."""
+        return replace(self, **changes)
+
+
 @dataclass(frozen=True)
-class ComparisonSetup:
+class ComparisonSetup(_Settings):
     """Section III settings. The paper states the trajectory, material and rate; the rest is ours.
 
     Attributes
@@ -79,10 +87,6 @@ class ComparisonSetup:
         if self.duration < 10 * self.dt:
             raise InputError(f"duration must be at least 10 samples, got {self.duration:g} s")
 
-    def with_(self, **changes):
-        """A copy with some settings changed."""
-        return replace(self, **changes)
-
 
 COMPARISON = ComparisonSetup()
 
@@ -135,7 +139,7 @@ def comparison_trajectory(setup: ComparisonSetup = COMPARISON) -> Trajectory:
 
 
 @dataclass(frozen=True)
-class GuapeSetup:
+class GuapeSetup(_Settings):
     """The follower alone under GuAPE (section IV), with the values the paper leaves open.
 
     Attributes
@@ -181,10 +185,6 @@ class GuapeSetup:
         if self.duration < 10 * self.dt:
             raise InputError(f"duration must be at least 10 samples, got {self.duration:g} s")
 
-    def with_(self, **changes):
-        """A copy with some settings changed."""
-        return replace(self, **changes)
-
     def command(self, t):
         """The reference command r(t) (m)."""
         w1, w2 = self.omegas
@@ -195,7 +195,7 @@ GUAPE = GuapeSetup()
 
 
 @dataclass(frozen=True)
-class TeleopSetup:
+class TeleopSetup(_Settings):
     """The section VI teleoperator, with the values the paper leaves open (SPEC.md 5, 6).
 
     Attributes
@@ -269,10 +269,6 @@ class TeleopSetup:
         """(forward, backward) delay in samples; they add up to the round trip exactly."""
         total = int(round(self.rtt / self.dt))
         return total // 2, total - total // 2
-
-    def with_(self, **changes):
-        """A copy with some settings changed."""
-        return replace(self, **changes)
 
 
 TELEOP = TeleopSetup()
