@@ -165,7 +165,8 @@ def exp_teleop(out, quick):
          "short: alpha still converging from the 1.5x prior (docs/teleoperation.md)"),
         ("corrected Smith output MSE (N^2)", s["force_mse_corrected"], None,
          "much worse, as the paper found; not rendered"),
-        ("M positive definite since (s)", s["M_pd_since"], "throughout", "from first contact on"),
+        ("M positive definite since (s)", s["M_pd_since"], "throughout",
+         "M = 0 until the follower first touches (about 1.1 s); positive definite soon after"),
     ]
     ex.figures.append(figures.save(figures.figure_5(run), out, "figure5_teleoperation")[0])
     ex.figures.append(figures.save(figures.figure_6(run), out, "figure6_parameters")[0])
