@@ -99,3 +99,11 @@ def test_teleop_cli(capsys, tmp_path):
     assert names == ["figure5_teleoperation.png", "figure5_teleoperation.svg",
                      "figure6_parameters.png", "figure6_parameters.svg"]
     assert main(["teleop", "--rtt", "0.0015"]) == 2
+    assert main(["teleop", "--gamma", "0"]) == 2
+
+
+def test_teleop_cli_handover_settings(capsys):
+    assert main(["teleop", "--rtt", "0.5", "--duration", "6", "--beta-offset", "1.0", "--gamma", "5",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["switch_time"] == pytest.approx(out["handover_start"] + 1.0)

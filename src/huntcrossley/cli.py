@@ -199,7 +199,8 @@ def cmd_teleop(args):
     from huntcrossley.scenarios import TELEOP
     from huntcrossley.teleop import simulate_teleop
 
-    setup = TELEOP.with_(rtt=args.rtt, duration=args.duration)
+    setup = TELEOP.with_(rtt=args.rtt, duration=args.duration, handover_tol=args.handover_tol,
+                         gamma=args.gamma, beta_offset=args.beta_offset)
     run = simulate_teleop(setup)
     result = run.summary()
     result["paper"] = PAPER_SECTION_VI
@@ -350,6 +351,11 @@ def build_parser():
     p.add_argument("--rtt", type=nonnegative, default=2.0,
                    help="round-trip delay, s, a whole number of 1 ms samples (default 2)")
     p.add_argument("--duration", type=positive, default=10.0, help="simulated seconds (default 10)")
+    p.add_argument("--handover-tol", type=positive, default=0.01,
+                   help="RMS force error (N) under which the hand-over starts (default 0.01)")
+    p.add_argument("--gamma", type=positive, default=10.0, help="sigmoid slope, 1/s (default 10)")
+    p.add_argument("--beta-offset", type=nonnegative, default=0.5,
+                   help="seconds from the ready signal's arrival to the sigmoid midpoint (0.5)")
     p.add_argument("--out", default=None, help="directory for Figs. 5 and 6 (PNG and SVG)")
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_teleop)
