@@ -61,25 +61,6 @@ def _measure(x, log_params, m, out):
 
 
 @njit(cache=True, nogil=True)
-def _jacobian(x, log_params, m, H):
-    """``dh/dx`` (m x 5)."""
-    K, B, n = _params(x, log_params)
-    d, dd = x[0], x[1]
-    H[:, :] = 0.0
-    if d > 0.0:
-        dn = d**n
-        F = dn * (K + B * dd)
-        H[0, 0] = n * F / d
-        H[0, 1] = B * dn
-        H[0, 2] = dn * (K if log_params else 1.0)  # dF/d(ln K) = K d^n
-        H[0, 3] = dn * dd * (B if log_params else 1.0)
-        H[0, 4] = F * math.log(d)
-    H[1, 0] = 1.0
-    if m == 3:
-        H[2, 1] = 1.0
-
-
-@njit(cache=True, nogil=True)
 def _prediction(x, log_params, d, dd):
     K, B, n = _params(x, log_params)
     return d**n * (K + B * dd)
@@ -180,45 +161,6 @@ def _measurement(d, dd, force, m):
 
 
 @njit(cache=True, nogil=True)
-def _ekf_update(x, P, q, r, cfg, d, dd, force):
-    dt, log_params, m = cfg[0], cfg[1] != 0.0, int(cfg[2])
-    status, predicted, proceed = _begin(x, cfg, d, dd, force, log_params)
-    if not proceed:
-        return status, predicted
-    # predict with F = I + dt e_0 e_1^T: Pp = F P F^T + Q (row 0 += dt row 1, then column 0 likewise)
-    xp = x.copy()
-    xp[0] += dt * x[1]
-    Pp = P.copy()
-    for j in range(NX):
-        Pp[0, j] += dt * P[1, j]
-    for i in range(NX):
-        Pp[i, 0] += dt * Pp[i, 1]
-    for i in range(NX):
-        Pp[i, i] += q[i]
-    # linearised measurement
-    hx = np.empty(m)
-    _measure(xp, log_params, m, hx)
-    H = np.empty((m, NX))
-    _jacobian(xp, log_params, m, H)
-    C = np.zeros((NX, m))  # Pp H^T
-    for i in range(NX):
-        for a in range(m):
-            acc = 0.0
-            for k in range(NX):
-                acc += Pp[i, k] * H[a, k]
-            C[i, a] = acc
-    S = np.empty((m, m))
-    for a in range(m):
-        for b in range(m):
-            acc = r[a] if a == b else 0.0
-            for k in range(NX):
-                acc += H[a, k] * C[k, b]
-            S[a, b] = acc
-    z = _measurement(d, dd, force, m)
-    return _update(xp, Pp, hx, S, C, z, m, x, P, log_params), predicted
-
-
-@njit(cache=True, nogil=True)
 def _ukf_update(x, P, q, r, wm, wc, cfg, d, dd, force):
     dt, log_params, m, spread = cfg[0], cfg[1] != 0.0, int(cfg[2]), cfg[3]
     status, predicted, proceed = _begin(x, cfg, d, dd, force, log_params)
@@ -289,24 +231,158 @@ def _ukf_update(x, P, q, r, wm, wc, cfg, d, dd, force):
     return _update(xp, Pp, zp, S, C, z, m, x, P, log_params), predicted
 
 
+# The EKF's state in one 2-D buffer of five columns, every matrix a block of rows, so the kernel
+# indexes it directly: no array views or allocations per step, which would cost more than the
+# filter's arithmetic. Rows:
+E_X, E_P, E_Q, E_R, E_CFG = 0, 1, 6, 7, 8  # x | P (5) | q | r (3 used) | dt, log_params, m, started
+E_XP, E_PP, E_H, E_C, E_S, E_L, E_K, E_PN, E_XN = 9, 10, 15, 18, 23, 26, 29, 34, 39  # scratch
+EKF_ROWS = 40
+
+
 @njit(cache=True, nogil=True)
-def _step(kind, buf, d, dd, force):
-    """One sample, from Python; ``kind`` 0 is the EKF, 1 the UKF."""
+def _ekf_kernel(b, d, dd, force):
+    """One EKF step on the 2-D buffer ``b`` (layout above); the same filter as the UKF's model:
+    predict with ``F = I + dt e_0 e_1^T``, then the linearised measurement update
+    ``K = Pp H^T S^-1``, ``x = xp + K (z - h(xp))``, ``P = Pp - K S K^T``."""
+    status = screen(d, dd, force)
+    if status != USED:
+        return status, skipped_prediction(status)
+    dt = b[E_CFG, 0]
+    log_params = b[E_CFG, 1] != 0.0
+    m = int(b[E_CFG, 2])
+    if log_params:
+        K, B = math.exp(b[E_X, 2]), math.exp(b[E_X, 3])
+    else:
+        K, B = b[E_X, 2], b[E_X, 3]
+    predicted = d ** b[E_X, 4] * (K + B * dd)
+    if b[E_CFG, 3] == 0.0:  # the first good sample sets d, dd
+        b[E_X, 0] = d
+        b[E_X, 1] = dd
+        b[E_CFG, 3] = 1.0
+        return USED, predicted
+    # predict: xp = F x, Pp = F P F^T + Q (row 0 += dt row 1, then column 0 likewise)
+    for j in range(NX):
+        b[E_XP, j] = b[E_X, j]
+        for i in range(NX):
+            b[E_PP + i, j] = b[E_P + i, j]
+    b[E_XP, 0] += dt * b[E_X, 1]
+    for j in range(NX):
+        b[E_PP, j] += dt * b[E_P + 1, j]
+    for i in range(NX):
+        b[E_PP + i, 0] += dt * b[E_PP + i, 1]
+        b[E_PP + i, i] += b[E_Q, i]
+    # h(xp) and its Jacobian H (m x 5)
+    xd, xv, n = b[E_XP, 0], b[E_XP, 1], b[E_XP, 4]
+    if log_params:
+        K, B = math.exp(b[E_XP, 2]), math.exp(b[E_XP, 3])
+    else:
+        K, B = b[E_XP, 2], b[E_XP, 3]
+    for a in range(m):
+        for j in range(NX):
+            b[E_H + a, j] = 0.0
+    f_model = 0.0
+    if xd > 0.0:
+        dn = xd**n
+        f_model = dn * (K + B * xv)
+        b[E_H, 0] = n * f_model / xd
+        b[E_H, 1] = B * dn
+        b[E_H, 2] = dn * (K if log_params else 1.0)  # dF/d(ln K) = K d^n
+        b[E_H, 3] = dn * xv * (B if log_params else 1.0)
+        b[E_H, 4] = f_model * math.log(xd)
+    b[E_H + 1, 0] = 1.0
+    if m == 3:
+        b[E_H + 2, 1] = 1.0
+    innovation0 = force - f_model
+    innovation1 = d - xd
+    innovation2 = dd - xv
+    # C = Pp H^T (5 x m), S = H C + R (m x m)
+    for i in range(NX):
+        for a in range(m):
+            acc = 0.0
+            for k in range(NX):
+                acc += b[E_PP + i, k] * b[E_H + a, k]
+            b[E_C + i, a] = acc
+    for a in range(m):
+        for c in range(m):
+            acc = b[E_R, a] if a == c else 0.0
+            for k in range(NX):
+                acc += b[E_H + a, k] * b[E_C + k, c]
+            b[E_S + a, c] = acc
+    # Cholesky S = L L^T (m <= 3)
+    for a in range(m):
+        for c in range(a + 1):
+            acc = b[E_S + a, c]
+            for k in range(c):
+                acc -= b[E_L + a, k] * b[E_L + c, k]
+            if a == c:
+                if not acc > 0.0:
+                    return REJECTED, predicted
+                b[E_L + a, a] = math.sqrt(acc)
+            else:
+                b[E_L + a, c] = acc / b[E_L + c, c]
+    # gain rows: S k_i = C_i (S symmetric), by forward then back substitution
+    for i in range(NX):
+        for a in range(m):
+            acc = b[E_C + i, a]
+            for k in range(a):
+                acc -= b[E_L + a, k] * b[E_K + i, k]
+            b[E_K + i, a] = acc / b[E_L + a, a]
+        for a in range(m - 1, -1, -1):
+            acc = b[E_K + i, a]
+            for k in range(a + 1, m):
+                acc -= b[E_L + k, a] * b[E_K + i, k]
+            b[E_K + i, a] = acc / b[E_L + a, a]
+    # x_new = xp + K (z - h), P_new = Pp - K C^T (= Pp - K S K^T)
+    total = 0.0
+    for i in range(NX):
+        v = b[E_XP, i] + b[E_K + i, 0] * innovation0 + b[E_K + i, 1] * innovation1
+        if m == 3:
+            v += b[E_K + i, 2] * innovation2
+        b[E_XN, i] = v
+        total += v
+        for j in range(NX):
+            acc = b[E_PP + i, j]
+            for a in range(m):
+                acc -= b[E_K + i, a] * b[E_C + j, a]
+            b[E_PN + i, j] = acc
+            total += acc
+    if not math.isfinite(total):
+        return REJECTED, predicted
+    if not (abs(b[E_XN, 0]) <= D_MAX and abs(b[E_XN, 1]) <= RATE_MAX):
+        return REJECTED, predicted
+    bound = 30.0 if log_params else PARAM_MAX  # e^30 = 1e13: e^(ln K) stays inside the box
+    if not (abs(b[E_XN, 2]) <= bound and abs(b[E_XN, 3]) <= bound and N_MIN <= b[E_XN, 4] <= N_MAX):
+        return REJECTED, predicted
+    for i in range(NX):
+        b[E_X, i] = b[E_XN, i]
+        for j in range(NX):
+            b[E_P + i, j] = 0.5 * (b[E_PN + i, j] + b[E_PN + j, i])
+    return USED, predicted
+
+
+@njit(cache=True, nogil=True)
+def _ekf_run(b, d, dd, force, theta_hist, predicted, status):
+    for k in range(d.shape[0]):
+        status[k], predicted[k] = _ekf_kernel(b, d[k], dd[k], force[k])
+        log_params = b[E_CFG, 1] != 0.0
+        theta_hist[k, 0] = math.exp(b[E_X, 2]) if log_params else b[E_X, 2]
+        theta_hist[k, 1] = math.exp(b[E_X, 3]) if log_params else b[E_X, 3]
+        theta_hist[k, 2] = b[E_X, 4]
+
+
+@njit(cache=True, nogil=True)
+def _ukf_step(buf, d, dd, force):
+    """One UKF sample, from Python: the state arrives as one buffer (see :func:`state_views`)."""
     x, P, q, r, wm, wc, cfg = state_views(buf)
-    if kind == 0:
-        return _ekf_update(x, P, q, r, cfg, d, dd, force)
     return _ukf_update(x, P, q, r, wm, wc, cfg, d, dd, force)
 
 
 @njit(cache=True, nogil=True)
-def _run(kind, buf, d, dd, force, theta_hist, predicted, status):
+def _ukf_run(buf, d, dd, force, theta_hist, predicted, status):
     x, P, q, r, wm, wc, cfg = state_views(buf)
     log_params = cfg[1] != 0.0
     for k in range(d.shape[0]):
-        if kind == 0:
-            status[k], predicted[k] = _ekf_update(x, P, q, r, cfg, d[k], dd[k], force[k])
-        else:
-            status[k], predicted[k] = _ukf_update(x, P, q, r, wm, wc, cfg, d[k], dd[k], force[k])
+        status[k], predicted[k] = _ukf_update(x, P, q, r, wm, wc, cfg, d[k], dd[k], force[k])
         theta_hist[k, 0], theta_hist[k, 1], theta_hist[k, 2] = _params(x, log_params)
 
 
@@ -338,29 +414,11 @@ class _JointKalman(Estimator):
     def _m(self):
         return 3 if self.use_rate else 2
 
-    def _init_state(self):
+    def _x0(self):
+        """Initial state: d, dd set by the first sample; the parameters from theta0."""
         K, B, n = self.theta0
-        self._buf = np.zeros(BUFFER_SIZE)
-        self.x, self.P, q, r, wm, wc, cfg = state_views(self._buf)
-        self.x[:] = [0.0, 0.0, math.log(K) if self.log_params else K,
-                     math.log(B) if self.log_params else B, n]
-        self.P[:, :] = np.diag(self.p0)
-        q[:] = self.q
-        r[:] = self.r
-        wm[:], wc[:] = self._weights()
-        cfg[:] = [self.dt, float(self.log_params), self._m, self._spread(), 0.0]  # last: started
-
-    def _weights(self):
-        return np.zeros(NS), np.zeros(NS)
-
-    def _spread(self):
-        return 0.0
-
-    def _step(self, d, dd, force):
-        return _step(self._kind, self._buf, d, dd, force)
-
-    def _run(self, d, dd, force, theta_hist, predicted, status):
-        _run(self._kind, self._buf, d, dd, force, theta_hist, predicted, status)
+        return [0.0, 0.0, math.log(K) if self.log_params else K, math.log(B) if self.log_params else B,
+                n]
 
     @property
     def theta(self):
@@ -394,7 +452,22 @@ class EKF(_JointKalman):
     """
 
     name = "ekf"
-    _kind = 0
+
+    def _init_state(self):
+        self._buf = np.zeros((EKF_ROWS, NX))
+        self.x = self._buf[E_X]
+        self.P = self._buf[E_P:E_P + NX]
+        self.x[:] = self._x0()
+        self.P[:, :] = np.diag(self.p0)
+        self._buf[E_Q] = self.q
+        self._buf[E_R, :3] = self.r
+        self._buf[E_CFG, :4] = [self.dt, float(self.log_params), self._m, 0.0]  # last: started
+
+    def _step(self, d, dd, force):
+        return _ekf_kernel(self._buf, d, dd, force)
+
+    def _run(self, d, dd, force, theta_hist, predicted, status):
+        _ekf_run(self._buf, d, dd, force, theta_hist, predicted, status)
 
     def __init__(self, *, theta0=(100.0, 100.0, 1.0), dt=1e-3, p0=(1e-6, 1e-2, 4.0, 4.0, 0.25),
                  q=(1e-12, 1e-6, 1e-9, 1e-8, 1e-12), r=(1e-4, 1e-10, 1e-6), log_params=True,
@@ -414,7 +487,6 @@ class UKF(_JointKalman):
     """
 
     name = "ukf"
-    _kind = 1
 
     def __init__(self, *, theta0=(100.0, 100.0, 1.0), dt=1e-3, p0=(1e-6, 1e-2, 4.0, 4.0, 0.25),
                  q=(1e-12, 1e-6, 1e-9, 1e-8, 1e-12), r=(1e-4, 1e-10, 1e-6), log_params=True,
@@ -432,8 +504,18 @@ class UKF(_JointKalman):
         super().__init__(theta0=theta0, dt=dt, p0=p0, q=q, r=r, log_params=log_params,
                          use_rate=use_rate, strict=strict)
 
-    def _weights(self):
-        return self.wm, self.wc
+    def _init_state(self):
+        self._buf = np.zeros(BUFFER_SIZE)
+        self.x, self.P, q, r, wm, wc, cfg = state_views(self._buf)
+        self.x[:] = self._x0()
+        self.P[:, :] = np.diag(self.p0)
+        q[:] = self.q
+        r[:] = self.r
+        wm[:], wc[:] = self.wm, self.wc
+        cfg[:] = [self.dt, float(self.log_params), self._m, self.spread, 0.0]  # last: started
 
-    def _spread(self):
-        return self.spread
+    def _step(self, d, dd, force):
+        return _ukf_step(self._buf, d, dd, force)
+
+    def _run(self, d, dd, force, theta_hist, predicted, status):
+        _ukf_run(self._buf, d, dd, force, theta_hist, predicted, status)
