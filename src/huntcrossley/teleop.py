@@ -62,8 +62,10 @@ def _teleop_loop(steps, dt, d_fwd, d_bwd, a1, a2, b, x_e, K, B, n, n_delta, term
     xf = np.zeros(2)
     out = np.zeros(6)
     phi = np.empty(p)
-    err_sq = np.zeros(window)
+    err_sq = np.zeros(window)  # the last window's squared force errors, kept with running sums
     in_contact = np.zeros(window, dtype=np.bool_)
+    err_sum = 0.0
+    contacts = 0
     ready = False
     started = False
     t_start = 0.0
@@ -84,11 +86,16 @@ def _teleop_loop(steps, dt, d_fwd, d_bwd, a1, a2, b, x_e, K, B, n, n_delta, term
                           monitor, out, ws):
             return k  # diverged: the record ends here
         slot = k % window
-        err_sq[slot] = (out[5] - fe) ** 2
-        in_contact[slot] = xf[0] > x_e
-        if not ready and k >= window - 1 and in_contact.all():
-            ready = math.sqrt(err_sq.mean()) < tol
-        theta_sent[k] = theta
+        e2 = (out[5] - fe) ** 2
+        touching = xf[0] > x_e
+        err_sum += e2 - err_sq[slot]
+        contacts += int(touching) - int(in_contact[slot])
+        err_sq[slot] = e2
+        in_contact[slot] = touching
+        if not ready and k >= window - 1 and contacts == window:
+            ready = math.sqrt(max(err_sum, 0.0) / window) < tol
+        for i in range(p):
+            theta_sent[k, i] = theta[i]
         ready_sent[k] = ready
         sig[k, 5] = r
         sig[k, 9] = fe
@@ -108,8 +115,14 @@ def _teleop_loop(steps, dt, d_fwd, d_bwd, a1, a2, b, x_e, K, B, n, n_delta, term
             raw = 1.0 - 1.0 / (1.0 + math.exp(gamma * (t - beta)))
             alpha = (raw - alpha0) / (1.0 - alpha0)
         fill_regressor(phi, xm[0] - x_e, xm[1], n_delta, terms)
-        f1 = phi @ theta1
-        f2 = phi @ theta_sent[kb] if kb >= 0 else f1
+        f1 = 0.0
+        f2 = 0.0
+        for i in range(p):
+            f1 += phi[i] * theta1[i]
+            if kb >= 0:
+                f2 += phi[i] * theta_sent[kb, i]
+        if kb < 0:
+            f2 = f1
         f_render = alpha * f2 + (1.0 - alpha) * f1
         # Smith correction: measured force received now minus the model force one round trip back
         sig[k, 7] = f_render
