@@ -153,18 +153,21 @@ def buffer_size(p):
 
 
 @njit(cache=True, nogil=True)
-def _update(kind, theta, P, cfg, work, P_new, depth_range, d, dd, force):
+def _update(kind, theta, P, cfg, work, phi, P_new, depth_range, d, dd, force):
     """Status and pre-update prediction for one sample; updates theta, P in place when used, and
     ``depth_range`` = [shallowest, deepest] depth used."""
     status = screen(d, dd, force)
     if status != USED:
         return status, skipped_prediction(status)
-    phi = work[2]
-    terms = int(cfg[TERMS])
-    predicted = _predict(kind, theta, d, dd, cfg[N_DELTA], terms, phi)
-    if kind == HADDADI and not (d > cfg[D_MIN] and force > cfg[F_MIN] and abs(theta[1] * dd) < cfg[Z_MAX]):
-        return GATED, predicted
-    y = _regress(kind, phi, d, dd, force, cfg[N_DELTA], terms)
+    y = _regress(kind, phi, d, dd, force, cfg[N_DELTA], int(cfg[TERMS]))
+    if kind == HADDADI:  # predicts with the Hunt-Crossley law, not its log-linear regressor
+        predicted = _predict(kind, theta, d, dd, cfg[N_DELTA], 0, phi)
+        if not (d > cfg[D_MIN] and force > cfg[F_MIN] and abs(theta[1] * dd) < cfg[Z_MAX]):
+            return GATED, predicted
+    else:  # phi is already filled: the prediction is theta^T phi
+        predicted = 0.0
+        for i in range(theta.shape[0]):
+            predicted += phi[i] * theta[i]
     if not gaussian_update(theta, P, phi, y, cfg[LAM], cfg[Q_RW], cfg[R_MEAS], cfg[P_MAX],
                            cfg[THETA_MAX], work, P_new):
         return REJECTED, predicted
@@ -180,15 +183,16 @@ def _step(kind, buf, p, d, dd, force):
         status = screen(d, dd, force)
         return status, skipped_prediction(status)
     theta, P, cfg, work, P_new, depth_range = state_views(buf, p)
-    return _update(kind, theta, P, cfg, work, P_new, depth_range, d, dd, force)
+    return _update(kind, theta, P, cfg, work, work[2], P_new, depth_range, d, dd, force)
 
 
 @njit(cache=True, nogil=True)
 def _run(kind, buf, p, d, dd, force, theta_hist, predicted, status):
     theta, P, cfg, work, P_new, depth_range = state_views(buf, p)
+    phi = work[2]  # views cost more than the update: made once per record
     for k in range(d.shape[0]):
-        status[k], predicted[k] = _update(kind, theta, P, cfg, work, P_new, depth_range, d[k], dd[k],
-                                          force[k])
+        status[k], predicted[k] = _update(kind, theta, P, cfg, work, phi, P_new, depth_range, d[k],
+                                          dd[k], force[k])
         for i in range(p):
             theta_hist[k, i] = theta[i]
 
