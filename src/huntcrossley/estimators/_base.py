@@ -12,7 +12,8 @@ code  name            meaning
 1     non-finite      d, dd or force is NaN or infinite: skipped
 2     out-of-contact  d <= 0: skipped (no contact force to learn from)
 3     gated           outside the method's validity region (e.g. Haddadi's limits)
-4     rejected        the update would have produced a non-finite state: undone
+4     rejected        implausible sample, or an update that would leave a non-finite or
+                      implausible state (below): undone
 ====  ==============  ===============================================================
 
 A sample beyond physical plausibility (``|d| > 100 m``, ``|dd| > 1e4 m/s`` or

@@ -179,8 +179,8 @@ def _update(kind, theta, P, cfg, work, phi, P_new, depth_range, d, dd, force):
 @njit(cache=True, nogil=True)
 def _step(kind, buf, p, d, dd, force):
     """One sample, from Python: the state arrives as one buffer (see :func:`state_views`)."""
-    if screen(d, dd, force) != USED:  # skip unpacking for what will be skipped anyway
-        status = screen(d, dd, force)
+    status = screen(d, dd, force)
+    if status != USED:  # skip unpacking for what will be skipped anyway
         return status, skipped_prediction(status)
     theta, P, cfg, work, P_new, depth_range = state_views(buf, p)
     return _update(kind, theta, P, cfg, work, work[2], P_new, depth_range, d, dd, force)
