@@ -10,7 +10,6 @@ each.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import subprocess
@@ -60,6 +59,16 @@ def _record(n):
     return tr.d_meas[:n].copy(), tr.dd_meas[:n].copy(), tr.force_meas[:n].copy()
 
 
+def _median_seconds(fn, repeats):
+    """Median wall time of ``repeats`` calls of ``fn()``."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
 def _latency(est, d, dd, f):
     """Per-call latency (us) of ``update`` from Python, one sample at a time."""
     update = est.update
@@ -82,19 +91,17 @@ def bench_estimators(n, repeats):
         est.run(d[:50], dd[:50], f[:50])  # compile / load the cache before timing
         est.reset()
         lat = _latency(est, d, dd, f)
-        batch = []
-        for _ in range(repeats):
+        def batch_run(est=est):
             est.reset()
-            t0 = time.perf_counter()
             est.run(d, dd, f)
-            batch.append((time.perf_counter() - t0) / n * 1e6)
+
+        bmed = _median_seconds(batch_run, repeats) / n * 1e6
         med = float(np.median(lat))
         target, meets = None, None
         if name in LINEAR:
             target, meets = "<= 3 us", med <= 3.0
         rows.append(Case(f"{name}: update latency", med, "us", p99=float(np.percentile(lat, 99)),
                          target=target, meets=meets))
-        bmed = float(np.median(batch))
         rows.append(Case(f"{name}: batch", bmed, "us/sample",
                          target="<= 0.3 us/sample" if name in LINEAR else None,
                          meets=(bmed <= 0.3) if name in LINEAR else None,
@@ -251,23 +258,13 @@ def bench_simulations(repeats):
     from huntcrossley.teleop import simulate_teleop
 
     rows = []
-    simulate_teleop(TELEOP.with_(duration=0.1), monitor=False)
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        simulate_teleop(TELEOP, monitor=False)
-        times.append(time.perf_counter() - t0)
-    med = float(np.median(times))
+    simulate_teleop(TELEOP.with_(duration=0.1), monitor=False)  # compile / load the cache
+    med = _median_seconds(lambda: simulate_teleop(TELEOP, monitor=False), repeats)
     rows.append(Case("teleoperation 10 s at 1 kHz", TELEOP.duration / med, "x real time",
                      target=">= 500x real time", meets=TELEOP.duration / med >= 500,
                      note=f"{med * 1e3:.1f} ms"))
     simulate_guape(GUAPE.with_(duration=0.1), monitor=False)
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        simulate_guape(GUAPE, monitor=False)
-        times.append(time.perf_counter() - t0)
-    med = float(np.median(times))
+    med = _median_seconds(lambda: simulate_guape(GUAPE, monitor=False), repeats)
     rows.append(Case("GuAPE alone 10 s at 1 kHz (stepped from Python)", GUAPE.duration / med,
                      "x real time", note=f"{med * 1e3:.1f} ms"))
     return rows
@@ -335,7 +332,3 @@ def format_rows(rows):
                    + (f"  [{r.note}]" if r.note else ""))
     return "\n".join(out)
 
-
-def as_json(rows):
-    """JSON text of the benchmark rows."""
-    return json.dumps({"cases": [r.as_dict() for r in rows]}, indent=2)

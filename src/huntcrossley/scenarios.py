@@ -25,6 +25,16 @@ class _Settings:
         """A copy with some settings changed."""
         return replace(self, **changes)
 
+    def _check(self, positives, nonnegatives=()):
+        """The checks every scenario makes: the material, signs, and at least 10 samples."""
+        HuntCrossley(self.K, self.B, self.n)
+        for name in positives:
+            positive(name, getattr(self, name))
+        for name in nonnegatives:
+            nonnegative(name, getattr(self, name))
+        if self.duration < 10 * self.dt:
+            raise InputError(f"duration must be at least 10 samples, got {self.duration:g} s")
+
 
 @dataclass(frozen=True)
 class ComparisonSetup(_Settings):
@@ -79,13 +89,8 @@ class ComparisonSetup(_Settings):
     seed: int = 0
 
     def __post_init__(self):
-        HuntCrossley(self.K, self.B, self.n)
-        for name in ("dt", "duration", "mass", "L_delta"):
-            positive(name, getattr(self, name))
-        for name in ("noise_force", "noise_position", "noise_velocity", "damping", "stiffness"):
-            nonnegative(name, getattr(self, name))
-        if self.duration < 10 * self.dt:
-            raise InputError(f"duration must be at least 10 samples, got {self.duration:g} s")
+        self._check(("dt", "duration", "mass", "L_delta"),
+                    ("noise_force", "noise_position", "noise_velocity", "damping", "stiffness"))
 
 
 COMPARISON = ComparisonSetup()
@@ -179,11 +184,7 @@ class GuapeSetup(_Settings):
     dt: float = 1e-3
 
     def __post_init__(self):
-        HuntCrossley(self.K, self.B, self.n)
-        for name in ("mass", "duration", "dt", "n_delta"):
-            positive(name, getattr(self, name))
-        if self.duration < 10 * self.dt:
-            raise InputError(f"duration must be at least 10 samples, got {self.duration:g} s")
+        self._check(("mass", "duration", "dt", "n_delta"))
 
     def command(self, t):
         """The reference command r(t) (m)."""
@@ -253,16 +254,11 @@ class TeleopSetup(_Settings):
     beta_offset: float = 0.5
 
     def __post_init__(self):
-        HuntCrossley(self.K, self.B, self.n)
-        for name in ("mass", "duration", "dt", "n_delta", "handover_tol", "handover_window", "gamma"):
-            positive(name, getattr(self, name))
-        nonnegative("beta_offset", self.beta_offset)
-        rtt = nonnegative("rtt", self.rtt)
-        samples = rtt / self.dt
+        self._check(("mass", "duration", "dt", "n_delta", "handover_tol", "handover_window", "gamma"),
+                    ("beta_offset", "rtt"))
+        samples = self.rtt / self.dt
         if abs(samples - round(samples)) > 1e-9 * max(1.0, samples):
-            raise InputError(f"rtt must be a whole number of {self.dt:g} s samples, got {rtt:g} s")
-        if self.duration < 10 * self.dt:
-            raise InputError(f"duration must be at least 10 samples, got {self.duration:g} s")
+            raise InputError(f"rtt must be a whole number of {self.dt:g} s samples, got {self.rtt:g} s")
 
     @property
     def delays(self):

@@ -161,6 +161,23 @@ def _measurement(d, dd, force, m):
 
 
 @njit(cache=True, nogil=True)
+def _sigma_points(mean, cov, spread, A, L, sig):
+    """Merwe's points ``mean``, ``mean +- columns of chol(spread cov)`` into ``sig``; False if
+    ``cov`` is not positive definite. ``A`` and ``L`` are scratch."""
+    for i in range(NX):
+        for j in range(NX):
+            A[i, j] = spread * cov[i, j]
+    if not cholesky(A, L):
+        return False
+    for j in range(NX):
+        sig[0, j] = mean[j]
+        for i in range(NX):
+            sig[1 + i, j] = mean[j] + L[j, i]
+            sig[1 + NX + i, j] = mean[j] - L[j, i]
+    return True
+
+
+@njit(cache=True, nogil=True)
 def _ukf_update(x, P, q, r, wm, wc, cfg, d, dd, force):
     dt, log_params, m, spread = cfg[0], cfg[1] != 0.0, int(cfg[2]), cfg[3]
     status, predicted, proceed = _begin(x, cfg, d, dd, force, log_params)
@@ -168,18 +185,10 @@ def _ukf_update(x, P, q, r, wm, wc, cfg, d, dd, force):
         return status, predicted
     # Merwe sigma points of (x, P), propagated through the transition
     A = np.empty((NX, NX))
-    for i in range(NX):
-        for j in range(NX):
-            A[i, j] = spread * P[i, j]
     L = np.empty((NX, NX))
-    if not cholesky(A, L):
-        return REJECTED, predicted
     sig = np.empty((NS, NX))
-    for j in range(NX):
-        sig[0, j] = x[j]
-        for i in range(NX):
-            sig[1 + i, j] = x[j] + L[j, i]
-            sig[1 + NX + i, j] = x[j] - L[j, i]
+    if not _sigma_points(x, P, spread, A, L, sig):
+        return REJECTED, predicted
     xp = np.zeros(NX)
     for s in range(NS):
         sig[s, 0] += dt * sig[s, 1]
@@ -196,16 +205,8 @@ def _ukf_update(x, P, q, r, wm, wc, cfg, d, dd, force):
             for j in range(NX):
                 Pp[i, j] += wc[s] * dx[i] * dx[j]
     # sigma points redrawn from the prior (xp, Pp), so the process noise reaches the update
-    for i in range(NX):
-        for j in range(NX):
-            A[i, j] = spread * Pp[i, j]
-    if not cholesky(A, L):
+    if not _sigma_points(xp, Pp, spread, A, L, sig):
         return REJECTED, predicted
-    for j in range(NX):
-        sig[0, j] = xp[j]
-        for i in range(NX):
-            sig[1 + i, j] = xp[j] + L[j, i]
-            sig[1 + NX + i, j] = xp[j] - L[j, i]
     # and through the measurement
     Z = np.empty((NS, m))
     zp = np.zeros(m)
