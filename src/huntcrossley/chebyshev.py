@@ -14,9 +14,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from scipy.special import gammaln, gammasgn
 
+from huntcrossley._compile import helper
 from huntcrossley._validate import InputError, positive, positive_int
 from huntcrossley.contact import HuntCrossley
 
@@ -90,7 +90,7 @@ def project(K, B, n, *, terms=3, L_delta=None, n_delta=None):
     return model.K * shape, model.B * shape
 
 
-@njit(cache=True, nogil=True)
+@helper
 def fill_regressor(out, d, dd, n_delta, terms):
     """Write ``phi(d, dd)`` into ``out`` (length ``2 terms``); zero out of contact. Compiled kernel."""
     if not d > 0.0:

@@ -37,11 +37,11 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
+from huntcrossley._compile import helper
 from huntcrossley._validate import InputError, nonnegative, positive
 from huntcrossley.chebyshev import ChebyshevBasis, fill_regressor
-from huntcrossley.estimators._linalg import cholesky, cholesky_solve
+from huntcrossley.estimators._linalg import cholesky, cholesky_solve, smallest_eigenvalue
 
 __all__ = ["GuAPE", "GuapeGains", "guape_step", "guape_workspace", "reference_model"]
 
@@ -122,20 +122,21 @@ def guape_workspace(p):
     """Scratch arrays for :func:`guape_step`, allocated once per controller (not per step)."""
     return (np.zeros(p), np.zeros((p, p)), np.zeros(p), np.zeros(p), np.zeros((p, p)),
             np.zeros((p, p)), np.zeros(p), np.zeros((2, p)), np.zeros((p, 2)), np.zeros((p, p)),
-            np.zeros(p))
+            np.zeros(p), np.zeros((p, p)))
 
 
-@njit(cache=True, nogil=True)
+@helper
 def guape_step(xr, xhat, W, eps, Q, psi, theta, x, r, dt, a1, a2, b, c1, c2, A_r, B_r, x_e, n_delta,
-               terms, g_theta, g_x, r_x, g_psi, q_r, g_r, k_x, l_x, sigma, implicit, monitor, out, ws):
+               terms, gains, implicit, monitor, out, ws):
     """One control period of GuAPE (module docstring). Updates the state arrays in place.
 
-    ``x`` is the measured device state; ``r`` the reference command; ``ws`` a
-    :func:`guape_workspace`. Writes
+    ``x`` is the measured device state; ``r`` the reference command; ``gains`` the tuple of
+    :meth:`GuapeGains.diagonals`; ``ws`` a :func:`guape_workspace`. Writes
     ``out = [u, z1, z2, y_r, lambda_min(M) (NaN unless monitor), phi^T theta_hat]``.
     Returns False (state untouched) if the step would produce a non-finite state.
     """
-    phi, M, rhs, theta_new, A, L, bvec, W_new, T, Q_new, psi_new = ws
+    g_theta, g_x, r_x, g_psi, q_r, g_r, k_x, l_x, sigma = gains
+    phi, M, rhs, theta_new, A, L, bvec, W_new, T, Q_new, psi_new, eig_work = ws
     p = theta.shape[0]
     fill_regressor(phi, x[0] - x_e, x[1], n_delta, terms)
     # reference model and backstepping control
@@ -221,7 +222,7 @@ def guape_step(xr, xhat, W, eps, Q, psi, theta, x, r, dt, a1, a2, b, c1, c2, A_r
     out[1] = z1
     out[2] = z2
     out[3] = yr
-    out[4] = np.linalg.eigvalsh(M)[0] if monitor else math.nan
+    out[4] = smallest_eigenvalue(M, eig_work) if monitor else math.nan
     out[5] = f_hat
     # commit
     for i in range(p):
@@ -311,7 +312,7 @@ class GuAPE:
         g = self._gains
         ok = guape_step(self.xr, self.xhat, self.W, self.eps, self.Q, self.psi, self.theta, x,
                         float(r), self.dt, self.a1, self.a2, self.b, self.gains.c1, self.gains.c2,
-                        self.A_r, self.B_r, self.x_e, self.basis.n_delta, self.basis.terms, *g,
+                        self.A_r, self.B_r, self.x_e, self.basis.n_delta, self.basis.terms, g,
                         self.implicit, monitor, self.out, self._ws)
         if not ok:
             raise FloatingPointError("GuAPE step diverged (non-finite state)")

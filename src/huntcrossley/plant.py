@@ -8,14 +8,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from numba import njit
-
+from huntcrossley._compile import helper
 from huntcrossley._validate import nonnegative, positive
 
 __all__ = ["MassSpringDamper", "euler_step"]
 
 
-@njit(cache=True, nogil=True)
+@helper
 def euler_step(x, a1, a2, b, u, f_ext, dt):
     """One explicit Euler step of the device state ``x = [position, velocity]`` in place."""
     acc = -a1 * x[0] - a2 * x[1] + b * (u - f_ext)

@@ -20,7 +20,7 @@ The "corrected" Smith output ``F + F_e(t - D_b) - F(t - D_f - D_b)`` (measured m
 one round trip back) is computed for comparison; like the paper, only the model force is rendered.
 
 The channels are exact to the sample: the recorded histories are the delay lines. The whole loop is
-compiled.
+compiled, allocation-free (``huntcrossley._compile.loop``).
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from huntcrossley._compile import helper, loop
 from huntcrossley.chebyshev import ChebyshevBasis, fill_regressor
 from huntcrossley.contact import HuntCrossley
 from huntcrossley.guape import GuapeGains, guape_step, guape_workspace, reference_model
@@ -45,25 +45,24 @@ SIGNALS = ("t", "x_m", "v_m", "x_f", "v_f", "r", "F_u", "F_render", "F_corrected
 COL = {name: i for i, name in enumerate(SIGNALS)}
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _hc(d, dd, K, B, n):
     if not d > 0.0:
         return 0.0
     return max(d**n * (K + B * dd), 0.0)  # a surface cannot pull
 
 
-@njit(cache=True, nogil=True)
+@loop
 def _teleop_loop(steps, dt, d_fwd, d_bwd, a1, a2, b, x_e, K, B, n, n_delta, terms, user_bias,
                  user_amp, user_omega, theta1, tol, window, gamma, beta_offset, c1, c2, A_r, B_r,
-                 g_theta, g_x, r_x, g_psi, q_r, g_r, k_x, l_x, sigma, monitor,
-                 xr, xhat, W, eps, Q, psi, theta, sig, theta_sent, ready_sent, ws):
+                 gains, monitor, xr, xhat, W, eps, Q, psi, theta, sig, theta_sent, ready_sent, ws,
+                 scratch, in_contact):
     p = theta.shape[0]
-    xm = np.zeros(2)
-    xf = np.zeros(2)
-    out = np.zeros(6)
-    phi = np.empty(p)
-    err_sq = np.zeros(window)  # the last window's squared force errors, kept with running sums
-    in_contact = np.zeros(window, dtype=np.bool_)
+    xm = scratch[0:2]
+    xf = scratch[2:4]
+    out = scratch[4:10]
+    phi = scratch[10:10 + p]
+    err_sq = scratch[10 + p:]  # the last window's squared force errors, kept with running sums
     err_sum = 0.0
     contacts = 0
     ready = False
@@ -82,8 +81,7 @@ def _teleop_loop(steps, dt, d_fwd, d_bwd, a1, a2, b, x_e, K, B, n, n_delta, term
         r = sig[k - d_fwd, 1] if k >= d_fwd else sig[0, 1]
         fe = _hc(xf[0] - x_e, xf[1], K, B, n)
         if not guape_step(xr, xhat, W, eps, Q, psi, theta, xf, r, dt, a1, a2, b, c1, c2, A_r, B_r,
-                          x_e, n_delta, terms, g_theta, g_x, r_x, g_psi, q_r, g_r, k_x, l_x, sigma, True,
-                          monitor, out, ws):
+                          x_e, n_delta, terms, gains, True, monitor, out, ws):
             return k  # diverged: the record ends here
         slot = k % window
         e2 = (out[5] - fe) ** 2
@@ -241,7 +239,8 @@ def simulate_teleop(setup: TeleopSetup = TELEOP, *, gains=None, monitor=True):
     done = _teleop_loop(steps, setup.dt, d_fwd, d_bwd, device.a1, device.a2, device.b, setup.x_e,
                         setup.K, setup.B, setup.n, basis.n_delta, basis.terms, setup.user_bias,
                         setup.user_amplitude, setup.user_omega, theta_prior, setup.handover_tol,
-                        window, setup.gamma, setup.beta_offset, gains.c1, gains.c2, A_r, B_r, *g,
-                        monitor, *state, sig, theta_sent, ready_sent, guape_workspace(p))
+                        window, setup.gamma, setup.beta_offset, gains.c1, gains.c2, A_r, B_r, g,
+                        monitor, *state, sig, theta_sent, ready_sent, guape_workspace(p),
+                        np.zeros(10 + p + window), np.zeros(window, dtype=np.bool_))
     return TeleopRun(setup=setup, signals=sig[:done], theta_hat=theta_sent[:done], theta_true=theta_true,
                      theta_prior=theta_prior, completed=done == steps)

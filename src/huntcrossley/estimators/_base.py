@@ -34,8 +34,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
+from huntcrossley._compile import helper
 from huntcrossley._validate import InputError
 
 USED, NON_FINITE, OUT_OF_CONTACT, GATED, REJECTED = range(5)
@@ -46,7 +46,7 @@ D_MAX, RATE_MAX, FORCE_MAX = 100.0, 1e4, 1e9
 PARAM_MAX, N_MIN, N_MAX = 1e15, 0.01, 10.0
 
 
-@njit(cache=True, nogil=True)
+@helper
 def screen(d, dd, force):
     """Status of a sample before any method looks at it: USED, NON_FINITE, OUT_OF_CONTACT or
     REJECTED (implausible magnitude)."""
@@ -59,7 +59,7 @@ def screen(d, dd, force):
     return USED
 
 
-@njit(cache=True, nogil=True)
+@helper
 def project_hc(theta):
     """Clip ``theta = [K, B, n]`` into the plausibility box in place; False if it is not finite."""
     if not (math.isfinite(theta[0]) and math.isfinite(theta[1]) and math.isfinite(theta[2])):
@@ -70,7 +70,7 @@ def project_hc(theta):
     return True
 
 
-@njit(cache=True, nogil=True)
+@helper
 def skipped_prediction(status):
     """The prediction reported for a skipped sample: NaN if non-finite, 0 N out of contact."""
     return math.nan if status == NON_FINITE else 0.0

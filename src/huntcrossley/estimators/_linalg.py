@@ -1,4 +1,4 @@
-"""Small dense linear algebra for the compiled kernels (3x3 to 5x5).
+"""Small dense linear algebra for the compiled kernels (3x3 to 6x6).
 
 Hand-written because LAPACK's call overhead through numba dominates at these sizes.
 """
@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from huntcrossley._compile import helper
 
 
-@njit(cache=True, nogil=True)
+@helper
 def cholesky(A, L):
     """Lower Cholesky factor of symmetric ``A`` into ``L``; False if ``A`` is not positive definite."""
     n = A.shape[0]
@@ -30,7 +30,7 @@ def cholesky(A, L):
     return True
 
 
-@njit(cache=True, nogil=True)
+@helper
 def cholesky_solve(L, b, x):
     """Solve ``L L^T x = b`` given the lower factor ``L``."""
     n = L.shape[0]
@@ -44,3 +44,46 @@ def cholesky_solve(L, b, x):
         for k in range(i + 1, n):
             s -= L[k, i] * x[k]
         x[i] = s / L[i, i]
+
+
+@helper
+def smallest_eigenvalue(A, work):
+    """Smallest eigenvalue of symmetric ``A`` by cyclic Jacobi rotations (Golub and Van Loan,
+    Matrix Computations, section 8.5); ``work`` is n x n scratch. Allocates nothing, so the
+    compiled loops can monitor it; Jacobi is accurate to ``eps ||A||`` or better."""
+    n = A.shape[0]
+    scale = 0.0
+    for i in range(n):
+        for j in range(n):
+            work[i, j] = A[i, j]
+            scale += A[i, j] * A[i, j]
+    for _ in range(60):  # converges quadratically: a 6 x 6 takes 5-8 sweeps
+        off = 0.0
+        for i in range(n):
+            for j in range(i + 1, n):
+                off += work[i, j] * work[i, j]
+        if not off > 1e-32 * scale:  # also ends on NaN
+            break
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                apq = work[p, q]
+                if apq == 0.0:
+                    continue
+                tau = (work[q, q] - work[p, p]) / (2.0 * apq)
+                t = (1.0 if tau >= 0.0 else -1.0) / (abs(tau) + math.sqrt(1.0 + tau * tau))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                s = t * c
+                for k in range(n):  # work <- work J, then J^T work, with J the (p, q) rotation
+                    akp = work[k, p]
+                    akq = work[k, q]
+                    work[k, p] = c * akp - s * akq
+                    work[k, q] = s * akp + c * akq
+                for k in range(n):
+                    apk = work[p, k]
+                    aqk = work[q, k]
+                    work[p, k] = c * apk - s * aqk
+                    work[q, k] = s * apk + c * aqk
+    smallest = work[0, 0]
+    for i in range(1, n):
+        smallest = min(smallest, work[i, i])
+    return smallest

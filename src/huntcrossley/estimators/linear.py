@@ -21,8 +21,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from huntcrossley._compile import helper, loop
 from huntcrossley._validate import in_unit_interval, nonnegative, positive
 from huntcrossley.chebyshev import ChebyshevBasis, fill_regressor
 from huntcrossley.estimators._base import (
@@ -44,7 +44,7 @@ __all__ = ["Haddadi", "QuadPoly", "ChebyshevRLS", "ChebyshevKF", "gaussian_updat
 LAM, Q_RW, R_MEAS, P_MAX, N_DELTA, TERMS, D_MIN, F_MIN, Z_MAX, THETA_MAX = range(10)
 
 
-@njit(cache=True, nogil=True)
+@helper
 def gaussian_update(theta, P, phi, y, lam, q, r, p_max, theta_max, work, P_new):
     """One Kalman / EWRLS step in place (module docstring); False, state untouched, if it would be
     non-finite or put an entry of theta beyond ``theta_max`` in magnitude.
@@ -96,7 +96,7 @@ def gaussian_update(theta, P, phi, y, lam, q, r, p_max, theta_max, work, P_new):
     return True
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _regress(kind, phi, d, dd, force, n_delta, terms):
     """Fill ``phi`` for one in-contact sample and return the regression target ``y``."""
     if kind == HADDADI:
@@ -114,7 +114,7 @@ def _regress(kind, phi, d, dd, force, n_delta, terms):
     return force
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _predict(kind, theta, d, dd, n_delta, terms, phi):
     """Force the current estimate predicts at (d, dd)."""
     if not d > 0.0:
@@ -128,7 +128,7 @@ def _predict(kind, theta, d, dd, n_delta, terms, phi):
     return acc
 
 
-@njit(cache=True, nogil=True)
+@helper
 def state_views(buf, p):
     """The state packed in one buffer, as views: theta (p), P (p x p), cfg (10), work (3 x p),
     P_new (p x p), depth_range (2). One array keeps a compiled call from Python cheap."""
@@ -152,7 +152,7 @@ def buffer_size(p):
     return 2 * p * p + 4 * p + 12
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _update(kind, theta, P, cfg, work, phi, P_new, depth_range, d, dd, force):
     """Status and pre-update prediction for one sample; updates theta, P in place when used, and
     ``depth_range`` = [shallowest, deepest] depth used."""
@@ -176,7 +176,7 @@ def _update(kind, theta, P, cfg, work, phi, P_new, depth_range, d, dd, force):
     return USED, predicted
 
 
-@njit(cache=True, nogil=True)
+@loop
 def _step(kind, buf, p, d, dd, force):
     """One sample, from Python: the state arrives as one buffer (see :func:`state_views`)."""
     status = screen(d, dd, force)
@@ -186,7 +186,7 @@ def _step(kind, buf, p, d, dd, force):
     return _update(kind, theta, P, cfg, work, work[2], P_new, depth_range, d, dd, force)
 
 
-@njit(cache=True, nogil=True)
+@loop
 def _run(kind, buf, p, d, dd, force, theta_hist, predicted, status):
     theta, P, cfg, work, P_new, depth_range = state_views(buf, p)
     phi = work[2]  # views cost more than the update: made once per record

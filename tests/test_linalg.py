@@ -1,0 +1,43 @@
+"""The compiled small linear algebra against numpy/LAPACK."""
+
+import numpy as np
+import pytest
+
+from huntcrossley.estimators._linalg import cholesky, cholesky_solve, smallest_eigenvalue
+
+
+def _symmetric(rng, n, eigenvalues):
+    q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    a = (q * eigenvalues) @ q.T
+    return 0.5 * (a + a.T)
+
+
+@pytest.mark.parametrize("n", [2, 3, 5, 6])
+def test_smallest_eigenvalue_matches_lapack_over_eleven_decades(n):
+    rng = np.random.default_rng(n)
+    for _ in range(50):
+        ev = 10.0 ** rng.uniform(-6, 5, size=n) * rng.choice([-1.0, 1.0, 1.0], size=n)
+        a = _symmetric(rng, n, ev)
+        work = np.empty((n, n))
+        got = smallest_eigenvalue(a, work)
+        assert got == pytest.approx(np.linalg.eigvalsh(a)[0], abs=1e-13 * np.abs(ev).max())
+
+
+def test_smallest_eigenvalue_of_a_diagonal_and_a_repeated_spectrum():
+    assert smallest_eigenvalue(np.diag([3.0, -2.0, 7.0]), np.empty((3, 3))) == -2.0
+    rng = np.random.default_rng(1)
+    a = _symmetric(rng, 6, np.array([2.0, 2.0, 2.0, 5.0, 5.0, 9.0]))
+    assert smallest_eigenvalue(a, np.empty((6, 6))) == pytest.approx(2.0, rel=1e-13)
+
+
+def test_cholesky_solve_matches_numpy_and_refuses_an_indefinite_matrix():
+    rng = np.random.default_rng(2)
+    a = _symmetric(rng, 6, 10.0 ** rng.uniform(-3, 3, size=6))
+    b = rng.normal(size=6)
+    L = np.empty((6, 6))
+    x = np.empty(6)
+    assert cholesky(a, L)
+    np.testing.assert_allclose(L, np.linalg.cholesky(a), rtol=1e-10, atol=1e-12)
+    cholesky_solve(L, b, x)
+    np.testing.assert_allclose(x, np.linalg.solve(a, b), rtol=1e-9)
+    assert not cholesky(np.diag([1.0, -1.0, 2.0]), np.empty((3, 3)))
