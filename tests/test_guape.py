@@ -45,13 +45,28 @@ def test_swapping_identity_varsigma_equals_W_theta_err():
     assert worst < 1e-10
 
 
-def test_accumulation_identity_psi_equals_Q_theta():
+@pytest.mark.parametrize("sigma", [0.0, 0.3])
+def test_accumulation_identity_psi_equals_Q_theta(sigma):
     worst, scale = 0.0, 0.0
-    for _, s in walk():
+    for _, s in walk(gains=GuapeGains(forgetting=sigma)):
         worst = max(worst, np.max(np.abs(s["psi"] - s["Q"] @ THETA)))
         scale = max(scale, np.max(np.abs(s["psi"])))
     assert scale > 1.0  # data did accumulate
     assert worst < 1e-10 * scale
+
+
+def test_forgetting_decays_the_accumulation_at_its_rate():
+    # out of contact W decays and stops feeding Q, so Q' = -sigma Q: e^(-sigma t) to O(dt)
+    gains = GuapeGains(forgetting=0.5)
+    ctrl = GuAPE(DEVICE.a1, DEVICE.a2, DEVICE.b, basis=BASIS, x_e=GUAPE.x_e, gains=gains)
+    ctrl.Q[:] = np.eye(6)
+    ctrl.psi[:] = THETA
+    away = np.array([-0.05, 0.0])  # 6 cm above the surface: phi = 0, W stays 0
+    for _ in range(2000):
+        ctrl.step(away, -0.05)
+    np.testing.assert_allclose(np.diag(ctrl.Q), (1 - 0.5e-3) ** 2000, rtol=1e-12)
+    assert (1 - 0.5e-3) ** 2000 == pytest.approx(np.exp(-1.0), rel=3e-4)
+    np.testing.assert_allclose(ctrl.psi, THETA * (1 - 0.5e-3) ** 2000, rtol=1e-12)
 
 
 def test_lyapunov_derivative_identity():

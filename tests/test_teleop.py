@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from huntcrossley import ChebyshevBasis, InputError
+from huntcrossley import ChebyshevBasis, HuntCrossley, InputError
 from huntcrossley.cli import main
 from huntcrossley.scenarios import TELEOP
 from huntcrossley.teleop import simulate_teleop
@@ -31,13 +31,22 @@ def test_two_second_round_trip_is_stable_and_settles(run2s):
     drift = np.ptp(run2s.theta_hat[last2], axis=0) / np.linalg.norm(run2s.theta_true)
     assert np.all(drift < 0.005)
     assert s["switch_time"] is not None and 2.0 < s["switch_time"] < 8.0
-    assert s["force_mse"] < 1.5e-5  # what is achieved now; the issue's target is the test below
+    assert s["force_mse"] <= 1e-5  # the issue's target (the paper reports 4.425e-7)
+    assert s["follower_force_mse"] <= 1e-5  # the follower's own estimate against the environment
+    # the final estimate, held fixed, against the law itself at the master's states: near the
+    # paper's 4.425e-7
+    done = run2s.alpha > 0.99
+    law = HuntCrossley(TELEOP.K, TELEOP.B, TELEOP.n).force(run2s.x_m[done] - TELEOP.x_e, run2s.v_m[done])
+    fixed = BASIS.force(run2s.theta_hat[-1], run2s.x_m[done] - TELEOP.x_e, run2s.v_m[done])
+    assert np.mean((fixed - law) ** 2) == pytest.approx(s["final_estimate_force_mse"], rel=1e-9)
+    assert s["final_estimate_force_mse"] < 1e-6
 
 
-@pytest.mark.xfail(strict=True, reason="achieves 1.24e-5 N^2 after the hand-over; the target is 1e-5 "
-                   "(GuAPE's estimate is still converging from the 1.5x prior; see docs/teleoperation.md)")
-def test_force_mse_after_handover_meets_the_issue_target(run2s):
-    assert run2s.summary()["force_mse"] <= 1e-5
+def test_the_papers_accumulation_keeps_the_contact_transient(run2s):
+    # without forgetting (the paper's sigma = 0) Q saturates on the first touch, and the estimate
+    # stays fitted to it: the error after the hand-over is larger than with sigma = 0.5 /s
+    paper = simulate_teleop(TELEOP.with_(forgetting=0.0), monitor=False).summary()
+    assert paper["force_mse"] > 2 * run2s.summary()["force_mse"]
 
 
 def test_channels_are_exact_to_the_sample(run2s):
@@ -79,7 +88,7 @@ def test_shorter_round_trips(rtt):
     s = run.summary()
     assert run.completed
     assert s["switch_time"] is not None
-    assert s["force_mse"] < 2e-5
+    assert s["force_mse"] <= 1e-5
     assert TELEOP.with_(rtt=rtt).delays == (int(rtt * 1000) // 2, int(rtt * 1000) - int(rtt * 1000) // 2)
 
 
@@ -100,6 +109,16 @@ def test_teleop_cli(capsys, tmp_path):
                      "figure6_parameters.png", "figure6_parameters.svg"]
     assert main(["teleop", "--rtt", "0.0015"]) == 2
     assert main(["teleop", "--gamma", "0"]) == 2
+    assert main(["teleop", "--forgetting", "-0.1"]) == 2
+
+
+def test_teleop_cli_forgetting(capsys):
+    assert main(["teleop", "--rtt", "0.5", "--duration", "4", "--json", "--forgetting", "0"]) == 0
+    paper = json.loads(capsys.readouterr().out)
+    assert main(["teleop", "--rtt", "0.5", "--duration", "4", "--json"]) == 0
+    default = json.loads(capsys.readouterr().out)
+    assert paper["forgetting"] == 0.0 and default["forgetting"] == TELEOP.forgetting
+    assert paper["theta_hat"] != default["theta_hat"]
 
 
 def test_teleop_cli_handover_settings(capsys):

@@ -200,7 +200,7 @@ def cmd_teleop(args):
     from huntcrossley.teleop import simulate_teleop
 
     setup = TELEOP.with_(rtt=args.rtt, duration=args.duration, handover_tol=args.handover_tol,
-                         gamma=args.gamma, beta_offset=args.beta_offset)
+                         gamma=args.gamma, beta_offset=args.beta_offset, forgetting=args.forgetting)
     run = simulate_teleop(setup)
     result = run.summary()
     result["paper"] = PAPER_SECTION_VI
@@ -356,6 +356,9 @@ def build_parser():
     p.add_argument("--gamma", type=positive, default=10.0, help="sigmoid slope, 1/s (default 10)")
     p.add_argument("--beta-offset", type=nonnegative, default=0.5,
                    help="seconds from the ready signal's arrival to the sigmoid midpoint (0.5)")
+    p.add_argument("--forgetting", type=nonnegative, default=0.5,
+                   help="forgetting rate of GuAPE's data accumulation, 1/s (default 0.5; the "
+                        "paper's is 0)")
     p.add_argument("--out", default=None, help="directory for Figs. 5 and 6 (PNG and SVG)")
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_teleop)

@@ -162,7 +162,9 @@ def exp_teleop(out, quick):
         ("hand-over (sigmoid midpoint, s)", s["switch_time"], 2.5,
          "triggered by the follower's 0.01 N RMS criterion, then one-way delay and 0.5 s offset"),
         ("force MSE after the hand-over (N^2)", s["force_mse"], 4.425e-7,
-         "short: alpha still converging from the 1.5x prior (docs/teleoperation.md)"),
+         "issue target 1e-5; the final estimate over the same states: "
+         + (f"{s['final_estimate_force_mse']:.2g}" if s["final_estimate_force_mse"] is not None
+            else "none (no hand-over)") + " (docs/teleoperation.md)"),
         ("corrected Smith output MSE (N^2)", s["force_mse_corrected"], None,
          "much worse, as the paper found; not rendered"),
         ("M positive definite since (s)", s["M_pd_since"], "throughout",

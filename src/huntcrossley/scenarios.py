@@ -204,12 +204,18 @@ class TeleopSetup(_Settings):
     K, B, n, x_e : float
         Environment (paper: 300, 122, 1.5, surface at 0.01 m, known a priori).
     mass, damping, stiffness : float
-        Master and follower, identical (chosen: 1.5 kg, 4 N s/m, 5 N/m).
+        Master and follower, identical (chosen: 0.75 kg, 2 N s/m, 5 N/m).
     c1, c2, reference_omega : float
         The follower's backstepping gains and reference-model natural frequency (critically
-        damped), chosen with the devices by ``benchmarks/teleop_sweep.py``: the lowest worst-case
-        force MSE over round trips of 0, 0.5 and 2 s (1.3e-5 N^2, against 5.7e-5 for SPEC.md 6's
-        0.5 kg, 2 N s/m devices with 20 rad/s).
+        damped; chosen: 20, 20, 60 rad/s).
+    forgetting : float
+        Forgetting rate sigma (1/s) of GuAPE's data accumulation, an extension (the paper's is 0,
+        see :class:`~huntcrossley.guape.GuapeGains`). Chosen 0.5 /s: without it the accumulation
+        saturates on the contact transient (first touch at 0.25 m/s, depths to 52 mm), where three
+        Chebyshev terms fit the law differently than at the 21-49 mm the contact then settles in.
+        Devices, gains and sigma were chosen together by ``benchmarks/teleop_sweep.py``: a low
+        worst-case force MSE over round trips of 0, 0.5 and 2 s, over the setting and its grid
+        neighbours (docs/teleoperation.md).
     rtt : float
         Round-trip delay (paper: 2 s), split evenly (the forward half rounded down to a sample).
     duration, dt : float
@@ -233,12 +239,13 @@ class TeleopSetup(_Settings):
     B: float = 122.0
     n: float = 1.5
     x_e: float = 0.01
-    mass: float = 1.5
-    damping: float = 4.0
+    mass: float = 0.75
+    damping: float = 2.0
     stiffness: float = 5.0
     c1: float = 20.0
     c2: float = 20.0
-    reference_omega: float = 40.0
+    reference_omega: float = 60.0
+    forgetting: float = 0.5
     rtt: float = 2.0
     duration: float = 10.0
     dt: float = 1e-3
@@ -255,7 +262,7 @@ class TeleopSetup(_Settings):
 
     def __post_init__(self):
         self._check(("mass", "duration", "dt", "n_delta", "handover_tol", "handover_window", "gamma"),
-                    ("beta_offset", "rtt"))
+                    ("beta_offset", "rtt", "forgetting"))
         samples = self.rtt / self.dt
         if abs(samples - round(samples)) > 1e-9 * max(1.0, samples):
             raise InputError(f"rtt must be a whole number of {self.dt:g} s samples, got {self.rtt:g} s")

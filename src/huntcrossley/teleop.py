@@ -141,6 +141,7 @@ class TeleopRun:
     """Signals of one teleoperation run (columns :data:`SIGNALS`) and the estimates sent back."""
 
     setup: TeleopSetup
+    gains: GuapeGains
     signals: np.ndarray
     theta_hat: np.ndarray  # (N, p): the follower's estimate after each step
     theta_true: np.ndarray
@@ -165,11 +166,17 @@ class TeleopRun:
         return None if start is None else start + self.setup.beta_offset
 
     def summary(self):
-        """The numbers the CLI reports; MSEs are taken once the blend is complete (alpha > 0.99)."""
+        """The numbers the CLI reports; MSEs are taken once the blend is complete (alpha > 0.99).
+
+        ``force_mse`` is the rendered force against the environment's at the master's position;
+        ``follower_force_mse`` the follower's estimate against the measured contact force;
+        ``final_estimate_force_mse`` the final estimate, held fixed, over the master's states.
+        """
         done = self.alpha > 0.99
         contact = self.x_f > self.setup.x_e
         result = {
             "rtt": self.setup.rtt,
+            "forgetting": self.gains.forgetting,
             "theta_true": self.theta_true,
             "theta_prior": self.theta_prior,
             "theta_hat": self.theta_hat[-1],
@@ -178,6 +185,7 @@ class TeleopRun:
             "force_mse": _mse(self.F_render[done] - self.F_env_master[done]),
             "force_mse_corrected": _mse(self.F_corrected[done] - self.F_env_master[done]),
             "follower_force_mse": _mse((self.F_hat_follower - self.F_e)[done & contact]),
+            "final_estimate_force_mse": self._final_estimate_mse(done),
             "tracking_rmse": float(np.sqrt(np.mean((self.x_f - self.r) ** 2))),
             **self._render_rates(),
             "completed": self.completed,
@@ -186,6 +194,14 @@ class TeleopRun:
         result["lambda_min_final"] = float(lam[-1]) if lam.size else None
         return result
 
+
+    def _final_estimate_mse(self, done):
+        """MSE of the last estimate, held fixed, over the master's states after the hand-over."""
+        if not done.any():
+            return None
+        basis = ChebyshevBasis(terms=self.setup.terms, n_delta=self.setup.n_delta)
+        f = basis.force(self.theta_hat[-1], self.x_m[done] - self.setup.x_e, self.v_m[done])
+        return _mse(f - self.F_env_master[done])
 
     def _render_rates(self):
         """Largest rate of the rendered force (N/s) during the hand-over (from its start to
@@ -212,7 +228,8 @@ def simulate_teleop(setup: TeleopSetup = TELEOP, *, gains=None, monitor=True):
     ----------
     setup : TeleopSetup
     gains : GuapeGains, optional
-        The follower's GuAPE gains (default: the paper's, with ``setup``'s c1, c2 and reference).
+        The follower's GuAPE gains (default: the paper's, with ``setup``'s c1, c2, reference and
+        forgetting).
     monitor : bool
         Record the smallest eigenvalue of M at each step (costs an eigen-decomposition per step).
 
@@ -224,7 +241,8 @@ def simulate_teleop(setup: TeleopSetup = TELEOP, *, gains=None, monitor=True):
     basis = ChebyshevBasis(terms=setup.terms, n_delta=setup.n_delta)
     theta_true = basis.project(HuntCrossley(setup.K, setup.B, setup.n))
     theta_prior = setup.prior_scale * theta_true
-    gains = gains or GuapeGains(c1=setup.c1, c2=setup.c2, omega=setup.reference_omega)
+    gains = gains or GuapeGains(c1=setup.c1, c2=setup.c2, omega=setup.reference_omega,
+                                forgetting=setup.forgetting)
     g = gains.diagonals(basis.size)
     A_r, B_r = reference_model(gains.omega, gains.zeta)
     steps = int(round(setup.duration / setup.dt))
@@ -242,5 +260,5 @@ def simulate_teleop(setup: TeleopSetup = TELEOP, *, gains=None, monitor=True):
                         window, setup.gamma, setup.beta_offset, gains.c1, gains.c2, A_r, B_r, g,
                         monitor, *state, sig, theta_sent, ready_sent, guape_workspace(p),
                         np.zeros(10 + p + window), np.zeros(window, dtype=np.bool_))
-    return TeleopRun(setup=setup, signals=sig[:done], theta_hat=theta_sent[:done], theta_true=theta_true,
-                     theta_prior=theta_prior, completed=done == steps)
+    return TeleopRun(setup=setup, gains=gains, signals=sig[:done], theta_hat=theta_sent[:done],
+                     theta_true=theta_true, theta_prior=theta_prior, completed=done == steps)
