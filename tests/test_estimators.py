@@ -128,6 +128,20 @@ def test_update_one_by_one_equals_batch(name):
     assert a.counts == b.counts
 
 
+@pytest.mark.parametrize("name", [n for n in ESTIMATORS if make(n).estimates_hc])
+def test_history_K_B_n_are_what_update_reported_at_each_sample(name):
+    # Quad Poly's K, B, n depend on the depth range used so far: each row must use its own
+    d, dd, f = _record()
+    d = d * np.linspace(0.5, 1.0, len(d))  # the range keeps growing through the record
+    a, b = make(name), make(name)
+    hist = b.run(d, dd, f)
+    for k, x in enumerate(zip(d, dd, f, strict=True)):
+        a.update(*x)
+        if k in (5, 50, 299, len(d) - 1):
+            np.testing.assert_allclose([hist.K[k], hist.B[k], hist.n[k]], [a.K, a.B, a.n],
+                                       rtol=1e-12, equal_nan=True)
+
+
 BAD = [(math.nan, 0.1, 1.0), (0.05, math.inf, 1.0), (0.05, 0.1, -math.inf), (0.0, 0.1, 1.0),
        (-0.01, 0.1, 1.0), (math.nan, math.nan, math.nan)]
 

@@ -96,6 +96,12 @@ def bench_estimators(n, repeats):
             est.run(d, dd, f)
 
         bmed = _median_seconds(batch_run, repeats) / n * 1e6
+        note = ""
+        if est.estimates_hc:  # the history's K, B, n are derived when first read, timed apart
+            est.reset()
+            hist = est.run(d, dd, f)
+            derive = _median_seconds(hist.derive, repeats) / n * 1e6
+            note = f"; K, B, n rows on first read +{derive:.3f} us/sample"
         med = float(np.median(lat))
         target, meets = None, None
         if name in LINEAR:
@@ -105,7 +111,7 @@ def bench_estimators(n, repeats):
         rows.append(Case(f"{name}: batch", bmed, "us/sample",
                          target="<= 0.3 us/sample" if name in LINEAR else None,
                          meets=(bmed <= 0.3) if name in LINEAR else None,
-                         note=f"{1e6 / bmed:,.0f} samples/s"))
+                         note=f"{1e6 / bmed:,.0f} samples/s{note}"))
     # the paper's gradient-descent setting: one sample, 1000 iterations per step
     est = make("gradient_descent", window=1, iterations=1000)
     est.run(d[:50], dd[:50], f[:50])

@@ -31,7 +31,9 @@ codes 1 and 2 raise :class:`~huntcrossley.InputError` instead (state still untou
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
@@ -89,16 +91,38 @@ class History:
     status : ndarray of int8, shape (N,)
         Per-sample status code (see module docstring).
     K, B, n : ndarray, shape (N,), or None
-        Hunt-Crossley parameters after each sample, for methods that define them.
+        Hunt-Crossley parameters after each sample, for methods that define them (None for the
+        others). Derived from ``theta`` when first read, not during the run: for Quad Poly that
+        is a 16-point log fit per row, which costs more than the estimator itself.
+    counts : dict
+        Samples of the record by status.
     """
 
     theta: np.ndarray
     predicted: np.ndarray
     status: np.ndarray
-    K: np.ndarray | None = None
-    B: np.ndarray | None = None
-    n: np.ndarray | None = None
     counts: dict = field(default_factory=dict)
+    derive: Callable[[], tuple] | None = field(default=None, repr=False)
+    _hc: tuple | None = field(default=None, init=False, repr=False)
+
+    def _hc_rows(self):
+        if self.derive is None:
+            return None, None, None
+        if self._hc is None:
+            self._hc = self.derive()
+        return self._hc
+
+    @property
+    def K(self):
+        return self._hc_rows()[0]
+
+    @property
+    def B(self):
+        return self._hc_rows()[1]
+
+    @property
+    def n(self):
+        return self._hc_rows()[2]
 
 
 def _counts(status):
@@ -109,8 +133,10 @@ class Estimator:
     """Base class: bookkeeping and the bad-sample policy. Subclasses supply the kernels.
 
     Subclasses implement ``_init_state()``, ``_step(d, dd, force) -> (status, predicted)``,
-    ``_run(d, dd, force, theta_hist, predicted, status)``, ``predict(d, dd)`` and, where the method
-    defines Hunt-Crossley parameters, ``_hc_from_theta(theta_rows) -> (K, B, n)``.
+    ``_run(d, dd, force, theta_hist, predicted, status)`` (returning whatever else the record's
+    K, B, n need, or None), ``predict(d, dd)`` and, where the method defines Hunt-Crossley
+    parameters, ``_hc_from_theta(theta_rows) -> (K, B, n)`` (and ``_hc_from_record`` if the rows
+    need more than theta).
     """
 
     #: name used by the CLI and :func:`huntcrossley.estimators.make`
@@ -180,14 +206,13 @@ class Estimator:
         theta_hist = np.empty((n, len(self.theta)))
         predicted = np.empty(n)
         status = np.empty(n, dtype=np.int8)
-        self._run(d, dd, force, theta_hist, predicted, status)
+        extra = self._run(d, dd, force, theta_hist, predicted, status)
         counts = _counts(status)
         for code, name in enumerate(STATUS_NAMES):
             self._counts[code] += counts[name]
-        hist = History(theta=theta_hist, predicted=predicted, status=status, counts=counts)
-        if self.estimates_hc:
-            hist.K, hist.B, hist.n = self._hc_from_theta(theta_hist)
-        return hist
+        derive = partial(self._hc_from_record, theta_hist, extra) if self.estimates_hc else None
+        return History(theta=theta_hist, predicted=predicted, status=status, counts=counts,
+                       derive=derive)
 
     # --- the estimate -------------------------------------------------------------------------
     @property
@@ -213,6 +238,9 @@ class Estimator:
 
     def _hc_from_theta(self, theta_rows):
         return theta_rows[:, 0], theta_rows[:, 1], theta_rows[:, 2]
+
+    def _hc_from_record(self, theta_rows, extra):
+        return self._hc_from_theta(theta_rows)
 
     def __repr__(self):
         est = (

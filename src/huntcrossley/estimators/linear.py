@@ -80,8 +80,9 @@ def gaussian_update(theta, P, phi, y, lam, q, r, p_max, theta_max, work, P_new):
     inv_s = 1.0 / s
     for i in range(p):
         for j in range(i, p):
-            # P = P- - g (P- phi)^T with g = P- phi / s: symmetric by construction
-            v = forget * 0.5 * (P[i, j] + P[j, i]) - work[0, i] * work[0, j] * inv_s
+            # P = P- - g (P- phi)^T with g = P- phi / s, written to both triangles, so P stays
+            # exactly symmetric and the upper one suffices
+            v = forget * P[i, j] - work[0, i] * work[0, j] * inv_s
             if i == j:
                 v += q
             P_new[i, j] = v
@@ -187,14 +188,19 @@ def _step(kind, buf, p, d, dd, force):
 
 
 @loop
-def _run(kind, buf, p, d, dd, force, theta_hist, predicted, status):
+def _run(kind, buf, p, d, dd, force, theta_hist, predicted, status, range_hist):
+    """A record; ``range_hist`` (N x 2, or 0 x 2 to skip) gets the depth range after each sample."""
     theta, P, cfg, work, P_new, depth_range = state_views(buf, p)
     phi = work[2]  # views cost more than the update: made once per record
+    ranges = range_hist.shape[0] > 0
     for k in range(d.shape[0]):
         status[k], predicted[k] = _update(kind, theta, P, cfg, work, phi, P_new, depth_range, d[k],
                                           dd[k], force[k])
         for i in range(p):
             theta_hist[k, i] = theta[i]
+        if ranges:
+            range_hist[k, 0] = depth_range[0]
+            range_hist[k, 1] = depth_range[1]
 
 
 class _LinearEstimator(Estimator):
@@ -232,8 +238,12 @@ class _LinearEstimator(Estimator):
     def _step(self, d, dd, force):
         return _step(self._kind, self._buf, self._p, d, dd, force)
 
+    _records_ranges = False
+
     def _run(self, d, dd, force, theta_hist, predicted, status):
-        _run(self._kind, self._buf, self._p, d, dd, force, theta_hist, predicted, status)
+        ranges = np.empty((len(d) if self._records_ranges else 0, 2))
+        _run(self._kind, self._buf, self._p, d, dd, force, theta_hist, predicted, status, ranges)
+        return ranges
 
     def predict(self, d, dd):
         """Force (N) the current estimate predicts at depth ``d`` and rate ``dd``."""
@@ -306,23 +316,52 @@ class QuadPoly(_LinearEstimator):
     def __init__(self, *, forgetting=0.999, p0=1e8, p_max=1e14, strict=False):
         super().__init__(theta0=np.zeros(4), p0=p0, forgetting=forgetting, p_max=p_max, strict=strict)
 
+    _records_ranges = True
+
     def _hc_from_theta(self, theta_rows):
-        lo, hi = self.depth_range
-        if not hi > 0:
-            nan = np.full(len(theta_rows), math.nan)
-            return nan, nan.copy(), nan.copy()
-        lo = min(lo, hi / 1.5)  # a usable spread even when the depth barely varied
-        depths = np.geomspace(lo, hi, 16)
-        basis = np.stack([depths, depths**2])  # (2, 16)
-        ln_d = np.log(depths)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ln_k = np.log(theta_rows[:, :2] @ basis)  # (N, 16); NaN where the polynomial is <= 0
-            ln_b = np.log(theta_rows[:, 2:] @ basis)
-        ln_d_c = ln_d - ln_d.mean()
-        n = (ln_k - ln_k.mean(axis=1, keepdims=True)) @ ln_d_c / (ln_d_c @ ln_d_c)
-        K = np.exp(ln_k.mean(axis=1) - n * ln_d.mean())
-        B = np.exp(ln_b.mean(axis=1) - n * ln_d.mean())
+        return self._hc_fit(theta_rows, np.broadcast_to(self.depth_range, (len(theta_rows), 2)))
+
+    def _hc_from_record(self, theta_rows, ranges):
+        # each row with the depth range used up to its sample, as update() would have reported
+        return self._hc_fit(theta_rows, ranges)
+
+    @staticmethod
+    def _hc_fit(theta_rows, ranges):
+        K, B, n = (np.empty(len(theta_rows)) for _ in range(3))
+        _quadpoly_hc(np.ascontiguousarray(theta_rows), np.ascontiguousarray(ranges), K, B, n)
         return K, B, n
+
+
+@loop
+def _quadpoly_hc(theta_rows, ranges, K, B, n):
+    """K, B, n per row: ``ln(a1 d + a2 d^2) = ln K + n ln d`` (and ``b`` for B) by least squares
+    over 16 log-spaced depths of that row's depth range; NaN where a polynomial is <= 0 on it."""
+    points = 16
+    for k in range(theta_rows.shape[0]):
+        lo, hi = ranges[k, 0], ranges[k, 1]
+        if not hi > 0.0:
+            K[k] = B[k] = n[k] = math.nan
+            continue
+        lo = min(lo, hi / 1.5)  # a usable spread even when the depth barely varied
+        step = math.log(hi / lo) / (points - 1)
+        s_d = s_dd = s_k = s_kd = s_b = 0.0
+        for j in range(points):
+            ln_d = math.log(lo) + j * step
+            depth = math.exp(ln_d)
+            # log of a non-positive value is NaN, and a NaN propagates to the row's result
+            stiff = theta_rows[k, 0] * depth + theta_rows[k, 1] * depth * depth
+            damp = theta_rows[k, 2] * depth + theta_rows[k, 3] * depth * depth
+            ln_k = math.log(stiff) if stiff > 0.0 else math.nan
+            ln_b = math.log(damp) if damp > 0.0 else math.nan
+            s_d += ln_d
+            s_dd += ln_d * ln_d
+            s_k += ln_k
+            s_kd += ln_k * ln_d
+            s_b += ln_b
+        mean_d = s_d / points
+        n[k] = (s_kd - s_k * mean_d) / (s_dd - s_d * mean_d)
+        K[k] = math.exp(s_k / points - n[k] * mean_d)
+        B[k] = math.exp(s_b / points - n[k] * mean_d)
 
 
 class _ChebyshevEstimator(_LinearEstimator):
