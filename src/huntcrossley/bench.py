@@ -265,10 +265,13 @@ def bench_simulations(repeats):
 
     rows = []
     simulate_teleop(TELEOP.with_(duration=0.1), monitor=False)  # compile / load the cache
-    med = _median_seconds(lambda: simulate_teleop(TELEOP, monitor=False), repeats)
+    # a run takes ~15 ms, so a burst of machine load can hit several of a few: take more
+    times = [_median_seconds(lambda: simulate_teleop(TELEOP, monitor=False), 1)
+             for _ in range(6 * repeats)]
+    med = float(np.median(times))
     rows.append(Case("teleoperation 10 s at 1 kHz", TELEOP.duration / med, "x real time",
                      target=">= 500x real time", meets=TELEOP.duration / med >= 500,
-                     note=f"{med * 1e3:.1f} ms"))
+                     note=f"{med * 1e3:.1f} ms, runs {min(times) * 1e3:.1f}-{max(times) * 1e3:.1f} ms"))
     simulate_guape(GUAPE.with_(duration=0.1), monitor=False)
     med = _median_seconds(lambda: simulate_guape(GUAPE, monitor=False), repeats)
     rows.append(Case("GuAPE alone 10 s at 1 kHz (stepped from Python)", GUAPE.duration / med,
