@@ -45,13 +45,13 @@ LAM, Q_RW, R_MEAS, P_MAX, N_DELTA, TERMS, D_MIN, F_MIN, Z_MAX, THETA_MAX = range
 
 
 @helper
-def gaussian_update(theta, P, phi, y, lam, q, r, p_max, theta_max, work, P_new):
+def gaussian_update(theta, P, phi, y, lam, q, r, p_max, theta_max, work):
     """One Kalman / EWRLS step in place (module docstring); False, state untouched, if it would be
     non-finite or put an entry of theta beyond ``theta_max`` in magnitude.
 
     ``p_max`` bounds the trace of P: past it the forgetting is suspended for this step, so that
-    P cannot wind up without bound when the data stop exciting some direction. ``work`` (2 x p) and
-    ``P_new`` (p x p) are scratch space.
+    P cannot wind up without bound when the data stop exciting some direction. ``work`` (2 x p)
+    is scratch space.
     """
     p = theta.shape[0]
     trace = 0.0
@@ -69,31 +69,35 @@ def gaussian_update(theta, P, phi, y, lam, q, r, p_max, theta_max, work, P_new):
         work[0, i] = forget * acc + q * phi[i]
         s += phi[i] * work[0, i]
         err -= phi[i] * theta[i]
+    # a finite s means every work[0, i] is finite too (an infinite one makes s infinite or NaN)
     if not (s > 0.0 and math.isfinite(s) and math.isfinite(err)):
         return False
-    total = 0.0
+    w_abs = 0.0
     for i in range(p):
         v = theta[i] + work[0, i] / s * err
         if not abs(v) <= theta_max:  # also catches NaN
             return False
         work[1, i] = v
+        w_abs = max(w_abs, abs(work[0, i]))
     inv_s = 1.0 / s
+    # The new P is written in place: each entry is at most forget |P_ij| + w_i w_j / s + q in
+    # magnitude, all finite, so it is finite unless that bound overflows, checked first.
+    p_abs = 0.0
     for i in range(p):
+        for j in range(i, p):
+            p_abs = max(p_abs, abs(P[i, j]))
+    if not forget * p_abs + w_abs * w_abs * inv_s + q < 1e300:
+        return False
+    for i in range(p):
+        theta[i] = work[1, i]
         for j in range(i, p):
             # P = P- - g (P- phi)^T with g = P- phi / s, written to both triangles, so P stays
             # exactly symmetric and the upper one suffices
             v = forget * P[i, j] - work[0, i] * work[0, j] * inv_s
             if i == j:
                 v += q
-            P_new[i, j] = v
-            P_new[j, i] = v
-            total += v
-    if not math.isfinite(total):  # a NaN or infinity anywhere propagates into the sum
-        return False
-    for i in range(p):
-        theta[i] = work[1, i]
-        for j in range(p):
-            P[i, j] = P_new[i, j]
+            P[i, j] = v
+            P[j, i] = v
     return True
 
 
@@ -132,7 +136,7 @@ def _predict(kind, theta, d, dd, n_delta, terms, phi):
 @helper
 def state_views(buf, p):
     """The state packed in one buffer, as views: theta (p), P (p x p), cfg (10), work (3 x p),
-    P_new (p x p), depth_range (2). One array keeps a compiled call from Python cheap."""
+    depth_range (2). One array keeps a compiled call from Python cheap."""
     o = 0
     theta = buf[o:o + p]
     o += p
@@ -142,19 +146,17 @@ def state_views(buf, p):
     o += 10
     work = buf[o:o + 3 * p].reshape((3, p))
     o += 3 * p
-    P_new = buf[o:o + p * p].reshape((p, p))
-    o += p * p
     depth_range = buf[o:o + 2]
-    return theta, P, cfg, work, P_new, depth_range
+    return theta, P, cfg, work, depth_range
 
 
 def buffer_size(p):
     """Length of the buffer :func:`state_views` unpacks."""
-    return 2 * p * p + 4 * p + 12
+    return p * p + 4 * p + 12
 
 
 @helper
-def _update(kind, theta, P, cfg, work, phi, P_new, depth_range, d, dd, force):
+def _update(kind, theta, P, cfg, work, phi, depth_range, d, dd, force):
     """Status and pre-update prediction for one sample; updates theta, P in place when used, and
     ``depth_range`` = [shallowest, deepest] depth used."""
     status = screen(d, dd, force)
@@ -170,7 +172,7 @@ def _update(kind, theta, P, cfg, work, phi, P_new, depth_range, d, dd, force):
         for i in range(theta.shape[0]):
             predicted += phi[i] * theta[i]
     if not gaussian_update(theta, P, phi, y, cfg[LAM], cfg[Q_RW], cfg[R_MEAS], cfg[P_MAX],
-                           cfg[THETA_MAX], work, P_new):
+                           cfg[THETA_MAX], work):
         return REJECTED, predicted
     depth_range[0] = min(depth_range[0], d)
     depth_range[1] = max(depth_range[1], d)
@@ -183,19 +185,19 @@ def _step(kind, buf, p, d, dd, force):
     status = screen(d, dd, force)
     if status != USED:  # skip unpacking for what will be skipped anyway
         return status, skipped_prediction(status)
-    theta, P, cfg, work, P_new, depth_range = state_views(buf, p)
-    return _update(kind, theta, P, cfg, work, work[2], P_new, depth_range, d, dd, force)
+    theta, P, cfg, work, depth_range = state_views(buf, p)
+    return _update(kind, theta, P, cfg, work, work[2], depth_range, d, dd, force)
 
 
 @loop
 def _run(kind, buf, p, d, dd, force, theta_hist, predicted, status, range_hist):
     """A record; ``range_hist`` (N x 2, or 0 x 2 to skip) gets the depth range after each sample."""
-    theta, P, cfg, work, P_new, depth_range = state_views(buf, p)
+    theta, P, cfg, work, depth_range = state_views(buf, p)
     phi = work[2]  # views cost more than the update: made once per record
     ranges = range_hist.shape[0] > 0
     for k in range(d.shape[0]):
-        status[k], predicted[k] = _update(kind, theta, P, cfg, work, phi, P_new, depth_range, d[k],
-                                          dd[k], force[k])
+        status[k], predicted[k] = _update(kind, theta, P, cfg, work, phi, depth_range, d[k], dd[k],
+                                          force[k])
         for i in range(p):
             theta_hist[k, i] = theta[i]
         if ranges:
@@ -226,7 +228,7 @@ class _LinearEstimator(Estimator):
         p = len(self.theta0)
         self._p = p
         self._buf = np.zeros(buffer_size(p))
-        self.theta, self.P, cfg, self._work, _, self.depth_range = state_views(self._buf, p)
+        self.theta, self.P, cfg, self._work, self.depth_range = state_views(self._buf, p)
         self.theta[:] = self.theta0
         self.P[:, :] = self.p0 * np.eye(p)
         # Haddadi's theta = [ln K, B/K, n]: keep e^theta0 and d^n representable
