@@ -95,7 +95,9 @@ def bench_estimators(n, repeats):
             est.reset()
             est.run(d, dd, f)
 
-        bmed = _median_seconds(batch_run, repeats) / n * 1e6
+        # short runs get more repeats (up to ~0.3 s in all), so a burst of load cannot set the median
+        one = _median_seconds(batch_run, 1)
+        bmed = _median_seconds(batch_run, int(min(25, max(repeats, 0.3 / one)))) / n * 1e6
         note = ""
         if est.estimates_hc:  # the history's K, B, n are derived when first read, timed apart
             est.reset()
