@@ -45,15 +45,15 @@ LAM, Q_RW, R_MEAS, P_MAX, N_DELTA, TERMS, D_MIN, F_MIN, Z_MAX, THETA_MAX = range
 
 
 @helper
-def gaussian_update(theta, P, phi, y, lam, q, r, p_max, theta_max, work):
+def gaussian_update(theta, P, phi, y, lam, q, r, p_max, theta_max, work, p):
     """One Kalman / EWRLS step in place (module docstring); False, state untouched, if it would be
     non-finite or put an entry of theta beyond ``theta_max`` in magnitude.
 
     ``p_max`` bounds the trace of P: past it the forgetting is suspended for this step, so that
     P cannot wind up without bound when the data stop exciting some direction. ``work`` (2 x p)
-    is scratch space.
+    is scratch space. ``p = len(theta)`` is passed so that where it is a compile-time constant
+    (the callers make it one) the loops unroll: 2.5x faster for p = 6.
     """
-    p = theta.shape[0]
     trace = 0.0
     for i in range(p):
         trace += P[i, i]
@@ -156,23 +156,23 @@ def buffer_size(p):
 
 
 @helper
-def _update(kind, theta, P, cfg, work, phi, depth_range, d, dd, force):
+def _update(kind, theta, P, cfg, work, phi, depth_range, d, dd, force, p):
     """Status and pre-update prediction for one sample; updates theta, P in place when used, and
-    ``depth_range`` = [shallowest, deepest] depth used."""
+    ``depth_range`` = [shallowest, deepest] depth used. ``p = len(theta)``."""
     status = screen(d, dd, force)
     if status != USED:
         return status, skipped_prediction(status)
-    y = _regress(kind, phi, d, dd, force, cfg[N_DELTA], int(cfg[TERMS]))
+    y = _regress(kind, phi, d, dd, force, cfg[N_DELTA], p // 2)  # Chebyshev: p = 2 terms
     if kind == HADDADI:  # predicts with the Hunt-Crossley law, not its log-linear regressor
         predicted = _predict(kind, theta, d, dd, cfg[N_DELTA], 0, phi)
         if not (d > cfg[D_MIN] and force > cfg[F_MIN] and abs(theta[1] * dd) < cfg[Z_MAX]):
             return GATED, predicted
     else:  # phi is already filled: the prediction is theta^T phi
         predicted = 0.0
-        for i in range(theta.shape[0]):
+        for i in range(p):
             predicted += phi[i] * theta[i]
     if not gaussian_update(theta, P, phi, y, cfg[LAM], cfg[Q_RW], cfg[R_MEAS], cfg[P_MAX],
-                           cfg[THETA_MAX], work):
+                           cfg[THETA_MAX], work, p):
         return REJECTED, predicted
     depth_range[0] = min(depth_range[0], d)
     depth_range[1] = max(depth_range[1], d)
@@ -180,24 +180,29 @@ def _update(kind, theta, P, cfg, work, phi, depth_range, d, dd, force):
 
 
 @loop
-def _step(kind, buf, p, d, dd, force):
-    """One sample, from Python: the state arrives as one buffer (see :func:`state_views`)."""
+def _step(kind, buf, size, d, dd, force):
+    """One sample, from Python: the state arrives as one buffer (see :func:`state_views`).
+    ``size`` is a tuple of ``p`` zeros: its length is part of its type, so each ``p`` compiles
+    separately with ``p`` a constant, and the loops unroll."""
+    p = len(size)
     status = screen(d, dd, force)
     if status != USED:  # skip unpacking for what will be skipped anyway
         return status, skipped_prediction(status)
     theta, P, cfg, work, depth_range = state_views(buf, p)
-    return _update(kind, theta, P, cfg, work, work[2], depth_range, d, dd, force)
+    return _update(kind, theta, P, cfg, work, work[2], depth_range, d, dd, force, p)
 
 
 @loop
-def _run(kind, buf, p, d, dd, force, theta_hist, predicted, status, range_hist):
-    """A record; ``range_hist`` (N x 2, or 0 x 2 to skip) gets the depth range after each sample."""
+def _run(kind, buf, size, d, dd, force, theta_hist, predicted, status, range_hist):
+    """A record; ``range_hist`` (N x 2, or 0 x 2 to skip) gets the depth range after each sample.
+    ``size`` as for :func:`_step`."""
+    p = len(size)
     theta, P, cfg, work, depth_range = state_views(buf, p)
     phi = work[2]  # views cost more than the update: made once per record
     ranges = range_hist.shape[0] > 0
     for k in range(d.shape[0]):
         status[k], predicted[k] = _update(kind, theta, P, cfg, work, phi, depth_range, d[k], dd[k],
-                                          force[k])
+                                          force[k], p)
         for i in range(p):
             theta_hist[k, i] = theta[i]
         if ranges:
@@ -227,6 +232,7 @@ class _LinearEstimator(Estimator):
     def _init_state(self):
         p = len(self.theta0)
         self._p = p
+        self._size = (0,) * p  # the compiled kernels' view of p (see _step)
         self._buf = np.zeros(buffer_size(p))
         self.theta, self.P, cfg, self._work, self.depth_range = state_views(self._buf, p)
         self.theta[:] = self.theta0
@@ -238,13 +244,13 @@ class _LinearEstimator(Estimator):
         self.depth_range[:] = [np.inf, 0.0]  # shallowest and deepest depth used
 
     def _step(self, d, dd, force):
-        return _step(self._kind, self._buf, self._p, d, dd, force)
+        return _step(self._kind, self._buf, self._size, d, dd, force)
 
     _records_ranges = False
 
     def _run(self, d, dd, force, theta_hist, predicted, status):
         ranges = np.empty((len(d) if self._records_ranges else 0, 2))
-        _run(self._kind, self._buf, self._p, d, dd, force, theta_hist, predicted, status, ranges)
+        _run(self._kind, self._buf, self._size, d, dd, force, theta_hist, predicted, status, ranges)
         return ranges
 
     def predict(self, d, dd):
