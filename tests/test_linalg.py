@@ -41,3 +41,20 @@ def test_cholesky_solve_matches_numpy_and_refuses_an_indefinite_matrix():
     cholesky_solve(L, b, x)
     np.testing.assert_allclose(x, np.linalg.solve(a, b), rtol=1e-9)
     assert not cholesky(np.diag([1.0, -1.0, 2.0]), np.empty((3, 3)))
+
+
+def test_refresh_cache_drops_kernels_compiled_from_other_sources(tmp_path):
+    from huntcrossley._compile import STAMP, refresh_cache
+
+    pkg = tmp_path / "pkg"
+    (pkg / "sub" / "__pycache__").mkdir(parents=True)
+    (pkg / "a.py").write_text("x = 1\n")
+    (pkg / "sub" / "b.py").write_text("y = 2\n")
+    kernel = pkg / "sub" / "__pycache__" / "b.f-1.py311.nbi"
+    kernel.write_text("cached")
+    assert refresh_cache(pkg)  # no stamp yet: whatever is cached is of unknown sources
+    assert not kernel.exists() and (pkg / "__pycache__" / STAMP).exists()
+    kernel.write_text("cached")
+    assert not refresh_cache(pkg) and kernel.exists()  # sources unchanged: the cache stays
+    (pkg / "a.py").write_text("x = 3\n")  # another file's helper changed
+    assert refresh_cache(pkg) and not kernel.exists()

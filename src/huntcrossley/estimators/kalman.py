@@ -24,6 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
+from huntcrossley._compile import loop
 from huntcrossley._validate import finite_array, positive
 from huntcrossley.estimators._base import (
     D_MAX,
@@ -240,7 +241,7 @@ E_XP, E_PP, E_H, E_C, E_S, E_L, E_K, E_PN, E_XN = 9, 10, 15, 18, 23, 26, 29, 34,
 EKF_ROWS = 40
 
 
-@njit(cache=True, nogil=True)
+@loop
 def _ekf_kernel(b, d, dd, force):
     """One EKF step on the 2-D buffer ``b`` (layout above); the same filter as the UKF's model:
     predict with ``F = I + dt e_0 e_1^T``, then the linearised measurement update
@@ -361,7 +362,7 @@ def _ekf_kernel(b, d, dd, force):
     return USED, predicted
 
 
-@njit(cache=True, nogil=True)
+@loop
 def _ekf_run(b, d, dd, force, theta_hist, predicted, status):
     for k in range(d.shape[0]):
         status[k], predicted[k] = _ekf_kernel(b, d[k], dd[k], force[k])
