@@ -211,8 +211,8 @@ class TeleopSetup(_Settings):
     forgetting : float
         Forgetting rate sigma (1/s) of GuAPE's data accumulation, an extension (the paper's is 0,
         see :class:`~huntcrossley.guape.GuapeGains`). Chosen 0.5 /s: without it the accumulation
-        saturates on the contact transient (first touch at 0.25 m/s, depths to 52 mm), where three
-        Chebyshev terms fit the law differently than at the 21-49 mm the contact then settles in.
+        saturates on the contact transient (first touch at 0.24 m/s, depths to 54 mm), where three
+        Chebyshev terms fit the law differently than at the 31-46 mm the contact then settles in.
         Devices, gains and sigma were chosen together by ``benchmarks/teleop_sweep.py``: a low
         worst-case force MSE over round trips of 0, 0.5 and 2 s, over the setting and its grid
         neighbours (docs/teleoperation.md).

@@ -194,7 +194,6 @@ class TeleopRun:
         result["lambda_min_final"] = float(lam[-1]) if lam.size else None
         return result
 
-
     def _final_estimate_mse(self, done):
         """MSE of the last estimate, held fixed, over the master's states after the hand-over."""
         if not done.any():

@@ -41,7 +41,8 @@ __all__ = ["Haddadi", "QuadPoly", "ChebyshevRLS", "ChebyshevKF", "gaussian_updat
 
 
 # settings vector layout (one array, so a compiled call carries few arguments)
-LAM, Q_RW, R_MEAS, P_MAX, N_DELTA, TERMS, D_MIN, F_MIN, Z_MAX, THETA_MAX = range(10)
+LAM, Q_RW, R_MEAS, P_MAX, N_DELTA, D_MIN, F_MIN, Z_MAX, THETA_MAX = range(9)
+CFG = 9
 
 
 @helper
@@ -135,15 +136,15 @@ def _predict(kind, theta, d, dd, n_delta, terms, phi):
 
 @helper
 def state_views(buf, p):
-    """The state packed in one buffer, as views: theta (p), P (p x p), cfg (10), work (3 x p),
+    """The state packed in one buffer, as views: theta (p), P (p x p), cfg (9), work (3 x p),
     depth_range (2). One array keeps a compiled call from Python cheap."""
     o = 0
     theta = buf[o:o + p]
     o += p
     P = buf[o:o + p * p].reshape((p, p))
     o += p * p
-    cfg = buf[o:o + 10]
-    o += 10
+    cfg = buf[o:o + CFG]
+    o += CFG
     work = buf[o:o + 3 * p].reshape((3, p))
     o += 3 * p
     depth_range = buf[o:o + 2]
@@ -152,7 +153,7 @@ def state_views(buf, p):
 
 def buffer_size(p):
     """Length of the buffer :func:`state_views` unpacks."""
-    return p * p + 4 * p + 12
+    return p * p + 4 * p + CFG + 2
 
 
 @helper
@@ -231,7 +232,6 @@ class _LinearEstimator(Estimator):
 
     def _init_state(self):
         p = len(self.theta0)
-        self._p = p
         self._size = (0,) * p  # the compiled kernels' view of p (see _step)
         self._buf = np.zeros(buffer_size(p))
         self.theta, self.P, cfg, self._work, self.depth_range = state_views(self._buf, p)
@@ -239,7 +239,7 @@ class _LinearEstimator(Estimator):
         self.P[:, :] = self.p0 * np.eye(p)
         # Haddadi's theta = [ln K, B/K, n]: keep e^theta0 and d^n representable
         theta_max = 50.0 if self._kind == HADDADI else PARAM_MAX
-        cfg[:] = [self.forgetting, self.q, self.r, self.p_max, self._n_delta, self._terms,
+        cfg[:] = [self.forgetting, self.q, self.r, self.p_max, self._n_delta,
                   self._d_min, self._f_min, self._z_max, theta_max]
         self.depth_range[:] = [np.inf, 0.0]  # shallowest and deepest depth used
 
