@@ -5,8 +5,10 @@ import json
 import numpy as np
 import pytest
 
+from huntcrossley import paper
 from huntcrossley.cli import main
-from huntcrossley.comparison import PAPER_TABLE_I, compare, convergence_time
+from huntcrossley.comparison import compare, convergence_time, paper_row
+from huntcrossley.estimators import ESTIMATORS
 from huntcrossley.scenarios import COMPARISON, comparison_trajectory
 
 TRUTH = {"K": 300.0, "B": 122.0, "n": 1.5}
@@ -42,13 +44,20 @@ def test_noise_free_chebyshev_converges(noise_free, name):
     assert len(noise_free[name].stats["theta"]["mean"]) == 2 * COMPARISON.terms
 
 
-@pytest.mark.parametrize("name", list(PAPER_TABLE_I))
+TABLE_I_ROWS = [n for n, cls in ESTIMATORS.items() if cls.paper_row and not cls.variant_of]
+
+
+def test_every_table_i_row_has_its_estimator():
+    assert sorted(ESTIMATORS[n].paper_row for n in TABLE_I_ROWS) == sorted(paper.TABLE_I)
+
+
+@pytest.mark.parametrize("name", TABLE_I_ROWS)
 def test_noise_free_force_mse_at_or_below_table_i_or_its_floor(noise_free, name):
     r = noise_free[name]
-    paper = PAPER_TABLE_I[name]["force_mse"]
-    if r.force_mse > paper:
+    theirs = paper_row(name)["force_mse"]
+    if r.force_mse > theirs:
         # only allowed where the method's own approximation cannot reach the paper's value
-        assert r.floor is not None and r.floor > paper, (name, r.force_mse, r.floor, paper)
+        assert r.floor is not None and r.floor > theirs, (name, r.force_mse, r.floor, theirs)
 
 
 def test_haddadi_floor_is_the_log_linearisation():
@@ -66,9 +75,11 @@ def test_noisy_estimates_within_a_few_percent(noisy, name):
 
 
 def test_paper_formulation_ekf_differs_and_fails_to_converge(noisy):
-    # the paper's EKF formulation (K, B linear, no rate measurement) does not identify n
+    # the paper's EKF formulation (K, B linear, no rate measurement) does not converge, and does
+    # not identify n; the log-form EKF with the rate measured does
+    assert not noisy["ekf_paper"].converged
     assert noisy["ekf_paper"].stats["n"]["mean"] < 1.0
-    assert rel_err(noisy["ekf"], "n") < 0.01
+    assert noisy["ekf"].converged and rel_err(noisy["ekf"], "n") < 0.01
 
 
 def test_seeded_runs_are_deterministic():

@@ -9,10 +9,10 @@ from scipy.optimize import least_squares
 
 from huntcrossley import ChebyshevBasis, InputError
 from huntcrossley.estimators import ESTIMATORS, make
-from huntcrossley.estimators.nonlinear import LM_FTOL, LM_TAU, lm_solve
+from huntcrossley.estimators.nonlinear import fit_least_squares
 
 
-def excitation(n=4000, dt=1e-3, seed=None):
+def excitation(n=4000, dt=1e-3):
     """Depth and rate of a two-tone probe inside [0.02, 0.09] m."""
     t = np.arange(n) * dt
     d = 0.055 + 0.025 * np.sin(2 * t) + 0.01 * np.sin(7.3 * t)
@@ -88,8 +88,7 @@ def test_lm_window_matches_scipy_least_squares():
     rng = np.random.default_rng(3)
     d, dd = excitation(500)
     h = hc_force(d, dd) + rng.normal(0, 0.01, d.size)
-    theta = np.array([250.0, 100.0, 1.3])
-    lm_solve(theta, np.log(d), dd, h, 500, 100, 1e-12, 0.0, LM_TAU, LM_FTOL)
+    theta = fit_least_squares([250.0, 100.0, 1.3], d, dd, h, max_iter=100, xtol=1e-12, gtol=0.0)
 
     def residual(p):
         return d ** p[2] * (p[0] + p[1] * dd) - h
@@ -113,7 +112,8 @@ def _record(n=600, seed=0):
 
 
 def _state(est):
-    return {k: np.array(v, copy=True) for k, v in vars(est).items() if isinstance(v, np.ndarray)}
+    """Everything the estimator carries from one sample to the next (its declared state)."""
+    return {"state": est._state.snapshot(), "theta": np.array(est.theta, copy=True)}
 
 
 @pytest.mark.parametrize("name", list(ESTIMATORS))
@@ -213,15 +213,34 @@ def test_mismatched_arrays():
         make("lm").run([0.1, 0.1], [0.0], [1.0, 1.0])
 
 
+def filterpy_model_by_hand(dt):
+    """The log-parameter model with the rate measured, written out independently for filterpy."""
+
+    def fx(x, _dt):
+        return np.array([x[0] + dt * x[1], x[1], x[2], x[3], x[4]])
+
+    def hx(x):
+        K, B, n = math.exp(x[2]), math.exp(x[3]), x[4]
+        return np.array([x[0] ** n * (K + B * x[1]), x[0], x[1]])
+
+    def jac(x):
+        K, B, n = math.exp(x[2]), math.exp(x[3]), x[4]
+        dn = x[0] ** n
+        F = dn * (K + B * x[1])
+        return np.array([[n * F / x[0], B * dn, K * dn, B * dn * x[1], F * math.log(x[0])],
+                         [1.0, 0, 0, 0, 0], [0, 1.0, 0, 0, 0]])
+
+    return fx, hx, jac, 3
+
+
 @pytest.mark.parametrize("name", ["ekf", "ukf"])
 def test_kalman_filters_match_filterpy(name):
     # filterpy, the reference library, on the same augmented model, tuning and data
     kalman = pytest.importorskip("filterpy.kalman")
-    from huntcrossley.bench import _filterpy_model
 
     d, dd, f = _record(60)
     ours = make(name, theta0=(280.0, 110.0, 1.45))  # near the truth: no step leaves the box
-    fx, hx, jac, m = _filterpy_model(ours)
+    fx, hx, jac, m = filterpy_model_by_hand(ours.dt)
     if name == "ukf":
         points = kalman.MerweScaledSigmaPoints(5, alpha=ours.alpha, beta=2.0, kappa=0.0)
         peer = kalman.UnscentedKalmanFilter(5, m, ours.dt, hx, fx, points)

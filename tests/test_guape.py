@@ -72,8 +72,8 @@ def test_forgetting_decays_the_accumulation_at_its_rate():
 def test_lyapunov_derivative_identity():
     # V2' = z1 z1' + z2 z2' - theta_err^T Gamma_theta^-1 theta_hat', from the plant's own dynamics
     g = GuapeGains()
-    ctrl0 = GuAPE(DEVICE.a1, DEVICE.a2, DEVICE.b, basis=BASIS, x_e=GUAPE.x_e)
-    A_r, B_r = ctrl0.A_r, ctrl0.B_r
+    w, zeta = g.omega, g.zeta  # the reference model y_r'' = w^2 (r - y_r) - 2 zeta w y_r'
+    A_r, B_r = np.array([[0.0, 1.0], [-w**2, -2 * zeta * w]]), np.array([0.0, w**2])
     checked = 0
     for _, s in walk(2000):
         x1, x2 = s["x"]

@@ -1,19 +1,35 @@
-"""How the compiled kernels are compiled (numba, cached on disk).
+"""How the compiled kernels are compiled: the one path every kernel takes (numba, cached on disk).
 
-:func:`helper` marks a piece of a loop (a regressor, a factorisation, one filter step). It is
-inlined into its callers at numba IR level, because a compiled call boundary costs an atomic
-reference-count pair per array argument: that measured a third of the teleoperator's time.
+Two decorators, nothing else compiles:
 
-:func:`loop` marks an entry point called from Python that runs a record or a simulation. It
-allocates nothing (its caller passes the scratch space), so it is compiled without numba's
-reference counting (``_nrt=False``, as numba compiles its own hot string kernels). Division
-follows IEEE (``error_model="numpy"``): a zero divisor gives inf or NaN, which the kernels'
-finiteness checks turn into a rejected sample rather than an exception.
+:func:`helper`
+    a piece of a loop (the contact law, a regressor, a factorisation, one filter step). It is
+    inlined into its callers at numba IR level, because a compiled call boundary costs an atomic
+    reference-count pair per array argument: that measured a third of the teleoperator's time.
+:func:`loop`
+    an entry point called from Python that runs one sample, a record or a simulation. It
+    allocates nothing (its caller passes the state and the scratch space), so it is compiled
+    without numba's reference counting (``_nrt=False``): with no allocation there is nothing to
+    count, and the atomic increments and decrements on every array it touches are pure cost.
+    ``_nrt`` is a numba option without a public name (numba compiles its own hot string kernels
+    with it); ``tests/test_compile.py`` fails if a numba release stops honouring it, rather than
+    letting the kernels silently slow down or fail to compile.
 
-numba keys each cached kernel on its own source file only, so a loop that inlined a helper from
-another file would keep the helper's old code after that file changed (a ``git pull`` into an
-editable install). :func:`refresh_cache` therefore drops the package's cache files whenever any of
-its sources changed since they were written; it runs when this module is first imported.
+Both follow IEEE division (``error_model="numpy"``): a zero divisor gives inf or NaN, which the
+kernels' finiteness checks turn into a rejected sample rather than an exception.
+
+Constant loop bounds. The small linear algebra of the estimators (3 x 3 to 8 x 8) runs about
+twice as fast when LLVM knows the size and unrolls. numba compiles one specialisation per argument
+*type*, and the length of a tuple is part of its type: :func:`static_size` turns a size into such
+a tuple, and ``len()`` of it inside a kernel is a compile-time constant. This is the one place the
+trick lives; ``tests/test_compile.py`` checks that ``len()`` of such a tuple still compiles to a
+constant.
+
+Cache freshness. numba keys each cached kernel on its own source file only, so a loop that inlined
+a helper from another file would keep the helper's old code after that file changed (a ``git
+pull`` into an editable install). :func:`refresh_cache` drops the package's cache files wherever
+numba keeps them (next to the sources, or under ``NUMBA_CACHE_DIR``) whenever any source changed
+since they were written; it runs when this module is first imported.
 """
 
 from __future__ import annotations
@@ -23,38 +39,68 @@ from pathlib import Path
 
 from numba import njit
 
-__all__ = ["helper", "loop", "refresh_cache"]
+__all__ = ["helper", "loop", "refresh_cache", "static_size"]
 
-STAMP = "kernel-sources.sha256"
+STAMP = "huntcrossley-sources.sha256"
+PACKAGE_DIR = Path(__file__).parent
 
 
-def refresh_cache(package_dir):
-    """Delete the numba cache files (``__pycache__/*.nbi``, ``*.nbc``) below ``package_dir`` if its
-    Python sources differ from those they were compiled from; True if it deleted them.
-
-    Only the in-tree cache is handled (where numba writes next to writable sources); a read-only
-    install, whose sources cannot change, is left alone.
-    """
-    package_dir = Path(package_dir)
+def _sources_digest(package_dir):
     digest = hashlib.sha256()
     for path in sorted(package_dir.rglob("*.py")):
         digest.update(path.relative_to(package_dir).as_posix().encode())
         digest.update(path.read_bytes())
-    stamp = package_dir / "__pycache__" / STAMP
-    try:
-        if stamp.exists() and stamp.read_text() == digest.hexdigest():
-            return False
-        for cached in list(package_dir.rglob("*.nbi")) + list(package_dir.rglob("*.nbc")):
-            if cached.parent.name == "__pycache__":
-                cached.unlink(missing_ok=True)
-        stamp.parent.mkdir(exist_ok=True)
-        stamp.write_text(digest.hexdigest())
-    except OSError:
-        return False
-    return True
+    return digest.hexdigest()
 
 
-refresh_cache(Path(__file__).parent)
+def _probe():  # any Python function: numba's locators only read its first line number
+    pass
+
+
+def cache_directories(package_dir=PACKAGE_DIR):
+    """The directories numba caches this package's kernels in, one per source directory, found
+    by numba's own cache locators (so ``NUMBA_CACHE_DIR`` and read-only installs are honoured)."""
+    from numba.core.caching import CacheImpl  # numba's list of where a cache may live
+
+    found = []
+    for src_dir in sorted({p.parent for p in Path(package_dir).rglob("*.py")}):
+        py_file = str(next(iter(sorted(src_dir.glob("*.py")))))
+        for locator_cls in CacheImpl._locator_classes:
+            locator = locator_cls.from_function(_probe, py_file)
+            if locator is not None:
+                found.append(Path(locator.get_cache_path()))
+                break
+    return found
+
+
+def refresh_cache(package_dir=PACKAGE_DIR):
+    """Delete this package's numba cache files (``*.nbi``, ``*.nbc``) in every directory numba
+    keeps them, if the package's Python sources differ from those they were compiled from.
+
+    Each cache directory carries its own stamp, so switching ``NUMBA_CACHE_DIR`` between runs is
+    safe. Returns True if any cache was dropped.
+    """
+    package_dir = Path(package_dir)
+    digest = _sources_digest(package_dir)
+    modules = {p.stem for p in package_dir.rglob("*.py")}
+    dropped = False
+    for cache in cache_directories(package_dir):
+        stamp = cache / STAMP
+        try:
+            if stamp.exists() and stamp.read_text() == digest:
+                continue
+            for cached in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
+                if cached.name.split(".", 1)[0] in modules:  # numba names them module.function-...
+                    cached.unlink(missing_ok=True)
+            cache.mkdir(parents=True, exist_ok=True)
+            stamp.write_text(digest)
+            dropped = True
+        except OSError:
+            continue  # a cache we cannot write is one numba cannot write either
+    return dropped
+
+
+refresh_cache()
 
 
 def helper(fn):
@@ -66,3 +112,9 @@ def loop(fn):
     """Compile ``fn`` as an allocation-free entry point without reference counting (module
     docstring)."""
     return njit(cache=True, nogil=True, error_model="numpy", _nrt=False)(fn)
+
+
+def static_size(n):
+    """A tuple whose *type* carries ``n``: pass it to a kernel, and ``len()`` of it there is a
+    compile-time constant (module docstring)."""
+    return (0,) * int(n)

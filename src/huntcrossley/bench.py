@@ -20,13 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from huntcrossley._model import hc_force, hc_gradient_ln, hc_motion_gradient
 from huntcrossley.comparison import build_estimator
+from huntcrossley.contact import hunt_crossley_force, hunt_crossley_jacobian
 from huntcrossley.estimators import ESTIMATORS, make
 from huntcrossley.scenarios import COMPARISON, comparison_trajectory
 
-__all__ = ["Case", "run_benchmarks"]
-
-LINEAR = ("haddadi", "quadpoly", "chebyshev_rls", "chebyshev_kf")
+__all__ = ["Case", "filterpy_model", "run_benchmarks"]
 
 
 @dataclass
@@ -83,10 +83,13 @@ def _latency(est, d, dd, f):
 
 
 def bench_estimators(n, repeats):
-    """Latency and batch throughput of every estimator on the section III record."""
+    """Latency and batch throughput of every registered estimator (variants aside) on the
+    section III record, against the targets each class declares."""
     d, dd, f = _record(n)
     rows = []
-    for name in ESTIMATORS:
+    for name, cls in ESTIMATORS.items():
+        if cls.variant_of:
+            continue
         est = build_estimator(name)
         est.run(d[:50], dd[:50], f[:50])  # compile / load the cache before timing
         est.reset()
@@ -105,14 +108,13 @@ def bench_estimators(n, repeats):
             derive = _median_seconds(hist.derive, repeats) / n * 1e6
             note = f"; K, B, n rows on first read +{derive:.3f} us/sample"
         med = float(np.median(lat))
-        target, meets = None, None
-        if name in LINEAR:
-            target, meets = "<= 3 us", med <= 3.0
+        latency, batch = cls.targets.get("latency_us"), cls.targets.get("batch_us")
         rows.append(Case(f"{name}: update latency", med, "us", p99=float(np.percentile(lat, 99)),
-                         target=target, meets=meets))
+                         target=None if latency is None else f"<= {latency:g} us",
+                         meets=None if latency is None else med <= latency))
         rows.append(Case(f"{name}: batch", bmed, "us/sample",
-                         target="<= 0.3 us/sample" if name in LINEAR else None,
-                         meets=(bmed <= 0.3) if name in LINEAR else None,
+                         target=None if batch is None else f"<= {batch:g} us/sample",
+                         meets=None if batch is None else bmed <= batch,
                          note=f"{1e6 / bmed:,.0f} samples/s{note}"))
     # the paper's gradient-descent setting: one sample, 1000 iterations per step
     est = make("gradient_descent", window=1, iterations=1000)
@@ -126,8 +128,9 @@ def bench_estimators(n, repeats):
     return rows
 
 
-def _filterpy_model(est):
-    """filterpy's transition and measurement functions for the same augmented model as ``est``."""
+def filterpy_model(est):
+    """filterpy's transition and measurement functions for the same augmented model as ``est``
+    (an EKF or UKF), built on the same contact-law kernels: ``(fx, hx, jacobian, m)``."""
     dt, log_params, m = est.dt, est.log_params, 3 if est.use_rate else 2
 
     def params(x):
@@ -140,17 +143,16 @@ def _filterpy_model(est):
 
     def hx(x):
         K, B, n = params(x)
-        f = x[0] ** n * (K + B * x[1]) if x[0] > 0 else 0.0
-        return np.array([f, x[0], x[1]][:m])
+        return np.array([hc_force(x[0], x[1], K, B, n), x[0], x[1]][:m])
 
     def jac(x):
         K, B, n = params(x)
         H = np.zeros((m, 5))
         if x[0] > 0:
-            dn = x[0] ** n
-            F = dn * (K + B * x[1])
-            H[0] = [n * F / x[0], B * dn, dn * (K if log_params else 1.0),
-                    dn * x[1] * (B if log_params else 1.0), F * math.log(x[0])]
+            F, dF_dK, dF_dB, dF_dn = hc_gradient_ln(math.log(x[0]), x[1], K, B, n)
+            dF_dd, dF_drate = hc_motion_gradient(x[0], x[1], B, n, dF_dK, F)
+            H[0] = [dF_dd, dF_drate, dF_dK * (K if log_params else 1.0),
+                    dF_dB * (B if log_params else 1.0), dF_dn]
         H[1, 0] = 1.0
         if m == 3:
             H[2, 1] = 1.0
@@ -172,7 +174,7 @@ def bench_kalman_peers(n):
         ours = make(name)
         ours.run(d[:50], dd[:50], f[:50])  # compile / load the cache
         ours.reset()
-        fx, hx, jac, m = _filterpy_model(ours)
+        fx, hx, jac, m = filterpy_model(ours)
         if name == "ukf":
             points = MerweScaledSigmaPoints(5, alpha=ours.alpha, beta=2.0, kappa=0.0)
             peer = UnscentedKalmanFilter(5, m, ours.dt, hx, fx, points)
@@ -223,29 +225,29 @@ def bench_lm_peer(windows):
     """Our LM solve against scipy's least_squares(method='lm') on the same 500-sample windows."""
     from scipy.optimize import least_squares
 
-    from huntcrossley.estimators.nonlinear import LM_FTOL, LM_TAU, lm_solve
+    from huntcrossley.estimators.nonlinear import window_solver
 
     size = 500
     d, dd, f = _record(size + windows + 1)
     ln_d = np.log(d)
+    solve = window_solver(max_iter=50, xtol=1e-10, gtol=1e-14)  # the lm estimator's settings
     ours_t, peer_t, worst = [], [], 0.0
     theta = np.array([300.0, 122.0, 1.5])
-    # compile and warm start
-    lm_solve(theta, ln_d[:size], dd[:size], f[:size], size, 50, 1e-10, 1e-14, LM_TAU, LM_FTOL)
+    solve(theta, ln_d[:size], dd[:size], f[:size])  # compile and warm start
     peer_theta = theta.copy()
     for k in range(1, windows + 1):
         sl = slice(k, k + size)
         a, b, c = ln_d[sl].copy(), dd[sl].copy(), f[sl].copy()
+        depth = d[sl].copy()
         t0 = time.perf_counter_ns()
-        lm_solve(theta, a, b, c, size, 50, 1e-10, 1e-14, LM_TAU, LM_FTOL)
+        solve(theta, a, b, c)
         ours_t.append(time.perf_counter_ns() - t0)
 
-        def residual(p, a=a, b=b, c=c):
-            return np.exp(p[2] * a) * (p[0] + p[1] * b) - c
+        def residual(p, depth=depth, b=b, c=c):
+            return hunt_crossley_force(depth, b, *p, clip_tensile=False) - c
 
-        def jacobian(p, a=a, b=b):
-            dn = np.exp(p[2] * a)
-            return np.stack([dn, dn * b, dn * (p[0] + p[1] * b) * a], axis=1)
+        def jacobian(p, depth=depth, b=b):
+            return hunt_crossley_jacobian(depth, b, *p)
 
         t0 = time.perf_counter_ns()
         res = least_squares(residual, peer_theta, jac=jacobian, method="lm")

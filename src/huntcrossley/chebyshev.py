@@ -1,4 +1,4 @@
-"""Chebyshev approximation of the Hunt-Crossley law (paper section II, SPEC.md section 2).
+"""Chebyshev approximation of the Hunt-Crossley law (paper section II, eq. (1)).
 
 ``F ~ sum_i alpha_i T_i(xb) + sum_i beta_i T_i(xb) dd`` with ``xb = N_d d - 1`` and
 ``N_d = 2 / L_d``, so that depths in ``[0, L_d]`` map onto ``[-1, 1]``; ``T_i`` are Chebyshev
@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import gammaln, gammasgn
 
+from huntcrossley import paper
 from huntcrossley._compile import helper
 from huntcrossley._validate import InputError, positive, positive_int
 from huntcrossley.contact import HuntCrossley
@@ -62,11 +63,12 @@ def chebyshev_moments(n, terms):
 
 
 def project(K, B, n, *, terms=3, L_delta=None, n_delta=None):
-    """Chebyshev projection coefficients of a Hunt-Crossley law (paper section II, SPEC.md section 2).
+    """Chebyshev projection coefficients of a Hunt-Crossley law (paper section II).
 
     ``alpha_i = N_pi K integral_{-1}^{1} d(xb)^n T_i(xb) / sqrt(1 - xb^2) dxb`` with
     ``d(xb) = (xb + 1) / N_d``, ``N_pi = 1/pi`` for i = 0 and ``2/pi`` otherwise; ``beta_i`` the same
-    with ``B``. (The paper prints the integrals with ``dxb`` over ``[0, L_d]``; SPEC.md 2 corrects it.)
+    with ``B``. (The paper prints the integrals with ``dxb`` over ``[0, L_d]``, mixing the variable of
+    integration with the limits; docs/paper-notes.md.)
 
     Parameters
     ----------
@@ -122,10 +124,11 @@ class ChebyshevBasis:
     L_delta : float, optional
         Penetration limit in metres (> 0).
     n_delta : float, optional
-        ``N_d = 2 / L_d`` (> 0). Give exactly one of ``L_delta`` and ``n_delta``.
+        ``N_d = 2 / L_d`` (> 0). Give at most one of ``L_delta`` and ``n_delta``; with neither,
+        the paper's ``N_d = 20`` (section VI).
     """
 
-    terms: int = 3
+    terms: int = paper.TERMS
     L_delta: float | None = None
     n_delta: float | None = None
 
@@ -133,7 +136,7 @@ class ChebyshevBasis:
         object.__setattr__(self, "terms", positive_int("terms", self.terms))
         if (self.L_delta is None) == (self.n_delta is None):
             if self.L_delta is None:
-                object.__setattr__(self, "n_delta", 20.0)  # the paper's N_d (section VI)
+                object.__setattr__(self, "n_delta", paper.N_DELTA)
             else:
                 raise InputError("give L_delta or n_delta, not both")
         if self.n_delta is None:

@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import sys
 
 import numpy as np
 
+from huntcrossley import paper
+from huntcrossley._json import emit
 from huntcrossley._validate import InputError
 
 PROG = "huntcrossley"
@@ -65,24 +66,9 @@ positive = _number("positive")
 nonnegative = _number("nonnegative")
 
 
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return _jsonable(obj.item())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
 def emit_json(obj):
     """Print ``obj`` as JSON on stdout (NaN and infinities become null)."""
-    json.dump(_jsonable(obj), sys.stdout, indent=2)
-    sys.stdout.write("\n")
+    emit(obj)
 
 
 # --- subcommands -----------------------------------------------------------------------------
@@ -190,10 +176,6 @@ def cmd_guape(args):
     return 0
 
 
-PAPER_SECTION_VI = {"theta_hat": [4.315, 5.255, 0.940, 1.999, 2.614, 0.548], "force_mse": 4.425e-7,
-                    "switch_time": 2.5}
-
-
 def cmd_teleop(args):
     from huntcrossley import figures
     from huntcrossley.scenarios import TELEOP
@@ -203,7 +185,7 @@ def cmd_teleop(args):
                          gamma=args.gamma, beta_offset=args.beta_offset, forgetting=args.forgetting)
     run = simulate_teleop(setup)
     result = run.summary()
-    result["paper"] = PAPER_SECTION_VI
+    result["paper"] = {k: paper.TELEOP[k] for k in ("rtt", "theta_hat", "force_mse", "switch_time")}
     if args.out:
         paths = figures.save(figures.figure_5(run), args.out, "figure5_teleoperation")
         paths += figures.save(figures.figure_6(run), args.out, "figure6_parameters")
@@ -216,7 +198,7 @@ def cmd_teleop(args):
           + ("" if run.completed else "  (DIVERGED: record cut short)"))
     print("  theta (projection)  = [" + fmt(f"{v:.4f}" for v in result["theta_true"]) + "]")
     print("  theta_hat (final)   = [" + fmt(f"{v:.4f}" for v in result["theta_hat"]) + "]")
-    print("  paper's theta_hat   = [" + fmt(f"{v:.3f}" for v in PAPER_SECTION_VI["theta_hat"]) + "]")
+    print("  paper's theta_hat   = [" + fmt(f"{v:.3f}" for v in paper.TELEOP["theta_hat"]) + "]")
     sw = result["switch_time"]
     print(f"  switch (sigmoid midpoint) at {sw:.2f} s (paper: about 2.5 s)" if sw is not None
           else "  no hand-over: the estimate never met the tolerance")
@@ -395,9 +377,9 @@ def build_parser():
 
 
 def _method_names():
-    from huntcrossley.comparison import METHODS
+    from huntcrossley.estimators import ESTIMATORS
 
-    return METHODS
+    return list(ESTIMATORS)
 
 
 def main(argv=None):

@@ -21,55 +21,33 @@ approximation floor
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from huntcrossley._validate import InputError
-from huntcrossley.chebyshev import ChebyshevBasis
-from huntcrossley.contact import HuntCrossley
-from huntcrossley.estimators import ESTIMATORS, make
+from huntcrossley.estimators import ESTIMATORS
 from huntcrossley.scenarios import COMPARISON, ComparisonSetup, comparison_trajectory
 
 __all__ = [
-    "METHODS",
     "MethodResult",
-    "PAPER_TABLE_I",
-    "VARIANTS",
     "approximation_floor",
     "build_estimator",
     "compare",
     "convergence_time",
     "format_table",
+    "paper_row",
 ]
 
-#: Table I of the paper as far as the extraction can be read (SPEC.md 3): mean, variance, MSE
-PAPER_TABLE_I = {
-    "haddadi": {"converged": True, "K": (299.231, 1.633), "B": (121.285, 4.207),
-                "n": (1.499, 1.350e-6), "force_mse": 1.219e-5},
-    "quadpoly": {"converged": True, "force_mse": 8.064e-3},
-    "chebyshev_rls": {"converged": True, "force_mse": 1.922e-3},
-    "chebyshev_kf": {"converged": True, "force_mse": 5.820e-5},
-    "gradient_descent": {"converged": True, "K": (312.532, 1.379e-2), "B": (127.644, 1.551e-2),
-                         "n": (1.513, 5.574e-6), "force_mse": 2.233e-5},
-    "lm": {"converged": True, "K": (299.081, 1.207), "B": (119.974, 2.365), "n": (1.499, 1.011e-6),
-           "force_mse": 1.104e-5},
-    "ekf": {"converged": False, "force_mse": 2.014e-7},
-    "ukf": {"converged": False, "force_mse": 1.758e-5},
-}
 
-
-#: the paper's own EKF/UKF formulation (K, B linear in the state, no rate measurement), with the
-#: same tuning as the defaults mapped to linear units (q_K = K^2 q_lnK), to show what converges
-VARIANTS = {
-    "ekf_paper": ("ekf", {"log_params": False, "use_rate": False,
-                          "p0": (1e-6, 1e-2, 1e4, 1e4, 0.25), "q": (1e-12, 1e-6, 1e-4, 1.5e-4, 1e-12)}),
-    "ukf_paper": ("ukf", {"log_params": False, "use_rate": False,
-                          "p0": (1e-6, 1e-2, 1e4, 1e4, 0.25), "q": (1e-12, 1e-6, 1e-4, 1.5e-4, 1e-12)}),
-}
-METHODS = list(ESTIMATORS) + list(VARIANTS)
+def paper_row(name):
+    """The paper's Table I row for the registered method ``name`` (its base's for a variant), or
+    None."""
+    cls = ESTIMATORS[name]
+    if cls.variant_of:
+        cls = ESTIMATORS[cls.variant_of]
+    return cls.paper_values()
 
 
 @dataclass
@@ -144,34 +122,19 @@ def convergence_time(t, values, tol=0.05, smooth=1.0, vector=False):
     return float(t[k])
 
 
-def approximation_floor(name, traj, setup: ComparisonSetup):
-    """Force MSE of the best fixed fit of a linear method's model to the noise-free record."""
-    d, dd, f = traj.d, traj.dd, traj.force
-    if name == "haddadi":
-        A = np.stack([np.ones_like(d), dd, np.log(d)], axis=1)
-        th = np.linalg.lstsq(A, np.log(f), rcond=None)[0]
-        K = math.exp(th[0])
-        pred = HuntCrossley(K, max(th[1] * K, 0.0), th[2], clip_tensile=False).force(d, dd)
-    elif name == "quadpoly":
-        A = np.stack([d, d * d, d * dd, d * d * dd], axis=1)
-        pred = A @ np.linalg.lstsq(A, f, rcond=None)[0]
-    elif name in ("chebyshev_rls", "chebyshev_kf"):
-        A = ChebyshevBasis(terms=setup.terms, L_delta=setup.L_delta).regressor(d, dd)
-        pred = A @ np.linalg.lstsq(A, f, rcond=None)[0]
-    else:
-        return None
-    return float(np.mean((pred - f) ** 2))
+def approximation_floor(est, traj):
+    """Force MSE of the best fixed fit of ``est``'s model to the noise-free record ``traj`` (None
+    for a method without one: see ``Estimator.best_fixed_fit``)."""
+    pred = est.best_fixed_fit(traj.d, traj.dd, traj.force)
+    return None if pred is None else float(np.mean((pred - traj.force) ** 2))
 
 
 def build_estimator(name, setup: ComparisonSetup = COMPARISON):
-    """The estimator (or paper-form variant) ``name`` with the study's settings."""
-    base, settings = VARIANTS.get(name, (name, {}))
-    settings = dict(settings)
-    if base.startswith("chebyshev"):
-        settings.update(terms=setup.terms, L_delta=setup.L_delta)
-    if base in ("ekf", "ukf"):
-        settings["dt"] = setup.dt
-    return make(base, **settings)
+    """The registered estimator ``name`` with the study's settings (``study_settings``)."""
+    if name not in ESTIMATORS:
+        raise InputError(f"unknown method {name!r}; choose from {', '.join(ESTIMATORS)}")
+    cls = ESTIMATORS[name]
+    return cls(**cls.study_settings(setup))
 
 
 def compare(setup: ComparisonSetup = COMPARISON, methods=None, *, tol=0.05, progress=None,
@@ -183,7 +146,8 @@ def compare(setup: ComparisonSetup = COMPARISON, methods=None, *, tol=0.05, prog
     setup : ComparisonSetup
         Scenario, noise and seed.
     methods : sequence of str, optional
-        Estimator names (default: all eight, in Table I's order, then :data:`VARIANTS`).
+        Estimator names (default: every registered one, in Table I's order, then the paper-form
+        variants).
     tol : float
         Convergence band (see module docstring).
     progress : file-like, optional
@@ -196,10 +160,10 @@ def compare(setup: ComparisonSetup = COMPARISON, methods=None, *, tol=0.05, prog
     traj : Trajectory
     results : dict of name -> MethodResult
     """
-    methods = list(methods or METHODS)
-    unknown = [m for m in methods if m not in METHODS]
+    methods = list(methods or ESTIMATORS)
+    unknown = [m for m in methods if m not in ESTIMATORS]
     if unknown:
-        raise InputError(f"unknown method(s) {', '.join(unknown)}; choose from {', '.join(METHODS)}")
+        raise InputError(f"unknown method(s) {', '.join(unknown)}; choose from {', '.join(ESTIMATORS)}")
     traj = comparison_trajectory(setup)
     noise_free = setup.with_(noise_force=0.0, noise_position=0.0, noise_velocity=0.0)
     clean = traj if setup == noise_free else comparison_trajectory(noise_free)
@@ -231,7 +195,7 @@ def compare(setup: ComparisonSetup = COMPARISON, methods=None, *, tol=0.05, prog
         err = hist.predicted[half:] - traj.force[half:]
         results[name] = MethodResult(
             name=name, converged=t_c is not None, convergence_time=t_c, stats=stats,
-            force_mse=float(np.mean(err**2)), floor=approximation_floor(name, clean, setup),
+            force_mse=float(np.mean(err**2)), floor=approximation_floor(est, clean),
             counts=hist.counts, seconds=seconds, history=hist if keep_history else None,
         )
         if progress is not None:
@@ -268,7 +232,7 @@ def format_table(results, setup: ComparisonSetup):
         if not hc:
             lines.append(" " * 19 + "theta = [" + ", ".join(f"{v:.4f}" for v in r.stats["theta"]["mean"])
                          + "]")
-        p = PAPER_TABLE_I.get(VARIANTS.get(name, (name,))[0] if name in VARIANTS else name)
+        p = paper_row(name)
         if p:
             lines.append(
                 f"{'  paper':18s} {'yes' if p['converged'] else 'no':>5s} {'':>7s} "

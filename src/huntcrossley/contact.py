@@ -1,11 +1,12 @@
-"""The Hunt-Crossley contact law (paper eq. (1), left-hand side; SPEC.md section 1).
+"""The Hunt-Crossley contact law (paper eq. (1), left-hand side) and other engines' parameters.
 
 ``F = K d**n + B d**n dd`` for penetration ``d > 0`` and ``F = 0`` otherwise, with ``d = x - x_e``
 and ``dd`` its rate. During fast withdrawal the law goes negative (the surface would pull); by
 default that tensile force is clipped to zero, because a free surface cannot pull. Pass
 ``clip_tensile=False`` for the raw law, which is what the estimators' regression models assume.
 
-Conversions map other simulators' parameters onto (K, B, n).
+Conversions map other simulators' parameters onto (K, B, n). The compiled kernels of the law
+(:mod:`huntcrossley._model`) are the one implementation; this module is their Python face.
 """
 
 from __future__ import annotations
@@ -15,11 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from huntcrossley._model import hc_force, hc_force_array, hc_jacobian_array
 from huntcrossley._validate import nonnegative, positive
 
 __all__ = [
     "HuntCrossley",
     "hunt_crossley_force",
+    "hunt_crossley_jacobian",
     "from_simbody",
     "from_drake",
     "from_rigidbodydynamics",
@@ -27,7 +30,7 @@ __all__ = [
 
 
 def hunt_crossley_force(d, dd, K, B, n, *, clip_tensile=True):
-    """Hunt-Crossley contact force (paper eq. (1), SPEC.md section 1).
+    """Hunt-Crossley contact force (paper eq. (1)).
 
     Parameters
     ----------
@@ -47,29 +50,55 @@ def hunt_crossley_force(d, dd, K, B, n, *, clip_tensile=True):
     Returns
     -------
     float or ndarray
-        The force in newtons; a float for scalar inputs.
+        The force in newtons (NaN where ``d`` or ``dd`` is NaN); a float for scalar inputs.
+
+    Examples
+    --------
+    >>> hunt_crossley_force(0.04, 0.1, 300.0, 122.0, 1.5)  # 0.04^1.5 (300 + 12.2)
+    2.4976
+    >>> hunt_crossley_force(0.04, -3.0, 300.0, 122.0, 1.5)  # withdrawing fast: no pull
+    0.0
     """
+    K, B, n = float(K), float(B), float(n)
     if np.ndim(d) == 0 and np.ndim(dd) == 0:
-        # the 1 kHz loop calls this per sample: stay in plain floats
-        d = float(d)
-        if not d > 0.0:
-            return 0.0
-        dn = math.pow(d, n)
-        f = K * dn + B * dn * float(dd)
-        return max(f, 0.0) if clip_tensile else f
-    d = np.asarray(d, dtype=float)
-    dd = np.asarray(dd, dtype=float)
-    contact = d > 0
-    dn = np.where(contact, np.abs(d), 0.0) ** n
-    f = np.where(contact, K * dn + B * dn * dd, 0.0)
-    if clip_tensile:
-        f = np.maximum(f, 0.0)
-    return f
+        f = hc_force(float(d), float(dd), K, B, n)
+        return max(f, 0.0) if clip_tensile and not math.isnan(f) else f
+    d, dd = np.broadcast_arrays(np.asarray(d, dtype=float), np.asarray(dd, dtype=float))
+    out = np.empty(d.shape)
+    hc_force_array(np.ascontiguousarray(d).ravel(), np.ascontiguousarray(dd).ravel(), K, B, n,
+                   bool(clip_tensile), out.reshape(-1))
+    return out
+
+
+def hunt_crossley_jacobian(d, dd, K, B, n):
+    """Derivatives of the raw law with respect to ``[K, B, n]``: ``[d^n, d^n dd, F ln d]``.
+
+    Parameters
+    ----------
+    d, dd : array_like, shape (N,)
+        Depth (m) and rate (m/s); rows out of contact (``d <= 0``) are zero.
+    K, B, n : float
+        Parameters.
+
+    Returns
+    -------
+    ndarray, shape (N, 3)
+
+    Examples
+    --------
+    >>> [round(float(v), 4) for v in hunt_crossley_jacobian([0.04], [0.1], 300.0, 122.0, 1.5)[0]]
+    [0.008, 0.0008, -8.0395]
+    """
+    d, dd = np.broadcast_arrays(np.asarray(d, dtype=float), np.asarray(dd, dtype=float))
+    out = np.empty((d.size, 3))
+    hc_jacobian_array(np.ascontiguousarray(d).ravel(), np.ascontiguousarray(dd).ravel(), float(K),
+                      float(B), float(n), out)
+    return out
 
 
 @dataclass(frozen=True)
 class HuntCrossley:
-    """A Hunt-Crossley material ``F = K d^n + B d^n dd`` (SPEC.md section 1).
+    """A Hunt-Crossley material ``F = K d^n + B d^n dd`` (paper eq. (1)).
 
     Parameters
     ----------
@@ -103,7 +132,7 @@ class HuntCrossley:
 def from_simbody(k, c):
     """Map Simbody / OpenSim ``HuntCrossleyForce`` parameters onto (K, B, n).
 
-    Simbody's law is ``f = k x^(3/2) (1 + 3/2 c v)`` (SPEC.md section 1), so ``n = 3/2``, ``K = k``
+    Simbody's law is ``f = k x^(3/2) (1 + 3/2 c v)``, so ``n = 3/2``, ``K = k``
     and ``B = 1.5 c k``.
 
     Parameters
@@ -125,7 +154,7 @@ def from_simbody(k, c):
 def from_drake(k, d):
     """Map Drake point-contact parameters (stiffness ``k``, Hunt-Crossley dissipation ``d``).
 
-    Drake's law is ``f = k x (1 + d v)`` (SPEC.md section 1), so ``n = 1``, ``K = k``, ``B = k d``.
+    Drake's law is ``f = k x (1 + d v)``, so ``n = 1``, ``K = k``, ``B = k d``.
 
     Returns
     -------

@@ -6,6 +6,7 @@ Each ``figure_*`` function takes the numbers it plots (computed elsewhere) and r
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import matplotlib
@@ -126,9 +127,18 @@ def _error_panel(ax, t, traj, results, names):
     ax.legend(fontsize=8, ncol=2)
 
 
+def _in_figure(number, results, *, hc=None):
+    """The methods of ``results`` that the registry places in the paper's figure ``number``
+    (``hc``: only those estimating K, B, n (True) or only theta (False))."""
+    from huntcrossley.estimators import ESTIMATORS
+
+    return [m for m in results if m in ESTIMATORS and ESTIMATORS[m].figure == number
+            and (hc is None or ESTIMATORS[m].estimates_hc == hc)]
+
+
 def figure_2(traj, results, setup):
     """Fig. 2: the nonlinear estimators' K, B, n over time and their force error (section III)."""
-    names = [m for m in ("gradient_descent", "lm", "ekf", "ukf") if m in results]
+    names = _in_figure(2, results)
     fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
     if names:
         _hc_panels(axes, traj.t, results, names, (setup.K, setup.B, setup.n))
@@ -140,14 +150,14 @@ def figure_2(traj, results, setup):
 
 def figure_3(traj, results, setup):
     """Fig. 3: the linearised estimators' parameters over time and their force error (section III)."""
-    hc_names = [m for m in ("haddadi", "quadpoly") if m in results]
-    cheb = [m for m in ("chebyshev_rls", "chebyshev_kf") if m in results]
+    hc_names = _in_figure(3, results, hc=True)
+    cheb = _in_figure(3, results, hc=False)
     fig, axes = plt.subplots(5, 1, figsize=(9, 12), sharex=True)
     if hc_names:
         _hc_panels(axes[:3], traj.t, results, hc_names, (setup.K, setup.B, setup.n))
     sl = _thin(len(traj.t))
     ax = axes[3]
-    for name, style in zip(cheb, ("-", ":"), strict=False):
+    for name, style in zip(cheb, itertools.cycle(("-", ":", "--", "-.")), strict=False):
         th = results[name].history.theta
         for j in range(th.shape[1]):
             ax.plot(traj.t[sl], th[sl, j], style, color=f"C{j}", lw=1.2,

@@ -2,7 +2,7 @@
 
 The default fit is nonlinear least squares of ``F = K d^n + B d^n dd`` over every in-contact sample
 (``0 < d <= max_depth``), solved by the same Levenberg-Marquardt kernel the online ``lm`` estimator
-uses (:func:`huntcrossley.estimators.nonlinear.lm_solve`), started from the log-linear fit
+uses (:func:`huntcrossley.estimators.nonlinear.fit_least_squares`), started from the log-linear fit
 ``ln F = ln K + n ln d``. ``method`` may instead name any online estimator, run over the record; its
 final K, B, n are reported with the same statistics.
 
@@ -25,8 +25,9 @@ import numpy as np
 from scipy.special import stdtrit
 
 from huntcrossley._validate import InputError
+from huntcrossley.contact import hunt_crossley_force, hunt_crossley_jacobian
 from huntcrossley.estimators import ESTIMATORS, make
-from huntcrossley.estimators.nonlinear import LM_FTOL, LM_TAU, lm_solve
+from huntcrossley.estimators.nonlinear import fit_least_squares
 from huntcrossley.io import Record
 
 __all__ = ["FitResult", "MIN_SAMPLES", "VIF_LIMIT", "fit_record"]
@@ -56,8 +57,8 @@ class FitResult:
     force: np.ndarray = field(repr=False)
 
     def predict(self, d, dd):
-        """Force of the fitted law at (d, dd)."""
-        return np.asarray(d) ** self.n * (self.K + (self.B or 0.0) * np.asarray(dd))
+        """Force of the fitted law at (d, dd) (the raw law, unclipped, as fitted)."""
+        return hunt_crossley_force(d, dd, self.K, self.B or 0.0, self.n, clip_tensile=False)
 
     def as_dict(self):
         return {"K": self.K, "B": self.B, "n": self.n, "ci95": self.ci95,
@@ -68,10 +69,9 @@ class FitResult:
 
 def _jacobian(theta, d, dd, with_b):
     K, B, n = theta
-    dn = d**n
-    F = dn * (K + B * dd)
-    cols = [dn] + ([dn * dd] if with_b else []) + [F * np.log(d)]
-    return np.stack(cols, axis=1), F
+    J = hunt_crossley_jacobian(d, dd, K, B, n)
+    F = hunt_crossley_force(d, dd, K, B, n, clip_tensile=False)
+    return (J if with_b else J[:, [0, 2]]), F
 
 
 def _vif(J):
@@ -100,9 +100,7 @@ def _solve(d, dd, force, with_b, theta0):
     rate = dd if with_b else np.zeros_like(dd)
     if not with_b:
         theta[1] = 0.0
-    ln_d = np.log(d)
-    lm_solve(theta, ln_d, rate, force, len(d), 500, 1e-13, 0.0, LM_TAU, LM_FTOL)
-    return theta
+    return fit_least_squares(theta, d, rate, force, max_iter=500, xtol=1e-13, gtol=0.0)
 
 
 def fit_record(record: Record, *, method="batch", max_depth=None):

@@ -1,6 +1,8 @@
 """GuAPE: adaptive backstepping with swapping filters and data accumulation (paper section IV).
 
-Follows SPEC.md section 4, which derives the signs the paper prints wrongly. For the plant
+Section IV term by term, with the data accumulation's sign made consistent (the paper writes
+``Q' = Lambda_r (Q_r - Q) W^T R_x W`` with ``Lambda_r`` negative definite, which drives Q negative
+from Q(0) = 0; here the gain is ``gamma_r = -Lambda_r``; docs/paper-notes.md). For the plant
 ``x1' = x2``, ``x2' = -a1 x1 - a2 x2 + b (u - F_e)``, ``F_e = theta^T phi(x)`` (section II, zero out
 of contact), i.e. ``x' = A x + B_u u + G theta`` with ``G = [0; -b phi^T]``:
 
@@ -14,15 +16,15 @@ swapping filter
     ``W' = Lambda_x W + K_x G``, ``eps' = Lambda_x eps``; ``varsigma = K_x (e - eps) = W theta_err``.
 data accumulation
     ``Q' = gamma_r (Q_r - Q) W^T R_x W``, ``psi' = gamma_r (Q_r - Q) W^T R_x (varsigma + W theta_hat)``
-    (``gamma_r = -Lambda_r``, SPEC.md 4), so that ``psi = Q theta``.
+    (``gamma_r = -Lambda_r``), so that ``psi = Q theta``.
 update
     ``mu = W^T Gamma_x varsigma + Q^T Gamma_psi (psi - Q theta_hat) = M theta_err``,
     ``theta_hat' = Gamma_theta (-z2 b phi + mu)``; ``V2' = -c1 z1^2 - c2 z2^2 - theta_err^T M theta_err``.
 
 Integration at the control rate (explicit Euler, 1 kHz by default), with two choices that matter:
 
-- ``theta_hat`` is integrated implicitly in ``M`` (SPEC.md 4: with the paper's gains M reaches about
-  1e5, and the explicit step diverges at once): ``(Gamma_theta^-1 + dt M) theta_hat_{k+1} =
+- ``theta_hat`` is integrated implicitly in ``M`` (with the paper's gains M reaches about 1e5, and
+  the explicit step diverges at once): ``(Gamma_theta^-1 + dt M) theta_hat_{k+1} =
   Gamma_theta^-1 theta_hat_k + dt (-z2 b phi + W^T Gamma_x y_W + Q^T Gamma_psi psi)``, where
   ``y_W = varsigma + W theta_hat_k`` is the measured ``W theta``. ``implicit=False`` takes the naive
   explicit step, kept so that a test can show it diverging.
@@ -38,12 +40,31 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from huntcrossley._compile import helper
+from huntcrossley import paper
+from huntcrossley._compile import helper, loop, static_size
+from huntcrossley._state import Layout, StateField
 from huntcrossley._validate import InputError, nonnegative, positive
 from huntcrossley.chebyshev import ChebyshevBasis, fill_regressor
 from huntcrossley.estimators._linalg import cholesky, cholesky_solve, smallest_eigenvalue
 
-__all__ = ["GuAPE", "GuapeGains", "guape_step", "guape_workspace", "reference_model"]
+__all__ = ["GUAPE_STATE", "GuAPE", "GuapeGains", "guape_step", "reference_model"]
+
+#: GuAPE's state: reference model, swapping filter (xhat, W, eps), data accumulation (Q, psi),
+#: the estimate; its gains (diagonals) and reference model; the last step's outputs
+#: ``out = [u, z1, z2, y_r, lambda_min(M) (NaN unless monitored), phi^T theta_hat]``; then the
+#: scratch of one step
+GUAPE_STATE = Layout(
+    "GuapeState", __name__,
+    xr=(2,), xhat=(2,), W=(2, "p"), eps=(2,), Q=("p", "p"), psi=("p",), theta=("p",), out=(6,),
+    gamma_theta=("p",), gamma_x=(2,), r_x=(2,), gamma_psi=("p",), q_r=("p",), gamma_r=("p",),
+    k_x=(2,), lambda_x=(2,), A_r=(2, 2), B_r=(2,),
+    phi=("p",), M=("p", "p"), rhs=("p",), theta_new=("p",), A=("p", "p"), L=("p", "p"), bvec=("p",),
+    W_new=(2, "p"), T=("p", 2), Q_new=("p", "p"), psi_new=("p",), eig_work=("p", "p"),
+    scratch=("phi", "M", "rhs", "theta_new", "A", "L", "bvec", "W_new", "T", "Q_new", "psi_new",
+             "eig_work"),
+    settings=("a1", "a2", "b", "c1", "c2", "x_e", "dt", "n_delta", "terms", "forgetting", "implicit"),
+)
+unpack_guape = GUAPE_STATE.unpack
 
 
 def reference_model(omega=20.0, zeta=1.0):
@@ -80,14 +101,14 @@ class GuapeGains:
         Reference model natural frequency (rad/s) and damping ratio (not in the paper; 20, 1).
     """
 
-    gamma_theta: float | tuple = 10.0
-    gamma_x: float | tuple = 30.0
-    r_x: float | tuple = 30.0
-    gamma_psi: float | tuple = 250.0
-    q_r: float | tuple = 20.0
-    k_x: float | tuple = 2.0
-    lambda_r: float | tuple = -10.0
-    lambda_x: float | tuple = -20.0
+    gamma_theta: float | tuple = paper.GAINS["gamma_theta"]
+    gamma_x: float | tuple = paper.GAINS["gamma_x"]
+    r_x: float | tuple = paper.GAINS["r_x"]
+    gamma_psi: float | tuple = paper.GAINS["gamma_psi"]
+    q_r: float | tuple = paper.GAINS["q_r"]
+    k_x: float | tuple = paper.GAINS["k_x"]
+    lambda_r: float | tuple = paper.GAINS["lambda_r"]
+    lambda_x: float | tuple = paper.GAINS["lambda_x"]
     forgetting: float = 0.0
     c1: float = 20.0
     c2: float = 20.0
@@ -95,8 +116,8 @@ class GuapeGains:
     zeta: float = 1.0
 
     def diagonals(self, p):
-        """The gains as the kernel takes them: (gamma_theta[p], gamma_x[2], r_x[2], gamma_psi[p],
-        q_r[p], gamma_r[p], k_x[2], lambda_x[2], forgetting)."""
+        """The gains as the kernel's state holds them: a dict of diagonals (``gamma_r = -lambda_r``),
+        checked for their signs."""
 
         def diag(name, value, size, sign):
             v = np.broadcast_to(np.asarray(value, dtype=float), (size,)).copy()
@@ -105,145 +126,144 @@ class GuapeGains:
                 raise InputError(f"{name} must be {kind} definite, got {value}")
             return v
 
-        return (
-            diag("gamma_theta", self.gamma_theta, p, 1),
-            diag("gamma_x", self.gamma_x, 2, 1),
-            diag("r_x", self.r_x, 2, 1),
-            diag("gamma_psi", self.gamma_psi, p, 1),
-            diag("q_r", self.q_r, p, 1),
-            -diag("lambda_r", self.lambda_r, p, -1),
-            diag("k_x", self.k_x, 2, 1),
-            diag("lambda_x", self.lambda_x, 2, -1),
-            nonnegative("forgetting", self.forgetting),
-        )
-
-
-def guape_workspace(p):
-    """Scratch arrays for :func:`guape_step`, allocated once per controller (not per step)."""
-    return (np.zeros(p), np.zeros((p, p)), np.zeros(p), np.zeros(p), np.zeros((p, p)),
-            np.zeros((p, p)), np.zeros(p), np.zeros((2, p)), np.zeros((p, 2)), np.zeros((p, p)),
-            np.zeros(p), np.zeros((p, p)))
+        nonnegative("forgetting", self.forgetting)
+        return {"gamma_theta": diag("gamma_theta", self.gamma_theta, p, 1),
+                "gamma_x": diag("gamma_x", self.gamma_x, 2, 1),
+                "r_x": diag("r_x", self.r_x, 2, 1),
+                "gamma_psi": diag("gamma_psi", self.gamma_psi, p, 1),
+                "q_r": diag("q_r", self.q_r, p, 1),
+                "gamma_r": -diag("lambda_r", self.lambda_r, p, -1),
+                "k_x": diag("k_x", self.k_x, 2, 1),
+                "lambda_x": diag("lambda_x", self.lambda_x, 2, -1)}
 
 
 @helper
-def guape_step(xr, xhat, W, eps, Q, psi, theta, x, r, dt, a1, a2, b, c1, c2, A_r, B_r, x_e, n_delta,
-               terms, gains, implicit, monitor, out, ws):
-    """One control period of GuAPE (module docstring). Updates the state arrays in place.
-
-    ``x`` is the measured device state; ``r`` the reference command; ``gains`` the tuple of
-    :meth:`GuapeGains.diagonals`; ``ws`` a :func:`guape_workspace`. Writes
-    ``out = [u, z1, z2, y_r, lambda_min(M) (NaN unless monitor), phi^T theta_hat]``.
-    Returns False (state untouched) if the step would produce a non-finite state.
+def guape_step(s, g, x0, x1, r, monitor, p):
+    """One control period of GuAPE (module docstring), on the views ``s`` and settings ``g`` of a
+    :data:`GUAPE_STATE`. ``(x0, x1)`` is the measured device state, ``r`` the reference command,
+    ``p`` the length of theta. Writes ``s.out``; returns False (state untouched) if the step
+    would produce a non-finite state.
     """
-    g_theta, g_x, r_x, g_psi, q_r, g_r, k_x, l_x, sigma = gains
-    phi, M, rhs, theta_new, A, L, bvec, W_new, T, Q_new, psi_new, eig_work = ws
-    p = theta.shape[0]
-    fill_regressor(phi, x[0] - x_e, x[1], n_delta, terms)
-    # reference model and backstepping control
-    yr, yr_d = xr[0], xr[1]
-    yr_dd = A_r[1, 0] * xr[0] + A_r[1, 1] * xr[1] + B_r[1] * r
-    z1 = x[0] - yr
-    alpha1 = -c1 * z1 + yr_d
-    z2 = x[1] - alpha1
+    fill_regressor(s.phi, x0 - g.x_e, x1, g.n_delta, int(g.terms))
+    # reference model and backstepping control (section IV)
+    yr, yr_d = s.xr[0], s.xr[1]
+    yr_dd = s.A_r[1, 0] * s.xr[0] + s.A_r[1, 1] * s.xr[1] + s.B_r[1] * r
+    z1 = x0 - yr
+    alpha1 = -g.c1 * z1 + yr_d
+    z2 = x1 - alpha1
     f_hat = 0.0
     wth0 = 0.0
     wth1 = 0.0
     for i in range(p):
-        f_hat += phi[i] * theta[i]
-        wth0 += W[0, i] * theta[i]
-        wth1 += W[1, i] * theta[i]
-    u = (-z1 - c2 * z2 + a1 * x[0] + a2 * x[1] + b * f_hat - c1 * x[1] + c1 * yr_d + yr_dd) / b
+        f_hat += s.phi[i] * s.theta[i]
+        wth0 += s.W[0, i] * s.theta[i]
+        wth1 += s.W[1, i] * s.theta[i]
+    u = (-z1 - g.c2 * z2 + g.a1 * x0 + g.a2 * x1 + g.b * f_hat - g.c1 * x1 + g.c1 * yr_d + yr_dd) / g.b
     # swapping-filter signals: varsigma = K_x (e - eps) = W theta_err
-    e0 = x[0] - xhat[0]
-    e1 = x[1] - xhat[1]
-    yw0 = k_x[0] * (e0 - eps[0]) + wth0  # varsigma + W theta_hat: the measured W theta
-    yw1 = k_x[1] * (e1 - eps[1]) + wth1
+    e0 = x0 - s.xhat[0]
+    e1 = x1 - s.xhat[1]
+    yw0 = s.k_x[0] * (e0 - s.eps[0]) + wth0  # varsigma + W theta_hat: the measured W theta
+    yw1 = s.k_x[1] * (e1 - s.eps[1]) + wth1
     # M = W^T Gamma_x W + Q^T Gamma_psi Q (symmetric), and the known part of theta_hat'
     for i in range(p):
         for j in range(i, p):
-            s = g_x[0] * W[0, i] * W[0, j] + g_x[1] * W[1, i] * W[1, j]
+            v = s.gamma_x[0] * s.W[0, i] * s.W[0, j] + s.gamma_x[1] * s.W[1, i] * s.W[1, j]
             for k in range(p):
-                s += Q[k, i] * g_psi[k] * Q[k, j]
-            M[i, j] = s
-            M[j, i] = s
+                v += s.Q[k, i] * s.gamma_psi[k] * s.Q[k, j]
+            s.M[i, j] = v
+            s.M[j, i] = v
     for i in range(p):
-        s = -z2 * b * phi[i] + W[0, i] * g_x[0] * yw0 + W[1, i] * g_x[1] * yw1
+        v = -z2 * g.b * s.phi[i] + s.W[0, i] * s.gamma_x[0] * yw0 + s.W[1, i] * s.gamma_x[1] * yw1
         for k in range(p):
-            s += Q[k, i] * g_psi[k] * psi[k]
-        rhs[i] = s
-    if implicit:
+            v += s.Q[k, i] * s.gamma_psi[k] * s.psi[k]
+        s.rhs[i] = v
+    dt = g.dt
+    if g.implicit != 0.0:
         # (Gamma_theta^-1 + dt M) theta_{k+1} = Gamma_theta^-1 theta_k + dt rhs
         for i in range(p):
             for j in range(p):
-                A[i, j] = dt * M[i, j]
-            A[i, i] += 1.0 / g_theta[i]
-            bvec[i] = theta[i] / g_theta[i] + dt * rhs[i]
-        if not cholesky(A, L):
+                s.A[i, j] = dt * s.M[i, j]
+            s.A[i, i] += 1.0 / s.gamma_theta[i]
+            s.bvec[i] = s.theta[i] / s.gamma_theta[i] + dt * s.rhs[i]
+        if not cholesky(s.A, s.L):
             return False
-        cholesky_solve(L, bvec, theta_new)
+        cholesky_solve(s.L, s.bvec, s.theta_new)
     else:
         # naive explicit Euler: theta_{k+1} = theta_k + dt Gamma_theta (rhs - M theta_k)
         for i in range(p):
             mth = 0.0
             for j in range(p):
-                mth += M[i, j] * theta[j]
-            theta_new[i] = theta[i] + dt * g_theta[i] * (rhs[i] - mth)
+                mth += s.M[i, j] * s.theta[j]
+            s.theta_new[i] = s.theta[i] + dt * s.gamma_theta[i] * (s.rhs[i] - mth)
     # G = [0; -b phi^T]; W_{k+1} = W + dt (Lambda_x W + K_x G)
     dth0 = 0.0
     dth1 = 0.0
     for i in range(p):
-        W_new[0, i] = W[0, i] + dt * l_x[0] * W[0, i]
-        W_new[1, i] = W[1, i] + dt * (l_x[1] * W[1, i] - k_x[1] * b * phi[i])
-        dth0 += W_new[0, i] * (theta_new[i] - theta[i])
-        dth1 += W_new[1, i] * (theta_new[i] - theta[i])
+        s.W_new[0, i] = s.W[0, i] + dt * s.lambda_x[0] * s.W[0, i]
+        s.W_new[1, i] = s.W[1, i] + dt * (s.lambda_x[1] * s.W[1, i] - s.k_x[1] * g.b * s.phi[i])
+        dth0 += s.W_new[0, i] * (s.theta_new[i] - s.theta[i])
+        dth1 += s.W_new[1, i] * (s.theta_new[i] - s.theta[i])
     # xhat_{k+1}: A x + B_u (u - phi^T theta_hat) - Lambda_x e, plus K_x^-1 W_{k+1} (theta_{k+1} - theta_k)
-    xh0 = xhat[0] + dt * (x[1] - l_x[0] * e0) + dth0 / k_x[0]
-    xh1 = xhat[1] + dt * (-a1 * x[0] - a2 * x[1] + b * (u - f_hat) - l_x[1] * e1) + dth1 / k_x[1]
+    xh0 = s.xhat[0] + dt * (x1 - s.lambda_x[0] * e0) + dth0 / s.k_x[0]
+    xh1 = (s.xhat[1] + dt * (-g.a1 * x0 - g.a2 * x1 + g.b * (u - f_hat) - s.lambda_x[1] * e1)
+           + dth1 / s.k_x[1])
     # data accumulation with W_k, theta_k: dQ = dt gamma_r (Q_r - Q) W^T R_x W, computed as
     # T = (Q_r - Q) W^T (p x 2) times R_x W, since W^T R_x W has rank 2
     for i in range(p):
         for c in range(2):
-            s = q_r[i] * W[c, i]
+            v = s.q_r[i] * s.W[c, i]
             for k in range(p):
-                s -= Q[i, k] * W[c, k]
-            T[i, c] = s * r_x[c]
+                v -= s.Q[i, k] * s.W[c, k]
+            s.T[i, c] = v * s.r_x[c]
+    sigma = g.forgetting
     total = 0.0
     for i in range(p):
         for j in range(p):
-            v = Q[i, j] + dt * (g_r[i] * (T[i, 0] * W[0, j] + T[i, 1] * W[1, j]) - sigma * Q[i, j])
-            Q_new[i, j] = v
+            v = s.Q[i, j] + dt * (s.gamma_r[i] * (s.T[i, 0] * s.W[0, j] + s.T[i, 1] * s.W[1, j])
+                                  - sigma * s.Q[i, j])
+            s.Q_new[i, j] = v
             total += v
-        v = psi[i] + dt * (g_r[i] * (T[i, 0] * yw0 + T[i, 1] * yw1) - sigma * psi[i])
-        psi_new[i] = v
-        total += v + theta_new[i]
+        v = s.psi[i] + dt * (s.gamma_r[i] * (s.T[i, 0] * yw0 + s.T[i, 1] * yw1) - sigma * s.psi[i])
+        s.psi_new[i] = v
+        total += v + s.theta_new[i]
     if not (math.isfinite(total) and math.isfinite(xh0) and math.isfinite(xh1) and math.isfinite(u)):
         return False
-    out[0] = u
-    out[1] = z1
-    out[2] = z2
-    out[3] = yr
-    out[4] = smallest_eigenvalue(M, eig_work) if monitor else math.nan
-    out[5] = f_hat
+    s.out[0] = u
+    s.out[1] = z1
+    s.out[2] = z2
+    s.out[3] = yr
+    s.out[4] = smallest_eigenvalue(s.M, s.eig_work) if monitor else math.nan
+    s.out[5] = f_hat
     # commit
     for i in range(p):
-        theta[i] = theta_new[i]
-        psi[i] = psi_new[i]
-        W[0, i] = W_new[0, i]
-        W[1, i] = W_new[1, i]
+        s.theta[i] = s.theta_new[i]
+        s.psi[i] = s.psi_new[i]
+        s.W[0, i] = s.W_new[0, i]
+        s.W[1, i] = s.W_new[1, i]
         for j in range(p):
-            Q[i, j] = Q_new[i, j]
-    xhat[0] = xh0
-    xhat[1] = xh1
-    eps[0] += dt * l_x[0] * eps[0]
-    eps[1] += dt * l_x[1] * eps[1]
-    xr[0] += dt * yr_d
-    xr[1] += dt * yr_dd
+            s.Q[i, j] = s.Q_new[i, j]
+    s.xhat[0] = xh0
+    s.xhat[1] = xh1
+    s.eps[0] += dt * s.lambda_x[0] * s.eps[0]
+    s.eps[1] += dt * s.lambda_x[1] * s.eps[1]
+    s.xr[0] += dt * yr_d
+    s.xr[1] += dt * yr_dd
     return True
+
+
+@loop
+def _guape_step(buf, size, x0, x1, r, monitor):
+    p = len(size)
+    s, g = unpack_guape(buf, p)
+    return guape_step(s, g, x0, x1, r, monitor, p)
 
 
 @dataclass
 class GuAPE:
     """The GuAPE controller-estimator of a second-order device in contact (module docstring).
+
+    Its state (``xr``, ``xhat``, ``W``, ``eps``, ``Q``, ``psi``, ``theta``) is a set of attributes;
+    assigning to one writes the state the next :meth:`step` reads.
 
     Parameters
     ----------
@@ -267,13 +287,21 @@ class GuAPE:
     a1: float
     a2: float
     b: float
-    basis: ChebyshevBasis = field(default_factory=lambda: ChebyshevBasis(terms=3, n_delta=20.0))
+    basis: ChebyshevBasis = field(default_factory=ChebyshevBasis)
     x_e: float = 0.0
     theta0: np.ndarray | None = None
     gains: GuapeGains = field(default_factory=GuapeGains)
     dt: float = 1e-3
     implicit: bool = True
     x0: tuple = (0.0, 0.0)
+
+    xr = StateField("Reference model state [y_r, y_r'].")
+    xhat = StateField("Swapping filter's state estimate.")
+    W = StateField("Swapping filter's W (2 x p).")
+    eps = StateField("Swapping filter's eps.")
+    Q = StateField("Data accumulation Q (p x p).")
+    psi = StateField("Data accumulation psi = Q theta.")
+    theta = StateField("The estimate theta_hat.")
 
     def __post_init__(self):
         positive("b", self.b)
@@ -282,23 +310,36 @@ class GuAPE:
         self.theta0 = np.zeros(p) if self.theta0 is None else np.array(self.theta0, dtype=float)
         if self.theta0.shape != (p,):
             raise InputError(f"theta0 must have {p} entries for {self.basis.terms} terms")
-        self._gains = self.gains.diagonals(p)
-        self.A_r, self.B_r = reference_model(self.gains.omega, self.gains.zeta)
-        self.out = np.zeros(6)
-        self._ws = guape_workspace(p)
+        self._diagonals = self.gains.diagonals(p)
+        self._size = static_size(p)
+        self._state = GUAPE_STATE.allocate(p=p)
         self.reset()
+
+    @property
+    def out(self):
+        """The last step's ``[u, z1, z2, y_r, lambda_min(M), phi^T theta_hat]``."""
+        return self._state.views.out
+
+    @property
+    def buffer(self):
+        """The whole state in one array, as the compiled loops take it."""
+        return self._state.buffer
 
     def reset(self, x0=None):
         """Start over: theta_hat = theta0, W = Q = psi = 0, reference and filter at ``x0``."""
         x0 = np.array(self.x0 if x0 is None else x0, dtype=float)
-        p = self.basis.size
-        self.xr = x0.copy()
-        self.xhat = x0.copy()
-        self.eps = np.zeros(2)  # eps(0) = x(0) - xhat(0) = 0
-        self.W = np.zeros((2, p))
-        self.Q = np.zeros((p, p))
-        self.psi = np.zeros(p)
-        self.theta = self.theta0.copy()
+        self._state.buffer[:] = 0.0
+        s = self._state.views
+        for name, value in self._diagonals.items():
+            getattr(s, name)[:] = value
+        s.A_r[:], s.B_r[:] = reference_model(self.gains.omega, self.gains.zeta)
+        s.xr[:] = x0
+        s.xhat[:] = x0  # eps(0) = x(0) - xhat(0) = 0
+        s.theta[:] = self.theta0
+        self._state.configure(a1=self.a1, a2=self.a2, b=self.b, c1=self.gains.c1, c2=self.gains.c2,
+                              x_e=self.x_e, dt=self.dt, n_delta=self.basis.n_delta,
+                              terms=self.basis.terms, forgetting=self.gains.forgetting,
+                              implicit=self.implicit)
 
     def step(self, x, r, *, monitor=False):
         """One control period: measured device state ``x`` and reference ``r`` in, control ``u`` out.
@@ -308,25 +349,20 @@ class GuAPE:
         FloatingPointError
             If the step would make the state non-finite (state left as it was).
         """
-        x = np.asarray(x, dtype=float)
-        g = self._gains
-        ok = guape_step(self.xr, self.xhat, self.W, self.eps, self.Q, self.psi, self.theta, x,
-                        float(r), self.dt, self.a1, self.a2, self.b, self.gains.c1, self.gains.c2,
-                        self.A_r, self.B_r, self.x_e, self.basis.n_delta, self.basis.terms, g,
-                        self.implicit, monitor, self.out, self._ws)
-        if not ok:
+        if not _guape_step(self._state.buffer, self._size, float(x[0]), float(x[1]), float(r),
+                           monitor):
             raise FloatingPointError("GuAPE step diverged (non-finite state)")
         return float(self.out[0])
 
     # --- quantities of the analysis (for monitors and tests) ----------------------------------
     def varsigma(self, x):
         """``K_x (e - eps)``, which equals ``W theta_err``."""
-        k_x = self._gains[6]
+        k_x = self._diagonals["k_x"]
         return k_x * (np.asarray(x, dtype=float) - self.xhat - self.eps)
 
     def M(self):
         """``W^T Gamma_x W + Q^T Gamma_psi Q``."""
-        g_x, g_psi = self._gains[1], self._gains[3]
+        g_x, g_psi = self._diagonals["gamma_x"], self._diagonals["gamma_psi"]
         return self.W.T @ (g_x[:, None] * self.W) + self.Q.T @ (g_psi[:, None] * self.Q)
 
     def errors(self, x):
@@ -342,6 +378,7 @@ class GuAPE:
         x = np.asarray(x, dtype=float)
         phi = self.basis.regressor(x[0] - self.x_e, x[1])
         _, z2 = self.errors(x)
-        g_theta, g_x, g_psi = self._gains[0], self._gains[1], self._gains[3]
-        mu = self.W.T @ (g_x * self.varsigma(x)) + self.Q.T @ (g_psi * (self.psi - self.Q @ self.theta))
-        return g_theta * (-z2 * self.b * phi + mu)
+        g = self._diagonals
+        mu = (self.W.T @ (g["gamma_x"] * self.varsigma(x))
+              + self.Q.T @ (g["gamma_psi"] * (self.psi - self.Q @ self.theta)))
+        return g["gamma_theta"] * (-z2 * self.b * phi + mu)

@@ -20,12 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from huntcrossley.cli import _jsonable
+from huntcrossley import paper
+from huntcrossley._json import jsonable
 
 __all__ = ["Experiment", "EXPERIMENTS", "run_all", "write_report"]
-
-PAPER_THETA = [4.026, 4.831, 0.690, 1.63738, 1.964, 0.280]
-PAPER_TELEOP_THETA = [4.315, 5.255, 0.940, 1.999, 2.614, 0.548]
 
 
 @dataclass
@@ -66,7 +64,7 @@ def exp_chebyshev(out, quick):
     ex = Experiment("chebyshev", "Section II: Chebyshev approximation (Fig. 1)")
     theta = ChebyshevBasis(terms=3, n_delta=20.0).project(HuntCrossley(300.0, 122.0, 1.5))
     ex.numbers["theta"] = theta
-    ex.rows.append(["theta, 3 terms, N_d = 20", [round(v, 4) for v in theta], PAPER_THETA,
+    ex.rows.append(["theta, 3 terms, N_d = 20", [round(v, 4) for v in theta], list(paper.THETA_PROJECTION),
                     "agrees to the paper's printed digits (it truncates; 4.8316 prints as 4.831)"])
     paths = figures.save(figures.figure_1(), out, "figure1_chebyshev")
     ex.figures.append(paths[0])
@@ -76,44 +74,34 @@ def exp_chebyshev(out, quick):
 def exp_comparison(out, quick):
     """Section III: Table I and Figs. 2 and 3."""
     from huntcrossley import figures
-    from huntcrossley.comparison import PAPER_TABLE_I, VARIANTS, compare
+    from huntcrossley.comparison import compare, paper_row
+    from huntcrossley.estimators import ESTIMATORS
     from huntcrossley.scenarios import COMPARISON
 
     setup = COMPARISON.with_(duration=5.0) if quick else COMPARISON
     traj, results = compare(setup)
     ex = Experiment("comparison", f"Section III: estimator comparison, Table I ({setup.duration:g} s, "
                                   f"default noise, seed {setup.seed}) and Figs. 2-3")
-    why = {
-        "haddadi": "the ln(1+z) ~ z linearisation alone costs {floor:.2e} N^2 here (the floor); "
-                   "the paper's noise is unknown",
-        "quadpoly": "regressor derived here (d^n ~ c1 d + c2 d^2); its fixed-fit floor is {floor:.2e}",
-        "chebyshev_rls": "4 terms here (the paper does not say): floor {floor:.2e}, below Table I",
-        "chebyshev_kf": "4 terms here (the paper does not say): floor {floor:.2e}, below Table I",
-        "gradient_descent": "500-sample window, 5 steps (the paper's single sample does not identify "
-                            "K, B, n in 20 s; docs/estimators.md)",
-        "lm": "same method; the paper's noise is unknown",
-        "ekf": "ln K, ln B in the state and the rate measured: {conv}",
-        "ukf": "ln K, ln B in the state and the rate measured: {conv}",
-        "ekf_paper": "the paper's own formulation (K, B linear, rate not measured): {conv}",
-        "ukf_paper": "the paper's own formulation (K, B linear, rate not measured): {conv}",
-    }
     ex.columns = ("method", "converged (t_c s): ours / paper", "K, B, n or theta: ours (mean)",
                   "K, B, n: paper", "force MSE (N^2): ours / paper", "where and why they differ")
     for name, r in results.items():
         ex.numbers[name] = r.as_dict()
-        paper = PAPER_TABLE_I[VARIANTS[name][0] if name in VARIANTS else name]
+        theirs = paper_row(name) or {}
         if "K" in r.stats:
             ours = [round(r.stats[k]["mean"], 4) for k in ("K", "B", "n")]
-            theirs = [paper[k][0] for k in ("K", "B", "n")] if "K" in paper else None
+            their_hc = [theirs[k][0] for k in ("K", "B", "n")] if "K" in theirs else None
         else:
-            ours, theirs = [round(v, 4) for v in r.stats["theta"]["mean"]], None
-        converged = f"{_fmt(r.converged)} ({_fmt(r.convergence_time)}) / {_fmt(paper['converged'])}"
-        mse = f"{_fmt(r.force_mse)} / {_fmt(paper['force_mse'])}"
+            ours, their_hc = [round(v, 4) for v in r.stats["theta"]["mean"]], None
+        converged = (f"{_fmt(r.converged)} ({_fmt(r.convergence_time)}) / "
+                     f"{_fmt(theirs.get('converged'))}")
+        mse = f"{_fmt(r.force_mse)} / {_fmt(theirs.get('force_mse'))}"
+        paper_converged = theirs.get("converged")
         conv = ("converges" if r.converged else "does not converge in this run") + (
-            ", where the paper's did not" if r.converged and not paper["converged"] else
-            ", as the paper found" if not r.converged and not paper["converged"] else "")
-        ex.rows.append([name, converged, ours, theirs, mse,
-                        why[name].format(floor=r.floor or math.nan, conv=conv)])
+            ", where the paper's did not" if r.converged and paper_converged is False else
+            ", as the paper found" if not r.converged and paper_converged is False else "")
+        note = ESTIMATORS[name].study_note.format(floor=r.floor or math.nan, conv=conv,
+                                                  terms=setup.terms)
+        ex.rows.append([name, converged, ours, their_hc, mse, note])
     for stem, fig in (("figure2_nonlinear", figures.figure_2(traj, results, setup)),
                       ("figure3_linearised", figures.figure_3(traj, results, setup))):
         ex.figures.append(figures.save(fig, out, stem)[0])
@@ -157,7 +145,7 @@ def exp_teleop(out, quick):
                               f"({TELEOP.duration:g} s)")
     ex.numbers = s
     ex.rows += [
-        ("theta_hat after 10 s", s["theta_hat"], PAPER_TELEOP_THETA,
+        ("theta_hat after 10 s", s["theta_hat"], list(paper.TELEOP["theta_hat"]),
          "same pattern (alpha near, beta above the projection); device values are ours"),
         ("hand-over (sigmoid midpoint, s)", s["switch_time"], 2.5,
          "triggered by the follower's 0.01 N RMS criterion, then one-way delay and 0.5 s offset"),
@@ -253,5 +241,5 @@ def write_report(experiments, out, *, quick=False):
     results = {ex.key: {"title": ex.title, "ok": ex.error is None, "error": ex.error,
                         "seconds": ex.seconds, "numbers": ex.numbers,
                         "figures": [str(p) for p in ex.figures]} for ex in experiments}
-    (out / "results.json").write_text(json.dumps(_jsonable(results), indent=2), encoding="utf-8")
+    (out / "results.json").write_text(json.dumps(jsonable(results), indent=2), encoding="utf-8")
     return out / "report.html"

@@ -12,8 +12,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from huntcrossley import paper
+from huntcrossley._compile import loop
+from huntcrossley._model import hc_force
 from huntcrossley._validate import InputError, nonnegative, positive
 from huntcrossley.contact import HuntCrossley
+from huntcrossley.plant import MassSpringDamper, semi_implicit_step
 
 __all__ = ["ComparisonSetup", "COMPARISON", "Trajectory", "comparison_trajectory"]
 
@@ -51,7 +55,7 @@ class ComparisonSetup(_Settings):
     offset, amplitude, omega : float
         ``x_d = offset + amplitude sin(omega t)`` (paper: 0.1, 0.05, 2).
     mass, damping, stiffness : float
-        The remote device (chosen: 0.5 kg, 2 N s/m, 5 N/m, as SPEC.md 6's devices).
+        The remote device (chosen: 0.5 kg, 2 N s/m, 5 N/m).
     kp, kv : float
         Tracking controller gains (chosen: natural frequency 20 rad/s, critically damped); the
         controller is computed-torque with measured-force compensation.
@@ -68,14 +72,14 @@ class ComparisonSetup(_Settings):
         Seed of the noise generator.
     """
 
-    K: float = 300.0
-    B: float = 122.0
-    n: float = 1.5
+    K: float = paper.MATERIAL["K"]
+    B: float = paper.MATERIAL["B"]
+    n: float = paper.MATERIAL["n"]
     dt: float = 1e-3
     duration: float = 20.0
-    offset: float = 0.1
-    amplitude: float = 0.05
-    omega: float = 2.0
+    offset: float = paper.TRAJECTORY["offset"]
+    amplitude: float = paper.TRAJECTORY["amplitude"]
+    omega: float = paper.TRAJECTORY["omega"]
     mass: float = 0.5
     damping: float = 2.0
     stiffness: float = 5.0
@@ -116,33 +120,37 @@ def comparison_trajectory(setup: ComparisonSetup = COMPARISON) -> Trajectory:
     position, velocity and force, ``u = m (x_d'' + kp (x_d - x) + kv (x_d' - x')) + c x' + k x + F``.
     """
     s = setup
-    material = HuntCrossley(s.K, s.B, s.n)
     steps = int(round(s.duration / s.dt))
     t = np.arange(steps) * s.dt
     rng = np.random.default_rng(s.seed)
     noise = rng.standard_normal((3, steps)) * np.array(
         [[s.noise_position], [s.noise_velocity], [s.noise_force]]
     )
-    x = s.offset
-    v = s.amplitude * s.omega
-    d = np.empty(steps)
-    dd = np.empty(steps)
-    f = np.empty(steps)
-    for k in range(steps):
-        d[k], dd[k] = x, v
-        f[k] = material.force(x, v)
-        xm, vm, fm = x + noise[0, k], v + noise[1, k], f[k] + noise[2, k]
-        tk = t[k]
-        xd = s.offset + s.amplitude * math.sin(s.omega * tk)
-        vd = s.amplitude * s.omega * math.cos(s.omega * tk)
-        ad = -s.amplitude * s.omega**2 * math.sin(s.omega * tk)
-        u = s.mass * (ad + s.kp * (xd - xm) + s.kv * (vd - vm)) + s.damping * vm + s.stiffness * xm + fm
-        a = (u - f[k] - s.damping * v - s.stiffness * x) / s.mass
-        v += a * s.dt
-        x += v * s.dt
+    d, dd, f = np.empty(steps), np.empty(steps), np.empty(steps)
+    device = MassSpringDamper(s.mass, s.damping, s.stiffness)
+    state = np.array([s.offset, s.amplitude * s.omega])  # on the trajectory at t = 0
+    _track(t, noise, (s.K, s.B, s.n), (s.offset, s.amplitude, s.omega),
+           (device.mass, device.damping, device.stiffness, device.a1, device.a2, device.b),
+           (s.kp, s.kv), s.dt, state, d, dd, f)
     return Trajectory(t, d, dd, f, d + noise[0], dd + noise[1], f + noise[2])
 
 
+@loop
+def _track(t, noise, material, trajectory, device, gains, dt, x, d, dd, f):
+    """The section III loop: record, measure, control, integrate (:func:`comparison_trajectory`)."""
+    K, B, n = material
+    offset, amplitude, omega = trajectory
+    mass, damping, stiffness, a1, a2, b = device
+    kp, kv = gains
+    for k in range(t.shape[0]):
+        d[k], dd[k] = x[0], x[1]
+        f[k] = max(hc_force(x[0], x[1], K, B, n), 0.0)  # a surface cannot pull
+        xm, vm, fm = x[0] + noise[0, k], x[1] + noise[1, k], f[k] + noise[2, k]
+        xd = offset + amplitude * math.sin(omega * t[k])
+        vd = amplitude * omega * math.cos(omega * t[k])
+        ad = -amplitude * omega**2 * math.sin(omega * t[k])
+        u = mass * (ad + kp * (xd - xm) + kv * (vd - vm)) + damping * vm + stiffness * xm + fm
+        semi_implicit_step(x, a1, a2, b, u, f[k], dt)
 @dataclass(frozen=True)
 class GuapeSetup(_Settings):
     """The follower alone under GuAPE (section IV), with the values the paper leaves open.
@@ -162,20 +170,21 @@ class GuapeSetup(_Settings):
         press about 4 cm into the material, the depth the section VI teleoperator reaches, with two
         tones inside the loop's 20 rad/s bandwidth, fast enough to excite the damping terms).
     prior_scale : float
-        ``theta_hat(0) = prior_scale x`` the projected theta (SPEC.md 6: 1.5, deliberately wrong).
+        ``theta_hat(0) = prior_scale x`` the projected theta (chosen: 1.5, deliberately wrong, as
+        the paper's a-priori set is "greater than the true parameters").
     duration, dt : float
         10 s at 1 kHz.
     """
 
-    K: float = 300.0
-    B: float = 122.0
-    n: float = 1.5
-    x_e: float = 0.01
+    K: float = paper.MATERIAL["K"]
+    B: float = paper.MATERIAL["B"]
+    n: float = paper.MATERIAL["n"]
+    x_e: float = paper.X_E
     mass: float = 0.5
     damping: float = 2.0
     stiffness: float = 5.0
-    terms: int = 3
-    n_delta: float = 20.0
+    terms: int = paper.TERMS
+    n_delta: float = paper.N_DELTA
     depth: float = 0.04
     amplitude: float = 0.015
     omegas: tuple = (5.0, 13.0)
@@ -197,7 +206,7 @@ GUAPE = GuapeSetup()
 
 @dataclass(frozen=True)
 class TeleopSetup(_Settings):
-    """The section VI teleoperator, with the values the paper leaves open (SPEC.md 5, 6).
+    """The section VI teleoperator, with the values the paper leaves open.
 
     Attributes
     ----------
@@ -235,10 +244,10 @@ class TeleopSetup(_Settings):
         ``beta`` (s) (chosen: 10 /s, 0.5 s).
     """
 
-    K: float = 300.0
-    B: float = 122.0
-    n: float = 1.5
-    x_e: float = 0.01
+    K: float = paper.MATERIAL["K"]
+    B: float = paper.MATERIAL["B"]
+    n: float = paper.MATERIAL["n"]
+    x_e: float = paper.X_E
     mass: float = 0.75
     damping: float = 2.0
     stiffness: float = 5.0
@@ -246,14 +255,14 @@ class TeleopSetup(_Settings):
     c2: float = 20.0
     reference_omega: float = 60.0
     forgetting: float = 0.5
-    rtt: float = 2.0
-    duration: float = 10.0
+    rtt: float = paper.TELEOP["rtt"]
+    duration: float = paper.TELEOP["duration"]
     dt: float = 1e-3
-    user_bias: float = 2.5
-    user_amplitude: float = 0.5
-    user_omega: float = 6.0
-    terms: int = 3
-    n_delta: float = 20.0
+    user_bias: float = paper.USER_FORCE["bias"]
+    user_amplitude: float = paper.USER_FORCE["amplitude"]
+    user_omega: float = paper.USER_FORCE["omega"]
+    terms: int = paper.TERMS
+    n_delta: float = paper.N_DELTA
     prior_scale: float = 1.5
     handover_tol: float = 0.01
     handover_window: float = 0.5

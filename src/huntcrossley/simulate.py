@@ -50,7 +50,7 @@ class GuapeRun:
     def summary(self, pd_tol=1e-8):
         """The numbers the CLI reports (force MSE and tracking over the second half)."""
         half = self.t >= self.t[-1] / 2
-        q_r = self.controller._gains[4]
+        q_r = self.controller._diagonals["q_r"]
         err = self.force_hat[half] - self.force[half]
         return {
             "theta_true": self.theta_true,

@@ -1,4 +1,4 @@
-"""Time-delayed teleoperation with a Smith-predictor master (paper sections V-VI, SPEC.md 5).
+"""Time-delayed teleoperation with a Smith-predictor master (paper sections V-VI).
 
 Each control period, in this order:
 
@@ -30,109 +30,118 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from huntcrossley._compile import helper, loop
+from huntcrossley._compile import helper, loop, static_size
+from huntcrossley._model import hc_force
+from huntcrossley._state import Layout
 from huntcrossley.chebyshev import ChebyshevBasis, fill_regressor
 from huntcrossley.contact import HuntCrossley
-from huntcrossley.guape import GuapeGains, guape_step, guape_workspace, reference_model
+from huntcrossley.guape import GuAPE, GuapeGains, guape_step, unpack_guape
 from huntcrossley.plant import MassSpringDamper, euler_step
 from huntcrossley.scenarios import TELEOP, TeleopSetup
 
-__all__ = ["TeleopRun", "simulate_teleop"]
+__all__ = ["SIGNALS", "TeleopRun", "simulate_teleop"]
 
 # columns of the per-step signal record
 SIGNALS = ("t", "x_m", "v_m", "x_f", "v_f", "r", "F_u", "F_render", "F_corrected", "F_e",
            "F_env_master", "alpha", "F_hat_follower", "lambda_min", "u_f", "F1", "F2")
 COL = {name: i for i, name in enumerate(SIGNALS)}
+(T, X_M, V_M, X_F, V_F, R, F_U, F_RENDER, F_CORRECTED, F_E, F_ENV_MASTER, ALPHA, F_HAT_FOLLOWER,
+ LAMBDA_MIN, U_F, F1, F2) = range(len(SIGNALS))
+
+#: the teleoperator's own state (the follower's GuAPE has its own): both devices, the a-priori
+#: parameters, the follower's last ``window`` squared force errors and contact flags (kept with
+#: running sums for the hand-over criterion), and the master's regressor
+TELEOP_STATE = Layout(
+    "TeleopState", __name__,
+    x_m=(2,), x_f=(2,), theta_prior=("p",), err_sq=("window",), in_contact=("window",), phi=("p",),
+    scratch=("phi",),
+    settings=("dt", "d_fwd", "d_bwd", "a1", "a2", "b", "x_e", "K", "B", "n", "n_delta", "terms",
+              "user_bias", "user_amplitude", "user_omega", "tol", "gamma", "beta_offset"),
+)
+unpack_teleop = TELEOP_STATE.unpack
 
 
 @helper
-def _hc(d, dd, K, B, n):
-    if not d > 0.0:
-        return 0.0
-    return max(d**n * (K + B * dd), 0.0)  # a surface cannot pull
+def _environment_force(d, dd, K, B, n):
+    """The Hunt-Crossley environment (eq. (1)); a surface cannot pull."""
+    return max(hc_force(d, dd, K, B, n), 0.0)
 
 
 @loop
-def _teleop_loop(steps, dt, d_fwd, d_bwd, a1, a2, b, x_e, K, B, n, n_delta, terms, user_bias,
-                 user_amp, user_omega, theta1, tol, window, gamma, beta_offset, c1, c2, A_r, B_r,
-                 gains, monitor, xr, xhat, W, eps, Q, psi, theta, sig, theta_sent, ready_sent, ws,
-                 scratch, in_contact):
-    p = theta.shape[0]
-    xm = scratch[0:2]
-    xf = scratch[2:4]
-    out = scratch[4:10]
-    phi = scratch[10:10 + p]
-    err_sq = scratch[10 + p:]  # the last window's squared force errors, kept with running sums
+def _teleop_loop(steps, buf, size, window, guape_buf, monitor, sig, theta_sent, ready_sent):
+    p = len(size)
+    s, g = unpack_teleop(buf, p, window)
+    f, fg = unpack_guape(guape_buf, p)
+    d_fwd, d_bwd = int(g.d_fwd), int(g.d_bwd)
+    terms = int(g.terms)
     err_sum = 0.0
     contacts = 0
     ready = False
     started = False
-    t_start = 0.0
     beta = 0.0
     alpha0 = 0.0
     for k in range(steps):
-        t = k * dt
-        sig[k, 0] = t
-        sig[k, 1] = xm[0]
-        sig[k, 2] = xm[1]
-        sig[k, 3] = xf[0]
-        sig[k, 4] = xf[1]
-        # --- follower -----------------------------------------------------------------------
-        r = sig[k - d_fwd, 1] if k >= d_fwd else sig[0, 1]
-        fe = _hc(xf[0] - x_e, xf[1], K, B, n)
-        if not guape_step(xr, xhat, W, eps, Q, psi, theta, xf, r, dt, a1, a2, b, c1, c2, A_r, B_r,
-                          x_e, n_delta, terms, gains, True, monitor, out, ws):
+        t = k * g.dt
+        sig[k, T] = t
+        sig[k, X_M] = s.x_m[0]
+        sig[k, V_M] = s.x_m[1]
+        sig[k, X_F] = s.x_f[0]
+        sig[k, V_F] = s.x_f[1]
+        # --- follower: track the master position sent d_fwd samples ago ---------------------
+        r = sig[k - d_fwd, X_M] if k >= d_fwd else sig[0, X_M]
+        fe = _environment_force(s.x_f[0] - g.x_e, s.x_f[1], g.K, g.B, g.n)
+        if not guape_step(f, fg, s.x_f[0], s.x_f[1], r, monitor, p):
             return k  # diverged: the record ends here
+        # the hand-over criterion: RMS force error over the last window, all in contact
         slot = k % window
-        e2 = (out[5] - fe) ** 2
-        touching = xf[0] > x_e
-        err_sum += e2 - err_sq[slot]
-        contacts += int(touching) - int(in_contact[slot])
-        err_sq[slot] = e2
-        in_contact[slot] = touching
+        e2 = (f.out[5] - fe) ** 2
+        touching = s.x_f[0] > g.x_e
+        err_sum += e2 - s.err_sq[slot]
+        contacts += int(touching) - int(s.in_contact[slot] != 0.0)
+        s.err_sq[slot] = e2
+        s.in_contact[slot] = 1.0 if touching else 0.0
         if not ready and k >= window - 1 and contacts == window:
-            ready = math.sqrt(max(err_sum, 0.0) / window) < tol
+            ready = math.sqrt(max(err_sum, 0.0) / window) < g.tol
         for i in range(p):
-            theta_sent[k, i] = theta[i]
+            theta_sent[k, i] = f.theta[i]
         ready_sent[k] = ready
-        sig[k, 5] = r
-        sig[k, 9] = fe
-        sig[k, 12] = out[5]
-        sig[k, 13] = out[4]
-        sig[k, 14] = out[0]
-        euler_step(xf, a1, a2, b, out[0], fe, dt)
-        # --- master -------------------------------------------------------------------------
+        sig[k, R] = r
+        sig[k, F_E] = fe
+        sig[k, F_HAT_FOLLOWER] = f.out[5]
+        sig[k, LAMBDA_MIN] = f.out[4]
+        sig[k, U_F] = f.out[0]
+        euler_step(s.x_f, g.a1, g.a2, g.b, f.out[0], fe, g.dt)
+        # --- master: the Smith model with the estimate received d_bwd samples late ------------
         kb = k - d_bwd
         if kb >= 0 and ready_sent[kb] and not started:
             started = True
-            t_start = t
-            beta = t + beta_offset
-            alpha0 = 1.0 - 1.0 / (1.0 + math.exp(gamma * (t_start - beta)))
+            beta = t + g.beta_offset
+            alpha0 = 1.0 - 1.0 / (1.0 + math.exp(g.gamma * (t - beta)))
         alpha = 0.0
         if started:
-            raw = 1.0 - 1.0 / (1.0 + math.exp(gamma * (t - beta)))
+            raw = 1.0 - 1.0 / (1.0 + math.exp(g.gamma * (t - beta)))
             alpha = (raw - alpha0) / (1.0 - alpha0)
-        fill_regressor(phi, xm[0] - x_e, xm[1], n_delta, terms)
+        fill_regressor(s.phi, s.x_m[0] - g.x_e, s.x_m[1], g.n_delta, terms)
         f1 = 0.0
         f2 = 0.0
         for i in range(p):
-            f1 += phi[i] * theta1[i]
+            f1 += s.phi[i] * s.theta_prior[i]
             if kb >= 0:
-                f2 += phi[i] * theta_sent[kb, i]
+                f2 += s.phi[i] * theta_sent[kb, i]
         if kb < 0:
             f2 = f1
         f_render = alpha * f2 + (1.0 - alpha) * f1
         # Smith correction: measured force received now minus the model force one round trip back
-        sig[k, 7] = f_render
+        sig[k, F_RENDER] = f_render
         kr = k - d_fwd - d_bwd
-        sig[k, 8] = f_render + (sig[kb, 9] - sig[kr, 7] if kr >= 0 else 0.0)
-        fu = user_bias + user_amp * math.sin(user_omega * t)
-        sig[k, 6] = fu
-        sig[k, 10] = _hc(xm[0] - x_e, xm[1], K, B, n)
-        sig[k, 11] = alpha
-        sig[k, 15] = f1
-        sig[k, 16] = f2
-        euler_step(xm, a1, a2, b, fu, f_render, dt)
+        sig[k, F_CORRECTED] = f_render + (sig[kb, F_E] - sig[kr, F_RENDER] if kr >= 0 else 0.0)
+        fu = g.user_bias + g.user_amplitude * math.sin(g.user_omega * t)
+        sig[k, F_U] = fu
+        sig[k, F_ENV_MASTER] = _environment_force(s.x_m[0] - g.x_e, s.x_m[1], g.K, g.B, g.n)
+        sig[k, ALPHA] = alpha
+        sig[k, F1] = f1
+        sig[k, F2] = f2
+        euler_step(s.x_m, g.a1, g.a2, g.b, fu, f_render, g.dt)
     return steps
 
 
@@ -242,22 +251,23 @@ def simulate_teleop(setup: TeleopSetup = TELEOP, *, gains=None, monitor=True):
     theta_prior = setup.prior_scale * theta_true
     gains = gains or GuapeGains(c1=setup.c1, c2=setup.c2, omega=setup.reference_omega,
                                 forgetting=setup.forgetting)
-    g = gains.diagonals(basis.size)
-    A_r, B_r = reference_model(gains.omega, gains.zeta)
+    follower = GuAPE(device.a1, device.a2, device.b, basis=basis, x_e=setup.x_e, theta0=theta_prior,
+                     gains=gains, dt=setup.dt)
     steps = int(round(setup.duration / setup.dt))
     p = basis.size
+    window = int(round(setup.handover_window / setup.dt))
+    state = TELEOP_STATE.allocate(p=p, window=window)
+    state.views.theta_prior[:] = theta_prior
+    d_fwd, d_bwd = setup.delays
+    state.configure(dt=setup.dt, d_fwd=d_fwd, d_bwd=d_bwd, a1=device.a1, a2=device.a2, b=device.b,
+                    x_e=setup.x_e, K=setup.K, B=setup.B, n=setup.n, n_delta=basis.n_delta,
+                    terms=basis.terms, user_bias=setup.user_bias, user_amplitude=setup.user_amplitude,
+                    user_omega=setup.user_omega, tol=setup.handover_tol, gamma=setup.gamma,
+                    beta_offset=setup.beta_offset)
     sig = np.full((steps, len(SIGNALS)), np.nan)
     theta_sent = np.empty((steps, p))
     ready_sent = np.zeros(steps, dtype=np.bool_)
-    state = (np.zeros(2), np.zeros(2), np.zeros((2, p)), np.zeros(2), np.zeros((p, p)), np.zeros(p),
-             theta_prior.copy())
-    d_fwd, d_bwd = setup.delays
-    window = int(round(setup.handover_window / setup.dt))
-    done = _teleop_loop(steps, setup.dt, d_fwd, d_bwd, device.a1, device.a2, device.b, setup.x_e,
-                        setup.K, setup.B, setup.n, basis.n_delta, basis.terms, setup.user_bias,
-                        setup.user_amplitude, setup.user_omega, theta_prior, setup.handover_tol,
-                        window, setup.gamma, setup.beta_offset, gains.c1, gains.c2, A_r, B_r, g,
-                        monitor, *state, sig, theta_sent, ready_sent, guape_workspace(p),
-                        np.zeros(10 + p + window), np.zeros(window, dtype=np.bool_))
+    done = _teleop_loop(steps, state.buffer, static_size(p), window, follower.buffer, monitor, sig,
+                        theta_sent, ready_sent)
     return TeleopRun(setup=setup, gains=gains, signals=sig[:done], theta_hat=theta_sent[:done],
                      theta_true=theta_true, theta_prior=theta_prior, completed=done == steps)

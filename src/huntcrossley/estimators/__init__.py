@@ -1,22 +1,21 @@
-"""The eight online estimators of paper section III on one interface.
+"""The online estimators of paper section III on one interface, and their registry.
 
 Every estimator offers ``update(d, dd, force)`` (one sample, as a 1 kHz loop calls it),
 ``run(d, dd, force)`` (a record, returning a :class:`History`), ``predict(d, dd)``, ``reset()``,
 ``theta`` and, where the method defines them, ``K``, ``B``, ``n``. See ``_base`` for the
-bad-sample policy.
+bad-sample policy and the metadata each class carries.
+
+:data:`ESTIMATORS` maps each registered name to its class, in Table I's order, then the paper-form
+variants. A new estimator is one class in a family module (or a new one imported below),
+decorated with ``@register``.
 """
 
+# ruff: noqa: I001  (the family modules register their classes in the order imported: Table I's)
 from huntcrossley._validate import InputError
-from huntcrossley.estimators._base import STATUS_NAMES, Estimator, History
-from huntcrossley.estimators.kalman import EKF, UKF
+from huntcrossley.estimators._base import ESTIMATORS, STATUS_NAMES, Estimator, History, register
 from huntcrossley.estimators.linear import ChebyshevKF, ChebyshevRLS, Haddadi, QuadPoly
 from huntcrossley.estimators.nonlinear import GradientDescent, MiniBatchLM
-
-#: CLI name -> class, in Table I's order
-ESTIMATORS = {
-    cls.name: cls
-    for cls in (Haddadi, QuadPoly, ChebyshevRLS, ChebyshevKF, GradientDescent, MiniBatchLM, EKF, UKF)
-}
+from huntcrossley.estimators.kalman import EKF, UKF, PaperEKF, PaperUKF
 
 __all__ = [
     "ESTIMATORS",
@@ -29,14 +28,24 @@ __all__ = [
     "Haddadi",
     "History",
     "MiniBatchLM",
+    "PaperEKF",
+    "PaperUKF",
     "QuadPoly",
     "STATUS_NAMES",
     "make",
+    "register",
 ]
 
 
 def make(name, **settings):
-    """Build the estimator called ``name`` (see :data:`ESTIMATORS`) with keyword ``settings``."""
+    """Build the estimator called ``name`` (see :data:`ESTIMATORS`) with keyword ``settings``.
+
+    Examples
+    --------
+    >>> est = make("lm", window=200)
+    >>> est.K, est.B, est.n  # the paper's start, [100, 100, 1]
+    (100.0, 100.0, 1.0)
+    """
     try:
         cls = ESTIMATORS[name]
     except KeyError:

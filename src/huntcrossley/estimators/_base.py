@@ -1,4 +1,4 @@
-"""The interface every online estimator offers, and its bad-sample policy.
+"""The interface every online estimator offers, its bad-sample policy, and the registry.
 
 An estimator takes one sample at a time, ``update(d, dd, force)``, as a 1 kHz control loop calls it,
 or a whole record at once, ``run(d, dd, force)``; both go through the same compiled step kernel.
@@ -24,21 +24,32 @@ step that leaves it (projecting would let the covariance carry on from a clipped
 derails them); the linear methods refuse an update that would put an entry of theta beyond
 ``1e15`` (``50`` for Haddadi's logarithmic theta).
 
-A skipped, gated or rejected sample leaves the state exactly as it was. With ``strict=True``,
-codes 1 and 2 raise :class:`~huntcrossley.InputError` instead (state still untouched).
+A skipped, gated or rejected sample leaves the state exactly as it was, bit for bit (a window
+that took the sample in takes it out again). With ``strict=True``, codes 1 and 2 raise
+:class:`~huntcrossley.InputError` instead (state still untouched).
+
+Registry. Each estimator class carries its own metadata (:class:`Estimator`'s class attributes)
+and is registered with :func:`register`; :data:`ESTIMATORS` is what the section III study, the
+figures, the report and the benchmarks iterate over. Adding an estimator is one class in one file,
+decorated with ``@register``.
 """
 
 from __future__ import annotations
 
+import inspect
 import math
+import numbers
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
 
 import numpy as np
 
+from huntcrossley import paper
 from huntcrossley._compile import helper
 from huntcrossley._validate import InputError
+
+__all__ = ["ESTIMATORS", "Estimator", "History", "STATUS_NAMES", "Variant", "register"]
 
 USED, NON_FINITE, OUT_OF_CONTACT, GATED, REJECTED = range(5)
 STATUS_NAMES = ("used", "non-finite", "out-of-contact", "gated", "rejected")
@@ -46,6 +57,19 @@ STATUS_NAMES = ("used", "non-finite", "out-of-contact", "gated", "rejected")
 
 D_MAX, RATE_MAX, FORCE_MAX = 100.0, 1e4, 1e9
 PARAM_MAX, N_MIN, N_MAX = 1e15, 0.01, 10.0
+
+#: name -> estimator class, in registration order (Table I's order, then the paper-form variants)
+ESTIMATORS: dict = {}
+
+
+def register(cls):
+    """Class decorator: add an estimator to :data:`ESTIMATORS` under ``cls.name``."""
+    if not cls.name:
+        raise TypeError(f"{cls.__name__} needs a name to be registered")
+    if cls.name in ESTIMATORS and ESTIMATORS[cls.name] is not cls:
+        raise TypeError(f"an estimator named {cls.name!r} is registered already")
+    ESTIMATORS[cls.name] = cls
+    return cls
 
 
 @helper
@@ -59,6 +83,12 @@ def screen(d, dd, force):
     if d > D_MAX or abs(dd) > RATE_MAX or abs(force) > FORCE_MAX:
         return REJECTED
     return USED
+
+
+@helper
+def in_box(K, B, n, bound):
+    """Whether ``K``, ``B`` lie within ``+-bound`` and ``n`` within ``[N_MIN, N_MAX]`` (False on NaN)."""
+    return abs(K) <= bound and abs(B) <= bound and N_MIN <= n <= N_MAX
 
 
 @helper
@@ -129,18 +159,65 @@ def _counts(status):
     return {name: int(np.count_nonzero(status == code)) for code, name in enumerate(STATUS_NAMES)}
 
 
-class Estimator:
-    """Base class: bookkeeping and the bad-sample policy. Subclasses supply the kernels.
+def _real(name, value):
+    """``value`` as a float if it is one real number (not a string, None, bool or array)."""
+    if type(value) is float:
+        return value
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "fiu":
+        return float(value)
+    raise InputError(f"{name} must be a real number, got {value!r}")
 
-    Subclasses implement ``_init_state()``, ``_step(d, dd, force) -> (status, predicted)``,
+
+def _record(name, values):
+    try:
+        a = np.ascontiguousarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be an array of numbers") from None
+    return a
+
+
+class Estimator:
+    """Base class: bookkeeping, the bad-sample policy and the registry metadata.
+
+    Subclasses declare their state as a :class:`~huntcrossley._state.Layout` and implement
+    ``_init_state()``, which sets ``self._state`` and ``self._step``, the compiled one-sample
+    kernel bound to the state (``_step(d, dd, force) -> (status, predicted)``),
     ``_run(d, dd, force, theta_hist, predicted, status)`` (returning whatever else the record's
     K, B, n need, or None), ``predict(d, dd)`` and, where the method defines Hunt-Crossley
     parameters, ``_hc_from_theta(theta_rows) -> (K, B, n)`` (and ``_hc_from_record`` if the rows
     need more than theta).
+
+    Metadata (class attributes) read by the study, the figures, the report and the bench:
+
+    ``name``
+        the CLI name (:func:`huntcrossley.estimators.make`);
+    ``description``
+        one line saying what the method is;
+    ``paper_row``
+        the row of the paper's Table I it reproduces (a key of :data:`huntcrossley.paper.TABLE_I`),
+        or None;
+    ``figure``
+        the paper's figure that shows it: 2 (nonlinear methods), 3 (linearised), or None;
+    ``variant_of``, ``variant_settings``
+        for a configuration of another registered estimator (the paper's own EKF form, say), that
+        estimator's name and the settings that make the variant;
+    ``study_note``
+        where and why its Table I row differs from the paper's, with ``{floor}`` and ``{conv}``
+        filled in by the report;
+    ``targets``
+        speed targets the bench checks (``latency_us`` per update, ``batch_us`` per sample).
     """
 
-    #: name used by the CLI and :func:`huntcrossley.estimators.make`
     name = ""
+    description = ""
+    paper_row: str | None = None
+    figure: int | None = None
+    variant_of: str | None = None
+    variant_settings: dict = {}
+    study_note = ""
+    targets: dict = {}
     #: True where the method estimates K, B, n (otherwise only theta)
     estimates_hc = True
     #: names of the entries of ``theta``
@@ -148,8 +225,36 @@ class Estimator:
 
     def __init__(self, *, strict=False):
         self.strict = bool(strict)
+        self.last_prediction = math.nan
         self.reset()
 
+    # --- registry metadata ----------------------------------------------------------------------
+    @classmethod
+    def paper_values(cls):
+        """The paper's Table I row for this method (dict), or None."""
+        return paper.TABLE_I.get(cls.paper_row) if cls.paper_row else None
+
+    @classmethod
+    def defaults(cls):
+        """The keyword settings and their defaults, from the constructor's signature (a variant's:
+        its base's, with the variant's settings)."""
+        if cls.variant_of:
+            return {**ESTIMATORS[cls.variant_of].defaults(), **cls.variant_settings}
+        return {name: p.default for name, p in inspect.signature(cls.__init__).parameters.items()
+                if p.kind is p.KEYWORD_ONLY and name != "strict"}
+
+    @classmethod
+    def study_settings(cls, setup):
+        """Settings for the section III scenario ``setup`` (a ComparisonSetup): the scenario's
+        sample period or basis where the method needs them."""
+        return {}
+
+    def best_fixed_fit(self, d, dd, force):
+        """The force of the best fixed fit of this method's model to a record, in its own
+        least-squares criterion (the approximation floor of a linear method), or None."""
+        return None
+
+    # --- bookkeeping ------------------------------------------------------------------------------
     def reset(self):
         """Return to the initial estimate and clear the counters."""
         self._counts = [0] * len(STATUS_NAMES)
@@ -165,10 +270,14 @@ class Estimator:
         """Feed one sample (depth m, rate m/s, force N). Returns True if the estimate was updated.
 
         Follows the bad-sample policy of the module docstring; never leaves a non-finite state.
+        Anything but three real numbers raises :class:`~huntcrossley.InputError`.
         """
-        d = float(d)
-        dd = float(dd)
-        force = float(force)
+        if type(d) is not float:  # three floats, the usual case, take no function call
+            d = _real("d", d)
+        if type(dd) is not float:
+            dd = _real("dd", dd)
+        if type(force) is not float:
+            force = _real("force", force)
         if self.strict:
             if not (math.isfinite(d) and math.isfinite(dd) and math.isfinite(force)):
                 raise InputError(f"non-finite sample: d={d}, dd={dd}, force={force}")
@@ -191,9 +300,7 @@ class Estimator:
         -------
         History
         """
-        d = np.ascontiguousarray(d, dtype=float)
-        dd = np.ascontiguousarray(dd, dtype=float)
-        force = np.ascontiguousarray(force, dtype=float)
+        d, dd, force = _record("d", d), _record("dd", dd), _record("force", force)
         if not (d.ndim == dd.ndim == force.ndim == 1) or not (len(d) == len(dd) == len(force)):
             raise InputError("d, dd and force must be 1-D arrays of the same length")
         if self.strict:
@@ -210,9 +317,19 @@ class Estimator:
         counts = _counts(status)
         for code, name in enumerate(STATUS_NAMES):
             self._counts[code] += counts[name]
+        if n:
+            self.last_prediction = float(predicted[-1])
         derive = partial(self._hc_from_record, theta_hist, extra) if self.estimates_hc else None
         return History(theta=theta_hist, predicted=predicted, status=status, counts=counts,
                        derive=derive)
+
+    def predict(self, d, dd):
+        """Force (N) the current estimate predicts at depth ``d`` (m) and rate ``dd`` (m/s): 0 out
+        of contact, NaN for a NaN input."""
+        d, dd = _real("d", d), _real("dd", dd)
+        if math.isnan(d) or math.isnan(dd):
+            return math.nan
+        return float(self._predict(d, dd))
 
     # --- the estimate -------------------------------------------------------------------------
     @property
@@ -233,7 +350,7 @@ class Estimator:
     def _hc(self):
         if not self.estimates_hc:
             raise AttributeError(f"{self.name} estimates theta, not K, B, n")
-        K, B, n = self._hc_from_theta(self.theta[None, :])
+        K, B, n = self._hc_from_theta(np.asarray(self.theta)[None, :])
         return K[0], B[0], n[0]
 
     def _hc_from_theta(self, theta_rows):
@@ -246,6 +363,18 @@ class Estimator:
         est = (
             f"K={self.K:.4g}, B={self.B:.4g}, n={self.n:.4g}"
             if self.estimates_hc
-            else "theta=" + np.array2string(self.theta, precision=4)
+            else "theta=" + np.array2string(np.asarray(self.theta), precision=4)
         )
         return f"<{type(self).__name__} {est}, used={self.counts['used']}>"
+
+
+class Variant:
+    """Mixin for a registered configuration of another estimator: list it first among the bases
+    and set ``variant_of`` and ``variant_settings``; its settings apply unless given explicitly.
+    Variants are left out of the paper's figures."""
+
+    figure = None
+    variant_settings: dict = {}
+
+    def __init__(self, **settings):
+        super().__init__(**{**self.variant_settings, **settings})

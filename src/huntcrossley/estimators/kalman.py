@@ -1,4 +1,4 @@
-"""Joint state and parameter estimation by EKF and UKF (paper section III, SPEC.md 3).
+"""Joint state and parameter estimation by EKF and UKF (paper section III).
 
 Augmented state ``x = [d, dd, K, B, n]``; transition ``d_k = d_{k-1} + dd_{k-1} dt``, the rest
 constant, plus process noise ``q``; measurement ``z = [F, d]`` with ``F = d^n (K + B dd)``, plus noise
@@ -15,26 +15,33 @@ Beyond the paper (which found no convergence with K, B, n all unknown), two opti
 
 The covariances are given per entry in the units of the state, so scaling them to the parameters'
 magnitudes is the caller's choice; the defaults are documented in ``docs/estimators.md``.
+
+As in filterpy, the state (``x``, ``P``), the noise (``q``, ``r``: the diagonals of Q and R) and the
+last accepted update's innovation ``y`` and its covariance ``S`` are attributes: ``y^T S^-1 y`` is
+the normalised innovation squared (NIS) for a consistency check.
 """
 
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
-from numba import njit
 
-from huntcrossley._compile import loop
-from huntcrossley._validate import finite_array, positive
+from huntcrossley._compile import helper, loop
+from huntcrossley._model import hc_force, hc_gradient_ln, hc_motion_gradient
+from huntcrossley._state import Layout, StateField, symmetric_positive_definite
+from huntcrossley._validate import InputError, finite_array, positive
 from huntcrossley.estimators._base import (
     D_MAX,
-    N_MAX,
-    N_MIN,
     PARAM_MAX,
     RATE_MAX,
     REJECTED,
     USED,
     Estimator,
+    Variant,
+    in_box,
+    register,
     screen,
     skipped_prediction,
 )
@@ -42,99 +49,54 @@ from huntcrossley.estimators._linalg import cholesky, cholesky_solve
 
 __all__ = ["EKF", "UKF"]
 
+#: the default start and tuning (docs/estimators.md): the paper's [100, 100, 1]; p0 and q per
+#: state entry (d, dd, ln K, ln B, n); r for force (N^2), depth (m^2), rate ((m/s)^2)
+THETA0 = (100.0, 100.0, 1.0)
+P0 = (1e-6, 1e-2, 4.0, 4.0, 0.25)
+Q = (1e-12, 1e-6, 1e-9, 1e-8, 1e-12)
+R = (1e-4, 1e-10, 1e-6)
 
-@njit(cache=True, nogil=True)
+NX = 5  # state size
+NS = 2 * NX + 1  # sigma points
+LOG_BOUND = 30.0  # |ln K|, |ln B| <= 30: e^30 = 1e13 stays inside the plausibility box
+
+#: the filters' state: x, P, the noise diagonals, whether the first sample has set d and dd, the
+#: last accepted innovation and its covariance, the UKF's weights; then the scratch of one update.
+#: Settings: sample period, the two formulation options, the measurement count m (2 or 3), which
+#: filter, the UKF's sigma-point spread
+KALMAN_STATE = Layout(
+    "KalmanState", __name__,
+    x=(NX,), P=(NX, NX), q=(NX,), r=(3,), started=(1,), y=(3,), S=(3, 3), wm=(NS,), wc=(NS,),
+    xp=(NX,), Pp=(NX, NX), H=(3, NX), C=(NX, 3), S_work=(3, 3), L=(3, 3), gain=(NX, 3), col=(3,),
+    zp=(3,), z=(3,), x_new=(NX,), P_new=(NX, NX),
+    sig=(NS, NX), A=(NX, NX), Lx=(NX, NX), Z=(NS, 3), dx=(NX,), dz=(3,),
+    scratch=("xp", "Pp", "H", "C", "S_work", "L", "gain", "col", "zp", "z", "x_new", "P_new", "sig",
+             "A", "Lx", "Z", "dx", "dz"),
+    settings=("dt", "log_params", "m", "unscented", "spread"),
+)
+unpack_kalman = KALMAN_STATE.unpack
+
+
+@helper
 def _params(x, log_params):
+    """(K, B, n) of a state vector."""
     if log_params:
         return math.exp(x[2]), math.exp(x[3]), x[4]
     return x[2], x[3], x[4]
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _measure(x, log_params, m, out):
     """``h(x) = [F(x), d, (dd)]`` into ``out[:m]``."""
     K, B, n = _params(x, log_params)
-    d = x[0]
-    out[0] = d**n * (K + B * x[1]) if d > 0.0 else 0.0
-    out[1] = d
+    out[0] = hc_force(x[0], x[1], K, B, n)
+    out[1] = x[0]
     if m == 3:
         out[2] = x[1]
 
 
-@njit(cache=True, nogil=True)
-def _prediction(x, log_params, d, dd):
-    K, B, n = _params(x, log_params)
-    return d**n * (K + B * dd)
-
-
-NX = 5  # state size
-NS = 2 * NX + 1  # sigma points
-# the state packed in one buffer (one array keeps a compiled call from Python cheap):
-# x (5) | P (5 x 5) | q (5) | r (3) | wm (11) | wc (11) | settings: dt, log_params, m, spread, started
-O_X, O_P, O_Q, O_R, O_WM, O_WC, O_CFG = 0, 5, 30, 35, 38, 49, 60
-BUFFER_SIZE = 65
-
-
-@njit(cache=True, nogil=True)
-def state_views(buf):
-    """x, P, q, r, wm, wc and the settings vector, as views of ``buf``."""
-    return (buf[O_X:O_P], buf[O_P:O_Q].reshape((NX, NX)), buf[O_Q:O_R], buf[O_R:O_WM],
-            buf[O_WM:O_WC], buf[O_WC:O_CFG], buf[O_CFG:BUFFER_SIZE])
-
-
-@njit(cache=True, nogil=True)
-def _commit(x, P, x_new, P_new, log_params):
-    """Accept the update unless it is non-finite or leaves the plausibility box."""
-    for i in range(NX):
-        if not math.isfinite(x_new[i]):
-            return REJECTED
-        for j in range(NX):
-            if not math.isfinite(P_new[i, j]):
-                return REJECTED
-    if not (abs(x_new[0]) <= D_MAX and abs(x_new[1]) <= RATE_MAX):
-        return REJECTED
-    # a step out of the plausibility box is refused (projecting onto the box instead lets the
-    # covariance update carry on from a clipped state, which derails the filter)
-    bound = 30.0 if log_params else PARAM_MAX  # e^30 = 1e13: e^(ln K) stays inside the box
-    if not (abs(x_new[2]) <= bound and abs(x_new[3]) <= bound and N_MIN <= x_new[4] <= N_MAX):
-        return REJECTED
-    for i in range(NX):
-        x[i] = x_new[i]
-        for j in range(NX):
-            P[i, j] = 0.5 * (P_new[i, j] + P_new[j, i])
-    return USED
-
-
-@njit(cache=True, nogil=True)
-def _update(xp, Pp, zp, S, C, z, m, x, P, log_params):
-    """Shared measurement update: gain ``C S^-1``, ``x = xp + K (z - zp)``, ``P = Pp - K S K^T``."""
-    L = np.empty((m, m))
-    if not cholesky(S, L):
-        return REJECTED
-    Kg = np.empty((NX, m))
-    col = np.empty(m)
-    for i in range(NX):
-        cholesky_solve(L, C[i], col)
-        for a in range(m):
-            Kg[i, a] = col[a]
-    x_new = np.empty(NX)
-    P_new = np.empty((NX, NX))
-    for i in range(NX):
-        acc = xp[i]
-        for a in range(m):
-            acc += Kg[i, a] * (z[a] - zp[a])
-        x_new[i] = acc
-        for j in range(NX):
-            # K S K^T = K C^T (since K = C S^-1 and S is symmetric)
-            acc = Pp[i, j]
-            for a in range(m):
-                acc -= Kg[i, a] * C[j, a]
-            P_new[i, j] = acc
-    return _commit(x, P, x_new, P_new, log_params)
-
-
-@njit(cache=True, nogil=True)
-def _begin(x, cfg, d, dd, force, log_params):
+@helper
+def _begin(s, d, dd, force, log_params):
     """Screen a sample and predict its force; the first good one sets the state's d, dd.
 
     Returns ``(status, predicted, proceed)``; the filter step runs only when ``proceed``.
@@ -142,299 +104,336 @@ def _begin(x, cfg, d, dd, force, log_params):
     status = screen(d, dd, force)
     if status != USED:
         return status, skipped_prediction(status), False
-    predicted = _prediction(x, log_params, d, dd)
-    if cfg[4] == 0.0:
-        x[0] = d
-        x[1] = dd
-        cfg[4] = 1.0
+    K, B, n = _params(s.x, log_params)
+    predicted = hc_force(d, dd, K, B, n)
+    if s.started[0] == 0.0:
+        s.x[0] = d
+        s.x[1] = dd
+        s.started[0] = 1.0
         return USED, predicted, False
+    s.z[0] = force
+    s.z[1] = d
+    s.z[2] = dd
     return USED, predicted, True
 
 
-@njit(cache=True, nogil=True)
-def _measurement(d, dd, force, m):
-    z = np.empty(m)
-    z[0] = force
-    z[1] = d
-    if m == 3:
-        z[2] = dd
-    return z
+@helper
+def _correct(s, m, log_params):
+    """The measurement update shared by both filters, from the prior ``s.xp``, ``s.Pp``, the
+    predicted measurement ``s.zp``, its covariance ``s.S_work`` and the cross covariance ``s.C``:
+    gain ``G = C S^-1``, ``x = xp + G (z - zp)``, ``P = Pp - G C^T`` (``= Pp - G S G^T``).
+
+    With two measurements (``m = 2``) the third is switched off (a unit variance, no correlation,
+    no innovation), so the algebra is always 3 x 3 with constant bounds. Committed only if finite
+    and inside the plausibility box (a step out of it is refused: projecting onto the box lets the
+    covariance carry on from a clipped state, which derails the filter). Returns the status."""
+    if m == 2:
+        for a in range(3):
+            s.S_work[2, a] = 0.0
+            s.S_work[a, 2] = 0.0
+        s.S_work[2, 2] = 1.0
+        for i in range(NX):
+            s.C[i, 2] = 0.0
+        s.z[2] = s.zp[2] = 0.0
+    if not cholesky(s.S_work, s.L):
+        return REJECTED
+    for i in range(NX):
+        cholesky_solve(s.L, s.C[i], s.col)  # S g_i = C_i, S symmetric
+        for a in range(3):
+            s.gain[i, a] = s.col[a]
+    total = 0.0
+    for i in range(NX):
+        acc = s.xp[i]
+        for a in range(3):
+            acc += s.gain[i, a] * (s.z[a] - s.zp[a])
+        s.x_new[i] = acc
+        total += acc
+        for j in range(NX):
+            acc = s.Pp[i, j]
+            for a in range(3):
+                acc -= s.gain[i, a] * s.C[j, a]
+            s.P_new[i, j] = acc
+            total += acc
+    if not math.isfinite(total):
+        return REJECTED
+    if not (abs(s.x_new[0]) <= D_MAX and abs(s.x_new[1]) <= RATE_MAX):
+        return REJECTED
+    if not in_box(s.x_new[2], s.x_new[3], s.x_new[4], LOG_BOUND if log_params else PARAM_MAX):
+        return REJECTED
+    for i in range(NX):
+        s.x[i] = s.x_new[i]
+        for j in range(NX):
+            s.P[i, j] = 0.5 * (s.P_new[i, j] + s.P_new[j, i])
+    for a in range(3):
+        s.y[a] = s.z[a] - s.zp[a]
+        for b in range(3):
+            s.S[a, b] = s.S_work[a, b] if a < m and b < m else 0.0
+    return USED
 
 
-@njit(cache=True, nogil=True)
-def _sigma_points(mean, cov, spread, A, L, sig):
-    """Merwe's points ``mean``, ``mean +- columns of chol(spread cov)`` into ``sig``; False if
-    ``cov`` is not positive definite. ``A`` and ``L`` are scratch."""
+@helper
+def _ekf_update(s, g, d, dd, force):
+    """One EKF step: predict with ``F = I + dt e_0 e_1^T`` (``xp = F x``, ``Pp = F P F^T + Q``),
+    then the measurement update linearised at the prior, ``H = dh/dx``, ``C = Pp H^T``,
+    ``S = H C + R``."""
+    log_params = g.log_params != 0.0
+    m = int(g.m)
+    status, predicted, proceed = _begin(s, d, dd, force, log_params)
+    if not proceed:
+        return status, predicted
+    # predict: row 0 of F P gains dt row 1, then column 0 of (F P) F^T likewise
+    for i in range(NX):
+        s.xp[i] = s.x[i]
+        for j in range(NX):
+            s.Pp[i, j] = s.P[i, j]
+    s.xp[0] += g.dt * s.x[1]
+    for j in range(NX):
+        s.Pp[0, j] += g.dt * s.P[1, j]
+    for i in range(NX):
+        s.Pp[i, 0] += g.dt * s.Pp[i, 1]
+        s.Pp[i, i] += s.q[i]
+    # h(xp) and its Jacobian H (3 x 5; the rate's row is switched off in _correct if unused)
+    K, B, n = _params(s.xp, log_params)
+    xd, xv = s.xp[0], s.xp[1]
+    for a in range(3):
+        for j in range(NX):
+            s.H[a, j] = 0.0
+    F = 0.0
+    if xd > 0.0:
+        F, dF_dK, dF_dB, dF_dn = hc_gradient_ln(math.log(xd), xv, K, B, n)
+        s.H[0, 0], s.H[0, 1] = hc_motion_gradient(xd, xv, B, n, dF_dK, F)
+        s.H[0, 2] = dF_dK * (K if log_params else 1.0)  # dF/d(ln K) = K d^n
+        s.H[0, 3] = dF_dB * (B if log_params else 1.0)
+        s.H[0, 4] = dF_dn
+    s.zp[0], s.zp[1], s.zp[2] = F, xd, xv
+    s.H[1, 0] = 1.0
+    s.H[2, 1] = 1.0
+    # C = Pp H^T (5 x 3), S = H C + R (3 x 3)
+    for i in range(NX):
+        for a in range(3):
+            acc = 0.0
+            for k in range(NX):
+                acc += s.Pp[i, k] * s.H[a, k]
+            s.C[i, a] = acc
+    for a in range(3):
+        for c in range(3):
+            acc = s.r[a] if a == c else 0.0
+            for k in range(NX):
+                acc += s.H[a, k] * s.C[k, c]
+            s.S_work[a, c] = acc
+    return _correct(s, m, log_params), predicted
+
+
+@helper
+def _sigma_points(s, mean, cov, spread):
+    """Merwe's points ``mean``, ``mean +- columns of chol(spread cov)`` into ``s.sig``; False if
+    ``cov`` is not positive definite."""
     for i in range(NX):
         for j in range(NX):
-            A[i, j] = spread * cov[i, j]
-    if not cholesky(A, L):
+            s.A[i, j] = spread * cov[i, j]
+    if not cholesky(s.A, s.Lx):
         return False
     for j in range(NX):
-        sig[0, j] = mean[j]
+        s.sig[0, j] = mean[j]
         for i in range(NX):
-            sig[1 + i, j] = mean[j] + L[j, i]
-            sig[1 + NX + i, j] = mean[j] - L[j, i]
+            s.sig[1 + i, j] = mean[j] + s.Lx[j, i]
+            s.sig[1 + NX + i, j] = mean[j] - s.Lx[j, i]
     return True
 
 
-@njit(cache=True, nogil=True)
-def _ukf_update(x, P, q, r, wm, wc, cfg, d, dd, force):
-    dt, log_params, m, spread = cfg[0], cfg[1] != 0.0, int(cfg[2]), cfg[3]
-    status, predicted, proceed = _begin(x, cfg, d, dd, force, log_params)
+@helper
+def _ukf_update(s, g, d, dd, force):
+    """One UKF step: Merwe sigma points of (x, P) through the transition give the prior; points
+    redrawn from the prior (process noise included, as filterpy does) through the measurement give
+    ``zp``, ``S`` and ``C``."""
+    log_params = g.log_params != 0.0
+    m = int(g.m)
+    status, predicted, proceed = _begin(s, d, dd, force, log_params)
     if not proceed:
         return status, predicted
-    # Merwe sigma points of (x, P), propagated through the transition
-    A = np.empty((NX, NX))
-    L = np.empty((NX, NX))
-    sig = np.empty((NS, NX))
-    if not _sigma_points(x, P, spread, A, L, sig):
+    if not _sigma_points(s, s.x, s.P, g.spread):
         return REJECTED, predicted
-    xp = np.zeros(NX)
-    for s in range(NS):
-        sig[s, 0] += dt * sig[s, 1]
+    for j in range(NX):
+        s.xp[j] = 0.0
+    for k in range(NS):
+        s.sig[k, 0] += g.dt * s.sig[k, 1]
         for j in range(NX):
-            xp[j] += wm[s] * sig[s, j]
-    Pp = np.zeros((NX, NX))
+            s.xp[j] += s.wm[k] * s.sig[k, j]
     for i in range(NX):
-        Pp[i, i] = q[i]
-    dx = np.empty(NX)
-    for s in range(NS):
         for j in range(NX):
-            dx[j] = sig[s, j] - xp[j]
+            s.Pp[i, j] = s.q[i] if i == j else 0.0
+    for k in range(NS):
+        for j in range(NX):
+            s.dx[j] = s.sig[k, j] - s.xp[j]
         for i in range(NX):
             for j in range(NX):
-                Pp[i, j] += wc[s] * dx[i] * dx[j]
-    # sigma points redrawn from the prior (xp, Pp), so the process noise reaches the update
-    if not _sigma_points(xp, Pp, spread, A, L, sig):
+                s.Pp[i, j] += s.wc[k] * s.dx[i] * s.dx[j]
+    if not _sigma_points(s, s.xp, s.Pp, g.spread):
         return REJECTED, predicted
-    # and through the measurement
-    Z = np.empty((NS, m))
-    zp = np.zeros(m)
-    for s in range(NS):
-        _measure(sig[s], log_params, m, Z[s])
-        for a in range(m):
-            zp[a] += wm[s] * Z[s, a]
-    S = np.zeros((m, m))
     for a in range(m):
-        S[a, a] = r[a]
-    C = np.zeros((NX, m))  # cross covariance Pxz
-    dz = np.empty(m)
-    for s in range(NS):
+        s.zp[a] = 0.0
+    for k in range(NS):
+        _measure(s.sig[k], log_params, m, s.Z[k])
         for a in range(m):
-            dz[a] = Z[s, a] - zp[a]
+            s.zp[a] += s.wm[k] * s.Z[k, a]
+    for a in range(m):
+        for b in range(m):
+            s.S_work[a, b] = s.r[a] if a == b else 0.0
+        for i in range(NX):
+            s.C[i, a] = 0.0
+    for k in range(NS):
+        for a in range(m):
+            s.dz[a] = s.Z[k, a] - s.zp[a]
         for a in range(m):
             for b in range(m):
-                S[a, b] += wc[s] * dz[a] * dz[b]
+                s.S_work[a, b] += s.wc[k] * s.dz[a] * s.dz[b]
         for i in range(NX):
             for a in range(m):
-                C[i, a] += wc[s] * (sig[s, i] - xp[i]) * dz[a]
-    z = _measurement(d, dd, force, m)
-    return _update(xp, Pp, zp, S, C, z, m, x, P, log_params), predicted
+                s.C[i, a] += s.wc[k] * (s.sig[k, i] - s.xp[i]) * s.dz[a]
+    return _correct(s, m, log_params), predicted
 
 
-# The EKF's state in one 2-D buffer of five columns, every matrix a block of rows, so the kernel
-# indexes it directly: no array views or allocations per step, which would cost more than the
-# filter's arithmetic. Rows:
-E_X, E_P, E_Q, E_R, E_CFG = 0, 1, 6, 7, 8  # x | P (5) | q | r (3 used) | dt, log_params, m, started
-E_XP, E_PP, E_H, E_C, E_S, E_L, E_K, E_PN, E_XN = 9, 10, 15, 18, 23, 26, 29, 34, 39  # scratch
-EKF_ROWS = 40
+@helper
+def _record_theta(s, log_params, theta_hist, k):
+    K, B, n = _params(s.x, log_params)
+    theta_hist[k, 0] = K
+    theta_hist[k, 1] = B
+    theta_hist[k, 2] = n
 
 
 @loop
-def _ekf_kernel(b, d, dd, force):
-    """One EKF step on the 2-D buffer ``b`` (layout above); the same filter as the UKF's model:
-    predict with ``F = I + dt e_0 e_1^T``, then the linearised measurement update
-    ``K = Pp H^T S^-1``, ``x = xp + K (z - h(xp))``, ``P = Pp - K S K^T``."""
-    status = screen(d, dd, force)
-    if status != USED:
-        return status, skipped_prediction(status)
-    dt = b[E_CFG, 0]
-    log_params = b[E_CFG, 1] != 0.0
-    m = int(b[E_CFG, 2])
-    if log_params:
-        K, B = math.exp(b[E_X, 2]), math.exp(b[E_X, 3])
-    else:
-        K, B = b[E_X, 2], b[E_X, 3]
-    predicted = d ** b[E_X, 4] * (K + B * dd)
-    if b[E_CFG, 3] == 0.0:  # the first good sample sets d, dd
-        b[E_X, 0] = d
-        b[E_X, 1] = dd
-        b[E_CFG, 3] = 1.0
-        return USED, predicted
-    # predict: xp = F x, Pp = F P F^T + Q (row 0 += dt row 1, then column 0 likewise)
-    for j in range(NX):
-        b[E_XP, j] = b[E_X, j]
-        for i in range(NX):
-            b[E_PP + i, j] = b[E_P + i, j]
-    b[E_XP, 0] += dt * b[E_X, 1]
-    for j in range(NX):
-        b[E_PP, j] += dt * b[E_P + 1, j]
-    for i in range(NX):
-        b[E_PP + i, 0] += dt * b[E_PP + i, 1]
-        b[E_PP + i, i] += b[E_Q, i]
-    # h(xp) and its Jacobian H (m x 5)
-    xd, xv, n = b[E_XP, 0], b[E_XP, 1], b[E_XP, 4]
-    if log_params:
-        K, B = math.exp(b[E_XP, 2]), math.exp(b[E_XP, 3])
-    else:
-        K, B = b[E_XP, 2], b[E_XP, 3]
-    for a in range(m):
-        for j in range(NX):
-            b[E_H + a, j] = 0.0
-    f_model = 0.0
-    if xd > 0.0:
-        dn = xd**n
-        f_model = dn * (K + B * xv)
-        b[E_H, 0] = n * f_model / xd
-        b[E_H, 1] = B * dn
-        b[E_H, 2] = dn * (K if log_params else 1.0)  # dF/d(ln K) = K d^n
-        b[E_H, 3] = dn * xv * (B if log_params else 1.0)
-        b[E_H, 4] = f_model * math.log(xd)
-    b[E_H + 1, 0] = 1.0
-    if m == 3:
-        b[E_H + 2, 1] = 1.0
-    innovation0 = force - f_model
-    innovation1 = d - xd
-    innovation2 = dd - xv
-    # C = Pp H^T (5 x m), S = H C + R (m x m)
-    for i in range(NX):
-        for a in range(m):
-            acc = 0.0
-            for k in range(NX):
-                acc += b[E_PP + i, k] * b[E_H + a, k]
-            b[E_C + i, a] = acc
-    for a in range(m):
-        for c in range(m):
-            acc = b[E_R, a] if a == c else 0.0
-            for k in range(NX):
-                acc += b[E_H + a, k] * b[E_C + k, c]
-            b[E_S + a, c] = acc
-    # Cholesky S = L L^T (m <= 3)
-    for a in range(m):
-        for c in range(a + 1):
-            acc = b[E_S + a, c]
-            for k in range(c):
-                acc -= b[E_L + a, k] * b[E_L + c, k]
-            if a == c:
-                if not acc > 0.0:
-                    return REJECTED, predicted
-                b[E_L + a, a] = math.sqrt(acc)
-            else:
-                b[E_L + a, c] = acc / b[E_L + c, c]
-    # gain rows: S k_i = C_i (S symmetric), by forward then back substitution
-    for i in range(NX):
-        for a in range(m):
-            acc = b[E_C + i, a]
-            for k in range(a):
-                acc -= b[E_L + a, k] * b[E_K + i, k]
-            b[E_K + i, a] = acc / b[E_L + a, a]
-        for a in range(m - 1, -1, -1):
-            acc = b[E_K + i, a]
-            for k in range(a + 1, m):
-                acc -= b[E_L + k, a] * b[E_K + i, k]
-            b[E_K + i, a] = acc / b[E_L + a, a]
-    # x_new = xp + K (z - h), P_new = Pp - K C^T (= Pp - K S K^T)
-    total = 0.0
-    for i in range(NX):
-        v = b[E_XP, i] + b[E_K + i, 0] * innovation0 + b[E_K + i, 1] * innovation1
-        if m == 3:
-            v += b[E_K + i, 2] * innovation2
-        b[E_XN, i] = v
-        total += v
-        for j in range(NX):
-            acc = b[E_PP + i, j]
-            for a in range(m):
-                acc -= b[E_K + i, a] * b[E_C + j, a]
-            b[E_PN + i, j] = acc
-            total += acc
-    if not math.isfinite(total):
-        return REJECTED, predicted
-    if not (abs(b[E_XN, 0]) <= D_MAX and abs(b[E_XN, 1]) <= RATE_MAX):
-        return REJECTED, predicted
-    bound = 30.0 if log_params else PARAM_MAX  # e^30 = 1e13: e^(ln K) stays inside the box
-    if not (abs(b[E_XN, 2]) <= bound and abs(b[E_XN, 3]) <= bound and N_MIN <= b[E_XN, 4] <= N_MAX):
-        return REJECTED, predicted
-    for i in range(NX):
-        b[E_X, i] = b[E_XN, i]
-        for j in range(NX):
-            b[E_P + i, j] = 0.5 * (b[E_PN + i, j] + b[E_PN + j, i])
-    return USED, predicted
+def _ekf_step(buf, d, dd, force):
+    s, g = unpack_kalman(buf)
+    return _ekf_update(s, g, d, dd, force)
 
 
 @loop
-def _ekf_run(b, d, dd, force, theta_hist, predicted, status):
-    for k in range(d.shape[0]):
-        status[k], predicted[k] = _ekf_kernel(b, d[k], dd[k], force[k])
-        log_params = b[E_CFG, 1] != 0.0
-        theta_hist[k, 0] = math.exp(b[E_X, 2]) if log_params else b[E_X, 2]
-        theta_hist[k, 1] = math.exp(b[E_X, 3]) if log_params else b[E_X, 3]
-        theta_hist[k, 2] = b[E_X, 4]
-
-
-@njit(cache=True, nogil=True)
 def _ukf_step(buf, d, dd, force):
-    """One UKF sample, from Python: the state arrives as one buffer (see :func:`state_views`)."""
-    x, P, q, r, wm, wc, cfg = state_views(buf)
-    return _ukf_update(x, P, q, r, wm, wc, cfg, d, dd, force)
+    s, g = unpack_kalman(buf)
+    return _ukf_update(s, g, d, dd, force)
 
 
-@njit(cache=True, nogil=True)
-def _ukf_run(buf, d, dd, force, theta_hist, predicted, status):
-    x, P, q, r, wm, wc, cfg = state_views(buf)
-    log_params = cfg[1] != 0.0
+@loop
+def _ekf_run(buf, d, dd, force, theta_hist, predicted, status):
+    s, g = unpack_kalman(buf)
     for k in range(d.shape[0]):
-        status[k], predicted[k] = _ukf_update(x, P, q, r, wm, wc, cfg, d[k], dd[k], force[k])
-        theta_hist[k, 0], theta_hist[k, 1], theta_hist[k, 2] = _params(x, log_params)
+        status[k], predicted[k] = _ekf_update(s, g, d[k], dd[k], force[k])
+        _record_theta(s, g.log_params != 0.0, theta_hist, k)
+
+
+@loop
+def _ukf_run(buf, d, dd, force, theta_hist, predicted, status):
+    s, g = unpack_kalman(buf)
+    for k in range(d.shape[0]):
+        status[k], predicted[k] = _ukf_update(s, g, d[k], dd[k], force[k])
+        _record_theta(s, g.log_params != 0.0, theta_hist, k)
+
+
+@loop
+def _kalman_predict(x, log_params, d, dd):
+    K, B, n = _params(x, log_params)
+    return hc_force(d, dd, K, B, n)
 
 
 def _diag(name, values, size):
     v = finite_array(name, values)
     if v.shape != (size,) or np.any(v < 0):
-        raise ValueError(f"{name} must be {size} non-negative numbers")
+        raise InputError(f"{name} must be {size} non-negative numbers")
     return v.copy()
+
+
+def _noise(est, values):
+    if np.any(values < 0):
+        raise InputError("noise variances must be non-negative")
+
+
+def _measurement_noise(est, values):
+    _noise(est, values)
+    if np.any(values[: est._m] <= 0):
+        raise InputError("r must be positive for every measurement used")
 
 
 class _JointKalman(Estimator):
     parameter_names = ("K", "B", "n")
+    figure = 2
+    study_note = "ln K, ln B in the state and the rate measured: {conv}"
 
-    def __init__(self, *, theta0, dt, p0, q, r, log_params, use_rate, strict):
+    @classmethod
+    def study_settings(cls, setup):
+        return {"dt": setup.dt}
+
+    x = StateField("The state [d, dd, K or ln K, B or ln B, n]; assigning sets it.")
+    P = StateField("Its covariance (symmetric positive definite); assigning sets it.",
+                   check=symmetric_positive_definite)
+    q = StateField("Process noise variances, the diagonal of Q (state units per sample).",
+                   check=_noise)
+    r = StateField("Measurement noise variances, the diagonal of R: force (N^2), depth (m^2), rate "
+                   "((m/s)^2).", check=_measurement_noise)
+    y = StateField("Innovation z - h(x) of the last accepted update (zero-padded to 3).")
+    S = StateField("Its covariance (the used m x m block, zero-padded to 3 x 3).")
+
+    def __init__(self, *, theta0, dt, p0, q, r, log_params, use_rate, strict, spread=0.0, wm=(), wc=()):
         self.theta0 = _diag("theta0", theta0, 3)
         self.dt = positive("dt", dt)
         self.log_params = bool(log_params)
         self.use_rate = bool(use_rate)
         self.p0 = _diag("p0", p0, 5)
-        self.q = _diag("q", q, 5)
-        self.r = _diag("r", r, 3)
-        if np.any(self.r[: self._m] <= 0):
-            raise ValueError("r must be positive for every measurement used")
+        self.q0 = _diag("q", q, 5)
+        self.r0 = _diag("r", r, 3)
+        if np.any(self.r0[: self._m] <= 0):
+            raise InputError("r must be positive for every measurement used")
         if self.log_params and np.any(self.theta0[:2] <= 0):
-            raise ValueError("theta0 K and B must be positive with log_params")
+            raise InputError("theta0 K and B must be positive with log_params")
+        self._settings = {"dt": self.dt, "log_params": self.log_params, "m": self._m,
+                          "unscented": spread > 0.0, "spread": spread}
+        self._weights = (wm, wc)
         super().__init__(strict=strict)
 
     @property
     def _m(self):
         return 3 if self.use_rate else 2
 
-    def _x0(self):
-        """Initial state: d, dd set by the first sample; the parameters from theta0."""
+    def _init_state(self):
+        self._state = KALMAN_STATE.allocate()
+        s = self._state.views
         K, B, n = self.theta0
-        return [0.0, 0.0, math.log(K) if self.log_params else K, math.log(B) if self.log_params else B,
-                n]
+        # d, dd are set by the first sample; the parameters from theta0
+        s.x[:] = [0.0, 0.0, math.log(K) if self.log_params else K,
+                  math.log(B) if self.log_params else B, n]
+        s.P[:, :] = np.diag(self.p0)
+        s.q[:] = self.q0
+        s.r[:] = self.r0
+        if len(self._weights[0]):
+            s.wm[:], s.wc[:] = self._weights
+        self._state.configure(**self._settings)
+        self._step = partial(self._kernels[0], self._state.buffer)
 
     @property
     def theta(self):
-        """Current [K, B, n]."""
+        """Current [K, B, n] (a copy: assign to ``theta`` to set the parameters in ``x``)."""
         return np.array(_params(self.x, self.log_params))
 
-    def predict(self, d, dd):
-        """Force (N) predicted by the current [K, B, n] at (d, dd)."""
-        d = float(d)
-        return float(_prediction(self.x, self.log_params, d, float(dd))) if d > 0 else 0.0
+    @theta.setter
+    def theta(self, value):
+        v = finite_array("theta", value)
+        if v.shape != (3,):
+            raise InputError("theta must be [K, B, n]")
+        if self.log_params and np.any(v[:2] <= 0):
+            raise InputError("theta's K and B must be positive with log_params")
+        x = self.x.copy()
+        x[2:] = [math.log(v[0]), math.log(v[1]), v[2]] if self.log_params else v
+        self.x = x
+
+    def _run(self, d, dd, force, theta_hist, predicted, status):
+        self._kernels[1](self._state.buffer, d, dd, force, theta_hist, predicted, status)
+
+    def _predict(self, d, dd):
+        return _kalman_predict(self.x, self.log_params, d, dd)
 
 
+@register
 class EKF(_JointKalman):
-    """Extended Kalman filter on ``x = [d, dd, K, B, n]`` (paper III, SPEC.md 3; module docstring).
+    """Extended Kalman filter on ``x = [d, dd, K, B, n]`` (paper III, Table I; module docstring).
 
     Parameters
     ----------
@@ -454,32 +453,20 @@ class EKF(_JointKalman):
     """
 
     name = "ekf"
+    description = "extended Kalman filter on [d, dd, ln K, ln B, n] with the rate measured"
+    paper_row = "EKF"
+    _kernels = (_ekf_step, _ekf_run)
 
-    def _init_state(self):
-        self._buf = np.zeros((EKF_ROWS, NX))
-        self.x = self._buf[E_X]
-        self.P = self._buf[E_P:E_P + NX]
-        self.x[:] = self._x0()
-        self.P[:, :] = np.diag(self.p0)
-        self._buf[E_Q] = self.q
-        self._buf[E_R, :3] = self.r
-        self._buf[E_CFG, :4] = [self.dt, float(self.log_params), self._m, 0.0]  # last: started
-
-    def _step(self, d, dd, force):
-        return _ekf_kernel(self._buf, d, dd, force)
-
-    def _run(self, d, dd, force, theta_hist, predicted, status):
-        _ekf_run(self._buf, d, dd, force, theta_hist, predicted, status)
-
-    def __init__(self, *, theta0=(100.0, 100.0, 1.0), dt=1e-3, p0=(1e-6, 1e-2, 4.0, 4.0, 0.25),
-                 q=(1e-12, 1e-6, 1e-9, 1e-8, 1e-12), r=(1e-4, 1e-10, 1e-6), log_params=True,
-                 use_rate=True, strict=False):
+    def __init__(self, *, theta0=THETA0, dt=1e-3, p0=P0, q=Q, r=R, log_params=True, use_rate=True,
+                 strict=False):
         super().__init__(theta0=theta0, dt=dt, p0=p0, q=q, r=r, log_params=log_params,
                          use_rate=use_rate, strict=strict)
 
 
+@register
 class UKF(_JointKalman):
-    """Unscented Kalman filter on ``x = [d, dd, K, B, n]`` with Merwe's scaled sigma points.
+    """Unscented Kalman filter on ``x = [d, dd, K, B, n]`` with Merwe's scaled sigma points (paper
+    III, Table I).
 
     The sigma points for the measurement update are redrawn from the predicted mean and covariance
     (process noise included), as filterpy does.
@@ -489,35 +476,50 @@ class UKF(_JointKalman):
     """
 
     name = "ukf"
+    description = "unscented Kalman filter on [d, dd, ln K, ln B, n] with the rate measured"
+    paper_row = "UKF"
+    _kernels = (_ukf_step, _ukf_run)
 
-    def __init__(self, *, theta0=(100.0, 100.0, 1.0), dt=1e-3, p0=(1e-6, 1e-2, 4.0, 4.0, 0.25),
-                 q=(1e-12, 1e-6, 1e-9, 1e-8, 1e-12), r=(1e-4, 1e-10, 1e-6), log_params=True,
-                 use_rate=True, alpha=0.5, beta=2.0, kappa=0.0, strict=False):
-        nx = 5
+    def __init__(self, *, theta0=THETA0, dt=1e-3, p0=P0, q=Q, r=R, log_params=True, use_rate=True,
+                 alpha=0.5, beta=2.0, kappa=0.0, strict=False):
         self.alpha = positive("alpha", alpha)
-        lam = self.alpha**2 * (nx + kappa) - nx
-        self.spread = nx + lam
-        if self.spread <= 0:
-            raise ValueError("alpha and kappa give a non-positive sigma-point spread")
-        self.wm = np.full(2 * nx + 1, 0.5 / self.spread)
-        self.wc = self.wm.copy()
-        self.wm[0] = lam / self.spread
-        self.wc[0] = lam / self.spread + (1 - self.alpha**2 + beta)
+        lam = self.alpha**2 * (NX + kappa) - NX
+        spread = NX + lam
+        if spread <= 0:
+            raise InputError("alpha and kappa give a non-positive sigma-point spread")
+        wm = np.full(NS, 0.5 / spread)
+        wc = wm.copy()
+        wm[0] = lam / spread
+        wc[0] = lam / spread + (1 - self.alpha**2 + beta)
+        self.spread, self.wm, self.wc = spread, wm, wc
         super().__init__(theta0=theta0, dt=dt, p0=p0, q=q, r=r, log_params=log_params,
-                         use_rate=use_rate, strict=strict)
+                         use_rate=use_rate, strict=strict, spread=spread, wm=wm, wc=wc)
 
-    def _init_state(self):
-        self._buf = np.zeros(BUFFER_SIZE)
-        self.x, self.P, q, r, wm, wc, cfg = state_views(self._buf)
-        self.x[:] = self._x0()
-        self.P[:, :] = np.diag(self.p0)
-        q[:] = self.q
-        r[:] = self.r
-        wm[:], wc[:] = self.wm, self.wc
-        cfg[:] = [self.dt, float(self.log_params), self._m, self.spread, 0.0]  # last: started
 
-    def _step(self, d, dd, force):
-        return _ukf_step(self._buf, d, dd, force)
+#: the paper's own formulation (K, B linear in the state, no rate measurement), with the same
+#: tuning as the defaults mapped to linear units (q_K = K^2 q_lnK), to show what converges
+_PAPER_FORM = {"log_params": False, "use_rate": False, "p0": (1e-6, 1e-2, 1e4, 1e4, 0.25),
+               "q": (1e-12, 1e-6, 1e-4, 1.5e-4, 1e-12)}
 
-    def _run(self, d, dd, force, theta_hist, predicted, status):
-        _ukf_run(self._buf, d, dd, force, theta_hist, predicted, status)
+
+@register
+class PaperEKF(Variant, EKF):
+    """:class:`EKF` in the paper's own formulation (section III): K, B in the state as they are,
+    only F and d measured; the default tuning mapped to linear units."""
+
+    name = "ekf_paper"
+    description = "the EKF as the paper formulates it: [d, dd, K, B, n], only F and d measured"
+    variant_of = "ekf"
+    variant_settings = _PAPER_FORM
+    study_note = "the paper's own formulation (K, B linear, rate not measured): {conv}"
+
+
+@register
+class PaperUKF(Variant, UKF):
+    """:class:`UKF` in the paper's own formulation (section III), as :class:`PaperEKF`."""
+
+    name = "ukf_paper"
+    description = "the UKF as the paper formulates it: [d, dd, K, B, n], only F and d measured"
+    variant_of = "ukf"
+    variant_settings = _PAPER_FORM
+    study_note = PaperEKF.study_note

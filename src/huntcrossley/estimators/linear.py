@@ -1,10 +1,10 @@
-"""Estimators linear in their parameters (paper section III; SPEC.md section 3).
+"""Estimators linear in their parameters (paper section III).
 
 Four regressions share one recursive update, :func:`gaussian_update`: the Kalman filter for a
 random-walk parameter vector, ``P- = P / lambda + q I``, ``g = P- phi / (r + phi^T P- phi)``,
 ``theta += g (y - phi^T theta)``, ``P = P- - g (P- phi)^T``. With ``q = 0, r = 1`` it is exactly the
-exponentially weighted RLS of SPEC.md 3 (``g = P phi / (lambda + phi^T P phi)``,
-``P = (P - g phi^T P) / lambda``); with ``lambda = 1`` it is the Kalman filter.
+exponentially weighted RLS (``g = P phi / (lambda + phi^T P phi)``, ``P = (P - g phi^T P) / lambda``);
+with ``lambda = 1`` it is the Kalman filter.
 
 =================  =============================  ===========================================
 method             y                              phi
@@ -19,11 +19,14 @@ method             y                              phi
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 
-from huntcrossley._compile import helper, loop
-from huntcrossley._validate import in_unit_interval, nonnegative, positive
+from huntcrossley._compile import helper, loop, static_size
+from huntcrossley._model import haddadi_to_hc, hc_force
+from huntcrossley._state import Layout, StateField, symmetric_positive_definite
+from huntcrossley._validate import InputError, in_unit_interval, nonnegative, positive
 from huntcrossley.chebyshev import ChebyshevBasis, fill_regressor
 from huntcrossley.estimators._base import (
     GATED,
@@ -31,18 +34,22 @@ from huntcrossley.estimators._base import (
     REJECTED,
     USED,
     Estimator,
+    register,
     screen,
     skipped_prediction,
 )
 
 HADDADI, QUADPOLY, CHEBYSHEV = 0, 1, 2
 
-__all__ = ["Haddadi", "QuadPoly", "ChebyshevRLS", "ChebyshevKF", "gaussian_update"]
+__all__ = ["ChebyshevKF", "ChebyshevRLS", "Haddadi", "QuadPoly", "gaussian_update"]
 
-
-# settings vector layout (one array, so a compiled call carries few arguments)
-LAM, Q_RW, R_MEAS, P_MAX, N_DELTA, D_MIN, F_MIN, Z_MAX, THETA_MAX = range(9)
-CFG = 9
+#: the state of every linear estimator: the estimate, its covariance, the depth range the updates
+#: have used ([shallowest, deepest]), the regressor and two rows of scratch
+LINEAR_STATE = Layout("LinearState", __name__, theta=("p",), P=("p", "p"), depth_range=(2,),
+                      phi=("p",), work=(2, "p"), scratch=("phi", "work"),
+                      settings=("kind", "forgetting", "q", "r", "p_max", "theta_max", "n_delta", "d_min",
+                                "f_min", "z_max"))
+unpack_linear = LINEAR_STATE.unpack
 
 
 @helper
@@ -52,15 +59,15 @@ def gaussian_update(theta, P, phi, y, lam, q, r, p_max, theta_max, work, p):
 
     ``p_max`` bounds the trace of P: past it the forgetting is suspended for this step, so that
     P cannot wind up without bound when the data stop exciting some direction. ``work`` (2 x p)
-    is scratch space. ``p = len(theta)`` is passed so that where it is a compile-time constant
-    (the callers make it one) the loops unroll: 2.5x faster for p = 6.
+    is scratch space. ``p = len(theta)``, a compile-time constant where the caller makes it one
+    (``huntcrossley._compile.static_size``), so that the loops unroll.
     """
     trace = 0.0
     for i in range(p):
         trace += P[i, i]
     forget = 1.0 / lam if trace / lam <= p_max else 1.0
     # work[0] = P- phi with P- = P / lambda + q I; work[1] = the new theta (rows indexed, not
-    # sliced: creating array views costs more than this whole update)
+    # sliced, in this innermost loop)
     s = r
     err = y
     for i in range(p):
@@ -121,94 +128,73 @@ def _regress(kind, phi, d, dd, force, n_delta, terms):
 
 
 @helper
-def _predict(kind, theta, d, dd, n_delta, terms, phi):
-    """Force the current estimate predicts at (d, dd)."""
+def _predict(kind, theta, d, dd, n_delta, phi, p):
+    """Force the current estimate predicts at (d, dd); ``phi`` is scratch."""
     if not d > 0.0:
         return 0.0
     if kind == HADDADI:  # the Hunt-Crossley law with K = e^theta0, B = theta1 K, n = theta2
-        return math.exp(theta[0]) * d ** theta[2] * (1.0 + theta[1] * dd)
-    _regress(kind, phi, d, dd, 0.0, n_delta, terms)
+        K, B, n = haddadi_to_hc(theta[0], theta[1], theta[2])
+        return hc_force(d, dd, K, B, n)
+    _regress(kind, phi, d, dd, 0.0, n_delta, p // 2)  # Chebyshev: p = 2 terms
     acc = 0.0
-    for i in range(theta.shape[0]):
+    for i in range(p):
         acc += phi[i] * theta[i]
     return acc
 
 
 @helper
-def state_views(buf, p):
-    """The state packed in one buffer, as views: theta (p), P (p x p), cfg (9), work (3 x p),
-    depth_range (2). One array keeps a compiled call from Python cheap."""
-    o = 0
-    theta = buf[o:o + p]
-    o += p
-    P = buf[o:o + p * p].reshape((p, p))
-    o += p * p
-    cfg = buf[o:o + CFG]
-    o += CFG
-    work = buf[o:o + 3 * p].reshape((3, p))
-    o += 3 * p
-    depth_range = buf[o:o + 2]
-    return theta, P, cfg, work, depth_range
-
-
-def buffer_size(p):
-    """Length of the buffer :func:`state_views` unpacks."""
-    return p * p + 4 * p + CFG + 2
-
-
-@helper
-def _update(kind, theta, P, cfg, work, phi, depth_range, d, dd, force, p):
-    """Status and pre-update prediction for one sample; updates theta, P in place when used, and
-    ``depth_range`` = [shallowest, deepest] depth used. ``p = len(theta)``."""
+def _update(s, g, d, dd, force, p):
+    """Status and pre-update prediction for one sample; updates ``s.theta``, ``s.P`` in place when
+    used, and ``s.depth_range``. ``p = len(theta)``."""
     status = screen(d, dd, force)
     if status != USED:
         return status, skipped_prediction(status)
-    y = _regress(kind, phi, d, dd, force, cfg[N_DELTA], p // 2)  # Chebyshev: p = 2 terms
+    kind = int(g.kind)
+    y = _regress(kind, s.phi, d, dd, force, g.n_delta, p // 2)
     if kind == HADDADI:  # predicts with the Hunt-Crossley law, not its log-linear regressor
-        predicted = _predict(kind, theta, d, dd, cfg[N_DELTA], 0, phi)
-        if not (d > cfg[D_MIN] and force > cfg[F_MIN] and abs(theta[1] * dd) < cfg[Z_MAX]):
+        predicted = _predict(kind, s.theta, d, dd, g.n_delta, s.phi, p)
+        if not (d > g.d_min and force > g.f_min and abs(s.theta[1] * dd) < g.z_max):
             return GATED, predicted
     else:  # phi is already filled: the prediction is theta^T phi
         predicted = 0.0
         for i in range(p):
-            predicted += phi[i] * theta[i]
-    if not gaussian_update(theta, P, phi, y, cfg[LAM], cfg[Q_RW], cfg[R_MEAS], cfg[P_MAX],
-                           cfg[THETA_MAX], work, p):
+            predicted += s.phi[i] * s.theta[i]
+    if not gaussian_update(s.theta, s.P, s.phi, y, g.forgetting, g.q, g.r, g.p_max, g.theta_max,
+                           s.work, p):
         return REJECTED, predicted
-    depth_range[0] = min(depth_range[0], d)
-    depth_range[1] = max(depth_range[1], d)
+    s.depth_range[0] = min(s.depth_range[0], d)
+    s.depth_range[1] = max(s.depth_range[1], d)
     return USED, predicted
 
 
 @loop
-def _step(kind, buf, size, d, dd, force):
-    """One sample, from Python: the state arrives as one buffer (see :func:`state_views`).
-    ``size`` is a tuple of ``p`` zeros: its length is part of its type, so each ``p`` compiles
-    separately with ``p`` a constant, and the loops unroll."""
+def _step(buf, size, d, dd, force):
+    """One sample, from Python. ``size`` carries ``p`` in its type (``static_size``)."""
     p = len(size)
-    status = screen(d, dd, force)
-    if status != USED:  # skip unpacking for what will be skipped anyway
-        return status, skipped_prediction(status)
-    theta, P, cfg, work, depth_range = state_views(buf, p)
-    return _update(kind, theta, P, cfg, work, work[2], depth_range, d, dd, force, p)
+    s, g = unpack_linear(buf, p)
+    return _update(s, g, d, dd, force, p)
 
 
 @loop
-def _run(kind, buf, size, d, dd, force, theta_hist, predicted, status, range_hist):
-    """A record; ``range_hist`` (N x 2, or 0 x 2 to skip) gets the depth range after each sample.
-    ``size`` as for :func:`_step`."""
+def _run(buf, size, d, dd, force, theta_hist, predicted, status, range_hist):
+    """A record; ``range_hist`` (N x 2, or 0 x 2 to skip) gets the depth range after each sample."""
     p = len(size)
-    theta, P, cfg, work, depth_range = state_views(buf, p)
-    phi = work[2]  # views cost more than the update: made once per record
+    s, g = unpack_linear(buf, p)
     ranges = range_hist.shape[0] > 0
     for k in range(d.shape[0]):
-        status[k], predicted[k] = _update(kind, theta, P, cfg, work, phi, depth_range, d[k], dd[k],
-                                          force[k], p)
+        status[k], predicted[k] = _update(s, g, d[k], dd[k], force[k], p)
         for i in range(p):
-            theta_hist[k, i] = theta[i]
+            theta_hist[k, i] = s.theta[i]
         if ranges:
-            range_hist[k, 0] = depth_range[0]
-            range_hist[k, 1] = depth_range[1]
+            range_hist[k, 0] = s.depth_range[0]
+            range_hist[k, 1] = s.depth_range[1]
+
+
+@loop
+def _predict_one(buf, size, d, dd):
+    p = len(size)
+    s, g = unpack_linear(buf, p)
+    return _predict(int(g.kind), s.theta, d, dd, g.n_delta, s.work[1], p)
 
 
 class _LinearEstimator(Estimator):
@@ -216,10 +202,15 @@ class _LinearEstimator(Estimator):
 
     _kind = -1
     _n_delta = 1.0
-    _terms = 1
     _d_min = 0.0
     _f_min = 0.0
     _z_max = math.inf
+    _theta_max = PARAM_MAX
+    targets = {"latency_us": 3.0, "batch_us": 0.3}
+
+    theta = StateField("The estimate (the method's own parameter vector); assigning sets it.")
+    P = StateField("Its covariance (symmetric positive definite); assigning sets it.",
+                   check=symmetric_positive_definite)
 
     def __init__(self, *, theta0, p0, forgetting=1.0, q=0.0, r=1.0, p_max=1e12, strict=False):
         self.theta0 = np.array(theta0, dtype=float)
@@ -232,35 +223,49 @@ class _LinearEstimator(Estimator):
 
     def _init_state(self):
         p = len(self.theta0)
-        self._size = (0,) * p  # the compiled kernels' view of p (see _step)
-        self._buf = np.zeros(buffer_size(p))
-        self.theta, self.P, cfg, self._work, self.depth_range = state_views(self._buf, p)
-        self.theta[:] = self.theta0
-        self.P[:, :] = self.p0 * np.eye(p)
-        # Haddadi's theta = [ln K, B/K, n]: keep e^theta0 and d^n representable
-        theta_max = 50.0 if self._kind == HADDADI else PARAM_MAX
-        cfg[:] = [self.forgetting, self.q, self.r, self.p_max, self._n_delta,
-                  self._d_min, self._f_min, self._z_max, theta_max]
-        self.depth_range[:] = [np.inf, 0.0]  # shallowest and deepest depth used
+        self._size = static_size(p)
+        self._state = LINEAR_STATE.allocate(p=p)
+        s = self._state.views
+        s.theta[:] = self.theta0
+        s.P[:, :] = self.p0 * np.eye(p)
+        s.depth_range[:] = [np.inf, 0.0]  # shallowest and deepest depth used
+        self._state.configure(kind=self._kind, forgetting=self.forgetting, q=self.q, r=self.r,
+                              p_max=self.p_max, theta_max=self._theta_max, n_delta=self._n_delta,
+                              d_min=self._d_min, f_min=self._f_min, z_max=self._z_max)
+        self._step = partial(_step, self._state.buffer, self._size)
 
-    def _step(self, d, dd, force):
-        return _step(self._kind, self._buf, self._size, d, dd, force)
+    @property
+    def depth_range(self):
+        """[shallowest, deepest] depth the updates have used (m)."""
+        return self._state.views.depth_range
 
     _records_ranges = False
 
     def _run(self, d, dd, force, theta_hist, predicted, status):
         ranges = np.empty((len(d) if self._records_ranges else 0, 2))
-        _run(self._kind, self._buf, self._size, d, dd, force, theta_hist, predicted, status, ranges)
+        _run(self._state.buffer, self._size, d, dd, force, theta_hist, predicted, status, ranges)
         return ranges
 
-    def predict(self, d, dd):
-        """Force (N) the current estimate predicts at depth ``d`` and rate ``dd``."""
-        return float(_predict(self._kind, self.theta, float(d), float(dd), self._n_delta, self._terms,
-                              self._work[2]))
+    def _predict(self, d, dd):
+        return _predict_one(self._state.buffer, self._size, d, dd)
+
+    def _design(self, d, dd, force):
+        """The regression ``y ~ A theta`` of this method over a record (for the fixed fit)."""
+        raise NotImplementedError
+
+    def best_fixed_fit(self, d, dd, force):
+        """Least squares of the method's own regression over the record, as forces (N)."""
+        A, y = self._design(d, dd, force)
+        theta = np.linalg.lstsq(A, y, rcond=None)[0]
+        return self._fixed_fit_force(theta, d, dd, A)
+
+    def _fixed_fit_force(self, theta, d, dd, A):
+        return A @ theta
 
 
+@register
 class Haddadi(_LinearEstimator):
-    """Log-linearised Hunt-Crossley with EWRLS (Haddadi & Hashtrudi-Zaad 2012; SPEC.md 3).
+    """Log-linearised Hunt-Crossley with EWRLS (Haddadi & Hashtrudi-Zaad 2012; paper III, Table I).
 
     ``ln F = ln K + n ln d + ln(1 + (B/K) dd)`` with ``ln(1 + z) ~ z`` gives ``y = ln F``,
     ``phi = [1, dd, ln d]``, ``theta = [ln K, B/K, n]``. The approximation holds only for
@@ -284,8 +289,14 @@ class Haddadi(_LinearEstimator):
     """
 
     name = "haddadi"
+    description = "log-linearised HC law, ln F = ln K + n ln d + (B/K) dd, by exponentially weighted RLS"
+    paper_row = "Haddadi"
+    figure = 3
+    study_note = ("the ln(1+z) ~ z linearisation alone costs {floor:.2e} N^2 here (the floor); "
+                  "the paper's noise is unknown")
     parameter_names = ("ln K", "B/K", "n")
     _kind = HADDADI
+    _theta_max = 50.0  # theta = [ln K, B/K, n]: keeps e^theta0 and d^n representable
 
     def __init__(self, *, forgetting=0.999, p0=1e3, theta0=(0.0, 0.0, 1.0), d_min=1e-3, f_min=1e-3,
                  z_max=0.2, p_max=1e8, strict=False):
@@ -293,16 +304,27 @@ class Haddadi(_LinearEstimator):
         self._f_min = nonnegative("f_min", f_min)
         self._z_max = positive("z_max", z_max)
         if len(theta0) != 3:
-            raise ValueError("theta0 must have 3 entries [ln K, B/K, n]")
+            raise InputError("theta0 must have 3 entries [ln K, B/K, n]")
         super().__init__(theta0=theta0, p0=p0, forgetting=forgetting, p_max=p_max, strict=strict)
 
     def _hc_from_theta(self, theta_rows):
         K = np.exp(theta_rows[:, 0])
         return K, theta_rows[:, 1] * K, theta_rows[:, 2].copy()
 
+    def _design(self, d, dd, force):
+        return np.stack([np.ones_like(d), dd, np.log(d)], axis=1), np.log(force)
 
+    def _fixed_fit_force(self, theta, d, dd, A):
+        from huntcrossley.contact import hunt_crossley_force
+
+        K = math.exp(theta[0])
+        return hunt_crossley_force(d, dd, K, max(theta[1] * K, 0.0), theta[2], clip_tensile=False)
+
+
+@register
 class QuadPoly(_LinearEstimator):
-    """Quadratic-polynomial linearisation with EWRLS (after Schindeler & Hashtrudi-Zaad 2018).
+    """Quadratic-polynomial linearisation with EWRLS (after Schindeler & Hashtrudi-Zaad 2018;
+    paper III, Table I).
 
     The method's idea: replace the nonlinear depth term ``d^n`` by a quadratic polynomial in the
     penetration, here ``d^n ~ c1 d + c2 d^2`` (no constant term, since ``d^n`` vanishes at 0), so
@@ -318,6 +340,10 @@ class QuadPoly(_LinearEstimator):
     """
 
     name = "quadpoly"
+    description = "HC law with d^n replaced by a quadratic c1 d + c2 d^2, by exponentially weighted RLS"
+    paper_row = "Quad Poly"
+    figure = 3
+    study_note = "regressor derived here (d^n ~ c1 d + c2 d^2); its fixed-fit floor is {floor:.2e}"
     parameter_names = ("a1", "a2", "b1", "b2")
     _kind = QUADPOLY
 
@@ -338,6 +364,9 @@ class QuadPoly(_LinearEstimator):
         K, B, n = (np.empty(len(theta_rows)) for _ in range(3))
         _quadpoly_hc(np.ascontiguousarray(theta_rows), np.ascontiguousarray(ranges), K, B, n)
         return K, B, n
+
+    def _design(self, d, dd, force):
+        return np.stack([d, d * d, d * dd, d * d * dd], axis=1), force
 
 
 @loop
@@ -374,35 +403,47 @@ def _quadpoly_hc(theta_rows, ranges, K, B, n):
 
 class _ChebyshevEstimator(_LinearEstimator):
     estimates_hc = False
+    figure = 3
     _kind = CHEBYSHEV
 
     def __init__(self, *, terms, L_delta, n_delta, p0, forgetting, q, r, p_max, strict):
         if L_delta is None and n_delta is None:
-            n_delta = 20.0
+            n_delta = ChebyshevBasis().n_delta
         self.basis = ChebyshevBasis(terms=terms, L_delta=L_delta, n_delta=n_delta)
         self._n_delta = self.basis.n_delta
-        self._terms = self.basis.terms
-        self.parameter_names = tuple(f"alpha_{i}" for i in range(self._terms)) + tuple(
-            f"beta_{i}" for i in range(self._terms)
+        self.parameter_names = tuple(f"alpha_{i}" for i in range(self.basis.terms)) + tuple(
+            f"beta_{i}" for i in range(self.basis.terms)
         )
         super().__init__(theta0=np.zeros(self.basis.size), p0=p0, forgetting=forgetting, q=q, r=r,
                          p_max=p_max, strict=strict)
 
+    @classmethod
+    def study_settings(cls, setup):
+        return {"terms": setup.terms, "L_delta": setup.L_delta}
 
+    def _design(self, d, dd, force):
+        return self.basis.regressor(d, dd), force
+
+
+@register
 class ChebyshevRLS(_ChebyshevEstimator):
-    """Section II Chebyshev regression ``F = theta^T phi`` by exponentially weighted RLS.
+    """Section II Chebyshev regression ``F = theta^T phi`` by exponentially weighted RLS (paper III,
+    Table I).
 
     Parameters
     ----------
     terms : int
         Chebyshev terms m (theta has 2 m entries).
     L_delta, n_delta : float
-        Penetration limit, or ``N_d = 2 / L_d`` (default N_d = 20).
+        Penetration limit, or ``N_d = 2 / L_d`` (default N_d = 20, the paper's).
     forgetting, p0, p_max, strict
         As for :class:`Haddadi`.
     """
 
     name = "chebyshev_rls"
+    description = "section II Chebyshev regression theta^T phi(d, dd), by exponentially weighted RLS"
+    paper_row = "Chebyshev RLS"
+    study_note = "{terms} terms here (the paper does not say): floor {floor:.2e}, below Table I"
 
     def __init__(self, *, terms=3, L_delta=None, n_delta=None, forgetting=0.999, p0=1e4, p_max=1e10,
                  strict=False):
@@ -410,8 +451,10 @@ class ChebyshevRLS(_ChebyshevEstimator):
                          q=0.0, r=1.0, p_max=p_max, strict=strict)
 
 
+@register
 class ChebyshevKF(_ChebyshevEstimator):
-    """Section II Chebyshev regression by a Kalman filter with a random-walk parameter model.
+    """Section II Chebyshev regression by a Kalman filter with a random-walk parameter model
+    (paper III, Table I).
 
     ``theta_k = theta_{k-1} + w``, ``w ~ N(0, q I)``; ``F_k = theta_k^T phi_k + v``, ``v ~ N(0, r)``.
 
@@ -428,9 +471,11 @@ class ChebyshevKF(_ChebyshevEstimator):
     """
 
     name = "chebyshev_kf"
+    description = "section II Chebyshev regression theta^T phi(d, dd), by a random-walk Kalman filter"
+    paper_row = "Chebyshev KF"
+    study_note = "{terms} terms here (the paper does not say): floor {floor:.2e}, below Table I"
 
     def __init__(self, *, terms=3, L_delta=None, n_delta=None, q=1e-9, r=1e-4, p0=1e2, p_max=1e10,
                  strict=False):
         super().__init__(terms=terms, L_delta=L_delta, n_delta=n_delta, p0=p0, forgetting=1.0,
                          q=q, r=r, p_max=p_max, strict=strict)
-

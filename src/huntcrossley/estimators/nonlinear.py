@@ -1,93 +1,113 @@
 """Output-error optimisation of the nonlinear law over theta = [K, B, n] (paper section III).
 
-The model force is ``F = K d^n + B d^n dd = d^n (K + B dd)``, with
-``dF/dK = d^n``, ``dF/dB = d^n dd``, ``dF/dn = F ln d`` and second derivatives
-``d2F/dK dn = d^n ln d``, ``d2F/dB dn = d^n dd ln d``, ``d2F/dn2 = F (ln d)^2`` (others zero).
+Both methods minimise ``r = sum_k (h_k - F_k)^2`` with ``F = K d^n + B d^n dd`` over a tapped delay
+line of the last samples (the paper's remedy for LM; a window of one is the paper's gradient
+descent), using the law and its derivatives from :mod:`huntcrossley._model`.
 """
 
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
-from numba import njit
 
-from huntcrossley._validate import finite_array, nonnegative, positive, positive_int
+from huntcrossley._compile import helper, loop
+from huntcrossley._model import hc_curvature, hc_force, hc_gradient_ln
+from huntcrossley._state import Layout, StateField
+from huntcrossley._validate import InputError, finite_array, nonnegative, positive, positive_int
 from huntcrossley.estimators._base import (
     REJECTED,
     USED,
     Estimator,
     project_hc,
+    register,
     screen,
     skipped_prediction,
 )
 from huntcrossley.estimators._linalg import cholesky, cholesky_solve
 
-__all__ = ["GradientDescent", "LM_FTOL", "LM_TAU", "MiniBatchLM", "gd_descend", "lm_solve"]
+__all__ = ["GradientDescent", "LM_FTOL", "LM_TAU", "MiniBatchLM", "fit_least_squares",
+           "gd_descend", "lm_solve", "window_solver"]
 
-#: Levenberg-Marquardt: initial damping factor (Nielsen's tau) and relative-reduction tolerance;
-#: explicit arguments of lm_solve, since defaulted arguments make compiled calls from Python slow
+#: Levenberg-Marquardt: initial damping factor (Nielsen's tau) and relative-reduction tolerance
 LM_TAU, LM_FTOL = 1e-3, 1e-12
+
+#: the state of both methods: the estimate and the tapped delay line (rows ln d, dd, h; ring =
+#: [head, count], stored as floats); then Levenberg-Marquardt's scratch (normal matrices,
+#: gradients, the trial step). Settings: gradient descent's steps and scaling, LM's stopping rules.
+WINDOW_STATE = Layout(
+    "WindowState", __name__, theta=(3,), window=(3, "window"), ring=(2,),
+    A=(3, 3), A_trial=(3, 3), M=(3, 3), L=(3, 3), g=(3,), g_trial=(3,), rhs=(3,), step=(3,),
+    trial=(3,), scratch=("A", "A_trial", "M", "L", "g", "g_trial", "rhs", "step", "trial"),
+    settings=("method", "iterations", "scale2_K", "scale2_B", "scale2_n", "min_samples", "max_iter",
+              "xtol", "gtol", "tau", "ftol"))
+unpack_window = WINDOW_STATE.unpack
 
 
 def _theta0(values):
     theta = finite_array("theta0", values)
     if theta.shape != (3,):
-        raise ValueError("theta0 must be [K, B, n]")
+        raise InputError("theta0 must be [K, B, n]")
     return theta.copy()
 
 
-@njit(cache=True, nogil=True)
-def _hc(theta, d, dd):
-    if not d > 0.0:
-        return 0.0
-    return d ** theta[2] * (theta[0] + theta[1] * dd)
+@helper
+def _push(s, d, dd, h):
+    """Append one sample (stored as ln d, dd, h) to the tapped delay line; returns what it
+    overwrote, so that :func:`_pop` can undo it exactly."""
+    head = int(s.ring[0])
+    size = s.window.shape[1]
+    old0, old1, old2 = s.window[0, head], s.window[1, head], s.window[2, head]
+    old_count = s.ring[1]
+    s.window[0, head] = math.log(d)
+    s.window[1, head] = dd
+    s.window[2, head] = h
+    s.ring[0] = (head + 1) % size
+    s.ring[1] = min(s.ring[1] + 1.0, float(size))
+    return head, old0, old1, old2, old_count
 
 
-@njit(cache=True, nogil=True)
-def _push(window, ring, d, dd, h):
-    """Append one sample (stored as ln d, dd, h) to the tapped delay line."""
-    head = ring[0]
-    window[0, head] = math.log(d)
-    window[1, head] = dd
-    window[2, head] = h
-    ring[0] = (head + 1) % window.shape[1]
-    ring[1] = min(ring[1] + 1, window.shape[1])
+@helper
+def _pop(s, head, old0, old1, old2, old_count):
+    """Undo the last :func:`_push`."""
+    s.window[0, head] = old0
+    s.window[1, head] = old1
+    s.window[2, head] = old2
+    s.ring[0] = float(head)
+    s.ring[1] = old_count
 
 
-@njit(cache=True, nogil=True)
-def gd_descend(theta, ln_d, dd, h, count, iterations, scale2):
+@helper
+def gd_descend(theta, ln_d, dd, h, count, iterations, scale2_K, scale2_B, scale2_n):
     """Steepest descent on ``r = sum_k (h_k - F_k)^2`` over the first ``count`` samples, in place.
 
     Each step goes along ``v = S grad r`` (``S = diag(scale^2)``, the magnitude scaling) with the
-    length ``alpha = (g^T S g) / (g^T S H S g)``: the paper's ``J^T J / J^T H J`` in scaled
-    coordinates (J the gradient, H the Hessian of the cost). Where H is not positive along the step
-    (far from the solution ``-2 e d2F`` can win) its Gauss-Newton part ``2 sum grad F grad F^T``
-    is used. Stops early only when a step no longer changes theta beyond round-off.
+    length ``alpha = (g^T S g) / (g^T S H S g)``: the paper's ``J^T J / J^T H J`` (section III) in
+    scaled coordinates (J the gradient, H the Hessian of the cost). Where H is not positive along
+    the step (far from the solution ``-2 e d2F`` can win) its Gauss-Newton part
+    ``2 sum grad F grad F^T`` is used. Stops early only when a step no longer changes theta beyond
+    round-off.
     """
     K, B, n = theta[0], theta[1], theta[2]
     for _ in range(iterations):
         g0 = g1 = g2 = 0.0
         for k in range(count):
-            dn = math.exp(n * ln_d[k])
-            F = dn * (K + B * dd[k])
+            F, jK, jB, jn = hc_gradient_ln(ln_d[k], dd[k], K, B, n)
             e = h[k] - F
-            g0 -= 2.0 * e * dn
-            g1 -= 2.0 * e * dn * dd[k]
-            g2 -= 2.0 * e * F * ln_d[k]
-        vK, vB, vn = scale2[0] * g0, scale2[1] * g1, scale2[2] * g2
+            g0 -= 2.0 * e * jK
+            g1 -= 2.0 * e * jB
+            g2 -= 2.0 * e * jn
+        vK, vB, vn = scale2_K * g0, scale2_B * g1, scale2_n * g2
         num = g0 * vK + g1 * vB + g2 * vn
         gn_curv = 0.0
         full_curv = 0.0
         for k in range(count):
-            dn = math.exp(n * ln_d[k])
-            F = dn * (K + B * dd[k])
+            F, jK, jB, jn = hc_gradient_ln(ln_d[k], dd[k], K, B, n)
             e = h[k] - F
-            fv = dn * vK + dn * dd[k] * vB + F * ln_d[k] * vn
-            second = (2.0 * vK * vn * dn * ln_d[k] + 2.0 * vB * vn * dn * dd[k] * ln_d[k]
-                      + vn * vn * F * ln_d[k] * ln_d[k])
+            fv = jK * vK + jB * vB + jn * vn
             gn_curv += 2.0 * fv * fv
-            full_curv += 2.0 * fv * fv - 2.0 * e * second
+            full_curv += 2.0 * fv * fv - 2.0 * e * hc_curvature(ln_d[k], dd[k], jK, F, vK, vB, vn)
         den = full_curv if full_curv > 0.0 else gn_curv
         if not (den > 0.0 and num > 0.0):
             break  # at a stationary point
@@ -101,30 +121,229 @@ def gd_descend(theta, ln_d, dd, h, count, iterations, scale2):
     theta[0], theta[1], theta[2] = K, B, n
 
 
-@njit(cache=True, nogil=True)
-def _gd_step(theta, window, ring, d, dd, h, iterations, scale2):
+@loop
+def _hc_predict(theta, d, dd):
+    return hc_force(d, dd, theta[0], theta[1], theta[2])
+
+
+@helper
+def _lm_normal(theta, ln_d, dd, h, count, A, g):
+    """Cost ``sum r^2`` of ``r = F - h`` over the window, with ``A = J^T J`` and ``g = J^T r``."""
+    cost = g0 = g1 = g2 = a00 = a01 = a02 = a11 = a12 = a22 = 0.0
+    K, B, n = theta[0], theta[1], theta[2]
+    for k in range(count):
+        F, j0, j1, j2 = hc_gradient_ln(ln_d[k], dd[k], K, B, n)
+        r = F - h[k]
+        cost += r * r
+        g0 += j0 * r
+        g1 += j1 * r
+        g2 += j2 * r
+        a00 += j0 * j0
+        a01 += j0 * j1
+        a02 += j0 * j2
+        a11 += j1 * j1
+        a12 += j1 * j2
+        a22 += j2 * j2
+    g[0], g[1], g[2] = g0, g1, g2
+    A[0, 0], A[0, 1], A[0, 2] = a00, a01, a02
+    A[1, 0], A[1, 1], A[1, 2] = a01, a11, a12
+    A[2, 0], A[2, 1], A[2, 2] = a02, a12, a22
+    return cost
+
+
+@helper
+def _raise_damping(mu, nu, A, tau):
+    if mu == 0.0:
+        return tau * max(A[0, 0], A[1, 1], A[2, 2]), 2.0
+    return mu * nu, nu * 2.0
+
+
+@helper
+def lm_solve(theta, ln_d, dd, h, count, max_iter, xtol, gtol, tau, ftol, w):
+    """Levenberg-Marquardt (Marquardt's diagonal scaling, Nielsen's damping update) in place; the
+    paper's mini-batch LM (section III; lsqnonlin in the paper).
+
+    The damping starts at zero (the Gauss-Newton step, right for a warm start) and is raised to
+    ``tau max diag(J^T J)`` at the first step that fails to reduce the cost. An undamped step whose
+    predicted reduction is below ``ftol`` times the cost is taken and ends the solve.
+
+    Minimises ``sum_k (d_k^n (K + B dd_k) - h_k)^2`` over the first ``count`` samples, from
+    ``theta``. Stops when the step is below ``xtol (|theta| + xtol)``, ``|g|_inf < gtol`` or the
+    predicted reduction below ``ftol`` (relative). ``w`` holds the scratch (a WindowState).
+    Returns the number of iterations; ``theta`` is left unchanged if no step reduced the cost.
+    """
+    A, g = w.A, w.g
+    mu = 0.0  # warm-started: try the Gauss-Newton step first (Moré's LM allows a zero parameter)
+    nu = 2.0
+    cost = _lm_normal(theta, ln_d, dd, h, count, A, g)
+    it = 0
+    while it < max_iter:
+        it += 1
+        gmax = max(abs(g[0]), abs(g[1]), abs(g[2]))
+        if not gmax > gtol:
+            break
+        for i in range(3):
+            for j in range(3):
+                w.M[i, j] = A[i, j]
+            w.M[i, i] += mu * max(A[i, i], 1e-300)
+            w.rhs[i] = -g[i]
+        if not cholesky(w.M, w.L):
+            mu, nu = _raise_damping(mu, nu, A, tau)
+            continue
+        cholesky_solve(w.L, w.rhs, w.step)
+        small = True
+        for i in range(3):
+            w.trial[i] = theta[i] + w.step[i]
+            if abs(w.step[i]) > xtol * (abs(theta[i]) + xtol):
+                small = False
+        # reduction the linear model predicts (cost = sum r^2, so no 1/2)
+        predicted_red = 0.0
+        for i in range(3):
+            predicted_red += w.step[i] * (mu * max(A[i, i], 1e-300) * w.step[i] - g[i])
+        if mu == 0.0 and 0.0 <= predicted_red <= ftol * cost:
+            # a Gauss-Newton step that promises no relative reduction above ftol: converged; take
+            # it without paying for another pass over the window
+            for i in range(3):
+                theta[i] = w.trial[i]
+            break
+        # the normal equations at the trial come in the same pass as its cost, ready if accepted
+        new_cost = _lm_normal(w.trial, ln_d, dd, h, count, w.A_trial, w.g_trial)
+        if new_cost < cost and predicted_red > 0.0:
+            rho = (cost - new_cost) / predicted_red
+            cost = new_cost
+            for i in range(3):
+                theta[i] = w.trial[i]
+                g[i] = w.g_trial[i]
+                for j in range(3):
+                    A[i, j] = w.A_trial[i, j]
+            mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+            nu = 2.0
+        else:
+            mu, nu = _raise_damping(mu, nu, A, tau)
+        if small or not math.isfinite(mu) or mu > 1e300:
+            break  # the step is below round-off of theta: converged (accepted or not)
+    return it
+
+
+@loop
+def _lm_fit(theta, ln_d, dd, h, max_iter, xtol, gtol, work):
+    return lm_solve(theta, ln_d, dd, h, ln_d.shape[0], max_iter, xtol, gtol, LM_TAU, LM_FTOL,
+                    unpack_window(work, 0)[0])
+
+
+def window_solver(*, max_iter=50, xtol=1e-10, gtol=1e-14):
+    """A reusable :func:`lm_solve` over whole arrays, with its scratch allocated once:
+    ``solve(theta, ln_d, dd, h)`` updates ``theta`` in place and returns the iterations taken
+    (``ln_d`` is the log of the depth; every sample in contact)."""
+    work = WINDOW_STATE.allocate(window=0).buffer
+
+    def solve(theta, ln_d, dd, h):
+        return _lm_fit(theta, ln_d, dd, h, int(max_iter), float(xtol), float(gtol), work)
+
+    return solve
+
+
+def fit_least_squares(theta0, d, dd, h, *, max_iter=500, xtol=1e-13, gtol=0.0):
+    """Least squares of the law over a whole record by :func:`lm_solve` (all samples in contact).
+
+    Parameters
+    ----------
+    theta0 : sequence of 3 floats
+        Start [K, B, n].
+    d, dd, h : array_like
+        Depth (m, all > 0), rate (m/s), force (N).
+    max_iter : int
+        Iterations at most.
+    xtol, gtol : float
+        Stopping tolerances (relative step, gradient), as :func:`lm_solve`.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        [K, B, n] at the solution (the start if no step reduced the cost).
+    """
+    theta = np.array(theta0, dtype=float)
+    solve = window_solver(max_iter=max_iter, xtol=xtol, gtol=gtol)
+    solve(theta, np.log(np.ascontiguousarray(d, dtype=float)), np.ascontiguousarray(dd, dtype=float),
+          np.ascontiguousarray(h, dtype=float))
+    return theta
+
+
+GRADIENT, LEVENBERG_MARQUARDT = 0, 1
+
+
+@helper
+def _window_update(s, g, d, dd, h):
+    """Append one sample to the tapped delay line and re-solve from the previous estimate by the
+    method the settings name; a sample whose solve leaves a non-finite estimate is taken out of
+    the window again, so that a rejected sample leaves no trace."""
     status = screen(d, dd, h)
     if status != USED:
         return status, skipped_prediction(status)
-    predicted = _hc(theta, d, dd)
-    _push(window, ring, d, dd, h)
-    saved0, saved1, saved2 = theta[0], theta[1], theta[2]
-    gd_descend(theta, window[0], window[1], window[2], ring[1], iterations, scale2)
-    if not project_hc(theta):
-        theta[0], theta[1], theta[2] = saved0, saved1, saved2
+    predicted = hc_force(d, dd, s.theta[0], s.theta[1], s.theta[2])
+    head, old0, old1, old2, old_count = _push(s, d, dd, h)
+    count = int(s.ring[1])
+    saved0, saved1, saved2 = s.theta[0], s.theta[1], s.theta[2]
+    # the window is used as a set: order does not change the least-squares cost
+    if g.method == GRADIENT:
+        gd_descend(s.theta, s.window[0], s.window[1], s.window[2], count, int(g.iterations),
+                   g.scale2_K, g.scale2_B, g.scale2_n)
+    elif count >= g.min_samples:
+        lm_solve(s.theta, s.window[0], s.window[1], s.window[2], count, int(g.max_iter), g.xtol,
+                 g.gtol, g.tau, g.ftol, s)
+    if not project_hc(s.theta):
+        s.theta[0], s.theta[1], s.theta[2] = saved0, saved1, saved2
+        _pop(s, head, old0, old1, old2, old_count)
         return REJECTED, predicted
     return USED, predicted
 
 
-@njit(cache=True, nogil=True)
-def _gd_run(theta, window, ring, d, dd, h, iterations, scale2, theta_hist, predicted, status):
+@loop
+def _window_step(buf, window, d, dd, h):
+    s, g = unpack_window(buf, window)
+    return _window_update(s, g, d, dd, h)
+
+
+@loop
+def _window_run(buf, window, d, dd, h, theta_hist, predicted, status):
+    s, g = unpack_window(buf, window)
     for k in range(d.shape[0]):
-        status[k], predicted[k] = _gd_step(theta, window, ring, d[k], dd[k], h[k], iterations, scale2)
-        theta_hist[k, :] = theta
+        status[k], predicted[k] = _window_update(s, g, d[k], dd[k], h[k])
+        for i in range(3):
+            theta_hist[k, i] = s.theta[i]
 
 
-class GradientDescent(Estimator):
-    """Gradient descent on ``r = (h - F)^2`` over [K, B, n] (paper III, SPEC.md 3).
+class _WindowEstimator(Estimator):
+    """Shared plumbing of the two tapped-delay-line methods."""
+
+    parameter_names = ("K", "B", "n")
+    figure = 2
+    theta = StateField("The estimate [K, B, n]; assigning sets it.")
+
+    _settings: dict = {}
+
+    def _init_state(self):
+        self._state = WINDOW_STATE.allocate(window=self.window_size)
+        self._state.views.theta[:] = self.theta0
+        unused = dict.fromkeys(WINDOW_STATE.setting_names, 0.0)
+        self._state.configure(**{**unused, **self._settings})
+        self._step = partial(_window_step, self._state.buffer, self.window_size)
+
+    @property
+    def window(self):
+        """The tapped delay line: rows ln d, dd, force; ``count`` columns in use (a ring)."""
+        return self._state.views.window
+
+    def _run(self, d, dd, force, theta_hist, predicted, status):
+        _window_run(self._state.buffer, self.window_size, d, dd, force, theta_hist, predicted, status)
+
+    def _predict(self, d, dd):
+        return _hc_predict(self._state.views.theta, d, dd)
+
+
+@register
+class GradientDescent(_WindowEstimator):
+    """Gradient descent on ``r = (h - F)^2`` over [K, B, n] (paper III, Table I).
 
     At each sample, ``iterations`` steps of :func:`gd_descend` from the previous estimate, on the
     cost summed over the last ``window`` samples. ``window=1, iterations=1000`` is the paper's
@@ -149,7 +368,10 @@ class GradientDescent(Estimator):
     """
 
     name = "gradient_descent"
-    parameter_names = ("K", "B", "n")
+    description = "steepest descent on the squared force error, step J^T J / J^T H J, over a window"
+    paper_row = "Gradient Descent"
+    study_note = ("500-sample window, 5 steps (the paper's single sample does not identify "
+                  "K, B, n in 20 s; docs/estimators.md)")
 
     def __init__(self, *, theta0=(100.0, 100.0, 1.0), iterations=5, scale=(1.0, 10.0, 0.0015),
                  window=500, strict=False):
@@ -158,168 +380,16 @@ class GradientDescent(Estimator):
         self.window_size = positive_int("window", window)
         scale = finite_array("scale", scale)
         if scale.shape != (3,) or np.any(scale <= 0):
-            raise ValueError("scale must be 3 positive numbers")
+            raise InputError("scale must be 3 positive numbers")
         self.scale2 = scale**2
+        self._settings = {"method": GRADIENT, "iterations": self.iterations, "scale2_K": self.scale2[0],
+                          "scale2_B": self.scale2[1], "scale2_n": self.scale2[2]}
         super().__init__(strict=strict)
 
-    def _init_state(self):
-        self.theta = self.theta0.copy()
-        self.window = np.zeros((3, self.window_size))  # rows: ln d, dd, force
-        self.ring = np.zeros(2, dtype=np.int64)  # head, count
 
-    def _step(self, d, dd, force):
-        return _gd_step(self.theta, self.window, self.ring, d, dd, force, self.iterations, self.scale2)
-
-    def _run(self, d, dd, force, theta_hist, predicted, status):
-        _gd_run(self.theta, self.window, self.ring, d, dd, force, self.iterations, self.scale2,
-                theta_hist, predicted, status)
-
-    def predict(self, d, dd):
-        """Force (N) predicted by the current [K, B, n] (the raw Hunt-Crossley law)."""
-        return _hc(self.theta, float(d), float(dd))
-
-
-@njit(cache=True, nogil=True)
-def _lm_normal(theta, ln_d, dd, h, count, A, g):
-    """Cost ``sum r^2`` of ``r = F - h`` over the window, with ``A = J^T J`` and ``g = J^T r``."""
-    for i in range(3):
-        g[i] = 0.0
-        for j in range(3):
-            A[i, j] = 0.0
-    cost = 0.0
-    K, B, n = theta[0], theta[1], theta[2]
-    for k in range(count):
-        dn = math.exp(n * ln_d[k])
-        F = dn * (K + B * dd[k])
-        r = F - h[k]
-        j0, j1, j2 = dn, dn * dd[k], F * ln_d[k]
-        cost += r * r
-        g[0] += j0 * r
-        g[1] += j1 * r
-        g[2] += j2 * r
-        A[0, 0] += j0 * j0
-        A[0, 1] += j0 * j1
-        A[0, 2] += j0 * j2
-        A[1, 1] += j1 * j1
-        A[1, 2] += j1 * j2
-        A[2, 2] += j2 * j2
-    A[1, 0] = A[0, 1]
-    A[2, 0] = A[0, 2]
-    A[2, 1] = A[1, 2]
-    return cost
-
-
-@njit(cache=True, nogil=True)
-def _raise_damping(mu, nu, A, tau):
-    if mu == 0.0:
-        return tau * max(A[0, 0], A[1, 1], A[2, 2]), 2.0
-    return mu * nu, nu * 2.0
-
-
-@njit(cache=True, nogil=True)
-def lm_solve(theta, ln_d, dd, h, count, max_iter, xtol, gtol, tau, ftol):
-    """Levenberg-Marquardt (Marquardt's diagonal scaling, Nielsen's damping update) in place.
-
-    The damping starts at zero (the Gauss-Newton step, right for a warm start) and is raised to
-    ``tau max diag(J^T J)`` at the first step that fails to reduce the cost. An undamped step whose
-    predicted reduction is below ``ftol`` times the cost is taken and ends the solve.
-
-    Minimises ``sum_k (d_k^n (K + B dd_k) - h_k)^2`` over the first ``count`` samples, from
-    ``theta``. Stops when the step is below ``xtol (|theta| + xtol)``, ``|g|_inf < gtol`` or the
-    predicted reduction below ``ftol`` (relative).
-    Returns the number of iterations; ``theta`` is left unchanged if no step reduced the cost.
-    """
-    A = np.empty((3, 3))
-    A_trial = np.empty((3, 3))
-    g_trial = np.empty(3)
-    M = np.empty((3, 3))
-    L = np.empty((3, 3))
-    g = np.empty(3)
-    rhs = np.empty(3)
-    step = np.empty(3)
-    trial = np.empty(3)
-    mu = 0.0  # warm-started: try the Gauss-Newton step first (Moré's LM allows a zero parameter)
-    nu = 2.0
-    cost = _lm_normal(theta, ln_d, dd, h, count, A, g)
-    it = 0
-    while it < max_iter:
-        it += 1
-        gmax = max(abs(g[0]), abs(g[1]), abs(g[2]))
-        if not gmax > gtol:
-            break
-        for i in range(3):
-            for j in range(3):
-                M[i, j] = A[i, j]
-            M[i, i] += mu * max(A[i, i], 1e-300)
-            rhs[i] = -g[i]
-        if not cholesky(M, L):
-            mu, nu = _raise_damping(mu, nu, A, tau)
-            continue
-        cholesky_solve(L, rhs, step)
-        small = True
-        for i in range(3):
-            trial[i] = theta[i] + step[i]
-            if abs(step[i]) > xtol * (abs(theta[i]) + xtol):
-                small = False
-        # reduction the linear model predicts (cost = sum r^2, so no 1/2)
-        predicted_red = 0.0
-        for i in range(3):
-            predicted_red += step[i] * (mu * max(A[i, i], 1e-300) * step[i] - g[i])
-        if mu == 0.0 and 0.0 <= predicted_red <= ftol * cost:
-            # a Gauss-Newton step that promises no relative reduction above ftol: converged; take
-            # it without paying for another pass over the window
-            for i in range(3):
-                theta[i] = trial[i]
-            break
-        # the normal equations at the trial come in the same pass as its cost, ready if accepted
-        new_cost = _lm_normal(trial, ln_d, dd, h, count, A_trial, g_trial)
-        if new_cost < cost and predicted_red > 0.0:
-            rho = (cost - new_cost) / predicted_red
-            cost = new_cost
-            for i in range(3):
-                theta[i] = trial[i]
-                g[i] = g_trial[i]
-                for j in range(3):
-                    A[i, j] = A_trial[i, j]
-            mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
-            nu = 2.0
-        else:
-            mu, nu = _raise_damping(mu, nu, A, tau)
-        if small or not math.isfinite(mu) or mu > 1e300:
-            break  # the step is below round-off of theta: converged (accepted or not)
-    return it
-
-
-@njit(cache=True, nogil=True)
-def _lm_step(theta, window, ring, d, dd, h, min_samples, max_iter, xtol, gtol):
-    """Append one sample to the tapped delay line and re-solve from the previous estimate."""
-    status = screen(d, dd, h)
-    if status != USED:
-        return status, skipped_prediction(status)
-    predicted = _hc(theta, d, dd)
-    _push(window, ring, d, dd, h)
-    if ring[1] < min_samples:
-        return USED, predicted
-    # the window is used as a set: order does not change the least-squares cost
-    saved0, saved1, saved2 = theta[0], theta[1], theta[2]
-    lm_solve(theta, window[0], window[1], window[2], ring[1], max_iter, xtol, gtol, LM_TAU, LM_FTOL)
-    if not project_hc(theta):
-        theta[0], theta[1], theta[2] = saved0, saved1, saved2
-        return REJECTED, predicted
-    return USED, predicted
-
-
-@njit(cache=True, nogil=True)
-def _lm_run(theta, window, ring, d, dd, h, min_samples, max_iter, xtol, gtol, theta_hist, predicted,
-            status):
-    for k in range(d.shape[0]):
-        status[k], predicted[k] = _lm_step(theta, window, ring, d[k], dd[k], h[k], min_samples,
-                                           max_iter, xtol, gtol)
-        theta_hist[k, :] = theta
-
-
-class MiniBatchLM(Estimator):
-    """Mini-batch Levenberg-Marquardt over a tapped delay line (paper III, SPEC.md 3).
+@register
+class MiniBatchLM(_WindowEstimator):
+    """Mini-batch Levenberg-Marquardt over a tapped delay line (paper III, Table I).
 
     Each in-contact sample enters a window of the last ``window`` samples; the nonlinear least
     squares problem ``min sum (K d^n + B d^n dd - h)^2`` over that window is then solved by
@@ -342,7 +412,9 @@ class MiniBatchLM(Estimator):
     """
 
     name = "lm"
-    parameter_names = ("K", "B", "n")
+    description = "Levenberg-Marquardt on the HC law over a 500-sample tapped delay line"
+    paper_row = "Mini Batch LM"
+    study_note = "same method; the paper's noise is unknown"
 
     def __init__(self, *, theta0=(100.0, 100.0, 1.0), window=500, min_samples=10, max_iter=50,
                  xtol=1e-10, gtol=1e-14, strict=False):
@@ -352,23 +424,7 @@ class MiniBatchLM(Estimator):
         self.max_iter = positive_int("max_iter", max_iter)
         self.xtol = positive("xtol", xtol)
         self.gtol = nonnegative("gtol", gtol)
+        self._settings = {"method": LEVENBERG_MARQUARDT, "min_samples": self.min_samples,
+                          "max_iter": self.max_iter,
+                          "xtol": self.xtol, "gtol": self.gtol, "tau": LM_TAU, "ftol": LM_FTOL}
         super().__init__(strict=strict)
-
-    def _init_state(self):
-        self.theta = self.theta0.copy()
-        self.window = np.zeros((3, self.window_size))  # rows: ln d, dd, force
-        self.ring = np.zeros(2, dtype=np.int64)  # head, count
-
-    def _args(self):
-        return self.min_samples, self.max_iter, self.xtol, self.gtol
-
-    def _step(self, d, dd, force):
-        return _lm_step(self.theta, self.window, self.ring, d, dd, force, *self._args())
-
-    def _run(self, d, dd, force, theta_hist, predicted, status):
-        _lm_run(self.theta, self.window, self.ring, d, dd, force, *self._args(), theta_hist, predicted,
-                status)
-
-    def predict(self, d, dd):
-        """Force (N) predicted by the current [K, B, n] (the raw Hunt-Crossley law)."""
-        return _hc(self.theta, float(d), float(dd))

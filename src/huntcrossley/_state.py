@@ -1,0 +1,220 @@
+"""State declared once: named fields and their shapes give one buffer and named views of it.
+
+An estimator (or controller) declares its state as a :class:`Layout`::
+
+    LINEAR_STATE = Layout("LinearState", __name__, theta=("p",), P=("p", "p"), ...)
+
+Shapes name their sizes symbolically (``"p"``, ``"window"``). ``settings`` names the scalars the
+kernels read but do not change (a forgetting factor, a sample period), stored in the same buffer.
+From the declaration the layout generates one function, ``unpack(buffer, *sizes)``, that lays the
+fields out one after another in a single float64 buffer and returns ``(views, settings)``: named
+views (a :class:`~typing.NamedTuple` of NumPy arrays sharing the buffer) and the settings' values
+(a NamedTuple of floats). Python calls it once, to give the estimator its attributes
+(:class:`StateField`); the compiled kernels call the very same function, compiled and inlined, on
+the buffer they receive. A kernel call from Python then carries one array, however many fields
+the state has (numba unboxes each array argument at about 0.1 us, so passing the views themselves
+would cost several microseconds per sample), and a view made inside a kernel costs nothing
+measurable. So there is one state, and setting an attribute sets what the kernels read.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+
+import numpy as np
+from numba import njit
+
+from huntcrossley._validate import InputError
+
+__all__ = ["Layout", "State", "StateField", "symmetric_positive_definite"]
+
+
+class State:
+    """An allocated layout: the buffer and its named views.
+
+    ``persistent`` is the part of the buffer that holds the state proper; the scratch fields lie
+    after it, and nothing carries over in them from one call to the next.
+    """
+
+    __slots__ = ("buffer", "views", "persistent", "_names")
+
+    def __init__(self, buffer, views, persistent, names):
+        self.buffer = buffer
+        self.views = views
+        self.persistent = buffer[:persistent]
+        self._names = names
+
+    @property
+    def settings(self):
+        """The settings as a dict of name -> value."""
+        return dict(zip(self._names, self.views.settings.tolist(), strict=True))
+
+    def configure(self, **values):
+        """Write the settings (every one of them, by name)."""
+        if set(values) != set(self._names):
+            raise TypeError(f"settings are {self._names}, got {sorted(values)}")
+        self.views.settings[:] = [float(values[k]) for k in self._names]
+
+    def snapshot(self):
+        """A copy of the state proper, scratch left out (for undo and for tests)."""
+        return self.persistent.copy()
+
+    def restore(self, snapshot):
+        """Put back a :meth:`snapshot`."""
+        self.persistent[:] = snapshot
+
+
+def _dims(shape):
+    return [d if isinstance(d, str) else str(int(d)) for d in shape]
+
+
+class Layout:
+    """Names and shapes of a state; see the module docstring.
+
+    Parameters
+    ----------
+    name : str
+        Name of the generated NamedTuple class of views.
+    module : str
+        The module that defines it (so that compiled kernels using it can be cached).
+    scratch : tuple of str
+        Fields that are scratch space for the kernels, not state (laid out after the state).
+    settings : tuple of str
+        Names of the scalar settings (stored in a field ``settings``).
+    **fields : tuple
+        Field name -> shape, each dimension an int or the name of a size.
+
+    Attributes
+    ----------
+    views : type
+        The NamedTuple class of the views.
+    settings : type
+        The NamedTuple class of the settings' values.
+    sizes : tuple of str
+        The size names, in the order ``unpack`` takes them.
+    unpack : numba dispatcher
+        ``unpack(buffer, *sizes)`` -> ``(views, settings)``, compiled for the kernels (inlined
+        where called).
+    """
+
+    def __init__(self, name, module, *, scratch=(), settings=(), **fields):
+        unknown = set(scratch) - set(fields)
+        if unknown:
+            raise TypeError(f"scratch names unknown fields {sorted(unknown)}")
+        self.fields = {k: tuple(v) for k, v in fields.items()}
+        self.setting_names = tuple(settings)
+        self.fields["settings"] = (len(self.setting_names),)
+        self.scratch = tuple(scratch)
+        self.views = collections.namedtuple(name, list(self.fields), module=module)
+        self.settings = collections.namedtuple(name + "Settings", list(self.setting_names) or ["none"],
+                                               module=module)
+        self.sizes = tuple(dict.fromkeys(d for s in self.fields.values() for d in s
+                                         if isinstance(d, str)))
+        self._unpack_python, self.persistent = self._generate()
+        self.unpack = njit(inline="always", error_model="numpy")(self._unpack_python)
+
+    def _generate(self):
+        """Source of ``unpack``. The state proper comes first, then the scratch; in each, the
+        vectors are slices of the buffer, and the matrices with the same number of columns are
+        row ranges of one block reshaped once (a reshape in a kernel costs about 30 ns, so one
+        per matrix would cost more than the EKF's arithmetic)."""
+        lines, views, offset = [], {}, "0"
+        persistent = "0"
+        for part in ([k for k in self.fields if k not in self.scratch], list(self.scratch)):
+            blocks = {}
+            for name in part:
+                dims = _dims(self.fields[name])
+                if len(dims) > 2:
+                    raise TypeError(f"field {name}: at most 2 dimensions")
+                if len(dims) == 2:
+                    blocks.setdefault(dims[1], []).append((name, dims[0]))
+                    continue
+                end = f"({offset} + {dims[0] if dims else '1'})"
+                views[name] = f"buf[{offset}:{end}]"
+                offset = end
+            for b, (cols, members) in enumerate(blocks.items()):
+                rows = " + ".join(f"({r})" for _, r in members)
+                end = f"({offset} + ({rows}) * ({cols}))"
+                block = f"block_{len(lines)}_{b}"
+                lines.append(f"    {block} = buf[{offset}:{end}].reshape(({rows}, {cols}))")
+                start = "0"
+                for name, r in members:
+                    views[name] = f"{block}[{start}:{start} + ({r})]"
+                    start = f"({start} + ({r}))"
+                offset = end
+            if part and part[0] not in self.scratch:
+                persistent = offset
+        body = ", ".join(views[k] for k in self.fields)
+        start = views["settings"].split("[", 1)[1].split(":", 1)[0]
+        values = ", ".join(f"buf[{start} + {i}]" for i in range(len(self.setting_names))) or "0.0"
+        source = (f"def unpack(buf, {', '.join(self.sizes)}):\n" + "".join(f"{ln}\n" for ln in lines)
+                  + f"    return views({body}), settings({values})\n")
+        namespace = {"views": self.views, "settings": self.settings}
+        exec(compile(source, f"<layout {self.views.__name__}>", "exec"), namespace)
+        return namespace["unpack"], persistent
+
+    def size(self, **sizes):
+        """Length of the buffer for the given sizes."""
+        return sum(math.prod(sizes[d] if isinstance(d, str) else d for d in shape)
+                   for shape in self.fields.values())
+
+    def allocate(self, **sizes):
+        """A zeroed :class:`State` for the given sizes (keyword arguments named as ``sizes``)."""
+        missing = set(self.sizes) - set(sizes)
+        if missing:
+            raise TypeError(f"layout {self.views.__name__} needs sizes {sorted(missing)}")
+        values = [int(sizes[k]) for k in self.sizes]
+        buffer = np.zeros(self.size(**sizes))
+        persistent = eval(self.persistent, {}, dict(zip(self.sizes, values, strict=True)))
+        return State(buffer, self._unpack_python(buffer, *values)[0], persistent, self.setting_names)
+
+
+class StateField:
+    """A public attribute that is a view of the kernel state: reading it gives the live array,
+    assigning to it writes the state in place (never rebinding, so the kernels see the change).
+
+    Parameters
+    ----------
+    doc : str
+        What the field holds.
+    check : callable, optional
+        ``check(owner, array)`` raising :class:`InputError` when the value would be an invalid state
+        (for instance a covariance that is not positive definite).
+    """
+
+    def __init__(self, doc, check=None):
+        self.__doc__ = doc
+        self.check = check
+
+    def __set_name__(self, owner, name):
+        self.name = name
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            return self
+        return getattr(obj._state.views, self.name)
+
+    def __set__(self, obj, value):
+        view = getattr(obj._state.views, self.name)
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"{self.name} must be numbers, got {value!r}") from None
+        if arr.shape != view.shape:
+            raise InputError(f"{self.name} must have shape {view.shape}, got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise InputError(f"{self.name} must be finite")
+        if self.check is not None:
+            self.check(obj, arr)
+        view[...] = arr
+
+
+def symmetric_positive_definite(owner, value, name="P"):
+    """A :class:`StateField` check: ``value`` must be a symmetric positive definite matrix."""
+    if not np.allclose(value, value.T, rtol=1e-12, atol=0.0):
+        raise InputError(f"{name} must be symmetric")
+    try:
+        np.linalg.cholesky(value)
+    except np.linalg.LinAlgError:
+        raise InputError(f"{name} must be positive definite") from None

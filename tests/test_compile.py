@@ -1,0 +1,116 @@
+"""The one compilation path: what it relies on in numba, and a cache that never runs stale code."""
+
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from huntcrossley._compile import helper, loop, static_size
+
+PACKAGE = Path(__file__).resolve().parents[1] / "src" / "huntcrossley"
+
+
+@loop
+def _sum_rows(a, out):
+    for i in range(a.shape[0]):
+        acc = 0.0
+        for j in range(a.shape[1]):
+            acc += a[i, j]
+        out[i] = acc
+
+
+@loop
+def _length(size):
+    return len(size)
+
+
+def uncached(dispatcher):
+    """The same function compiled with the same options, minus the disk cache (numba does not
+    show the LLVM of cached code)."""
+    from numba import njit
+
+    options = {k: v for k, v in dispatcher.targetoptions.items() if k not in ("cache", "nopython")}
+    return njit(**options)(dispatcher.py_func)
+
+
+def test_loops_compile_without_reference_counting():
+    # the kernels rely on numba's _nrt=False: no atomic increments and decrements of the arrays'
+    # reference counts. If a numba release drops the option, this fails instead of the kernels
+    # silently slowing down.
+    a = np.arange(6.0).reshape(2, 3)
+    out = np.empty(2)
+    _sum_rows(a, out)
+    np.testing.assert_array_equal(out, a.sum(axis=1))
+    fresh = uncached(_sum_rows)
+    fresh(a, out)
+    ir = "\n".join(fresh.inspect_llvm().values())
+    assert "NRT_incref" not in ir and "NRT_decref" not in ir
+    # and the same function compiled the ordinary way does count references
+    from numba import njit
+
+    counted = njit(_sum_rows.py_func)
+    counted(a, out)
+    assert "NRT_decref" in "\n".join(counted.inspect_llvm().values())
+
+
+def test_static_size_is_a_compile_time_constant():
+    # the linear estimators get their parameter count as the length of a tuple type, so that each
+    # size compiles with constant loop bounds: len() of such a tuple must fold to a constant
+    assert _length(static_size(6)) == 6 and _length(static_size(3)) == 3
+    fresh = uncached(_length)
+    fresh(static_size(6)), fresh(static_size(3))
+    assert len(fresh.signatures) == 2  # one specialisation per size
+    for sig in fresh.signatures:
+        size = len(sig[0])
+        # the result is stored as a literal, not read from the tuple at run time
+        assert f"store i64 {size}, ptr %retptr" in fresh.inspect_llvm(sig)
+
+
+def test_helpers_inline_into_loops():
+    @helper
+    def twice(x):
+        return 2.0 * x
+
+    assert twice.targetoptions["inline"] == "always"
+    assert twice.targetoptions["error_model"] == "numpy"
+    assert _sum_rows.targetoptions["_nrt"] is False
+
+
+STALE_PROBE = """
+from huntcrossley.estimators import make
+est = make("chebyshev_rls", terms=2)
+est.theta = [1.0, 0.0, 0.0, 0.0]
+print(est.predict(0.05, 0.0))
+"""
+
+
+@pytest.mark.parametrize("cache_dir", [False, True])
+def test_a_changed_helper_is_recompiled(tmp_path, cache_dir):
+    # the linear estimators' loops (estimators/linear.py) inline the regressor of chebyshev.py:
+    # change it in a copy of the package and the loops must pick it up, whether numba caches
+    # next to the sources or under NUMBA_CACHE_DIR (numba's own cache key sees only linear.py)
+    pkg = tmp_path / "site" / "huntcrossley"
+    shutil.copytree(PACKAGE, pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    env = dict(os.environ, PYTHONPATH=str(tmp_path / "site"))
+    if cache_dir:
+        env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
+
+    def probe():
+        out = subprocess.run([sys.executable, "-c", textwrap.dedent(STALE_PROBE)], env=env,
+                             capture_output=True, text=True, check=True)
+        return float(out.stdout.split()[-1])
+
+    assert probe() == 1.0  # theta_0 T_0, T_0 = 1
+    cached = list((tmp_path / "cache").rglob("*.nbi")) if cache_dir else list(pkg.rglob("*.nbi"))
+    assert cached, "the kernels should have been cached"
+    basis = pkg / "chebyshev.py"
+    source = basis.read_text()
+    changed = source.replace("    out[0] = 1.0\n", "    out[0] = 2.0\n")
+    assert changed != source
+    basis.write_text(changed)
+    assert probe() == 2.0

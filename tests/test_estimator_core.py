@@ -1,0 +1,230 @@
+"""The estimator core: declared state, settable attributes that the kernels read, rejected samples
+that leave no trace, input checks, and a registry that a new estimator joins with one class."""
+
+import math
+
+import numpy as np
+import pytest
+
+from huntcrossley import InputError
+from huntcrossley._state import Layout
+from huntcrossley.estimators import ESTIMATORS, Estimator, make, register
+from huntcrossley.estimators._base import REJECTED, USED
+
+SMALL = {"lm": {"window": 30}, "gradient_descent": {"window": 30}}
+
+
+def record(n=400):
+    t = np.arange(n) * 1e-3
+    d = 0.055 + 0.025 * np.sin(2 * t) + 0.01 * np.sin(7.3 * t)
+    dd = 0.05 * np.cos(2 * t) + 0.073 * np.cos(7.3 * t)
+    return d, dd, d**1.5 * (300.0 + 122.0 * dd)
+
+
+def fresh(name):
+    return make(name, **SMALL.get(name, {}))
+
+
+def test_layout_lays_fields_out_in_one_buffer():
+    layout = Layout("Probe", __name__, theta=("p",), P=("p", "p"), work=(2, "p"), tag=(3,),
+                    scratch=("work",), settings=("lam", "q"))
+    state = layout.allocate(p=4)
+    s = state.views
+    assert s.theta.shape == (4,) and s.P.shape == (4, 4) and s.work.shape == (2, 4)
+    for view in s:
+        assert np.shares_memory(view, state.buffer)
+    assert len(state.buffer) == 4 + 16 + 8 + 3 + 2
+    # the scratch lies after the state proper, which is what a snapshot holds
+    assert len(state.persistent) == 4 + 16 + 3 + 2
+    assert not np.shares_memory(state.persistent, s.work)
+    state.configure(lam=0.99, q=1e-3)
+    assert state.settings == {"lam": 0.99, "q": 1e-3}
+    views, settings = layout.unpack(state.buffer, 4)  # the kernels' view of the same buffer
+    s.P[1, 2] = 7.0
+    assert views.P[1, 2] == 7.0 and settings.lam == 0.99
+    with pytest.raises(TypeError, match="needs sizes"):
+        layout.allocate()
+
+
+def settable(est):
+    """A plausible new estimate for ``est``'s own parametrisation."""
+    if est.name == "haddadi":
+        return np.array([math.log(250.0), 0.3, 1.4])
+    if est.parameter_names == ("K", "B", "n"):
+        return np.array([250.0, 90.0, 1.4])
+    return np.linspace(1.0, 2.0, len(est.theta))
+
+
+@pytest.mark.parametrize("name", list(ESTIMATORS))
+def test_setting_theta_sets_what_predict_and_update_use(name):
+    d, dd, f = record()
+    est = fresh(name)
+    est.run(d, dd, f)
+    est.theta = settable(est)
+    np.testing.assert_allclose(est.theta, settable(est), rtol=1e-12)
+    for sample in [(0.07, 0.03), (0.05, -0.04)]:
+        expected = est.predict(*sample)
+        est.update(sample[0], sample[1], 1.0)
+        assert est.last_prediction == expected  # the update saw the value that was set
+
+
+@pytest.mark.parametrize("name", [n for n in ESTIMATORS if hasattr(make(n), "P")])
+def test_setting_the_covariance_is_what_the_next_update_uses(name):
+    d, dd, f = record()
+    a, b = fresh(name), fresh(name)
+    a.run(d, dd, f)
+    b.run(d[:1], dd[:1], f[:1])  # started (the Kalman filters take d, dd from the first sample)
+    for field in ("x", "theta", "P"):
+        if hasattr(a, field) and not (field == "theta" and hasattr(a, "x")):
+            setattr(b, field, getattr(a, field).copy())
+    a.update(0.07, 0.03, 3.0)
+    b.update(0.07, 0.03, 3.0)
+    np.testing.assert_array_equal(a.theta, b.theta)
+    np.testing.assert_array_equal(a.P, b.P)
+
+
+@pytest.mark.parametrize("value,what", [([[1.0, 2.0], [3.0, 4.0]], "shape"),
+                                        ("P", "shape|numbers"), (None, "shape|numbers")])
+def test_bad_sets_are_refused_with_the_reason(value, what):
+    est = make("chebyshev_kf")
+    before = est.P.copy()
+    with pytest.raises(InputError, match=what):
+        est.P = value
+    np.testing.assert_array_equal(est.P, before)
+
+
+def test_a_covariance_must_be_symmetric_positive_definite():
+    est = make("ekf")
+    with pytest.raises(InputError, match="symmetric"):
+        est.P = np.triu(np.ones((5, 5)))
+    with pytest.raises(InputError, match="positive definite"):
+        est.P = -np.eye(5)
+    with pytest.raises(InputError, match="finite"):
+        est.theta = [300.0, math.nan, 1.5]
+
+
+IMPLAUSIBLE = [(150.0, 0.1, 1.0), (0.05, 2e4, 1.0), (0.05, 0.1, 2e9)]
+
+
+@pytest.mark.parametrize("name", list(ESTIMATORS))
+def test_a_rejected_sample_leaves_no_trace(name):
+    d, dd, f = record()
+    est = fresh(name)
+    est.run(d, dd, f)
+    before = est._state.snapshot()
+    for sample in IMPLAUSIBLE:
+        assert est.update(*sample) is False
+    assert est.counts["rejected"] >= len(IMPLAUSIBLE)
+    np.testing.assert_array_equal(est._state.snapshot(), before)
+    # an update the kernel starts on and then refuses: one that would overflow (the linear
+    # methods), or step out of the plausibility box (the joint Kalman filters: a 0.9 GN force at
+    # 1 um asks for K ~ 1e18)
+    if hasattr(est, "x"):
+        est.P = np.eye(5) * 1e6
+        sample = (1e-6, 0.0, 9e8)
+    elif hasattr(est, "P"):
+        est.P = (np.eye(len(est.P)) + np.ones_like(est.P)) * 1e300
+        sample = (0.06, 0.01, 5.0)
+    else:
+        return
+    before = est._state.snapshot()
+    rejected, gated = est.counts["rejected"], est.counts["gated"]
+    assert est.update(*sample) is False
+    assert est.counts["rejected"] + est.counts["gated"] == rejected + gated + 1
+    np.testing.assert_array_equal(est._state.snapshot(), before)
+
+
+@pytest.mark.parametrize("bad", [None, "0.05", [0.05], np.array([0.05, 0.1]), True, object()])
+def test_update_takes_numbers_only(bad):
+    est = make("lm")
+    with pytest.raises(InputError, match="real number"):
+        est.update(bad, 0.0, 1.0)
+    with pytest.raises(InputError, match="real number"):
+        est.update(0.05, 0.0, bad)
+    assert sum(est.counts.values()) == 0
+    assert est.update(np.float32(0.05), 0, np.array(1.0)) is True  # numpy scalars are numbers
+
+
+@pytest.mark.parametrize("name", list(ESTIMATORS))
+def test_predict_of_nan_is_nan(name):
+    est = make(name)
+    assert math.isnan(est.predict(math.nan, 0.0)) and math.isnan(est.predict(0.05, math.nan))
+    assert est.predict(-0.01, 0.0) == 0.0
+
+
+class MeanStiffness(Estimator):
+    """A small estimator for the registry test: n and B known (1.5 and 0), K the least-squares
+    ratio ``sum(F d^1.5) / sum(d^3)`` of the samples so far, in plain Python."""
+
+    name = "mean_stiffness_test"
+    description = "K by least squares with n = 1.5 and B = 0 known"
+    figure = 2
+    parameter_names = ("K", "B", "n")
+    layout = Layout("MeanStiffnessState", __name__, theta=(3,), sums=(2,))
+
+    def _init_state(self):
+        self._state = self.layout.allocate()
+        self._state.views.theta[:] = [1.0, 0.0, 1.5]
+        self._step = self._python_step
+
+    @property
+    def theta(self):
+        return self._state.views.theta
+
+    def _python_step(self, d, dd, force):
+        if not (math.isfinite(d) and math.isfinite(force)):
+            return 1, math.nan
+        if d <= 0:
+            return 2, 0.0
+        predicted = self._predict(d, dd)
+        s = self._state.views
+        s.sums[:] += [force * d**1.5, d**3]
+        s.theta[0] = s.sums[0] / s.sums[1]
+        return 0, predicted
+
+    def _run(self, d, dd, force, theta_hist, predicted, status):
+        for k in range(len(d)):
+            status[k], predicted[k] = self._python_step(d[k], dd[k], force[k])
+            theta_hist[k] = self.theta
+
+    def _predict(self, d, dd):
+        return self.theta[0] * d**1.5 if d > 0 else 0.0
+
+
+@pytest.fixture
+def extra_estimator():
+    register(MeanStiffness)
+    yield MeanStiffness
+    del ESTIMATORS[MeanStiffness.name]
+
+
+def test_a_registered_estimator_joins_the_study_the_figures_and_the_report(extra_estimator, tmp_path):
+    from huntcrossley import figures, reproduce
+    from huntcrossley.comparison import compare, format_table
+    from huntcrossley.scenarios import COMPARISON
+
+    setup = COMPARISON.with_(duration=2.0, noise_force=0.0, noise_position=0.0, noise_velocity=0.0)
+    traj, results = compare(setup, ["haddadi", extra_estimator.name])
+    r = results[extra_estimator.name]
+    # K of the n = 1.5, B = 0 fit, computed independently over the whole record
+    K = np.sum(traj.force * traj.d**1.5) / np.sum(traj.d**3)
+    assert r.stats["K"]["mean"] == pytest.approx(K, rel=0.05)
+    assert extra_estimator.name in format_table(results, setup)
+    assert figures.figure_2(traj, results, setup) is not None
+    ex = reproduce.exp_comparison(tmp_path, quick=True)
+    assert extra_estimator.name in [row[0] for row in ex.rows]
+    assert make(extra_estimator.name).defaults() == {}
+
+
+def test_registry_metadata_is_complete():
+    from huntcrossley import paper
+
+    for name, cls in ESTIMATORS.items():
+        assert cls.name == name and cls.description
+        assert cls.paper_row is None or cls.paper_row in paper.TABLE_I
+        assert cls.figure in (2, 3, None)
+        assert cls.variant_of is None or cls.variant_of in ESTIMATORS
+    assert list(ESTIMATORS)[:8] == ["haddadi", "quadpoly", "chebyshev_rls", "chebyshev_kf",
+                                    "gradient_descent", "lm", "ekf", "ukf"]  # Table I's order
+    assert ESTIMATORS["ekf_paper"].defaults()["log_params"] is False
+    assert USED == 0 and REJECTED == 4
