@@ -228,3 +228,41 @@ def test_registry_metadata_is_complete():
                                     "gradient_descent", "lm", "ekf", "ukf"]  # Table I's order
     assert ESTIMATORS["ekf_paper"].defaults()["log_params"] is False
     assert USED == 0 and REJECTED == 4
+
+
+@pytest.mark.parametrize("name", list(ESTIMATORS))
+def test_the_exported_model_renders_what_the_estimator_predicts(name):
+    d, dd, f = record(1000)
+    est = fresh(name)
+    est.run(d, dd, f)
+    model = est.model()
+    depths, rates = np.array([0.04, 0.06, 0.08]), np.array([0.02, -0.03, 0.0])
+    rendered = est.model_forces(model, depths, rates)
+    if name == "quadpoly":  # exported as the K, B, n its polynomials imply, not the polynomials
+        np.testing.assert_allclose(rendered, depths**est.n * (est.K + est.B * rates), rtol=1e-12)
+    else:
+        np.testing.assert_allclose(rendered, [est.predict(a, b) for a, b in zip(depths, rates)],
+                                   rtol=1e-12)
+
+
+def test_a_compiled_driver_steps_any_estimator_through_its_kernels():
+    from numba import njit
+
+    @njit
+    def drive(step, args, export, export_args, d, dd, f, model):
+        used = 0
+        for k in range(d.shape[0]):
+            status, _ = step(*args, d[k], dd[k], f[k])
+            used += status == 0
+        export(*export_args, model)
+        return used
+
+    d, dd, f = record(300)
+    for name in ("chebyshev_kf", "lm", "ekf"):
+        a, b = fresh(name), fresh(name)
+        model = np.zeros(a.model_length())
+        used = drive(*a.step_kernel, *a.model_kernel, d, dd, f, model)
+        b.run(d, dd, f)
+        assert used == b.counts["used"] > 0
+        np.testing.assert_array_equal(a.theta, b.theta)
+        np.testing.assert_array_equal(model, b.model())

@@ -23,7 +23,9 @@ from huntcrossley.contact import HuntCrossley
 
 __all__ = [
     "ChebyshevBasis",
+    "chebyshev_force",
     "chebyshev_moments",
+    "fill_regressor",
     "project",
 ]
 
@@ -111,6 +113,22 @@ def fill_regressor(out, d, dd, n_delta, terms):
         t_prev, t = t, 2.0 * xb * t - t_prev  # T_{j} = 2 x T_{j-1} - T_{j-2}
         out[j] = t
         out[terms + j] = t * dd
+
+
+@helper
+def chebyshev_force(theta, offset, d, dd, n_delta, terms):
+    """``theta^T phi(d, dd)`` with ``theta = theta[offset:offset + 2 terms]``, summed along the same
+    recurrence as :func:`fill_regressor` without a regressor array; 0 out of contact."""
+    if not d > 0.0:
+        return 0.0
+    xb = n_delta * d - 1.0
+    f = theta[offset] + theta[offset + terms] * dd
+    t_prev = 1.0
+    t = xb
+    for j in range(1, terms):
+        f += (theta[offset + j] + theta[offset + terms + j] * dd) * t
+        t_prev, t = t, 2.0 * xb * t - t_prev
+    return f
 
 
 @dataclass(frozen=True)

@@ -28,6 +28,12 @@ A skipped, gated or rejected sample leaves the state exactly as it was, bit for 
 that took the sample in takes it out again). With ``strict=True``, codes 1 and 2 raise
 :class:`~huntcrossley.InputError` instead (state still untouched).
 
+The model an estimate describes. ``Estimator.model()`` exports the current estimate in one of two
+forms a model-mediated teleoperator can render: the Hunt-Crossley law (``K, B, n``) or a Chebyshev
+regression (``theta`` with its basis), as a flat vector ``[kind, n_delta, terms, parameters...]``
+(:func:`model_force` evaluates it). Compiled drivers take the same through ``step_kernel`` and
+``model_kernel``: a compiled function and the arguments that bind it to this estimator's state.
+
 Registry. Each estimator class carries its own metadata (:class:`Estimator`'s class attributes)
 and is registered with :func:`register`; :data:`ESTIMATORS` is what the section III study, the
 figures, the report and the benchmarks iterate over. Adding an estimator is one class in one file,
@@ -46,10 +52,13 @@ from functools import partial
 import numpy as np
 
 from huntcrossley import paper
-from huntcrossley._compile import helper
+from huntcrossley._compile import helper, loop
+from huntcrossley._model import hc_force
 from huntcrossley._validate import InputError
+from huntcrossley.chebyshev import chebyshev_force
 
-__all__ = ["ESTIMATORS", "Estimator", "History", "STATUS_NAMES", "Variant", "register"]
+__all__ = ["ESTIMATORS", "Estimator", "History", "MODEL_CHEBYSHEV", "MODEL_HC", "STATUS_NAMES",
+           "Variant", "model_force", "model_size", "register"]
 
 USED, NON_FINITE, OUT_OF_CONTACT, GATED, REJECTED = range(5)
 STATUS_NAMES = ("used", "non-finite", "out-of-contact", "gated", "rejected")
@@ -57,6 +66,42 @@ STATUS_NAMES = ("used", "non-finite", "out-of-contact", "gated", "rejected")
 
 D_MAX, RATE_MAX, FORCE_MAX = 100.0, 1e4, 1e9
 PARAM_MAX, N_MIN, N_MAX = 1e15, 0.01, 10.0
+
+#: the two forms of an exported model: [kind, n_delta, terms, K, B, n] or
+#: [kind, n_delta, terms, alpha_0..alpha_{m-1}, beta_0..beta_{m-1}]
+MODEL_HC, MODEL_CHEBYSHEV = 0, 1
+MODEL_HEADER = 3
+
+
+def model_size(p):
+    """Length of an exported model vector for a parameter vector of length ``p``."""
+    return MODEL_HEADER + max(3, p)
+
+
+@helper
+def export_hc(model, K, B, n):
+    """Write a Hunt-Crossley model ``(K, B, n)`` into ``model``."""
+    model[0] = MODEL_HC
+    model[1] = 0.0
+    model[2] = 0.0
+    model[3] = K
+    model[4] = B
+    model[5] = n
+
+
+@helper
+def model_force(model, d, dd):
+    """Force (N) of an exported model at depth ``d``, rate ``dd``: the raw law or regression
+    (negative where it would pull), 0 out of contact."""
+    if model[0] == MODEL_HC:
+        return hc_force(d, dd, model[3], model[4], model[5])
+    return chebyshev_force(model, MODEL_HEADER, d, dd, model[1], int(model[2]))
+
+
+@loop
+def _model_force_array(model, d, dd, out):
+    for k in range(d.shape[0]):
+        out[k] = model_force(model, d[k], dd[k])
 
 #: name -> estimator class, in registration order (Table I's order, then the paper-form variants)
 ESTIMATORS: dict = {}
@@ -182,8 +227,9 @@ class Estimator:
     """Base class: bookkeeping, the bad-sample policy and the registry metadata.
 
     Subclasses declare their state as a :class:`~huntcrossley._state.Layout` and implement
-    ``_init_state()``, which sets ``self._state`` and ``self._step``, the compiled one-sample
-    kernel bound to the state (``_step(d, dd, force) -> (status, predicted)``),
+    ``_init_state()``, which sets ``self._state``, ``self._step`` (the compiled one-sample kernel
+    bound to the state, a ``functools.partial``: ``_step(d, dd, force) -> (status, predicted)``)
+    and ``self._export`` (likewise: ``_export(model)`` writes the model vector),
     ``_run(d, dd, force, theta_hist, predicted, status)`` (returning whatever else the record's
     K, B, n need, or None), ``predict(d, dd)`` and, where the method defines Hunt-Crossley
     parameters, ``_hc_from_theta(theta_rows) -> (K, B, n)`` (and ``_hc_from_record`` if the rows
@@ -322,6 +368,40 @@ class Estimator:
         derive = partial(self._hc_from_record, theta_hist, extra) if self.estimates_hc else None
         return History(theta=theta_hist, predicted=predicted, status=status, counts=counts,
                        derive=derive)
+
+    # --- the model, for other programs ------------------------------------------------------------
+    @property
+    def step_kernel(self):
+        """``(function, args)``: the compiled one-sample step bound to this estimator's state, for a
+        compiled driver: ``function(*args, d, dd, force) -> (status, predicted)``. Counters are
+        not updated by it."""
+        return self._step.func, self._step.args
+
+    @property
+    def model_kernel(self):
+        """``(function, args)``: ``function(*args, model)`` writes the current model into ``model``
+        (length :meth:`model_length`, see the module docstring), compiled."""
+        return self._export.func, self._export.args
+
+    def model_length(self):
+        """Length of the vector :meth:`model` returns."""
+        return model_size(len(self.theta))
+
+    def model(self):
+        """The current estimate as a model vector ``[kind, n_delta, terms, parameters...]``
+        (module docstring); :func:`model_force` or :meth:`model_forces` evaluate it."""
+        out = np.zeros(self.model_length())
+        self._export(out)
+        return out
+
+    @staticmethod
+    def model_forces(model, d, dd):
+        """Forces of a model vector at arrays of depths and rates."""
+        d, dd = np.broadcast_arrays(np.asarray(d, dtype=float), np.asarray(dd, dtype=float))
+        out = np.empty(d.size)
+        _model_force_array(np.asarray(model, dtype=float), np.ascontiguousarray(d).ravel(),
+                           np.ascontiguousarray(dd).ravel(), out)
+        return out.reshape(d.shape)
 
     def predict(self, d, dd):
         """Force (N) the current estimate predicts at depth ``d`` (m) and rate ``dd`` (m/s): 0 out

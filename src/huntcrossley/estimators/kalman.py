@@ -40,6 +40,7 @@ from huntcrossley.estimators._base import (
     USED,
     Estimator,
     Variant,
+    export_hc,
     in_box,
     register,
     screen,
@@ -330,6 +331,13 @@ def _ukf_run(buf, d, dd, force, theta_hist, predicted, status):
 
 
 @loop
+def _kalman_export(buf, model):
+    s, g = unpack_kalman(buf)
+    K, B, n = _params(s.x, g.log_params != 0.0)
+    export_hc(model, K, B, n)
+
+
+@loop
 def _kalman_predict(x, log_params, d, dd):
     K, B, n = _params(x, log_params)
     return hc_force(d, dd, K, B, n)
@@ -407,6 +415,7 @@ class _JointKalman(Estimator):
             s.wm[:], s.wc[:] = self._weights
         self._state.configure(**self._settings)
         self._step = partial(self._kernels[0], self._state.buffer)
+        self._export = partial(_kalman_export, self._state.buffer)
 
     @property
     def theta(self):

@@ -30,10 +30,13 @@ from huntcrossley._validate import InputError, in_unit_interval, nonnegative, po
 from huntcrossley.chebyshev import ChebyshevBasis, fill_regressor
 from huntcrossley.estimators._base import (
     GATED,
+    MODEL_CHEBYSHEV,
+    MODEL_HEADER,
     PARAM_MAX,
     REJECTED,
     USED,
     Estimator,
+    export_hc,
     register,
     screen,
     skipped_prediction,
@@ -233,6 +236,7 @@ class _LinearEstimator(Estimator):
                               p_max=self.p_max, theta_max=self._theta_max, n_delta=self._n_delta,
                               d_min=self._d_min, f_min=self._f_min, z_max=self._z_max)
         self._step = partial(_step, self._state.buffer, self._size)
+        self._export = partial(_export, self._state.buffer, self._size)
 
     @property
     def depth_range(self):
@@ -369,36 +373,62 @@ class QuadPoly(_LinearEstimator):
         return np.stack([d, d * d, d * dd, d * d * dd], axis=1), force
 
 
+@helper
+def quadpoly_to_hc(a1, a2, b1, b2, lo, hi):
+    """K, B, n of Quad Poly's ``theta = [a1, a2, b1, b2]``: ``ln(a1 d + a2 d^2) = ln K + n ln d``
+    (and ``b`` for B) by least squares over 16 log-spaced depths of ``[lo, hi]``; NaN where a
+    polynomial is <= 0 there or the range is empty."""
+    points = 16
+    if not hi > 0.0:
+        return math.nan, math.nan, math.nan
+    lo = min(lo, hi / 1.5)  # a usable spread even when the depth barely varied
+    step = math.log(hi / lo) / (points - 1)
+    s_d = s_dd = s_k = s_kd = s_b = 0.0
+    for j in range(points):
+        ln_d = math.log(lo) + j * step
+        depth = math.exp(ln_d)
+        # log of a non-positive value is NaN, and a NaN propagates to the result
+        stiff = a1 * depth + a2 * depth * depth
+        damp = b1 * depth + b2 * depth * depth
+        ln_k = math.log(stiff) if stiff > 0.0 else math.nan
+        ln_b = math.log(damp) if damp > 0.0 else math.nan
+        s_d += ln_d
+        s_dd += ln_d * ln_d
+        s_k += ln_k
+        s_kd += ln_k * ln_d
+        s_b += ln_b
+    mean_d = s_d / points
+    n = (s_kd - s_k * mean_d) / (s_dd - s_d * mean_d)
+    return math.exp(s_k / points - n * mean_d), math.exp(s_b / points - n * mean_d), n
+
+
 @loop
 def _quadpoly_hc(theta_rows, ranges, K, B, n):
-    """K, B, n per row: ``ln(a1 d + a2 d^2) = ln K + n ln d`` (and ``b`` for B) by least squares
-    over 16 log-spaced depths of that row's depth range; NaN where a polynomial is <= 0 on it."""
-    points = 16
+    """:func:`quadpoly_to_hc` per row, each with its own depth range."""
     for k in range(theta_rows.shape[0]):
-        lo, hi = ranges[k, 0], ranges[k, 1]
-        if not hi > 0.0:
-            K[k] = B[k] = n[k] = math.nan
-            continue
-        lo = min(lo, hi / 1.5)  # a usable spread even when the depth barely varied
-        step = math.log(hi / lo) / (points - 1)
-        s_d = s_dd = s_k = s_kd = s_b = 0.0
-        for j in range(points):
-            ln_d = math.log(lo) + j * step
-            depth = math.exp(ln_d)
-            # log of a non-positive value is NaN, and a NaN propagates to the row's result
-            stiff = theta_rows[k, 0] * depth + theta_rows[k, 1] * depth * depth
-            damp = theta_rows[k, 2] * depth + theta_rows[k, 3] * depth * depth
-            ln_k = math.log(stiff) if stiff > 0.0 else math.nan
-            ln_b = math.log(damp) if damp > 0.0 else math.nan
-            s_d += ln_d
-            s_dd += ln_d * ln_d
-            s_k += ln_k
-            s_kd += ln_k * ln_d
-            s_b += ln_b
-        mean_d = s_d / points
-        n[k] = (s_kd - s_k * mean_d) / (s_dd - s_d * mean_d)
-        K[k] = math.exp(s_k / points - n[k] * mean_d)
-        B[k] = math.exp(s_b / points - n[k] * mean_d)
+        K[k], B[k], n[k] = quadpoly_to_hc(theta_rows[k, 0], theta_rows[k, 1], theta_rows[k, 2],
+                                          theta_rows[k, 3], ranges[k, 0], ranges[k, 1])
+
+
+@loop
+def _export(buf, size, model):
+    """The model vector of the current estimate (``Estimator.model``)."""
+    p = len(size)
+    s, g = unpack_linear(buf, p)
+    kind = int(g.kind)
+    t = s.theta
+    if kind == HADDADI:
+        K, B, n = haddadi_to_hc(t[0], t[1], t[2])
+        export_hc(model, K, B, n)
+    elif kind == QUADPOLY:
+        K, B, n = quadpoly_to_hc(t[0], t[1], t[2], t[3], s.depth_range[0], s.depth_range[1])
+        export_hc(model, K, B, n)
+    else:
+        model[0] = MODEL_CHEBYSHEV
+        model[1] = g.n_delta
+        model[2] = p // 2
+        for i in range(p):
+            model[MODEL_HEADER + i] = t[i]
 
 
 class _ChebyshevEstimator(_LinearEstimator):

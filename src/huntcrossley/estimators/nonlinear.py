@@ -20,6 +20,7 @@ from huntcrossley.estimators._base import (
     REJECTED,
     USED,
     Estimator,
+    export_hc,
     project_hc,
     register,
     screen,
@@ -124,6 +125,12 @@ def gd_descend(theta, ln_d, dd, h, count, iterations, scale2_K, scale2_B, scale2
 @loop
 def _hc_predict(theta, d, dd):
     return hc_force(d, dd, theta[0], theta[1], theta[2])
+
+
+@loop
+def _window_export(buf, window, model):
+    s, _ = unpack_window(buf, window)
+    export_hc(model, s.theta[0], s.theta[1], s.theta[2])
 
 
 @helper
@@ -328,6 +335,7 @@ class _WindowEstimator(Estimator):
         unused = dict.fromkeys(WINDOW_STATE.setting_names, 0.0)
         self._state.configure(**{**unused, **self._settings})
         self._step = partial(_window_step, self._state.buffer, self.window_size)
+        self._export = partial(_window_export, self._state.buffer, self.window_size)
 
     @property
     def window(self):
