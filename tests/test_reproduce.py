@@ -24,19 +24,22 @@ def test_quick_run_writes_report_numbers_and_figures(quick_run):
     out, proc = quick_run
     assert proc.returncode == 0, proc.stderr
     # progress on the terminal, one line per experiment
-    assert [line.split("]")[0] for line in proc.stderr.splitlines()] == ["[1/4", "[2/4", "[3/4", "[4/4"]
+    assert [line.split("]")[0] for line in proc.stderr.splitlines()] == [f"[{i}/5" for i in range(1, 6)]
     results = json.loads((out / "results.json").read_text())
-    assert set(results) == {"chebyshev", "comparison", "guape", "teleop"}
+    assert set(results) == {"chebyshev", "comparison", "guape", "teleop", "monte_carlo"}
     assert all(r["ok"] for r in results.values())
     assert results["chebyshev"]["numbers"]["theta"] == pytest.approx(
         [4.0263, 4.8316, 0.6902, 1.6374, 1.9649, 0.2807], abs=5e-5)
     assert len(results["comparison"]["numbers"]) == 10
     assert results["teleop"]["numbers"]["rtt"] == 2.0
+    monte_carlo = results["monte_carlo"]["numbers"]
+    assert monte_carlo["seeds"] == [0, 1, 2, 3] and len(monte_carlo["methods"]) == 10
+    assert monte_carlo["methods"]["lm"]["K"]["runs"] == 4
     page = (out / "report.html").read_text()
-    assert page.count("data:image/png;base64,") == 6  # Figs. 1, 2, 3, GuAPE, 5 and 6, embedded
+    assert page.count("data:image/png;base64,") == 7  # Figs. 1, 2, 3, GuAPE, 5, 6, box plots
     assert "http://" not in page and "https://" not in page  # nothing to fetch
     for name in ("figure1_chebyshev", "figure2_nonlinear", "figure3_linearised", "guape",
-                 "figure5_teleoperation", "figure6_parameters"):
+                 "figure5_teleoperation", "figure6_parameters", "monte_carlo_box"):
         assert (out / "figures" / f"{name}.png").exists()
 
 
@@ -69,6 +72,6 @@ def test_report_opens_in_headless_chromium(quick_run, tmp_path):
     dom = subprocess.run([CHROMIUM, *flags, "--dump-dom", (out / "report.html").as_uri()],
                          capture_output=True, text=True, timeout=120).stdout
     # the page's own script counted the figures that decoded
-    assert 'data-images-ok="6/6"' in dom
+    assert 'data-images-ok="7/7"' in dom
     for section in ("Section II", "Section III", "Section IV", "Section VI"):
         assert section in dom

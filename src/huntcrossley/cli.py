@@ -295,6 +295,12 @@ def cmd_reproduce(args):
     return 0
 
 
+def cmd_sweep(args):
+    from huntcrossley.sweep.command import main as sweep
+
+    return sweep(args)
+
+
 def build_parser():
     """The argparse parser for every subcommand."""
     parser = _Parser(
@@ -390,6 +396,12 @@ def build_parser():
                    help="shorter records; skip compile and CLI wall-time cases (about 30 s)")
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("sweep", help="grids of compare or teleop runs on dask: resumable, a dataset")
+    from huntcrossley.sweep.command import add_arguments
+
+    add_arguments(p, _count)
+    p.set_defaults(func=cmd_sweep)
 
     return parser
 

@@ -175,11 +175,47 @@ def exp_teleop(out, quick):
     return ex
 
 
+def exp_monte_carlo(out, quick):
+    """Section III over many seeds (a sweep on a local dask cluster): mean and spread of Table I."""
+    from huntcrossley.comparison import PAPER_TABLE_I, VARIANTS
+    from huntcrossley.scenarios import COMPARISON
+    from huntcrossley.sweep import monte_carlo_table
+    from huntcrossley.sweep.plots import write_figures
+
+    seeds, setup = (4, COMPARISON.with_(duration=5.0)) if quick else (10, COMPARISON)
+    table = monte_carlo_table(seeds, setup, processes=not quick)  # threads: no start-up cost
+    ex = Experiment("monte_carlo", f"Section III over {seeds} seeds: Table I's mean and the central "
+                                   f"95 % of single runs ({setup.duration:g} s each, default noise)")
+    ex.numbers = table.as_dict()
+    ex.columns = ("method", "runs converged", "K, B, n: mean [95 % of runs]",
+                  "force MSE (N^2): mean [95 % of runs]", "paper's force MSE (one run)",
+                  "the paper's run against ours")
+
+    def spread(entry):
+        if not entry or not entry["runs"]:
+            return "-"
+        lo, hi = entry["range95"]
+        return f"{entry['mean']:.5g} [{lo:.5g}, {hi:.5g}]"
+
+    for name, row in table.rows.items():
+        paper = PAPER_TABLE_I[VARIANTS[name][0] if name in VARIANTS else name]["force_mse"]
+        conv = row["converged"]
+        lo, hi = row["force_mse"]["range95"]
+        where = ("within" if lo <= paper <= hi else "below" if paper < lo else "above")
+        ex.rows.append([name, f"{round(conv['mean'] * conv['runs'])} of {conv['runs']}",
+                        "; ".join(spread(row.get(k)) for k in ("K", "B", "n")) if "K" in row
+                        and row["K"]["runs"] else "-", spread(row["force_mse"]), paper,
+                        f"its force MSE is {where} the central 95 % of our runs"])
+    ex.figures += write_figures(table.dataset, out, prefix="monte_carlo_", formats=("png",))
+    return ex
+
+
 EXPERIMENTS = [
     ("chebyshev", "Chebyshev projection and Fig. 1", exp_chebyshev),
     ("comparison", "Table I and Figs. 2-3", exp_comparison),
     ("guape", "GuAPE", exp_guape),
     ("teleop", "teleoperation, Figs. 5-6", exp_teleop),
+    ("monte_carlo", "Table I over seeds (a dask sweep)", exp_monte_carlo),
 ]
 
 

@@ -1,0 +1,250 @@
+"""A sweep's figures: box plots of estimates over seeds, heatmaps of a metric over two parameters.
+
+Which variables each experiment shows is its registry entry's (``box_vars``, ``heatmap_var``,
+``truth``); every file is written atomically (temporary name, then rename), as PNG and SVG.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import re
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.colors import LogNorm, Normalize  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
+
+from huntcrossley.sweep import experiments  # noqa: E402
+from huntcrossley.sweep.store import atomic_write  # noqa: E402
+
+__all__ = ["write_figures"]
+
+#: files of one kind at most (one per combination of the grid values not shown in a figure)
+MAX_FILES = 24
+SEED = "seed"
+
+
+def _save(fig, out, stem, formats):
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for fmt in formats:
+        path = out / f"{stem}.{fmt}"
+        atomic_write(path, lambda fh, fmt=fmt: fig.savefig(fh, format=fmt, dpi=150,
+                                                            bbox_inches="tight"))
+        paths.append(path)
+    plt.close(fig)
+    return paths
+
+
+def _label(value):
+    if isinstance(value, float | np.floating):
+        return f"{value:g}"
+    return str(value)
+
+
+def _stem(*parts):
+    return re.sub(r"[^A-Za-z0-9._=-]+", "_", "_".join(p for p in parts if p))
+
+
+def _combos(ds, dims):
+    """Every combination of values of ``dims``: (selection dict, text)."""
+    for values in itertools.product(*(ds[d].values for d in dims)):
+        sel = dict(zip(dims, values, strict=True))
+        yield sel, ", ".join(f"{d}={_label(v)}" for d, v in sel.items())
+
+
+def write_figures(ds, out, *, prefix="", formats=("png", "svg"), progress=None):
+    """Draw a sweep's figures into ``out`` and return the paths written.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        From :func:`~huntcrossley.sweep.load`.
+    out : str or Path
+        Directory (created if needed).
+    prefix : str
+        Put before every file name.
+    formats : sequence of str
+        File formats, each a file.
+    progress : file-like, optional
+        Where to say that figures were left out (more than :data:`MAX_FILES` of a kind).
+
+    Box plots (when the grid has a ``seed`` dimension of more than one value): the spread over
+    seeds of each of the experiment's ``box_vars`` per row (per method for ``compare``), one file
+    per combination of the other grid values. Heatmaps: the experiment's ``heatmap_var`` (mean
+    over seeds) over the first two grid parameters other than ``seed`` (put the two to map first
+    in ``[grid]``), one panel per row, one file per combination of the other grid values; a line
+    plot when only one parameter varies.
+    """
+    exp = experiments.get(ds.attrs["experiment"])
+    spec = json.loads(ds.attrs["spec"])
+    grid = [name for name, _ in spec["grid"]]
+    rows = list(exp.row_dims)
+    paths = []
+    if exp.box_vars and SEED in grid and ds.sizes[SEED] > 1:
+        paths += _boxes(ds, exp, spec, grid, rows, out, (prefix, formats), progress)
+    varying = [d for d in grid if d != SEED and ds.sizes[d] > 1]
+    if exp.heatmap_var and exp.heatmap_var in ds and varying:
+        paths += _maps(ds, exp, grid, varying, rows, out, (prefix, formats), progress)
+    return paths
+
+
+def _limited(combos, kind, progress):
+    combos = list(combos)
+    if len(combos) > MAX_FILES and progress is not None:
+        print(f"sweep: {kind}: drawing the first {MAX_FILES} of {len(combos)} combinations",
+              file=progress)
+    return combos[:MAX_FILES]
+
+
+def _hbox(ax, values):
+    """One horizontal box plot (matplotlib before and after its ``orientation`` keyword)."""
+    try:
+        ax.boxplot([values], orientation="horizontal", widths=0.6)
+    except TypeError:
+        ax.boxplot([values], vert=False, widths=0.6)
+
+
+def _boxes(ds, exp, spec, grid, rows, out, naming, progress):
+    """Small multiples: a row per method (row value), a column per variable, each panel on its
+    own scale (methods differ by orders of magnitude), the truth dashed."""
+    others = [d for d in grid if d != SEED and ds.sizes[d] > 1]
+    names = [v for v in exp.box_vars if v in ds]
+    paths = []
+    for sel, text in _limited(_combos(ds, others), "box plots", progress):
+        sub = ds.sel(sel)
+        truth = _truth(ds, exp, spec, grid, sel)
+        labels = [str(r) for r in sub[rows[0]].values] if rows else [exp.name]
+        fig, axes = plt.subplots(len(labels), len(names), figsize=(3.2 * len(names),
+                                                                    0.3 + 0.95 * len(labels)),
+                                 squeeze=False)
+        for i, label in enumerate(labels):
+            for j, name in enumerate(names):
+                ax = axes[i, j]
+                var = sub[name].isel({rows[0]: i}) if rows else sub[name]
+                values = var.values.ravel()
+                values = values[np.isfinite(values)]
+                ax.set_yticks([])
+                if j == 0:
+                    ax.set_ylabel(label, rotation=0, ha="right", va="center", fontsize=8)
+                if i == 0:
+                    ax.set_title(name, fontsize=9)
+                if not values.size:
+                    ax.set_xticks([])
+                    ax.text(0.5, 0.5, "-", ha="center", va="center", transform=ax.transAxes)
+                    continue
+                _hbox(ax, values)
+                ax.set_yticks([])
+                if name in truth:
+                    ax.axvline(truth[name], color="k", ls="--", lw=1)
+                if np.all(values > 0) and values.max() / values.min() > 30:
+                    ax.set_xscale("log")
+                else:
+                    ax.xaxis.set_major_locator(MaxNLocator(4))
+                    ax.ticklabel_format(axis="x", useOffset=False)
+                ax.tick_params(axis="x", labelsize=7)
+                ax.grid(alpha=0.3, axis="x")
+        fig.suptitle(f"{exp.name}: spread over {ds.sizes[SEED]} seeds, each panel on its own scale"
+                     + (f" ({text})" if text else "") + ("; dashed: truth" if truth else ""),
+                     fontsize=10)
+        fig.tight_layout()
+        paths += _save(fig, out, naming[0] + _stem("box", text), naming[1])
+    return paths
+
+
+def _truth(ds, exp, spec, grid, sel):
+    """The reference values at this selection (the settings of its first seed)."""
+    if exp.truth is None:
+        return {}
+    values = {d: ds[d].values[0].item() for d in grid}
+    values.update({d: v.item() if hasattr(v, "item") else v for d, v in sel.items()})
+    try:
+        settings, _ = exp.build({**spec["fixed"], **values})
+        return exp.truth(settings)
+    except Exception:  # no reference line rather than no figure
+        return {}
+
+
+def _lines(sub, exp, d, row_combos, log):
+    """The metric against one parameter, a line per row."""
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    x = np.arange(sub.sizes[d])
+    for rsel, rtext in row_combos:
+        panel = sub.sel(rsel) if rsel else sub
+        ax.plot(x, panel.transpose(d).values, "o-", label=rtext or None)
+    ax.set_xticks(x, [_label(v) for v in sub[d].values])
+    ax.set_xlabel(d)
+    ax.set_ylabel(exp.heatmap_var)
+    if log:
+        ax.set_yscale("log")
+    if any(text for _, text in row_combos):
+        ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def _heatmaps(sub, exp, axes_dims, row_combos, finite, log):
+    """The metric over two parameters, a panel per row (grey: no value)."""
+    n = len(row_combos)
+    ncols = min(n, 3)
+    nrows = -(-n // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(5.2 * ncols, 4.2 * nrows), squeeze=False)
+    norm = (LogNorm(finite.min(), finite.max()) if log else
+            Normalize(finite.min(), finite.max()) if finite.size else None)
+    y, x = axes_dims
+    cmap = plt.get_cmap("viridis").with_extremes(bad="0.85")
+    for ax, (rsel, rtext) in zip(axes.flat, row_combos, strict=False):
+        panel = sub.sel(rsel) if rsel else sub
+        image = panel.transpose(y, x).values
+        mesh = ax.imshow(np.ma.masked_invalid(image), origin="lower", aspect="auto", cmap=cmap,
+                         norm=norm)
+        ax.set_xticks(np.arange(panel.sizes[x]), [_label(v) for v in panel[x].values],
+                      rotation=45, fontsize=8)
+        ax.set_yticks(np.arange(panel.sizes[y]), [_label(v) for v in panel[y].values], fontsize=8)
+        ax.set_xlabel(x)
+        ax.set_ylabel(y)
+        if image.size <= 120:
+            for (i, j), value in np.ndenumerate(image):
+                light = np.isfinite(value) and norm is not None and norm(value) > 0.6
+                ax.text(j, i, "-" if not np.isfinite(value) else f"{value:.2g}", ha="center",
+                        va="center", fontsize=6, color="k" if light else "w")
+        fig.colorbar(mesh, ax=ax, label=exp.heatmap_var)
+        if rtext:
+            ax.set_title(rtext, fontsize=9)
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    return fig
+
+
+def _maps(ds, exp, grid, varying, rows, out, naming, progress):
+    var = ds[exp.heatmap_var]
+    if SEED in var.dims:
+        var = var.mean(SEED, skipna=True)
+    axes_dims = varying[:2]
+    rest = list(varying[2:])
+    row_combos = list(_combos(var, rows)) if rows else [({}, "")]
+    paths = []
+    for sel, text in _limited(_combos(var, rest), "heatmaps", progress):
+        sub = var.sel(sel)
+        others = [d for d in sub.dims if d not in axes_dims and d not in rows]
+        if others:  # grid dimensions of one value
+            sub = sub.isel({d: 0 for d in others})
+        finite = sub.values[np.isfinite(sub.values)]
+        log = finite.size > 0 and np.all(finite > 0) and finite.max() / finite.min() > 10
+        if len(axes_dims) == 1:
+            fig = _lines(sub, exp, axes_dims[0], row_combos, log)
+        else:
+            fig = _heatmaps(sub, exp, axes_dims, row_combos, finite, log)
+        over = f", mean over {ds.sizes[SEED]} seeds" if SEED in grid else ""
+        fig.suptitle(f"{exp.name}: {exp.heatmap_var}{over}" + (f" ({text})" if text else "")
+                     + ("; grey: no value" if len(axes_dims) == 2 else ""))
+        fig.tight_layout()
+        paths += _save(fig, out, naming[0] + _stem("heatmap" if len(axes_dims) == 2 else "line",
+                                                   exp.heatmap_var, text), naming[1])
+    return paths

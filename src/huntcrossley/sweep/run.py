@@ -1,0 +1,201 @@
+"""Running a sweep on dask.distributed: batches as tasks, each completed batch stored at once."""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import os
+import time
+from pathlib import Path
+
+from huntcrossley._validate import InputError
+from huntcrossley.sweep.experiments import compute_batch
+from huntcrossley.sweep.spec import Spec, read_spec
+from huntcrossley.sweep.store import Store
+
+__all__ = ["default_workers", "run_sweep"]
+
+#: failed points listed in the summary (all are counted, and all are in the store)
+MAX_ERRORS = 20
+
+
+def default_workers():
+    """Worker processes of the default LocalCluster: the cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _duration(seconds):
+    if seconds < 60:
+        return f"{seconds:.0f} s"
+    if seconds < 3600:
+        return f"{seconds // 60:.0f} min {seconds % 60:.0f} s"
+    return f"{seconds // 3600:.0f} h {seconds % 3600 // 60:.0f} min"
+
+
+class _Progress:
+    """Progress lines on a stream: points done, the rate of this run, the time left."""
+
+    def __init__(self, stream, total, reused, interval=0.5):
+        self.stream, self.total, self.reused, self.interval = stream, total, reused, interval
+        self.computed = self.failed = 0
+        self.start = self.last = time.perf_counter()
+
+    def say(self, text):
+        if self.stream is not None:
+            print(f"sweep: {text}", file=self.stream, flush=True)
+
+    def add(self, points, failed):
+        self.computed += points
+        self.failed += failed
+        now = time.perf_counter()
+        done = self.reused + self.computed
+        if now - self.last < self.interval and done < self.total:
+            return
+        self.last = now
+        rate = self.computed / max(now - self.start, 1e-9)
+        eta = (self.total - done) / rate if rate > 0 else float("inf")
+        self.say(f"{done}/{self.total} points ({self.computed} computed, {self.reused} reused, "
+                 f"{self.failed} failed), {rate:.3g} points/s, ETA {_duration(eta)}")
+
+
+def _batch_points(spec, b):
+    size = spec.resolved_batch_size
+    return min((b + 1) * size, spec.points) - b * size
+
+
+def run_sweep(spec, store, *, workers=None, scheduler=None, client=None, processes=True,
+              progress=None):
+    """Run a sweep, computing only the points the store does not hold yet.
+
+    Parameters
+    ----------
+    spec : Spec, str or Path
+        The spec, or the path of its TOML file.
+    store : str or Path
+        Store directory: created for this spec, or an existing store of the same spec (resumed);
+        a store of another spec is refused (InputError).
+    workers : int, optional
+        Worker processes of the LocalCluster started for this sweep (default: the cores this
+        process may use, at most one per batch to compute).
+    scheduler : str, optional
+        Address of an existing dask scheduler (``tcp://host:8786``) to use instead: its workers
+        run the batches (they need huntcrossley installed, at the same version).
+    client : distributed.Client, optional
+        An existing client to use (neither cluster nor connection is made).
+    processes : bool
+        Whether the LocalCluster's workers are processes (default) or threads of this process;
+        threads start at no cost, which suits a sweep of a few seconds, but share the GIL.
+    progress : file-like, optional
+        Where progress lines go (stderr in the CLI); None for silence.
+
+    Returns
+    -------
+    dict
+        ``points``, ``computed`` (points computed by this run), ``reused`` (taken from the
+        store), ``failed`` (points whose run raised, counted among ``computed``), ``wall_s``,
+        ``store``, plus ``batches``, ``batch_size``, ``workers`` and ``errors`` (the first
+        failed points with their error).
+
+    Notes
+    -----
+    Batches are tasks; each completed batch is written to the store as it arrives, so a run
+    killed at any moment loses only the batches in flight. A point that raises is stored with its
+    error; a batch holding failed points is computed again by the next run (its file replaced),
+    so a rerun retries failures and keeps everything else.
+    """
+    start = time.perf_counter()
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):
+        raise InputError(f"workers must be a whole number >= 1, got {workers!r}")
+    if workers is not None and (scheduler is not None or client is not None):
+        raise InputError("workers sets the size of the local cluster; with a scheduler, its own "
+                         "workers run the sweep")
+    spec = spec if isinstance(spec, Spec) else read_spec(spec)
+    with Store.open(store, spec) as st:
+        report = _Progress(progress, spec.points, 0)
+        stored = st.complete_batches(warn=report.say)
+        todo = [b for b in range(spec.batches) if stored.get(b, 1) > 0]
+        reused = spec.points - sum(_batch_points(spec, b) for b in todo)
+        report.reused = reused
+        summary = {"points": spec.points, "computed": 0, "reused": reused, "failed": 0,
+                   "wall_s": 0.0, "store": str(Path(store)), "batches": spec.batches,
+                   "batch_size": spec.resolved_batch_size, "workers": None, "errors": []}
+        if todo:
+            retry = sum(1 for b in todo if b in stored)
+            report.say(f"{spec.points} points in {spec.batches} batches of up to "
+                       f"{spec.resolved_batch_size}; {reused} points in the store, "
+                       f"{spec.points - reused} to compute"
+                       + (f" ({retry} batches again, for their failed points)" if retry else ""))
+            _compute(spec, st, todo, summary, report, workers, scheduler, client, processes)
+    summary["computed"] = report.computed
+    summary["failed"] = report.failed
+    summary["wall_s"] = time.perf_counter() - start
+    return summary
+
+
+def _start_method():
+    """Dask config starting the local workers by forkserver where there is one: they start as
+    fast as by spawn and close in 0.05 s instead of 0.8 s (measured on Linux)."""
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        return {"distributed.worker.multiprocessing-method": "forkserver"}
+    return {}
+
+
+def _compute(spec, st, todo, summary, report, workers, scheduler, client, processes):
+    import dask
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = own_client = None
+    try:
+        if client is None and scheduler is not None:
+            try:
+                client = own_client = Client(scheduler, timeout="20s")
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise InputError(f"cannot reach the dask scheduler at {scheduler}: "
+                                 f"{' '.join(str(exc).split())}") from None
+            n = len(client.scheduler_info().get("workers", {}))
+            report.say(f"connected to {scheduler} ({n} workers now)")
+        elif client is None:
+            n = min(workers or default_workers(), len(todo))
+            with dask.config.set(_start_method()):
+                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=processes,
+                                       dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+            client = own_client = Client(cluster)
+            summary["workers"] = n
+            kind = ("process", "processes") if processes else ("thread", "threads")
+            report.say(f"local cluster of {n} worker {kind[n > 1]}")
+        report.start = time.perf_counter()
+        fixed = dict(spec.fixed)
+        prefix = f"huntcrossley-sweep-{spec.hash[:16]}"
+        futures = {}
+        for b in todo:
+            future = client.submit(compute_batch, spec.experiment, fixed, spec.batch(b),
+                                   key=f"{prefix}-{b}", retries=0)
+            futures[future] = b
+        for future in as_completed(list(futures)):
+            b = futures.pop(future)
+            if future.status == "finished":
+                rows = future.result()
+                st.write_batch(b, rows)
+                failed_rows = [r for r in rows if r.get("error")]
+            else:  # the task itself failed: the cluster lost it (a worker died, ...)
+                exc = future.exception() if future.status == "error" else None
+                message = (" ".join(f"{type(exc).__name__}: {exc}".split()) if exc is not None
+                           else f"task {future.status}")
+                failed_rows = [{"point": i, **values, "error": f"batch not computed: {message}"}
+                               for i, values in spec.batch(b)]
+            future.release()
+            for row in failed_rows:
+                if len(summary["errors"]) < MAX_ERRORS:
+                    summary["errors"].append(
+                        {"point": row["point"], "params": {k: row[k] for k in spec.dims},
+                         "error": row["error"]})
+            report.add(_batch_points(spec, b), len(failed_rows))
+    finally:
+        if own_client is not None:
+            own_client.close()
+        if cluster is not None:
+            cluster.close()

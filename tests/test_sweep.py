@@ -1,0 +1,327 @@
+"""Sweeps on dask: specs, the store, resuming after SIGKILL, the dataset, figures, Monte Carlo."""
+
+import dataclasses
+import json
+import logging
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from scipy import stats
+
+from huntcrossley.cli import main
+from huntcrossley.comparison import METHODS as METHODS_ALL
+from huntcrossley.comparison import compare
+from huntcrossley.scenarios import COMPARISON, TELEOP
+from huntcrossley.sweep import experiments, load, monte_carlo_table, parse_spec, run_sweep
+from huntcrossley.sweep.store import atomic_write
+from huntcrossley.teleop import simulate_teleop
+
+#: 12 points of two slow-ish methods (about 0.1 s each), so that a run can be killed mid-way
+METHODS = ["gradient_descent", "lm"]
+SPEC = """
+experiment = "compare"
+[grid]
+seed = { start = 0, stop = 12 }
+[fixed]
+duration = 2.0
+methods = ["gradient_descent", "lm"]
+"""
+
+
+@pytest.fixture(scope="module")
+def client():
+    from dask.distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
+                      silence_logs=logging.ERROR) as cluster, Client(cluster) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory, client):
+    """The 12-point sweep, uninterrupted, on a LocalCluster of two worker processes."""
+    tmp = tmp_path_factory.mktemp("reference")
+    spec = tmp / "spec.toml"
+    spec.write_text(SPEC)
+    summary = run_sweep(spec, tmp / "store", client=client)
+    return spec, tmp / "store", summary, load(tmp / "store")
+
+
+def cli(*args, **kwargs):
+    return subprocess.run([sys.executable, "-m", "huntcrossley.cli", *map(str, args)],
+                          capture_output=True, text=True, **kwargs)
+
+
+def batch_files(store):
+    return sorted((Path(store) / "batches").glob("batch-*.parquet"))
+
+
+def test_small_sweep_on_a_local_cluster(reference):
+    _, store, summary, ds = reference
+    assert {k: summary[k] for k in ("points", "computed", "reused", "failed")} == {
+        "points": 12, "computed": 12, "reused": 0, "failed": 0}
+    assert summary["store"] == str(store) and summary["wall_s"] > 0
+    assert dict(ds.sizes) == {"seed": 12, "method": 2}
+    assert list(ds.seed.values) == list(range(12)) and list(ds.method.values) == METHODS
+    assert (ds.status == "ok").all()
+    # a point's numbers are those of compare() called directly with the same setup
+    for seed in (0, 7):
+        _, direct = compare(COMPARISON.with_(duration=2.0, seed=seed), METHODS, keep_history=False)
+        for m in METHODS:
+            point = ds.sel({"seed": seed, "method": m})
+            for p in ("K", "B", "n"):
+                assert float(point[f"{p}_mean"]) == pytest.approx(direct[m].stats[p]["mean"], rel=1e-12)
+                assert float(point[f"{p}_var"]) == pytest.approx(direct[m].stats[p]["var"], rel=1e-12)
+            assert float(point.force_mse) == pytest.approx(direct[m].force_mse, rel=1e-12)
+            assert float(point.converged) == float(direct[m].converged)
+    # one file per batch, each point once per method
+    points = sorted(p for f in batch_files(store) for p in pq.read_table(f).column("point").to_pylist())
+    assert points == sorted(list(range(12)) * 2)
+
+
+def test_killed_sweep_resumes_without_counting_twice(reference, tmp_path):
+    spec, _, _, expected = reference
+    store = tmp_path / "store"
+    err = open(tmp_path / "stderr", "w")  # noqa: SIM115
+    proc = subprocess.Popen([sys.executable, "-m", "huntcrossley.cli", "sweep", str(spec), "--store",
+                             str(store), "--workers", "1"], stdout=subprocess.DEVNULL, stderr=err,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not batch_files(store):
+            assert proc.poll() is None, "the sweep ended before it could be killed"
+            assert time.monotonic() < deadline, "no batch file appeared"
+            time.sleep(0.005)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the CLI and its cluster's processes
+        proc.wait()
+        err.close()
+    deadline = time.monotonic() + 30
+    while True:  # every process of the group is gone
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        assert time.monotonic() < deadline, "processes of the killed sweep survived"
+        time.sleep(0.05)
+    kept = len(batch_files(store))
+    assert 0 < kept < 12
+
+    r = cli("sweep", spec, "--store", store, "--workers", "2", "--json")
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    assert summary["points"] == 12 and summary["failed"] == 0
+    assert summary["reused"] == kept > 0
+    assert summary["reused"] + summary["computed"] == 12
+    # progress on stderr: points done, rate, time left
+    progress = [line for line in r.stderr.splitlines() if "points/s" in line]
+    assert progress and progress[-1].startswith("sweep: 12/12 points") and "ETA" in progress[-1]
+    # every point present once; no temporary file left behind
+    points = sorted(p for f in batch_files(store) for p in pq.read_table(f).column("point").to_pylist())
+    assert points == sorted(list(range(12)) * 2)
+    assert not list(store.rglob("*.tmp"))
+    assert load(store).equals(expected)
+
+
+def test_rerun_of_a_complete_store_computes_nothing(reference):
+    spec, store, _, expected = reference
+    summary = run_sweep(spec, store)
+    assert (summary["computed"], summary["reused"], summary["failed"]) == (0, 12, 0)
+    assert summary["workers"] is None  # no cluster was started
+    assert load(store).equals(expected)
+
+
+def test_a_damaged_batch_file_is_computed_again(reference, tmp_path, client):
+    import shutil
+
+    spec, store, _, expected = reference
+    copy = tmp_path / "store"
+    shutil.copytree(store, copy)
+    batch_files(copy)[3].write_bytes(b"not parquet")
+    summary = run_sweep(spec, copy, client=client)
+    assert (summary["computed"], summary["reused"]) == (1, 11)
+    assert load(copy).equals(expected)
+
+
+BAD_SPECS = [
+    ('experiment = "materials"', "experiment 'materials' is not available"),
+    ('experiment = "nosuch"', "unknown experiment 'nosuch'"),
+    ('[grid]\nseed = [0]', "no experiment given"),
+    ('experiment = "compare"\ncolour = 1', "unknown key(s) 'colour'"),
+    ('experiment = "compare"\n[grid]\nrtt = [1.0]', "unknown parameter grid.rtt"),
+    ('experiment = "teleop"\n[fixed]\nmethods = ["lm"]', "unknown parameter fixed.methods"),
+    ('experiment = "teleop"\n[grid]\nrtt = [1.0, "two"]', "grid.rtt[1] must be a number"),
+    ('experiment = "teleop"\n[grid]\nrtt = 2.0', "grid.rtt must be an array"),
+    ('experiment = "teleop"\n[grid]\nrtt = []', "grid.rtt has no values"),
+    ('experiment = "teleop"\n[grid]\nrtt = [0.0005]', "rtt must be a whole number of 0.001 s samples"),
+    ('experiment = "teleop"\n[fixed]\nduration = -1.0', "duration must be positive"),
+    ('experiment = "compare"\n[grid]\nseed = [0.5]', "grid.seed[0] must be a whole number"),
+    ('experiment = "compare"\n[grid]\nseed = [1, 1]', "grid.seed lists 1 twice"),
+    ('experiment = "compare"\n[grid]\nseed = [1]\n[fixed]\nseed = 2', "in both [grid] and [fixed]"),
+    ('experiment = "compare"\n[grid]\nmethods = ["lm"]', "methods cannot be a grid parameter"),
+    ('experiment = "compare"\n[fixed]\nmethods = ["lm", "nosuch"]', "unknown method(s) nosuch"),
+    ('experiment = "compare"\n[fixed]\nnoise_force = true', "noise_force must be a number"),
+    ('experiment = "compare"\nbatch_size = 0', "batch_size must be a whole number >= 1"),
+    ('experiment = "compare"\n[grid]\nseed = { stop = 3, by = 1 }', "a range is"),
+    ('experiment = "compare', "not valid TOML"),
+]
+
+
+@pytest.mark.parametrize("text,needle", BAD_SPECS)
+def test_bad_specs_get_one_line_and_exit_2(text, needle, tmp_path, capsys):
+    spec = tmp_path / "spec.toml"
+    spec.write_text(text + "\n")
+    assert main(["sweep", str(spec), "--store", str(tmp_path / "store")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("huntcrossley: error: ") and err.count("\n") == 1
+    assert needle in err
+    assert not (tmp_path / "store").exists()
+
+
+def test_a_store_of_another_spec_is_refused(reference, tmp_path, capsys):
+    _, store, _, _ = reference
+    before = {p: p.stat().st_mtime_ns for p in store.rglob("*")}
+    other = tmp_path / "other.toml"
+    other.write_text(SPEC.replace("stop = 12", "stop = 13"))
+    assert main(["sweep", str(other), "--store", str(store)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "holds a different spec" in err
+    assert {p: p.stat().st_mtime_ns for p in store.rglob("*")} == before
+    # a directory that is not a store is not written into
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "a.txt").write_text("mine")
+    assert main(["sweep", str(other), "--store", str(tmp_path / "notes")]) == 2
+    assert "is not a sweep store" in capsys.readouterr().err
+    assert [p.name for p in (tmp_path / "notes").iterdir()] == ["a.txt"]
+
+
+def test_canonical_form_and_hash():
+    def spec(text):
+        import tomllib
+
+        return parse_spec(tomllib.loads(text))
+
+    a = spec('experiment = "teleop"\n[grid]\nrtt = [0, 1]\n[fixed]\nduration = 2\ngamma = 10')
+    b = spec('experiment = "teleop"\n[fixed]\ngamma = 10.0\nduration = 2.0\n[grid]\nrtt = [0.0, 1.0]')
+    assert a.hash == b.hash and a.canonical()["grid"] == [["rtt", [0.0, 1.0]]]
+    c = spec('experiment = "teleop"\n[grid]\nrtt = [1.0, 0.0]\n[fixed]\nduration = 2\ngamma = 10')
+    assert c.hash != a.hash  # the grid's order orders the points
+    r = spec('experiment = "compare"\n[grid]\nseed = { start = 2, stop = 9, step = 3 }')
+    assert r.grid == (("seed", (2, 5, 8)),) and r.fixed["methods"] == METHODS_ALL
+    assert r.points == 3 and [r.point(i) for i in range(3)] == [{"seed": 2}, {"seed": 5}, {"seed": 8}]
+
+
+def test_parameters_are_the_settings_fields(monkeypatch):
+    """A field another module adds to the settings is a sweep parameter with no sweep change."""
+    from huntcrossley.scenarios import TeleopSetup
+
+    assert experiments.get("teleop").parameter_names() == [f.name for f in dataclasses.fields(TeleopSetup)]
+
+    @dataclasses.dataclass(frozen=True)
+    class Extended(TeleopSetup):
+        jitter: float = 0.0
+        estimator: str = "guape"
+
+    exp = dataclasses.replace(experiments.get("teleop"), name="extended", settings=Extended())
+    monkeypatch.setitem(experiments._BUILT, "extended", exp)
+    s = parse_spec({"experiment": "extended", "grid": {"jitter": [0, 0.05], "estimator": ["guape", "lm"]}})
+    assert s.grid == (("jitter", (0.0, 0.05)), ("estimator", ("guape", "lm")))
+    assert exp.build(s.point(3))[0] == Extended(jitter=0.05, estimator="lm")
+    with pytest.raises(ValueError, match="grid.estimator.0. must be a string"):
+        parse_spec({"experiment": "extended", "grid": {"estimator": [3]}})
+
+
+def test_teleop_points_figures_and_a_failing_point(tmp_path, monkeypatch):
+    """Teleop points equal simulate_teleop's; a point that raises is stored failed, then retried."""
+    from dask.distributed import Client, LocalCluster
+
+    from huntcrossley.sweep.plots import write_figures
+
+    spec = {"experiment": "teleop", "grid": {"rtt": [0.0, 0.5], "forgetting": [0.5, 1.0]}}
+    exp = experiments.get("teleop")
+
+    def flaky(setup, options):
+        if setup.rtt == 0.5 and setup.forgetting == 1.0:
+            raise RuntimeError("simulated failure")
+        return exp.run(setup, options)
+
+    # worker threads in this process, so that the patched experiment is the one they run
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address="127.0.0.1:0",
+                      silence_logs=logging.ERROR) as cluster, Client(cluster) as c:
+        with monkeypatch.context() as m:
+            m.setitem(experiments._BUILT, "teleop", dataclasses.replace(exp, run=flaky))
+            first = run_sweep(parse_spec(spec), tmp_path / "store", client=c)
+        assert (first["computed"], first["failed"]) == (4, 1)
+        assert first["errors"] == [{"point": 3, "params": {"rtt": 0.5, "forgetting": 1.0},
+                                    "error": "RuntimeError: simulated failure"}]
+        ds = load(tmp_path / "store")
+        assert ds.status.sel(rtt=0.5, forgetting=1.0) == "failed"
+        assert "simulated failure" in str(ds.error.sel(rtt=0.5, forgetting=1.0).values)
+        assert np.isnan(ds.force_mse.sel(rtt=0.5, forgetting=1.0))
+        second = run_sweep(parse_spec(spec), tmp_path / "store", client=c)  # retries the failure
+        # no grid at all: one point, a dataset without grid dimensions
+        single = run_sweep(parse_spec({"experiment": "teleop", "fixed": {"duration": 2.0}}),
+                           tmp_path / "single", client=c)
+    assert (second["computed"], second["reused"], second["failed"]) == (1, 3, 0)
+    assert single["points"] == single["computed"] == 1
+    one = load(tmp_path / "single")
+    assert one.status.values == "ok" and one.force_mse.dims == ()
+    assert float(one.tracking_rmse) == pytest.approx(
+        simulate_teleop(TELEOP.with_(duration=2.0)).summary()["tracking_rmse"], rel=1e-12)
+    ds = load(tmp_path / "store")
+    assert (ds.status == "ok").all()
+    for rtt, sigma in ((0.5, 1.0), (0.0, 0.5)):
+        direct = simulate_teleop(TELEOP.with_(rtt=rtt, forgetting=sigma)).summary()
+        point = ds.sel(rtt=rtt, forgetting=sigma)
+        assert float(point.force_mse) == pytest.approx(direct["force_mse"], rel=1e-12)
+        assert float(point.switch_time) == pytest.approx(direct["switch_time"], rel=1e-12)
+        assert point.theta_hat.values == pytest.approx(direct["theta_hat"], rel=1e-12)
+    paths = write_figures(ds, tmp_path / "figures")
+    assert [p.name for p in paths] == ["heatmap_force_mse.png", "heatmap_force_mse.svg"]
+    assert paths[0].read_bytes().startswith(b"\x89PNG")
+    assert not list((tmp_path / "figures").glob(".*"))
+
+
+def test_compare_box_plots(reference, tmp_path):
+    from huntcrossley.sweep.plots import write_figures
+
+    paths = write_figures(reference[3], tmp_path)
+    assert [p.name for p in paths] == ["box.png", "box.svg"]
+    assert paths[0].read_bytes().startswith(b"\x89PNG")
+
+
+def test_monte_carlo_table_matches_direct_runs(client):
+    setup = COMPARISON.with_(duration=0.5)
+    table = monte_carlo_table(4, setup, ["lm", "chebyshev_kf"], client=client)
+    direct = [compare(setup.with_(seed=s), ["lm", "chebyshev_kf"], keep_history=False)[1]
+              for s in range(4)]
+    K = np.array([r["lm"].stats["K"]["mean"] for r in direct])
+    row = table.rows["lm"]["K"]
+    assert row["runs"] == 4 and row["mean"] == pytest.approx(K.mean(), rel=1e-12)
+    assert row["range95"] == pytest.approx(np.percentile(K, [2.5, 97.5]), rel=1e-12)
+    half = stats.t.ppf(0.975, 3) * K.std(ddof=1) / 2
+    assert row["ci95"] == pytest.approx([K.mean() - half, K.mean() + half], rel=1e-12)
+    mse = np.array([r["chebyshev_kf"].force_mse for r in direct])
+    assert table.rows["chebyshev_kf"]["force_mse"]["mean"] == pytest.approx(mse.mean(), rel=1e-12)
+    assert "K" not in table.rows["chebyshev_kf"] or table.rows["chebyshev_kf"]["K"]["runs"] == 0
+    assert "Table I over 4 seeds" in table.format()
+
+
+def test_atomic_write_leaves_the_old_file_or_the_new(tmp_path):
+    target = tmp_path / "f.bin"
+    atomic_write(target, lambda fh: fh.write(b"old"))
+
+    def broken(fh):
+        fh.write(b"half")
+        raise OSError("disk full")
+
+    with pytest.raises(OSError):
+        atomic_write(target, broken)
+    assert target.read_bytes() == b"old" and [p.name for p in tmp_path.iterdir()] == ["f.bin"]
