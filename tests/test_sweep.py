@@ -130,6 +130,17 @@ def test_killed_sweep_resumes_without_counting_twice(reference, tmp_path):
     assert load(store).equals(expected)
 
 
+def test_sweep_on_an_existing_scheduler(reference, tmp_path, client):
+    spec, _, _, expected = reference
+    r = cli("sweep", spec, "--store", tmp_path / "store", "--scheduler", client.scheduler.address,
+            "--json")
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    assert (summary["computed"], summary["workers"]) == (12, None)
+    assert f"connected to {client.scheduler.address} (2 workers now)" in r.stderr
+    assert load(tmp_path / "store").equals(expected)
+
+
 def test_rerun_of_a_complete_store_computes_nothing(reference):
     spec, store, _, expected = reference
     summary = run_sweep(spec, store)
