@@ -16,14 +16,15 @@ import pytest
 from scipy import stats
 
 from huntcrossley.cli import main
-from huntcrossley.comparison import METHODS as METHODS_ALL
 from huntcrossley.comparison import compare
+from huntcrossley.estimators import ESTIMATORS
 from huntcrossley.scenarios import COMPARISON, TELEOP
 from huntcrossley.sweep import experiments, load, monte_carlo_table, parse_spec, run_sweep
 from huntcrossley.sweep.store import atomic_write
 from huntcrossley.teleop import simulate_teleop
 
 #: 12 points of two slow-ish methods (about 0.1 s each), so that a run can be killed mid-way
+METHODS_ALL = list(ESTIMATORS)
 METHODS = ["gradient_descent", "lm"]
 SPEC = """
 experiment = "compare"

@@ -165,7 +165,7 @@ def exp_teleop(out, quick):
 
 def exp_monte_carlo(out, quick):
     """Section III over many seeds (a sweep on a local dask cluster): mean and spread of Table I."""
-    from huntcrossley.comparison import PAPER_TABLE_I, VARIANTS
+    from huntcrossley.comparison import paper_row
     from huntcrossley.scenarios import COMPARISON
     from huntcrossley.sweep import monte_carlo_table
     from huntcrossley.sweep.plots import write_figures
@@ -186,10 +186,12 @@ def exp_monte_carlo(out, quick):
         return f"{entry['mean']:.5g} [{lo:.5g}, {hi:.5g}]"
 
     for name, row in table.rows.items():
-        paper = PAPER_TABLE_I[VARIANTS[name][0] if name in VARIANTS else name]["force_mse"]
+        theirs = paper_row(name)
+        paper = theirs["force_mse"] if theirs else None
         conv = row["converged"]
         lo, hi = row["force_mse"]["range95"]
-        where = ("within" if lo <= paper <= hi else "below" if paper < lo else "above")
+        where = ("-" if paper is None else "within" if lo <= paper <= hi else
+                 "below" if paper < lo else "above")
         ex.rows.append([name, f"{round(conv['mean'] * conv['runs'])} of {conv['runs']}",
                         "; ".join(spread(row.get(k)) for k in ("K", "B", "n")) if "K" in row
                         and row["K"]["runs"] else "-", spread(row["force_mse"]), paper,

@@ -304,7 +304,7 @@ def compute_batch(experiment, fixed, points):
 
 
 def _parse_methods(where, value):
-    from huntcrossley.comparison import METHODS
+    from huntcrossley.estimators import ESTIMATORS as METHODS
 
     if isinstance(value, str):
         value = [m.strip() for m in value.split(",") if m.strip()]
@@ -335,7 +335,7 @@ def _run_teleop(setup, options):
 
 
 def _compare_experiment():
-    from huntcrossley.comparison import METHODS
+    from huntcrossley.estimators import ESTIMATORS as METHODS
     from huntcrossley.scenarios import COMPARISON
 
     return Experiment(

@@ -139,7 +139,7 @@ def monte_carlo_table(seeds, setup=None, methods=None, *, workers=None, schedule
     -------
     MonteCarloTable
     """
-    from huntcrossley.comparison import METHODS
+    from huntcrossley.estimators import ESTIMATORS as METHODS
     from huntcrossley.scenarios import COMPARISON
     from huntcrossley.sweep.run import run_sweep
     from huntcrossley.sweep.spec import parse_spec
