@@ -1,6 +1,8 @@
-"""Hunt-Crossley law and the simulators' parameter conversions (SPEC.md section 1)."""
+"""Hunt-Crossley law (eq. (1)) and the engines' parameter conversions, against their own laws and recordings."""
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,8 +11,10 @@ from huntcrossley import (
     HuntCrossley,
     InputError,
     from_drake,
+    from_drake_combined,
     from_rigidbodydynamics,
     from_simbody,
+    from_simbody_combined,
     hunt_crossley_force,
 )
 
@@ -48,22 +52,84 @@ def test_vectorised_equals_scalar():
     np.testing.assert_allclose(vec, scal, rtol=1e-14, atol=0)
 
 
-def test_simbody_conversion():
-    # Simbody: f = k x^1.5 (1 + 1.5 c v)
-    k, c, x, v = 2.0e5, 0.4, 0.003, 0.2
-    simbody_force = k * x**1.5 * (1 + 1.5 * c * v)
-    m = from_simbody(k, c)
-    assert (m.K, m.B, m.n) == (k, 1.5 * c * k, 1.5)
-    assert m.force(x, v) == pytest.approx(simbody_force, rel=1e-14)
+def simbody_force(x, v, radius, E1, c1, E2, c2):
+    """Simbody's HuntCrossleyForce calcForce as the engine writes it (each surface's stiffness kept
+    as E^(2/3)): s1 = p2 / (p1 + p2), k = p1 s1, c = c1 s1 + c2 (1 - s1),
+    fH = (4/3) k x sqrt(R k x), f = fH (1 + 1.5 c v), no force where f <= 0."""
+    p1, p2 = E1 ** (2 / 3), E2 ** (2 / 3)
+    s1 = p2 / (p1 + p2)
+    k = p1 * s1
+    c = c1 * s1 + c2 * (1 - s1)
+    fH = 4 / 3 * k * x * np.sqrt(radius * k * x)
+    f = fH * (1 + 1.5 * c * v)
+    return np.where(f > 0, f, 0.0)
 
 
-def test_drake_conversion():
-    # Drake point contact: f = k x (1 + d v)
-    k, dis, x, v = 1.0e4, 0.2, 0.001, -0.3
-    drake_force = k * x * (1 + dis * v)
-    m = from_drake(k, dis)
-    assert (m.K, m.B, m.n) == (k, k * dis, 1.0)
-    assert m.force(x, v) == pytest.approx(drake_force, rel=1e-14)
+def drake_force(x, v, k1, d1, k2, d2):
+    """Drake's point contact: k = k1 k2 / (k1 + k2), d = (k2 d1 + k1 d2) / (k1 + k2), f = k x (1 + d v),
+    reported only where positive."""
+    k = k1 * k2 / (k1 + k2)
+    d = k2 / (k1 + k2) * d1 + k1 / (k1 + k2) * d2
+    f = k * x * (1 + d * v)
+    return np.where(f > 0, f, 0.0)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_simbody_conversion_follows_the_engines_law(seed):
+    rng = np.random.default_rng(seed)
+    E1, E2 = 10 ** rng.uniform(4, 9, 2)  # Pa
+    c1, c2 = rng.uniform(0, 5, 2)  # s/m
+    radius = 10 ** rng.uniform(-3, -0.5)
+    x = rng.uniform(1e-5, 5e-3, 50)
+    v = rng.uniform(-0.5, 0.5, 50)
+    m = from_simbody(E1, c1, radius, other_stiffness=E2, other_dissipation=c2)
+    assert m.n == 1.5
+    np.testing.assert_allclose(m.force(x, v), simbody_force(x, v, radius, E1, c1, E2, c2), rtol=1e-12)
+
+
+def test_simbody_defaults_the_other_surface_to_the_same():
+    # equal surfaces: E = E1 / 2^1.5, so the engine's stiffness is 9.5 times K for a 5 cm sphere
+    E, c, R = 2.0e6, 0.4, 0.05
+    m = from_simbody(E, c, R)
+    assert m.K == pytest.approx(4 / 3 * math.sqrt(R) * E / 2**1.5, rel=1e-14)
+    assert E / m.K == pytest.approx(9.4868, abs=1e-4)
+    assert m.B == pytest.approx(1.5 * c * m.K, rel=1e-14)
+    combined = from_simbody_combined(E / 2**1.5, c, R)
+    assert (combined.K, combined.B) == pytest.approx((m.K, m.B), rel=1e-14)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_drake_conversion_follows_the_engines_law(seed):
+    rng = np.random.default_rng(seed)
+    k1, k2 = 10 ** rng.uniform(2, 7, 2)
+    d1, d2 = rng.uniform(0, 10, 2)
+    x = rng.uniform(1e-6, 2e-3, 50)
+    v = rng.uniform(-0.2, 0.2, 50)
+    m = from_drake(k1, d1, other_stiffness=k2, other_dissipation=d2)
+    assert m.n == 1.0
+    np.testing.assert_allclose(m.force(x, v), drake_force(x, v, k1, d1, k2, d2), rtol=1e-12)
+    same = from_drake(k1, d1)
+    assert (same.K, same.B) == pytest.approx((k1 / 2, k1 / 2 * d1), rel=1e-14)
+    assert from_drake_combined(k1, d1).B == pytest.approx(k1 * d1, rel=1e-14)
+
+
+@pytest.mark.parametrize("name", ["opensim_sphere", "drake_sphere"])
+def test_conversions_reproduce_the_engines_recordings(name):
+    # the records in data/engines were made by the engines themselves (tools/make_engine_records.py)
+    root = Path(__file__).resolve().parents[1] / "data" / "engines"
+    side = json.loads((root / f"{name}.json").read_text())
+    t, d, dd, f = np.loadtxt(root / f"{name}.csv", delimiter=",", comments="#", skiprows=4).T
+    s = side["surfaces"]
+    if side["engine"] == "OpenSim":
+        m = from_simbody(s["sphere"]["stiffness"], s["sphere"]["dissipation"],
+                         side["geometry"]["sphere"]["radius"], other_stiffness=s["plane"]["stiffness"],
+                         other_dissipation=s["plane"]["dissipation"])
+    else:
+        m = from_drake(s["sphere"]["point_stiffness"], s["sphere"]["hunt_crossley_dissipation"],
+                       other_stiffness=s["plane"]["point_stiffness"],
+                       other_dissipation=s["plane"]["hunt_crossley_dissipation"])
+    np.testing.assert_allclose(m.force(d, dd), f, rtol=1e-12)
+    assert len(f) == 3001
 
 
 def test_rigidbodydynamics_conversion():

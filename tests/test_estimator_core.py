@@ -73,14 +73,21 @@ def test_setting_the_covariance_is_what_the_next_update_uses(name):
     d, dd, f = record()
     a, b = fresh(name), fresh(name)
     a.run(d, dd, f)
-    b.run(d[:1], dd[:1], f[:1])  # started (the Kalman filters take d, dd from the first sample)
-    for field in ("x", "theta", "P"):
-        if hasattr(a, field) and not (field == "theta" and hasattr(a, "x")):
-            setattr(b, field, getattr(a, field).copy())
-    a.update(0.07, 0.03, 3.0)
-    b.update(0.07, 0.03, 3.0)
-    np.testing.assert_array_equal(a.theta, b.theta)
-    np.testing.assert_array_equal(a.P, b.P)
+    b.run(d, dd, f)
+    b.P = 4.0 * a.P
+    before = a.theta.copy()
+    sample = (0.07, 0.03, (1 + 1e-7) * 0.07**1.5 * (300.0 + 122.0 * 0.03))  # the law, a hair high
+    assert a.update(*sample) and b.update(*sample)
+    step_a, step_b = a.theta - before, b.theta - before
+    if hasattr(a, "x"):
+        # the joint filters: four times the prior uncertainty, a larger innovation covariance
+        assert b.S[0, 0] > a.S[0, 0] > 0.0 and not np.allclose(step_a, step_b)
+    else:
+        # one force measurement: the step is P- phi err / (r + phi^T P- phi), and P- (forgetting
+        # along phi included) scales with P, so b's step is a's times 4 (r + v) / (r + 4 v), in (1, 4)
+        ratio = step_b / step_a
+        np.testing.assert_allclose(ratio, ratio[0], rtol=1e-6)
+        assert 1.0 < ratio[0] < 4.0
 
 
 @pytest.mark.parametrize("value,what", [([[1.0, 2.0], [3.0, 4.0]], "shape"),

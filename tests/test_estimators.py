@@ -29,7 +29,7 @@ def test_haddadi_exact_on_log_linear_environment():
     d, dd = excitation()
     K, B, n = 250.0, 90.0, 1.4
     f = K * d**n * np.exp(B / K * dd)
-    est = make("haddadi", forgetting=1.0, p0=1e10, p_max=1e12)
+    est = make("haddadi", forgetting=1.0, p0=1e6, r=1e-8)
     est.run(d, dd, f)
     assert est.K == pytest.approx(K, rel=1e-6)
     assert est.B == pytest.approx(B, rel=1e-6)
@@ -38,14 +38,12 @@ def test_haddadi_exact_on_log_linear_environment():
 
 def test_haddadi_gates_and_counts():
     d, dd = excitation(500)
-    f = hc_force(d, dd)
     d = d.copy()
-    d[:50] = 5e-4  # below d_min = 1 mm
+    d[100:150] = 5e-4  # below d_min: 5 % of the record's centre depth (about 2.5 mm here)
     est = make("haddadi")
     h = est.run(d, dd, hc_force(d, dd))
     assert h.counts["gated"] == 50 and est.counts["gated"] == 50
-    assert (h.status[:50] == 3).all()
-    del f
+    assert (h.status[100:150] == 3).all()
 
 
 def test_quadpoly_exact_on_quadratic_environment():
@@ -75,7 +73,7 @@ def test_chebyshev_exact_on_chebyshev_environment(name):
     d, dd = excitation()
     t = np.polynomial.chebyshev.chebvander(20 * d - 1, 2)  # T_0..T_2 by numpy, independently
     f = t @ theta[:3] + (t @ theta[3:]) * dd
-    kw = {"forgetting": 1.0, "p0": 1e10} if name == "chebyshev_rls" else {"q": 0.0, "r": 1e-6}
+    kw = {"forgetting": 1.0, "p0": 1e10} if name == "chebyshev_rls" else {"q": 0.0, "r": 1e-8}
     est = make(name, terms=3, L_delta=0.1, **kw)
     est.run(d, dd, f)
     np.testing.assert_allclose(est.theta, theta, rtol=1e-5, atol=1e-6)
@@ -239,7 +237,8 @@ def test_kalman_filters_match_filterpy(name):
     kalman = pytest.importorskip("filterpy.kalman")
 
     d, dd, f = _record(60)
-    ours = make(name, theta0=(280.0, 110.0, 1.45))  # near the truth: no step leaves the box
+    # the plain filter (no held samples, no centre), near the truth: no step leaves the box
+    ours = make(name, scale_free=False, theta0=(280.0, 110.0, 1.45))
     fx, hx, jac, m = filterpy_model_by_hand(ours.dt)
     if name == "ukf":
         points = kalman.MerweScaledSigmaPoints(5, alpha=ours.alpha, beta=2.0, kappa=0.0)

@@ -48,13 +48,16 @@ def test_refresh_cache_drops_kernels_compiled_from_other_sources(tmp_path):
 
     pkg = tmp_path / "pkg"
     (pkg / "sub" / "__pycache__").mkdir(parents=True)
-    (pkg / "a.py").write_text("x = 1\n")
-    (pkg / "sub" / "b.py").write_text("y = 2\n")
+    (pkg / "a.py").write_text("from huntcrossley._compile import helper\nx = 1\n")
+    (pkg / "sub" / "b.py").write_text("from huntcrossley._compile import loop\ny = 2\n")
+    (pkg / "c.py").write_text("z = 0  # no compiled code here\n")
     kernel = pkg / "sub" / "__pycache__" / "b.f-1.py311.nbi"
     kernel.write_text("cached")
     assert refresh_cache(pkg)  # no stamp yet: whatever is cached is of unknown sources
     assert not kernel.exists() and (pkg / "__pycache__" / STAMP).exists()
     kernel.write_text("cached")
     assert not refresh_cache(pkg) and kernel.exists()  # sources unchanged: the cache stays
-    (pkg / "a.py").write_text("x = 3\n")  # another file's helper changed
+    (pkg / "c.py").write_text("z = 1\n")  # a file without compiled code: nothing to recompile
+    assert not refresh_cache(pkg) and kernel.exists()
+    (pkg / "a.py").write_text("from huntcrossley._compile import helper\nx = 3\n")  # a helper changed
     assert refresh_cache(pkg) and not kernel.exists()

@@ -9,8 +9,10 @@ from huntcrossley.chebyshev import ChebyshevBasis, chebyshev_moments, project
 from huntcrossley.contact import (
     HuntCrossley,
     from_drake,
+    from_drake_combined,
     from_rigidbodydynamics,
     from_simbody,
+    from_simbody_combined,
     hunt_crossley_force,
 )
 
@@ -22,8 +24,10 @@ __all__ = [
     "InputError",
     "chebyshev_moments",
     "from_drake",
+    "from_drake_combined",
     "from_rigidbodydynamics",
     "from_simbody",
+    "from_simbody_combined",
     "hunt_crossley_force",
     "project",
 ]

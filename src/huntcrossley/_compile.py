@@ -1,11 +1,17 @@
 """How the compiled kernels are compiled: the one path every kernel takes (numba, cached on disk).
 
-Two decorators, nothing else compiles:
+Three decorators, nothing else compiles:
 
 :func:`helper`
-    a piece of a loop (the contact law, a regressor, a factorisation, one filter step). It is
-    inlined into its callers at numba IR level, because a compiled call boundary costs an atomic
-    reference-count pair per array argument: that measured a third of the teleoperator's time.
+    a piece of a loop run every sample (the contact law, a regressor, a factorisation, one filter
+    step). It is inlined into its callers at numba IR level, because a compiled call boundary
+    costs an atomic reference-count pair per array argument: that measured a third of the
+    teleoperator's time.
+:func:`occasional`
+    a piece run now and then (an estimator's start from its first samples, a change of basis
+    range): compiled once as a function of its own and called, not inlined, because inlining at
+    numba IR level is what compiling costs most (a helper inlined twice is compiled twice), and a
+    call per start costs nothing measurable. Like a loop, it runs without reference counting.
 :func:`loop`
     an entry point called from Python that runs one sample, a record or a simulation. It
     allocates nothing (its caller passes the state and the scratch space), so it is compiled
@@ -39,15 +45,22 @@ from pathlib import Path
 
 from numba import njit
 
-__all__ = ["helper", "loop", "refresh_cache", "static_size"]
+__all__ = ["helper", "loop", "occasional", "refresh_cache", "static_size"]
 
 STAMP = "huntcrossley-sources.sha256"
 PACKAGE_DIR = Path(__file__).parent
 
 
+def _compiled_sources(package_dir):
+    """The package's source files that hold compiled code (and so may be inlined elsewhere)."""
+    return [p for p in sorted(package_dir.rglob("*.py"))
+            if b"huntcrossley._compile import" in p.read_bytes() or p.name in ("_compile.py",
+                                                                                "_state.py")]
+
+
 def _sources_digest(package_dir):
     digest = hashlib.sha256()
-    for path in sorted(package_dir.rglob("*.py")):
+    for path in _compiled_sources(package_dir):
         digest.update(path.relative_to(package_dir).as_posix().encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()
@@ -75,7 +88,8 @@ def cache_directories(package_dir=PACKAGE_DIR):
 
 def refresh_cache(package_dir=PACKAGE_DIR):
     """Delete this package's numba cache files (``*.nbi``, ``*.nbc``) in every directory numba
-    keeps them, if the package's Python sources differ from those they were compiled from.
+    keeps them, if the package's sources that hold compiled code differ from those they were
+    compiled from.
 
     Each cache directory carries its own stamp, so switching ``NUMBA_CACHE_DIR`` between runs is
     safe. Returns True if any cache was dropped.
@@ -111,6 +125,11 @@ def helper(fn):
 def loop(fn):
     """Compile ``fn`` as an allocation-free entry point without reference counting (module
     docstring)."""
+    return njit(cache=True, nogil=True, error_model="numpy", _nrt=False)(fn)
+
+
+def occasional(fn):
+    """Compile ``fn`` as a piece run now and then, called rather than inlined (module docstring)."""
     return njit(cache=True, nogil=True, error_model="numpy", _nrt=False)(fn)
 
 

@@ -33,8 +33,9 @@ __all__ = ["Layout", "State", "StateField", "symmetric_positive_definite"]
 class State:
     """An allocated layout: the buffer and its named views.
 
-    ``persistent`` is the part of the buffer that holds the state proper; the scratch fields lie
-    after it, and nothing carries over in them from one call to the next.
+    ``persistent`` is the part of the buffer that holds the state proper (the estimate and the
+    settings); the bookkeeping (counters a rejected sample may advance) and the scratch fields lie
+    after it, and nothing carries over in the scratch from one call to the next.
     """
 
     __slots__ = ("buffer", "views", "persistent", "_names")
@@ -79,7 +80,9 @@ class Layout:
     module : str
         The module that defines it (so that compiled kernels using it can be cached).
     scratch : tuple of str
-        Fields that are scratch space for the kernels, not state (laid out after the state).
+        Fields that are scratch space for the kernels, not state (laid out last).
+    bookkeeping : tuple of str
+        Fields that count what happened (laid out after the state proper, before the scratch).
     settings : tuple of str
         Names of the scalar settings (stored in a field ``settings``).
     **fields : tuple
@@ -98,14 +101,15 @@ class Layout:
         where called).
     """
 
-    def __init__(self, name, module, *, scratch=(), settings=(), **fields):
-        unknown = set(scratch) - set(fields)
+    def __init__(self, name, module, *, scratch=(), bookkeeping=(), settings=(), **fields):
+        unknown = (set(scratch) | set(bookkeeping)) - set(fields)
         if unknown:
-            raise TypeError(f"scratch names unknown fields {sorted(unknown)}")
+            raise TypeError(f"scratch or bookkeeping names unknown fields {sorted(unknown)}")
         self.fields = {k: tuple(v) for k, v in fields.items()}
         self.setting_names = tuple(settings)
         self.fields["settings"] = (len(self.setting_names),)
         self.scratch = tuple(scratch)
+        self.bookkeeping = tuple(bookkeeping)
         self.views = collections.namedtuple(name, list(self.fields), module=module)
         self.settings = collections.namedtuple(name + "Settings", list(self.setting_names) or ["none"],
                                                module=module)
@@ -115,13 +119,15 @@ class Layout:
         self.unpack = njit(inline="always", error_model="numpy")(self._unpack_python)
 
     def _generate(self):
-        """Source of ``unpack``. The state proper comes first, then the scratch; in each, the
+        """Source of ``unpack``. The state proper comes first, then the bookkeeping, then the
+        scratch; in each, the
         vectors are slices of the buffer, and the matrices with the same number of columns are
         row ranges of one block reshaped once (a reshape in a kernel costs about 30 ns, so one
         per matrix would cost more than the EKF's arithmetic)."""
         lines, views, offset = [], {}, "0"
         persistent = "0"
-        for part in ([k for k in self.fields if k not in self.scratch], list(self.scratch)):
+        proper = [k for k in self.fields if k not in self.scratch and k not in self.bookkeeping]
+        for part in (proper, list(self.bookkeeping), list(self.scratch)):
             blocks = {}
             for name in part:
                 dims = _dims(self.fields[name])
@@ -143,7 +149,7 @@ class Layout:
                     views[name] = f"{block}[{start}:{start} + ({r})]"
                     start = f"({start} + ({r}))"
                 offset = end
-            if part and part[0] not in self.scratch:
+            if part is proper:
                 persistent = offset
         body = ", ".join(views[k] for k in self.fields)
         start = views["settings"].split("[", 1)[1].split(":", 1)[0]

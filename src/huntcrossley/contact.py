@@ -17,15 +17,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from huntcrossley._model import hc_force, hc_force_array, hc_jacobian_array
-from huntcrossley._validate import nonnegative, positive
+from huntcrossley._validate import InputError, nonnegative, positive
 
 __all__ = [
     "HuntCrossley",
     "hunt_crossley_force",
     "hunt_crossley_jacobian",
-    "from_simbody",
     "from_drake",
+    "from_drake_combined",
     "from_rigidbodydynamics",
+    "from_simbody",
+    "from_simbody_combined",
 ]
 
 
@@ -129,39 +131,114 @@ class HuntCrossley:
     __call__ = force
 
 
-def from_simbody(k, c):
-    """Map Simbody / OpenSim ``HuntCrossleyForce`` parameters onto (K, B, n).
+def _other(value, default, name):
+    return default if value is None else nonnegative(name, value)
 
-    Simbody's law is ``f = k x^(3/2) (1 + 3/2 c v)``, so ``n = 3/2``, ``K = k``
-    and ``B = 1.5 c k``.
+
+def from_simbody(stiffness, dissipation, radius, *, other_stiffness=None, other_dissipation=None):
+    """The Hunt-Crossley model of a Simbody / OpenSim ``HuntCrossleyForce`` contact, from the
+    parameters as one sets them on the engine.
+
+    Simbody's law (``SimTK::HuntCrossleyForce``, as OpenSim 4.x uses it; ``HuntCrossleyForce.cpp``
+    ``calcForce``): each surface has a stiffness E (a plane-strain modulus ``Y / (1 - nu^2)``, Pa)
+    and a dissipation c (s/m); with ``p_i = E_i^(2/3)`` and ``s = p2 / (p1 + p2)`` the pair's
+    stiffness is ``E = (p1 s)^(3/2)`` and its dissipation ``c = c1 s + c2 (1 - s)``, and the normal
+    force at penetration x and rate v is ``(4/3) sqrt(R) E x^(3/2) (1 + (3/2) c v)``, zero where
+    that is negative. So ``n = 3/2``, ``K = (4/3) sqrt(R) E`` and ``B = (3/2) c K``.
 
     Parameters
     ----------
-    k : float
-        Simbody stiffness (>= 0).
-    c : float
-        Simbody dissipation, s/m (>= 0).
+    stiffness, dissipation : float
+        One surface's stiffness E (Pa) and dissipation c (s/m), as set on the engine.
+    radius : float
+        The contact's effective radius R (m): the sphere's for a sphere on a plane (OpenSim's
+        ContactSphere on a ContactHalfSpace), ``R1 R2 / (R1 + R2)`` for two spheres.
+    other_stiffness, other_dissipation : float, optional
+        The other surface's (the plane's); by default the same as the first.
+
+    Returns
+    -------
+    HuntCrossley
+
+    Examples
+    --------
+    >>> m = from_simbody(2e6, 3.0, 0.05, other_stiffness=1e7, other_dissipation=1.0)
+    >>> round(m.K, 3), round(m.B, 2), m.n  # the OpenSim record in data/engines
+    (383554.689, 1432759.89, 1.5)
+    """
+    E1 = nonnegative("stiffness", stiffness)
+    c1 = nonnegative("dissipation", dissipation)
+    E2 = _other(other_stiffness, E1, "other_stiffness")
+    c2 = _other(other_dissipation, c1, "other_dissipation")
+    p1, p2 = E1 ** (2.0 / 3.0), E2 ** (2.0 / 3.0)
+    if p1 + p2 == 0.0:
+        raise InputError("a contact needs a positive stiffness on at least one surface")
+    share = p2 / (p1 + p2)
+    return from_simbody_combined((p1 * share) ** 1.5, c1 * share + c2 * (1.0 - share), radius)
+
+
+def from_simbody_combined(stiffness, dissipation, radius):
+    """The Hunt-Crossley model of a Simbody contact from the pair's *combined* stiffness E (Pa) and
+    dissipation c (s/m) (see :func:`from_simbody` for how the engine combines two surfaces):
+    ``K = (4/3) sqrt(R) E``, ``B = (3/2) c K``, ``n = 3/2``.
 
     Returns
     -------
     HuntCrossley
     """
-    k = nonnegative("k", k)
-    c = nonnegative("c", c)
-    return HuntCrossley(K=k, B=1.5 * c * k, n=1.5)
+    E = nonnegative("stiffness", stiffness)
+    c = nonnegative("dissipation", dissipation)
+    R = positive("radius", radius)
+    K = 4.0 / 3.0 * math.sqrt(R) * E
+    return HuntCrossley(K=K, B=1.5 * c * K, n=1.5)
 
 
-def from_drake(k, d):
-    """Map Drake point-contact parameters (stiffness ``k``, Hunt-Crossley dissipation ``d``).
+def from_drake(stiffness, dissipation, *, other_stiffness=None, other_dissipation=None):
+    """The Hunt-Crossley model of a Drake point contact, from the parameters as one sets them on
+    each geometry (``material/point_contact_stiffness`` k, N/m, and
+    ``material/hunt_crossley_dissipation`` d, s/m).
 
-    Drake's law is ``f = k x (1 + d v)``, so ``n = 1``, ``K = k``, ``B = k d``.
+    Drake combines a pair as ``k = k1 k2 / (k1 + k2)``, ``d = (k2 d1 + k1 d2) / (k1 + k2)``
+    (``CombinePointContactParameters`` in ``multibody_plant.h``) and applies ``f = k x (1 + d v)``
+    with x the penetration and v its rate, zero where that is negative. So ``n = 1``, ``K = k``,
+    ``B = k d``.
+
+    Parameters
+    ----------
+    stiffness, dissipation : float
+        One geometry's k (N/m) and d (s/m), as set on the engine.
+    other_stiffness, other_dissipation : float, optional
+        The other geometry's; by default the same as the first.
+
+    Returns
+    -------
+    HuntCrossley
+
+    Examples
+    --------
+    >>> m = from_drake(2e4, 6.0, other_stiffness=5e4, other_dissipation=2.0)
+    >>> round(m.K, 4), round(m.B, 3), m.n  # the Drake record in data/engines
+    (14285.7143, 69387.755, 1.0)
+    """
+    k1 = nonnegative("stiffness", stiffness)
+    d1 = nonnegative("dissipation", dissipation)
+    k2 = _other(other_stiffness, k1, "other_stiffness")
+    d2 = _other(other_dissipation, d1, "other_dissipation")
+    if k1 + k2 == 0.0:
+        return from_drake_combined(0.0, 0.0)  # as Drake: no stiffness, no force
+    return from_drake_combined(k1 * k2 / (k1 + k2), (k2 * d1 + k1 * d2) / (k1 + k2))
+
+
+def from_drake_combined(stiffness, dissipation):
+    """The Hunt-Crossley model of a Drake point contact from the pair's *combined* k (N/m) and
+    d (s/m) (see :func:`from_drake`): ``K = k``, ``B = k d``, ``n = 1``.
 
     Returns
     -------
     HuntCrossley
     """
-    k = nonnegative("k", k)
-    d = nonnegative("d", d)
+    k = nonnegative("stiffness", stiffness)
+    d = nonnegative("dissipation", dissipation)
     return HuntCrossley(K=k, B=k * d, n=1.0)
 
 

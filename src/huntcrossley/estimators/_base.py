@@ -24,9 +24,21 @@ step that leaves it (projecting would let the covariance carry on from a clipped
 derails them); the linear methods refuse an update that would put an entry of theta beyond
 ``1e15`` (``50`` for Haddadi's logarithmic theta).
 
-A skipped, gated or rejected sample leaves the state exactly as it was, bit for bit (a window
-that took the sample in takes it out again). With ``strict=True``, codes 1 and 2 raise
-:class:`~huntcrossley.InputError` instead (state still untouched).
+A skipped, gated or rejected sample leaves the estimate exactly as it was, bit for bit (a window
+that took the sample in takes it out again); only the counters move. With ``strict=True``, codes
+1 and 2 raise :class:`~huntcrossley.InputError` instead (state still untouched).
+
+Gross outliers. Every estimator tests each sample's prediction error (its innovation) before the
+sample can touch the estimate: an error beyond 10 times the running RMS of the accepted errors
+(with a floor of 1e-6 of the RMS force) rejects the sample (status 4). A spike is one such sample;
+a material that changes under the tool makes them persist: after 10 in a row the estimator takes
+the change as real, accepts the sample and opens up (its covariance is inflated, its window
+restarted), so that it tracks the new material instead of rejecting it for ever.
+
+Health. ``est.health`` is one of ``"converging"``, ``"converged"``, ``"unexcited"`` (the data so far
+cannot determine the parameters: a record at constant depth, say), ``"rejecting"`` (most recent
+samples were skipped, gated or rejected) and ``"diverged"`` (the estimate left the plausible
+range); ``est.health_reason`` says why in words.
 
 The model an estimate describes. ``Estimator.model()`` exports the current estimate in one of two
 forms a model-mediated teleoperator can render: the Hunt-Crossley law (``K, B, n``) or a Chebyshev
@@ -53,9 +65,10 @@ import numpy as np
 
 from huntcrossley import paper
 from huntcrossley._compile import helper, loop
-from huntcrossley._model import hc_force
+from huntcrossley._model import hc_force, hc_gradient_ln
 from huntcrossley._validate import InputError
 from huntcrossley.chebyshev import chebyshev_force
+from huntcrossley.estimators._linalg import smallest_eigenvalue
 
 __all__ = ["ESTIMATORS", "Estimator", "History", "MODEL_CHEBYSHEV", "MODEL_HC", "STATUS_NAMES",
            "Variant", "model_force", "model_size", "register"]
@@ -66,6 +79,155 @@ STATUS_NAMES = ("used", "non-finite", "out-of-contact", "gated", "rejected")
 
 D_MAX, RATE_MAX, FORCE_MAX = 100.0, 1e4, 1e9
 PARAM_MAX, N_MIN, N_MAX = 1e15, 0.01, 10.0
+
+#: the innovation test: reject beyond KAPPA times the running RMS error; a change after STREAK
+#: rejections in a row; the running RMS forgets with ALPHA and starts after WARMUP samples
+KAPPA2, STREAK, ALPHA, WARMUP = 100.0, 10, 1.0 / 200.0, 20
+ACCEPT, REJECT, CHANGE = 0, 1, 2
+#: health bookkeeping: fractions of recent samples (forgetting HEALTH_ALPHA), a checkpoint of the
+#: estimate every CHECKPOINT used samples
+HEALTH_ALPHA, CHECKPOINT = 1.0 / 500.0, 1000
+
+
+def guard_fields(p):
+    """The fields of the innovation test and of the health bookkeeping, merged into each
+    estimator's Layout, for a parameter vector of length ``p`` (an int or a size's name), and
+    the names among them that are bookkeeping."""
+    fields = {"resid_var": (1,), "resid_n": (1,), "force_var": (1,),
+              "streak": (1,), "seen": (1,), "frac_used": (1,), "frac_rejected": (1,),
+              "frac_gated": (1,), "changes": (1,), "ref": (p,), "drift": (1,), "since_ref": (1,)}
+    bookkeeping = ("streak", "seen", "frac_used", "frac_rejected", "frac_gated", "changes", "ref",
+                   "drift", "since_ref")
+    return fields, bookkeeping
+
+
+@helper
+def gate(s, r2, floor2):
+    """The innovation test on a squared prediction error ``r2`` (module docstring): ACCEPT,
+    REJECT or CHANGE. ``floor2`` is the smallest error variance the test assumes."""
+    if s.resid_n[0] < WARMUP:
+        return ACCEPT
+    if r2 <= KAPPA2 * max(s.resid_var[0], floor2):
+        s.streak[0] = 0.0
+        return ACCEPT
+    s.streak[0] += 1.0
+    if s.streak[0] < STREAK:
+        return REJECT
+    s.streak[0] = 0.0
+    s.changes[0] += 1.0
+    return CHANGE
+
+
+@helper
+def learn(s, r2, f2, change):
+    """After an accepted sample: the running mean squared prediction error (restarted at this
+    error after a change) and the running mean squared force ``f2``."""
+    if change:
+        s.resid_var[0] = r2
+        s.resid_n[0] = WARMUP
+    else:
+        n = s.resid_n[0] + 1.0
+        a = max(1.0 / n, ALPHA)
+        s.resid_var[0] += a * (r2 - s.resid_var[0])
+        s.resid_n[0] = n
+    n = min(s.resid_n[0], 1.0 / ALPHA)
+    s.force_var[0] += (f2 - s.force_var[0]) / max(n, 1.0)
+
+
+@helper
+def bookkeep(s, status, theta):
+    """Health bookkeeping after each sample: recent fractions by status, and every CHECKPOINT used
+    samples the relative change of ``theta`` since the last checkpoint."""
+    s.seen[0] += 1.0
+    a = max(1.0 / s.seen[0], HEALTH_ALPHA)
+    s.frac_used[0] += a * ((1.0 if status == USED else 0.0) - s.frac_used[0])
+    s.frac_rejected[0] += a * ((1.0 if status == REJECTED else 0.0) - s.frac_rejected[0])
+    s.frac_gated[0] += a * ((1.0 if status == GATED else 0.0) - s.frac_gated[0])
+    if status != USED:
+        return
+    s.since_ref[0] += 1.0
+    if s.since_ref[0] < CHECKPOINT:
+        return
+    num = 0.0
+    den = 0.0
+    for i in range(theta.shape[0]):
+        num += (theta[i] - s.ref[i]) ** 2
+        den += s.ref[i] ** 2
+        s.ref[i] = theta[i]
+    s.drift[0] = math.sqrt(num / den) if den > 0.0 else math.inf
+    s.since_ref[0] = 0.0
+
+
+@helper
+def first_guess(ln_d, dd, h, count):
+    """A data-driven start for the Hunt-Crossley estimators from a few samples (``ln d``, ``dd``,
+    force): the log-linear fit ``ln h = ln K + n ln d`` (n = 1.5 if the depth barely varies, held
+    to [0.5, 4]), then B by least squares on what remains, ``h - K d^n = B d^n dd``, and K again
+    with that B. Returns (K, B, n)."""
+    cnt = sx = sy = sxx = sxy = 0.0
+    for k in range(count):
+        if h[k] > 0.0:
+            cnt += 1.0
+            sx += ln_d[k]
+            sy += math.log(h[k])
+            sxx += ln_d[k] * ln_d[k]
+            sxy += ln_d[k] * math.log(h[k])
+    if cnt < 3.0:
+        return 1.0, 0.0, 1.5
+    var_x = sxx / cnt - (sx / cnt) ** 2
+    n = 1.5
+    if var_x > 1e-6:
+        n = min(max((sxy - sx * sy / cnt) / (sxx - sx * sx / cnt), 0.5), 4.0)
+    K = math.exp((sy - n * sx) / cnt)
+    num = den = 0.0
+    for k in range(count):
+        x = math.exp(n * ln_d[k]) * dd[k]
+        num += (h[k] - K * math.exp(n * ln_d[k])) * x
+        den += x * x
+    B = num / den if den > 0.0 else 0.0
+    num = den = 0.0
+    for k in range(count):
+        dn = math.exp(n * ln_d[k])
+        num += (h[k] - B * dn * dd[k]) * dn
+        den += dn * dn
+    if den > 0.0 and num > 0.0:
+        K = num / den
+    return K, B, n
+
+
+@helper
+def determinedness(ln_d, dd, h, count, K, B, n, A, work):
+    """How well ``count`` samples determine K, B and n at ``(K, B, n)``: the smallest eigenvalue of
+    the normal matrix of the law's derivatives, centred (``ln d`` less its mean) and normalised to
+    unit columns; 1 for orthogonal directions, 0 when one is not excited. ``A``, ``work`` are
+    3 x 3 scratch."""
+    ln_c = 0.0
+    for k in range(count):
+        ln_c += ln_d[k]
+    ln_c /= count
+    for i in range(3):
+        for j in range(3):
+            A[i, j] = 0.0
+    kc, bc = K * math.exp(n * ln_c), B * math.exp(n * ln_c)
+    for k in range(count):
+        _, j0, j1, j2 = hc_gradient_ln(ln_d[k] - ln_c, dd[k], kc, bc, n)
+        A[0, 0] += j0 * j0
+        A[0, 1] += j0 * j1
+        A[0, 2] += j0 * j2
+        A[1, 1] += j1 * j1
+        A[1, 2] += j1 * j2
+        A[2, 2] += j2 * j2
+    for i in range(3):
+        if not A[i, i] > 0.0:
+            return 0.0
+    for i in range(3):
+        for j in range(i + 1, 3):
+            A[i, j] /= math.sqrt(A[i, i] * A[j, j])
+            A[j, i] = A[i, j]
+    for i in range(3):
+        A[i, i] = 1.0
+    return smallest_eigenvalue(A, work)
+
 
 #: the two forms of an exported model: [kind, n_delta, terms, K, B, n] or
 #: [kind, n_delta, terms, alpha_0..alpha_{m-1}, beta_0..beta_{m-1}]
@@ -410,6 +572,56 @@ class Estimator:
         if math.isnan(d) or math.isnan(dd):
             return math.nan
         return float(self._predict(d, dd))
+
+    # --- health ---------------------------------------------------------------------------------
+    @property
+    def health(self):
+        """One of ``"converging"``, ``"converged"``, ``"unexcited"``, ``"rejecting"``,
+        ``"diverged"`` (module docstring); :attr:`health_reason` says why."""
+        return self._assess()[0]
+
+    @property
+    def health_reason(self):
+        """Why :attr:`health` says what it says, in words."""
+        return self._assess()[1]
+
+    def _assess(self):
+        v = self._state.views
+        seen = int(v.seen[0])
+        if seen == 0:
+            return "converging", "no sample yet"
+        model = self.model()
+        params = model[MODEL_HEADER:]
+        if not np.all(np.isfinite(params)):
+            return "diverged", "the estimate is not finite"
+        if model[0] == MODEL_HC and (abs(params[0]) >= PARAM_MAX or abs(params[1]) >= PARAM_MAX
+                                     or not N_MIN < params[2] < N_MAX):
+            return "diverged", (f"the estimate sits on the plausibility bound (K={params[0]:.3g}, "
+                                f"B={params[1]:.3g}, n={params[2]:.3g})")
+        if v.resid_n[0] >= WARMUP and v.resid_var[0] > 100.0 * v.force_var[0] > 0.0:
+            ratio = math.sqrt(v.resid_var[0] / v.force_var[0])
+            return "diverged", f"its prediction error is {ratio:.3g} times the RMS force"
+        if seen >= WARMUP and v.frac_used[0] < 0.5:
+            recent = min(seen, int(1.0 / HEALTH_ALPHA))
+            skipped = 1.0 - v.frac_used[0] - v.frac_rejected[0] - v.frac_gated[0]
+            return "rejecting", (f"of the last ~{recent} samples {100 * v.frac_rejected[0]:.0f} % were "
+                                 f"rejected, {100 * v.frac_gated[0]:.0f} % gated out of the "
+                                 f"method's validity range and {100 * max(skipped, 0.0):.0f} % "
+                                 f"skipped (non-finite or out of contact)")
+        unexcited, why = self._excitation()
+        if unexcited:
+            return "unexcited", why
+        if not math.isfinite(v.drift[0]):
+            return "converging", f"fewer than {2 * CHECKPOINT} samples used so far"
+        if v.drift[0] <= 1e-2:
+            return "converged", (f"the estimate moved by {v.drift[0]:.1e} (relative) over the last "
+                                 f"{CHECKPOINT} samples used")
+        return "converging", (f"the estimate moved by {v.drift[0]:.1e} (relative) over the last "
+                              f"{CHECKPOINT} samples used")
+
+    def _excitation(self):
+        """``(True, why)`` when the data so far cannot determine the parameters."""
+        return False, ""
 
     # --- the estimate -------------------------------------------------------------------------
     @property

@@ -13,8 +13,16 @@ Beyond the paper (which found no convergence with K, B, n all unknown), two opti
 ``use_rate``
     the measured rate ``dd`` is a third measurement (the paper measures only F and d).
 
-The covariances are given per entry in the units of the state, so scaling them to the parameters'
-magnitudes is the caller's choice; the defaults are documented in ``docs/estimators.md``.
+Scale-free defaults (``scale_free=True``). The first samples in contact are held back (at least
+``BOOTSTRAP``, more while they do not yet determine K, B and n, at most ``BOOTSTRAP_MAX``): from
+them come the start (:func:`~huntcrossley.estimators._base.first_guess`), a centre
+depth ``c`` (their geometric mean) and the record's scales, and the filter then runs on
+``x = [d, dd, ln(K c^n), ln(B c^n), n]``: the same law, ``F = (d / c)^n (K c^n + B c^n dd)``, in
+coordinates where the stiffness and exponent directions are nearly orthogonal. ``p0``, ``q`` and
+``r`` are then relative: the parameters' prior and drift variances in log units, the noise of
+force, depth and rate relative to their RMS (the rate's drift comes from the first samples' rate
+changes). With ``scale_free=False`` the filter is the plain one: ``theta0``, ``p0``, ``q``, ``r``
+absolute, in the units of the state, no centre, no held samples.
 
 As in filterpy, the state (``x``, ``P``), the noise (``q``, ``r``: the diagonals of Q and R) and the
 last accepted update's innovation ``y`` and its covariance ``S`` are attributes: ``y^T S^-1 y`` is
@@ -28,94 +36,251 @@ from functools import partial
 
 import numpy as np
 
-from huntcrossley._compile import helper, loop
+from huntcrossley._compile import helper, loop, occasional
 from huntcrossley._model import hc_force, hc_gradient_ln, hc_motion_gradient
 from huntcrossley._state import Layout, StateField, symmetric_positive_definite
 from huntcrossley._validate import InputError, finite_array, positive
 from huntcrossley.estimators._base import (
+    CHANGE,
     D_MAX,
+    MODEL_HEADER,
     PARAM_MAX,
     RATE_MAX,
+    REJECT,
     REJECTED,
     USED,
     Estimator,
     Variant,
+    bookkeep,
+    determinedness,
     export_hc,
+    first_guess,
+    gate,
+    guard_fields,
     in_box,
+    learn,
+    model_size,
+    project_hc,
     register,
     screen,
     skipped_prediction,
 )
 from huntcrossley.estimators._linalg import cholesky, cholesky_solve
+from huntcrossley.estimators.nonlinear import LM_FTOL, LM_TAU, LMScratch, lm_solve
 
 __all__ = ["EKF", "UKF"]
 
-#: the default start and tuning (docs/estimators.md): the paper's [100, 100, 1]; p0 and q per
-#: state entry (d, dd, ln K, ln B, n); r for force (N^2), depth (m^2), rate ((m/s)^2)
+#: the plain filter's start and tuning (``scale_free=False``, docs/estimators.md): the paper's
+#: [100, 100, 1]; p0 and q per state entry (d, dd, ln K, ln B, n); r for force (N^2), depth (m^2),
+#: rate ((m/s)^2)
 THETA0 = (100.0, 100.0, 1.0)
 P0 = (1e-6, 1e-2, 4.0, 4.0, 0.25)
 Q = (1e-12, 1e-6, 1e-9, 1e-8, 1e-12)
 R = (1e-4, 1e-10, 1e-6)
+#: the scale-free tuning: the parameters' prior variance (ln K c^n, ln B c^n, n) and drift per
+#: sample; the noise standard deviations relative to the RMS force, depth and rate
+P0_RELATIVE = (1.0, 4.0, 0.1)
+Q_RELATIVE = (1e-10, 1e-10, 1e-11)
+R_RELATIVE = (1e-3, 1e-5, 1e-3)
+#: samples held back to learn the start and the scales: at least BOOTSTRAP, more (checked every
+#: BOOTSTRAP) until they determine K, B and n to DETERMINED (``_base.determinedness``), at most
+#: BOOTSTRAP_MAX
+BOOTSTRAP, BOOTSTRAP_MAX, DETERMINED = 50, 1000, 1e-3
 
 NX = 5  # state size
 NS = 2 * NX + 1  # sigma points
 LOG_BOUND = 30.0  # |ln K|, |ln B| <= 30: e^30 = 1e13 stays inside the plausibility box
 
 #: the filters' state: x, P, the noise diagonals, whether the first sample has set d and dd, the
-#: last accepted innovation and its covariance, the UKF's weights; then the scratch of one update.
-#: Settings: sample period, the two formulation options, the measurement count m (2 or 3), which
-#: filter, the UKF's sigma-point spread
+#: last accepted innovation and its covariance, the UKF's weights, the centre's log, how much a
+#: material change reopens the parameters' variances, the held samples (ln d, dd, force) and the
+#: relative tuning (p0, q of the parameters), the innovation test; then the health bookkeeping
+#: and the scratch of one update. Settings: sample period, the two formulation options, the
+#: measurement count m (2 or 3), which filter, the UKF's sigma-point spread, scale-free or not
+_GUARD, _GUARD_BOOK = guard_fields(3)
+
 KALMAN_STATE = Layout(
     "KalmanState", __name__,
     x=(NX,), P=(NX, NX), q=(NX,), r=(3,), started=(1,), y=(3,), S=(3, 3), wm=(NS,), wc=(NS,),
+    ln_c=(1,), reopen=(3,), boot=(3, BOOTSTRAP_MAX), boot_n=(1,), tuning=(6,), **_GUARD,
+    bookkeeping=_GUARD_BOOK,
     xp=(NX,), Pp=(NX, NX), H=(3, NX), C=(NX, 3), S_work=(3, 3), L=(3, 3), gain=(NX, 3), col=(3,),
     zp=(3,), z=(3,), x_new=(NX,), P_new=(NX, NX),
     sig=(NS, NX), A=(NX, NX), Lx=(NX, NX), Z=(NS, 3), dx=(NX,), dz=(3,),
+    theta_lm=(3,), A_lm=(3, 3), A_trial=(3, 3), M=(3, 3), L_lm=(3, 3), g=(3,), g_trial=(3,),
+    rhs=(3,), step=(3,), trial=(3,),
     scratch=("xp", "Pp", "H", "C", "S_work", "L", "gain", "col", "zp", "z", "x_new", "P_new", "sig",
-             "A", "Lx", "Z", "dx", "dz"),
-    settings=("dt", "log_params", "m", "unscented", "spread"),
+             "A", "Lx", "Z", "dx", "dz", "theta_lm", "A_lm", "A_trial", "M", "L_lm", "g", "g_trial",
+             "rhs", "step", "trial"),
+    settings=("dt", "log_params", "m", "unscented", "spread", "scale_free"),
 )
 unpack_kalman = KALMAN_STATE.unpack
 
 
 @helper
-def _params(x, log_params):
-    """(K, B, n) of a state vector."""
+def _centred(x, log_params):
+    """(K c^n, B c^n, n) of a state vector (with no centre, c = 1: (K, B, n))."""
     if log_params:
         return math.exp(x[2]), math.exp(x[3]), x[4]
     return x[2], x[3], x[4]
 
 
 @helper
-def _measure(x, log_params, m, out):
+def _params(x, log_params, ln_c):
+    """(K, B, n) of a state vector whose centre is ``c = exp(ln_c)``."""
+    Kc, Bc, n = _centred(x, log_params)
+    shift = math.exp(-n * ln_c)
+    return Kc * shift, Bc * shift, n
+
+
+@helper
+def _measure(x, log_params, ln_c, m, out):
     """``h(x) = [F(x), d, (dd)]`` into ``out[:m]``."""
-    K, B, n = _params(x, log_params)
+    K, B, n = _params(x, log_params, ln_c)
     out[0] = hc_force(x[0], x[1], K, B, n)
     out[1] = x[0]
     if m == 3:
         out[2] = x[1]
 
 
-@helper
-def _begin(s, d, dd, force, log_params):
-    """Screen a sample and predict its force; the first good one sets the state's d, dd.
+@occasional
+def _start(s):
+    """The log-linear first guess, polished by Levenberg-Marquardt on the held samples, into
+    ``s.theta_lm``; returns how well the held samples determine it."""
+    count = int(s.boot_n[0])
+    t = s.theta_lm
+    t[0], t[1], t[2] = first_guess(s.boot[0], s.boot[1], s.boot[2], count)
+    lm_solve(t, s.boot[0], s.boot[1], s.boot[2], count, 100, 1e-10, 0.0, LM_TAU, LM_FTOL,
+             LMScratch(s.A_lm, s.A_trial, s.M, s.L_lm, s.g, s.g_trial, s.rhs, s.step, s.trial))
+    project_hc(t)
+    return determinedness(s.boot[0], s.boot[1], s.boot[2], count, t[0], t[1], t[2], s.M, s.L_lm)
 
-    Returns ``(status, predicted, proceed)``; the filter step runs only when ``proceed``.
-    """
+
+@occasional
+def _initialise(s, g, log_params):
+    """After the held samples: the start, the centre, the scale-free tuning (module docstring)."""
+    count = int(s.boot_n[0])
+    t = s.theta_lm
+    K, B, n = t[0], t[1], t[2]
+    ln_c = f2 = v2 = dv2 = 0.0
+    for k in range(count):
+        ln_c += s.boot[0, k]
+        f2 += s.boot[2, k] ** 2
+        v2 += s.boot[1, k] ** 2
+        if k > 0:
+            dv2 += (s.boot[1, k] - s.boot[1, k - 1]) ** 2
+    ln_c /= count
+    centre = math.exp(ln_c)
+    force = math.sqrt(f2 / count)
+    rate = max(math.sqrt(v2 / count), 0.01 * centre)  # at least 1 % of the depth per second
+    B = max(B, 1e-3 * K / rate)  # a little damping: the state holds its logarithm
+    shift = math.exp(n * ln_c)
+    s.ln_c[0] = ln_c
+    s.x[0] = math.exp(s.boot[0, count - 1])
+    s.x[1] = s.boot[1, count - 1]
+    s.x[2] = math.log(K * shift) if log_params else K * shift
+    s.x[3] = math.log(B * shift) if log_params else B * shift
+    s.x[4] = n
+    rf, rd, rv = s.tuning[3] * force, s.tuning[4] * centre, s.tuning[5] * rate
+    s.r[0], s.r[1], s.r[2] = rf * rf, rd * rd, rv * rv
+    # the constant-rate prediction misses the depth by about half the acceleration times dt^2:
+    # the depth's drift per sample covers twice that (a smaller one turns the miss into a bias of
+    # n; a much larger one spreads the UKF's sigma points over the curvature of d^n), and the
+    # rate is taken afresh from each measurement
+    rate_step = math.sqrt(dv2 / max(count - 1, 1))  # the rate's change per sample
+    s.q[0] = max((2.0 * rate_step * g.dt) ** 2, (1e-9 * centre) ** 2)
+    s.q[1] = rate * rate
+    for i in range(NX):
+        for j in range(NX):
+            s.P[i, j] = 0.0
+    s.P[0, 0], s.P[1, 1] = s.r[1], s.r[2]
+    _start_covariance(s, log_params, ln_c, count)
+    for i in range(3):
+        s.reopen[i] = s.tuning[i]
+    s.started[0] = 1.0
+
+
+@helper
+def _start_covariance(s, log_params, ln_c, count):
+    """The parameters' prior: ten times the covariance of the start's least-squares fit to the held
+    samples, ``sigma^2 (J^T J)^-1`` in the state's coordinates (``sigma`` the fit's residual RMS, at
+    least the force noise assumed), between 1e-8 and the default prior (``p0``)."""
+    Kc, Bc, n = _centred(s.x, log_params)
+    ssr = 0.0
+    for i in range(3):
+        for j in range(3):
+            s.M[i, j] = 0.0
+    for k in range(count):
+        F, j0, j1, j2 = hc_gradient_ln(s.boot[0, k] - ln_c, s.boot[1, k], Kc, Bc, n)
+        if log_params:  # derivatives with respect to ln(K c^n), ln(B c^n)
+            j0 *= Kc
+            j1 *= Bc
+        ssr += (s.boot[2, k] - F) ** 2
+        jac = (j0, j1, j2)
+        for i in range(3):
+            for j in range(3):
+                s.M[i, j] += jac[i] * jac[j]
+    sigma2 = max(ssr / max(count - 3, 1), s.r[0])
+    if cholesky(s.M, s.L_lm):
+        for i in range(3):
+            for j in range(3):
+                s.rhs[j] = 1.0 if i == j else 0.0
+            cholesky_solve(s.L_lm, s.rhs, s.step)  # column i of (J^T J)^-1
+            for j in range(3):
+                s.P[2 + j, 2 + i] = 10.0 * sigma2 * s.step[j]
+        for i in range(3):  # keep the prior within [1e-8, p0] per parameter, and its correlations
+            scale = math.sqrt(min(max(s.P[2 + i, 2 + i], 1e-8), s.tuning[i]) / s.P[2 + i, 2 + i])
+            for j in range(3):
+                s.P[2 + i, 2 + j] *= scale
+                s.P[2 + j, 2 + i] *= scale
+    else:
+        for i in range(3):
+            for j in range(3):
+                s.P[2 + i, 2 + j] = s.tuning[i] if i == j else 0.0
+
+
+@helper
+def _begin(s, g, d, dd, force, log_params):
+    """Screen a sample, predict its force and test it (``_base``); the first good ones start the
+    filter. Returns ``(status, predicted, proceed, change)``; the filter step runs only when
+    ``proceed``."""
     status = screen(d, dd, force)
     if status != USED:
-        return status, skipped_prediction(status), False
-    K, B, n = _params(s.x, log_params)
-    predicted = hc_force(d, dd, K, B, n)
+        return status, skipped_prediction(status), False, False
     if s.started[0] == 0.0:
-        s.x[0] = d
-        s.x[1] = dd
-        s.started[0] = 1.0
-        return USED, predicted, False
+        if g.scale_free == 0.0:  # the plain filter: the first sample sets d, dd
+            s.x[0] = d
+            s.x[1] = dd
+            s.started[0] = 1.0
+            return USED, math.nan, False, False
+        k = int(s.boot_n[0])
+        s.boot[0, k] = math.log(d)
+        s.boot[1, k] = dd
+        s.boot[2, k] = force
+        s.boot_n[0] = k + 1
+        if (k + 1) % BOOTSTRAP == 0 and (_start(s) >= DETERMINED or k + 1 == BOOTSTRAP_MAX):
+            _initialise(s, g, log_params)
+        return USED, math.nan, False, False
+    K, B, n = _params(s.x, log_params, s.ln_c[0])
+    predicted = hc_force(d, dd, K, B, n)
+    r2 = (force - predicted) ** 2
+    decision = gate(s, r2, 1e-12 * max(s.force_var[0], force * force))
+    if decision == REJECT:
+        return REJECTED, predicted, False, False
+    if decision == CHANGE:
+        learn(s, r2, force * force, True)
+        if g.scale_free != 0.0:  # the material changed: start again from the coming samples
+            s.started[0] = 0.0
+            s.boot_n[0] = 0.0
+            return USED, predicted, False, True
+        for i in range(3):  # the plain filter reopens the parameters' variances
+            s.P[2 + i, 2 + i] += s.reopen[i]
     s.z[0] = force
     s.z[1] = d
     s.z[2] = dd
-    return USED, predicted, True
+    if decision != CHANGE:
+        learn(s, r2, force * force, False)
+    return USED, predicted, True, decision == CHANGE
 
 
 @helper
@@ -179,7 +344,7 @@ def _ekf_update(s, g, d, dd, force):
     ``S = H C + R``."""
     log_params = g.log_params != 0.0
     m = int(g.m)
-    status, predicted, proceed = _begin(s, d, dd, force, log_params)
+    status, predicted, proceed, _ = _begin(s, g, d, dd, force, log_params)
     if not proceed:
         return status, predicted
     # predict: row 0 of F P gains dt row 1, then column 0 of (F P) F^T likewise
@@ -194,17 +359,19 @@ def _ekf_update(s, g, d, dd, force):
         s.Pp[i, 0] += g.dt * s.Pp[i, 1]
         s.Pp[i, i] += s.q[i]
     # h(xp) and its Jacobian H (3 x 5; the rate's row is switched off in _correct if unused)
-    K, B, n = _params(s.xp, log_params)
+    Kc, Bc, n = _centred(s.xp, log_params)
+    ln_c = s.ln_c[0]
     xd, xv = s.xp[0], s.xp[1]
     for a in range(3):
         for j in range(NX):
             s.H[a, j] = 0.0
     F = 0.0
     if xd > 0.0:
-        F, dF_dK, dF_dB, dF_dn = hc_gradient_ln(math.log(xd), xv, K, B, n)
-        s.H[0, 0], s.H[0, 1] = hc_motion_gradient(xd, xv, B, n, dF_dK, F)
-        s.H[0, 2] = dF_dK * (K if log_params else 1.0)  # dF/d(ln K) = K d^n
-        s.H[0, 3] = dF_dB * (B if log_params else 1.0)
+        # the law in the centred coordinates: d^n -> (d / c)^n, K -> K c^n, B -> B c^n
+        F, dF_dK, dF_dB, dF_dn = hc_gradient_ln(math.log(xd) - ln_c, xv, Kc, Bc, n)
+        s.H[0, 0], s.H[0, 1] = hc_motion_gradient(xd, xv, Bc, n, dF_dK, F)
+        s.H[0, 2] = dF_dK * (Kc if log_params else 1.0)  # dF/d(ln K c^n) = K d^n
+        s.H[0, 3] = dF_dB * (Bc if log_params else 1.0)
         s.H[0, 4] = dF_dn
     s.zp[0], s.zp[1], s.zp[2] = F, xd, xv
     s.H[1, 0] = 1.0
@@ -249,7 +416,7 @@ def _ukf_update(s, g, d, dd, force):
     ``zp``, ``S`` and ``C``."""
     log_params = g.log_params != 0.0
     m = int(g.m)
-    status, predicted, proceed = _begin(s, d, dd, force, log_params)
+    status, predicted, proceed, _ = _begin(s, g, d, dd, force, log_params)
     if not proceed:
         return status, predicted
     if not _sigma_points(s, s.x, s.P, g.spread):
@@ -274,7 +441,7 @@ def _ukf_update(s, g, d, dd, force):
     for a in range(m):
         s.zp[a] = 0.0
     for k in range(NS):
-        _measure(s.sig[k], log_params, m, s.Z[k])
+        _measure(s.sig[k], log_params, s.ln_c[0], m, s.Z[k])
         for a in range(m):
             s.zp[a] += s.wm[k] * s.Z[k, a]
     for a in range(m):
@@ -296,7 +463,7 @@ def _ukf_update(s, g, d, dd, force):
 
 @helper
 def _record_theta(s, log_params, theta_hist, k):
-    K, B, n = _params(s.x, log_params)
+    K, B, n = _params(s.x, log_params, s.ln_c[0])
     theta_hist[k, 0] = K
     theta_hist[k, 1] = B
     theta_hist[k, 2] = n
@@ -305,20 +472,24 @@ def _record_theta(s, log_params, theta_hist, k):
 @loop
 def _ekf_step(buf, d, dd, force):
     s, g = unpack_kalman(buf)
-    return _ekf_update(s, g, d, dd, force)
+    status, predicted = _ekf_update(s, g, d, dd, force)
+    bookkeep(s, status, s.x[2:])
+    return status, predicted
 
 
 @loop
 def _ukf_step(buf, d, dd, force):
     s, g = unpack_kalman(buf)
-    return _ukf_update(s, g, d, dd, force)
+    status, predicted = _ukf_update(s, g, d, dd, force)
+    bookkeep(s, status, s.x[2:])
+    return status, predicted
 
 
 @loop
 def _ekf_run(buf, d, dd, force, theta_hist, predicted, status):
     s, g = unpack_kalman(buf)
     for k in range(d.shape[0]):
-        status[k], predicted[k] = _ekf_update(s, g, d[k], dd[k], force[k])
+        status[k], predicted[k] = _ekf_step(buf, d[k], dd[k], force[k])  # compiled once, called
         _record_theta(s, g.log_params != 0.0, theta_hist, k)
 
 
@@ -326,20 +497,21 @@ def _ekf_run(buf, d, dd, force, theta_hist, predicted, status):
 def _ukf_run(buf, d, dd, force, theta_hist, predicted, status):
     s, g = unpack_kalman(buf)
     for k in range(d.shape[0]):
-        status[k], predicted[k] = _ukf_update(s, g, d[k], dd[k], force[k])
+        status[k], predicted[k] = _ukf_step(buf, d[k], dd[k], force[k])
         _record_theta(s, g.log_params != 0.0, theta_hist, k)
 
 
 @loop
 def _kalman_export(buf, model):
     s, g = unpack_kalman(buf)
-    K, B, n = _params(s.x, g.log_params != 0.0)
+    K, B, n = _params(s.x, g.log_params != 0.0, s.ln_c[0])
     export_hc(model, K, B, n)
 
 
 @loop
-def _kalman_predict(x, log_params, d, dd):
-    K, B, n = _params(x, log_params)
+def _kalman_predict(buf, d, dd):
+    s, g = unpack_kalman(buf)
+    K, B, n = _params(s.x, g.log_params != 0.0, s.ln_c[0])
     return hc_force(d, dd, K, B, n)
 
 
@@ -370,7 +542,8 @@ class _JointKalman(Estimator):
     def study_settings(cls, setup):
         return {"dt": setup.dt}
 
-    x = StateField("The state [d, dd, K or ln K, B or ln B, n]; assigning sets it.")
+    x = StateField("The state [d, dd, K c^n or its log, B c^n or its log, n] (c the centre depth: "
+                   "``exp(ln_c)``, 1 without one); assigning sets it.")
     P = StateField("Its covariance (symmetric positive definite); assigning sets it.",
                    check=symmetric_positive_definite)
     q = StateField("Process noise variances, the diagonal of Q (state units per sample).",
@@ -380,20 +553,32 @@ class _JointKalman(Estimator):
     y = StateField("Innovation z - h(x) of the last accepted update (zero-padded to 3).")
     S = StateField("Its covariance (the used m x m block, zero-padded to 3 x 3).")
 
-    def __init__(self, *, theta0, dt, p0, q, r, log_params, use_rate, strict, spread=0.0, wm=(), wc=()):
-        self.theta0 = _diag("theta0", theta0, 3)
+    def __init__(self, *, theta0, dt, p0, q, r, log_params, use_rate, scale_free, strict,
+                 spread=0.0, wm=(), wc=()):
+        self.scale_free = bool(scale_free)
         self.dt = positive("dt", dt)
         self.log_params = bool(log_params)
         self.use_rate = bool(use_rate)
-        self.p0 = _diag("p0", p0, 5)
-        self.q0 = _diag("q", q, 5)
-        self.r0 = _diag("r", r, 3)
+        if self.scale_free:
+            if theta0 is not None:
+                raise InputError("theta0 is learned from the data with scale_free=True; give "
+                                 "scale_free=False to start from a given theta0")
+            self.theta0 = None
+            self.p0 = _diag("p0", P0_RELATIVE if p0 is None else p0, 3)
+            self.q0 = _diag("q", Q_RELATIVE if q is None else q, 3)
+            self.r0 = _diag("r", R_RELATIVE if r is None else r, 3)
+        else:
+            self.theta0 = _diag("theta0", THETA0 if theta0 is None else theta0, 3)
+            self.p0 = _diag("p0", P0 if p0 is None else p0, 5)
+            self.q0 = _diag("q", Q if q is None else q, 5)
+            self.r0 = _diag("r", R if r is None else r, 3)
+            if self.log_params and np.any(self.theta0[:2] <= 0):
+                raise InputError("theta0 K and B must be positive with log_params")
         if np.any(self.r0[: self._m] <= 0):
             raise InputError("r must be positive for every measurement used")
-        if self.log_params and np.any(self.theta0[:2] <= 0):
-            raise InputError("theta0 K and B must be positive with log_params")
         self._settings = {"dt": self.dt, "log_params": self.log_params, "m": self._m,
-                          "unscented": spread > 0.0, "spread": spread}
+                          "unscented": spread > 0.0, "spread": spread,
+                          "scale_free": self.scale_free}
         self._weights = (wm, wc)
         super().__init__(strict=strict)
 
@@ -404,23 +589,32 @@ class _JointKalman(Estimator):
     def _init_state(self):
         self._state = KALMAN_STATE.allocate()
         s = self._state.views
-        K, B, n = self.theta0
-        # d, dd are set by the first sample; the parameters from theta0
-        s.x[:] = [0.0, 0.0, math.log(K) if self.log_params else K,
-                  math.log(B) if self.log_params else B, n]
-        s.P[:, :] = np.diag(self.p0)
-        s.q[:] = self.q0
-        s.r[:] = self.r0
+        if self.scale_free:  # the start, the centre and the tuning come with the first samples
+            s.P[:, :] = np.eye(NX)
+            s.q[2:] = self.q0
+            s.r[:] = self.r0  # replaced by the scaled variances
+            s.tuning[:] = [*self.p0, *self.r0]
+        else:
+            K, B, n = self.theta0
+            s.x[:] = [0.0, 0.0, math.log(K) if self.log_params else K,
+                      math.log(B) if self.log_params else B, n]
+            s.P[:, :] = np.diag(self.p0)
+            s.q[:] = self.q0
+            s.r[:] = self.r0
+            s.reopen[:] = self.p0[2:]
         if len(self._weights[0]):
             s.wm[:], s.wc[:] = self._weights
         self._state.configure(**self._settings)
         self._step = partial(self._kernels[0], self._state.buffer)
         self._export = partial(_kalman_export, self._state.buffer)
 
+    def model_length(self):
+        return model_size(3)
+
     @property
     def theta(self):
         """Current [K, B, n] (a copy: assign to ``theta`` to set the parameters in ``x``)."""
-        return np.array(_params(self.x, self.log_params))
+        return self.model()[MODEL_HEADER:MODEL_HEADER + 3]
 
     @theta.setter
     def theta(self, value):
@@ -429,15 +623,29 @@ class _JointKalman(Estimator):
             raise InputError("theta must be [K, B, n]")
         if self.log_params and np.any(v[:2] <= 0):
             raise InputError("theta's K and B must be positive with log_params")
+        shift = math.exp(v[2] * self._state.views.ln_c[0])
         x = self.x.copy()
-        x[2:] = [math.log(v[0]), math.log(v[1]), v[2]] if self.log_params else v
+        K, B = v[0] * shift, v[1] * shift
+        x[2:] = [math.log(K), math.log(B), v[2]] if self.log_params else [K, B, v[2]]
         self.x = x
 
     def _run(self, d, dd, force, theta_hist, predicted, status):
         self._kernels[1](self._state.buffer, d, dd, force, theta_hist, predicted, status)
 
     def _predict(self, d, dd):
-        return _kalman_predict(self.x, self.log_params, d, dd)
+        return _kalman_predict(self._state.buffer, d, dd)
+
+    def _excitation(self):
+        v = self._state.views
+        if v.started[0] == 0.0:
+            return True, (f"{int(v.boot_n[0])} samples held back so far; they do not yet determine "
+                          f"K, B and n, so there is no estimate yet")
+        prior = v.reopen
+        worst = float(np.linalg.eigvalsh(v.P[2:, 2:] / np.sqrt(np.outer(prior, prior)))[-1])
+        if worst > 0.25:
+            return True, (f"the data so far leave K, B, n undetermined in some direction (posterior "
+                          f"standard deviation {math.sqrt(worst):.2g} of the prior's)")
+        return False, ""
 
 
 @register
@@ -446,17 +654,21 @@ class EKF(_JointKalman):
 
     Parameters
     ----------
-    theta0 : sequence of 3 floats
-        Initial [K, B, n].
+    theta0 : sequence of 3 floats, optional
+        Initial [K, B, n] (``scale_free=False`` only; default the paper's [100, 100, 1]).
     dt : float
         Sample period (s).
-    p0, q : sequence of 5 floats
-        Initial covariance and process noise variances, diagonal, in the state's units
-        (``ln K``, ``ln B`` with ``log_params``).
-    r : sequence of 3 floats
-        Measurement variances of force (N^2), depth (m^2) and rate ((m/s)^2).
+    p0, q : sequence of floats, optional
+        Prior and process noise variances: with ``scale_free``, of the parameters in log units
+        (3 each); without, of the whole state, in its units (5 each).
+    r : sequence of 3 floats, optional
+        Measurement noise of force, depth and rate: with ``scale_free``, standard deviations
+        relative to their RMS; without, variances (N^2, m^2, (m/s)^2).
     log_params, use_rate : bool
         Formulation options (module docstring). ``False, False`` is the paper's formulation.
+    scale_free : bool
+        Learn the start, a centre and the tuning's scales from the first samples (module
+        docstring).
     strict : bool
         Raise on non-finite or out-of-contact samples instead of skipping them.
     """
@@ -466,10 +678,10 @@ class EKF(_JointKalman):
     paper_row = "EKF"
     _kernels = (_ekf_step, _ekf_run)
 
-    def __init__(self, *, theta0=THETA0, dt=1e-3, p0=P0, q=Q, r=R, log_params=True, use_rate=True,
-                 strict=False):
+    def __init__(self, *, theta0=None, dt=1e-3, p0=None, q=None, r=None, log_params=True,
+                 use_rate=True, scale_free=True, strict=False):
         super().__init__(theta0=theta0, dt=dt, p0=p0, q=q, r=r, log_params=log_params,
-                         use_rate=use_rate, strict=strict)
+                         use_rate=use_rate, scale_free=scale_free, strict=strict)
 
 
 @register
@@ -489,8 +701,8 @@ class UKF(_JointKalman):
     paper_row = "UKF"
     _kernels = (_ukf_step, _ukf_run)
 
-    def __init__(self, *, theta0=THETA0, dt=1e-3, p0=P0, q=Q, r=R, log_params=True, use_rate=True,
-                 alpha=0.5, beta=2.0, kappa=0.0, strict=False):
+    def __init__(self, *, theta0=None, dt=1e-3, p0=None, q=None, r=None, log_params=True,
+                 use_rate=True, scale_free=True, alpha=0.5, beta=2.0, kappa=0.0, strict=False):
         self.alpha = positive("alpha", alpha)
         lam = self.alpha**2 * (NX + kappa) - NX
         spread = NX + lam
@@ -502,13 +714,14 @@ class UKF(_JointKalman):
         wc[0] = lam / spread + (1 - self.alpha**2 + beta)
         self.spread, self.wm, self.wc = spread, wm, wc
         super().__init__(theta0=theta0, dt=dt, p0=p0, q=q, r=r, log_params=log_params,
-                         use_rate=use_rate, strict=strict, spread=spread, wm=wm, wc=wc)
+                         use_rate=use_rate, scale_free=scale_free, strict=strict, spread=spread,
+                         wm=wm, wc=wc)
 
 
 #: the paper's own formulation (K, B linear in the state, no rate measurement), with the same
 #: tuning as the defaults mapped to linear units (q_K = K^2 q_lnK), to show what converges
-_PAPER_FORM = {"log_params": False, "use_rate": False, "p0": (1e-6, 1e-2, 1e4, 1e4, 0.25),
-               "q": (1e-12, 1e-6, 1e-4, 1.5e-4, 1e-12)}
+_PAPER_FORM = {"log_params": False, "use_rate": False, "scale_free": False,
+               "p0": (1e-6, 1e-2, 1e4, 1e4, 0.25), "q": (1e-12, 1e-6, 1e-4, 1.5e-4, 1e-12)}
 
 
 @register

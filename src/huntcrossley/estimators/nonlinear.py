@@ -3,24 +3,47 @@
 Both methods minimise ``r = sum_k (h_k - F_k)^2`` with ``F = K d^n + B d^n dd`` over a tapped delay
 line of the last samples (the paper's remedy for LM; a window of one is the paper's gradient
 descent), using the law and its derivatives from :mod:`huntcrossley._model`.
+
+Scale-free defaults. The first samples (``BOOTSTRAP``, or the window if shorter) only fill the
+window; from them come a data-driven start (:func:`~huntcrossley.estimators._base.first_guess`:
+the log-linear fit, then B by least squares) and, for gradient descent, the magnitude scaling of
+the step: the descent runs in the centred coordinates ``k = K c^n``, ``b = B c^n`` (``c`` the
+geometric-mean depth, so that the stiffness and exponent directions are nearly orthogonal) with
+each coordinate scaled by the inverse RMS of its derivative. Given an explicit ``theta0`` (the
+paper's ``[100, 100, 1]``, say) the estimator starts there instead; given an explicit ``scale``,
+gradient descent uses it in ``[K, B, n]`` as the paper does.
+
+A window that spans the motion. For slow motion 500 consecutive samples see a sliver of the
+depth range, and a noisy record then does not determine K, B, n inside one window. So the window
+takes every ``stride``-th sample (the others are still tested against the estimate): whenever the
+window has been refilled, a spread of ``ln d`` in it below ``SPREAD_LOW`` doubles the stride (up to
+``STRIDE_MAX``) and one above ``SPREAD_HIGH`` halves it. ``window_stride`` shows it.
 """
 
 from __future__ import annotations
 
+import collections
 import math
 from functools import partial
 
 import numpy as np
 
-from huntcrossley._compile import helper, loop
+from huntcrossley._compile import helper, loop, occasional
 from huntcrossley._model import hc_curvature, hc_force, hc_gradient_ln
 from huntcrossley._state import Layout, StateField
 from huntcrossley._validate import InputError, finite_array, nonnegative, positive, positive_int
 from huntcrossley.estimators._base import (
+    CHANGE,
+    REJECT,
     REJECTED,
     USED,
     Estimator,
+    bookkeep,
     export_hc,
+    first_guess,
+    gate,
+    guard_fields,
+    learn,
     project_hc,
     register,
     screen,
@@ -28,21 +51,39 @@ from huntcrossley.estimators._base import (
 )
 from huntcrossley.estimators._linalg import cholesky, cholesky_solve
 
-__all__ = ["GradientDescent", "LM_FTOL", "LM_TAU", "MiniBatchLM", "fit_least_squares",
+__all__ = ["GradientDescent", "LMScratch", "LM_FTOL", "LM_TAU", "MiniBatchLM", "fit_least_squares",
            "gd_descend", "lm_solve", "window_solver"]
 
 #: Levenberg-Marquardt: initial damping factor (Nielsen's tau) and relative-reduction tolerance
 LM_TAU, LM_FTOL = 1e-3, 1e-12
 
-#: the state of both methods: the estimate and the tapped delay line (rows ln d, dd, h; ring =
-#: [head, count], stored as floats); then Levenberg-Marquardt's scratch (normal matrices,
-#: gradients, the trial step). Settings: gradient descent's steps and scaling, LM's stopping rules.
+#: samples that only fill the window before the first solve, and give the start and the scales
+BOOTSTRAP = 50
+#: the window's stride adapts between 1 and STRIDE_MAX to keep the spread of ln d in the window
+#: between SPREAD_LOW and SPREAD_HIGH (module docstring)
+STRIDE_MAX, SPREAD_LOW, SPREAD_HIGH = 16, 0.25, 1.0
+
+#: the scratch lm_solve needs, for callers whose state holds it under other names
+LMScratch = collections.namedtuple("LMScratch", ["A", "A_trial", "M", "L", "g", "g_trial", "rhs",
+                                                 "step", "trial"], module=__name__)
+
+_GUARD, _GUARD_BOOK = guard_fields(3)
+
+#: the state of both methods: the estimate, the tapped delay line (rows ln d, dd, h; ring =
+#: [head, count], stored as floats), whether the bootstrap is done, gradient descent's scaling
+#: (squared scales of k, b, n and ln c, the centre's log), the window's [stride, samples since the
+#: last stored one, stored since the stride last changed], the innovation test; then the health
+#: bookkeeping and Levenberg-Marquardt's scratch (normal matrices, gradients, the trial step).
+#: Settings: which method, gradient descent's steps, LM's stopping rules, whether theta0 and the
+#: scale were given.
 WINDOW_STATE = Layout(
-    "WindowState", __name__, theta=(3,), window=(3, "window"), ring=(2,),
+    "WindowState", __name__, theta=(3,), window=(3, "window"), ring=(2,), ready=(1,), descent=(4,),
+    stride=(3,), **_GUARD,
     A=(3, 3), A_trial=(3, 3), M=(3, 3), L=(3, 3), g=(3,), g_trial=(3,), rhs=(3,), step=(3,),
-    trial=(3,), scratch=("A", "A_trial", "M", "L", "g", "g_trial", "rhs", "step", "trial"),
-    settings=("method", "iterations", "scale2_K", "scale2_B", "scale2_n", "min_samples", "max_iter",
-              "xtol", "gtol", "tau", "ftol"))
+    trial=(3,), bookkeeping=_GUARD_BOOK,
+    scratch=("A", "A_trial", "M", "L", "g", "g_trial", "rhs", "step", "trial"),
+    settings=("method", "iterations", "min_samples", "max_iter", "xtol", "gtol", "tau", "ftol",
+              "given_start", "given_scale"))
 unpack_window = WINDOW_STATE.unpack
 
 
@@ -80,7 +121,7 @@ def _pop(s, head, old0, old1, old2, old_count):
 
 
 @helper
-def gd_descend(theta, ln_d, dd, h, count, iterations, scale2_K, scale2_B, scale2_n):
+def gd_descend(theta, ln_d, dd, h, count, iterations, scale2_K, scale2_B, scale2_n, ln_c):
     """Steepest descent on ``r = sum_k (h_k - F_k)^2`` over the first ``count`` samples, in place.
 
     Each step goes along ``v = S grad r`` (``S = diag(scale^2)``, the magnitude scaling) with the
@@ -88,13 +129,15 @@ def gd_descend(theta, ln_d, dd, h, count, iterations, scale2_K, scale2_B, scale2
     scaled coordinates (J the gradient, H the Hessian of the cost). Where H is not positive along
     the step (far from the solution ``-2 e d2F`` can win) its Gauss-Newton part
     ``2 sum grad F grad F^T`` is used. Stops early only when a step no longer changes theta beyond
-    round-off.
+    round-off. The coordinates are ``[K c^n, B c^n, n]`` with ``ln c = ln_c`` (0: plain
+    ``[K, B, n]``); the law is the same, ``F = (d / c)^n (K c^n + B c^n dd)``.
     """
-    K, B, n = theta[0], theta[1], theta[2]
+    centre_n = math.exp(theta[2] * ln_c)
+    K, B, n = theta[0] * centre_n, theta[1] * centre_n, theta[2]
     for _ in range(iterations):
         g0 = g1 = g2 = 0.0
         for k in range(count):
-            F, jK, jB, jn = hc_gradient_ln(ln_d[k], dd[k], K, B, n)
+            F, jK, jB, jn = hc_gradient_ln(ln_d[k] - ln_c, dd[k], K, B, n)
             e = h[k] - F
             g0 -= 2.0 * e * jK
             g1 -= 2.0 * e * jB
@@ -104,11 +147,12 @@ def gd_descend(theta, ln_d, dd, h, count, iterations, scale2_K, scale2_B, scale2
         gn_curv = 0.0
         full_curv = 0.0
         for k in range(count):
-            F, jK, jB, jn = hc_gradient_ln(ln_d[k], dd[k], K, B, n)
+            F, jK, jB, jn = hc_gradient_ln(ln_d[k] - ln_c, dd[k], K, B, n)
             e = h[k] - F
             fv = jK * vK + jB * vB + jn * vn
             gn_curv += 2.0 * fv * fv
-            full_curv += 2.0 * fv * fv - 2.0 * e * hc_curvature(ln_d[k], dd[k], jK, F, vK, vB, vn)
+            full_curv += 2.0 * fv * fv - 2.0 * e * hc_curvature(ln_d[k] - ln_c, dd[k], jK, F, vK, vB,
+                                                                 vn)
         den = full_curv if full_curv > 0.0 else gn_curv
         if not (den > 0.0 and num > 0.0):
             break  # at a stationary point
@@ -119,7 +163,8 @@ def gd_descend(theta, ln_d, dd, h, count, iterations, scale2_K, scale2_B, scale2
         K -= alpha * vK
         B -= alpha * vB
         n -= alpha * vn
-    theta[0], theta[1], theta[2] = K, B, n
+    centre_n = math.exp(n * ln_c)
+    theta[0], theta[1], theta[2] = K / centre_n, B / centre_n, n
 
 
 @loop
@@ -279,43 +324,125 @@ def fit_least_squares(theta0, d, dd, h, *, max_iter=500, xtol=1e-13, gtol=0.0):
 GRADIENT, LEVENBERG_MARQUARDT = 0, 1
 
 
+@occasional
+def _bootstrap(s, g, count):
+    """The data-driven start and gradient descent's scaling, from the samples in the window."""
+    if g.given_start == 0.0 or s.changes[0] > 0.0:  # after a change, the data's start in any case
+        s.theta[0], s.theta[1], s.theta[2] = first_guess(s.window[0], s.window[1], s.window[2],
+                                                         count)
+        project_hc(s.theta)
+    if g.given_scale == 0.0:
+        # centre and scale: ln c the mean ln d; each coordinate scaled by the inverse RMS of its
+        # derivative at the start
+        ln_c = 0.0
+        for k in range(count):
+            ln_c += s.window[0, k]
+        ln_c /= count
+        centre_n = math.exp(s.theta[2] * ln_c)
+        j2 = s.g  # scratch: the squared derivatives summed
+        j2[0] = j2[1] = j2[2] = 0.0
+        for k in range(count):
+            _, jK, jB, jn = hc_gradient_ln(s.window[0, k] - ln_c, s.window[1, k],
+                                           s.theta[0] * centre_n, s.theta[1] * centre_n, s.theta[2])
+            j2[0] += jK * jK
+            j2[1] += jB * jB
+            j2[2] += jn * jn
+        for i in range(3):
+            s.descent[i] = count / j2[i] if j2[i] > 0.0 else count / max(j2[0], 1e-300)
+        s.descent[3] = ln_c
+    s.ready[0] = 1.0
+    s.stride[0], s.stride[1], s.stride[2] = 1.0, 0.0, float(count)
+
+
+@occasional
+def _adapt_stride(s):
+    """Once the window has been refilled at the current stride: double or halve the stride by the
+    spread of ln d in the window (module docstring)."""
+    count = int(s.ring[1])
+    mean = 0.0
+    for k in range(count):
+        mean += s.window[0, k]
+    mean /= count
+    var = 0.0
+    for k in range(count):
+        var += (s.window[0, k] - mean) ** 2
+    spread = math.sqrt(var / count)
+    if spread < SPREAD_LOW and s.stride[0] < STRIDE_MAX:
+        s.stride[0] *= 2.0
+    elif spread > SPREAD_HIGH and s.stride[0] > 1.0:
+        s.stride[0] /= 2.0
+    s.stride[2] = 0.0
+
+
 @helper
 def _window_update(s, g, d, dd, h):
     """Append one sample to the tapped delay line and re-solve from the previous estimate by the
-    method the settings name; a sample whose solve leaves a non-finite estimate is taken out of
-    the window again, so that a rejected sample leaves no trace."""
+    method the settings name, after the innovation test (``_base``); a sample whose solve leaves a
+    non-finite estimate is taken out of the window again, so that a rejected sample leaves no
+    trace. The first samples only fill the window (module docstring)."""
     status = screen(d, dd, h)
     if status != USED:
         return status, skipped_prediction(status)
+    if s.ready[0] == 0.0:
+        _push(s, d, dd, h)
+        count = int(s.ring[1])
+        if count >= min(BOOTSTRAP, s.window.shape[1]):
+            _bootstrap(s, g, count)
+        return USED, math.nan  # no estimate yet
     predicted = hc_force(d, dd, s.theta[0], s.theta[1], s.theta[2])
+    r2 = (h - predicted) ** 2
+    decision = gate(s, r2, 1e-12 * max(s.force_var[0], h * h))
+    if decision == REJECT:
+        return REJECTED, predicted
+    if decision == CHANGE:  # the material changed: start again from this sample, as at first
+        learn(s, r2, h * h, True)
+        s.ring[0] = 0.0
+        s.ring[1] = 0.0
+        s.ready[0] = 0.0
+        s.stride[0], s.stride[1], s.stride[2] = 1.0, 0.0, 0.0
+        _push(s, d, dd, h)
+        return USED, predicted
+    s.stride[1] += 1.0
+    if s.stride[1] < s.stride[0]:  # between the window's samples: tested, agrees, not stored
+        learn(s, r2, h * h, False)
+        return USED, predicted
+    s.stride[1] = 0.0
+    s.stride[2] += 1.0
+    if s.stride[2] >= s.window.shape[1]:
+        _adapt_stride(s)
     head, old0, old1, old2, old_count = _push(s, d, dd, h)
     count = int(s.ring[1])
     saved0, saved1, saved2 = s.theta[0], s.theta[1], s.theta[2]
     # the window is used as a set: order does not change the least-squares cost
     if g.method == GRADIENT:
         gd_descend(s.theta, s.window[0], s.window[1], s.window[2], count, int(g.iterations),
-                   g.scale2_K, g.scale2_B, g.scale2_n)
+                   s.descent[0], s.descent[1], s.descent[2], s.descent[3])
     elif count >= g.min_samples:
         lm_solve(s.theta, s.window[0], s.window[1], s.window[2], count, int(g.max_iter), g.xtol,
                  g.gtol, g.tau, g.ftol, s)
     if not project_hc(s.theta):
         s.theta[0], s.theta[1], s.theta[2] = saved0, saved1, saved2
         _pop(s, head, old0, old1, old2, old_count)
+        s.stride[1] = s.stride[0] - 1.0  # the next sample takes this one's place in the window
+        s.stride[2] -= 1.0
         return REJECTED, predicted
+    learn(s, r2, h * h, False)
     return USED, predicted
 
 
 @loop
 def _window_step(buf, window, d, dd, h):
     s, g = unpack_window(buf, window)
-    return _window_update(s, g, d, dd, h)
+    status, predicted = _window_update(s, g, d, dd, h)
+    bookkeep(s, status, s.theta)
+    return status, predicted
 
 
 @loop
 def _window_run(buf, window, d, dd, h, theta_hist, predicted, status):
     s, g = unpack_window(buf, window)
     for k in range(d.shape[0]):
-        status[k], predicted[k] = _window_update(s, g, d[k], dd[k], h[k])
+        status[k], predicted[k] = _window_step(buf, window, d[k], dd[k], h[k])  # compiled once
         for i in range(3):
             theta_hist[k, i] = s.theta[i]
 
@@ -331,9 +458,13 @@ class _WindowEstimator(Estimator):
 
     def _init_state(self):
         self._state = WINDOW_STATE.allocate(window=self.window_size)
-        self._state.views.theta[:] = self.theta0
+        self._state.views.theta[:] = [1.0, 0.0, 1.5] if self.theta0 is None else self.theta0
+        self._state.views.stride[0] = 1.0
+        if self._scale2 is not None:
+            self._state.views.descent[:] = [*self._scale2, 0.0]
         unused = dict.fromkeys(WINDOW_STATE.setting_names, 0.0)
-        self._state.configure(**{**unused, **self._settings})
+        self._state.configure(**{**unused, **self._settings, "given_start": self.theta0 is not None,
+                                 "given_scale": self._scale2 is not None})
         self._step = partial(_window_step, self._state.buffer, self.window_size)
         self._export = partial(_window_export, self._state.buffer, self.window_size)
 
@@ -342,11 +473,53 @@ class _WindowEstimator(Estimator):
         """The tapped delay line: rows ln d, dd, force; ``count`` columns in use (a ring)."""
         return self._state.views.window
 
+    @property
+    def window_stride(self):
+        """The window takes every ``window_stride``-th sample (module docstring)."""
+        return max(int(self._state.views.stride[0]), 1)
+
     def _run(self, d, dd, force, theta_hist, predicted, status):
         _window_run(self._state.buffer, self.window_size, d, dd, force, theta_hist, predicted, status)
 
     def _predict(self, d, dd):
         return _hc_predict(self._state.views.theta, d, dd)
+
+    def _excitation(self):
+        v = self._state.views
+        count = int(v.ring[1])
+        if v.ready[0] == 0.0:
+            first = min(BOOTSTRAP, self.window_size)
+            return True, f"{count} samples in the window; the first solve needs {first}"
+        if count < 3:
+            return True, f"only {count} samples in the window since the material changed"
+        ln_d, dd = v.window[0, :count], v.window[1, :count]
+        K, B, n = v.theta
+        ln_x = ln_d - ln_d.mean()  # centred, as the identifiability of n given K is judged
+        dn = np.exp(n * ln_x)
+        F = dn * (K + B * dd)
+        J = np.stack([dn, dn * dd, F * ln_x], axis=1)
+        norms = np.linalg.norm(J, axis=0)
+        if np.any(norms == 0.0):
+            which = ["the stiffness", "the damping (the rate is zero)", "the exponent"]
+            return True, f"the window does not excite {which[int(np.argmin(norms))]}"
+        smallest = float(np.linalg.eigvalsh((J / norms).T @ (J / norms))[0])
+        if smallest < 1e-8:
+            return True, (f"the {count} samples in the window do not determine K, B and n (the "
+                          f"depth or the rate barely varies there); holding the estimate")
+        return False, ""
+
+
+def _scale2(scale):
+    if scale is None:
+        return None
+    scale = finite_array("scale", scale)
+    if scale.shape != (3,) or np.any(scale <= 0):
+        raise InputError("scale must be 3 positive numbers")
+    return scale**2
+
+
+def _start(theta0):
+    return None if theta0 is None else _theta0(theta0)
 
 
 @register
@@ -354,21 +527,21 @@ class GradientDescent(_WindowEstimator):
     """Gradient descent on ``r = (h - F)^2`` over [K, B, n] (paper III, Table I).
 
     At each sample, ``iterations`` steps of :func:`gd_descend` from the previous estimate, on the
-    cost summed over the last ``window`` samples. ``window=1, iterations=1000`` is the paper's
-    setting; the default deviates (500 samples, 5 steps) because single-sample descent only
-    tracks the curved manifold ``F(theta) = h`` and does not identify K, B, n in 20 s
+    cost summed over the last ``window`` samples. ``window=1, iterations=1000,
+    theta0=(100, 100, 1)`` is the paper's setting; the default deviates (500 samples, 5 steps, a
+    data-driven start and scaling, module docstring) because single-sample descent only tracks
+    the curved manifold ``F(theta) = h`` and does not identify K, B, n in 20 s
     (docs/estimators.md); the window is the paper's own fix for LM.
 
     Parameters
     ----------
-    theta0 : sequence of 3 floats
-        Initial [K, B, n]; the paper's [100, 100, 1].
+    theta0 : sequence of 3 floats, optional
+        Initial [K, B, n]; by default from the first samples (the paper's: [100, 100, 1]).
     iterations : int
         Descent steps per sample (paper: 1000).
-    scale : sequence of 3 floats
-        Magnitude scaling of K, B, n: the descent is made in ``theta / scale``. The default
-        equilibrates the gradient's components over the section III trajectory
-        (``1 / RMS(dF/dtheta_i)``, relative to K).
+    scale : sequence of 3 floats, optional
+        Magnitude scaling of K, B, n: the descent is made in ``theta / scale``. By default from
+        the first samples, in centred coordinates (module docstring).
     window : int
         Samples in the cost (paper: 1).
     strict : bool
@@ -381,17 +554,12 @@ class GradientDescent(_WindowEstimator):
     study_note = ("500-sample window, 5 steps (the paper's single sample does not identify "
                   "K, B, n in 20 s; docs/estimators.md)")
 
-    def __init__(self, *, theta0=(100.0, 100.0, 1.0), iterations=5, scale=(1.0, 10.0, 0.0015),
-                 window=500, strict=False):
-        self.theta0 = _theta0(theta0)
+    def __init__(self, *, theta0=None, iterations=5, scale=None, window=500, strict=False):
+        self.theta0 = _start(theta0)
         self.iterations = positive_int("iterations", iterations)
         self.window_size = positive_int("window", window)
-        scale = finite_array("scale", scale)
-        if scale.shape != (3,) or np.any(scale <= 0):
-            raise InputError("scale must be 3 positive numbers")
-        self.scale2 = scale**2
-        self._settings = {"method": GRADIENT, "iterations": self.iterations, "scale2_K": self.scale2[0],
-                          "scale2_B": self.scale2[1], "scale2_n": self.scale2[2]}
+        self._scale2 = _scale2(scale)
+        self._settings = {"method": GRADIENT, "iterations": self.iterations}
         super().__init__(strict=strict)
 
 
@@ -405,8 +573,8 @@ class MiniBatchLM(_WindowEstimator):
 
     Parameters
     ----------
-    theta0 : sequence of 3 floats
-        Initial [K, B, n].
+    theta0 : sequence of 3 floats, optional
+        Initial [K, B, n]; by default from the first samples (module docstring).
     window : int
         Tapped-delay-line length (paper: 500).
     min_samples : int
@@ -423,16 +591,17 @@ class MiniBatchLM(_WindowEstimator):
     description = "Levenberg-Marquardt on the HC law over a 500-sample tapped delay line"
     paper_row = "Mini Batch LM"
     study_note = "same method; the paper's noise is unknown"
+    _scale2 = None
 
-    def __init__(self, *, theta0=(100.0, 100.0, 1.0), window=500, min_samples=10, max_iter=50,
-                 xtol=1e-10, gtol=1e-14, strict=False):
-        self.theta0 = _theta0(theta0)
+    def __init__(self, *, theta0=None, window=500, min_samples=10, max_iter=50, xtol=1e-10,
+                 gtol=1e-14, strict=False):
+        self.theta0 = _start(theta0)
         self.window_size = positive_int("window", window)
         self.min_samples = max(3, positive_int("min_samples", min_samples))
         self.max_iter = positive_int("max_iter", max_iter)
         self.xtol = positive("xtol", xtol)
         self.gtol = nonnegative("gtol", gtol)
         self._settings = {"method": LEVENBERG_MARQUARDT, "min_samples": self.min_samples,
-                          "max_iter": self.max_iter,
-                          "xtol": self.xtol, "gtol": self.gtol, "tau": LM_TAU, "ftol": LM_FTOL}
+                          "max_iter": self.max_iter, "xtol": self.xtol, "gtol": self.gtol,
+                          "tau": LM_TAU, "ftol": LM_FTOL}
         super().__init__(strict=strict)
