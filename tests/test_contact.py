@@ -1,4 +1,4 @@
-"""Hunt-Crossley law (eq. (1)) and the engines' parameter conversions, against their own laws and recordings."""
+"""Hunt-Crossley law (eq. (1)) and the engines' parameter conversions, against their laws and recordings."""
 
 import json
 import math
