@@ -2,9 +2,13 @@
 
 import json
 import os
+import re
 import shutil
+import signal
 import subprocess
 import sys
+import textwrap
+import time
 
 import pytest
 
@@ -26,7 +30,9 @@ def test_quick_run_writes_report_numbers_and_figures(quick_run):
     # progress on the terminal, one line per experiment
     assert [line.split("]")[0] for line in proc.stderr.splitlines()] == ["[1/4", "[2/4", "[3/4", "[4/4"]
     results = json.loads((out / "results.json").read_text())
-    assert set(results) == {"chebyshev", "comparison", "guape", "teleop"}
+    assert set(results) == {"run", "chebyshev", "comparison", "guape", "teleop"}
+    run = results.pop("run")
+    assert run["complete"] and run["quick"] and run["not_run"] == []
     assert all(r["ok"] for r in results.values())
     assert results["chebyshev"]["numbers"]["theta"] == pytest.approx(
         [4.0263, 4.8316, 0.6902, 1.6374, 1.9649, 0.2807], abs=5e-5)
@@ -38,6 +44,185 @@ def test_quick_run_writes_report_numbers_and_figures(quick_run):
     for name in ("figure1_chebyshev", "figure2_nonlinear", "figure3_linearised", "guape",
                  "figure5_teleoperation", "figure6_parameters"):
         assert (out / "figures" / f"{name}.png").exists()
+    # one run id in the report, results.json and the figures' directory
+    assert f"Run {run['id']}:" in page
+    assert (out / "figures" / "run.txt").read_text().strip() == run["id"]
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no scratch left
+
+
+def test_report_states_noise_variances_captions_and_timings(quick_run):
+    out, _ = quick_run
+    page = (out / "report.html").read_text()
+    numbers = json.loads((out / "results.json").read_text())["comparison"]["numbers"]
+    # the noise levels of section III, as set
+    from huntcrossley.scenarios import COMPARISON
+
+    assert (f"sigma_F = {COMPARISON.noise_force:g} N, sigma_x = {COMPARISON.noise_position:g} m and "
+            f"sigma_v = {COMPARISON.noise_velocity:g} m/s") in page
+    # Table I with the variances, ours beside the paper's (the paper's printed Haddadi K: 1.633)
+    k = numbers["haddadi"]["K"]
+    assert f"{k['mean']:.3f} ({k['var']:.3g}) / 299.231 (1.63)" in page
+    assert "K (N/m^1.5), mean (var): ours / paper" in page
+    # a caption under every figure of sections II-IV saying what it shows
+    captions = re.findall(r"<figcaption>(.*?)</figcaption>", page)
+    for start in ("Fig. 1.", "Fig. 2.", "Fig. 3.", "GuAPE alone"):
+        assert any(c.startswith(start) and "Notice" in c for c in captions), start
+    # labelled timings
+    assert page.count("<p class='timing'>Run time ") == 4
+
+
+def test_compile_time_is_reported_apart(tmp_path, monkeypatch):
+    from numba import njit
+
+    def compiles(out, quick):
+        import numpy as np
+
+        @njit
+        def fresh(a):  # a new function: numba compiles it here, whatever the cache holds
+            total = 0.0
+            for i in range(a.shape[0]):
+                total += np.sin(a[i]) * np.exp(-a[i])
+            return np.sort(a)[0] + total + np.linalg.norm(a)
+
+        fresh(np.arange(3.0))
+        time.sleep(0.1)
+        return reproduce.Experiment("compiles", "compiles")
+
+    monkeypatch.setattr(reproduce, "EXPERIMENTS", [("compiles", "compiles", compiles)])
+    start = time.perf_counter()
+    assert main(["reproduce", "--out", str(tmp_path)]) == 0
+    wall = time.perf_counter() - start
+    result = json.loads((tmp_path / "results.json").read_text())["compiles"]
+    assert 0.1 < result["compile_seconds"] < result["seconds"] - 0.09 < wall
+    page = (tmp_path / "report.html").read_text()
+    assert re.search(r"Run time [\d.]+ s: the experiment [\d.]+ s, compiling the kernels [\d.]+ s "
+                     r"\(first use only", page)
+
+
+def fig_experiment(stem):
+    """An experiment that draws one small figure called ``stem``."""
+
+    def run(out, quick):
+        import matplotlib.pyplot as plt
+
+        from huntcrossley import figures
+
+        fig, ax = plt.subplots()
+        ax.plot([0, 1], [0, 1])
+        ex = reproduce.Experiment(stem, stem)
+        ex.figures.append(figures.save(fig, out, stem, formats=("png",))[0])
+        return ex
+
+    return (stem, stem, run)
+
+
+def interrupt(out, quick):
+    raise KeyboardInterrupt
+
+
+def test_ctrl_c_writes_what_finished_marked_incomplete(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(reproduce, "EXPERIMENTS", [fig_experiment("first"), fig_experiment("second")])
+    assert main(["reproduce", "--out", str(tmp_path)]) == 0
+    monkeypatch.setattr(reproduce, "EXPERIMENTS", [fig_experiment("first"),
+                                                   ("stopped", "the interrupted one", interrupt),
+                                                   fig_experiment("never")])
+    capsys.readouterr()
+    assert main(["reproduce", "--out", str(tmp_path)]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted" in err and "Traceback" not in err
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["run"]["complete"] is False
+    assert results["run"]["interrupted"] == "the interrupted one"
+    assert results["run"]["not_run"] == ["the interrupted one", "never"]
+    assert results["first"]["ok"] and set(results) == {"run", "first"}
+    page = (tmp_path / "report.html").read_text()
+    assert "Incomplete run" in page and page.count("data:image/png;base64,") == 1
+    # the figures are this run's alone: the first run's "second" is not left beside them
+    assert sorted(p.name for p in (tmp_path / "figures").iterdir()) == ["first.png", "run.txt"]
+
+
+SLOW = textwrap.dedent("""
+    import sys, time
+    from huntcrossley import reproduce
+    from huntcrossley.cli import main
+
+    def quick(out, quick):
+        return reproduce.Experiment("quick", "quick")
+
+    def slow(out, quick):
+        time.sleep(60)
+
+    reproduce.EXPERIMENTS = [("quick", "quick", quick), ("slow", "slow", slow)]
+    sys.exit(main(["reproduce", "--out", sys.argv[1]]))
+""")
+
+
+def test_sigint_in_a_real_run_exits_130_with_the_report(tmp_path):
+    proc = subprocess.Popen([sys.executable, "-c", SLOW, str(tmp_path)], stderr=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        seen = ""
+        deadline = time.monotonic() + 60
+        while "[2/2]" not in seen and time.monotonic() < deadline:
+            seen += proc.stderr.read(1)
+        time.sleep(0.3)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, seen + err
+    assert "Traceback" not in seen + err
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["run"]["not_run"] == ["slow"] and results["quick"]["ok"]
+
+
+KILLED = textwrap.dedent("""
+    import pathlib, sys, time
+    from huntcrossley import reproduce
+    from huntcrossley.cli import main
+
+    def quick(out, quick):
+        return reproduce.Experiment("quick", "quick")
+
+    write_text = pathlib.Path.write_text
+
+    def slow_write(self, text, *args, **kwargs):  # the report written slowly, to be killed
+        if self.name.startswith(".report.html"):
+            with open(self, "w") as fh:
+                for i in range(0, len(text), 100):
+                    fh.write(text[i:i + 100])
+                    fh.flush()
+                    time.sleep(0.05)
+            return len(text)
+        return write_text(self, text, *args, **kwargs)
+
+    pathlib.Path.write_text = slow_write
+    reproduce.EXPERIMENTS = [("quick", "quick", quick)]
+    sys.exit(main(["reproduce", "--out", sys.argv[1]]))
+""")
+
+
+def test_a_run_killed_while_writing_keeps_the_previous_outputs_whole(tmp_path, monkeypatch):
+    monkeypatch.setattr(reproduce, "EXPERIMENTS", [fig_experiment("first")])
+    assert main(["reproduce", "--out", str(tmp_path)]) == 0
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    proc = subprocess.Popen([sys.executable, "-c", KILLED, str(tmp_path)])
+    try:
+        deadline = time.monotonic() + 60
+        while not list(tmp_path.glob(".reproduce-*/.report.html.*")) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert list(tmp_path.glob(".reproduce-*/.report.html.*")), "the report was never written"
+        time.sleep(0.2)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        proc.kill()
+    after = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file() and ".reproduce-" not in str(p)}
+    assert after == before  # report, results.json and figures all from the earlier run
+    json.loads((tmp_path / "results.json").read_text())
+    # the next run clears the killed run's scratch
+    assert main(["reproduce", "--out", str(tmp_path)]) == 0
+    assert not list(tmp_path.glob(".reproduce-*"))
 
 
 def test_a_failing_experiment_is_reported_and_the_rest_kept(tmp_path, monkeypatch):

@@ -1,7 +1,10 @@
 """The ``huntcrossley`` command line.
 
 Every subcommand has ``--help``; those that report numbers take ``--json`` for machine-readable
-output on stdout. Bad input prints one line ``huntcrossley: error: ...`` on stderr and exits 2.
+output on stdout. Bad input, a fault (an ``--out`` that is a file, a full disk) or a run too large
+prints one line ``huntcrossley: error: ...`` on stderr and exits 2; Ctrl-C exits 130 (``reproduce``
+first writes the report of the experiments that finished). Outputs are written under a temporary
+name and renamed, so an interrupted command never leaves a truncated file.
 """
 
 from __future__ import annotations
@@ -262,11 +265,18 @@ def cmd_bench(args):
 
 
 def cmd_reproduce(args):
-    from huntcrossley.reproduce import run_all
-
-    done = run_all(args.out, quick=args.quick, progress=sys.stderr)
     from pathlib import Path
 
+    from huntcrossley.reproduce import Interrupted, run_all
+
+    try:
+        done = run_all(args.out, quick=args.quick, progress=sys.stderr)
+    except Interrupted as exc:
+        print(Path(args.out) / "report.html")
+        print(Path(args.out) / "results.json")
+        print(f"{PROG}: interrupted: the report holds the {len(exc.experiments)} experiment(s) that "
+              "finished and is marked incomplete", file=sys.stderr)
+        return 130
     print(Path(args.out) / "report.html")
     print(Path(args.out) / "results.json")
     failed = [e.key for e in done if e.error]
@@ -291,7 +301,9 @@ def build_parser():
 
     p = sub.add_parser("reproduce", help="run every experiment of the paper into one HTML report")
     p.add_argument("--out", default="out", help="output directory (default ./out)")
-    p.add_argument("--quick", action="store_true", help="shorter experiments, under a minute")
+    p.add_argument("--quick", action="store_true",
+                   help="shorter experiments: about 15 s once the kernels are compiled (the first "
+                        "run also compiles them, about a minute, cached afterwards)")
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("chebyshev", help="Chebyshev projection theta of a Hunt-Crossley law (II)")
@@ -382,21 +394,41 @@ def _method_names():
     return list(ESTIMATORS)
 
 
+def _fault(exc):
+    """One line for an operating-system error: what failed, on which file."""
+    where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
+    return f"{exc.strerror or exc}{where}"
+
+
 def main(argv=None):
     """Entry point of the ``huntcrossley`` command; returns the exit status."""
-    parser = build_parser()
     try:
-        args = parser.parse_args(argv)
+        parser = build_parser()
+        args, unknown = parser.parse_known_args(argv)
+        if unknown:
+            raise _UsageError(f"unrecognized arguments: {' '.join(unknown)} "
+                              f"(see '{PROG} {args.command} --help')")
+        if getattr(args, "out", None) is not None:  # refuse a bad --out before any work
+            from huntcrossley._files import output_dir
+
+            args.out = output_dir(args.out)
         return args.func(args)
-    except _UsageError as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
-    except (InputError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+    except (_UsageError, InputError) as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into e.g. `head`
         sys.stderr.close()
         return 0
+    except OSError as exc:
+        print(f"{PROG}: error: {_fault(exc)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"{PROG}: error: not enough memory for this run (try a shorter --duration or a smaller "
+              "file)", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

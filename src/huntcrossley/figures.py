@@ -7,7 +7,6 @@ Each ``figure_*`` function takes the numbers it plots (computed elsewhere) and r
 from __future__ import annotations
 
 import itertools
-from pathlib import Path
 
 import matplotlib
 
@@ -15,6 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from huntcrossley._files import atomic_path, output_dir  # noqa: E402
 from huntcrossley.chebyshev import ChebyshevBasis  # noqa: E402
 from huntcrossley.contact import HuntCrossley  # noqa: E402
 
@@ -22,15 +22,23 @@ __all__ = ["figure_1", "save"]
 
 
 def save(fig, out_dir, stem, formats=("png", "svg")):
-    """Write ``fig`` to ``out_dir/stem.<fmt>`` for each format; return the paths written."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for fmt in formats:
-        path = out / f"{stem}.{fmt}"
-        fig.savefig(path, dpi=150, bbox_inches="tight")
-        paths.append(path)
-    plt.close(fig)
+    """Write ``fig`` to ``out_dir/stem.<fmt>`` for each format; return the paths written.
+
+    ``out_dir`` is created if missing (:func:`huntcrossley._files.output_dir`); each file is
+    written under a temporary name and renamed (:func:`huntcrossley._files.atomic_path`), so an
+    interrupted save leaves the previous file whole. The figure is closed afterwards, also on
+    failure.
+    """
+    try:
+        out = output_dir(out_dir, "figure directory")
+        paths = []
+        for fmt in formats:
+            path = out / f"{stem}.{fmt}"
+            with atomic_path(path) as tmp:
+                fig.savefig(tmp, format=fmt, dpi=150, bbox_inches="tight")
+            paths.append(path)
+    finally:
+        plt.close(fig)
     return paths
 
 
@@ -56,10 +64,10 @@ def figure_1(model=None, *, terms=(3, 4, 5), n_delta=20.0, samples=400):
     d = np.linspace(L / samples, L, samples)
     fig, ax = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True)
     panels = [
-        ("elastic part K d^n", "force (N)", model.K, False),
-        ("damping part B d^n", "force per unit rate (N s/m)", model.B, True),
+        ("elastic part K d^n", "force (N)", "N", model.K, False),
+        ("damping part B d^n", "force per unit rate (N s/m)", "N s/m", model.B, True),
     ]
-    for col, (title, unit, scale, damping) in enumerate(panels):
+    for col, (title, label, unit, scale, damping) in enumerate(panels):
         exact = scale * d**model.n
         ax[0, col].plot(d * 1e3, exact, "k", lw=2.5, label="Hunt-Crossley")
         for m in terms:
@@ -69,8 +77,8 @@ def figure_1(model=None, *, terms=(3, 4, 5), n_delta=20.0, samples=400):
             ax[0, col].plot(d * 1e3, approx, "--", label=f"{m} terms")
             ax[1, col].plot(d * 1e3, approx - exact, label=f"{m} terms")
         ax[0, col].set_title(title)
-        ax[0, col].set_ylabel(unit)
-        ax[1, col].set_ylabel("approximation error")
+        ax[0, col].set_ylabel(label)
+        ax[1, col].set_ylabel(f"approximation error ({unit})")
         ax[1, col].set_xlabel("penetration d (mm)")
         ax[1, col].axhline(0.0, color="0.6", lw=0.8)
         ax[0, col].legend(fontsize=8)
@@ -88,20 +96,37 @@ def _thin(n, max_points=4000):
     return slice(None, None, max(1, n // max_points))
 
 
+def _legend_outside(ax, **options):
+    """A legend to the right of ``ax``, where it covers no data."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8,
+              frameon=False, **options)
+
+
+def hc_units(n):
+    """Units of K, B and n for the exponent ``n``: N/m^n, N s/m^(n+1) and none.
+
+    >>> hc_units(1.5)
+    {'K': 'N/m^1.5', 'B': 'N s/m^2.5', 'n': 'dimensionless'}
+    """
+    return {"K": f"N/m^{n:.4g}", "B": f"N s/m^{n + 1:.4g}", "n": "dimensionless"}
+
+
 def _hc_panels(axes, t, results, names, truth):
-    """K, B, n against time for the named methods, with the truth dashed."""
+    """K, B, n against time for the named methods, with the truth dashed (each panel spans
+    0.5 to 1.5 times the truth)."""
     sl = _thin(len(t))
+    labels = {key: f"{key} ({unit})" for key, unit in hc_units(truth[2]).items()}
     for row, (key, true) in enumerate(zip(("K", "B", "n"), truth, strict=True)):
         ax = axes[row]
         for name in names:
             h = results[name].history
             ax.plot(t[sl], getattr(h, key)[sl], label=name, lw=1.2)
         ax.axhline(true, color="k", ls="--", lw=1, label="truth")
-        ax.set_ylabel(key)
+        ax.set_ylabel(labels[key])
         lo, hi = (0.5 * true, 1.5 * true)
         ax.set_ylim(lo, hi)
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8, ncol=3)
+    _legend_outside(axes[0])
 
 
 def moving_rms(x, width):
@@ -124,7 +149,7 @@ def _error_panel(ax, t, traj, results, names):
     ax.set_ylabel("force error, 50 ms RMS (N)")
     ax.set_xlabel("time (s)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, ncol=2)
+    _legend_outside(ax)
 
 
 def _in_figure(number, results, *, hc=None):
@@ -139,38 +164,65 @@ def _in_figure(number, results, *, hc=None):
 def figure_2(traj, results, setup):
     """Fig. 2: the nonlinear estimators' K, B, n over time and their force error (section III)."""
     names = _in_figure(2, results)
-    fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
+    fig, axes = plt.subplots(4, 1, figsize=(10.5, 10), sharex=True, layout="constrained")
     if names:
         _hc_panels(axes, traj.t, results, names, (setup.K, setup.B, setup.n))
         _error_panel(axes[3], traj.t, traj, results, names)
-    fig.suptitle("Fig. 2: nonlinear Hunt-Crossley parameter identification")
-    fig.tight_layout()
+    fig.suptitle("Fig. 2: nonlinear Hunt-Crossley parameter identification, "
+                 f"K={setup.K:g}, B={setup.B:g}, n={setup.n:g}")
     return fig
 
 
+def chebyshev_reference(traj, setup):
+    """The theta an online Chebyshev estimator converges to on ``traj``: the least-squares fit of
+    the section II regression to the noise-free in-contact samples (not the projection, which
+    weights all of ``[0, L_d]``; docs/paper-notes.md)."""
+    basis = ChebyshevBasis(terms=setup.terms, L_delta=setup.L_delta)
+    inside = traj.d > 0
+    A = basis.regressor(traj.d[inside], traj.dd[inside])
+    return np.linalg.lstsq(A, traj.force[inside], rcond=None)[0]
+
+
+def _coefficient_label(j, p):
+    return f"alpha_{j}" if j < p // 2 else f"beta_{j - p // 2}"
+
+
 def figure_3(traj, results, setup):
-    """Fig. 3: the linearised estimators' parameters over time and their force error (section III)."""
+    """Fig. 3: the linearised estimators' parameters over time and their force error (section III).
+
+    The Chebyshev panel shows each coefficient in its own colour, one line style per method, and
+    dashed the least-squares theta of the noise-free record (:func:`chebyshev_reference`).
+    """
     hc_names = _in_figure(3, results, hc=True)
     cheb = _in_figure(3, results, hc=False)
-    fig, axes = plt.subplots(5, 1, figsize=(9, 12), sharex=True)
+    fig, axes = plt.subplots(5, 1, figsize=(10.5, 12), sharex=True, layout="constrained")
     if hc_names:
         _hc_panels(axes[:3], traj.t, results, hc_names, (setup.K, setup.B, setup.n))
     sl = _thin(len(traj.t))
     ax = axes[3]
-    for name, style in zip(cheb, itertools.cycle(("-", ":", "--", "-.")), strict=False):
+    styles = dict(zip(cheb, itertools.cycle(("-", ":", "-.")), strict=False))
+    for name in cheb:
         th = results[name].history.theta
         for j in range(th.shape[1]):
-            ax.plot(traj.t[sl], th[sl, j], style, color=f"C{j}", lw=1.2,
-                    label=f"{name} theta_{j}" if j == 0 else (f"theta_{j}" if name == cheb[0] else None))
+            ax.plot(traj.t[sl], th[sl, j], styles[name], color=f"C{j}", lw=1.2)
     if cheb:
+        p = results[cheb[0]].history.theta.shape[1]
+        reference = chebyshev_reference(traj, setup)
+        for j, value in enumerate(reference):
+            ax.axhline(value, color=f"C{j}", ls="--", lw=0.8)
         settled = [results[n].history.theta[len(traj.t) // 4:] for n in cheb]
-        ax.set_ylim(*_robust_limits(np.concatenate(settled)))
-        ax.legend(fontsize=7, ncol=5, loc="upper right")
-    ax.set_ylabel("Chebyshev theta")
+        ax.set_ylim(*_robust_limits(np.concatenate(settled + [reference[None, :]])))
+        from matplotlib.lines import Line2D
+
+        handles = [Line2D([], [], color="k", ls=styles[n], label=n) for n in cheb]
+        handles.append(Line2D([], [], color="k", ls="--", lw=0.8, label="least-squares theta"))
+        handles += [Line2D([], [], color=f"C{j}", label=_coefficient_label(j, p)) for j in range(p)]
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+                  fontsize=8, frameon=False)
+    ax.set_ylabel("Chebyshev theta\n(alpha: N, beta: N s/m)")
     ax.grid(alpha=0.3)
     _error_panel(axes[4], traj.t, traj, results, hc_names + cheb)
     fig.suptitle(f"Fig. 3: linearised HC identification, K={setup.K:g}, B={setup.B:g}, n={setup.n:g}")
-    fig.tight_layout()
     return fig
 
 
@@ -185,10 +237,9 @@ def _theta_panel(ax, t, theta_hat, theta_true):
     sl = _thin(len(t))
     p = theta_hat.shape[1]
     for j in range(p):
-        label = f"alpha_{j}" if j < p // 2 else f"beta_{j - p // 2}"
-        ax.plot(t[sl], theta_hat[sl, j], color=f"C{j}", label=label)
+        ax.plot(t[sl], theta_hat[sl, j], color=f"C{j}", label=_coefficient_label(j, p))
         ax.axhline(theta_true[j], color=f"C{j}", ls="--", lw=0.8)
-    ax.set_ylabel("theta_hat (dashed: projection)")
+    ax.set_ylabel("theta_hat (alpha: N, beta: N s/m)\ndashed: projection")
     ax.legend(fontsize=8, ncol=6)
 
 
@@ -199,7 +250,7 @@ def figure_guape(run, setup):
     sl = _thin(len(t))
     _theta_panel(axes[0], t, run.theta_hat, run.theta_true)
     axes[1].semilogy(t[sl], np.maximum(run.lambda_min[sl], 1e-12))
-    axes[1].set_ylabel("smallest eigenvalue of M")
+    axes[1].set_ylabel("smallest eigenvalue of M\n(gain-weighted, no single unit)")
     axes[2].plot(t[sl], 1e3 * (run.x[sl, 0] - run.y_r[sl]), label="x1 - y_r")
     axes[2].set_ylabel("tracking error (mm)")
     axes[2].set_xlabel("time (s)")
@@ -282,8 +333,10 @@ def figure_fit(result, title=""):
     d, f = result.d[order], result.force[order]
     model = result.predict(d, result.dd[order])
     axes[0].plot(1e3 * d, f, ".", ms=3, color="0.4", label=f"data ({result.samples_used} samples)")
-    label = f"K={result.K:.4g}, n={result.n:.4g}" + (f", B={result.B:.4g}" if result.B is not None
-                                                      else ", B not identifiable")
+    units = hc_units(result.n)
+    label = (f"K = {result.K:.4g} {units['K']}, n = {result.n:.4g}"
+             + (f", B = {result.B:.4g} {units['B']}" if result.B is not None
+                else ", B not identifiable"))
     axes[0].plot(1e3 * d, model, "C3", lw=2, label=label)
     axes[0].set_ylabel("force (N)")
     axes[0].legend(fontsize=9)

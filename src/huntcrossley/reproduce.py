@@ -2,28 +2,41 @@
 
 ``run_all`` runs the experiments of sections II, III, IV and VI on the built-in defaults, each
 isolated (a failure is recorded in the report and the exit status, and the others still run), and
-writes ``report.html`` (figures embedded, no network needed), ``results.json`` (every number) and
-the figure files. Every row of the report sets ours beside the paper's value and says in one line
-where and why they differ.
+writes ``report.html`` (figures embedded, with captions, no network needed), ``results.json``
+(every number) and the figure files. Every row of the report sets ours beside the paper's value and
+says in one line where and why they differ.
+
+Nothing is written in place. The figures, the report and results.json are written into a fresh
+hidden directory inside ``out``; when the run ends, that directory's figures replace
+``out/figures`` whole and the report and results.json are renamed into place, moments apart
+(:mod:`huntcrossley._files`), so ``out`` never holds a truncated file, nor figures of two runs
+mixed. Each run has an id, stated in the report, results.json and ``figures/run.txt``. On Ctrl-C
+the experiments that finished are written, the report marked incomplete, and
+:class:`Interrupted` raised.
 """
 
 from __future__ import annotations
 
 import base64
+import contextlib
 import html
 import json
 import math
+import os
+import shutil
 import time
 import traceback
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from huntcrossley import paper
+from huntcrossley._files import output_dir, replace_dir, write_text
 from huntcrossley._json import jsonable
 
-__all__ = ["Experiment", "EXPERIMENTS", "run_all", "write_report"]
+__all__ = ["EXPERIMENTS", "Experiment", "Interrupted", "run_all", "write_report"]
 
 
 @dataclass
@@ -35,9 +48,20 @@ class Experiment:
     rows: list = field(default_factory=list)  # one list of cells per row, as ``columns``
     columns: tuple = ("quantity", "ours", "paper", "where and why they differ")
     figures: list = field(default_factory=list)  # paths of PNG files
+    captions: dict = field(default_factory=dict)  # figure stem -> caption under it in the report
     numbers: dict = field(default_factory=dict)
+    intro: str = ""  # a paragraph above the table: what was run
     error: str | None = None
-    seconds: float = 0.0
+    seconds: float = 0.0  # wall time, compilation included
+    compile_seconds: float = 0.0  # of which compiling kernels (first use only; cached after)
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`run_all`, after the report of what finished was written."""
+
+    def __init__(self, experiments):
+        super().__init__("interrupted")
+        self.experiments = experiments
 
 
 def _fmt(value):
@@ -48,11 +72,15 @@ def _fmt(value):
     if isinstance(value, int | float | np.floating):
         v = float(value)
         if not math.isfinite(v):
-            return "-"
+            return f"{v} (not finite)"
         return f"{v:.5g}" if abs(v) >= 1e-3 or v == 0 else f"{v:.3e}"
     if isinstance(value, list | tuple | np.ndarray):
         return "[" + ", ".join(_fmt(v) for v in value) + "]"
     return str(value)
+
+
+def _mean_var(stats, digits):
+    return f"{stats['mean']:.{digits}f} ({stats['var']:.3g})"
 
 
 def exp_chebyshev(out, quick):
@@ -68,6 +96,13 @@ def exp_chebyshev(out, quick):
                     "agrees to the paper's printed digits (it truncates; 4.8316 prints as 4.831)"])
     paths = figures.save(figures.figure_1(), out, "figure1_chebyshev")
     ex.figures.append(paths[0])
+    ex.captions["figure1_chebyshev"] = (
+        "Fig. 1. Top: the elastic part K d^n (left, N) and the damping part B d^n (right, force per "
+        "unit rate, N s/m) of the Hunt-Crossley law with K = 300, B = 122, n = 1.5 (black), and "
+        "their Chebyshev projections with 3, 4 and 5 terms (dashed) over 0 to L_d = 100 mm. "
+        "Bottom: approximation minus law. Notice that each added term shrinks the error, and that it "
+        "is largest at the ends of the range, near d = 0 above all, where d^1.5 is least like a "
+        "polynomial.")
     return ex
 
 
@@ -80,18 +115,35 @@ def exp_comparison(out, quick):
 
     setup = COMPARISON.with_(duration=5.0) if quick else COMPARISON
     traj, results = compare(setup)
-    ex = Experiment("comparison", f"Section III: estimator comparison, Table I ({setup.duration:g} s, "
-                                  f"default noise, seed {setup.seed}) and Figs. 2-3")
-    ex.columns = ("method", "converged (t_c s): ours / paper", "K, B, n or theta: ours (mean)",
-                  "K, B, n: paper", "force MSE (N^2): ours / paper", "where and why they differ")
+    units = figures.hc_units(setup.n)
+    ex = Experiment("comparison", f"Section III: estimator comparison, Table I ({setup.duration:g} s) "
+                                  "and Figs. 2-3")
+    ex.intro = (
+        f"Every estimator on one simulated record: {setup.duration:g} s at {1 / setup.dt:g} Hz of "
+        f"x_d = {setup.offset:g} + {setup.amplitude:g} sin({setup.omega:g} t) m into K = {setup.K:g}, "
+        f"B = {setup.B:g}, n = {setup.n:g}, with white Gaussian sensor noise sigma_F = "
+        f"{setup.noise_force:g} N, sigma_x = {setup.noise_position:g} m and sigma_v = "
+        f"{setup.noise_velocity:g} m/s (seed {setup.seed}). Mean and variance are taken from the "
+        "convergence time t_c to the end (the final quarter if the estimate did not converge); the "
+        "force MSE over the second half, against the noise-free force (docs/estimators.md). "
+        "The paper's row sits beside ours.")
+    ex.columns = ("method", "converged (t_c s): ours / paper",
+                  f"K ({units['K']}), mean (var): ours / paper",
+                  f"B ({units['B']}), mean (var): ours / paper",
+                  "n, mean (var): ours / paper", "force MSE (N^2): ours / paper",
+                  "where and why they differ")
     for name, r in results.items():
         ex.numbers[name] = r.as_dict()
         theirs = paper_row(name) or {}
-        if "K" in r.stats:
-            ours = [round(r.stats[k]["mean"], 4) for k in ("K", "B", "n")]
-            their_hc = [theirs[k][0] for k in ("K", "B", "n")] if "K" in theirs else None
-        else:
-            ours, their_hc = [round(v, 4) for v in r.stats["theta"]["mean"]], None
+        cells = []
+        for key, digits in (("K", 3), ("B", 3), ("n", 4)):
+            ours = _mean_var(r.stats[key], digits) if key in r.stats else None
+            their = f"{theirs[key][0]:.{digits}f} ({theirs[key][1]:.3g})" if key in theirs else "-"
+            cells.append(f"{ours} / {their}" if ours else None)
+        if "theta" in r.stats:
+            mean, var = r.stats["theta"]["mean"], r.stats["theta"]["var"]
+            cells[0] = "theta = [" + ", ".join(f"{v:.4f}" for v in mean) + "]"
+            cells[1] = f"variance of each entry at most {max(var):.3g}"
         converged = (f"{_fmt(r.converged)} ({_fmt(r.convergence_time)}) / "
                      f"{_fmt(theirs.get('converged'))}")
         mse = f"{_fmt(r.force_mse)} / {_fmt(theirs.get('force_mse'))}"
@@ -101,10 +153,28 @@ def exp_comparison(out, quick):
             ", as the paper found" if not r.converged and paper_converged is False else "")
         note = ESTIMATORS[name].study_note.format(floor=r.floor or math.nan, conv=conv,
                                                   terms=setup.terms)
-        ex.rows.append([name, converged, ours, their_hc, mse, note])
+        ex.rows.append([name, converged, *cells, mse, note])
+    reference = ", ".join(f"{v:.3g}" for v in figures.chebyshev_reference(traj, setup))
+    captions = {
+        "figure2_nonlinear": (
+            "Fig. 2. The nonlinear estimators' K, B and n over time (each panel spans 0.5 to 1.5 "
+            "times the truth, dashed), and below, the 50 ms RMS error of each one's force "
+            "prediction against the noise-free force (log scale). Notice how fast each settles on "
+            "the truth, and that B, whose term B d^n dd carries the least of the force, settles "
+            "last and stays noisiest; the force errors end at the level the sensor noise allows."),
+        "figure3_linearised": (
+            f"Fig. 3. Haddadi's and Quad Poly's K, B and n (truth dashed), the Chebyshev RLS and "
+            f"KF coefficients ({setup.terms} terms, L_d = {setup.L_delta:g} m; one colour per "
+            f"coefficient, one line style per method, dashed the least-squares theta of the "
+            f"noise-free record, [{reference}], which is what they converge to, not the "
+            "projection), and the 50 ms RMS force error. Notice that Quad Poly's K, B, n wander "
+            "with the depth range visited, and that the Chebyshev estimators settle on the "
+            "dashed values within a few seconds."),
+    }
     for stem, fig in (("figure2_nonlinear", figures.figure_2(traj, results, setup)),
                       ("figure3_linearised", figures.figure_3(traj, results, setup))):
         ex.figures.append(figures.save(fig, out, stem)[0])
+        ex.captions[stem] = captions[stem]
     return ex
 
 
@@ -128,6 +198,14 @@ def exp_guape(out, quick):
         ("tracking RMSE (m)", s["tracking_rmse"], None, ""),
     ]
     ex.figures.append(figures.save(figures.figure_guape(run, setup), out, "guape")[0])
+    ex.captions["guape"] = (
+        "GuAPE alone (section IV). Top: the six Chebyshev coefficients theta_hat over time, each "
+        "against its projection (dashed), from a start 1.5 times too large. Middle: the smallest "
+        "eigenvalue of M (log scale; drawn at 1e-12 while M is singular, before contact has "
+        "excited every direction); once it is positive the estimate is guaranteed to converge. "
+        "Bottom: tracking error x1 - y_r and the 50 ms RMS force error (right axis, log scale). "
+        "Notice that theta_hat settles near, not on, the projection: it fits the depths the "
+        "motion visits.")
     return ex
 
 
@@ -170,65 +248,167 @@ EXPERIMENTS = [
     ("teleop", "teleoperation, Figs. 5-6", exp_teleop),
 ]
 
+_SCRATCH = ".reproduce-"  # prefix of a run's scratch directory inside ``out``
+
+
+@contextlib.contextmanager
+def _compile_timer(record):
+    """Adds the seconds numba spends compiling kernels inside the block to ``record[0]`` (numba's
+    event API; loading a cached kernel is not compiling and is not counted)."""
+    try:
+        from numba.core import event
+    except ImportError:  # pragma: no cover - numba is a dependency
+        yield
+        return
+    with event.install_recorder("numba:compile") as rec:
+        yield
+    depth, start = 0, 0.0
+    for stamp, ev in rec.buffer:
+        if ev.is_start:
+            depth += 1
+            start = stamp if depth == 1 else start
+        else:
+            depth -= 1
+            record[0] += stamp - start if depth == 0 else 0.0
+
+
+def _drop_stale_scratch(out):
+    """Remove scratch directories left by runs that were killed (their process is gone)."""
+    for scratch in out.glob(_SCRATCH + "*"):
+        try:
+            pid = int((scratch / "pid").read_text())
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            shutil.rmtree(scratch, ignore_errors=True)
+        except (OSError, ValueError):
+            continue
+
 
 def run_all(out, *, quick=False, progress=None, experiments=None):
-    """Run every experiment into ``out``; returns the list of :class:`Experiment`."""
-    out = Path(out)
-    fig_dir = out / "figures"
-    fig_dir.mkdir(parents=True, exist_ok=True)
+    """Run every experiment into ``out``; returns the list of :class:`Experiment`.
+
+    Raises
+    ------
+    Interrupted
+        On Ctrl-C, after writing the report of the experiments that finished (marked
+        incomplete); its ``experiments`` holds them.
+    """
+    out = output_dir(out)
+    _drop_stale_scratch(out)
+    run_id = time.strftime("%Y%m%d-%H%M%S") + "-" + uuid.uuid4().hex[:6]
+    scratch = out / f"{_SCRATCH}{run_id}"
+    fig_dir = scratch / "figures"
+    fig_dir.mkdir(parents=True)
+    (scratch / "pid").write_text(str(os.getpid()))
     todo = experiments or EXPERIMENTS
-    done = []
-    for i, (key, label, fn) in enumerate(todo, 1):
-        if progress is not None:
-            print(f"[{i}/{len(todo)}] {label} ...", end="", file=progress, flush=True)
-        start = time.perf_counter()
-        try:
-            ex = fn(fig_dir, quick)
-        except Exception as exc:  # one experiment's failure must not lose the others
-            ex = Experiment(key, label, error=f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}")
-        ex.seconds = time.perf_counter() - start
-        done.append(ex)
-        if progress is not None:
-            print(" FAILED" if ex.error else f" {ex.seconds:.1f} s", file=progress, flush=True)
-    write_report(done, out, quick=quick)
+    done, interrupted = [], None
+    try:
+        for i, (key, label, fn) in enumerate(todo, 1):
+            if progress is not None:
+                print(f"[{i}/{len(todo)}] {label} ...", end="", file=progress, flush=True)
+            start, compiling = time.perf_counter(), [0.0]
+            try:
+                with _compile_timer(compiling):
+                    ex = fn(fig_dir, quick)
+            except KeyboardInterrupt:
+                interrupted = label
+                if progress is not None:
+                    print(" interrupted", file=progress, flush=True)
+                break
+            except Exception as exc:  # one experiment's failure must not lose the others
+                ex = Experiment(key, label, error=f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}")
+            ex.seconds = time.perf_counter() - start
+            ex.compile_seconds = compiling[0]
+            done.append(ex)
+            if progress is not None:
+                print(" FAILED" if ex.error else f" {ex.seconds:.1f} s", file=progress, flush=True)
+        not_run = [label for _, label, _ in todo[len(done):]]
+        # everything is written in the scratch directory first; then three renames, moments
+        # apart, put the figures, results.json and the report in place
+        final = out / "figures"
+        for ex in done:
+            ex.figures = [final / Path(p).name for p in ex.figures]
+        (fig_dir / "run.txt").write_text(f"{run_id}\n")
+        write_report(done, scratch, quick=quick, run_id=run_id, not_run=not_run,
+                     interrupted=interrupted, image_dir=fig_dir)
+        replace_dir(fig_dir, final)
+        for name in ("results.json", "report.html"):
+            os.replace(scratch / name, out / name)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    if interrupted is not None:
+        raise Interrupted(done)
     return done
 
 
-def _img(path):
-    data = base64.b64encode(Path(path).read_bytes()).decode("ascii")
-    return f'<img alt="{html.escape(Path(path).stem)}" src="data:image/png;base64,{data}">'
+def _img(path, caption, image_dir=None):
+    source = Path(path) if image_dir is None else Path(image_dir) / Path(path).name
+    data = base64.b64encode(source.read_bytes()).decode("ascii")
+    img = f'<img alt="{html.escape(Path(path).stem)}" src="data:image/png;base64,{data}">'
+    if not caption:
+        return f"<figure>{img}</figure>"
+    return f"<figure>{img}<figcaption>{html.escape(caption)}</figcaption></figure>"
 
 
-def write_report(experiments, out, *, quick=False):
-    """Write ``report.html`` and ``results.json`` for ``experiments`` into ``out``."""
+def _timing(ex):
+    text = f"Run time {ex.seconds:.1f} s"
+    if ex.compile_seconds >= 0.05:
+        text += (f": the experiment {ex.seconds - ex.compile_seconds:.1f} s, compiling the kernels "
+                 f"{ex.compile_seconds:.1f} s (first use only: they are cached on disk)")
+    return text + "."
+
+
+def write_report(experiments, out, *, quick=False, run_id=None, not_run=(), interrupted=None,
+                 image_dir=None):
+    """Write ``report.html`` and ``results.json`` for ``experiments`` into ``out``, each under a
+    temporary name renamed into place.
+
+    ``not_run`` lists the experiments a Ctrl-C (during ``interrupted``) kept from running; with
+    any, the report is marked incomplete. ``image_dir``, if given, is where the figures' files
+    are read from now (their paths name where they will be).
+    """
     out = Path(out)
     failed = [e for e in experiments if e.error]
+    complete = interrupted is None and not not_run
+    status = ""
+    if not complete:
+        status = ("<p class='fail'><b>Incomplete run</b>: interrupted"
+                  + (f" during {html.escape(interrupted)}" if interrupted else "")
+                  + "; not run: " + html.escape(", ".join(not_run) or "none") + ".</p>")
     parts = [
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
         "<title>huntcrossley: reproduction of the paper</title><style>",
         "body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}",
         "table{border-collapse:collapse;margin:1em 0;width:100%}td,th{border:1px solid #ccc;"
         "padding:4px 8px;text-align:left;vertical-align:top;font-size:14px}th{background:#eee}",
-        "img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}.fail{color:#b00}pre{white-space:"
-        "pre-wrap;background:#f8f8f8;padding:1em}",
+        "img{max-width:100%;border:1px solid #ddd}figure{margin:1em 0}figcaption{font-size:14px;"
+        "color:#444;margin:0.3em 0 1em}.fail{color:#b00}pre{white-space:pre-wrap;background:#f8f8f8;"
+        "padding:1em}.timing{color:#555;font-size:14px}",
         "</style></head><body>",
         "<h1>Guaranteed parameter estimation of the Hunt-Crossley model: reproduction</h1>",
+        status,
         f"<p>{'Quick run (shortened experiments). ' if quick else ''}"
-        f"{len(experiments) - len(failed)} of {len(experiments)} experiments succeeded. "
-        "Each row sets our number beside the paper's and says where and why they differ.</p>",
+        f"{len(experiments) - len(failed)} of {len(experiments) + len(not_run)} experiments "
+        "succeeded. Each row sets our number beside the paper's and says where and why they "
+        "differ."
+        + (f" Run {html.escape(run_id)}: results.json and the figures in figures/ are from this "
+           "same run (figures/run.txt holds its id)." if run_id else "") + "</p>",
     ]
     for ex in experiments:
         parts.append(f"<section id='{ex.key}'><h2>{html.escape(ex.title)}</h2>")
         if ex.error:
             parts.append(f"<p class='fail'>This experiment failed.</p><pre>{html.escape(ex.error)}</pre>")
         else:
+            parts.append(f"<p class='timing'>{html.escape(_timing(ex))}</p>")
+            if ex.intro:
+                parts.append(f"<p>{html.escape(ex.intro)}</p>")
             head = "".join(f"<th>{html.escape(c)}</th>" for c in ex.columns)
-            parts.append(f"<p>{ex.seconds:.1f} s</p><table><tr>{head}</tr>")
+            parts.append(f"<table><tr>{head}</tr>")
             for row in ex.rows:
                 cells = "".join(f"<td>{html.escape(_fmt(c))}</td>" for c in row)
                 parts.append(f"<tr>{cells}</tr>")
             parts.append("</table>")
-            parts += [_img(p) for p in ex.figures]
+            parts += [_img(p, ex.captions.get(Path(p).stem), image_dir) for p in ex.figures]
         parts.append("</section>")
     # a check a browser runs: every embedded figure decoded
     parts.append(
@@ -237,9 +417,11 @@ def write_report(experiments, out, *, quick=False):
         "document.body.setAttribute('data-images-ok',n+'/'+i.length);});</script>"
     )
     parts.append("</body></html>")
-    (out / "report.html").write_text("\n".join(parts), encoding="utf-8")
-    results = {ex.key: {"title": ex.title, "ok": ex.error is None, "error": ex.error,
-                        "seconds": ex.seconds, "numbers": ex.numbers,
-                        "figures": [str(p) for p in ex.figures]} for ex in experiments}
-    (out / "results.json").write_text(json.dumps(jsonable(results), indent=2), encoding="utf-8")
-    return out / "report.html"
+    results = {"run": {"id": run_id, "quick": quick, "complete": complete, "interrupted": interrupted,
+                       "not_run": list(not_run)}}
+    results.update({ex.key: {"title": ex.title, "ok": ex.error is None, "error": ex.error,
+                             "seconds": ex.seconds, "compile_seconds": ex.compile_seconds,
+                             "numbers": ex.numbers, "figures": [str(p) for p in ex.figures]}
+                    for ex in experiments})
+    write_text(out / "results.json", json.dumps(jsonable(results), indent=2))
+    return write_text(out / "report.html", "\n".join(parts))
