@@ -1,4 +1,4 @@
-"""Chebyshev approximation (paper section II, SPEC.md section 2)."""
+"""Chebyshev approximation (paper section II; the corrected projection of docs/paper-notes.md)."""
 
 import math
 
@@ -9,7 +9,7 @@ from scipy.integrate import quad
 from huntcrossley import ChebyshevBasis, HuntCrossley, InputError, chebyshev_moments, project
 from huntcrossley.chebyshev import fill_regressor
 
-PAPER_THETA = [4.0263, 4.8316, 0.6902, 1.6374, 1.9649, 0.2807]  # SPEC.md 2 check value
+PAPER_THETA = [4.0263, 4.8316, 0.6902, 1.6374, 1.9649, 0.2807]  # section VI, to 4 decimals
 
 
 def test_paper_check_value():
@@ -20,7 +20,7 @@ def test_paper_check_value():
 
 
 def _quad_projection(scale, n, i, L):
-    """The corrected depth-integral form of SPEC.md 2, by adaptive quadrature."""
+    """The corrected depth-integral form (docs/paper-notes.md), by adaptive quadrature."""
     nd = 2.0 / L
     n_pi = 1 / math.pi if i == 0 else 2 / math.pi
 
@@ -45,7 +45,7 @@ def test_projection_matches_scipy_quad(n, L):
 
 
 def test_depth_integral_form_equals_normalised_form():
-    # SPEC.md 2: N_pi K N_d * integral_0^L d^n T_i(N_d d - 1) / sqrt(1 - (N_d d - 1)^2) dd
+    # section II in depth: N_pi K N_d * integral_0^L d^n T_i(N_d d - 1) / sqrt(1 - (N_d d - 1)^2) dd
     L, n = 0.1, 1.5
     nd = 2 / L
     for i in range(4):
@@ -116,3 +116,32 @@ def test_bad_projection_inputs():
         project(300, 122, 0.0, terms=3, n_delta=20)
     with pytest.raises(InputError, match="^K "):
         project(-300, 122, 1.5, terms=3, n_delta=20)
+
+
+def test_projection_formed_in_logarithms_where_its_factors_overflow():
+    # n = 1100, N_d = 2: the moment I_0 ~ 2^n overflows and N_d^-n underflows, but
+    # alpha_0 = K 2^-n C(2n, n) N_d^-n = K C(2200, 1100) / 4^1100, about K / sqrt(1100 pi), is
+    # representable (exact rational arithmetic here)
+    from fractions import Fraction
+
+    alpha, beta = project(300.0, 122.0, 1100.0, terms=1, n_delta=2.0)
+    exact = Fraction(math.comb(2200, 1100), 4**1100)
+    assert alpha[0] == pytest.approx(float(300 * exact), rel=1e-9)
+    assert beta[0] == pytest.approx(float(122 * exact), rel=1e-9)
+    # a law that underflows everywhere on [0, L_d] projects to zeros, not NaN
+    alpha, beta = project(300.0, 122.0, 1e6, terms=3, n_delta=20.0)
+    assert np.all(alpha == 0) and np.all(beta == 0)
+
+
+def test_coefficients_beyond_the_float_range_and_too_many_terms_refused():
+    with pytest.raises(InputError, match="overflow a float"):
+        project(300.0, 122.0, 1.5, terms=3, n_delta=1e-300)
+    with pytest.raises(InputError, match="overflow a float"):
+        chebyshev_moments(2000.0, 3)
+    from huntcrossley.chebyshev import MAX_TERMS
+
+    with pytest.raises(InputError, match=f"terms must be at most {MAX_TERMS}"):
+        ChebyshevBasis(terms=MAX_TERMS + 1)
+    with pytest.raises(InputError, match=f"terms must be at most {MAX_TERMS}"):
+        chebyshev_moments(1.5, 10_000_000)
+    assert len(chebyshev_moments(1.5, MAX_TERMS)) == MAX_TERMS

@@ -1,12 +1,15 @@
 """The command line: output, JSON, and one-line errors with exit status 2."""
 
+import argparse
 import json
+import resource
 import subprocess
 import sys
+import time
 
 import pytest
 
-from huntcrossley.cli import main
+from huntcrossley.cli import build_parser, main
 
 
 def run(*args):
@@ -64,7 +67,56 @@ def test_bad_input_one_line_exit_2(args, needle):
     assert "Traceback" not in r.stderr
 
 
-def test_help_on_every_subcommand():
-    for sub in ["chebyshev", "figure"]:
-        r = run(sub, "--help")
-        assert r.returncode == 0 and "usage:" in r.stdout
+def subcommands():
+    """Every subcommand the parser has (argparse keeps them in its sub-parsers action)."""
+    action = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    return list(action.choices)
+
+
+def test_help_on_every_subcommand(capsys):
+    names = subcommands()
+    assert {"reproduce", "chebyshev", "figure", "compare", "guape", "teleop", "fit", "bench"} <= set(names)
+    for sub in names:
+        with pytest.raises(SystemExit) as done:
+            main([sub, "--help"])
+        assert done.value.code == 0
+        assert capsys.readouterr().out.startswith(f"usage: huntcrossley {sub} ")
+
+
+def test_unknown_flags_point_to_the_subcommand_help(capsys):
+    for sub in subcommands():
+        assert main([sub, "--no-such-flag"]) == 2
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("huntcrossley: error:"), lines
+        assert f"(see 'huntcrossley {sub} --help')" in lines[0], lines
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["compare", "--seed", "-1"], "argument --seed: must be at least 0, got -1"),
+    (["compare", "--seed", "1.5"], "argument --seed: not a whole number"),
+    (["compare", "--duration", "1e12"], "duration must be at most 1,000,000 samples (1000 s at 1000 Hz)"),
+    (["guape", "--duration", "1e12"], "duration must be at most 1,000,000 samples"),
+    (["teleop", "--duration", "1e12"], "duration must be at most 1,000,000 samples"),
+    (["compare", "--noise-force", "1e300"], "argument --noise-force: must be at most 1e+06"),
+    (["compare", "--noise-position", "1e300"], "argument --noise-position: must be at most 0.1"),
+    (["compare", "--noise-velocity", "1e300"], "argument --noise-velocity: must be at most 10"),
+    (["chebyshev", "--n-delta", "1e-300"], "overflow a float"),
+    (["chebyshev", "--terms", "10000000"], "argument --terms: must be at most 1000"),
+    (["compare", "--methods", ","], "--methods names no method"),
+    (["compare", "--methods", "lm,lm"], "lm given twice"),
+    (["compare", "--methods", "lm,nope"], "unknown method(s) nope"),
+])
+def test_bad_values_refused_at_once_in_one_line(capsys, args, needle):
+    start = time.monotonic()
+    assert main(args) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("huntcrossley: error:") and needle in lines[0], lines
+    assert time.monotonic() - start < 30
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss < 3 << 20  # KB: under 3 GB
+
+
+def test_chebyshev_underflow_is_zeros_with_a_note(capsys):
+    assert main(["chebyshev", "--n", "1e6"]) == 0
+    out = capsys.readouterr().out
+    assert "nan" not in out and "theta = [0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000]" in out
+    assert "below the float range" in out

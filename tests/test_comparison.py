@@ -1,11 +1,12 @@
 """The section III study: what the issue says it must show, against the truth and Table I."""
 
 import json
+import re
 
 import numpy as np
 import pytest
 
-from huntcrossley import paper
+from huntcrossley import InputError, paper
 from huntcrossley.cli import main
 from huntcrossley.comparison import compare, convergence_time, paper_row
 from huntcrossley.estimators import ESTIMATORS
@@ -124,3 +125,35 @@ def test_compare_cli_json(capsys, tmp_path):
 
 def test_compare_cli_bad_method():
     assert main(["compare", "--methods", "haddadi,nope"]) == 2
+
+
+@pytest.mark.parametrize("changes,needle", [
+    ({"seed": -1}, "seed must be a non-negative whole number"),
+    ({"seed": 1.5}, "seed must be a non-negative whole number"),
+    ({"seed": True}, "seed must be a non-negative whole number"),
+    ({"noise_force": 2e6}, "noise_force must be at most 1e+06 N"),
+    ({"noise_position": 0.2}, "noise_position must be at most 0.1 m"),
+    ({"noise_velocity": 11.0}, "noise_velocity must be at most 10 m/s"),
+    ({"duration": 1000.001}, "duration must be at most 1,000,000 samples"),
+    ({"duration": 2.0, "dt": 1e-9}, "duration must be at most 1,000,000 samples (0.001 s at 1e+09 Hz)"),
+])
+def test_scenario_settings_bounded(changes, needle):
+    with pytest.raises(InputError, match=re.escape(needle)):
+        COMPARISON.with_(**changes)
+
+
+def test_the_longest_run_allowed_is_accepted_everywhere():
+    from huntcrossley.scenarios import GUAPE, MAX_SAMPLES, TELEOP
+
+    for setup in (COMPARISON, GUAPE, TELEOP):
+        longest = setup.with_(duration=MAX_SAMPLES * setup.dt)
+        assert longest.duration == 1000.0
+        with pytest.raises(InputError, match="at most 1,000,000 samples"):
+            setup.with_(duration=1e12)
+
+
+def test_compare_refuses_no_method_and_a_method_twice():
+    with pytest.raises(InputError, match="no method given"):
+        compare(COMPARISON.with_(duration=0.05), [])
+    with pytest.raises(InputError, match="lm given twice"):
+        compare(COMPARISON.with_(duration=0.05), ["lm", "lm"])

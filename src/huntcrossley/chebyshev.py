@@ -22,12 +22,50 @@ from huntcrossley._validate import InputError, positive, positive_int
 from huntcrossley.contact import HuntCrossley
 
 __all__ = [
+    "MAX_TERMS",
     "ChebyshevBasis",
     "chebyshev_force",
     "chebyshev_moments",
     "fill_regressor",
     "project",
 ]
+
+
+#: the most Chebyshev terms a basis may have. Far beyond any use (the approximation of d^n
+#: converges algebraically, and each term adds two parameters to estimate), and small enough that
+#: a projection or a regressor is computed at once.
+MAX_TERMS = 1000
+
+
+def _terms(value):
+    terms = positive_int("terms", value)
+    if terms > MAX_TERMS:
+        raise InputError(f"terms must be at most {MAX_TERMS}, got {terms}")
+    return terms
+
+
+def _log_moments(n, terms):
+    """``(sign, ln |I_i|)`` of the moments of :func:`chebyshev_moments`; sign 0 where I_i = 0."""
+    n = positive("n", n)
+    terms = _terms(terms)
+    i = np.arange(terms, dtype=float)
+    b = n - i + 1.0
+    pole = (b <= 0) & (b == np.floor(b))  # 1/Gamma vanishes at the poles
+    b_safe = np.where(pole, 0.5, b)
+    log_mag = (
+        math.log(math.pi) - n * math.log(2.0) + gammaln(2 * n + 1) - gammaln(n + i + 1)
+        - gammaln(b_safe)
+    )
+    return np.where(pole, 0.0, gammasgn(b_safe)), log_mag
+
+
+def _exp_checked(sign, log_mag, what):
+    """``sign e^log_mag``, refusing a value beyond the float range (an underflow is 0)."""
+    with np.errstate(over="ignore", under="ignore"):
+        out = np.where(sign == 0, 0.0, sign * np.exp(log_mag))
+    if not np.all(np.isfinite(out)):
+        raise InputError(f"{what} overflow a float (|value| up to e^{np.max(log_mag):.4g})")
+    return out
 
 
 def chebyshev_moments(n, terms):
@@ -44,24 +82,19 @@ def chebyshev_moments(n, terms):
     n : float
         Exponent, > 0.
     terms : int
-        Number of moments, i = 0 .. terms-1.
+        Number of moments, i = 0 .. terms-1 (1 to :data:`MAX_TERMS`).
 
     Returns
     -------
     ndarray, shape (terms,)
+
+    Raises
+    ------
+    InputError
+        If a moment exceeds the float range (about ``n > 1020``: ``I_0 ~ 2^n``).
     """
-    n = positive("n", n)
-    terms = positive_int("terms", terms)
-    i = np.arange(terms, dtype=float)
-    b = n - i + 1.0
-    pole = (b <= 0) & (b == np.floor(b))  # 1/Gamma vanishes at the poles
-    b_safe = np.where(pole, 0.5, b)
-    log_mag = (
-        math.log(math.pi) - n * math.log(2.0) + gammaln(2 * n + 1) - gammaln(n + i + 1)
-        - gammaln(b_safe)
-    )
-    sign = gammasgn(b_safe)
-    return np.where(pole, 0.0, sign * np.exp(log_mag))
+    sign, log_mag = _log_moments(n, terms)
+    return _exp_checked(sign, log_mag, f"the Chebyshev moments for n = {n:g}")
 
 
 def project(K, B, n, *, terms=3, L_delta=None, n_delta=None):
@@ -77,21 +110,36 @@ def project(K, B, n, *, terms=3, L_delta=None, n_delta=None):
     K, B, n : float
         Hunt-Crossley parameters.
     terms : int
-        Number of Chebyshev terms ``m`` (T_0 .. T_{m-1}).
+        Number of Chebyshev terms ``m`` (T_0 .. T_{m-1}), 1 to :data:`MAX_TERMS`.
     L_delta, n_delta : float
         Penetration limit ``L_d`` in metres, or its scaling ``N_d = 2 / L_d``; give one.
 
     Returns
     -------
     alpha, beta : ndarray, shape (terms,)
+
+    Raises
+    ------
+    InputError
+        If a coefficient exceeds the float range (for instance ``N_d^-n`` beyond 1e308: a
+        penetration limit far outside any contact). The product is formed in logarithms, so
+        coefficients that are representable are returned even where a factor is not (a large
+        ``n`` gives moments beyond the float range and coefficients that underflow to 0).
     """
     model = HuntCrossley(K, B, n)
     basis = ChebyshevBasis(terms=terms, L_delta=L_delta, n_delta=n_delta)
-    moments = chebyshev_moments(model.n, basis.terms)
-    n_pi = np.full(basis.terms, 2.0 / math.pi)
-    n_pi[0] = 1.0 / math.pi
-    shape = n_pi * moments * basis.n_delta ** (-model.n)
-    return model.K * shape, model.B * shape
+    sign, log_mag = _log_moments(model.n, basis.terms)
+    n_pi = np.full(basis.terms, math.log(2.0 / math.pi))
+    n_pi[0] = math.log(1.0 / math.pi)
+    log_shape = n_pi + log_mag - model.n * math.log(basis.n_delta)
+    out = []
+    for name, scale in (("alpha", model.K), ("beta", model.B)):
+        if scale == 0:
+            out.append(np.zeros(basis.terms))
+            continue
+        out.append(_exp_checked(sign, log_shape + math.log(scale), f"the coefficients {name} "
+                                f"for N_d = {basis.n_delta:g}, n = {model.n:g}"))
+    return out[0], out[1]
 
 
 @helper
@@ -138,7 +186,7 @@ class ChebyshevBasis:
     Parameters
     ----------
     terms : int
-        Number of Chebyshev terms ``m`` (>= 1); theta has ``2 m`` entries.
+        Number of Chebyshev terms ``m`` (1 to :data:`MAX_TERMS`); theta has ``2 m`` entries.
     L_delta : float, optional
         Penetration limit in metres (> 0).
     n_delta : float, optional
@@ -151,7 +199,7 @@ class ChebyshevBasis:
     n_delta: float | None = None
 
     def __post_init__(self):
-        object.__setattr__(self, "terms", positive_int("terms", self.terms))
+        object.__setattr__(self, "terms", _terms(self.terms))
         if (self.L_delta is None) == (self.n_delta is None):
             if self.L_delta is None:
                 object.__setattr__(self, "n_delta", paper.N_DELTA)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import re
 import sys
 
 import numpy as np
@@ -22,9 +23,18 @@ from huntcrossley._validate import InputError
 
 PROG = "huntcrossley"
 
+#: an argument that is a negative number, with an exponent or a length unit (``-1e-3``, ``-2mm``):
+#: a value, not an option
+_NEGATIVE = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?([a-zA-Z]+)?$")
+
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with a one-line error (no usage dump) and exit status 2."""
+    """argparse with a one-line error (no usage dump) and exit status 2, which reads ``-1e-3``
+    as a number."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE
 
     def error(self, message):
         raise _UsageError(f"{message} (see '{self.prog} --help')")
@@ -54,14 +64,36 @@ def _number(kind):
     return parse
 
 
-def _count(text):
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
-    return v
+def _whole(low, high=None):
+    """argparse type: a whole number in ``[low, high]``."""
+
+    def parse(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+        if v < low:
+            raise argparse.ArgumentTypeError(f"must be at least {low}, got {v}")
+        if high is not None and v > high:
+            raise argparse.ArgumentTypeError(f"must be at most {high}, got {v}")
+        return v
+
+    parse.__name__ = "whole number"
+    return parse
+
+
+def _bounded(kind, limit):
+    """argparse type: a finite ``kind`` number at most ``limit``."""
+    base = _number(kind)
+
+    def parse(text):
+        v = base(text)
+        if v > limit:
+            raise argparse.ArgumentTypeError(f"must be at most {limit:g}, got {text}")
+        return v
+
+    parse.__name__ = f"{kind} number"
+    return parse
 
 
 finite = _number("finite")
@@ -106,8 +138,11 @@ def cmd_chebyshev(args):
         f"({basis.terms} terms, N_d={basis.n_delta:g}, L_d={basis.L_delta:g} m)"
     )
     for i, (a, b) in enumerate(zip(alpha, beta, strict=True)):
-        print(f"  T_{i}:  alpha_{i} = {a:.6g}   beta_{i} = {b:.6g}")
+        print(f"  T_{i}:  alpha_{i} = {a:.6g} N   beta_{i} = {b:.6g} N s/m")
     print("theta = [" + ", ".join(f"{v:.4f}" for v in result["theta"]) + "]")
+    if (args.K > 0 or args.B > 0) and not np.any(result["theta"]):
+        print(f"note: every coefficient is below the float range (L_d^n = {basis.L_delta:g}^{args.n:g} "
+              "underflows): the law is 0 to double precision over [0, L_d]")
     return 0
 
 
@@ -134,7 +169,12 @@ def cmd_compare(args):
         duration=args.duration, seed=args.seed, noise_force=args.noise_force,
         noise_position=args.noise_position, noise_velocity=args.noise_velocity,
     )
-    methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
+    methods = None
+    if args.methods is not None:
+        methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+        if not methods:
+            raise InputError(f"--methods names no method; give a comma-separated list of: "
+                             f"{', '.join(_method_names())}")
     traj, results = compare(setup, methods, progress=sys.stderr)
     paths = []
     if args.out:
@@ -294,6 +334,10 @@ def build_parser():
         description="Hunt-Crossley parameter estimation and time-delayed teleoperation.",
     )
     from huntcrossley import __version__
+    from huntcrossley.chebyshev import MAX_TERMS
+    from huntcrossley.scenarios import MAX_SAMPLES, NOISE_LIMITS
+
+    longest = f"at most {MAX_SAMPLES:,} samples, {MAX_SAMPLES / 1000:g} s at 1 kHz"
 
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -310,8 +354,10 @@ def build_parser():
     p.add_argument("--K", type=nonnegative, default=300.0, help="stiffness (default 300)")
     p.add_argument("--B", type=nonnegative, default=122.0, help="damping (default 122)")
     p.add_argument("--n", type=positive, default=1.5, help="exponent (default 1.5)")
-    p.add_argument("--terms", type=_count, default=3, help="Chebyshev terms (default 3)")
-    p.add_argument("--n-delta", type=positive, default=None, help="N_d = 2/L_d (default 20)")
+    p.add_argument("--terms", type=_whole(1, MAX_TERMS), default=3,
+                   help=f"Chebyshev terms, 1 to {MAX_TERMS} (default 3)")
+    p.add_argument("--n-delta", type=positive, default=None,
+                   help="N_d = 2/L_d (default 20); coefficients beyond the float range are refused")
     p.add_argument("--L-delta", type=positive, default=None, help="penetration limit L_d in m")
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_chebyshev)
@@ -322,13 +368,15 @@ def build_parser():
     p.set_defaults(func=cmd_figure)
 
     p = sub.add_parser("compare", help="section III: all estimators side by side (Table I, Figs. 2-3)")
-    p.add_argument("--duration", type=positive, default=20.0, help="simulated seconds (default 20)")
-    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
-    p.add_argument("--noise-force", type=nonnegative, default=0.01, help="force noise sigma, N (0.01)")
-    p.add_argument("--noise-position", type=nonnegative, default=1e-5,
-                   help="position noise sigma, m (1e-5)")
-    p.add_argument("--noise-velocity", type=nonnegative, default=1e-3,
-                   help="velocity noise sigma, m/s (1e-3)")
+    p.add_argument("--duration", type=positive, default=20.0,
+                   help=f"simulated seconds (default 20; {longest})")
+    p.add_argument("--seed", type=_whole(0), default=0, help="noise seed, a whole number >= 0 (default 0)")
+    for flag, name, what, default in (("--noise-force", "noise_force", "force", 0.01),
+                                      ("--noise-position", "noise_position", "position", 1e-5),
+                                      ("--noise-velocity", "noise_velocity", "velocity", 1e-3)):
+        limit, unit = NOISE_LIMITS[name]
+        p.add_argument(flag, type=_bounded("nonnegative", limit), default=default,
+                       help=f"{what} noise sigma, {unit} (default {default:g}; at most {limit:g})")
     p.add_argument("--methods", default=None,
                    help="comma-separated subset (default: all): " + ", ".join(_method_names()))
     p.add_argument("--out", default=None, help="directory for Figs. 2 and 3 (PNG and SVG)")
@@ -336,7 +384,8 @@ def build_parser():
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("guape", help="section IV: the follower alone under GuAPE")
-    p.add_argument("--duration", type=positive, default=10.0, help="simulated seconds (default 10)")
+    p.add_argument("--duration", type=positive, default=10.0,
+                   help=f"simulated seconds (default 10; {longest})")
     p.add_argument("--out", default=None, help="directory for the figure (PNG and SVG)")
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_guape)
@@ -344,7 +393,8 @@ def build_parser():
     p = sub.add_parser("teleop", help="sections V-VI: time-delayed teleoperation (Figs. 5-6)")
     p.add_argument("--rtt", type=nonnegative, default=2.0,
                    help="round-trip delay, s, a whole number of 1 ms samples (default 2)")
-    p.add_argument("--duration", type=positive, default=10.0, help="simulated seconds (default 10)")
+    p.add_argument("--duration", type=positive, default=10.0,
+                   help=f"simulated seconds (default 10; {longest})")
     p.add_argument("--handover-tol", type=positive, default=0.01,
                    help="RMS force error (N) under which the hand-over starts (default 0.01)")
     p.add_argument("--gamma", type=positive, default=10.0, help="sigmoid slope, 1/s (default 10)")

@@ -146,8 +146,8 @@ def compare(setup: ComparisonSetup = COMPARISON, methods=None, *, tol=0.05, prog
     setup : ComparisonSetup
         Scenario, noise and seed.
     methods : sequence of str, optional
-        Estimator names (default: every registered one, in Table I's order, then the paper-form
-        variants).
+        Estimator names, each once (default, None: every registered one, in Table I's order, then
+        the paper-form variants; an empty sequence is refused).
     tol : float
         Convergence band (see module docstring).
     progress : file-like, optional
@@ -160,10 +160,15 @@ def compare(setup: ComparisonSetup = COMPARISON, methods=None, *, tol=0.05, prog
     traj : Trajectory
     results : dict of name -> MethodResult
     """
-    methods = list(methods or ESTIMATORS)
+    methods = list(ESTIMATORS) if methods is None else list(methods)
+    if not methods:
+        raise InputError(f"no method given; choose from {', '.join(ESTIMATORS)}")
     unknown = [m for m in methods if m not in ESTIMATORS]
     if unknown:
         raise InputError(f"unknown method(s) {', '.join(unknown)}; choose from {', '.join(ESTIMATORS)}")
+    twice = sorted({m for m in methods if methods.count(m) > 1})
+    if twice:
+        raise InputError(f"{', '.join(twice)} given twice; each method runs once")
     traj = comparison_trajectory(setup)
     noise_free = setup.with_(noise_force=0.0, noise_position=0.0, noise_velocity=0.0)
     clean = traj if setup == noise_free else comparison_trajectory(noise_free)

@@ -19,7 +19,14 @@ from huntcrossley._validate import InputError, nonnegative, positive
 from huntcrossley.contact import HuntCrossley
 from huntcrossley.plant import MassSpringDamper, semi_implicit_step
 
-__all__ = ["ComparisonSetup", "COMPARISON", "Trajectory", "comparison_trajectory"]
+__all__ = ["ComparisonSetup", "COMPARISON", "MAX_SAMPLES", "NOISE_LIMITS", "Trajectory",
+           "comparison_trajectory"]
+
+
+#: the most samples (duration / dt) one simulated run may have: 1000 s at 1 kHz. The section III
+#: study keeps every estimator's history, about 0.8 kB per sample, so this bounds a run to about
+#: 1 GB of memory and a few minutes.
+MAX_SAMPLES = 1_000_000
 
 
 class _Settings:
@@ -30,7 +37,8 @@ class _Settings:
         return replace(self, **changes)
 
     def _check(self, positives, nonnegatives=()):
-        """The checks every scenario makes: the material, signs, and at least 10 samples."""
+        """The checks every scenario makes: the material, signs, and 10 to :data:`MAX_SAMPLES`
+        samples."""
         HuntCrossley(self.K, self.B, self.n)
         for name in positives:
             positive(name, getattr(self, name))
@@ -38,6 +46,10 @@ class _Settings:
             nonnegative(name, getattr(self, name))
         if self.duration < 10 * self.dt:
             raise InputError(f"duration must be at least 10 samples, got {self.duration:g} s")
+        if self.duration / self.dt > MAX_SAMPLES:
+            raise InputError(f"duration must be at most {MAX_SAMPLES:,} samples "
+                             f"({MAX_SAMPLES * self.dt:g} s at {1 / self.dt:g} Hz), got "
+                             f"{self.duration:g} s")
 
 
 @dataclass(frozen=True)
@@ -51,7 +63,7 @@ class ComparisonSetup(_Settings):
     dt : float
         Control and estimation period (paper: 1 kHz).
     duration : float
-        Simulated time (s).
+        Simulated time (s); at most :data:`MAX_SAMPLES` samples, as in every scenario.
     offset, amplitude, omega : float
         ``x_d = offset + amplitude sin(omega t)`` (paper: 0.1, 0.05, 2).
     mass, damping, stiffness : float
@@ -62,14 +74,14 @@ class ComparisonSetup(_Settings):
     noise_force, noise_position, noise_velocity : float
         Sensor noise standard deviations (N, m, m/s), white Gaussian. Chosen to match a
         6-axis force sensor of the Nano17 class (0.01 N), an optical encoder (10 um) and a
-        filtered velocity estimate (1 mm/s).
+        filtered velocity estimate (1 mm/s). At most :data:`NOISE_LIMITS`.
     terms, L_delta : int, float
         Chebyshev terms and penetration limit for this study (chosen: 4 terms, whose approximation
         floor over this record, 1.9e-6 N^2, lies below Table I's Chebyshev errors, where 3 terms'
         floor, 1.9e-4 N^2, lies above the paper's KF value; L_d = 0.2 m so the deepest contact,
         0.15 m, lies inside [0, L_d]).
     seed : int
-        Seed of the noise generator.
+        Seed of the noise generator (a non-negative whole number).
     """
 
     K: float = paper.MATERIAL["K"]
@@ -95,6 +107,18 @@ class ComparisonSetup(_Settings):
     def __post_init__(self):
         self._check(("dt", "duration", "mass", "L_delta"),
                     ("noise_force", "noise_position", "noise_velocity", "damping", "stiffness"))
+        for name, (limit, unit) in NOISE_LIMITS.items():
+            if getattr(self, name) > limit:
+                raise InputError(f"{name} must be at most {limit:g} {unit}, got {getattr(self, name):g}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) or self.seed < 0:
+            raise InputError(f"seed must be a non-negative whole number, got {self.seed!r}")
+
+
+#: the largest sensor noise (standard deviation) the section III study takes: a thousandth of the
+#: magnitude beyond which every estimator rejects a sample as implausible (1e9 N, 100 m, 1e4 m/s;
+#: docs/estimators.md), so that noisy samples are still mostly estimated from, and the simulated
+#: numbers stay finite.
+NOISE_LIMITS = {"noise_force": (1e6, "N"), "noise_position": (0.1, "m"), "noise_velocity": (10.0, "m/s")}
 
 
 COMPARISON = ComparisonSetup()
