@@ -3,6 +3,7 @@
 import hashlib
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -120,6 +121,7 @@ def test_phantoms_stiffen_with_grade():
 
 @pytest.mark.parametrize("ros1,ptype", [(True, "PointStamped"), (False, "PoseStamped")])
 def test_bags(tmp_path, ros1, ptype):
+    pytest.importorskip("rosbags", reason="bags need the optional rosbags package")
     t, d, dd, f = probe(2000, noise=0.002)
     bag = tmp_path / ("probe.bag" if ros1 else "probe2")
     write_bag(bag, t, d + 0.1, f, ros1=ros1, position_type=ptype)
@@ -132,7 +134,8 @@ def test_bags(tmp_path, ros1, ptype):
 
 
 def test_fit_cli_json_and_figure(tmp_path, capsys):
-    assert main(["fit", str(DATA / "EF30_0T_A1.csv"), "--max-depth", "0.005", "--json",
+    # the phantoms record compression in mm: a bare --max-depth is in mm too
+    assert main(["fit", str(DATA / "EF30_0T_A1.csv"), "--max-depth", "5", "--json",
                  "--out", str(tmp_path)]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out) >= {"K", "B", "n", "ci95", "identifiable", "force_rmse", "samples_used"}
@@ -141,7 +144,7 @@ def test_fit_cli_json_and_figure(tmp_path, capsys):
 
 
 def test_fit_cli_with_online_method(capsys):
-    assert main(["fit", str(DATA / "EF30_0T_A1.csv"), "--max-depth", "0.005", "--method", "lm",
+    assert main(["fit", str(DATA / "EF30_0T_A1.csv"), "--max-depth", "0.005m", "--method", "lm",
                  "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["method"] == "lm" and 1.0 < out["n"] < 1.3
@@ -179,7 +182,7 @@ def bad_files(tmp):
     ("back", [], "time goes backwards"),
     ("repeat", [], "time stamp repeats"),
     ("nocontact", [], "no sample is in contact"),
-    ("few", [], "at least 10"),
+    ("few", [], "need at least 9 samples"),
     ("good", ["--force-col", "Load"], "no column 'Load'; the columns are: time, position (m), force"),
     ("good", ["--position-unit", "mm"], "is in m but the position unit given is mm"),
     ("good", ["--method", "chebyshev_kf"], "Chebyshev coefficients"),
@@ -204,7 +207,185 @@ def test_bag_needs_topics(tmp_path):
 
 
 def test_bag_wrong_topic(tmp_path):
+    pytest.importorskip("rosbags", reason="bags need the optional rosbags package")
     t, d, dd, f = probe(100)
     write_bag(tmp_path / "p.bag", t, d, f, ros1=True)
     with pytest.raises(InputError, match="no topic '/nope'; the topics are: /probe/position, /probe/wrench"):
         load(tmp_path / "p.bag", force_topic="/nope", position_topic="/probe/position")
+
+
+# --- inputs no fit can read: refused at once, in bounded time and memory -----------------------
+
+def _limited():
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))  # 3 GB: a runaway read fails
+
+
+def cli_bounded(*args):
+    """`huntcrossley fit` in a child limited to 3 GB, killed after 30 s."""
+    return subprocess.run([sys.executable, "-m", "huntcrossley.cli", "fit", *args], capture_output=True,
+                          text=True, timeout=30, preexec_fn=_limited)
+
+
+def one_error_line(r, needle):
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1, r.stderr
+    assert lines[0].startswith("huntcrossley: error:") and needle in lines[0], lines[0]
+
+
+def test_a_fifo_is_refused_without_opening_it(tmp_path):
+    import os
+
+    fifo = tmp_path / "probe.csv"
+    os.mkfifo(fifo)
+    one_error_line(cli_bounded(str(fifo)), "is not a regular file")
+
+
+def test_a_device_is_refused():
+    one_error_line(cli_bounded("/dev/zero"), "/dev/zero is not a regular file")
+
+
+def test_a_huge_sparse_file_is_refused_early(tmp_path):
+    sparse = tmp_path / "sparse.csv"
+    with open(sparse, "wb") as fh:
+        fh.truncate(1 << 30)  # 1 GiB of NUL bytes, no disk used
+    one_error_line(cli_bounded(str(sparse)), "line 1 is longer than 65,536 characters")
+    with open(sparse, "wb") as fh:
+        fh.truncate((1 << 30) + 1)
+    one_error_line(cli_bounded(str(sparse)), "files of at most 1,024 MiB are read")
+
+
+def test_nul_bytes_and_very_long_cells_are_refused(tmp_path):
+    binary = tmp_path / "binary.csv"
+    binary.write_bytes(b"time,depth,force\n0,\x00\x00,1\n")
+    one_error_line(cli_bounded(str(binary)), "line 2 holds NUL bytes")
+    long_cell = tmp_path / "long.csv"
+    long_cell.write_text("time,depth,force\n0," + "1" * 200_000 + ",1\n")
+    one_error_line(cli_bounded(str(long_cell)), "line 2 is longer than 65,536 characters")
+
+
+def test_too_many_rows_are_refused(tmp_path, monkeypatch):
+    from huntcrossley import io
+
+    monkeypatch.setattr(io, "MAX_ROWS", 50)
+    path = write_csv(tmp_path / "rows.csv", [], ["time", "depth", "force"],
+                     [(0.001 * i, 0.01, 1.0) for i in range(60)])
+    with pytest.raises(InputError, match="more than 50 data rows"):
+        read_csv(path)
+
+
+# --- degenerate data: say what they lack --------------------------------------------------------
+
+T200 = np.arange(200) * 1e-3
+MOVING = 0.01 + 0.005 * np.sin(10 * T200)
+
+
+@pytest.mark.parametrize("time,depth,force,needle", [
+    (T200, np.full(200, 0.002), np.full(200, 1.5),
+     "the depth does not vary (every sample in contact at 0.002 m)"),
+    (T200, np.full(200, 0.002), 1 + 0.1 * np.sin(5 * T200), "K and n cannot be told apart"),
+    (T200, MOVING, np.full(200, 1.5), "the force does not vary (1.5 N at every depth in contact)"),
+    (T200, MOVING, np.zeros(200), "every force in contact is 0 N"),
+    (T200, MOVING, -300 * MOVING**1.5, "only 0 of the 200 samples in contact have a positive"),
+    (T200, MOVING * 1e298, 300 * MOVING**1.5 * 1e300, "depths reach 1.5e+296 m, beyond the 100 m"),
+    (T200, MOVING, 300 * MOVING**1.5 * 1e300, "forces reach"),
+    (T200, MOVING * 1e-198, 300 * MOVING**1.5, "the deepest contact is 1.5e-200 m, below 1e-12 m"),
+    (1e300 + T200, MOVING, 300 * MOVING**1.5, "time stamps this large cannot resolve"),
+    ((1 + T200) * 1e300, MOVING, 300 * MOVING**1.5, "the time stamps span 1.99e+299 s"),
+])
+def test_degenerate_data_say_what_they_lack(tmp_path, capsys, time, depth, force, needle):
+    path = tmp_path / "data.csv"
+    with open(path, "w") as fh:  # full precision: the time stamps near 1e300 must survive
+        fh.write("time,depth,force\n")
+        for row in zip(time, depth, force, strict=True):
+            fh.write(",".join(repr(float(v)) for v in row) + "\n")
+    assert main(["fit", str(path)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], lines
+
+
+def test_an_offset_beyond_every_position_says_no_contact(tmp_path, capsys):
+    files = bad_files(tmp_path)
+    assert main(["fit", str(files["good"]), "--contact-offset", "1e300"]) == 2
+    err = capsys.readouterr().err
+    assert "no sample is in contact (depth > 0): the depth runs from -1e+300 to -1e+300 m" in err
+
+
+# --- fit as a user meets it ---------------------------------------------------------------------
+
+def mm_record(tmp_path):
+    """The probe in mm, position = depth + 3 mm."""
+    t, d, dd, f = probe(2000, noise=0.002)
+    return write_csv(tmp_path / "mm.csv", [], ["time", "position (mm)", "force"],
+                     zip(t, 1e3 * (d + 0.003), f, strict=True))
+
+
+def test_lengths_follow_the_data_unit_or_their_own_suffix(tmp_path, capsys):
+    path = mm_record(tmp_path)
+    reference = fit_record(read_csv(path, contact_offset=0.003), max_depth=0.04)
+    outputs = []
+    for offset, depth in (("3", "40"), ("3mm", "0.04m"), ("0.003m", "40mm"), ("0.3cm", "4cm")):
+        assert main(["fit", str(path), "--contact-offset", offset, "--max-depth", depth, "--json"]) == 0
+        outputs.append(json.loads(capsys.readouterr().out))
+    for out in outputs:
+        assert out["K"] == reference.K and out["n"] == reference.n
+        assert out["samples_used"] == reference.samples_used < 2000
+        assert out["position_unit"] == "mm"
+
+
+def test_a_negative_offset_with_an_exponent_is_a_value(tmp_path, capsys):
+    path = mm_record(tmp_path)
+    assert main(["fit", str(path), "--contact-offset", "-1e-3", "--json"]) == 0  # -0.001 mm
+    out = json.loads(capsys.readouterr().out)
+    assert out["depth_range"][0] > 0.003
+
+
+def test_text_output_states_units_and_how_the_rate_was_made(tmp_path, capsys):
+    path = mm_record(tmp_path)
+    assert main(["fit", str(path), "--contact-offset", "3"]) == 0
+    out = capsys.readouterr().out
+    d = probe(2000)[1]
+    assert f"depth {1e3 * d.min():.3g}-{1e3 * d.max():.3g} mm" in out
+    K_text = re.search(r"K = ([\d.]+) N/m\^1\.5\d*   95% CI \[", out)
+    B_text = re.search(r"B = ([\d.]+) N s/m\^2\.5\d*   95% CI \[", out)
+    assert float(K_text.group(1)) == pytest.approx(K, rel=0.01), out
+    assert float(B_text.group(1)) == pytest.approx(B, rel=0.01), out
+    assert "rate: derived by a local degree-5 fit over" in out and "chosen by cross-validation" in out
+    assert "nan" not in out.lower() and "inf" not in out.lower()
+
+
+def test_a_poor_fit_is_warned_about(capsys):
+    assert main(["fit", str(DATA / "EF30_0T_A1.csv"), "--json"]) == 0  # all 20 mm: it stiffens
+    out = json.loads(capsys.readouterr().out)
+    warning = out["warnings"][0]
+    assert warning.startswith("poor fit: the force RMSE") and f"{out['force_rmse']:.3g} N" in warning
+    # the force RMSE relative to the RMS force, computed here from the data
+    rec = load(DATA / "EF30_0T_A1.csv")
+    rms = math.sqrt(np.mean(rec.force[rec.d > 0] ** 2))
+    assert f"{100 * out['force_rmse'] / rms:.2g} % of the RMS force" in warning
+    assert main(["fit", str(DATA / "EF30_0T_A1.csv"), "--max-depth", "5"]) == 0
+    captured = capsys.readouterr()
+    assert "warning" not in captured.out + captured.err
+
+
+def test_method_help_lists_only_what_fit_accepts(capsys):
+    with pytest.raises(SystemExit):
+        main(["fit", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    listed = text.split("an online estimator of K, B, n: ")[1].split(" (")[0].split(" --")[0]
+    names = [n.strip(" ,") for n in listed.split(",")]
+    assert "lm" in names and "ekf" in names
+    assert "chebyshev_kf" not in text and "chebyshev_rls" not in text
+    for rate_name in ("depth rate", "depth_rate", "velocity"):
+        assert rate_name in text
+
+
+@pytest.mark.parametrize("column", ["depth_rate", "Depth-Rate (m/s)", "depth rate", "velocity"])
+def test_rate_columns_found_by_name(tmp_path, column):
+    t, d, dd, f = probe(500)
+    path = write_csv(tmp_path / "r.csv", [], ["time", "depth", column, "force"],
+                     zip(t, d, dd, f, strict=True))
+    rec = read_csv(path)
+    assert not rec.rate_derived and rec.columns["rate"] == column
+    np.testing.assert_allclose(rec.dd, dd, rtol=1e-9)

@@ -1,13 +1,18 @@
 """Reading recorded contact data: instrument CSV exports, plain CSV, ROS 1 and ROS 2 bags.
 
 Every reader returns a :class:`Record` of time (s), depth (m), depth rate (m/s) and force (N).
-Files are only ever opened for reading. Every problem with the input raises
-:class:`~huntcrossley.InputError` with a one-line message naming it.
+Files are only ever opened for reading, and only regular files: a pipe, a device such as
+``/dev/zero`` or a socket is refused before it is opened. A CSV file is read line by line, each
+line at most :data:`MAX_LINE_CHARS` characters, up to :data:`MAX_FILE_BYTES` and
+:data:`MAX_ROWS` data rows, so memory and time stay bounded whatever the file holds. Every
+problem with the input raises :class:`~huntcrossley.InputError` with a one-line message naming it.
 
-Depth is ``position - contact_offset`` (both in metres after unit conversion). When no rate column
-is given, the rate is the derivative of a cubic smoothing spline through the depth, its smoothing
-chosen by generalised cross-validation (``scipy.interpolate.make_smoothing_spline``): a smoothing
-differentiator, where a raw finite difference would amplify the position noise by ``1/dt``.
+Depth is ``position - contact_offset``. Lengths given as numbers are in metres; a :class:`Length`
+(what the command line parses, ``6mm``, ``0.006m`` or a bare ``6``) carries its own unit, and a
+bare one is in the data's unit (the position column's, or ``position_unit``). When no rate column
+is given, the rate is derived from the depth by :func:`huntcrossley.rate.estimate_rate`: a local
+polynomial derivative with its window chosen by cross-validation, which also says whether the rate
+can be trusted to identify B.
 """
 
 from __future__ import annotations
@@ -15,26 +20,91 @@ from __future__ import annotations
 import csv
 import math
 import re
+import stat
+from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import make_smoothing_spline
 
-from huntcrossley._validate import InputError
+from huntcrossley._validate import InputError, finite
+from huntcrossley.rate import RateEstimate, derive_rate, estimate_rate
 
-__all__ = ["Record", "derive_rate", "load", "read_bag", "read_csv"]
+__all__ = ["Length", "MAX_FILE_BYTES", "MAX_LINE_CHARS", "MAX_ROWS", "RATE_NAMES", "Record",
+           "UNITS", "derive_rate", "load", "parse_length", "read_bag", "read_csv"]
 
-UNITS = {"m": 1.0, "mm": 1e-3}
+#: length units a header, ``position_unit`` or a length's suffix may name, in metres
+UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6}
+#: the largest file read (1 GiB)
+MAX_FILE_BYTES = 1 << 30
+#: the longest line read, in characters (a CSV export's lines are far shorter)
+MAX_LINE_CHARS = 65_536
+#: the most data rows read (about 33 minutes at 1 kHz)
+MAX_ROWS = 2_000_000
+#: the most lines before the column header
+MAX_PREAMBLE_LINES = 1000
+#: the longest time span read, s (32 years: a longer one is a time column not in seconds)
+MAX_SPAN = 1e9
+
 _TIME_NAMES = ("time", "t", "timestamp", "stamp")
 _POSITION_NAMES = ("compression", "depth", "penetration", "position", "displacement", "extension", "x")
 _FORCE_NAMES = ("load", "force", "fz", "f")
-_RATE_NAMES = ("rate", "velocity", "speed", "depth rate")
+#: the column names taken as the depth rate when no ``rate_col`` is given (compared without their
+#: bracketed unit, ignoring case, with ``_`` and ``-`` read as spaces)
+RATE_NAMES = ("depth rate", "penetration rate", "rate", "velocity", "speed")
+
+
+@dataclass(frozen=True)
+class Length:
+    """A length as a user gave it: a value and its unit, or ``unit=None`` for the data's unit.
+
+    Examples
+    --------
+    >>> parse_length("6mm").metres(), parse_length("0.006 m").metres(), parse_length("6").metres("mm")
+    (0.006, 0.006, 0.006)
+    """
+
+    value: float
+    unit: str | None = None
+
+    def metres(self, data_unit="m"):
+        """The length in metres, reading a bare value in ``data_unit``."""
+        return self.value * UNITS[self.unit or data_unit]
+
+    def __str__(self):
+        return f"{self.value:g}" + (f" {self.unit}" if self.unit else "")
+
+
+_LENGTH = re.compile(r"\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-zA-Z]*)\s*")
+
+
+def parse_length(text):
+    """A :class:`Length` from text such as ``6mm``, ``0.006 m``, ``-1e-3`` or ``6``."""
+    m = _LENGTH.fullmatch(str(text))
+    if m is None:
+        raise InputError(f"not a length: {text!r} (a number, optionally followed by "
+                         f"{', '.join(UNITS)})")
+    unit = m.group(2).lower() or None
+    if unit is not None and unit not in UNITS:
+        raise InputError(f"unknown length unit {m.group(2)!r} in {text!r}; use {', '.join(UNITS)}")
+    return Length(finite("length", m.group(1)), unit)
+
+
+def _metres(length, data_unit):
+    """A length in metres: a :class:`Length`, or a number already in metres."""
+    if isinstance(length, Length):
+        return length.metres(data_unit)
+    return finite("length", length)
 
 
 @dataclass
 class Record:
-    """A contact record in SI units."""
+    """A contact record in SI units.
+
+    ``position_unit`` is the unit the position was recorded in (lengths a user gives without a
+    unit are read in it); ``rate_estimate`` says how a derived rate was made and how good it is
+    (None when a column gave the rate).
+    """
 
     t: np.ndarray
     d: np.ndarray
@@ -43,17 +113,44 @@ class Record:
     source: str = ""
     columns: dict = field(default_factory=dict)
     rate_derived: bool = False
+    position_unit: str = "m"
+    rate_estimate: RateEstimate | None = None
 
 
-def derive_rate(t, d):
-    """Depth rate by differentiating a GCV-smoothed cubic spline through ``d(t)`` (module docstring)."""
-    t = np.asarray(t, dtype=float)
-    d = np.asarray(d, dtype=float)
-    if len(t) < 5:
-        raise InputError(f"need at least 5 samples to derive the depth rate, got {len(t)}")
-    tau = t - t[0]  # in seconds from the start (GCV misbehaves when time is rescaled)
-    spline = make_smoothing_spline(tau, d)
-    return spline.derivative()(tau)
+def _regular_file(path, what="file"):
+    """``path`` as a Path after checking, without opening it, that it is a readable regular file
+    of at most :data:`MAX_FILE_BYTES`."""
+    path = Path(path)
+    try:
+        info = path.stat()
+    except FileNotFoundError:
+        raise InputError(f"no such {what}: {path}") from None
+    except OSError as exc:
+        raise InputError(f"cannot read {path}: {exc.strerror}") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise InputError(f"{path} is a directory, not a CSV file")
+    if not stat.S_ISREG(info.st_mode):
+        raise InputError(f"{path} is not a regular file (a pipe, device or socket); only files are read")
+    if info.st_size > MAX_FILE_BYTES:
+        raise InputError(f"{path} is {info.st_size / 2**20:,.0f} MiB; files of at most "
+                         f"{MAX_FILE_BYTES >> 20:,} MiB are read")
+    return path
+
+
+def _lines(path, fh):
+    """The lines of ``fh``, refusing one longer than :data:`MAX_LINE_CHARS` or with NUL bytes."""
+    number = 0
+    while True:
+        line = fh.readline(MAX_LINE_CHARS + 1)
+        if not line:
+            return
+        number += 1
+        if len(line) > MAX_LINE_CHARS and line[-1] not in "\r\n":
+            raise InputError(f"{path}: line {number} is longer than {MAX_LINE_CHARS:,} characters; "
+                             "not a CSV export")
+        if "\0" in line:
+            raise InputError(f"{path}: line {number} holds NUL bytes; a binary file, not CSV text")
+        yield line
 
 
 def _is_number(text):
@@ -64,14 +161,8 @@ def _is_number(text):
     return True
 
 
-def _find_header(rows):
-    """Index of the column-header line: the first line of two or more fields, none of them a
-    number, followed by a line with as many fields (free-text lines before it are skipped)."""
-    for i in range(len(rows) - 1):
-        here, nxt = rows[i], rows[i + 1]
-        if len(here) >= 2 and len(nxt) == len(here) and not any(_is_number(c) for c in here):
-            return i
-    return None
+def _is_header(row):
+    return len(row) >= 2 and not any(_is_number(c) for c in row)
 
 
 def _unit_of(name):
@@ -80,23 +171,24 @@ def _unit_of(name):
 
 
 def _bare(name):
-    return re.sub(r"[\(\[].*?[\)\]]", "", name).strip().lower()
+    return re.sub(r"[_\-\s]+", " ", re.sub(r"[\(\[].*?[\)\]]", "", name)).strip().lower()
 
 
-def _pick(header, wanted, candidates, what, required=True):
-    """Column index for ``wanted`` (a name given by the user) or the first matching candidate."""
+def _pick(header, wanted, candidates, what, required=True, taken=()):
+    """Column index for ``wanted`` (a name given by the user) or the first matching candidate
+    (an exact name first, then a name that begins with one, skipping the columns ``taken``)."""
     if wanted is not None:
         for i, name in enumerate(header):
-            if name.strip() == wanted or _bare(name) == wanted.strip().lower():
+            if name.strip() == wanted or _bare(name) == _bare(wanted):
                 return i
         raise InputError(f"no column {wanted!r}; the columns are: {', '.join(h.strip() for h in header)}")
     for cand in candidates:
         for i, name in enumerate(header):
-            if _bare(name) == cand:
+            if i not in taken and _bare(name) == cand:
                 return i
     for cand in candidates:
         for i, name in enumerate(header):
-            if len(cand) > 2 and _bare(name).startswith(cand):
+            if i not in taken and len(cand) > 2 and _bare(name).startswith(cand):
                 return i
     if required:
         raise InputError(
@@ -113,19 +205,39 @@ def _check_time(t):
         raise InputError(f"time goes backwards at sample {i} ({t[i - 1]:g} s then {t[i]:g} s)")
     if np.any(step == 0):
         i = int(np.argmax(step == 0)) + 1
-        raise InputError(f"time stamp repeats at sample {i} ({t[i]:g} s)")
+        raise InputError(f"time stamp repeats at sample {i} ({t[i]:g} s)"
+                         + (" (time stamps this large cannot resolve the steps between samples)"
+                            if abs(t[i]) > 1e15 else ""))
+    with np.errstate(over="ignore"):
+        span = float(t[-1] - t[0])
+    if not span <= MAX_SPAN:
+        raise InputError(f"the time stamps span {span:.3g} s, more than {MAX_SPAN:g} s (32 years): "
+                         "give time in seconds")
 
 
-def _position_scale(name, position_unit):
+def _position_unit(name, position_unit):
+    """The position column's unit: ``position_unit``, else the header's, else m."""
     header_unit = _unit_of(name)
     if position_unit is None:
         position_unit = header_unit if header_unit in UNITS else "m"
     if position_unit not in UNITS:
-        raise InputError(f"position unit must be m or mm, got {position_unit!r}")
+        raise InputError(f"position unit must be one of {', '.join(UNITS)}, got {position_unit!r}")
     if header_unit in UNITS and header_unit != position_unit:
         raise InputError(f"column {name.strip()!r} is in {header_unit} but the position unit given is "
                          f"{position_unit}")
-    return UNITS[position_unit]
+    return position_unit
+
+
+def _with_rate(t, d, rate=None):
+    """``(rate, derived, estimate)``: the given rate, or one derived from the depth."""
+    if rate is not None:
+        return rate, False, None
+    if not np.any(d > 0):
+        lo, hi = float(np.min(d)), float(np.max(d))
+        raise InputError(f"no sample is in contact (depth > 0): the depth runs from {lo:.6g} to "
+                         f"{hi:.6g} m; check the contact offset and units")
+    estimate = estimate_rate(t, d)
+    return estimate.rate, True, estimate
 
 
 def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col=None,
@@ -135,40 +247,77 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
     Parameters
     ----------
     path : str or Path
+        A regular file (module docstring for the limits on its size).
     time_col, position_col, force_col, rate_col : str, optional
         Column names (with or without their unit in brackets). By default the first column called
-        time, compression/depth/position/displacement, load/force, and (optional) rate/velocity.
-    position_unit : {"m", "mm"}, optional
+        time, compression/depth/position/displacement, load/force, and (optional) one of
+        :data:`RATE_NAMES`.
+    position_unit : {"m", "cm", "mm", "um"}, optional
         Unit of the position (and rate, per second) column; default the unit in its header, else m.
-    contact_offset : float
-        Position of the surface, in metres: depth = position - contact_offset.
+    contact_offset : float or Length
+        Position of the surface, in metres (or a :class:`Length`): depth = position - offset.
 
     Returns
     -------
     Record
     """
-    path = Path(path)
-    if not path.exists():
-        raise InputError(f"no such file: {path}")
-    if path.is_dir():
-        raise InputError(f"{path} is a directory, not a CSV file")
-    with path.open(newline="", encoding="utf-8-sig", errors="replace") as fh:
-        rows = [row for row in csv.reader(fh)]
-    rows = [r for r in rows if any(c.strip() for c in r)]
-    if not rows:
+    path = _regular_file(path)
+    try:
+        fh = path.open(newline="", encoding="utf-8-sig", errors="replace")
+    except OSError as exc:
+        raise InputError(f"cannot read {path}: {exc.strerror}") from None
+    with fh:
+        reader = csv.reader(_lines(path, fh))
+        header, first, columns = _read_header(path, reader)
+        it = _pick(header, time_col, _TIME_NAMES, "time")
+        ip = _pick(header, position_col, _POSITION_NAMES, "position", taken=(it,))
+        ifo = _pick(header, force_col, _FORCE_NAMES, "force", taken=(it, ip))
+        ir = _pick(header, rate_col, RATE_NAMES, "rate", required=rate_col is not None,
+                   taken=(it, ip, ifo))
+        cols = [c for c in (it, ip, ifo, ir) if c is not None]
+        data = _read_rows(path, reader, header, cols, first)
+    unit = _position_unit(header[ip], position_unit)
+    scale = UNITS[unit]
+    t = data[0]
+    _check_time(t)
+    d = data[1] * scale - _metres(contact_offset, unit)
+    force = data[2]
+    names = {"time": header[it].strip(), "position": header[ip].strip(), "force": header[ifo].strip()}
+    if ir is not None:
+        names["rate"] = header[ir].strip()
+    dd, derived, estimate = _with_rate(t, d, data[3] * scale if ir is not None else None)
+    return Record(t=t, d=d, dd=dd, force=force, source=str(path), columns=names, rate_derived=derived,
+                  position_unit=unit, rate_estimate=estimate)
+
+
+def _read_header(path, reader):
+    """``(header, first data row and its line number, columns)``: the header is the first line of
+    two or more fields, none of them a number, followed by a line with as many fields."""
+    previous = None
+    try:
+        for _ in range(MAX_PREAMBLE_LINES + 1):
+            row = next(reader, None)
+            if row is None:
+                break
+            if not any(c.strip() for c in row):
+                continue
+            if previous is not None and _is_header(previous) and len(row) == len(previous):
+                return previous, (reader.line_num, row), len(previous)
+            previous = row
+    except csv.Error as exc:
+        raise InputError(f"{path}: line {reader.line_num}: {exc}") from None
+    if previous is None:
         raise InputError(f"{path} is empty")
-    h = _find_header(rows)
-    if h is None:
-        raise InputError(f"{path}: no column header followed by numeric rows found")
-    header = rows[h]
-    it = _pick(header, time_col, _TIME_NAMES, "time")
-    ip = _pick(header, position_col, _POSITION_NAMES, "position")
-    ifo = _pick(header, force_col, _FORCE_NAMES, "force")
-    ir = _pick(header, rate_col, _RATE_NAMES, "rate", required=rate_col is not None)
-    cols = [c for c in (it, ip, ifo, ir) if c is not None]
-    data = np.empty((len(rows) - h - 1, len(cols)))
-    for r, row in enumerate(rows[h + 1:]):
-        line = h + r + 2  # 1-based line number among non-blank lines
+    raise InputError(f"{path}: no column header followed by numeric rows found"
+                     + (f" in its first {MAX_PREAMBLE_LINES} lines" if row is not None else ""))
+
+
+def _read_rows(path, reader, header, cols, first):
+    """The numeric columns ``cols`` of every data row, as arrays."""
+    out = [array("d") for _ in cols]
+    names = [header[c].strip() for c in cols]
+
+    def take(line, row):
         if len(row) < len(header):
             raise InputError(f"{path}: line {line} has {len(row)} fields, the header has {len(header)}")
         for j, c in enumerate(cols):
@@ -176,27 +325,25 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
             try:
                 v = float(cell)
             except ValueError:
-                raise InputError(f"{path}: line {line}, column {header[c].strip()!r}: not a number: "
-                                 f"{cell!r}") from None
+                raise InputError(f"{path}: line {line}, column {names[j]!r}: not a number: "
+                                 f"{cell[:40]!r}") from None
             if not math.isfinite(v):
-                raise InputError(f"{path}: line {line}, column {header[c].strip()!r}: {cell or 'empty'}")
-            data[r, j] = v
-    if len(data) == 0:
-        raise InputError(f"{path}: no data rows after the header")
-    scale = _position_scale(header[ip], position_unit)
-    t = data[:, 0]
-    _check_time(t)
-    d = data[:, 1] * scale - float(contact_offset)
-    force = data[:, 2]
-    names = {"time": header[it].strip(), "position": header[ip].strip(), "force": header[ifo].strip()}
-    if ir is not None:
-        dd = data[:, 3] * scale
-        names["rate"] = header[ir].strip()
-        derived = False
-    else:
-        dd = derive_rate(t, d)
-        derived = True
-    return Record(t=t, d=d, dd=dd, force=force, source=str(path), columns=names, rate_derived=derived)
+                raise InputError(f"{path}: line {line}, column {names[j]!r}: {cell or 'empty'}")
+            out[j].append(v)
+
+    take(*first)
+    rows = 1
+    try:
+        for row in reader:
+            if not any(c.strip() for c in row):
+                continue
+            rows += 1
+            if rows > MAX_ROWS:
+                raise InputError(f"{path} has more than {MAX_ROWS:,} data rows; split the record")
+            take(reader.line_num, row)
+    except csv.Error as exc:
+        raise InputError(f"{path}: line {reader.line_num}: {exc}") from None
+    return [np.frombuffer(a, dtype=float) if len(a) else np.empty(0) for a in out]
 
 
 def read_bag(path, *, force_topic, position_topic, axis="z", position_unit="m", contact_offset=0.0,
@@ -207,7 +354,7 @@ def read_bag(path, *, force_topic, position_topic, axis="z", position_unit="m", 
     ``sign``; the position is the ``axis`` component of a ``geometry_msgs/PointStamped`` (``point``)
     or ``PoseStamped`` (``pose.position``) topic, linearly interpolated at the force time stamps
     (the header stamps, not the recording times). Samples outside the position topic's time span
-    are dropped.
+    are dropped. ``contact_offset`` is in metres, or a :class:`Length`.
     """
     try:
         from rosbags.highlevel import AnyReader
@@ -217,10 +364,12 @@ def read_bag(path, *, force_topic, position_topic, axis="z", position_unit="m", 
     path = Path(path)
     if not path.exists():
         raise InputError(f"no such bag: {path}")
+    if not path.is_dir():
+        _regular_file(path, "bag")
     if axis not in ("x", "y", "z"):
         raise InputError(f"axis must be x, y or z, got {axis!r}")
     if position_unit not in UNITS:
-        raise InputError(f"position unit must be m or mm, got {position_unit!r}")
+        raise InputError(f"position unit must be one of {', '.join(UNITS)}, got {position_unit!r}")
     target = path.parent if path.suffix in (".db3", ".mcap") else path
     series = {force_topic: ([], []), position_topic: ([], [])}
     try:
@@ -244,6 +393,9 @@ def read_bag(path, *, force_topic, position_topic, axis="z", position_unit="m", 
                     raise InputError(f"{path}: topic {conn.topic!r} ({conn.msgtype}) has no point or pose")
                 series[conn.topic][0].append(stamp)
                 series[conn.topic][1].append(value)
+                if len(series[conn.topic][0]) > MAX_ROWS:
+                    raise InputError(f"{path}: topic {conn.topic!r} has more than {MAX_ROWS:,} "
+                                     "messages; split the record")
     except InputError:
         raise
     except Exception as exc:  # rosbags raises its own types for unreadable bags
@@ -259,9 +411,13 @@ def read_bag(path, *, force_topic, position_topic, axis="z", position_unit="m", 
         raise InputError(f"{path}: the force and position topics overlap in fewer than 5 samples")
     t = tf[keep]
     pos = np.interp(t, tp, p) * UNITS[position_unit]
-    d = pos - float(contact_offset)
-    return Record(t=t - t[0], d=d, dd=derive_rate(t, d), force=sign * f[keep], source=str(path),
-                  columns={"force": force_topic, "position": position_topic}, rate_derived=True)
+    d = pos - _metres(contact_offset, position_unit)
+    t = t - t[0]
+    _check_time(t)
+    dd, _, estimate = _with_rate(t, d)
+    return Record(t=t, d=d, dd=dd, force=sign * f[keep], source=str(path),
+                  columns={"force": force_topic, "position": position_topic}, rate_derived=True,
+                  position_unit=position_unit, rate_estimate=estimate)
 
 
 def load(path, **options):
