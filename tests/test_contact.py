@@ -1,4 +1,4 @@
-"""Hunt-Crossley law and the simulators' parameter conversions (SPEC.md section 1)."""
+"""Hunt-Crossley law and the simulators' parameter conversions (paper eq. (1))."""
 
 import math
 

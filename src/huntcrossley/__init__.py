@@ -1,7 +1,8 @@
 """huntcrossley: online Hunt-Crossley parameter estimation and time-delayed teleoperation.
 
 Implements Guape et al., "Guaranteed Parameter Estimation of Hunt-Crossley Model with Chebyshev
-Polynomial Approximation for Teleoperation", with the corrections of SPEC.md.
+Polynomial Approximation for Teleoperation", with the departures from the printed paper listed in
+docs/paper-notes.md.
 """
 
 from huntcrossley._validate import InputError
