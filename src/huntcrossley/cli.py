@@ -1,7 +1,10 @@
 """The ``huntcrossley`` command line.
 
 Every subcommand has ``--help``; those that report numbers take ``--json`` for machine-readable
-output on stdout. Bad input prints one line ``huntcrossley: error: ...`` on stderr and exits 2.
+output on stdout. Bad input, a fault (an ``--out`` that is a file, a full disk) or a run too large
+prints one line ``huntcrossley: error: ...`` on stderr and exits 2; Ctrl-C exits 130 (``reproduce``
+first writes the report of the experiments that finished). Outputs are written under a temporary
+name and renamed, so an interrupted command never leaves a truncated file.
 """
 
 from __future__ import annotations
@@ -9,6 +12,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import re
 import sys
 
 import numpy as np
@@ -19,9 +23,18 @@ from huntcrossley._validate import InputError
 
 PROG = "huntcrossley"
 
+#: an argument that is a negative number, with an exponent or a length unit (``-1e-3``, ``-2mm``):
+#: a value, not an option
+_NEGATIVE = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?([a-zA-Z]+)?$")
+
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with a one-line error (no usage dump) and exit status 2."""
+    """argparse with a one-line error (no usage dump) and exit status 2, which reads ``-1e-3``
+    as a number."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE
 
     def error(self, message):
         raise _UsageError(f"{message} (see '{self.prog} --help')")
@@ -51,17 +64,56 @@ def _number(kind):
     return parse
 
 
-def _count(text):
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
-    return v
+def _whole(low, high=None):
+    """argparse type: a whole number in ``[low, high]``."""
+
+    def parse(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+        if v < low:
+            raise argparse.ArgumentTypeError(f"must be at least {low}, got {v}")
+        if high is not None and v > high:
+            raise argparse.ArgumentTypeError(f"must be at most {high}, got {v}")
+        return v
+
+    parse.__name__ = "whole number"
+    return parse
 
 
-finite = _number("finite")
+def _bounded(kind, limit):
+    """argparse type: a finite ``kind`` number at most ``limit``."""
+    base = _number(kind)
+
+    def parse(text):
+        v = base(text)
+        if v > limit:
+            raise argparse.ArgumentTypeError(f"must be at most {limit:g}, got {text}")
+        return v
+
+    parse.__name__ = f"{kind} number"
+    return parse
+
+
+def _length(kind):
+    """argparse type: a length, ``6``, ``6mm`` or ``0.006m`` (a bare number in the data's unit)."""
+
+    def parse(text):
+        from huntcrossley.io import parse_length
+
+        try:
+            length = parse_length(text)
+        except InputError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+        if kind == "positive" and length.value <= 0:
+            raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+        return length
+
+    parse.__name__ = "length"
+    return parse
+
+
 positive = _number("positive")
 nonnegative = _number("nonnegative")
 
@@ -103,8 +155,11 @@ def cmd_chebyshev(args):
         f"({basis.terms} terms, N_d={basis.n_delta:g}, L_d={basis.L_delta:g} m)"
     )
     for i, (a, b) in enumerate(zip(alpha, beta, strict=True)):
-        print(f"  T_{i}:  alpha_{i} = {a:.6g}   beta_{i} = {b:.6g}")
+        print(f"  T_{i}:  alpha_{i} = {a:.6g} N   beta_{i} = {b:.6g} N s/m")
     print("theta = [" + ", ".join(f"{v:.4f}" for v in result["theta"]) + "]")
+    if (args.K > 0 or args.B > 0) and not np.any(result["theta"]):
+        print(f"note: every coefficient is below the float range (L_d^n = {basis.L_delta:g}^{args.n:g} "
+              "underflows): the law is 0 to double precision over [0, L_d]")
     return 0
 
 
@@ -131,7 +186,12 @@ def cmd_compare(args):
         duration=args.duration, seed=args.seed, noise_force=args.noise_force,
         noise_position=args.noise_position, noise_velocity=args.noise_velocity,
     )
-    methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
+    methods = None
+    if args.methods is not None:
+        methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+        if not methods:
+            raise InputError(f"--methods names no method; give a comma-separated list of: "
+                             f"{', '.join(_method_names())}")
     traj, results = compare(setup, methods, progress=sys.stderr)
     paths = []
     if args.out:
@@ -215,35 +275,49 @@ def cmd_fit(args):
     from pathlib import Path
 
     from huntcrossley.fit import fit_record
-    from huntcrossley.io import load
+    from huntcrossley.io import UNITS, load
 
     record = load(args.file, time_col=args.time_col, position_col=args.position_col,
                   force_col=args.force_col, rate_col=args.rate_col, position_unit=args.position_unit,
                   contact_offset=args.contact_offset, force_topic=args.force_topic,
                   position_topic=args.position_topic, axis=args.axis)
     result = fit_record(record, method=args.method, max_depth=args.max_depth)
+    estimate = record.rate_estimate
     out = result.as_dict()
     out["file"] = str(args.file)
+    out["position_unit"] = record.position_unit
     out["rate_derived"] = record.rate_derived
+    if estimate is not None:
+        out["rate"] = {"window_samples": 2 * estimate.half_width + 1, "step_s": estimate.step,
+                       "estimated_error": estimate.error, "trusted": estimate.trusted,
+                       "reason": estimate.reason or None, "resampled": estimate.resampled}
     if args.out:
         from huntcrossley import figures
 
         stem = "fit_" + Path(args.file).stem
         out["figures"] = [str(p) for p in figures.save(figures.figure_fit(result), args.out, stem)]
+    for warning in result.warnings:
+        print(f"{PROG}: warning: {warning}", file=sys.stderr)
     if args.json:
         emit_json(out)
         return 0
-    lo, hi = result.depth_range
-    print(f"{args.file}: {result.samples_used} samples in contact, depth {1e3 * lo:.3g}-{1e3 * hi:.3g} mm"
-          + (" (rate derived by a smoothing spline)" if record.rate_derived else ""))
+    unit = record.position_unit
+    lo, hi = (v / UNITS[unit] for v in result.depth_range)
+    print(f"{args.file}: {result.samples_used} samples in contact, depth {lo:.3g}-{hi:.3g} {unit}")
+    print("  rate: " + (estimate.describe() if estimate is not None
+                        else f"from the column {record.columns.get('rate', '')!r}"))
+    units = result.units()
     for name in ("K", "B", "n"):
         value = out[name]
+        unit_text = "" if name == "n" else f" {units[name]}"
         if value is None:
-            print(f"  {name} = not identifiable: {result.reasons['B']}")
+            print(f"  {name} = not identifiable: {result.reasons[name]}")
             continue
         ci = out["ci95"][name]
+        interval = (f"95% CI [{ci[0]:.6g}, {ci[1]:.6g}]" if ci is not None
+                    else f"no 95% CI: {result.reasons.get('ci95_' + name, 'not available')}")
         flag = "" if result.identifiable[name] else f"  (not identifiable: {result.reasons[name]})"
-        print(f"  {name} = {value:.6g}   95% CI [{ci[0]:.6g}, {ci[1]:.6g}]{flag}")
+        print(f"  {name} = {value:.6g}{unit_text}   {interval}{flag}")
     print(f"  force RMSE = {result.force_rmse:.4g} N, R^2 = {result.r2:.5f}")
     for p in out.get("figures", []):
         print(p)
@@ -262,11 +336,18 @@ def cmd_bench(args):
 
 
 def cmd_reproduce(args):
-    from huntcrossley.reproduce import run_all
-
-    done = run_all(args.out, quick=args.quick, progress=sys.stderr)
     from pathlib import Path
 
+    from huntcrossley.reproduce import Interrupted, run_all
+
+    try:
+        done = run_all(args.out, quick=args.quick, progress=sys.stderr)
+    except Interrupted as exc:
+        print(Path(args.out) / "report.html")
+        print(Path(args.out) / "results.json")
+        print(f"{PROG}: interrupted: the report holds the {len(exc.experiments)} experiment(s) that "
+              "finished and is marked incomplete", file=sys.stderr)
+        return 130
     print(Path(args.out) / "report.html")
     print(Path(args.out) / "results.json")
     failed = [e.key for e in done if e.error]
@@ -290,6 +371,12 @@ def build_parser():
         description="Hunt-Crossley parameter estimation and time-delayed teleoperation.",
     )
     from huntcrossley import __version__
+    from huntcrossley.chebyshev import MAX_TERMS
+    from huntcrossley.fit import fit_methods
+    from huntcrossley.io import RATE_NAMES, UNITS
+    from huntcrossley.scenarios import MAX_SAMPLES, NOISE_LIMITS
+
+    longest = f"at most {MAX_SAMPLES:,} samples, {MAX_SAMPLES / 1000:g} s at 1 kHz"
 
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -297,15 +384,19 @@ def build_parser():
 
     p = sub.add_parser("reproduce", help="run every experiment of the paper into one HTML report")
     p.add_argument("--out", default="out", help="output directory (default ./out)")
-    p.add_argument("--quick", action="store_true", help="shorter experiments, under a minute")
+    p.add_argument("--quick", action="store_true",
+                   help="shorter experiments: about 15 s once the kernels are compiled (the first "
+                        "run also compiles them, about a minute, cached afterwards)")
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("chebyshev", help="Chebyshev projection theta of a Hunt-Crossley law (II)")
     p.add_argument("--K", type=nonnegative, default=300.0, help="stiffness (default 300)")
     p.add_argument("--B", type=nonnegative, default=122.0, help="damping (default 122)")
     p.add_argument("--n", type=positive, default=1.5, help="exponent (default 1.5)")
-    p.add_argument("--terms", type=_count, default=3, help="Chebyshev terms (default 3)")
-    p.add_argument("--n-delta", type=positive, default=None, help="N_d = 2/L_d (default 20)")
+    p.add_argument("--terms", type=_whole(1, MAX_TERMS), default=3,
+                   help=f"Chebyshev terms, 1 to {MAX_TERMS} (default 3)")
+    p.add_argument("--n-delta", type=positive, default=None,
+                   help="N_d = 2/L_d (default 20); coefficients beyond the float range are refused")
     p.add_argument("--L-delta", type=positive, default=None, help="penetration limit L_d in m")
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_chebyshev)
@@ -316,13 +407,15 @@ def build_parser():
     p.set_defaults(func=cmd_figure)
 
     p = sub.add_parser("compare", help="section III: all estimators side by side (Table I, Figs. 2-3)")
-    p.add_argument("--duration", type=positive, default=20.0, help="simulated seconds (default 20)")
-    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
-    p.add_argument("--noise-force", type=nonnegative, default=0.01, help="force noise sigma, N (0.01)")
-    p.add_argument("--noise-position", type=nonnegative, default=1e-5,
-                   help="position noise sigma, m (1e-5)")
-    p.add_argument("--noise-velocity", type=nonnegative, default=1e-3,
-                   help="velocity noise sigma, m/s (1e-3)")
+    p.add_argument("--duration", type=positive, default=20.0,
+                   help=f"simulated seconds (default 20; {longest})")
+    p.add_argument("--seed", type=_whole(0), default=0, help="noise seed, a whole number >= 0 (default 0)")
+    for flag, name, what, default in (("--noise-force", "noise_force", "force", 0.01),
+                                      ("--noise-position", "noise_position", "position", 1e-5),
+                                      ("--noise-velocity", "noise_velocity", "velocity", 1e-3)):
+        limit, unit = NOISE_LIMITS[name]
+        p.add_argument(flag, type=_bounded("nonnegative", limit), default=default,
+                       help=f"{what} noise sigma, {unit} (default {default:g}; at most {limit:g})")
     p.add_argument("--methods", default=None,
                    help="comma-separated subset (default: all): " + ", ".join(_method_names()))
     p.add_argument("--out", default=None, help="directory for Figs. 2 and 3 (PNG and SVG)")
@@ -330,7 +423,8 @@ def build_parser():
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("guape", help="section IV: the follower alone under GuAPE")
-    p.add_argument("--duration", type=positive, default=10.0, help="simulated seconds (default 10)")
+    p.add_argument("--duration", type=positive, default=10.0,
+                   help=f"simulated seconds (default 10; {longest})")
     p.add_argument("--out", default=None, help="directory for the figure (PNG and SVG)")
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_guape)
@@ -338,7 +432,8 @@ def build_parser():
     p = sub.add_parser("teleop", help="sections V-VI: time-delayed teleoperation (Figs. 5-6)")
     p.add_argument("--rtt", type=nonnegative, default=2.0,
                    help="round-trip delay, s, a whole number of 1 ms samples (default 2)")
-    p.add_argument("--duration", type=positive, default=10.0, help="simulated seconds (default 10)")
+    p.add_argument("--duration", type=positive, default=10.0,
+                   help=f"simulated seconds (default 10; {longest})")
     p.add_argument("--handover-tol", type=positive, default=0.01,
                    help="RMS force error (N) under which the hand-over starts (default 0.01)")
     p.add_argument("--gamma", type=positive, default=10.0, help="sigmoid slope, 1/s (default 10)")
@@ -353,19 +448,26 @@ def build_parser():
 
     p = sub.add_parser("fit", help="fit K, B, n to a recorded CSV or ROS bag, with identifiability")
     p.add_argument("file", help="CSV file (instrument export or plain), ROS 1 .bag or ROS 2 bag")
-    p.add_argument("--method", default="batch",
-                   help="batch (nonlinear least squares, default) or an online estimator's name")
+    p.add_argument("--method", default="batch", metavar="NAME",
+                   help="batch (nonlinear least squares, default) or an online estimator of K, B, n: "
+                        + ", ".join(fit_methods()[1:]))
     p.add_argument("--time-col", default=None, help="time column (default: found by name)")
     p.add_argument("--position-col", default=None,
                    help="position or depth column (default: found by name)")
     p.add_argument("--force-col", default=None, help="force column (default: found by name)")
     p.add_argument("--rate-col", default=None,
-                   help="depth-rate column (default: derived by a smoothing spline)")
-    p.add_argument("--position-unit", choices=("m", "mm"), default=None,
+                   help="depth-rate column (default: the first column named "
+                        + ", ".join(RATE_NAMES) + " (or depth_rate; case, unit and _ or - ignored); "
+                        "without one the rate is derived from the depth by a local polynomial "
+                        "fit, docs/fitting.md)")
+    p.add_argument("--position-unit", choices=tuple(UNITS), default=None,
                    help="unit of position (default: the column's own, else m)")
-    p.add_argument("--contact-offset", type=finite, default=0.0,
-                   help="surface position in metres: depth = position - offset (default 0)")
-    p.add_argument("--max-depth", type=positive, default=None, help="use depths up to this (m)")
+    p.add_argument("--contact-offset", type=_length("finite"), default=None,
+                   help="surface position, depth = position - offset (default 0): a length such as "
+                        "12, 12mm or 0.012m; a bare number is in the position's unit")
+    p.add_argument("--max-depth", type=_length("positive"), default=None,
+                   help="use depths up to this: a length such as 5, 5mm or 0.005m; a bare number is "
+                        "in the position's unit")
     p.add_argument("--force-topic", default=None, help="bag: geometry_msgs/WrenchStamped topic")
     p.add_argument("--position-topic", default=None, help="bag: PointStamped or PoseStamped topic")
     p.add_argument("--axis", choices=("x", "y", "z"), default="z", help="bag: axis (default z)")
@@ -382,7 +484,7 @@ def build_parser():
     p = sub.add_parser("sweep", help="grids of compare or teleop runs on dask: resumable, a dataset")
     from huntcrossley.sweep.command import add_arguments
 
-    add_arguments(p, _count)
+    add_arguments(p, _whole(1))
     p.set_defaults(func=cmd_sweep)
 
     return parser
@@ -394,21 +496,41 @@ def _method_names():
     return list(ESTIMATORS)
 
 
+def _fault(exc):
+    """One line for an operating-system error: what failed, on which file."""
+    where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
+    return f"{exc.strerror or exc}{where}"
+
+
 def main(argv=None):
     """Entry point of the ``huntcrossley`` command; returns the exit status."""
-    parser = build_parser()
     try:
-        args = parser.parse_args(argv)
+        parser = build_parser()
+        args, unknown = parser.parse_known_args(argv)
+        if unknown:
+            raise _UsageError(f"unrecognized arguments: {' '.join(unknown)} "
+                              f"(see '{PROG} {args.command} --help')")
+        if getattr(args, "out", None) is not None:  # refuse a bad --out before any work
+            from huntcrossley._files import output_dir
+
+            args.out = output_dir(args.out)
         return args.func(args)
-    except _UsageError as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
-    except (InputError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+    except (_UsageError, InputError) as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into e.g. `head`
         sys.stderr.close()
         return 0
+    except OSError as exc:
+        print(f"{PROG}: error: {_fault(exc)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"{PROG}: error: not enough memory for this run (try a shorter --duration or a smaller "
+              "file)", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":
