@@ -241,7 +241,7 @@ def test_the_exported_model_renders_what_the_estimator_predicts(name):
     if name == "quadpoly":  # exported as the K, B, n its polynomials imply, not the polynomials
         np.testing.assert_allclose(rendered, depths**est.n * (est.K + est.B * rates), rtol=1e-12)
     else:
-        np.testing.assert_allclose(rendered, [est.predict(a, b) for a, b in zip(depths, rates)],
+        np.testing.assert_allclose(rendered, [est.predict(a, b) for a, b in zip(depths, rates, strict=True)],
                                    rtol=1e-12)
 
 

@@ -1,6 +1,7 @@
 """How the compiled kernels are compiled: the one path every kernel takes (numba, cached on disk).
 
-Two decorators, nothing else compiles:
+Two decorators, nothing else compiles (a user's own kernel, such as a teleoperation environment,
+is compiled by the function the teleoperator offers for it):
 
 :func:`helper`
     a piece of a loop (the contact law, a regressor, a factorisation, one filter step). It is
@@ -108,10 +109,12 @@ def helper(fn):
     return njit(cache=True, nogil=True, inline="always", error_model="numpy")(fn)
 
 
-def loop(fn):
+def loop(fn, *, cache=True):
     """Compile ``fn`` as an allocation-free entry point without reference counting (module
-    docstring)."""
-    return njit(cache=True, nogil=True, error_model="numpy", _nrt=False)(fn)
+    docstring). ``cache=False`` for a loop that takes compiled functions as arguments: numba
+    keys such a specialisation on the functions' per-session identity, so a disk cache would
+    only grow by one entry per session without ever being hit."""
+    return njit(cache=cache, nogil=True, error_model="numpy", _nrt=False)(fn)
 
 
 def static_size(n):

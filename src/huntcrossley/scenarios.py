@@ -8,7 +8,9 @@ at 0 (so ``d = x``), at 1 kHz. The values the paper does not give are :data:`COM
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+import os
+from dataclasses import dataclass, field, fields, replace
+from typing import Literal
 
 import numpy as np
 
@@ -28,6 +30,18 @@ class _Settings:
     def with_(self, **changes):
         """A copy with some settings changed."""
         return replace(self, **changes)
+
+    def with_mapping(self, values, where="settings"):
+        """A copy with the settings named in ``values`` (a mapping, as a TOML file gives it)
+        changed; arrays become tuples. An unknown name raises :class:`InputError`; the values are
+        checked as :meth:`with_` checks them."""
+        names = [f.name for f in fields(self)]
+        changes = {}
+        for key, value in values.items():
+            if key not in names:
+                raise InputError(f"{where}: unknown setting {key!r}; settings are {', '.join(names)}")
+            changes[key] = tuple(value) if isinstance(value, list) else value
+        return self.with_(**changes)
 
     def _check(self, positives, nonnegatives=()):
         """The checks every scenario makes: the material, signs, and at least 10 samples."""
@@ -206,7 +220,10 @@ GUAPE = GuapeSetup()
 
 @dataclass(frozen=True)
 class TeleopSetup(_Settings):
-    """The section VI teleoperator, with the values the paper leaves open.
+    """The section VI teleoperator, with the values the paper leaves open, and the testbed's
+    channel, follower, environment and rendering settings (docs/teleoperation.md).
+
+    Every setting is a field, so a sweep or a TOML file (:meth:`with_mapping`) can set any of them.
 
     Attributes
     ----------
@@ -231,6 +248,8 @@ class TeleopSetup(_Settings):
         10 s at 1 kHz (paper).
     user_bias, user_amplitude, user_omega : float
         User force ``F_u = 2.5 + 0.5 sin(6 t)`` N (paper).
+    operator_trace : str, optional
+        A recorded user force (CSV of ``t``, ``force``) instead of the scripted one.
     terms, n_delta : int, float
         Chebyshev basis (paper: 3 terms, N_d = 20).
     prior_scale : float
@@ -242,6 +261,51 @@ class TeleopSetup(_Settings):
     gamma, beta_offset : float
         Sigmoid slope (1/s) and the delay from the ready signal's arrival to the midpoint
         ``beta`` (s) (chosen: 10 /s, 0.5 s).
+    jitter, jitter_dist, pareto_shape : float, str, float
+        Standard deviation of each one-way delay (s; 0: the paper's constant delay), its
+        distribution (``normal``, ``uniform`` or heavy-tailed ``pareto``) and the Pareto shape
+        (> 2) (:mod:`huntcrossley.teleop.channel`).
+    loss, burst : float
+        Fraction of packets lost in each direction, in [0, 1), and the mean loss-burst length in
+        packets (1: independent losses; more: Gilbert-Elliott bursts).
+    reorder, reorder_delay : float
+        Probability that a packet is held back, and by how long (s), so that later ones overtake it.
+    packet_rate : float, optional
+        Packets per second in each direction (default: one per control period); ``1 / (rate dt)``
+        must be a whole number.
+    delay_trace : str, optional
+        A recorded one-way delay trace (CSV, :func:`~huntcrossley.teleop.channel.read_delay_trace`)
+        replacing the round trip's constant delay and the jitter.
+    seed : int
+        Seed of every random element of the run (the channels' jitter, loss and reordering).
+    estimator : str
+        The follower's estimator: ``guape`` (the paper's GuAPE, controller and estimator in one),
+        or a registered estimator's name (:data:`huntcrossley.estimators.ESTIMATORS`) under the
+        baseline controller (:mod:`huntcrossley.teleop.follower`).
+    estimator_settings : dict
+        Keyword settings for a registered estimator (its constructor's), beyond the setup's basis
+        and sample period, which are passed where the estimator takes them.
+    material_step : (K, B, n, T), optional
+        The material becomes K, B, n at time T (s): a step, or a ramp over ``material_ramp`` s.
+    material_ramp : float
+        Duration of the material change (s; 0: a step).
+    layer : (K, B, n, depth), optional
+        A second material below ``depth`` (m) of penetration, in series with the first.
+    surface_motion : (amplitude, omega), optional
+        The surface moves as ``x_e + amplitude sin(omega t)`` (m, rad/s); both sides still model
+        the contact from ``x_e``.
+    environment : Environment, optional
+        A user's environment component (:mod:`huntcrossley.teleop.environment`), replacing the
+        built-in one and the material fields above.
+    no_pull : bool
+        Render a force that never pulls and does not step at first contact (default): each
+        Chebyshev model force is tapered by ``s^2 (3 - 2 s)``, ``s = d / taper_depth`` clipped to
+        [0, 1], and the blend is clipped at 0 N. False renders the raw blend, as the paper does
+        (it dips to about -0.2 N at first contact, docs/paper-notes.md).
+    taper_depth : float
+        Depth (m) over which the Chebyshev models are tapered in (chosen: 5 mm, where the 3-term
+        projection of the paper's material first meets the law; below it the regression is wrong
+        anyway, negative up to 2.7 mm).
     """
 
     K: float = paper.MATERIAL["K"]
@@ -261,6 +325,7 @@ class TeleopSetup(_Settings):
     user_bias: float = paper.USER_FORCE["bias"]
     user_amplitude: float = paper.USER_FORCE["amplitude"]
     user_omega: float = paper.USER_FORCE["omega"]
+    operator_trace: str | None = None
     terms: int = paper.TERMS
     n_delta: float = paper.N_DELTA
     prior_scale: float = 1.5
@@ -268,19 +333,126 @@ class TeleopSetup(_Settings):
     handover_window: float = 0.5
     gamma: float = 10.0
     beta_offset: float = 0.5
+    jitter: float = 0.0
+    jitter_dist: Literal["normal", "uniform", "pareto"] = "normal"
+    pareto_shape: float = 3.0
+    loss: float = 0.0
+    burst: float = 1.0
+    reorder: float = 0.0
+    reorder_delay: float = 0.005
+    packet_rate: float | None = None
+    delay_trace: str | None = None
+    seed: int = 0
+    estimator: str = "guape"
+    estimator_settings: dict = field(default_factory=dict)
+    material_step: tuple[float, float, float, float] | None = None
+    material_ramp: float = 0.0
+    layer: tuple[float, float, float, float] | None = None
+    surface_motion: tuple[float, float] | None = None
+    environment: object | None = None
+    no_pull: bool = True
+    taper_depth: float = 0.005
 
     def __post_init__(self):
+        from huntcrossley.teleop.channel import check_channel
+
         self._check(("mass", "duration", "dt", "n_delta", "handover_tol", "handover_window", "gamma"),
-                    ("beta_offset", "rtt", "forgetting"))
+                    ("beta_offset", "rtt", "forgetting", "material_ramp", "taper_depth"))
         samples = self.rtt / self.dt
         if abs(samples - round(samples)) > 1e-9 * max(1.0, samples):
             raise InputError(f"rtt must be a whole number of {self.dt:g} s samples, got {self.rtt:g} s")
+        check_channel(self.rtt / 2, self.dt, self.jitter, self.jitter_dist, self.pareto_shape,
+                      self.loss, self.burst, self.reorder, self.reorder_delay)
+        self.packet_every  # noqa: B018  (validates packet_rate)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) or self.seed < 0:
+            raise InputError(f"seed must be a whole number >= 0, got {self.seed!r}")
+        for name in ("delay_trace", "operator_trace"):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, str | os.PathLike):
+                raise InputError(f"{name} must be a file name, got {value!r}")
+        self._check_estimator()
+        for name, size, what in (("material_step", 4, "K,B,n@T"), ("layer", 4, "K, B, n, depth"),
+                                 ("surface_motion", 2, "amplitude, omega")):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            try:
+                values = tuple(float(v) for v in value)
+            except (TypeError, ValueError):
+                raise InputError(f"{name} must be {size} numbers ({what}), got {value!r}") from None
+            if len(values) != size or not all(math.isfinite(v) for v in values):
+                raise InputError(f"{name} must be {size} finite numbers ({what}), got {value!r}")
+            object.__setattr__(self, name, values)
+        if self.material_step is not None:
+            HuntCrossley(*self.material_step[:3])
+            nonnegative("material step time", self.material_step[3])
+        if self.layer is not None:
+            HuntCrossley(*self.layer[:3])
+            positive("layer depth", self.layer[3])
+        if self.surface_motion is not None:
+            nonnegative("surface amplitude", self.surface_motion[0])
+            nonnegative("surface frequency", self.surface_motion[1])
+        if self.environment is not None:
+            from huntcrossley.teleop.environment import Environment
+
+            if not isinstance(self.environment, Environment):
+                raise InputError("environment must be an Environment object (from Python); a "
+                                 "setup file sets material_step, layer or surface_motion instead")
+        if not isinstance(self.no_pull, bool | np.bool_):
+            raise InputError(f"no_pull must be true or false, got {self.no_pull!r}")
+
+    def _check_estimator(self):
+        if self.estimator == "guape" and not self.estimator_settings:
+            return
+        from huntcrossley.estimators import ESTIMATORS
+
+        if self.estimator != "guape" and self.estimator not in ESTIMATORS:
+            raise InputError(f"unknown estimator {self.estimator!r}; choose from guape, "
+                             + ", ".join(ESTIMATORS))
+        settings = self.estimator_settings
+        if isinstance(settings, tuple):  # pairs, as a copy may carry them
+            settings = dict(settings)
+        if not isinstance(settings, dict) or not all(isinstance(k, str) for k in settings):
+            raise InputError(f"estimator_settings must be a table of settings, got {settings!r}")
+        if settings and self.estimator == "guape":
+            raise InputError("estimator_settings apply to a registered estimator, not guape "
+                             "(GuAPE's gains are the setup's c1, c2, reference_omega, forgetting)")
+        if settings:
+            known = ESTIMATORS[self.estimator].defaults()
+            unknown = sorted(set(settings) - set(known))
+            if unknown:
+                raise InputError(f"{self.estimator} has no setting {', '.join(unknown)}; its "
+                                 f"settings are {', '.join(known)}")
+        object.__setattr__(self, "estimator_settings", dict(settings))
+
+    def __hash__(self):  # estimator_settings is a dict: hash its items
+        return hash(tuple(tuple(sorted(v.items())) if isinstance(v, dict) else v
+                          for v in (getattr(self, f.name) for f in fields(self))))
 
     @property
     def delays(self):
         """(forward, backward) delay in samples; they add up to the round trip exactly."""
         total = int(round(self.rtt / self.dt))
         return total // 2, total - total // 2
+
+    @property
+    def packet_every(self):
+        """Control periods between two packets in each direction (1 unless ``packet_rate``)."""
+        if self.packet_rate is None:
+            return 1
+        rate = positive("packet_rate", self.packet_rate)
+        every = 1.0 / (rate * self.dt)
+        if every < 1 - 1e-9 or abs(every - round(every)) > 1e-9 * every:
+            raise InputError(f"packet_rate must divide the control rate {1 / self.dt:g} Hz by a whole "
+                             f"number, got {rate:g} Hz")
+        return int(round(every))
+
+    @property
+    def ideal_channel(self):
+        """True for the paper's channel: a constant delay, no jitter, loss or reordering, every
+        control period."""
+        return (self.jitter == 0 and self.loss == 0 and self.reorder == 0 and self.packet_every == 1
+                and self.delay_trace is None)
 
 
 TELEOP = TeleopSetup()

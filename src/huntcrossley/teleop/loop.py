@@ -1,0 +1,490 @@
+"""The offline driver: operator, master, channels, follower and environment in one compiled loop.
+
+Each control period ``k`` (time ``t = k dt``), in this order:
+
+1. the master sends a forward packet with its position (every ``packet_every`` periods);
+2. the forward channel delivers to the follower every packet whose arrival time has come, in
+   order of arrival (then of sequence number); the follower keeps the newest;
+3. the environment gives the contact force at the follower's state; the follower takes one
+   control and estimation step (GuAPE, or the baseline controller with a registered estimator),
+   and sends a backward packet with its estimate;
+4. the backward channel delivers to the master likewise;
+5. the operator's force and the master's rendered model force drive the master's device.
+
+With a constant delay of ``D_f`` forward and ``D_b`` backward periods this is the section VI loop
+(the follower tracks the master position sent ``D_f`` periods ago, the master renders the
+estimate the follower held ``D_b`` periods ago); the channels' schedules
+(:mod:`huntcrossley.teleop.channel`) add jitter, loss, reordering and lower packet rates.
+
+The components' steps (:mod:`~huntcrossley.teleop.master`, :mod:`~huntcrossley.teleop.follower`,
+:mod:`~huntcrossley.teleop.environment`, :mod:`~huntcrossley.teleop.operator`) are compiled
+functions; this loop calls them and a live process calls the very same ones
+(:func:`simulate_stepwise` does it from Python, period by period, as a paced real-time loop would).
+The loop takes a registered estimator's compiled step and export functions as arguments; numba
+cannot cache a function with such arguments across sessions, so with one of them (or a user's
+environment) the loop is compiled in memory once per session, and with GuAPE and the built-in
+environment it is cached on disk.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from huntcrossley._compile import loop, static_size
+from huntcrossley.chebyshev import ChebyshevBasis
+from huntcrossley.contact import HuntCrossley
+from huntcrossley.estimators._base import MODEL_CHEBYSHEV, MODEL_HC, Estimator
+from huntcrossley.guape import GuapeGains, unpack_guape
+from huntcrossley.scenarios import TELEOP, TeleopSetup
+from huntcrossley.teleop.channel import ChannelModel, Schedule, delivery, read_delay_trace
+from huntcrossley.teleop.environment import ContactEnvironment, contact_force, environment_for
+from huntcrossley.teleop.follower import (
+    Follower,
+    export_guape,
+    follower_baseline_step,
+    follower_emit,
+    follower_guape_step,
+    follower_receive,
+    follower_sense,
+    follower_state,
+    guape_period,
+    unpack_follower,
+)
+from huntcrossley.teleop.master import (
+    Master,
+    master_emit,
+    master_period,
+    master_receive,
+    master_state,
+    prior_model,
+    render,
+    unpack_master,
+)
+from huntcrossley.teleop.master import emit as master_emit_h
+from huntcrossley.teleop.master import receive as master_keep
+from huntcrossley.teleop.operator import operator_for, user_force
+from huntcrossley.teleop.packets import FORWARD_LENGTH
+from huntcrossley.teleop.signals import COL, F_ENV_MASTER, SIGNALS, SURFACE, T
+
+__all__ = ["SIGNALS", "TeleopRun", "channels_for", "simulate_stepwise", "simulate_teleop"]
+
+
+def _drive(steps, dt, every, master, master_called, follower, guape, guape_called, size, monitor,
+           control, step, args, export, export_args, env_params, env_fn, user_params, operator, fwd,
+           bwd, counts, sig, models):
+    """The loop of the module docstring, on the components' compiled steps.
+
+    ``master`` or ``master_called`` is the master's state ``(buffer, model, packet, history)``,
+    ``follower = (buffer, window)`` the follower's; ``guape`` or ``guape_called`` GuAPE's state
+    with ``size = static_size(p)``, or both None for a registered estimator: ``control`` the
+    baseline controller's state and ``step, args, export, export_args`` the estimator's
+    ``step_kernel`` and ``model_kernel`` (all None with GuAPE). ``env_params`` are the built-in
+    environment's parameters (empty for a user's environment: ``env_fn`` with ``user_params``,
+    else None); ``operator = (params, table)``; ``fwd``, ``bwd`` ``(packets, order,
+    arrival_step)``; ``counts[direction] = [delivered, late]``. Returns the periods completed.
+
+    numba drops a branch on ``x is None`` or ``x is not None`` when ``x`` is None, so each
+    specialisation holds only the code its arguments need. With GuAPE and the built-in
+    environment (cached on disk) the master's and GuAPE's steps are inlined, their states unpacked
+    once (GuAPE's matrices cost a reshape each per unpacking): ``master`` and ``guape`` are given.
+    Otherwise the loop is compiled once per session, and calls the steps (``master_called``,
+    ``guape_called``) so that it stays small.
+    """
+    p = len(size)
+    if master is not None:
+        ms, mg = unpack_master(master[0], master[1], master[2], master[3])
+    if guape is not None:
+        fs, fg = unpack_follower(follower[0], follower[1])
+        c, cg = unpack_guape(guape, p)
+    f_packets, f_order, f_arrival = fwd
+    b_packets, b_order, b_arrival = bwd
+    f_next = 0
+    b_next = 0
+    for k in range(steps):
+        t = k * dt
+        row = sig[k]
+        send = k % every == 0
+        j = k // every
+        if send:
+            if master is not None:
+                master_emit_h(ms, j, t, f_packets[j])
+            if master_called is not None:
+                master_emit(*master_called, j, t, f_packets[j])
+        while f_next < f_order.shape[0] and f_arrival[f_order[f_next]] <= k:
+            counts[0, 0 if follower_receive(*follower, f_packets[f_order[f_next]]) else 1] += 1
+            f_next += 1
+        d, dd, fe = follower_sense(*follower, env_params, t, row)
+        if env_fn is not None:
+            x, v = follower_state(*follower)
+            fe, row[SURFACE] = env_fn(user_params, t, x, v)
+        if guape is not None:
+            if not guape_period(fs, fg, follower[1], c, cg, p, monitor, t, fe, row):
+                return k
+            export_guape(c, cg, p, models[k])
+        if guape_called is not None:
+            if not follower_guape_step(*follower, guape_called, size, monitor, t, fe, row, models[k]):
+                return k
+        if step is not None:
+            _, predicted = step(*args, d, dd, fe)
+            if not follower_baseline_step(*follower, control, t, fe, predicted, row):
+                return k
+            export(*export_args, models[k])
+        if send:
+            follower_emit(*follower, j, t, models[k], b_packets[j])
+        while b_next < b_order.shape[0] and b_arrival[b_order[b_next]] <= k:
+            packet = b_packets[b_order[b_next]]
+            kept = False
+            if master is not None:
+                kept = master_keep(ms, packet, master[2])
+            if master_called is not None:
+                kept = master_receive(*master_called, packet)
+            counts[1, 0 if kept else 1] += 1
+            b_next += 1
+        if master is not None:
+            row[T] = t
+            row[F_ENV_MASTER] = contact_force(env_params, t, ms.x[0], ms.x[1])[0]
+            render(ms, mg, master[3], k, t, user_force(operator[0], operator[1], t), row)
+        if master_called is not None:
+            fm = 0.0
+            if env_fn is not None:
+                xm, vm = master_state(*master_called)
+                fm = env_fn(user_params, t, xm, vm)[0]
+            master_period(*master_called, k, t, operator[0], operator[1], env_params, fm, row)
+    return steps
+
+
+_drive_cached = loop(_drive)
+_drive_fresh = loop(_drive, cache=False)
+
+
+def channels_for(setup: TeleopSetup, steps=None):
+    """The forward and backward :class:`~huntcrossley.teleop.channel.Schedule` of a setup's run:
+    its round trip split as :attr:`TeleopSetup.delays`, its jitter, loss, reordering, packet rate
+    or delay trace, seeded by ``setup.seed`` (one independent stream per direction)."""
+    steps = int(round(setup.duration / setup.dt)) if steps is None else int(steps)
+    every = setup.packet_every
+    packets = -(-steps // every)
+    traces = read_delay_trace(setup.delay_trace) if setup.delay_trace else (None, None)
+    seeds = np.random.SeedSequence(setup.seed).spawn(2)
+    out = []
+    for delay, trace, seed in zip(setup.delays, traces, seeds, strict=True):
+        model = ChannelModel(delay=delay * setup.dt, period=every * setup.dt, jitter=setup.jitter,
+                             jitter_dist=setup.jitter_dist, pareto_shape=setup.pareto_shape,
+                             loss=setup.loss, burst=setup.burst, reorder=setup.reorder,
+                             reorder_delay=setup.reorder_delay, trace=trace)
+        out.append(model.schedule(packets, seed=seed))
+    return tuple(out)
+
+
+@dataclass
+class _Parts:
+    """Everything a run is built from (shared by the compiled and the stepwise drivers)."""
+
+    setup: TeleopSetup
+    gains: GuapeGains
+    basis: ChebyshevBasis
+    theta_true: np.ndarray
+    theta_prior: np.ndarray
+    master: Master
+    follower: Follower
+    environment: object
+    operator: object
+    schedules: tuple
+    steps: int
+
+
+def _parts(setup, gains, schedules):
+    basis = ChebyshevBasis(terms=setup.terms, n_delta=setup.n_delta)
+    theta_true = basis.project(HuntCrossley(setup.K, setup.B, setup.n))
+    follower = Follower.for_setup(setup, gains)
+    gains = follower.guape.gains if follower.guape is not None else (
+        gains or GuapeGains(c1=setup.c1, c2=setup.c2, omega=setup.reference_omega,
+                            forgetting=setup.forgetting))
+    steps = int(round(setup.duration / setup.dt))
+    master = Master(setup, prior_model(setup), follower.packet_length, history=steps)
+    schedules = channels_for(setup, steps) if schedules is None else tuple(schedules)
+    _check_schedules(schedules, setup, steps)
+    return _Parts(setup, gains, basis, theta_true, setup.prior_scale * theta_true, master, follower,
+                  environment_for(setup), operator_for(setup), schedules, steps)
+
+
+def _check_schedules(schedules, setup, steps):
+    if len(schedules) != 2 or not all(isinstance(s, Schedule) for s in schedules):
+        raise TypeError("schedules must be (forward, backward) Schedule objects")
+    every = setup.packet_every
+    need = -(-steps // every)
+    for name, s in zip(("forward", "backward"), schedules, strict=True):
+        if len(s) < need:
+            raise ValueError(f"the {name} schedule has {len(s)} packets; the run sends {need}")
+        expected = np.arange(len(s)) * every * setup.dt
+        if not np.allclose(s.send_time, expected, rtol=0, atol=1e-9):
+            raise ValueError(f"the {name} schedule's send times must be one packet every "
+                             f"{every * setup.dt:g} s from 0")
+
+
+def _environment_args(env, custom):
+    """``(env_params, env_fn, user_params)`` of the loop for an environment."""
+    params = np.ascontiguousarray(env.parameters(), dtype=float)
+    if custom:
+        return np.zeros(0), env.compiled(), params
+    return params, None, np.zeros(0)
+
+
+def _channel_arrays(schedule, dt, steps, length):
+    order, arrival, _ = delivery(schedule, dt, steps)
+    return np.zeros((len(schedule), length)), order, arrival
+
+
+def simulate_teleop(setup: TeleopSetup = TELEOP, *, gains=None, monitor=True, schedules=None):
+    """Simulate the teleoperator (module docstring).
+
+    Parameters
+    ----------
+    setup : TeleopSetup
+    gains : GuapeGains, optional
+        The follower's GuAPE gains (default: the paper's, with ``setup``'s c1, c2, reference and
+        forgetting).
+    monitor : bool
+        Record GuAPE's smallest eigenvalue of M each period (an eigen-decomposition per period).
+    schedules : (Schedule, Schedule), optional
+        Forward and backward channel schedules to replay (for instance what a live run's network
+        did), instead of drawing them from the setup's channel settings.
+
+    Returns
+    -------
+    TeleopRun
+    """
+    parts = _parts(setup, gains, schedules)
+    s, steps = parts.setup, parts.steps
+    follower, master = parts.follower, parts.master
+    fwd = _channel_arrays(parts.schedules[0], s.dt, steps, FORWARD_LENGTH)
+    bwd = _channel_arrays(parts.schedules[1], s.dt, steps, follower.packet_length)
+    sig = np.full((steps, len(SIGNALS)), np.nan)
+    models = np.zeros((steps, follower.model_length))
+    counts = np.zeros((2, 2), dtype=np.int64)
+    env = parts.environment
+    custom_env = not isinstance(env, ContactEnvironment)
+    guape = called = control = None
+    est = (None, None, None, None)
+    if follower.guape is None:
+        control = follower.control.buffer
+        est = (*follower.estimator.step_kernel, *follower.estimator.model_kernel)
+    elif custom_env:
+        called = follower.guape.buffer
+    else:
+        guape = follower.guape.buffer
+    cached = guape is not None  # GuAPE and the built-in environment: the loop is cached on disk
+    drive = _drive_cached if cached else _drive_fresh
+    done = drive(steps, s.dt, s.packet_every, master.args if cached else None,
+                 None if cached else master.args, follower.args, guape, called,
+                 static_size(parts.basis.size), monitor, control, *est,
+                 *_environment_args(env, custom_env),
+                 (parts.operator.params, parts.operator.table_array), fwd, bwd, counts, sig, models)
+    return TeleopRun(setup=s, gains=parts.gains, signals=sig[:done], models=models[:done],
+                     theta_true=parts.theta_true, theta_prior=parts.theta_prior,
+                     completed=done == steps, schedules=parts.schedules, received=counts,
+                     environment=env)
+
+
+def simulate_stepwise(setup: TeleopSetup = TELEOP, *, gains=None, schedules=None, steps=None):
+    """The same run as :func:`simulate_teleop` (``monitor=False``), driven from Python one control
+    period at a time through the components' own steps, as a live process drives them: each
+    side's packets go into a queue, delivered when the schedule says.
+
+    Returns
+    -------
+    TeleopRun
+    """
+    parts = _parts(setup, gains, schedules)
+    s = parts.setup
+    steps = parts.steps if steps is None else min(int(steps), parts.steps)
+    master, follower, env, operator = parts.master, parts.follower, parts.environment, parts.operator
+    every = s.packet_every
+    queues = []
+    for schedule in parts.schedules:
+        order, arrival, _ = delivery(schedule, s.dt, parts.steps)
+        queues.append([order, arrival, 0, {}])
+    sig = np.full((steps, len(SIGNALS)), np.nan)
+    models = np.zeros((steps, follower.model_length))
+    counts = np.zeros((2, 2), dtype=np.int64)
+
+    def deliver(direction, k, receiver):
+        order, arrival, i, sent = queues[direction]
+        while i < len(order) and arrival[order[i]] <= k:
+            counts[direction, 0 if receiver(sent.pop(int(order[i]))) else 1] += 1
+            i += 1
+        queues[direction][2] = i
+
+    done = steps
+    for k in range(steps):
+        t = k * s.dt
+        row = sig[k]
+        row[T] = t
+        if k % every == 0:
+            queues[0][3][k // every] = master.emit(k // every, t)
+        deliver(0, k, follower.receive)
+        fe, row[SURFACE] = env.force(t, follower.x[0], follower.x[1])
+        try:
+            follower.step(t, fe, row)
+        except FloatingPointError:
+            done = k
+            break
+        models[k] = follower.model
+        if k % every == 0:
+            queues[1][3][k // every] = follower.emit(k // every, t)
+        deliver(1, k, master.receive)
+        row[F_ENV_MASTER] = env.force(t, master.x[0], master.x[1])[0]
+        master.step(k, t, operator.force(t), row)
+    return TeleopRun(setup=s, gains=parts.gains, signals=sig[:done], models=models[:done],
+                     theta_true=parts.theta_true, theta_prior=parts.theta_prior,
+                     completed=done == parts.steps, schedules=parts.schedules, received=counts,
+                     environment=env)
+
+
+@dataclass
+class TeleopRun:
+    """Signals of one teleoperation run (columns :data:`SIGNALS`), the estimates sent back and
+    what the channels did.
+
+    Attributes
+    ----------
+    models : ndarray, shape (N, m)
+        The follower's estimate after each period, as a model vector
+        ``[kind, n_delta, terms, params...]``.
+    schedules : (Schedule, Schedule)
+        The forward and backward channels' schedules.
+    received : ndarray, shape (2, 2)
+        Per direction (forward, backward), packets delivered and packets dropped as late.
+    """
+
+    setup: TeleopSetup
+    gains: GuapeGains
+    signals: np.ndarray
+    models: np.ndarray
+    theta_true: np.ndarray
+    theta_prior: np.ndarray
+    completed: bool
+    schedules: tuple = ()
+    received: np.ndarray | None = None
+    environment: object = None
+
+    def __getattr__(self, name):
+        if name in COL:
+            return self.signals[:, COL[name]]
+        raise AttributeError(name)
+
+    @property
+    def theta_hat(self):
+        """(N, p): the follower's estimated parameters after each period (theta for a Chebyshev
+        model, K, B, n for a Hunt-Crossley one)."""
+        return self.models[:, 3:]
+
+    @property
+    def model_kind(self):
+        """``"chebyshev"`` or ``"hunt-crossley"``: what the estimate sent back is."""
+        kind = self.models[-1, 0] if len(self.models) else MODEL_CHEBYSHEV
+        return "hunt-crossley" if kind == MODEL_HC else "chebyshev"
+
+    @property
+    def handover_start(self):
+        """Time the hand-over began at the master (None if it never did)."""
+        idx = np.flatnonzero(self.alpha > 0)
+        return float(self.t[idx[0] - 1]) if idx.size else None
+
+    @property
+    def switch_time(self):
+        """Sigmoid midpoint beta: when the blend is half way (None if never)."""
+        start = self.handover_start
+        return None if start is None else start + self.setup.beta_offset
+
+    def channel_counts(self):
+        """Per direction: packets sent, delivered (kept by the receiver), lost, dropped as late
+        (older than one already held), and still in flight at the end."""
+        out = {}
+        steps = len(self.t)
+        for i, (name, schedule) in enumerate(zip(("forward", "backward"), self.schedules,
+                                                 strict=True)):
+            _, arrival, status = delivery(schedule, self.setup.dt, steps)
+            sent = int(np.count_nonzero(status != 4))
+            delivered, late = (int(c) for c in self.received[i])
+            lost = int(np.count_nonzero(status == 2))
+            delays = (arrival * self.setup.dt - schedule.send_time)[status <= 1]
+            out[name] = {"sent": sent, "delivered": delivered, "lost": lost, "late_dropped": late,
+                         "in_flight": sent - delivered - late - lost,
+                         "delay_mean": float(np.mean(delays)) if delays.size else None,
+                         "delay_std": float(np.std(delays)) if delays.size else None}
+        return out
+
+    def summary(self):
+        """The numbers the CLI reports; MSEs after the hand-over are taken once the blend is
+        complete (alpha > 0.99).
+
+        ``force_mse`` is the rendered force against the environment's at the master's position;
+        ``force_mse_last_2s`` the same over the final 2 s; ``transparency_rmse`` its RMS over the
+        whole run; ``follower_force_mse`` the follower's estimate against the measured contact
+        force; ``final_estimate_force_mse`` the final estimate, held fixed, over the master's states;
+        ``tracking_rmse`` the follower against its reference (None if no command reached it).
+        """
+        s = self.setup
+        done = self.alpha > 0.99
+        contact = self.x_f > s.x_e
+        last2 = self.t >= self.t[-1] - 2.0 if len(self.t) else np.zeros(0, bool)
+        err = self.F_render - self.F_env_master
+        commanded = np.isfinite(self.age_fwd)
+        result = {
+            "rtt": s.rtt,
+            "estimator": s.estimator,
+            "model_kind": self.model_kind,
+            "forgetting": self.gains.forgetting if s.estimator == "guape" else None,
+            "theta_true": self.theta_true,
+            "theta_prior": self.theta_prior,
+            "theta_hat": self.theta_hat[-1] if len(self.models) else None,
+            "switch_time": self.switch_time,
+            "handover_start": self.handover_start,
+            "force_mse": _mse(err[done]),
+            "force_mse_last_2s": _mse(err[last2]),
+            "transparency_rmse": _rms(err),
+            "force_mse_corrected": _mse(self.F_corrected[done] - self.F_env_master[done]),
+            "follower_force_mse": _mse((self.F_hat_follower - self.F_e)[done & contact]),
+            "final_estimate_force_mse": self._final_estimate_mse(done),
+            "tracking_rmse": (float(np.sqrt(np.mean((self.x_f - self.r) ** 2)))
+                              if commanded.any() else None),
+            "min_rendered_force": float(np.min(self.F_render)) if len(self.t) else None,
+            **self._render_rates(),
+            "channel": self.channel_counts(),
+            "completed": self.completed,
+        }
+        lam = self.lambda_min[np.isfinite(self.lambda_min)]
+        result["lambda_min_final"] = float(lam[-1]) if lam.size else None
+        return result
+
+    def _final_estimate_mse(self, done):
+        """MSE of the last estimate, held fixed, over the master's states after the hand-over."""
+        if not done.any():
+            return None
+        f = Estimator.model_forces(self.models[-1], self.x_m[done] - self.setup.x_e, self.v_m[done])
+        return _mse(f - self.F_env_master[done])
+
+    def _render_rates(self):
+        """Largest rate of the rendered force (N/s) during the hand-over (from its start to
+        ``2 beta_offset + 8 / gamma`` later) and over the final 2 s, for comparison."""
+        rate = np.abs(np.diff(self.F_render)) / self.setup.dt
+        t = self.t[1:]
+        start = self.handover_start
+        out = {"handover_max_rate": None,
+               "final_max_rate": float(rate[t >= t[-1] - 2.0].max()) if rate.size else None}
+        if start is not None:
+            span = (t >= start) & (t <= start + 2 * self.setup.beta_offset + 8 / self.setup.gamma)
+            out["handover_max_rate"] = float(rate[span].max())
+        return out
+
+
+def _mse(err):
+    return float(np.mean(err**2)) if err.size else None
+
+
+def _rms(err):
+    return float(math.sqrt(np.mean(err**2))) if err.size else None

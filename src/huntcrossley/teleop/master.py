@@ -1,0 +1,286 @@
+"""The master: the user's device, the Smith-predictor model and the parameter hand-over (section V).
+
+Each control period the master
+
+1. sends its position and velocity (:func:`master_emit`, a forward packet);
+2. keeps the newest backward packet it has received (:func:`master_receive`);
+3. renders at once, from its own position, the model force (:func:`master_step`)
+   ``F = a F2 + (1 - a) F1``: ``F1`` the a-priori model (a Chebyshev regression ``theta_1^T phi``),
+   ``F2`` the model in the newest backward packet (a Chebyshev regression or the Hunt-Crossley
+   law, whichever the follower's estimator exports), ``a`` the paper's sigmoid
+   ``1 - 1 / (1 + exp(gamma (t - beta)))`` with ``beta`` set ``beta_offset`` after the first
+   packet whose ready flag is set arrives. ``a`` is renormalised to ``(a - a_0) / (1 - a_0)``,
+   ``a_0`` its value when the hand-over starts, so that the rendered force is continuous there
+   (docs/paper-notes.md);
+4. integrates its device under the user force and the rendered force.
+
+A received model that gives no finite force (an estimator that has no estimate yet) is rendered
+as the a-priori model.
+
+No pull (the default, ``no_pull``): a Chebyshev model does not vanish at ``d -> 0+``
+(``T_i(-1) = +-1``), so each Chebyshev force is multiplied by the taper ``s^2 (3 - 2 s)``,
+``s = min(d / taper_depth, 1)``, which is 0 at the surface, and the blend is clipped at 0 N: the
+rendered force is continuous at first contact and never negative. A Hunt-Crossley model vanishes
+at the surface by itself and is only clipped.
+
+The "corrected" Smith output, ``F + F_e - F(t - RTT)``, is recorded for comparison (the paper found
+it worse and renders only the model force): ``F_e`` the force measured in the newest backward
+packet, ``F(t - RTT)`` the force the master rendered when it sent the forward packet that packet
+echoes, so the round trip is the one measured from the time stamps, not an assumed constant.
+
+The functions below are the component's steps; the offline loop (:mod:`huntcrossley.teleop.loop`)
+calls them, and :class:`Master` calls the same compiled steps from Python, as a live process does.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from huntcrossley._compile import helper, loop
+from huntcrossley._state import Layout
+from huntcrossley.estimators._base import MODEL_CHEBYSHEV, model_force
+from huntcrossley.plant import euler_step
+from huntcrossley.teleop.environment import contact_force
+from huntcrossley.teleop.operator import user_force
+from huntcrossley.teleop.packets import B_ECHO, B_FORCE, B_MODEL, B_READY, F_V, F_X, SEND_TIME, SEQ
+from huntcrossley.teleop.signals import (
+    AGE_BWD,
+    ALPHA,
+    F1,
+    F2,
+    F_CORRECTED,
+    F_ENV_MASTER,
+    F_RENDER,
+    F_U,
+    RTT_MEASURED,
+    V_M,
+    X_M,
+    T,
+)
+
+__all__ = ["MASTER_STATE", "Master", "prior_model", "master_emit", "master_period", "master_receive",
+           "master_step", "master_state", "taper"]
+
+#: the master's state: its device, the a-priori model, the newest backward packet held, the
+#: rendered forces of the last ``history`` periods (for the corrected Smith output), and
+#: ``status = [hand-over started, beta, a_0]``
+MASTER_STATE = Layout(
+    "MasterState", __name__,
+    x=(2,), prior=("model",), held=("packet",), history=("history",), status=(3,),
+    settings=("dt", "a1", "a2", "b", "x_e", "gamma", "beta_offset", "no_pull", "taper_depth"),
+)
+unpack_master = MASTER_STATE.unpack
+STARTED, BETA, ALPHA0 = range(3)
+
+
+@helper
+def taper(d, depth):
+    """``s^2 (3 - 2 s)`` with ``s = d / depth`` clipped to [0, 1] (1 for ``depth`` 0 in contact)."""
+    if d <= 0.0:
+        return 0.0
+    if d >= depth:
+        return 1.0
+    s = d / depth
+    return s * s * (3.0 - 2.0 * s)
+
+
+@helper
+def emit(s, seq, t, packet):
+    """Write the forward packet ``seq`` sent at ``t``: the master's position and velocity."""
+    packet[SEQ] = seq
+    packet[SEND_TIME] = t
+    packet[F_X] = s.x[0]
+    packet[F_V] = s.x[1]
+
+
+@helper
+def receive(s, packet, length):
+    """Keep ``packet`` if it is newer than the one held; returns whether it was kept."""
+    if packet[SEQ] <= s.held[SEQ]:
+        return False
+    for i in range(length):
+        s.held[i] = packet[i]
+    return True
+
+
+@helper
+def render(s, g, history, k, t, fu, row):
+    """Control period ``k``: render, record into ``row``, integrate (module docstring)."""
+    row[X_M] = s.x[0]
+    row[V_M] = s.x[1]
+    held = s.held
+    have = held[SEQ] >= 0.0
+    if have and held[B_READY] != 0.0 and s.status[STARTED] == 0.0:
+        s.status[STARTED] = 1.0
+        beta = t + g.beta_offset
+        s.status[BETA] = beta
+        s.status[ALPHA0] = 1.0 - 1.0 / (1.0 + math.exp(g.gamma * (t - beta)))
+    alpha = 0.0
+    if s.status[STARTED] != 0.0:
+        raw = 1.0 - 1.0 / (1.0 + math.exp(g.gamma * (t - s.status[BETA])))
+        alpha = (raw - s.status[ALPHA0]) / (1.0 - s.status[ALPHA0])
+    d = s.x[0] - g.x_e
+    dd = s.x[1]
+    received = held[B_MODEL:]
+    f1 = model_force(s.prior, d, dd)
+    f2 = model_force(received, d, dd) if have else f1
+    if not math.isfinite(f2):  # an estimator with no estimate yet: the a-priori model stands in
+        f2 = f1
+    if g.no_pull != 0.0:
+        w = taper(d, g.taper_depth)
+        r1 = f1 * w if s.prior[0] == MODEL_CHEBYSHEV else f1
+        r2 = r1
+        if have:
+            r2 = f2 * w if received[0] == MODEL_CHEBYSHEV else f2
+        f_render = max(alpha * r2 + (1.0 - alpha) * r1, 0.0)
+    else:
+        f_render = alpha * f2 + (1.0 - alpha) * f1
+    s.history[k % history] = f_render
+    # Smith correction: measured force received now minus the force rendered one measured round
+    # trip back (when the forward packet it echoes was sent)
+    correction = 0.0
+    row[AGE_BWD] = t - held[SEND_TIME] if have else math.nan
+    row[RTT_MEASURED] = math.nan
+    if have and held[B_ECHO] == held[B_ECHO]:
+        back = int(math.floor(held[B_ECHO] / g.dt + 0.5))
+        row[RTT_MEASURED] = t - held[B_ECHO]
+        if back >= 0 and k - back < history:
+            correction = held[B_FORCE] - s.history[back % history]
+    row[F_RENDER] = f_render
+    row[F_CORRECTED] = f_render + correction
+    row[F_U] = fu
+    row[ALPHA] = alpha
+    row[F1] = f1
+    row[F2] = f2
+    euler_step(s.x, g.a1, g.a2, g.b, fu, f_render, g.dt)
+    return f_render
+
+
+@loop
+def master_emit(buf, model, packet_length, history, seq, t, packet):
+    """Write the forward packet ``seq`` sent at ``t`` (:func:`emit`)."""
+    s, g = unpack_master(buf, model, packet_length, history)
+    emit(s, seq, t, packet)
+
+
+@loop
+def master_receive(buf, model, packet_length, history, packet):
+    """Offer a backward packet; returns whether it was kept (:func:`receive`)."""
+    s, g = unpack_master(buf, model, packet_length, history)
+    return receive(s, packet, packet_length)
+
+
+@loop
+def master_step(buf, model, packet_length, history, k, t, fu, row):
+    """Control period ``k`` at time ``t`` with user force ``fu`` (:func:`render`): records the
+    master's signals into ``row`` (columns of :data:`~huntcrossley.teleop.signals.SIGNALS`),
+    integrates the device; returns the rendered force."""
+    s, g = unpack_master(buf, model, packet_length, history)
+    return render(s, g, history, k, t, fu, row)
+
+
+@loop
+def master_state(buf, model, packet_length, history):
+    """The device state ``(position, velocity)``."""
+    s, g = unpack_master(buf, model, packet_length, history)
+    return s.x[0], s.x[1]
+
+
+@loop
+def master_period(buf, model, packet_length, history, k, t, op_params, op_table, env_params,
+                  f_env, row):
+    """The offline loop's master period: the operator's force at ``t``, the environment's force
+    at the master's state (the built-in environment's if ``env_params`` is non-empty, else
+    ``f_env``) recorded for the transparency metrics, then :func:`render`. A call of its own, not
+    inlined: the master's state has no matrices, so unpacking it costs nothing, and the loops
+    compiled for each estimator stay small."""
+    s, g = unpack_master(buf, model, packet_length, history)
+    row[T] = t
+    if env_params.shape[0] > 0:
+        f_env = contact_force(env_params, t, s.x[0], s.x[1])[0]
+    row[F_ENV_MASTER] = f_env
+    return render(s, g, history, k, t, user_force(op_params, op_table, t), row)
+
+
+def prior_model(setup):
+    """The master's a-priori model: ``prior_scale`` x the projection of the setup's material, as a
+    Chebyshev model vector ``[kind, n_delta, terms, theta...]`` (the paper's "too large" set)."""
+    from huntcrossley.chebyshev import ChebyshevBasis
+    from huntcrossley.contact import HuntCrossley
+
+    basis = ChebyshevBasis(terms=setup.terms, n_delta=setup.n_delta)
+    theta = setup.prior_scale * basis.project(HuntCrossley(setup.K, setup.B, setup.n))
+    return np.concatenate([[MODEL_CHEBYSHEV, basis.n_delta, basis.terms], theta])
+
+
+class Master:
+    """The master component, stepped from Python through the same compiled steps as the offline
+    loop (for a live process, and for tests).
+
+    Parameters
+    ----------
+    setup : TeleopSetup
+    prior : ndarray
+        The a-priori model vector ``[kind, n_delta, terms, params...]``.
+    packet_length : int
+        Length of the backward packets it will receive.
+    history : int
+        Control periods of rendered force kept for the corrected Smith output (at least the
+        longest round trip, in periods).
+    """
+
+    def __init__(self, setup, prior, packet_length, history):
+        from huntcrossley.plant import MassSpringDamper
+
+        device = MassSpringDamper(setup.mass, setup.damping, setup.stiffness)
+        self.sizes = (len(prior), int(packet_length), int(history))
+        self._state = MASTER_STATE.allocate(model=self.sizes[0], packet=self.sizes[1],
+                                            history=self.sizes[2])
+        self._state.views.prior[:] = prior
+        self._state.views.held[SEQ] = -1.0  # nothing received yet
+        self._state.configure(dt=setup.dt, a1=device.a1, a2=device.a2, b=device.b, x_e=setup.x_e,
+                              gamma=setup.gamma, beta_offset=setup.beta_offset,
+                              no_pull=setup.no_pull, taper_depth=setup.taper_depth)
+
+    @classmethod
+    def for_setup(cls, setup, history=None):
+        """The master of a setup: its a-priori model (:func:`prior_model`), backward packets as
+        long as the setup's follower sends, and ``history`` periods of rendered force (default:
+        the whole run)."""
+        from huntcrossley.teleop.follower import model_length_for
+        from huntcrossley.teleop.packets import backward_length
+
+        history = int(round(setup.duration / setup.dt)) if history is None else history
+        return cls(setup, prior_model(setup), backward_length(model_length_for(setup)), history)
+
+    @property
+    def buffer(self):
+        """The whole state in one array, as the compiled steps take it."""
+        return self._state.buffer
+
+    @property
+    def args(self):
+        """``(buffer, model, packet_length, history)``: the leading arguments of every step."""
+        return (self._state.buffer, *self.sizes)
+
+    @property
+    def x(self):
+        """The device state [position m, velocity m/s]."""
+        return self._state.views.x
+
+    def emit(self, seq, t, packet=None):
+        """The forward packet ``seq`` sent at ``t`` (written into ``packet`` if given)."""
+        packet = np.empty(4) if packet is None else packet
+        master_emit(*self.args, int(seq), float(t), packet)
+        return packet
+
+    def receive(self, packet):
+        """Offer a backward packet; True if it was newer than the one held and is kept."""
+        return bool(master_receive(*self.args, np.ascontiguousarray(packet, dtype=float)))
+
+    def step(self, k, t, fu, row):
+        """Control period ``k`` at ``t`` with user force ``fu`` N; fills ``row``; returns the
+        rendered force."""
+        return float(master_step(*self.args, int(k), float(t), float(fu), row))

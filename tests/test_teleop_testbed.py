@@ -1,0 +1,429 @@
+"""The teleoperation testbed: components that pass packets, channels, any estimator in the loop,
+environments, the rendered force that never pulls."""
+
+import json
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from huntcrossley import ChebyshevBasis, HuntCrossley, InputError
+from huntcrossley.estimators import Estimator
+from huntcrossley.guape import GuAPE, GuapeGains
+from huntcrossley.plant import MassSpringDamper
+from huntcrossley.scenarios import TELEOP
+from huntcrossley.teleop import (
+    ContactEnvironment,
+    Environment,
+    environment_kernel,
+    simulate_stepwise,
+    simulate_teleop,
+)
+from huntcrossley.teleop.channel import delivery
+from huntcrossley.teleop.operator import Operator
+
+warnings.filterwarnings("ignore", message="First-class function type feature is experimental")
+
+BASIS = ChebyshevBasis(terms=3, n_delta=20.0)
+
+
+def section_vi_reference(setup):
+    """Section VI as the paper states it, transcribed independently of the testbed: exact delays
+    as index offsets into the histories, GuAPE stepped from Python, the master's forces as
+    regressor dot products, the raw blend rendered."""
+    dev = MassSpringDamper(setup.mass, setup.damping, setup.stiffness)
+    theta_true = BASIS.project(HuntCrossley(setup.K, setup.B, setup.n))
+    prior = setup.prior_scale * theta_true
+    follower = GuAPE(dev.a1, dev.a2, dev.b, basis=BASIS, x_e=setup.x_e, theta0=prior, dt=setup.dt,
+                     gains=GuapeGains(c1=setup.c1, c2=setup.c2, omega=setup.reference_omega,
+                                      forgetting=setup.forgetting))
+    d_f, d_b = setup.delays
+    window = round(setup.handover_window / setup.dt)
+    steps = round(setup.duration / setup.dt)
+    xm, xf = [0.0, 0.0], [0.0, 0.0]
+    out = {k: np.empty(steps) for k in ("x_m", "x_f", "r", "F_e", "F_render", "alpha")}
+    thetas, ready, errors, contact = np.empty((steps, 6)), np.zeros(steps, bool), [], []
+    started, beta, a0 = False, 0.0, 0.0
+
+    def euler(x, u, f):
+        acc = -dev.a1 * x[0] - dev.a2 * x[1] + dev.b * (u - f)
+        return [x[0] + setup.dt * x[1], x[1] + setup.dt * acc]
+
+    for k in range(steps):
+        t = k * setup.dt
+        out["x_m"][k], out["x_f"][k] = xm[0], xf[0]
+        r = out["x_m"][k - d_f] if k >= d_f else 0.0
+        d = xf[0] - setup.x_e
+        fe = max(d**setup.n * (setup.K + setup.B * xf[1]), 0.0) if d > 0 else 0.0
+        u = follower.step(xf, r)
+        errors.append((follower.out[5] - fe) ** 2)
+        contact.append(xf[0] > setup.x_e)
+        ready[k] = ready[k - 1] if k else False
+        if not ready[k] and k >= window - 1 and all(contact[-window:]):
+            ready[k] = math.sqrt(sum(errors[-window:]) / window) < setup.handover_tol
+        thetas[k] = follower.theta
+        out["r"][k], out["F_e"][k] = r, fe
+        xf = euler(xf, u, fe)
+        if k >= d_b and ready[k - d_b] and not started:
+            started, beta = True, t + setup.beta_offset
+            a0 = 1 - 1 / (1 + math.exp(setup.gamma * (t - beta)))
+        alpha = (1 - 1 / (1 + math.exp(setup.gamma * (t - beta))) - a0) / (1 - a0) if started else 0.0
+        phi = BASIS.regressor(xm[0] - setup.x_e, xm[1])
+        f1 = phi @ prior
+        f2 = phi @ thetas[k - d_b] if k >= d_b else f1
+        out["F_render"][k] = alpha * f2 + (1 - alpha) * f1
+        out["alpha"][k] = alpha
+        fu = setup.user_bias + setup.user_amplitude * math.sin(setup.user_omega * t)
+        xm = euler(xm, fu, out["F_render"][k])
+    return out, thetas
+
+
+@pytest.fixture(scope="module")
+def default_run():
+    return simulate_teleop(TELEOP, monitor=False)
+
+
+@pytest.fixture(scope="module")
+def raw_run():
+    return simulate_teleop(TELEOP.with_(no_pull=False), monitor=False)
+
+
+def test_the_ideal_channel_reproduces_section_vi_sample_for_sample(raw_run):
+    # the paper's rendering (no_pull off) over the constant-delay channel against an independent
+    # transcription: equal to round-off (the master sums the regression along the Chebyshev
+    # recurrence where the transcription takes a dot product)
+    ref, thetas = section_vi_reference(TELEOP)
+    assert raw_run.completed and len(raw_run.t) == len(ref["x_m"])
+    for name, values in ref.items():
+        scale = max(1.0, np.max(np.abs(values)))
+        np.testing.assert_allclose(getattr(raw_run, name), values, rtol=0, atol=1e-9 * scale,
+                                   err_msg=name)
+    np.testing.assert_allclose(raw_run.theta_hat, thetas, rtol=0, atol=1e-9)
+    assert raw_run.summary()["min_rendered_force"] < -0.1  # the raw blend pulls at first contact
+
+
+def test_the_rendered_force_never_pulls_nor_steps_at_first_contact(default_run, raw_run):
+    run = default_run
+    assert run.summary()["min_rendered_force"] >= 0.0
+    d = run.x_m - TELEOP.x_e
+    first = np.flatnonzero(d > 0)[0]
+    # identical to the paper's rendering until the master first touches
+    np.testing.assert_array_equal(run.signals[:first + 1, :7], raw_run.signals[:first + 1, :7])
+    # until an estimate arrives (1 s) the master renders the a-priori regression, tapered by
+    # s^2 (3 - 2 s) over 5 mm and clipped at 0: the closed form at the master's own states
+    early = (run.t < 1.0) & (d > 0)
+    s = np.clip(d[early] / TELEOP.taper_depth, 0, 1)
+    prior = BASIS.force(TELEOP.prior_scale * BASIS.project(HuntCrossley(300, 122, 1.5)), d[early],
+                        run.v_m[early])
+    np.testing.assert_allclose(run.F_render[early], np.maximum(s * s * (3 - 2 * s) * prior, 0),
+                               rtol=1e-12, atol=1e-12)
+    assert run.F_render[first] < 1e-3  # no step at the surface (the raw blend starts at -0.17 N)
+    assert raw_run.F_render[first] < -0.15
+    # by how much it moves the paper's numbers: the error after the hand-over within 5 %
+    assert run.summary()["force_mse"] == pytest.approx(raw_run.summary()["force_mse"], rel=0.05)
+
+
+def test_an_ideal_channel_spelled_out_is_the_default_run(default_run):
+    spelled = simulate_teleop(TELEOP.with_(jitter=0.0, loss=0.0, burst=1.0, reorder=0.0, seed=7),
+                              monitor=False)
+    np.testing.assert_array_equal(spelled.signals, default_run.signals)
+
+
+def test_the_components_stepped_from_python_are_the_compiled_loop():
+    # the live driver's way, period by period through each component's own steps, over a channel
+    # with jitter, bursty loss and reordering: bit for bit the offline loop
+    setup = TELEOP.with_(duration=2.5, rtt=0.4, jitter=0.03, loss=0.05, burst=3.0, reorder=0.1,
+                         seed=3)
+    a, b = simulate_teleop(setup, monitor=False), simulate_stepwise(setup)
+    np.testing.assert_array_equal(a.signals, b.signals)
+    np.testing.assert_array_equal(a.models, b.models)
+    np.testing.assert_array_equal(a.received, b.received)
+
+
+@pytest.mark.parametrize("name,model_length", [("guape", 3 + 6), ("lm", 3 + 3),
+                                               ("chebyshev_kf", 3 + 6)])
+def test_both_sides_built_from_one_setup_agree_on_the_packets(name, model_length):
+    from huntcrossley.teleop import Follower, Master
+
+    setup = TELEOP.with_(estimator=name)
+    follower, master = Follower.for_setup(setup), Master.for_setup(setup)
+    assert follower.packet_length == master.sizes[1] == 7 + model_length
+    packet = follower.emit(0, 0.0)
+    assert master.receive(packet) and not master.receive(packet)  # the same one again: not newer
+    assert follower.receive(master.emit(0, 0.0))
+
+
+def test_an_estimator_stepped_from_python_is_the_compiled_loop():
+    setup = TELEOP.with_(duration=2.5, rtt=0.4, estimator="chebyshev_kf", loss=0.1,
+                         packet_rate=250.0, seed=1)
+    a, b = simulate_teleop(setup, monitor=False), simulate_stepwise(setup)
+    np.testing.assert_array_equal(a.signals, b.signals)
+    np.testing.assert_array_equal(a.models, b.models)
+
+
+@pytest.fixture(scope="module")
+def degraded():
+    return simulate_teleop(TELEOP.with_(jitter=0.05, loss=0.05), monitor=False)
+
+
+def test_jitter_and_loss_at_two_seconds(degraded):
+    s = degraded.summary()
+    assert s["switch_time"] is not None
+    assert s["force_mse"] <= 3e-5
+    assert s["min_rendered_force"] >= 0.0
+    for direction in ("forward", "backward"):
+        c = s["channel"][direction]
+        assert c["sent"] == 10000
+        assert abs(c["lost"] / c["sent"] - 0.05) < 5 * math.sqrt(0.05 * 0.95 / c["sent"])
+        assert c["delivered"] + c["late_dropped"] + c["lost"] + c["in_flight"] == c["sent"]
+
+
+def test_the_follower_tracks_the_newest_command_and_the_master_renders_the_newest_estimate(degraded):
+    run = degraded
+    steps = len(run.t)
+    fwd, bwd = run.schedules
+    for schedule, counts in zip(run.schedules, run.received, strict=True):
+        _, _, status = delivery(schedule, TELEOP.dt, steps)
+        assert list(counts) == [np.count_nonzero(status == 0), np.count_nonzero(status == 1)]
+    # the newest forward packet seen by each period, from the schedule alone
+    arrival = fwd.arrival_steps(TELEOP.dt)
+    newest = np.full(steps, -1)
+    for j in np.flatnonzero(arrival < steps):
+        newest[arrival[j]] = max(newest[arrival[j]], j)
+    newest = np.maximum.accumulate(newest)
+    held = newest >= 0
+    np.testing.assert_array_equal(run.r[held], run.x_m[newest[held]])  # packet j carries x_m(j)
+    np.testing.assert_allclose(run.age_fwd[held], run.t[held] - newest[held] * TELEOP.dt, atol=1e-12)
+    assert np.all(run.r[~held] == 0.0)  # the start position, before any command
+    # the master renders the model the follower exported with the newest backward packet
+    arrival = bwd.arrival_steps(TELEOP.dt)
+    newest = np.full(steps, -1)
+    for j in np.flatnonzero(arrival < steps):
+        newest[arrival[j]] = max(newest[arrival[j]], j)
+    newest = np.maximum.accumulate(newest)
+    k = np.flatnonzero(newest >= 0)[::53]
+    f2 = [float(BASIS.force(run.theta_hat[newest[i]], run.x_m[i] - TELEOP.x_e, run.v_m[i])) for i in k]
+    np.testing.assert_allclose(run.F2[k], f2, rtol=1e-12, atol=1e-12)
+
+
+def test_the_smith_correction_uses_the_measured_round_trip(raw_run):
+    d_f, d_b = TELEOP.delays
+    k = np.arange(d_f + d_b, len(raw_run.t))
+    np.testing.assert_allclose(raw_run.rtt_measured[k], TELEOP.rtt, atol=1e-12)
+    # F + F_e(t - D_b) - F(t - D_f - D_b): the paper's corrected output, from the record
+    np.testing.assert_allclose(raw_run.F_corrected[k], raw_run.F_render[k] + raw_run.F_e[k - d_b]
+                               - raw_run.F_render[k - d_f - d_b], rtol=0, atol=1e-12)
+    # with jitter, the round trip measured is the echoed time stamp's age
+    run = simulate_teleop(TELEOP.with_(duration=3.0, rtt=0.5, jitter=0.02, seed=2), monitor=False)
+    ok = np.isfinite(run.rtt_measured)
+    assert ok.any() and np.all(run.rtt_measured[ok] >= run.age_bwd[ok] - 1e-12)
+    assert abs(np.mean(run.rtt_measured[ok]) - 0.5) < 0.1
+
+
+@pytest.mark.parametrize("name", ["chebyshev_rls", "chebyshev_kf", "lm", "ukf"])
+def test_a_registered_estimator_drives_the_masters_model(name):
+    run = simulate_teleop(TELEOP.with_(estimator=name), monitor=False)
+    s = run.summary()
+    assert run.completed and s["estimator"] == name
+    assert s["switch_time"] is not None and s["force_mse"] <= 1e-4
+    assert s["min_rendered_force"] >= 0.0
+    # the master renders, D_b periods later, the model the follower's estimator exported
+    d_b = TELEOP.delays[1]
+    k = np.arange(d_b, len(run.t), 211)
+    f2 = [Estimator.model_forces(run.models[i - d_b], run.x_m[i] - TELEOP.x_e, run.v_m[i]) for i in k]
+    np.testing.assert_allclose(run.F2[k], np.ravel(f2), rtol=1e-12, atol=1e-12)
+    assert run.model_kind == ("hunt-crossley" if name in ("lm", "ukf") else "chebyshev")
+    # the baseline controller tracks the delayed master as GuAPE does (10 mm swings)
+    late = run.t >= 5.0
+    assert np.sqrt(np.mean((run.x_f[late] - run.r[late]) ** 2)) < 3e-3
+
+
+def test_a_material_step_is_tracked():
+    # 300 -> 900 N/m^n at 8 s of 20: a memory (1 / forgetting) of 1 s lets GuAPE forget the soft
+    # material; LM's model is the law itself
+    step = TELEOP.with_(duration=20.0, material_step=(900.0, 122.0, 1.5, 8.0))
+    for setup in (step.with_(forgetting=1.0), step.with_(estimator="lm")):
+        s = simulate_teleop(setup, monitor=False).summary()
+        assert s["force_mse_last_2s"] <= 1e-4
+        assert s["min_rendered_force"] >= 0.0
+
+
+def test_the_built_in_environment_matches_its_closed_forms():
+    env = ContactEnvironment(K=300, B=122, n=1.5, x_e=0.01, after=(900, 100, 1.2), change_at=2.0,
+                             ramp=1.0, layer=(2000, 50, 1.0), layer_depth=0.03, amplitude=0.002,
+                             omega=3.0)
+    for t, x, v in [(0.5, 0.03, 0.1), (2.5, 0.035, -0.05), (4.0, 0.06, 0.02), (1.0, 0.0, 0.1)]:
+        surface = 0.01 + 0.002 * math.sin(3 * t)
+        d, dd = x - surface, v - 0.006 * math.cos(3 * t)
+        w = min(max((t - 2.0) / 1.0, 0.0), 1.0)
+        K, B, n = 300 + w * 600, 122 + w * (100 - 122), 1.5 + w * (1.2 - 1.5)
+        if d <= 0:
+            expected = 0.0
+        elif d <= 0.03:
+            expected = d**n * (K + B * dd)
+        else:
+            expected = 0.03**n * (K + B * dd) + (d - 0.03) * (2000 + 50 * dd)
+        force, where = env.force(t, x, v)
+        assert where == pytest.approx(surface, abs=1e-15)
+        assert force == pytest.approx(max(expected, 0.0), rel=1e-12, abs=1e-15)
+    assert env.material_at(2.5) == pytest.approx((600.0, 111.0, 1.35))
+
+
+@environment_kernel
+def kelvin_voigt(params, t, x, v):
+    x_e, k, c = params[0], params[1], params[2]
+    d = x - x_e
+    return (max(k * d + c * v, 0.0) if d > 0 else 0.0), x_e
+
+
+class KelvinVoigt(Environment):
+    kernel = kelvin_voigt
+
+    def parameters(self):
+        return np.array([0.01, 200.0, 5.0])
+
+
+def test_a_users_environment_runs_in_the_loop():
+    run = simulate_teleop(TELEOP.with_(duration=3.0, rtt=0.5, environment=KelvinVoigt()),
+                          monitor=False)
+    d = run.x_f - 0.01
+    np.testing.assert_allclose(run.F_e, np.where(d > 0, np.maximum(200 * d + 5 * run.v_f, 0), 0),
+                               rtol=1e-12, atol=1e-15)
+    dm = run.x_m - 0.01
+    np.testing.assert_allclose(run.F_env_master, np.where(dm > 0, np.maximum(200 * dm + 5 * run.v_m,
+                                                                          0), 0), rtol=1e-12)
+    assert np.all(run.surface == 0.01)
+
+
+def test_a_recorded_user_force_is_interpolated():
+    table = np.array([[0.0, 0.5, 2.0], [1.0, 3.0, 2.0]])
+    op = Operator(table=table)
+    for t in (-1.0, 0.0, 0.2, 0.5, 1.3, 2.0, 5.0):
+        assert op.force(t) == pytest.approx(np.interp(t, table[0], table[1]), rel=1e-14)
+    assert Operator().force(1.0) == pytest.approx(2.5 + 0.5 * math.sin(6.0))
+
+
+def test_a_replayed_schedule_is_the_run_that_drew_it(degraded):
+    replay = simulate_teleop(TELEOP, monitor=False, schedules=degraded.schedules)
+    np.testing.assert_array_equal(replay.signals, degraded.signals)
+
+
+@pytest.mark.parametrize("changes,message", [
+    ({"loss": 1.0}, r"loss must be in \[0, 1\)"),
+    ({"jitter": -0.01}, "jitter must be non-negative"),
+    ({"estimator": "kalman"}, "unknown estimator 'kalman'"),
+    ({"material_step": (300.0, 122.0, 8.0)}, "material_step must be 4"),
+    ({"material_step": (300.0, -1.0, 1.5, 8.0)}, "B must be"),
+    ({"packet_rate": 300.0}, "packet_rate must divide"),
+    ({"seed": -1}, "seed must be"),
+    ({"estimator": "lm", "estimator_settings": {"windw": 10}}, "lm has no setting windw"),
+    ({"environment": "soft"}, "environment must be an Environment"),
+])
+def test_bad_settings_are_refused(changes, message):
+    with pytest.raises(InputError, match=message):
+        TELEOP.with_(**changes)
+
+
+def test_a_setup_file_sets_any_field():
+    setup = TELEOP.with_mapping({"jitter": 0.01, "material_step": [900, 122, 1.5, 8],
+                                 "estimator": "lm", "estimator_settings": {"window": 200}})
+    assert setup.material_step == (900.0, 122.0, 1.5, 8.0) and setup.estimator_settings == {"window": 200}
+    assert hash(setup) == hash(setup.with_()) and setup == setup.with_()  # a setup can key a dict
+    with pytest.raises(InputError, match="unknown setting 'jiter'"):
+        TELEOP.with_mapping({"jiter": 0.01})
+
+
+# --- the command line ------------------------------------------------------------------------
+
+def teleop_json(capsys, *args):
+    from huntcrossley.cli import main
+
+    assert main(["teleop", *args, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_teleop_cli_channel_estimator_and_material_flags(capsys, tmp_path):
+    trace = tmp_path / "trace.csv"
+    trace.write_text("delay_ms\n" + "\n".join(str(200 + (i % 7)) for i in range(50)) + "\n")
+    out = teleop_json(capsys, "--rtt", "0.4", "--duration", "3", "--jitter", "0.01", "--jitter-dist",
+                      "uniform", "--loss", "0.02", "--burst", "2", "--seed", "3", "--estimator",
+                      "chebyshev_kf", "--material", "400,100,1.4", "--material-step", "800,100,1.4@2")
+    assert out["estimator"] == "chebyshev_kf"
+    assert {"force_mse_last_2s", "transparency_rmse", "min_rendered_force", "tracking_rmse"} <= set(out)
+    for direction in ("forward", "backward"):
+        assert {"sent", "delivered", "lost", "late_dropped"} <= set(out["channel"][direction])
+        assert out["channel"][direction]["sent"] == 3000
+    setup = out["setup"]
+    assert (setup["jitter"], setup["jitter_dist"], setup["loss"], setup["burst"], setup["seed"]) == (
+        0.01, "uniform", 0.02, 2.0, 3)
+    assert (setup["K"], setup["B"], setup["n"]) == (400.0, 100.0, 1.4)
+    assert setup["material_step"] == [800.0, 100.0, 1.4, 2.0] and out["paper"] is None
+    out = teleop_json(capsys, "--duration", "2", "--delay-trace", str(trace))
+    fwd = out["channel"]["forward"]
+    assert fwd["delay_mean"] == pytest.approx(np.mean([0.2 + (i % 7) * 1e-3 for i in range(50)]),
+                                              abs=1e-3)  # arrivals rounded up to the next period
+
+
+def test_an_ideal_channel_spelled_out_on_the_command_line_prints_the_default(capsys):
+    default = teleop_json(capsys, "--duration", "4")
+    spelled = teleop_json(capsys, "--duration", "4", "--jitter", "0", "--loss", "0")
+    assert spelled == default
+
+
+def test_a_setup_file_and_flags(capsys, tmp_path):
+    config = tmp_path / "setup.toml"
+    config.write_text('rtt = 0.5\nduration = 3.0\njitter = 0.02\nestimator = "lm"\n'
+                      "[estimator_settings]\nwindow = 200\n")
+    out = teleop_json(capsys, "--config", str(config), "--jitter", "0")
+    assert out["setup"]["rtt"] == 0.5 and out["setup"]["duration"] == 3.0
+    assert out["setup"]["jitter"] == 0.0  # the flag overrides the file
+    assert out["setup"]["estimator_settings"] == {"window": 200} and out["estimator"] == "lm"
+
+
+def test_teleop_text_says_what_applies(capsys):
+    from huntcrossley.cli import main
+
+    assert main(["teleop", "--rtt", "0", "--duration", "3"]) == 0
+    text = capsys.readouterr().out
+    assert "paper" not in text  # the paper's values are for its 2 s, 10 s run only
+    assert main(["teleop", "--rtt", "20", "--duration", "3"]) == 0
+    text = capsys.readouterr().out
+    assert "tracking RMSE: - (no command reached the follower" in text
+    assert "no estimate reached the master" in text
+    assert main(["teleop"]) == 0
+    assert "(paper: 4.425e-7)" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--loss", "1"], "loss must be in [0, 1)"),
+    (["--loss", "-0.1"], "loss must be in [0, 1)"),
+    (["--jitter", "-0.01"], "--jitter"),
+    (["--estimator", "kalman"], "unknown estimator 'kalman'"),
+    (["--material-step", "900,122,1.5"], "--material-step"),
+    (["--material-step", "900,122,1.5@-1"], "--material-step"),
+    (["--material-step", "900,122@8"], "--material-step"),
+    (["--material", "300,-1,1.5"], "--material"),
+    (["--burst", "0.5", "--loss", "0.1"], "burst"),
+    (["--seed", "-1"], "--seed"),
+    (["--config", "missing.toml"], "no such regular file"),
+    (["--delay-trace", "missing.csv"], "no such regular file"),
+])
+def test_bad_teleop_values_get_one_line_and_exit_2(capsys, args, needle):
+    from huntcrossley.cli import main
+
+    assert main(["teleop", "--duration", "1", *args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("huntcrossley: error:") and needle in err[0]
+
+
+@pytest.mark.parametrize("text,needle", [("jiter = 0.1\n", "unknown setting 'jiter'"),
+                                         ("rtt = \n", "config"), ('loss = "much"\n', "loss")])
+def test_a_bad_setup_file_gets_one_line_and_exit_2(capsys, tmp_path, text, needle):
+    from huntcrossley.cli import main
+
+    config = tmp_path / "bad.toml"
+    config.write_text(text)
+    assert main(["teleop", "--config", str(config)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("huntcrossley: error:") and needle in err[0]
