@@ -32,11 +32,20 @@ def test_quick_run_writes_report_numbers_and_figures(quick_run):
         [4.0263, 4.8316, 0.6902, 1.6374, 1.9649, 0.2807], abs=5e-5)
     assert len(results["comparison"]["numbers"]) == 10
     assert results["teleop"]["numbers"]["rtt"] == 2.0
+    teleop = results["teleop"]["numbers"]
+    assert teleop["min_rendered_force"] >= 0.0 and teleop["raw_rendering"]["min_rendered_force"] < 0
+    assert teleop["jitter_loss"]["force_mse"] <= 3e-5
+    for name in ("guape", "chebyshev_kf", "lm"):  # the quick run's estimators in the loop
+        assert teleop[f"estimator_{name}"]["force_mse"] <= 1e-4
     page = (out / "report.html").read_text()
-    assert page.count("data:image/png;base64,") == 6  # Figs. 1, 2, 3, GuAPE, 5 and 6, embedded
+    # Figs. 1, 2, 3, GuAPE, 5 and 6, and the testbed's channel, estimators and material, embedded
+    assert page.count("data:image/png;base64,") == 9
     assert "http://" not in page and "https://" not in page  # nothing to fetch
+    assert "<h3>Estimators in the loop" in page
+    assert page.count("<figcaption>") >= 5  # the teleoperation section's figures say what they show
     for name in ("figure1_chebyshev", "figure2_nonlinear", "figure3_linearised", "guape",
-                 "figure5_teleoperation", "figure6_parameters"):
+                 "figure5_teleoperation", "figure6_parameters", "teleop_channel", "teleop_estimators",
+                 "teleop_material"):
         assert (out / "figures" / f"{name}.png").exists()
 
 
@@ -69,6 +78,6 @@ def test_report_opens_in_headless_chromium(quick_run, tmp_path):
     dom = subprocess.run([CHROMIUM, *flags, "--dump-dom", (out / "report.html").as_uri()],
                          capture_output=True, text=True, timeout=120).stdout
     # the page's own script counted the figures that decoded
-    assert 'data-images-ok="6/6"' in dom
+    assert 'data-images-ok="9/9"' in dom
     for section in ("Section II", "Section III", "Section IV", "Section VI"):
         assert section in dom

@@ -188,7 +188,7 @@ def _theta_panel(ax, t, theta_hat, theta_true):
         label = f"alpha_{j}" if j < p // 2 else f"beta_{j - p // 2}"
         ax.plot(t[sl], theta_hat[sl, j], color=f"C{j}", label=label)
         ax.axhline(theta_true[j], color=f"C{j}", ls="--", lw=0.8)
-    ax.set_ylabel("theta_hat (dashed: projection)")
+    ax.set_ylabel("theta_hat: alpha (N), beta (N s/m)\n(dashed: projection)")
     ax.legend(fontsize=8, ncol=6)
 
 
@@ -214,63 +214,234 @@ def figure_guape(run, setup):
     return fig
 
 
+def _follower_name(setup):
+    return "GuAPE" if setup.estimator == "guape" else setup.estimator
+
+
+def _channel_text(setup):
+    text = f"{setup.rtt:g} s RTT"
+    if setup.jitter:
+        text += f", {1e3 * setup.jitter:g} ms {setup.jitter_dist} jitter"
+    if setup.loss:
+        text += f", {100 * setup.loss:g} % loss" + (f" (bursts of {setup.burst:g})" if setup.burst > 1
+                                                    else "")
+    return text
+
+
+def _force_limits(*series):
+    """y limits that show every value of the given force series, with a margin."""
+    values = np.concatenate([np.asarray(v)[np.isfinite(v)] for v in series])
+    lo, hi = min(float(values.min()), 0.0), float(values.max())
+    pad = 0.08 * (hi - lo + 1e-9)
+    return lo - pad, hi + pad
+
+
+def _handover_lines(axes, run):
+    """The sigmoid midpoint as a vertical line on every panel, labelled in the first's legend."""
+    if run.switch_time is None:
+        return
+    for i, a in enumerate(axes):
+        a.axvline(run.switch_time, color="0.55", lw=1.0, ls="-.",
+                  label="hand-over (sigmoid midpoint)" if i == 0 else None)
+
+
 def figure_5(run):
     """Fig. 5: the teleoperator's positions, forces and the blended force at the hand-over."""
     s = run.setup
     t = run.t
     sl = _thin(len(t))
-    fig, axes = plt.subplots(3, 1, figsize=(9, 9.5), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(9, 10), sharex=True)
+    _handover_lines(axes, run)
     ax = axes[0]
     ax.plot(t[sl], 1e3 * run.x_m[sl], label="master x_m (= user x_u)")
     ax.plot(t[sl], 1e3 * run.x_f[sl], label="follower x_f")
     ax.plot(t[sl], 1e3 * run.r[sl], ":", label="delayed master (follower reference)")
     ax.axhline(1e3 * s.x_e, color="k", ls="--", lw=1, label="contact x_e")
     ax.set_ylabel("position (mm)")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="lower right")
     ax = axes[1]
     ax.plot(t[sl], run.F_u[sl], label="user F_u")
     ax.plot(t[sl], run.F_render[sl], label="rendered (Smith model)")
     ax.plot(t[sl], run.F_e[sl], label="environment at follower F_e")
-    ax.plot(t[sl], run.F_corrected[sl], lw=0.8, alpha=0.7, label="corrected Smith (not rendered)")
+    lo, hi = _force_limits(run.F_u, run.F_render, run.F_e)
+    corrected = run.F_corrected
+    clipped = bool(np.any((corrected < lo) | (corrected > hi)))
+    ax.plot(t[sl], corrected[sl], lw=0.8, alpha=0.7,
+            label="corrected Smith (not rendered" + ("; clipped to the axis)" if clipped else ")"))
+    ax.set_ylim(lo, hi)
     ax.set_ylabel("force (N)")
-    ax.set_ylim(-0.5, 1.5 * max(np.nanmax(run.F_u), 1.0))
-    ax.legend(fontsize=8, ncol=2)
+    ax.legend(fontsize=8, ncol=2, loc="upper right")
     ax = axes[2]
     ax.plot(t[sl], run.F1[sl], "--", label="F1 = theta_1^T phi (a priori)")
-    ax.plot(t[sl], run.F2[sl], "--", label="F2 = theta_2^T phi (received)")
-    ax.plot(t[sl], run.F_render[sl], "k", lw=1.5, label="F = a F2 + (1 - a) F1")
-    ax.plot(t[sl], run.F_env_master[sl], ":", color="C3", label="HC law at master")
+    ax.plot(t[sl], run.F2[sl], "--", label="F2 (received estimate)")
+    ax.plot(t[sl], run.F_render[sl], "k", lw=1.5, label="rendered F = a F2 + (1 - a) F1")
+    ax.plot(t[sl], run.F_env_master[sl], ":", color="C3", label="environment at master")
+    ax.set_ylim(*_force_limits(run.F1, run.F2, run.F_render, run.F_env_master))
     ax.set_ylabel("force (N)")
     ax.set_xlabel("time (s)")
     twin = ax.twinx()
-    twin.plot(t[sl], run.alpha[sl], color="0.5", lw=1)
-    twin.set_ylabel("blend a", color="0.5")
+    twin.plot(t[sl], run.alpha[sl], color="0.5", lw=1, label="blend a (right axis)")
+    twin.set_ylabel("blend a (-)", color="0.5")
     twin.set_ylim(-0.05, 1.05)
-    ax.legend(fontsize=8, loc="lower right")
+    lines = ax.get_legend_handles_labels()
+    extra = twin.get_legend_handles_labels()
+    ax.legend(lines[0] + extra[0], lines[1] + extra[1], fontsize=8, loc="lower right")
     for a in axes:
         a.grid(alpha=0.3)
-    if run.switch_time is not None:
-        for a in axes:
-            a.axvline(run.switch_time, color="0.7", lw=0.8)
-    fig.suptitle(f"Fig. 5: {s.rtt:g} s RTT teleoperation with GuAPE and a Smith predictor")
+    fig.suptitle(f"Fig. 5: {_channel_text(s)} teleoperation with {_follower_name(s)} and a Smith "
+                 "predictor")
     fig.tight_layout()
     return fig
 
 
 def figure_6(run):
-    """Fig. 6: the follower's theta_hat against the projected theta, and M's smallest eigenvalue."""
+    """Fig. 6: the follower's estimate against the truth, and GuAPE's smallest eigenvalue of M."""
     t = run.t
     sl = _thin(len(t))
     fig, axes = plt.subplots(2, 1, figsize=(9, 7), sharex=True, height_ratios=(2, 1))
-    _theta_panel(axes[0], t, run.theta_hat, run.theta_true)
+    if run.model_kind == "chebyshev":
+        _theta_panel(axes[0], t, run.theta_hat, run.theta_true)
+    else:
+        truth = (run.setup.K, run.setup.B, run.setup.n)
+        for j, (name, true) in enumerate(zip(("K", "B", "n"), truth, strict=True)):
+            axes[0].plot(t[sl], run.theta_hat[sl, j] / true, color=f"C{j}", label=f"{name} / {true:g}")
+        axes[0].axhline(1.0, color="k", ls="--", lw=0.8, label="truth")
+        axes[0].set_ylim(0, 2)
+        axes[0].set_ylabel("estimate / truth (-)")
+        axes[0].legend(fontsize=8, ncol=4)
     lam = run.lambda_min
+    floor = 1e-12
+    ax = axes[1]
     if np.any(np.isfinite(lam)):
-        axes[1].semilogy(t[sl], np.maximum(lam[sl], 1e-12))
-    axes[1].set_ylabel("smallest eigenvalue of M")
-    axes[1].set_xlabel("time (s)")
+        shown = np.where(lam > floor, lam, np.nan)
+        ax.semilogy(t[sl], shown[sl], label="smallest eigenvalue of M")
+        zero = np.isfinite(lam) & (lam <= floor)
+        if zero.any():
+            ax.semilogy(t[zero], np.full(int(zero.sum()), floor), ".", ms=1.5, color="0.5",
+                        label="M = 0 (no contact yet, so no data): drawn at 1e-12")
+        ax.legend(fontsize=8, loc="lower right")
+    else:
+        ax.text(0.5, 0.5, f"{_follower_name(run.setup)} has no M (GuAPE's)", ha="center",
+                va="center", transform=ax.transAxes)
+    ax.set_ylabel("smallest eigenvalue\nof M (1/s)")
+    ax.set_xlabel("time (s)")
     for a in axes:
         a.grid(alpha=0.3)
-    fig.suptitle(f"Fig. 6: parameter convergence for {run.setup.rtt:g} s RTT using GuAPE")
+    fig.suptitle(f"Fig. 6: parameter convergence for {_channel_text(run.setup)} using "
+                 f"{_follower_name(run.setup)}")
+    fig.tight_layout()
+    return fig
+
+
+def _moving_error(run, width_s=0.1):
+    width = max(1, int(round(width_s / run.setup.dt)))
+    return moving_rms(run.F_render - run.F_env_master, width)
+
+
+def figure_teleop_channel(ideal, degraded):
+    """The teleoperator over a degraded channel beside the ideal one: positions, forces, and the
+    age of the packets each side holds."""
+    t = degraded.t
+    sl = _thin(len(t))
+    fig, axes = plt.subplots(3, 1, figsize=(9, 9.5), sharex=True)
+    _handover_lines(axes, degraded)
+    ax = axes[0]
+    ax.plot(t[sl], 1e3 * degraded.x_m[sl], label="master x_m")
+    ax.plot(t[sl], 1e3 * degraded.x_f[sl], label="follower x_f")
+    ax.plot(t[sl], 1e3 * degraded.r[sl], lw=0.8, label="follower reference (newest packet)")
+    ax.plot(ideal.t[sl], 1e3 * ideal.x_f[sl], "--", color="0.4", lw=0.8, label="follower, ideal channel")
+    ax.set_ylabel("position (mm)")
+    ax.legend(fontsize=8, loc="lower right", ncol=2)
+    ax = axes[1]
+    ax.plot(t[sl], degraded.F_render[sl], label="rendered")
+    ax.plot(t[sl], degraded.F_env_master[sl], ":", color="C3", label="environment at master")
+    ax.plot(ideal.t[sl], ideal.F_render[sl], "--", color="0.4", lw=0.8, label="rendered, ideal channel")
+    ax.set_ylim(*_force_limits(degraded.F_render, degraded.F_env_master, ideal.F_render))
+    ax.set_ylabel("force (N)")
+    ax.legend(fontsize=8, loc="lower right")
+    ax = axes[2]
+    ax.plot(t[sl], 1e3 * degraded.age_fwd[sl], lw=0.8, label="forward: command held by the follower")
+    ax.plot(t[sl], 1e3 * degraded.age_bwd[sl], lw=0.8, label="backward: estimate held by the master")
+    ax.axhline(1e3 * degraded.setup.delays[0] * degraded.setup.dt, color="k", ls="--", lw=0.8,
+               label="nominal one-way delay")
+    ax.set_ylabel("age of the held\npacket (ms)")
+    ax.set_xlabel("time (s)")
+    ax.legend(fontsize=8, loc="lower right")
+    for a in axes:
+        a.grid(alpha=0.3)
+    fig.suptitle(f"Teleoperation over a degraded channel: {_channel_text(degraded.setup)}")
+    fig.tight_layout()
+    return fig
+
+
+def figure_teleop_estimators(runs):
+    """Every estimator in the loop: the rendered force's error at the master over time (100 ms
+    RMS), with each hand-over marked, and the force MSE after the hand-over."""
+    fig, axes = plt.subplots(2, 1, figsize=(9, 8.5), height_ratios=(3, 2))
+    ax = axes[0]
+    for i, (name, run) in enumerate(runs.items()):
+        sl = _thin(len(run.t))
+        err = _moving_error(run)
+        style = "-" if i < 10 else "--"
+        ax.semilogy(run.t[sl], np.maximum(err[sl], 1e-8), style, lw=1.0, color=f"C{i % 10}", label=name)
+        if run.switch_time is not None:
+            ax.plot([run.switch_time], [2.0], "v", color=f"C{i % 10}", ms=6)
+    ax.set_ylim(1e-8, 5.0)
+    ax.set_ylabel("rendered - environment,\n100 ms RMS (N)")
+    ax.set_xlabel("time (s); triangles: each hand-over (sigmoid midpoint)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=4, loc="lower left")
+    ax = axes[1]
+    names = list(runs)
+    mse = [runs[n].summary()["force_mse"] for n in names]
+    values = [m if m is not None else np.nan for m in mse]
+    bars = ax.bar(range(len(names)), np.nan_to_num(values, nan=0.0), color=[f"C{i % 10}" for i in
+                                                                             range(len(names))])
+    ax.set_yscale("log")
+    for b, m in zip(bars, mse, strict=True):
+        if m is None:
+            ax.text(b.get_x() + b.get_width() / 2, 1e-7, "no\nhand-over", ha="center", fontsize=7)
+    ax.axhline(1e-4, color="k", ls="--", lw=0.8, label="1e-4 N^2")
+    ax.set_xticks(range(len(names)), names, rotation=30, ha="right", fontsize=8)
+    ax.set_ylabel("force MSE after the\nhand-over (N^2)")
+    ax.set_ylim(1e-8, 10.0)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, axis="y")
+    first = next(iter(runs.values())).setup
+    fig.suptitle(f"Estimators in the loop, {_channel_text(first)}: the master's rendered force")
+    fig.tight_layout()
+    return fig
+
+
+def figure_teleop_material(runs):
+    """A material that changes under the tool: the rendered force against the environment's at
+    the master, and its error (100 ms RMS), for each run (label -> run)."""
+    fig, axes = plt.subplots(2, 1, figsize=(9, 7.5), sharex=True)
+    first = next(iter(runs.values()))
+    for i, (label, run) in enumerate(runs.items()):
+        sl = _thin(len(run.t))
+        axes[0].plot(run.t[sl], run.F_render[sl], lw=0.9, color=f"C{i}", label=f"rendered, {label}")
+        axes[0].plot(run.t[sl], run.F_env_master[sl], ":", lw=0.9, color=f"C{i}",
+                     label="environment at its master" if i == 0 else None)
+        axes[1].semilogy(run.t[sl], np.maximum(_moving_error(run)[sl], 1e-8), lw=1.0,
+                         color=f"C{i}", label=label)
+    step = first.setup.material_step
+    for a in axes:
+        if step is not None:
+            a.axvline(step[3], color="0.5", ls="-.", lw=1.0, label="material changes" if a is axes[0]
+                      else None)
+        a.grid(alpha=0.3)
+    axes[0].set_ylim(*_force_limits(*[r.F_env_master for r in runs.values()],
+                                    *[r.F_render for r in runs.values()]))
+    axes[0].set_ylabel("force (N)")
+    axes[0].legend(fontsize=8, loc="upper left")
+    axes[1].set_ylabel("rendered - environment,\n100 ms RMS (N)")
+    axes[1].set_xlabel("time (s); the error is drawn at 1e-8 N where below")
+    axes[1].legend(fontsize=8, loc="lower left")
+    title = "A material that changes under the tool"
+    if step is not None:
+        title += f": K {first.setup.K:g} -> {step[0]:g} N/m^n at {step[3]:g} s, {_channel_text(first.setup)}"
+    fig.suptitle(title)
     fig.tight_layout()
     return fig
 

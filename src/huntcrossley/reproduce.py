@@ -35,6 +35,8 @@ class Experiment:
     rows: list = field(default_factory=list)  # one list of cells per row, as ``columns``
     columns: tuple = ("quantity", "ours", "paper", "where and why they differ")
     figures: list = field(default_factory=list)  # paths of PNG files
+    captions: dict = field(default_factory=dict)  # figure path -> what it shows, what to notice
+    tables: list = field(default_factory=list)  # further tables: (title, columns, rows)
     numbers: dict = field(default_factory=dict)
     error: str | None = None
     seconds: float = 0.0
@@ -132,8 +134,10 @@ def exp_guape(out, quick):
 
 
 def exp_teleop(out, quick):
-    """Section VI: the 2 s round-trip teleoperator, Figs. 5 and 6."""
+    """Sections V-VI: the 2 s round-trip teleoperator (Figs. 5 and 6), then the testbed beyond the
+    paper: a degraded channel, every estimator in the loop, a material that changes."""
     from huntcrossley import figures
+    from huntcrossley.estimators import ESTIMATORS
     from huntcrossley.scenarios import TELEOP
     from huntcrossley.simulate import pd_since
     from huntcrossley.teleop import simulate_teleop
@@ -141,25 +145,109 @@ def exp_teleop(out, quick):
     run = simulate_teleop(TELEOP)
     s = run.summary()
     s["M_pd_since"] = pd_since(run.t, run.lambda_min)
+    raw = simulate_teleop(TELEOP.with_(no_pull=False), monitor=False).summary()
     ex = Experiment("teleop", f"Section VI: teleoperation, {TELEOP.rtt:g} s round trip "
-                              f"({TELEOP.duration:g} s)")
+                              f"({TELEOP.duration:g} s), and the testbed beyond the paper")
     ex.numbers = s
+
+    def figure(fig, stem, caption):
+        path = figures.save(fig, out, stem)[0]
+        ex.figures.append(path)
+        ex.captions[str(path)] = caption
+
+    ex.numbers["raw_rendering"] = {k: raw[k] for k in ("force_mse", "min_rendered_force",
+                                                       "switch_time")}
     ex.rows += [
         ("theta_hat after 10 s", s["theta_hat"], list(paper.TELEOP["theta_hat"]),
          "same pattern (alpha near, beta above the projection); device values are ours"),
         ("hand-over (sigmoid midpoint, s)", s["switch_time"], 2.5,
          "triggered by the follower's 0.01 N RMS criterion, then one-way delay and 0.5 s offset"),
         ("force MSE after the hand-over (N^2)", s["force_mse"], 4.425e-7,
-         "issue target 1e-5; the final estimate over the same states: "
+         "the final estimate over the same states: "
          + (f"{s['final_estimate_force_mse']:.2g}" if s["final_estimate_force_mse"] is not None
             else "none (no hand-over)") + " (docs/teleoperation.md)"),
+        ("minimum rendered force (N)", s["min_rendered_force"], None,
+         f"rendered as the paper does (raw blend) it dips to {raw['min_rendered_force']:.3g} N at "
+         f"first contact, and the force MSE after the hand-over is {raw['force_mse']:.4g} N^2; here "
+         "the Chebyshev models are tapered in over 5 mm and the force clipped at 0 "
+         "(docs/paper-notes.md)"),
         ("corrected Smith output MSE (N^2)", s["force_mse_corrected"], None,
          "much worse, as the paper found; not rendered"),
         ("M positive definite since (s)", s["M_pd_since"], "throughout",
          "M = 0 until the follower first touches (about 1.1 s); positive definite soon after"),
     ]
-    ex.figures.append(figures.save(figures.figure_5(run), out, "figure5_teleoperation")[0])
-    ex.figures.append(figures.save(figures.figure_6(run), out, "figure6_parameters")[0])
+    figure(figures.figure_5(run), "figure5_teleoperation", (
+        "Fig. 5: positions (top), forces (middle) and the hand-over at the master (bottom), 2 s "
+        "round trip. Notice the follower repeating the master's motion 1 s later, the rendered "
+        "force following the a-priori model F1 until the blend, then the received estimate F2, "
+        "which lies on the environment's force at the master; and the corrected Smith output, "
+        "which is worse."))
+    figure(figures.figure_6(run), "figure6_parameters", (
+        "Fig. 6: GuAPE's estimate against the projection of the true law (dashed), and the "
+        "smallest eigenvalue of M. Notice the estimate settling within a second of the first "
+        "touch (1.1 s) near, not on, the projection (it fits the depths visited), and M, zero "
+        "before any contact (drawn at the floor), positive definite from then on."))
+
+    # a degraded channel: 50 ms jitter and 5 % loss each way
+    noisy = TELEOP.with_(jitter=0.05, loss=0.05)
+    degraded = simulate_teleop(noisy, monitor=False)
+    d = degraded.summary()
+    fwd, bwd = d["channel"]["forward"], d["channel"]["backward"]
+    ex.numbers["jitter_loss"] = d
+    ex.rows.append(("force MSE after the hand-over, 50 ms jitter, 5 % loss (N^2)", d["force_mse"],
+                    None, f"hand-over at {_fmt(d['switch_time'])} s; lost {fwd['lost']} of "
+                    f"{fwd['sent']} forward and {bwd['lost']} of {bwd['sent']} backward packets, "
+                    f"{fwd['late_dropped']} and {bwd['late_dropped']} dropped as older than one held"))
+    figure(figures.figure_teleop_channel(run, degraded), "teleop_channel", (
+        "2 s round trip over a channel with 50 ms (normal) jitter and 5 % loss each way, the "
+        "ideal channel's run dashed. Notice that the follower's reference is a staircase of the "
+        "newest packets, that the packets held are younger than the nominal 1 s (the newest of many "
+        "jittered packets is one that came early), and that the rendered force is that of the "
+        "ideal channel to the eye: the model renders at the master's own position, whatever the "
+        "channel does."))
+
+    # every estimator in the loop
+    names = ["guape"] + (["chebyshev_kf", "lm"] if quick else list(ESTIMATORS))
+    runs = {name: simulate_teleop(TELEOP.with_(estimator=name), monitor=False) for name in names}
+    rows = []
+    for name, r in runs.items():
+        e = r.summary()
+        ex.numbers[f"estimator_{name}"] = {k: e[k] for k in (
+            "force_mse", "force_mse_last_2s", "transparency_rmse", "handover_start", "switch_time",
+            "min_rendered_force", "tracking_rmse", "model_kind", "completed")}
+        rows.append([name, e["model_kind"], e["handover_start"], e["force_mse"],
+                     e["force_mse_last_2s"], e["transparency_rmse"], e["min_rendered_force"],
+                     "GuAPE (paper)" if name == "guape" else "baseline controller"])
+    ex.tables.append((
+        "Estimators in the loop, 2 s round trip (docs/teleoperation.md)",
+        ("estimator", "model sent", "hand-over starts (s)", "force MSE after the hand-over (N^2)",
+         "force MSE, last 2 s (N^2)", "transparency: RMS rendered - environment (N)",
+         "minimum rendered force (N)", "follower"), rows))
+    figure(figures.figure_teleop_estimators(runs), "teleop_estimators", (
+        "Each estimator on the follower, 2 s round trip: the error of the force rendered at the "
+        "master (100 ms RMS), its hand-over marked, and the force MSE after the hand-over. Before "
+        "the hand-over every run renders the same a-priori model; notice which estimators hand "
+        "over, how soon, and how far below 1e-4 N^2 their error falls."))
+
+    # a material that changes under the tool
+    step = TELEOP.with_(duration=10.0 if quick else 20.0,
+                        material_step=(900.0, TELEOP.B, TELEOP.n, 5.0 if quick else 8.0))
+    changing = {"GuAPE, forgetting 0.5 /s": simulate_teleop(step, monitor=False),
+                "GuAPE, forgetting 1 /s": simulate_teleop(step.with_(forgetting=1.0), monitor=False),
+                "lm": simulate_teleop(step.with_(estimator="lm"), monitor=False)}
+    for label, r in changing.items():
+        m = r.summary()
+        ex.numbers[f"material_step_{label}"] = {k: m[k] for k in ("force_mse_last_2s",
+                                                                  "min_rendered_force")}
+        ex.rows.append((f"material 300 -> 900 N/m^n at {step.material_step[3]:g} s, {label}: force "
+                        "MSE over the last 2 s (N^2)", m["force_mse_last_2s"], None,
+                        "the HC law is the material's own model" if label == "lm" else
+                        "forgetting sets the memory, 1/sigma s: the change must be that far back"))
+    figure(figures.figure_teleop_material(changing), "teleop_material", (
+        "The material stiffens threefold under the tool. The master renders the old model until "
+        "the follower's new estimate has crossed the channel; notice how fast each estimator "
+        "forgets the old material: GuAPE with its default 2 s memory still errs 12 s later, with "
+        "1 s much less, and LM, whose model is the law itself, not at all after its window."))
     return ex
 
 
@@ -228,7 +316,16 @@ def write_report(experiments, out, *, quick=False):
                 cells = "".join(f"<td>{html.escape(_fmt(c))}</td>" for c in row)
                 parts.append(f"<tr>{cells}</tr>")
             parts.append("</table>")
-            parts += [_img(p) for p in ex.figures]
+            for title, columns, rows in ex.tables:
+                head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
+                parts.append(f"<h3>{html.escape(title)}</h3><table><tr>{head}</tr>")
+                parts += ["<tr>" + "".join(f"<td>{html.escape(_fmt(c))}</td>" for c in row) + "</tr>"
+                          for row in rows]
+                parts.append("</table>")
+            for p in ex.figures:
+                caption = ex.captions.get(str(p))
+                parts.append(f"<figure>{_img(p)}" + (f"<figcaption>{html.escape(caption)}</figcaption>"
+                                                     if caption else "") + "</figure>")
         parts.append("</section>")
     # a check a browser runs: every embedded figure decoded
     parts.append(
