@@ -262,20 +262,30 @@ def bench_lm_peer(windows):
 
 
 def bench_simulations(repeats):
-    """GuAPE alone and the teleoperator: 10 simulated seconds at 1 kHz, against real time."""
+    """GuAPE alone and the teleoperator: 10 simulated seconds at 1 kHz, against real time, over the
+    paper's channel, over one with jitter and loss, and with a registered estimator in the loop."""
     from huntcrossley.scenarios import GUAPE, TELEOP
     from huntcrossley.simulate import simulate_guape
     from huntcrossley.teleop import simulate_teleop
 
     rows = []
-    simulate_teleop(TELEOP.with_(duration=0.1), monitor=False)  # compile / load the cache
-    # a run takes ~15 ms, so a burst of machine load can hit several of a few: take more
-    times = [_median_seconds(lambda: simulate_teleop(TELEOP, monitor=False), 1)
-             for _ in range(6 * repeats)]
-    med = float(np.median(times))
-    rows.append(Case("teleoperation 10 s at 1 kHz", TELEOP.duration / med, "x real time",
-                     target=">= 500x real time", meets=TELEOP.duration / med >= 500,
-                     note=f"{med * 1e3:.1f} ms, runs {min(times) * 1e3:.1f}-{max(times) * 1e3:.1f} ms"))
+    cases = [("teleoperation 10 s at 1 kHz", TELEOP, 500.0, 6),
+             ("teleoperation 10 s, 50 ms jitter, 5 % loss", TELEOP.with_(jitter=0.05, loss=0.05),
+              300.0, 6),
+             ("teleoperation 10 s, chebyshev_kf in the loop", TELEOP.with_(estimator="chebyshev_kf"),
+              None, 3),
+             ("teleoperation 10 s, lm in the loop", TELEOP.with_(estimator="lm"), None, 1)]
+    for label, setup, target, factor in cases:
+        simulate_teleop(setup.with_(duration=0.1), monitor=False)  # compile / load the cache
+        # a run takes ~10 ms, so a burst of machine load can hit several of a few: take more
+        times = [_median_seconds(lambda setup=setup: simulate_teleop(setup, monitor=False), 1)
+                 for _ in range(factor * repeats)]
+        med = float(np.median(times))
+        speed = setup.duration / med
+        rows.append(Case(label, speed, "x real time",
+                         target=None if target is None else f">= {target:g}x real time",
+                         meets=None if target is None else speed >= target,
+                         note=f"{med * 1e3:.1f} ms, runs {min(times) * 1e3:.1f}-{max(times) * 1e3:.1f} ms"))
     simulate_guape(GUAPE.with_(duration=0.1), monitor=False)
     med = _median_seconds(lambda: simulate_guape(GUAPE, monitor=False), repeats)
     rows.append(Case("GuAPE alone 10 s at 1 kHz (stepped from Python)", GUAPE.duration / med,
