@@ -53,6 +53,8 @@ from huntcrossley.teleop.follower import (
     guape_period,
     unpack_follower,
 )
+from huntcrossley.teleop.follower import emit as follower_emit_packet
+from huntcrossley.teleop.follower import receive as follower_keep
 from huntcrossley.teleop.master import (
     Master,
     master_emit,
@@ -88,8 +90,8 @@ def _drive(steps, dt, every, master, master_called, follower, guape, guape_calle
 
     numba drops a branch on ``x is None`` or ``x is not None`` when ``x`` is None, so each
     specialisation holds only the code its arguments need. With GuAPE and the built-in
-    environment (cached on disk) the master's and GuAPE's steps are inlined, their states unpacked
-    once (GuAPE's matrices cost a reshape each per unpacking): ``master`` and ``guape`` are given.
+    environment (cached on disk) every step is inlined, the states unpacked once (GuAPE's
+    matrices cost a reshape each per unpacking): ``master`` and ``guape`` are given.
     Otherwise the loop is compiled once per session, and calls the steps (``master_called``,
     ``guape_called``) so that it stays small.
     """
@@ -114,9 +116,17 @@ def _drive(steps, dt, every, master, master_called, follower, guape, guape_calle
             if master_called is not None:
                 master_emit(*master_called, j, t, f_packets[j])
         while f_next < f_order.shape[0] and f_arrival[f_order[f_next]] <= k:
-            counts[0, 0 if follower_receive(*follower, f_packets[f_order[f_next]]) else 1] += 1
+            packet = f_packets[f_order[f_next]]
+            if guape is not None:
+                kept = follower_keep(fs, packet)
+            else:
+                kept = follower_receive(*follower, packet)
+            counts[0, 0 if kept else 1] += 1
             f_next += 1
-        d, dd, fe = follower_sense(*follower, env_params, t, row)
+        if guape is not None:
+            fe, row[SURFACE] = contact_force(env_params, t, fs.x[0], fs.x[1])
+        else:
+            d, dd, fe = follower_sense(*follower, env_params, t, row)
         if env_fn is not None:
             x, v = follower_state(*follower)
             fe, row[SURFACE] = env_fn(user_params, t, x, v)
@@ -133,7 +143,10 @@ def _drive(steps, dt, every, master, master_called, follower, guape, guape_calle
                 return k
             export(*export_args, models[k])
         if send:
-            follower_emit(*follower, j, t, models[k], b_packets[j])
+            if guape is not None:
+                follower_emit_packet(fs, j, t, models[k], b_packets[j])
+            else:
+                follower_emit(*follower, j, t, models[k], b_packets[j])
         while b_next < b_order.shape[0] and b_arrival[b_order[b_next]] <= k:
             packet = b_packets[b_order[b_next]]
             kept = False
