@@ -244,10 +244,13 @@ def exp_teleop(out, quick):
                         "the HC law is the material's own model" if label == "lm" else
                         "forgetting sets the memory, 1/sigma s: the change must be that far back"))
     figure(figures.figure_teleop_material(changing), "teleop_material", (
-        "The material stiffens threefold under the tool. The master renders the old model until "
-        "the follower's new estimate has crossed the channel; notice how fast each estimator "
-        "forgets the old material: GuAPE with its default 2 s memory still errs 12 s later, with "
-        "1 s much less, and LM, whose model is the law itself, not at all after its window."))
+        "The material stiffens threefold under the tool (each run's environment force at its own "
+        "master dotted). The master renders the old model until the follower's new estimate has "
+        "crossed the channel; notice how fast each estimator forgets the old material (GuAPE with "
+        f"its default 2 s memory still errs {step.duration - step.material_step[3]:g} s later, "
+        "with 1 s less, LM not at all once its window holds only the new material), and the "
+        "transient model LM renders while its window straddles the change: a peak of "
+        f"{changing['lm'].F_render.max():.3g} N."))
     return ex
 
 
