@@ -3,7 +3,6 @@ environments, the rendered force that never pulls."""
 
 import json
 import math
-import warnings
 
 import numpy as np
 import pytest
@@ -22,8 +21,6 @@ from huntcrossley.teleop import (
 )
 from huntcrossley.teleop.channel import delivery
 from huntcrossley.teleop.operator import Operator
-
-warnings.filterwarnings("ignore", message="First-class function type feature is experimental")
 
 BASIS = ChebyshevBasis(terms=3, n_delta=20.0)
 
