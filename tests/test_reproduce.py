@@ -41,11 +41,20 @@ def test_quick_run_writes_report_numbers_and_figures(quick_run):
     monte_carlo = results["monte_carlo"]["numbers"]
     assert monte_carlo["seeds"] == [0, 1, 2, 3] and len(monte_carlo["methods"]) == 10
     assert monte_carlo["methods"]["lm"]["K"]["runs"] == 4
+    teleop = results["teleop"]["numbers"]
+    assert teleop["min_rendered_force"] >= 0.0 and teleop["raw_rendering"]["min_rendered_force"] < 0
+    assert teleop["jitter_loss"]["force_mse"] <= 3e-5
+    for name in ("guape", "chebyshev_kf", "lm"):  # the quick run's estimators in the loop
+        assert teleop[f"estimator_{name}"]["force_mse"] <= 1e-4
     page = (out / "report.html").read_text()
-    assert page.count("data:image/png;base64,") == 7  # Figs. 1, 2, 3, GuAPE, 5, 6, box plots
+    # Figs. 1, 2, 3, GuAPE, 5 and 6, the testbed's channel, estimators and material, the box plots
+    assert page.count("data:image/png;base64,") == 10
     assert "http://" not in page and "https://" not in page  # nothing to fetch
+    assert "<h3>Estimators in the loop" in page
+    assert page.count("<figcaption>") >= 5  # the teleoperation section's figures say what they show
     for name in ("figure1_chebyshev", "figure2_nonlinear", "figure3_linearised", "guape",
-                 "figure5_teleoperation", "figure6_parameters", "monte_carlo_box"):
+                 "figure5_teleoperation", "figure6_parameters", "teleop_channel", "teleop_estimators",
+                 "teleop_material", "monte_carlo_box"):
         assert (out / "figures" / f"{name}.png").exists()
     # one run id in the report, results.json and the figures' directory
     assert f"Run {run['id']}:" in page
@@ -257,6 +266,6 @@ def test_report_opens_in_headless_chromium(quick_run, tmp_path):
     dom = subprocess.run([CHROMIUM, *flags, "--dump-dom", (out / "report.html").as_uri()],
                          capture_output=True, text=True, timeout=120).stdout
     # the page's own script counted the figures that decoded
-    assert 'data-images-ok="7/7"' in dom
+    assert 'data-images-ok="10/10"' in dom
     for section in ("Section II", "Section III", "Section IV", "Section VI"):
         assert section in dom

@@ -43,8 +43,10 @@ def make(name, **settings):
     Examples
     --------
     >>> est = make("lm", window=200)
-    >>> est.K, est.B, est.n  # the paper's start, [100, 100, 1]
-    (100.0, 100.0, 1.0)
+    >>> est.health, est.health_reason  # it starts from the data, so nothing is known yet
+    ('converging', 'no sample yet')
+    >>> make("ekf_paper").K  # the paper's filter starts at [100, 100, 1]
+    100.0
     """
     try:
         cls = ESTIMATORS[name]
