@@ -180,3 +180,58 @@ def test_regenerated_record_matches(engine, name, module, tmp_path):
     for key in ("K", "B", "n"):
         assert new_side["hc"][key] == pytest.approx(old_side["hc"][key], rel=1e-12)
     assert new_side["agreement"]["max_rel_error"] <= 1e-9
+
+
+# --- the estimators, with their defaults, on the engines' records ------------------------------
+# The records are noise-free, so the Hunt-Crossley methods must recover the engine's implied
+# K, B, n (closed forms above); the regressions must reach their own regressor's least-squares
+# optimum (numpy lstsq); the paper's filters, which fail here, must say so in their health.
+
+HC_METHODS = {"gradient_descent": 1e-6, "lm": 1e-6, "ekf": 1e-3, "ukf": 1e-3, "haddadi": 2e-2}
+
+
+def run_on_record(method, name):
+    from huntcrossley.estimators import make
+
+    _, (_, d, dd, f), sidecar = read(DATA, name)
+    est = make(method)
+    est.run(d, dd, f)
+    return est, (d, dd, f), implied_hc(sidecar)
+
+
+@pytest.mark.parametrize("name", RECORDS)
+@pytest.mark.parametrize("method", list(HC_METHODS))
+def test_hunt_crossley_estimators_recover_the_engines_material(method, name):
+    est, _, (K, B, n) = run_on_record(method, name)
+    tol = HC_METHODS[method]
+    assert est.K == pytest.approx(K, rel=tol)
+    assert est.B == pytest.approx(B, rel=tol)
+    assert est.n == pytest.approx(n, rel=tol / 2)
+    assert est.health == "converged", est.health_reason
+    assert est.counts["rejected"] == 0
+
+
+@pytest.mark.parametrize("name", RECORDS)
+@pytest.mark.parametrize("method,columns", [
+    ("chebyshev_rls", lambda d, dd: [d**0, d, d**2, dd, d * dd, d**2 * dd]),  # T_0..T_2 span 1, d, d^2
+    ("chebyshev_kf", lambda d, dd: [d**0, d, d**2, dd, d * dd, d**2 * dd]),
+    ("quadpoly", lambda d, dd: [d, d**2, d * dd, d**2 * dd]),
+])
+def test_regressions_reach_their_optimum_on_the_engines_records(method, columns, name):
+    est, (d, dd, f), _ = run_on_record(method, name)
+    A = np.column_stack(columns(d, dd))
+    best = A @ np.linalg.lstsq(A, f, rcond=None)[0]
+    last = slice(-500, None)
+    optimum = np.sqrt(np.mean((best[last] - f[last]) ** 2))
+    predicted = np.array([est.predict(a, b) for a, b in zip(d[last], dd[last], strict=True)])
+    error = np.sqrt(np.mean((predicted - f[last]) ** 2))
+    assert error <= 3 * optimum + 1e-4 * np.sqrt(np.mean(f**2))
+    assert est.health == "converged", est.health_reason
+
+
+@pytest.mark.parametrize("name", RECORDS)
+@pytest.mark.parametrize("method", ["ekf_paper", "ukf_paper"])
+def test_the_papers_filters_say_they_fail_on_the_engines_records(method, name):
+    est, _, (K, B, n) = run_on_record(method, name)
+    assert abs(est.K / K - 1) > 0.5  # the paper's start and absolute tuning do not reach it ...
+    assert est.health != "converged"  # ... and the health does not claim otherwise

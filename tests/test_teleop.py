@@ -44,7 +44,7 @@ def test_two_second_round_trip_is_stable_and_settles(run2s):
 
 def test_the_papers_accumulation_keeps_the_contact_transient(run2s):
     # without forgetting (the paper's sigma = 0) Q saturates on the first touch, and the estimate
-    # stays fitted to it: the error after the hand-over is larger than with sigma = 0.5 /s
+    # stays fitted to it: the error after the hand-over is larger than with the default forgetting
     paper = simulate_teleop(TELEOP.with_(forgetting=0.0), monitor=False).summary()
     assert paper["force_mse"] > 2 * run2s.summary()["force_mse"]
 

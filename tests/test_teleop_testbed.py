@@ -176,6 +176,14 @@ def test_jitter_and_loss_at_two_seconds(degraded):
         assert c["delivered"] + c["late_dropped"] + c["lost"] + c["in_flight"] == c["sent"]
 
 
+def test_jitter_and_loss_hold_for_every_seed():
+    # the target is for the channel, not for one draw of it
+    for seed in range(1, 16):
+        s = simulate_teleop(TELEOP.with_(jitter=0.05, loss=0.05, seed=seed), monitor=False).summary()
+        assert s["switch_time"] is not None, seed
+        assert s["force_mse"] <= 3e-5, seed
+
+
 def test_the_follower_tracks_the_newest_command_and_the_master_renders_the_newest_estimate(degraded):
     run = degraded
     steps = len(run.t)
@@ -237,10 +245,10 @@ def test_a_registered_estimator_drives_the_masters_model(name):
 
 
 def test_a_material_step_is_tracked():
-    # 300 -> 900 N/m^n at 8 s of 20: a memory (1 / forgetting) of 1 s lets GuAPE forget the soft
-    # material; LM's model is the law itself
+    # 300 -> 900 N/m^n at 8 s of 20, every estimator with its defaults: GuAPE's memory
+    # (1 / forgetting) lets it forget the soft material; the others restart on the change
     step = TELEOP.with_(duration=20.0, material_step=(900.0, 122.0, 1.5, 8.0))
-    for setup in (step.with_(forgetting=1.0), step.with_(estimator="lm")):
+    for setup in (step, *(step.with_(estimator=name) for name in ("lm", "ukf", "chebyshev_kf"))):
         s = simulate_teleop(setup, monitor=False).summary()
         assert s["force_mse_last_2s"] <= 1e-4
         assert s["min_rendered_force"] >= 0.0

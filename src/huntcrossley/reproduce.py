@@ -309,8 +309,8 @@ def exp_teleop(out, quick):
     # a material that changes under the tool
     step = TELEOP.with_(duration=10.0 if quick else 20.0,
                         material_step=(900.0, TELEOP.B, TELEOP.n, 5.0 if quick else 8.0))
-    changing = {"GuAPE, forgetting 0.5 /s": simulate_teleop(step, monitor=False),
-                "GuAPE, forgetting 1 /s": simulate_teleop(step.with_(forgetting=1.0), monitor=False),
+    changing = {f"GuAPE, forgetting {TELEOP.forgetting:g} /s": simulate_teleop(step, monitor=False),
+                "GuAPE, forgetting 2 /s": simulate_teleop(step.with_(forgetting=2.0), monitor=False),
                 "lm": simulate_teleop(step.with_(estimator="lm"), monitor=False)}
     for label, r in changing.items():
         m = r.summary()
@@ -318,16 +318,17 @@ def exp_teleop(out, quick):
                                                                   "min_rendered_force")}
         ex.rows.append((f"material 300 -> 900 N/m^n at {step.material_step[3]:g} s, {label}: force "
                         "MSE over the last 2 s (N^2)", m["force_mse_last_2s"], None,
-                        "the HC law is the material's own model" if label == "lm" else
+                        "the HC law is the material's own model; its innovation test restarts it"
+                        if label == "lm" else
                         "forgetting sets the memory, 1/sigma s: the change must be that far back"))
     figure(figures.figure_teleop_material(changing), "teleop_material", (
         "The material stiffens threefold under the tool (each run's environment force at its own "
         "master dotted). The master renders the old model until the follower's new estimate has "
-        "crossed the channel; notice how fast each estimator forgets the old material (GuAPE with "
-        f"its default 2 s memory still errs {step.duration - step.material_step[3]:g} s later, "
-        "with 1 s less, LM not at all once its window holds only the new material), and the "
-        "transient model LM renders while its window straddles the change: a peak of "
-        f"{changing['lm'].F_render.max():.3g} N."))
+        "crossed the channel; notice how fast each estimator forgets the old material: GuAPE "
+        f"with a memory of about 1/sigma s ({1 / TELEOP.forgetting:.3g} s by default, 0.5 s at 2 /s), "
+        "LM at once, since its innovation test takes the persistent error as a change and restarts "
+        "its window on the new material (its largest rendered force: "
+        f"{changing['lm'].F_render.max():.3g} N)."))
     return ex
 
 

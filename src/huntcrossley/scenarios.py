@@ -260,12 +260,14 @@ class TeleopSetup(_Settings):
         damped; chosen: 20, 20, 60 rad/s).
     forgetting : float
         Forgetting rate sigma (1/s) of GuAPE's data accumulation, an extension (the paper's is 0,
-        see :class:`~huntcrossley.guape.GuapeGains`). Chosen 0.5 /s: without it the accumulation
+        see :class:`~huntcrossley.guape.GuapeGains`). Chosen 0.8 /s: without it the accumulation
         saturates on the contact transient (first touch at 0.24 m/s, depths to 54 mm), where three
-        Chebyshev terms fit the law differently than at the 31-46 mm the contact then settles in.
-        Devices, gains and sigma were chosen together by ``benchmarks/teleop_sweep.py``: a low
-        worst-case force MSE over round trips of 0, 0.5 and 2 s, over the setting and its grid
-        neighbours (docs/teleoperation.md).
+        Chebyshev terms fit the law differently than at the 31-46 mm the contact then settles in;
+        and its memory, about ``1/sigma`` s, is how long a changed material is rendered wrong.
+        Devices and gains were chosen by ``benchmarks/teleop_sweep.py`` (a low worst-case force
+        MSE over round trips of 0, 0.5 and 2 s, over the setting and its grid neighbours), sigma
+        then for these devices by the same runs and a material that stiffens threefold
+        (docs/teleoperation.md).
     rtt : float
         Round-trip delay (paper: 2 s), split evenly (the forward half rounded down to a sample).
     duration, dt : float
@@ -342,7 +344,7 @@ class TeleopSetup(_Settings):
     c1: float = 20.0
     c2: float = 20.0
     reference_omega: float = 60.0
-    forgetting: float = 0.5
+    forgetting: float = 0.8
     rtt: float = paper.TELEOP["rtt"]
     duration: float = paper.TELEOP["duration"]
     dt: float = 1e-3
