@@ -314,9 +314,10 @@ def _learn(s, g, d, dd, force, p):
     # ln d's running mean and spread (Welford), and the extremes: Quad Poly's depth range
     t = s.depth_stats
     t[N_LD] += 1.0
-    delta = math.log(d) - t[MEAN_LD]
+    ln_d = math.log(d)
+    delta = ln_d - t[MEAN_LD]
     t[MEAN_LD] += delta / t[N_LD]
-    t[M2_LD] += delta * (math.log(d) - t[MEAN_LD])
+    t[M2_LD] += delta * (ln_d - t[MEAN_LD])
     t[LO_D] = min(t[LO_D], d)
     t[HI_D] = max(t[HI_D], d)
     return USED, predicted
@@ -371,13 +372,15 @@ def _step(buf, size, d, dd, force):
 
 @loop
 def _run(buf, size, d, dd, force, theta_hist, predicted, status, range_hist):
-    """A record, sample by sample through :func:`_step` (compiled once, called here);
-    ``range_hist`` (N x 2, or 0 x 2 to skip) gets Quad Poly's depth range after each sample."""
+    """A record, sample by sample through the same :func:`_update` as :func:`_step` (inlined
+    here rather than called, which would unpack the state once per sample: a third of the
+    time of a sample); ``range_hist`` (N x 2, or 0 x 2 to skip) gets Quad Poly's depth range
+    after each sample."""
     p = len(size)
     s, g = unpack_linear(buf, p)
     ranges = range_hist.shape[0] > 0
     for k in range(d.shape[0]):
-        status[k], predicted[k] = _step(buf, size, d[k], dd[k], force[k])
+        status[k], predicted[k] = _update(s, g, d[k], dd[k], force[k], p)
         for i in range(p):
             theta_hist[k, i] = s.theta[i]
         if ranges:
