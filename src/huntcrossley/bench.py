@@ -171,7 +171,9 @@ def bench_kalman_peers(n):
     d, dd, f = _record(n)
     rows = []
     for name in ("ekf", "ukf"):
-        ours = make(name)
+        # the plain filter (no held samples, no centre: the same filter filterpy runs), started
+        # near the truth so that no step leaves the plausibility box
+        ours = make(name, scale_free=False, theta0=(280.0, 110.0, 1.45))
         ours.run(d[:50], dd[:50], f[:50])  # compile / load the cache
         ours.reset()
         fx, hx, jac, m = filterpy_model(ours)
