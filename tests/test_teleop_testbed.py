@@ -226,7 +226,8 @@ def test_the_smith_correction_uses_the_measured_round_trip(raw_run):
     assert abs(np.mean(run.rtt_measured[ok]) - 0.5) < 0.1
 
 
-@pytest.mark.parametrize("name", ["chebyshev_rls", "chebyshev_kf", "lm", "ukf"])
+@pytest.mark.parametrize("name", ["chebyshev_rls", "chebyshev_kf", "lm", "ukf", "ekf", "gradient_descent",
+                                  "haddadi"])
 def test_a_registered_estimator_drives_the_masters_model(name):
     run = simulate_teleop(TELEOP.with_(estimator=name), monitor=False)
     s = run.summary()
@@ -238,7 +239,7 @@ def test_a_registered_estimator_drives_the_masters_model(name):
     k = np.arange(d_b, len(run.t), 211)
     f2 = [Estimator.model_forces(run.models[i - d_b], run.x_m[i] - TELEOP.x_e, run.v_m[i]) for i in k]
     np.testing.assert_allclose(run.F2[k], np.ravel(f2), rtol=1e-12, atol=1e-12)
-    assert run.model_kind == ("hunt-crossley" if name in ("lm", "ukf") else "chebyshev")
+    assert run.model_kind == ("chebyshev" if name.startswith("chebyshev") else "hunt-crossley")
     # the baseline controller tracks the delayed master as GuAPE does (10 mm swings)
     late = run.t >= 5.0
     assert np.sqrt(np.mean((run.x_f[late] - run.r[late]) ** 2)) < 3e-3
