@@ -17,6 +17,9 @@ Each control period the master
 A received model that gives no finite force (an estimator that has no estimate yet) is rendered
 as the a-priori model.
 
+A live master (:mod:`huntcrossley.live`) fades the rendered force out when its peer falls silent:
+``status[FADE]`` (0 offline, so the offline loop is unchanged) scales it by ``1 - fade``.
+
 No pull (the default, ``no_pull``): a Chebyshev model does not vanish at ``d -> 0+``
 (``T_i(-1) = +-1``), so each Chebyshev force is multiplied by the taper ``s^2 (3 - 2 s)``,
 ``s = min(d / taper_depth, 1)``, which is 0 at the surface, and the blend is clipped at 0 N: the
@@ -65,14 +68,15 @@ __all__ = ["MASTER_STATE", "Master", "prior_model", "master_emit", "master_perio
 
 #: the master's state: its device, the a-priori model, the newest backward packet held, the
 #: rendered forces of the last ``history`` periods (for the corrected Smith output), and
-#: ``status = [hand-over started, beta, a_0]``
+#: ``status = [hand-over started, beta, a_0, fade]`` (fade in [0, 1]: the rendered force is
+#: scaled by ``1 - fade``; a live master's silent-peer fade, 0 otherwise)
 MASTER_STATE = Layout(
     "MasterState", __name__,
-    x=(2,), prior=("model",), held=("packet",), history=("history",), status=(3,),
+    x=(2,), prior=("model",), held=("packet",), history=("history",), status=(4,),
     settings=("dt", "a1", "a2", "b", "x_e", "gamma", "beta_offset", "no_pull", "taper_depth"),
 )
 unpack_master = MASTER_STATE.unpack
-STARTED, BETA, ALPHA0 = range(3)
+STARTED, BETA, ALPHA0, FADE = range(4)
 
 
 @helper
@@ -137,6 +141,7 @@ def render(s, g, history, k, t, fu, row):
         f_render = max(alpha * r2 + (1.0 - alpha) * r1, 0.0)
     else:
         f_render = alpha * f2 + (1.0 - alpha) * f1
+    f_render *= 1.0 - s.status[FADE]
     s.history[k % history] = f_render
     # Smith correction: measured force received now minus the force rendered one measured round
     # trip back (when the forward packet it echoes was sent)
@@ -269,6 +274,16 @@ class Master:
     def x(self):
         """The device state [position m, velocity m/s]."""
         return self._state.views.x
+
+    @property
+    def fade(self):
+        """How far the rendered force is faded out, 0 (not at all, the default) to 1 (zero force);
+        a live master's silent-peer fade (:mod:`huntcrossley.live`)."""
+        return float(self._state.views.status[FADE])
+
+    @fade.setter
+    def fade(self, value):
+        self._state.views.status[FADE] = min(max(float(value), 0.0), 1.0)
 
     def emit(self, seq, t, packet=None):
         """The forward packet ``seq`` sent at ``t`` (written into ``packet`` if given)."""

@@ -1,0 +1,379 @@
+"""Running the live teleoperator: ``live`` (follower, link and master on one host), the metrics,
+and the offline replay of what the live channel did.
+
+:func:`run_live` starts the follower, then the master (which starts the link), each a separate OS
+process (``fork``), waits for their results, and tears everything down: when one of them ends or
+dies the others are stopped (SIGINT, then SIGKILL if they do not end) and their logs finished;
+Ctrl-C stops all of them the same way. Then it computes the metrics (:func:`metrics`), among them
+``offline_force_mse``: the offline testbed (:func:`~huntcrossley.teleop.simulate_teleop`) run on
+the same setup with the channel schedules the live run realised (:func:`realised_schedules`), so
+that what the live system adds to the channel's delays shows as the difference between the two.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+
+from huntcrossley._json import dumps
+from huntcrossley._validate import InputError
+from huntcrossley.teleop.channel import Schedule
+
+__all__ = ["force_mse", "held_schedule", "metrics", "realised_schedules", "run_live"]
+
+#: how long ``live`` waits for a side to start (s): the first run loads the compiled kernels
+START_TIMEOUT = 120.0
+#: how long a side is given to end by itself once the other has ended, then to end after SIGINT (s)
+GRACE = 3.0
+
+
+def force_mse(render, env_master, alpha):
+    """The testbed's ``force_mse``: rendered minus the environment's force at the master, once
+    the hand-over is complete (``alpha > 0.99``); None before."""
+    done = np.asarray(alpha) > 0.99
+    err = (np.asarray(render) - np.asarray(env_master))[done]
+    return float(np.mean(err ** 2)) if err.size else None
+
+
+def held_schedule(held, periods, dt):
+    """The :class:`~huntcrossley.teleop.channel.Schedule` that makes a receiver hold, after each
+    period ``k``, the packet ``held[k]`` (-1: none) as the live receiver did: packet ``j`` arrives
+    in the first period it was held, and every packet never held is lost (a packet the receiver
+    never held changed nothing there). Packets are sent one per period."""
+    held = np.asarray(held, dtype=float)[:periods]
+    arrival = np.full(periods, np.inf)
+    previous = -1.0
+    for k, h in enumerate(held):
+        if h >= 0 and h != previous and h < periods and not math.isfinite(arrival[int(h)]):
+            arrival[int(h)] = max(k, int(h)) * dt
+        previous = h
+    return Schedule(np.arange(periods) * dt, arrival)
+
+
+def echoed_held(echoes, periods, dt):
+    """The follower's held forward packet per period, as the master sees it in the echoes of the
+    backward packets it received (``(seq, echo_time)`` pairs): exact for every period whose
+    backward packet arrived; for one that was lost, the held packet is taken to have advanced one
+    per period from the last known, up to the next known."""
+    held = np.full(periods, np.nan)
+    for seq, echo in np.asarray(echoes).reshape(-1, 2):
+        j = int(seq)
+        if 0 <= j < periods:
+            held[j] = round(echo / dt) if math.isfinite(echo) else -1.0
+    known = np.flatnonzero(np.isfinite(held))
+    last, last_k = -1.0, -1
+    for k in range(periods):
+        if np.isfinite(held[k]):
+            last, last_k = held[k], k
+            continue
+        nxt = known[np.searchsorted(known, k)] if np.searchsorted(known, k) < known.size else None
+        guess = last + (k - last_k) if last >= 0 else -1.0
+        held[k] = min(guess, held[nxt]) if nxt is not None else guess
+    return held
+
+
+def realised_schedules(master_log, follower_log=None, echoes=None):
+    """The forward and backward schedules of a live run, from the held-packet columns of its logs
+    (:func:`held_schedule`); without the follower's log the forward one comes from the master's
+    ``echoes`` (:func:`echoed_held`). Returns ``(forward, backward, periods, dt)``."""
+    from huntcrossley.live.log import read_log
+
+    names, rows = read_log(master_log)
+    col = {n: i for i, n in enumerate(names)}
+    t = rows[:, col["t"]]
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1e-3
+    periods = len(rows)
+    if follower_log is not None:
+        f_names, f_rows = read_log(follower_log)
+        periods = min(periods, len(f_rows))
+        f_held = f_rows[:periods, f_names.index("held_seq")]
+    else:
+        f_held = echoed_held(echoes if echoes is not None else np.zeros((0, 2)), periods, dt)
+    forward = held_schedule(f_held, periods, dt)
+    backward = held_schedule(rows[:periods, col["held_seq"]], periods, dt)
+    return forward, backward, periods, dt
+
+
+def _overhead(delays, schedule):
+    """Measured one-way delays beyond the emulated ones (s), per packet measured."""
+    seq = delays[:, 0].astype(int)
+    ok = seq < len(schedule)
+    return delays[ok, 1] - schedule.delay[seq[ok]]
+
+
+def _emulated(setup, emulated):
+    from huntcrossley.teleop.loop import channels_for
+
+    steps = int(round(setup.duration / setup.dt)) + 1
+    if emulated:
+        return channels_for(setup, steps)
+    zero = Schedule(np.arange(steps) * setup.dt, np.arange(steps) * setup.dt)
+    return zero, zero
+
+
+def metrics(setup, master, follower=None):
+    """The live run's metrics (docs/live.md) from the master's result (and the follower's, when
+    known): timing, packets, one-way delays and their overhead beyond the emulated channel, the
+    force error, and the offline replay's."""
+    from huntcrossley.live.log import read_log
+    from huntcrossley.teleop import simulate_teleop
+
+    fwd_emulated, bwd_emulated = _emulated(setup, master.get("emulated", True))
+    out = {"completed": bool(master.get("completed")) and (follower is None
+                                                           or bool(follower.get("completed"))),
+           "stop_reason": master.get("stop_reason")}
+    timing = dict(master.get("timing") or {})
+    out.update({k: timing.get(k) for k in ("deadline_miss_fraction", "period_jitter_p99_ms")})
+    overhead = [_overhead(master["_delays"], bwd_emulated)] if "_delays" in master else []
+    delays = [master["_delays"][:, 1]] if "_delays" in master else []
+    if follower is not None and "_delays" in follower:
+        overhead.append(_overhead(follower["_delays"], fwd_emulated))
+        delays.append(follower["_delays"][:, 1])
+        ft = follower.get("timing") or {}
+        for key in ("deadline_miss_fraction", "period_jitter_p99_ms"):
+            if ft.get(key) is not None and out[key] is not None:
+                out[key] = max(out[key], ft[key])
+    over = np.concatenate(overhead) if overhead else np.zeros(0)
+    out["one_way_overhead_ms_p50"] = 1e3 * float(np.median(over)) if over.size else None
+    out["one_way_overhead_ms_p99"] = 1e3 * float(np.percentile(over, 99)) if over.size else None
+    out["packets"] = dict(master.get("packets") or {})
+    if "log" not in master:
+        out.update(force_mse=None, offline_force_mse=None)
+        return out
+    names, rows = read_log(master["log"])
+    col = {n: i for i, n in enumerate(names)}
+    out["force_mse"] = force_mse(rows[:, col["F_render"]], rows[:, col["F_env_master"]],
+                                 rows[:, col["alpha"]])
+    fwd, bwd, periods, dt = realised_schedules(
+        master["log"], follower.get("log") if follower else None, master.get("_echoes"))
+    out["offline_force_mse"] = None
+    out["render_max_difference_N"] = None
+    if periods > 1:
+        run = simulate_teleop(setup.with_(duration=periods * dt), schedules=(fwd, bwd),
+                              monitor=False)
+        n = min(len(run.t), periods)
+        out["offline_force_mse"] = force_mse(run.F_render[:n], run.F_env_master[:n], run.alpha[:n])
+        out["render_max_difference_N"] = float(np.max(np.abs(run.F_render[:n]
+                                                             - rows[:n, col["F_render"]])))
+        out["_offline"] = run
+    out["periods"] = periods
+    out["master"] = _public(master)
+    if follower is not None:
+        out["follower"] = _public(follower)
+    return out
+
+
+def _public(result):
+    return {k: v for k, v in result.items() if not k.startswith("_")}
+
+
+def _entry(fn, conn, kwargs):
+    """A side's process: run ``fn`` and send its result (or its error) up the pipe."""
+    from huntcrossley.live.sides import PeerError
+
+    try:
+        result = fn(conn=conn, **kwargs)
+        conn.send(("result", result))
+    except (InputError, PeerError) as exc:
+        conn.send(("error", str(exc)))
+    except KeyboardInterrupt:
+        conn.send(("error", "interrupted before the session started"))
+    except Exception as exc:  # reported, not lost: the parent prints it  # noqa: BLE001
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+
+
+def run_live(setup=None, out="out", *, figures=True, follower_clock_offset=0.0, fault=None):
+    """Follower, link and master on 127.0.0.1 as three processes (module docstring).
+
+    Parameters
+    ----------
+    setup : TeleopSetup, optional
+        The run (the channel to emulate: ``rtt``, ``jitter``, ``loss``, ``seed``; its
+        ``duration``); the paper's by default.
+    out : path
+        Directory of the logs (``master.csv``, ``follower.csv``), ``live.json`` and the figures.
+    figures : bool
+        Draw Fig. 5 of the live run and of its offline replay.
+    follower_clock_offset : float
+        Added to the follower's clock, as if it ran on another host (the master estimates it).
+    fault : (action, side, at), optional
+        Fault injection for tests: ``action`` ``"kill"`` (SIGKILL) or ``"freeze"`` (SIGSTOP, then
+        SIGCONT once the master has ended) applied to ``side`` (``"follower"`` or ``"master"``)
+        ``at`` s after the session started.
+
+    Returns
+    -------
+    dict
+        The metrics (:func:`metrics`), with ``errors`` (side -> message) for a side that failed
+        or died, and ``files``.
+    """
+    from huntcrossley._files import output_dir, write_text
+    from huntcrossley.live.sides import run_follower, run_master
+    from huntcrossley.scenarios import TELEOP
+
+    setup = TELEOP.with_(rtt=0.4, duration=6.0) if setup is None else setup
+    out = output_dir(out)
+    for name in ("master.csv", "follower.csv"):
+        (out / name).unlink(missing_ok=True)
+    ctx = multiprocessing.get_context("fork")
+    sides = {}
+
+    def start(name, fn, kwargs):
+        mine, theirs = ctx.Pipe()
+        process = ctx.Process(target=_entry, args=(fn, theirs, kwargs), name=f"huntcrossley-{name}")
+        process.start()
+        sides[name] = {"process": process, "conn": mine, "ready": None, "result": None}
+        return sides[name]
+
+    follower = start("follower", run_follower, {"listen": ("127.0.0.1", 0), "setup": setup, "out": out,
+                                                 "clock_offset": follower_clock_offset})
+    errors = {}
+    interrupted = False
+    try:
+        address = _await_ready(follower, "follower")
+        start("master", run_master, {"follower": address, "setup": setup, "out": out})
+        interrupted = _supervise(sides, errors, fault, setup)
+    except KeyboardInterrupt:
+        interrupted = True
+        _collect(sides, errors, interrupt=True)
+    finally:
+        for side in sides.values():
+            _reap(side["process"])
+    master = sides.get("master", {}).get("result")
+    if master is None:
+        raise InputError("; ".join(f"{k}: {v}" for k, v in errors.items()) or "the master failed")
+    result = metrics(setup, master, sides["follower"]["result"])
+    offline = result.pop("_offline", None)
+    result["errors"] = errors
+    result["interrupted"] = interrupted
+    files = [master.get("log")]
+    f_result = sides["follower"]["result"]
+    partial = out / "follower.csv.partial"
+    if f_result and f_result.get("log"):
+        files.append(f_result["log"])
+    elif partial.exists():
+        files.append(str(partial))
+    if figures and offline is not None and f_result and f_result.get("log"):
+        from huntcrossley import figures as figs
+        from huntcrossley.live.log import read_run
+
+        run = read_run(master["log"], f_result["log"], setup)
+        files += [str(p) for p in figs.save(figs.figure_5(run), out, "live_figure5")]
+        files += [str(p) for p in figs.save(figs.figure_5(offline), out, "offline_figure5")]
+    result["files"] = files + [str(out / "live.json")]
+    write_text(out / "live.json", dumps(result))
+    return result
+
+
+def _await_ready(side, name):
+    deadline = time.monotonic() + START_TIMEOUT
+    while time.monotonic() < deadline:
+        if side["conn"].poll(0.05):
+            kind, payload = side["conn"].recv()
+            if kind == "ready":
+                side["ready"] = time.monotonic()
+                return payload
+            raise InputError(f"{name}: {payload}")
+        if not side["process"].is_alive():
+            raise InputError(f"the {name} process died on start (exit code {side['process'].exitcode})")
+    raise InputError(f"the {name} did not start in {START_TIMEOUT:g} s")
+
+
+def _poll(side, name, errors):
+    """Read what ``side`` sent; True once it has ended (with a result, an error, or dead)."""
+    conn, process = side["conn"], side["process"]
+    try:
+        while conn.poll():
+            kind, payload = conn.recv()
+            if kind == "ready":
+                side["ready"] = time.monotonic()
+            elif kind == "result":
+                side["result"] = payload
+                return True
+            else:
+                errors[name] = payload
+                return True
+    except (EOFError, OSError):
+        pass
+    if not process.is_alive():
+        if side["result"] is None and name not in errors:
+            errors[name] = f"the {name} process died (exit code {process.exitcode})"
+        return True
+    return False
+
+
+def _supervise(sides, errors, fault, setup):
+    """Wait for both sides; when one ends, give the other :data:`GRACE` s, then stop it."""
+    ended, first_end, frozen, faulted = set(), None, None, fault is None
+    deadline = time.monotonic() + START_TIMEOUT + setup.duration + 30.0
+    while len(ended) < len(sides):
+        for name, side in sides.items():
+            if name not in ended and _poll(side, name, errors):
+                ended.add(name)
+                first_end = first_end or time.monotonic()
+        master = sides.get("master")
+        if not faulted and master and master["ready"] is not None:
+            action, who, at = fault
+            if time.monotonic() - master["ready"] >= at:
+                pid = sides[who]["process"].pid
+                os.kill(pid, signal.SIGKILL if action == "kill" else signal.SIGSTOP)
+                frozen = pid if action == "freeze" else None
+                faulted = True
+        if first_end is not None and len(ended) < len(sides):
+            if frozen is not None:
+                os.kill(frozen, signal.SIGCONT)
+                frozen = None
+            waited = time.monotonic() - first_end
+            for name, side in sides.items():
+                if name in ended:
+                    continue
+                if waited > GRACE and not side.get("interrupted"):
+                    os.kill(side["process"].pid, signal.SIGINT)
+                    side["interrupted"] = time.monotonic()
+                elif side.get("interrupted") and time.monotonic() - side["interrupted"] > GRACE:
+                    side["process"].kill()
+        if time.monotonic() > deadline:
+            _collect(sides, errors, interrupt=True)
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def _collect(sides, errors, interrupt):
+    """Stop every side still running (SIGINT, then SIGKILL) and read what they send."""
+    for side in sides.values():
+        if interrupt and side["process"].is_alive():
+            try:
+                os.kill(side["process"].pid, signal.SIGCONT)
+                os.kill(side["process"].pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+    deadline = time.monotonic() + 2 * GRACE
+    pending = set(sides)
+    while pending and time.monotonic() < deadline:
+        for name in list(pending):
+            try:
+                if _poll(sides[name], name, errors):
+                    pending.discard(name)
+            except KeyboardInterrupt:
+                continue
+        time.sleep(0.02)
+
+
+def _reap(process):
+    process.join(GRACE)
+    if process.is_alive():
+        process.kill()
+        process.join()
+
+
+def live_paths(out):
+    """The files a live run writes into ``out``."""
+    out = Path(out)
+    return [out / "master.csv", out / "follower.csv", out / "live.json"]

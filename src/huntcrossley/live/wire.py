@@ -1,0 +1,240 @@
+"""The wire format of the live teleoperator: fixed-size, versioned, checksummed UDP datagrams.
+
+Every datagram is exactly :data:`SIZE` (268) bytes, little-endian:
+
+======  =====  =========  ==========================================================================
+offset  bytes  type       field
+======  =====  =========  ==========================================================================
+0       4      bytes      magic ``b"HCLV"``
+4       1      uint8      version (:data:`VERSION`, 1)
+5       1      uint8      type (:data:`FORWARD` 1, :data:`BACKWARD` 2, :data:`PING` 3, :data:`PONG` 4,
+                          :data:`START` 5, :data:`START_ACK` 6, :data:`STOP` 7)
+6       2      uint16     payload values used, ``n`` (at most :data:`PAYLOAD`)
+8       8      uint64     sequence number
+16      8      float64    send time (s, the sender's clock: its run time for data packets)
+24      240    float64    payload, :data:`PAYLOAD` (30) values, the first ``n`` meaningful, rest 0
+264     4      uint32     CRC-32 (``zlib.crc32``) of bytes 0-263
+======  =====  =========  ==========================================================================
+
+A data packet's payload is the testbed's packet vector (:mod:`huntcrossley.teleop.packets`)
+without its first two entries (the sequence number and send time are in the header): forward
+``[x, v]``, backward ``[echo_time, ready, force, x, v, model...]``. So the live processes pass the
+components exactly the vectors the offline loop passes them (section VI's packets).
+
+:func:`decode` refuses, in this order and without reading further, a datagram of the wrong size,
+magic, version or checksum, an unknown type or a payload count over :data:`PAYLOAD`: each is counted
+as *malformed* (with its reason) in a :class:`Counts`. A well-formed packet from an address other
+than the peer's is counted as *foreign* by the receiver (:meth:`Counts.foreign_from`). Nothing
+refused is parsed further.
+"""
+
+from __future__ import annotations
+
+import socket
+import struct
+import zlib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from huntcrossley._validate import InputError
+
+__all__ = ["BACKWARD", "FORWARD", "MAGIC", "PAYLOAD", "PING", "PONG", "SIZE", "START", "START_ACK",
+           "STOP", "VERSION", "Counts", "Packet", "decode", "encode", "format_address",
+           "parse_address"]
+
+MAGIC = b"HCLV"
+VERSION = 1
+FORWARD, BACKWARD, PING, PONG, START, START_ACK, STOP = range(1, 8)
+TYPES = {FORWARD: "forward", BACKWARD: "backward", PING: "ping", PONG: "pong", START: "start",
+         START_ACK: "start_ack", STOP: "stop"}
+#: float64 values in every payload
+PAYLOAD = 30
+_HEADER = struct.Struct("<4sBBHQd")
+_CRC = struct.Struct("<I")
+HEADER_SIZE = _HEADER.size
+#: bytes in every datagram
+SIZE = HEADER_SIZE + 8 * PAYLOAD + _CRC.size
+#: reasons a datagram is malformed, in the order they are checked
+REASONS = ("size", "magic", "version", "crc", "type")
+
+
+@dataclass(frozen=True)
+class Packet:
+    """A decoded datagram: its type, sequence number, send time and the ``n`` payload values."""
+
+    type: int
+    seq: int
+    send_time: float
+    payload: np.ndarray
+
+    def vector(self):
+        """The testbed's packet vector ``[seq, send_time, payload...]`` (data packets)."""
+        out = np.empty(2 + len(self.payload))
+        out[0], out[1] = self.seq, self.send_time
+        out[2:] = self.payload
+        return out
+
+
+def encode(kind, seq, send_time, payload=()):
+    """The :data:`SIZE`-byte datagram of a packet (module docstring).
+
+    Parameters
+    ----------
+    kind : int
+        :data:`FORWARD`, :data:`BACKWARD`, ...
+    seq : int
+        Sequence number, 0 to 2**64 - 1.
+    send_time : float
+        Send time (s).
+    payload : sequence of float
+        At most :data:`PAYLOAD` values.
+
+    Examples
+    --------
+    >>> data = encode(FORWARD, 7, 0.007, [0.012, -0.5])
+    >>> len(data), decode(data)[0].seq, decode(data)[0].payload.tolist()
+    (268, 7, [0.012, -0.5])
+    """
+    values = np.asarray(payload, dtype="<f8").ravel()
+    n = values.size
+    if n > PAYLOAD:
+        raise InputError(f"a payload holds at most {PAYLOAD} values, got {n}")
+    if kind not in TYPES:
+        raise InputError(f"unknown packet type {kind!r}")
+    body = bytearray(SIZE - _CRC.size)
+    _HEADER.pack_into(body, 0, MAGIC, VERSION, kind, n, int(seq), float(send_time))
+    body[HEADER_SIZE:HEADER_SIZE + 8 * n] = values.tobytes()
+    return bytes(body) + _CRC.pack(zlib.crc32(body))
+
+
+def decode(data):
+    """``(packet, None)`` for a well-formed datagram, ``(None, reason)`` otherwise, ``reason`` one
+    of :data:`REASONS` (module docstring)."""
+    if len(data) != SIZE:
+        return None, "size"
+    if data[:4] != MAGIC:
+        return None, "magic"
+    if data[4] != VERSION:
+        return None, "version"
+    if zlib.crc32(memoryview(data)[:SIZE - _CRC.size]) != _CRC.unpack_from(data, SIZE - _CRC.size)[0]:
+        return None, "crc"
+    _, _, kind, n, seq, send_time = _HEADER.unpack_from(data, 0)
+    if kind not in TYPES or n > PAYLOAD:
+        return None, "type"
+    payload = np.frombuffer(data, dtype="<f8", count=n, offset=HEADER_SIZE).astype(float)
+    return Packet(kind, seq, send_time, payload), None
+
+
+@dataclass
+class Counts:
+    """What a socket received and refused: valid data packets ``received`` and, of those, ``late``
+    (older than the one held), ``malformed`` datagrams by reason, ``foreign`` packets (well formed,
+    from an address other than the peer's), and data packets ``sent``."""
+
+    sent: int = 0
+    received: int = 0
+    late: int = 0
+    foreign: int = 0
+    reasons: dict = field(default_factory=lambda: dict.fromkeys(REASONS, 0))
+
+    @property
+    def malformed(self):
+        return sum(self.reasons.values())
+
+    def refuse(self, reason):
+        self.reasons[reason] += 1
+
+    def as_dict(self, lost=None):
+        out = {"sent": self.sent, "received": self.received, "lost": lost, "late": self.late,
+               "malformed": self.malformed, "foreign": self.foreign}
+        out["malformed_by_reason"] = dict(self.reasons)
+        return out
+
+
+def parse_address(text, *, what="address", allow_any_port=False):
+    """``(host, port)`` of ``HOST:PORT`` (``[v6]:PORT`` for IPv6), the host resolved to a numeric
+    IPv4 or IPv6 address; raises :class:`InputError` naming what is wrong.
+
+    ``allow_any_port`` accepts port 0 (the system picks one, for a socket to bind).
+
+    Examples
+    --------
+    >>> parse_address("127.0.0.1:9000")
+    ('127.0.0.1', 9000)
+    """
+    text = str(text).strip()
+    host, sep, port_text = text.rpartition(":")
+    if not sep or not host:
+        raise InputError(f"{what} {text!r} must be HOST:PORT")
+    if host.startswith("[") and host.endswith("]"):
+        host = host[1:-1]
+    try:
+        port = int(port_text)
+    except ValueError:
+        raise InputError(f"{what} {text!r}: port {port_text!r} is not a whole number") from None
+    low = 0 if allow_any_port else 1
+    if not low <= port <= 65535:
+        raise InputError(f"{what} {text!r}: port must be in {low}-65535, got {port}")
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_DGRAM)
+    except (socket.gaierror, UnicodeError) as exc:
+        raise InputError(f"{what} {text!r}: cannot resolve host {host!r} ({exc})") from None
+    infos.sort(key=lambda info: info[0] != socket.AF_INET)  # IPv4 first
+    return infos[0][4][0], port
+
+
+def format_address(address):
+    """``HOST:PORT`` of a socket address (brackets around an IPv6 host)."""
+    host, port = address[0], address[1]
+    return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+
+
+def bind(address, what="listen"):
+    """A non-blocking UDP socket bound to ``address`` (host, port); :class:`InputError` if the
+    port is in use or the address not this host's."""
+    family = socket.AF_INET6 if ":" in address[0] else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_DGRAM)
+    try:
+        sock.bind(address)
+    except OSError as exc:
+        sock.close()
+        raise InputError(f"cannot {what} on {format_address(address)}: {exc.strerror or exc}") from None
+    sock.setblocking(False)
+    with_timestamps(sock)
+    return sock
+
+
+#: Linux's SO_TIMESTAMPNS (kernel receive time stamps, CLOCK_REALTIME)
+SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)
+_TIMESPEC = struct.Struct("@qq")
+
+
+def with_timestamps(sock):
+    """Ask the kernel to stamp each datagram's arrival (Linux); False if it cannot."""
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
+        return True
+    except OSError:
+        return False
+
+
+def receive_all(sock, limit=4096):
+    """Every datagram waiting on the non-blocking ``sock``, up to ``limit``: a list of
+    ``(data, address, kernel_time)``, ``kernel_time`` the kernel's arrival stamp (s,
+    CLOCK_REALTIME) or None."""
+    out = []
+    for _ in range(limit):
+        try:
+            data, anc, _flags, address = sock.recvmsg(65536, 64)
+        except (BlockingIOError, InterruptedError):
+            break
+        except ConnectionRefusedError:  # an ICMP error from an earlier send: nobody listening
+            continue
+        stamp = None
+        for level, kind, raw in anc:
+            if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(raw) >= _TIMESPEC.size:
+                sec, nsec = _TIMESPEC.unpack_from(raw)
+                stamp = sec + 1e-9 * nsec
+        out.append((data, address, stamp))
+    return out
