@@ -490,6 +490,199 @@ def cmd_sweep(args):
     return sweep(args)
 
 
+# --- live teleoperation: follower, master, live (docs/live.md) --------------------------------
+
+
+def _address(what, allow_any_port=False):
+    """argparse type: ``HOST:PORT``, resolved (a bad port or host is refused at once)."""
+
+    def parse(text):
+        from huntcrossley.live.wire import parse_address
+
+        try:
+            return parse_address(text, what=what, allow_any_port=allow_any_port)
+        except InputError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    parse.__name__ = "HOST:PORT"
+    return parse
+
+
+def _live_setup(args):
+    """The TeleopSetup of ``master``'s and ``live``'s channel flags (the paper's otherwise)."""
+    from huntcrossley.scenarios import TELEOP
+
+    changes = {k: getattr(args, k) for k in ("rtt", "jitter", "loss", "duration", "seed")
+               if getattr(args, k, None) is not None}
+    return TELEOP.with_(**changes) if changes else TELEOP
+
+
+def _live_exit(result, what):
+    """Exit status of a live command: 0 if it ran its course, 130 if interrupted, 1 (with one
+    line on stderr) if it ended early because of its peer."""
+    if result.get("interrupted") or result.get("stop_reason") == "interrupted":
+        print(f"{PROG}: interrupted: the logs are written", file=sys.stderr)
+        return 130
+    reasons = [f"{side}: {msg}" for side, msg in (result.get("errors") or {}).items()]
+    if not result.get("completed"):
+        reasons.insert(0, result.get("stop_reason") or "stopped early")
+    if reasons:
+        print(f"{PROG}: error: {what} ended early: {'; '.join(reasons)} (the logs are written)",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+def _format_live(result, setup, title):
+    pk = result["packets"]
+    lines = [f"{title}, RTT {setup.rtt:g} s" + (f", jitter {1e3 * setup.jitter:g} ms" if setup.jitter
+                                                 else "")
+             + (f", loss {100 * setup.loss:g} %" if setup.loss else "")
+             + f", {result.get('periods', 0) * setup.dt:g} s at {1 / setup.dt:g} Hz: "
+             + ("completed" if result.get("completed") else f"stopped ({result.get('stop_reason')})")]
+    lines.append(f"  deadline misses {_pct(result.get('deadline_miss_fraction'))}, period jitter p99 "
+                 f"{_ms(result.get('period_jitter_p99_ms'))}, one-way overhead p50 "
+                 f"{_ms(result.get('one_way_overhead_ms_p50'))}")
+    lines.append(f"  packets: {pk.get('sent')} sent, {pk.get('received')} received, {pk.get('lost')} lost, "
+                 f"{pk.get('late')} late, {pk.get('malformed')} malformed, {pk.get('foreign')} foreign")
+    lines.append(f"  force MSE after the hand-over = {_g(result.get('force_mse'))} N^2; offline replay of "
+                 f"the realised channel: {_g(result.get('offline_force_mse'))} N^2")
+    return lines
+
+
+def _pct(v):
+    return "-" if v is None else f"{100 * v:.2f} %"
+
+
+def _ms(v):
+    return "-" if v is None else f"{v:.3f} ms"
+
+
+def cmd_follower(args):
+    from huntcrossley._files import write_text
+    from huntcrossley._json import dumps
+    from huntcrossley.live import run_follower
+    from huntcrossley.live.wire import format_address
+
+    def ready(address):
+        print(f"{PROG}: follower listening on {format_address(address)}", file=sys.stderr, flush=True)
+
+    result = run_follower(args.listen, peer=args.peer, duration=args.duration, out=args.out,
+                          on_ready=ready)
+    result.pop("_delays", None)
+    write_text(args.out / "follower.json", dumps(result))
+    if args.json:
+        emit_json(result)
+    else:
+        pk, timing = result["packets"], result.get("timing") or {}
+        print(f"follower on {result['listen']}: {result.get('periods', 0)} periods, "
+              f"{result.get('stop_reason')}")
+        print(f"  deadline misses {_pct(timing.get('deadline_miss_fraction'))}, period jitter p99 "
+              f"{_ms(timing.get('period_jitter_p99_ms'))}")
+        print(f"  packets: {pk['sent']} sent, {pk['received']} received, {pk['late']} late, "
+              f"{pk['malformed']} malformed, {pk['foreign']} foreign")
+        if result.get("log"):
+            print(result["log"])
+    if result.get("stop_reason") == "master stopped" or result.get("completed"):
+        return 0
+    return _live_exit(result, "the follower")
+
+
+def cmd_master(args):
+    from huntcrossley._files import write_text
+    from huntcrossley._json import dumps
+    from huntcrossley.live import metrics, run_master
+    from huntcrossley.live.sides import PeerError
+
+    setup = _live_setup(args)
+    emulate = setup.rtt > 0 or setup.jitter > 0 or setup.loss > 0
+    try:
+        ran = run_master(args.follower, setup=setup, emulate=emulate, bind=args.bind, out=args.out)
+    except PeerError as exc:  # nobody answers: as good as a wrong address
+        raise InputError(str(exc)) from None
+    result = metrics(setup, ran)
+    result.pop("_offline", None)
+    write_text(args.out / "master.json", dumps(result))
+    if args.json:
+        emit_json(result)
+    else:
+        print("\n".join(_format_live(result, setup, f"master -> {wire_address(args.follower)}")))
+        if result["master"].get("log"):
+            print(result["master"]["log"])
+    return _live_exit(result, "the master")
+
+
+def wire_address(address):
+    from huntcrossley.live.wire import format_address
+
+    return format_address(address)
+
+
+def cmd_live(args):
+    from huntcrossley.live import run_live
+
+    setup = _live_setup(args)
+    result = run_live(setup, args.out)
+    if args.json:
+        emit_json(result)
+    else:
+        print("\n".join(_format_live(result, setup, "live teleoperation (follower, link, master)")))
+        for path in result["files"]:
+            print(path)
+    return _live_exit(result, "the live run")
+
+
+def _add_live_commands(sub):
+    """The ``follower``, ``master`` and ``live`` subcommands."""
+    from huntcrossley.scenarios import TELEOP as T
+
+    def channel_flags(p):
+        p.add_argument("--rtt", type=nonnegative, default=None,
+                       help="emulated round-trip delay, s, a whole number of 1 ms samples "
+                            f"(default {T.rtt:g})")
+        p.add_argument("--jitter", type=nonnegative, default=None,
+                       help="emulated standard deviation of each one-way delay, s (default 0)")
+        p.add_argument("--loss", type=_number("finite"), default=None,
+                       help="emulated fraction of packets lost each way, 0 <= P < 1 (default 0)")
+        p.add_argument("--duration", type=positive, default=None,
+                       help=f"seconds of teleoperation (default {T.duration:g})")
+        p.add_argument("--seed", type=_whole(0), default=None,
+                       help="seed of the emulated jitter and loss (default 0)")
+
+    p = sub.add_parser("follower", help="live: the follower as a process serving a master over UDP")
+    p.add_argument("--listen", type=_address("--listen", allow_any_port=True), required=True,
+                   metavar="HOST:PORT", help="address to listen on (127.0.0.1:PORT for this host only)")
+    p.add_argument("--peer", type=_address("--peer"), default=None, metavar="HOST:PORT",
+                   help="accept packets from this address only (default: the first master that pings)")
+    p.add_argument("--duration", type=positive, default=None,
+                   help="the longest session, s (default: as long as the master asks)")
+    p.add_argument("--out", default="out", help="directory of the log (default ./out)")
+    p.add_argument("--json", action="store_true", help="JSON on stdout")
+    p.set_defaults(func=cmd_follower)
+
+    p = sub.add_parser("master", help="live: the master as a process at 1 kHz against a follower")
+    p.add_argument("--follower", type=_address("--follower"), required=True, metavar="HOST:PORT",
+                   help="the follower's address")
+    channel_flags(p)
+    p.add_argument("--bind", type=_address("--bind", allow_any_port=True),
+                   default=("127.0.0.1", 0), metavar="HOST:PORT",
+                   help="this side's address (default 127.0.0.1:0; a follower on another host needs "
+                        "this host's address on that network)")
+    p.add_argument("--out", default="out", help="directory of the log (default ./out)")
+    p.add_argument("--json", action="store_true", help="JSON on stdout")
+    p.set_defaults(func=cmd_master)
+
+    p = sub.add_parser("live", help="live: follower, link and master as three processes on 127.0.0.1")
+    channel_flags(p)
+    p.add_argument("--out", default="out",
+                   help="directory of the logs, live.json and the figures (default ./out)")
+    p.add_argument("--json", action="store_true", help="JSON on stdout")
+    p.set_defaults(func=cmd_live)
+
+
+# --- end of live teleoperation ---------------------------------------------------------------
+
+
 def build_parser():
     """The argparse parser for every subcommand."""
     parser = _Parser(
@@ -638,6 +831,8 @@ def build_parser():
 
     add_arguments(p, _whole(1))
     p.set_defaults(func=cmd_sweep)
+
+    _add_live_commands(sub)
 
     return parser
 

@@ -142,7 +142,9 @@ def read_log(path):
 def read_run(master_log, follower_log, setup, schedules=()):
     """The two logs of a live run joined period by period (on ``k``) into a
     :class:`~huntcrossley.teleop.loop.TeleopRun` (master columns from the master's log, follower
-    columns and the estimates from the follower's), for the teleoperation figures and metrics."""
+    columns and the estimates from the follower's, the channels as realised,
+    :func:`~huntcrossley.live.run.realised_schedules`, unless ``schedules`` are given), for the
+    teleoperation figures and metrics."""
     from huntcrossley.chebyshev import ChebyshevBasis
     from huntcrossley.contact import HuntCrossley
     from huntcrossley.guape import GuapeGains
@@ -168,7 +170,16 @@ def read_run(master_log, follower_log, setup, schedules=()):
     theta_true = basis.project(HuntCrossley(setup.K, setup.B, setup.n))
     gains = GuapeGains(c1=setup.c1, c2=setup.c2, omega=setup.reference_omega,
                        forgetting=setup.forgetting)
+    if not schedules:
+        from huntcrossley.live.run import realised_schedules
+
+        schedules = realised_schedules(master_log, follower_log)[:2]
+    received = np.zeros((2, 2), dtype=np.int64)
+    for i, (rows, col) in enumerate(((f_rows, f_col), (m_rows, m_col))):
+        held = rows[:steps, col["held_seq"]]
+        received[i] = (np.count_nonzero(np.diff(np.concatenate([[-1.0], held])) > 0),
+                       int(np.sum(rows[:steps, col["rx_late"]])))
     return TeleopRun(setup=setup.with_(duration=max(steps, 1) * setup.dt), gains=gains, signals=sig,
                      models=models, theta_true=theta_true, theta_prior=setup.prior_scale * theta_true,
                      completed=steps == int(round(setup.duration / setup.dt)),
-                     schedules=tuple(schedules), received=None)
+                     schedules=tuple(schedules), received=received)

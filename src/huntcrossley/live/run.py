@@ -12,6 +12,7 @@ that what the live system adds to the channel's delays shows as the difference b
 
 from __future__ import annotations
 
+import contextlib
 import math
 import multiprocessing
 import os
@@ -183,7 +184,7 @@ def _entry(fn, conn, kwargs):
     except (InputError, PeerError) as exc:
         conn.send(("error", str(exc)))
     except KeyboardInterrupt:
-        conn.send(("error", "interrupted before the session started"))
+        conn.send(("error", "interrupted"))
     except Exception as exc:  # reported, not lost: the parent prints it  # noqa: BLE001
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
 
@@ -346,24 +347,25 @@ def _supervise(sides, errors, fault, setup):
 
 
 def _collect(sides, errors, interrupt):
-    """Stop every side still running (SIGINT, then SIGKILL) and read what they send."""
-    for side in sides.values():
-        if interrupt and side["process"].is_alive():
-            try:
-                os.kill(side["process"].pid, signal.SIGCONT)
-                os.kill(side["process"].pid, signal.SIGINT)
-            except ProcessLookupError:
-                pass
-    deadline = time.monotonic() + 2 * GRACE
+    """Stop every side still running and read what they send: a Ctrl-C at the terminal has
+    reached them already, so each is given :data:`GRACE` s to end, then SIGINT, then SIGKILL."""
+    began = time.monotonic()
     pending = set(sides)
-    while pending and time.monotonic() < deadline:
-        for name in list(pending):
-            try:
+    signalled = not interrupt
+    while pending and time.monotonic() < began + 3 * GRACE:
+        try:
+            for name in list(pending):
                 if _poll(sides[name], name, errors):
                     pending.discard(name)
-            except KeyboardInterrupt:
-                continue
-        time.sleep(0.02)
+            if not signalled and time.monotonic() > began + GRACE:
+                for name in pending:
+                    with contextlib.suppress(ProcessLookupError):
+                        os.kill(sides[name]["process"].pid, signal.SIGCONT)
+                        os.kill(sides[name]["process"].pid, signal.SIGINT)
+                signalled = True
+            time.sleep(0.02)
+        except KeyboardInterrupt:
+            continue
 
 
 def _reap(process):

@@ -34,6 +34,8 @@ device state the follower component integrates, the master's user force ``operat
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import math
 import multiprocessing
 import select
@@ -69,6 +71,12 @@ CONNECT_TIMEOUT = 5.0
 
 class PeerError(RuntimeError):
     """The peer did not answer, or answered with something that does not fit this side."""
+
+
+def _finishing():
+    """Once a side is stopping, a second Ctrl-C (or SIGTERM) must not cut its log short."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
 
 
 def _interrupt_on_sigterm():
@@ -153,7 +161,7 @@ def _warm(setup):
 
 
 def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock_offset=0.0,
-                 conn=None, log_name="follower.csv"):
+                 conn=None, on_ready=None, log_name="follower.csv"):
     """Serve one session as the follower (module docstring); returns its result dict.
 
     Parameters
@@ -171,7 +179,9 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
     clock_offset : float
         Added to this side's clock (a stand-in for another host's clock, for tests).
     conn : multiprocessing connection, optional
-        Receives ``("ready", address)`` once the socket is bound.
+        Receives ``("ready", address)`` once the follower is ready for a master.
+    on_ready : callable, optional
+        Called with the bound address once the follower is ready for a master.
     """
     from huntcrossley.scenarios import TELEOP
 
@@ -181,13 +191,15 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
     sock = _Socket(wire.bind(tuple(listen)), clock, tuple(peer) if peer else None)
     address = sock.sock.getsockname()[:2]
     _warm(setup)
-    if conn is not None:
-        conn.send(("ready", address))
-    result = {"side": "follower", "listen": wire.format_address(address), "completed": False,
-              "stop_reason": None}
     writer = None
     follower = _follower_for(setup)  # built before a session, so that period 0 is on time
     kernel, params = _environment(setup)
+    if conn is not None:
+        conn.send(("ready", address))
+    if on_ready is not None:
+        on_ready(address)
+    result = {"side": "follower", "listen": wire.format_address(address), "completed": False,
+              "stop_reason": None}
     try:
         session = _await_master(sock)
         if session is None:
@@ -209,6 +221,7 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
     except KeyboardInterrupt:
         result["stop_reason"] = result.get("stop_reason") or "interrupted"
     finally:
+        _finishing()
         if writer is not None:
             result["log"] = str(writer.finish())
             if sock.peer is not None and result["stop_reason"] != "master stopped":
@@ -237,6 +250,29 @@ def _await_master(sock):
 
 
 def _follower_loop(sock, follower, kernel, params, setup, start, steps, peer_timeout, writer):
+    with _no_gc():
+        return _follower_periods(sock, follower, kernel, params, setup, start, steps, peer_timeout,
+                                 writer)
+
+
+@contextlib.contextmanager
+def _no_gc():
+    """No garbage collection during the loop: a full collection over numba's and numpy's objects
+    takes milliseconds, a deadline or more. The loop creates no reference cycles, so nothing
+    accumulates; the objects alive before it are frozen out of later collections."""
+    enabled = gc.isenabled()
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
+        if enabled:
+            gc.enable()
+
+
+def _follower_periods(sock, follower, kernel, params, setup, start, steps, peer_timeout, writer):
     clock, dt = sock.clock, setup.dt
     pacer = Pacer(clock, start, dt)
     row = np.full(len(SIGNALS), np.nan)
@@ -360,6 +396,7 @@ def run_master(follower, *, setup=None, emulate=True, bind=("127.0.0.1", 0), out
     except KeyboardInterrupt:
         result["stop_reason"] = result.get("stop_reason") or "interrupted"
     finally:
+        _finishing()
         if writer is not None:
             result["log"] = str(writer.finish())
             if result.get("stop_reason") != "follower stopped":
@@ -445,8 +482,13 @@ def _start(sock, offset, setup, peer_timeout, lead):
                 raise PeerError("the follower does not acknowledge the start")
 
 
-def _master_loop(sock, master, expect, kernel, params, operator, setup, start, steps, peer_timeout,
-                 writer, link):
+def _master_loop(*args):
+    with _no_gc():
+        return _master_periods(*args)
+
+
+def _master_periods(sock, master, expect, kernel, params, operator, setup, start, steps,
+                    peer_timeout, writer, link):
     clock, dt = sock.clock, setup.dt
     pacer = Pacer(clock, start, dt)
     row = np.full(len(SIGNALS), np.nan)

@@ -202,7 +202,17 @@ def bind(address, what="listen"):
         raise InputError(f"cannot {what} on {format_address(address)}: {exc.strerror or exc}") from None
     sock.setblocking(False)
     with_timestamps(sock)
+    for option in (getattr(socket, "SO_RCVBUFFORCE", None), socket.SO_RCVBUF):
+        try:  # room for a burst (a flood of garbage is counted, not lost in the kernel)
+            sock.setsockopt(socket.SOL_SOCKET, option, RECEIVE_BUFFER)
+            break
+        except (OSError, TypeError):
+            continue
     return sock
+
+
+#: receive buffer asked for each socket (bytes)
+RECEIVE_BUFFER = 8 << 20
 
 
 #: Linux's SO_TIMESTAMPNS (kernel receive time stamps, CLOCK_REALTIME)
