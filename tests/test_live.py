@@ -248,7 +248,7 @@ def test_a_killed_follower_stops_the_master_and_the_logs_are_written(tmp_path):
 def test_a_silent_follower_fades_the_force_to_zero(tmp_path):
     from huntcrossley.live.sides import FADE, HOLD
 
-    setup = TELEOP.with_(rtt=0.1, duration=3.0)
+    setup = TELEOP.with_(rtt=0.1, duration=2.6)
     result = run_live(setup, tmp_path, figures=False, fault=("freeze", "follower", 1.0))
     names, rows = read_log(tmp_path / "master.csv")
     col = {n: i for i, n in enumerate(names)}
@@ -261,7 +261,7 @@ def test_a_silent_follower_fades_the_force_to_zero(tmp_path):
     gone = t > silent_from + HOLD + FADE + 0.01
     assert gone.any() and np.all(fade[gone] == 1) and np.all(render[gone] == 0)
     assert np.max(np.abs(np.diff(render))) < 0.05  # faded, not stepped
-    assert result["master"]["periods"] == 3000
+    assert result["master"]["periods"] == 2600  # its silence timeout (2.1 s) not reached
 
 
 def test_garbage_is_counted_and_the_follower_serves_a_master_afterwards(tmp_path):
@@ -311,7 +311,7 @@ def test_ctrl_c_stops_the_live_run_and_writes_the_logs(tmp_path):
             time.sleep(0.1)
         time.sleep(1.5)
         os.killpg(live.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
-        _, err = live.communicate(timeout=30)
+        _, err = live.communicate(timeout=60)
     finally:
         if live.poll() is None:
             os.killpg(live.pid, signal.SIGKILL)

@@ -11,8 +11,9 @@ from any address but the two peers' are dropped and counted.
 
 The link waits in ``select`` until the next packet is due (no busy-waiting: the two 1 kHz loops
 need the cores), so it adds its wake-up latency, some tens of microseconds, to each delay: the
-live metrics' ``one_way_overhead_ms_p50``. It ends when told to, when its parent process dies, on
-SIGINT or SIGTERM, or when it has heard nothing for ``idle_timeout`` s.
+live metrics' ``one_way_overhead_ms_p50``. It ends when its master tells it to, when that parent process
+dies, on SIGTERM, or when it has heard nothing for ``idle_timeout`` s (a Ctrl-C at the terminal is
+left to the master, which then stops it).
 """
 
 from __future__ import annotations
@@ -126,11 +127,12 @@ def _send(sock, data, dest):
 
 
 def _stop_on_signals():
-    """SIGTERM raises KeyboardInterrupt too, so that every way of stopping the process ends the
-    same way (a clean stop with its results)."""
+    """SIGTERM stops the link cleanly (with its results); SIGINT is ignored: a Ctrl-C at the
+    terminal reaches every process, and the link must outlive its master's last packets (the
+    master stops it)."""
 
     def interrupt(signum, frame):
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, interrupt)
-    signal.signal(signal.SIGINT, interrupt)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)

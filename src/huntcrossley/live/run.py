@@ -220,6 +220,7 @@ def run_live(setup=None, out="out", *, figures=True, follower_clock_offset=0.0, 
 
     setup = TELEOP.with_(rtt=0.4, duration=6.0) if setup is None else setup
     out = output_dir(out)
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C stops it, however started
     for name in ("master.csv", "follower.csv"):
         (out / name).unlink(missing_ok=True)
     ctx = multiprocessing.get_context("fork")

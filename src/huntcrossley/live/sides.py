@@ -80,10 +80,14 @@ def _finishing():
 
 
 def _interrupt_on_sigterm():
+    """SIGTERM stops a side as Ctrl-C does, and Ctrl-C stops it even when the process was started
+    with SIGINT ignored (as a shell starts a background job)."""
+
     def interrupt(signum, frame):
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, interrupt)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def _quantile(values, q):
