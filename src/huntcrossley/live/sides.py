@@ -203,7 +203,7 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
     if on_ready is not None:
         on_ready(address)
     result = {"side": "follower", "listen": wire.format_address(address), "completed": False,
-              "stop_reason": None}
+              "stop_reason": None, "realtime_priority": realtime_priority()}  # pongs on time too
     try:
         session = _await_master(sock)
         if session is None:
@@ -219,7 +219,6 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
         writer = LogWriter(Path(out) / log_name, header,
                            [f"huntcrossley live follower log: dt {dt:g} s; periods {steps}; "
                             f"surface x_e {setup.x_e:g} m; peer {wire.format_address(sock.peer)}"])
-        result["realtime_priority"] = realtime_priority()
         result.update(_follower_loop(sock, follower, kernel, params, setup, start, steps,
                                      peer_timeout, writer))
     except KeyboardInterrupt:
@@ -379,6 +378,7 @@ def run_master(follower, *, setup=None, emulate=True, bind=("127.0.0.1", 0), out
             peer = tuple(follower)
         sock.peer = peer
         _warm(setup)
+        result["realtime_priority"] = realtime_priority()  # before the pings: a fair offset
         offset, ping_rtt = _ping(sock)
         result["clock_offset_s"], result["ping_rtt_ms"] = offset, 1e3 * ping_rtt
         steps = int(round(setup.duration / setup.dt))
@@ -391,7 +391,6 @@ def run_master(follower, *, setup=None, emulate=True, bind=("127.0.0.1", 0), out
                            [f"huntcrossley live master log: dt {setup.dt:g} s; periods {steps}; "
                             f"rtt {setup.rtt:g} s; jitter {setup.jitter:g} s; loss {setup.loss:g}; "
                             f"seed {setup.seed}"])
-        result["realtime_priority"] = realtime_priority()
         start = _start(sock, offset, setup, peer_timeout, max(0.2, 4 * ping_rtt))
         if conn is not None:
             conn.send(("ready", sock.sock.getsockname()[:2]))
