@@ -16,8 +16,11 @@ new material, 10 s after the change):
   its validity gate, 0.2, on 95 % of the record), and where it does not, its gate must say so (its
   health is not "converged"); the Chebyshev estimators and Quad Poly reach a force error (RMS over
   the last 2 s, against the noise-free law) within 3x that of the least-squares optimum of their
-  own regressor fitted to the noise-free record's motion (plus 1e-4 of the RMS force, the
-  round-off scale);
+  regressor over the observed depth range (plus 1e-4 of the RMS force, the round-off scale): the
+  fixed fit, by ``numpy.linalg.lstsq`` here and not by the estimator's code, of the noise-free
+  force of the final material (a hold left out) on the method's regressor family (polynomials
+  of degree below ``terms`` in the depth, and the same times the rate, for Chebyshev, whatever
+  its range; ``[d, d^2, d dd, d^2 dd]`` for Quad Poly);
 * with noise (force: 0.5 % of the RMS force; rate: 1 % of the RMS rate, white, seeded): K within
   5 %, n within 2 %, and B within 10 % where the damping force is at least 5 % of the total, else
   B's force contribution ``|B_est - B| RMS(d^n dd)`` within the force noise; the linear methods
@@ -37,7 +40,8 @@ import numpy as np
 
 from huntcrossley._validate import InputError
 
-__all__ = ["CASES", "Case", "CaseResult", "format_table", "generate", "judge", "run_battery"]
+__all__ = ["CASES", "BatteryPoint", "Case", "CaseResult", "format_table", "generate", "judge",
+           "linear_optimum", "run_battery", "run_case", "select_cases"]
 
 RATE_HZ = 1000.0
 MOTION_S = 20.0
@@ -192,7 +196,33 @@ def generate(case: Case) -> Record:
 
 @dataclass
 class CaseResult:
-    """One estimator on one case."""
+    """One estimator on one case.
+
+    Attributes
+    ----------
+    case, method : str
+        The case's and the estimator's names.
+    passed : bool
+        Whether every criterion held (module docstring).
+    why : str
+        The criteria that failed, in words ("" when it passed).
+    estimate, truth : dict
+        K, B, n at the end of the record, estimated (for the methods that estimate them) and true
+        (the final material).
+    errors : dict
+        Relative errors of K, B, n; ``force_rms``, the RMS force error over the last 2 s (N), and
+        ``force_rel``, the same over the RMS force.
+    health, health_reason : str
+        The estimator's own verdict at the end (:attr:`~huntcrossley.estimators.Estimator.health`).
+    counts : dict
+        Samples by status.
+    seconds : float
+        Time the estimator took over the record.
+    checks : dict
+        What the criteria measured besides the errors, and ``limits``: each judged quantity's
+        relative limit (K, B, n against the truth, ``force_rel`` and ``B_force_rel`` against the
+        RMS force).
+    """
 
     case: str
     method: str
@@ -205,24 +235,87 @@ class CaseResult:
     counts: dict
     seconds: float
     checks: dict = field(default_factory=dict)
+    health_reason: str = ""
+
+    def worst(self):
+        """The judged error nearest its limit (or furthest beyond it): ``(quantity, error,
+        limit)``, relative errors (module docstring), or None when no error was judged (Haddadi
+        where its linearisation does not hold)."""
+        limits = self.checks.get("limits", {})
+        judged = [(k, self.errors[k], lim) for k, lim in limits.items() if k in self.errors]
+        if not judged:
+            return None
+        return max(judged, key=lambda x: x[1] / x[2] if math.isfinite(x[1]) else math.inf)
+
+    def as_dict(self):
+        """JSON-ready form."""
+        return {"case": self.case, "method": self.method, "passed": self.passed, "why": self.why,
+                "estimate": self.estimate, "truth": self.truth, "errors": self.errors,
+                "health": self.health, "health_reason": self.health_reason, "counts": self.counts,
+                "seconds": self.seconds, "checks": self.checks}
 
 
-def _linear_optimum(est, rec, last):
-    """RMS force error over the ``last`` samples of the best fixed fit of ``est``'s own regressor
-    to the noise-free record's motion (a hold left out: one point would dominate the fit)."""
-    keep = np.ones(len(rec.d), dtype=bool)
+def linear_optimum(est, rec, last):
+    """RMS force error over the ``last`` samples of the least-squares optimum of ``est``'s
+    regressor family (module docstring), fitted here with ``numpy.linalg.lstsq`` to the noise-free
+    force of the record's final material, a hold left out (one point would dominate the fit).
+
+    The Chebyshev basis ``T_k(N_d d - 1)``, ``k < terms``, spans the polynomials of degree below
+    ``terms`` in ``d`` whatever ``N_d``, so the optimum does not depend on the range the estimator
+    chose; it is computed on Chebyshev polynomials over the observed depth range, for conditioning.
+    A method that is neither Chebyshev nor Quad Poly is fitted by its own ``best_fixed_fit``.
+    """
+    from numpy.polynomial import chebyshev
+
+    from huntcrossley.estimators.linear import QuadPoly, _ChebyshevEstimator
+
+    keep = (rec.K == rec.K[-1]) & (rec.B == rec.B[-1])
     if rec.hold is not None:
         keep[rec.hold] = False
-    est_fit = est.best_fixed_fit(rec.d[keep], rec.dd[keep], rec.force_true[keep])
-    err = (est_fit - rec.force_true[keep])[-last:]
+    d, dd, f = rec.d[keep], rec.dd[keep], rec.force_true[keep]
+    v = float(np.sqrt(np.mean(dd**2))) or 1.0
+    if isinstance(est, _ChebyshevEstimator):
+        lo, hi = float(d.min()), float(d.max())
+        x = 2.0 * (d - lo) / (hi - lo) - 1.0 if hi > lo else np.zeros_like(d)
+        T = chebyshev.chebvander(x, est.terms - 1)
+        A = np.hstack([T, T * (dd / v)[:, None]])
+    elif isinstance(est, QuadPoly):
+        s = d / float(d.max())
+        A = np.stack([s, s * s, s * dd / v, s * s * dd / v], axis=1)
+    else:
+        fit = est.best_fixed_fit(d, dd, f)
+        return float(np.sqrt(np.mean((fit - f)[-last:] ** 2)))
+    coef = np.linalg.lstsq(A, f, rcond=None)[0]
+    err = (A @ coef - f)[-last:]
     return float(np.sqrt(np.mean(err**2)))
 
 
 def judge(est, case, rec, hist):
-    """Apply the module docstring's criteria; returns ``(passed, why, estimate, errors, checks)``."""
+    """Apply the module docstring's criteria to ``est`` after it ran over ``rec``.
+
+    Parameters
+    ----------
+    est : Estimator
+        The estimator, as the record left it.
+    case : Case
+        The case ``rec`` was generated from.
+    rec : Record
+        From :func:`generate`.
+    hist : History
+        What ``est.run`` returned over ``rec``.
+
+    Returns
+    -------
+    passed : bool
+    why : str
+        The failed criteria, in words.
+    estimate, errors, checks : dict
+        As :class:`CaseResult` holds them.
+    """
     n_last = int(2.0 * RATE_HZ)
     f_rms = float(np.sqrt(np.mean(rec.force_true**2)))
     checks = {}
+    limits = {}
     truth = {"K": float(rec.K[-1]), "B": float(rec.B[-1]), "n": rec.n}
     estimate, errors = {}, {}
     reasons = []
@@ -234,12 +327,20 @@ def judge(est, case, rec, hist):
     pred = np.array([est.predict(a, b) for a, b in zip(rec.d[-n_last:], rec.dd[-n_last:], strict=True)])
     err_rms = float(np.sqrt(np.mean((pred - rec.force_true[-n_last:]) ** 2)))
     errors["force_rms"] = err_rms
+    errors["force_rel"] = err_rms / f_rms
     kind = _kind(est)
     if kind == "hc":
         tol = {"K": 0.05, "B": 0.10, "n": 0.02} if case.noisy else {"K": 0.02, "B": 0.02, "n": 0.01}
         if est.name == "haddadi" and not case.noisy:
             tol = {"K": 0.05, "B": 0.05, "n": 0.02}
-        if case.noisy:
+        holds = True
+        if est.name == "haddadi":
+            z = np.abs(rec.B * rec.dd / rec.K)
+            holds = float(np.quantile(z, 0.95)) <= est._z_max  # within its own validity gate
+            checks["linearisation_holds"] = holds
+            if not holds and est.health == "converged":
+                reasons.append("linearisation does not hold, yet health says converged")
+        if holds and case.noisy:
             tail = slice(-n_last * 5, None)
             damping = rec.d[tail] ** rec.n * rec.B[tail] * rec.dd[tail]
             share = float(np.sqrt(np.mean(damping**2)) / np.sqrt(np.mean(rec.force_true[tail] ** 2)))
@@ -248,25 +349,22 @@ def judge(est, case, rec, hist):
                 contribution = abs(estimate["B"] - truth["B"]) * float(
                     np.sqrt(np.mean((rec.d[tail] ** rec.n * rec.dd[tail]) ** 2)))
                 checks["B_force_error"] = contribution
-                tol = dict(tol, B=math.inf)
+                errors["B_force_rel"] = contribution / f_rms
+                limits["B_force_rel"] = rec.noise_force / f_rms
+                del tol["B"]
                 if not contribution <= rec.noise_force:
                     reasons.append(f"B's force error {contribution:.2g} N above the noise "
                                    f"{rec.noise_force:.2g} N")
-        if est.name == "haddadi":
-            z = np.abs(rec.B * rec.dd / rec.K)
-            holds = float(np.quantile(z, 0.95)) <= est._z_max  # within its own validity gate
-            checks["linearisation_holds"] = holds
-            if not holds:
-                if est.health == "converged":
-                    reasons.append("linearisation does not hold, yet health says converged")
-                tol = {}
-        for k, limit in tol.items():
-            if not errors[k] <= limit:
-                reasons.append(f"{k} off by {100 * errors[k]:.3g} % (limit {100 * limit:g} %)")
+        if holds:
+            limits.update(tol)
+            for k, limit in tol.items():
+                if not errors[k] <= limit:
+                    reasons.append(f"{k} off by {100 * errors[k]:.3g} % (limit {100 * limit:g} %)")
     else:
-        optimum = _linear_optimum(est, rec, n_last)
+        optimum = linear_optimum(est, rec, n_last)
         allowance = 3.0 * optimum + 1e-4 * f_rms + (rec.noise_force * 0.3 if case.noisy else 0.0)
         checks["optimum_rms"] = optimum
+        limits["force_rel"] = allowance / f_rms
         if not err_rms <= allowance:
             reasons.append(f"force error {err_rms:.3g} N above 3x the optimum {optimum:.3g} N")
     if rec.hold is not None:
@@ -282,6 +380,7 @@ def judge(est, case, rec, hist):
         checks["spike_move"] = moved
         if not moved <= 1e-6:
             reasons.append(f"the spike moved the estimate by {moved:.2g} (relative)")
+    checks["limits"] = limits
     return not reasons, "; ".join(reasons), estimate, errors, checks
 
 
@@ -302,7 +401,83 @@ def run_case(method, case):
     return CaseResult(case=case.name, method=method, passed=passed, why=why, estimate=estimate,
                       truth={"K": float(rec.K[-1]), "B": float(rec.B[-1]), "n": rec.n},
                       errors=errors, health=est.health, counts=est.counts, seconds=seconds,
-                      checks=checks)
+                      checks=checks, health_reason=est.health_reason)
+
+
+def select_cases(spec):
+    """The cases ``spec`` names: a comma-separated list (or a sequence) of case names and shell
+    patterns (``paper*``, ``*+hold``), in :data:`CASES`' order, each once.
+
+    Raises
+    ------
+    InputError
+        If an entry names no case, or none is given.
+
+    Examples
+    --------
+    >>> [c.name for c in select_cases("paper,*+spike")][:3]
+    ['paper', 'paper+spike', 'firm-13+spike']
+    """
+    import fnmatch
+
+    entries = [e.strip() for e in spec.split(",")] if isinstance(spec, str) else list(spec)
+    entries = [e for e in entries if e]
+    if not entries:
+        raise InputError("no case given; name cases or patterns such as 'paper*' or '*+hold'")
+    names = [c.name for c in CASES]
+    chosen = set()
+    for entry in entries:
+        matched = fnmatch.filter(names, entry)
+        if not matched:
+            raise InputError(f"no case matches {entry!r}; cases are {', '.join(names)}")
+        chosen.update(matched)
+    return [c for c in CASES if c.name in chosen]
+
+
+@dataclass(frozen=True)
+class BatteryPoint:
+    """One estimator on one case of the battery, with a noise seed: a point of the sweep
+    experiment ``materials`` (docs/sweeps.md).
+
+    Attributes
+    ----------
+    case : str
+        A name in :data:`CASES`.
+    method : str
+        A registered estimator (:data:`huntcrossley.estimators.ESTIMATORS`).
+    seed : int, optional
+        The noise seed, replacing the case's own (None: the case's); it changes nothing in a
+        noise-free case.
+    """
+
+    case: str = "paper"
+    method: str = "lm"
+    seed: int | None = None
+
+    def __post_init__(self):
+        from huntcrossley.estimators import ESTIMATORS
+
+        names = [c.name for c in CASES]
+        if self.case not in names:
+            raise InputError(f"unknown case {self.case!r}; cases are {', '.join(names)}")
+        if self.method not in ESTIMATORS:
+            raise InputError(f"unknown method {self.method!r}; choose from {', '.join(ESTIMATORS)}")
+        if self.seed is not None and (isinstance(self.seed, bool) or not isinstance(self.seed, int)
+                                      or self.seed < 0):
+            raise InputError(f"seed must be a non-negative whole number, got {self.seed!r}")
+
+    def with_(self, **changes):
+        """A copy with some fields changed, validated again."""
+        return replace(self, **changes)
+
+    def resolved(self):
+        """The :class:`Case` this point runs (its seed replaced when one is given)."""
+        case = next(c for c in CASES if c.name == self.case)
+        return case if self.seed is None else replace(case, seed=self.seed)
+
+    def run(self):
+        """:func:`run_case` of this point."""
+        return run_case(self.method, self.resolved())
 
 
 def _run_pair(args):
