@@ -520,3 +520,66 @@ def figure_fit(result, title=""):
     fig.suptitle(title or f"Hunt-Crossley fit: RMSE {result.force_rmse:.3g} N, R^2 {result.r2:.4f}")
     fig.tight_layout()
     return fig
+
+
+#: how the battery's figure names each judged quantity
+_BATTERY_LABELS = {"K": "K", "B": "B", "n": "n", "force_rel": "F", "B_force_rel": "B F"}
+
+
+def figure_battery(results, title=""):
+    """The material battery as a grid: a row per case, a column per estimator, green where every
+    criterion held and red where one failed, each cell holding the judged error nearest its
+    limit (or furthest beyond it; :meth:`~huntcrossley.battery.CaseResult.worst`): a parameter's
+    relative error (K, B, n), or the force error (F; B F, the force of B's error, where B barely
+    shows under noise) relative to the RMS force, in percent. A cell with no judged error (Haddadi
+    where its linearisation does not hold) names the estimator's health instead.
+
+    Parameters
+    ----------
+    results : sequence of CaseResult
+        From :func:`huntcrossley.battery.run_battery`.
+    title : str, optional
+        Replaces the default title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.colors import ListedColormap
+
+    methods = list(dict.fromkeys(r.method for r in results))
+    cases = list(dict.fromkeys(r.case for r in results))
+    grid = {(r.method, r.case): r for r in results}
+    state = np.full((len(cases), len(methods)), np.nan)
+    fig, ax = plt.subplots(figsize=(1.5 + 1.15 * len(methods), 1.3 + 0.24 * len(cases)))
+    for i, case in enumerate(cases):
+        for j, method in enumerate(methods):
+            r = grid.get((method, case))
+            if r is None:
+                continue
+            state[i, j] = 1.0 if r.passed else 0.0
+            worst = r.worst()
+            if worst is None:
+                text = r.health
+            else:
+                quantity, error, limit = worst
+                text = f"{_BATTERY_LABELS.get(quantity, quantity)} {100 * error:.2g}%"
+            ax.text(j, i, text, ha="center", va="center", fontsize=6,
+                    color="k" if r.passed else "w")
+    cmap = ListedColormap(["#c0392b", "#b7e4b0"]).with_extremes(bad="0.9")
+    ax.imshow(np.ma.masked_invalid(state), cmap=cmap, vmin=0.0, vmax=1.0, aspect="auto",
+              interpolation="nearest")
+    passed = [sum(grid[(m, c)].passed for c in cases if (m, c) in grid) for m in methods]
+    totals = [sum((m, c) in grid for c in cases) for m in methods]
+    ax.set_xticks(range(len(methods)), [f"{m}\n{p}/{t}" for m, p, t in
+                                        zip(methods, passed, totals, strict=True)], fontsize=7)
+    ax.set_yticks(range(len(cases)), cases, fontsize=7)
+    ax.set_xticks(np.arange(len(methods) + 1) - 0.5, minor=True)
+    ax.set_yticks(np.arange(len(cases) + 1) - 0.5, minor=True)
+    ax.grid(which="minor", color="w", lw=1.0)
+    ax.tick_params(which="minor", length=0)
+    ax.xaxis.tick_top()
+    ax.set_title(title or f"Material battery: {sum(passed)} of {sum(totals)} passed (green)\n"
+                 "in each cell the judged error nearest its limit, %", fontsize=9)
+    fig.tight_layout()
+    return fig
