@@ -193,6 +193,9 @@ def cmd_compare(args):
             raise InputError(f"--methods names no method; give a comma-separated list of: "
                              f"{', '.join(_method_names())}")
     traj, results = compare(setup, methods, progress=sys.stderr)
+    for r in results.values():
+        if r.warning():
+            print(f"{PROG}: warning: {r.warning()}", file=sys.stderr)
     paths = []
     if args.out:
         paths += figures.save(figures.figure_2(traj, results, setup), args.out, "figure2_nonlinear")

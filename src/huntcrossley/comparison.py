@@ -63,12 +63,24 @@ class MethodResult:
     counts: dict
     seconds: float
     history: object = field(repr=False, default=None)
+    health: str = ""  # the estimator's own verdict at the end (Estimator.health)
+    health_reason: str = ""
+
+    @property
+    def healthy(self):
+        """Whether the estimator ended ``"converged"`` by its own health verdict."""
+        return self.health == "converged"
+
+    def warning(self):
+        """``"name: health (reason)"`` when the estimator did not end healthy, else None."""
+        return None if self.healthy else f"{self.name}: {self.health} ({self.health_reason})"
 
     def as_dict(self):
         """JSON-ready form (histories left out)."""
         out = {"converged": self.converged, "convergence_time": self.convergence_time,
                "force_mse": self.force_mse, "approximation_floor": self.floor,
-               "samples": self.counts, "seconds": self.seconds}
+               "samples": self.counts, "seconds": self.seconds, "health": self.health,
+               "health_reason": self.health_reason}
         if "theta" in self.stats:
             out["theta"] = self.stats["theta"]["mean"]
             out["theta_var"] = self.stats["theta"]["var"]
@@ -202,6 +214,7 @@ def compare(setup: ComparisonSetup = COMPARISON, methods=None, *, tol=0.05, prog
             name=name, converged=t_c is not None, convergence_time=t_c, stats=stats,
             force_mse=float(np.mean(err**2)), floor=approximation_floor(est, clean),
             counts=hist.counts, seconds=seconds, history=hist if keep_history else None,
+            health=est.health, health_reason=est.health_reason,
         )
         if progress is not None:
             print(f" {seconds:.2f} s", file=progress, flush=True)

@@ -30,8 +30,10 @@ magnitudes within the estimators' plausibility limits (depth at most 100 m and a
 :data:`DEPTH_MIN`, rate at most 1e4 m/s, force at most 1e9 N).
 
 Warnings (:attr:`FitResult.warnings`): a force RMSE above :data:`POOR_FIT` of the RMS force (one
-Hunt-Crossley law does not describe the data), n at the solver's limits (0.01 or 10), or a
-significantly negative B (which no passive material has).
+Hunt-Crossley law does not describe the data), n at the solver's limits (0.01 or 10), a
+significantly negative B (which no passive material has), or an online estimator that did not end
+healthy (its :attr:`~huntcrossley.estimators.Estimator.health` is not ``"converged"``:
+``"ekf: unexcited (why)"``; :attr:`FitResult.health` and ``health_reason`` hold its verdict).
 """
 
 from __future__ import annotations
@@ -68,7 +70,9 @@ def fit_methods():
 @dataclass
 class FitResult:
     """What :func:`fit_record` reports. K in N/m^n, B in N s/m^(n+1) (None when not identifiable),
-    depths in m; ``ci95`` maps each parameter to its interval, or None where there is none."""
+    depths in m; ``ci95`` maps each parameter to its interval, or None where there is none;
+    ``health`` and ``health_reason`` are an online estimator's verdict at the end of the record
+    (None for ``batch``)."""
 
     K: float
     B: float | None
@@ -87,6 +91,8 @@ class FitResult:
     force: np.ndarray = field(repr=False)
     warnings: list = field(default_factory=list)
     damping: float = field(default=0.0, repr=False)  # the B in the fitted law, reported or not
+    health: str | None = None  # an online estimator's verdict at the end (None for batch)
+    health_reason: str | None = None
 
     def predict(self, d, dd):
         """Force of the fitted law at (d, dd) (the raw law, unclipped, as fitted)."""
@@ -102,7 +108,8 @@ class FitResult:
                 "identifiable": self.identifiable, "reasons": self.reasons,
                 "force_rmse": self.force_rmse, "r2": self.r2, "samples_used": self.samples_used,
                 "depth_range": list(self.depth_range), "method": self.method, "vif": self.vif,
-                "warnings": self.warnings}
+                "warnings": self.warnings, "health": self.health,
+                "health_reason": self.health_reason}
 
 
 def _vif(J):
@@ -240,12 +247,16 @@ def fit_record(record: Record, *, method="batch", max_depth=None):
     ds, dds, fs = d / scales[0], dd / scales[1], force / scales[2]
     theta0 = _initial(ds, fs)
     reasons, warnings = {}, []
+    health = health_reason = None
     if method == "batch":
         theta_s = _solve(ds, dds, fs, True, theta0)
     else:
         est = make(method)
         est.run(d, dd, force)
         theta_s = _to_scaled((est.K, est.B, est.n), scales)
+        health, health_reason = est.health, est.health_reason
+        if health != "converged":
+            warnings.append(f"{method}: {health} ({health_reason})")
     J = hunt_crossley_jacobian(ds, dds, *theta_s)
     vif = dict(zip(("K", "B", "n"), _vif(J), strict=True))
     with_b = True
@@ -328,5 +339,5 @@ def fit_record(record: Record, *, method="batch", max_depth=None):
         r2=1.0 - float(resid @ resid) / ss_tot, samples_used=int(len(d)),
         depth_range=(float(d.min()), float(d.max())), method=method,
         vif={k: float(v) for k, v in vif_final.items()}, d=d, dd=dd, force=force, warnings=warnings,
-        damping=values["B"] if with_b else 0.0,
+        damping=values["B"] if with_b else 0.0, health=health, health_reason=health_reason,
     )
