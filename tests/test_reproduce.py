@@ -14,6 +14,7 @@ import pytest
 
 from huntcrossley import reproduce
 from huntcrossley.cli import main
+from huntcrossley.estimators import ESTIMATORS
 
 
 @pytest.fixture(scope="module")
@@ -28,9 +29,10 @@ def test_quick_run_writes_report_numbers_and_figures(quick_run):
     out, proc = quick_run
     assert proc.returncode == 0, proc.stderr
     # progress on the terminal, one line per experiment
-    assert [line.split("]")[0] for line in proc.stderr.splitlines()] == [f"[{i}/5" for i in range(1, 6)]
+    assert [line.split("]")[0] for line in proc.stderr.splitlines()] == [f"[{i}/6" for i in range(1, 7)]
     results = json.loads((out / "results.json").read_text())
-    assert set(results) == {"run", "chebyshev", "comparison", "guape", "teleop", "monte_carlo"}
+    assert set(results) == {"run", "chebyshev", "comparison", "battery", "guape", "teleop",
+                            "monte_carlo"}
     run = results.pop("run")
     assert run["complete"] and run["quick"] and run["not_run"] == []
     assert all(r["ok"] for r in results.values())
@@ -47,12 +49,13 @@ def test_quick_run_writes_report_numbers_and_figures(quick_run):
     for name in ("guape", "chebyshev_kf", "lm"):  # the quick run's estimators in the loop
         assert teleop[f"estimator_{name}"]["force_mse"] <= 1e-4
     page = (out / "report.html").read_text()
-    # Figs. 1, 2, 3, GuAPE, 5 and 6, the testbed's channel, estimators and material, the box plots
-    assert page.count("data:image/png;base64,") == 10
+    # Figs. 1, 2, 3, the battery, GuAPE, 5 and 6, the testbed's channel, estimators and material,
+    # the box plots
+    assert page.count("data:image/png;base64,") == 11
     assert "http://" not in page and "https://" not in page  # nothing to fetch
     assert "<h3>Estimators in the loop" in page
     assert page.count("<figcaption>") >= 5  # the teleoperation section's figures say what they show
-    for name in ("figure1_chebyshev", "figure2_nonlinear", "figure3_linearised", "guape",
+    for name in ("figure1_chebyshev", "figure2_nonlinear", "figure3_linearised", "battery", "guape",
                  "figure5_teleoperation", "figure6_parameters", "teleop_channel", "teleop_estimators",
                  "teleop_material", "monte_carlo_box"):
         assert (out / "figures" / f"{name}.png").exists()
@@ -80,7 +83,39 @@ def test_report_states_noise_variances_captions_and_timings(quick_run):
     for start in ("Fig. 1.", "Fig. 2.", "Fig. 3.", "GuAPE alone"):
         assert any(c.startswith(start) and "Notice" in c for c in captions), start
     # labelled timings
-    assert page.count("<p class='timing'>Run time ") == 5
+    assert page.count("<p class='timing'>Run time ") == 6
+
+
+def test_the_battery_and_the_estimators_health_in_the_report(quick_run):
+    out, _ = quick_run
+    results = json.loads((out / "results.json").read_text())
+    battery = results["battery"]["numbers"]
+    # the quick subset: the paper's material, a stiff fast one, soft tissue under noise, the hold,
+    # the spike and the change, every estimator but the paper-form variants, all passing
+    assert battery["cases"] == ["paper", "stiff-25", "soft-tissue+noise", "paper+hold", "paper+spike",
+                                "paper+change"]
+    assert set(battery["methods"]) == {name for name, cls in ESTIMATORS.items() if not cls.variant_of}
+    assert battery["total"] == 6 * 8 and battery["passed"] == 48
+    for r in battery["results"]:
+        # noise-free: the limits on K, B, n (Quad Poly's come from its polynomials, which
+        # are judged by their force)
+        if r["estimate"] and r["method"] != "quadpoly" and r["case"] in ("paper", "stiff-25"):
+            tol = {"K": 0.05, "B": 0.05, "n": 0.02} if r["method"] == "haddadi" else {
+                "K": 0.02, "B": 0.02, "n": 0.01}
+            for k, limit in tol.items():
+                assert abs(r["estimate"][k] / r["truth"][k] - 1) <= limit, (r["method"], r["case"], k)
+    page = (out / "report.html").read_text()
+    section = page[page.index("<section id='battery'>"):]
+    section = section[:section.index("</section>")]
+    assert "48 of 48 passed" in section and section.count("<tr>") == 1 + 8
+    # every estimator of Table I that did not end "converged" gets a warning line, and only those
+    comparison = results["comparison"]
+    unhealthy = [name for name, r in comparison["numbers"].items() if r["health"] != "converged"]
+    assert comparison["warnings"] == [f"{name}: {comparison['numbers'][name]['health']} "
+                                      f"({comparison['numbers'][name]['health_reason']})"
+                                      for name in unhealthy]
+    table = page[page.index("<section id='comparison'>"):]
+    assert table[:table.index("</section>")].count("<p class='fail'>warning: ") == len(unhealthy)
 
 
 def test_compile_time_is_reported_apart(tmp_path, monkeypatch):
@@ -266,6 +301,6 @@ def test_report_opens_in_headless_chromium(quick_run, tmp_path):
     dom = subprocess.run([CHROMIUM, *flags, "--dump-dom", (out / "report.html").as_uri()],
                          capture_output=True, text=True, timeout=120).stdout
     # the page's own script counted the figures that decoded
-    assert 'data-images-ok="10/10"' in dom
+    assert 'data-images-ok="11/11"' in dom
     for section in ("Section II", "Section III", "Section IV", "Section VI"):
         assert section in dom

@@ -40,8 +40,11 @@ import numpy as np
 
 from huntcrossley._validate import InputError
 
-__all__ = ["CASES", "BatteryPoint", "Case", "CaseResult", "format_table", "generate", "judge",
+__all__ = ["CASES", "LABELS", "BatteryPoint", "Case", "CaseResult", "format_table", "generate", "judge",
            "linear_optimum", "run_battery", "run_case", "select_cases"]
+
+#: short names of the judged quantities (:meth:`CaseResult.worst`), for tables and figures
+LABELS = {"K": "K", "B": "B", "n": "n", "force_rel": "F", "B_force_rel": "B F"}
 
 RATE_HZ = 1000.0
 MOTION_S = 20.0

@@ -522,10 +522,6 @@ def figure_fit(result, title=""):
     return fig
 
 
-#: how the battery's figure names each judged quantity
-_BATTERY_LABELS = {"K": "K", "B": "B", "n": "n", "force_rel": "F", "B_force_rel": "B F"}
-
-
 def figure_battery(results, title=""):
     """The material battery as a grid: a row per case, a column per estimator, green where every
     criterion held and red where one failed, each cell holding the judged error nearest its
@@ -547,6 +543,8 @@ def figure_battery(results, title=""):
     """
     from matplotlib.colors import ListedColormap
 
+    from huntcrossley.battery import LABELS
+
     methods = list(dict.fromkeys(r.method for r in results))
     cases = list(dict.fromkeys(r.case for r in results))
     grid = {(r.method, r.case): r for r in results}
@@ -563,7 +561,7 @@ def figure_battery(results, title=""):
                 text = r.health
             else:
                 quantity, error, limit = worst
-                text = f"{_BATTERY_LABELS.get(quantity, quantity)} {100 * error:.2g}%"
+                text = f"{LABELS.get(quantity, quantity)} {100 * error:.2g}%"
             ax.text(j, i, text, ha="center", va="center", fontsize=6,
                     color="k" if r.passed else "w")
     cmap = ListedColormap(["#c0392b", "#b7e4b0"]).with_extremes(bad="0.9")

@@ -1,7 +1,7 @@
 """One command reproduces the paper: every experiment, one self-contained HTML report.
 
-``run_all`` runs the experiments of sections II, III, IV and VI on the built-in defaults, each
-isolated (a failure is recorded in the report and the exit status, and the others still run), and
+``run_all`` runs the experiments of sections II, III, IV and VI on the built-in defaults, and the
+material battery beyond them (:mod:`huntcrossley.battery`), each isolated (a failure is recorded in the report and the exit status, and the others still run), and
 writes ``report.html`` (figures embedded, with captions, no network needed), ``results.json``
 (every number) and the figure files. Every row of the report sets ours beside the paper's value and
 says in one line where and why they differ.
@@ -52,6 +52,7 @@ class Experiment:
     tables: list = field(default_factory=list)  # further tables: (title, columns, rows)
     numbers: dict = field(default_factory=dict)
     intro: str = ""  # a paragraph above the table: what was run
+    warnings: list = field(default_factory=list)  # lines the report shows as warnings
     error: str | None = None
     seconds: float = 0.0  # wall time, compilation included
     compile_seconds: float = 0.0  # of which compiling kernels (first use only; cached after)
@@ -135,6 +136,8 @@ def exp_comparison(out, quick):
                   "where and why they differ")
     for name, r in results.items():
         ex.numbers[name] = r.as_dict()
+        if r.warning():
+            ex.warnings.append(r.warning())
         theirs = paper_row(name) or {}
         cells = []
         for key, digits in (("K", 3), ("B", 3), ("n", 4)):
@@ -176,6 +179,115 @@ def exp_comparison(out, quick):
                       ("figure3_linearised", figures.figure_3(traj, results, setup))):
         ex.figures.append(figures.save(fig, out, stem)[0])
         ex.captions[stem] = captions[stem]
+    return ex
+
+
+#: the quick report's battery: the paper's material, a stiff shallow fast one, soft tissue under
+#: noise, and the paper's with a hold, a spike and a tenfold change
+QUICK_BATTERY = ("paper", "stiff-25", "soft-tissue+noise", "paper+hold", "paper+spike",
+                 "paper+change")
+
+
+def _percent(value):
+    return f"{100 * value:.2g} %"
+
+
+def exp_battery(out, quick):
+    """Beyond section III: the material battery (every estimator with its defaults on materials,
+    depths, motions and events that are not the paper's), pass or fail against fixed criteria."""
+    import os
+
+    from huntcrossley import figures
+    from huntcrossley.battery import CASES, HOLD_S, LABELS, run_battery, select_cases
+
+    cases = select_cases(QUICK_BATTERY) if quick else list(CASES)
+    jobs = 1 if quick else max(1, min(2, len(os.sched_getaffinity(0))))
+    results = run_battery(None, cases, jobs=jobs)
+    methods = list(dict.fromkeys(r.method for r in results))
+    failed = [r for r in results if not r.passed]
+    ex = Experiment("battery", f"Beyond section III: the material battery ({len(cases)} cases"
+                               + (", a subset" if quick else "") + ")")
+    ex.intro = (
+        f"Every estimator with its defaults on {len(cases)} prescribed contacts "
+        + ("(a subset of the battery's 42) " if quick else "")
+        + "that are not the paper's: materials with K from 10 to 1e6 N/m^n and n from 1 to 2.5, "
+        "depths from 0.1 mm to 15 cm, motion from 0.2 to 25 Hz, sensor noise (0.5 % of the RMS "
+        f"force, 1 % of the RMS rate), a {HOLD_S:g} s hold at constant depth, one sample of 1000x "
+        "the RMS force, and a tenfold change of the material (huntcrossley.battery, `huntcrossley "
+        "battery`). Criteria, on the estimate at the end (10 s after a change): noise-free, K and B "
+        "within 2 % and n within 1 % for gradient descent, LM, EKF and UKF, 5 % and 2 % for "
+        "Haddadi where its linearisation holds (where it does not, its health must not say "
+        "converged); with noise, K within 5 %, n within 2 %, B within 10 % where the damping is at "
+        "least 5 % of the force, else B's force error within the noise; the Chebyshev estimators "
+        "and Quad Poly within 3x the force error of the least-squares optimum of their regressor "
+        "(numpy lstsq over the final material); at most 200 samples rejected after the hold; the "
+        "spike moves no estimate.")
+    ex.columns = ("method", "passed", "tightest case: the judged error nearest its limit",
+                  "ended not 'converged' (its own health)", "failed cases")
+    numbers = {"cases": [c.name for c in cases], "passed": len(results) - len(failed),
+               "total": len(results), "jobs": jobs, "methods": {}, "results": []}
+    for m in methods:
+        mine = [r for r in results if r.method == m]
+        ranked = [(r, r.worst()) for r in mine if r.worst() is not None]
+        tight = max(ranked, key=lambda x: x[1][1] / x[1][2], default=None)
+        tight_text = "-" if tight is None else (
+            f"{tight[0].case}: {LABELS.get(tight[1][0], tight[1][0])} {_percent(tight[1][1])} "
+            f"(limit {_percent(tight[1][2])})")
+        unhealthy = [r for r in mine if r.health != "converged"]
+        lost = [r.case for r in mine if not r.passed]
+        numbers["methods"][m] = {"passed": len(mine) - len(lost), "total": len(mine),
+                                 "failed": lost, "not_converged": [r.case for r in unhealthy]}
+        ex.rows.append([m, f"{len(mine) - len(lost)} of {len(mine)}", tight_text,
+                        f"{len(unhealthy)} of {len(mine)}" + (
+                            " (" + ", ".join(sorted({r.health for r in unhealthy})) + ")"
+                            if unhealthy else ""),
+                        ", ".join(lost) or "-"])
+    numbers["results"] = [r.as_dict() for r in results]
+    ex.numbers = numbers
+    for r in failed:
+        ex.warnings.append(f"{r.method} fails {r.case}: {r.why}")
+    ex.figures.append(figures.save(figures.figure_battery(results), out, "battery",
+                                   formats=("png",))[0])
+    ranked = [(r, r.worst()) for r in results if r.worst() is not None]
+    r_tight, (q, err, lim) = max(ranked, key=lambda x: x[1][1] / x[1][2])
+    notes = []
+    for kind, check, what in (("+hold", "rejected_after_hold", "at most {:.0f} samples rejected "
+                                                              "once the motion resumes"),
+                              ("+spike", "spike_move", "the largest move of an estimate at the "
+                                                       "spike {:.2g} (relative)"),
+                              ("+change", None, "")):
+        rows = [r for r in results if r.case.endswith(kind)]
+        if not rows:
+            continue
+        text = f"the {kind[1:]} rows, {sum(r.passed for r in rows)} of {len(rows)} passed"
+        if check:
+            text += ", " + what.format(max(r.checks[check] for r in rows))
+        notes.append(text)
+    for noisy, label in ((False, "noise-free"), (True, "with noise")):
+        errs = [max(r.errors[k] for k in judged) for r in results
+                if r.case.endswith("+noise") == noisy
+                and (judged := [k for k in r.checks.get("limits", {}) if k in ("K", "B", "n")])]
+        if errs:
+            notes.append(f"the largest judged error of K, B and n {label}: median "
+                         f"{_percent(np.median(errs))}, worst {_percent(max(errs))}")
+    linear = [r for r in results if "optimum_rms" in r.checks]
+    if linear:
+        r_lin = max(linear, key=lambda r: r.errors["force_rel"])
+        ratio = r_lin.errors["force_rms"] / max(r_lin.checks["optimum_rms"], 1e-300)
+        notes.append(f"the regressions' largest force error is {r_lin.method}'s on {r_lin.case} "
+                     f"(n = {r_lin.truth['n']:g}), {_percent(r_lin.errors['force_rel'])} of the RMS "
+                     f"force and {ratio:.3g}x the least-squares optimum of its regressor"
+                     + (": there the basis, not the estimator, sets the error" if ratio < 1.5
+                        else ""))
+    ex.captions["battery"] = (
+        f"The material battery, {len(results) - len(failed)} of {len(results)} passed: a row per "
+        "case, a column per estimator, green where every criterion held, red where one failed. "
+        "Each cell holds the judged error nearest its limit: K, B or n relative to the truth for "
+        "the methods that estimate them, F (the force error over the last 2 s, relative to the RMS "
+        "force) for the Chebyshev estimators and Quad Poly, which estimate a regression, and B F "
+        "(the force of B's error, relative to the RMS force) where B barely shows under noise. "
+        "Notice " + "; ".join(notes) + f". The tightest cell is {r_tight.method} on {r_tight.case}, "
+        f"{LABELS.get(q, q)} at {_percent(err)} against a limit of {_percent(lim)}.")
     return ex
 
 
@@ -371,6 +483,7 @@ def exp_monte_carlo(out, quick):
 EXPERIMENTS = [
     ("chebyshev", "Chebyshev projection and Fig. 1", exp_chebyshev),
     ("comparison", "Table I and Figs. 2-3", exp_comparison),
+    ("battery", "the material battery", exp_battery),
     ("guape", "GuAPE", exp_guape),
     ("teleop", "teleoperation, Figs. 5-6", exp_teleop),
     ("monte_carlo", "Table I over seeds (a dask sweep)", exp_monte_carlo),
@@ -530,6 +643,7 @@ def write_report(experiments, out, *, quick=False, run_id=None, not_run=(), inte
             parts.append(f"<p class='timing'>{html.escape(_timing(ex))}</p>")
             if ex.intro:
                 parts.append(f"<p>{html.escape(ex.intro)}</p>")
+            parts += [f"<p class='fail'>warning: {html.escape(w)}</p>" for w in ex.warnings]
             head = "".join(f"<th>{html.escape(c)}</th>" for c in ex.columns)
             parts.append(f"<table><tr>{head}</tr>")
             for row in ex.rows:
@@ -555,7 +669,8 @@ def write_report(experiments, out, *, quick=False, run_id=None, not_run=(), inte
                        "not_run": list(not_run)}}
     results.update({ex.key: {"title": ex.title, "ok": ex.error is None, "error": ex.error,
                              "seconds": ex.seconds, "compile_seconds": ex.compile_seconds,
-                             "numbers": ex.numbers, "figures": [str(p) for p in ex.figures]}
+                             "warnings": ex.warnings, "numbers": ex.numbers,
+                             "figures": [str(p) for p in ex.figures]}
                     for ex in experiments})
     write_text(out / "results.json", json.dumps(jsonable(results), indent=2))
     return write_text(out / "report.html", "\n".join(parts))
