@@ -163,7 +163,9 @@ def test_a_damaged_batch_file_is_computed_again(reference, tmp_path, client):
 
 
 BAD_SPECS = [
-    ('experiment = "materials"', "experiment 'materials' is not available"),
+    ('experiment = "materials"\n[grid]\ncase = ["paper", "nosuch"]', "unknown case 'nosuch'"),
+    ('experiment = "materials"\n[fixed]\nmethod = "nosuch"', "unknown method 'nosuch'"),
+    ('experiment = "materials"\n[grid]\nseed = [-1]', "seed must be a non-negative whole number"),
     ('experiment = "nosuch"', "unknown experiment 'nosuch'"),
     ('[grid]\nseed = [0]', "no experiment given"),
     ('experiment = "compare"\ncolour = 1', "unknown key(s) 'colour'"),
@@ -324,6 +326,57 @@ def test_monte_carlo_table_matches_direct_runs(client):
     assert table.rows["chebyshev_kf"]["force_mse"]["mean"] == pytest.approx(mse.mean(), rel=1e-12)
     assert "K" not in table.rows["chebyshev_kf"] or table.rows["chebyshev_kf"]["K"]["runs"] == 0
     assert "Table I over 4 seeds" in table.format()
+
+
+def test_a_materials_sweep_judges_the_battery_cases(tmp_path, client):
+    """The battery as a sweep: a case x method x noise-seed grid, the battery's verdict per point,
+    a heatmap of the passes."""
+    from huntcrossley.battery import generate, select_cases
+    from huntcrossley.sweep.plots import write_figures
+
+    spec = {"experiment": "materials", "grid": {"case": ["paper", "mid+noise"],
+                                                "method": ["lm", "chebyshev_kf"], "seed": [0, 1]}}
+    summary = run_sweep(parse_spec(spec), tmp_path / "store", client=client)
+    assert (summary["points"], summary["computed"], summary["failed"]) == (8, 8, 0)
+    ds = load(tmp_path / "store")
+    assert dict(ds.sizes) == {"case": 2, "method": 2, "seed": 2} and (ds.status == "ok").all()
+    assert (ds.passed == 1.0).all() and (ds.why == "").all()
+    assert set(np.unique(ds.health.values)) <= {"converged", "converging"}
+    # LM on the paper's material, noise-free, recovers it: the truth is the case's, stated here
+    lm = ds.sel({"case": "paper", "method": "lm"})
+    assert (lm.K_true == 300.0).all() and (lm.B_true == 122.0).all() and (lm.n_true == 1.5).all()
+    assert float(abs(lm.K_estimate.sel(seed=0) / 300.0 - 1)) <= 0.02
+    assert float(abs(lm.n_estimate.sel(seed=0) / 1.5 - 1)) <= 0.01
+    # a Chebyshev method has no K, B, n; its force error is judged (and is a fraction of the force)
+    kf = ds.sel({"method": "chebyshev_kf"})
+    assert np.isnan(kf.K_error).all() and (kf.force_rel < 0.01).all() and (kf.optimum_rms > 0).all()
+    # the seed draws the noise again in the noisy case, and changes nothing in the noise-free one
+    noisy = ds.K_error.sel({"case": "mid+noise", "method": "lm"}).values
+    assert noisy[0] != noisy[1] and 0 < noisy.max() <= 0.05
+    assert ds.K_error.sel({"case": "paper", "method": "lm"}).values.tolist() == [
+        float(lm.K_error.sel(seed=0))] * 2
+    # the record a point judges is the case's with its seed: its force noise is 0.5 % of the RMS
+    rec = generate(dataclasses.replace(select_cases("mid+noise")[0], seed=1))
+    rms = np.sqrt(np.mean(rec.force_true**2))
+    assert np.std(rec.force - rec.force_true) == pytest.approx(0.005 * rms, rel=0.05)
+    paths = write_figures(ds, tmp_path / "figures", formats=("png",))
+    assert "heatmap_passed.png" in [p.name for p in paths]
+
+
+def test_the_example_specs_are_valid_and_name_the_battery():
+    from huntcrossley.battery import CASES
+    from huntcrossley.sweep import read_spec
+
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    battery = read_spec(examples / "material_battery.toml")
+    grid = dict(battery.grid)
+    assert list(grid["case"]) == [c.name for c in CASES] and battery.points == 42 * 8
+    assert list(grid["method"]) == [n for n, cls in ESTIMATORS.items() if not cls.variant_of]
+    teleop = read_spec(examples / "teleop_map.toml")
+    assert teleop.dims == ("rtt", "jitter", "loss", "estimator")
+    estimators = dict(teleop.grid)["estimator"]
+    assert estimators[0] == "guape" and len(estimators) == 3
+    assert read_spec(examples / "table1_monte_carlo.toml").points == 50
 
 
 def test_atomic_write_leaves_the_old_file_or_the_new(tmp_path):

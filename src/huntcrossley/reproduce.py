@@ -1,10 +1,11 @@
 """One command reproduces the paper: every experiment, one self-contained HTML report.
 
 ``run_all`` runs the experiments of sections II, III, IV and VI on the built-in defaults, and the
-material battery beyond them (:mod:`huntcrossley.battery`), each isolated (a failure is recorded in the report and the exit status, and the others still run), and
-writes ``report.html`` (figures embedded, with captions, no network needed), ``results.json``
-(every number) and the figure files. Every row of the report sets ours beside the paper's value and
-says in one line where and why they differ.
+material battery beyond them (:mod:`huntcrossley.battery`), each isolated (a failure is recorded
+in the report and the exit status, and the others still run), and writes ``report.html``
+(figures embedded, with captions, no network needed), ``results.json`` (every number) and the
+figure files. Every row of the report sets ours beside the paper's value and says in one line
+where and why they differ; an estimator that does not end healthy gets a warning line.
 
 Nothing is written in place. The figures, the report and results.json are written into a fresh
 hidden directory inside ``out``; when the run ends, that directory's figures replace

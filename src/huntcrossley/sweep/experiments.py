@@ -1,11 +1,13 @@
 """What a sweep can run: the experiment registry and the code that runs one batch of points.
 
 An experiment is an :class:`Experiment` entry of :data:`EXPERIMENTS`. Its parameters are the fields
-of its settings dataclass (``ComparisonSetup`` for ``compare``, ``TeleopSetup`` for ``teleop``),
+of its settings dataclass (``ComparisonSetup`` for ``compare``, ``TeleopSetup`` for ``teleop``,
+:class:`~huntcrossley.battery.BatteryPoint` for ``materials``),
 read from the dataclass itself, so a field added to the settings is a sweep parameter at once,
 plus a short list of :class:`Option` for what is not a field (``methods`` for ``compare``). Each
 point is run by the experiment's ``run(settings, options)``, which returns one flat record per row
-of the result: one row for ``teleop``, one per method for ``compare`` (its ``row_dims``).
+of the result: one row for ``teleop`` and ``materials``, one per method for ``compare`` (its
+``row_dims``).
 
 Adding an experiment is one function and one entry in :data:`EXPERIMENTS` (docs/sweeps.md).
 """
@@ -334,6 +336,32 @@ def _run_teleop(setup, options):
     return [simulate_teleop(setup).summary()]
 
 
+def _run_materials(point, options):
+    r = point.run()
+    row = {"passed": r.passed, "why": r.why, "health": r.health, "health_reason": r.health_reason}
+    for k in ("K", "B", "n"):
+        row[f"{k}_error"] = r.errors.get(k)
+        row[f"{k}_estimate"] = r.estimate.get(k)
+        row[f"{k}_true"] = r.truth[k]
+    row["force_rms"] = r.errors["force_rms"]
+    row["force_rel"] = r.errors["force_rel"]
+    row["B_force_rel"] = r.errors.get("B_force_rel")
+    row["optimum_rms"] = r.checks.get("optimum_rms")
+    row["rejected_after_hold"] = r.checks.get("rejected_after_hold")
+    row["spike_move"] = r.checks.get("spike_move")
+    row["samples"] = r.counts
+    row["seconds"] = r.seconds
+    return [row]
+
+
+def _materials_experiment():
+    from huntcrossley.battery import BatteryPoint
+
+    return Experiment(name="materials", settings=BatteryPoint(), run=_run_materials,
+                      drop=("seconds",), box_vars=("K_error", "B_error", "n_error", "force_rel"),
+                      heatmap_var="passed")
+
+
 def _compare_experiment():
     from huntcrossley.estimators import ESTIMATORS as METHODS
     from huntcrossley.scenarios import COMPARISON
@@ -367,12 +395,11 @@ def _teleop_experiment():
 EXPERIMENTS = {
     "compare": _compare_experiment,
     "teleop": _teleop_experiment,
+    "materials": _materials_experiment,
 }
 
 #: experiments the spec format names that this version cannot run, with the reason
-UNAVAILABLE = {
-    "materials": "it runs the material battery, which this version of huntcrossley does not have yet",
-}
+UNAVAILABLE: dict = {}
 
 _BUILT = {}
 
