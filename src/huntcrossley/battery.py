@@ -341,7 +341,7 @@ def judge(est, case, rec, hist):
             z = np.abs(rec.B * rec.dd / rec.K)
             holds = float(np.quantile(z, 0.95)) <= est._z_max  # within its own validity gate
             checks["linearisation_holds"] = holds
-            if not holds and est.health == "converged":
+            if not holds and est.health == "converged":  # Haddadi keeps its bookkeeping
                 reasons.append("linearisation does not hold, yet health says converged")
         if holds and case.noisy:
             tail = slice(-n_last * 5, None)
@@ -393,6 +393,7 @@ def _kind(est):
 
 def run_case(method, case):
     """Run the registered estimator ``method`` with its defaults on ``case``."""
+    from huntcrossley.comparison import estimator_health
     from huntcrossley.estimators import make
 
     rec = generate(case)
@@ -401,10 +402,11 @@ def run_case(method, case):
     hist = est.run(rec.d, rec.dd_meas, rec.force)
     seconds = time.perf_counter() - start
     passed, why, estimate, errors, checks = judge(est, case, rec, hist)
+    health, health_reason = estimator_health(est)
     return CaseResult(case=case.name, method=method, passed=passed, why=why, estimate=estimate,
                       truth={"K": float(rec.K[-1]), "B": float(rec.B[-1]), "n": rec.n},
-                      errors=errors, health=est.health, counts=est.counts, seconds=seconds,
-                      checks=checks, health_reason=est.health_reason)
+                      errors=errors, health=health, counts=est.counts, seconds=seconds,
+                      checks=checks, health_reason=health_reason)
 
 
 def select_cases(spec):
@@ -521,18 +523,22 @@ def _report(progress, i, total, r):
 
 
 def format_table(results):
-    """Pass/fail per estimator and case, as text: one row per case, one column per method."""
+    """Pass/fail per estimator and case, as text: one row per case, one column per method, and the
+    cases passed per method."""
     methods = list(dict.fromkeys(r.method for r in results))
     cases = list(dict.fromkeys(r.case for r in results))
     grid = {(r.method, r.case): r for r in results}
-    width = max(len(c) for c in cases) + 2
-    lines = [" " * width + " ".join(f"{m[:10]:>10s}" for m in methods)]
+    width = max(len(c) for c in cases + ["passed"]) + 2
+    cw = max(len(m) for m in methods + ["passed"])
+    lines = [" " * width + " ".join(f"{m:>{cw}s}" for m in methods)]
     for c in cases:
         cells = []
         for m in methods:
             r = grid.get((m, c))
-            cells.append(f"{'-' if r is None else ('pass' if r.passed else 'FAIL'):>10s}")
+            cells.append(f"{'-' if r is None else ('pass' if r.passed else 'FAIL'):>{cw}s}")
         lines.append(f"{c:{width}s}" + " ".join(cells))
     totals = [sum(grid[(m, c)].passed for c in cases if (m, c) in grid) for m in methods]
-    lines.append(f"{'passed':{width}s}" + " ".join(f"{f'{t}/{len(cases)}':>10s}" for t in totals))
+    counts = [sum((m, c) in grid for c in cases) for m in methods]
+    lines.append(f"{'passed':{width}s}" + " ".join(f"{f'{t}/{n}':>{cw}s}" for t, n in
+                                                   zip(totals, counts, strict=True)))
     return "\n".join(lines)

@@ -36,9 +36,21 @@ __all__ = [
     "build_estimator",
     "compare",
     "convergence_time",
+    "estimator_health",
     "format_table",
     "paper_row",
 ]
+
+
+def estimator_health(est):
+    """``(health, health_reason)`` of an estimator at this point (:attr:`Estimator.health`), or
+    ``("unknown", why)`` for one whose state keeps no health bookkeeping (a registered estimator
+    that declares no guard fields, ``estimators._base.guard_fields``)."""
+    try:
+        return est.health, est.health_reason
+    except AttributeError:
+        return "unknown", (f"{type(est).__name__} keeps no health bookkeeping (its state has no "
+                           "guard fields)")
 
 
 def paper_row(name):
@@ -210,11 +222,12 @@ def compare(setup: ComparisonSetup = COMPARISON, methods=None, *, tol=0.05, prog
                 else:
                     stats[k][s] = stats[k][s].tolist()
         err = hist.predicted[half:] - traj.force[half:]
+        health, health_reason = estimator_health(est)
         results[name] = MethodResult(
             name=name, converged=t_c is not None, convergence_time=t_c, stats=stats,
             force_mse=float(np.mean(err**2)), floor=approximation_floor(est, clean),
             counts=hist.counts, seconds=seconds, history=hist if keep_history else None,
-            health=est.health, health_reason=est.health_reason,
+            health=health, health_reason=health_reason,
         )
         if progress is not None:
             print(f" {seconds:.2f} s", file=progress, flush=True)

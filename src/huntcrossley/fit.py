@@ -254,7 +254,9 @@ def fit_record(record: Record, *, method="batch", max_depth=None):
         est = make(method)
         est.run(d, dd, force)
         theta_s = _to_scaled((est.K, est.B, est.n), scales)
-        health, health_reason = est.health, est.health_reason
+        from huntcrossley.comparison import estimator_health
+
+        health, health_reason = estimator_health(est)
         if health != "converged":
             warnings.append(f"{method}: {health} ({health_reason})")
     J = hunt_crossley_jacobian(ds, dds, *theta_s)
