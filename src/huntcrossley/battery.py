@@ -523,22 +523,22 @@ def _report(progress, i, total, r):
 
 
 def format_table(results):
-    """Pass/fail per estimator and case, as text: one row per case, one column per method, and the
-    cases passed per method."""
+    """Pass/fail per estimator and case, as text: one row per case, one column per method (as
+    wide as its name), and the cases passed per method."""
     methods = list(dict.fromkeys(r.method for r in results))
     cases = list(dict.fromkeys(r.case for r in results))
     grid = {(r.method, r.case): r for r in results}
     width = max(len(c) for c in cases + ["passed"]) + 2
-    cw = max(len(m) for m in methods + ["passed"])
-    lines = [" " * width + " ".join(f"{m:>{cw}s}" for m in methods)]
-    for c in cases:
-        cells = []
-        for m in methods:
-            r = grid.get((m, c))
-            cells.append(f"{'-' if r is None else ('pass' if r.passed else 'FAIL'):>{cw}s}")
-        lines.append(f"{c:{width}s}" + " ".join(cells))
     totals = [sum(grid[(m, c)].passed for c in cases if (m, c) in grid) for m in methods]
     counts = [sum((m, c) in grid for c in cases) for m in methods]
-    lines.append(f"{'passed':{width}s}" + " ".join(f"{f'{t}/{n}':>{cw}s}" for t, n in
-                                                   zip(totals, counts, strict=True)))
+    widths = [max(len(m), len(f"{t}/{n}"), 4) for m, t, n in zip(methods, totals, counts, strict=True)]
+    lines = [" " * width + " ".join(f"{m:>{w}s}" for m, w in zip(methods, widths, strict=True))]
+    for c in cases:
+        cells = []
+        for m, w in zip(methods, widths, strict=True):
+            r = grid.get((m, c))
+            cells.append(f"{'-' if r is None else ('pass' if r.passed else 'FAIL'):>{w}s}")
+        lines.append(f"{c:{width}s}" + " ".join(cells))
+    lines.append(f"{'passed':{width}s}" + " ".join(
+        f"{f'{t}/{n}':>{w}s}" for t, n, w in zip(totals, counts, widths, strict=True)))
     return "\n".join(lines)
