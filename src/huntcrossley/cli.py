@@ -564,7 +564,7 @@ def build_parser():
     p = sub.add_parser("reproduce", help="run every experiment of the paper into one HTML report")
     p.add_argument("--out", default="out", help="output directory (default ./out)")
     p.add_argument("--quick", action="store_true",
-                   help="shorter experiments: about 15 s once the kernels are compiled (the first "
+                   help="shorter experiments: about 20 s once the kernels are compiled (the first "
                         "run also compiles them, about a minute, cached afterwards)")
     p.set_defaults(func=cmd_reproduce)
 
