@@ -36,9 +36,21 @@ __all__ = [
     "build_estimator",
     "compare",
     "convergence_time",
+    "estimator_health",
     "format_table",
     "paper_row",
 ]
+
+
+def estimator_health(est):
+    """``(health, health_reason)`` of an estimator at this point (:attr:`Estimator.health`), or
+    ``("unknown", why)`` for one whose state keeps no health bookkeeping (a registered estimator
+    that declares no guard fields, ``estimators._base.guard_fields``)."""
+    try:
+        return est.health, est.health_reason
+    except AttributeError:
+        return "unknown", (f"{type(est).__name__} keeps no health bookkeeping (its state has no "
+                           "guard fields)")
 
 
 def paper_row(name):
@@ -63,12 +75,24 @@ class MethodResult:
     counts: dict
     seconds: float
     history: object = field(repr=False, default=None)
+    health: str = ""  # the estimator's own verdict at the end (Estimator.health)
+    health_reason: str = ""
+
+    @property
+    def healthy(self):
+        """Whether the estimator ended ``"converged"`` by its own health verdict."""
+        return self.health == "converged"
+
+    def warning(self):
+        """``"name: health (reason)"`` when the estimator did not end healthy, else None."""
+        return None if self.healthy else f"{self.name}: {self.health} ({self.health_reason})"
 
     def as_dict(self):
         """JSON-ready form (histories left out)."""
         out = {"converged": self.converged, "convergence_time": self.convergence_time,
                "force_mse": self.force_mse, "approximation_floor": self.floor,
-               "samples": self.counts, "seconds": self.seconds}
+               "samples": self.counts, "seconds": self.seconds, "health": self.health,
+               "health_reason": self.health_reason}
         if "theta" in self.stats:
             out["theta"] = self.stats["theta"]["mean"]
             out["theta_var"] = self.stats["theta"]["var"]
@@ -198,10 +222,12 @@ def compare(setup: ComparisonSetup = COMPARISON, methods=None, *, tol=0.05, prog
                 else:
                     stats[k][s] = stats[k][s].tolist()
         err = hist.predicted[half:] - traj.force[half:]
+        health, health_reason = estimator_health(est)
         results[name] = MethodResult(
             name=name, converged=t_c is not None, convergence_time=t_c, stats=stats,
             force_mse=float(np.mean(err**2)), floor=approximation_floor(est, clean),
             counts=hist.counts, seconds=seconds, history=hist if keep_history else None,
+            health=health, health_reason=health_reason,
         )
         if progress is not None:
             print(f" {seconds:.2f} s", file=progress, flush=True)

@@ -590,6 +590,9 @@ class Estimator:
         seen = int(v.seen[0])
         if seen == 0:
             return "converging", "no sample yet"
+        rejecting, why_rejecting = self._rejecting(seen)
+        if not self._has_estimate():  # the state holds a placeholder, not an estimate to judge
+            return ("rejecting", why_rejecting) if rejecting else ("unexcited", self._excitation()[1])
         model = self.model()
         params = model[MODEL_HEADER:]
         if not np.all(np.isfinite(params)):
@@ -601,13 +604,8 @@ class Estimator:
         if v.resid_n[0] >= WARMUP and v.resid_var[0] > 100.0 * v.force_var[0] > 0.0:
             ratio = math.sqrt(v.resid_var[0] / v.force_var[0])
             return "diverged", f"its prediction error is {ratio:.3g} times the RMS force"
-        if seen >= WARMUP and v.frac_used[0] < 0.5:
-            recent = min(seen, int(1.0 / HEALTH_ALPHA))
-            skipped = 1.0 - v.frac_used[0] - v.frac_rejected[0] - v.frac_gated[0]
-            return "rejecting", (f"of the last ~{recent} samples {100 * v.frac_rejected[0]:.0f} % were "
-                                 f"rejected, {100 * v.frac_gated[0]:.0f} % gated out of the "
-                                 f"method's validity range and {100 * max(skipped, 0.0):.0f} % "
-                                 f"skipped (non-finite or out of contact)")
+        if rejecting:
+            return "rejecting", why_rejecting
         unexcited, why = self._excitation()
         if unexcited:
             return "unexcited", why
@@ -618,6 +616,22 @@ class Estimator:
                                  f"{CHECKPOINT} samples used")
         return "converging", (f"the estimate moved by {v.drift[0]:.1e} (relative) over the last "
                               f"{CHECKPOINT} samples used")
+
+    def _rejecting(self, seen):
+        """``(True, why)`` when most recent samples were not used."""
+        v = self._state.views
+        if not (seen >= WARMUP and v.frac_used[0] < 0.5):
+            return False, ""
+        recent = min(seen, int(1.0 / HEALTH_ALPHA))
+        skipped = 1.0 - v.frac_used[0] - v.frac_rejected[0] - v.frac_gated[0]
+        return True, (f"of the last ~{recent} samples {100 * v.frac_rejected[0]:.0f} % were "
+                      f"rejected, {100 * v.frac_gated[0]:.0f} % gated out of the method's validity "
+                      f"range and {100 * max(skipped, 0.0):.0f} % skipped (non-finite or out of "
+                      f"contact)")
+
+    def _has_estimate(self):
+        """False while the state holds only a placeholder (samples held back, no solve yet)."""
+        return True
 
     def _excitation(self):
         """``(True, why)`` when the data so far cannot determine the parameters."""

@@ -635,6 +635,9 @@ class _JointKalman(Estimator):
     def _predict(self, d, dd):
         return _kalman_predict(self._state.buffer, d, dd)
 
+    def _has_estimate(self):
+        return self._state.views.started[0] != 0.0
+
     def _excitation(self):
         v = self._state.views
         if v.started[0] == 0.0:

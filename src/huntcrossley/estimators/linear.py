@@ -456,6 +456,9 @@ class _LinearEstimator(Estimator):
     def _predict(self, d, dd):
         return _predict_one(self._state.buffer, self._size, d, dd)
 
+    def _has_estimate(self):
+        return self._state.views.ready[0] != 0.0
+
     def _excitation(self):
         v = self._state.views
         if v.ready[0] == 0.0:

@@ -484,6 +484,9 @@ class _WindowEstimator(Estimator):
     def _predict(self, d, dd):
         return _hc_predict(self._state.views.theta, d, dd)
 
+    def _has_estimate(self):
+        return self._state.views.ready[0] != 0.0
+
     def _excitation(self):
         v = self._state.views
         count = int(v.ring[1])
