@@ -389,3 +389,34 @@ def test_rate_columns_found_by_name(tmp_path, column):
     rec = read_csv(path)
     assert not rec.rate_derived and rec.columns["rate"] == column
     np.testing.assert_allclose(rec.dd, dd, rtol=1e-9)
+
+
+@pytest.mark.parametrize("columns,scales", [
+    (["time_ms", "depth_mm", "force_N"], (1e3, 1e3, 1.0)),
+    (["Time (ms)", "Compression [mm]", "Load (kN)"], (1e3, 1e3, 1e-3)),
+    (["t", "position cm", "fz mN"], (1.0, 1e2, 1e3)),
+])
+def test_units_in_column_names_are_read(tmp_path, columns, scales):
+    # the same contact written in other units: the fit must come back in SI
+    t, d, dd, f = probe(noise=0.0)
+    p = write_csv(tmp_path / "units.csv", [], columns,
+                  zip(t * scales[0], d * scales[1], f * scales[2], strict=True))
+    rec = read_csv(p)
+    np.testing.assert_allclose(rec.t, t, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(rec.d, d, rtol=1e-9)
+    np.testing.assert_allclose(rec.force, f, rtol=1e-9)
+    res = fit_record(rec)
+    assert res.K == pytest.approx(K, rel=1e-3) and res.n == pytest.approx(N, rel=1e-3)
+    assert res.B == pytest.approx(B, rel=1e-2)
+
+
+@pytest.mark.parametrize("column,needle", [("Load (lbf)", "unknown force unit 'lbf'"),
+                                           ("Time (fortnights)", "unknown time unit 'fortnights'"),
+                                           ("Depth (in)", "unknown length unit 'in'")])
+def test_a_unit_it_cannot_read_is_refused(tmp_path, column, needle):
+    t, d, dd, f = probe(n=200, noise=0.0)
+    names = {"Load": ["time", "depth", column], "Time": [column, "depth", "force"],
+             "Depth": ["time", column, "force"]}[column.split()[0]]
+    p = write_csv(tmp_path / "bad_unit.csv", [], names, zip(t, d, f, strict=True))
+    with pytest.raises(InputError, match=re.escape(needle)):
+        read_csv(p)

@@ -165,13 +165,44 @@ def _is_header(row):
     return len(row) >= 2 and not any(_is_number(c) for c in row)
 
 
-def _unit_of(name):
+#: time and force units a header may name, in seconds and newtons
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "min": 60.0, "h": 3600.0}
+FORCE_UNITS = {"n": 1.0, "kn": 1e3, "mn": 1e-3}
+
+
+def _unit_of(name, known=()):
+    """The unit a column name carries: in brackets (``depth (mm)``, ``Fz [N]``), or as a suffix
+    that is one of the ``known`` units (``depth_mm``, ``time ms``)."""
     m = re.search(r"[\(\[]\s*([a-zA-Z]+)\s*[\)\]]", name)
-    return m.group(1).lower() if m else None
+    if m:
+        return m.group(1).lower()
+    m = re.search(r"[\s_\-]([a-zA-Z]+)\s*$", name)
+    if m and m.group(1).lower() in known:
+        return m.group(1).lower()
+    return None
+
+
+def _column_scale(name, units, what):
+    """The factor to SI of a time or force column, from its header's unit (none: SI)."""
+    unit = _unit_of(name, units)
+    if unit is None:
+        return 1.0
+    if unit not in units:
+        raise InputError(f"column {name.strip()!r}: unknown {what} unit {unit!r}; this reads "
+                         f"{', '.join(units)}")
+    return units[unit]
+
+
+_SUFFIXES = {*UNITS, *TIME_UNITS, *FORCE_UNITS}
 
 
 def _bare(name):
-    return re.sub(r"[_\-\s]+", " ", re.sub(r"[\(\[].*?[\)\]]", "", name)).strip().lower()
+    """A column name without its unit (bracketed, or a known unit as its last word), lower case,
+    with ``_`` and ``-`` read as spaces."""
+    words = re.sub(r"[_\-\s]+", " ", re.sub(r"[\(\[].*?[\)\]]", "", name)).strip().lower().split()
+    if len(words) > 1 and words[-1] in _SUFFIXES:
+        words = words[:-1]
+    return " ".join(words)
 
 
 def _pick(header, wanted, candidates, what, required=True, taken=()):
@@ -217,9 +248,12 @@ def _check_time(t):
 
 def _position_unit(name, position_unit):
     """The position column's unit: ``position_unit``, else the header's, else m."""
-    header_unit = _unit_of(name)
+    header_unit = _unit_of(name, UNITS)
     if position_unit is None:
-        position_unit = header_unit if header_unit in UNITS else "m"
+        if header_unit is not None and header_unit not in UNITS:
+            raise InputError(f"column {name.strip()!r}: unknown length unit {header_unit!r}; give "
+                             f"--position-unit ({', '.join(UNITS)})")
+        position_unit = header_unit or "m"
     if position_unit not in UNITS:
         raise InputError(f"position unit must be one of {', '.join(UNITS)}, got {position_unit!r}")
     if header_unit in UNITS and header_unit != position_unit:
@@ -278,10 +312,10 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
         data = _read_rows(path, reader, header, cols, first)
     unit = _position_unit(header[ip], position_unit)
     scale = UNITS[unit]
-    t = data[0]
+    t = data[0] * _column_scale(header[it], TIME_UNITS, "time")
     _check_time(t)
     d = data[1] * scale - _metres(contact_offset, unit)
-    force = data[2]
+    force = data[2] * _column_scale(header[ifo], FORCE_UNITS, "force")
     names = {"time": header[it].strip(), "position": header[ip].strip(), "force": header[ifo].strip()}
     if ir is not None:
         names["rate"] = header[ir].strip()
