@@ -423,8 +423,18 @@ def test_bad_teleop_values_get_one_line_and_exit_2(capsys, args, needle):
     assert len(err) == 1 and err[0].startswith("huntcrossley: error:") and needle in err[0]
 
 
-@pytest.mark.parametrize("text,needle", [("jiter = 0.1\n", "unknown setting 'jiter'"),
-                                         ("rtt = \n", "config"), ('loss = "much"\n', "loss")])
+@pytest.mark.parametrize("text,needle", [
+    ("jiter = 0.1\n", "unknown setting 'jiter'"), ("rtt = \n", "config"), ('loss = "much"\n', "loss"),
+    ('loss = "0.05"\n', "loss must be a number, got '0.05' (str)"),
+    ('rtt = "2"\n', "rtt must be a number, got '2' (str)"),
+    ('duration = "3"\n', "duration must be a number, got '3' (str)"),
+    ('jitter = "0.1"\n', "jitter must be a number, got '0.1' (str)"),
+    ('K = "300"\n', "K must be a number, got '300' (str)"),
+    ('burst = "3"\n', "burst must be a number, got '3' (str)"),
+    ("rtt = true\n", "rtt must be a number, got True (bool)"),
+    ('terms = "3"\n', "terms must be a number, got '3' (str)"),
+    ('packet_rate = "500"\n', "packet_rate must be a number"),
+])
 def test_a_bad_setup_file_gets_one_line_and_exit_2(capsys, tmp_path, text, needle):
     from huntcrossley.cli import main
 
@@ -433,3 +443,31 @@ def test_a_bad_setup_file_gets_one_line_and_exit_2(capsys, tmp_path, text, needl
     assert main(["teleop", "--config", str(config)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("huntcrossley: error:") and needle in err[0]
+
+
+@pytest.mark.parametrize("kw", [{"loss": "0.05"}, {"rtt": True}, {"burst": "3"}, {"K": "300"}])
+def test_the_api_refuses_a_number_of_the_wrong_kind(kw):
+    from huntcrossley._validate import InputError
+    from huntcrossley.scenarios import TELEOP
+
+    with pytest.raises(InputError, match=f"{next(iter(kw))} must be a number, got"):
+        TELEOP.with_(**kw)
+    assert TELEOP.with_(rtt=np.int64(1), K=np.float64(400.0)).rtt == 1  # numpy numbers are numbers
+
+
+def test_a_setup_file_too_large_or_not_a_file_is_refused_unread(capsys, tmp_path):
+    import os
+
+    from huntcrossley.cli import main
+
+    big = tmp_path / "big.toml"
+    with big.open("wb") as fh:  # sparse: no disk used, and never read
+        fh.truncate(65 * 2**20)
+    fifo = tmp_path / "fifo.toml"
+    os.mkfifo(fifo)
+    for path, needle in ((big, "is larger than 64 MB"),
+                         (fifo, "is not a regular file (a pipe, device or socket)"),
+                         (tmp_path, "is a directory")):
+        assert main(["teleop", "--config", str(path)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("huntcrossley: error: config") and needle in err[0]

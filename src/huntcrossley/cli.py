@@ -273,15 +273,35 @@ def _material_step(text):
 
 
 def _read_config(path):
-    """The settings of a TOML file (a table of TeleopSetup fields)."""
+    """The settings of a TOML file (a table of TeleopSetup fields): a regular file of at most
+    :data:`huntcrossley.teleop._tables.MAX_BYTES`, as a delay trace."""
+    import stat
     import tomllib
     from pathlib import Path
 
+    from huntcrossley.teleop._tables import MAX_BYTES
+
     path = Path(path)
-    if not path.is_file():
-        raise InputError(f"config {str(path)!r}: no such regular file")
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        info = path.stat()
+    except OSError:
+        raise InputError(f"config {str(path)!r}: no such regular file") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise InputError(f"config {str(path)!r} is a directory, not a TOML file")
+    if not stat.S_ISREG(info.st_mode):
+        raise InputError(f"config {str(path)!r} is not a regular file (a pipe, device or socket); "
+                         "only files are read")
+    if info.st_size > MAX_BYTES:
+        raise InputError(f"config {str(path)!r} is larger than {MAX_BYTES >> 20} MB")
+    try:
+        with path.open("rb") as fh:
+            data = fh.read(MAX_BYTES + 1)
+    except OSError as exc:
+        raise InputError(f"config {str(path)!r}: cannot read: {exc.strerror or exc}") from None
+    if len(data) > MAX_BYTES:  # it grew since the check
+        raise InputError(f"config {str(path)!r} is larger than {MAX_BYTES >> 20} MB")
+    try:
+        return tomllib.loads(data.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"config {str(path)!r}: {exc}") from None
 

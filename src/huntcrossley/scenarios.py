@@ -50,9 +50,26 @@ class _Settings:
             changes[key] = tuple(value) if isinstance(value, list) else value
         return self.with_(**changes)
 
+    def _check_types(self):
+        """Refuse a value of the wrong kind by its field's annotation: a number field (``float``,
+        ``int``, optional or not) takes a real number, not a string or a bool (a TOML file's
+        ``rtt = "2"`` or ``rtt = true``)."""
+        for f in fields(self):
+            kinds = {part.strip() for part in str(f.type).split("|")}
+            if not kinds or not kinds <= {"float", "int", "None"} or kinds == {"None"}:
+                continue
+            value = getattr(self, f.name)
+            if value is None and "None" in kinds:
+                continue
+            if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer
+                                                                    | np.floating):
+                raise InputError(f"{f.name} must be a number, got {value!r} "
+                                 f"({type(value).__name__})")
+
     def _check(self, positives, nonnegatives=()):
-        """The checks every scenario makes: the material, signs, and 10 to :data:`MAX_SAMPLES`
-        samples."""
+        """The checks every scenario makes: the kinds of values, the material, signs, and 10 to
+        :data:`MAX_SAMPLES` samples."""
+        self._check_types()
         HuntCrossley(self.K, self.B, self.n)
         for name in positives:
             positive(name, getattr(self, name))
