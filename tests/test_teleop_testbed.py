@@ -3,6 +3,7 @@ environments, the rendered force that never pulls."""
 
 import json
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -414,6 +415,12 @@ def test_teleop_text_says_what_applies(capsys):
     (["--seed", "-1"], "--seed"),
     (["--config", "missing.toml"], "no such regular file"),
     (["--delay-trace", "missing.csv"], "no such regular file"),
+    (["--jitter", "1e300"], "jitter must be at most 3600 s"),
+    (["--jitter", "1e20"], "jitter must be at most 3600 s"),
+    (["--rtt", "1e9"], "rtt must be at most 7200 s"),
+    (["--material", "-300,122,1.5"], "K must be non-negative, got -300"),
+    (["--material", "300,122,1.5", "--material-step", "-300,122,1.5@2"],
+     "K must be non-negative, got -300"),
 ])
 def test_bad_teleop_values_get_one_line_and_exit_2(capsys, args, needle):
     from huntcrossley.cli import main
@@ -471,3 +478,64 @@ def test_a_setup_file_too_large_or_not_a_file_is_refused_unread(capsys, tmp_path
         assert main(["teleop", "--config", str(path)]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("huntcrossley: error: config") and needle in err[0]
+
+
+@pytest.mark.parametrize("rows,needle", [
+    ("1e300\n", "delay must be a delay >= 0 and at most 3600 s, got 1e300"),
+    ("3601\n", "delay must be a delay >= 0 and at most 3600 s"),
+])
+def test_a_delay_trace_beyond_an_hour_is_refused(capsys, tmp_path, rows, needle):
+    from huntcrossley.cli import main
+
+    trace = tmp_path / "trace.csv"
+    trace.write_text("delay\n" + rows)
+    assert main(["teleop", "--duration", "1", "--delay-trace", str(trace)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("huntcrossley: error:") and needle in err[0]
+
+
+def test_huge_delays_are_refused_by_the_api_and_a_late_arrival_is_never():
+    from huntcrossley.teleop.channel import NEVER, ChannelModel, Schedule
+
+    for kw in ({"jitter": 3601.0}, {"rtt": 7202.0}):
+        with pytest.raises(InputError, match="at most"):
+            TELEOP.with_(**kw)
+    with pytest.raises(InputError, match="from 0 to 3600 s"):
+        ChannelModel(0.0, trace=np.array([1e300]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        steps = Schedule(np.zeros(2), np.array([1e300, 0.5])).arrival_steps(1e-3)
+    assert steps.tolist() == [NEVER, 500]
+
+
+@pytest.mark.parametrize("flags", [["--rtt", "0.5"], ["--jitter", "0.1"],
+                                   ["--rtt", "0.5", "--jitter", "0.1"]])
+def test_a_delay_trace_with_rtt_or_jitter_is_refused(capsys, tmp_path, flags):
+    from huntcrossley.cli import main
+
+    trace = tmp_path / "trace.csv"
+    trace.write_text("delay\n0.1\n")
+    assert main(["teleop", "--duration", "1", "--delay-trace", str(trace), *flags]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--delay-trace replaces the round trip and the jitter" in err[0]
+    config = tmp_path / "setup.toml"
+    config.write_text(f'delay_trace = "{trace}"\n{flags[0][2:]} = {flags[1]}\n')
+    assert main(["teleop", "--duration", "1", "--config", str(config)]) == 2
+    assert "--delay-trace replaces" in capsys.readouterr().err
+    with pytest.raises(InputError, match="delay_trace or jitter, not both"):
+        TELEOP.with_(delay_trace=str(trace), jitter=0.1)
+
+
+def test_an_all_lost_delay_trace_says_so_not_the_ignored_round_trip(capsys, tmp_path):
+    from huntcrossley.cli import main
+
+    trace = tmp_path / "trace.csv"
+    trace.write_text("delay\nlost\nnan\n")
+    assert main(["teleop", "--duration", "1", "--delay-trace", str(trace)]) == 0
+    out = capsys.readouterr().out
+    assert "one-way delay" not in out
+    assert out.count("the delay trace delivered no packet: every packet was lost") == 2
+    trace.write_text("delay\n5\n")
+    assert main(["teleop", "--duration", "1", "--delay-trace", str(trace)]) == 0
+    out = capsys.readouterr().out
+    assert "one-way delay" not in out and "the delay trace's shortest delay is 5 s" in out

@@ -23,9 +23,10 @@ from huntcrossley._validate import InputError
 
 PROG = "huntcrossley"
 
-#: an argument that is a negative number, with an exponent or a length unit (``-1e-3``, ``-2mm``):
-#: a value, not an option
-_NEGATIVE = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?([a-zA-Z]+)?$")
+#: an argument that is a negative number, with an exponent or a length unit (``-1e-3``, ``-2mm``),
+#: or a list that starts with one (``--material -300,122,1.5``, ``--material-step -1,2,3@4``): a
+#: value, not an option (no option's name starts with a digit)
+_NEGATIVE = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?([a-zA-Z]+)?([,@]\S*)?$")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -318,13 +319,22 @@ def teleop_setup(args):
     """The TeleopSetup of ``teleop``'s arguments: the defaults, then ``--config``, then flags."""
     from huntcrossley.scenarios import TELEOP
 
-    setup = TELEOP
+    setup, config = TELEOP, {}
     if args.config is not None:
-        setup = setup.with_mapping(_read_config(args.config), where=f"config {args.config}")
+        config = _read_config(args.config)
     changes = {field: getattr(args, flag) for flag, field in TELEOP_FLAGS.items()
                if getattr(args, flag) is not None}
     if args.material is not None:
         changes.update(zip(("K", "B", "n"), args.material, strict=True))
+    given = {**config, **changes}
+    if given.get("delay_trace") is not None:
+        clash = [name for name in ("rtt", "jitter") if name in given]
+        if clash:
+            raise InputError(f"--delay-trace replaces the round trip and the jitter: give the trace "
+                             f"or {' and '.join('--' + name for name in clash)} (as flags or in "
+                             "--config), not both")
+    if config:
+        setup = setup.with_mapping(config, where=f"config {args.config}")
     return setup.with_(**changes) if changes else setup
 
 
@@ -395,7 +405,7 @@ def format_teleop(run, result, comparable):
                      + (" (paper: about 2.5 s)" if comparable else ""))
     elif result["channel"]["backward"]["delivered"] == 0:
         lines.append(f"  no hand-over: no estimate reached the master in {setup.duration:g} s "
-                     f"(one-way delay {d_bwd:g} s)")
+                     f"({_delay_text(run, 1, d_bwd)})")
     else:
         lines.append("  no hand-over: the estimate never met the tolerance")
     if result["force_mse"] is not None:
@@ -409,11 +419,23 @@ def format_teleop(run, result, comparable):
         lines.append(f"  tracking RMSE (follower - delayed master) = {result['tracking_rmse']:.3e} m")
     else:
         lines.append(f"  tracking RMSE: - (no command reached the follower in {setup.duration:g} s; "
-                     f"one-way delay {d_fwd:g} s)")
+                     f"{_delay_text(run, 0, d_fwd)})")
     for name, c in result["channel"].items():
         lines.append(f"  {name} channel: {c['sent']} sent, {c['delivered']} delivered, {c['lost']} lost, "
                      f"{c['late_dropped']} dropped as late, {c['in_flight']} in flight at the end")
     return lines
+
+
+def _delay_text(run, direction, delay):
+    """Why no packet arrived in one direction (0 forward, 1 backward): its constant delay, or
+    what the delay trace did."""
+    if not run.setup.delay_trace:
+        return f"one-way delay {delay:g} s"
+    delays = run.schedules[direction].delay
+    delays = delays[np.isfinite(delays)]
+    if not delays.size:
+        return "the delay trace delivered no packet: every packet was lost"
+    return f"the delay trace's shortest delay is {delays.min():g} s"
 
 
 def _g(value):
@@ -708,13 +730,15 @@ def cmd_live(args):
 def _add_live_commands(sub):
     """The ``follower``, ``master`` and ``live`` subcommands."""
     from huntcrossley.scenarios import TELEOP as T
+    from huntcrossley.teleop.channel import MAX_DELAY
 
     def channel_flags(p):
         p.add_argument("--rtt", type=nonnegative, default=None,
-                       help="emulated round-trip delay, s, a whole number of 1 ms samples "
-                            f"(default {T.rtt:g})")
+                       help="emulated round-trip delay, s, a whole number of 1 ms samples, at most "
+                            f"{2 * MAX_DELAY:g} (default {T.rtt:g})")
         p.add_argument("--jitter", type=nonnegative, default=None,
-                       help="emulated standard deviation of each one-way delay, s (default 0)")
+                       help="emulated standard deviation of each one-way delay, s, at most "
+                            f"{MAX_DELAY:g} (default 0)")
         p.add_argument("--loss", type=_number("finite"), default=None,
                        help="emulated fraction of packets lost each way, 0 <= P < 1 (default 0)")
         p.add_argument("--duration", type=positive, default=None,
@@ -822,11 +846,12 @@ def build_parser():
     p.set_defaults(func=cmd_guape)
 
     from huntcrossley.scenarios import TELEOP as T
-    from huntcrossley.teleop.channel import JITTER_DISTRIBUTIONS
+    from huntcrossley.teleop.channel import JITTER_DISTRIBUTIONS, MAX_DELAY
 
     p = sub.add_parser("teleop", help="sections V-VI: time-delayed teleoperation (Figs. 5-6)")
     p.add_argument("--rtt", type=nonnegative, default=None,
-                   help=f"round-trip delay, s, a whole number of 1 ms samples (default {T.rtt:g})")
+                   help=f"round-trip delay, s, a whole number of 1 ms samples, at most "
+                        f"{2 * MAX_DELAY:g} (default {T.rtt:g})")
     p.add_argument("--duration", type=positive, default=None,
                    help=f"simulated seconds (default {T.duration:g}; {longest})")
     p.add_argument("--handover-tol", type=positive, default=None,
@@ -840,7 +865,8 @@ def build_parser():
                    help=f"forgetting rate of GuAPE's data accumulation, 1/s (default {T.forgetting:g}; "
                         "the paper's is 0)")
     p.add_argument("--jitter", type=nonnegative, default=None,
-                   help="standard deviation of each one-way delay, s (default 0)")
+                   help=f"standard deviation of each one-way delay, s, at most {MAX_DELAY:g} "
+                        "(default 0)")
     p.add_argument("--jitter-dist", choices=JITTER_DISTRIBUTIONS, default=None,
                    help="distribution of the jitter (default normal; pareto: heavy-tailed)")
     p.add_argument("--loss", type=_number("finite"), default=None,
@@ -849,7 +875,8 @@ def build_parser():
                    help="mean loss-burst length in packets (default 1: independent losses)")
     p.add_argument("--delay-trace", default=None, metavar="FILE",
                    help="CSV of recorded one-way delays per packet (a 'delay' column, s, or "
-                        "'forward' and 'backward'); replaces --rtt and --jitter")
+                        f"'forward' and 'backward'), each from 0 to {MAX_DELAY:g} s; replaces "
+                        "--rtt and --jitter (not given with them)")
     p.add_argument("--estimator", default=None, metavar="NAME",
                    help="the follower's estimator: guape (default) or " + ", ".join(_method_names()))
     p.add_argument("--material", type=_material, default=None, metavar="K,B,n",

@@ -401,9 +401,17 @@ class TeleopSetup(_Settings):
 
         self._check(("mass", "duration", "dt", "n_delta", "handover_tol", "handover_window", "gamma"),
                     ("beta_offset", "rtt", "forgetting", "material_ramp", "taper_depth"))
+        from huntcrossley.teleop.channel import MAX_DELAY
+
+        if self.rtt > 2 * MAX_DELAY:
+            raise InputError(f"rtt must be at most {2 * MAX_DELAY:g} s (one-way delays at most "
+                             f"{MAX_DELAY:g} s), got {self.rtt:g} s")
         samples = self.rtt / self.dt
         if abs(samples - round(samples)) > 1e-9 * max(1.0, samples):
             raise InputError(f"rtt must be a whole number of {self.dt:g} s samples, got {self.rtt:g} s")
+        if self.delay_trace is not None and self.jitter:
+            raise InputError("a delay trace replaces the round trip's constant delay and the jitter: "
+                             "give delay_trace or jitter, not both")
         check_channel(self.rtt / 2, self.dt, self.jitter, self.jitter_dist, self.pareto_shape,
                       self.loss, self.burst, self.reorder, self.reorder_delay)
         self.packet_every  # noqa: B018  (validates packet_rate)

@@ -15,7 +15,8 @@ jitter
     ``D + J``, ``J`` of mean 0 and standard deviation ``jitter``: ``normal``; ``uniform`` on
     ``[-sqrt(3) s, sqrt(3) s]``; or ``pareto``, heavy-tailed: ``J = X - E[X]`` with ``X`` Pareto of
     shape ``a`` (> 2, default 3) and scale ``x_m = s sqrt((a - 1)^2 (a - 2) / a)``, so that
-    ``Var X = x_m^2 a / ((a - 1)^2 (a - 2)) = s^2``. A delay below 0 is clipped to 0 (a packet
+    ``Var X = x_m^2 a / ((a - 1)^2 (a - 2)) = s^2``. The delay and the jitter are at most
+    :data:`MAX_DELAY` (an hour). A delay below 0 is clipped to 0 (a packet
     cannot arrive before it is sent).
 loss
     Bernoulli (each packet lost with probability ``loss``) when ``burst`` is 1; for ``burst`` > 1
@@ -50,9 +51,15 @@ import numpy as np
 from huntcrossley._validate import InputError, finite, nonnegative, positive
 from huntcrossley.teleop._tables import read_rows
 
-__all__ = ["JITTER_DISTRIBUTIONS", "ChannelModel", "Schedule", "delivery", "read_delay_trace"]
+__all__ = ["JITTER_DISTRIBUTIONS", "MAX_DELAY", "ChannelModel", "Schedule", "delivery",
+           "read_delay_trace"]
 
 JITTER_DISTRIBUTIONS = ("normal", "uniform", "pareto")
+
+#: the longest one-way delay, jitter (standard deviation) and reordering hold-back (s): an hour,
+#: far beyond any run (at most 1000 s), and small enough that every arrival time, in control
+#: periods, is a whole number a 64-bit integer holds
+MAX_DELAY = 3600.0
 
 #: arrival step of a lost packet (after any run)
 NEVER = np.iinfo(np.int64).max // 4
@@ -108,7 +115,9 @@ class Schedule:
         of 1e-9 samples absorbs round-off), :data:`NEVER` if lost."""
         out = np.full(len(self), NEVER, dtype=np.int64)
         ok = ~self.lost
-        out[ok] = np.ceil(self.arrival_time[ok] / dt - 1e-9).astype(np.int64)
+        steps = np.ceil(self.arrival_time / dt - 1e-9)
+        ok &= steps < NEVER  # later than any run: never
+        out[ok] = steps[ok].astype(np.int64)
         return out
 
     def as_dict(self):
@@ -186,8 +195,11 @@ class ChannelModel:
                       self.loss, self.burst, self.reorder, self.reorder_delay)
         if self.trace is not None:
             trace = np.asarray(self.trace, dtype=float)
-            if trace.ndim != 1 or trace.size == 0 or np.any(trace[np.isfinite(trace)] < 0):
-                raise InputError("a delay trace must be a non-empty list of delays >= 0 s")
+            known = trace[~np.isnan(trace)]
+            if (trace.ndim != 1 or trace.size == 0 or np.any(known < 0)
+                    or np.any(known > MAX_DELAY)):
+                raise InputError(f"a delay trace must be a non-empty list of delays from 0 to "
+                                 f"{MAX_DELAY:g} s (NaN: lost)")
             object.__setattr__(self, "trace", trace)
 
     @property
@@ -228,9 +240,10 @@ class ChannelModel:
 def check_channel(delay, period, jitter, jitter_dist, pareto_shape, loss, burst, reorder,
                   reorder_delay):
     """Validate the settings of a channel model; raises :class:`InputError` naming the bad one."""
-    nonnegative("delay", delay)
+    for name, value in (("delay", delay), ("jitter", jitter), ("reorder delay", reorder_delay)):
+        if nonnegative(name, value) > MAX_DELAY:
+            raise InputError(f"{name} must be at most {MAX_DELAY:g} s, got {value:g} s")
     positive("packet period", period)
-    nonnegative("jitter", jitter)
     if jitter_dist not in JITTER_DISTRIBUTIONS:
         raise InputError(f"jitter distribution must be one of {', '.join(JITTER_DISTRIBUTIONS)}, "
                          f"got {jitter_dist!r}")
@@ -248,7 +261,6 @@ def check_channel(delay, period, jitter, jitter_dist, pareto_shape, loss, burst,
     reorder = finite("reorder", reorder)
     if not 0 <= reorder <= 1:
         raise InputError(f"reorder must be in [0, 1], got {reorder:g}")
-    nonnegative("reorder delay", reorder_delay)
 
 
 def _seed_sequence(seed):
@@ -330,9 +342,9 @@ def read_delay_trace(path):
             except ValueError:
                 raise InputError(f"delay trace {str(path)!r} line {i}: {name} {cell!r} is not a "
                                  "number") from None
-            if not (math.isfinite(v) and v >= 0):
-                raise InputError(f"delay trace {str(path)!r} line {i}: {name} must be a delay >= 0, "
-                                 f"got {cell}")
+            if not (math.isfinite(v) and 0 <= v <= MAX_DELAY):
+                raise InputError(f"delay trace {str(path)!r} line {i}: {name} must be a delay >= 0 "
+                                 f"and at most {MAX_DELAY:g} s, got {cell}")
             out[i - 2] = v
         return out
 
