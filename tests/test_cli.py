@@ -120,3 +120,10 @@ def test_chebyshev_underflow_is_zeros_with_a_note(capsys):
     out = capsys.readouterr().out
     assert "nan" not in out and "theta = [0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000]" in out
     assert "below the float range" in out
+
+
+def test_chebyshev_of_a_huge_stiffness_prints_short_numbers(capsys):
+    assert main(["chebyshev", "--K", "1e308"]) == 0
+    out = capsys.readouterr().out
+    assert "theta = [1.3421e+306, 1.6105e+306, 2.3008e+305, 1.6374, 1.9649, 0.2807]" in out
+    assert max(len(line) for line in out.splitlines()) < 200

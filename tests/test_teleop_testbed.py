@@ -419,6 +419,9 @@ def test_teleop_text_says_what_applies(capsys):
     (["--jitter", "1e20"], "jitter must be at most 3600 s"),
     (["--rtt", "1e9"], "rtt must be at most 7200 s"),
     (["--material", "-300,122,1.5"], "K must be non-negative, got -300"),
+    (["--material", "1e300,122,1.5"], "the material K=1e+300, B=122, n=1.5 gives 3.16e+298 N"),
+    (["--material", "300,1e12,1.5"], "above the 1e+09 N beyond which the estimators reject"),
+    (["--material-step", "1e12,122,1.5@1"], "the stepped material K=1e+12"),
     (["--material", "300,122,1.5", "--material-step", "-300,122,1.5@2"],
      "K must be non-negative, got -300"),
 ])
@@ -539,3 +542,16 @@ def test_an_all_lost_delay_trace_says_so_not_the_ignored_round_trip(capsys, tmp_
     assert main(["teleop", "--duration", "1", "--delay-trace", str(trace)]) == 0
     out = capsys.readouterr().out
     assert "one-way delay" not in out and "the delay trace's shortest delay is 5 s" in out
+
+
+def test_a_stiff_material_prints_short_numbers_without_warnings(capsys):
+    from huntcrossley.cli import main
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert main(["teleop", "--material", "1.5e10,1.5e10,1.5", "--duration", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "nan" not in out and "theta (projection)  = [2.0132e+08, 2.4158e+08, 3.4511e+07," in out
+    assert max(len(line) for line in out.splitlines()) < 200
+    with pytest.raises(InputError, match="the layer K=1e"):
+        TELEOP.with_(layer=(1e300, 1.0, 1.5, 0.01))

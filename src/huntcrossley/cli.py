@@ -157,11 +157,16 @@ def cmd_chebyshev(args):
     )
     for i, (a, b) in enumerate(zip(alpha, beta, strict=True)):
         print(f"  T_{i}:  alpha_{i} = {a:.6g} N   beta_{i} = {b:.6g} N s/m")
-    print("theta = [" + ", ".join(f"{v:.4f}" for v in result["theta"]) + "]")
+    print("theta = [" + ", ".join(_coef(v) for v in result["theta"]) + "]")
     if (args.K > 0 or args.B > 0) and not np.any(result["theta"]):
         print(f"note: every coefficient is below the float range (L_d^n = {basis.L_delta:g}^{args.n:g} "
               "underflows): the law is 0 to double precision over [0, L_d]")
     return 0
+
+
+def _coef(value):
+    """A coefficient as text: four decimals, or five significant digits when it is large."""
+    return f"{value:.4f}" if abs(value) < 1e5 else f"{value:.5g}"
 
 
 def cmd_figure(args):
@@ -228,8 +233,8 @@ def cmd_guape(args):
         return 0
     fmt = ", ".join
     print(f"GuAPE, {setup.duration:g} s at {1 / setup.dt:g} Hz, paper's gains")
-    print("  theta (projection) = [" + fmt(f"{v:.4f}" for v in result["theta_true"]) + "]")
-    print("  theta_hat (final)  = [" + fmt(f"{v:.4f}" for v in result["theta_hat"]) + "]")
+    print("  theta (projection) = [" + fmt(_coef(v) for v in result["theta_true"]) + "]")
+    print("  theta_hat (final)  = [" + fmt(_coef(v) for v in result["theta_hat"]) + "]")
     print(f"  force MSE (2nd half) = {result['force_mse']:.3e} N^2")
     print(f"  tracking RMSE = {result['tracking_rmse']:.3e} m")
     since = result["M_pd_since"]
@@ -392,8 +397,8 @@ def format_teleop(run, result, comparable):
              + ("" if run.completed else "  (DIVERGED: record cut short)"),
              f"  environment: {result['environment']}"]
     if result["model_kind"] == "chebyshev":
-        lines.append("  theta (projection)  = [" + fmt(f"{v:.4f}" for v in result["theta_true"]) + "]")
-        lines.append("  theta_hat (final)   = [" + fmt(f"{v:.4f}" for v in result["theta_hat"]) + "]")
+        lines.append("  theta (projection)  = [" + fmt(_coef(v) for v in result["theta_true"]) + "]")
+        lines.append("  theta_hat (final)   = [" + fmt(_coef(v) for v in result["theta_hat"]) + "]")
     else:
         K, B, n = result["theta_hat"][:3]
         lines.append(f"  K, B, n (final)     = {K:.4g}, {B:.4g}, {n:.4g}")

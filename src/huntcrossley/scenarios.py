@@ -396,6 +396,20 @@ class TeleopSetup(_Settings):
     no_pull: bool = True
     taper_depth: float = 0.005
 
+    def _check_force(self, name, K, B, n):
+        """Refuse a material whose force at the basis depth ``L_d = 2 / n_delta`` (and 1 m/s of
+        rate) exceeds :data:`~huntcrossley.estimators._base.FORCE_MAX`, beyond which every
+        estimator rejects a sample as implausible: its run would only overflow."""
+        from huntcrossley.estimators._base import FORCE_MAX
+
+        depth = 2.0 / self.n_delta
+        with np.errstate(over="ignore", under="ignore"):
+            force = K * depth**n + B * depth**n
+        if not force <= FORCE_MAX:
+            raise InputError(f"{name} K={K:g}, B={B:g}, n={n:g} gives {force:.3g} N at the basis "
+                             f"depth {depth:g} m and 1 m/s, above the {FORCE_MAX:g} N beyond which "
+                             "the estimators reject a sample as implausible")
+
     def __post_init__(self):
         from huntcrossley.teleop.channel import check_channel
 
@@ -434,11 +448,15 @@ class TeleopSetup(_Settings):
             if len(values) != size or not all(math.isfinite(v) for v in values):
                 raise InputError(f"{name} must be {size} finite numbers ({what}), got {value!r}")
             object.__setattr__(self, name, values)
+        if self.environment is None:
+            self._check_force("the material", self.K, self.B, self.n)
         if self.material_step is not None:
             HuntCrossley(*self.material_step[:3])
+            self._check_force("the stepped material", *self.material_step[:3])
             nonnegative("material step time", self.material_step[3])
         if self.layer is not None:
             HuntCrossley(*self.layer[:3])
+            self._check_force("the layer", *self.layer[:3])
             positive("layer depth", self.layer[3])
         if self.surface_motion is not None:
             nonnegative("surface amplitude", self.surface_motion[0])
