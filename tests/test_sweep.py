@@ -185,6 +185,10 @@ BAD_SPECS = [
     ('experiment = "compare"\nbatch_size = 0', "batch_size must be a whole number >= 1"),
     ('experiment = "compare"\n[grid]\nseed = { stop = 3, by = 1 }', "a range is"),
     ('experiment = "compare', "not valid TOML"),
+    ('experiment = "compare"\n[grid]\nseed = { start = 0, stop = 100000000 }',
+     "grid.seed: the range has 100,000,000 values; a sweep has at most 1,000,000 points"),
+    ('experiment = "compare"\n[grid]\nseed = { stop = 1001 }\nnoise_force = { stop = 1000 }',
+     "the grid has 1,001,000 points (up to grid.noise_force); a sweep has at most 1,000,000"),
 ]
 
 
@@ -390,3 +394,21 @@ def test_atomic_write_leaves_the_old_file_or_the_new(tmp_path):
     with pytest.raises(OSError):
         atomic_write(target, broken)
     assert target.read_bytes() == b"old" and [p.name for p in tmp_path.iterdir()] == ["f.bin"]
+
+
+def test_a_sweep_interrupted_before_any_batch_says_nothing_is_stored(tmp_path, capsys, monkeypatch):
+    import huntcrossley.sweep.run as run
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text('experiment = "teleop"\n[grid]\nseed = [0, 1]\n[fixed]\nduration = 1.0\n')
+    monkeypatch.setattr(run, "read_spec", interrupted)  # before the store is made
+    assert main(["sweep", str(spec), "--store", str(tmp_path / "store")]) == 130
+    err = capsys.readouterr().err
+    assert "no batch was completed, nothing is stored" in err and "completed batches are" not in err
+    monkeypatch.undo()
+    monkeypatch.setattr(run, "_compute", interrupted)  # the store made, no batch written
+    assert main(["sweep", str(spec), "--store", str(tmp_path / "store")]) == 130
+    assert "no batch was completed" in capsys.readouterr().err

@@ -31,8 +31,7 @@ def main(args):
         summary = run_sweep(args.spec, args.store, workers=args.workers, scheduler=args.scheduler,
                             progress=sys.stderr)
     except KeyboardInterrupt:
-        print(f"{PROG}: interrupted; the completed batches are in {args.store}: rerun the same "
-              "command to compute the rest", file=sys.stderr)
+        print(f"{PROG}: interrupted; {_stored(args.store)}", file=sys.stderr)
         return 130
     if args.out:
         from huntcrossley.sweep.plots import write_figures
@@ -59,3 +58,18 @@ def main(args):
               "errors are in the store; a rerun computes them again)", file=sys.stderr)
         return 1
     return 0
+
+
+def _stored(store):
+    """What an interrupted sweep left in ``store``, for its last line."""
+    from pathlib import Path
+
+    from huntcrossley.sweep.store import BATCH_FILE, BATCHES
+
+    batches = Path(store) / BATCHES
+    done = sum(1 for p in batches.iterdir() if BATCH_FILE.match(p.name)) if batches.is_dir() else 0
+    if not done:
+        return (f"no batch was completed, nothing is stored in {store}: rerun the same command to "
+                "compute the sweep")
+    return (f"{done} completed batch{'es are' if done > 1 else ' is'} in {store}: rerun the same "
+            "command to compute the rest")

@@ -31,9 +31,12 @@ from pathlib import Path
 from huntcrossley._validate import InputError
 from huntcrossley.sweep import experiments
 
-__all__ = ["Spec", "read_spec", "parse_spec", "default_batch_size"]
+__all__ = ["MAX_POINTS", "Spec", "read_spec", "parse_spec", "default_batch_size"]
 
 FORMAT = 1
+#: the most points a sweep may have: each point's settings are built once before anything runs,
+#: and the store holds one row per point (and method)
+MAX_POINTS = 1_000_000
 #: the default batch size makes at most this many batches
 MAX_BATCHES = 128
 TOP_LEVEL = ("experiment", "grid", "fixed", "batch_size")
@@ -169,7 +172,11 @@ def _values(name, raw):
             raise InputError(f"grid.{name}: range start, stop and step must be whole numbers")
         if parts[2] == 0:
             raise InputError(f"grid.{name}: range step must not be 0")
-        return list(range(*parts))
+        values = range(*parts)
+        if len(values) > MAX_POINTS:
+            raise InputError(f"grid.{name}: the range has {len(values):,} values; a sweep has at most "
+                             f"{MAX_POINTS:,} points")
+        return list(values)
     if not isinstance(raw, list):
         raise InputError(f"grid.{name} must be an array of values or a range table, got {raw!r}; "
                          "single values go in [fixed]")
@@ -215,6 +222,10 @@ def parse_spec(data):
         if option is not None and not option.grid:
             raise InputError(f"{key} cannot be a grid parameter: {option.why_not_grid}")
         values = _values(key, raw)
+        points = math.prod(len(v) for _, v in grid) * len(values)
+        if points > MAX_POINTS:
+            raise InputError(f"the grid has {points:,} points (up to grid.{key}); a sweep has at most "
+                             f"{MAX_POINTS:,} points")
         if not values:
             raise InputError(f"grid.{key} has no values")
         values = tuple(exp.coerce(key, v, f"grid.{key}[{i}]") for i, v in enumerate(values))
