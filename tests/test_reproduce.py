@@ -304,3 +304,58 @@ def test_report_opens_in_headless_chromium(quick_run, tmp_path):
     assert 'data-images-ok="11/11"' in dom
     for section in ("Section II", "Section III", "Section IV", "Section VI"):
         assert section in dom
+
+
+def test_a_full_disk_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys):
+    import errno
+
+    from huntcrossley import _files
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(reproduce, "EXPERIMENTS", [fig_experiment("first"), fig_experiment("second")])
+    monkeypatch.setattr(_files.os, "fsync", full)  # every output write meets a full disk
+    assert main(["reproduce", "--quick", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()  # after the progress lines, one error
+    errors = [line for line in err if "error" in line.lower() or "Traceback" in line]
+    assert errors == [err[-1]] and err[-1].startswith("huntcrossley: error: cannot write ")
+    assert err[-1].endswith("No space left on device")
+    assert not (tmp_path / "results.json").exists() and not list(tmp_path.glob(".reproduce-*"))
+
+
+def test_a_full_disk_for_the_figures_alone_stops_the_run_marked_incomplete(tmp_path, monkeypatch,
+                                                                          capsys):
+    import errno
+
+    from huntcrossley import _files
+
+    replace = os.replace
+
+    def full_for_figures(src, dst, *args, **kwargs):
+        if str(dst).endswith(".png"):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return replace(src, dst, *args, **kwargs)
+
+    monkeypatch.setattr(reproduce, "EXPERIMENTS", [fig_experiment("first"), fig_experiment("second")])
+    monkeypatch.setattr(_files.os, "replace", full_for_figures)
+    assert main(["reproduce", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    errors = [line for line in err if "error" in line.lower() or "Traceback" in line]
+    assert errors == [err[-1]] and err[-1].startswith("huntcrossley: error: cannot write ")
+    assert "No space left on device" in err[-1] and "marked incomplete" in err[-1]
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["run"]["complete"] is False and results["run"]["not_run"] == ["second"]
+    assert not results["first"]["ok"] and "No space left on device" in results["first"]["error"]
+    assert "Incomplete run</b>: failed: first; not run: second" in (tmp_path / "report.html").read_text()
+
+
+def test_a_failed_experiment_makes_the_run_incomplete(tmp_path, monkeypatch):
+    def broken(out, quick):
+        raise RuntimeError("simulated failure")
+
+    monkeypatch.setattr(reproduce, "EXPERIMENTS", [fig_experiment("first"), ("broken", "broken", broken)])
+    assert main(["reproduce", "--out", str(tmp_path)]) == 1
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["run"]["complete"] is False and results["run"]["not_run"] == []
+    assert "Incomplete run</b>: failed: broken." in (tmp_path / "report.html").read_text()

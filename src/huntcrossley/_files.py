@@ -37,8 +37,12 @@ _FILE_MODE = 0o666 & ~_umask()
 
 
 def _cannot(action, path, exc):
+    """The InputError of a failed file operation; its ``errno`` is the OSError's (a full disk:
+    ``errno.ENOSPC``), so that a caller can tell a fault of the output from bad input."""
     reason = exc.strerror or str(exc)
-    return InputError(f"cannot {action} {path}: {reason}")
+    error = InputError(f"cannot {action} {path}: {reason}")
+    error.errno = exc.errno
+    return error
 
 
 def output_dir(path, option="--out"):

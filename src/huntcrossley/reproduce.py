@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import base64
 import contextlib
+import errno
 import html
 import json
 import math
@@ -36,6 +37,7 @@ import numpy as np
 from huntcrossley import paper
 from huntcrossley._files import output_dir, replace_dir, write_text
 from huntcrossley._json import jsonable
+from huntcrossley._validate import InputError
 
 __all__ = ["EXPERIMENTS", "Experiment", "Interrupted", "run_all", "write_report"]
 
@@ -544,7 +546,7 @@ def run_all(out, *, quick=False, progress=None, experiments=None):
     fig_dir.mkdir(parents=True)
     (scratch / "pid").write_text(str(os.getpid()))
     todo = experiments or EXPERIMENTS
-    done, interrupted = [], None
+    done, interrupted, fault = [], None, None
     try:
         for i, (key, label, fn) in enumerate(todo, 1):
             if progress is not None:
@@ -560,11 +562,15 @@ def run_all(out, *, quick=False, progress=None, experiments=None):
                 break
             except Exception as exc:  # one experiment's failure must not lose the others
                 ex = Experiment(key, label, error=f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}")
+                if _output_fault(exc):  # a full disk fails every experiment after it: stop
+                    fault = exc
             ex.seconds = time.perf_counter() - start
             ex.compile_seconds = compiling[0]
             done.append(ex)
             if progress is not None:
                 print(" FAILED" if ex.error else f" {ex.seconds:.1f} s", file=progress, flush=True)
+            if fault is not None:
+                break
         not_run = [label for _, label, _ in todo[len(done):]]
         # everything is written in the scratch directory first; then three renames, moments
         # apart, put the figures, results.json and the report in place
@@ -581,7 +587,22 @@ def run_all(out, *, quick=False, progress=None, experiments=None):
         shutil.rmtree(scratch, ignore_errors=True)
     if interrupted is not None:
         raise Interrupted(done)
+    if fault is not None:
+        reason = str(fault) if isinstance(fault, InputError) else (
+            f"{fault.strerror or fault}" + (f": {fault.filename}" if fault.filename else ""))
+        raise InputError(f"{reason} (the report holds the experiments before it and is marked "
+                         "incomplete)")
     return done
+
+
+#: errors of the output, not of an experiment: the disk is full, over quota, read-only or failing
+_FAULTS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EIO}
+
+
+def _output_fault(exc):
+    """Whether ``exc`` is a fault writing the outputs (:data:`_FAULTS`), which every later
+    experiment would meet too."""
+    return getattr(exc, "errno", None) in _FAULTS and isinstance(exc, OSError | InputError)
 
 
 def _img(path, caption, image_dir=None):
@@ -612,12 +633,18 @@ def write_report(experiments, out, *, quick=False, run_id=None, not_run=(), inte
     """
     out = Path(out)
     failed = [e for e in experiments if e.error]
-    complete = interrupted is None and not not_run
+    complete = interrupted is None and not not_run and not failed
     status = ""
     if not complete:
-        status = ("<p class='fail'><b>Incomplete run</b>: interrupted"
-                  + (f" during {html.escape(interrupted)}" if interrupted else "")
-                  + "; not run: " + html.escape(", ".join(not_run) or "none") + ".</p>")
+        why = []
+        if interrupted is not None:
+            why.append(f"interrupted during {html.escape(interrupted)}" if interrupted
+                       else "interrupted")
+        if failed:
+            why.append("failed: " + html.escape(", ".join(e.title for e in failed)))
+        if not_run or interrupted is not None:
+            why.append("not run: " + html.escape(", ".join(not_run) or "none"))
+        status = "<p class='fail'><b>Incomplete run</b>: " + "; ".join(why) + ".</p>"
     parts = [
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
         "<title>huntcrossley: reproduction of the paper</title><style>",
