@@ -3,6 +3,7 @@ environments, the rendered force that never pulls."""
 
 import json
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -414,6 +415,15 @@ def test_teleop_text_says_what_applies(capsys):
     (["--seed", "-1"], "--seed"),
     (["--config", "missing.toml"], "no such regular file"),
     (["--delay-trace", "missing.csv"], "no such regular file"),
+    (["--jitter", "1e300"], "jitter must be at most 3600 s"),
+    (["--jitter", "1e20"], "jitter must be at most 3600 s"),
+    (["--rtt", "1e9"], "rtt must be at most 7200 s"),
+    (["--material", "-300,122,1.5"], "K must be non-negative, got -300"),
+    (["--material", "1e300,122,1.5"], "the material K=1e+300, B=122, n=1.5 gives 3.16e+298 N"),
+    (["--material", "300,1e12,1.5"], "above the 1e+09 N beyond which the estimators reject"),
+    (["--material-step", "1e12,122,1.5@1"], "the stepped material K=1e+12"),
+    (["--material", "300,122,1.5", "--material-step", "-300,122,1.5@2"],
+     "K must be non-negative, got -300"),
 ])
 def test_bad_teleop_values_get_one_line_and_exit_2(capsys, args, needle):
     from huntcrossley.cli import main
@@ -423,8 +433,18 @@ def test_bad_teleop_values_get_one_line_and_exit_2(capsys, args, needle):
     assert len(err) == 1 and err[0].startswith("huntcrossley: error:") and needle in err[0]
 
 
-@pytest.mark.parametrize("text,needle", [("jiter = 0.1\n", "unknown setting 'jiter'"),
-                                         ("rtt = \n", "config"), ('loss = "much"\n', "loss")])
+@pytest.mark.parametrize("text,needle", [
+    ("jiter = 0.1\n", "unknown setting 'jiter'"), ("rtt = \n", "config"), ('loss = "much"\n', "loss"),
+    ('loss = "0.05"\n', "loss must be a number, got '0.05' (str)"),
+    ('rtt = "2"\n', "rtt must be a number, got '2' (str)"),
+    ('duration = "3"\n', "duration must be a number, got '3' (str)"),
+    ('jitter = "0.1"\n', "jitter must be a number, got '0.1' (str)"),
+    ('K = "300"\n', "K must be a number, got '300' (str)"),
+    ('burst = "3"\n', "burst must be a number, got '3' (str)"),
+    ("rtt = true\n", "rtt must be a number, got True (bool)"),
+    ('terms = "3"\n', "terms must be a number, got '3' (str)"),
+    ('packet_rate = "500"\n', "packet_rate must be a number"),
+])
 def test_a_bad_setup_file_gets_one_line_and_exit_2(capsys, tmp_path, text, needle):
     from huntcrossley.cli import main
 
@@ -433,3 +453,105 @@ def test_a_bad_setup_file_gets_one_line_and_exit_2(capsys, tmp_path, text, needl
     assert main(["teleop", "--config", str(config)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("huntcrossley: error:") and needle in err[0]
+
+
+@pytest.mark.parametrize("kw", [{"loss": "0.05"}, {"rtt": True}, {"burst": "3"}, {"K": "300"}])
+def test_the_api_refuses_a_number_of_the_wrong_kind(kw):
+    from huntcrossley._validate import InputError
+    from huntcrossley.scenarios import TELEOP
+
+    with pytest.raises(InputError, match=f"{next(iter(kw))} must be a number, got"):
+        TELEOP.with_(**kw)
+    assert TELEOP.with_(rtt=np.int64(1), K=np.float64(400.0)).rtt == 1  # numpy numbers are numbers
+
+
+def test_a_setup_file_too_large_or_not_a_file_is_refused_unread(capsys, tmp_path):
+    import os
+
+    from huntcrossley.cli import main
+
+    big = tmp_path / "big.toml"
+    with big.open("wb") as fh:  # sparse: no disk used, and never read
+        fh.truncate(65 * 2**20)
+    fifo = tmp_path / "fifo.toml"
+    os.mkfifo(fifo)
+    for path, needle in ((big, "is larger than 64 MB"),
+                         (fifo, "is not a regular file (a pipe, device or socket)"),
+                         (tmp_path, "is a directory")):
+        assert main(["teleop", "--config", str(path)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("huntcrossley: error: config") and needle in err[0]
+
+
+@pytest.mark.parametrize("rows,needle", [
+    ("1e300\n", "delay must be a delay >= 0 and at most 3600 s, got 1e300"),
+    ("3601\n", "delay must be a delay >= 0 and at most 3600 s"),
+])
+def test_a_delay_trace_beyond_an_hour_is_refused(capsys, tmp_path, rows, needle):
+    from huntcrossley.cli import main
+
+    trace = tmp_path / "trace.csv"
+    trace.write_text("delay\n" + rows)
+    assert main(["teleop", "--duration", "1", "--delay-trace", str(trace)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("huntcrossley: error:") and needle in err[0]
+
+
+def test_huge_delays_are_refused_by_the_api_and_a_late_arrival_is_never():
+    from huntcrossley.teleop.channel import NEVER, ChannelModel, Schedule
+
+    for kw in ({"jitter": 3601.0}, {"rtt": 7202.0}):
+        with pytest.raises(InputError, match="at most"):
+            TELEOP.with_(**kw)
+    with pytest.raises(InputError, match="from 0 to 3600 s"):
+        ChannelModel(0.0, trace=np.array([1e300]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        steps = Schedule(np.zeros(2), np.array([1e300, 0.5])).arrival_steps(1e-3)
+    assert steps.tolist() == [NEVER, 500]
+
+
+@pytest.mark.parametrize("flags", [["--rtt", "0.5"], ["--jitter", "0.1"],
+                                   ["--rtt", "0.5", "--jitter", "0.1"]])
+def test_a_delay_trace_with_rtt_or_jitter_is_refused(capsys, tmp_path, flags):
+    from huntcrossley.cli import main
+
+    trace = tmp_path / "trace.csv"
+    trace.write_text("delay\n0.1\n")
+    assert main(["teleop", "--duration", "1", "--delay-trace", str(trace), *flags]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--delay-trace replaces the round trip and the jitter" in err[0]
+    config = tmp_path / "setup.toml"
+    config.write_text(f'delay_trace = "{trace}"\n{flags[0][2:]} = {flags[1]}\n')
+    assert main(["teleop", "--duration", "1", "--config", str(config)]) == 2
+    assert "--delay-trace replaces" in capsys.readouterr().err
+    with pytest.raises(InputError, match="delay_trace or jitter, not both"):
+        TELEOP.with_(delay_trace=str(trace), jitter=0.1)
+
+
+def test_an_all_lost_delay_trace_says_so_not_the_ignored_round_trip(capsys, tmp_path):
+    from huntcrossley.cli import main
+
+    trace = tmp_path / "trace.csv"
+    trace.write_text("delay\nlost\nnan\n")
+    assert main(["teleop", "--duration", "1", "--delay-trace", str(trace)]) == 0
+    out = capsys.readouterr().out
+    assert "one-way delay" not in out
+    assert out.count("the delay trace delivered no packet: every packet was lost") == 2
+    trace.write_text("delay\n5\n")
+    assert main(["teleop", "--duration", "1", "--delay-trace", str(trace)]) == 0
+    out = capsys.readouterr().out
+    assert "one-way delay" not in out and "the delay trace's shortest delay is 5 s" in out
+
+
+def test_a_stiff_material_prints_short_numbers_without_warnings(capsys):
+    from huntcrossley.cli import main
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert main(["teleop", "--material", "1.5e10,1.5e10,1.5", "--duration", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "nan" not in out and "theta (projection)  = [2.0132e+08, 2.4158e+08, 3.4511e+07," in out
+    assert max(len(line) for line in out.splitlines()) < 200
+    with pytest.raises(InputError, match="the layer K=1e"):
+        TELEOP.with_(layer=(1e300, 1.0, 1.5, 0.01))

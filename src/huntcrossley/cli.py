@@ -23,9 +23,10 @@ from huntcrossley._validate import InputError
 
 PROG = "huntcrossley"
 
-#: an argument that is a negative number, with an exponent or a length unit (``-1e-3``, ``-2mm``):
-#: a value, not an option
-_NEGATIVE = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?([a-zA-Z]+)?$")
+#: an argument that is a negative number, with an exponent or a length unit (``-1e-3``, ``-2mm``),
+#: or a list that starts with one (``--material -300,122,1.5``, ``--material-step -1,2,3@4``): a
+#: value, not an option (no option's name starts with a digit)
+_NEGATIVE = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?([a-zA-Z]+)?([,@]\S*)?$")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -156,11 +157,16 @@ def cmd_chebyshev(args):
     )
     for i, (a, b) in enumerate(zip(alpha, beta, strict=True)):
         print(f"  T_{i}:  alpha_{i} = {a:.6g} N   beta_{i} = {b:.6g} N s/m")
-    print("theta = [" + ", ".join(f"{v:.4f}" for v in result["theta"]) + "]")
+    print("theta = [" + ", ".join(_coef(v) for v in result["theta"]) + "]")
     if (args.K > 0 or args.B > 0) and not np.any(result["theta"]):
         print(f"note: every coefficient is below the float range (L_d^n = {basis.L_delta:g}^{args.n:g} "
               "underflows): the law is 0 to double precision over [0, L_d]")
     return 0
+
+
+def _coef(value):
+    """A coefficient as text: four decimals, or five significant digits when it is large."""
+    return f"{value:.4f}" if abs(value) < 1e5 else f"{value:.5g}"
 
 
 def cmd_figure(args):
@@ -227,8 +233,8 @@ def cmd_guape(args):
         return 0
     fmt = ", ".join
     print(f"GuAPE, {setup.duration:g} s at {1 / setup.dt:g} Hz, paper's gains")
-    print("  theta (projection) = [" + fmt(f"{v:.4f}" for v in result["theta_true"]) + "]")
-    print("  theta_hat (final)  = [" + fmt(f"{v:.4f}" for v in result["theta_hat"]) + "]")
+    print("  theta (projection) = [" + fmt(_coef(v) for v in result["theta_true"]) + "]")
+    print("  theta_hat (final)  = [" + fmt(_coef(v) for v in result["theta_hat"]) + "]")
     print(f"  force MSE (2nd half) = {result['force_mse']:.3e} N^2")
     print(f"  tracking RMSE = {result['tracking_rmse']:.3e} m")
     since = result["M_pd_since"]
@@ -273,15 +279,35 @@ def _material_step(text):
 
 
 def _read_config(path):
-    """The settings of a TOML file (a table of TeleopSetup fields)."""
+    """The settings of a TOML file (a table of TeleopSetup fields): a regular file of at most
+    :data:`huntcrossley.teleop._tables.MAX_BYTES`, as a delay trace."""
+    import stat
     import tomllib
     from pathlib import Path
 
+    from huntcrossley.teleop._tables import MAX_BYTES
+
     path = Path(path)
-    if not path.is_file():
-        raise InputError(f"config {str(path)!r}: no such regular file")
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        info = path.stat()
+    except OSError:
+        raise InputError(f"config {str(path)!r}: no such regular file") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise InputError(f"config {str(path)!r} is a directory, not a TOML file")
+    if not stat.S_ISREG(info.st_mode):
+        raise InputError(f"config {str(path)!r} is not a regular file (a pipe, device or socket); "
+                         "only files are read")
+    if info.st_size > MAX_BYTES:
+        raise InputError(f"config {str(path)!r} is larger than {MAX_BYTES >> 20} MB")
+    try:
+        with path.open("rb") as fh:
+            data = fh.read(MAX_BYTES + 1)
+    except OSError as exc:
+        raise InputError(f"config {str(path)!r}: cannot read: {exc.strerror or exc}") from None
+    if len(data) > MAX_BYTES:  # it grew since the check
+        raise InputError(f"config {str(path)!r} is larger than {MAX_BYTES >> 20} MB")
+    try:
+        return tomllib.loads(data.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"config {str(path)!r}: {exc}") from None
 
@@ -298,13 +324,22 @@ def teleop_setup(args):
     """The TeleopSetup of ``teleop``'s arguments: the defaults, then ``--config``, then flags."""
     from huntcrossley.scenarios import TELEOP
 
-    setup = TELEOP
+    setup, config = TELEOP, {}
     if args.config is not None:
-        setup = setup.with_mapping(_read_config(args.config), where=f"config {args.config}")
+        config = _read_config(args.config)
     changes = {field: getattr(args, flag) for flag, field in TELEOP_FLAGS.items()
                if getattr(args, flag) is not None}
     if args.material is not None:
         changes.update(zip(("K", "B", "n"), args.material, strict=True))
+    given = {**config, **changes}
+    if given.get("delay_trace") is not None:
+        clash = [name for name in ("rtt", "jitter") if name in given]
+        if clash:
+            raise InputError(f"--delay-trace replaces the round trip and the jitter: give the trace "
+                             f"or {' and '.join('--' + name for name in clash)} (as flags or in "
+                             "--config), not both")
+    if config:
+        setup = setup.with_mapping(config, where=f"config {args.config}")
     return setup.with_(**changes) if changes else setup
 
 
@@ -362,8 +397,8 @@ def format_teleop(run, result, comparable):
              + ("" if run.completed else "  (DIVERGED: record cut short)"),
              f"  environment: {result['environment']}"]
     if result["model_kind"] == "chebyshev":
-        lines.append("  theta (projection)  = [" + fmt(f"{v:.4f}" for v in result["theta_true"]) + "]")
-        lines.append("  theta_hat (final)   = [" + fmt(f"{v:.4f}" for v in result["theta_hat"]) + "]")
+        lines.append("  theta (projection)  = [" + fmt(_coef(v) for v in result["theta_true"]) + "]")
+        lines.append("  theta_hat (final)   = [" + fmt(_coef(v) for v in result["theta_hat"]) + "]")
     else:
         K, B, n = result["theta_hat"][:3]
         lines.append(f"  K, B, n (final)     = {K:.4g}, {B:.4g}, {n:.4g}")
@@ -375,7 +410,7 @@ def format_teleop(run, result, comparable):
                      + (" (paper: about 2.5 s)" if comparable else ""))
     elif result["channel"]["backward"]["delivered"] == 0:
         lines.append(f"  no hand-over: no estimate reached the master in {setup.duration:g} s "
-                     f"(one-way delay {d_bwd:g} s)")
+                     f"({_delay_text(run, 1, d_bwd)})")
     else:
         lines.append("  no hand-over: the estimate never met the tolerance")
     if result["force_mse"] is not None:
@@ -389,11 +424,23 @@ def format_teleop(run, result, comparable):
         lines.append(f"  tracking RMSE (follower - delayed master) = {result['tracking_rmse']:.3e} m")
     else:
         lines.append(f"  tracking RMSE: - (no command reached the follower in {setup.duration:g} s; "
-                     f"one-way delay {d_fwd:g} s)")
+                     f"{_delay_text(run, 0, d_fwd)})")
     for name, c in result["channel"].items():
         lines.append(f"  {name} channel: {c['sent']} sent, {c['delivered']} delivered, {c['lost']} lost, "
                      f"{c['late_dropped']} dropped as late, {c['in_flight']} in flight at the end")
     return lines
+
+
+def _delay_text(run, direction, delay):
+    """Why no packet arrived in one direction (0 forward, 1 backward): its constant delay, or
+    what the delay trace did."""
+    if not run.setup.delay_trace:
+        return f"one-way delay {delay:g} s"
+    delays = run.schedules[direction].delay
+    delays = delays[np.isfinite(delays)]
+    if not delays.size:
+        return "the delay trace delivered no packet: every packet was lost"
+    return f"the delay trace's shortest delay is {delays.min():g} s"
 
 
 def _g(value):
@@ -688,13 +735,15 @@ def cmd_live(args):
 def _add_live_commands(sub):
     """The ``follower``, ``master`` and ``live`` subcommands."""
     from huntcrossley.scenarios import TELEOP as T
+    from huntcrossley.teleop.channel import MAX_DELAY
 
     def channel_flags(p):
         p.add_argument("--rtt", type=nonnegative, default=None,
-                       help="emulated round-trip delay, s, a whole number of 1 ms samples "
-                            f"(default {T.rtt:g})")
+                       help="emulated round-trip delay, s, a whole number of 1 ms samples, at most "
+                            f"{2 * MAX_DELAY:g} (default {T.rtt:g})")
         p.add_argument("--jitter", type=nonnegative, default=None,
-                       help="emulated standard deviation of each one-way delay, s (default 0)")
+                       help="emulated standard deviation of each one-way delay, s, at most "
+                            f"{MAX_DELAY:g} (default 0)")
         p.add_argument("--loss", type=_number("finite"), default=None,
                        help="emulated fraction of packets lost each way, 0 <= P < 1 (default 0)")
         p.add_argument("--duration", type=positive, default=None,
@@ -802,11 +851,12 @@ def build_parser():
     p.set_defaults(func=cmd_guape)
 
     from huntcrossley.scenarios import TELEOP as T
-    from huntcrossley.teleop.channel import JITTER_DISTRIBUTIONS
+    from huntcrossley.teleop.channel import JITTER_DISTRIBUTIONS, MAX_DELAY
 
     p = sub.add_parser("teleop", help="sections V-VI: time-delayed teleoperation (Figs. 5-6)")
     p.add_argument("--rtt", type=nonnegative, default=None,
-                   help=f"round-trip delay, s, a whole number of 1 ms samples (default {T.rtt:g})")
+                   help=f"round-trip delay, s, a whole number of 1 ms samples, at most "
+                        f"{2 * MAX_DELAY:g} (default {T.rtt:g})")
     p.add_argument("--duration", type=positive, default=None,
                    help=f"simulated seconds (default {T.duration:g}; {longest})")
     p.add_argument("--handover-tol", type=positive, default=None,
@@ -820,7 +870,8 @@ def build_parser():
                    help=f"forgetting rate of GuAPE's data accumulation, 1/s (default {T.forgetting:g}; "
                         "the paper's is 0)")
     p.add_argument("--jitter", type=nonnegative, default=None,
-                   help="standard deviation of each one-way delay, s (default 0)")
+                   help=f"standard deviation of each one-way delay, s, at most {MAX_DELAY:g} "
+                        "(default 0)")
     p.add_argument("--jitter-dist", choices=JITTER_DISTRIBUTIONS, default=None,
                    help="distribution of the jitter (default normal; pareto: heavy-tailed)")
     p.add_argument("--loss", type=_number("finite"), default=None,
@@ -829,7 +880,8 @@ def build_parser():
                    help="mean loss-burst length in packets (default 1: independent losses)")
     p.add_argument("--delay-trace", default=None, metavar="FILE",
                    help="CSV of recorded one-way delays per packet (a 'delay' column, s, or "
-                        "'forward' and 'backward'); replaces --rtt and --jitter")
+                        f"'forward' and 'backward'), each from 0 to {MAX_DELAY:g} s; replaces "
+                        "--rtt and --jitter (not given with them)")
     p.add_argument("--estimator", default=None, metavar="NAME",
                    help="the follower's estimator: guape (default) or " + ", ".join(_method_names()))
     p.add_argument("--material", type=_material, default=None, metavar="K,B,n",

@@ -50,9 +50,26 @@ class _Settings:
             changes[key] = tuple(value) if isinstance(value, list) else value
         return self.with_(**changes)
 
+    def _check_types(self):
+        """Refuse a value of the wrong kind by its field's annotation: a number field (``float``,
+        ``int``, optional or not) takes a real number, not a string or a bool (a TOML file's
+        ``rtt = "2"`` or ``rtt = true``)."""
+        for f in fields(self):
+            kinds = {part.strip() for part in str(f.type).split("|")}
+            if not kinds or not kinds <= {"float", "int", "None"} or kinds == {"None"}:
+                continue
+            value = getattr(self, f.name)
+            if value is None and "None" in kinds:
+                continue
+            if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer
+                                                                    | np.floating):
+                raise InputError(f"{f.name} must be a number, got {value!r} "
+                                 f"({type(value).__name__})")
+
     def _check(self, positives, nonnegatives=()):
-        """The checks every scenario makes: the material, signs, and 10 to :data:`MAX_SAMPLES`
-        samples."""
+        """The checks every scenario makes: the kinds of values, the material, signs, and 10 to
+        :data:`MAX_SAMPLES` samples."""
+        self._check_types()
         HuntCrossley(self.K, self.B, self.n)
         for name in positives:
             positive(name, getattr(self, name))
@@ -379,14 +396,36 @@ class TeleopSetup(_Settings):
     no_pull: bool = True
     taper_depth: float = 0.005
 
+    def _check_force(self, name, K, B, n):
+        """Refuse a material whose force at the basis depth ``L_d = 2 / n_delta`` (and 1 m/s of
+        rate) exceeds :data:`~huntcrossley.estimators._base.FORCE_MAX`, beyond which every
+        estimator rejects a sample as implausible: its run would only overflow."""
+        from huntcrossley.estimators._base import FORCE_MAX
+
+        depth = 2.0 / self.n_delta
+        with np.errstate(over="ignore", under="ignore"):
+            force = K * depth**n + B * depth**n
+        if not force <= FORCE_MAX:
+            raise InputError(f"{name} K={K:g}, B={B:g}, n={n:g} gives {force:.3g} N at the basis "
+                             f"depth {depth:g} m and 1 m/s, above the {FORCE_MAX:g} N beyond which "
+                             "the estimators reject a sample as implausible")
+
     def __post_init__(self):
         from huntcrossley.teleop.channel import check_channel
 
         self._check(("mass", "duration", "dt", "n_delta", "handover_tol", "handover_window", "gamma"),
                     ("beta_offset", "rtt", "forgetting", "material_ramp", "taper_depth"))
+        from huntcrossley.teleop.channel import MAX_DELAY
+
+        if self.rtt > 2 * MAX_DELAY:
+            raise InputError(f"rtt must be at most {2 * MAX_DELAY:g} s (one-way delays at most "
+                             f"{MAX_DELAY:g} s), got {self.rtt:g} s")
         samples = self.rtt / self.dt
         if abs(samples - round(samples)) > 1e-9 * max(1.0, samples):
             raise InputError(f"rtt must be a whole number of {self.dt:g} s samples, got {self.rtt:g} s")
+        if self.delay_trace is not None and self.jitter:
+            raise InputError("a delay trace replaces the round trip's constant delay and the jitter: "
+                             "give delay_trace or jitter, not both")
         check_channel(self.rtt / 2, self.dt, self.jitter, self.jitter_dist, self.pareto_shape,
                       self.loss, self.burst, self.reorder, self.reorder_delay)
         self.packet_every  # noqa: B018  (validates packet_rate)
@@ -409,11 +448,15 @@ class TeleopSetup(_Settings):
             if len(values) != size or not all(math.isfinite(v) for v in values):
                 raise InputError(f"{name} must be {size} finite numbers ({what}), got {value!r}")
             object.__setattr__(self, name, values)
+        if self.environment is None:
+            self._check_force("the material", self.K, self.B, self.n)
         if self.material_step is not None:
             HuntCrossley(*self.material_step[:3])
+            self._check_force("the stepped material", *self.material_step[:3])
             nonnegative("material step time", self.material_step[3])
         if self.layer is not None:
             HuntCrossley(*self.layer[:3])
+            self._check_force("the layer", *self.layer[:3])
             positive("layer depth", self.layer[3])
         if self.surface_motion is not None:
             nonnegative("surface amplitude", self.surface_motion[0])
