@@ -61,6 +61,8 @@ class _Settings:
             value = getattr(self, f.name)
             if value is None and "None" in kinds:
                 continue
+            if kinds <= {"int", "None"} and isinstance(value, bool | np.bool_):
+                raise InputError(f"{f.name} must be a non-negative whole number, got {value!r}")
             if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer
                                                                     | np.floating):
                 raise InputError(f"{f.name} must be a number, got {value!r} "

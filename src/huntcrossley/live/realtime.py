@@ -26,7 +26,8 @@ import time
 
 import numpy as np
 
-__all__ = ["Clock", "Pacer", "estimate_offset", "realtime_priority", "timing_metrics"]
+__all__ = ["Clock", "Pacer", "estimate_offset", "realtime_priority", "restore_scheduling", "scheduling",
+           "timing_metrics"]
 
 #: the SCHED_FIFO priority a live process asks for (1-99; low, so that the kernel's own real-time
 #: threads come first)
@@ -44,6 +45,24 @@ def realtime_priority(priority=PRIORITY):
         return True
     except (AttributeError, OSError):
         return False
+
+
+def scheduling():
+    """The calling process's scheduling policy and parameters (None where the OS has none), so
+    that a side run in-process can leave the process as it found it."""
+    try:
+        return os.sched_getscheduler(0), os.sched_getparam(0)
+    except (AttributeError, OSError):
+        return None
+
+
+def restore_scheduling(saved):
+    """Undo :func:`realtime_priority`: back to what :func:`scheduling` saved."""
+    if saved is not None:
+        try:
+            os.sched_setscheduler(0, *saved)
+        except OSError:
+            pass
 
 
 class Clock:

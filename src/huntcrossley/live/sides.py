@@ -52,6 +52,8 @@ from huntcrossley.live.realtime import (
     Pacer,
     estimate_offset,
     realtime_priority,
+    restore_scheduling,
+    scheduling,
     timing_metrics,
 )
 from huntcrossley.teleop.signals import F_ENV_MASTER, SIGNALS, SURFACE, T
@@ -202,6 +204,7 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
         conn.send(("ready", address))
     if on_ready is not None:
         on_ready(address)
+    saved = scheduling()  # a side run in-process leaves the process's scheduling as it was
     result = {"side": "follower", "listen": wire.format_address(address), "completed": False,
               "stop_reason": None, "realtime_priority": realtime_priority()}  # pongs on time too
     try:
@@ -232,6 +235,7 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
                     sock.send(wire.STOP, 0, clock())
         result["packets"] = sock.counts.as_dict(lost=None)
         sock.sock.close()
+        restore_scheduling(saved)
     return result
 
 
@@ -371,6 +375,7 @@ def run_master(follower, *, setup=None, emulate=True, bind=("127.0.0.1", 0), out
     result = {"side": "master", "follower": wire.format_address(follower), "completed": False,
               "stop_reason": None, "emulated": bool(emulate)}
     writer = None
+    saved = scheduling()  # a side run in-process leaves the process's scheduling as it was
     try:
         if emulate:
             link, link_conn, peer = _start_link(setup, follower, sock.sock.getsockname()[:2], bind[0])
@@ -412,6 +417,7 @@ def run_master(follower, *, setup=None, emulate=True, bind=("127.0.0.1", 0), out
                 c = result["link"]["counts"]["backward"]
                 result["packets"]["lost"] = c["dropped"]
         sock.sock.close()
+        restore_scheduling(saved)
     return result
 
 
