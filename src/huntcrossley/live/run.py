@@ -215,7 +215,7 @@ def run_live(setup=None, out="out", *, figures=True, follower_clock_offset=0.0, 
         or died, and ``files``.
     """
     from huntcrossley._files import output_dir, write_text
-    from huntcrossley.live.sides import run_follower, run_master
+    from huntcrossley.live.sides import _warm, run_follower, run_master
     from huntcrossley.scenarios import TELEOP
 
     setup = TELEOP.with_(rtt=0.4, duration=6.0) if setup is None else setup
@@ -223,6 +223,9 @@ def run_live(setup=None, out="out", *, figures=True, follower_clock_offset=0.0, 
     signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C stops it, however started
     for name in ("master.csv", "follower.csv"):
         (out / name).unlink(missing_ok=True)
+    # the sides' compiled code, compiled (or loaded from the cache) here once: the forked
+    # processes inherit it instead of each compiling it beside the other's real-time loop
+    _warm(setup)
     ctx = multiprocessing.get_context("fork")
     sides = {}
 
