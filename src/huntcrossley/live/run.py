@@ -13,6 +13,7 @@ that what the live system adds to the channel's delays shows as the difference b
 from __future__ import annotations
 
 import contextlib
+import gc
 import math
 import multiprocessing
 import os
@@ -232,7 +233,14 @@ def run_live(setup=None, out="out", *, figures=True, follower_clock_offset=0.0, 
     def start(name, fn, kwargs):
         mine, theirs = ctx.Pipe()
         process = ctx.Process(target=_entry, args=(fn, theirs, kwargs), name=f"huntcrossley-{name}")
-        process.start()
+        # frozen across the fork: a side's garbage collections then never walk the heap it
+        # inherits (in a large process, a notebook or a test session, walking it copies it page
+        # by page and costs the side's real-time loop seconds)
+        gc.freeze()
+        try:
+            process.start()
+        finally:
+            gc.unfreeze()
         sides[name] = {"process": process, "conn": mine, "ready": None, "result": None}
         return sides[name]
 
