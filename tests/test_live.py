@@ -281,13 +281,16 @@ def test_garbage_is_counted_and_the_follower_serves_a_master_afterwards(tmp_path
             if i % 50 == 0:
                 time.sleep(0.002)  # let the follower drain its socket
         bomber.close()
-        before = (os.sched_getscheduler(0), os.sched_getparam(0))
+        before = (os.sched_getscheduler(0), os.sched_getparam(0),
+                  signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM))
         code = main(["master", "--follower", f"127.0.0.1:{port}", "--rtt", "0", "--duration", "1",
                      "--out", str(tmp_path), "--json"])
         assert code == 0
-        # run in this process, the master leaves its scheduling as it found it (a real-time
-        # class left behind would starve whatever this process runs next)
-        assert (os.sched_getscheduler(0), os.sched_getparam(0)) == before
+        # run in this process, the master leaves its scheduling and its signal handling as it
+        # found them (a real-time class left behind would starve whatever this process runs
+        # next, an ignored Ctrl-C would be inherited by every program it starts)
+        assert (os.sched_getscheduler(0), os.sched_getparam(0), signal.getsignal(signal.SIGINT),
+                signal.getsignal(signal.SIGTERM)) == before
         out, _ = follower.communicate(timeout=30)
     finally:
         if follower.poll() is None:

@@ -83,13 +83,23 @@ def _finishing():
 
 def _interrupt_on_sigterm():
     """SIGTERM stops a side as Ctrl-C does, and Ctrl-C stops it even when the process was started
-    with SIGINT ignored (as a shell starts a background job)."""
+    with SIGINT ignored (as a shell starts a background job). Returns the handlers it replaced,
+    for :func:`_restore_signals`."""
 
     def interrupt(signum, frame):
         raise KeyboardInterrupt
 
+    saved = (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM))
     signal.signal(signal.SIGTERM, interrupt)
     signal.signal(signal.SIGINT, signal.default_int_handler)
+    return saved
+
+
+def _restore_signals(saved):
+    """A side run in-process leaves the process's Ctrl-C and SIGTERM handling as it found it
+    (ignored signals are inherited by every program the process starts afterwards)."""
+    signal.signal(signal.SIGINT, saved[0])
+    signal.signal(signal.SIGTERM, saved[1])
 
 
 def _quantile(values, q):
@@ -192,7 +202,6 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
     from huntcrossley.scenarios import TELEOP
 
     setup = TELEOP if setup is None else setup
-    _interrupt_on_sigterm()
     clock = Clock(clock_offset)
     sock = _Socket(wire.bind(tuple(listen)), clock, tuple(peer) if peer else None)
     address = sock.sock.getsockname()[:2]
@@ -204,6 +213,7 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
         conn.send(("ready", address))
     if on_ready is not None:
         on_ready(address)
+    handlers = _interrupt_on_sigterm()
     saved = scheduling()  # a side run in-process leaves the process's scheduling as it was
     result = {"side": "follower", "listen": wire.format_address(address), "completed": False,
               "stop_reason": None, "realtime_priority": realtime_priority()}  # pongs on time too
@@ -236,6 +246,7 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
         result["packets"] = sock.counts.as_dict(lost=None)
         sock.sock.close()
         restore_scheduling(saved)
+        _restore_signals(handlers)
     return result
 
 
@@ -368,13 +379,13 @@ def run_master(follower, *, setup=None, emulate=True, bind=("127.0.0.1", 0), out
     from huntcrossley.teleop import Master
 
     setup = TELEOP if setup is None else setup
-    _interrupt_on_sigterm()
     clock = Clock()
     sock = _Socket(wire.bind(tuple(bind)), clock)
     link = link_conn = None
     result = {"side": "master", "follower": wire.format_address(follower), "completed": False,
               "stop_reason": None, "emulated": bool(emulate)}
     writer = None
+    handlers = _interrupt_on_sigterm()
     saved = scheduling()  # a side run in-process leaves the process's scheduling as it was
     try:
         if emulate:
@@ -418,6 +429,7 @@ def run_master(follower, *, setup=None, emulate=True, bind=("127.0.0.1", 0), out
                 result["packets"]["lost"] = c["dropped"]
         sock.sock.close()
         restore_scheduling(saved)
+        _restore_signals(handlers)
     return result
 
 
