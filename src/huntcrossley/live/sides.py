@@ -95,11 +95,20 @@ def _interrupt_on_sigterm():
     return saved
 
 
-def _restore_signals(saved):
-    """A side run in-process leaves the process's Ctrl-C and SIGTERM handling as it found it
-    (ignored signals are inherited by every program the process starts afterwards)."""
-    signal.signal(signal.SIGINT, saved[0])
-    signal.signal(signal.SIGTERM, saved[1])
+def _claim_process():
+    """A side's hold on its process: Ctrl-C and SIGTERM stop it (:func:`_interrupt_on_sigterm`);
+    returns what :func:`_release_process` puts back."""
+    return _interrupt_on_sigterm(), scheduling()
+
+
+def _release_process(claimed):
+    """A side run in-process leaves the process as it found it: its Ctrl-C and SIGTERM handling
+    (ignored signals are inherited by every program the process starts afterwards) and its
+    scheduling (a real-time class left behind starves whatever the process runs next)."""
+    handlers, saved = claimed
+    signal.signal(signal.SIGINT, handlers[0])
+    signal.signal(signal.SIGTERM, handlers[1])
+    restore_scheduling(saved)
 
 
 def _quantile(values, q):
@@ -213,8 +222,7 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
         conn.send(("ready", address))
     if on_ready is not None:
         on_ready(address)
-    handlers = _interrupt_on_sigterm()
-    saved = scheduling()  # a side run in-process leaves the process's scheduling as it was
+    claimed = _claim_process()
     result = {"side": "follower", "listen": wire.format_address(address), "completed": False,
               "stop_reason": None, "realtime_priority": realtime_priority()}  # pongs on time too
     try:
@@ -245,8 +253,7 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
                     sock.send(wire.STOP, 0, clock())
         result["packets"] = sock.counts.as_dict(lost=None)
         sock.sock.close()
-        restore_scheduling(saved)
-        _restore_signals(handlers)
+        _release_process(claimed)
     return result
 
 
@@ -385,8 +392,7 @@ def run_master(follower, *, setup=None, emulate=True, bind=("127.0.0.1", 0), out
     result = {"side": "master", "follower": wire.format_address(follower), "completed": False,
               "stop_reason": None, "emulated": bool(emulate)}
     writer = None
-    handlers = _interrupt_on_sigterm()
-    saved = scheduling()  # a side run in-process leaves the process's scheduling as it was
+    claimed = _claim_process()
     try:
         if emulate:
             link, link_conn, peer = _start_link(setup, follower, sock.sock.getsockname()[:2], bind[0])
@@ -428,8 +434,7 @@ def run_master(follower, *, setup=None, emulate=True, bind=("127.0.0.1", 0), out
                 c = result["link"]["counts"]["backward"]
                 result["packets"]["lost"] = c["dropped"]
         sock.sock.close()
-        restore_scheduling(saved)
-        _restore_signals(handlers)
+        _release_process(claimed)
     return result
 
 
