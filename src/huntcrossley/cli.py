@@ -807,7 +807,7 @@ def build_parser():
     p.add_argument("--out", default="out", help="output directory (default ./out)")
     p.add_argument("--quick", action="store_true",
                    help="shorter experiments: about 20 s once the kernels are compiled (the first "
-                        "run also compiles them, about a minute, cached afterwards)")
+                        "run also compiles them, about three minutes, cached afterwards)")
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("chebyshev", help="Chebyshev projection theta of a Hunt-Crossley law (II)")
