@@ -6,6 +6,7 @@ packet accounted for, the logs readable by ``fit``'s reader, and the live run's 
 offline testbed's on the channel the live run realised.
 """
 
+import gc
 import os
 import signal
 import socket
@@ -264,7 +265,7 @@ def test_a_silent_follower_fades_the_force_to_zero(tmp_path):
     assert result["master"]["periods"] == 2600  # its silence timeout (2.1 s) not reached
 
 
-def test_garbage_is_counted_and_the_follower_serves_a_master_afterwards(tmp_path):
+def test_garbage_is_counted_and_the_follower_serves_a_master_afterwards(tmp_path, monkeypatch):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
     follower = subprocess.Popen([sys.executable, "-m", "huntcrossley.cli", "follower", "--listen",
                                  "127.0.0.1:0", "--out", str(tmp_path), "--json"], env=env,
@@ -283,9 +284,14 @@ def test_garbage_is_counted_and_the_follower_serves_a_master_afterwards(tmp_path
         bomber.close()
         before = (os.sched_getscheduler(0), os.sched_getparam(0),
                   signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM))
+        # a full collection over a large heap (this test session's) takes up to seconds: it must
+        # happen before the start is agreed, not between the agreed start and period 0
+        real_collect = gc.collect
+        monkeypatch.setattr(gc, "collect", lambda *a: (time.sleep(1.5), real_collect(*a))[1])
         code = main(["master", "--follower", f"127.0.0.1:{port}", "--rtt", "0", "--duration", "1",
                      "--out", str(tmp_path), "--json"])
         assert code == 0
+        monkeypatch.undo()
         # run in this process, the master leaves its scheduling and its signal handling as it
         # found them (a real-time class left behind would starve whatever this process runs
         # next, an ignored Ctrl-C would be inherited by every program it starts)
@@ -302,6 +308,7 @@ def test_garbage_is_counted_and_the_follower_serves_a_master_afterwards(tmp_path
     assert got["packets"]["received"] > 900 and got["stop_reason"] in ("master stopped",
                                                                         "duration reached")
     master = json.loads((tmp_path / "master.json").read_text())
+    assert master["completed"] and master["periods"] == 1000
     # no link: the forward channel comes from the echoes, exact when no backward packet is lost
     assert master["render_max_difference_N"] < 1e-9
 

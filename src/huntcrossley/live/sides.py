@@ -218,6 +218,7 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
     writer = None
     follower = _follower_for(setup)  # built before a session, so that period 0 is on time
     kernel, params = _environment(setup)
+    _freeze_heap()
     if conn is not None:
         conn.send(("ready", address))
     if on_ready is not None:
@@ -253,6 +254,7 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
                     sock.send(wire.STOP, 0, clock())
         result["packets"] = sock.counts.as_dict(lost=None)
         sock.sock.close()
+        gc.unfreeze()
         _release_process(claimed)
     return result
 
@@ -280,19 +282,24 @@ def _follower_loop(sock, follower, kernel, params, setup, start, steps, peer_tim
                                  writer)
 
 
-@contextlib.contextmanager
-def _no_gc():
-    """No garbage collection during the loop: a full collection over numba's and numpy's objects
-    takes milliseconds, a deadline or more. The loop creates no reference cycles, so nothing
-    accumulates; the objects alive before it are frozen out of later collections."""
-    enabled = gc.isenabled()
+def _freeze_heap():
+    """Collect once and freeze what survives (out of later collections), before the session's
+    start is agreed: a full collection over a large heap (a test session's, a notebook's) takes up
+    to seconds, which must not fall between agreeing on period 0 and running it. Undone by
+    ``gc.unfreeze()`` when the side finishes."""
     gc.collect()
     gc.freeze()
+
+
+@contextlib.contextmanager
+def _no_gc():
+    """No garbage collection during the loop: a collection takes milliseconds, a deadline or
+    more. The loop creates no reference cycles, so nothing accumulates."""
+    enabled = gc.isenabled()
     gc.disable()
     try:
         yield
     finally:
-        gc.unfreeze()
         if enabled:
             gc.enable()
 
@@ -400,6 +407,7 @@ def run_master(follower, *, setup=None, emulate=True, bind=("127.0.0.1", 0), out
             peer = tuple(follower)
         sock.peer = peer
         _warm(setup)
+        _freeze_heap()
         result["realtime_priority"] = realtime_priority()  # before the pings: a fair offset
         offset, ping_rtt = _ping(sock)
         result["clock_offset_s"], result["ping_rtt_ms"] = offset, 1e3 * ping_rtt
@@ -434,6 +442,7 @@ def run_master(follower, *, setup=None, emulate=True, bind=("127.0.0.1", 0), out
                 c = result["link"]["counts"]["backward"]
                 result["packets"]["lost"] = c["dropped"]
         sock.sock.close()
+        gc.unfreeze()
         _release_process(claimed)
     return result
 
