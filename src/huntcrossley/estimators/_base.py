@@ -95,9 +95,10 @@ def guard_fields(p):
     the names among them that are bookkeeping."""
     fields = {"resid_var": (1,), "resid_n": (1,), "force_var": (1,),
               "streak": (1,), "seen": (1,), "frac_used": (1,), "frac_rejected": (1,),
-              "frac_gated": (1,), "changes": (1,), "ref": (p,), "drift": (1,), "since_ref": (1,)}
+              "frac_gated": (1,), "changes": (1,), "ref": (p,), "drift": (1,), "since_ref": (1,),
+              "counts": (len(STATUS_NAMES),), "last_predicted": (1,)}
     bookkeeping = ("streak", "seen", "frac_used", "frac_rejected", "frac_gated", "changes", "ref",
-                   "drift", "since_ref")
+                   "drift", "since_ref", "counts", "last_predicted")
     return fields, bookkeeping
 
 
@@ -135,9 +136,13 @@ def learn(s, r2, f2, change):
 
 
 @helper
-def bookkeep(s, status, theta):
-    """Health bookkeeping after each sample: recent fractions by status, and every CHECKPOINT used
-    samples the relative change of ``theta`` since the last checkpoint."""
+def bookkeep(s, status, theta, predicted):
+    """Bookkeeping after each sample: the counts by status and the prediction (kept in the state,
+    so that a compiled driver's samples are counted too and a call from Python returns one
+    number), the recent fractions by status, and every CHECKPOINT used samples the relative change
+    of ``theta`` since the last checkpoint."""
+    s.counts[status] += 1.0
+    s.last_predicted[0] = predicted
     s.seen[0] += 1.0
     a = max(1.0 / s.seen[0], HEALTH_ALPHA)
     s.frac_used[0] += a * ((1.0 if status == USED else 0.0) - s.frac_used[0])
@@ -432,9 +437,19 @@ class Estimator:
     parameter_names: tuple = ()
 
     def __init__(self, *, strict=False):
-        self.strict = bool(strict)
-        self.last_prediction = math.nan
+        self._strict = bool(strict)
         self.reset()
+
+    @property
+    def strict(self):
+        """Raise :class:`~huntcrossley.InputError` on a non-finite or out-of-contact sample
+        instead of counting it (module docstring)."""
+        return self._strict
+
+    @strict.setter
+    def strict(self, value):
+        self._strict = bool(value)
+        self._plain = self._kept and not self._strict
 
     # --- registry metadata ----------------------------------------------------------------------
     @classmethod
@@ -465,13 +480,30 @@ class Estimator:
     # --- bookkeeping ------------------------------------------------------------------------------
     def reset(self):
         """Return to the initial estimate and clear the counters."""
-        self._counts = [0] * len(STATUS_NAMES)
         self._init_state()
+        # the registered estimators keep their counts and last prediction in the state (their
+        # kernels' bookkeeping); an estimator whose state has no such fields keeps them here
+        self._kept = hasattr(self._state.views, "counts")
+        self._plain = self._kept and not self._strict  # update()'s path with nothing to check
+        self._counts = [0] * len(STATUS_NAMES)
+        self._last_prediction = math.nan
+        if self._kept:
+            self._state.views.last_predicted[0] = math.nan
 
     @property
     def counts(self):
         """Samples seen so far, by status (see the module docstring)."""
+        if self._kept:
+            return dict(zip(STATUS_NAMES, (int(c) for c in self._state.views.counts), strict=True))
         return dict(zip(STATUS_NAMES, self._counts, strict=True))
+
+    @property
+    def last_prediction(self):
+        """The force (N) predicted for the last sample before it was learned from (NaN before
+        the first, or where nothing was predicted)."""
+        if self._kept:
+            return float(self._state.views.last_predicted[0])
+        return self._last_prediction
 
     # --- one sample ---------------------------------------------------------------------------
     def update(self, d, dd, force):
@@ -480,19 +512,20 @@ class Estimator:
         Follows the bad-sample policy of the module docstring; never leaves a non-finite state.
         Anything but three real numbers raises :class:`~huntcrossley.InputError`.
         """
-        if type(d) is not float:  # three floats, the usual case, take no function call
-            d = _real("d", d)
-        if type(dd) is not float:
-            dd = _real("dd", dd)
-        if type(force) is not float:
-            force = _real("force", force)
-        if self.strict:
+        # three floats to a non-strict estimator, the usual case in a 1 kHz loop: straight to the
+        # kernel, whose bookkeeping counts the sample (each Python step here costs a 1 kHz loop)
+        if self._plain and type(d) is float and type(dd) is float and type(force) is float:
+            return self._step(d, dd, force)[0] == USED
+        d, dd, force = _real("d", d), _real("dd", dd), _real("force", force)
+        if self._strict:
             if not (math.isfinite(d) and math.isfinite(dd) and math.isfinite(force)):
                 raise InputError(f"non-finite sample: d={d}, dd={dd}, force={force}")
             if not d > 0.0:
                 raise InputError(f"sample out of contact: d={d} <= 0")
-        status, self.last_prediction = self._step(d, dd, force)
-        self._counts[status] += 1
+        status, predicted = self._step(d, dd, force)
+        if not self._kept:
+            self._counts[status] += 1
+            self._last_prediction = predicted
         return status == USED
 
     # --- a whole record -----------------------------------------------------------------------
@@ -523,10 +556,11 @@ class Estimator:
         status = np.empty(n, dtype=np.int8)
         extra = self._run(d, dd, force, theta_hist, predicted, status)
         counts = _counts(status)
-        for code, name in enumerate(STATUS_NAMES):
-            self._counts[code] += counts[name]
-        if n:
-            self.last_prediction = float(predicted[-1])
+        if not self._kept:
+            for code, name in enumerate(STATUS_NAMES):
+                self._counts[code] += counts[name]
+            if n:
+                self._last_prediction = float(predicted[-1])
         derive = partial(self._hc_from_record, theta_hist, extra) if self.estimates_hc else None
         return History(theta=theta_hist, predicted=predicted, status=status, counts=counts,
                        derive=derive)
@@ -535,8 +569,9 @@ class Estimator:
     @property
     def step_kernel(self):
         """``(function, args)``: the compiled one-sample step bound to this estimator's state, for a
-        compiled driver: ``function(*args, d, dd, force) -> (status, predicted)``. Counters are
-        not updated by it."""
+        compiled driver: ``function(*args, d, dd, force) -> (status, predicted)``. The registered
+        estimators' steps count the sample (:attr:`counts`, :attr:`last_prediction`) as
+        :meth:`update` does."""
         return self._step.func, self._step.args
 
     @property

@@ -376,19 +376,24 @@ def _ekf_update(s, g, d, dd, force):
     s.zp[0], s.zp[1], s.zp[2] = F, xd, xv
     s.H[1, 0] = 1.0
     s.H[2, 1] = 1.0
-    # C = Pp H^T (5 x 3), S = H C + R (3 x 3)
+    # C = Pp H^T (5 x 3), S = H C + R (3 x 3); rows 1 and 2 of H pick d and dd out of the state,
+    # so their columns of C are columns 0 and 1 of Pp, and their rows of H C rows 0 and 1 of C
     for i in range(NX):
-        for a in range(3):
-            acc = 0.0
-            for k in range(NX):
-                acc += s.Pp[i, k] * s.H[a, k]
-            s.C[i, a] = acc
+        acc = 0.0
+        for k in range(NX):
+            acc += s.Pp[i, k] * s.H[0, k]
+        s.C[i, 0] = acc
+        s.C[i, 1] = s.Pp[i, 0]
+        s.C[i, 2] = s.Pp[i, 1]
+    for c in range(3):
+        acc = 0.0
+        for k in range(NX):
+            acc += s.H[0, k] * s.C[k, c]
+        s.S_work[0, c] = acc
+        s.S_work[1, c] = s.C[0, c]
+        s.S_work[2, c] = s.C[1, c]
     for a in range(3):
-        for c in range(3):
-            acc = s.r[a] if a == c else 0.0
-            for k in range(NX):
-                acc += s.H[a, k] * s.C[k, c]
-            s.S_work[a, c] = acc
+        s.S_work[a, a] += s.r[a]
     return _correct(s, m, log_params), predicted
 
 
@@ -473,7 +478,7 @@ def _record_theta(s, log_params, theta_hist, k):
 def _ekf_step(buf, d, dd, force):
     s, g = unpack_kalman(buf)
     status, predicted = _ekf_update(s, g, d, dd, force)
-    bookkeep(s, status, s.x[2:])
+    bookkeep(s, status, s.x[2:], predicted)
     return status, predicted
 
 
@@ -481,7 +486,7 @@ def _ekf_step(buf, d, dd, force):
 def _ukf_step(buf, d, dd, force):
     s, g = unpack_kalman(buf)
     status, predicted = _ukf_update(s, g, d, dd, force)
-    bookkeep(s, status, s.x[2:])
+    bookkeep(s, status, s.x[2:], predicted)
     return status, predicted
 
 

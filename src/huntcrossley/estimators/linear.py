@@ -348,7 +348,7 @@ def _update(s, g, d, dd, force, p):
             _finish_bootstrap(s, g, s.theta.shape[0])  # a run-time p: one compile for all
     else:
         status, predicted = _learn(s, g, d, dd, force, p)
-    bookkeep(s, status, s.theta)
+    bookkeep(s, status, s.theta, predicted)
     return status, predicted
 
 

@@ -434,7 +434,7 @@ def _window_update(s, g, d, dd, h):
 def _window_step(buf, window, d, dd, h):
     s, g = unpack_window(buf, window)
     status, predicted = _window_update(s, g, d, dd, h)
-    bookkeep(s, status, s.theta)
+    bookkeep(s, status, s.theta, predicted)
     return status, predicted
 
 
