@@ -430,17 +430,16 @@ def run_master(follower, *, setup=None, emulate=True, bind=("127.0.0.1", 0), out
         result["stop_reason"] = result.get("stop_reason") or "interrupted"
     finally:
         _finishing()
+        if writer is not None and result.get("stop_reason") != "follower stopped":
+            for _ in range(3):
+                sock.send(wire.STOP, 0, clock())
+        if link is not None:  # before the log is written: a link left running forwards packets
+            result["link"] = _stop_link(link, link_conn)  # to a follower that stopped reading
         if writer is not None:
             result["log"] = str(writer.finish())
-            if result.get("stop_reason") != "follower stopped":
-                for _ in range(3):
-                    sock.send(wire.STOP, 0, clock())
         result["packets"] = sock.counts.as_dict(lost=None)
-        if link is not None:
-            result["link"] = _stop_link(link, link_conn)
-            if result["link"] is not None:
-                c = result["link"]["counts"]["backward"]
-                result["packets"]["lost"] = c["dropped"]
+        if result.get("link") is not None:
+            result["packets"]["lost"] = result["link"]["counts"]["backward"]["dropped"]
         sock.sock.close()
         gc.unfreeze()
         _release_process(claimed)
