@@ -5,17 +5,23 @@ Polynomial Approximation for Teleoperation", with the departures from the printe
 docs/paper-notes.md.
 """
 
-from huntcrossley._validate import InputError
-from huntcrossley.chebyshev import ChebyshevBasis, chebyshev_moments, project
-from huntcrossley.contact import (
-    HuntCrossley,
-    from_drake,
-    from_drake_combined,
-    from_rigidbodydynamics,
-    from_simbody,
-    from_simbody_combined,
-    hunt_crossley_force,
-)
+import importlib
+
+#: where each public name lives: imported on first use, so that a command's start does not pay
+#: for scipy and numba before it needs them (PEP 562)
+_EXPORTS = {
+    "InputError": "huntcrossley._validate",
+    "ChebyshevBasis": "huntcrossley.chebyshev",
+    "chebyshev_moments": "huntcrossley.chebyshev",
+    "project": "huntcrossley.chebyshev",
+    "HuntCrossley": "huntcrossley.contact",
+    "from_drake": "huntcrossley.contact",
+    "from_drake_combined": "huntcrossley.contact",
+    "from_rigidbodydynamics": "huntcrossley.contact",
+    "from_simbody": "huntcrossley.contact",
+    "from_simbody_combined": "huntcrossley.contact",
+    "hunt_crossley_force": "huntcrossley.contact",
+}
 
 __version__ = "0.1.0"
 
@@ -32,3 +38,15 @@ __all__ = [
     "hunt_crossley_force",
     "project",
 ]
+
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'huntcrossley' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted([*globals(), *_EXPORTS])

@@ -972,6 +972,12 @@ def _fault(exc):
 
 def main(argv=None):
     """Entry point of the ``huntcrossley`` command; returns the exit status."""
+    words = sys.argv[1:] if argv is None else list(argv)
+    if words[:1] == ["sweep"] and "--scheduler" not in words and "--help" not in words:
+        # a local sweep's workers import while this process builds its parser and imports dask
+        from huntcrossley.sweep.workers import start_worker_server
+
+        start_worker_server()
     try:
         parser = build_parser()
         args, unknown = parser.parse_known_args(argv)

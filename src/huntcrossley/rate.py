@@ -32,8 +32,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.signal import oaconvolve
 
 from huntcrossley._validate import InputError
 
@@ -104,6 +102,8 @@ def _correlate(x, kernel):
     """``sum_k kernel[k] x[i + k]`` for every full window (length ``len(x) - len(kernel) + 1``)."""
     if len(kernel) <= 64:
         return np.convolve(x, kernel[::-1], mode="valid")
+    from scipy.signal import oaconvolve  # here: scipy.signal takes most of a second to import
+
     return oaconvolve(x, kernel[::-1], mode="valid")
 
 
@@ -218,6 +218,8 @@ def estimate_rate(t, d):
     y = (d - centre) / scale
     resampled = float(np.max(np.abs(steps - step))) > _EVEN * step
     if resampled:
+        from scipy.interpolate import CubicSpline
+
         count = int(math.floor(tau[-1] / step)) + 1
         grid = np.arange(count) * step
         y_grid = CubicSpline(tau, y)(grid)

@@ -12,11 +12,23 @@ docs/sweeps.md has the spec format, the store layout and how to run on a cluster
 >>> ds.K_mean.sel({"method": "lm"}).mean("seed")       # doctest: +SKIP
 """
 
-from huntcrossley.sweep.experiments import EXPERIMENTS, Experiment, Option
-from huntcrossley.sweep.run import run_sweep
-from huntcrossley.sweep.spec import Spec, parse_spec, read_spec
-from huntcrossley.sweep.store import load
-from huntcrossley.sweep.table import MonteCarloTable, monte_carlo_table, summarise_seeds
+import importlib
+
+#: where each public name lives, imported on first use (PEP 562): the command starts its workers
+#: before it imports dask, pyarrow and the estimators
+_EXPORTS = {
+    "EXPERIMENTS": "huntcrossley.sweep.experiments",
+    "Experiment": "huntcrossley.sweep.experiments",
+    "Option": "huntcrossley.sweep.experiments",
+    "run_sweep": "huntcrossley.sweep.run",
+    "Spec": "huntcrossley.sweep.spec",
+    "parse_spec": "huntcrossley.sweep.spec",
+    "read_spec": "huntcrossley.sweep.spec",
+    "load": "huntcrossley.sweep.store",
+    "MonteCarloTable": "huntcrossley.sweep.table",
+    "monte_carlo_table": "huntcrossley.sweep.table",
+    "summarise_seeds": "huntcrossley.sweep.table",
+}
 
 __all__ = [
     "EXPERIMENTS",
@@ -31,3 +43,15 @@ __all__ = [
     "run_sweep",
     "summarise_seeds",
 ]
+
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'huntcrossley.sweep' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted([*globals(), *_EXPORTS])

@@ -12,6 +12,7 @@ from huntcrossley._validate import InputError
 from huntcrossley.sweep.experiments import compute_batch
 from huntcrossley.sweep.spec import Spec, read_spec
 from huntcrossley.sweep.store import Store
+from huntcrossley.sweep.workers import start_worker_server
 
 __all__ = ["default_workers", "run_sweep"]
 
@@ -107,6 +108,8 @@ def run_sweep(spec, store, *, workers=None, scheduler=None, client=None, process
     so a rerun retries failures and keeps everything else.
     """
     start = time.perf_counter()
+    if scheduler is None and client is None and processes:
+        start_worker_server()
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or workers < 1):
         raise InputError(f"workers must be a whole number >= 1, got {workers!r}")
@@ -136,12 +139,27 @@ def run_sweep(spec, store, *, workers=None, scheduler=None, client=None, process
     return summary
 
 
-def _start_method():
-    """Dask config starting the local workers by forkserver where there is one: they start as
-    fast as by spawn and close in 0.05 s instead of 0.8 s (measured on Linux)."""
+#: dask's monitoring, slowed for a batch job: on a machine with as many workers as cores, the
+#: scheduler's and nannies' ticks and monitors and each worker's 10 ms stack sampler took a
+#: quarter of a core from the workers (measured on two cores; the nanny's memory limit still
+#: holds, checked every second instead of every 0.1 s)
+QUIET = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "200ms",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.admin.system-monitor.gil.enabled": False,
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+
+
+def _local_config():
+    """Dask config of the local cluster: :data:`QUIET`, and its workers started by forkserver
+    where there is one (they start as fast as by spawn, close in 0.05 s instead of 0.8 s, and
+    are forked with their imports done, :mod:`huntcrossley.sweep.workers`)."""
+    config = dict(QUIET)
     if "forkserver" in multiprocessing.get_all_start_methods():
-        return {"distributed.worker.multiprocessing-method": "forkserver"}
-    return {}
+        config["distributed.worker.multiprocessing-method"] = "forkserver"
+    return config
 
 
 def _compute(spec, st, todo, summary, report, workers, scheduler, client, processes):
@@ -160,7 +178,7 @@ def _compute(spec, st, todo, summary, report, workers, scheduler, client, proces
             report.say(f"connected to {scheduler} ({n} workers now)")
         elif client is None:
             n = min(workers or default_workers(), len(todo))
-            with dask.config.set(_start_method()):
+            with dask.config.set(_local_config()):
                 cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=processes,
                                        dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
             client = own_client = Client(cluster)

@@ -1,0 +1,32 @@
+"""The local cluster's worker processes, started early and importing once.
+
+dask starts each local worker as a fresh process (by forkserver where there is one, see
+:func:`huntcrossley.sweep.run.run_sweep`), which then imports dask and, at its first point, the
+estimators and loads their compiled kernels: a second or more that no number of workers shares.
+:func:`start_worker_server` starts the forkserver the workers are forked from at the start of a
+sweep, with those modules imported in it, so that the imports run once, while this process reads
+the spec, opens the store and imports dask itself, and every worker begins with them done.
+Only the standard library is imported here: the point is to run before anything heavy.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+
+__all__ = ["WORKER_MODULES", "start_worker_server"]
+
+#: what a sweep's worker imports: dask's worker, and what the experiments' points import
+WORKER_MODULES = ("distributed", "huntcrossley.sweep.experiments", "huntcrossley.comparison",
+                  "huntcrossley.teleop", "huntcrossley.battery")
+
+
+def start_worker_server():
+    """Start the forkserver that local workers are forked from, importing :data:`WORKER_MODULES`
+    in it (in the background: this returns at once). Nothing happens where there is no
+    forkserver (Windows) or where one runs already (it keeps the imports it started with)."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return
+    from multiprocessing import forkserver
+
+    multiprocessing.set_forkserver_preload(list(WORKER_MODULES))
+    forkserver.ensure_running()
