@@ -171,6 +171,10 @@ def bad_files(tmp):
     files["nocontact"] = write_csv(tmp / "nocontact.csv", [], cols, outside)
     files["few"] = write_csv(tmp / "few.csv", [], cols, good[:6])
     files["good"] = write_csv(tmp / "good.csv", ["free text line", "another: 3"], cols, good)
+    (tmp / "semicolons.csv").write_text("time;position;force\n0,0;0,01;1,5\n0,1;0,011;1,6\n")
+    files["semicolons"] = tmp / "semicolons.csv"
+    (tmp / "tabs.csv").write_text("time\tposition\tforce\n0.0\t0.01\t1.5\n0.1\t0.011\t1.6\n")
+    files["tabs"] = tmp / "tabs.csv"
     return files
 
 
@@ -188,6 +192,8 @@ def bad_files(tmp):
     ("good", ["--method", "chebyshev_kf"], "Chebyshev coefficients"),
     ("good", ["--method", "nope"], "unknown method"),
     ("good", ["--max-depth", "-1"], "--max-depth"),
+    ("semicolons", [], "its fields look separated by ';': export it with ',' between fields"),
+    ("tabs", [], "its fields look separated by tabs"),
 ])
 def test_bad_input_one_line_exit_2_file_untouched(tmp_path, case, extra, needle):
     files = bad_files(tmp_path)

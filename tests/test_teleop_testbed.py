@@ -367,6 +367,7 @@ def test_teleop_cli_channel_estimator_and_material_flags(capsys, tmp_path):
     assert (setup["K"], setup["B"], setup["n"]) == (400.0, 100.0, 1.4)
     assert setup["material_step"] == [800.0, 100.0, 1.4, 2.0] and out["paper"] is None
     out = teleop_json(capsys, "--duration", "2", "--delay-trace", str(trace))
+    assert out["rtt"] is None  # the trace's delays replace the nominal round trip
     fwd = out["channel"]["forward"]
     assert fwd["delay_mean"] == pytest.approx(np.mean([0.2 + (i % 7) * 1e-3 for i in range(50)]),
                                               abs=1e-3)  # arrivals rounded up to the next period
@@ -412,6 +413,9 @@ def test_teleop_text_says_what_applies(capsys):
     (["--material-step", "900,122@8"], "--material-step"),
     (["--material", "300,-1,1.5"], "--material"),
     (["--burst", "0.5", "--loss", "0.1"], "burst"),
+    (["--burst", "3"], "--burst sets the mean length of loss bursts: it needs --loss above 0"),
+    (["--jitter-dist", "pareto"], "--jitter-dist sets the jitter's distribution: it needs --jitter"),
+    (["--material-step", "900,122,1.5@5"], "at 5 s, not within the run's 1 s (--duration)"),
     (["--seed", "-1"], "--seed"),
     (["--config", "missing.toml"], "no such regular file"),
     (["--delay-trace", "missing.csv"], "no such regular file"),

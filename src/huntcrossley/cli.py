@@ -340,7 +340,16 @@ def teleop_setup(args):
                              "--config), not both")
     if config:
         setup = setup.with_mapping(config, where=f"config {args.config}")
-    return setup.with_(**changes) if changes else setup
+    setup = setup.with_(**changes) if changes else setup
+    # settings that would change nothing are refused, not ignored
+    if given.get("burst") is not None and setup.burst != 1.0 and setup.loss == 0.0:
+        raise InputError("--burst sets the mean length of loss bursts: it needs --loss above 0")
+    if given.get("jitter_dist") is not None and setup.jitter == 0.0:
+        raise InputError("--jitter-dist sets the jitter's distribution: it needs --jitter above 0")
+    if setup.material_step is not None and setup.material_step[3] >= setup.duration:
+        raise InputError(f"--material-step changes the material at {setup.material_step[3]:g} s, "
+                         f"not within the run's {setup.duration:g} s (--duration)")
+    return setup
 
 
 def paper_comparable(setup):
@@ -973,12 +982,12 @@ def _fault(exc):
 def main(argv=None):
     """Entry point of the ``huntcrossley`` command; returns the exit status."""
     words = sys.argv[1:] if argv is None else list(argv)
-    if words[:1] == ["sweep"] and "--scheduler" not in words and "--help" not in words:
-        # a local sweep's workers import while this process builds its parser and imports dask
-        from huntcrossley.sweep.workers import start_worker_server
-
-        start_worker_server()
     try:
+        if words[:1] == ["sweep"] and "--scheduler" not in words and "--help" not in words:
+            # a local sweep's workers import while this process builds its parser and imports dask
+            from huntcrossley.sweep.workers import start_worker_server
+
+            start_worker_server()
         parser = build_parser()
         args, unknown = parser.parse_known_args(argv)
         if unknown:

@@ -201,9 +201,14 @@ def compare(setup: ComparisonSetup = COMPARISON, methods=None, *, tol=0.05, prog
     for i, name in enumerate(methods, 1):
         if progress is not None:
             print(f"[{i}/{len(methods)}] {name} ...", end="", file=progress, flush=True)
-        est = build_estimator(name, setup)
-        start = time.perf_counter()
-        hist = est.run(traj.d_meas, traj.dd_meas, traj.force_meas)
+        try:
+            est = build_estimator(name, setup)
+            start = time.perf_counter()
+            hist = est.run(traj.d_meas, traj.dd_meas, traj.force_meas)
+        except BaseException:
+            if progress is not None:  # end the progress line, so that what follows starts a line
+                print(file=progress, flush=True)
+            raise
         seconds = time.perf_counter() - start
         if est.estimates_hc:
             series = {"K": hist.K, "B": hist.B, "n": hist.n}

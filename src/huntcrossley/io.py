@@ -327,7 +327,7 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
 def _read_header(path, reader):
     """``(header, first data row and its line number, columns)``: the header is the first line of
     two or more fields, none of them a number, followed by a line with as many fields."""
-    previous = None
+    previous = opening = None
     try:
         for _ in range(MAX_PREAMBLE_LINES + 1):
             row = next(reader, None)
@@ -335,6 +335,7 @@ def _read_header(path, reader):
                 break
             if not any(c.strip() for c in row):
                 continue
+            opening = row if opening is None else opening
             if previous is not None and _is_header(previous) and len(row) == len(previous):
                 return previous, (reader.line_num, row), len(previous)
             previous = row
@@ -342,8 +343,12 @@ def _read_header(path, reader):
         raise InputError(f"{path}: line {reader.line_num}: {exc}") from None
     if previous is None:
         raise InputError(f"{path} is empty")
+    separator = next((name for sep, name in ((";", "';'"), ("\t", "tabs"))
+                      if len(opening) == 1 and sep in opening[0]), None)
     raise InputError(f"{path}: no column header followed by numeric rows found"
-                     + (f" in its first {MAX_PREAMBLE_LINES} lines" if row is not None else ""))
+                     + (f" in its first {MAX_PREAMBLE_LINES} lines" if row is not None else "")
+                     + (f" (its fields look separated by {separator}: export it with ',' between "
+                        "fields and '.' as the decimal point)" if separator else ""))
 
 
 def _read_rows(path, reader, header, cols, first):

@@ -448,7 +448,7 @@ class TeleopRun:
         err = self.F_render - self.F_env_master
         commanded = np.isfinite(self.age_fwd)
         result = {
-            "rtt": s.rtt,
+            "rtt": s.rtt if s.delay_trace is None else None,  # a trace's delays: see "channel"
             "estimator": s.estimator,
             "model_kind": self.model_kind,
             "forgetting": self.gains.forgetting if s.estimator == "guape" else None,
