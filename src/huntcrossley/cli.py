@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import gc
 import math
 import re
 import sys
@@ -1016,5 +1017,14 @@ def main(argv=None):
         return 130
 
 
+def entry_point():
+    """The ``huntcrossley`` command: :func:`main`, then exit with its status. What is alive is
+    frozen out of the interpreter's last garbage collections first: over numba's and dask's
+    objects they took 0.3 s of each command's exit, and the operating system frees the memory."""
+    code = main()
+    gc.freeze()
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry_point()

@@ -15,9 +15,10 @@ import multiprocessing
 
 __all__ = ["WORKER_MODULES", "start_worker_server"]
 
-#: what a sweep's worker imports: dask's worker, and what the experiments' points import
+#: what a sweep's worker imports: dask's worker, and what the experiments' points import; then
+#: the heap so made is frozen (:mod:`huntcrossley.sweep._preloaded`)
 WORKER_MODULES = ("distributed", "huntcrossley.sweep.experiments", "huntcrossley.comparison",
-                  "huntcrossley.teleop", "huntcrossley.battery")
+                  "huntcrossley.teleop", "huntcrossley.battery", "huntcrossley.sweep._preloaded")
 
 
 def start_worker_server():
