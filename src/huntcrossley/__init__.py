@@ -5,7 +5,7 @@ Polynomial Approximation for Teleoperation", with the departures from the printe
 docs/paper-notes.md.
 """
 
-import importlib
+from huntcrossley._lazy import lazy_exports
 
 #: where each public name lives: imported on first use, so that a command's start does not pay
 #: for scipy and numba before it needs them (PEP 562)
@@ -39,14 +39,4 @@ __all__ = [
     "project",
 ]
 
-
-def __getattr__(name):
-    if name in _EXPORTS:
-        value = getattr(importlib.import_module(_EXPORTS[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'huntcrossley' has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted([*globals(), *_EXPORTS])
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())

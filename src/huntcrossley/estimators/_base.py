@@ -138,9 +138,9 @@ def learn(s, r2, f2, change):
 @helper
 def bookkeep(s, status, theta, predicted):
     """Bookkeeping after each sample: the counts by status and the prediction (kept in the state,
-    so that a compiled driver's samples are counted too and a call from Python returns one
-    number), the recent fractions by status, and every CHECKPOINT used samples the relative change
-    of ``theta`` since the last checkpoint."""
+    so that a compiled driver's samples are counted too and ``update`` has nothing to record), the
+    recent fractions by status, and every CHECKPOINT used samples the relative change of ``theta``
+    since the last checkpoint."""
     s.counts[status] += 1.0
     s.last_predicted[0] = predicted
     s.seen[0] += 1.0

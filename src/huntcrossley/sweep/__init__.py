@@ -12,7 +12,7 @@ docs/sweeps.md has the spec format, the store layout and how to run on a cluster
 >>> ds.K_mean.sel({"method": "lm"}).mean("seed")       # doctest: +SKIP
 """
 
-import importlib
+from huntcrossley._lazy import lazy_exports
 
 #: where each public name lives, imported on first use (PEP 562): the command starts its workers
 #: before it imports dask, pyarrow and the estimators
@@ -44,14 +44,4 @@ __all__ = [
     "summarise_seeds",
 ]
 
-
-def __getattr__(name):
-    if name in _EXPORTS:
-        value = getattr(importlib.import_module(_EXPORTS[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'huntcrossley.sweep' has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted([*globals(), *_EXPORTS])
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())

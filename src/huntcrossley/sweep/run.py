@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import multiprocessing
 import os
 import time
 from pathlib import Path
@@ -12,7 +11,7 @@ from huntcrossley._validate import InputError
 from huntcrossley.sweep.experiments import compute_batch
 from huntcrossley.sweep.spec import Spec, read_spec
 from huntcrossley.sweep.store import Store
-from huntcrossley.sweep.workers import start_worker_server
+from huntcrossley.sweep.workers import FORKSERVER, start_worker_server
 
 __all__ = ["default_workers", "run_sweep"]
 
@@ -157,7 +156,7 @@ def _local_config():
     where there is one (they start as fast as by spawn, close in 0.05 s instead of 0.8 s, and
     are forked with their imports done, :mod:`huntcrossley.sweep.workers`)."""
     config = dict(QUIET)
-    if "forkserver" in multiprocessing.get_all_start_methods():
+    if FORKSERVER:
         config["distributed.worker.multiprocessing-method"] = "forkserver"
     return config
 

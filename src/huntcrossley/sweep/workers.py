@@ -13,7 +13,10 @@ from __future__ import annotations
 
 import multiprocessing
 
-__all__ = ["WORKER_MODULES", "start_worker_server"]
+__all__ = ["FORKSERVER", "WORKER_MODULES", "start_worker_server"]
+
+#: whether this platform has a forkserver (not on Windows)
+FORKSERVER = "forkserver" in multiprocessing.get_all_start_methods()
 
 #: what a sweep's worker imports: dask's worker, and what the experiments' points import; then
 #: the heap so made is frozen (:mod:`huntcrossley.sweep._preloaded`)
@@ -25,7 +28,7 @@ def start_worker_server():
     """Start the forkserver that local workers are forked from, importing :data:`WORKER_MODULES`
     in it (in the background: this returns at once). Nothing happens where there is no
     forkserver (Windows) or where one runs already (it keeps the imports it started with)."""
-    if "forkserver" not in multiprocessing.get_all_start_methods():
+    if not FORKSERVER:
         return
     from multiprocessing import forkserver
 
