@@ -83,6 +83,23 @@ def test_help_on_every_subcommand(capsys):
         assert capsys.readouterr().out.startswith(f"usage: huntcrossley {sub} ")
 
 
+def test_a_command_builds_only_its_own_arguments():
+    """The command line starts without NumPy (a sweep's workers start before anything heavy is
+    imported), and a command that needs no estimator does not import them: the parser builds the
+    arguments of the command being run only (others' help texts import the estimator registry)."""
+    code = ("import sys\n"
+            "import huntcrossley.cli\n"
+            "print('numpy' in sys.modules)\n"
+            "huntcrossley.cli.main(['chebyshev', '--json'])\n"
+            "print('huntcrossley.estimators' in sys.modules)\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0] == "False"
+    assert json.loads("\n".join(lines[1:-1]))["theta"][0] == pytest.approx(4.0263, abs=5e-5)
+    assert lines[-1] == "False"
+
+
 def test_unknown_flags_point_to_the_subcommand_help(capsys):
     for sub in subcommands():
         assert main([sub, "--no-such-flag"]) == 2

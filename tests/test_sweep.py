@@ -21,6 +21,7 @@ from huntcrossley.estimators import ESTIMATORS
 from huntcrossley.scenarios import COMPARISON, TELEOP
 from huntcrossley.sweep import experiments, load, monte_carlo_table, parse_spec, run_sweep
 from huntcrossley.sweep.store import atomic_write
+from huntcrossley.sweep.workers import FORKSERVER
 from huntcrossley.teleop import simulate_teleop
 
 #: 12 points of two slow-ish methods (about 0.1 s each), so that a run can be killed mid-way
@@ -412,3 +413,27 @@ def test_a_sweep_interrupted_before_any_batch_says_nothing_is_stored(tmp_path, c
     monkeypatch.setattr(run, "_compute", interrupted)  # the store made, no batch written
     assert main(["sweep", str(spec), "--store", str(tmp_path / "store")]) == 130
     assert "no batch was completed" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(not FORKSERVER, reason="no forkserver on this platform")
+def test_workers_print_to_stderr_and_the_forkserver_module_acts_only_there(tmp_path):
+    """A worker that prints cannot garble the command's JSON on stdout; imported anywhere but in
+    the forkserver (a doctest run imports every module), the module readying it does nothing."""
+    script = tmp_path / "worker_prints.py"
+    script.write_text(
+        "import multiprocessing, sys\n"
+        "from huntcrossley.sweep.workers import start_worker_server\n"
+        "def shout():\n"
+        "    print('printed by a worker', flush=True)\n"
+        "if __name__ == '__main__':\n"
+        "    start_worker_server()\n"
+        "    worker = multiprocessing.get_context('forkserver').Process(target=shout)\n"
+        "    worker.start()\n"
+        "    worker.join()\n"
+        "    import huntcrossley.sweep._preloaded\n"
+        "    print('printed by the main process')\n"
+        "    sys.exit(3 + worker.exitcode)\n")
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 3, r.stderr
+    assert r.stdout == "printed by the main process\n"
+    assert "printed by a worker" in r.stderr

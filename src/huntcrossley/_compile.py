@@ -46,7 +46,7 @@ from pathlib import Path
 
 from numba import njit
 
-__all__ = ["helper", "loop", "occasional", "refresh_cache", "static_size"]
+__all__ = ["helper", "loop", "occasional", "refresh_cache", "static_size", "warm_up"]
 
 STAMP = "huntcrossley-sources.sha256"
 PACKAGE_DIR = Path(__file__).parent
@@ -140,3 +140,22 @@ def static_size(n):
     """A tuple whose *type* carries ``n``: pass it to a kernel, and ``len()`` of it there is a
     compile-time constant (module docstring)."""
     return (0,) * int(n)
+
+
+@loop
+def _smallest(x):
+    """The smallest kernel (:func:`warm_up`)."""
+    x[0] = 0.0
+
+
+def warm_up():
+    """Set numba's code generator up in this process now, not at the first kernel called.
+
+    The first compiled function a process loads makes numba load its typing and lowering
+    registries (about half a second, most of a sweep worker's first point); loading this one-line
+    kernel does it. The local sweep's workers are forked from a process that has called this
+    (:mod:`huntcrossley.sweep.workers`), so that they start with it done.
+    """
+    import numpy as np
+
+    _smallest(np.zeros(1))

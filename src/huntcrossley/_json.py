@@ -6,20 +6,19 @@ import json
 import math
 import sys
 
-import numpy as np
-
 __all__ = ["dumps", "emit", "jsonable"]
 
 
 def jsonable(obj):
     """``obj`` with NumPy arrays and scalars as lists and floats, non-finite floats as None."""
+    np = sys.modules.get("numpy")  # no NumPy value can exist before NumPy is imported
     if isinstance(obj, dict):
         return {k: jsonable(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
         return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
+    if np is not None and isinstance(obj, np.ndarray):
         return jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
+    if np is not None and isinstance(obj, np.generic):
         return jsonable(obj.item())
     if isinstance(obj, float) and not math.isfinite(obj):
         return None

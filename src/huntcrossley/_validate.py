@@ -7,8 +7,10 @@ offending quantity; the CLI turns it into ``huntcrossley: error: ...`` and exit 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 
 class InputError(ValueError):
@@ -63,6 +65,8 @@ def in_unit_interval(name: str, value, *, open_left: bool = True) -> float:
 
 def finite_array(name: str, values) -> np.ndarray:
     """Return ``values`` as a 1-D float array with no NaN or infinity."""
+    import numpy as np  # here, so that the command line starts without NumPy (cli.main)
+
     a = np.asarray(values, dtype=float)
     if not np.all(np.isfinite(a)):
         bad = int(np.count_nonzero(~np.isfinite(a)))

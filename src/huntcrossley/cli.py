@@ -16,8 +16,6 @@ import math
 import re
 import sys
 
-import numpy as np
-
 from huntcrossley import paper
 from huntcrossley._json import emit
 from huntcrossley._validate import InputError
@@ -129,6 +127,8 @@ def emit_json(obj):
 
 
 def cmd_chebyshev(args):
+    import numpy as np
+
     from huntcrossley.chebyshev import ChebyshevBasis, project
 
     if args.L_delta is not None and args.n_delta is not None:
@@ -446,6 +446,8 @@ def _delay_text(run, direction, delay):
     what the delay trace did."""
     if not run.setup.delay_trace:
         return f"one-way delay {delay:g} s"
+    import numpy as np
+
     delays = run.schedules[direction].delay
     delays = delays[np.isfinite(delays)]
     if not delays.size:
@@ -742,26 +744,26 @@ def cmd_live(args):
     return _live_exit(result, "the live run")
 
 
-def _add_live_commands(sub):
-    """The ``follower``, ``master`` and ``live`` subcommands."""
+def _channel_flags(p):
+    """The emulated channel's options of the live subcommands."""
     from huntcrossley.scenarios import TELEOP as T
     from huntcrossley.teleop.channel import MAX_DELAY
 
-    def channel_flags(p):
-        p.add_argument("--rtt", type=nonnegative, default=None,
-                       help="emulated round-trip delay, s, a whole number of 1 ms samples, at most "
-                            f"{2 * MAX_DELAY:g} (default {T.rtt:g})")
-        p.add_argument("--jitter", type=nonnegative, default=None,
-                       help="emulated standard deviation of each one-way delay, s, at most "
-                            f"{MAX_DELAY:g} (default 0)")
-        p.add_argument("--loss", type=_number("finite"), default=None,
-                       help="emulated fraction of packets lost each way, 0 <= P < 1 (default 0)")
-        p.add_argument("--duration", type=positive, default=None,
-                       help=f"seconds of teleoperation (default {T.duration:g})")
-        p.add_argument("--seed", type=_whole(0), default=None,
-                       help="seed of the emulated jitter and loss (default 0)")
+    p.add_argument("--rtt", type=nonnegative, default=None,
+                   help="emulated round-trip delay, s, a whole number of 1 ms samples, at most "
+                        f"{2 * MAX_DELAY:g} (default {T.rtt:g})")
+    p.add_argument("--jitter", type=nonnegative, default=None,
+                   help="emulated standard deviation of each one-way delay, s, at most "
+                        f"{MAX_DELAY:g} (default 0)")
+    p.add_argument("--loss", type=_number("finite"), default=None,
+                   help="emulated fraction of packets lost each way, 0 <= P < 1 (default 0)")
+    p.add_argument("--duration", type=positive, default=None,
+                   help=f"seconds of teleoperation (default {T.duration:g})")
+    p.add_argument("--seed", type=_whole(0), default=None,
+                   help="seed of the emulated jitter and loss (default 0)")
 
-    p = sub.add_parser("follower", help="live: the follower as a process serving a master over UDP")
+
+def _follower_arguments(p):
     p.add_argument("--listen", type=_address("--listen", allow_any_port=True), required=True,
                    metavar="HOST:PORT", help="address to listen on (127.0.0.1:PORT for this host only)")
     p.add_argument("--peer", type=_address("--peer"), default=None, metavar="HOST:PORT",
@@ -772,10 +774,11 @@ def _add_live_commands(sub):
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_follower)
 
-    p = sub.add_parser("master", help="live: the master as a process at 1 kHz against a follower")
+
+def _master_arguments(p):
     p.add_argument("--follower", type=_address("--follower"), required=True, metavar="HOST:PORT",
                    help="the follower's address")
-    channel_flags(p)
+    _channel_flags(p)
     p.add_argument("--bind", type=_address("--bind", allow_any_port=True),
                    default=("127.0.0.1", 0), metavar="HOST:PORT",
                    help="this side's address (default 127.0.0.1:0; a follower on another host needs "
@@ -784,8 +787,9 @@ def _add_live_commands(sub):
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_master)
 
-    p = sub.add_parser("live", help="live: follower, link and master as three processes on 127.0.0.1")
-    channel_flags(p)
+
+def _live_arguments(p):
+    _channel_flags(p)
     p.add_argument("--out", default="out",
                    help="directory of the logs, live.json and the figures (default ./out)")
     p.add_argument("--json", action="store_true", help="JSON on stdout")
@@ -795,32 +799,24 @@ def _add_live_commands(sub):
 # --- end of live teleoperation ---------------------------------------------------------------
 
 
-def build_parser():
-    """The argparse parser for every subcommand."""
-    parser = _Parser(
-        prog=PROG,
-        description="Hunt-Crossley parameter estimation and time-delayed teleoperation.",
-    )
-    from huntcrossley import __version__
-    from huntcrossley.chebyshev import MAX_TERMS
-    from huntcrossley.fit import fit_methods
-    from huntcrossley.io import RATE_NAMES, UNITS
-    from huntcrossley.scenarios import MAX_SAMPLES, NOISE_LIMITS
+def _longest():
+    """The help text's limit on a simulation's length."""
+    from huntcrossley.scenarios import MAX_SAMPLES
 
-    longest = f"at most {MAX_SAMPLES:,} samples, {MAX_SAMPLES / 1000:g} s at 1 kHz"
+    return f"at most {MAX_SAMPLES:,} samples, {MAX_SAMPLES / 1000:g} s at 1 kHz"
 
-    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    sub.required = True
 
-    p = sub.add_parser("reproduce", help="run every experiment of the paper into one HTML report")
+def _reproduce_arguments(p):
     p.add_argument("--out", default="out", help="output directory (default ./out)")
     p.add_argument("--quick", action="store_true",
                    help="shorter experiments: about 20 s once the kernels are compiled (the first "
                         "run also compiles them, about three minutes, cached afterwards)")
     p.set_defaults(func=cmd_reproduce)
 
-    p = sub.add_parser("chebyshev", help="Chebyshev projection theta of a Hunt-Crossley law (II)")
+
+def _chebyshev_arguments(p):
+    from huntcrossley.chebyshev import MAX_TERMS
+
     p.add_argument("--K", type=nonnegative, default=300.0, help="stiffness (default 300)")
     p.add_argument("--B", type=nonnegative, default=122.0, help="damping (default 122)")
     p.add_argument("--n", type=positive, default=1.5, help="exponent (default 1.5)")
@@ -832,14 +828,18 @@ def build_parser():
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_chebyshev)
 
-    p = sub.add_parser("figure", help="draw one of the paper's figures (PNG and SVG)")
+
+def _figure_arguments(p):
     p.add_argument("number", type=int, help="figure number (1)")
     p.add_argument("--out", default="out", help="output directory (default ./out)")
     p.set_defaults(func=cmd_figure)
 
-    p = sub.add_parser("compare", help="section III: all estimators side by side (Table I, Figs. 2-3)")
+
+def _compare_arguments(p):
+    from huntcrossley.scenarios import NOISE_LIMITS
+
     p.add_argument("--duration", type=positive, default=20.0,
-                   help=f"simulated seconds (default 20; {longest})")
+                   help=f"simulated seconds (default 20; {_longest()})")
     p.add_argument("--seed", type=_whole(0), default=0, help="noise seed, a whole number >= 0 (default 0)")
     for flag, name, what, default in (("--noise-force", "noise_force", "force", 0.01),
                                       ("--noise-position", "noise_position", "position", 1e-5),
@@ -853,22 +853,24 @@ def build_parser():
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("guape", help="section IV: the follower alone under GuAPE")
+
+def _guape_arguments(p):
     p.add_argument("--duration", type=positive, default=10.0,
-                   help=f"simulated seconds (default 10; {longest})")
+                   help=f"simulated seconds (default 10; {_longest()})")
     p.add_argument("--out", default=None, help="directory for the figure (PNG and SVG)")
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_guape)
 
+
+def _teleop_arguments(p):
     from huntcrossley.scenarios import TELEOP as T
     from huntcrossley.teleop.channel import JITTER_DISTRIBUTIONS, MAX_DELAY
 
-    p = sub.add_parser("teleop", help="sections V-VI: time-delayed teleoperation (Figs. 5-6)")
     p.add_argument("--rtt", type=nonnegative, default=None,
                    help=f"round-trip delay, s, a whole number of 1 ms samples, at most "
                         f"{2 * MAX_DELAY:g} (default {T.rtt:g})")
     p.add_argument("--duration", type=positive, default=None,
-                   help=f"simulated seconds (default {T.duration:g}; {longest})")
+                   help=f"simulated seconds (default {T.duration:g}; {_longest()})")
     p.add_argument("--handover-tol", type=positive, default=None,
                    help=f"RMS force error (N) under which the hand-over starts (default {T.handover_tol:g})")
     p.add_argument("--gamma", type=positive, default=None,
@@ -906,7 +908,11 @@ def build_parser():
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_teleop)
 
-    p = sub.add_parser("fit", help="fit K, B, n to a recorded CSV or ROS bag, with identifiability")
+
+def _fit_arguments(p):
+    from huntcrossley.fit import fit_methods
+    from huntcrossley.io import RATE_NAMES, UNITS
+
     p.add_argument("file", help="CSV file (instrument export or plain), ROS 1 .bag or ROS 2 bag")
     p.add_argument("--method", default="batch", metavar="NAME",
                    help="batch (nonlinear least squares, default) or an online estimator of K, B, n: "
@@ -935,14 +941,15 @@ def build_parser():
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_fit)
 
-    p = sub.add_parser("bench", help="benchmarks: latency, throughput, and peers side by side")
+
+def _bench_arguments(p):
     p.add_argument("--quick", action="store_true",
                    help="shorter records; skip compile and CLI wall-time cases (about 30 s)")
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_bench)
 
-    p = sub.add_parser("battery", help="the material battery: every estimator on 42 materials, "
-                                       "depths, motions and events, judged pass or fail")
+
+def _battery_arguments(p):
     p.add_argument("--methods", default=None,
                    help="comma-separated subset (default: all but the paper-form variants): "
                         + ", ".join(_method_names()))
@@ -957,14 +964,57 @@ def build_parser():
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_battery)
 
-    p = sub.add_parser("sweep", help="grids of compare or teleop runs on dask: resumable, a dataset")
+
+def _sweep_arguments(p):
     from huntcrossley.sweep.command import add_arguments
 
     add_arguments(p, _whole(1))
     p.set_defaults(func=cmd_sweep)
 
-    _add_live_commands(sub)
 
+#: the subcommands as ``--help`` lists them: name, one-line help, the function adding its arguments
+COMMANDS = (
+    ("reproduce", "run every experiment of the paper into one HTML report", _reproduce_arguments),
+    ("chebyshev", "Chebyshev projection theta of a Hunt-Crossley law (II)", _chebyshev_arguments),
+    ("figure", "draw one of the paper's figures (PNG and SVG)", _figure_arguments),
+    ("compare", "section III: all estimators side by side (Table I, Figs. 2-3)", _compare_arguments),
+    ("guape", "section IV: the follower alone under GuAPE", _guape_arguments),
+    ("teleop", "sections V-VI: time-delayed teleoperation (Figs. 5-6)", _teleop_arguments),
+    ("fit", "fit K, B, n to a recorded CSV or ROS bag, with identifiability", _fit_arguments),
+    ("bench", "benchmarks: latency, throughput, and peers side by side", _bench_arguments),
+    ("battery", "the material battery: every estimator on 42 materials, depths, motions and "
+                "events, judged pass or fail", _battery_arguments),
+    ("sweep", "grids of compare or teleop runs on dask: resumable, a dataset", _sweep_arguments),
+    ("follower", "live: the follower as a process serving a master over UDP", _follower_arguments),
+    ("master", "live: the master as a process at 1 kHz against a follower", _master_arguments),
+    ("live", "live: follower, link and master as three processes on 127.0.0.1", _live_arguments),
+)
+
+
+def build_parser(commands=None):
+    """The argparse parser of the command line.
+
+    Parameters
+    ----------
+    commands : collection of str, optional
+        The subcommands whose arguments are built (default: all). The others are listed with
+        their one-line help, which is all the top-level ``--help`` and the error for an unknown
+        command need: building a subcommand's arguments imports what its help quotes (the
+        estimator registry, the scenarios' limits), so :func:`main` builds only the one it runs.
+    """
+    from huntcrossley import __version__
+
+    parser = _Parser(
+        prog=PROG,
+        description="Hunt-Crossley parameter estimation and time-delayed teleoperation.",
+    )
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    for name, text, add_arguments in COMMANDS:
+        p = sub.add_parser(name, help=text)
+        if commands is None or name in commands:
+            add_arguments(p)
     return parser
 
 
@@ -984,12 +1034,7 @@ def main(argv=None):
     """Entry point of the ``huntcrossley`` command; returns the exit status."""
     words = sys.argv[1:] if argv is None else list(argv)
     try:
-        if words[:1] == ["sweep"] and "--scheduler" not in words and "--help" not in words:
-            # a local sweep's workers import while this process builds its parser and imports dask
-            from huntcrossley.sweep.workers import start_worker_server
-
-            start_worker_server()
-        parser = build_parser()
+        parser = build_parser(commands=words[:1])  # the first word names the command, if any
         args, unknown = parser.parse_known_args(argv)
         if unknown:
             raise _UsageError(f"unrecognized arguments: {' '.join(unknown)} "

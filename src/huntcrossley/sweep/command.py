@@ -23,6 +23,10 @@ def add_arguments(p, count):
 
 def main(args):
     """Run the subcommand; returns the exit status (1 if any point failed)."""
+    if args.scheduler is None:  # the local workers import while this process reads the spec
+        from huntcrossley.sweep.workers import start_worker_server
+
+        start_worker_server()
     from huntcrossley._validate import InputError
     from huntcrossley.cli import PROG, emit_json
     from huntcrossley.sweep.run import run_sweep

@@ -138,24 +138,28 @@ def run_sweep(spec, store, *, workers=None, scheduler=None, client=None, process
     return summary
 
 
-#: dask's monitoring, slowed for a batch job: on a machine with as many workers as cores, the
-#: scheduler's and nannies' ticks and monitors and each worker's 10 ms stack sampler took a
-#: quarter of a core from the workers (measured on two cores; the nanny's memory limit still
-#: holds, checked every second instead of every 0.1 s)
-QUIET = {
+#: dask's settings for the local cluster, a batch job on this machine's cores. Monitoring slowed:
+#: on a machine with as many workers as cores, the scheduler's and nannies' ticks and monitors and
+#: each worker's 10 ms stack sampler took a quarter of a core from the workers (measured on two
+#: cores; the nanny's memory limit still holds, checked every second instead of every 0.1 s).
+#: And a worker is sent a batch only when it is free (dask's default, 1.1, sends it a second
+#: to queue): the last batches go to whichever worker is free first, where the sweep's end waited
+#: up to a batch on one worker while the other stood idle.
+LOCAL = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "200ms",
     "distributed.admin.system-monitor.interval": "2s",
     "distributed.admin.system-monitor.gil.enabled": False,
     "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.scheduler.worker-saturation": 1.0,
 }
 
 
 def _local_config():
-    """Dask config of the local cluster: :data:`QUIET`, and its workers started by forkserver
+    """Dask config of the local cluster: :data:`LOCAL`, and its workers started by forkserver
     where there is one (they start as fast as by spawn, close in 0.05 s instead of 0.8 s, and
     are forked with their imports done, :mod:`huntcrossley.sweep.workers`)."""
-    config = dict(QUIET)
+    config = dict(LOCAL)
     if FORKSERVER:
         config["distributed.worker.multiprocessing-method"] = "forkserver"
     return config

@@ -2,11 +2,12 @@
 
 dask starts each local worker as a fresh process (by forkserver where there is one, see
 :func:`huntcrossley.sweep.run.run_sweep`), which then imports dask and, at its first point, the
-estimators and loads their compiled kernels: a second or more that no number of workers shares.
-:func:`start_worker_server` starts the forkserver the workers are forked from at the start of a
-sweep, with those modules imported in it, so that the imports run once, while this process reads
-the spec, opens the store and imports dask itself, and every worker begins with them done.
-Only the standard library is imported here: the point is to run before anything heavy.
+estimators, sets numba's code generator up and loads their compiled kernels: two seconds that no
+number of workers shares. :func:`start_worker_server` starts the forkserver the workers are forked
+from at the start of a sweep, with those modules imported and numba set up in it, so that this
+runs once, while this process reads the spec, opens the store and imports dask itself, and every
+worker begins with it done. Only the standard library is imported here: the point is to run
+before anything heavy (the command line imports neither NumPy nor the estimators before it).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ __all__ = ["FORKSERVER", "WORKER_MODULES", "start_worker_server"]
 FORKSERVER = "forkserver" in multiprocessing.get_all_start_methods()
 
 #: what a sweep's worker imports: dask's worker, and what the experiments' points import; then
-#: the heap so made is frozen (:mod:`huntcrossley.sweep._preloaded`)
+#: numba is set up and the heap so made is frozen (:mod:`huntcrossley.sweep._preloaded`)
 WORKER_MODULES = ("distributed", "huntcrossley.sweep.experiments", "huntcrossley.comparison",
                   "huntcrossley.teleop", "huntcrossley.battery", "huntcrossley.sweep._preloaded")
 
