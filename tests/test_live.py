@@ -313,6 +313,26 @@ def test_garbage_is_counted_and_the_follower_serves_a_master_afterwards(tmp_path
     assert master["render_max_difference_N"] < 1e-9
 
 
+def test_a_follower_failing_before_it_is_ready_leaves_the_process_as_it_found_it():
+    """Run in-process, a follower whose announcement raises leaves no frozen heap (the garbage
+    collector would never again reclaim what this process allocated before) and no open socket."""
+    from huntcrossley.live.sides import run_follower
+
+    bound = []
+
+    def announce(address):
+        bound.append(address)
+        raise RuntimeError("the caller's callback failed")
+
+    frozen = gc.get_freeze_count()
+    with pytest.raises(RuntimeError, match="callback failed"):
+        run_follower(("127.0.0.1", 0), on_ready=announce, duration=0.1)
+    assert gc.get_freeze_count() == frozen == 0
+    again = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # the follower's port is free again
+    again.bind(bound[0])
+    again.close()
+
+
 def test_ctrl_c_stops_the_live_run_and_writes_the_logs(tmp_path):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
     live = subprocess.Popen([sys.executable, "-m", "huntcrossley.cli", "live", "--rtt", "0.1",

@@ -214,15 +214,20 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
     clock = Clock(clock_offset)
     sock = _Socket(wire.bind(tuple(listen)), clock, tuple(peer) if peer else None)
     address = sock.sock.getsockname()[:2]
-    _warm(setup)
+    try:  # a follower that fails before it is ready leaves the process as it found it
+        _warm(setup)
+        follower = _follower_for(setup)  # built before a session, so that period 0 is on time
+        kernel, params = _environment(setup)
+        _freeze_heap()
+        if conn is not None:
+            conn.send(("ready", address))
+        if on_ready is not None:
+            on_ready(address)
+    except BaseException:
+        sock.sock.close()
+        gc.unfreeze()
+        raise
     writer = None
-    follower = _follower_for(setup)  # built before a session, so that period 0 is on time
-    kernel, params = _environment(setup)
-    _freeze_heap()
-    if conn is not None:
-        conn.send(("ready", address))
-    if on_ready is not None:
-        on_ready(address)
     claimed = _claim_process()
     result = {"side": "follower", "listen": wire.format_address(address), "completed": False,
               "stop_reason": None, "realtime_priority": realtime_priority()}  # pongs on time too
