@@ -321,6 +321,7 @@ def test_a_full_disk_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys):
     errors = [line for line in err if "error" in line.lower() or "Traceback" in line]
     assert errors == [err[-1]] and err[-1].startswith("huntcrossley: error: cannot write ")
     assert err[-1].endswith("No space left on device")
+    assert f"cannot write {tmp_path}{os.sep}" in err[-1] and ".reproduce-" not in err[-1]
     assert not (tmp_path / "results.json").exists() and not list(tmp_path.glob(".reproduce-*"))
 
 
@@ -344,6 +345,7 @@ def test_a_full_disk_for_the_figures_alone_stops_the_run_marked_incomplete(tmp_p
     errors = [line for line in err if "error" in line.lower() or "Traceback" in line]
     assert errors == [err[-1]] and err[-1].startswith("huntcrossley: error: cannot write ")
     assert "No space left on device" in err[-1] and "marked incomplete" in err[-1]
+    assert f"cannot write {tmp_path / 'figures'}{os.sep}" in err[-1], err[-1]  # not the scratch dir
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["run"]["complete"] is False and results["run"]["not_run"] == ["second"]
     assert not results["first"]["ok"] and "No space left on device" in results["first"]["error"]

@@ -577,22 +577,34 @@ def run_all(out, *, quick=False, progress=None, experiments=None):
         final = out / "figures"
         for ex in done:
             ex.figures = [final / Path(p).name for p in ex.figures]
-        (fig_dir / "run.txt").write_text(f"{run_id}\n")
-        write_report(done, scratch, quick=quick, run_id=run_id, not_run=not_run,
-                     interrupted=interrupted, image_dir=fig_dir)
-        replace_dir(fig_dir, final)
-        for name in ("results.json", "report.html"):
-            os.replace(scratch / name, out / name)
+        try:
+            (fig_dir / "run.txt").write_text(f"{run_id}\n")
+            write_report(done, scratch, quick=quick, run_id=run_id, not_run=not_run,
+                         interrupted=interrupted, image_dir=fig_dir)
+            replace_dir(fig_dir, final)
+            for name in ("results.json", "report.html"):
+                os.replace(scratch / name, out / name)
+        except (OSError, InputError) as exc:  # a failed write (InputError from _files)
+            raise InputError(_in_place(exc, scratch, out)) from None
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     if interrupted is not None:
         raise Interrupted(done)
     if fault is not None:
-        reason = str(fault) if isinstance(fault, InputError) else (
-            f"{fault.strerror or fault}" + (f": {fault.filename}" if fault.filename else ""))
+        reason = _in_place(fault, scratch, out)
         raise InputError(f"{reason} (the report holds the experiments before it and is marked "
                          "incomplete)")
     return done
+
+
+def _in_place(exc, scratch, out):
+    """The message of a failed write, naming the file where the run was putting it, in ``out``:
+    the scratch directory it was written in is gone by the time the message is read."""
+    if isinstance(exc, InputError) or not isinstance(exc, OSError):
+        reason = str(exc)
+    else:
+        reason = f"{exc.strerror or exc}" + (f": {exc.filename}" if exc.filename else "")
+    return reason.replace(str(scratch), str(out))
 
 
 #: errors of the output, not of an experiment: the disk is full, over quota, read-only or failing
