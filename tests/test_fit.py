@@ -171,10 +171,10 @@ def bad_files(tmp):
     files["nocontact"] = write_csv(tmp / "nocontact.csv", [], cols, outside)
     files["few"] = write_csv(tmp / "few.csv", [], cols, good[:6])
     files["good"] = write_csv(tmp / "good.csv", ["free text line", "another: 3"], cols, good)
-    (tmp / "semicolons.csv").write_text("time;position;force\n0,0;0,01;1,5\n0,1;0,011;1,6\n")
-    files["semicolons"] = tmp / "semicolons.csv"
-    (tmp / "tabs.csv").write_text("time\tposition\tforce\n0.0\t0.01\t1.5\n0.1\t0.011\t1.6\n")
-    files["tabs"] = tmp / "tabs.csv"
+    (tmp / "pipes.csv").write_text("time|position|force\n0.0|0.01|1.5\n0.1|0.011|1.6\n")
+    files["pipes"] = tmp / "pipes.csv"
+    (tmp / "commas.csv").write_text("time;position;force\n0,0;0,01;1,5\n0,1;0,011;1.234,6\n")
+    files["commas"] = tmp / "commas.csv"
     return files
 
 
@@ -192,8 +192,8 @@ def bad_files(tmp):
     ("good", ["--method", "chebyshev_kf"], "Chebyshev coefficients"),
     ("good", ["--method", "nope"], "unknown method"),
     ("good", ["--max-depth", "-1"], "--max-depth"),
-    ("semicolons", [], "its fields look separated by ';': export it with ',' between fields"),
-    ("tabs", [], "its fields look separated by tabs"),
+    ("pipes", [], "no column header followed by numeric rows found"),
+    ("commas", [], "line 3, column 'force': not a number: '1.234,6'"),
 ])
 def test_bad_input_one_line_exit_2_file_untouched(tmp_path, case, extra, needle):
     files = bad_files(tmp_path)
@@ -205,6 +205,24 @@ def test_bad_input_one_line_exit_2_file_untouched(tmp_path, case, extra, needle)
     assert len(lines) == 1 and lines[0].startswith("huntcrossley: error:") and needle in lines[0], r.stderr
     if before is not None:
         assert digest(path) == before
+
+
+def test_exports_with_semicolons_tabs_and_decimal_commas_read_as_the_plain_csv(tmp_path):
+    """An export made under a European locale (';' or tabs between the fields, ',' for the decimal
+    point) gives the numbers it holds, as the same record written with ',' and '.' does."""
+    header = ["Time (s)", "Position (mm)", "Force (N)"]
+    rows = [[0.001 * i, 0.25 * i, 0.05 * i**1.5] for i in range(40)]
+    plain = read_csv(write_csv(tmp_path / "plain.csv", ["Instrument: X, serial 12"], header, rows))
+    assert plain.t[7] == 0.007 and plain.d[8] == pytest.approx(2e-3, rel=1e-12)
+    for name, sep, point in (("semicolons.csv", ";", ","), ("tabs.csv", "\t", ","),
+                             ("tabs-points.csv", "\t", ".")):
+        lines = ["Instrument: X, serial 12", sep.join(header)]
+        lines += [sep.join(f"{v:.10g}".replace(".", point) for v in row) for row in rows]
+        (tmp_path / name).write_text("\n".join(lines) + "\n")
+        got = read_csv(tmp_path / name)
+        for field in ("t", "d", "force"):
+            np.testing.assert_array_equal(getattr(got, field), getattr(plain, field), err_msg=name)
+        assert got.columns == plain.columns
 
 
 def test_bag_needs_topics(tmp_path):

@@ -18,6 +18,7 @@ can be trusted to identify B.
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 import re
 import stat
@@ -30,13 +31,16 @@ import numpy as np
 from huntcrossley._validate import InputError, finite
 from huntcrossley.rate import RateEstimate, derive_rate, estimate_rate
 
-__all__ = ["Length", "MAX_FILE_BYTES", "MAX_LINE_CHARS", "MAX_ROWS", "RATE_NAMES", "Record",
+__all__ = ["DELIMITERS", "Length", "MAX_FILE_BYTES", "MAX_LINE_CHARS", "MAX_ROWS", "RATE_NAMES", "Record",
            "UNITS", "derive_rate", "load", "parse_length", "read_bag", "read_csv"]
 
 #: length units a header, ``position_unit`` or a length's suffix may name, in metres
 UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6}
 #: the largest file read (1 GiB)
 MAX_FILE_BYTES = 1 << 30
+#: field separators of a CSV export, tried in this order; with ';' or tabs between the fields the
+#: decimal point may be a comma (an export made under a European locale)
+DELIMITERS = (",", ";", "\t")
 #: the longest line read, in characters (a CSV export's lines are far shorter)
 MAX_LINE_CHARS = 65_536
 #: the most data rows read (about 33 minutes at 1 kHz)
@@ -278,6 +282,9 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
              position_unit=None, contact_offset=0.0):
     """Read a CSV export, skipping any free-text lines before the column header.
 
+    The fields may be separated by any of :data:`DELIMITERS`; with ";" or tabs, a number may have a
+    comma for its decimal point.
+
     Parameters
     ----------
     path : str or Path
@@ -301,7 +308,10 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
     except OSError as exc:
         raise InputError(f"cannot read {path}: {exc.strerror}") from None
     with fh:
-        reader = csv.reader(_lines(path, fh))
+        lines = _lines(path, fh)
+        opening = list(itertools.islice(lines, MAX_PREAMBLE_LINES + 2))
+        delimiter = _delimiter(opening)
+        reader = csv.reader(itertools.chain(opening, lines), delimiter=delimiter)
         header, first, columns = _read_header(path, reader)
         it = _pick(header, time_col, _TIME_NAMES, "time")
         ip = _pick(header, position_col, _POSITION_NAMES, "position", taken=(it,))
@@ -309,7 +319,7 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
         ir = _pick(header, rate_col, RATE_NAMES, "rate", required=rate_col is not None,
                    taken=(it, ip, ifo))
         cols = [c for c in (it, ip, ifo, ir) if c is not None]
-        data = _read_rows(path, reader, header, cols, first)
+        data = _read_rows(path, reader, header, cols, first, decimal_comma=delimiter != ",")
     unit = _position_unit(header[ip], position_unit)
     scale = UNITS[unit]
     t = data[0] * _column_scale(header[it], TIME_UNITS, "time")
@@ -324,35 +334,53 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
                   position_unit=unit, rate_estimate=estimate)
 
 
+def _find_header(reader):
+    """``(header, (line number, first data row), why)``: the header is the first line of two or
+    more fields, none of them a number, followed by a line with as many fields. Without one,
+    header is None and ``why`` says what the opening lines held: ``"empty"`` (no line with text),
+    ``"end"`` (the file ended) or ``"limit"`` (:data:`MAX_PREAMBLE_LINES` lines read)."""
+    previous = None
+    for _ in range(MAX_PREAMBLE_LINES + 1):
+        row = next(reader, None)
+        if row is None:
+            return None, None, "empty" if previous is None else "end"
+        if not any(c.strip() for c in row):
+            continue
+        if previous is not None and _is_header(previous) and len(row) == len(previous):
+            return previous, (reader.line_num, row), None
+        previous = row
+    return None, None, "limit"
+
+
+def _delimiter(opening):
+    """The first of :data:`DELIMITERS` under which the file's ``opening`` lines hold a column
+    header followed by a row of as many fields (',' if none does: the error then says why)."""
+    for delimiter in DELIMITERS:
+        try:
+            if _find_header(csv.reader(opening, delimiter=delimiter))[0] is not None:
+                return delimiter
+        except csv.Error:
+            continue
+    return ","
+
+
 def _read_header(path, reader):
-    """``(header, first data row and its line number, columns)``: the header is the first line of
-    two or more fields, none of them a number, followed by a line with as many fields."""
-    previous = opening = None
+    """``(header, first data row and its line number, columns)``, found by :func:`_find_header`."""
     try:
-        for _ in range(MAX_PREAMBLE_LINES + 1):
-            row = next(reader, None)
-            if row is None:
-                break
-            if not any(c.strip() for c in row):
-                continue
-            opening = row if opening is None else opening
-            if previous is not None and _is_header(previous) and len(row) == len(previous):
-                return previous, (reader.line_num, row), len(previous)
-            previous = row
+        header, first, why = _find_header(reader)
     except csv.Error as exc:
         raise InputError(f"{path}: line {reader.line_num}: {exc}") from None
-    if previous is None:
+    if header is not None:
+        return header, first, len(header)
+    if why == "empty":
         raise InputError(f"{path} is empty")
-    separator = next((name for sep, name in ((";", "';'"), ("\t", "tabs"))
-                      if len(opening) == 1 and sep in opening[0]), None)
     raise InputError(f"{path}: no column header followed by numeric rows found"
-                     + (f" in its first {MAX_PREAMBLE_LINES} lines" if row is not None else "")
-                     + (f" (its fields look separated by {separator}: export it with ',' between "
-                        "fields and '.' as the decimal point)" if separator else ""))
+                     + (f" in its first {MAX_PREAMBLE_LINES} lines" if why == "limit" else ""))
 
 
-def _read_rows(path, reader, header, cols, first):
-    """The numeric columns ``cols`` of every data row, as arrays."""
+def _read_rows(path, reader, header, cols, first, decimal_comma=False):
+    """The numeric columns ``cols`` of every data row, as arrays (``decimal_comma``: a number may
+    have a comma for its decimal point)."""
     out = [array("d") for _ in cols]
     names = [header[c].strip() for c in cols]
 
@@ -362,7 +390,7 @@ def _read_rows(path, reader, header, cols, first):
         for j, c in enumerate(cols):
             cell = row[c].strip()
             try:
-                v = float(cell)
+                v = float(cell.replace(",", ".") if decimal_comma else cell)
             except ValueError:
                 raise InputError(f"{path}: line {line}, column {names[j]!r}: not a number: "
                                  f"{cell[:40]!r}") from None
