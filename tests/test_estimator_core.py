@@ -153,9 +153,11 @@ def test_update_takes_numbers_only(bad):
 
 
 @pytest.mark.parametrize("name", list(ESTIMATORS))
-def test_predict_of_nan_is_nan(name):
+def test_predict_of_nan_or_infinity_is_nan(name):
     est = make(name)
     assert math.isnan(est.predict(math.nan, 0.0)) and math.isnan(est.predict(0.05, math.nan))
+    for d, dd in ((math.inf, 0.0), (-math.inf, 0.0), (0.05, math.inf), (0.05, -math.inf)):
+        assert math.isnan(est.predict(d, dd)), (d, dd)
     assert est.predict(-0.01, 0.0) == 0.0
 
 

@@ -602,9 +602,10 @@ class Estimator:
 
     def predict(self, d, dd):
         """Force (N) the current estimate predicts at depth ``d`` (m) and rate ``dd`` (m/s): 0 out
-        of contact, NaN for a NaN input."""
+        of contact, NaN for a NaN or infinite input (no estimate reaches an infinite depth or
+        rate: each would give its own extrapolation, inf, NaN or a clipped value)."""
         d, dd = _real("d", d), _real("dd", dd)
-        if math.isnan(d) or math.isnan(dd):
+        if not (math.isfinite(d) and math.isfinite(dd)):
             return math.nan
         return float(self._predict(d, dd))
 
