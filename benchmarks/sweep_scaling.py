@@ -6,8 +6,8 @@ the whole command timed (interpreter start, imports, cluster start, the points, 
 shutdown), the two interleaved run by run so that both see the same machine, and reports the
 median of each and their ratio against the target (two workers at least 1.6x faster).
 One warm-up run of each comes first (it also fills numba's on-disk cache).
-Usage: ``python benchmarks/sweep_scaling.py [--runs 5] [--duration 4]``; about 2 minutes on two
-cores with the defaults.
+Usage: ``python benchmarks/sweep_scaling.py [--runs 5] [--points 24] [--duration 20]``; about
+2 minutes on two cores with the defaults (3 runs of each).
 """
 
 import argparse

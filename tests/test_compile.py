@@ -114,3 +114,16 @@ def test_a_changed_helper_is_recompiled(tmp_path, cache_dir):
     assert changed != source
     basis.write_text(changed)
     assert probe() == 2.0
+
+
+def test_warm_up_sets_numba_up_in_a_fresh_process():
+    """warm_up (run by the sweep workers' forkserver) loads numba's lowering registries, which a
+    process otherwise loads at its first compiled call: afterwards they are in place."""
+    code = ("import sys\n"
+            "from huntcrossley import _compile\n"
+            "before = 'numba.np.arraymath' in sys.modules\n"
+            "_compile.warm_up()\n"
+            "print(before, 'numba.np.arraymath' in sys.modules, len(_compile._smallest.signatures))\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["False", "True", "1"]

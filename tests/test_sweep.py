@@ -437,3 +437,25 @@ def test_workers_print_to_stderr_and_the_forkserver_module_acts_only_there(tmp_p
     assert r.returncode == 3, r.stderr
     assert r.stdout == "printed by the main process\n"
     assert "printed by a worker" in r.stderr
+
+
+@pytest.mark.skipif(not FORKSERVER, reason="no forkserver on this platform")
+def test_the_workers_start_with_the_commands_stdout_closed(tmp_path):
+    """With descriptor 1 closed (``>&-``) the forkserver's socket takes it: the forkserver must
+    leave it alone rather than put standard error there, and its workers still start."""
+    script = tmp_path / "stdout_closed.py"
+    script.write_text(
+        "import multiprocessing, sys\n"
+        "from huntcrossley.sweep.workers import start_worker_server\n"
+        "def work():\n"
+        "    sys.stderr.write('a worker ran\\n')\n"
+        "if __name__ == '__main__':\n"
+        "    start_worker_server()\n"
+        "    worker = multiprocessing.get_context('forkserver').Process(target=work)\n"
+        "    worker.start()\n"
+        "    worker.join()\n"
+        "    sys.exit(3 + worker.exitcode)\n")
+    r = subprocess.run([sys.executable, str(script)], stdout=None, stderr=subprocess.PIPE,
+                       text=True, timeout=300, preexec_fn=lambda: os.close(1))
+    assert r.returncode == 3, r.stderr
+    assert "a worker ran" in r.stderr and "Traceback" not in r.stderr

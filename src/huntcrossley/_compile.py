@@ -22,8 +22,11 @@ is compiled by the function the teleoperator offers for it):
     with it); ``tests/test_compile.py`` fails if a numba release stops honouring it, rather than
     letting the kernels silently slow down or fail to compile.
 
-Both follow IEEE division (``error_model="numpy"``): a zero divisor gives inf or NaN, which the
+All three follow IEEE division (``error_model="numpy"``): a zero divisor gives inf or NaN, which the
 kernels' finiteness checks turn into a rejected sample rather than an exception.
+
+:func:`warm_up` loads one tiny loop, so that a process that forks workers (the sweep's
+forkserver) sets numba's code generator up once, before they are forked.
 
 Constant loop bounds. The small linear algebra of the estimators (3 x 3 to 8 x 8) runs about
 twice as fast when LLVM knows the size and unrolls. numba compiles one specialisation per argument

@@ -996,7 +996,7 @@ def build_parser(commands=None):
 
     Parameters
     ----------
-    commands : collection of str, optional
+    commands : str or collection of str, optional
         The subcommands whose arguments are built (default: all). The others are listed with
         their one-line help, which is all the top-level ``--help`` and the error for an unknown
         command need: building a subcommand's arguments imports what its help quotes (the
@@ -1004,6 +1004,8 @@ def build_parser(commands=None):
     """
     from huntcrossley import __version__
 
+    if isinstance(commands, str):
+        commands = (commands,)
     parser = _Parser(
         prog=PROG,
         description="Hunt-Crossley parameter estimation and time-delayed teleoperation.",

@@ -9,7 +9,8 @@ readies the forkserver, whose state every worker is forked with.
   numba loaded).
 - Standard output becomes standard error, in the forkserver and so in every worker: a point that
   prints cannot garble the command's JSON on standard output, and that output closes when the
-  command ends, not when the forkserver does.
+  command ends, not when the forkserver does. Only where both are open as they should be: with
+  standard output closed (``>&-``), descriptor 1 may be the forkserver's own socket.
 - At its exit the forkserver skips the interpreter's teardown (``os._exit``), as its forked
   workers do: it has nothing to flush or close, and tearing dask's and numba's modules down took
   0.1 s after the command had ended, with the command's standard error still open.
@@ -17,15 +18,37 @@ readies the forkserver, whose state every worker is forked with.
 
 import atexit
 import gc
+import multiprocessing
 import os
+import re
 import sys
+import warnings
+
+#: the code a forkserver runs (``multiprocessing.forkserver``): ``main(listener_fd, alive_fd, ...)``
+_FORKSERVER_CODE = re.compile(r"^from multiprocessing\.forkserver import main; main\((\d+), (\d+),")
 
 
 def in_forkserver():
-    """Whether this process is a multiprocessing forkserver (its command line is the ``-c`` code
-    that runs one). Imported anywhere else (a doctest run collects every module), this module
-    does nothing."""
-    return sys.orig_argv[-1].startswith("from multiprocessing.forkserver import main")
+    """Whether this process is a multiprocessing forkserver: its command line is the ``-c`` code
+    that runs one, and it is no multiprocessing child (a worker forked from the forkserver
+    inherits that command line). Imported anywhere else (a doctest run collects every module),
+    this module does nothing."""
+    return (bool(_FORKSERVER_CODE.match(sys.orig_argv[-1] if sys.orig_argv else ""))
+            and multiprocessing.parent_process() is None)
+
+
+def _standard_streams_open():
+    """Whether descriptors 1 and 2 are this process's standard output and error, open, and not the
+    descriptors the forkserver was handed (which take 1 or 2 when the command's are closed)."""
+    handed = {int(fd) for fd in _FORKSERVER_CODE.match(sys.orig_argv[-1]).groups()}
+    try:
+        for stream, fd in ((sys.stdout, 1), (sys.stderr, 2)):
+            if stream is None or stream.fileno() != fd or fd in handed:
+                return False
+            os.fstat(fd)
+    except (OSError, ValueError):
+        return False
+    return True
 
 
 def ready_forkserver():
@@ -34,11 +57,13 @@ def ready_forkserver():
 
     try:
         _compile.warm_up()
-    except Exception:  # the forkserver must start; a worker then meets the error at its first point
-        pass
+    except Exception as exc:  # the forkserver must start; a worker then sets numba up itself
+        warnings.warn(f"the sweep's workers start without numba set up: {type(exc).__name__}: "
+                      f"{exc}", RuntimeWarning, stacklevel=1)
     gc.freeze()
-    sys.stdout.flush()
-    os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
+    if _standard_streams_open():
+        sys.stdout.flush()
+        os.dup2(2, 1)
     atexit.register(os._exit, 0)  # registered last, so run first
 
 

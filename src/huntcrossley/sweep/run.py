@@ -142,9 +142,10 @@ def run_sweep(spec, store, *, workers=None, scheduler=None, client=None, process
 #: on a machine with as many workers as cores, the scheduler's and nannies' ticks and monitors and
 #: each worker's 10 ms stack sampler took a quarter of a core from the workers (measured on two
 #: cores; the nanny's memory limit still holds, checked every second instead of every 0.1 s).
-#: And a worker is sent a batch only when it is free (dask's default, 1.1, sends it a second
-#: to queue): the last batches go to whichever worker is free first, where the sweep's end waited
-#: up to a batch on one worker while the other stood idle.
+#: And once a sweep has more batches than twice the workers' threads, dask keeps the rest on the
+#: scheduler and sends a worker one only when it is free (its default, 1.1, sends a second batch
+#: to queue behind the running one): the last batches go to whichever worker frees up first,
+#: where the end of a sweep waited up to a batch on one worker while the other stood idle.
 LOCAL = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "200ms",
