@@ -56,6 +56,8 @@ def test_figure_1_files(tmp_path, capsys):
         (["chebyshev", "--L-delta", "0.1", "--n-delta", "20"], "not both"),
         (["nosuchcommand"], "invalid choice"),
         (["figure", "9"], "figure 9"),
+        ([], "the following arguments are required: COMMAND"),
+        (["--nosuch", "chebyshev", "--json"], "unrecognized arguments: --nosuch (see"),
     ],
 )
 def test_bad_input_one_line_exit_2(args, needle):

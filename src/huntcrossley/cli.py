@@ -1036,7 +1036,9 @@ def main(argv=None):
     """Entry point of the ``huntcrossley`` command; returns the exit status."""
     words = sys.argv[1:] if argv is None else list(argv)
     try:
-        parser = build_parser(commands=words[:1])  # the first word names the command, if any
+        # the command is the first word that names one (only --help or --version come before it)
+        command = next((w for w in words if w in {name for name, _, _ in COMMANDS}), None)
+        parser = build_parser(commands=() if command is None else (command,))
         args, unknown = parser.parse_known_args(argv)
         if unknown:
             raise _UsageError(f"unrecognized arguments: {' '.join(unknown)} "
