@@ -22,8 +22,8 @@ is compiled by the function the teleoperator offers for it):
     with it); ``tests/test_compile.py`` fails if a numba release stops honouring it, rather than
     letting the kernels silently slow down or fail to compile.
 
-All three follow IEEE division (``error_model="numpy"``): a zero divisor gives inf or NaN, which the
-kernels' finiteness checks turn into a rejected sample rather than an exception.
+All three follow IEEE division (``error_model="numpy"``): a zero divisor gives inf or NaN, which
+the kernels' finiteness checks turn into a rejected sample rather than an exception.
 
 :func:`warm_up` loads one tiny loop, so that a process that forks workers (the sweep's
 forkserver) sets numba's code generator up once, before they are forked.

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from huntcrossley._validate import InputError
 
-__all__ = ["atomic_path", "output_dir", "replace_dir", "write_text"]
+__all__ = ["atomic_path", "describe_os_error", "output_dir", "replace_dir", "write_text"]
 
 
 def _umask():
@@ -34,6 +34,12 @@ def _umask():
 
 #: permissions of a newly written file: what ``open(path, "w")`` would give under this umask
 _FILE_MODE = 0o666 & ~_umask()
+
+
+def describe_os_error(exc):
+    """One line for an operating-system error: what failed, and on which file if it names one."""
+    where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
+    return f"{exc.strerror or exc}{where}"
 
 
 def _cannot(action, path, exc):

@@ -1026,18 +1026,13 @@ def _method_names():
     return list(ESTIMATORS)
 
 
-def _fault(exc):
-    """One line for an operating-system error: what failed, on which file."""
-    where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
-    return f"{exc.strerror or exc}{where}"
-
-
 def main(argv=None):
     """Entry point of the ``huntcrossley`` command; returns the exit status."""
     words = sys.argv[1:] if argv is None else list(argv)
     try:
         # the command is the first word that names one (only --help or --version come before it)
-        command = next((w for w in words if w in {name for name, _, _ in COMMANDS}), None)
+        names = {name for name, _, _ in COMMANDS}
+        command = next((w for w in words if w in names), None)
         parser = build_parser(commands=() if command is None else (command,))
         args, unknown = parser.parse_known_args(argv)
         if unknown:
@@ -1055,7 +1050,9 @@ def main(argv=None):
         sys.stderr.close()
         return 0
     except OSError as exc:
-        print(f"{PROG}: error: {_fault(exc)}", file=sys.stderr)
+        from huntcrossley._files import describe_os_error
+
+        print(f"{PROG}: error: {describe_os_error(exc)}", file=sys.stderr)
         return 2
     except MemoryError:
         print(f"{PROG}: error: not enough memory for this run (try a shorter --duration or a smaller "

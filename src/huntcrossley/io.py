@@ -31,8 +31,8 @@ import numpy as np
 from huntcrossley._validate import InputError, finite
 from huntcrossley.rate import RateEstimate, derive_rate, estimate_rate
 
-__all__ = ["DELIMITERS", "Length", "MAX_FILE_BYTES", "MAX_LINE_CHARS", "MAX_ROWS", "RATE_NAMES", "Record",
-           "UNITS", "derive_rate", "load", "parse_length", "read_bag", "read_csv"]
+__all__ = ["DELIMITERS", "Length", "MAX_FILE_BYTES", "MAX_LINE_CHARS", "MAX_ROWS", "RATE_NAMES",
+           "Record", "UNITS", "derive_rate", "load", "parse_length", "read_bag", "read_csv"]
 
 #: length units a header, ``position_unit`` or a length's suffix may name, in metres
 UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6}

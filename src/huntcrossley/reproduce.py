@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from huntcrossley import paper
-from huntcrossley._files import output_dir, replace_dir, write_text
+from huntcrossley._files import describe_os_error, output_dir, replace_dir, write_text
 from huntcrossley._json import jsonable
 from huntcrossley._validate import InputError
 
@@ -600,10 +600,7 @@ def run_all(out, *, quick=False, progress=None, experiments=None):
 def _in_place(exc, scratch, out):
     """The message of a failed write, naming the file where the run was putting it, in ``out``:
     the scratch directory it was written in is gone by the time the message is read."""
-    if isinstance(exc, InputError) or not isinstance(exc, OSError):
-        reason = str(exc)
-    else:
-        reason = f"{exc.strerror or exc}" + (f": {exc.filename}" if exc.filename else "")
+    reason = describe_os_error(exc) if isinstance(exc, OSError) else str(exc)
     return reason.replace(str(scratch), str(out))
 
 
