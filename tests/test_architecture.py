@@ -182,3 +182,35 @@ def test_the_earlier_layouts_import_paths_still_work(old, new):
     assert importlib.import_module(f"huntcrossley.{old}") is importlib.import_module(
         f"huntcrossley.{new}")
 
+
+
+#: the entry points that run a study; the report lays out what they produced and runs none itself
+#: (huntcrossley.experiments.reproduction runs them for it)
+STUDY_RUNNERS = {"simulate_teleop", "simulate_guape", "compare", "run_battery", "monte_carlo_table",
+                 "run_sweep", "fit_record", "lstsq"}
+
+
+def _names_used(path):
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            names.update(a.name for a in node.names)
+        elif isinstance(node, ast.Attribute):
+            names.add(node.attr)
+        elif isinstance(node, ast.Name):
+            names.add(node.id)
+    return names
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if m.startswith("huntcrossley.report.")))
+def test_the_report_runs_no_study_itself(module):
+    used = _names_used(MODULES[module]) & STUDY_RUNNERS
+    assert not used, f"{module} runs {', '.join(sorted(used))}: move it to huntcrossley.experiments"
+
+
+def test_the_report_rule_sees_a_study_run(tmp_path):
+    source = tmp_path / "mod.py"
+    source.write_text("def f(setup):\n    from huntcrossley.teleop import simulate_teleop\n"
+                      "    return simulate_teleop(setup)\n")
+    assert _names_used(source) & STUDY_RUNNERS == {"simulate_teleop"}

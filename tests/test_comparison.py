@@ -157,3 +157,20 @@ def test_compare_refuses_no_method_and_a_method_twice():
         compare(COMPARISON.with_(duration=0.05), [])
     with pytest.raises(InputError, match="lm given twice"):
         compare(COMPARISON.with_(duration=0.05), ["lm", "lm"])
+
+
+def test_quad_polys_force_mse_brackets_the_papers_by_its_forgetting():
+    """Table I's Quad Poly force MSE, 8.064e-3, is below ours (forgetting 0.999) and above the
+    same estimator's with 0.998: the paper gives no forgetting factor, and the MSE falls with a
+    shorter memory, which tracks the quadratic's local fit better (docs/paper-notes.md)."""
+    from huntcrossley.estimators import make
+
+    traj = comparison_trajectory(COMPARISON)
+    half = len(traj.t) // 2
+    mse = {}
+    for forgetting in (0.999, 0.998):
+        est = make("quadpoly", forgetting=forgetting)
+        history = est.run(traj.d_meas, traj.dd_meas, traj.force_meas)
+        mse[forgetting] = float(np.mean((history.predicted[half:] - traj.force[half:]) ** 2))
+    theirs = paper.TABLE_I["Quad Poly"]["force_mse"]
+    assert mse[0.998] < theirs < mse[0.999]

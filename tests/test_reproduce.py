@@ -31,10 +31,10 @@ def test_quick_run_writes_report_numbers_and_figures(quick_run):
     out, proc = quick_run
     assert proc.returncode == 0, proc.stderr
     # progress on the terminal, one line per experiment
-    assert [line.split("]")[0] for line in proc.stderr.splitlines()] == [f"[{i}/6" for i in range(1, 7)]
+    assert [line.split("]")[0] for line in proc.stderr.splitlines()] == [f"[{i}/7" for i in range(1, 8)]
     results = json.loads((out / "results.json").read_text())
     assert set(results) == {"paper", "provenance", "run", "chebyshev", "comparison", "battery",
-                            "guape", "teleop", "monte_carlo"}
+                            "coverage", "guape", "teleop", "monte_carlo"}
     run = results.pop("run")
     results.pop("provenance")  # checked in test_provenance.py
     assert results.pop("paper") == {"title": paper.TITLE, "authors": None, "venue": None}
@@ -54,9 +54,9 @@ def test_quick_run_writes_report_numbers_and_figures(quick_run):
     for name in ("guape", "chebyshev_kf", "lm"):  # the quick run's estimators in the loop
         assert teleop[f"estimator_{name}"]["force_mse"] <= 1e-4
     page = (out / "report.html").read_text()
-    # Figs. 1, 2, 3, the battery, GuAPE, 5 and 6, the testbed's channel, estimators and material,
-    # the box plots
-    assert page.count("data:image/png;base64,") == 11
+    # Figs. 1, 2, 3, the battery, the calibration, GuAPE, 5 and 6, the testbed's channel,
+    # estimators and material, the box plots
+    assert page.count("data:image/png;base64,") == 12
     assert "http://" not in page and "https://" not in page  # nothing to fetch
     assert "<h3>Estimators in the loop" in page
     assert page.count("<figcaption>") >= 5  # the teleoperation section's figures say what they show
@@ -88,7 +88,7 @@ def test_report_states_noise_variances_captions_and_timings(quick_run):
     for start in ("Fig. 1.", "Fig. 2.", "Fig. 3.", "GuAPE alone"):
         assert any(c.startswith(start) and "Notice" in c for c in captions), start
     # labelled timings
-    assert page.count("<p class='timing'>Run time ") == 6
+    assert page.count("<p class='timing'>Run time ") == 7
 
 
 class _Figures(HTMLParser):
@@ -141,7 +141,7 @@ def test_every_figure_is_in_a_figure_with_a_caption(quick_run):
     out, _ = quick_run
     parser = _Figures()
     parser.feed((out / "report.html").read_text())
-    assert len(parser.images) == 11
+    assert len(parser.images) == 12
     for alt, fig in parser.images:
         assert fig is not None, f"{alt}: not inside a <figure>"
         assert _sentence(fig["caption"]), f"{alt}: caption {fig['caption']!r}"
@@ -431,3 +431,28 @@ def test_a_failed_experiment_makes_the_run_incomplete(tmp_path, monkeypatch):
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["run"]["complete"] is False and results["run"]["not_run"] == []
     assert "Incomplete run</b>: failed: broken." in (tmp_path / "report.html").read_text()
+
+
+def test_the_calibration_section_counts_every_run(quick_run):
+    """The quick report's calibration: every K, B, n estimator on the four materials over three
+    seeds, each count a whole number of runs, each fraction the count's and inside its Wilson
+    interval; the caption quotes the table's own totals."""
+    from huntcrossley.experiments.calibration import HC_METHODS, MATERIALS
+
+    out, _ = quick_run
+    numbers = json.loads((out / "results.json").read_text())["coverage"]["numbers"]
+    assert numbers["seeds"] == 3 and list(numbers["table"]) == list(HC_METHODS)
+    for entry in numbers["table"].values():
+        assert entry["runs"] == 3 * len(MATERIALS) and entry["failed"] == 0
+        assert 0 <= entry["converged_wrong"] <= entry["converged"] <= entry["runs"]
+        for k in ("K", "B", "n"):
+            c = entry[k]
+            assert 0 <= c["covered"] <= c["identified"] <= entry["runs"]
+            if c["identified"]:
+                lo, hi = c["fraction_interval"]
+                assert c["fraction"] == pytest.approx(c["covered"] / c["identified"])
+                assert lo <= c["fraction"] <= hi
+    page = (out / "report.html").read_text()
+    wrong = sum(e["converged_wrong"] for e in numbers["table"].values())
+    converged = sum(e["converged"] for e in numbers["table"].values())
+    assert f"in {wrong} of {converged} converged runs" in page

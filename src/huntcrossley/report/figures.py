@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from huntcrossley._files import atomic_path, output_dir  # noqa: E402
+from huntcrossley.experiments.reproduction import chebyshev_reference  # noqa: E402, F401  (its old path)
 from huntcrossley.model.chebyshev import ChebyshevBasis  # noqa: E402
 from huntcrossley.model.contact import HuntCrossley  # noqa: E402
 from huntcrossley.report.fit_figure import figure_fit  # noqa: E402, F401  (kept at its old path)
@@ -174,25 +175,16 @@ def figure_2(traj, results, setup):
     return fig
 
 
-def chebyshev_reference(traj, setup):
-    """The theta an online Chebyshev estimator converges to on ``traj``: the least-squares fit of
-    the section II regression to the noise-free in-contact samples (not the projection, which
-    weights all of ``[0, L_d]``; docs/paper-notes.md)."""
-    basis = ChebyshevBasis(terms=setup.terms, L_delta=setup.L_delta)
-    inside = traj.d > 0
-    A = basis.regressor(traj.d[inside], traj.dd[inside])
-    return np.linalg.lstsq(A, traj.force[inside], rcond=None)[0]
-
-
 def _coefficient_label(j, p):
     return f"alpha_{j}" if j < p // 2 else f"beta_{j - p // 2}"
 
 
-def figure_3(traj, results, setup):
+def figure_3(traj, results, setup, *, reference=None):
     """Fig. 3: the linearised estimators' parameters over time and their force error (section III).
 
     The Chebyshev panel shows each coefficient in its own colour, one line style per method, and
-    dashed the least-squares theta of the noise-free record (:func:`chebyshev_reference`).
+    dashed ``reference``, by default the least-squares theta of the noise-free record
+    (:func:`huntcrossley.experiments.reproduction.chebyshev_reference`).
     """
     hc_names = _in_figure(3, results, hc=True)
     cheb = _in_figure(3, results, hc=False)
@@ -208,7 +200,9 @@ def figure_3(traj, results, setup):
             ax.plot(traj.t[sl], th[sl, j], styles[name], color=f"C{j}", lw=1.2)
     if cheb:
         p = results[cheb[0]].history.theta.shape[1]
-        reference = chebyshev_reference(traj, setup)
+        if reference is None:
+            reference = chebyshev_reference(traj, setup)
+        reference = np.asarray(reference, float)
         for j, value in enumerate(reference):
             ax.axhline(value, color=f"C{j}", ls="--", lw=0.8)
         settled = [results[n].history.theta[len(traj.t) // 4:] for n in cheb]

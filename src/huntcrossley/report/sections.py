@@ -1,5 +1,6 @@
-"""The report's sections: each runs one of the paper's studies through the experiments and lays
-out its rows beside the paper's values, its figures and their captions.
+"""The report's sections: each lays out one study of :mod:`huntcrossley.experiments.reproduction`
+(which runs it and derives every number quoted) as rows beside the paper's values, figures and
+their captions; a section computes nothing of its own.
 
 One function per section (:data:`EXPERIMENTS`, in the report's order), each returning an
 :class:`Experiment`; :mod:`huntcrossley.report.reproduce` runs them, isolated, and writes the report.
@@ -14,8 +15,11 @@ from pathlib import Path
 import numpy as np
 
 from huntcrossley import paper
+from huntcrossley.experiments import reproduction
+from huntcrossley.experiments.reproduction import QUICK_BATTERY  # noqa: F401  (kept at its old path)
 
-__all__ = ["EXPERIMENTS", "Experiment", "exp_battery", "exp_chebyshev", "exp_comparison", "exp_guape",
+__all__ = ["EXPERIMENTS", "Experiment", "exp_battery", "exp_chebyshev", "exp_comparison", "exp_coverage",
+           "exp_guape",
            "exp_monte_carlo", "exp_teleop"]
 
 
@@ -59,21 +63,23 @@ def _mean_var(stats, digits):
 
 def exp_chebyshev(out, quick):
     """Section II: the projection check value and Fig. 1."""
-    from huntcrossley.model.chebyshev import ChebyshevBasis
-    from huntcrossley.model.contact import HuntCrossley
     from huntcrossley.report import figures
 
+    study = reproduction.chebyshev_study()
+    m, num = study.runs["material"], study.numbers
     ex = Experiment("chebyshev", "Section II: Chebyshev approximation (Fig. 1)")
-    theta = ChebyshevBasis(terms=3, n_delta=20.0).project(HuntCrossley(300.0, 122.0, 1.5))
+    theta = num["theta"]
     ex.numbers["theta"] = theta
-    ex.rows.append(["theta, 3 terms, N_d = 20", [round(v, 4) for v in theta], list(paper.THETA_PROJECTION),
+    ex.rows.append([f"theta, {num['terms']} terms, N_d = {num['n_delta']:g}",
+                    [round(v, 4) for v in theta], list(paper.THETA_PROJECTION),
                     "agrees to the paper's printed digits (it truncates; 4.8316 prints as 4.831)"])
-    paths = figures.save(figures.figure_1(), out, "figure1_chebyshev")
+    paths = figures.save(figures.figure_1(m, n_delta=num["n_delta"]), out, "figure1_chebyshev")
     ex.figures.append(paths[0])
     ex.captions["figure1_chebyshev"] = (
         "Fig. 1. Top: the elastic part K d^n (left, N) and the damping part B d^n (right, force per "
-        "unit rate, N s/m) of the Hunt-Crossley law with K = 300, B = 122, n = 1.5 (black), and "
-        "their Chebyshev projections with 3, 4 and 5 terms (dashed) over 0 to L_d = 100 mm. "
+        f"unit rate, N s/m) of the Hunt-Crossley law with K = {m.K:g}, B = {m.B:g}, n = {m.n:g} "
+        "(black), and their Chebyshev projections with 3, 4 and 5 terms (dashed) over 0 to L_d = "
+        f"{1e3 * num['L_delta']:g} mm. "
         "Bottom: approximation minus law. Notice that each added term shrinks the error, and that it "
         "is largest at the ends of the range, near d = 0 above all, where d^1.5 is least like a "
         "polynomial.")
@@ -83,12 +89,11 @@ def exp_chebyshev(out, quick):
 def exp_comparison(out, quick):
     """Section III: Table I and Figs. 2 and 3."""
     from huntcrossley.estimators import ESTIMATORS
-    from huntcrossley.experiments.comparison import compare, paper_row
-    from huntcrossley.experiments.scenarios import COMPARISON
+    from huntcrossley.experiments.comparison import paper_row
     from huntcrossley.report import figures
 
-    setup = COMPARISON.with_(duration=5.0) if quick else COMPARISON
-    traj, results = compare(setup)
+    study = reproduction.comparison_study(quick)
+    setup, traj, results = study.setup, study.runs["trajectory"], study.runs["results"]
     units = figures.hc_units(setup.n)
     ex = Experiment("comparison", f"Section III: estimator comparison, Table I ({setup.duration:g} s) "
                                   "and Figs. 2-3")
@@ -130,7 +135,8 @@ def exp_comparison(out, quick):
         note = ESTIMATORS[name].study_note.format(floor=r.floor or math.nan, conv=conv,
                                                   terms=setup.terms)
         ex.rows.append([name, converged, *cells, mse, note])
-    reference = ", ".join(f"{v:.3g}" for v in figures.chebyshev_reference(traj, setup))
+    reference_theta = study.numbers["reference_theta"]
+    reference = ", ".join(f"{v:.3g}" for v in reference_theta)
     captions = {
         "figure2_nonlinear": (
             "Fig. 2. The nonlinear estimators' K, B and n over time (each panel spans 0.5 to 1.5 "
@@ -148,40 +154,35 @@ def exp_comparison(out, quick):
             "dashed values within a few seconds."),
     }
     for stem, fig in (("figure2_nonlinear", figures.figure_2(traj, results, setup)),
-                      ("figure3_linearised", figures.figure_3(traj, results, setup))):
+                      ("figure3_linearised", figures.figure_3(traj, results, setup,
+                                                              reference=reference_theta))):
         ex.figures.append(figures.save(fig, out, stem)[0])
         ex.captions[stem] = captions[stem]
     return ex
-
-
-#: the quick report's battery: the paper's material, a stiff shallow fast one, soft tissue under
-#: noise, and the paper's with a hold, a spike and a tenfold change
-QUICK_BATTERY = ("paper", "stiff-25", "soft-tissue+noise", "paper+hold", "paper+spike",
-                 "paper+change")
 
 
 def _percent(value):
     return f"{100 * value:.2g} %"
 
 
+def _whole_percent(value):
+    return f"{100 * value:.0f} %"
+
+
 def exp_battery(out, quick):
     """Beyond section III: the material battery (every estimator with its defaults on materials,
     depths, motions and events that are not the paper's), pass or fail against fixed criteria."""
-    import os
-
-    from huntcrossley.experiments.battery import CASES, HOLD_S, LABELS, run_battery, select_cases
+    from huntcrossley.experiments.battery import HOLD_S, LABELS
     from huntcrossley.report import figures
 
-    cases = select_cases(QUICK_BATTERY) if quick else list(CASES)
-    jobs = 1 if quick else max(1, min(2, len(os.sched_getaffinity(0))))
-    results = run_battery(None, cases, jobs=jobs)
-    methods = list(dict.fromkeys(r.method for r in results))
-    failed = [r for r in results if not r.passed]
+    study = reproduction.battery_study(quick)
+    results, num = study.runs["results"], study.numbers
+    cases = num["cases"]
     ex = Experiment("battery", f"Beyond section III: the material battery ({len(cases)} cases"
                                + (", a subset" if quick else "") + ")")
     ex.intro = (
         f"Every estimator with its defaults on {len(cases)} prescribed contacts "
-        + ("(a subset of the battery's 42) " if quick else "")
+        + (f"(a subset of the battery's {num['all_cases']}) " if quick else "")
         + "that are not the paper's: materials with K from 10 to 1e6 N/m^n and n from 1 to 2.5, "
         "depths from 0.1 mm to 15 cm, motion from 0.2 to 25 Hz, sensor noise (0.5 % of the RMS "
         f"force, 1 % of the RMS rate), a {HOLD_S:g} s hold at constant depth, one sample of 1000x "
@@ -197,70 +198,112 @@ def exp_battery(out, quick):
         "spike moves no estimate.")
     ex.columns = ("method", "passed", "tightest case: the judged error nearest its limit",
                   "ended not 'converged' (its own health)", "failed cases")
-    numbers = {"cases": [c.name for c in cases], "passed": len(results) - len(failed),
-               "total": len(results), "jobs": jobs, "methods": {}, "results": []}
-    for m in methods:
-        mine = [r for r in results if r.method == m]
-        ranked = [(r, r.worst()) for r in mine if r.worst() is not None]
-        tight = max(ranked, key=lambda x: x[1][1] / x[1][2], default=None)
+    for m, row in num["methods"].items():
+        tight = row["tightest"]
         tight_text = "-" if tight is None else (
-            f"{tight[0].case}: {LABELS.get(tight[1][0], tight[1][0])} {_percent(tight[1][1])} "
-            f"(limit {_percent(tight[1][2])})")
-        unhealthy = [r for r in mine if r.health != "converged"]
-        lost = [r.case for r in mine if not r.passed]
-        numbers["methods"][m] = {"passed": len(mine) - len(lost), "total": len(mine),
-                                 "failed": lost, "not_converged": [r.case for r in unhealthy]}
-        ex.rows.append([m, f"{len(mine) - len(lost)} of {len(mine)}", tight_text,
-                        f"{len(unhealthy)} of {len(mine)}" + (
-                            " (" + ", ".join(sorted({r.health for r in unhealthy})) + ")"
-                            if unhealthy else ""),
-                        ", ".join(lost) or "-"])
-    numbers["results"] = [r.as_dict() for r in results]
-    ex.numbers = numbers
-    for r in failed:
-        ex.warnings.append(f"{r.method} fails {r.case}: {r.why}")
+            f"{tight['case']}: {LABELS.get(tight['quantity'], tight['quantity'])} "
+            f"{_percent(tight['error'])} (limit {_percent(tight['limit'])})")
+        unhealthy = row["not_converged"]
+        ex.rows.append([m, f"{row['passed']} of {row['total']}", tight_text,
+                        f"{len(unhealthy)} of {row['total']}" + (
+                            " (" + ", ".join(row["not_converged_health"]) + ")" if unhealthy else ""),
+                        ", ".join(row["failed"]) or "-"])
+    ex.numbers = num
+    for r in results:
+        if not r.passed:
+            ex.warnings.append(f"{r.method} fails {r.case}: {r.why}")
     ex.figures.append(figures.save(figures.figure_battery(results), out, "battery",
                                    formats=("png",))[0])
-    ranked = [(r, r.worst()) for r in results if r.worst() is not None]
-    r_tight, (q, err, lim) = max(ranked, key=lambda x: x[1][1] / x[1][2])
     notes = []
-    for kind, check, what in (("+hold", "rejected_after_hold", "at most {:.0f} samples rejected "
-                                                              "once the motion resumes"),
-                              ("+spike", "spike_move", "the largest move of an estimate at the "
-                                                       "spike {:.2g} (relative)"),
-                              ("+change", None, "")):
-        rows = [r for r in results if r.case.endswith(kind)]
-        if not rows:
+    for kind, what in (("hold", "at most {:.0f} samples rejected once the motion resumes"),
+                       ("spike", "the largest move of an estimate at the spike {:.2g} (relative)"),
+                       ("change", "")):
+        event = num["events"].get(kind)
+        if event is None:
             continue
-        text = f"the {kind[1:]} rows, {sum(r.passed for r in rows)} of {len(rows)} passed"
-        if check:
-            text += ", " + what.format(max(r.checks[check] for r in rows))
+        text = f"the {kind} rows, {event['passed']} of {event['total']} passed"
+        if event["worst_check"] is not None:
+            text += ", " + what.format(event["worst_check"])
         notes.append(text)
-    for noisy, label in ((False, "noise-free"), (True, "with noise")):
-        errs = [max(r.errors[k] for k in judged) for r in results
-                if r.case.endswith("+noise") == noisy
-                and (judged := [k for k in r.checks.get("limits", {}) if k in ("K", "B", "n")])]
-        if errs:
-            notes.append(f"the largest judged error of K, B and n {label}: median "
-                         f"{_percent(np.median(errs))}, worst {_percent(max(errs))}")
-    linear = [r for r in results if "optimum_rms" in r.checks]
-    if linear:
-        r_lin = max(linear, key=lambda r: r.errors["force_rel"])
-        ratio = r_lin.errors["force_rms"] / max(r_lin.checks["optimum_rms"], 1e-300)
-        notes.append(f"the regressions' largest force error is {r_lin.method}'s on {r_lin.case} "
-                     f"(n = {r_lin.truth['n']:g}), {_percent(r_lin.errors['force_rel'])} of the RMS "
-                     f"force and {ratio:.3g}x the least-squares optimum of its regressor"
-                     + (": there the basis, not the estimator, sets the error" if ratio < 1.5
-                        else ""))
+    for label, errs in num["errors"].items():
+        notes.append(f"the largest judged error of K, B and n {label}: median "
+                     f"{_percent(errs['median'])}, worst {_percent(errs['worst'])}")
+    worst = num.get("regression_worst")
+    if worst:
+        notes.append(f"the regressions' largest force error is {worst['method']}'s on {worst['case']} "
+                     f"(n = {worst['n']:g}), {_percent(worst['force_rel'])} of the RMS "
+                     f"force and {worst['to_optimum']:.3g}x the least-squares optimum of its regressor"
+                     + (": there the basis, not the estimator, sets the error"
+                        if worst["to_optimum"] < 1.5 else ""))
+    tight = num["tightest"]
     ex.captions["battery"] = (
-        f"The material battery, {len(results) - len(failed)} of {len(results)} passed: a row per "
+        f"The material battery, {num['passed']} of {num['total']} passed: a row per "
         "case, a column per estimator, green where every criterion held, red where one failed. "
         "Each cell holds the judged error nearest its limit: K, B or n relative to the truth for "
         "the methods that estimate them, F (the force error over the last 2 s, relative to the RMS "
         "force) for the Chebyshev estimators and Quad Poly, which estimate a regression, and B F "
         "(the force of B's error, relative to the RMS force) where B barely shows under noise. "
-        "Notice " + "; ".join(notes) + f". The tightest cell is {r_tight.method} on {r_tight.case}, "
-        f"{LABELS.get(q, q)} at {_percent(err)} against a limit of {_percent(lim)}.")
+        "Notice " + "; ".join(notes) + f". The tightest cell is {tight['method']} on {tight['case']}, "
+        f"{LABELS.get(tight['quantity'], tight['quantity'])} at {_percent(tight['error'])} against a "
+        f"limit of {_percent(tight['limit'])}.")
+    return ex
+
+
+def exp_coverage(out, quick):
+    """Beyond section III: how often each K, B, n estimator's 95 % interval covers the truth, and
+    how often its "converged" is wrong (the calibration study)."""
+    from huntcrossley.report import figures
+    from huntcrossley.report.coverage_figure import figure_coverage
+
+    study = reproduction.coverage_study(quick)
+    num = study.numbers
+    table, seeds = num["table"], num["seeds"]
+    runs = sum(e["runs"] for e in table.values())
+    ex = Experiment("coverage", f"Beyond section III: calibration of the intervals ({runs} runs)")
+    ex.numbers = num
+    materials = "; ".join(f"{name} K = {K:g}, B = {B:g}, n = {n:g} at {1e3 * c:g} +- {1e3 * a:g} mm, "
+                          f"{hz:g} Hz" for name, (K, B, n, c, a, hz) in num["materials"].items())
+    ex.intro = (
+        f"Every K, B, n estimator with its defaults on {len(num['materials'])} materials over "
+        f"{seeds} noise seeds (huntcrossley.experiments.calibration, the sweep experiment "
+        "`coverage`, examples/coverage.toml): 5 s sinusoidal indentations at 1 kHz with white "
+        "Gaussian noise on the force (1 % of its peak), the depth (10 um) and the rate (1 mm/s); "
+        f"{materials}. A parameter counts where the estimator marked it identified; where B is not, "
+        "K's interval is judged against K + B v, the rate it weighed. Each fraction carries its "
+        "Wilson 95 % interval over the runs.")
+    ex.columns = ("method", "K: covered / identified (fraction [95 %])", "B: covered / identified",
+                  "n: covered / identified", "ended 'converged'",
+                  "'converged' with the truth outside the 99.9 % interval")
+
+    def cell(c):
+        if c["fraction"] is None:
+            return f"not identified in any of the {runs // len(table)} runs"
+        lo, hi = c["fraction_interval"]
+        return (f"{c['covered']} / {c['identified']} ({_whole_percent(c['fraction'])} "
+                f"[{_whole_percent(lo)}, {_whole_percent(hi)}])")
+
+    for m, e in table.items():
+        ex.rows.append([m, cell(e["K"]), cell(e["B"]), cell(e["n"]), f"{e['converged']} of {e['runs']}",
+                        f"{e['converged_wrong']} of {e['converged']}"])
+        for k in ("K", "B", "n"):
+            c = e[k]
+            if c["fraction"] is not None and c["identified"] >= 20 and not 0.85 <= c["fraction"] <= 0.995:
+                ex.warnings.append(f"{m}'s 95 % interval of {k} covers the truth in "
+                                   f"{_whole_percent(c['fraction'])} of {c['identified']} runs")
+    ex.figures.append(figures.save(figure_coverage(table), out, "coverage", formats=("png",))[0])
+    worst = min(((m, k, e[k]) for m, e in table.items() for k in ("K", "B", "n")
+                 if e[k]["fraction"] is not None), key=lambda x: x[2]["fraction"], default=None)
+    wrong = sum(e["converged_wrong"] for e in table.values())
+    converged = sum(e["converged"] for e in table.values())
+    ex.captions["coverage"] = (
+        "Per estimator (a group) and parameter (a colour), the fraction of the runs that identified "
+        "it whose 95 % interval covered the truth, whiskers its Wilson 95 % interval, the nominal "
+        "95 % dashed and 85-99.5 % shaded; the count in each bar. "
+        + ("" if worst is None else
+           f"Notice the lowest, {worst[0]}'s {worst[1]} at {_whole_percent(worst[2]['fraction'])} of "
+           f"{worst[2]['identified']}, ")
+        + f"and that 'converged' came with a truth outside the 99.9 % interval in {wrong} of "
+        f"{converged} converged runs.")
     return ex
 
 
@@ -271,13 +314,10 @@ _M_UNIT = ("The eigenvalue has no single unit: M's entries pair the coefficients
 
 def exp_guape(out, quick):
     """Section IV: the follower alone under GuAPE."""
-    from huntcrossley.experiments.scenarios import GUAPE
-    from huntcrossley.experiments.simulate import simulate_guape
     from huntcrossley.report import figures
 
-    setup = GUAPE.with_(duration=3.0) if quick else GUAPE
-    run = simulate_guape(setup)
-    s = run.summary()
+    study = reproduction.guape_study(quick)
+    setup, run, s = study.setup, study.runs["run"], study.numbers
     ex = Experiment("guape", f"Section IV: GuAPE, the follower alone ({setup.duration:g} s)")
     ex.numbers = s
     ex.rows += [
@@ -304,18 +344,14 @@ def exp_guape(out, quick):
 def exp_teleop(out, quick):
     """Sections V-VI: the 2 s round-trip teleoperator (Figs. 5 and 6), then the testbed beyond the
     paper: a degraded channel, every estimator in the loop, a material that changes."""
-    from huntcrossley.estimators import ESTIMATORS
-    from huntcrossley.experiments.simulate import pd_since
     from huntcrossley.report import figures
-    from huntcrossley.teleop import simulate_teleop
-    from huntcrossley.teleop.setup import TELEOP
 
-    run = simulate_teleop(TELEOP)
-    s = run.summary()
-    s["M_pd_since"] = pd_since(run.t, run.lambda_min)
-    raw = simulate_teleop(TELEOP.with_(no_pull=False), monitor=False).summary()
-    ex = Experiment("teleop", f"Section VI: teleoperation, {TELEOP.rtt:g} s round trip "
-                              f"({TELEOP.duration:g} s), and the testbed beyond the paper")
+    study = reproduction.teleop_study(quick)
+    setup, s = study.setup, study.numbers
+    run, raw = study.runs["paper"], s["raw_rendering"]
+    touch = "never" if s["first_contact"] is None else f"at {s['first_contact']:.2g} s"
+    ex = Experiment("teleop", f"Section VI: teleoperation, {setup.rtt:g} s round trip "
+                              f"({setup.duration:g} s), and the testbed beyond the paper")
     ex.numbers = s
 
     def figure(fig, stem, caption):
@@ -323,118 +359,104 @@ def exp_teleop(out, quick):
         ex.figures.append(path)
         ex.captions[Path(path).stem] = caption
 
-    ex.numbers["raw_rendering"] = {k: raw[k] for k in ("force_mse", "min_rendered_force",
-                                                       "switch_time")}
     ex.rows += [
-        ("theta_hat after 10 s", s["theta_hat"], list(paper.TELEOP["theta_hat"]),
+        (f"theta_hat after {setup.duration:g} s", s["theta_hat"], list(paper.TELEOP["theta_hat"]),
          "same pattern (alpha near, beta above the projection); device values are ours"),
-        ("hand-over (sigmoid midpoint, s)", s["switch_time"], 2.5,
-         "triggered by the follower's 0.01 N RMS criterion, then one-way delay and 0.5 s offset"),
-        ("force MSE after the hand-over (N^2)", s["force_mse"], 4.425e-7,
+        ("hand-over (sigmoid midpoint, s)", s["switch_time"], paper.TELEOP["switch_time"],
+         f"triggered by the follower's {setup.handover_tol:g} N RMS criterion, then one-way delay "
+         f"and {setup.beta_offset:g} s offset"),
+        ("force MSE after the hand-over (N^2)", s["force_mse"], paper.TELEOP["force_mse"],
          "the final estimate over the same states: "
          + (f"{s['final_estimate_force_mse']:.2g}" if s["final_estimate_force_mse"] is not None
             else "none (no hand-over)") + " (docs/teleoperation.md)"),
         ("minimum rendered force (N)", s["min_rendered_force"], None,
          f"rendered as the paper does (raw blend) it dips to {raw['min_rendered_force']:.3g} N at "
          f"first contact, and the force MSE after the hand-over is {raw['force_mse']:.4g} N^2; here "
-         "the Chebyshev models are tapered in over 5 mm and the force clipped at 0 "
-         "(docs/paper-notes.md)"),
+         f"the Chebyshev models are tapered in over {1e3 * setup.taper_depth:g} mm and the force "
+         "clipped at 0 (docs/paper-notes.md)"),
         ("corrected Smith output MSE (N^2)", s["force_mse_corrected"], None,
          "much worse, as the paper found; not rendered"),
         ("M positive definite since (s)", s["M_pd_since"], "throughout",
-         "M = 0 until the follower first touches (about 1.1 s); positive definite soon after"),
+         f"M = 0 until the follower first touches ({touch}); positive definite soon after"),
     ]
     figure(figures.figure_5(run), "figure5_teleoperation", (
-        "Fig. 5: positions (top), forces (middle) and the hand-over at the master (bottom), 2 s "
-        "round trip. Notice the follower repeating the master's motion 1 s later, the rendered "
-        "force following the a-priori model F1 until the blend, then the received estimate F2, "
-        "which lies on the environment's force at the master; and the corrected Smith output, "
-        "which is worse."))
+        f"Fig. 5: positions (top), forces (middle) and the hand-over at the master (bottom), "
+        f"{setup.rtt:g} s round trip. Notice the follower repeating the master's motion "
+        f"{setup.rtt / 2:g} s later, the rendered force following the a-priori model F1 until the "
+        "blend, then the received estimate F2, which lies on the environment's force at the master; "
+        "and the corrected Smith output, which is worse."))
     figure(figures.figure_6(run), "figure6_parameters", (
         "Fig. 6: GuAPE's estimate against the projection of the true law (dashed), and the "
-        "smallest eigenvalue of M. Notice the estimate settling within a second of the first "
-        "touch (1.1 s) near, not on, the projection (it fits the depths visited), and M, zero "
-        "before any contact (drawn at the floor), positive definite from then on. " + _M_UNIT))
+        f"smallest eigenvalue of M. Notice the estimate settling after the first touch ({touch}) "
+        "near, not on, the projection (it fits the depths visited), and M, zero before any contact "
+        f"(drawn at the floor), positive definite from {_fmt(s['M_pd_since'])} s on. " + _M_UNIT))
 
-    # a degraded channel: 50 ms jitter and 5 % loss each way
-    noisy = TELEOP.with_(jitter=0.05, loss=0.05)
-    degraded = simulate_teleop(noisy, monitor=False)
-    d = degraded.summary()
+    d = s["jitter_loss"]
     fwd, bwd = d["channel"]["forward"], d["channel"]["backward"]
-    ex.numbers["jitter_loss"] = d
-    ex.rows.append(("force MSE after the hand-over, 50 ms jitter, 5 % loss (N^2)", d["force_mse"],
+    jitter_ms, loss_pct = 1e3 * d["setting"]["jitter"], 100 * d["setting"]["loss"]
+    ex.rows.append((f"force MSE after the hand-over, {jitter_ms:g} ms jitter, {loss_pct:g} % loss "
+                    "(N^2)", d["force_mse"],
                     None, f"hand-over at {_fmt(d['switch_time'])} s; lost {fwd['lost']} of "
                     f"{fwd['sent']} forward and {bwd['lost']} of {bwd['sent']} backward packets, "
                     f"{fwd['late_dropped']} and {bwd['late_dropped']} dropped as older than one held"))
-    figure(figures.figure_teleop_channel(run, degraded), "teleop_channel", (
-        "2 s round trip over a channel with 50 ms (normal) jitter and 5 % loss each way, the "
-        "ideal channel's run dashed. Notice that the follower's reference is a staircase of the "
-        "newest packets, that the packets held are younger than the nominal 1 s (the newest of many "
-        "jittered packets is one that came early), and that the rendered force is that of the "
-        "ideal channel to the eye: the model renders at the master's own position, whatever the "
-        "channel does."))
+    figure(figures.figure_teleop_channel(run, study.runs["jitter_loss"]), "teleop_channel", (
+        f"{setup.rtt:g} s round trip over a channel with {jitter_ms:g} ms (normal) jitter and "
+        f"{loss_pct:g} % loss each way, the ideal channel's run dashed. Notice that the follower's "
+        "reference is a staircase of the newest packets, that the packets held are younger than "
+        f"the nominal {setup.rtt / 2:g} s (the newest of many jittered packets is one that came "
+        "early), and that the rendered force is that of the ideal channel to the eye: the model "
+        "renders at the master's own position, whatever the channel does."))
 
-    # every estimator in the loop
-    names = ["guape"] + (["chebyshev_kf", "lm"] if quick else list(ESTIMATORS))
-    runs = {name: simulate_teleop(TELEOP.with_(estimator=name), monitor=False) for name in names}
+    runs = study.runs["estimators"]
     rows = []
-    for name, r in runs.items():
-        e = r.summary()
-        ex.numbers[f"estimator_{name}"] = {k: e[k] for k in (
-            "force_mse", "force_mse_last_2s", "transparency_rmse", "handover_start", "switch_time",
-            "min_rendered_force", "tracking_rmse", "model_kind", "completed")}
+    for name in runs:
+        e = s[f"estimator_{name}"]
         rows.append([name, e["model_kind"], e["handover_start"], e["force_mse"],
                      e["force_mse_last_2s"], e["transparency_rmse"], e["min_rendered_force"],
                      "GuAPE (paper)" if name == "guape" else "baseline controller"])
     ex.tables.append((
-        "Estimators in the loop, 2 s round trip (docs/teleoperation.md)",
+        f"Estimators in the loop, {setup.rtt:g} s round trip (docs/teleoperation.md)",
         ("estimator", "model sent", "hand-over starts (s)", "force MSE after the hand-over (N^2)",
          "force MSE, last 2 s (N^2)", "transparency: RMS rendered - environment (N)",
          "minimum rendered force (N)", "follower"), rows))
     figure(figures.figure_teleop_estimators(runs), "teleop_estimators", (
-        "Each estimator on the follower, 2 s round trip: the error of the force rendered at the "
-        "master (100 ms RMS), its hand-over marked, and the force MSE after the hand-over. Before "
-        "the hand-over every run renders the same a-priori model; notice which estimators hand "
-        "over, how soon, and how far below 1e-4 N^2 their error falls."))
+        f"Each estimator on the follower, {setup.rtt:g} s round trip: the error of the force "
+        "rendered at the master (100 ms RMS), its hand-over marked, and the force MSE after the "
+        "hand-over. Before the hand-over every run renders the same a-priori model; notice which "
+        "estimators hand over, how soon, and how far below 1e-4 N^2 their error falls."))
 
-    # a material that changes under the tool
-    step = TELEOP.with_(duration=10.0 if quick else 20.0,
-                        material_step=(900.0, TELEOP.B, TELEOP.n, 5.0 if quick else 8.0))
-    changing = {f"GuAPE, forgetting {TELEOP.forgetting:g} /s": simulate_teleop(step, monitor=False),
-                "GuAPE, forgetting 2 /s": simulate_teleop(step.with_(forgetting=2.0), monitor=False),
-                "lm": simulate_teleop(step.with_(estimator="lm"), monitor=False)}
-    for label, r in changing.items():
-        m = r.summary()
-        ex.numbers[f"material_step_{label}"] = {k: m[k] for k in ("force_mse_last_2s",
-                                                                  "min_rendered_force")}
-        ex.rows.append((f"material 300 -> 900 N/m^n at {step.material_step[3]:g} s, {label}: force "
-                        "MSE over the last 2 s (N^2)", m["force_mse_last_2s"], None,
+    step = s["material_step"]
+    changing = study.runs["material_step"]
+    for label in changing:
+        ex.rows.append((f"material {step['from_K']:g} -> {step['to_K']:g} N/m^n at "
+                        f"{step['time']:g} s, {label}: force MSE over the last 2 s (N^2)",
+                        s[f"material_step_{label}"]["force_mse_last_2s"], None,
                         "the HC law is the material's own model; its innovation test restarts it"
                         if label == "lm" else
                         "forgetting sets the memory, 1/sigma s: the change must be that far back"))
+    fold = step["to_K"] / step["from_K"]
     figure(figures.figure_teleop_material(changing), "teleop_material", (
-        "The material stiffens threefold under the tool (each run's environment force at its own "
-        "master dotted). The master renders the old model until the follower's new estimate has "
+        f"The material stiffens {fold:g}-fold under the tool (each run's environment force at its "
+        "own master dotted). The master renders the old model until the follower's new estimate has "
         "crossed the channel; notice how fast each estimator forgets the old material: GuAPE "
-        f"with a memory of about 1/sigma s ({1 / TELEOP.forgetting:.3g} s by default, 0.5 s at 2 /s), "
+        f"with a memory of about 1/sigma s ({1 / setup.forgetting:.3g} s by default, "
+        f"{1 / step['fast_forgetting']:.3g} s at {step['fast_forgetting']:g} /s), "
         "LM at once, since its innovation test takes the persistent error as a change and restarts "
-        "its window on the new material (its largest rendered force: "
-        f"{changing['lm'].F_render.max():.3g} N)."))
+        f"its window on the new material (its largest rendered force: "
+        f"{step['lm_max_rendered_force']:.3g} N)."))
     return ex
 
 
 def exp_monte_carlo(out, quick):
     """Section III over many seeds (a sweep on a local dask cluster): mean and spread of Table I."""
     from huntcrossley.experiments.comparison import paper_row
-    from huntcrossley.experiments.scenarios import COMPARISON
-    from huntcrossley.sweep import monte_carlo_table
     from huntcrossley.sweep.plots import write_figures
 
-    seeds, setup = (4, COMPARISON.with_(duration=5.0)) if quick else (10, COMPARISON)
-    table = monte_carlo_table(seeds, setup, processes=not quick)  # threads: no start-up cost
+    study = reproduction.monte_carlo_study(quick)
+    setup, table, seeds = study.setup, study.runs["table"], len(study.numbers["seeds"])
     ex = Experiment("monte_carlo", f"Section III over {seeds} seeds: Table I's mean and the central "
                                    f"95 % of single runs ({setup.duration:g} s each, default noise)")
-    ex.numbers = table.as_dict()
+    ex.numbers = study.numbers
     ex.columns = ("method", "runs converged", "K, B, n: mean [95 % of runs]",
                   "force MSE (N^2): mean [95 % of runs]", "paper's force MSE (one run)",
                   "the paper's run against ours")
@@ -447,14 +469,13 @@ def exp_monte_carlo(out, quick):
 
     for name, row in table.rows.items():
         theirs = paper_row(name)
-        paper = theirs["force_mse"] if theirs else None
+        where = study.numbers["paper_against_ours"].get(name)
         conv = row["converged"]
-        lo, hi = row["force_mse"]["range95"]
-        where = ("-" if paper is None else "within" if lo <= paper <= hi else
-                 "below" if paper < lo else "above")
         ex.rows.append([name, f"{round(conv['mean'] * conv['runs'])} of {conv['runs']}",
                         "; ".join(spread(row.get(k)) for k in ("K", "B", "n")) if "K" in row
-                        and row["K"]["runs"] else "-", spread(row["force_mse"]), paper,
+                        and row["K"]["runs"] else "-", spread(row["force_mse"]),
+                        theirs["force_mse"] if theirs else None,
+                        "-" if where is None else
                         f"its force MSE is {where} the central 95 % of our runs"])
     paths = write_figures(table.dataset, out, prefix="monte_carlo_", formats=("png",))
     ex.figures += paths
@@ -476,6 +497,7 @@ EXPERIMENTS = [
     ("chebyshev", "Chebyshev projection and Fig. 1", exp_chebyshev),
     ("comparison", "Table I and Figs. 2-3", exp_comparison),
     ("battery", "the material battery", exp_battery),
+    ("coverage", "calibration of the intervals", exp_coverage),
     ("guape", "GuAPE", exp_guape),
     ("teleop", "teleoperation, Figs. 5-6", exp_teleop),
     ("monte_carlo", "Table I over seeds (a dask sweep)", exp_monte_carlo),

@@ -2,11 +2,12 @@
 
 An experiment is an :class:`Experiment` entry of :data:`EXPERIMENTS`. Its parameters are the fields
 of its settings dataclass (``ComparisonSetup`` for ``compare``, ``TeleopSetup`` for ``teleop``,
-:class:`~huntcrossley.experiments.battery.BatteryPoint` for ``materials``),
+:class:`~huntcrossley.experiments.battery.BatteryPoint` for ``materials``,
+:class:`~huntcrossley.experiments.calibration.CoveragePoint` for ``coverage``),
 read from the dataclass itself, so a field added to the settings is a sweep parameter at once,
 plus a short list of :class:`Option` for what is not a field (``methods`` for ``compare``). Each
 point is run by the experiment's ``run(settings, options)``, which returns one flat record per row
-of the result: one row for ``teleop`` and ``materials``, one per method for ``compare`` (its
+of the result: one row for ``teleop``, ``materials`` and ``coverage``, one per method for ``compare`` (its
 ``row_dims``).
 
 Adding an experiment is one function and one entry in :data:`EXPERIMENTS` (docs/sweeps.md).
@@ -382,6 +383,17 @@ def _materials_experiment():
                       heatmap_var="passed")
 
 
+def _run_coverage(point, options):
+    return [point.run()]
+
+
+def _coverage_experiment():
+    from huntcrossley.experiments.calibration import CoveragePoint
+
+    return Experiment(name="coverage", settings=CoveragePoint(), run=_run_coverage,
+                      box_vars=("K_lo", "K_hi"), heatmap_var="K_covered")
+
+
 def _compare_experiment():
     from huntcrossley.estimators import ESTIMATORS as METHODS
     from huntcrossley.experiments.scenarios import COMPARISON
@@ -419,6 +431,7 @@ EXPERIMENTS = {
     "compare": _compare_experiment,
     "teleop": _teleop_experiment,
     "materials": _materials_experiment,
+    "coverage": _coverage_experiment,
 }
 
 #: experiments the spec format names that this version cannot run, with the reason

@@ -1,0 +1,200 @@
+"""The calibration study: how often each estimator's intervals cover the truth, and how often its
+``"converged"`` is wrong (docs/estimators.md, "Uncertainty").
+
+One :class:`CoveragePoint` is one estimator on one seeded record: a sinusoidal indentation of one
+of :data:`MATERIALS` at 1 kHz, with white Gaussian noise on the force (a fraction of its peak), the
+depth and the rate. Its row says, per parameter, whether the estimator marked it identified,
+whether its 95 % interval covered the truth, and whether the truth lay outside its 99.9 % interval;
+:func:`coverage_table` gathers rows into the fraction covered per estimator and parameter, each
+with its binomial 95 % interval. It is the sweep experiment ``coverage``
+(``examples/coverage.toml``) and a section of the reproduction report.
+
+Where an estimator leaves B unidentified, K's interval is of ``K + B v`` at the rate ``v`` it
+weighed (K absorbs B times the rate): that is the truth it is judged against.
+
+>>> point = CoveragePoint(method="lm", material="silicone", seed=0)
+>>> row = point.run()
+>>> row["K_identified"], row["K_covered"]
+(True, True)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from huntcrossley._validate import MAX_INT, InputError, nonnegative, positive
+
+__all__ = ["HC_METHODS", "MATERIALS", "CoveragePoint", "coverage_rows", "coverage_table",
+           "format_coverage"]
+
+#: the K, B, n estimators whose intervals the study judges
+HC_METHODS = ("haddadi", "gradient_descent", "lm", "ekf", "ukf", "bayes")
+
+#: name -> (K, B, n, centre depth (m), amplitude (m), frequency (Hz)): a soft gel, a damped gel
+#: (damping about a fifth of the force), a silicone (0.2 %), a stiff rubber
+MATERIALS = {"gel": (40.0, 8.0, 1.2, 0.02, 0.01, 1.5),
+             "damped-gel": (100.0, 150.0, 1.4, 0.02, 0.01, 2.0),
+             "silicone": (2e4, 800.0, 1.3, 0.005, 0.003, 1.5),
+             "rubber": (4e5, 6e3, 1.5, 0.002, 0.001, 1.5)}
+
+PARAMETERS = ("K", "B", "n")
+
+
+@dataclass(frozen=True)
+class CoveragePoint:
+    """One estimator on one seeded record of the calibration study.
+
+    Attributes
+    ----------
+    method : str
+        A registered K, B, n estimator.
+    material : str
+        A name in :data:`MATERIALS`.
+    seed : int
+        Seed of the record's noise.
+    duration : float
+        Record length (s), at 1 kHz.
+    noise_force : float
+        Force noise's standard deviation as a fraction of the peak force (default 1 %).
+    noise_position, noise_velocity : float
+        Depth (m) and rate (m/s) noise's standard deviations (default 10 um, 1 mm/s).
+    """
+
+    method: str = "lm"
+    material: str = "silicone"
+    seed: int = 0
+    duration: float = 5.0
+    noise_force: float = 0.01
+    noise_position: float = 1e-5
+    noise_velocity: float = 1e-3
+
+    def __post_init__(self):
+        from huntcrossley.estimators import ESTIMATORS
+
+        if self.method not in ESTIMATORS or not ESTIMATORS[self.method].estimates_hc:
+            names = [n for n, c in ESTIMATORS.items() if c.estimates_hc]
+            raise InputError(f"method must be a K, B, n estimator ({', '.join(names)}), "
+                             f"got {self.method!r}")
+        if self.material not in MATERIALS:
+            raise InputError(f"unknown material {self.material!r}; materials are "
+                             f"{', '.join(MATERIALS)}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed <= MAX_INT:
+            raise InputError(f"seed must be a non-negative whole number, got {self.seed!r}")
+        positive("duration", self.duration)
+        if not 0.1 <= self.duration <= 600.0:
+            raise InputError(f"duration must be from 0.1 to 600 s, got {self.duration:g} s")
+        for name in ("noise_force", "noise_position", "noise_velocity"):
+            nonnegative(name, getattr(self, name))
+        if self.noise_force > 1.0:
+            raise InputError(f"noise_force is a fraction of the peak force, at most 1, got "
+                             f"{self.noise_force:g}")
+
+    def with_(self, **changes):
+        """A copy with some fields changed, validated again."""
+        return replace(self, **changes)
+
+    def record(self):
+        """``(d, dd, force, (K, B, n))``: the noisy record and the truth."""
+        K, B, n, centre, amplitude, hz = MATERIALS[self.material]
+        rng = np.random.default_rng(self.seed)
+        t = np.arange(int(round(self.duration * 1000))) * 1e-3
+        w = 2 * np.pi * hz
+        d = centre + amplitude * np.sin(w * t)
+        dd = amplitude * w * np.cos(w * t)
+        f = d**n * (K + B * dd)
+        return (d + self.noise_position * rng.standard_normal(t.size),
+                dd + self.noise_velocity * rng.standard_normal(t.size),
+                f + self.noise_force * np.abs(f).max() * rng.standard_normal(t.size), (K, B, n))
+
+    def run(self):
+        """Run the estimator over the record; its row (see the module docstring)."""
+        from huntcrossley.estimators import make
+
+        d, dd, f, truth = self.record()
+        est = make(self.method)
+        est.run(d, dd, f)
+        i95, i999 = est.interval(0.95), est.interval(0.999)
+        target = dict(zip(PARAMETERS, truth, strict=True))
+        if i95["B"] is None and i95["K"] is not None and est.B != 0.0:
+            # K absorbs B times the rate: the rate it weighed is its K's excess over B
+            target["K"] = truth[0] + (0.5 * sum(i95["K"]) - est.K) / est.B * truth[1]
+        row = {"method": self.method, "material": self.material, "health": est.health,
+               "health_reason": est.health_reason}
+        outside = False
+        for k in PARAMETERS:
+            lo, hi = i95[k] if i95[k] is not None else (None, None)
+            row[f"{k}_true"] = target[k]
+            row[f"{k}_identified"] = i95[k] is not None
+            row[f"{k}_lo"], row[f"{k}_hi"] = lo, hi
+            row[f"{k}_covered"] = None if lo is None else bool(lo <= target[k] <= hi)
+            out = i999[k] is not None and not i999[k][0] <= target[k] <= i999[k][1]
+            row[f"{k}_outside_999"] = bool(out) if i999[k] is not None else None
+            outside |= out
+        row["converged_wrong"] = est.health == "converged" and bool(outside)
+        return row
+
+
+def coverage_rows(methods=HC_METHODS, materials=tuple(MATERIALS), seeds=10, **settings):
+    """The study's rows: every method on every material for seeds ``0 .. seeds - 1``."""
+    return [CoveragePoint(method=m, material=mat, seed=s, **settings).run()
+            for m in methods for mat in materials for s in range(seeds)]
+
+
+def _binomial_interval(hits, count, level=0.95):
+    """Wilson's score interval of a fraction ``hits / count`` (None for no runs)."""
+    from scipy.stats import binomtest
+
+    if count == 0:
+        return None
+    ci = binomtest(hits, count).proportion_ci(confidence_level=level, method="wilson")
+    return (float(ci.low), float(ci.high))
+
+
+def coverage_table(rows):
+    """Per method and parameter: runs, identified, covered (95 % interval), the fraction covered
+    with its Wilson 95 % interval (None where nothing was identified); per method: runs ended
+    ``"converged"`` and of those, how many with a truth outside the 99.9 % interval.
+
+    Rows with an ``error`` (a sweep point that failed) are counted in ``failed`` only.
+    """
+    table = {}
+    for row in rows:
+        entry = table.setdefault(row["method"], {"runs": 0, "failed": 0, "converged": 0,
+                                                 "converged_wrong": 0,
+                                                 **{k: {"identified": 0, "covered": 0}
+                                                    for k in PARAMETERS}})
+        if row.get("error"):
+            entry["failed"] += 1
+            continue
+        entry["runs"] += 1
+        entry["converged"] += row["health"] == "converged"
+        entry["converged_wrong"] += bool(row["converged_wrong"])
+        for k in PARAMETERS:
+            entry[k]["identified"] += bool(row[f"{k}_identified"])
+            entry[k]["covered"] += bool(row[f"{k}_covered"])
+    for entry in table.values():
+        for k in PARAMETERS:
+            c = entry[k]
+            c["fraction"] = c["covered"] / c["identified"] if c["identified"] else None
+            c["fraction_interval"] = _binomial_interval(c["covered"], c["identified"])
+    return table
+
+
+def format_coverage(table):
+    """:func:`coverage_table` as text: per method, each parameter's covered / identified and the
+    fraction with its Wilson 95 % interval, and how often ``"converged"`` was wrong."""
+
+    def cell(c):
+        if c["fraction"] is None:
+            return "not identified"
+        lo, hi = c["fraction_interval"]
+        return f"{c['covered']}/{c['identified']} {100 * c['fraction']:.0f}% [{100 * lo:.0f}-{100 * hi:.0f}]"
+
+    lines = [f"{'method':17s}{'K covered':>22s}{'B covered':>22s}{'n covered':>22s}"
+             f"{'converged (wrong)':>19s}"]
+    for m, e in table.items():
+        lines.append(f"{m:17s}" + "".join(f"{cell(e[k]):>22s}" for k in PARAMETERS)
+                     + f"{e['converged']:>13d} ({e['converged_wrong']})")
+    return "\n".join(lines)

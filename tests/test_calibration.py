@@ -1,0 +1,105 @@
+"""The calibration study (huntcrossley.experiments.calibration): its records are the law plus the
+stated noise, its fractions and their Wilson intervals are the textbook's, its points are refused
+with one line where they are bad, and it runs as the sweep experiment ``coverage``."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from huntcrossley._validate import InputError
+from huntcrossley.experiments.calibration import MATERIALS, CoveragePoint, coverage_table
+
+
+def test_a_noise_free_record_is_the_law():
+    K, B, n, centre, amplitude, hz = MATERIALS["damped-gel"]
+    d, dd, f, truth = CoveragePoint(material="damped-gel", noise_force=0.0, noise_position=0.0,
+                                    noise_velocity=0.0, duration=1.0).record()
+    t = np.arange(1000) * 1e-3
+    np.testing.assert_allclose(d, centre + amplitude * np.sin(2 * np.pi * hz * t), rtol=1e-14)
+    np.testing.assert_allclose(dd, 2 * np.pi * hz * amplitude * np.cos(2 * np.pi * hz * t), rtol=1e-12,
+                               atol=1e-15)
+    np.testing.assert_allclose(f, d**n * K + B * d**n * dd, rtol=1e-12)
+    assert truth == (K, B, n)
+    # the damped gel's damping is about a fifth of its force, the silicone's 0.2 %: one high and
+    # one low damping share
+    assert 0.1 < np.max(np.abs(B * dd)) / K < 0.3
+
+
+def test_the_noise_is_as_stated_and_seeded():
+    clean = CoveragePoint(noise_force=0.0, noise_position=0.0, noise_velocity=0.0).record()
+    noisy = CoveragePoint(seed=3).record()
+    again = CoveragePoint(seed=3).record()
+    other = CoveragePoint(seed=4).record()
+    for a, b in zip(noisy[:3], again[:3], strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(noisy[2], other[2])
+    peak = np.abs(clean[2]).max()
+    for got, want in ((noisy[0] - clean[0], 1e-5), (noisy[1] - clean[1], 1e-3),
+                      (noisy[2] - clean[2], 0.01 * peak)):
+        assert np.std(got) == pytest.approx(want, rel=0.05)  # 5000 draws: 1 % standard error
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"method": "chebyshev_kf"}, "method must be a K, B, n estimator"),
+    ({"method": "nosuch"}, "method must be a K, B, n estimator"),
+    ({"material": "steel"}, "unknown material 'steel'"),
+    ({"seed": -1}, "seed must be a non-negative whole number"),
+    ({"seed": True}, "seed must be a non-negative whole number"),
+    ({"duration": 0.01}, "duration must be from 0.1 to 600 s"),
+    ({"noise_force": 2.0}, "noise_force is a fraction of the peak force"),
+    ({"noise_velocity": -1e-3}, "noise_velocity"),
+])
+def test_bad_points_are_refused_in_one_line(change, message):
+    with pytest.raises(InputError, match=message) as info:
+        CoveragePoint(**change)
+    assert "\n" not in str(info.value)
+
+
+def _wilson(k, n, z=1.959963984540054):
+    """Wilson's score interval, written out (Wilson 1927, as in every statistics text)."""
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return centre - half, centre + half
+
+
+def _row(method, K_cov, B_cov, health="converged", wrong=False):
+    return {"method": method, "health": health, "converged_wrong": wrong,
+            "K_identified": K_cov is not None, "K_covered": K_cov,
+            "B_identified": B_cov is not None, "B_covered": B_cov,
+            "n_identified": True, "n_covered": True}
+
+
+def test_the_table_counts_and_its_intervals_are_wilsons():
+    rows = ([_row("lm", True, True)] * 17 + [_row("lm", False, None, "partial")] * 3
+            + [_row("lm", True, False, "converged", True)] + [{"method": "lm", "error": "X: y"}])
+    table = coverage_table(rows)["lm"]
+    assert (table["runs"], table["failed"], table["converged"], table["converged_wrong"]) == (21, 1, 18, 1)
+    assert (table["K"]["identified"], table["K"]["covered"]) == (21, 18)
+    assert (table["B"]["identified"], table["B"]["covered"]) == (18, 17)
+    assert table["K"]["fraction"] == pytest.approx(18 / 21)
+    np.testing.assert_allclose(table["K"]["fraction_interval"], _wilson(18, 21), rtol=1e-9)
+    np.testing.assert_allclose(table["n"]["fraction_interval"], _wilson(21, 21), rtol=1e-9)
+    never = coverage_table([_row("ekf", True, None)])["ekf"]["B"]
+    assert never["fraction"] is None and never["fraction_interval"] is None
+
+
+def test_coverage_runs_as_a_sweep(tmp_path):
+    """Two points through the sweep: the stored rows are the points' own."""
+    from huntcrossley.sweep import load, parse_spec, run_sweep
+
+    spec = {"experiment": "coverage", "grid": {"method": ["lm"], "seed": [0, 1]},
+            "fixed": {"material": "silicone", "duration": 2.0}}
+    summary = run_sweep(parse_spec(spec), tmp_path / "store", workers=1, processes=False)
+    assert (summary["points"], summary["computed"], summary["failed"]) == (2, 2, 0)
+    ds = load(tmp_path / "store")
+    for seed in (0, 1):
+        direct = CoveragePoint(method="lm", material="silicone", seed=seed, duration=2.0).run()
+        stored = ds.sel({"method": "lm", "seed": seed})
+        for key in ("K_lo", "K_hi", "n_lo", "n_hi", "K_true"):
+            assert float(stored[key]) == pytest.approx(direct[key], rel=1e-12)
+        assert bool(stored["K_covered"]) == direct["K_covered"]
+        assert str(stored["health"].values) == direct["health"]
