@@ -237,7 +237,7 @@ def test_a_specs_trace_is_taken_relative_to_the_spec_and_read_on_the_client(tmp_
     (here / "traces" / "b.csv").write_text("delay_ms\n70\n")
     spec = here / "spec.toml"
     spec.write_text('experiment = "teleop"\n[grid]\ndelay_trace = ["traces/a.csv", "./traces/b.csv"]\n'
-                    "[fixed]\nrtt = 0.0\nduration = 0.05\n")
+                    "[fixed]\nduration = 0.05\n")  # (the trace replaces the round trip)
     monkeypatch.chdir(elsewhere)
     s = read_spec(spec)
     assert dict(s.grid)["delay_trace"] == (str(here / "traces" / "a.csv"), str(here / "traces" / "b.csv"))

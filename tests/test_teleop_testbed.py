@@ -590,11 +590,11 @@ def test_a_delay_trace_with_rtt_or_jitter_is_refused(capsys, tmp_path, flags):
     trace.write_text("delay\n0.1\n")
     assert main(["teleop", "--duration", "1", "--delay-trace", str(trace), *flags]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--delay-trace replaces the round trip and the jitter" in err[0]
+    assert len(err) == 1 and "delay_trace replaces the round trip and the jitter" in err[0]
     config = tmp_path / "setup.toml"
     config.write_text(f'delay_trace = "{trace}"\n{flags[0][2:]} = {flags[1]}\n')
     assert main(["teleop", "--duration", "1", "--config", str(config)]) == 2
-    assert "--delay-trace replaces" in capsys.readouterr().err
+    assert "delay_trace replaces the round trip" in capsys.readouterr().err
     with pytest.raises(InputError, match="delay_trace or jitter, not both"):
         TELEOP.with_(delay_trace=str(trace), jitter=0.1)
 

@@ -17,6 +17,22 @@ __all__ = ["MAX_SAMPLES", "Settings"]
 #: 1 GB of memory and a few minutes.
 MAX_SAMPLES = 1_000_000
 
+_NUMBER_FIELDS = {}
+
+
+def _number_fields(cls):
+    """``(name, optional, whole)`` of each number field of a settings class, by its annotation
+    (``float``, ``int``, optional or not), read once per class: a sweep builds a setup per point."""
+    out = _NUMBER_FIELDS.get(cls)
+    if out is None:
+        out = []
+        for f in fields(cls):
+            kinds = {part.strip() for part in str(f.type).split("|")}
+            if not kinds or not kinds <= {"float", "int", "None"} or kinds == {"None"}:
+                continue
+            out.append((f.name, "None" in kinds, kinds <= {"int", "None"}))
+        out = _NUMBER_FIELDS[cls] = tuple(out)
+    return out
 
 
 class Settings:
@@ -42,21 +58,18 @@ class Settings:
         """Refuse a value of the wrong kind by its field's annotation: a number field (``float``,
         ``int``, optional or not) takes a real number, not a string or a bool (a TOML file's
         ``rtt = "2"`` or ``rtt = true``)."""
-        for f in fields(self):
-            kinds = {part.strip() for part in str(f.type).split("|")}
-            if not kinds or not kinds <= {"float", "int", "None"} or kinds == {"None"}:
+        for name, optional, whole in _number_fields(type(self)):
+            value = getattr(self, name)
+            if value is None and optional:
                 continue
-            value = getattr(self, f.name)
-            if value is None and "None" in kinds:
-                continue
-            if kinds <= {"int", "None"} and isinstance(value, bool | np.bool_):
-                raise InputError(f"{f.name} must be a non-negative whole number, got {value!r}")
+            if whole and isinstance(value, bool | np.bool_):
+                raise InputError(f"{name} must be a non-negative whole number, got {value!r}")
             if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer
                                                                     | np.floating):
-                raise InputError(f"{f.name} must be a number, got {value!r} "
+                raise InputError(f"{name} must be a number, got {value!r} "
                                  f"({type(value).__name__})")
             if isinstance(value, int | np.integer) and abs(int(value)) > MAX_INT:
-                raise InputError(f"{f.name} must be at most 2^63 - 1 in magnitude, got {value:.3g}")
+                raise InputError(f"{name} must be at most 2^63 - 1 in magnitude, got {value:.3g}")
 
     def _check(self, positives, nonnegatives=()):
         """The checks every scenario makes: the kinds of values, the material, signs, and 10 to

@@ -107,15 +107,14 @@ def _live_run_setup(args):
     from huntcrossley.cli.teleop import _read_config
     from huntcrossley.teleop.setup import TELEOP
 
-    setup = TELEOP
-    if args.config is not None:
-        setup = setup.with_mapping(_read_config(args.config), where=f"config {args.config}")
+    config = {} if args.config is None else _read_config(args.config)
     changes = {k: getattr(args, k) for k in ("rtt", "jitter", "loss", "duration", "seed",
                                              "force_limit", "force_rate_limit", *LIVE_FLAGS)
                if getattr(args, k, None) is not None}
     if args.material is not None:
         changes.update(zip(("K", "B", "n"), args.material, strict=True))
-    return setup.with_(**changes) if changes else setup
+    given = {**config, **changes}  # one change: the setup's rules judge file and flags together
+    return TELEOP.with_mapping(given, where=f"config {args.config}") if given else TELEOP
 
 
 def cmd_live(args):

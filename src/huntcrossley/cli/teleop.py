@@ -92,27 +92,18 @@ TELEOP_FLAGS = {"rtt": "rtt", "duration": "duration", "handover_tol": "handover_
 
 
 def teleop_setup(args):
-    """The TeleopSetup of ``teleop``'s arguments: the defaults, then ``--config``, then flags."""
+    """The TeleopSetup of ``teleop``'s arguments: the defaults, then ``--config``, then flags, in
+    one change, so that the setup's own rules (:mod:`huntcrossley.teleop.settings`) judge what
+    the file and the flags give together."""
     from huntcrossley.teleop.setup import TELEOP
 
-    setup, config = TELEOP, {}
-    if args.config is not None:
-        config = _read_config(args.config)
+    config = {} if args.config is None else _read_config(args.config)
     changes = {field: getattr(args, flag) for flag, field in TELEOP_FLAGS.items()
                if getattr(args, flag) is not None}
     if args.material is not None:
         changes.update(zip(("K", "B", "n"), args.material, strict=True))
     given = {**config, **changes}
-    if given.get("delay_trace") is not None:
-        clash = [name for name in ("rtt", "jitter") if name in given]
-        if clash:
-            raise InputError(f"--delay-trace replaces the round trip and the jitter: give the trace "
-                             f"or {' and '.join('--' + name for name in clash)} (as flags or in "
-                             "--config), not both")
-    if config:
-        setup = setup.with_mapping(config, where=f"config {args.config}")
-    setup = setup.with_(**changes) if changes else setup
-    return setup
+    return TELEOP.with_mapping(given, where=f"config {args.config}") if given else TELEOP
 
 
 def cmd_teleop(args):

@@ -150,8 +150,6 @@ def read_run(master_log, follower_log, setup, schedules=()):
     columns and the estimates from the follower's, the channels as realised,
     :func:`realised_schedules`, unless ``schedules`` are given), for the
     teleoperation figures and metrics."""
-    from huntcrossley.guape import GuapeGains
-    from huntcrossley.model.chebyshev import ChebyshevBasis
     from huntcrossley.model.contact import HuntCrossley
     from huntcrossley.teleop.loop import TeleopRun
     from huntcrossley.teleop.signals import COL
@@ -171,10 +169,8 @@ def read_run(master_log, follower_log, setup, schedules=()):
         sig[:, COL[n]] = f_rows[:steps, f_col[n]]
     model_cols = [i for n, i in f_col.items() if n.startswith("model_")]
     models = f_rows[:steps][:, model_cols]
-    basis = ChebyshevBasis(terms=setup.terms, n_delta=setup.n_delta)
-    theta_true = basis.project(HuntCrossley(setup.K, setup.B, setup.n))
-    gains = GuapeGains(c1=setup.c1, c2=setup.c2, omega=setup.reference_omega,
-                       forgetting=setup.forgetting)
+    theta_true = setup.basis.project(HuntCrossley(setup.K, setup.B, setup.n))
+    gains = setup.gains
     if not schedules:
         schedules = realised_schedules(master_log, follower_log)[:2]
     received = np.zeros((2, 2), dtype=np.int64)

@@ -63,7 +63,8 @@ from huntcrossley.model.law import hc_force
 __all__ = ["ContactEnvironment", "Environment", "contact_force", "environment_for",
            "environment_kernel"]
 
-# the built-in kernel's parameters
+# the built-in kernel's parameters: positions in the array a compiled kernel reads (numba takes no
+# objects), filled in one place, ContactEnvironment.parameters
 (P_XE, P_K, P_B, P_N, P_AT, P_RAMP, P_K2, P_B2, P_N2, P_LAYER, P_K3, P_B3, P_N3, P_AMP,
  P_OMEGA) = range(15)
 N_PARAMS = 15
@@ -189,7 +190,29 @@ class ContactEnvironment(Environment):
         nonnegative("surface amplitude", self.amplitude)
         nonnegative("surface frequency", self.omega)
 
+    @classmethod
+    def of(cls, K, B, n, x_e, material_step=None, material_ramp=0.0, layer=None,
+           surface_motion=None):
+        """The environment a setup's material fields describe
+        (:class:`~huntcrossley.teleop.setup.TeleopSetup`): ``material_step = (K, B, n, T)``,
+        ``material_ramp``, ``layer = (K, B, n, depth)``, ``surface_motion = (amplitude, omega)``
+        (each optional, as numbers)."""
+        nonnegative("material_ramp", material_ramp)
+        after, change_at = None, math.inf
+        if material_step is not None:
+            *after, change_at = material_step
+            HuntCrossley(*after)
+            nonnegative("material step time", change_at)
+        layer_material, depth = None, math.inf
+        if layer is not None:
+            *layer_material, depth = layer
+        amplitude, omega = (0.0, 0.0) if surface_motion is None else surface_motion
+        return cls(K=K, B=B, n=n, x_e=x_e, after=after, change_at=change_at, ramp=material_ramp,
+                   layer=layer_material, layer_depth=depth, amplitude=amplitude, omega=omega)
+
     def parameters(self):
+        """The kernel's ``params``, laid out as the ``P_*`` indices name them: the one place the
+        built-in environment's settings become that array."""
         after = self.after or (self.K, self.B, self.n)
         layer = self.layer or (0.0, 0.0, 1.0)
         return np.array([self.x_e, self.K, self.B, self.n,
@@ -221,17 +244,6 @@ class ContactEnvironment(Environment):
 
 
 def environment_for(setup):
-    """The environment of a :class:`~huntcrossley.experiments.scenarios.TeleopSetup`: its ``environment`` if
-    set, else the built-in one from its material, change, layer and surface-motion fields."""
-    if setup.environment is not None:
-        return setup.environment
-    after, change_at = None, math.inf
-    if setup.material_step is not None:
-        *after, change_at = setup.material_step
-    layer, depth = None, math.inf
-    if setup.layer is not None:
-        *layer, depth = setup.layer
-    amplitude, omega = setup.surface_motion if setup.surface_motion is not None else (0.0, 0.0)
-    return ContactEnvironment(K=setup.K, B=setup.B, n=setup.n, x_e=setup.x_e, after=after,
-                              change_at=change_at, ramp=setup.material_ramp, layer=layer,
-                              layer_depth=depth, amplitude=amplitude, omega=omega)
+    """The environment of a :class:`~huntcrossley.teleop.setup.TeleopSetup`: its ``environment``
+    if set, else the built-in one its material fields describe (``setup.contact``)."""
+    return setup.environment if setup.environment is not None else setup.contact

@@ -295,27 +295,35 @@ class Follower:
 
     Parameters
     ----------
-    setup : TeleopSetup
+    devices : Devices
+        The device (:class:`~huntcrossley.teleop.settings.Devices`).
+    estimation : Estimation
+        The hand-over criterion and the baseline controller's gains
+        (:class:`~huntcrossley.teleop.settings.Estimation`).
     controller : GuAPE or None
         GuAPE (controller and estimator), or None for the baseline controller with ``estimator``.
     estimator : Estimator, optional
         A registered estimator (:mod:`huntcrossley.estimators`), with the baseline controller.
     monitor : bool
         Record GuAPE's smallest eigenvalue of M each period.
+    x_e : float
+        The a-priori surface position (m): depths are measured from it.
+    dt : float
+        The control period (s).
     """
 
-    def __init__(self, setup, controller=None, estimator=None, *, monitor=False):
-        from huntcrossley.plant import MassSpringDamper
+    def __init__(self, devices, estimation, controller=None, estimator=None, *, x_e, dt,
+                 monitor=False):
         from huntcrossley.teleop.packets import backward_length
 
         if (controller is None) == (estimator is None):
             raise TypeError("give GuAPE as the controller, or an estimator, not both")
-        device = MassSpringDamper(setup.mass, setup.damping, setup.stiffness)
-        self.window = int(round(setup.handover_window / setup.dt))
+        device = devices.plant()
+        self.window = int(round(estimation.handover_window / dt))
         self._state = FOLLOWER_STATE.allocate(window=self.window)
         self._state.views.held[SEQ] = -1.0
-        self._state.configure(dt=setup.dt, a1=device.a1, a2=device.a2, b=device.b, x_e=setup.x_e,
-                              tol=setup.handover_tol)
+        self._state.configure(dt=dt, a1=device.a1, a2=device.a2, b=device.b, x_e=x_e,
+                              tol=estimation.handover_tol)
         self.guape, self.estimator, self.monitor = controller, estimator, bool(monitor)
         if controller is not None:
             from huntcrossley._compile import static_size
@@ -325,9 +333,9 @@ class Follower:
         else:
             self.control = BASELINE_STATE.allocate()
             v = self.control.views
-            v.A_r[:], v.B_r[:] = reference_model(setup.reference_omega, 1.0)
-            self.control.configure(a1=device.a1, a2=device.a2, b=device.b, c1=setup.c1,
-                                   c2=setup.c2, dt=setup.dt)
+            v.A_r[:], v.B_r[:] = reference_model(estimation.reference_omega, 1.0)
+            self.control.configure(a1=device.a1, a2=device.a2, b=device.b, c1=estimation.c1,
+                                   c2=estimation.c2, dt=dt)
             self.model_length = estimator.model_length()
         self.packet_length = backward_length(self.model_length)
         self.model = np.zeros(self.model_length)
@@ -345,14 +353,17 @@ class Follower:
 
         estimator = build_estimator(setup)
         if estimator is not None:
-            return cls(setup, estimator=estimator, monitor=monitor)
+            return cls(setup.devices, setup.estimation, estimator=estimator, x_e=setup.x_e,
+                       dt=setup.dt, monitor=monitor)
         device = MassSpringDamper(setup.mass, setup.damping, setup.stiffness)
         basis = ChebyshevBasis(terms=setup.terms, n_delta=setup.n_delta)
         gains = gains or GuapeGains(c1=setup.c1, c2=setup.c2, omega=setup.reference_omega,
                                     forgetting=setup.forgetting)
         theta0 = setup.prior_scale * basis.project(HuntCrossley(setup.K, setup.B, setup.n))
-        return cls(setup, GuAPE(device.a1, device.a2, device.b, basis=basis, x_e=setup.x_e,
-                                theta0=theta0, gains=gains, dt=setup.dt), monitor=monitor)
+        return cls(setup.devices, setup.estimation,
+                   GuAPE(device.a1, device.a2, device.b, basis=basis, x_e=setup.x_e,
+                         theta0=theta0, gains=gains, dt=setup.dt),
+                   x_e=setup.x_e, dt=setup.dt, monitor=monitor)
 
     @property
     def buffer(self):

@@ -39,7 +39,7 @@ from huntcrossley.guape import GuapeGains, unpack_guape
 from huntcrossley.model.chebyshev import ChebyshevBasis
 from huntcrossley.model.contact import HuntCrossley
 from huntcrossley.model.vector import MODEL_CHEBYSHEV, MODEL_HC
-from huntcrossley.teleop.channel import ChannelModel, Schedule, delivery, read_delay_trace
+from huntcrossley.teleop.channel import Schedule, delivery
 from huntcrossley.teleop.environment import ContactEnvironment, contact_force, environment_for
 from huntcrossley.teleop.follower import (
     Follower,
@@ -61,13 +61,12 @@ from huntcrossley.teleop.master import (
     master_period,
     master_receive,
     master_state,
-    prior_model,
     render,
     unpack_master,
 )
 from huntcrossley.teleop.master import emit as master_emit_h
 from huntcrossley.teleop.master import receive as master_keep
-from huntcrossley.teleop.operator import operator_for, user_force
+from huntcrossley.teleop.operator import user_force
 from huntcrossley.teleop.packets import FORWARD_LENGTH
 from huntcrossley.teleop.scale import for_material
 from huntcrossley.teleop.setup import TELEOP, TeleopSetup
@@ -188,32 +187,17 @@ def sensor_noise(setup: TeleopSetup, steps=None):
     """The follower's sensor errors per period, shape (steps, 3): force (N), position (m) and
     velocity (m/s), white Gaussian with the setup's ``noise_force``, ``noise_position`` and
     ``noise_velocity``, from its own stream of ``setup.seed`` (the channels keep theirs); no rows
-    when all three are 0 (the paper's exact measurements)."""
-    steps = int(round(setup.duration / setup.dt)) if steps is None else int(steps)
-    sigma = np.array([setup.noise_force, setup.noise_position, setup.noise_velocity], dtype=float)
-    if not sigma.any():
-        return np.zeros((0, 3))
-    rng = np.random.default_rng(np.random.SeedSequence(setup.seed, spawn_key=(2,)))
-    return rng.standard_normal((steps, 3)) * sigma
+    when all three are 0 (the paper's exact measurements) (:meth:`SensorNoise.draw
+    <huntcrossley.teleop.settings.SensorNoise.draw>`)."""
+    return setup.sensors.draw(setup.steps if steps is None else steps, setup.seed)
 
 
 def channels_for(setup: TeleopSetup, steps=None):
     """The forward and backward :class:`~huntcrossley.teleop.channel.Schedule` of a setup's run:
     its round trip split as :attr:`TeleopSetup.delays`, its jitter, loss, reordering, packet rate
-    or delay trace, seeded by ``setup.seed`` (one independent stream per direction)."""
-    steps = int(round(setup.duration / setup.dt)) if steps is None else int(steps)
-    every = setup.packet_every
-    packets = -(-steps // every)
-    traces = read_delay_trace(setup.delay_trace) if setup.delay_trace else (None, None)
-    seeds = np.random.SeedSequence(setup.seed).spawn(2)
-    out = []
-    for delay, trace, seed in zip(setup.delays, traces, seeds, strict=True):
-        model = ChannelModel(delay=delay * setup.dt, period=every * setup.dt, jitter=setup.jitter,
-                             jitter_dist=setup.jitter_dist, pareto_shape=setup.pareto_shape,
-                             loss=setup.loss, burst=setup.burst, reorder=setup.reorder,
-                             reorder_delay=setup.reorder_delay, trace=trace)
-        out.append(model.schedule(packets, seed=seed))
-    return tuple(out)
+    or delay trace, seeded by ``setup.seed`` (one independent stream per direction)
+    (:meth:`ChannelSettings.schedules <huntcrossley.teleop.settings.ChannelSettings.schedules>`)."""
+    return setup.channel.schedules(setup.steps if steps is None else steps, setup.seed)
 
 
 @dataclass
@@ -236,18 +220,16 @@ class _Parts:
 
 def _parts(setup, gains, schedules):
     setup = for_material(setup)  # the operator and basis of a material other than the paper's
-    basis = ChebyshevBasis(terms=setup.terms, n_delta=setup.n_delta)
+    basis = setup.basis
     theta_true = basis.project(HuntCrossley(setup.K, setup.B, setup.n))
     follower = Follower.for_setup(setup, gains)
-    gains = follower.guape.gains if follower.guape is not None else (
-        gains or GuapeGains(c1=setup.c1, c2=setup.c2, omega=setup.reference_omega,
-                            forgetting=setup.forgetting))
-    steps = int(round(setup.duration / setup.dt))
-    master = Master(setup, prior_model(setup), follower.packet_length, history=steps)
+    gains = follower.guape.gains if follower.guape is not None else (gains or setup.gains)
+    steps = setup.steps
+    master = Master.for_setup(setup, history=steps, packet_length=follower.packet_length)
     schedules = channels_for(setup, steps) if schedules is None else tuple(schedules)
     _check_schedules(schedules, setup, steps)
     return _Parts(setup, gains, basis, theta_true, setup.prior_scale * theta_true, master, follower,
-                  environment_for(setup), operator_for(setup), schedules, steps,
+                  environment_for(setup), setup.operator.operator(), schedules, steps,
                   sensor_noise(setup, steps))
 
 

@@ -251,10 +251,9 @@ def master_period(buf, model, packet_length, history, k, t, op_params, op_table,
 def prior_model(setup):
     """The master's a-priori model: ``prior_scale`` x the projection of the setup's material, as a
     Chebyshev model vector ``[kind, n_delta, terms, theta...]`` (the paper's "too large" set)."""
-    from huntcrossley.model.chebyshev import ChebyshevBasis
     from huntcrossley.model.contact import HuntCrossley
 
-    basis = ChebyshevBasis(terms=setup.terms, n_delta=setup.n_delta)
+    basis = setup.basis
     theta = setup.prior_scale * basis.project(HuntCrossley(setup.K, setup.B, setup.n))
     return np.concatenate([[MODEL_CHEBYSHEV, basis.n_delta, basis.terms], theta])
 
@@ -265,7 +264,11 @@ class Master:
 
     Parameters
     ----------
-    setup : TeleopSetup
+    devices : Devices
+        The device and the render limits (:class:`~huntcrossley.teleop.settings.Devices`).
+    rendering : Rendering
+        The hand-over's sigmoid and the no-pull taper
+        (:class:`~huntcrossley.teleop.settings.Rendering`).
     prior : ndarray
         The a-priori model vector ``[kind, n_delta, terms, params...]``.
     packet_length : int
@@ -273,12 +276,14 @@ class Master:
     history : int
         Control periods of rendered force kept for the corrected Smith output (at least the
         longest round trip, in periods).
+    x_e : float
+        The a-priori surface position (m) the models are rendered from.
+    dt : float
+        The control period (s).
     """
 
-    def __init__(self, setup, prior, packet_length, history):
-        from huntcrossley.plant import MassSpringDamper
-
-        device = MassSpringDamper(setup.mass, setup.damping, setup.stiffness)
+    def __init__(self, devices, rendering, prior, packet_length, history, *, x_e, dt):
+        device = devices.plant()
         self.sizes = (len(prior), int(packet_length), int(history))
         self._state = MASTER_STATE.allocate(model=self.sizes[0], packet=self.sizes[1],
                                             history=self.sizes[2])
@@ -287,21 +292,25 @@ class Master:
             raise InputError("the a-priori model: an estimate is needed, got NaN parameters")
         self._state.views.prior[:] = prior
         self._state.views.held[SEQ] = -1.0  # nothing received yet
-        self._state.configure(dt=setup.dt, a1=device.a1, a2=device.a2, b=device.b, x_e=setup.x_e,
-                              gamma=setup.gamma, beta_offset=setup.beta_offset,
-                              no_pull=setup.no_pull, taper_depth=setup.taper_depth,
-                              force_limit=setup.force_limit, rate_limit=setup.force_rate_limit)
+        self._state.configure(dt=dt, a1=device.a1, a2=device.a2, b=device.b, x_e=x_e,
+                              gamma=rendering.gamma, beta_offset=rendering.beta_offset,
+                              no_pull=rendering.no_pull, taper_depth=rendering.taper_depth,
+                              force_limit=devices.force_limit,
+                              rate_limit=devices.force_rate_limit)
 
     @classmethod
-    def for_setup(cls, setup, history=None):
-        """The master of a setup: its a-priori model (:func:`prior_model`), backward packets as
-        long as the setup's follower sends, and ``history`` periods of rendered force (default:
-        the whole run)."""
+    def for_setup(cls, setup, history=None, packet_length=None):
+        """The master of a setup: its devices and rendering, its a-priori model
+        (:func:`prior_model`), backward packets as long as the setup's follower sends (or
+        ``packet_length``), and ``history`` periods of rendered force (default: the whole run)."""
         from huntcrossley.teleop.follower import model_length_for
         from huntcrossley.teleop.packets import backward_length
 
-        history = int(round(setup.duration / setup.dt)) if history is None else history
-        return cls(setup, prior_model(setup), backward_length(model_length_for(setup)), history)
+        history = setup.steps if history is None else history
+        if packet_length is None:
+            packet_length = backward_length(model_length_for(setup))
+        return cls(setup.devices, setup.rendering, prior_model(setup), packet_length, history,
+                   x_e=setup.x_e, dt=setup.dt)
 
     @property
     def buffer(self):

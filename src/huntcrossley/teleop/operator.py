@@ -100,6 +100,6 @@ def read_force_trace(path, max_bytes=None):
 
 
 def operator_for(setup):
-    """The operator of a :class:`~huntcrossley.experiments.scenarios.TeleopSetup`."""
-    table = read_force_trace(setup.operator_trace) if setup.operator_trace else None
-    return Operator(setup.user_bias, setup.user_amplitude, setup.user_omega, table)
+    """The operator of a :class:`~huntcrossley.teleop.setup.TeleopSetup` (its
+    :class:`~huntcrossley.teleop.settings.OperatorSettings`)."""
+    return setup.operator.operator()

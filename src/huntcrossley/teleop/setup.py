@@ -7,7 +7,6 @@ Every value the paper leaves open is chosen here, in one place; a setup validate
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field, fields
 from typing import Literal
 
@@ -15,14 +14,19 @@ import numpy as np
 
 from huntcrossley import paper
 from huntcrossley._settings import MAX_SAMPLES, Settings
-from huntcrossley._validate import InputError, nonnegative, positive
-from huntcrossley.model.contact import HuntCrossley
+from huntcrossley._validate import InputError
+from huntcrossley.teleop.settings import (
+    NOISE_LIMITS,
+    ChannelSettings,
+    Devices,
+    Estimation,
+    OperatorSettings,
+    Rendering,
+    SensorNoise,
+    trace_clash,
+)
 
-#: the largest sensor noise (standard deviation) the follower takes, as the section III study's:
-#: a thousandth of the magnitude beyond which every estimator rejects a sample as implausible
-NOISE_LIMITS = {"noise_force": (1e6, "N"), "noise_position": (0.1, "m"), "noise_velocity": (10.0, "m/s")}
-
-__all__ = ["TELEOP", "TeleopSetup"]
+__all__ = ["COMPONENTS", "NOISE_LIMITS", "TELEOP", "TeleopSetup"]
 
 
 @dataclass(frozen=True)
@@ -31,6 +35,34 @@ class TeleopSetup(Settings):
     channel, follower, environment and rendering settings (docs/teleoperation.md).
 
     Every setting is a field, so a sweep or a TOML file (:meth:`with_mapping`) can set any of them.
+    The setup is composed of small components (:mod:`huntcrossley.teleop.settings`), built from
+    its fields of the same names and each validating its own, and each teleoperator part takes
+    only its component:
+
+    ``channel`` (:class:`~huntcrossley.teleop.settings.ChannelSettings`)
+        rtt, dt, jitter, jitter_dist, pareto_shape, loss, burst, reorder, reorder_delay,
+        packet_rate, delay_trace;
+    ``devices`` (:class:`~huntcrossley.teleop.settings.Devices`)
+        mass, damping, stiffness, force_limit, force_rate_limit;
+    ``estimation`` (:class:`~huntcrossley.teleop.settings.Estimation`; ``gains`` its
+    :class:`~huntcrossley.guape.GuapeGains`)
+        estimator, estimator_settings, c1, c2, reference_omega, forgetting, prior_scale,
+        handover_tol, handover_window;
+    ``rendering`` (:class:`~huntcrossley.teleop.settings.Rendering`)
+        gamma, beta_offset, no_pull, taper_depth;
+    ``operator`` (:class:`~huntcrossley.teleop.settings.OperatorSettings`)
+        user_bias, user_amplitude, user_omega, operator_trace, peak_force;
+    ``sensors`` (:class:`~huntcrossley.teleop.settings.SensorNoise`)
+        noise_force, noise_position, noise_velocity;
+    ``contact`` (:class:`~huntcrossley.teleop.environment.ContactEnvironment`)
+        K, B, n, x_e, material_step, material_ramp, layer, surface_motion;
+
+    and ``duration``, ``dt``, ``terms``, ``n_delta`` (``basis``), ``seed`` and ``environment``
+    are the run's own. The setup checks what ties components together: a run of 10 to
+    :data:`~huntcrossley._settings.MAX_SAMPLES` periods, the hand-over window within it, the
+    reference model stable at ``dt``, a material change within the run, every material within
+    what the basis can hold; and, in :meth:`with_`, a delay trace not given with the round trip
+    or jitter it replaces. :meth:`compose` builds a setup from components.
 
     Attributes
     ----------
@@ -203,42 +235,10 @@ class TeleopSetup(Settings):
                              "the estimators reject a sample as implausible")
 
     def __post_init__(self):
-        from huntcrossley.teleop.channel import check_channel
-
-        self._check(("mass", "duration", "dt", "n_delta", "handover_tol", "handover_window", "gamma",
-                     "force_limit", "force_rate_limit"),
-                    ("beta_offset", "rtt", "forgetting", "material_ramp", "taper_depth",
-                     "noise_force", "noise_position", "noise_velocity"))
-        for name, (limit, unit) in NOISE_LIMITS.items():
-            if getattr(self, name) > limit:
-                raise InputError(f"{name} must be at most {limit:g} {unit}, got {getattr(self, name):g}")
-        from huntcrossley.teleop.channel import MAX_DELAY
-
-        if self.rtt > 2 * MAX_DELAY:
-            raise InputError(f"rtt must be at most {2 * MAX_DELAY:g} s (one-way delays at most "
-                             f"{MAX_DELAY:g} s), got {self.rtt:g} s")
-        if self.handover_window / self.dt > MAX_SAMPLES:
-            raise InputError(f"handover_window must be at most {MAX_SAMPLES:,} samples "
-                             f"({MAX_SAMPLES * self.dt:g} s), got {self.handover_window:g} s")
-        if not self.reference_omega * self.dt < 2:
-            raise InputError(f"reference_omega must be below 2 / dt = {2 / self.dt:g} rad/s (the "
-                             f"reference model is stepped by explicit Euler), got {self.reference_omega:g}")
-        samples = self.rtt / self.dt
-        if abs(samples - round(samples)) > 1e-9 * max(1.0, samples):
-            raise InputError(f"rtt must be a whole number of {self.dt:g} s samples, got {self.rtt:g} s")
-        if self.delay_trace is not None and self.jitter:
-            raise InputError("a delay trace replaces the round trip's constant delay and the jitter: "
-                             "give delay_trace or jitter, not both")
-        check_channel(self.rtt / 2, self.dt, self.jitter, self.jitter_dist, self.pareto_shape,
-                      self.loss, self.burst, self.reorder, self.reorder_delay)
-        self.packet_every  # noqa: B018  (validates packet_rate)
+        # the run itself: its length, basis and seed
+        self._check(("duration", "dt", "n_delta"))
         if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) or self.seed < 0:
             raise InputError(f"seed must be a whole number >= 0, got {self.seed!r}")
-        for name in ("delay_trace", "operator_trace"):
-            value = getattr(self, name)
-            if value is not None and not isinstance(value, str | os.PathLike):
-                raise InputError(f"{name} must be a file name, got {value!r}")
-        self._check_estimator()
         for name, size, what in (("material_step", 4, "K,B,n@T"), ("layer", 4, "K, B, n, depth"),
                                  ("surface_motion", 2, "amplitude, omega")):
             value = getattr(self, name)
@@ -251,88 +251,125 @@ class TeleopSetup(Settings):
             if len(values) != size or not all(math.isfinite(v) for v in values):
                 raise InputError(f"{name} must be {size} finite numbers ({what}), got {value!r}")
             object.__setattr__(self, name, values)
+        # the components, each validating its own fields
+        for name, (cls, names) in _COMPONENT_FIELDS.items():
+            object.__setattr__(self, name, cls(**{key: getattr(self, key) for key in names}))
+        if self.estimation.estimator_settings is not self.estimator_settings:
+            object.__setattr__(self, "estimator_settings", self.estimation.estimator_settings)
+        from huntcrossley.teleop.environment import ContactEnvironment, Environment
+
+        object.__setattr__(self, "contact", ContactEnvironment.of(
+            self.K, self.B, self.n, self.x_e, self.material_step, self.material_ramp, self.layer,
+            self.surface_motion))
+        if self.environment is not None and not isinstance(self.environment, Environment):
+            raise InputError("environment must be an Environment object (from Python); a "
+                             "setup file sets material_step, layer or surface_motion instead")
+        # the rules that tie components together
+        if self.handover_window / self.dt > MAX_SAMPLES:
+            raise InputError(f"handover_window must be at most {MAX_SAMPLES:,} samples "
+                             f"({MAX_SAMPLES * self.dt:g} s), got {self.handover_window:g} s")
+        if not self.reference_omega * self.dt < 2:
+            raise InputError(f"reference_omega must be below 2 / dt = {2 / self.dt:g} rad/s (the "
+                             f"reference model is stepped by explicit Euler), got {self.reference_omega:g}")
         if self.environment is None:
             self._check_force("the material", self.K, self.B, self.n)
         if self.material_step is not None:
-            HuntCrossley(*self.material_step[:3])
             self._check_force("the stepped material", *self.material_step[:3])
-            nonnegative("material step time", self.material_step[3])
             if self.material_step[3] >= self.duration:
                 raise InputError(f"material_step changes the material at {self.material_step[3]:g} s, "
                                  f"not within the run's {self.duration:g} s duration")
         if self.layer is not None:
-            HuntCrossley(*self.layer[:3])
             self._check_force("the layer", *self.layer[:3])
-            positive("layer depth", self.layer[3])
-        if self.surface_motion is not None:
-            nonnegative("surface amplitude", self.surface_motion[0])
-            nonnegative("surface frequency", self.surface_motion[1])
-        if self.environment is not None:
-            from huntcrossley.teleop.environment import Environment
 
-            if not isinstance(self.environment, Environment):
-                raise InputError("environment must be an Environment object (from Python); a "
-                                 "setup file sets material_step, layer or surface_motion instead")
-        if self.peak_force is not None:
-            positive("peak_force", self.peak_force)
-        if not isinstance(self.no_pull, bool | np.bool_):
-            raise InputError(f"no_pull must be true or false, got {self.no_pull!r}")
+    @classmethod
+    def compose(cls, *parts, **values):
+        """A setup from components (:mod:`huntcrossley.teleop.settings`, a
+        :class:`~huntcrossley.teleop.environment.ContactEnvironment` for the material) and flat
+        settings; a setting given twice must agree.
 
-    def _check_estimator(self):
-        if self.estimator == "guape" and not self.estimator_settings:
-            return
-        from huntcrossley.estimators import ESTIMATORS
+        >>> from huntcrossley.teleop.settings import ChannelSettings, Devices
+        >>> TeleopSetup.compose(ChannelSettings(rtt=0.5, loss=0.05), Devices(mass=1.0)).rtt
+        0.5
+        """
+        from huntcrossley.teleop.environment import ContactEnvironment
 
-        if self.estimator != "guape" and self.estimator not in ESTIMATORS:
-            raise InputError(f"unknown estimator {self.estimator!r}; choose from guape, "
-                             + ", ".join(ESTIMATORS))
-        settings = self.estimator_settings
-        if isinstance(settings, tuple):  # pairs, as a copy may carry them
-            settings = dict(settings)
-        if not isinstance(settings, dict) or not all(isinstance(k, str) for k in settings):
-            raise InputError(f"estimator_settings must be a table of settings, got {settings!r}")
-        if settings and self.estimator == "guape":
-            raise InputError("estimator_settings apply to a registered estimator, not guape "
-                             "(GuAPE's gains are the setup's c1, c2, reference_omega, forgetting)")
-        if settings:
-            known = ESTIMATORS[self.estimator].defaults()
-            unknown = sorted(set(settings) - set(known))
-            if unknown:
-                raise InputError(f"{self.estimator} has no setting {', '.join(unknown)}; its "
-                                 f"settings are {', '.join(known)}")
-        object.__setattr__(self, "estimator_settings", dict(settings))
+        for part in parts:
+            if isinstance(part, ContactEnvironment):
+                flat = _contact_fields(part)
+            elif type(part) in COMPONENTS.values():
+                flat = {f.name: getattr(part, f.name) for f in fields(part)}
+            else:
+                raise InputError(f"compose takes the setup's components, got {type(part).__name__}")
+            for key, value in flat.items():
+                if key in values and values[key] != value:
+                    raise InputError(f"{key} is given twice, as {values[key]!r} and {value!r}")
+                values[key] = value
+        return cls(**values)
+
+    def with_(self, **changes):
+        """A copy with some settings changed; a delay trace and the round trip or jitter it
+        replaces are not given together (see :class:`~huntcrossley.teleop.settings.ChannelSettings`)."""
+        out = super().with_(**changes)
+        clash = [name for name in ("rtt", "jitter") if name in changes]
+        if out.delay_trace is not None and clash:
+            raise InputError(trace_clash(clash))
+        return out
 
     def __hash__(self):  # estimator_settings is a dict: hash its items
         return hash(tuple(tuple(sorted(v.items())) if isinstance(v, dict) else v
                           for v in (getattr(self, f.name) for f in fields(self))))
 
     @property
+    def gains(self):
+        """GuAPE's gains of this setup (:meth:`~huntcrossley.teleop.settings.Estimation.gains`)."""
+        return self.estimation.gains()
+
+    @property
+    def basis(self):
+        """The follower's Chebyshev basis (``terms``, ``n_delta``)."""
+        from huntcrossley.model.chebyshev import ChebyshevBasis
+
+        return ChebyshevBasis(terms=self.terms, n_delta=self.n_delta)
+
+    @property
+    def steps(self):
+        """Control periods in the run."""
+        return int(round(self.duration / self.dt))
+
+    @property
     def delays(self):
         """(forward, backward) delay in samples; they add up to the round trip exactly."""
-        total = int(round(self.rtt / self.dt))
-        return total // 2, total - total // 2
+        return self.channel.delays
 
     @property
     def packet_every(self):
         """Control periods between two packets in each direction (1 unless ``packet_rate``)."""
-        if self.packet_rate is None:
-            return 1
-        rate = positive("packet_rate", self.packet_rate)
-        every = 1.0 / self.dt / rate
-        if not every <= MAX_SAMPLES:  # inf for a subnormal rate
-            raise InputError(f"packet_rate must be at least one packet per {MAX_SAMPLES:,} control "
-                             f"periods ({1 / (MAX_SAMPLES * self.dt):g} Hz), got {rate:g} Hz")
-        if every < 1 - 1e-9 or abs(every - round(every)) > 1e-9 * every:
-            raise InputError(f"packet_rate must divide the control rate {1 / self.dt:g} Hz by a whole "
-                             f"number, got {rate:g} Hz")
-        return int(round(every))
+        return self.channel.packet_every
 
     @property
     def ideal_channel(self):
         """True for the paper's channel: a constant delay, no jitter, loss or reordering, every
         control period."""
-        return (self.jitter == 0 and self.loss == 0 and self.reorder == 0 and self.packet_every == 1
-                and self.delay_trace is None)
+        return self.channel.ideal
+
+
+#: the setup's components: attribute -> class, each built from the setup's fields of its names
+COMPONENTS = {"channel": ChannelSettings, "devices": Devices, "estimation": Estimation,
+              "rendering": Rendering, "operator": OperatorSettings, "sensors": SensorNoise}
+
+_COMPONENT_FIELDS = {name: (cls, tuple(f.name for f in fields(cls))) for name, cls in COMPONENTS.items()}
+
+
+def _contact_fields(env):
+    """The setup's material fields of a built-in environment (the inverse of
+    :meth:`~huntcrossley.teleop.environment.ContactEnvironment.of`)."""
+    out = {"K": env.K, "B": env.B, "n": env.n, "x_e": env.x_e, "material_ramp": env.ramp,
+           "material_step": None if env.after is None else (*env.after, env.change_at),
+           "layer": None if env.layer is None else (*env.layer, env.layer_depth),
+           "surface_motion": None}
+    if env.amplitude or env.omega:
+        out["surface_motion"] = (env.amplitude, env.omega)
+    return out
 
 
 TELEOP = TeleopSetup()
