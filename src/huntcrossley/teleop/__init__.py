@@ -12,6 +12,8 @@ Sections V-VI of the paper as components with explicit inputs and outputs (docs/
 - :mod:`~huntcrossley.teleop.environment`: what the follower touches, and how to add one;
 - :mod:`~huntcrossley.teleop.packets`, :mod:`~huntcrossley.teleop.signals`: the packets and the
   per-period record;
+- :mod:`~huntcrossley.teleop.setup`, :mod:`~huntcrossley.teleop.settings`: the settings
+  (:class:`TeleopSetup`) and the components they are composed of, each taken by one part;
 - :mod:`~huntcrossley.teleop.loop`: the compiled offline driver (:func:`simulate_teleop`) and a
   stepwise one that calls the same steps from Python.
 """
@@ -27,6 +29,9 @@ _WHERE = {
     "Operator": "operator", "COL": "signals", "SIGNALS": "signals", "TeleopRun": "loop",
     "build_estimator": "follower", "prior_model": "master", "channels_for": "loop",
     "simulate_stepwise": "loop", "simulate_teleop": "loop",
+    "TELEOP": "setup", "TeleopSetup": "setup", "ChannelSettings": "settings", "Devices": "settings",
+    "Estimation": "settings", "OperatorSettings": "settings", "Rendering": "settings",
+    "SensorNoise": "settings",
 }
 
 
@@ -39,14 +44,22 @@ def __getattr__(name):
 __all__ = [
     "COL",
     "SIGNALS",
+    "TELEOP",
     "ChannelModel",
+    "ChannelSettings",
     "ContactEnvironment",
+    "Devices",
     "Environment",
+    "Estimation",
     "Follower",
     "Master",
     "Operator",
+    "OperatorSettings",
+    "Rendering",
     "Schedule",
+    "SensorNoise",
     "TeleopRun",
+    "TeleopSetup",
     "build_estimator",
     "channels_for",
     "environment_kernel",

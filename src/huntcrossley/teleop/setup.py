@@ -1,7 +1,10 @@
 """The section VI teleoperator's settings: :class:`TeleopSetup` and the paper's :data:`TELEOP`.
 
-Every value the paper leaves open is chosen here, in one place; a setup validates itself when built
-(:meth:`TeleopSetup.__post_init__`), so Python, TOML and sweep callers meet the same rules.
+Every value the paper leaves open is chosen here, in one place. A setup is a flat record of
+settings (the names of a TOML file and a sweep spec) composed of small components
+(:mod:`huntcrossley.teleop.settings`), which it builds from its fields when it is built and which
+validate themselves; the setup checks only what ties them together. So Python, TOML and sweep
+callers, and the command line, meet the same rules.
 """
 
 from __future__ import annotations
