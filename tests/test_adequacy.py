@@ -55,6 +55,25 @@ def test_findings_carry_their_evidence_in_numbers():
     assert "separately" in effects["rate dependence"]["suggestion"]
 
 
+def test_a_depth_band_finding_names_a_trend_only_where_the_bands_follow_one():
+    """A standard linear solid whose spring has one n: its depth bands' n go up and down (2.1, 2.4,
+    1.5), which is no strain softening, and beside its rate dependence and relaxation the finding
+    says it may follow from them."""
+    import re
+
+    res = fit_record(ve_record(1)[0])
+    effects = {f["effect"]: f for f in res.adequacy}
+    band = [e for e in effects if e in ("strain stiffening", "strain softening", "depth dependence")]
+    assert len(band) == 1
+    ns = [float(v) for v in re.findall(r"n = ([0-9.]+) \+/-", effects[band[0]]["evidence"])]
+    steps = np.sign(np.diff(ns))
+    expected = ("strain stiffening" if (steps > 0).all() else "strain softening" if (steps < 0).all()
+                else "depth dependence")
+    assert band[0] == expected == "depth dependence", (band, ns)
+    assert "may follow from the rate dependence and relaxation found" in effects[band[0]]["evidence"]
+    assert "viscoelasticity first" in effects[band[0]]["suggestion"]
+
+
 def test_json_adequacy_is_empty_when_the_law_fits_and_names_the_effects_when_not(tmp_path, capsys):
     good = write_csv(hc_record(3)[0], tmp_path / "hc.csv")
     assert main(["fit", good, "--contact-offset", "0", "--json"]) == 0

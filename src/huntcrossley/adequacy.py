@@ -28,7 +28,9 @@ The checks:
   :data:`ALPHA`, Bonferroni) and the residual's step at turnarounds from loading to unloading, where the
   law's damping term makes the force jump and a relaxing material's force jumps less (at least a
   fifth less) or not at all;
-- **strain stiffening or softening**: K and n (and B where the band identifies it) refitted in
+- **strain stiffening or softening** (or **depth dependence** where n goes up and down across the
+  bands; where a viscoelastic effect is found too, the finding says it may follow from it): K and
+  n (and B where the band identifies it) refitted in
   three bands of depth of equal width (those with at least :data:`MIN_BAND` samples and a tenth's
   spread of depth);
 - **non-white residuals**: the von Neumann ratio of the residuals in time order, and the RMS of
@@ -409,7 +411,11 @@ def _strain(d, dd, f, r, B, rms, unit_scale, unit):
     ns = [fit["n"] for fit in fits]
     if any(fit["K"] <= 0 or not 0.21 < fit["n"] < 5.99 for fit in fits):
         return None  # a band the law cannot fit at all: not a change of stiffness (the other checks)
-    effect_name = "strain stiffening" if ns[-1] > ns[0] else "strain softening"
+    steps = np.diff(ns)
+    # a trend named only where every band continues it; bands that go up and down are a law
+    # that does not hold across depths, not a stiffening
+    effect_name = ("strain stiffening" if np.all(steps > 0) else "strain softening"
+                   if np.all(steps < 0) else "depth dependence")
     parts = [f"{d[b].min() / unit_scale:.3g}-{d[b].max() / unit_scale:.3g} {unit}: n = {_value(fit, 'n')}, "
              f"K = {_value(fit, 'K')}" for b, fit in zip(bands, fits, strict=True)]
     return _finding(
@@ -518,6 +524,27 @@ def diagnose(result, t, unit="m", rate_trusted=True):
                 found = None
             if found is not None:
                 findings.append(found)
+    return _qualify_depth_bands(findings)
+
+
+#: the effects that make depth bands differ without any change of stiffness with depth: the
+#: bands also differ in rate and in how long the material has been held
+_VISCOUS = ("rate dependence", "relaxation", "creep")
+
+
+def _qualify_depth_bands(findings):
+    """Where a viscoelastic effect was found, a depth-band finding says that it may follow from it
+    (deeper bands are reached at other rates and held longer), and suggests the viscoelastic
+    model first."""
+    viscous = [f["effect"] for f in findings if f["effect"] in _VISCOUS]
+    if not viscous:
+        return findings
+    for f in findings:
+        if f["effect"] in ("strain stiffening", "strain softening", "depth dependence"):
+            f["evidence"] += (f"; the bands also differ in rate and hold time, so this may follow from "
+                              f"the {' and '.join(viscous)} found")
+            f["suggestion"] = ("model the viscoelasticity first (a standard linear solid, a Maxwell arm "
+                               "beside the law), then refit the depth bands")
     return findings
 
 
