@@ -7,7 +7,9 @@ shutdown), the two interleaved run by run so that both see the same machine, and
 median of each and their ratio against the target (two workers at least 1.6x faster).
 One warm-up run of each comes first (it also fills numba's on-disk cache).
 Usage: ``python benchmarks/sweep_scaling.py [--runs 5] [--points 24] [--duration 20]``; about
-2 minutes on two cores with the defaults (3 runs of each).
+2 minutes on two cores with the defaults (3 runs of each). ``--spec FILE`` times a spec of yours
+instead, against the target for the shipped examples (two workers at least 1.8x one):
+``python benchmarks/sweep_scaling.py --spec examples/table1_monte_carlo.toml`` (about 15 minutes).
 """
 
 import argparse
@@ -27,6 +29,8 @@ duration = {duration}
 methods = ["gradient_descent", "lm"]
 """
 TARGET = 1.6
+#: the target for a shipped example's sweep, whose points are longer than the default's
+SPEC_TARGET = 1.8
 
 
 def run(spec, store, workers):
@@ -48,11 +52,19 @@ def main():
     parser.add_argument("--duration", type=float, default=20.0,
                         help="simulated seconds per point (default 20, Table I's record)")
     parser.add_argument("--points", type=int, default=24, help="points (default 24)")
+    parser.add_argument("--spec", type=Path, help="time this spec file instead (--points and "
+                        "--duration then do not apply)")
     args = parser.parse_args()
+    target = SPEC_TARGET if args.spec else TARGET
+    if args.spec is not None and not args.spec.is_file():
+        parser.error(f"--spec {args.spec}: no such file")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         spec = tmp / "spec.toml"
-        spec.write_text(SPEC.format(points=args.points, duration=args.duration))
+        if args.spec is not None:
+            spec.write_text(args.spec.read_text())  # a copy: its relative file names must not matter
+        else:
+            spec.write_text(SPEC.format(points=args.points, duration=args.duration))
         times = {1: [], 2: []}
         inner = {1: [], 2: []}
         for i in range(args.runs + 1):
@@ -65,14 +77,15 @@ def main():
                       f"(sweep {sweep_wall:.2f} s)", file=sys.stderr, flush=True)
     med = {w: statistics.median(t) for w, t in times.items()}
     ratio = med[1] / med[2]
-    print(f"{args.points}-point compare sweep (gradient_descent, lm; {args.duration:g} s per point), "
-          f"whole command, median of {args.runs} runs each, interleaved")
+    what = (f"{args.spec}" if args.spec else f"{args.points}-point compare sweep (gradient_descent, "
+            f"lm; {args.duration:g} s per point)")
+    print(f"{what}, whole command, median of {args.runs} runs each, interleaved")
     for w in (1, 2):
         print(f"  {w} worker{'s' if w > 1 else ' '}: {med[w]:6.2f} s   (runs: "
               + ", ".join(f"{t:.2f}" for t in times[w]) + f"; inside run_sweep "
               f"{statistics.median(inner[w]):.2f} s)")
-    print(f"  ratio 1 / 2 workers: {ratio:.2f}x  (target >= {TARGET}x: "
-          f"{'met' if ratio >= TARGET else 'NOT met'})")
+    print(f"  ratio 1 / 2 workers: {ratio:.2f}x  (target >= {target}x: "
+          f"{'met' if ratio >= target else 'NOT met'})")
 
 
 if __name__ == "__main__":
