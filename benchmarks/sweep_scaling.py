@@ -60,10 +60,9 @@ def main():
         parser.error(f"--spec {args.spec}: no such file")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        spec = tmp / "spec.toml"
-        if args.spec is not None:
-            spec.write_text(args.spec.read_text())  # a copy: its relative file names must not matter
-        else:
+        spec = args.spec
+        if spec is None:
+            spec = tmp / "spec.toml"
             spec.write_text(SPEC.format(points=args.points, duration=args.duration))
         times = {1: [], 2: []}
         inner = {1: [], 2: []}
