@@ -18,13 +18,19 @@ GuAPE (the paper, :func:`follower_guape_step`)
 baseline, for any registered estimator (:func:`follower_baseline_step`)
     GuAPE's own tracking law with the adaptation taken out: the same reference model
     ``xr' = A_r xr + B_r r``, errors ``z1 = x1 - y_r``, ``z2 = x2 - (-c1 z1 + y_r')`` and control
-    ``u = (1/b)(-z1 - c2 z2 + a1 x1 + a2 x2 + b F_hat - c1 x2 + c1 y_r' + y_r'')``, with the force
-    compensation ``F_hat`` the estimator's prediction at the measured depth and rate. With
-    ``F_hat = F_e`` it gives ``z1' = z2 - c1 z1``, ``z2' = -z1 - c2 z2 - b (F_e - F_hat)``, the
-    closed loop GuAPE has once its estimate is right, so the devices move alike and the estimators
-    differ in what they estimate and how fast, not in how the follower is driven. The estimator
-    is fed the measured depth ``x1 - x_e``, rate ``x2`` and force, through its compiled
-    ``step_kernel``; its ``model_kernel`` writes the model sent back.
+    ``u = (1/b)(-z1 - c2 z2 + a1 x1 + a2 x2 + b F_e - c1 x2 + c1 y_r' + y_r'')``, the force
+    compensated the one the follower measures. It gives ``z1' = z2 - c1 z1``,
+    ``z2' = -z1 - c2 z2``, the closed loop GuAPE has once its estimate is right, so the devices
+    move alike for every estimator, and the estimators differ in what they estimate and how fast
+    (the model the master renders, the hand-over), not in how the follower is driven. The
+    estimator's prediction is not fed back: used as the compensation, its error in a direction
+    the data do not excite (the rate coefficients, while the push is quasi-static) is a loop gain
+    with no bound; on a stiff rubber ``chebyshev_kf``'s rate coefficients reached -2e4 (the
+    material's 0.07), the discrete loop's velocity gain ``b dt |dF_hat/dv|`` went past 2, and the
+    follower ran 47 km into the material (1.5e17 N). The estimator is fed the measured depth
+    ``x1 - x_e``, rate ``x2`` and force, through its compiled ``step_kernel``; its prediction
+    (before the sample's update) is the hand-over criterion's estimated force; its
+    ``model_kernel`` writes the model sent back.
 
 The functions are the component's compiled steps; the offline loop calls them, and
 :class:`Follower` calls the same steps from Python, as a live process does.
@@ -165,8 +171,9 @@ def export_guape(c, cg, p, model):
 
 @helper
 def baseline_period(s, g, window, c, cg, t, fe, f_hat, row):
-    """One period under the baseline controller with the estimator's force ``f_hat`` (module
-    docstring); False if the control is not finite."""
+    """One period under the baseline controller with the measured force ``fe`` compensated and
+    the estimator's force ``f_hat`` judged by the hand-over criterion (module docstring); False
+    if the control is not finite."""
     if not math.isfinite(f_hat):
         f_hat = 0.0
     r = _reference(s)
@@ -175,7 +182,7 @@ def baseline_period(s, g, window, c, cg, t, fe, f_hat, row):
     yr_dd = c.A_r[1, 0] * yr + c.A_r[1, 1] * yr_d + c.B_r[1] * r
     z1 = x0 - yr
     z2 = x1 - (-cg.c1 * z1 + yr_d)
-    u = (-z1 - cg.c2 * z2 + cg.a1 * x0 + cg.a2 * x1 + cg.b * f_hat - cg.c1 * x1 + cg.c1 * yr_d
+    u = (-z1 - cg.c2 * z2 + cg.a1 * x0 + cg.a2 * x1 + cg.b * fe - cg.c1 * x1 + cg.c1 * yr_d
          + yr_dd) / cg.b
     if not math.isfinite(u):
         return False
@@ -242,9 +249,9 @@ def follower_sense(buf, window, env_params, t, row):
 
 @loop
 def follower_baseline_step(buf, window, control_buf, t, fe, f_hat, row):
-    """One period under the baseline controller with the estimator's force ``f_hat``
-    (:func:`baseline_period`); records into ``row``. Returns False if the control is not
-    finite."""
+    """One period under the baseline controller with the measured force ``fe`` and the
+    estimator's force ``f_hat`` (:func:`baseline_period`); records into ``row``. Returns False
+    if the control is not finite."""
     s, g = unpack_follower(buf, window)
     c, cg = unpack_baseline(control_buf)
     return baseline_period(s, g, window, c, cg, t, fe, f_hat, row)

@@ -13,11 +13,16 @@ chooses what the setup leaves at the paper's values:
   keep the paper's 5 : 1;
 - the basis range, ``L_d = d_p L_paper / d_paper`` (the paper's headroom: its basis is 2.15 times
   its static peak depth), and the taper depth with it (the paper's 5 % of ``L_d``);
+- the hand-over tolerance in proportion to ``peak_force`` (the paper's 0.01 N at 3 N);
 - for a stiff material, the devices' mass and damping, so that the explicitly stepped devices hold
-  the contact instead of bouncing off it (:func:`_devices`).
+  the contact instead of bouncing off it (:func:`_devices`);
+- for a stiff material, the follower's backstepping gains, so that its tracking loop holds what
+  GuAPE's a-priori excess pushes it in with, and with them the accumulation's forgetting
+  (:func:`_gains`).
 
 The paper's scenario (its material, ``peak_force`` not given) is returned unchanged, and so is
-any setting the setup gives itself (an operator trace, another bias, amplitude, basis or taper).
+any setting the setup gives itself (an operator trace, another bias, amplitude, basis, taper,
+tolerance, mass, damping, gains or forgetting).
 """
 
 from __future__ import annotations
@@ -66,8 +71,56 @@ def for_material(setup):
         paper_depth = peak_depth(paper.MATERIAL["K"], paper.MATERIAL["n"], PEAK_FORCE)
         basis = depth * (2.0 / TELEOP.n_delta) / paper_depth
         changes.update(n_delta=2.0 / basis, taper_depth=TELEOP.taper_depth * TELEOP.n_delta / 2.0 * basis)
+    if setup.handover_tol == TELEOP.handover_tol and force != PEAK_FORCE:
+        changes["handover_tol"] = TELEOP.handover_tol * force / PEAK_FORCE
     changes.update(_devices(setup, n * force / depth))
+    changes.update(_gains(setup.with_(**changes), n * force / depth))
     return setup.with_(**changes) if changes else setup
+
+
+def _paper_margin():
+    """How many times the paper's tracking loop holds the stiffness its a-priori excess pushes
+    the follower in with (:func:`_gains`): ``(1 + c1 c2) / (b (prior_scale - 1) k)`` with the
+    paper's devices and gains, ``k`` its material's slope at the paper's operator's peak force."""
+    from huntcrossley.teleop.setup import TELEOP
+
+    K, n = paper.MATERIAL["K"], paper.MATERIAL["n"]
+    k = n * PEAK_FORCE / peak_depth(K, n, PEAK_FORCE)
+    return (1.0 + TELEOP.c1 * TELEOP.c2) / ((TELEOP.prior_scale - 1.0) * k / TELEOP.mass)
+
+
+def _gains(setup, stiffness):
+    """The follower's backstepping gains for a contact of ``stiffness`` N/m, where the setup
+    leaves them at the paper's. GuAPE compensates ``theta_hat^T phi``, which starts at
+    ``prior_scale`` times the projection: until the estimate converges the compensation exceeds
+    the contact force by ``(prior_scale - 1)`` of it, a force that pushes the follower into the
+    material with stiffness ``e k``, ``e = prior_scale - 1``. The tracking errors then obey
+    ``s^2 + (c1 + c2) s + 1 + c1 c2 - b e k`` (``b = 1 / mass``), which holds the follower only
+    while ``1 + c1 c2 > b e k``; the paper's gains do so 6.2 times over on its material and not
+    at all on a stiff one (GuAPE ran 0.75 mm deep, 73 N, into a stiff rubber whose static depth
+    is 26 um). So ``c1 = c2 = c`` with ``1 + c^2`` the paper's margin times ``b e k``, never below
+    the paper's; ``c dt`` stays under 1 (at most 0.86 at K = 1e6 N/m).
+
+    With the gains raised, the accumulation's forgetting (where the setup leaves it at the
+    paper's 0.8 /s) becomes ``0.8 sqrt(c1_paper / c)``: a stiffer loop holds the follower on its
+    smooth reference, so the data excite the estimate less per second and the accumulation must
+    remember longer; with 0.8 /s the estimate wandered by 0.01 N along the basis's poorly
+    excited directions (found by runs, ``benchmarks/teleop_materials.py``: the force MSE over
+    the last 2 s fell from about 1e-4 to below 1e-6 N^2 on every stiff material)."""
+    import math
+
+    from huntcrossley.teleop.setup import TELEOP
+
+    if setup.c1 != TELEOP.c1 or setup.c2 != TELEOP.c2:
+        return {}
+    need = _paper_margin() * (setup.prior_scale - 1.0) * stiffness / setup.mass
+    if need <= 1.0 + setup.c1 * setup.c2:
+        return {}
+    c = math.sqrt(need - 1.0)
+    out = {"c1": c, "c2": c}
+    if setup.forgetting == TELEOP.forgetting:
+        out["forgetting"] = TELEOP.forgetting * math.sqrt(TELEOP.c1 / c)
+    return out
 
 
 def _devices(setup, stiffness):
