@@ -21,7 +21,7 @@ from huntcrossley.teleop.setup import TELEOP
 #: (name, K, B, n): soft gel, soft tissue, silicone, stiff rubber, near-rigid (K in N/m^n)
 MATERIALS = [
     ("soft gel", 10.0, 2.0, 1.5),
-    ("soft tissue", 300.0, 122.0, 1.5),
+    ("the paper's", 300.0, 122.0, 1.5),
     ("silicone", 2e3, 300.0, 1.5),
     ("rubber", 2e4, 800.0, 1.3),
     ("stiff rubber", 4e5, 8e3, 1.2),

@@ -19,8 +19,8 @@ def _run(K, B, n, estimator):
 @pytest.mark.parametrize("estimator", ["chebyshev_kf", "guape"])
 def test_a_stiff_rubber_is_pressed_with_a_hands_force(estimator):
     # chebyshev_kf's rate coefficients, unidentified while the push is quasi-static, were fed back
-    # as the follower's force compensation: it ran 47 km into the material (1.5e17 N); GuAPE's
-    # a-priori excess pushed it 0.75 mm in (73 N) against a static depth of 26 um
+    # as the follower's force compensation: it oscillated without bound (1.5e17 N at 47 km in);
+    # GuAPE's a-priori excess pushed it 0.77 mm in (73 N) against a static depth of 54 um
     run, r = _run(4e5, 8e3, 1.2, estimator)
     assert r["status"] == "ok" and r["handover_start"] is not None
     # the static equilibrium: the master's spring and the contact share the operator's peak push,

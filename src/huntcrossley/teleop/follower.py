@@ -27,10 +27,10 @@ baseline, for any registered estimator (:func:`follower_baseline_step`)
     the data do not excite (the rate coefficients, while the push is quasi-static) is a loop gain
     with no bound; on a stiff rubber ``chebyshev_kf``'s rate coefficients reached -2e4 (the
     material's 0.07), the discrete loop's velocity gain ``b dt |dF_hat/dv|`` went past 2, and the
-    follower ran 47 km into the material (1.5e17 N). The estimator is fed the measured depth
-    ``x1 - x_e``, rate ``x2`` and force, through its compiled ``step_kernel``; its prediction
-    (before the sample's update) is the hand-over criterion's estimated force; its
-    ``model_kernel`` writes the model sent back.
+    follower's position oscillated and grew without bound (1.5e17 N when it was 47 km in). The
+    estimator is fed the measured depth ``x1 - x_e``, rate ``x2`` and force, through its compiled
+    ``step_kernel``; its prediction (before the sample's update) is the hand-over criterion's
+    estimated force; its ``model_kernel`` writes the model sent back.
 
 The functions are the component's compiled steps; the offline loop calls them, and
 :class:`Follower` calls the same steps from Python, as a live process does.

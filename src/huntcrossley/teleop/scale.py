@@ -97,8 +97,8 @@ def _gains(setup, stiffness):
     material with stiffness ``e k``, ``e = prior_scale - 1``. The tracking errors then obey
     ``s^2 + (c1 + c2) s + 1 + c1 c2 - b e k`` (``b = 1 / mass``), which holds the follower only
     while ``1 + c1 c2 > b e k``; the paper's gains do so 6.2 times over on its material and not
-    at all on a stiff one (GuAPE ran 0.75 mm deep, 73 N, into a stiff rubber whose static depth
-    is 26 um). So ``c1 = c2 = c`` with ``1 + c^2`` the paper's margin times ``b e k``, never below
+    at all on a stiff one (GuAPE ran 0.77 mm deep, 73 N, into a stiff rubber whose static depth
+    at 3 N is 54 um). So ``c1 = c2 = c`` with ``1 + c^2`` the paper's margin times ``b e k``, never below
     the paper's; ``c dt`` stays under 1 (at most 0.86 at K = 1e6 N/m).
 
     With the gains raised, the accumulation's forgetting (where the setup leaves it at the
