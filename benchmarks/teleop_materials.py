@@ -6,8 +6,10 @@ criterion of ``docs/teleoperation.md`` ("Any material"): status ok (the hand-ove
 force MSE over the last 2 s at most (5 % of the environment's RMS force over the last 2 s)^2, and
 the largest contact force at most 2.5 times the operator's peak force (the master's own
 first-contact transient reaches 2.1 times it on the n = 2.5 material). Prints one row per material
-and exits 1 if any cell fails. Several minutes on two cores.
-Usage: ``python benchmarks/teleop_materials.py [--duration S] [--seed N] [--estimators a,b]``.
+and exits 1 if any cell fails. About 10 s once compiled (each estimator's loop compiles once per
+session, 1-3 s).
+Usage: ``python benchmarks/teleop_materials.py [--duration S] [--seed N] [--estimators a,b]
+[--peak-force N]``.
 """
 
 import argparse
@@ -36,10 +38,10 @@ SHARE = 0.05
 PEAK_RATIO = 2.5
 
 
-def cell(K, B, n, estimator, duration=15.0, seed=0):
+def cell(K, B, n, estimator, duration=15.0, seed=0, peak_force=None):
     """``(passed, text, result)`` of one material and follower (module docstring)."""
     run = simulate_teleop(TELEOP.with_(K=K, B=B, n=n, duration=duration, estimator=estimator,
-                                       seed=seed), monitor=False)
+                                       seed=seed, peak_force=peak_force), monitor=False)
     r = teleop_result(run)
     mse, rms = r["force_mse_last_2s"], r["environment_force_rms"]
     bound = (SHARE * rms) ** 2 if rms is not None else None
@@ -59,6 +61,8 @@ def main(argv=None):
     parser.add_argument("--duration", type=float, default=15.0)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--estimators", default=",".join(ESTIMATORS))
+    parser.add_argument("--peak-force", type=float, default=None,
+                        help="the operator's peak force (N; default 3 N, the paper's operator's)")
     args = parser.parse_args(argv)
     estimators = args.estimators.split(",")
     print("force MSE over the last 2 s (N^2), or the status; in brackets the largest contact force")
@@ -68,7 +72,7 @@ def main(argv=None):
     for name, K, B, n in MATERIALS:
         texts = []
         for estimator in estimators:
-            passed, text, _ = cell(K, B, n, estimator, args.duration, args.seed)
+            passed, text, _ = cell(K, B, n, estimator, args.duration, args.seed, args.peak_force)
             failed += not passed
             texts.append(text if passed else f"**{text}**")
         print(f"| {name} ({K:g}, {B:g}, {n:g}) | " + " | ".join(texts) + " |", flush=True)
