@@ -165,9 +165,11 @@ class TeleopSetup(Settings):
         still judged against the environment's own force. At most :data:`NOISE_LIMITS`.
     peak_force : float, optional
         The contact force (N) the default operator presses with, for a material other than the
-        paper's (default 3 N, the paper's operator's peak): the operator's force and the basis
-        range are then chosen from the material when the run starts
-        (:func:`huntcrossley.teleop.scale.for_material`); the paper's scenario keeps its own.
+        paper's (default 3 N, the paper's operator's peak): the operator's force, the basis
+        range, the hand-over tolerance, the devices' damping and the follower's gains (c1, c2 and
+        GuAPE's forgetting), wherever left at the paper's values, are then chosen from the material
+        when the run starts (:func:`huntcrossley.teleop.scale.for_material`); the paper's scenario
+        keeps its own.
     """
 
     K: float = paper.MATERIAL["K"]
