@@ -73,3 +73,30 @@ def test_a_sweep_stores_each_points_outcome_and_counts_those_not_ok(tmp_path):
     assert (ds.status == "ok").all()  # both ran; one did not hand over
     assert list(ds.outcome.values) == ["incomplete", "ok"]
     assert "no estimate reached the master" in str(ds.outcome_reason.sel(duration=0.9).values)
+
+
+def test_a_handover_to_a_wrong_model_is_inaccurate_and_exits_1(capsys):
+    """The paper's EKF form identifies no material: its parameters follow the depth, so its force
+    meets the follower's tolerance on the states the follower visits while the model it sends
+    misses the environment's force at the master. The run completes its hand-over, but it is not
+    ok: judged against the environment's force over the last 2 s, after the hand-over."""
+    import numpy as np
+
+    from huntcrossley.teleop.outcome import ACCURACY
+
+    code, out = _teleop(capsys, "--estimator", "ekf_paper", "--duration", "10")
+    run = simulate_teleop(TELEOP.with_(estimator="ekf_paper"))
+    judged = (run.alpha > 0.99) & (run.t >= run.t[-1] - 2.0)
+    assert judged.any(), "the paper's EKF no longer hands over: this test needs another wrong model"
+    err = np.sqrt(np.mean((run.F_render[judged] - run.F_env_master[judged]) ** 2))
+    scale = np.sqrt(np.mean(run.F_env_master[judged] ** 2))
+    assert err > ACCURACY * scale
+    assert code == 1 and out["status"] == "inaccurate"
+    assert "hand-over completed at" in out["status_reason"]
+    assert f"{100 * err / scale:.3g} % of its" in out["status_reason"]
+    # the paper's own estimator renders the environment's force within it: ok
+    ok = simulate_teleop(TELEOP)
+    judged = (ok.alpha > 0.99) & (ok.t >= ok.t[-1] - 2.0)
+    err = np.sqrt(np.mean((ok.F_render[judged] - ok.F_env_master[judged]) ** 2))
+    assert err <= ACCURACY * np.sqrt(np.mean(ok.F_env_master[judged] ** 2))
+    assert outcome(ok)["status"] == "ok"

@@ -4,7 +4,12 @@
 status             meaning
 =================  ================================================================================
 ``ok``             the run completed and the hand-over to the received estimate completed
-                   (the blend above 0.99 before the end)
+                   (the blend above 0.99 before the end), and the rendered force then met the
+                   environment's (RMS error within :data:`ACCURACY` of its RMS, over the last
+                   2 s of the run, after the hand-over)
+``inaccurate``     the hand-over completed, but the rendered force then missed the environment's
+                   by more than that: the follower's estimate met its tolerance on the states it
+                   visited, not on the master's (which parameter is off, and by how much)
 ``diverged``       the follower's step stopped being finite: the record is cut short (what ran
                    away, and when, is in the reason)
 ``no hand-over``   the run completed, but the follower's estimate never met the hand-over
@@ -28,7 +33,11 @@ import numpy as np
 
 __all__ = ["STATUSES", "outcome"]
 
-STATUSES = ("ok", "diverged", "no hand-over", "incomplete")
+STATUSES = ("ok", "inaccurate", "diverged", "no hand-over", "incomplete")
+
+#: the largest RMS error of the rendered force after the hand-over, over the last 2 s, as a
+#: fraction of the environment's RMS force there, for a run to be ``ok``
+ACCURACY = 0.05
 
 
 def outcome(run):
@@ -53,7 +62,22 @@ def _status(run):
         return "diverged", _diverged(run)
     done = run.alpha > 0.99
     if done.any():
-        return "ok", f"hand-over completed at {float(run.t[np.argmax(done)]):.2f} s"
+        at = f"hand-over completed at {float(run.t[np.argmax(done)]):.2f} s"
+        judged = done & (run.t >= run.t[-1] - 2.0)
+        if not judged.any():
+            judged = done
+        env = run.F_env_master[judged]
+        err = float(np.sqrt(np.mean((run.F_render[judged] - env) ** 2)))
+        scale = float(np.sqrt(np.mean(env**2)))
+        if not err <= ACCURACY * scale:  # NaN too
+            off = _parameter_error(run)
+            return "inaccurate", (
+                f"the {at}, but over the last {_span(run, judged):.2g} s the rendered force missed "
+                f"the environment's by {err:.3g} N RMS, {100 * err / scale:.3g} % of its "
+                f"{scale:.3g} N RMS (more than {100 * ACCURACY:g} %): the follower's estimate met "
+                "its tolerance on the states it visited, not on the master's"
+                + (f"; at the end {off}" if off and not off.startswith("every") else ""))
+        return "ok", at
     start = run.handover_start
     if start is not None:
         return "incomplete", (f"the hand-over began at {start:.2f} s but the blend had not "
@@ -67,6 +91,11 @@ def _status(run):
                               f"too late for the hand-over to reach the master and complete "
                               f"within the {s.duration:g} s run")
     return "no hand-over", _never_met(run)
+
+
+def _span(run, mask):
+    """Seconds covered by ``mask``'s samples."""
+    return float(np.count_nonzero(mask)) * run.setup.dt
 
 
 def _diverged(run):
