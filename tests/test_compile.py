@@ -167,3 +167,37 @@ def test_a_numba_without_its_private_names_costs_speed_not_the_import(probe):
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["False", "True", "1"] if probe is NO_LOCATORS else \
         r.stdout.split() == ["True", "True", "1"]
+
+
+FIRST_USE = """
+import numpy as np
+from huntcrossley import _compile
+from huntcrossley.model.law import hc_force_array
+def fill(x):
+    x[0] = 1.0
+_compile.loop(fill, cache=False)(np.zeros(1))  # compiled in every session: no notice
+_compile.warm_up()
+out = np.empty(2)
+hc_force_array(np.full(2, 0.01), np.zeros(2), 100.0, 0.0, 2.0, False, out)
+print(out[0])
+"""
+
+
+def test_a_first_compile_says_so_once_and_a_cached_run_says_nothing(tmp_path):
+    """Two small cached kernels on an empty cache: one notice on stderr; the same again on the
+    cache they filled: none (numba sends ``numba:compile`` only when it compiles), although an
+    uncached kernel compiles in both runs."""
+    from huntcrossley._compile import NOTICE
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+
+    def run():
+        r = subprocess.run([sys.executable, "-c", FIRST_USE], capture_output=True, text=True,
+                           env=env, timeout=600)
+        assert r.returncode == 0, r.stderr
+        assert float(r.stdout) == pytest.approx(100.0 * 0.01**2, rel=1e-15)  # K d^n
+        return r.stderr.count(NOTICE)
+
+    assert run() == 1
+    assert list((tmp_path / "cache").rglob("*.nbi")), "the kernels should have been cached"
+    assert run() == 0

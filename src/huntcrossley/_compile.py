@@ -26,6 +26,13 @@ is compiled by the function the teleoperator offers for it):
 All three follow IEEE division (``error_model="numpy"``): a zero divisor gives inf or NaN, which
 the kernels' finiteness checks turn into a rejected sample rather than an exception.
 
+The first run. A process that compiles a cached kernel (none of them in the disk cache yet, or the
+sources changed since) says so once on stderr, :data:`NOTICE`: compiling takes seconds per
+estimator and minutes for all that ``huntcrossley reproduce`` runs, and without a word the first
+run would look stuck. It listens to numba's ``numba:compile`` event (``numba.core.event``), which
+numba sends only when it compiles, never when it loads a kernel from the cache, so a warm run
+prints nothing; kernels compiled without a disk cache (every session) do not count.
+
 :func:`warm_up` loads one tiny loop, so that a process that forks workers (the sweep's
 forkserver) sets numba's code generator up once, before they are forked.
 
@@ -49,10 +56,12 @@ the import never fails on it.
 from __future__ import annotations
 
 import hashlib
+import sys
 import warnings
 from pathlib import Path
 
 from numba import njit
+from numba.core import event
 
 __all__ = ["helper", "loop", "occasional", "refresh_cache", "static_size", "warm_up"]
 
@@ -155,10 +164,45 @@ def _no_refcount_option():
 CACHE = _start_cache()
 NO_REFCOUNT = _no_refcount_option()
 
+#: the line a process prints once when it first compiles a cached kernel (module docstring); the
+#: times are benchmarks/compile_time.py's on two cores
+NOTICE = ("huntcrossley: compiling the kernels on first use (about 10-20 s per estimator, about "
+          "3 min for all of `huntcrossley reproduce`, on 2 cores); later runs load them from the "
+          "disk cache")
+
+
+class _FirstCompile(event.Listener):
+    """Prints :data:`NOTICE` at the first compile of one of this package's cached kernels."""
+
+    def __init__(self):
+        self.told = False
+
+    def on_start(self, ev):
+        if self.told:
+            return
+        if id(ev.data["dispatcher"]) not in _CACHED:
+            return  # compiled in every session, or a user's own kernel: nothing a later run loads
+        self.told = True
+        print(NOTICE, file=sys.stderr, flush=True)
+
+    def on_end(self, ev):
+        pass
+
+
+_CACHED = set()  # id() of the dispatchers compiled here with a disk cache (they live as long)
+if CACHE:
+    event.register("numba:compile", _FirstCompile())
+
+
+def _cached(dispatcher):
+    if CACHE:
+        _CACHED.add(id(dispatcher))
+    return dispatcher
+
 
 def helper(fn):
     """Compile ``fn`` as an inlined piece of the compiled loops (module docstring)."""
-    return njit(cache=CACHE, nogil=True, inline="always", error_model="numpy")(fn)
+    return _cached(njit(cache=CACHE, nogil=True, inline="always", error_model="numpy")(fn))
 
 
 def loop(fn, *, cache=True):
@@ -166,12 +210,13 @@ def loop(fn, *, cache=True):
     docstring). ``cache=False`` for a loop that takes compiled functions as arguments: numba
     keys such a specialisation on the functions' per-session identity, so a disk cache would
     only grow by one entry per session without ever being hit."""
-    return njit(cache=cache and CACHE, nogil=True, error_model="numpy", **NO_REFCOUNT)(fn)
+    compiled = njit(cache=cache and CACHE, nogil=True, error_model="numpy", **NO_REFCOUNT)(fn)
+    return _cached(compiled) if cache else compiled
 
 
 def occasional(fn):
     """Compile ``fn`` as a piece run now and then, called rather than inlined (module docstring)."""
-    return njit(cache=CACHE, nogil=True, error_model="numpy", **NO_REFCOUNT)(fn)
+    return _cached(njit(cache=CACHE, nogil=True, error_model="numpy", **NO_REFCOUNT)(fn))
 
 
 def static_size(n):
