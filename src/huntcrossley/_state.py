@@ -13,21 +13,76 @@ views (a :class:`~typing.NamedTuple` of NumPy arrays sharing the buffer) and the
 (:class:`StateField`); the compiled kernels call the very same function, compiled and inlined, on
 the buffer they receive. A kernel call from Python then carries one array, however many fields
 the state has (numba unboxes each array argument at about 0.1 us, so passing the views themselves
-would cost several microseconds per sample), and a view made inside a kernel costs nothing
-measurable. So there is one state, and setting an attribute sets what the kernels read.
+would cost several microseconds per sample), and a view made inside a kernel costs next to
+nothing. So there is one state, and setting an attribute sets what the kernels read.
+
+Compiled, each view is made by :func:`_view`, which lays a C-contiguous view of a given shape at
+an offset of the buffer: a pointer and constants, where numba's slicing clamps every bound against
+the buffer's length and its ``reshape`` calls into numba's C helpers. A kernel called from Python
+unpacks the state at every call (the EKF's 57 fields), and the slicing was a large part of a
+filter's step (``huntcrossley bench``: the EKF's and UKF's steps against filterpy). ``unpack``
+checks the buffer's length once instead. :func:`_view` is built on numba's array-building
+internals (``numba.np.arrayobj``, no public name): if a numba release moves them, ``unpack``
+slices and reshapes as before (slower, the same views) and a warning says so.
 """
 
 from __future__ import annotations
 
 import collections
 import math
+import warnings
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import intrinsic
 
 from huntcrossley._validate import InputError
 
 __all__ = ["Layout", "State", "StateField", "symmetric_positive_definite"]
+
+
+def _view_intrinsic():
+    """The compiled :func:`_view` (module docstring), or None where numba's internals differ."""
+    try:
+        from numba.core import cgutils
+        from numba.core.imputils import impl_ret_borrowed
+        from numba.np.arrayobj import make_array, populate_array
+    except ImportError as exc:
+        warnings.warn(f"huntcrossley: numba's array internals are not as expected ({exc!r}); the "
+                      "kernels unpack their state by slicing (slower, same results)", stacklevel=2)
+        return None
+
+    @intrinsic
+    def view(typingctx, buf, offset, shape):
+        """``buf[offset:offset + prod(shape)].reshape(shape)`` with no checks: ``buf`` a
+        C-contiguous vector, the caller (``unpack``) having checked its length."""
+        if not (isinstance(buf, types.Array) and buf.ndim == 1 and buf.layout == "C"
+                and isinstance(offset, types.Integer) and isinstance(shape, types.UniTuple)
+                and isinstance(shape.dtype, types.Integer)):
+            return None
+        out_type = buf.copy(ndim=shape.count, layout="C")
+
+        def codegen(context, builder, sig, args):
+            ary = make_array(sig.args[0])(context, builder, args[0])
+            start = context.cast(builder, args[1], sig.args[1], types.intp)
+            dims = [context.cast(builder, v, sig.args[2].dtype, types.intp)
+                    for v in cgutils.unpack_tuple(builder, args[2])]
+            strides, stride = [], ary.itemsize
+            for dim in reversed(dims):  # C order
+                strides.insert(0, stride)
+                stride = builder.mul(stride, dim)
+            out = make_array(out_type)(context, builder)
+            populate_array(out, data=cgutils.gep_inbounds(builder, ary.data, start), shape=dims,
+                           strides=strides, itemsize=ary.itemsize, meminfo=ary.meminfo,
+                           parent=ary.parent)
+            return impl_ret_borrowed(context, builder, out_type, out._getvalue())
+
+        return out_type(buf, offset, shape), codegen
+
+    return view
+
+
+_view = _view_intrinsic()
 
 
 class State:
@@ -116,15 +171,17 @@ class Layout:
         self.sizes = tuple(dict.fromkeys(d for s in self.fields.values() for d in s
                                          if isinstance(d, str)))
         self._unpack_python, self.persistent = self._generate()
-        self.unpack = njit(inline="always", error_model="numpy")(self._unpack_python)
+        kernel = self._generate(compiled=_view is not None)[0]
+        self.unpack = njit(inline="always", error_model="numpy")(kernel)
 
-    def _generate(self):
+    def _generate(self, compiled=False):
         """Source of ``unpack``. The state proper comes first, then the bookkeeping, then the
-        scratch; in each, the
-        vectors are slices of the buffer, and the matrices with the same number of columns are
-        row ranges of one block reshaped once (a reshape in a kernel costs about 30 ns, so one
-        per matrix would cost more than the EKF's arithmetic)."""
+        scratch; in each, the vectors, then the matrices with the same number of columns as one
+        block. In Python the vectors are slices of the buffer and the matrices row ranges of
+        their block reshaped once; compiled, each field is a :func:`_view` of the buffer at the
+        same offset (module docstring)."""
         lines, views, offset = [], {}, "0"
+        starts = {}  # name -> (offset, shape) of each field
         persistent = "0"
         proper = [k for k in self.fields if k not in self.scratch and k not in self.bookkeeping]
         for part in (proper, list(self.bookkeeping), list(self.scratch)):
@@ -138,6 +195,7 @@ class Layout:
                     continue
                 end = f"({offset} + {dims[0] if dims else '1'})"
                 views[name] = f"buf[{offset}:{end}]"
+                starts[name] = (offset, (dims[0] if dims else "1",))
                 offset = end
             for b, (cols, members) in enumerate(blocks.items()):
                 rows = " + ".join(f"({r})" for _, r in members)
@@ -147,16 +205,22 @@ class Layout:
                 start = "0"
                 for name, r in members:
                     views[name] = f"{block}[{start}:{start} + ({r})]"
+                    starts[name] = (f"({offset} + {start} * ({cols}))", (r, cols))
                     start = f"({start} + ({r}))"
                 offset = end
             if part is proper:
                 persistent = offset
+        if compiled:
+            lines = [f"    if buf.shape[0] < {offset}:",
+                     "        raise ValueError('state buffer shorter than its layout')"]
+            for name, (start, shape) in starts.items():
+                views[name] = f"_view(buf, {start}, ({''.join(f'({d}), ' for d in shape)}))"
         body = ", ".join(views[k] for k in self.fields)
-        start = views["settings"].split("[", 1)[1].split(":", 1)[0]
+        start = starts["settings"][0]
         values = ", ".join(f"buf[{start} + {i}]" for i in range(len(self.setting_names))) or "0.0"
         source = (f"def unpack(buf, {', '.join(self.sizes)}):\n" + "".join(f"{ln}\n" for ln in lines)
                   + f"    return views({body}), settings({values})\n")
-        namespace = {"views": self.views, "settings": self.settings}
+        namespace = {"views": self.views, "settings": self.settings, "_view": _view}
         exec(compile(source, f"<layout {self.views.__name__}>", "exec"), namespace)
         return namespace["unpack"], persistent
 

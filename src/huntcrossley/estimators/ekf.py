@@ -31,7 +31,7 @@ from huntcrossley.estimators.kalman_common import (
     record_theta,
     unpack_kalman,
 )
-from huntcrossley.estimators.policy import bookkeep
+from huntcrossley.estimators.policy import USED, bookkeep
 from huntcrossley.model.law import hc_gradient_ln, hc_motion_gradient
 
 __all__ = ["EKF", "PaperEKF"]
@@ -108,6 +108,14 @@ def _ekf_step(buf, d, dd, force):
 
 
 @loop
+def _ekf_used(buf, d, dd, force):
+    """The step for ``update`` from Python: whether the sample was used, a bool (returning a tuple
+    to Python costs more than a tenth of the step)."""
+    return _ekf_step(buf, d, dd, force)[0] == USED
+
+
+
+@loop
 def _ekf_run(buf, d, dd, force, theta_hist, predicted, status):
     s, g = unpack_kalman(buf)
     for k in range(d.shape[0]):
@@ -150,7 +158,7 @@ class EKF(JointKalman):
     name = "ekf"
     description = "extended Kalman filter on [d, dd, ln K, ln B, n] with the rate measured"
     paper_row = "EKF"
-    _kernels = (_ekf_step, _ekf_run)
+    _kernels = (_ekf_step, _ekf_run, _ekf_used)
 
     def __init__(self, *, theta0=None, dt=1e-3, p0=None, q=None, r=None, p0_log=None, q_log=None,
                  r_rel=None, log_params=True, use_rate=True, scale_free=True, strict=False):

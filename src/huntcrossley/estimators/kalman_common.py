@@ -380,8 +380,9 @@ def _scale_free_setting(new_name, new, old_name, old, default):
 
 class JointKalman(Estimator):
     """The Python side of both filters: the settings, the state, health (module docstring). A
-    filter supplies ``_kernels``, its compiled ``(step, run)`` loops (``step(buf, d, dd, force)``,
-    ``run(buf, d, dd, force, theta_hist, predicted, status)``)."""
+    filter supplies ``_kernels``, its compiled ``(step, run, used)`` loops (``step(buf, d, dd,
+    force) -> (status, predicted)``, ``run(buf, d, dd, force, theta_hist, predicted, status)``,
+    and ``used(buf, d, dd, force) -> bool``, the step :meth:`update` calls)."""
 
     _kernels: tuple = ()
     parameter_names = ("K", "B", "n")
@@ -464,7 +465,16 @@ class JointKalman(Estimator):
             s.wm[:], s.wc[:] = self._weights
         self._state.configure(**self._settings)
         self._step = partial(self._kernels[0], self._state.buffer)
+        self._used = partial(self._kernels[2], self._state.buffer)
         self._export = partial(_kalman_export, self._state.buffer)
+
+    def update(self, d, dd, force):
+        """Feed one sample (depth m, rate m/s, force N). Returns True if the estimate was updated
+        (:meth:`Estimator.update`)."""
+        # the usual case straight to the filter's bool step: the base's path costs a tuple
+        if self._plain and type(d) is float and type(dd) is float and type(force) is float:
+            return self._used(d, dd, force)
+        return super().update(d, dd, force)
 
     def model_length(self):
         return model_size(3)

@@ -32,7 +32,7 @@ from huntcrossley.estimators.kalman_common import (
     state_params,
     unpack_kalman,
 )
-from huntcrossley.estimators.policy import REJECTED, bookkeep
+from huntcrossley.estimators.policy import REJECTED, USED, bookkeep
 from huntcrossley.linalg import cholesky
 from huntcrossley.model.law import hc_force
 
@@ -130,6 +130,14 @@ def _ukf_step(buf, d, dd, force):
 
 
 @loop
+def _ukf_used(buf, d, dd, force):
+    """The step for ``update`` from Python: whether the sample was used, a bool (returning a tuple
+    to Python costs more than a tenth of the step)."""
+    return _ukf_step(buf, d, dd, force)[0] == USED
+
+
+
+@loop
 def _ukf_run(buf, d, dd, force, theta_hist, predicted, status):
     s, g = unpack_kalman(buf)
     for k in range(d.shape[0]):
@@ -153,7 +161,7 @@ class UKF(JointKalman):
     name = "ukf"
     description = "unscented Kalman filter on [d, dd, ln K, ln B, n] with the rate measured"
     paper_row = "UKF"
-    _kernels = (_ukf_step, _ukf_run)
+    _kernels = (_ukf_step, _ukf_run, _ukf_used)
 
     def __init__(self, *, theta0=None, dt=1e-3, p0=None, q=None, r=None, p0_log=None, q_log=None,
                  r_rel=None, log_params=True, use_rate=True, scale_free=True, alpha=0.5, beta=2.0,
