@@ -201,3 +201,62 @@ def test_a_first_compile_says_so_once_and_a_cached_run_says_nothing(tmp_path):
     assert run() == 1
     assert list((tmp_path / "cache").rglob("*.nbi")), "the kernels should have been cached"
     assert run() == 0
+
+
+def test_compiled_views_are_the_python_views():
+    """The compiled unpack lays each field at the offset the Python one slices it from: the same
+    numbers, shapes and memory, for vectors, matrices grouped into blocks and a symbolic size."""
+    from numba import njit
+
+    from huntcrossley._state import Layout
+
+    layout = Layout("ProbeState", __name__, a=(3,), M=(2, "p"), b=("p",), N=(4, "p"), s=(1,),
+                    W=(2, 3), scratch=("W", "s"), bookkeeping=("b",), settings=("dt", "mu"))
+    unpack = layout.unpack
+
+    @njit
+    def views(buf, p):
+        return unpack(buf, p)
+
+    state = layout.allocate(p=5)
+    buf = state.buffer
+    buf[:] = np.arange(buf.size)
+    state.configure(dt=0.25, mu=7.0)
+    compiled, settings = views(buf, 5)
+    assert tuple(settings) == (0.25, 7.0)
+    for name, got, want in zip(layout.fields, compiled, state.views, strict=True):
+        assert got.shape == want.shape and got.flags.c_contiguous, name
+        np.testing.assert_array_equal(got, want)
+        assert np.shares_memory(got, buf) and got.ctypes.data == want.ctypes.data, name
+    assert buf.size == 3 + 2 * 5 + 5 + 4 * 5 + 1 + 2 * 3 + 2
+    with pytest.raises(ValueError, match="shorter than its layout"):
+        views(buf[:-1].copy(), 5)
+
+
+NO_ARRAY_INTERNALS = """
+import warnings
+import numba.np.arrayobj as arrayobj
+kept = arrayobj.populate_array
+del arrayobj.populate_array  # as if a numba release had moved it (numba's own slicing needs it back)
+with warnings.catch_warnings(record=True) as caught:
+    warnings.simplefilter("always")
+    from huntcrossley import _state
+arrayobj.populate_array = kept
+print(_state._view is None, any("array internals" in str(w.message) for w in caught))
+import numpy as np
+from numba import njit
+layout = _state.Layout("P", "p", x=(2,), M=(2, 2))
+unpack = layout.unpack
+@njit
+def corner(buf):
+    s, g = unpack(buf)
+    return s.M[1, 1]
+print(corner(np.arange(layout.size(), dtype=float)))
+"""
+
+
+def test_a_numba_without_its_array_internals_unpacks_by_slicing():
+    r = subprocess.run([sys.executable, "-c", NO_ARRAY_INTERNALS], capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["True", "True", "5.0"]  # x = [0, 1], M = [[2, 3], [4, 5]]
