@@ -205,12 +205,18 @@ def helper(fn):
     return _cached(njit(cache=CACHE, nogil=True, inline="always", error_model="numpy")(fn))
 
 
-def loop(fn, *, cache=True):
+def loop(fn=None, *, cache=True, release_gil=True):
     """Compile ``fn`` as an allocation-free entry point without reference counting (module
     docstring). ``cache=False`` for a loop that takes compiled functions as arguments: numba
     keys such a specialisation on the functions' per-session identity, so a disk cache would
-    only grow by one entry per session without ever being hit."""
-    compiled = njit(cache=cache and CACHE, nogil=True, error_model="numpy", **NO_REFCOUNT)(fn)
+    only grow by one entry per session without ever being hit. ``release_gil=False`` for an
+    entry Python calls once per sample (``@loop(release_gil=False)``): letting go of the GIL and
+    taking it back is a measurable part of such a call, and no other thread gets anything done
+    in the sub-microsecond between."""
+    if fn is None:
+        return lambda f: loop(f, cache=cache, release_gil=release_gil)
+    compiled = njit(cache=cache and CACHE, nogil=release_gil, error_model="numpy",
+                    **NO_REFCOUNT)(fn)
     return _cached(compiled) if cache else compiled
 
 

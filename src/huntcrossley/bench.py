@@ -161,6 +161,10 @@ def filterpy_model(est):
     return fx, hx, jac, m
 
 
+#: how many times faster than filterpy's step each filter's step is to be
+FILTERPY_TARGET = {"ekf": 30.0, "ukf": 40.0}
+
+
 def bench_kalman_peers(n):
     """Our EKF and UKF against filterpy's on the same model, data and tuning."""
     try:
@@ -212,8 +216,8 @@ def bench_kalman_peers(n):
         lat /= 1e3
         med, peer_med = float(np.median(lat)), float(np.median(times) / 1e3)
         rows.append(Case(f"{name}: step vs filterpy", med, "us", peer=peer_med, peer_name="filterpy",
-                         p99=float(np.percentile(lat, 99)), target=">= 20x faster",
-                         meets=peer_med / med >= 20.0,
+                         p99=float(np.percentile(lat, 99)), target=f">= {FILTERPY_TARGET[name]:g}x faster",
+                         meets=peer_med / med >= FILTERPY_TARGET[name],
                          note=f"states agree to {agree_early:.1e} after 2 steps, {_rel(peer.x, ours.x):.1e} "
                               f"after {n} (round-off, amplified by the ill-conditioned start)"))
     return rows

@@ -465,15 +465,16 @@ class JointKalman(Estimator):
             s.wm[:], s.wc[:] = self._weights
         self._state.configure(**self._settings)
         self._step = partial(self._kernels[0], self._state.buffer)
-        self._used = partial(self._kernels[2], self._state.buffer)
+        self._used, self._buffer = self._kernels[2], self._state.buffer
         self._export = partial(_kalman_export, self._state.buffer)
 
     def update(self, d, dd, force):
         """Feed one sample (depth m, rate m/s, force N). Returns True if the estimate was updated
         (:meth:`Estimator.update`)."""
-        # the usual case straight to the filter's bool step: the base's path costs a tuple
+        # the usual case straight to the filter's bool step (the base's path costs a tuple, a
+        # partial another few percent of the step)
         if self._plain and type(d) is float and type(dd) is float and type(force) is float:
-            return self._used(d, dd, force)
+            return self._used(self._buffer, d, dd, force)
         return super().update(d, dd, force)
 
     def model_length(self):

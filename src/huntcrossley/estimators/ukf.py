@@ -129,10 +129,10 @@ def _ukf_step(buf, d, dd, force):
 
 
 
-@loop
+@loop(release_gil=False)
 def _ukf_used(buf, d, dd, force):
     """The step for ``update`` from Python: whether the sample was used, a bool (returning a tuple
-    to Python costs more than a tenth of the step)."""
+    to Python costs more than a tenth of the step), the GIL kept (``huntcrossley._compile.loop``)."""
     return _ukf_step(buf, d, dd, force)[0] == USED
 
 
