@@ -8,9 +8,9 @@ Every measurement runs in fresh subprocesses on an empty numba cache of its own 
     ``huntcrossley reproduce --quick`` twice, one after the other on the same empty cache: the
     first compiles, the second loads; reports both wall times and their ratio.
 ``estimators``
-    for each registered estimator, a fresh process on an empty cache: import, build it, one
-    ``update`` and one ``run`` (what bench's compile rows time), then the same again warm; reports
-    both and how many specialisations numba compiled.
+    for each registered estimator, a fresh process on an empty cache: import, then build it, one
+    ``update`` and one ``run`` timed (what bench's compile rows time), then the same again warm;
+    reports both and how many specialisations numba compiled.
 ``stages``
     one estimator (``--estimator``, default ekf) on an empty cache, its compile split by where the
     time goes, exclusive of nested work: numba's passes by name (type inference, IR-level inlining,
@@ -47,9 +47,8 @@ class Count(event.Listener):
         pass
 event.register("numba:compile", Count())
 import huntcrossley.estimators as e
-t1 = time.perf_counter()
-est = e.make(sys.argv[1])
-t2 = time.perf_counter()
+t1 = t2 = time.perf_counter()
+est = e.make(sys.argv[1])  # a filter compiles (or loads) its step here
 est.update(0.05, 0.01, 1.0)
 est.run([0.05], [0.01], [1.0])
 t3 = time.perf_counter()

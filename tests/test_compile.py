@@ -242,7 +242,7 @@ with warnings.catch_warnings(record=True) as caught:
     warnings.simplefilter("always")
     from huntcrossley import _state
 arrayobj.populate_array = kept
-print(_state._view is None, any("array internals" in str(w.message) for w in caught))
+print(_state._INTERNALS is None, any("array internals" in str(w.message) for w in caught))
 import numpy as np
 from numba import njit
 layout = _state.Layout("P", "p", x=(2,), M=(2, 2))

@@ -16,14 +16,17 @@ the state has (numba unboxes each array argument at about 0.1 us, so passing the
 would cost several microseconds per sample), and a view made inside a kernel costs next to
 nothing. So there is one state, and setting an attribute sets what the kernels read.
 
-Compiled, each view is made by :func:`_view`, which lays a C-contiguous view of a given shape at
-an offset of the buffer: a pointer and constants, where numba's slicing clamps every bound against
-the buffer's length and its ``reshape`` calls into numba's C helpers. A kernel called from Python
-unpacks the state at every call (the EKF's 57 fields), and the slicing was a large part of a
-filter's step (``huntcrossley bench``: the EKF's and UKF's steps against filterpy). ``unpack``
-checks the buffer's length once instead. :func:`_view` is built on numba's array-building
-internals (``numba.np.arrayobj``, no public name): if a numba release moves them, ``unpack``
-slices and reshapes as before (slower, the same views) and a warning says so.
+Compiled, the views are laid out by one call (:func:`_views_kernel`, one per layout): C-contiguous
+views at their offsets in the buffer, a pointer and constants each, where numba's slicing clamps
+every bound against the buffer's length and its ``reshape`` calls into numba's C helpers. A
+kernel called from Python unpacks the state at every call (the EKF's 57 fields), and the slicing
+was a large part of a filter's step (``huntcrossley bench``: the EKF's and UKF's steps against
+filterpy). The buffer's length is checked once instead. It is one call, not one per field,
+because numba's IR-level inlining (``huntcrossley._compile.helper``) costs compile time per
+statement it copies, and ``unpack`` is inlined into every loop (``benchmarks/compile_time.py
+stages``). It is built on numba's array-building internals (``numba.np.arrayobj``, no public
+name): if a numba release moves them, ``unpack`` slices and reshapes as before (slower, the same
+views) and a warning says so.
 """
 
 from __future__ import annotations
@@ -41,8 +44,8 @@ from huntcrossley._validate import InputError
 __all__ = ["Layout", "State", "StateField", "symmetric_positive_definite"]
 
 
-def _view_intrinsic():
-    """The compiled :func:`_view` (module docstring), or None where numba's internals differ."""
+def _array_internals():
+    """numba's array-building functions :func:`_views_kernel` needs, or None (module docstring)."""
     try:
         from numba.core import cgutils
         from numba.core.imputils import impl_ret_borrowed
@@ -51,38 +54,60 @@ def _view_intrinsic():
         warnings.warn(f"huntcrossley: numba's array internals are not as expected ({exc!r}); the "
                       "kernels unpack their state by slicing (slower, same results)", stacklevel=2)
         return None
+    return cgutils, impl_ret_borrowed, make_array, populate_array
+
+
+_INTERNALS = _array_internals()
+
+
+def _views_kernel(views_class, order):
+    """A compiled ``views(buf, sizes)`` -> the NamedTuple ``views_class`` of C-contiguous views of
+    the C-contiguous vector ``buf``, one per ``(name, dims)`` of ``order`` laid one after another
+    (``dims`` ints, or ``("size", i)`` for ``sizes[i]``), with no per-field checks: it raises
+    ValueError once if ``buf`` is shorter than the fields. One call in numba's IR, however many
+    fields (IR-level inlining costs compile time per IR statement it copies)."""
+    cgutils, impl_ret_borrowed, make_array, populate_array = _INTERNALS
+    names = list(views_class._fields)
 
     @intrinsic
-    def view(typingctx, buf, offset, shape):
-        """``buf[offset:offset + prod(shape)].reshape(shape)`` with no checks: ``buf`` a
-        C-contiguous vector, the caller (``unpack``) having checked its length."""
+    def views(typingctx, buf, sizes):
         if not (isinstance(buf, types.Array) and buf.ndim == 1 and buf.layout == "C"
-                and isinstance(offset, types.Integer) and isinstance(shape, types.UniTuple)
-                and isinstance(shape.dtype, types.Integer)):
+                and isinstance(sizes, types.BaseTuple)
+                and all(isinstance(t, types.Integer) for t in sizes)):
             return None
-        out_type = buf.copy(ndim=shape.count, layout="C")
+        by_name = {name: buf.copy(ndim=len(dims), layout="C") for name, dims in order}
+        out_type = types.NamedTuple([by_name[n] for n in names], views_class)
 
         def codegen(context, builder, sig, args):
             ary = make_array(sig.args[0])(context, builder, args[0])
-            start = context.cast(builder, args[1], sig.args[1], types.intp)
-            dims = [context.cast(builder, v, sig.args[2].dtype, types.intp)
-                    for v in cgutils.unpack_tuple(builder, args[2])]
-            strides, stride = [], ary.itemsize
-            for dim in reversed(dims):  # C order
-                strides.insert(0, stride)
-                stride = builder.mul(stride, dim)
-            out = make_array(out_type)(context, builder)
-            populate_array(out, data=cgutils.gep_inbounds(builder, ary.data, start), shape=dims,
-                           strides=strides, itemsize=ary.itemsize, meminfo=ary.meminfo,
-                           parent=ary.parent)
-            return impl_ret_borrowed(context, builder, out_type, out._getvalue())
+            given = [context.cast(builder, v, t, types.intp) for v, t in
+                     zip(cgutils.unpack_tuple(builder, args[1]), sig.args[1], strict=True)]
+            intp = context.get_value_type(types.intp)
+            made, offset = {}, intp(0)
+            for name, dims in order:
+                shape = [given[d[1]] if isinstance(d, tuple) else intp(d) for d in dims]
+                strides, stride = [], ary.itemsize
+                for dim in reversed(shape):  # C order
+                    strides.insert(0, stride)
+                    stride = builder.mul(stride, dim)
+                view = make_array(by_name[name])(context, builder)
+                populate_array(view, data=cgutils.gep_inbounds(builder, ary.data, offset),
+                               shape=shape, strides=strides, itemsize=ary.itemsize,
+                               meminfo=ary.meminfo, parent=ary.parent)
+                made[name] = impl_ret_borrowed(context, builder, by_name[name], view._getvalue())
+                size = shape[0]
+                for dim in shape[1:]:
+                    size = builder.mul(size, dim)
+                offset = builder.add(offset, size)
+            short = builder.icmp_signed("<", builder.extract_value(ary.shape, 0), offset)
+            with cgutils.if_unlikely(builder, short):
+                context.call_conv.return_user_exc(builder, ValueError,
+                                                  ("state buffer shorter than its layout",))
+            return context.make_tuple(builder, out_type, [made[n] for n in names])
 
-        return out_type(buf, offset, shape), codegen
+        return out_type(buf, sizes), codegen
 
-    return view
-
-
-_view = _view_intrinsic()
+    return views
 
 
 class State:
@@ -171,17 +196,17 @@ class Layout:
         self.sizes = tuple(dict.fromkeys(d for s in self.fields.values() for d in s
                                          if isinstance(d, str)))
         self._unpack_python, self.persistent = self._generate()
-        kernel = self._generate(compiled=_view is not None)[0]
+        kernel = self._generate(compiled=_INTERNALS is not None)[0]
         self.unpack = njit(inline="always", error_model="numpy")(kernel)
 
     def _generate(self, compiled=False):
         """Source of ``unpack``. The state proper comes first, then the bookkeeping, then the
         scratch; in each, the vectors, then the matrices with the same number of columns as one
         block. In Python the vectors are slices of the buffer and the matrices row ranges of
-        their block reshaped once; compiled, each field is a :func:`_view` of the buffer at the
-        same offset (module docstring)."""
+        their block reshaped once; compiled, :func:`_views_kernel` lays each field at the same
+        offset (module docstring)."""
         lines, views, offset = [], {}, "0"
-        starts = {}  # name -> (offset, shape) of each field
+        starts = {}  # name -> (offset, shape) of each field, in the buffer's order
         persistent = "0"
         proper = [k for k in self.fields if k not in self.scratch and k not in self.bookkeeping]
         for part in (proper, list(self.bookkeeping), list(self.scratch)):
@@ -210,17 +235,22 @@ class Layout:
                 offset = end
             if part is proper:
                 persistent = offset
-        if compiled:
-            lines = [f"    if buf.shape[0] < {offset}:",
-                     "        raise ValueError('state buffer shorter than its layout')"]
-            for name, (start, shape) in starts.items():
-                views[name] = f"_view(buf, {start}, ({''.join(f'({d}), ' for d in shape)}))"
         body = ", ".join(views[k] for k in self.fields)
+        namespace_views = None
+        if compiled:  # one call lays every field out (module docstring)
+            order = [(name, tuple(int(d) if d.isdigit() else ("size", self.sizes.index(d))
+                                  for d in shape))
+                     for name, (_, shape) in starts.items()]
+            lines, body = [], None
+            namespace_views = _views_kernel(self.views, order)
         start = starts["settings"][0]
         values = ", ".join(f"buf[{start} + {i}]" for i in range(len(self.setting_names))) or "0.0"
+        made = (f"views({body})" if body is not None
+                else f"_views(buf, ({''.join(f'{k}, ' for k in self.sizes)}))")
         source = (f"def unpack(buf, {', '.join(self.sizes)}):\n" + "".join(f"{ln}\n" for ln in lines)
-                  + f"    return views({body}), settings({values})\n")
-        namespace = {"views": self.views, "settings": self.settings, "_view": _view}
+                  + f"    return {made}, settings({values})\n")
+        namespace = {"views": self.views, "settings": self.settings,
+                     "_views": namespace_views if compiled else None}
         exec(compile(source, f"<layout {self.views.__name__}>", "exec"), namespace)
         return namespace["unpack"], persistent
 

@@ -319,7 +319,8 @@ def bench_compare_wall():
 def bench_compile():
     """First-call compile time of every estimator with an empty cache (fresh process each)."""
     rows = []
-    code = ("import time, huntcrossley.estimators as e; est = e.make({name!r}); t0 = time.perf_counter();"
+    # timed from the estimator's construction: a filter compiles (or loads) its step there
+    code = ("import time, huntcrossley.estimators as e; t0 = time.perf_counter(); est = e.make({name!r});"
             "est.update(0.05, 0.01, 1.0); est.run([0.05], [0.01], [1.0]); print(time.perf_counter() - t0)")
     for name in ESTIMATORS:
         with tempfile.TemporaryDirectory() as cache:

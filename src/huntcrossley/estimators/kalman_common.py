@@ -43,6 +43,7 @@ import math
 from functools import partial
 
 import numpy as np
+from numba import types
 
 from huntcrossley._compile import helper, loop, occasional
 from huntcrossley._state import Layout, StateField, symmetric_positive_definite
@@ -117,6 +118,8 @@ KALMAN_STATE = Layout(
     settings=("dt", "log_params", "m", "unscented", "spread", "scale_free"),
 )
 unpack_kalman = KALMAN_STATE.unpack
+#: the filters' step kernels' one signature: ``step(buf, d, dd, force)``
+STEP_SIGNATURE = (types.float64[::1], types.float64, types.float64, types.float64)
 
 
 @helper
@@ -464,7 +467,12 @@ class JointKalman(Estimator):
         if len(self._weights[0]):
             s.wm[:], s.wc[:] = self._weights
         self._state.configure(**self._settings)
-        self._step = partial(self._kernels[0], self._state.buffer)
+        step = self._kernels[0]
+        if not step.signatures:
+            # compiled (or loaded) on its own before the loops that call it: compiled inside the
+            # first of them, it takes numba about twice as long (benchmarks/compile_time.py)
+            step.compile(STEP_SIGNATURE)
+        self._step = partial(step, self._state.buffer)
         self._used, self._buffer = self._kernels[2], self._state.buffer
         self._export = partial(_kalman_export, self._state.buffer)
 
