@@ -43,6 +43,7 @@ import math
 from functools import partial
 
 import numpy as np
+from numba import types
 
 from huntcrossley._compile import helper, loop, occasional
 from huntcrossley._state import Layout, StateField, symmetric_positive_definite
@@ -117,6 +118,8 @@ KALMAN_STATE = Layout(
     settings=("dt", "log_params", "m", "unscented", "spread", "scale_free"),
 )
 unpack_kalman = KALMAN_STATE.unpack
+#: the filters' step kernels' one signature: ``step(buf, d, dd, force)``
+STEP_SIGNATURE = (types.float64[::1], types.float64, types.float64, types.float64)
 
 
 @helper
@@ -380,8 +383,9 @@ def _scale_free_setting(new_name, new, old_name, old, default):
 
 class JointKalman(Estimator):
     """The Python side of both filters: the settings, the state, health (module docstring). A
-    filter supplies ``_kernels``, its compiled ``(step, run)`` loops (``step(buf, d, dd, force)``,
-    ``run(buf, d, dd, force, theta_hist, predicted, status)``)."""
+    filter supplies ``_kernels``, its compiled ``(step, run, used)`` loops (``step(buf, d, dd,
+    force) -> (status, predicted)``, ``run(buf, d, dd, force, theta_hist, predicted, status)``,
+    and ``used(buf, d, dd, force) -> bool``, the step :meth:`update` calls)."""
 
     _kernels: tuple = ()
     parameter_names = ("K", "B", "n")
@@ -463,8 +467,23 @@ class JointKalman(Estimator):
         if len(self._weights[0]):
             s.wm[:], s.wc[:] = self._weights
         self._state.configure(**self._settings)
-        self._step = partial(self._kernels[0], self._state.buffer)
+        step = self._kernels[0]
+        if not step.signatures:
+            # compiled (or loaded) on its own before the loops that call it: compiled inside the
+            # first of them, it takes numba about twice as long (benchmarks/compile_time.py)
+            step.compile(STEP_SIGNATURE)
+        self._step = partial(step, self._state.buffer)
+        self._used, self._buffer = self._kernels[2], self._state.buffer
         self._export = partial(_kalman_export, self._state.buffer)
+
+    def update(self, d, dd, force):
+        """Feed one sample (depth m, rate m/s, force N). Returns True if the estimate was updated
+        (:meth:`Estimator.update`)."""
+        # the usual case straight to the filter's bool step (the base's path costs a tuple, a
+        # partial another few percent of the step)
+        if self._plain and type(d) is float and type(dd) is float and type(force) is float:
+            return self._used(self._buffer, d, dd, force)
+        return super().update(d, dd, force)
 
     def model_length(self):
         return model_size(3)
