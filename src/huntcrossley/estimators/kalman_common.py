@@ -49,6 +49,7 @@ from huntcrossley._state import Layout, StateField, symmetric_positive_definite
 from huntcrossley._validate import InputError, finite_array, positive
 from huntcrossley.estimators import uncertainty
 from huntcrossley.estimators._base import Estimator
+from huntcrossley.estimators.kalman_data import fit_accumulate, fit_reset, fit_sample
 from huntcrossley.estimators.levenberg_marquardt import LM_FTOL, LM_TAU, LMScratch, lm_solve
 from huntcrossley.estimators.policy import (
     CHANGE,
@@ -96,8 +97,9 @@ LOG_BOUND = 30.0  # |ln K|, |ln B| <= 30: e^30 = 1e13 stays inside the plausibil
 #: the filters' state: x, P, the noise diagonals, whether the first sample has set d and dd, the
 #: last accepted innovation and its covariance, the UKF's weights, the centre's log, how much a
 #: material change reopens the parameters' variances, the held samples (ln d, dd, force) and the
-#: relative tuning (p0, q of the parameters), the innovation test; then the health bookkeeping
-#: and the scratch of one update. Settings: sample period, the two formulation options, the
+#: relative tuning (p0, q of the parameters), the innovation test, the data's information about
+#: the parameters (:mod:`~huntcrossley.estimators.kalman_data`); then the health bookkeeping and
+#: the scratch of one update. Settings: sample period, the two formulation options, the
 #: measurement count m (2 or 3), which filter, the UKF's sigma-point spread, scale-free or not
 _GUARD, _GUARD_BOOK = guard_fields(3)
 
@@ -105,6 +107,7 @@ KALMAN_STATE = Layout(
     "KalmanState", __name__,
     x=(NX,), P=(NX, NX), q=(NX,), r=(3,), started=(1,), y=(3,), S=(3, 3), wm=(NS,), wc=(NS,),
     ln_c=(1,), reopen=(3,), boot=(3, BOOTSTRAP_MAX), boot_n=(1,), tuning=(6,), **_GUARD,
+    fit_M=(3, 3), fit_M2=(3, 3), fit_u=(3,), fit_j=(4,),
     bookkeeping=_GUARD_BOOK,
     xp=(NX,), Pp=(NX, NX), H=(3, NX), C=(NX, 3), S_work=(3, 3), L=(3, 3), gain=(NX, 3), col=(3,),
     zp=(3,), z=(3,), x_new=(NX,), P_new=(NX, NX),
@@ -113,7 +116,7 @@ KALMAN_STATE = Layout(
     rhs=(3,), step=(3,), trial=(3,),
     scratch=("xp", "Pp", "H", "C", "S_work", "L", "gain", "col", "zp", "z", "x_new", "P_new", "sig",
              "A", "Lx", "Z", "dx", "dz", "theta_lm", "A_lm", "A_trial", "M", "L_lm", "g", "g_trial",
-             "rhs", "step", "trial"),
+             "rhs", "step", "trial", "fit_j"),
     settings=("dt", "log_params", "m", "unscented", "spread", "scale_free"),
 )
 unpack_kalman = KALMAN_STATE.unpack
@@ -189,6 +192,7 @@ def _initialise(s, g, log_params):
     _start_covariance(s, log_params, ln_c, count)
     for i in range(3):
         s.reopen[i] = s.tuning[i]
+    fit_reset(s)
     s.started[0] = 1.0
 
 
@@ -267,11 +271,14 @@ def begin_sample(s, g, d, dd, force, log_params):
             return USED, predicted, False, True
         for i in range(3):  # the plain filter reopens the parameters' variances
             s.P[2 + i, 2 + i] += s.reopen[i]
+        fit_reset(s)
     s.z[0] = force
     s.z[1] = d
     s.z[2] = dd
     if decision != CHANGE:
         learn(s, r2, force * force, False)
+    Kc, Bc, n = centred_params(s.x, log_params)
+    fit_sample(s, math.log(d) - s.ln_c[0], dd, force, Kc, Bc, n)
     return USED, predicted, True, decision == CHANGE
 
 
@@ -326,6 +333,7 @@ def measurement_update(s, m, log_params):
         s.y[a] = s.z[a] - s.zp[a]
         for b in range(3):
             s.S[a, b] = s.S_work[a, b] if a < m and b < m else 0.0
+    fit_accumulate(s)
     return USED
 
 
@@ -499,25 +507,52 @@ class JointKalman(Estimator):
     identifies = True
 
     def _hc_information(self):
-        """(K, B, n) and the information of the filter's covariance of its parameters, mapped to
-        K, B, n by the delta method and scaled by the force noise it measured: the running mean
-        squared prediction error (``resid_var``) over the force innovation variance the filter
-        predicted (``S[0, 0]``), times the filter's inflation (``uncertainty.INFLATION``)."""
+        """(K, B, n) and the information of the filter's estimate, from the data it used
+        (:mod:`~huntcrossley.estimators.kalman_data`; docs/estimators.md, "Uncertainty").
+
+        Why not the filter's own covariance: scaled by the measured noise over the innovation
+        variance it predicted (``S[0, 0]``), as it was, it is overconfident by tens in standard
+        deviation, because that variance is mostly the depth's and rate's prior spread, which the
+        same update's depth and rate measurements remove; scaled over the force noise it assumed
+        (``r[0]``) instead, it is about right for K and n, but where the data barely determine a
+        parameter (B at a low damping share) the estimate still carries the start's error, which
+        the linearised ``P`` does not see. So the uncertainty comes from the data of the last
+        ``kalman_data.FIT_MEMORY`` accepted samples: one Gauss-Newton step from the estimate
+        (:func:`~huntcrossley.estimators.uncertainty.data_step`), whose sandwich covariance
+        (``sigma^2`` the running mean squared prediction error) plus the step's outer product
+        (the estimate's lag behind the data) is the estimate's mean squared error, mapped to K, B,
+        n by the delta method."""
         v = self._state.views
-        if v.started[0] == 0.0 or v.resid_n[0] < WARMUP or not v.S[0, 0] > 0.0:
+        if self._paper_form or v.started[0] == 0.0 or v.resid_n[0] < WARMUP:
             return None
         x, ln_c = v.x, v.ln_c[0]
         n = x[4]
+        Kc, Bc = (math.exp(x[2]), math.exp(x[3])) if self.log_params else (x[2], x[3])
+        got = uncertainty.data_step(v.fit_M, v.fit_M2, v.fit_u, np.array([Kc, Bc, n]),
+                                    v.resid_var[0])
+        if got is None:
+            return None
+        step, cov = got
         shift = math.exp(-n * ln_c)
-        if self.log_params:
-            K, B = math.exp(x[2]) * shift, math.exp(x[3]) * shift
-            jac = np.array([[K, 0.0, -K * ln_c], [0.0, B, -B * ln_c], [0.0, 0.0, 1.0]])
-        else:
-            K, B = x[2] * shift, x[3] * shift
-            jac = np.array([[shift, 0.0, -K * ln_c], [0.0, shift, -B * ln_c], [0.0, 0.0, 1.0]])
-        scale = v.resid_var[0] / v.S[0, 0] * uncertainty.INFLATION.get(self.name, 1.0)
-        cov = uncertainty.delta_method(jac, v.P[2:, 2:]) * scale
-        return np.array([K, B, n]), uncertainty.information_of(cov)
+        K, B = Kc * shift, Bc * shift
+        # (K c^n, B c^n, n) -> (K, B, n): K = (K c^n) c^-n
+        jac = np.array([[shift, 0.0, -K * ln_c], [0.0, shift, -B * ln_c], [0.0, 0.0, 1.0]])
+        mse = uncertainty.delta_method(jac, cov + np.outer(step, step))
+        return np.array([K, B, n]), uncertainty.information_of(mse)
+
+    @property
+    def _paper_form(self):
+        return not (self.log_params or self.use_rate or self.scale_free)
+
+    def _not_identified(self):
+        if self._paper_form:
+            # measured on the calibration study's records: they settle at local solutions (n a
+            # fifth of the truth, say) where the data's Gauss-Newton step is small, so the data's
+            # information would vouch for a wrong estimate
+            return ("the paper's formulation (K, B linear, the rate not measured, no data-driven "
+                    "start) settles at local solutions its data cannot tell from the truth: it "
+                    "gives no intervals")
+        return super()._not_identified()
 
     def _excitation(self):
         v = self._state.views

@@ -31,8 +31,8 @@ import numpy as np
 
 from huntcrossley._validate import InputError
 
-__all__ = ["CONVERGED_WIDTH", "DEGENERATE", "IDENTIFIED_WIDTH", "NO_HC", "Uncertain", "delta_method",
-           "hc_force_gradient", "identify", "information_of", "quantile"]
+__all__ = ["CONVERGED_WIDTH", "DEGENERATE", "IDENTIFIED_WIDTH", "NO_HC", "Uncertain", "data_step",
+           "delta_method", "hc_force_gradient", "identify", "information_of", "quantile"]
 
 #: a parameter is identified when the relative half-width of its 95 % interval is below this
 IDENTIFIED_WIDTH = 0.5
@@ -59,6 +59,28 @@ def delta_method(jacobian, cov):
     ``C``."""
     jacobian = np.asarray(jacobian, dtype=float)
     return jacobian @ np.asarray(cov, dtype=float) @ jacobian.T
+
+
+def data_step(M, M2, u, theta, sigma2):
+    """One Gauss-Newton step from an estimate ``theta`` on weighted data, and its covariance.
+
+    ``M = sum w J J^T``, ``M2 = sum w^2 J J^T`` and ``u = sum w J z`` over samples with weights
+    ``w``, gradients ``J`` and working responses ``z`` (``z - J theta`` the residual, to first
+    order). Returns ``(step, cov)``: ``step = M^+ (u - M theta)`` (the weighted least squares'
+    solution less ``theta``) and ``cov = sigma2 M^+ M2 M^+`` (its sandwich covariance, the noise
+    of variance ``sigma2``), ``M^+`` the pseudo-inverse (in unit-diagonal scaling: a direction the
+    data do not excite gets no step and no variance, hence no information); None without data.
+    """
+    M = 0.5 * (np.asarray(M, dtype=float) + np.asarray(M, dtype=float).T)
+    d = np.diag(M)
+    if not (np.all(np.isfinite(M)) and np.all(d > 0.0) and math.isfinite(sigma2)):
+        return None
+    scale = np.sqrt(d)
+    w, v = np.linalg.eigh(M / np.outer(scale, scale))
+    keep = w > 1e-12 * w[-1]
+    pinv = (v[:, keep] / w[keep]) @ v[:, keep].T / np.outer(scale, scale)
+    step = pinv @ (np.asarray(u, dtype=float) - M @ np.asarray(theta, dtype=float))
+    return step, sigma2 * pinv @ np.asarray(M2, dtype=float) @ pinv
 
 
 def information_of(cov):
@@ -272,13 +294,7 @@ class Uncertain:
 #: deviations on tests/test_intervals.py's records; a factor 8 in variance brings its 95 % coverage
 #: to 93-94 % (12 gave 100 %).
 INFLATION: dict = {"haddadi": 8.0}
-#: variance inflation per parameter (K, B, n), applied to the information of K, B, n of the joint
-#: Kalman filters: their covariance is known to be overconfident (the linearisation, or the sigma
-#: points, of d^n (K + B dd) at a state that is itself uncertain, noise on the depth and rate that
-#: the constant-rate model passes into the parameters, and a drift variance so small that P
-#: shrinks like 1/N while a bias from the start remains): measured on tests/test_intervals.py's
-#: records, their errors are up to 6-9 standard deviations in K and n, and hundreds in B. The
-#: paper's own forms (K, B linear in the state, no rate measured) are worse by far: hundreds of
-#: standard deviations in n
-PARAMETER_INFLATION: dict = {"ekf": (100.0, 1e5, 50.0), "ukf": (50.0, 1e5, 25.0),
-                             "ekf_paper": (1e6, 1e6, 1e6), "ukf_paper": (1e6, 1e6, 1e6)}
+#: variance inflation per parameter (K, B, n) of a method's information about K, B, n, by the
+#: estimator's name (none elsewhere; none needed now: the joint Kalman filters take theirs from the
+#: data they used, ``kalman_common.JointKalman._hc_information``)
+PARAMETER_INFLATION: dict = {}

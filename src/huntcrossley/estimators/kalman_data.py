@@ -1,0 +1,59 @@
+"""The data's own information about the joint Kalman filters' parameters, gathered as they run:
+the source of their intervals (:meth:`~huntcrossley.estimators.kalman_common.JointKalman.interval`;
+docs/estimators.md, "Uncertainty").
+
+Each accepted sample adds the gradient ``J`` of the law in the centred parameters
+``theta = (K c^n, B c^n, n)`` at the measured depth and rate and the prior estimate, and its
+Gauss-Newton working response ``z = force - F + J theta``, to exponentially forgetting sums over
+the last ``FIT_MEMORY`` samples (weights ``w = lambda^age``): ``M = sum w J J^T``,
+``M2 = sum w^2 J J^T`` and ``u = sum w J z``. From them, on demand, one Gauss-Newton step from the
+filter's estimate and the step's sandwich covariance
+(:func:`~huntcrossley.estimators.uncertainty.data_step`). About 30 multiply-adds a sample.
+"""
+
+from __future__ import annotations
+
+from huntcrossley._compile import helper
+from huntcrossley.model.law import hc_gradient_ln
+
+__all__ = ["FIT_MEMORY", "fit_accumulate", "fit_reset", "fit_sample"]
+
+#: the memory (samples) of the data's information: longer than the filters' own under their default
+#: drift (a few hundred samples), so that the data's estimate is at least as precise as theirs, and
+#: short enough to forget the transient after the start
+FIT_MEMORY = 2000.0
+
+
+@helper
+def fit_reset(s):
+    """Forget the data's information (a start, a change of material)."""
+    for i in range(3):
+        s.fit_u[i] = 0.0
+        for j in range(3):
+            s.fit_M[i, j] = 0.0
+            s.fit_M2[i, j] = 0.0
+
+
+@helper
+def fit_sample(s, x, dd, force, Kc, Bc, n):
+    """A sample's gradient of the law in ``(K c^n, B c^n, n)`` at the centred log depth
+    ``x = ln(d / c)``, the rate ``dd`` and the prior estimate, and its working response
+    ``force - F + J theta`` (``= force + J_n n``: the law is linear in K c^n and B c^n), into
+    ``s.fit_j``; :func:`fit_accumulate` adds them in once the update is accepted."""
+    _, j0, j1, j2 = hc_gradient_ln(x, dd, Kc, Bc, n)
+    s.fit_j[0], s.fit_j[1], s.fit_j[2] = j0, j1, j2
+    s.fit_j[3] = force + j2 * n
+
+
+@helper
+def fit_accumulate(s):
+    """Add the sample held in ``s.fit_j`` to ``M``, ``M2`` and ``u`` (module docstring)."""
+    lam = 1.0 - 1.0 / FIT_MEMORY
+    lam2 = lam * lam
+    for i in range(3):
+        ji = s.fit_j[i]
+        s.fit_u[i] = lam * s.fit_u[i] + ji * s.fit_j[3]
+        for j in range(3):
+            jj = ji * s.fit_j[j]
+            s.fit_M[i, j] = lam * s.fit_M[i, j] + jj
+            s.fit_M2[i, j] = lam2 * s.fit_M2[i, j] + jj
