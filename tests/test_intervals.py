@@ -12,17 +12,21 @@ import pytest
 from huntcrossley.estimators import make, uncertainty
 from huntcrossley.estimators.uncertainty import NO_HC, quantile
 
-HC_METHODS = ("haddadi", "gradient_descent", "lm", "ekf", "ukf")
-#: (K, B, n, centre depth, amplitude): a soft gel, a silicone, a stiff rubber
-MATERIALS = {"gel": (40.0, 8.0, 1.2, 0.02, 0.01), "silicone": (2e4, 800.0, 1.3, 0.005, 0.003),
-             "rubber": (4e5, 6e3, 1.5, 0.002, 0.001)}
+HC_METHODS = ("haddadi", "gradient_descent", "lm", "ekf", "ukf", "bayes")
+#: (K, B, n, centre depth, amplitude, frequency): a soft gel, a damped gel (the damping force up
+#: to B a w / K = 150 * 0.01 * 2 pi * 2 / 100 = 19 % of the elastic one), a silicone, a stiff
+#: rubber
+MATERIALS = {"gel": (40.0, 8.0, 1.2, 0.02, 0.01, 1.5),
+             "damped-gel": (100.0, 150.0, 1.4, 0.02, 0.01, 2.0),
+             "silicone": (2e4, 800.0, 1.3, 0.005, 0.003, 1.5),
+             "rubber": (4e5, 6e3, 1.5, 0.002, 0.001, 1.5)}
 SEEDS = 10
 
 
-def record(material, seed, duration=5.0, hz=1.5):
+def record(material, seed, duration=5.0):
     """A sinusoidal indentation at 1 kHz with noise on force (1 % of the peak), depth (10 um) and
     rate (1 mm/s); the truth (K, B, n)."""
-    K, B, n, centre, amplitude = MATERIALS[material]
+    K, B, n, centre, amplitude, hz = MATERIALS[material]
     rng = np.random.default_rng(seed)
     t = np.arange(int(duration * 1000)) * 1e-3
     w = 2 * np.pi * hz
