@@ -206,3 +206,54 @@ def test_no_estimate_yet_has_no_interval():
     assert est.interval() == {"K": None, "B": None, "n": None}
     assert est.identification["K"] == "no estimate yet"
     assert est.force_interval(0.01, 0.0) is None
+
+
+def test_the_data_step_is_weighted_least_squares():
+    """``data_step``: the weighted least squares' solution less the estimate, and its sandwich
+    covariance ``sigma^2 (J^T W J)^-1 J^T W^2 J (J^T W J)^-1``, against numpy's least squares."""
+    rng = np.random.default_rng(4)
+    J = rng.standard_normal((300, 3)) * [1.0, 1e3, 1e-2]
+    z = J @ [2.0, -3e-3, 40.0] + 0.1 * rng.standard_normal(300)
+    w = 0.99 ** np.arange(300)[::-1]
+    theta = np.array([1.5, 1e-3, 10.0])
+    step, cov = uncertainty.data_step(J.T @ (w[:, None] * J), J.T @ (w[:, None] ** 2 * J),
+                                      J.T @ (w * z), theta, 0.01)
+    solution = np.linalg.lstsq(np.sqrt(w)[:, None] * J, np.sqrt(w) * z, rcond=None)[0]
+    np.testing.assert_allclose(theta + step, solution, rtol=1e-9)
+    inv = np.linalg.inv(J.T @ (w[:, None] * J))
+    np.testing.assert_allclose(cov, 0.01 * inv @ (J.T @ (w[:, None] ** 2 * J)) @ inv, rtol=1e-9)
+    # a direction the data do not excite (the third column a copy of the first) gets no step
+    # and no variance
+    J[:, 2] = J[:, 0]
+    step, cov = uncertainty.data_step(J.T @ J, J.T @ J, J.T @ z, theta, 0.01)
+    null = np.array([1.0, 0.0, -1.0]) / math.sqrt(2.0)
+    assert abs(step @ null) < 1e-9 * np.abs(step).max()
+    assert abs(null @ cov @ null) < 1e-9 * np.abs(cov).max()
+
+
+@pytest.mark.parametrize("name", ["ekf", "ukf"])
+def test_the_filters_gather_the_data_they_used(name):
+    """The EKF's and UKF's interval data (``fit_M``, ``fit_M2``, ``fit_u``): the forgetting sums of
+    ``J J^T`` and ``J z`` over the samples they learned from, at each sample's prior estimate,
+    recomputed from the record and the run's history."""
+    from huntcrossley.estimators.kalman_data import FIT_MEMORY
+
+    d, dd, f, _ = record("damped-gel", 5)
+    est = make(name)
+    h = est.run(d, dd, f)
+    v = est._state.views
+    ln_c = v.ln_c[0]
+    used = np.flatnonzero((h.status == 0) & np.isfinite(h.predicted))
+    K, B, n = h.K[used - 1], h.B[used - 1], h.n[used - 1]  # each sample's prior estimate
+    shift = np.exp(n * ln_c)
+    x = np.log(d[used]) - ln_c
+    dn = np.exp(n * x)
+    F = dn * (K * shift + B * shift * dd[used])
+    J = np.stack([dn, dn * dd[used], F * x], axis=1)
+    # the working response f - F + J theta: the law is linear in K c^n and B c^n
+    z = f[used] - F + J[:, 0] * K * shift + J[:, 1] * B * shift + J[:, 2] * n
+    lam = 1.0 - 1.0 / FIT_MEMORY
+    w = lam ** np.arange(len(used))[::-1]
+    np.testing.assert_allclose(v.fit_M, J.T @ (w[:, None] * J), rtol=1e-8)
+    np.testing.assert_allclose(v.fit_M2, J.T @ (w[:, None] ** 2 * J), rtol=1e-8)
+    np.testing.assert_allclose(v.fit_u, J.T @ (w * z), rtol=1e-8)
