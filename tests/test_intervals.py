@@ -217,7 +217,7 @@ def test_the_data_step_is_weighted_least_squares():
     w = 0.99 ** np.arange(300)[::-1]
     theta = np.array([1.5, 1e-3, 10.0])
     step, cov = uncertainty.data_step(J.T @ (w[:, None] * J), J.T @ (w[:, None] ** 2 * J),
-                                      J.T @ (w * z), theta, 0.01)
+                                      J.T @ (w * (z - J @ theta)), 0.01)
     solution = np.linalg.lstsq(np.sqrt(w)[:, None] * J, np.sqrt(w) * z, rcond=None)[0]
     np.testing.assert_allclose(theta + step, solution, rtol=1e-9)
     inv = np.linalg.inv(J.T @ (w[:, None] * J))
@@ -225,10 +225,15 @@ def test_the_data_step_is_weighted_least_squares():
     # a direction the data do not excite (the third column a copy of the first) gets no step
     # and no variance
     J[:, 2] = J[:, 0]
-    step, cov = uncertainty.data_step(J.T @ J, J.T @ J, J.T @ z, theta, 0.01)
+    step, cov = uncertainty.data_step(J.T @ J, J.T @ J, J.T @ (z - J @ theta), 0.01)
     null = np.array([1.0, 0.0, -1.0]) / math.sqrt(2.0)
     assert abs(step @ null) < 1e-9 * np.abs(step).max()
     assert abs(null @ cov @ null) < 1e-9 * np.abs(cov).max()
+    # with keep, the step in those coordinates with the others held: least squares on their columns
+    J = rng.standard_normal((300, 3))
+    step, _ = uncertainty.data_step(J.T @ J, J.T @ J, J.T @ (z - J @ theta), 0.01, keep=(0, 2))
+    held = np.linalg.lstsq(J[:, [0, 2]], z - J @ theta, rcond=None)[0]
+    np.testing.assert_allclose(step, [held[0], 0.0, held[1]], rtol=1e-9, atol=1e-12)
 
 
 @pytest.mark.parametrize("name", ["ekf", "ukf"])
@@ -257,3 +262,21 @@ def test_the_filters_gather_the_data_they_used(name):
     np.testing.assert_allclose(v.fit_M, J.T @ (w[:, None] * J), rtol=1e-8)
     np.testing.assert_allclose(v.fit_M2, J.T @ (w[:, None] ** 2 * J), rtol=1e-8)
     np.testing.assert_allclose(v.fit_u, J.T @ (w * z), rtol=1e-8)
+
+
+def test_k_and_n_are_judged_by_the_information_given_b_where_b_is_not_identified():
+    """identify's ``given_b``: where B is not identified, K's and n's variances are those of the
+    information given B (diagonal here, so no rate: 1 / I_KK and 1 / I_nn); B's comes from
+    ``info``, and where B is identified ``given_b`` is not used."""
+    values = [100.0, 1.0, 1.5]
+    info = np.diag([1.0, 1e-2, 1e4])  # B's 95 % interval +-1960 %: not identified
+    given_b = np.diag([0.25, 1.0, 2500.0])
+    _, var, identified, _ = uncertainty.identify(values, info, given_b)
+    assert identified == {"K": True, "B": False, "n": True}
+    np.testing.assert_allclose(var[[0, 2]], [4.0, 4e-4], rtol=1e-9)
+    _, var, _, _ = uncertainty.identify(values, info)
+    np.testing.assert_allclose(var[[0, 2]], [1.0, 1e-4], rtol=1e-9)
+    info[1, 1] = 1e4  # B's 95 % interval +-1.96 %: identified, given_b ignored
+    _, var, identified, _ = uncertainty.identify(values, info, given_b)
+    assert all(identified.values())
+    np.testing.assert_allclose(var, [1.0, 1e-4, 1e-4], rtol=1e-9)

@@ -518,27 +518,35 @@ class JointKalman(Estimator):
         parameter (B at a low damping share) the estimate still carries the start's error, which
         the linearised ``P`` does not see. So the uncertainty comes from the data of the last
         ``kalman_data.FIT_MEMORY`` accepted samples: one Gauss-Newton step from the estimate
-        (:func:`~huntcrossley.estimators.uncertainty.data_step`), whose sandwich covariance
-        (``sigma^2`` the running mean squared prediction error) plus the step's outer product
-        (the estimate's lag behind the data) is the estimate's mean squared error, mapped to K, B,
-        n by the delta method."""
+        (:func:`~huntcrossley.estimators.uncertainty.data_step`, in K, B, n), whose sandwich
+        covariance (``sigma^2`` the running mean squared prediction error) plus the step's outer
+        product (the estimate's lag behind the data) is the estimate's mean squared error. Where
+        B is not identified, K and n are judged given B (``uncertainty.identify``), so their lag is
+        the step with B held (the third entry returned)."""
         v = self._state.views
         if self._paper_form or v.started[0] == 0.0 or v.resid_n[0] < WARMUP:
             return None
         x, ln_c = v.x, v.ln_c[0]
         n = x[4]
         Kc, Bc = (math.exp(x[2]), math.exp(x[3])) if self.log_params else (x[2], x[3])
-        got = uncertainty.data_step(v.fit_M, v.fit_M2, v.fit_u, np.array([Kc, Bc, n]),
-                                    v.resid_var[0])
+        shift = math.exp(-n * ln_c)
+        values = np.array([Kc * shift, Bc * shift, n])
+        # the data's sums are in (K c^n, B c^n, n); T = their derivatives in (K, B, n)
+        T = np.array([[1.0 / shift, 0.0, Kc * ln_c], [0.0, 1.0 / shift, Bc * ln_c],
+                      [0.0, 0.0, 1.0]])
+        M, M2 = T.T @ v.fit_M @ T, T.T @ v.fit_M2 @ T
+        score = T.T @ (v.fit_u - v.fit_M @ np.array([Kc, Bc, n]))
+        got = uncertainty.data_step(M, M2, score, v.resid_var[0])
         if got is None:
             return None
         step, cov = got
-        shift = math.exp(-n * ln_c)
-        K, B = Kc * shift, Bc * shift
-        # (K c^n, B c^n, n) -> (K, B, n): K = (K c^n) c^-n
-        jac = np.array([[shift, 0.0, -K * ln_c], [0.0, shift, -B * ln_c], [0.0, 0.0, 1.0]])
-        mse = uncertainty.delta_method(jac, cov + np.outer(step, step))
-        return np.array([K, B, n]), uncertainty.information_of(mse)
+        info = uncertainty.information_of(cov + np.outer(step, step))
+        # K (as K + B v) and n are judged given B where B is not identified: their lag given B is
+        # the step with B held
+        held = uncertainty.data_step(M, M2, score, v.resid_var[0], keep=(0, 2))
+        if held is None:
+            return values, info
+        return values, info, uncertainty.information_of(cov + np.outer(held[0], held[0]))
 
     @property
     def _paper_form(self):

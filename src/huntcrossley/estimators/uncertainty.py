@@ -61,25 +61,31 @@ def delta_method(jacobian, cov):
     return jacobian @ np.asarray(cov, dtype=float) @ jacobian.T
 
 
-def data_step(M, M2, u, theta, sigma2):
-    """One Gauss-Newton step from an estimate ``theta`` on weighted data, and its covariance.
+def data_step(M, M2, score, sigma2, keep=None):
+    """One Gauss-Newton step on weighted data, and its covariance.
 
-    ``M = sum w J J^T``, ``M2 = sum w^2 J J^T`` and ``u = sum w J z`` over samples with weights
-    ``w``, gradients ``J`` and working responses ``z`` (``z - J theta`` the residual, to first
-    order). Returns ``(step, cov)``: ``step = M^+ (u - M theta)`` (the weighted least squares'
-    solution less ``theta``) and ``cov = sigma2 M^+ M2 M^+`` (its sandwich covariance, the noise
-    of variance ``sigma2``), ``M^+`` the pseudo-inverse (in unit-diagonal scaling: a direction the
-    data do not excite gets no step and no variance, hence no information); None without data.
+    ``M = sum w J J^T`` and ``M2 = sum w^2 J J^T`` over samples with weights ``w`` and gradients
+    ``J``; ``score = sum w J r`` with ``r`` the residuals (data less model) at the estimate.
+    Returns ``(step, cov)``: ``step = M^+ score`` (the weighted least squares' solution less the
+    estimate) and ``cov = sigma2 M^+ M2 M^+`` (its sandwich covariance, the noise of variance
+    ``sigma2``), ``M^+`` the pseudo-inverse (in unit-diagonal scaling: a direction the data do not
+    excite gets no step and no variance, hence no information); with ``keep`` (indices) the step
+    in those coordinates only, the others held (zero there). None without data.
     """
-    M = 0.5 * (np.asarray(M, dtype=float) + np.asarray(M, dtype=float).T)
-    d = np.diag(M)
+    M = np.asarray(M, dtype=float)
+    M = 0.5 * (M + M.T)
+    p = len(M)
+    idx = np.arange(p) if keep is None else np.asarray(keep)
+    sub = M[np.ix_(idx, idx)]
+    d = np.diag(sub)
     if not (np.all(np.isfinite(M)) and np.all(d > 0.0) and math.isfinite(sigma2)):
         return None
     scale = np.sqrt(d)
-    w, v = np.linalg.eigh(M / np.outer(scale, scale))
-    keep = w > 1e-12 * w[-1]
-    pinv = (v[:, keep] / w[keep]) @ v[:, keep].T / np.outer(scale, scale)
-    step = pinv @ (np.asarray(u, dtype=float) - M @ np.asarray(theta, dtype=float))
+    w, v = np.linalg.eigh(sub / np.outer(scale, scale))
+    good = w > 1e-12 * w[-1]
+    pinv = np.zeros((p, p))
+    pinv[np.ix_(idx, idx)] = (v[:, good] / w[good]) @ v[:, good].T / np.outer(scale, scale)
+    step = pinv @ np.asarray(score, dtype=float)
     return step, sigma2 * pinv @ np.asarray(M2, dtype=float) @ pinv
 
 
@@ -121,9 +127,12 @@ def _marginal(info):
     return var, vif
 
 
-def identify(values, info, *, width=None):
+def identify(values, info, given_b=None, *, width=None):
     """The identification rule (module docstring) for an estimate ``values = [K, B, n]`` with
-    information matrix ``info`` (3 x 3, in K, B, n).
+    information matrix ``info`` (3 x 3, in K, B, n). ``given_b``, if given, is the information to
+    judge K and n by where B is not identified (they are then judged given B: a method whose
+    uncertainty given B differs from the conditional of ``info``, such as a lag of the estimate
+    that B's error dominates, says so here).
 
     Returns ``(centre, variance, identified, reasons)``: the values the intervals are centred on
     (K + B v where B is not identified), their variances, and per parameter whether it is
@@ -149,6 +158,8 @@ def identify(values, info, *, width=None):
         return ""
 
     reasons["B"] = verdict(1, "B", "the damping")
+    if reasons["B"] and given_b is not None and np.all(np.isfinite(given_b)):
+        info = np.asarray(given_b, dtype=float)
     if reasons["B"] and info[0, 0] > 0.0:
         # K absorbs B v: the coordinates (K + v B, B, n), B dropped (given B)
         rate = info[0, 1] / info[0, 0]
@@ -183,7 +194,8 @@ class Uncertain:
 
     def _hc_information(self):
         """``(values [K, B, n], information 3 x 3 in K, B, n)`` of the current estimate, or None
-        (no estimate yet, or a method without K, B, n)."""
+        (no estimate yet, or a method without K, B, n); a third entry, if any, is the information
+        given B (:func:`identify`'s ``given_b``)."""
         return None
 
     def _not_identified(self):
@@ -201,7 +213,7 @@ class Uncertain:
         if got is None or factors is None:
             return got
         inv = 1.0 / np.sqrt(np.asarray(factors, dtype=float))
-        return got[0], got[1] * np.outer(inv, inv)
+        return (got[0], *(i if i is None else i * np.outer(inv, inv) for i in got[1:]))
 
     def _identification(self):
         got = self._information()
@@ -242,7 +254,7 @@ class Uncertain:
         got = self._information()
         if got is None:
             return None
-        values, info = got
+        values, info = got[0], got[1]
         _, grad = hc_force_gradient(d, dd, *values)
         cov = np.linalg.pinv(0.5 * (info + info.T), rcond=1e-12, hermitian=True)
         return float(grad @ cov @ grad), float(self._state.views.resid_var[0])
