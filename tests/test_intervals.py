@@ -12,17 +12,21 @@ import pytest
 from huntcrossley.estimators import make, uncertainty
 from huntcrossley.estimators.uncertainty import NO_HC, quantile
 
-HC_METHODS = ("haddadi", "gradient_descent", "lm", "ekf", "ukf")
-#: (K, B, n, centre depth, amplitude): a soft gel, a silicone, a stiff rubber
-MATERIALS = {"gel": (40.0, 8.0, 1.2, 0.02, 0.01), "silicone": (2e4, 800.0, 1.3, 0.005, 0.003),
-             "rubber": (4e5, 6e3, 1.5, 0.002, 0.001)}
+HC_METHODS = ("haddadi", "gradient_descent", "lm", "ekf", "ukf", "bayes")
+#: (K, B, n, centre depth, amplitude, frequency): a soft gel, a damped gel (the damping force up
+#: to B a w / K = 150 * 0.01 * 2 pi * 2 / 100 = 19 % of the elastic one), a silicone, a stiff
+#: rubber
+MATERIALS = {"gel": (40.0, 8.0, 1.2, 0.02, 0.01, 1.5),
+             "damped-gel": (100.0, 150.0, 1.4, 0.02, 0.01, 2.0),
+             "silicone": (2e4, 800.0, 1.3, 0.005, 0.003, 1.5),
+             "rubber": (4e5, 6e3, 1.5, 0.002, 0.001, 1.5)}
 SEEDS = 10
 
 
-def record(material, seed, duration=5.0, hz=1.5):
+def record(material, seed, duration=5.0):
     """A sinusoidal indentation at 1 kHz with noise on force (1 % of the peak), depth (10 um) and
     rate (1 mm/s); the truth (K, B, n)."""
-    K, B, n, centre, amplitude = MATERIALS[material]
+    K, B, n, centre, amplitude, hz = MATERIALS[material]
     rng = np.random.default_rng(seed)
     t = np.arange(int(duration * 1000)) * 1e-3
     w = 2 * np.pi * hz
@@ -202,3 +206,77 @@ def test_no_estimate_yet_has_no_interval():
     assert est.interval() == {"K": None, "B": None, "n": None}
     assert est.identification["K"] == "no estimate yet"
     assert est.force_interval(0.01, 0.0) is None
+
+
+def test_the_data_step_is_weighted_least_squares():
+    """``data_step``: the weighted least squares' solution less the estimate, and its sandwich
+    covariance ``sigma^2 (J^T W J)^-1 J^T W^2 J (J^T W J)^-1``, against numpy's least squares."""
+    rng = np.random.default_rng(4)
+    J = rng.standard_normal((300, 3)) * [1.0, 1e3, 1e-2]
+    z = J @ [2.0, -3e-3, 40.0] + 0.1 * rng.standard_normal(300)
+    w = 0.99 ** np.arange(300)[::-1]
+    theta = np.array([1.5, 1e-3, 10.0])
+    step, cov = uncertainty.data_step(J.T @ (w[:, None] * J), J.T @ (w[:, None] ** 2 * J),
+                                      J.T @ (w * (z - J @ theta)), 0.01)
+    solution = np.linalg.lstsq(np.sqrt(w)[:, None] * J, np.sqrt(w) * z, rcond=None)[0]
+    np.testing.assert_allclose(theta + step, solution, rtol=1e-9)
+    inv = np.linalg.inv(J.T @ (w[:, None] * J))
+    np.testing.assert_allclose(cov, 0.01 * inv @ (J.T @ (w[:, None] ** 2 * J)) @ inv, rtol=1e-9)
+    # a direction the data do not excite (the third column a copy of the first) gets no step
+    # and no variance
+    J[:, 2] = J[:, 0]
+    step, cov = uncertainty.data_step(J.T @ J, J.T @ J, J.T @ (z - J @ theta), 0.01)
+    null = np.array([1.0, 0.0, -1.0]) / math.sqrt(2.0)
+    assert abs(step @ null) < 1e-9 * np.abs(step).max()
+    assert abs(null @ cov @ null) < 1e-9 * np.abs(cov).max()
+    # with keep, the step in those coordinates with the others held: least squares on their columns
+    J = rng.standard_normal((300, 3))
+    step, _ = uncertainty.data_step(J.T @ J, J.T @ J, J.T @ (z - J @ theta), 0.01, keep=(0, 2))
+    held = np.linalg.lstsq(J[:, [0, 2]], z - J @ theta, rcond=None)[0]
+    np.testing.assert_allclose(step, [held[0], 0.0, held[1]], rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["ekf", "ukf"])
+def test_the_filters_gather_the_data_they_used(name):
+    """The EKF's and UKF's interval data (``fit_M``, ``fit_M2``, ``fit_u``): the forgetting sums of
+    ``J J^T`` and ``J z`` over the samples they learned from, at each sample's prior estimate,
+    recomputed from the record and the run's history."""
+    from huntcrossley.estimators.kalman_data import FIT_MEMORY
+
+    d, dd, f, _ = record("damped-gel", 5)
+    est = make(name)
+    h = est.run(d, dd, f)
+    v = est._state.views
+    ln_c = v.ln_c[0]
+    used = np.flatnonzero((h.status == 0) & np.isfinite(h.predicted))
+    K, B, n = h.K[used - 1], h.B[used - 1], h.n[used - 1]  # each sample's prior estimate
+    shift = np.exp(n * ln_c)
+    x = np.log(d[used]) - ln_c
+    dn = np.exp(n * x)
+    F = dn * (K * shift + B * shift * dd[used])
+    J = np.stack([dn, dn * dd[used], F * x], axis=1)
+    # the working response f - F + J theta: the law is linear in K c^n and B c^n
+    z = f[used] - F + J[:, 0] * K * shift + J[:, 1] * B * shift + J[:, 2] * n
+    lam = 1.0 - 1.0 / FIT_MEMORY
+    w = lam ** np.arange(len(used))[::-1]
+    np.testing.assert_allclose(v.fit_M, J.T @ (w[:, None] * J), rtol=1e-8)
+    np.testing.assert_allclose(v.fit_M2, J.T @ (w[:, None] ** 2 * J), rtol=1e-8)
+    np.testing.assert_allclose(v.fit_u, J.T @ (w * z), rtol=1e-8)
+
+
+def test_k_and_n_are_judged_by_the_information_given_b_where_b_is_not_identified():
+    """identify's ``given_b``: where B is not identified, K's and n's variances are those of the
+    information given B (diagonal here, so no rate: 1 / I_KK and 1 / I_nn); B's comes from
+    ``info``, and where B is identified ``given_b`` is not used."""
+    values = [100.0, 1.0, 1.5]
+    info = np.diag([1.0, 1e-2, 1e4])  # B's 95 % interval +-1960 %: not identified
+    given_b = np.diag([0.25, 1.0, 2500.0])
+    _, var, identified, _ = uncertainty.identify(values, info, given_b)
+    assert identified == {"K": True, "B": False, "n": True}
+    np.testing.assert_allclose(var[[0, 2]], [4.0, 4e-4], rtol=1e-9)
+    _, var, _, _ = uncertainty.identify(values, info)
+    np.testing.assert_allclose(var[[0, 2]], [1.0, 1e-4], rtol=1e-9)
+    info[1, 1] = 1e4  # B's 95 % interval +-1.96 %: identified, given_b ignored
+    _, var, identified, _ = uncertainty.identify(values, info, given_b)
+    assert all(identified.values())
+    np.testing.assert_allclose(var, [1.0, 1e-4, 1e-4], rtol=1e-9)
