@@ -205,3 +205,13 @@ def test_a_step_that_is_not_compiled_is_named_as_such():
 
     with pytest.raises(TypeError, match="no compiled step kernel: write it to the estimator contract"):
         _ = PythonStep().step_kernel
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_has_estimate_is_false_until_the_data_gave_one(name, example):
+    """Before any sample the state holds the start, no estimate; after a record of the material
+    every method holds one (``has_estimate``, which fit and health read)."""
+    est = make(name)
+    assert est.has_estimate is False
+    est.run(*record())
+    assert est.has_estimate is True

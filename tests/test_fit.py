@@ -14,7 +14,7 @@ import pytest
 from huntcrossley import InputError
 from huntcrossley.cli import main
 from huntcrossley.fit import fit_record
-from huntcrossley.io import derive_rate, load, read_csv
+from huntcrossley.io import Record, derive_rate, load, read_csv
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bagmaker import write_bag  # noqa: E402
@@ -444,3 +444,37 @@ def test_a_unit_it_cannot_read_is_refused(tmp_path, column, needle):
     p = write_csv(tmp_path / "bad_unit.csv", [], names, zip(t, d, f, strict=True))
     with pytest.raises(InputError, match=re.escape(needle)):
         read_csv(p)
+
+
+def test_an_online_filter_runs_at_the_records_sample_step():
+    """A 10 Hz record whose depth moves several mm between samples: the EKF's motion model must
+    predict one record step ahead, not the 1 kHz loop's 1 ms. With the record's step its K
+    interval is about +-0.15 % and covers the truth; with 1 ms it would be about +-2 %."""
+    rng = np.random.default_rng(0)
+    t = np.arange(3000) * 0.1
+    d = 0.03 + 0.015 * np.sin(t) + 0.006 * np.sin(4.0 * t)
+    dd = 0.015 * np.cos(t) + 0.024 * np.cos(4.0 * t)
+    f = d**N * (K + B * dd) + rng.normal(0, 0.005, len(t))
+    res = fit_record(Record(t, d, dd, f), method="ekf")
+    lo, hi = res.ci95["K"]
+    assert lo < K < hi and (hi - lo) / 2 < 0.005 * K
+    assert res.ci95["n"][0] < N < res.ci95["n"][1]
+
+
+def test_an_online_method_that_determines_nothing_reports_no_law(tmp_path, capsys):
+    """The phantom's slow ramps and holds leave the EKF with none of K, B, n identified: no
+    number stands for them, nor for the force RMSE or the reference force, and no warning judges
+    the placeholder the filter holds (its n, its fit); the figure shows the data alone."""
+    assert main(["fit", str(DATA / "EF30_0T_A1.csv"), "--method", "ekf", "--json",
+                 "--out", str(tmp_path)]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert out["K"] is None and out["B"] is None and out["n"] is None
+    assert out["force_rmse"] is None and out["r2"] is None
+    assert out["reference_force"]["force"] is None and out["adequacy"] == []
+    assert "determined none of K, B, n" in captured.err
+    assert "poor fit" not in captured.err and "n = " not in captured.err
+    assert (tmp_path / "fit_EF30_0T_A1.png").stat().st_size > 0
+    assert main(["fit", str(DATA / "EF30_0T_A1.csv"), "--method", "ekf"]) == 0
+    text = capsys.readouterr().out
+    assert "force at 10 mm = not determined" in text and "force RMSE: no law determined" in text

@@ -65,6 +65,7 @@ sphere's ``c = (4/3) sqrt(R)``, ``n_geo = 3/2``; a flat punch's ``c = 2 a``, ``n
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass, field
 
@@ -78,6 +79,7 @@ from huntcrossley.fit_checks import (
     DEPTH_MIN,
     MIN_SAMPLES,
     check_data,
+    default_reference_depth,
     metres,
     offset_text,
     online_reference,
@@ -125,8 +127,8 @@ class FitResult:
     ci95: dict
     identifiable: dict
     reasons: dict
-    force_rmse: float
-    r2: float
+    force_rmse: float | None  # None where no law was determined (:attr:`determined`)
+    r2: float | None
     samples_used: int
     depth_range: tuple
     method: str
@@ -156,14 +158,24 @@ class FitResult:
     adequacy: list = field(default_factory=list)
     t: np.ndarray | None = field(default=None, repr=False)
 
+    @property
+    def determined(self):
+        """Whether there is a law: False where an online method determined none of K, B, n."""
+        return self.law is not None or self.n is not None
+
     def predict(self, d, dd):
-        """Force of the fitted law at (d, dd) (the raw law, unclipped, as fitted)."""
+        """Force of the fitted law at (d, dd) (the raw law, unclipped, as fitted); an
+        :class:`~huntcrossley.InputError` where no law was determined (:attr:`determined`)."""
+        if not self.determined:
+            raise InputError(f"{self.method} determined no law from these data: nothing to predict")
         K, B, n = self.law if self.law is not None else (self.K, self.damping, self.n)
         return hunt_crossley_force(d, dd, K, B, n, clip_tensile=False)
 
     def units(self):
-        """The units of K, B and n for this fit's n."""
+        """The units of K, B and n for this fit's n (n itself where none was determined)."""
         n = self.law[2] if self.law is not None else self.n
+        if n is None:
+            return {"K": "N/m^n", "B": "N s/m^(n+1)", "n": "dimensionless"}
         return {"K": f"N/m^{n:.4g}", "B": f"N s/m^{n + 1:.4g}", "n": "dimensionless"}
 
     def as_dict(self):
@@ -176,6 +188,38 @@ class FitResult:
                 "health_reason": self.health_reason, "reference_force": self.reference_force,
                 "equivalent_modulus": self.equivalent_modulus, "contact_point": self.contact_point,
                 "inverted": self.inverted, "adequacy": self.adequacy}
+
+
+def _record_settings(method, t):
+    """The settings an online method takes from the record: a filter's sample step ``dt`` (its
+    motion model predicts the depth ``dt`` ahead), the median step between the samples it runs on
+    (the default, 1 ms, would be a 1 kHz loop's)."""
+    steps = np.diff(np.asarray(t, dtype=float))
+    steps = steps[np.isfinite(steps) & (steps > 0)]
+    if "dt" not in inspect.signature(ESTIMATORS[method]).parameters or not steps.size:
+        return {}
+    return {"dt": float(np.median(steps))}
+
+
+def _undetermined(record, keep, d, dd, force, method, est, health, health_reason, warnings,
+                  contact, inverted, unit, reference_depth):
+    """The result of an online method that determined none of K, B, n: no law, so no force RMSE,
+    no reference force and no check of the law's adequacy (each would judge a placeholder)."""
+    why = (est.identification if est.has_estimate else
+           dict.fromkeys(("K", "B", "n"), f"{method} holds no estimate: {health_reason}"))
+    warnings.append(f"{method} determined none of K, B, n from these data, so there is no law to "
+                    "judge (no force RMSE, no reference force or modulus, no adequacy check); the batch fit "
+                    "(method 'batch') fits the whole record at once")
+    depth = (default_reference_depth(float(np.max(d)), unit) if reference_depth is None
+             else metres(reference_depth, unit))
+    none = dict.fromkeys(("K", "B", "n"))
+    return FitResult(
+        K=None, B=None, n=None, ci95=dict(none), identifiable=dict.fromkeys(none, False),
+        reasons=dict(why), force_rmse=None, r2=None, samples_used=int(len(d)),
+        depth_range=(float(d.min()), float(d.max())), method=method, vif={}, d=d, dd=dd,
+        force=force, warnings=warnings, health=health, health_reason=health_reason,
+        reference_force={"depth": depth, "rate": float(np.mean(dd)), "force": None, "ci95": None},
+        contact_point=contact, inverted=inverted, t=record.t[keep])
 
 
 def _vif(J):
@@ -436,7 +480,7 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
     if method == "batch":
         theta_s = _solve(ds, dds, fs, True, theta0)
     else:
-        est = make(method)
+        est = make(method, **_record_settings(method, record.t[keep]))
         est.run(d, dd, force)
         theta_s = _to_scaled((est.K, est.B, est.n), scales)
         from huntcrossley.estimators import estimator_health
@@ -444,6 +488,9 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
         health, health_reason = estimator_health(est)
         if health != "converged":
             warnings.append(f"{method}: {health} ({health_reason})")
+        if not (est.has_estimate and any(est.identified.values())):
+            return _undetermined(record, keep, d, dd, force, method, est, health, health_reason,
+                                 warnings, contact, inverted, unit, reference_depth)
     J = hunt_crossley_jacobian(ds, dds, *theta_s)
     vif = dict(zip(("K", "B", "n"), _vif(J), strict=True))
     with_b = True

@@ -76,12 +76,16 @@ def cmd_fit(args):
                     else f"no 95% CI: {result.reasons.get('ci95_' + name, 'not available')}")
         flag = "" if result.identifiable[name] else f"  (not identifiable: {result.reasons[name]})"
         print(f"  {name} = {value:.6g}{unit_text}   {interval}{flag}")
-    print(f"  force RMSE = {result.force_rmse:.4g} N, R^2 = {result.r2:.5f}")
     ref = result.reference_force
     ci = ref["ci95"]
-    print(f"  force at {ref['depth'] / UNITS[unit]:.6g} {unit} = {ref['force']:.6g} N   "
-          + (f"95% CI [{ci[0]:.6g}, {ci[1]:.6g}]" if ci is not None else "no 95% CI")
-          + f"  (at the mean rate in contact, {ref['rate']:.3g} m/s)")
+    if not result.determined:
+        print(f"  force RMSE: no law determined ({result.method} identified none of K, B, n)")
+        print(f"  force at {ref['depth'] / UNITS[unit]:.6g} {unit} = not determined (no law)")
+    else:
+        print(f"  force RMSE = {result.force_rmse:.4g} N, R^2 = {result.r2:.5f}")
+        print(f"  force at {ref['depth'] / UNITS[unit]:.6g} {unit} = {ref['force']:.6g} N   "
+              + (f"95% CI [{ci[0]:.6g}, {ci[1]:.6g}]" if ci is not None else "no 95% CI")
+              + f"  (at the mean rate in contact, {ref['rate']:.3g} m/s)")
     modulus = result.equivalent_modulus
     if modulus is not None:
         ci = modulus["ci95"]

@@ -483,6 +483,12 @@ class Estimator(Uncertain):
         """Why :attr:`health` says what it says, in words."""
         return self._assess()[1]
 
+    @property
+    def has_estimate(self):
+        """False while the state holds only a placeholder (no sample used yet, samples held back
+        for a start, no solve yet): :attr:`K`, :attr:`B` and :attr:`n` then estimate nothing."""
+        return bool(self._has_estimate())
+
     def _assess(self):
         v = self._state.views
         seen = int(v.seen[0])
@@ -533,8 +539,9 @@ class Estimator(Uncertain):
                       f"contact)")
 
     def _has_estimate(self):
-        """False while the state holds only a placeholder (samples held back, no solve yet)."""
-        return True
+        """False while the state holds only a placeholder (samples held back, no solve yet); by
+        default, until a sample has been used."""
+        return self.counts["used"] > 0
 
     def _excitation(self):
         """``(True, why)`` when the data so far cannot determine the parameters."""

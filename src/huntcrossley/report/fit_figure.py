@@ -61,7 +61,8 @@ def figure_fit(result, title=""):
         t, time_label = np.arange(len(d), dtype=float), "sample"
     else:
         t, time_label = np.asarray(t, dtype=float), "time (s)"
-    model = result.predict(d, dd)
+    determined = getattr(result, "determined", True)
+    model = result.predict(d, dd) if determined else np.full(len(d), np.nan)
     resid = f - model
     steps = np.diff(t)
     gap = np.zeros(len(t), dtype=bool)
@@ -77,12 +78,17 @@ def figure_fit(result, title=""):
     ax_rd = fig.add_subplot(grid[1, 1], sharex=ax_fd)
 
     units = result.units()
-    law = (f"law: K = {result.K:.4g} {units['K']}, n = {result.n:.4g}"
-           + (f", B = {result.B:.4g} {units['B']}" if result.B is not None else ", B not identifiable"))
+    def shown(name):
+        value = getattr(result, name)
+        return (f"{name} not identified" if value is None else
+                f"{name} = {value:.4g}" + (f" {units[name]}" if name != "n" else ""))
+
+    law = "law: " + ", ".join(shown(name) for name in ("K", "n", "B"))
     ax_ft.plot(t, f, ".", ms=2, color="0.45", label=f"measured ({result.samples_used} samples)")
     # a line through consecutive samples only: a NaN where the record has a gap
     tm, fm = _runs(t, np.where(gap, np.nan, model), in_time)
-    ax_ft.plot(tm, fm, "C3", lw=1.5, label=law)
+    if determined:
+        ax_ft.plot(tm, fm, "C3", lw=1.5, label=law)
     ax_ft.set_ylabel("force (N)")
     ax_ft.set_title("force against time")
     ax_ft.legend(fontsize=8, loc="best")
@@ -101,7 +107,7 @@ def figure_fit(result, title=""):
         ax_fd.plot(depth[mask], f[mask], ".", ms=2, color=data_colour,
                    label=f"{name}: measured ({int(mask.sum())})")
         ax_rd.plot(depth[mask], resid[mask], ".", ms=2, color=data_colour, label=name)
-        if model_colour is not None:
+        if model_colour is not None and determined:
             x, y = _runs(depth, model, mask)
             ax_fd.plot(x, y, color=model_colour, lw=1.5, label=f"{name}: law")
     ax_fd.set_ylabel("force (N)")
@@ -114,7 +120,9 @@ def figure_fit(result, title=""):
         ax.grid(alpha=0.3)
     for ax in (ax_ft, ax_fd):  # the panel below, sharing the axis, names it
         ax.tick_params(labelbottom=False)
-    if not title:
+    if not title and not determined:
+        title = f"{result.method} determined none of K, B, n: the data alone, no law"
+    elif not title:
         title = f"Hunt-Crossley fit: RMSE {result.force_rmse:.3g} N, R^2 {result.r2:.4f}"
         effects = [a["effect"] for a in getattr(result, "adequacy", [])]
         if effects:
