@@ -25,7 +25,7 @@ APPLICATIONS = {"experiments", "report", "cli", "live", "sweep", "bench",
                 "scenarios", "comparison", "battery", "simulate", "figures", "reproduce"}
 LIBRARY = {"model", "estimators", "guape", "teleop", "io", "rate", "fit", "adequacy", "plant", "linalg",
            "paper", "_compile", "_state", "_validate", "_files", "_json", "_lazy", "_settings", "_text",
-           "fit_checks", "contact", "chebyshev"}
+           "fit_checks", "fit_contact", "contact", "chebyshev"}
 
 
 def _modules():

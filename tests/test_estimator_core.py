@@ -9,7 +9,7 @@ import pytest
 from huntcrossley import InputError
 from huntcrossley._state import Layout
 from huntcrossley.estimators import ESTIMATORS, Estimator, make, register
-from huntcrossley.estimators._base import REJECTED, USED
+from huntcrossley.estimators.policy import REJECTED, USED
 
 SMALL = {"lm": {"window": 30}, "gradient_descent": {"window": 30}}
 

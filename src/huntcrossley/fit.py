@@ -74,7 +74,6 @@ from scipy.special import stdtrit
 
 from huntcrossley._validate import InputError
 from huntcrossley.estimators import ESTIMATORS, make
-from huntcrossley.estimators.nonlinear import fit_least_squares
 from huntcrossley.fit_checks import (
     DEPTH_MIN,
     MIN_SAMPLES,
@@ -88,6 +87,7 @@ from huntcrossley.fit_checks import (
     reference_force,
     refuse_negative_force,
 )
+from huntcrossley.fit_contact import OFFSET_GAIN, PROFILE_SAMPLES, contact_point, initial_guess, solve
 from huntcrossley.io import Length, Record
 from huntcrossley.model.contact import hunt_crossley_force, hunt_crossley_jacobian
 from huntcrossley.model.vector import N_MAX, N_MIN
@@ -98,12 +98,6 @@ __all__ = ["DEPTH_MIN", "FitResult", "MIN_SAMPLES", "OFFSET_GAIN", "OFFSET_WARN"
 VIF_LIMIT = {"B": 1e3, "n": 1e4}
 #: force RMSE, relative to the RMS force, above which a fit is called poor
 POOR_FIT = 0.05
-#: a found contact point is applied when it cuts the squared error at the given depths to below
-#: this fraction
-OFFSET_GAIN = 0.25
-#: the contact point is profiled on at most this many samples (every k-th of a longer record: its
-#: interval is then that of the subsample, wider than the whole record's)
-PROFILE_SAMPLES = 2000
 #: an applied contact point farther from the depths' 0 than this fraction of the deepest depth is
 #: warned about (a forgotten offset); nearer, it is the usual toe of an indentation test, reported
 OFFSET_WARN = 0.1
@@ -238,20 +232,6 @@ def _vif(J):
     return out
 
 
-def _initial(d, force):
-    pos = force > 0
-    n, lnk = np.polyfit(np.log(d[pos]), np.log(force[pos]), 1)
-    return np.array([math.exp(min(lnk, 700.0)), 0.0, min(max(n, N_MIN), N_MAX)])
-
-
-def _solve(d, dd, force, with_b, theta0):
-    theta = theta0.copy()
-    rate = dd if with_b else np.zeros_like(dd)
-    if not with_b:
-        theta[1] = 0.0
-    return fit_least_squares(theta, d, rate, force, max_iter=500, xtol=1e-13, gtol=0.0)
-
-
 def _to_scaled(theta, scales):
     """[K, B, n] in SI units -> the scaled problem's (module docstring)."""
     D, V, F = scales
@@ -274,110 +254,6 @@ def _from_scaled(theta_s, scales):
                              "the units of the data")
         out.insert(-1, math.copysign(math.exp(log), value))
     return np.array(out)
-
-
-def _profile_ssr(d, dd, force, d0, limit):
-    """The least squared error of the law fitted to the samples deeper than ``d0`` (to ``limit``
-    below it), the shallower ones counting as zero force: ``(ssr, samples)``, or None when fewer
-    than :data:`MIN_SAMPLES` are deeper."""
-    depth = d - d0
-    inside = depth > 0
-    if limit is not None:
-        inside &= depth <= limit
-    outside = depth <= 0
-    if np.count_nonzero(inside) < MIN_SAMPLES or not np.any(force[inside] > 0):
-        return None
-    di, ddi, fi = depth[inside], dd[inside], force[inside]
-    rms_rate = math.sqrt(float(np.mean(ddi**2)))
-    scales = (float(np.max(di)), rms_rate if rms_rate > 0 else 1.0, math.sqrt(float(np.mean(fi**2))))
-    ds, dds, fs = di / scales[0], ddi / scales[1], fi / scales[2]
-    try:
-        theta0 = _initial(ds, fs)
-    except (np.linalg.LinAlgError, ValueError):
-        return None
-    theta = _solve(ds, dds, fs, True, theta0)
-    resid = fs - hunt_crossley_force(ds, dds, *theta, clip_tensile=False)
-    ssr = float(resid @ resid) * scales[2] ** 2 + float(force[outside] @ force[outside])
-    return ssr, int(np.count_nonzero(inside) + np.count_nonzero(outside))
-
-
-def _find_contact(d, dd, force, limit):
-    """The depth of first contact as a fourth parameter, by profiling (module docstring):
-    ``{"depth", "ci95", "ssr", "ssr_at_zero", "samples"}``, or None when the data do not bound it."""
-    from scipy.stats import f as f_dist
-
-    stride = -(-len(d) // PROFILE_SAMPLES)  # a longer record is profiled on every stride-th sample
-    d, dd, force = d[::stride], dd[::stride], force[::stride]
-    peak = float(np.max(force))
-    if not peak > 0:
-        return None
-    loaded = d[force > 0.2 * peak]
-    lo_d, hi = float(np.min(d)), float(np.min(loaded))
-    lo = lo_d - 0.25 * max(hi - lo_d, 0.0)
-    if not hi > lo:
-        return None
-
-    def ssr(x):
-        out = _profile_ssr(d, dd, force, x, limit)
-        return math.inf if out is None else out[0]
-
-    grid = np.linspace(lo, hi, 41)
-    values = np.array([ssr(x) for x in grid])
-    if not np.any(np.isfinite(values)):
-        return None
-    i = int(np.argmin(values))
-    a, b = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
-    golden = (math.sqrt(5.0) - 1.0) / 2.0
-    x1, x2 = b - golden * (b - a), a + golden * (b - a)
-    f1, f2 = ssr(x1), ssr(x2)
-    for _ in range(60):  # golden-section search within the best grid cell's neighbours
-        if f1 <= f2:
-            b, x2, f2 = x2, x1, f1
-            x1 = b - golden * (b - a)
-            f1 = ssr(x1)
-        else:
-            a, x1, f1 = x1, x2, f2
-            x2 = a + golden * (b - a)
-            f2 = ssr(x2)
-        if b - a <= 1e-9 * max(abs(hi - lo), 1e-300):
-            break
-    best = min(((values[i], grid[i]), (f1, x1), (f2, x2)))
-    ssr_min, d0 = best
-    samples = _profile_ssr(d, dd, force, d0, limit)[1]
-    dof = max(samples - 4, 1)
-    threshold = ssr_min * (1.0 + f_dist.ppf(0.95, 1, dof) / dof)
-
-    def edge(outer):
-        """Where the profile crosses the threshold between d0 and ``outer`` (None if it does not)."""
-        if not ssr(outer) > threshold:
-            return None
-        inner = d0
-        for _ in range(40):
-            mid = 0.5 * (inner + outer)
-            if ssr(mid) > threshold:
-                outer = mid
-            else:
-                inner = mid
-        return 0.5 * (inner + outer)
-
-    lower = edge(grid[0] if d0 > grid[0] else lo - (hi - lo))
-    upper = edge(grid[-1])
-    at_zero = ssr(0.0) if 0.0 <= float(np.max(d)) else math.inf  # every depth > 0 is in contact
-    return {"depth": float(d0), "ci95": None if lower is None or upper is None else [lower, upper],
-            "ssr": float(ssr_min), "ssr_at_zero": at_zero, "samples": samples}
-
-
-def _contact_point(d, dd, force, limit):
-    """The contact point found from the data and whether the data call for it (module docstring):
-    ``{"depth", "ci95", "applied", "ssr_gain"}`` or None."""
-    found = _find_contact(d, dd, force, limit)
-    if found is None:
-        return None
-    ci, at_zero = found["ci95"], found["ssr_at_zero"]
-    gain = found["ssr"] / at_zero if math.isfinite(at_zero) and at_zero > 0 else None
-    applied = gain is None or (gain < OFFSET_GAIN and ci is not None and not ci[0] <= 0 <= ci[1])
-    return {"depth": found["depth"], "ci95": None if ci is None else [float(ci[0]), float(ci[1])],
-            "applied": bool(applied), "ssr_gain": gain}
 
 
 def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=False,
@@ -449,7 +325,7 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
             raise InputError(f"max depth must be a positive number, got {max_depth}")
     contact = None
     if find_contact:
-        contact = _contact_point(d_all, dd_all, f_all, limit)
+        contact = contact_point(d_all, dd_all, f_all, limit)
         if contact is not None and contact["applied"]:
             d_all = d_all - contact["depth"]
             deepest = float(np.max(d_all if limit is None else np.minimum(d_all, limit)))
@@ -474,11 +350,11 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
     rms_rate = math.sqrt(float(np.mean(dd**2)))
     scales = (float(np.max(d)), rms_rate if rms_rate > 0 else 1.0, math.sqrt(float(np.mean(force**2))))
     ds, dds, fs = d / scales[0], dd / scales[1], force / scales[2]
-    theta0 = _initial(ds, fs)
+    theta0 = initial_guess(ds, fs)
     reasons = {}
     health = health_reason = est = None
     if method == "batch":
-        theta_s = _solve(ds, dds, fs, True, theta0)
+        theta_s = solve(ds, dds, fs, True, theta0)
     else:
         est = make(method, **_record_settings(method, record.t[keep]))
         est.run(d, dd, force)
@@ -505,7 +381,7 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
                             f"varies (std/mean {spread:.3g}); K includes B times the mean rate "
                             f"{np.mean(dd):.3g} m/s")
         if method == "batch":
-            theta_s = _solve(ds, dds, fs, False, theta0)
+            theta_s = solve(ds, dds, fs, False, theta0)
         else:
             theta_s = np.array([theta_s[0] + theta_s[1] * np.mean(dds), 0.0, theta_s[2]])
     estimate = record.rate_estimate
@@ -575,7 +451,7 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
     toe = float(np.mean(force < 0.01 * float(np.max(force))))  # samples in contact carrying ~no force
     hinted = False
     if not find_contact and (odd_n or toe > 0.05):
-        found = _contact_point(d_all, dd_all, f_all, limit)
+        found = contact_point(d_all, dd_all, f_all, limit)
         if found is not None and found["applied"]:
             warnings.append(offset_text(found, unit, inverted["position"], "not fitted from there")
                             + ", or leave it out for fit to find it")

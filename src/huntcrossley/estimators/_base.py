@@ -75,48 +75,24 @@ from huntcrossley import paper
 from huntcrossley._state import StateField
 from huntcrossley._validate import InputError
 from huntcrossley.estimators.history import History, counts_of
-from huntcrossley.estimators.policy import (  # noqa: F401  (re-exported: the policy's names)
-    ACCEPT,
-    ALPHA,
-    CHANGE,
+from huntcrossley.estimators.policy import (
     CHECKPOINT,
-    GATED,
     HEALTH_ALPHA,
-    KAPPA2,
-    NON_FINITE,
-    OUT_OF_CONTACT,
-    REJECT,
-    REJECTED,
     STATUS_NAMES,
-    STREAK,
     USED,
     WARMUP,
-    bookkeep,
     contract_kernels,
-    estimator_layout,
-    gate,
-    guard_fields,
-    in_box,
-    learn,
-    project_hc,
-    screen,
-    skipped_prediction,
 )
-from huntcrossley.estimators.registry import ESTIMATORS, ORDER, register  # noqa: F401
-from huntcrossley.estimators.start import determinedness, first_guess  # noqa: F401  (re-exported)
+from huntcrossley.estimators.registry import ESTIMATORS, ORDER, register  # noqa: F401  (re-exported)
 from huntcrossley.estimators.uncertainty import Uncertain
-from huntcrossley.model.vector import (  # noqa: F401  (re-exported: the estimators' names)
-    D_MAX,
+from huntcrossley.model.vector import (
     D_MIN,
-    FORCE_MAX,
     MODEL_CHEBYSHEV,
     MODEL_HC,
     MODEL_HEADER,
     N_MAX,
     N_MIN,
     PARAM_MAX,
-    RATE_MAX,
-    export_hc,
     model_force,
     model_force_array,
     model_size,

@@ -87,7 +87,7 @@ P0_RELATIVE = (1.0, 4.0, 0.1)
 Q_RELATIVE = (1e-10, 1e-10, 1e-11)
 R_RELATIVE = (1e-3, 1e-5, 1e-3)
 #: samples held back to learn the start and the scales: at least BOOTSTRAP, more (checked every
-#: BOOTSTRAP) until they determine K, B and n to DETERMINED (``_base.determinedness``), at most
+#: BOOTSTRAP) until they determine K, B and n to DETERMINED (``start.determinedness``), at most
 #: BOOTSTRAP_MAX
 BOOTSTRAP, BOOTSTRAP_MAX, DETERMINED = 50, 1000, 1e-3
 

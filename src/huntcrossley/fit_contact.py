@@ -1,0 +1,148 @@
+"""The contact point found from the data (``huntcrossley.fit``'s module docstring, "The contact
+point"): the depth of first contact fitted as a fourth parameter by profiling the squared error of
+the law fitted below it, with its profile interval; and the least-squares pieces the profile and
+the fit share.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from huntcrossley.estimators.nonlinear import fit_least_squares
+from huntcrossley.fit_checks import MIN_SAMPLES
+from huntcrossley.model.contact import hunt_crossley_force
+from huntcrossley.model.vector import N_MAX, N_MIN
+
+__all__ = ["OFFSET_GAIN", "PROFILE_SAMPLES", "contact_point", "find_contact", "initial_guess",
+           "profile_ssr", "solve"]
+
+#: a found contact point is applied when it cuts the squared error at the given depths to below
+#: this fraction
+OFFSET_GAIN = 0.25
+#: the contact point is profiled on at most this many samples (every k-th of a longer record: its
+#: interval is then that of the subsample, wider than the whole record's)
+PROFILE_SAMPLES = 2000
+
+
+def initial_guess(d, force):
+    """[K, 0, n] of the log-linear fit ``ln F = ln K + n ln d`` to the samples of positive force,
+    n kept within the solver's range."""
+    pos = force > 0
+    n, lnk = np.polyfit(np.log(d[pos]), np.log(force[pos]), 1)
+    return np.array([math.exp(min(lnk, 700.0)), 0.0, min(max(n, N_MIN), N_MAX)])
+
+
+def solve(d, dd, force, with_b, theta0):
+    """The least-squares K, B, n (B held at 0 unless ``with_b``) from ``theta0``, by the
+    Levenberg-Marquardt kernel the online ``lm`` estimator uses."""
+    theta = theta0.copy()
+    rate = dd if with_b else np.zeros_like(dd)
+    if not with_b:
+        theta[1] = 0.0
+    return fit_least_squares(theta, d, rate, force, max_iter=500, xtol=1e-13, gtol=0.0)
+
+
+def profile_ssr(d, dd, force, d0, limit):
+    """The least squared error of the law fitted to the samples deeper than ``d0`` (to ``limit``
+    below it), the shallower ones counting as zero force: ``(ssr, samples)``, or None when fewer
+    than :data:`MIN_SAMPLES` are deeper."""
+    depth = d - d0
+    inside = depth > 0
+    if limit is not None:
+        inside &= depth <= limit
+    outside = depth <= 0
+    if np.count_nonzero(inside) < MIN_SAMPLES or not np.any(force[inside] > 0):
+        return None
+    di, ddi, fi = depth[inside], dd[inside], force[inside]
+    rms_rate = math.sqrt(float(np.mean(ddi**2)))
+    scales = (float(np.max(di)), rms_rate if rms_rate > 0 else 1.0, math.sqrt(float(np.mean(fi**2))))
+    ds, dds, fs = di / scales[0], ddi / scales[1], fi / scales[2]
+    try:
+        theta0 = initial_guess(ds, fs)
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    theta = solve(ds, dds, fs, True, theta0)
+    resid = fs - hunt_crossley_force(ds, dds, *theta, clip_tensile=False)
+    ssr = float(resid @ resid) * scales[2] ** 2 + float(force[outside] @ force[outside])
+    return ssr, int(np.count_nonzero(inside) + np.count_nonzero(outside))
+
+
+def find_contact(d, dd, force, limit):
+    """The depth of first contact as a fourth parameter, by profiling (module docstring):
+    ``{"depth", "ci95", "ssr", "ssr_at_zero", "samples"}``, or None when the data do not bound it."""
+    from scipy.stats import f as f_dist
+
+    stride = -(-len(d) // PROFILE_SAMPLES)  # a longer record is profiled on every stride-th sample
+    d, dd, force = d[::stride], dd[::stride], force[::stride]
+    peak = float(np.max(force))
+    if not peak > 0:
+        return None
+    loaded = d[force > 0.2 * peak]
+    lo_d, hi = float(np.min(d)), float(np.min(loaded))
+    lo = lo_d - 0.25 * max(hi - lo_d, 0.0)
+    if not hi > lo:
+        return None
+
+    def ssr(x):
+        out = profile_ssr(d, dd, force, x, limit)
+        return math.inf if out is None else out[0]
+
+    grid = np.linspace(lo, hi, 41)
+    values = np.array([ssr(x) for x in grid])
+    if not np.any(np.isfinite(values)):
+        return None
+    i = int(np.argmin(values))
+    a, b = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+    golden = (math.sqrt(5.0) - 1.0) / 2.0
+    x1, x2 = b - golden * (b - a), a + golden * (b - a)
+    f1, f2 = ssr(x1), ssr(x2)
+    for _ in range(60):  # golden-section search within the best grid cell's neighbours
+        if f1 <= f2:
+            b, x2, f2 = x2, x1, f1
+            x1 = b - golden * (b - a)
+            f1 = ssr(x1)
+        else:
+            a, x1, f1 = x1, x2, f2
+            x2 = a + golden * (b - a)
+            f2 = ssr(x2)
+        if b - a <= 1e-9 * max(abs(hi - lo), 1e-300):
+            break
+    best = min(((values[i], grid[i]), (f1, x1), (f2, x2)))
+    ssr_min, d0 = best
+    samples = profile_ssr(d, dd, force, d0, limit)[1]
+    dof = max(samples - 4, 1)
+    threshold = ssr_min * (1.0 + f_dist.ppf(0.95, 1, dof) / dof)
+
+    def edge(outer):
+        """Where the profile crosses the threshold between d0 and ``outer`` (None if it does not)."""
+        if not ssr(outer) > threshold:
+            return None
+        inner = d0
+        for _ in range(40):
+            mid = 0.5 * (inner + outer)
+            if ssr(mid) > threshold:
+                outer = mid
+            else:
+                inner = mid
+        return 0.5 * (inner + outer)
+
+    lower = edge(grid[0] if d0 > grid[0] else lo - (hi - lo))
+    upper = edge(grid[-1])
+    at_zero = ssr(0.0) if 0.0 <= float(np.max(d)) else math.inf  # every depth > 0 is in contact
+    return {"depth": float(d0), "ci95": None if lower is None or upper is None else [lower, upper],
+            "ssr": float(ssr_min), "ssr_at_zero": at_zero, "samples": samples}
+
+
+def contact_point(d, dd, force, limit):
+    """The contact point found from the data and whether the data call for it (module docstring):
+    ``{"depth", "ci95", "applied", "ssr_gain"}`` or None."""
+    found = find_contact(d, dd, force, limit)
+    if found is None:
+        return None
+    ci, at_zero = found["ci95"], found["ssr_at_zero"]
+    gain = found["ssr"] / at_zero if math.isfinite(at_zero) and at_zero > 0 else None
+    applied = gain is None or (gain < OFFSET_GAIN and ci is not None and not ci[0] <= 0 <= ci[1])
+    return {"depth": found["depth"], "ci95": None if ci is None else [float(ci[0]), float(ci[1])],
+            "applied": bool(applied), "ssr_gain": gain}
