@@ -108,10 +108,8 @@ def test_converged_is_rarely_wrong(study):
     assert wrong <= max(0.02 * converged, 0), f"{wrong} of {converged} converged runs were wrong"
 
 
-RAMP_PASSES = ("gradient_descent", "lm")
-RAMP_LEFT = {"haddadi": "the log-linear fit of a ramp's noisy forces biases K by about 9 %",
-             "ekf": "the filters' start and run on a ramp are not yet partial-aware",
-             "ukf": "the filters' start and run on a ramp are not yet partial-aware"}
+RAMP_PASSES = ("gradient_descent", "lm", "ekf", "ukf")
+RAMP_LEFT = {"haddadi": "the log-linear fit of a ramp's noisy forces biases K by about 9 %"}
 
 
 @pytest.mark.parametrize("name", [*RAMP_PASSES, *(pytest.param(m, marks=pytest.mark.xfail(

@@ -66,7 +66,12 @@ from huntcrossley.estimators.policy import (
     screen,
     skipped_prediction,
 )
-from huntcrossley.estimators.start import determinedness, first_guess
+from huntcrossley.estimators.start import (
+    damping_undetermined,
+    determinedness,
+    first_guess,
+    fit_without_damping,
+)
 from huntcrossley.linalg import cholesky, cholesky_solve
 from huntcrossley.model.law import hc_force, hc_gradient_ln
 from huntcrossley.model.vector import D_MAX, MODEL_HEADER, PARAM_MAX, RATE_MAX, export_hc, model_size
@@ -160,6 +165,12 @@ def _initialise(s, g, log_params):
     count = int(s.boot_n[0])
     t = s.theta_lm
     K, B, n = t[0], t[1], t[2]
+    partial = damping_undetermined(s.boot[0], s.boot[1], s.boot[2], count, K, B, n, s.M, s.L_lm,
+                                   s.rhs, s.step)
+    if partial:  # B undetermined: start from K and n (K absorbing B times the rate), B at its floor
+        K, _, n = first_guess(s.boot[0], s.boot[1], s.boot[2], count)
+        K, n = fit_without_damping(s.boot[0], s.boot[2], count, K, n)
+        B = 0.0
     ln_c = f2 = v2 = dv2 = 0.0
     for k in range(count):
         ln_c += s.boot[0, k]
@@ -192,7 +203,7 @@ def _initialise(s, g, log_params):
         for j in range(NX):
             s.P[i, j] = 0.0
     s.P[0, 0], s.P[1, 1] = s.r[1], s.r[2]
-    _start_covariance(s, log_params, ln_c, count)
+    _start_covariance(s, log_params, ln_c, count, partial)
     for i in range(3):
         s.reopen[i] = s.tuning[i]
     fit_reset(s)
@@ -200,7 +211,7 @@ def _initialise(s, g, log_params):
 
 
 @helper
-def _start_covariance(s, log_params, ln_c, count):
+def _start_covariance(s, log_params, ln_c, count, partial):
     """The parameters' prior: ten times the covariance of the start's least-squares fit to the held
     samples, ``sigma^2 (J^T J)^-1`` in the state's coordinates (``sigma`` the fit's residual RMS, at
     least the force noise assumed), between 1e-8 and the default prior (``p0``)."""
@@ -220,6 +231,11 @@ def _start_covariance(s, log_params, ln_c, count):
             for j in range(3):
                 s.M[i, j] += jac[i] * jac[j]
     sigma2 = max(ssr / max(count - 3, 1), s.r[0])
+    s.r[0] = sigma2  # the force noise the start's fit measured, not the one assumed
+    if partial:  # the fit given B: B's row and column dropped from J^T J
+        for i in range(3):
+            s.M[1, i] = s.M[i, 1] = 0.0
+        s.M[1, 1] = 1.0
     if cholesky(s.M, s.L_lm):
         for i in range(3):
             for j in range(3):
@@ -232,6 +248,8 @@ def _start_covariance(s, log_params, ln_c, count):
             for j in range(3):
                 s.P[2 + i, 2 + j] *= scale
                 s.P[2 + j, 2 + i] *= scale
+        if partial:  # B stays at its floor: the data do not determine it
+            s.P[3, 3] = s.tuning[1]
     else:
         for i in range(3):
             for j in range(3):
@@ -529,19 +547,17 @@ class JointKalman(Estimator):
         """(K, B, n) and the information of the filter's estimate, from the data it used
         (:mod:`~huntcrossley.estimators.kalman_data`; docs/estimators.md, "Uncertainty").
 
-        Why not the filter's own covariance: scaled by the measured noise over the innovation
-        variance it predicted (``S[0, 0]``), as it was, it is overconfident by tens in standard
-        deviation, because that variance is mostly the depth's and rate's prior spread, which the
-        same update's depth and rate measurements remove; scaled over the force noise it assumed
-        (``r[0]``) instead, it is about right for K and n, but where the data barely determine a
-        parameter (B at a low damping share) the estimate still carries the start's error, which
-        the linearised ``P`` does not see. So the uncertainty comes from the data of the last
-        ``kalman_data.FIT_MEMORY`` accepted samples: one Gauss-Newton step from the estimate
-        (:func:`~huntcrossley.estimators.uncertainty.data_step`, in K, B, n), whose sandwich
-        covariance (``sigma^2`` the running mean squared prediction error) plus the step's outer
-        product (the estimate's lag behind the data) is the estimate's mean squared error. Where
-        B is not identified, K and n are judged given B (``uncertainty.identify``), so their lag is
-        the step with B held (the third entry returned)."""
+        Not the filter's own ``P``: scaled by the measured noise over the predicted innovation
+        variance ``S[0, 0]`` (mostly the depth's and rate's prior spread, which the same update's
+        depth and rate measurements remove) it is overconfident by tens in standard deviation, and
+        where the data barely determine B the estimate carries its start's error, which the
+        linearised ``P`` does not see. So: the data of the last ``kalman_data.FIT_MEMORY`` accepted
+        samples, one Gauss-Newton step from the estimate in K, B, n
+        (:func:`~huntcrossley.estimators.uncertainty.data_step`), its sandwich covariance
+        (``sigma^2`` the running mean squared prediction error) plus the step's outer product
+        (the estimate's lag behind the data): the estimate's mean squared error. Where B is not
+        identified K and n are judged given B (``uncertainty.identify``): their lag is then the
+        step with B held (the third entry returned)."""
         v = self._state.views
         if self._paper_form or v.started[0] == 0.0 or v.resid_n[0] < WARMUP:
             return None
