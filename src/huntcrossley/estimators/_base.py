@@ -74,6 +74,7 @@ import numpy as np
 from huntcrossley import paper
 from huntcrossley._state import StateField
 from huntcrossley._validate import InputError
+from huntcrossley.estimators.consistency import running_findings
 from huntcrossley.estimators.history import History, counts_of
 from huntcrossley.estimators.policy import (
     CHECKPOINT,
@@ -456,8 +457,24 @@ class Estimator(Uncertain):
 
     @property
     def health_reason(self):
-        """Why :attr:`health` says what it says, in words."""
-        return self._assess()[1]
+        """Why :attr:`health` says what it says, in words, and what the running checks of the
+        model found it misses (:attr:`adequacy`)."""
+        found = self.adequacy
+        reason = self._assess()[1]
+        if not found:
+            return reason
+        return reason + "; the model may not fit: " + "; ".join(
+            f"{f['effect']} ({f['evidence']})" for f in found)
+
+    #: whether the policy's prediction errors are relative (Haddadi's, of ln F), not forces
+    relative_errors = False
+
+    @property
+    def adequacy(self):
+        """What the running checks found the model misses, in the fit's form
+        (:mod:`~huntcrossley.estimators.consistency`): ``[{"effect", "evidence", "suggestion"}]``,
+        empty when they found nothing."""
+        return running_findings(self)
 
     @property
     def has_estimate(self):

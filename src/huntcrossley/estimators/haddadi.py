@@ -208,6 +208,7 @@ class Haddadi(LinearRegression):
         return bool(float(np.quantile(z, 0.95)) <= self._z_max)
 
     identifies = True
+    relative_errors = True  # the policy's errors are of ln F
     _r_relative = False  # r is in the log's units
 
     def _hc_covariance(self):

@@ -285,7 +285,7 @@ def begin_sample(s, g, d, dd, force, log_params):
     if decision == REJECT:
         return REJECTED, predicted, False, False
     if decision == CHANGE:
-        learn(s, r2, force * force, True)
+        learn(s, force - predicted, force * force, True)
         if g.scale_free != 0.0:  # the material changed: start again from the coming samples
             s.started[0] = 0.0
             s.boot_n[0] = 0.0
@@ -297,7 +297,7 @@ def begin_sample(s, g, d, dd, force, log_params):
     s.z[1] = d
     s.z[2] = dd
     if decision != CHANGE:
-        learn(s, r2, force * force, False)
+        learn(s, force - predicted, force * force, False)
     Kc, Bc, n = centred_params(s.x, log_params)
     fit_sample(s, math.log(d) - s.ln_c[0], dd, force, Kc, Bc, n)
     return USED, predicted, True, decision == CHANGE

@@ -43,12 +43,13 @@ def guard_fields(p):
     """The fields of the innovation test and of the health bookkeeping, merged into each
     estimator's Layout, for a parameter vector of length ``p`` (an int or a size's name), and
     the names among them that are bookkeeping."""
-    fields = {"resid_var": (1,), "resid_n": (1,), "force_var": (1,),
-              "streak": (1,), "seen": (1,), "frac_used": (1,), "frac_rejected": (1,),
-              "frac_gated": (1,), "changes": (1,), "ref": (p,), "drift": (1,), "since_ref": (1,),
+    fields = {"resid_var": (1,), "resid_n": (1,), "force_var": (1,), "resid_last": (1,),
+              "resid_lag": (1,), "streak": (1,), "seen": (1,), "frac_used": (1,),
+              "frac_rejected": (1,), "frac_gated": (1,), "changes": (1,), "ref": (p,),
+              "drift": (1,), "drift_prev": (1,), "since_ref": (1,),
               "counts": (len(STATUS_NAMES),), "last_predicted": (1,)}
     bookkeeping = ("streak", "seen", "frac_used", "frac_rejected", "frac_gated", "changes", "ref",
-                   "drift", "since_ref", "counts", "last_predicted")
+                   "drift", "drift_prev", "since_ref", "counts", "last_predicted")
     return fields, bookkeeping
 
 
@@ -70,17 +71,23 @@ def gate(s, r2, floor2):
 
 
 @helper
-def learn(s, r2, f2, change):
-    """After an accepted sample: the running mean squared prediction error (restarted at this
-    error after a change) and the running mean squared force ``f2``."""
+def learn(s, err, f2, change):
+    """After an accepted sample with prediction error ``err``: the running mean squared error and
+    the running mean of consecutive errors' product (their lag-1 covariance, for the innovations'
+    whiteness: :mod:`~huntcrossley.estimators.consistency`), both restarted after a change, and
+    the running mean squared force ``f2``."""
+    r2 = err * err
     if change:
         s.resid_var[0] = r2
+        s.resid_lag[0] = 0.0
         s.resid_n[0] = WARMUP
     else:
         n = s.resid_n[0] + 1.0
         a = max(1.0 / n, ALPHA)
         s.resid_var[0] += a * (r2 - s.resid_var[0])
+        s.resid_lag[0] += a * (err * s.resid_last[0] - s.resid_lag[0])
         s.resid_n[0] = n
+    s.resid_last[0] = err
     n = min(s.resid_n[0], 1.0 / ALPHA)
     s.force_var[0] += (f2 - s.force_var[0]) / max(n, 1.0)
 
@@ -109,6 +116,7 @@ def bookkeep(s, status, theta, predicted):
         num += (theta[i] - s.ref[i]) ** 2
         den += s.ref[i] ** 2
         s.ref[i] = theta[i]
+    s.drift_prev[0] = s.drift[0]
     s.drift[0] = math.sqrt(num / den) if den > 0.0 else math.inf
     s.since_ref[0] = 0.0
 
@@ -223,7 +231,7 @@ def contract_kernels(unpack, predict, correct, export=export_theta_hc):
             if decision == REJECT:
                 status = REJECTED
             elif correct(s, g, d, dd, force, decision == CHANGE):
-                learn(s, r2, force * force, decision == CHANGE)
+                learn(s, force - predicted, force * force, decision == CHANGE)
             else:
                 status = REJECTED
         bookkeep(s, status, s.theta, predicted)

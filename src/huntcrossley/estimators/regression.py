@@ -218,7 +218,7 @@ def correct(s, g, y, predicted, floor2, r, d, force, p):
     if not gaussian_update(s.theta, s.P, s.phi, y, g.forgetting, s.tmp[0], r, g.theta_max, s.work,
                            p):
         return REJECTED, predicted
-    learn(s, r2, force * force, decision == CHANGE)
+    learn(s, err, force * force, decision == CHANGE)
     # ln d's running mean and spread (Welford), and the extremes: Quad Poly's depth range
     t = s.depth_stats
     t[N_LD] += 1.0

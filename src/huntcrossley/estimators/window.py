@@ -207,7 +207,7 @@ def window_begin(s, g, d, dd, h):
     if decision == REJECT:
         return REJECTED, predicted, r2, False
     if decision == CHANGE:  # the material changed: start again from this sample, as at first
-        learn(s, r2, h * h, True)
+        learn(s, h - predicted, h * h, True)
         s.ring[0] = 0.0
         s.ring[1] = 0.0
         s.ready[0] = 0.0
@@ -216,7 +216,7 @@ def window_begin(s, g, d, dd, h):
         return USED, predicted, r2, False
     s.stride[1] += 1.0
     if s.stride[1] < s.stride[0]:  # between the window's samples: tested, agrees, not stored
-        learn(s, r2, h * h, False)
+        learn(s, h - predicted, h * h, False)
         return USED, predicted, r2, False
     s.stride[1] = 0.0
     s.stride[2] += 1.0
@@ -237,7 +237,7 @@ def window_finish(s, h, r2, predicted, head, old0, old1, old2, old_count, saved0
         s.stride[1] = s.stride[0] - 1.0  # the next sample takes this one's place in the window
         s.stride[2] -= 1.0
         return REJECTED, predicted
-    learn(s, r2, h * h, False)
+    learn(s, h - predicted, h * h, False)
     return USED, predicted
 
 

@@ -1,0 +1,59 @@
+"""How often the online estimators' running checks of the model fire (docs/estimators.md,
+"Health"; ``huntcrossley.estimators.consistency``): on seeded records of the Hunt-Crossley law with
+noise (several materials and motions, half with the rate derived from the depth) and on seeded
+viscoelastic records at two rates (a Maxwell arm beside the law, or a standard linear solid), the
+records of the fit's adequacy tests (``tests/adequacy_records.py``).
+
+On a record of the law a check that fires is either a false alarm or an estimate its interval
+does not cover (the row's "wrong" counts those: a truth outside a 95 % interval of an identified
+parameter); on a viscoelastic record it should fire.
+
+Usage: ``python benchmarks/online_adequacy.py [--hc 30] [--ve 15] [--methods lm,ekf,...]``; a few
+minutes on two cores once the kernels are compiled.
+"""
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # the records' generator
+from adequacy_records import hc_record, ve_record  # noqa: E402
+from huntcrossley.estimators import ESTIMATORS, make  # noqa: E402
+
+
+def _run(name, record):
+    keep = record.d > 0
+    est = make(name)
+    est.run(record.d[keep], record.dd[keep], record.force[keep])
+    return est
+
+
+def _wrong(est, truth):
+    interval, identified = est.interval(0.95), est.identified
+    return any(identified[k] and interval[k] and not interval[k][0] <= value <= interval[k][1]
+               for k, value in zip(("K", "B", "n"), truth, strict=True))
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--hc", type=int, default=30, help="records of the law (default 30)")
+    p.add_argument("--ve", type=int, default=15, help="viscoelastic records (default 15)")
+    p.add_argument("--methods", default=",".join(n for n, c in ESTIMATORS.items()
+                                                 if c.estimates_hc and c.variant_of is None))
+    args = p.parse_args(argv)
+    print(f"{'method':18s} {'law: fired':>11s} {'of those wrong':>15s} {'viscoelastic: fired':>20s}")
+    for name in args.methods.split(","):
+        fired = wrong = 0
+        for seed in range(args.hc):
+            record, (K, B, n, _) = hc_record(seed)
+            est = _run(name, record)
+            if est.adequacy:
+                fired += 1
+                wrong += _wrong(est, (K, B, n))
+        ve = sum(bool(_run(name, ve_record(seed)[0]).adequacy) for seed in range(args.ve))
+        print(f"{name:18s} {fired:>5d} of {args.hc:<3d} {wrong:>15d} {ve:>11d} of {args.ve:<3d}",
+              flush=True)
+
+
+if __name__ == "__main__":
+    main()
