@@ -51,7 +51,7 @@ def main(argv=None):
                 fired += 1
                 wrong += _wrong(est, (K, B, n))
         ve = sum(bool(_run(name, ve_record(seed)[0]).adequacy) for seed in range(args.ve))
-        print(f"{name:18s} {fired:>5d} of {args.hc:<3d} {wrong:>15d} {ve:>11d} of {args.ve:<3d}",
+        print(f"{name:18s} {fired:>5d} of {args.hc:<3d} {wrong:>15d} {ve:>11d} of {args.ve}",
               flush=True)
 
 
