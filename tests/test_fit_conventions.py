@@ -158,6 +158,9 @@ def test_bound_messages_say_outside_and_at(monkeypatch):
     rec = Record(t, depth, rate, force, position_unit="mm")
 
     class Stub:
+        has_estimate = True
+        identified = {"K": True, "B": True, "n": True}
+
         def __init__(self, n):
             self.K, self.B, self.n = K, B, n
 
