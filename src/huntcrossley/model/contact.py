@@ -184,8 +184,14 @@ class HuntCrossley:
         return cls(K=K, B=B, n=n)
 
 
-def _other(value, default, name):
-    return default if value is None else nonnegative(name, value)
+def _surfaces(stiffness, dissipation, other_stiffness, other_dissipation):
+    """Two surfaces' (stiffness, dissipation, other stiffness, other dissipation), each checked
+    non-negative; the other surface's default to the first's."""
+    k1 = nonnegative("stiffness", stiffness)
+    d1 = nonnegative("dissipation", dissipation)
+    k2 = k1 if other_stiffness is None else nonnegative("other_stiffness", other_stiffness)
+    d2 = d1 if other_dissipation is None else nonnegative("other_dissipation", other_dissipation)
+    return k1, d1, k2, d2
 
 
 def from_simbody(stiffness, dissipation, radius, *, other_stiffness=None, other_dissipation=None):
@@ -219,10 +225,7 @@ def from_simbody(stiffness, dissipation, radius, *, other_stiffness=None, other_
     >>> round(m.K, 3), round(m.B, 2), m.n  # the OpenSim record in data/engines
     (383554.689, 1432759.89, 1.5)
     """
-    E1 = nonnegative("stiffness", stiffness)
-    c1 = nonnegative("dissipation", dissipation)
-    E2 = _other(other_stiffness, E1, "other_stiffness")
-    c2 = _other(other_dissipation, c1, "other_dissipation")
+    E1, c1, E2, c2 = _surfaces(stiffness, dissipation, other_stiffness, other_dissipation)
     p1, p2 = E1 ** (2.0 / 3.0), E2 ** (2.0 / 3.0)
     if p1 + p2 == 0.0:
         raise InputError("a contact needs a positive stiffness on at least one surface")
@@ -273,10 +276,7 @@ def from_drake(stiffness, dissipation, *, other_stiffness=None, other_dissipatio
     >>> round(m.K, 4), round(m.B, 3), m.n  # the Drake record in data/engines
     (14285.7143, 69387.755, 1.0)
     """
-    k1 = nonnegative("stiffness", stiffness)
-    d1 = nonnegative("dissipation", dissipation)
-    k2 = _other(other_stiffness, k1, "other_stiffness")
-    d2 = _other(other_dissipation, d1, "other_dissipation")
+    k1, d1, k2, d2 = _surfaces(stiffness, dissipation, other_stiffness, other_dissipation)
     if k1 + k2 == 0.0:
         return from_drake_combined(0.0, 0.0)  # as Drake: no stiffness, no force
     return from_drake_combined(k1 * k2 / (k1 + k2), (k2 * d1 + k1 * d2) / (k1 + k2))

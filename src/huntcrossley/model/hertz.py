@@ -42,15 +42,20 @@ __all__ = ["GEOMETRIES", "contact_modulus", "effective_radius", "equivalent_modu
 GEOMETRIES = {"sphere": 1.5, "flat-punch": 1.0}
 
 
-def _modulus(name, value):
-    """A Young's modulus: positive, or infinite (a rigid body)."""
+def _positive_or_inf(name, value, infinite):
+    """A positive number, or infinite (``infinite`` says what that stands for)."""
     try:
         v = float(value)
     except (TypeError, ValueError):
         raise InputError(f"{name} must be a number, got {value!r}") from None
     if math.isnan(v) or v <= 0:
-        raise InputError(f"{name} must be positive (inf for a rigid body), got {v:g}")
+        raise InputError(f"{name} must be positive (inf for {infinite}), got {v:g}")
     return v
+
+
+def _modulus(name, value):
+    """A Young's modulus: positive, or infinite (a rigid body)."""
+    return _positive_or_inf(name, value, "a rigid body")
 
 
 def _poisson(name, value):
@@ -62,13 +67,7 @@ def _poisson(name, value):
 
 def _radius(name, value):
     """A radius: positive, or infinite (a plane)."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}") from None
-    if math.isnan(v) or v <= 0:
-        raise InputError(f"{name} must be positive (inf for a plane), got {v:g}")
-    return v
+    return _positive_or_inf(name, value, "a plane")
 
 
 def contact_modulus(youngs_modulus, poisson_ratio, other_youngs_modulus=math.inf, other_poisson_ratio=0.0):

@@ -94,6 +94,15 @@ def figure_1(model=None, *, terms=(3, 4, 5), n_delta=20.0, samples=400):
     return fig
 
 
+def _finish(fig, axes, title):
+    """Grid every panel, title the figure and lay it out; the figure."""
+    for a in axes:
+        a.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
 def _thin(n, max_points=4000):
     return slice(None, None, max(1, n // max_points))
 
@@ -253,11 +262,8 @@ def figure_guape(run, setup):
     width = max(1, int(round(0.05 / (t[1] - t[0]))))
     ax2.semilogy(t[sl], moving_rms(run.force_hat - run.force, width)[sl], color="C3", lw=0.8)
     ax2.set_ylabel("force error, 50 ms RMS (N)", color="C3")
-    for a in axes:
-        a.grid(alpha=0.3)
-    fig.suptitle(f"GuAPE (section IV): K={setup.K:g}, B={setup.B:g}, n={setup.n:g}, x_e={setup.x_e:g} m")
-    fig.tight_layout()
-    return fig
+    return _finish(fig, axes, f"GuAPE (section IV): K={setup.K:g}, B={setup.B:g}, n={setup.n:g}, "
+                   f"x_e={setup.x_e:g} m")
 
 
 def _follower_name(setup):
@@ -291,14 +297,21 @@ def _handover_lines(axes, run):
                   label="hand-over (sigmoid midpoint)" if i == 0 else None)
 
 
+def _teleop_panels(run, height):
+    """Three panels over a teleoperator run, the hand-over marked: its time, the slice that thins
+    it, the figure and the axes."""
+    t = run.t
+    sl = _thin(len(t))
+    fig, axes = plt.subplots(3, 1, figsize=(9, height), sharex=True)
+    _handover_lines(axes, run)
+    return t, sl, fig, axes
+
+
 def figure_5(run, kind=None):
     """Fig. 5: the teleoperator's positions, forces and the blended force at the hand-over;
     ``kind`` (``"live"``, ``"offline"``) says in the title which run it is."""
     s = run.setup
-    t = run.t
-    sl = _thin(len(t))
-    fig, axes = plt.subplots(3, 1, figsize=(9, 10), sharex=True)
-    _handover_lines(axes, run)
+    t, sl, fig, axes = _teleop_panels(run, 10)
     ax = axes[0]
     ax.plot(t[sl], 1e3 * run.x_m[sl], label="master x_m (= user x_u)")
     ax.plot(t[sl], 1e3 * run.x_f[sl], label="follower x_f")
@@ -333,12 +346,8 @@ def figure_5(run, kind=None):
     lines = ax.get_legend_handles_labels()
     extra = twin.get_legend_handles_labels()
     ax.legend(lines[0] + extra[0], lines[1] + extra[1], fontsize=8, loc="lower right")
-    for a in axes:
-        a.grid(alpha=0.3)
-    fig.suptitle(f"Fig. 5{' (' + kind + ')' if kind else ''}: {_channel_text(s)} teleoperation with "
-                 f"{_follower_name(s)} and a Smith predictor")
-    fig.tight_layout()
-    return fig
+    return _finish(fig, axes, f"Fig. 5{' (' + kind + ')' if kind else ''}: {_channel_text(s)} "
+                   f"teleoperation with {_follower_name(s)} and a Smith predictor")
 
 
 def figure_6(run):
@@ -372,12 +381,8 @@ def figure_6(run):
                 va="center", transform=ax.transAxes)
     ax.set_ylabel("smallest eigenvalue of M\n(gain-weighted, no single unit)")
     ax.set_xlabel("time (s)")
-    for a in axes:
-        a.grid(alpha=0.3)
-    fig.suptitle(f"Fig. 6: parameter convergence for {_channel_text(run.setup)} using "
-                 f"{_follower_name(run.setup)}")
-    fig.tight_layout()
-    return fig
+    return _finish(fig, axes, f"Fig. 6: parameter convergence for {_channel_text(run.setup)} using "
+                   f"{_follower_name(run.setup)}")
 
 
 def _moving_error(run, width_s=0.1):
@@ -388,10 +393,7 @@ def _moving_error(run, width_s=0.1):
 def figure_teleop_channel(ideal, degraded):
     """The teleoperator over a degraded channel beside the ideal one: positions, forces, and the
     age of the packets each side holds."""
-    t = degraded.t
-    sl = _thin(len(t))
-    fig, axes = plt.subplots(3, 1, figsize=(9, 9.5), sharex=True)
-    _handover_lines(axes, degraded)
+    t, sl, fig, axes = _teleop_panels(degraded, 9.5)
     ax = axes[0]
     ax.plot(t[sl], 1e3 * degraded.x_m[sl], label="master x_m")
     ax.plot(t[sl], 1e3 * degraded.x_f[sl], label="follower x_f")
@@ -414,11 +416,7 @@ def figure_teleop_channel(ideal, degraded):
     ax.set_ylabel("age of the held\npacket (ms)")
     ax.set_xlabel("time (s)")
     ax.legend(fontsize=8, loc="lower right")
-    for a in axes:
-        a.grid(alpha=0.3)
-    fig.suptitle(f"Teleoperation over a degraded channel: {_channel_text(degraded.setup)}")
-    fig.tight_layout()
-    return fig
+    return _finish(fig, axes, f"Teleoperation over a degraded channel: {_channel_text(degraded.setup)}")
 
 
 def figure_teleop_estimators(runs):
