@@ -76,3 +76,15 @@ def finite_array(name: str, values) -> np.ndarray:
         bad = int(np.count_nonzero(~np.isfinite(a)))
         raise InputError(f"{name} has {bad} non-finite value(s)")
     return a
+
+
+def known_methods(methods, known) -> list:
+    """Return ``methods`` (estimators' names) as a list, each one of ``known`` and given once."""
+    methods = list(methods)
+    unknown = [m for m in methods if m not in known]
+    if unknown:
+        raise InputError(f"unknown method(s) {', '.join(unknown)}; choose from {', '.join(known)}")
+    twice = sorted({m for m in methods if methods.count(m) > 1})
+    if twice:
+        raise InputError(f"{', '.join(twice)} given twice; each method runs once")
+    return methods

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from huntcrossley._validate import InputError
+from huntcrossley._validate import InputError, known_methods
 
 __all__ = ["CASES", "LABELS", "BatteryPoint", "Case", "CaseResult", "battery_methods", "format_table",
            "generate", "judge", "linear_optimum", "run_battery", "run_case", "select_cases"]
@@ -485,14 +485,7 @@ def battery_methods(methods=None):
     default every registered estimator but the paper-form variants; InputError otherwise."""
     from huntcrossley.estimators import ESTIMATORS
 
-    methods = list(methods or [n for n, c in ESTIMATORS.items() if not c.variant_of])
-    unknown = [m for m in methods if m not in ESTIMATORS]
-    if unknown:
-        raise InputError(f"unknown method(s) {', '.join(unknown)}; choose from {', '.join(ESTIMATORS)}")
-    twice = sorted({m for m in methods if methods.count(m) > 1})
-    if twice:
-        raise InputError(f"{', '.join(twice)} given twice; each method runs once")
-    return methods
+    return known_methods(methods or [n for n, c in ESTIMATORS.items() if not c.variant_of], ESTIMATORS)
 
 
 def run_battery(methods=None, cases=None, *, jobs=1, progress=None):

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from huntcrossley._validate import InputError
+from huntcrossley._validate import InputError, known_methods
 from huntcrossley.estimators import ESTIMATORS, estimator_health
 from huntcrossley.experiments.scenarios import COMPARISON, ComparisonSetup, comparison_trajectory
 
@@ -176,12 +176,7 @@ def compare(setup: ComparisonSetup = COMPARISON, methods=None, *, tol=0.05, prog
     methods = list(ESTIMATORS) if methods is None else list(methods)
     if not methods:
         raise InputError(f"no method given; choose from {', '.join(ESTIMATORS)}")
-    unknown = [m for m in methods if m not in ESTIMATORS]
-    if unknown:
-        raise InputError(f"unknown method(s) {', '.join(unknown)}; choose from {', '.join(ESTIMATORS)}")
-    twice = sorted({m for m in methods if methods.count(m) > 1})
-    if twice:
-        raise InputError(f"{', '.join(twice)} given twice; each method runs once")
+    known_methods(methods, ESTIMATORS)
     traj = comparison_trajectory(setup)
     noise_free = setup.with_(noise_force=0.0, noise_position=0.0, noise_velocity=0.0)
     clean = traj if setup == noise_free else comparison_trajectory(noise_free)
