@@ -1,8 +1,8 @@
 """The teleoperator's settings as small components, each validating itself when built.
 
 :class:`~huntcrossley.teleop.setup.TeleopSetup` keeps every setting as a flat field (the names a
-TOML file, a sweep spec and ``with_`` use) and builds these from them; each teleoperator component
-takes only its part:
+TOML file, a sweep spec and ``with_`` use) and builds these from them, its defaults for them
+being theirs; each teleoperator component takes only its part:
 
 - :class:`ChannelSettings`: the channels (:func:`huntcrossley.teleop.loop.channels_for`);
 - :class:`Devices`: the master's and the follower's device and the master's render limits;

@@ -10,8 +10,8 @@ callers, and the command line, meet the same rules.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
-from typing import Literal
+from dataclasses import MISSING, dataclass, field, fields
+from typing import Literal  # noqa: F401  (resolves jitter_dist's annotation, copied from the channel)
 
 import numpy as np
 
@@ -26,13 +26,51 @@ from huntcrossley.teleop.settings import (
     OperatorSettings,
     Rendering,
     SensorNoise,
+    _hash_fields,
     trace_clash,
 )
 
 __all__ = ["COMPONENTS", "NOISE_LIMITS", "TELEOP", "TeleopSetup"]
 
+#: the setup's components: attribute -> class, each built from the setup's fields of its names
+COMPONENTS = {"channel": ChannelSettings, "devices": Devices, "estimation": Estimation,
+              "rendering": Rendering, "operator": OperatorSettings, "sensors": SensorNoise}
+
+_COMPONENT_FIELDS = {name: (cls, tuple(f.name for f in fields(cls))) for name, cls in COMPONENTS.items()}
+
+#: the setup's fields in their order (a sweep's parameters, a report's setup table, the
+#: constructor's): the run's and the material's, and every component's
+_FIELD_ORDER = """K B n x_e mass damping stiffness c1 c2 reference_omega forgetting rtt duration dt
+    user_bias user_amplitude user_omega operator_trace terms n_delta prior_scale handover_tol
+    handover_window gamma beta_offset jitter jitter_dist pareto_shape loss burst reorder reorder_delay
+    packet_rate delay_trace seed estimator estimator_settings material_step material_ramp layer
+    surface_motion environment no_pull taper_depth force_limit force_rate_limit noise_force
+    noise_position noise_velocity peak_force""".split()
+
+
+def _declare_components(cls):
+    """Declare on ``cls`` (before it is made a dataclass) every component's fields, each with its
+    component's annotation and default, so that a default is written once; and put all its fields
+    in the order of :data:`_FIELD_ORDER`."""
+    own = cls.__dict__.get("__annotations__", {})
+    declared = {f.name: f for part in COMPONENTS.values() for f in fields(part)}
+    if set(_FIELD_ORDER) != set(own) | set(declared) or len(_FIELD_ORDER) != len(set(_FIELD_ORDER)):
+        raise TypeError("_FIELD_ORDER must name each of the setup's and its components' fields once")
+    annotations = {}
+    for name in _FIELD_ORDER:
+        if name in own:
+            annotations[name] = own[name]
+            continue
+        f = declared[name]
+        annotations[name] = f.type
+        setattr(cls, name, f.default if f.default_factory is MISSING
+                else field(default_factory=f.default_factory))
+    cls.__annotations__ = annotations
+    return cls
+
 
 @dataclass(frozen=True)
+@_declare_components
 class TeleopSetup(Settings):
     """The section VI teleoperator, with the values the paper leaves open, and the testbed's
     channel, follower, environment and rendering settings (docs/teleoperation.md).
@@ -172,56 +210,21 @@ class TeleopSetup(Settings):
         keeps its own.
     """
 
+    # the run's and the material's own settings; every component's are declared by
+    # _declare_components, with the component's annotation and default
     K: float = paper.MATERIAL["K"]
     B: float = paper.MATERIAL["B"]
     n: float = paper.MATERIAL["n"]
     x_e: float = paper.X_E
-    mass: float = 0.75
-    damping: float = 2.0
-    stiffness: float = 5.0
-    c1: float = 20.0
-    c2: float = 20.0
-    reference_omega: float = 60.0
-    forgetting: float = 0.8
-    rtt: float = paper.TELEOP["rtt"]
     duration: float = paper.TELEOP["duration"]
-    dt: float = 1e-3
-    user_bias: float = paper.USER_FORCE["bias"]
-    user_amplitude: float = paper.USER_FORCE["amplitude"]
-    user_omega: float = paper.USER_FORCE["omega"]
-    operator_trace: str | None = None
     terms: int = paper.TERMS
     n_delta: float = paper.N_DELTA
-    prior_scale: float = 1.5
-    handover_tol: float = 0.01
-    handover_window: float = 0.5
-    gamma: float = 10.0
-    beta_offset: float = 0.5
-    jitter: float = 0.0
-    jitter_dist: Literal["normal", "uniform", "pareto"] = "normal"
-    pareto_shape: float = 3.0
-    loss: float = 0.0
-    burst: float = 1.0
-    reorder: float = 0.0
-    reorder_delay: float = 0.005
-    packet_rate: float | None = None
-    delay_trace: str | None = None
     seed: int = 0
-    estimator: str = "guape"
-    estimator_settings: dict = field(default_factory=dict)
     material_step: tuple[float, float, float, float] | None = None
     material_ramp: float = 0.0
     layer: tuple[float, float, float, float] | None = None
     surface_motion: tuple[float, float] | None = None
     environment: object | None = None
-    no_pull: bool = True
-    taper_depth: float = 0.005
-    force_limit: float = 50.0
-    force_rate_limit: float = 5000.0
-    noise_force: float = 0.0
-    noise_position: float = 0.0
-    noise_velocity: float = 0.0
-    peak_force: float | None = None
 
     def _check_force(self, name, K, B, n):
         """Refuse a material whose force at the basis depth ``L_d = 2 / n_delta`` (and 1 m/s of
@@ -321,8 +324,7 @@ class TeleopSetup(Settings):
         return out
 
     def __hash__(self):  # estimator_settings is a dict: hash its items
-        return hash(tuple(tuple(sorted(v.items())) if isinstance(v, dict) else v
-                          for v in (getattr(self, f.name) for f in fields(self))))
+        return _hash_fields(self)
 
     @property
     def gains(self):
@@ -356,13 +358,6 @@ class TeleopSetup(Settings):
         """True for the paper's channel: a constant delay, no jitter, loss or reordering, every
         control period."""
         return self.channel.ideal
-
-
-#: the setup's components: attribute -> class, each built from the setup's fields of its names
-COMPONENTS = {"channel": ChannelSettings, "devices": Devices, "estimation": Estimation,
-              "rendering": Rendering, "operator": OperatorSettings, "sensors": SensorNoise}
-
-_COMPONENT_FIELDS = {name: (cls, tuple(f.name for f in fields(cls))) for name, cls in COMPONENTS.items()}
 
 
 def _contact_fields(env):
