@@ -22,11 +22,11 @@ from huntcrossley._settings import MAX_SAMPLES, Settings
 from huntcrossley._validate import InputError
 from huntcrossley.model.law import hc_force
 from huntcrossley.plant import MassSpringDamper, semi_implicit_step
+from huntcrossley.teleop.settings import NOISE_LIMITS, SensorNoise
 from huntcrossley.teleop.setup import TELEOP, TeleopSetup
 
 __all__ = ["COMPARISON", "GUAPE", "MAX_SAMPLES", "NOISE_LIMITS", "TELEOP", "ComparisonSetup",
            "GuapeSetup", "TeleopSetup", "Trajectory", "comparison_trajectory"]
-
 
 
 @dataclass(frozen=True)
@@ -84,18 +84,9 @@ class ComparisonSetup(Settings):
     def __post_init__(self):
         self._check(("dt", "duration", "mass", "L_delta"),
                     ("noise_force", "noise_position", "noise_velocity", "damping", "stiffness"))
-        for name, (limit, unit) in NOISE_LIMITS.items():
-            if getattr(self, name) > limit:
-                raise InputError(f"{name} must be at most {limit:g} {unit}, got {getattr(self, name):g}")
+        SensorNoise(self.noise_force, self.noise_position, self.noise_velocity)  # within NOISE_LIMITS
         if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) or self.seed < 0:
             raise InputError(f"seed must be a non-negative whole number, got {self.seed!r}")
-
-
-#: the largest sensor noise (standard deviation) the section III study takes: a thousandth of the
-#: magnitude beyond which every estimator rejects a sample as implausible (1e9 N, 100 m, 1e4 m/s;
-#: docs/estimators.md), so that noisy samples are still mostly estimated from, and the simulated
-#: numbers stay finite.
-NOISE_LIMITS = {"noise_force": (1e6, "N"), "noise_position": (0.1, "m"), "noise_velocity": (10.0, "m/s")}
 
 
 COMPARISON = ComparisonSetup()
@@ -152,6 +143,8 @@ def _track(t, noise, material, trajectory, device, gains, dt, x, d, dd, f):
         ad = -amplitude * omega**2 * math.sin(omega * t[k])
         u = mass * (ad + kp * (xd - xm) + kv * (vd - vm)) + damping * vm + stiffness * xm + fm
         semi_implicit_step(x, a1, a2, b, u, f[k], dt)
+
+
 @dataclass(frozen=True)
 class GuapeSetup(Settings):
     """The follower alone under GuAPE (section IV), with the values the paper leaves open.

@@ -34,8 +34,10 @@ from huntcrossley._validate import InputError, nonnegative, positive
 __all__ = ["NOISE_LIMITS", "ChannelSettings", "Devices", "Estimation", "OperatorSettings",
            "Rendering", "SensorNoise", "trace_clash"]
 
-#: the largest sensor noise (standard deviation) the follower takes, as the section III study's:
-#: a thousandth of the magnitude beyond which every estimator rejects a sample as implausible
+#: the largest sensor noise (standard deviation) the follower and the section III study take: a
+#: thousandth of the magnitude beyond which every estimator rejects a sample as implausible (1e9 N,
+#: 100 m, 1e4 m/s; docs/estimators.md), so that noisy samples are still mostly estimated from, and
+#: the simulated numbers stay finite
 NOISE_LIMITS = {"noise_force": (1e6, "N"), "noise_position": (0.1, "m"), "noise_velocity": (10.0, "m/s")}
 
 
