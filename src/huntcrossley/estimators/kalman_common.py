@@ -95,6 +95,9 @@ R_RELATIVE = (1e-3, 1e-5, 1e-3)
 #: BOOTSTRAP) until they determine K, B and n to DETERMINED (``start.determinedness``), at most
 #: BOOTSTRAP_MAX
 BOOTSTRAP, BOOTSTRAP_MAX, DETERMINED = 50, 1000, 1e-3
+#: a start may leave B undetermined (K, n determined) from this many held samples on: fewer would
+#: start a sinusoid's filter before its rate has varied enough to tell B from K
+PARTIAL_START = BOOTSTRAP_MAX // 4
 
 NX = 5  # state size
 NS = 2 * NX + 1  # sigma points
@@ -149,14 +152,24 @@ def state_params(x, log_params, ln_c):
 @occasional
 def _start(s):
     """The log-linear first guess, polished by Levenberg-Marquardt on the held samples, into
-    ``s.theta_lm``; returns how well the held samples determine it."""
+    ``s.theta_lm``; returns how well the held samples determine it: the smallest eigenvalue of
+    their normalised ``J^T J`` (``start.determinedness``), or, where they leave B undetermined
+    (``start.damping_undetermined``: a partial start, from ``PARTIAL_START`` samples on), that of
+    its K and n block, ``1 - |rho_Kn|``."""
     count = int(s.boot_n[0])
     t = s.theta_lm
     t[0], t[1], t[2] = first_guess(s.boot[0], s.boot[1], s.boot[2], count)
     lm_solve(t, s.boot[0], s.boot[1], s.boot[2], count, 100, 1e-10, 0.0, LM_TAU, LM_FTOL,
              LMScratch(s.A_lm, s.A_trial, s.M, s.L_lm, s.g, s.g_trial, s.rhs, s.step, s.trial))
     project_hc(t)
-    return determinedness(s.boot[0], s.boot[1], s.boot[2], count, t[0], t[1], t[2], s.M, s.L_lm)
+    full = determinedness(s.boot[0], s.boot[1], s.boot[2], count, t[0], t[1], t[2], s.M, s.L_lm)
+    # s.M holds J^T J (normalised unless a column is zero: normalised here again)
+    scale = s.M[0, 0] * s.M[2, 2]
+    k_and_n = 1.0 - abs(s.M[0, 2]) / math.sqrt(scale) if scale > 0.0 else 0.0
+    if count >= PARTIAL_START and full < DETERMINED <= k_and_n and damping_undetermined(
+            s.boot[0], s.boot[1], s.boot[2], count, t[0], t[1], t[2], s.M, s.L_lm, s.rhs, s.step):
+        return k_and_n
+    return full
 
 
 @occasional
