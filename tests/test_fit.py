@@ -462,19 +462,27 @@ def test_an_online_filter_runs_at_the_records_sample_step():
 
 
 def test_an_online_method_that_determines_nothing_reports_no_law(tmp_path, capsys):
-    """The phantom's slow ramps and holds leave the EKF with none of K, B, n identified: no
-    number stands for them, nor for the force RMSE or the reference force, and no warning judges
-    the placeholder the filter holds (its n, its fit); the figure shows the data alone."""
-    assert main(["fit", str(DATA / "EF30_0T_A1.csv"), "--method", "ekf", "--json",
-                 "--out", str(tmp_path)]) == 0
+    """80 samples of a 1 kHz sinusoid: the EKF holds them all back for its start (they do not
+    determine K, B and n), so it has no estimate. No number stands for K, B, n, the force RMSE or
+    the reference force, and no warning judges the placeholder the filter holds (its n, its
+    fit); the figure shows the data alone."""
+    t = np.arange(80) * 1e-3
+    d = 0.01 + 0.002 * np.sin(2 * np.pi * 1.5 * t)
+    dd = 0.002 * 2 * np.pi * 1.5 * np.cos(2 * np.pi * 1.5 * t)
+    f = d**N * (K + B * dd) + np.random.default_rng(0).normal(0, 1e-3, len(t))
+    path = tmp_path / "short.csv"
+    write_csv(path, [], ["time (s)", "depth (m)", "depth rate (m/s)", "force (N)"],
+              zip(t, d, dd, f, strict=True))
+    assert main(["fit", str(path), "--method", "ekf", "--json", "--out", str(tmp_path)]) == 0
     captured = capsys.readouterr()
     out = json.loads(captured.out)
+    assert out["health"] == "unexcited"
     assert out["K"] is None and out["B"] is None and out["n"] is None
     assert out["force_rmse"] is None and out["r2"] is None
     assert out["reference_force"]["force"] is None and out["adequacy"] == []
     assert "determined none of K, B, n" in captured.err
     assert "poor fit" not in captured.err and "n = " not in captured.err
-    assert (tmp_path / "fit_EF30_0T_A1.png").stat().st_size > 0
-    assert main(["fit", str(DATA / "EF30_0T_A1.csv"), "--method", "ekf"]) == 0
+    assert (tmp_path / "fit_short.png").stat().st_size > 0
+    assert main(["fit", str(path), "--method", "ekf"]) == 0
     text = capsys.readouterr().out
-    assert "force at 10 mm = not determined" in text and "force RMSE: no law determined" in text
+    assert "= not determined (no law)" in text and "force RMSE: no law determined" in text
