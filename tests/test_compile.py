@@ -260,3 +260,51 @@ def test_a_numba_without_its_array_internals_unpacks_by_slicing():
                        timeout=600)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["True", "True", "5.0"]  # x = [0, 1], M = [[2, 3], [4, 5]]
+
+
+CONTRACT_USE = """
+import importlib.util, sys
+from numba.core import event
+compiled = []
+class Count(event.Listener):
+    def on_start(self, ev):
+        compiled.append(ev.data["dispatcher"].py_func.__name__)
+    def on_end(self, ev):
+        pass
+event.register("numba:compile", Count())
+spec = importlib.util.spec_from_file_location(sys.argv[2], sys.argv[1])
+module = importlib.util.module_from_spec(spec)
+sys.modules[spec.name] = module
+spec.loader.exec_module(module)
+from huntcrossley.estimators import make
+for name in ("bayes", "known_exponent"):
+    est = make(name)
+    est.update(0.05, 0.01, 1.0)
+    est.run([0.05, 0.051], [0.01, 0.01], [1.0, 1.01])
+    print(name, est.counts["used"])
+print(" ".join(compiled) or "-")
+"""
+
+
+def test_a_contract_estimators_loops_load_from_the_disk_cache_in_the_next_process(tmp_path):
+    """bayes (built in) and the example (a user's file, loaded under a module name of its own):
+    their generated loops compile in the first process and load in the next; the same file
+    loaded under another module name compiles its own and does not load the other's."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    example = str(PACKAGE.parents[1] / "examples" / "custom_estimator.py")
+
+    def run(module_name):
+        r = subprocess.run([sys.executable, "-c", CONTRACT_USE, example, module_name],
+                           capture_output=True, text=True, env=env, timeout=900)
+        assert r.returncode == 0, r.stderr
+        lines = r.stdout.split("\n")
+        assert lines[:2] == ["bayes 3", "known_exponent 3"]
+        return lines[2].split()
+
+    first = run("user_estimators")
+    assert {"step_huntcrossley_estimators_bayes_Bayes", "run_user_estimators_KnownExponent"} <= {
+        name.rsplit("_", 1)[0] for name in first}
+    assert run("user_estimators") == ["-"]  # nothing compiled: every loop loaded
+    other = {name.rsplit("_", 1)[0] for name in run("other_name")}
+    assert "step_other_name_KnownExponent" in other
+    assert not any("Bayes" in name for name in other)

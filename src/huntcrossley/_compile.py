@@ -55,6 +55,7 @@ the import never fails on it.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import sys
 import warnings
@@ -63,7 +64,7 @@ from pathlib import Path
 from numba import njit
 from numba.core import event
 
-__all__ = ["helper", "loop", "occasional", "refresh_cache", "static_size", "warm_up"]
+__all__ = ["helper", "loop", "occasional", "refresh_cache", "sources_digest", "static_size", "warm_up"]
 
 STAMP = "huntcrossley-sources.sha256"
 PACKAGE_DIR = Path(__file__).parent
@@ -82,6 +83,13 @@ def _sources_digest(package_dir):
         digest.update(path.relative_to(package_dir).as_posix().encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()
+
+
+@functools.cache
+def sources_digest():
+    """SHA-256 of the package's sources that hold compiled code (what :func:`refresh_cache`
+    compares its stamp with), computed once per process."""
+    return _sources_digest(PACKAGE_DIR)
 
 
 def _probe():  # any Python function: numba's locators only read its first line number

@@ -232,7 +232,7 @@ class Estimator(Uncertain):
             pieces = [cls.predict_kernel, cls.correct_kernel]
             if cls.export_kernel is not None:
                 pieces.append(cls.export_kernel)
-            kernels = contract_kernels(cls.layout.unpack, *pieces)
+            kernels = contract_kernels(cls.layout.unpack, *pieces, origin=cls)
             cls._contract_kernels = kernels
         return kernels
 

@@ -12,9 +12,12 @@ three compiled pieces it supplies, so that no method can leave the policy out.
 from __future__ import annotations
 
 import math
+import os
+import re
+import sys
 from collections import namedtuple
 
-from huntcrossley._compile import helper, loop
+from huntcrossley._compile import CACHE, helper, loop, sources_digest
 from huntcrossley._state import Layout
 from huntcrossley.model.vector import D_MAX, D_MIN, FORCE_MAX, N_MAX, N_MIN, PARAM_MAX, RATE_MAX, export_hc
 
@@ -188,7 +191,47 @@ def export_theta_hc(s, g, model):
 ContractKernels = namedtuple("ContractKernels", ["step", "run", "predict", "export"])
 
 
-def contract_kernels(unpack, predict, correct, export=export_theta_hc):
+#: the standard loops of a contract estimator, one source for all (``{tag}`` names them apart)
+_CONTRACT_LOOPS = """
+def step_{tag}(buf, d, dd, force):
+    s, g = unpack(buf)
+    status = screen(d, dd, force)
+    if status != USED:
+        predicted = skipped_prediction(status)
+    else:
+        predicted = predict(s, g, d, dd)
+        r2 = (force - predicted) ** 2
+        decision = gate(s, r2, 1e-12 * max(s.force_var[0], force * force))
+        if decision == REJECT:
+            status = REJECTED
+        elif correct(s, g, d, dd, force, decision == CHANGE):
+            learn(s, force - predicted, force * force, decision == CHANGE)
+        else:
+            status = REJECTED
+    bookkeep(s, status, s.theta, predicted)
+    return status, predicted
+
+
+def run_{tag}(buf, d, dd, force, theta_hist, predicted, status):
+    s, _ = unpack(buf)
+    for k in range(d.shape[0]):
+        status[k], predicted[k] = step_{tag}(buf, d[k], dd[k], force[k])
+        for i in range(s.theta.shape[0]):
+            theta_hist[k, i] = s.theta[i]
+
+
+def predict_{tag}(buf, d, dd):
+    s, g = unpack(buf)
+    return predict(s, g, d, dd)
+
+
+def export_{tag}(buf, model):
+    s, g = unpack(buf)
+    export(s, g, model)
+"""
+
+
+def contract_kernels(unpack, predict, correct, export=export_theta_hc, *, origin=None):
     """The standard loops of an estimator written to the contract, generated around its pieces.
 
     Parameters
@@ -205,54 +248,41 @@ def contract_kernels(unpack, predict, correct, export=export_theta_hc):
     export : compiled function
         ``export(s, g, model)``: the current estimate as a model vector (default
         :func:`export_theta_hc`).
+    origin : type, optional
+        The estimator's class: the loops are compiled as if written in the file that defines it,
+        named after its module and class, so that numba's disk cache, which
+        keys a function by its file, its name and the file's stamp, finds them again in the next
+        process. Their names carry a digest of this package's compiled sources as well
+        (:func:`huntcrossley._compile.sources_digest`), so that a change to the policy compiles
+        them afresh. Without it, or where the file does not exist (an estimator defined in an
+        interactive session), they are compiled once per process.
 
     Returns
     -------
     ContractKernels
         ``step(buf, d, dd, force) -> (status, predicted)``, the same sample by sample over a record
         ``run(buf, d, dd, force, theta_hist, predicted, status)``, ``predict(buf, d, dd)`` and
-        ``export(buf, model)``, compiled (``huntcrossley._compile.loop``; not cached on disk, since
-        they close over the method's functions: compiled once per process and class).
+        ``export(buf, model)``, compiled (``huntcrossley._compile.loop``).
 
     The step is the policy of ``_base``: the screen, then the prediction, the innovation test on
     its error (a floor of 1e-12 of the larger of the running mean squared force and this force
     squared), the method's correction, the running statistics, the bookkeeping.
     """
-
-    def step(buf, d, dd, force):
-        s, g = unpack(buf)
-        status = screen(d, dd, force)
-        if status != USED:
-            predicted = skipped_prediction(status)
-        else:
-            predicted = predict(s, g, d, dd)
-            r2 = (force - predicted) ** 2
-            decision = gate(s, r2, 1e-12 * max(s.force_var[0], force * force))
-            if decision == REJECT:
-                status = REJECTED
-            elif correct(s, g, d, dd, force, decision == CHANGE):
-                learn(s, force - predicted, force * force, decision == CHANGE)
-            else:
-                status = REJECTED
-        bookkeep(s, status, s.theta, predicted)
-        return status, predicted
-
-    step = loop(step, cache=False)
-
-    def run(buf, d, dd, force, theta_hist, predicted, status):
-        s, _ = unpack(buf)
-        for k in range(d.shape[0]):
-            status[k], predicted[k] = step(buf, d[k], dd[k], force[k])
-            for i in range(s.theta.shape[0]):
-                theta_hist[k, i] = s.theta[i]
-
-    def predict_one(buf, d, dd):
-        s, g = unpack(buf)
-        return predict(s, g, d, dd)
-
-    def export_one(buf, model):
-        s, g = unpack(buf)
-        export(s, g, model)
-
-    return ContractKernels(step, loop(run, cache=False), loop(predict_one, cache=False),
-                           loop(export_one, cache=False))
+    source = getattr(sys.modules.get(getattr(origin, "__module__", None)), "__file__", None)
+    cached = CACHE and source is not None and os.path.isfile(source)
+    name = f"{origin.__module__}.{origin.__qualname__}" if cached else ""
+    tag = re.sub(r"\W", "_", name) + "_" + sources_digest()[:12] if cached else "contract"
+    namespace = {"unpack": unpack, "predict": predict, "correct": correct, "export": export,
+                 "screen": screen, "skipped_prediction": skipped_prediction, "gate": gate,
+                 "learn": learn, "bookkeep": bookkeep, "USED": USED, "REJECT": REJECT,
+                 "REJECTED": REJECTED, "CHANGE": CHANGE,
+                 # a cached loop's environment is rebuilt by importing this name: one that is
+                 # always importable (the estimator's own module may not be, by name)
+                 "__name__": __name__}
+    exec(compile(_CONTRACT_LOOPS.format(tag=tag), source if cached else "<contract loops>", "exec"),
+         namespace)
+    made = {}
+    for name in ContractKernels._fields:  # step first: the record loop calls it compiled
+        fn = namespace[f"{name}_{tag}"]
+        made[name] = namespace[f"{name}_{tag}"] = loop(fn, cache=cached)
+    return ContractKernels(**made)
