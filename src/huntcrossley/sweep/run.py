@@ -272,8 +272,10 @@ def _compute(spec, st, todo, summary, report, workers, scheduler, client, proces
             report.add(_batch_points(spec, b), len(failed_rows))
     except KeyboardInterrupt:
         # the command says in one line what is stored; the cluster's teardown, cut short, would
-        # log its lost connections (the scheduler's CRITICAL "Closed comm") with tracebacks
-        logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
+        # log its lost connections (the scheduler's CRITICAL "Closed comm") with tracebacks, and
+        # tornado a callback of distributed's sync() interrupted before its future was set
+        for name in ("distributed", "tornado.application"):
+            logging.getLogger(name).setLevel(logging.CRITICAL + 1)
         raise
     finally:
         # the teardown of a cluster of our own: its comms may close under a message in flight
