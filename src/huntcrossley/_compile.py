@@ -174,9 +174,9 @@ NO_REFCOUNT = _no_refcount_option()
 
 #: the line a process prints once when it first compiles a cached kernel (module docstring); the
 #: times are benchmarks/compile_time.py's on two cores
-NOTICE = ("huntcrossley: compiling the kernels on first use (about 10-20 s per estimator, about "
-          "3 min for all of `huntcrossley reproduce`, on 2 cores); later runs load them from the "
-          "disk cache")
+NOTICE = ("huntcrossley: compiling the kernels on first use (tens of seconds per estimator, "
+          "several minutes for all of `huntcrossley reproduce`, on 2 cores); later runs load "
+          "them from the disk cache")
 
 
 class _FirstCompile(event.Listener):
