@@ -78,12 +78,12 @@ from huntcrossley.fit_checks import (
     DEPTH_MIN,
     MIN_SAMPLES,
     check_data,
-    default_reference_depth,
     metres,
     offset_text,
     online_reference,
     online_uncertainty,
     position_inverted,
+    reference_depth_of,
     reference_force,
     refuse_negative_force,
 )
@@ -204,8 +204,7 @@ def _undetermined(record, keep, d, dd, force, method, est, health, health_reason
     warnings.append(f"{method} determined none of K, B, n from these data, so there is no law to "
                     "judge (no force RMSE, no reference force or modulus, no adequacy check); the batch fit "
                     "(method 'batch') fits the whole record at once")
-    depth = (default_reference_depth(float(np.max(d)), unit) if reference_depth is None
-             else metres(reference_depth, unit))
+    depth = reference_depth_of(d, unit, reference_depth)
     none = dict.fromkeys(("K", "B", "n"))
     return FitResult(
         K=None, B=None, n=None, ci95=dict(none), identifiable=dict.fromkeys(none, False),

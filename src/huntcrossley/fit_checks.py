@@ -15,7 +15,8 @@ from huntcrossley.io import Length
 from huntcrossley.model.vector import D_MAX, D_MIN, FORCE_MAX, RATE_MAX
 
 __all__ = ["DEPTH_MIN", "INVERTED_RHO", "MIN_SAMPLES", "check_data", "default_reference_depth", "metres",
-           "offset_text", "online_reference", "online_uncertainty", "position_inverted", "reference_force",
+           "offset_text", "online_reference", "online_uncertainty", "position_inverted", "reference_depth_of",
+           "reference_force",
            "refuse_negative_force"]
 
 #: the fewest samples in contact a fit takes
@@ -94,13 +95,20 @@ def online_uncertainty(est, reasons):
     return values, ci95, dict(identified), reasons
 
 
-def reference_force(values, with_b, names, cov, dof, d, dd, unit, reference_depth, geometry, radius):
-    """The force at the reference depth at the mean rate in contact, with its linearised interval,
-    and the equivalent modulus of a stated geometry (module docstring)."""
+def reference_depth_of(d, unit, reference_depth):
+    """The reference depth (m): the one given, or :func:`default_reference_depth` of the deepest
+    depth used; an :class:`~huntcrossley.InputError` unless it is a positive length."""
     depth = (default_reference_depth(float(np.max(d)), unit) if reference_depth is None
              else metres(reference_depth, unit))
     if not (depth > 0 and math.isfinite(depth)):
         raise InputError(f"the reference depth must be a positive length, got {reference_depth}")
+    return depth
+
+
+def reference_force(values, with_b, names, cov, dof, d, dd, unit, reference_depth, geometry, radius):
+    """The force at the reference depth at the mean rate in contact, with its linearised interval,
+    and the equivalent modulus of a stated geometry (module docstring)."""
+    depth = reference_depth_of(d, unit, reference_depth)
     K, n = values["K"], values["n"]
     B = values["B"] if with_b else 0.0
     rate = float(np.mean(dd))

@@ -459,8 +459,8 @@ class Estimator(Uncertain):
     def health_reason(self):
         """Why :attr:`health` says what it says, in words, and what the running checks of the
         model found it misses (:attr:`adequacy`)."""
-        found = self.adequacy
-        reason = self._assess()[1]
+        verdict, reason = self._assess()
+        found = running_findings(self, verdict)
         if not found:
             return reason
         return reason + "; the model may not fit: " + "; ".join(

@@ -51,7 +51,7 @@ def _finding(effect, evidence):
     return {"effect": effect, "evidence": evidence, "suggestion": _SUGGESTION}
 
 
-def running_findings(est):
+def running_findings(est, health=None):
     """What the running checks (module docstring) found about ``est``'s model: a list of
     ``{"effect", "evidence", "suggestion"}``, empty when they found nothing or have too few
     samples to judge.
@@ -59,6 +59,8 @@ def running_findings(est):
     Parameters
     ----------
     est : huntcrossley.estimators.Estimator
+    health : str, optional
+        ``est.health``, where the caller has it already (else it is assessed here).
 
     Returns
     -------
@@ -68,7 +70,7 @@ def running_findings(est):
     found = []
     if not est.has_estimate or v.resid_n[0] < 1.0 / ALPHA or not v.resid_var[0] > 0.0:
         return found
-    if est.health in UNJUDGED:  # no estimate worth judging: health says why
+    if (est.health if health is None else health) in UNJUDGED:  # health says why
         return found
     rho = float(v.resid_lag[0] / v.resid_var[0])
     rms_error = math.sqrt(float(v.resid_var[0]))

@@ -57,27 +57,45 @@ def first_guess(ln_d, dd, h, count):
 
 
 @helper
-def determinedness(ln_d, dd, h, count, K, B, n, A, work):
-    """How well ``count`` samples determine K, B and n at ``(K, B, n)``: the smallest eigenvalue of
-    the normal matrix of the law's derivatives, centred (``ln d`` less its mean) and normalised to
-    unit columns; 1 for orthogonal directions, 0 when one is not excited. ``A``, ``work`` are
-    3 x 3 scratch."""
+def mean_log_depth(ln_d, count):
+    """The mean of the first ``count`` log depths: the centre ``ln c`` the start works about."""
     ln_c = 0.0
     for k in range(count):
         ln_c += ln_d[k]
-    ln_c /= count
+    return ln_c / count
+
+
+@helper
+def centred_normal_matrix(ln_d, dd, h, count, ln_c, kc, bc, n, A):
+    """``J^T J`` of the law's derivatives in the centred parameters ``(K c^n, B c^n, n)`` =
+    ``(kc, bc, n)`` over ``count`` samples (``ln d`` less ``ln_c``), into the 3 x 3 ``A``;
+    returns the squared error of the forces ``h`` there."""
     for i in range(3):
         for j in range(3):
             A[i, j] = 0.0
-    kc, bc = K * math.exp(n * ln_c), B * math.exp(n * ln_c)
+    ssr = 0.0
     for k in range(count):
-        _, j0, j1, j2 = hc_gradient_ln(ln_d[k] - ln_c, dd[k], kc, bc, n)
+        F, j0, j1, j2 = hc_gradient_ln(ln_d[k] - ln_c, dd[k], kc, bc, n)
+        ssr += (h[k] - F) ** 2
         A[0, 0] += j0 * j0
         A[0, 1] += j0 * j1
         A[0, 2] += j0 * j2
         A[1, 1] += j1 * j1
         A[1, 2] += j1 * j2
         A[2, 2] += j2 * j2
+    A[1, 0], A[2, 0], A[2, 1] = A[0, 1], A[0, 2], A[1, 2]
+    return ssr
+
+
+@helper
+def determinedness(ln_d, dd, h, count, K, B, n, A, work):
+    """How well ``count`` samples determine K, B and n at ``(K, B, n)``: the smallest eigenvalue of
+    the normal matrix of the law's derivatives, centred (``ln d`` less its mean) and normalised to
+    unit columns; 1 for orthogonal directions, 0 when one is not excited. ``A``, ``work`` are
+    3 x 3 scratch."""
+    ln_c = mean_log_depth(ln_d, count)
+    shift = math.exp(n * ln_c)
+    centred_normal_matrix(ln_d, dd, h, count, ln_c, K * shift, B * shift, n, A)
     for i in range(3):
         if not A[i, i] > 0.0:
             return 0.0
@@ -107,10 +125,7 @@ def fit_without_damping(ln_d, h, count, K, n):
     force is a constant multiple of the elastic one, so K absorbs B times the rate), by
     Gauss-Newton from ``(K, n)`` in ``(ln K c^n, n)`` about the samples' mean log depth ``ln c``,
     halving a step that does not lower the cost; n kept in [0.5, 4]. Returns ``(K, n)``."""
-    ln_c = 0.0
-    for k in range(count):
-        ln_c += ln_d[k]
-    ln_c /= count
+    ln_c = mean_log_depth(ln_d, count)
     a = math.log(K) + n * ln_c
     cost = _cost_without_damping(ln_d, h, count, ln_c, a, n)
     for _ in range(50):
@@ -148,22 +163,9 @@ def damping_undetermined(ln_d, dd, h, count, K, B, n, A, L, rhs, col):
     """Whether ``count`` samples leave B undetermined at the fit ``(K, B, n)`` (``START_B_RSE``,
     ``START_B_CORRELATION``): on a constant-speed ramp only the rate's noise tells B from K, and
     the force does not follow that noise. ``A``, ``L`` are 3 x 3 scratch, ``rhs``, ``col`` 3."""
-    ln_c = 0.0
-    for k in range(count):
-        ln_c += ln_d[k]
-    ln_c /= count
+    ln_c = mean_log_depth(ln_d, count)
     shift = math.exp(n * ln_c)
-    for i in range(3):
-        for j in range(3):
-            A[i, j] = 0.0
-    ssr = 0.0
-    for k in range(count):
-        F, j0, j1, j2 = hc_gradient_ln(ln_d[k] - ln_c, dd[k], K * shift, B * shift, n)
-        ssr += (h[k] - F) ** 2
-        jac = (j0, j1, j2)
-        for i in range(3):
-            for j in range(3):
-                A[i, j] += jac[i] * jac[j]
+    ssr = centred_normal_matrix(ln_d, dd, h, count, ln_c, K * shift, B * shift, n, A)
     if not A[0, 1] ** 2 > START_B_CORRELATION**2 * A[0, 0] * A[1, 1]:
         return False
     if not cholesky(A, L):
