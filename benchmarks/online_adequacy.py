@@ -6,9 +6,9 @@ records of the fit's adequacy tests (``tests/adequacy_records.py``).
 
 On a record of the law a check that fires is either a false alarm or an estimate its interval
 does not cover (the row's "wrong" counts those: a truth outside a 95 % interval of an identified
-parameter); on a viscoelastic record it should fire. The checks do not judge an estimate whose
-health says there is none to judge (``consistency.UNJUDGED``: diverged, unexcited, rejecting):
-"judged" counts the records where they ran.
+parameter, against ``K + B v`` where B is not identified); on a viscoelastic record it should
+fire. The checks do not judge an estimate whose health says there is none to judge
+(``consistency.UNJUDGED``: diverged, unexcited, rejecting): "judged" counts the records where they ran.
 
 Usage: ``python benchmarks/online_adequacy.py [--hc 30] [--ve 15] [--methods lm,ekf,...]``; a few
 minutes on two cores once the kernels are compiled.
@@ -22,6 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # the re
 from adequacy_records import hc_record, ve_record  # noqa: E402
 from huntcrossley.estimators import ESTIMATORS, make  # noqa: E402
 from huntcrossley.estimators.consistency import UNJUDGED  # noqa: E402
+from huntcrossley.experiments.calibration import interval_truth  # noqa: E402
 
 
 def _run(name, record):
@@ -32,9 +33,11 @@ def _run(name, record):
 
 
 def _wrong(est, truth):
-    interval, identified = est.interval(0.95), est.identified
-    return any(identified[k] and interval[k] and not interval[k][0] <= value <= interval[k][1]
-               for k, value in zip(("K", "B", "n"), truth, strict=True))
+    """Whether a 95 % interval misses the truth it is of (K + B v where B is not identified)."""
+    interval = est.interval(0.95)
+    target = interval_truth(est, interval, truth)
+    return any(interval[k] is not None and not interval[k][0] <= target[k] <= interval[k][1]
+               for k in ("K", "B", "n"))
 
 
 def main(argv=None):

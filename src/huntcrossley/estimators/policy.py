@@ -270,8 +270,10 @@ def contract_kernels(unpack, predict, correct, export=export_theta_hc, *, origin
     """
     source = getattr(sys.modules.get(getattr(origin, "__module__", None)), "__file__", None)
     cached = CACHE and source is not None and os.path.isfile(source)
-    name = f"{origin.__module__}.{origin.__qualname__}" if cached else ""
-    tag = re.sub(r"\W", "_", name) + "_" + sources_digest()[:12] if cached else "contract"
+    tag = "contract"
+    if cached:
+        name = re.sub(r"\W", "_", f"{origin.__module__}.{origin.__qualname__}")
+        tag = f"{name}_{sources_digest()[:12]}"
     namespace = {"unpack": unpack, "predict": predict, "correct": correct, "export": export,
                  "screen": screen, "skipped_prediction": skipped_prediction, "gate": gate,
                  "learn": learn, "bookkeep": bookkeep, "USED": USED, "REJECT": REJECT,

@@ -27,7 +27,7 @@ import numpy as np
 from huntcrossley._validate import MAX_INT, InputError, nonnegative, positive
 
 __all__ = ["HC_METHODS", "MATERIALS", "CoveragePoint", "coverage_rows", "coverage_table",
-           "format_coverage"]
+           "format_coverage", "interval_truth"]
 
 #: the K, B, n estimators whose intervals the study judges
 HC_METHODS = ("haddadi", "gradient_descent", "lm", "ekf", "ukf", "bayes")
@@ -116,10 +116,7 @@ class CoveragePoint:
         est = make(self.method)
         est.run(d, dd, f)
         i95, i999 = est.interval(0.95), est.interval(0.999)
-        target = dict(zip(PARAMETERS, truth, strict=True))
-        if i95["B"] is None and i95["K"] is not None and est.B != 0.0:
-            # K absorbs B times the rate: the rate it weighed is its K's excess over B
-            target["K"] = truth[0] + (0.5 * sum(i95["K"]) - est.K) / est.B * truth[1]
+        target = interval_truth(est, i95, truth)
         row = {"method": self.method, "material": self.material, "health": est.health,
                "health_reason": est.health_reason}
         outside = False
@@ -134,6 +131,17 @@ class CoveragePoint:
             outside |= out
         row["converged_wrong"] = est.health == "converged" and bool(outside)
         return row
+
+
+def interval_truth(est, interval, truth):
+    """The truth each of ``est``'s intervals (``est.interval()``) is of, ``{"K", "B", "n"}``, for
+    the material ``truth = (K, B, n)``: where B is not identified, K's is of ``K + B v`` at the rate
+    ``v`` the estimator weighed (module docstring)."""
+    target = dict(zip(PARAMETERS, truth, strict=True))
+    if interval["B"] is None and interval["K"] is not None and est.B != 0.0:
+        # K absorbs B times the rate: the rate it weighed is its K's excess over B
+        target["K"] = truth[0] + (0.5 * sum(interval["K"]) - est.K) / est.B * truth[1]
+    return target
 
 
 def coverage_rows(methods=HC_METHODS, materials=tuple(MATERIALS), seeds=10, **settings):
