@@ -1,7 +1,8 @@
 """How the compiled kernels are compiled: the one path every kernel takes (numba, cached on disk).
 
-Three decorators, nothing else compiles (a user's own kernel, such as a teleoperation environment,
-is compiled by the function the teleoperator offers for it):
+Three decorators, and one way to compile a loop written once for many methods (:func:`generate`);
+nothing else compiles (a user's own kernel, such as a teleoperation environment, is compiled by the
+function the teleoperator offers for it):
 
 :func:`helper`
     a piece of a loop run every sample (the contact law, a regressor, a factorisation, one filter
@@ -57,6 +58,8 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import os
+import re
 import sys
 import warnings
 from pathlib import Path
@@ -64,7 +67,8 @@ from pathlib import Path
 from numba import njit
 from numba.core import event
 
-__all__ = ["helper", "loop", "occasional", "refresh_cache", "sources_digest", "static_size", "warm_up"]
+__all__ = ["generate", "helper", "loop", "occasional", "refresh_cache", "sources_digest", "static_size",
+           "warm_up"]
 
 STAMP = "huntcrossley-sources.sha256"
 PACKAGE_DIR = Path(__file__).parent
@@ -208,9 +212,11 @@ def _cached(dispatcher):
     return dispatcher
 
 
-def helper(fn):
-    """Compile ``fn`` as an inlined piece of the compiled loops (module docstring)."""
-    return _cached(njit(cache=CACHE, nogil=True, inline="always", error_model="numpy")(fn))
+def helper(fn, cache=True):
+    """Compile ``fn`` as an inlined piece of the compiled loops (module docstring); ``cache=False``
+    for one with no source file (:func:`generate`)."""
+    compiled = njit(cache=cache and CACHE, nogil=True, inline="always", error_model="numpy")(fn)
+    return _cached(compiled) if cache else compiled
 
 
 def loop(fn=None, *, cache=True, release_gil=True):
@@ -228,9 +234,59 @@ def loop(fn=None, *, cache=True, release_gil=True):
     return _cached(compiled) if cache else compiled
 
 
-def occasional(fn):
-    """Compile ``fn`` as a piece run now and then, called rather than inlined (module docstring)."""
-    return _cached(njit(cache=CACHE, nogil=True, error_model="numpy", **NO_REFCOUNT)(fn))
+def occasional(fn, cache=True):
+    """Compile ``fn`` as a piece run now and then, called rather than inlined (module docstring);
+    ``cache=False`` for one with no source file (:func:`generate`)."""
+    compiled = njit(cache=cache and CACHE, nogil=True, error_model="numpy", **NO_REFCOUNT)(fn)
+    return _cached(compiled) if cache else compiled
+
+
+def generate(template, namespace, compilers, *, module, name):
+    """Compile the functions of a source ``template``, written once for many methods, for one of
+    them, as if written in the file of ``module`` (its module name).
+
+    The standard loops of an estimating family (its step, record loop, prediction) are the same
+    code around each method's own compiled pieces. numba resolves a kernel's globals when it
+    compiles, so they cannot be shared as one function calling different pieces; a closure cannot
+    be cached on disk. The template is therefore compiled once per method, its functions' globals
+    ``namespace`` (the method's pieces under the names the template uses), and named after the
+    method: numba's disk cache keys a kernel by its file, its name and the file's stamp, so it
+    finds them again in the next process. Their names also carry :func:`sources_digest`, so a
+    change to the template compiles them afresh. Where ``module`` has no file (a method defined in
+    an interactive session) they are compiled without a disk cache.
+
+    Parameters
+    ----------
+    template : str
+        Python source whose functions are named ``<key>_{tag}``.
+    namespace : dict
+        The functions' globals.
+    compilers : sequence of (str, callable)
+        ``(key, compile)`` in the order to compile (a function another calls compiled first):
+        ``compile(fn, cache)`` returns the dispatcher, ``cache`` whether a disk cache applies.
+    module : str or None
+        The method's module (None: compiled without a disk cache).
+    name : str
+        The method's name within it (a class's qualified name).
+
+    Returns
+    -------
+    dict
+        key -> compiled function.
+    """
+    source = getattr(sys.modules.get(module), "__file__", None)
+    cached = CACHE and source is not None and os.path.isfile(source)
+    tag = re.sub(r"\W", "_", f"{module}.{name}")
+    if cached:
+        tag = f"{tag}_{sources_digest()[:12]}"
+    # a cached kernel's environment is rebuilt by importing its module by this name: one that is
+    # always importable (a method's own module may not be, by name)
+    globals_ = dict(namespace, __name__=__name__)
+    exec(compile(template.format(tag=tag), source if cached else f"<{name} loops>", "exec"), globals_)
+    made = {}
+    for key, make in compilers:
+        made[key] = globals_[f"{key}_{tag}"] = make(globals_[f"{key}_{tag}"], cached)
+    return made
 
 
 def static_size(n):

@@ -29,14 +29,12 @@ import numpy as np
 
 from huntcrossley._compile import helper, loop, occasional
 from huntcrossley.estimators._base import register
-from huntcrossley.estimators.policy import USED, bookkeep, screen, skipped_prediction
+from huntcrossley.estimators.loops import linear_kernels
 from huntcrossley.estimators.regression import (
-    BOOTSTRAP,
     CHEBYSHEV,
     F_SCALE,
     LinearRegression,
     correct,
-    hold_back,
     learn_scales,
     linear_prediction,
     start_prior,
@@ -132,56 +130,9 @@ def _learn(s, g, d, dd, force, p):
     return correct(s, g, force, predicted, floor2, g.r * s.scales[F_SCALE] ** 2, d, force, p)
 
 
-@occasional
-def _finish_bootstrap(s, g, p):
-    """The scales and the prior from the held samples, then the held samples through the update."""
-    _initialise(s, g, p)
-    for j in range(BOOTSTRAP):
-        _learn(s, g, s.boot[0, j], s.boot[1, j], s.boot[2, j], p)
-
-
 @helper
-def _update(s, g, d, dd, force, p):
-    """Status and pre-update prediction for one sample: the screen, the bootstrap, the update, the
-    bookkeeping."""
-    status = screen(d, dd, force)
-    if status != USED:
-        predicted = skipped_prediction(status)
-    elif s.ready[0] == 0.0:
-        predicted = math.nan  # no estimate yet
-        if hold_back(s, d, dd, force):
-            _finish_bootstrap(s, g, s.theta.shape[0])  # a run-time p: one compile for all
-    else:
-        status, predicted = _learn(s, g, d, dd, force, p)
-    bookkeep(s, status, s.theta, predicted)
-    return status, predicted
-
-
-@loop
-def _step(buf, size, d, dd, force):
-    """One sample, from Python. ``size`` carries ``p`` in its type (``static_size``)."""
-    p = len(size)
-    s, g = unpack_linear(buf, p)
-    return _update(s, g, d, dd, force, p)
-
-
-@loop
-def _run(buf, size, d, dd, force, theta_hist, predicted, status, range_hist):
-    """A record, sample by sample through the same :func:`_update` as :func:`_step`."""
-    p = len(size)
-    s, g = unpack_linear(buf, p)
-    for k in range(d.shape[0]):
-        status[k], predicted[k] = _update(s, g, d[k], dd[k], force[k], p)
-        for i in range(p):
-            theta_hist[k, i] = s.theta[i]
-
-
-@loop
-def _predict_one(buf, size, d, dd):
-    p = len(size)
-    s, _ = unpack_linear(buf, p)
-    if not d > 0.0:
-        return 0.0
+def _force(s, d, dd, p):
+    """The force of the current estimate, ``phi(d, dd)^T theta``."""
     fill_regressor(s.work[1], d, dd, s.n_delta[0], p // 2)
     return linear_prediction(s.work[1], s.theta, p)
 
@@ -198,11 +149,15 @@ def _export(buf, size, model):
         model[MODEL_HEADER + i] = s.theta[i]
 
 
+_KERNELS = linear_kernels(_initialise, _learn, _force, _export, module=__name__,
+                          name="chebyshev")
+
+
 class _ChebyshevEstimator(LinearRegression):
     estimates_hc = False
     figure = 3
     _kind = CHEBYSHEV
-    _kernels = (_step, _run, _predict_one, _export)
+    _kernels = _KERNELS
 
     def __init__(self, *, terms, L_delta, n_delta, p0, forgetting, q, r, strict):
         self._fixed_range = not (L_delta is None and n_delta is None)

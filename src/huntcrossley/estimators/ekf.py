@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from huntcrossley._compile import helper, loop
+from huntcrossley._compile import helper
 from huntcrossley.estimators._base import Variant, register
 from huntcrossley.estimators.kalman_common import (
     NX,
@@ -31,7 +31,7 @@ from huntcrossley.estimators.kalman_common import (
     record_theta,
     unpack_kalman,
 )
-from huntcrossley.estimators.policy import USED, bookkeep
+from huntcrossley.estimators.loops import kalman_kernels
 from huntcrossley.model.law import hc_gradient_ln, hc_motion_gradient
 
 __all__ = ["EKF", "PaperEKF"]
@@ -98,30 +98,8 @@ def _ekf_update(s, g, d, dd, force):
 
 
 
-@loop
-def _ekf_step(buf, d, dd, force):
-    s, g = unpack_kalman(buf)
-    status, predicted = _ekf_update(s, g, d, dd, force)
-    bookkeep(s, status, s.x[2:], predicted)
-    return status, predicted
-
-
-
-@loop(release_gil=False)
-def _ekf_used(buf, d, dd, force):
-    """The step for ``update`` from Python: whether the sample was used, a bool (returning a tuple
-    to Python costs more than a tenth of the step), the GIL kept (``huntcrossley._compile.loop``)."""
-    return _ekf_step(buf, d, dd, force)[0] == USED
-
-
-
-@loop
-def _ekf_run(buf, d, dd, force, theta_hist, predicted, status):
-    s, g = unpack_kalman(buf)
-    for k in range(d.shape[0]):
-        status[k], predicted[k] = _ekf_step(buf, d[k], dd[k], force[k])  # compiled once, called
-        record_theta(s, g.log_params != 0.0, theta_hist, k)
-
+_KERNELS = kalman_kernels(unpack_kalman, _ekf_update, record_theta, module=__name__,
+                          name="EKF")
 
 
 @register
@@ -158,7 +136,7 @@ class EKF(JointKalman):
     name = "ekf"
     description = "extended Kalman filter on [d, dd, ln K, ln B, n] with the rate measured"
     paper_row = "EKF"
-    _kernels = (_ekf_step, _ekf_run, _ekf_used)
+    _kernels = _KERNELS
 
     def __init__(self, *, theta0=None, dt=1e-3, p0=None, q=None, r=None, p0_log=None, q_log=None,
                  r_rel=None, log_params=True, use_rate=True, scale_free=True, strict=False):

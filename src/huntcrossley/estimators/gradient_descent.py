@@ -15,19 +15,15 @@ from __future__ import annotations
 
 import math
 
-from huntcrossley._compile import helper, loop
+from huntcrossley._compile import helper
 from huntcrossley._validate import positive_int
 from huntcrossley.estimators._base import register
-from huntcrossley.estimators.policy import bookkeep
+from huntcrossley.estimators.loops import window_kernels
 from huntcrossley.estimators.window import (
     GRADIENT,
     WindowEstimator,
     scale2_of,
     start_of,
-    unpack_window,
-    window_begin,
-    window_finish,
-    window_push,
 )
 from huntcrossley.model.law import hc_curvature, hc_gradient_ln
 
@@ -82,40 +78,14 @@ def gd_descend(theta, ln_d, dd, h, count, iterations, scale2_K, scale2_B, scale2
 
 
 @helper
-def _update(s, g, d, dd, h):
-    """One sample: :func:`~huntcrossley.estimators.window.window_begin`, then gradient descent
-    (:func:`gd_descend`) over the window, warm-started from the previous estimate, then
-    :func:`~huntcrossley.estimators.window.window_finish`."""
-    status, predicted, r2, solve = window_begin(s, g, d, dd, h)
-    if not solve:
-        return status, predicted
-    head, old0, old1, old2, old_count = window_push(s, d, dd, h)
-    count = int(s.ring[1])
-    saved0, saved1, saved2 = s.theta[0], s.theta[1], s.theta[2]
-    # the window is used as a set: order does not change the least-squares cost
+def _solve(s, g, count):
+    """``iterations`` steps of gradient descent (:func:`gd_descend`) over the window's first ``count``
+    samples, from the current estimate."""
     gd_descend(s.theta, s.window[0], s.window[1], s.window[2], count, int(g.iterations),
                s.descent[0], s.descent[1], s.descent[2], s.descent[3])
-    return window_finish(s, h, r2, predicted, head, old0, old1, old2, old_count, saved0, saved1,
-                         saved2)
 
 
-@loop
-def _step(buf, window, d, dd, h):
-    """One sample, with the bookkeeping."""
-    s, g = unpack_window(buf, window)
-    status, predicted = _update(s, g, d, dd, h)
-    bookkeep(s, status, s.theta, predicted)
-    return status, predicted
-
-
-@loop
-def _run(buf, window, d, dd, h, theta_hist, predicted, status):
-    """A record, sample by sample through :func:`_step`."""
-    s, g = unpack_window(buf, window)
-    for k in range(d.shape[0]):
-        status[k], predicted[k] = _step(buf, window, d[k], dd[k], h[k])  # compiled once
-        for i in range(3):
-            theta_hist[k, i] = s.theta[i]
+_KERNELS = window_kernels(_solve, module=__name__, name="GradientDescent")
 
 
 @register
@@ -149,7 +119,7 @@ class GradientDescent(WindowEstimator):
     paper_row = "Gradient Descent"
     study_note = ("500-sample window, 5 steps (the paper's single sample does not identify "
                   "K, B, n in 20 s; docs/estimators.md)")
-    _kernels = (_step, _run)
+    _kernels = _KERNELS
 
     def __init__(self, *, theta0=None, iterations=5, scale=None, window=500, strict=False):
         self.theta0 = start_of(theta0)

@@ -23,18 +23,17 @@ import math
 
 import numpy as np
 
-from huntcrossley._compile import helper, loop, occasional
+from huntcrossley._compile import helper, loop
 from huntcrossley._validate import InputError, nonnegative, positive
 from huntcrossley.estimators._base import register
-from huntcrossley.estimators.policy import GATED, USED, bookkeep, screen, skipped_prediction
+from huntcrossley.estimators.loops import linear_kernels
+from huntcrossley.estimators.policy import GATED
 from huntcrossley.estimators.regression import (
-    BOOTSTRAP,
     D_CENTRE,
     F_SCALE,
     HADDADI,
     LinearRegression,
     correct,
-    hold_back,
     learn_scales,
     start_prior,
     unpack_linear,
@@ -87,55 +86,9 @@ def _learn(s, g, d, dd, force, p):
     return correct(s, g, y, predicted, 1e-12, g.r, d, force, p)
 
 
-@occasional
-def _finish_bootstrap(s, g, p):
-    """The scales and the prior from the held samples, then the held samples through the update."""
-    _initialise(s, g, p)
-    for j in range(BOOTSTRAP):
-        _learn(s, g, s.boot[0, j], s.boot[1, j], s.boot[2, j], p)
-
-
 @helper
-def _update(s, g, d, dd, force, p):
-    """Status and pre-update prediction for one sample: the screen, the bootstrap, the update, the
-    bookkeeping."""
-    status = screen(d, dd, force)
-    if status != USED:
-        predicted = skipped_prediction(status)
-    elif s.ready[0] == 0.0:
-        predicted = math.nan  # no estimate yet
-        if hold_back(s, d, dd, force):
-            _finish_bootstrap(s, g, s.theta.shape[0])  # a run-time p: one compile for all
-    else:
-        status, predicted = _learn(s, g, d, dd, force, p)
-    bookkeep(s, status, s.theta, predicted)
-    return status, predicted
-
-
-@loop
-def _step(buf, size, d, dd, force):
-    """One sample, from Python. ``size`` carries ``p`` in its type (``static_size``)."""
-    p = len(size)
-    s, g = unpack_linear(buf, p)
-    return _update(s, g, d, dd, force, p)
-
-
-@loop
-def _run(buf, size, d, dd, force, theta_hist, predicted, status, range_hist):
-    """A record, sample by sample through the same :func:`_update` as :func:`_step`."""
-    p = len(size)
-    s, g = unpack_linear(buf, p)
-    for k in range(d.shape[0]):
-        status[k], predicted[k] = _update(s, g, d[k], dd[k], force[k], p)
-        for i in range(p):
-            theta_hist[k, i] = s.theta[i]
-
-
-@loop
-def _predict_one(buf, size, d, dd):
-    s, _ = unpack_linear(buf, len(size))
-    if not d > 0.0:
-        return 0.0
+def _force(s, d, dd, p):
+    """The force of the current estimate (:func:`haddadi_prediction`)."""
     return haddadi_prediction(s.theta, d, dd)
 
 
@@ -145,6 +98,10 @@ def _export(buf, size, model):
     s, _ = unpack_linear(buf, len(size))
     K, B, n = haddadi_to_hc(s.theta[0], s.theta[1], s.theta[2])
     export_hc(model, K, B, n)
+
+
+_KERNELS = linear_kernels(_initialise, _learn, _force, _export, module=__name__,
+                          name="Haddadi")
 
 
 @register
@@ -184,7 +141,7 @@ class Haddadi(LinearRegression):
     #: the battery's noise-free limits: the linearisation costs accuracy even where it holds
     noise_free_tolerance = {"K": 0.05, "B": 0.05, "n": 0.02}
     _kind = HADDADI
-    _kernels = (_step, _run, _predict_one, _export)
+    _kernels = _KERNELS
     _theta_max = 50.0  # theta = [ln K, B/K, n]: keeps e^theta0 and d^n representable
 
     def __init__(self, *, forgetting=0.999, p0=10.0, theta0=(0.0, 0.0, 1.0), d_min=0.05, f_min=1e-3,

@@ -48,9 +48,8 @@ from numba import types
 from huntcrossley._compile import helper, loop, occasional
 from huntcrossley._state import Layout, StateField, symmetric_positive_definite
 from huntcrossley._validate import InputError, finite_array, positive
-from huntcrossley.estimators import uncertainty
 from huntcrossley.estimators._base import Estimator
-from huntcrossley.estimators.kalman_data import fit_accumulate, fit_reset, fit_sample
+from huntcrossley.estimators.kalman_data import fit_accumulate, fit_reset, fit_sample, hc_information
 from huntcrossley.estimators.levenberg_marquardt import LM_FTOL, LM_TAU, LMScratch, lm_solve
 from huntcrossley.estimators.policy import (
     CHANGE,
@@ -67,13 +66,14 @@ from huntcrossley.estimators.policy import (
     skipped_prediction,
 )
 from huntcrossley.estimators.start import (
+    centred_normal_matrix,
     damping_undetermined,
     determinedness,
     first_guess,
     fit_without_damping,
 )
 from huntcrossley.linalg import cholesky, cholesky_solve
-from huntcrossley.model.law import hc_force, hc_gradient_ln
+from huntcrossley.model.law import hc_force
 from huntcrossley.model.vector import D_MAX, MODEL_HEADER, PARAM_MAX, RATE_MAX, export_hc, model_size
 
 __all__ = ["JointKalman", "KALMAN_STATE", "NS", "NX", "PAPER_FORM", "begin_sample", "measurement_update",
@@ -229,20 +229,11 @@ def _start_covariance(s, log_params, ln_c, count, partial):
     samples, ``sigma^2 (J^T J)^-1`` in the state's coordinates (``sigma`` the fit's residual RMS, at
     least the force noise assumed), between 1e-8 and the default prior (``p0``)."""
     Kc, Bc, n = centred_params(s.x, log_params)
-    ssr = 0.0
-    for i in range(3):
-        for j in range(3):
-            s.M[i, j] = 0.0
-    for k in range(count):
-        F, j0, j1, j2 = hc_gradient_ln(s.boot[0, k] - ln_c, s.boot[1, k], Kc, Bc, n)
-        if log_params:  # derivatives with respect to ln(K c^n), ln(B c^n)
-            j0 *= Kc
-            j1 *= Bc
-        ssr += (s.boot[2, k] - F) ** 2
-        jac = (j0, j1, j2)
+    ssr = centred_normal_matrix(s.boot[0], s.boot[1], s.boot[2], count, ln_c, Kc, Bc, n, s.M)
+    if log_params:  # derivatives with respect to ln(K c^n), ln(B c^n): d/d ln x = x d/dx
         for i in range(3):
             for j in range(3):
-                s.M[i, j] += jac[i] * jac[j]
+                s.M[i, j] *= (Kc, Bc, 1.0)[i] * (Kc, Bc, 1.0)[j]
     sigma2 = max(ssr / max(count - 3, 1), s.r[0])
     s.r[0] = sigma2  # the force noise the start's fit measured, not the one assumed
     if partial:  # the fit given B: B's row and column dropped from J^T J
@@ -372,8 +363,9 @@ def measurement_update(s, m, log_params):
 
 
 @helper
-def record_theta(s, log_params, theta_hist, k):
-    K, B, n = state_params(s.x, log_params, s.ln_c[0])
+def record_theta(s, g, theta_hist, k):
+    """The estimate [K, B, n] into row ``k`` of ``theta_hist``."""
+    K, B, n = state_params(s.x, g.log_params != 0.0, s.ln_c[0])
     theta_hist[k, 0] = K
     theta_hist[k, 1] = B
     theta_hist[k, 2] = n
@@ -564,37 +556,13 @@ class JointKalman(Estimator):
         variance ``S[0, 0]`` (mostly the depth's and rate's prior spread, which the same update's
         depth and rate measurements remove) it is overconfident by tens in standard deviation, and
         where the data barely determine B the estimate carries its start's error, which the
-        linearised ``P`` does not see. So: the data of the last ``kalman_data.FIT_MEMORY`` accepted
-        samples, one Gauss-Newton step from the estimate in K, B, n
-        (:func:`~huntcrossley.estimators.uncertainty.data_step`), its sandwich covariance
-        (``sigma^2`` the running mean squared prediction error) plus the step's outer product
-        (the estimate's lag behind the data): the estimate's mean squared error. Where B is not
-        identified K and n are judged given B (``uncertainty.identify``): their lag is then the
-        step with B held (the third entry returned)."""
+        linearised ``P`` does not see. So: the estimate's mean squared error from the data of the
+        last ``kalman_data.FIT_MEMORY`` accepted samples
+        (:func:`~huntcrossley.estimators.kalman_data.hc_information`)."""
         v = self._state.views
         if self._paper_form or v.started[0] == 0.0 or v.resid_n[0] < WARMUP:
             return None
-        x, ln_c = v.x, v.ln_c[0]
-        n = x[4]
-        Kc, Bc = (math.exp(x[2]), math.exp(x[3])) if self.log_params else (x[2], x[3])
-        shift = math.exp(-n * ln_c)
-        values = np.array([Kc * shift, Bc * shift, n])
-        # the data's sums are in (K c^n, B c^n, n); T = their derivatives in (K, B, n)
-        T = np.array([[1.0 / shift, 0.0, Kc * ln_c], [0.0, 1.0 / shift, Bc * ln_c],
-                      [0.0, 0.0, 1.0]])
-        M, M2 = T.T @ v.fit_M @ T, T.T @ v.fit_M2 @ T
-        score = T.T @ (v.fit_u - v.fit_M @ np.array([Kc, Bc, n]))
-        got = uncertainty.data_step(M, M2, score, v.resid_var[0])
-        if got is None:
-            return None
-        step, cov = got
-        info = uncertainty.information_of(cov + np.outer(step, step))
-        # K (as K + B v) and n are judged given B where B is not identified: their lag given B is
-        # the step with B held
-        held = uncertainty.data_step(M, M2, score, v.resid_var[0], keep=(0, 2))
-        if held is None:
-            return values, info
-        return values, info, uncertainty.information_of(cov + np.outer(held[0], held[0]))
+        return hc_information(v, self.log_params)
 
     @property
     def _paper_form(self):

@@ -13,10 +13,15 @@ filter's estimate and the step's sandwich covariance
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
+
 from huntcrossley._compile import helper
+from huntcrossley.estimators import uncertainty
 from huntcrossley.model.law import hc_gradient_ln
 
-__all__ = ["FIT_MEMORY", "fit_accumulate", "fit_reset", "fit_sample"]
+__all__ = ["FIT_MEMORY", "fit_accumulate", "fit_reset", "fit_sample", "hc_information"]
 
 #: the memory (samples) of the data's information: longer than the filters' own under their default
 #: drift (a few hundred samples), so that the data's estimate is at least as precise as theirs, and
@@ -57,3 +62,34 @@ def fit_accumulate(s):
             jj = ji * s.fit_j[j]
             s.fit_M[i, j] = lam * s.fit_M[i, j] + jj
             s.fit_M2[i, j] = lam2 * s.fit_M2[i, j] + jj
+
+
+def hc_information(v, log_params):
+    """(K, B, n) of a filter's estimate and the information about them in the data it used: one
+    Gauss-Newton step from the estimate in K, B, n over the sums
+    (:func:`~huntcrossley.estimators.uncertainty.data_step`), its sandwich covariance (``sigma^2``
+    the running mean squared prediction error) plus the step's outer product (the estimate's lag
+    behind the data), inverted; and the same with B held (K and n judged given B where B is not
+    identified), a third entry where that step exists. None where the data give no step.
+
+    ``v`` is the filter's state (``x``, ``ln_c``, the sums ``fit_M``, ``fit_M2``, ``fit_u``,
+    ``resid_var``); ``log_params`` whether ``x`` holds ``ln(K c^n)``, ``ln(B c^n)``.
+    """
+    x, ln_c = v.x, v.ln_c[0]
+    n = x[4]
+    Kc, Bc = (math.exp(x[2]), math.exp(x[3])) if log_params else (x[2], x[3])
+    shift = math.exp(-n * ln_c)
+    values = np.array([Kc * shift, Bc * shift, n])
+    # the data's sums are in (K c^n, B c^n, n); T = their derivatives in (K, B, n)
+    T = np.array([[1.0 / shift, 0.0, Kc * ln_c], [0.0, 1.0 / shift, Bc * ln_c], [0.0, 0.0, 1.0]])
+    M, M2 = T.T @ v.fit_M @ T, T.T @ v.fit_M2 @ T
+    score = T.T @ (v.fit_u - v.fit_M @ np.array([Kc, Bc, n]))
+    got = uncertainty.data_step(M, M2, score, v.resid_var[0])
+    if got is None:
+        return None
+    step, cov = got
+    info = uncertainty.information_of(cov + np.outer(step, step))
+    held = uncertainty.data_step(M, M2, score, v.resid_var[0], keep=(0, 2))
+    if held is None:
+        return values, info
+    return values, info, uncertainty.information_of(cov + np.outer(held[0], held[0]))

@@ -20,16 +20,13 @@ import numpy as np
 from huntcrossley._compile import helper, loop
 from huntcrossley._validate import nonnegative, positive, positive_int
 from huntcrossley.estimators._base import register
-from huntcrossley.estimators.policy import bookkeep
+from huntcrossley.estimators.loops import window_kernels
 from huntcrossley.estimators.window import (
     LEVENBERG_MARQUARDT,
     WINDOW_STATE,
     WindowEstimator,
     start_of,
     unpack_window,
-    window_begin,
-    window_finish,
-    window_push,
 )
 from huntcrossley.linalg import cholesky, cholesky_solve
 from huntcrossley.model.law import hc_gradient_ln
@@ -191,42 +188,15 @@ def fit_least_squares(theta0, d, dd, h, *, max_iter=500, xtol=1e-13, gtol=0.0):
 
 
 @helper
-def _update(s, g, d, dd, h):
-    """One sample: :func:`~huntcrossley.estimators.window.window_begin`, then Levenberg-Marquardt
-    (:func:`lm_solve`, once the window holds ``min_samples``) over the window, warm-started from
-    the previous estimate, then
-    :func:`~huntcrossley.estimators.window.window_finish`."""
-    status, predicted, r2, solve = window_begin(s, g, d, dd, h)
-    if not solve:
-        return status, predicted
-    head, old0, old1, old2, old_count = window_push(s, d, dd, h)
-    count = int(s.ring[1])
-    saved0, saved1, saved2 = s.theta[0], s.theta[1], s.theta[2]
-    # the window is used as a set: order does not change the least-squares cost
+def _solve(s, g, count):
+    """Levenberg-Marquardt (:func:`lm_solve`) over the window's first ``count`` samples, from the
+    current estimate, once the window holds ``min_samples``."""
     if count >= g.min_samples:
         lm_solve(s.theta, s.window[0], s.window[1], s.window[2], count, int(g.max_iter), g.xtol,
                  g.gtol, g.tau, g.ftol, s)
-    return window_finish(s, h, r2, predicted, head, old0, old1, old2, old_count, saved0, saved1,
-                         saved2)
 
 
-@loop
-def _step(buf, window, d, dd, h):
-    """One sample, with the bookkeeping."""
-    s, g = unpack_window(buf, window)
-    status, predicted = _update(s, g, d, dd, h)
-    bookkeep(s, status, s.theta, predicted)
-    return status, predicted
-
-
-@loop
-def _run(buf, window, d, dd, h, theta_hist, predicted, status):
-    """A record, sample by sample through :func:`_step`."""
-    s, g = unpack_window(buf, window)
-    for k in range(d.shape[0]):
-        status[k], predicted[k] = _step(buf, window, d[k], dd[k], h[k])  # compiled once
-        for i in range(3):
-            theta_hist[k, i] = s.theta[i]
+_KERNELS = window_kernels(_solve, module=__name__, name="MiniBatchLM")
 
 
 @register
@@ -258,7 +228,7 @@ class MiniBatchLM(WindowEstimator):
     paper_row = "Mini Batch LM"
     study_note = "same method; the paper's noise is unknown"
     _scale2 = None
-    _kernels = (_step, _run)
+    _kernels = _KERNELS
 
     def __init__(self, *, theta0=None, window=500, min_samples=10, max_iter=50, xtol=1e-10,
                  gtol=1e-14, strict=False):

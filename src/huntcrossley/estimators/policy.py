@@ -12,12 +12,9 @@ three compiled pieces it supplies, so that no method can leave the policy out.
 from __future__ import annotations
 
 import math
-import os
-import re
-import sys
 from collections import namedtuple
 
-from huntcrossley._compile import CACHE, helper, loop, sources_digest
+from huntcrossley._compile import generate, helper, loop
 from huntcrossley._state import Layout
 from huntcrossley.model.vector import D_MAX, D_MIN, FORCE_MAX, N_MAX, N_MIN, PARAM_MAX, RATE_MAX, export_hc
 
@@ -250,12 +247,9 @@ def contract_kernels(unpack, predict, correct, export=export_theta_hc, *, origin
         :func:`export_theta_hc`).
     origin : type, optional
         The estimator's class: the loops are compiled as if written in the file that defines it,
-        named after its module and class, so that numba's disk cache, which
-        keys a function by its file, its name and the file's stamp, finds them again in the next
-        process. Their names carry a digest of this package's compiled sources as well
-        (:func:`huntcrossley._compile.sources_digest`), so that a change to the policy compiles
-        them afresh. Without it, or where the file does not exist (an estimator defined in an
-        interactive session), they are compiled once per process.
+        named after its module and class, and so cached on disk
+        (:func:`huntcrossley._compile.generate`). Without it, or where the file does not exist
+        (an estimator defined in an interactive session), they are compiled once per process.
 
     Returns
     -------
@@ -268,23 +262,13 @@ def contract_kernels(unpack, predict, correct, export=export_theta_hc, *, origin
     its error (a floor of 1e-12 of the larger of the running mean squared force and this force
     squared), the method's correction, the running statistics, the bookkeeping.
     """
-    source = getattr(sys.modules.get(getattr(origin, "__module__", None)), "__file__", None)
-    cached = CACHE and source is not None and os.path.isfile(source)
-    tag = "contract"
-    if cached:
-        name = re.sub(r"\W", "_", f"{origin.__module__}.{origin.__qualname__}")
-        tag = f"{name}_{sources_digest()[:12]}"
     namespace = {"unpack": unpack, "predict": predict, "correct": correct, "export": export,
                  "screen": screen, "skipped_prediction": skipped_prediction, "gate": gate,
                  "learn": learn, "bookkeep": bookkeep, "USED": USED, "REJECT": REJECT,
-                 "REJECTED": REJECTED, "CHANGE": CHANGE,
-                 # a cached loop's environment is rebuilt by importing this name: one that is
-                 # always importable (the estimator's own module may not be, by name)
-                 "__name__": __name__}
-    exec(compile(_CONTRACT_LOOPS.format(tag=tag), source if cached else "<contract loops>", "exec"),
-         namespace)
-    made = {}
-    for name in ContractKernels._fields:  # step first: the record loop calls it compiled
-        fn = namespace[f"{name}_{tag}"]
-        made[name] = namespace[f"{name}_{tag}"] = loop(fn, cache=cached)
+                 "REJECTED": REJECTED, "CHANGE": CHANGE}
+    # step first: the record loop calls it compiled
+    compilers = [(key, lambda fn, cached: loop(fn, cache=cached)) for key in ContractKernels._fields]
+    made = generate(_CONTRACT_LOOPS, namespace, compilers,
+                    module=getattr(origin, "__module__", None),
+                    name=getattr(origin, "__qualname__", "contract"))
     return ContractKernels(**made)

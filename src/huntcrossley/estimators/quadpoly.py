@@ -25,16 +25,14 @@ import math
 
 import numpy as np
 
-from huntcrossley._compile import helper, loop, occasional
+from huntcrossley._compile import helper, loop
 from huntcrossley.estimators._base import register
-from huntcrossley.estimators.policy import USED, bookkeep, screen, skipped_prediction
+from huntcrossley.estimators.loops import linear_kernels
 from huntcrossley.estimators.regression import (
-    BOOTSTRAP,
     F_SCALE,
     QUADPOLY,
     LinearRegression,
     correct,
-    hold_back,
     learn_scales,
     linear_prediction,
     robust_depth_range,
@@ -124,58 +122,9 @@ def _learn(s, g, d, dd, force, p):
     return correct(s, g, y, predicted, floor2, g.r * s.scales[F_SCALE] ** 2, d, force, p)
 
 
-@occasional
-def _finish_bootstrap(s, g, p):
-    """The scales and the prior from the held samples, then the held samples through the update."""
-    _initialise(s, g, p)
-    for j in range(BOOTSTRAP):
-        _learn(s, g, s.boot[0, j], s.boot[1, j], s.boot[2, j], p)
-
-
 @helper
-def _update(s, g, d, dd, force, p):
-    """Status and pre-update prediction for one sample: the screen, the bootstrap, the update, the
-    bookkeeping."""
-    status = screen(d, dd, force)
-    if status != USED:
-        predicted = skipped_prediction(status)
-    elif s.ready[0] == 0.0:
-        predicted = math.nan  # no estimate yet
-        if hold_back(s, d, dd, force):
-            _finish_bootstrap(s, g, s.theta.shape[0])  # a run-time p: one compile for all
-    else:
-        status, predicted = _learn(s, g, d, dd, force, p)
-    bookkeep(s, status, s.theta, predicted)
-    return status, predicted
-
-
-@loop
-def _step(buf, size, d, dd, force):
-    """One sample, from Python. ``size`` carries ``p`` in its type (``static_size``)."""
-    p = len(size)
-    s, g = unpack_linear(buf, p)
-    return _update(s, g, d, dd, force, p)
-
-
-@loop
-def _run(buf, size, d, dd, force, theta_hist, predicted, status, range_hist):
-    """A record, sample by sample through the same :func:`_update` as :func:`_step`;
-    ``range_hist`` (N x 2) gets the depth range after each sample."""
-    p = len(size)
-    s, g = unpack_linear(buf, p)
-    for k in range(d.shape[0]):
-        status[k], predicted[k] = _update(s, g, d[k], dd[k], force[k], p)
-        for i in range(p):
-            theta_hist[k, i] = s.theta[i]
-        range_hist[k, 0], range_hist[k, 1] = robust_depth_range(s.depth_stats)
-
-
-@loop
-def _predict_one(buf, size, d, dd):
-    p = len(size)
-    s, _ = unpack_linear(buf, p)
-    if not d > 0.0:
-        return 0.0
+def _force(s, d, dd, p):
+    """The force of the current estimate, ``phi(d, dd)^T theta``."""
     quadpoly_regressor(s.work[1], d, dd, 0.0)
     return linear_prediction(s.work[1], s.theta, p)
 
@@ -188,6 +137,10 @@ def _export(buf, size, model):
     lo, hi = robust_depth_range(s.depth_stats)
     K, B, n = quadpoly_to_hc(t[0], t[1], t[2], t[3], lo, hi)
     export_hc(model, K, B, n)
+
+
+_KERNELS = linear_kernels(_initialise, _learn, _force, _export, module=__name__,
+                          name="QuadPoly")
 
 
 @register
@@ -217,7 +170,7 @@ class QuadPoly(LinearRegression):
     #: judged in the battery by its force error against its regressor's optimum, not by K, B, n
     judged_on = "force"
     _kind = QUADPOLY
-    _kernels = (_step, _run, _predict_one, _export)
+    _kernels = _KERNELS
 
     def __init__(self, *, forgetting=0.999, p0=1e8, r=1.0, strict=False):
         super().__init__(theta0=np.zeros(4), p0=p0, forgetting=forgetting, r=r, strict=strict)

@@ -20,8 +20,12 @@ method (module)    y                              phi
 =================  =============================  ===========================================
 
 Each method's module holds its regressor, its prediction, its prior's scales, its measurement
-variance and its validity gate, and its step: the bootstrap (:func:`hold_back`), then its
-regressor and prediction, then :func:`correct` (the innovation test, the update, the statistics).
+variance and its validity gate: its start from the held samples (``initialise``), its learning
+from one sample (its regressor and prediction, then :func:`correct`: the innovation test, the
+update, the statistics) and its force prediction.
+:func:`~huntcrossley.estimators.loops.linear_kernels` builds the standard loops around them, the
+same for every method: the screen, the bootstrap (:func:`hold_back`), the learning, the
+bookkeeping.
 
 Scale-free settings. The first ``BOOTSTRAP`` samples in contact are held back and give the
 record's scales (:func:`learn_scales`): the RMS force, the geometric-mean depth, the deepest depth
@@ -246,10 +250,8 @@ class LinearRegression(Estimator):
     """The Python side of the engine: the settings, the state, the record's scales, health.
 
     A method supplies ``_kind`` (its code), ``_kernels``: its compiled ``(step, run, predict,
-    export)`` loops (``step(buf, size, d, dd, force)``, ``run(buf, size, d, dd, force,
-    theta_hist, predicted, status, range_hist)``, ``predict(buf, size, d, dd)``,
-    ``export(buf, size, model)``, ``size`` carrying ``p`` in its type), and ``_design`` (its
-    regression over a record, for the fixed fit).
+    export)`` loops (:func:`~huntcrossley.estimators.loops.linear_kernels`, ``size`` carrying
+    ``p`` in its type), and ``_design`` (its regression over a record, for the fixed fit).
     """
 
     _kind = -1

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from huntcrossley._compile import helper, loop
+from huntcrossley._compile import helper
 from huntcrossley._validate import InputError, positive
 from huntcrossley.estimators._base import Variant, register
 from huntcrossley.estimators.kalman_common import (
@@ -32,7 +32,8 @@ from huntcrossley.estimators.kalman_common import (
     state_params,
     unpack_kalman,
 )
-from huntcrossley.estimators.policy import REJECTED, USED, bookkeep
+from huntcrossley.estimators.loops import kalman_kernels
+from huntcrossley.estimators.policy import REJECTED
 from huntcrossley.linalg import cholesky
 from huntcrossley.model.law import hc_force
 
@@ -68,6 +69,31 @@ def _sigma_points(s, mean, cov, spread):
 
 
 @helper
+def _weighted_mean(wm, points, size, mean):
+    """``mean = sum_k wm[k] points[k]`` over the sigma points, the first ``size`` entries."""
+    for j in range(size):
+        mean[j] = 0.0
+    for k in range(NS):
+        for j in range(size):
+            mean[j] += wm[k] * points[k, j]
+
+
+@helper
+def _weighted_covariance(wc, points, mean, size, noise, dev, cov):
+    """``cov = diag(noise) + sum_k wc[k] (points[k] - mean) (points[k] - mean)^T`` over the sigma
+    points, the first ``size`` entries (``dev`` scratch)."""
+    for i in range(size):
+        for j in range(size):
+            cov[i, j] = noise[i] if i == j else 0.0
+    for k in range(NS):
+        for j in range(size):
+            dev[j] = points[k, j] - mean[j]
+        for i in range(size):
+            for j in range(size):
+                cov[i, j] += wc[k] * dev[i] * dev[j]
+
+
+@helper
 def _ukf_update(s, g, d, dd, force):
     """One UKF step: Merwe sigma points of (x, P) through the transition give the prior; points
     redrawn from the prior (process noise included, as filterpy does) through the measurement give
@@ -79,71 +105,29 @@ def _ukf_update(s, g, d, dd, force):
         return status, predicted
     if not _sigma_points(s, s.x, s.P, g.spread):
         return REJECTED, predicted
-    for j in range(NX):
-        s.xp[j] = 0.0
     for k in range(NS):
         s.sig[k, 0] += g.dt * s.sig[k, 1]
-        for j in range(NX):
-            s.xp[j] += s.wm[k] * s.sig[k, j]
-    for i in range(NX):
-        for j in range(NX):
-            s.Pp[i, j] = s.q[i] if i == j else 0.0
-    for k in range(NS):
-        for j in range(NX):
-            s.dx[j] = s.sig[k, j] - s.xp[j]
-        for i in range(NX):
-            for j in range(NX):
-                s.Pp[i, j] += s.wc[k] * s.dx[i] * s.dx[j]
+    _weighted_mean(s.wm, s.sig, NX, s.xp)
+    _weighted_covariance(s.wc, s.sig, s.xp, NX, s.q, s.dx, s.Pp)
     if not _sigma_points(s, s.xp, s.Pp, g.spread):
         return REJECTED, predicted
-    for a in range(m):
-        s.zp[a] = 0.0
     for k in range(NS):
         measure(s.sig[k], log_params, s.ln_c[0], m, s.Z[k])
+    _weighted_mean(s.wm, s.Z, m, s.zp)
+    _weighted_covariance(s.wc, s.Z, s.zp, m, s.r, s.dz, s.S_work)
+    for i in range(NX):
         for a in range(m):
-            s.zp[a] += s.wm[k] * s.Z[k, a]
-    for a in range(m):
-        for b in range(m):
-            s.S_work[a, b] = s.r[a] if a == b else 0.0
-        for i in range(NX):
             s.C[i, a] = 0.0
     for k in range(NS):
-        for a in range(m):
-            s.dz[a] = s.Z[k, a] - s.zp[a]
-        for a in range(m):
-            for b in range(m):
-                s.S_work[a, b] += s.wc[k] * s.dz[a] * s.dz[b]
         for i in range(NX):
             for a in range(m):
-                s.C[i, a] += s.wc[k] * (s.sig[k, i] - s.xp[i]) * s.dz[a]
+                s.C[i, a] += s.wc[k] * (s.sig[k, i] - s.xp[i]) * (s.Z[k, a] - s.zp[a])
     return measurement_update(s, m, log_params), predicted
 
 
 
-@loop
-def _ukf_step(buf, d, dd, force):
-    s, g = unpack_kalman(buf)
-    status, predicted = _ukf_update(s, g, d, dd, force)
-    bookkeep(s, status, s.x[2:], predicted)
-    return status, predicted
-
-
-
-@loop(release_gil=False)
-def _ukf_used(buf, d, dd, force):
-    """The step for ``update`` from Python: whether the sample was used, a bool (returning a tuple
-    to Python costs more than a tenth of the step), the GIL kept (``huntcrossley._compile.loop``)."""
-    return _ukf_step(buf, d, dd, force)[0] == USED
-
-
-
-@loop
-def _ukf_run(buf, d, dd, force, theta_hist, predicted, status):
-    s, g = unpack_kalman(buf)
-    for k in range(d.shape[0]):
-        status[k], predicted[k] = _ukf_step(buf, d[k], dd[k], force[k])
-        record_theta(s, g.log_params != 0.0, theta_hist, k)
-
+_KERNELS = kalman_kernels(unpack_kalman, _ukf_update, record_theta, module=__name__,
+                          name="UKF")
 
 
 @register
@@ -161,7 +145,7 @@ class UKF(JointKalman):
     name = "ukf"
     description = "unscented Kalman filter on [d, dd, ln K, ln B, n] with the rate measured"
     paper_row = "UKF"
-    _kernels = (_ukf_step, _ukf_run, _ukf_used)
+    _kernels = _KERNELS
 
     def __init__(self, *, theta0=None, dt=1e-3, p0=None, q=None, r=None, p0_log=None, q_log=None,
                  r_rel=None, log_params=True, use_rate=True, scale_free=True, alpha=0.5, beta=2.0,

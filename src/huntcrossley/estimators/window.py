@@ -243,7 +243,8 @@ def window_finish(s, h, r2, predicted, head, old0, old1, old2, old_count, saved0
 
 class WindowEstimator(Estimator):
     """The Python side of the window: the state, the start, health. A method supplies
-    ``_kernels``, its compiled ``(step, run)`` loops (``step(buf, window, d, dd, h)``,
+    ``_kernels``, its compiled ``(step, run)`` loops
+    (:func:`~huntcrossley.estimators.loops.window_kernels`: ``step(buf, window, d, dd, h)``,
     ``run(buf, window, d, dd, h, theta_hist, predicted, status)``), and ``_settings``."""
 
     _kernels: tuple = ()
