@@ -370,8 +370,10 @@ def test_report_opens_in_headless_chromium(quick_run, tmp_path):
              f"--user-data-dir={tmp_path / 'profile'}", "--virtual-time-budget=10000"]
     dom = subprocess.run([CHROMIUM, *flags, "--dump-dom", (out / "report.html").as_uri()],
                          capture_output=True, text=True, timeout=120).stdout
-    # the page's own script counted the figures that decoded
-    assert 'data-images-ok="11/11"' in dom
+    # the page's own script counted the figures that decoded: every one the report holds
+    figures = (out / "report.html").read_text(encoding="utf-8").count("<img ")
+    assert figures >= 11
+    assert f'data-images-ok="{figures}/{figures}"' in dom
     for section in ("Section II", "Section III", "Section IV", "Section VI"):
         assert section in dom
 
