@@ -36,10 +36,45 @@ def test_the_blocks_are_marked():
                 ("docs/estimators.md", "cheap", "huntcrossley compare"),
                 ("docs/estimators.md", "cheap", "huntcrossley compare --noise-force 0 "
                  "--noise-position 0 --noise-velocity 0"),
-                ("docs/teleoperation.md", "cheap", "huntcrossley teleop"))
+                ("docs/teleoperation.md", "cheap", "huntcrossley teleop"),
+                ("docs/teleoperation.md", "cheap", "python benchmarks/teleop_findings.py"),
+                ("docs/teleoperation.md", "slow", "python benchmarks/teleop_findings.py --estimators"),
+                ("docs/sweeps.md", "slow", "python benchmarks/sweep_scaling.py --spec "
+                 "examples/table1_monte_carlo.toml"))
     for where, kind, command in expected:
         assert any(line.startswith(where + ":") and line.endswith(f": {kind}: {command}")
                    for line in listed), (where, command)
+
+
+#: a number in scientific notation with at least two significant digits: a measured one (round
+#: ones, 1e-5 or 1e6, are settings and targets)
+MEASURED = re.compile(r"(?<![\w.])(\d\.\d+)e([-+]?\d+)\b")
+NUMBER = re.compile(r"(?<![\w.])-?\d+(?:\.\d+)?(?:e[-+]?\d+)?\b")
+
+
+def _prose_and_blocks(text):
+    """The page's prose (outside fences) and the numbers of its generated blocks."""
+    blocks = re.findall(r"^<!-- generated[^\n]*-->\n(.*?)^<!-- end generated -->$", text, re.M | re.S)
+    prose = re.sub(r"^<!-- generated[^\n]*-->\n.*?^<!-- end generated -->$", "", text, flags=re.M | re.S)
+    prose = re.sub(r"^```.*?^```$", "", prose, flags=re.M | re.S)
+    return prose, [float(x) for b in blocks for x in NUMBER.findall(b)]
+
+
+def test_the_readme_quotes_measured_numbers_from_generated_blocks():
+    """Every measured number the README's prose quotes (scientific notation, two or more
+    significant digits) is one of a generated block's, here or in docs/, as rounded."""
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    shown = []
+    for page in pages:
+        shown += _prose_and_blocks(page.read_text(encoding="utf-8"))[1]
+    prose = _prose_and_blocks((ROOT / "README.md").read_text(encoding="utf-8"))[0]
+    quoted = MEASURED.findall(prose)
+    assert quoted, "the README quotes no measured number: the pattern no longer matches"
+    for mantissa, exponent in quoted:
+        digits = len(mantissa) - 2
+        value = f"{mantissa}e{exponent}"
+        assert any(f"{y:.{digits}e}" == f"{float(value):.{digits}e}" for y in shown), (
+            f"README quotes {value}, which no generated block shows")
 
 
 def test_a_number_changed_by_hand_is_stale_and_refreshed_back(tmp_path):
