@@ -25,6 +25,7 @@ APPLICATIONS = {"experiments", "report", "cli", "live", "sweep", "bench",
                 "scenarios", "comparison", "battery", "simulate", "figures", "reproduce"}
 LIBRARY = {"model", "estimators", "guape", "teleop", "io", "rate", "fit", "adequacy", "plant", "linalg",
            "paper", "_compile", "_state", "_validate", "_files", "_json", "_lazy", "_settings", "_text",
+           "_progress",
            "fit_checks", "fit_contact", "contact", "chebyshev"}
 
 

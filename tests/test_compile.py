@@ -203,6 +203,22 @@ def test_a_first_compile_says_so_once_and_a_cached_run_says_nothing(tmp_path):
     assert run() == 0
 
 
+def test_the_notice_interrupting_a_progress_line_gets_a_line_of_its_own():
+    """A notice printed while a command's progress line is open ends that line first and begins
+    it again after, so neither lands inside the other."""
+    import io
+
+    from huntcrossley import _progress
+
+    out = io.StringIO()
+    _progress.start(out, "[2/6] Table I ...")
+    _progress.notice("huntcrossley: compiling", out)
+    _progress.finish(out, " 12.3 s")
+    _progress.notice("later", out)  # no line open: printed as it is
+    assert out.getvalue().splitlines() == ["[2/6] Table I ...", "huntcrossley: compiling",
+                                           "[2/6] Table I ... 12.3 s", "later"]
+
+
 def test_compiled_views_are_the_python_views():
     """The compiled unpack lays each field at the offset the Python one slices it from: the same
     numbers, shapes and memory, for vectors, matrices grouped into blocks and a symbolic size."""

@@ -67,6 +67,8 @@ from pathlib import Path
 from numba import njit
 from numba.core import event
 
+from huntcrossley import _progress
+
 __all__ = ["generate", "helper", "loop", "occasional", "refresh_cache", "sources_digest", "static_size",
            "warm_up"]
 
@@ -195,7 +197,7 @@ class _FirstCompile(event.Listener):
         if id(ev.data["dispatcher"]) not in _CACHED:
             return  # compiled in every session, or a user's own kernel: nothing a later run loads
         self.told = True
-        print(NOTICE, file=sys.stderr, flush=True)
+        _progress.notice(NOTICE)
 
     def on_end(self, ev):
         pass

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from huntcrossley import _progress
 from huntcrossley._validate import InputError, known_methods
 from huntcrossley.estimators import ESTIMATORS, estimator_health
 from huntcrossley.experiments.scenarios import COMPARISON, ComparisonSetup, comparison_trajectory
@@ -184,14 +185,14 @@ def compare(setup: ComparisonSetup = COMPARISON, methods=None, *, tol=0.05, prog
     results = {}
     for i, name in enumerate(methods, 1):
         if progress is not None:
-            print(f"[{i}/{len(methods)}] {name} ...", end="", file=progress, flush=True)
+            _progress.start(progress, f"[{i}/{len(methods)}] {name} ...")
         try:
             est = build_estimator(name, setup)
             start = time.perf_counter()
             hist = est.run(traj.d_meas, traj.dd_meas, traj.force_meas)
         except BaseException:
             if progress is not None:  # end the progress line, so that what follows starts a line
-                print(file=progress, flush=True)
+                _progress.finish(progress)
             raise
         seconds = time.perf_counter() - start
         if est.estimates_hc:
@@ -219,7 +220,7 @@ def compare(setup: ComparisonSetup = COMPARISON, methods=None, *, tol=0.05, prog
             health=health, health_reason=health_reason,
         )
         if progress is not None:
-            print(f" {seconds:.2f} s", file=progress, flush=True)
+            _progress.finish(progress, f" {seconds:.2f} s")
     return traj, results
 
 

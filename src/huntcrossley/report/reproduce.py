@@ -30,7 +30,7 @@ import traceback
 import uuid
 from pathlib import Path
 
-from huntcrossley import paper
+from huntcrossley import _progress, paper
 from huntcrossley._files import describe_os_error, output_dir, replace_dir, write_text
 from huntcrossley._json import jsonable
 from huntcrossley._validate import InputError
@@ -122,7 +122,7 @@ def run_all(out, *, quick=False, progress=None, experiments=None):
     try:
         for i, (key, label, fn) in enumerate(todo, 1):
             if progress is not None:
-                print(f"[{i}/{len(todo)}] {label} ...", end="", file=progress, flush=True)
+                _progress.start(progress, f"[{i}/{len(todo)}] {label} ...")
             start, compiling = time.perf_counter(), [0.0]
             try:
                 with _compile_timer(compiling):
@@ -130,7 +130,7 @@ def run_all(out, *, quick=False, progress=None, experiments=None):
             except KeyboardInterrupt:
                 interrupted = label
                 if progress is not None:
-                    print(" interrupted", file=progress, flush=True)
+                    _progress.finish(progress, " interrupted")
                 break
             except Exception as exc:  # one experiment's failure must not lose the others
                 ex = Experiment(key, label, error=f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}")
@@ -140,7 +140,7 @@ def run_all(out, *, quick=False, progress=None, experiments=None):
             ex.compile_seconds = compiling[0]
             done.append(ex)
             if progress is not None:
-                print(" FAILED" if ex.error else f" {ex.seconds:.1f} s", file=progress, flush=True)
+                _progress.finish(progress, " FAILED" if ex.error else f" {ex.seconds:.1f} s")
             if fault is not None:
                 break
         not_run = [label for _, label, _ in todo[len(done):]]
