@@ -46,6 +46,24 @@ def test_haddadi_gates_and_counts():
     assert (h.status[100:150] == 3).all()
 
 
+def test_haddadi_learns_a_viscous_material_probed_slowly():
+    """B/K is in s/m: a viscous gel (B/K = 100 s/m) probed at 0.6 mm/s has a damping share of 6 %,
+    well inside the linearisation, and Haddadi learns it (its bound is on B/K times the rate, not
+    on B/K in s/m, which refused every update from B/K = 50 s/m on)."""
+    t = np.arange(20000) * 1e-2
+    w = 2 * np.pi * 0.05
+    d, dd = 0.005 + 0.002 * np.sin(w * t), 0.002 * w * np.cos(w * t)
+    K, B, n = 100.0, 1e4, 1.5
+    est = make("haddadi")
+    est.run(d, dd, hc_force(d, dd, K, B, n))
+    assert est.counts["rejected"] == 0
+    assert est.health == "converged"
+    # the log-linearisation's own error at a 6 % damping share
+    assert est.K == pytest.approx(K, rel=0.01)
+    assert est.B == pytest.approx(B, rel=0.01)
+    assert est.n == pytest.approx(n, rel=0.002)
+
+
 def test_quadpoly_exact_on_quadratic_environment():
     d, dd = excitation()
     a1, a2, b1, b2 = 20.0, 900.0, 8.0, 300.0

@@ -71,6 +71,9 @@ def _initialise(s, g, p):
     for i in range(p):
         scale = (10.0, 1.0 / rate, 1.0)[i]  # ln K, B/K, n
         s.P0[i] = g.p0 * scale * scale
+    # B/K is in s/m: its bound is one on (B/K) times the RMS rate, as its prior's scale is, so
+    # that a slow indentation's updates are not refused for a B/K that is large only in s/m
+    s.bound[1] /= rate
     start_prior(s, p)
 
 
@@ -142,7 +145,7 @@ class Haddadi(LinearRegression):
     noise_free_tolerance = {"K": 0.05, "B": 0.05, "n": 0.02}
     _kind = HADDADI
     _kernels = _KERNELS
-    _theta_max = 50.0  # theta = [ln K, B/K, n]: keeps e^theta0 and d^n representable
+    _theta_max = 50.0  # |ln K|, |n| and |B/K| times the RMS rate: keeps e^theta0 and d^n representable
 
     def __init__(self, *, forgetting=0.999, p0=10.0, theta0=(0.0, 0.0, 1.0), d_min=0.05, f_min=1e-3,
                  z_max=0.2, r=1e-4, strict=False):

@@ -75,12 +75,11 @@ _GUARD, _GUARD_BOOK = guard_fields("p")
 #: health bookkeeping and scratch
 LINEAR_STATE = Layout(
     "LinearState", __name__,
-    theta=("p",), P=("p", "p"), P0=("p",), n_delta=(1,), scales=(4,), ready=(1,),
+    theta=("p",), P=("p", "p"), P0=("p",), bound=("p",), n_delta=(1,), scales=(4,), ready=(1,),
     boot=(3, BOOTSTRAP), boot_n=(1,), depth_stats=(5,), **_GUARD,
     phi=("p",), work=(2, "p"), A=("p", "p"), tmp=("p", "p"),
     bookkeeping=_GUARD_BOOK, scratch=("phi", "work", "A", "tmp"),
-    settings=("kind", "forgetting", "q", "r", "p0", "theta_max", "fixed_range", "d_min", "f_min",
-              "z_max"),
+    settings=("kind", "forgetting", "q", "r", "p0", "fixed_range", "d_min", "f_min", "z_max"),
 )
 unpack_linear = LINEAR_STATE.unpack
 F_SCALE, D_CENTRE, D_DEEPEST, V_SCALE = range(4)
@@ -88,9 +87,10 @@ N_LD, MEAN_LD, M2_LD, LO_D, HI_D = range(5)  # Welford's mean and M2 of ln d, sh
 
 
 @helper
-def gaussian_update(theta, P, phi, y, lam, q, r, theta_max, work, p):
+def gaussian_update(theta, P, phi, y, lam, q, r, bound, work, p):
     """One update in place (module docstring); False, state untouched, if it would be non-finite
-    or put an entry of theta beyond ``theta_max`` in magnitude. ``q`` is the drift variance of
+    or put an entry of theta beyond its ``bound`` (an array) in magnitude. ``q`` is the drift
+    variance of
     each entry (an array), ``work`` (2 x p) scratch. ``p = len(theta)``, a compile-time constant
     where the caller makes it one (``huntcrossley._compile.static_size``), so the loops unroll."""
     # w0 = P phi, v = phi^T P phi, |phi|^2
@@ -117,7 +117,7 @@ def gaussian_update(theta, P, phi, y, lam, q, r, theta_max, work, p):
     w_abs = 0.0
     for i in range(p):
         value = theta[i] + work[0, i] / s * err
-        if not abs(value) <= theta_max:  # also catches NaN
+        if not abs(value) <= bound[i]:  # also catches NaN
             return False
         work[1, i] = value
         w_abs = max(w_abs, abs(work[0, i]))
@@ -219,7 +219,7 @@ def correct(s, g, y, predicted, floor2, r, d, force, p):
             s.P[i, i] += s.P0[i]
     for i in range(p):  # the drift variance of each entry, relative to its prior
         s.tmp[0, i] = g.q * s.P0[i] / g.p0
-    if not gaussian_update(s.theta, s.P, s.phi, y, g.forgetting, s.tmp[0], r, g.theta_max, s.work,
+    if not gaussian_update(s.theta, s.P, s.phi, y, g.forgetting, s.tmp[0], r, s.bound, s.work,
                            p):
         return REJECTED, predicted
     learn(s, err, force * force, decision == CHANGE)
@@ -285,10 +285,11 @@ class LinearRegression(Estimator):
         s.theta[:] = self.theta0
         s.P[:, :] = np.eye(p)  # replaced by the scaled prior once the bootstrap is in
         s.P0[:] = 1.0
+        s.bound[:] = self._theta_max  # a method may rescale an entry's once it knows the scales
         s.n_delta[0] = self._n_delta
         s.depth_stats[:] = [0.0, 0.0, 0.0, np.inf, 0.0]
         self._state.configure(kind=self._kind, forgetting=self.forgetting, q=self.q, r=self.r,
-                              p0=self.p0, theta_max=self._theta_max, fixed_range=self._fixed_range,
+                              p0=self.p0, fixed_range=self._fixed_range,
                               d_min=self._d_min, f_min=self._f_min, z_max=self._z_max)
         self._step = partial(self._kernels[0], self._state.buffer, self._size)
         self._export = partial(self._kernels[3], self._state.buffer, self._size)
