@@ -6,7 +6,8 @@ Every measurement runs in fresh subprocesses on an empty numba cache of its own 
 
 ``reproduce``
     ``huntcrossley reproduce --quick`` twice, one after the other on the same empty cache: the
-    first compiles, the second loads; reports both wall times and their ratio.
+    first compiles, the second loads; reports both wall times and their ratio (``full``: the same
+    for the whole ``reproduce``, the README's first command).
 ``estimators``
     for each registered estimator, a fresh process on an empty cache: import, then build it, one
     ``update`` and one ``run`` timed (what bench's compile rows time), then the same again warm;
@@ -20,10 +21,14 @@ Every measurement runs in fresh subprocesses on an empty numba cache of its own 
     library's and cache's methods (names without a public guarantee: a numba release that moves
     them loses that row, not the run).
 
-Usage: ``python benchmarks/compile_time.py [reproduce] [estimators] [stages] [--estimator ekf]
-[--json]``; all three by default. On two cores: ``reproduce`` a few minutes, ``estimators`` about
-15 s per estimator, ``stages`` under half a minute. On a loaded machine quote ratios measured in
-the same run, not the absolute times.
+``suite``
+    the README's test command, timed once on the source tree's warm cache.
+
+Usage: ``python benchmarks/compile_time.py [reproduce] [full] [estimators] [stages] [suite]
+[--estimator ekf] [--json]``; reproduce, estimators and stages by default. On two cores:
+``reproduce`` a few minutes, ``full`` about twice that, ``estimators`` about 15 s per estimator,
+``stages`` under half a minute, ``suite`` a quarter of an hour. On a loaded machine quote ratios
+measured in the same run, not the absolute times.
 """
 
 import argparse
@@ -70,18 +75,32 @@ def _run(args, cache, **kw):
     return wall, proc
 
 
-def measure_reproduce():
-    """``reproduce --quick`` on an empty cache, then again on the cache it filled."""
+def measure_reproduce(quick=True):
+    """``reproduce --quick`` (or the whole ``reproduce``) on an empty cache, then again on the
+    cache it filled."""
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         rows = {}
         for label in ("first", "warm"):
-            wall, proc = _run([sys.executable, "-m", "huntcrossley.cli", "reproduce", "--quick",
-                               "--out", str(tmp / label)], tmp / "cache")
+            wall, proc = _run([sys.executable, "-m", "huntcrossley.cli", "reproduce",
+                               *(["--quick"] if quick else []), "--out", str(tmp / label)],
+                              tmp / "cache")
             rows[f"{label}_s"] = wall
             rows[f"{label}_notice"] = [ln for ln in proc.stderr.splitlines() if "compil" in ln]
         rows["ratio"] = rows["first_s"] / rows["warm_s"]
     return rows
+
+
+def measure_suite():
+    """The README's test command, ``python -m pytest -q``, in the repository, on the source
+    tree's own (warm) cache, as a developer reruns it."""
+    root = Path(__file__).resolve().parents[1]
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"], cwd=root,
+                          capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    last = (proc.stdout.strip().splitlines() or ["(no output)"])[-1]
+    return {"wall_s": wall, "summary": last.strip("= "), "returncode": proc.returncode}
 
 
 def _names():
@@ -206,12 +225,16 @@ def _group(stage):
 
 def format_report(out):
     lines = []
-    if "reproduce" in out:
-        r = out["reproduce"]
-        lines += [f"reproduce --quick: first {r['first_s']:.1f} s, warm {r['warm_s']:.1f} s, "
-                  f"first / warm {r['ratio']:.2f}x",
-                  f"  notice on the first run: {r['first_notice'] or 'none'}; on the warm run: "
-                  f"{r['warm_notice'] or 'none'}"]
+    for key, command in (("reproduce", "reproduce --quick"), ("full", "reproduce")):
+        if key in out:
+            r = out[key]
+            lines += [f"{command}: first {r['first_s']:.1f} s, warm {r['warm_s']:.1f} s, "
+                      f"first / warm {r['ratio']:.2f}x",
+                      f"  notice on the first run: {'yes' if r['first_notice'] else 'none'}; on the "
+                      f"warm run: {'yes' if r['warm_notice'] else 'none'}"]
+    if "suite" in out:
+        r = out["suite"]
+        lines.append(f"test suite (python -m pytest, warm cache): {r['wall_s']:.0f} s, {r['summary']}")
     if "estimators" in out:
         lines.append(f"{'estimator':18s} {'first step':>11s} {'warm':>8s} {'ratio':>7s} "
                      f"{'import':>7s} {'warm':>6s} {'specs':>6s}")
@@ -237,7 +260,8 @@ def format_report(out):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("what", nargs="*", help="reproduce, estimators, stages (default all)")
+    parser.add_argument("what", nargs="*", help="reproduce (--quick), full (the whole reproduce), "
+                        "estimators, stages, suite (default: reproduce, estimators, stages)")
     parser.add_argument("--estimator", default="ekf", help="the estimator of 'stages' (default ekf)")
     parser.add_argument("--only", nargs="+", help="'estimators' for these names only")
     parser.add_argument("--json", action="store_true", help="print JSON instead of the table")
@@ -247,8 +271,9 @@ def main():
         child_stages(args.child_stages)
         return
     what = args.what or ["reproduce", "estimators", "stages"]
-    if set(what) - {"reproduce", "estimators", "stages"}:
-        parser.error(f"unknown measurement(s) {sorted(set(what) - {'reproduce', 'estimators', 'stages'})}")
+    known = {"reproduce", "full", "estimators", "stages", "suite"}
+    if set(what) - known:
+        parser.error(f"unknown measurement(s) {sorted(set(what) - known)}")
     out = {}
     if "stages" in what:
         out["stages"] = {"estimator": args.estimator, **measure_stages(args.estimator)}
@@ -256,6 +281,10 @@ def main():
         out["estimators"] = measure_estimators(args.only)
     if "reproduce" in what:
         out["reproduce"] = measure_reproduce()
+    if "full" in what:
+        out["full"] = measure_reproduce(quick=False)
+    if "suite" in what:
+        out["suite"] = measure_suite()
     print(json.dumps(out, indent=1) if args.json else format_report(out))
 
 

@@ -9,7 +9,8 @@ first-contact transient reaches 2.1 times it on the n = 2.5 material). Prints on
 and exits 1 if any cell fails. About 10 s once compiled (each estimator's loop compiles once per
 session, 1-3 s).
 Usage: ``python benchmarks/teleop_materials.py [--duration S] [--seed N] [--estimators a,b]
-[--peak-force N]``.
+[--peak-force N] [--all]`` (``--all``: five materials more, the softest and stiffest at each
+exponent, docs/teleoperation.md's table).
 """
 
 import argparse
@@ -30,6 +31,14 @@ MATERIALS = [
     ("near-rigid", 1e6, 1e4, 1.0),
     ("near-rigid", 1e6, 1e4, 1.5),
     ("stiff, n = 2.5", 5e3, 200.0, 2.5),
+]
+#: with --all, also these (docs/teleoperation.md's table: each exponent at the softest and stiffest)
+MORE_MATERIALS = [
+    ("soft gel", 10.0, 2.0, 1.0),
+    ("soft gel", 10.0, 2.0, 2.5),
+    ("soft tissue", 150.0, 30.0, 1.4),
+    ("rubber", 2e4, 800.0, 2.5),
+    ("near-rigid", 1e6, 1e4, 2.5),
 ]
 ESTIMATORS = ("guape", "lm", "ukf", "chebyshev_kf")
 #: the force MSE over the last 2 s may be at most (this share of the environment's RMS force)^2
@@ -63,20 +72,23 @@ def main(argv=None):
     parser.add_argument("--estimators", default=",".join(ESTIMATORS))
     parser.add_argument("--peak-force", type=float, default=None,
                         help="the operator's peak force (N; default 3 N, the paper's operator's)")
+    parser.add_argument("--all", action="store_true",
+                        help=f"{len(MORE_MATERIALS)} materials more (docs/teleoperation.md's table)")
     args = parser.parse_args(argv)
+    materials = sorted(MATERIALS + MORE_MATERIALS, key=lambda m: (m[1], m[3])) if args.all else MATERIALS
     estimators = args.estimators.split(",")
     print("force MSE over the last 2 s (N^2), or the status; in brackets the largest contact force")
     print("| material (K, B, n) | " + " | ".join(estimators) + " |")
     print("|---|" + "---|" * len(estimators))
     failed = 0
-    for name, K, B, n in MATERIALS:
+    for name, K, B, n in materials:
         texts = []
         for estimator in estimators:
             passed, text, _ = cell(K, B, n, estimator, args.duration, args.seed, args.peak_force)
             failed += not passed
             texts.append(text if passed else f"**{text}**")
         print(f"| {name} ({K:g}, {B:g}, {n:g}) | " + " | ".join(texts) + " |", flush=True)
-    total = len(MATERIALS) * len(estimators)
+    total = len(materials) * len(estimators)
     print(f"{total - failed} of {total} cells pass (status ok, force MSE over the last 2 s at most "
           f"({100 * SHARE:g} % of the environment's RMS force)^2, contact force at most "
           f"{PEAK_RATIO:g} x the operator's peak force)")
