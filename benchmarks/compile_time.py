@@ -22,7 +22,7 @@ Every measurement runs in fresh subprocesses on an empty numba cache of its own 
     them loses that row, not the run).
 
 ``suite``
-    the README's test command, timed once on the source tree's warm cache.
+    the README's test command, timed once on an empty cache (a fresh checkout's first run).
 
 Usage: ``python benchmarks/compile_time.py [reproduce] [full] [estimators] [stages] [suite]
 [--estimator ekf] [--json]``; reproduce, estimators and stages by default. On two cores:
@@ -92,13 +92,14 @@ def measure_reproduce(quick=True):
 
 
 def measure_suite():
-    """The README's test command, ``python -m pytest -q``, in the repository, on the source
-    tree's own (warm) cache, as a developer reruns it."""
+    """The README's test command, ``python -m pytest -q``, in the repository, on an empty kernel
+    cache, as on a fresh checkout (and in CI)."""
     root = Path(__file__).resolve().parents[1]
-    t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"], cwd=root,
-                          capture_output=True, text=True)
-    wall = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"],
+                              cwd=root, capture_output=True, text=True, env=_env(Path(tmp) / "cache"))
+        wall = time.perf_counter() - t0
     last = (proc.stdout.strip().splitlines() or ["(no output)"])[-1]
     return {"wall_s": wall, "summary": last.strip("= "), "returncode": proc.returncode}
 
@@ -234,7 +235,7 @@ def format_report(out):
                       f"warm run: {'yes' if r['warm_notice'] else 'none'}"]
     if "suite" in out:
         r = out["suite"]
-        lines.append(f"test suite (python -m pytest, warm cache): {r['wall_s']:.0f} s, {r['summary']}")
+        lines.append(f"test suite (python -m pytest, empty cache): {r['wall_s']:.0f} s, {r['summary']}")
     if "estimators" in out:
         lines.append(f"{'estimator':18s} {'first step':>11s} {'warm':>8s} {'ratio':>7s} "
                      f"{'import':>7s} {'warm':>6s} {'specs':>6s}")
