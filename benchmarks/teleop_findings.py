@@ -57,18 +57,12 @@ def _g(x):
     return "-" if x is None else f"{x:.3g}"
 
 
-def _worst(values):
-    """The largest of ``values``, and how many are None (runs with no hand-over)."""
+def _over_seeds(values, span):
+    """The largest of ``values`` (with ``span``, the smallest to the largest), and how many are
+    None (runs with no hand-over)."""
     done = [v for v in values if v is not None]
     missing = len(values) - len(done)
-    text = _g(max(done)) if done else "-"
-    return text + (f" ({missing} no hand-over)" if missing else "")
-
-
-def _span(values):
-    done = [v for v in values if v is not None]
-    missing = len(values) - len(done)
-    text = f"{_g(min(done))} to {_g(max(done))}" if done else "-"
+    text = "-" if not done else (f"{_g(min(done))} to {_g(max(done))}" if span else _g(max(done)))
     return text + (f" ({missing} no hand-over)" if missing else "")
 
 
@@ -83,7 +77,7 @@ def channels():
                      f"{fwd['delivered']} / {fwd['lost']} / {fwd['late_dropped']}")
     mses = [summary(seed=seed, **JITTER_AND_LOSS)["force_mse"] for seed in SEEDS]
     lines.append(f"  50 ms normal jitter, 5 % loss, seeds {SEEDS[0]}-{SEEDS[-1]}: force MSE "
-                 f"{_span(mses)} N^2")
+                 f"{_over_seeds(mses, span=True)} N^2")
     return lines
 
 
@@ -94,8 +88,8 @@ def forgetting():
         paper = summary(forgetting=sigma)["force_mse"]
         worst, step = "", ""
         if sigma in FORGETTING_JUDGED:
-            worst = _worst([summary(forgetting=sigma, seed=seed, **JITTER_AND_LOSS)["force_mse"]
-                            for seed in SEEDS])
+            worst = _over_seeds([summary(forgetting=sigma, seed=seed, **JITTER_AND_LOSS)["force_mse"]
+                                 for seed in SEEDS], span=False)
             step = _g(summary(forgetting=sigma, **MATERIAL_STEP)["force_mse_last_2s"])
         lines.append(f"  {sigma:6g} {_g(paper):>10s} {worst:>18s} {step:>14s}".rstrip())
     lines.append("  (force MSE after the hand-over in N^2; material step: over the last 2 s)")

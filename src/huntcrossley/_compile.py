@@ -221,7 +221,7 @@ def helper(fn, cache=True):
     return _cached(compiled) if cache else compiled
 
 
-def loop(fn=None, *, cache=True, release_gil=True):
+def loop(fn=None, cache=True, *, release_gil=True):
     """Compile ``fn`` as an allocation-free entry point without reference counting (module
     docstring). ``cache=False`` for a loop that takes compiled functions as arguments: numba
     keys such a specialisation on the functions' per-session identity, so a disk cache would
@@ -265,7 +265,8 @@ def generate(template, namespace, compilers, *, module, name):
         The functions' globals.
     compilers : sequence of (str, callable)
         ``(key, compile)`` in the order to compile (a function another calls compiled first):
-        ``compile(fn, cache)`` returns the dispatcher, ``cache`` whether a disk cache applies.
+        ``compile(fn, cache)`` returns the dispatcher, ``cache`` whether a disk cache applies
+        (:func:`helper`, :func:`occasional` and :func:`loop` take it so).
     module : str or None
         The method's module (None: compiled without a disk cache).
     name : str

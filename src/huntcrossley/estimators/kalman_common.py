@@ -231,9 +231,10 @@ def _start_covariance(s, log_params, ln_c, count, partial):
     Kc, Bc, n = centred_params(s.x, log_params)
     ssr = centred_normal_matrix(s.boot[0], s.boot[1], s.boot[2], count, ln_c, Kc, Bc, n, s.M)
     if log_params:  # derivatives with respect to ln(K c^n), ln(B c^n): d/d ln x = x d/dx
+        scale = (Kc, Bc, 1.0)
         for i in range(3):
             for j in range(3):
-                s.M[i, j] *= (Kc, Bc, 1.0)[i] * (Kc, Bc, 1.0)[j]
+                s.M[i, j] *= scale[i] * scale[j]
     sigma2 = max(ssr / max(count - 3, 1), s.r[0])
     s.r[0] = sigma2  # the force noise the start's fit measured, not the one assumed
     if partial:  # the fit given B: B's row and column dropped from J^T J

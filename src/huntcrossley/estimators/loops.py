@@ -21,6 +21,7 @@ An estimator written to the contract gets its loops the same way, from
 from __future__ import annotations
 
 import math
+from functools import partial
 
 from huntcrossley._compile import generate, helper, loop, occasional
 from huntcrossley.estimators.policy import USED, bookkeep, screen, skipped_prediction
@@ -28,14 +29,6 @@ from huntcrossley.estimators.regression import BOOTSTRAP, hold_back, robust_dept
 from huntcrossley.estimators.window import unpack_window, window_begin, window_finish, window_push
 
 __all__ = ["kalman_kernels", "linear_kernels", "window_kernels"]
-
-
-def _entry(fn, cached):
-    return loop(fn, cache=cached)
-
-
-def _entry_with_gil(fn, cached):
-    return loop(fn, cache=cached, release_gil=False)
 
 
 _LINEAR_LOOPS = """
@@ -118,8 +111,8 @@ def linear_kernels(initialise, learn_sample, predict, export, *, module, name):
                  "robust_depth_range": robust_depth_range, "USED": USED, "BOOTSTRAP": BOOTSTRAP,
                  "math": math}
     made = generate(_LINEAR_LOOPS, namespace,
-                    [("finish_bootstrap", occasional), ("update", helper), ("step", _entry),
-                     ("run", _entry), ("predict", _entry)],
+                    [("finish_bootstrap", occasional), ("update", helper), ("step", loop),
+                     ("run", loop), ("predict", loop)],
                     module=module, name=name)
     return made["step"], made["run"], made["predict"], export
 
@@ -177,7 +170,7 @@ def window_kernels(solve, *, module, name):
                  "window_finish": window_finish, "unpack_window": unpack_window,
                  "bookkeep": bookkeep}
     made = generate(_WINDOW_LOOPS, namespace,
-                    [("update", helper), ("step", _entry), ("run", _entry)],
+                    [("update", helper), ("step", loop), ("run", loop)],
                     module=module, name=name)
     return made["step"], made["run"]
 
@@ -232,6 +225,6 @@ def kalman_kernels(unpack, update, record, *, module, name):
     namespace = {"unpack": unpack, "update": update, "record": record, "bookkeep": bookkeep,
                  "USED": USED}
     made = generate(_KALMAN_LOOPS, namespace,
-                    [("step", _entry), ("used", _entry_with_gil), ("run", _entry)],
+                    [("step", loop), ("used", partial(loop, release_gil=False)), ("run", loop)],
                     module=module, name=name)
     return made["step"], made["run"], made["used"]

@@ -267,8 +267,7 @@ def contract_kernels(unpack, predict, correct, export=export_theta_hc, *, origin
                  "learn": learn, "bookkeep": bookkeep, "USED": USED, "REJECT": REJECT,
                  "REJECTED": REJECTED, "CHANGE": CHANGE}
     # step first: the record loop calls it compiled
-    compilers = [(key, lambda fn, cached: loop(fn, cache=cached)) for key in ContractKernels._fields]
-    made = generate(_CONTRACT_LOOPS, namespace, compilers,
+    made = generate(_CONTRACT_LOOPS, namespace, [(key, loop) for key in ContractKernels._fields],
                     module=getattr(origin, "__module__", None),
                     name=getattr(origin, "__qualname__", "contract"))
     return ContractKernels(**made)

@@ -90,8 +90,7 @@ N_LD, MEAN_LD, M2_LD, LO_D, HI_D = range(5)  # Welford's mean and M2 of ln d, sh
 def gaussian_update(theta, P, phi, y, lam, q, r, bound, work, p):
     """One update in place (module docstring); False, state untouched, if it would be non-finite
     or put an entry of theta beyond its ``bound`` (an array) in magnitude. ``q`` is the drift
-    variance of
-    each entry (an array), ``work`` (2 x p) scratch. ``p = len(theta)``, a compile-time constant
+    variance of each entry (an array), ``work`` (2 x p) scratch. ``p = len(theta)``, a compile-time constant
     where the caller makes it one (``huntcrossley._compile.static_size``), so the loops unroll."""
     # w0 = P phi, v = phi^T P phi, |phi|^2
     v = 0.0
