@@ -269,6 +269,14 @@ def _hysteresis(d, dd, f, model, r, rms, segments):
         "fit loading and unloading separately, or use a viscoelastic model (a standard linear solid)")
 
 
+def _window(t0, t1):
+    """``t0-t1 s``, with as many digits as tell the two apart (at least 3)."""
+    digits = 3
+    while digits < 9 and f"{t0:.{digits}g}" == f"{t1:.{digits}g}":
+        digits += 1
+    return f"{t0:.{digits}g}-{t1:.{digits}g} s"
+
+
 def _runs(mask, min_len):
     """(start, stop) of the runs of True at least ``min_len`` long."""
     edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
@@ -328,10 +336,10 @@ def _holds(t, d, dd, f, model, r, rms, unit_scale, unit, segments):
     kinds = sorted({item[0] for item in found})
     if kind == "relaxation":
         what = (f"during the hold at {np.mean(ds[a:b]) / unit_scale:.3g} {unit} "
-                f"({ts[a]:.3g}-{ts[b - 1]:.3g} s) the force goes {fs[a]:.4g} -> {fs[b - 1]:.4g} N while "
+                f"({_window(ts[a], ts[b - 1])}) the force goes {fs[a]:.4g} -> {fs[b - 1]:.4g} N while "
                 f"the law's goes {ms[a]:.4g} -> {ms[b - 1]:.4g} N")
     else:
-        what = (f"at a steady force of about {np.mean(fs[a:b]):.4g} N ({ts[a]:.3g}-{ts[b - 1]:.3g} s) "
+        what = (f"at a steady force of about {np.mean(fs[a:b]):.4g} N ({_window(ts[a], ts[b - 1])}) "
                 f"the depth creeps {ds[a] / unit_scale:.4g} -> {ds[b - 1] / unit_scale:.4g} {unit} while "
                 f"the law's force goes {ms[a]:.4g} -> {ms[b - 1]:.4g} N")
     return _finding(

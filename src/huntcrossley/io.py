@@ -1,4 +1,5 @@
-"""Reading recorded contact data: instrument CSV exports, plain CSV, ROS 1 and ROS 2 bags.
+"""Reading recorded contact data: instrument CSV exports, plain CSV, Aurora Scientific DMC data
+files (``.ddf``, :mod:`huntcrossley.aurora_dmc`), ROS 1 and ROS 2 bags.
 
 Every reader returns a :class:`Record` of time (s), depth (m), depth rate (m/s) and force (N).
 Files are only ever opened for reading, and only regular files: a pipe, a device such as
@@ -30,10 +31,12 @@ from pathlib import Path
 import numpy as np
 
 from huntcrossley._validate import InputError, finite
+from huntcrossley.aurora_dmc import dmc_calibration, dmc_scaled
 from huntcrossley.rate import RateEstimate, derive_rate, estimate_rate
 
 __all__ = ["DELIMITERS", "Length", "MAX_FILE_BYTES", "MAX_LINE_CHARS", "MAX_ROWS", "RATE_NAMES",
-           "Record", "UNITS", "derive_rate", "load", "parse_length", "read_bag", "read_csv"]
+           "Record", "UNITS", "concatenate", "derive_rate", "load", "parse_length", "read_bag",
+           "read_csv"]
 
 #: length units a header, ``position_unit`` or a length's suffix may name, in metres
 UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6}
@@ -316,6 +319,17 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
     with fh:
         lines = _lines(path, fh)
         opening = list(itertools.islice(lines, MAX_PREAMBLE_LINES + 2))
+        dmc = dmc_calibration(path, opening, UNITS, FORCE_UNITS)
+        if dmc is not None:
+            if time_col is not None or rate_col is not None:
+                raise InputError(f"{path} is an Aurora DMC data file: its time is the sample number "
+                                 "over the sample frequency and it has no rate channel")
+            time_col, position_col, force_col = ("Sample", position_col or dmc["position"],
+                                                 force_col or dmc["force"])
+            # the data's header follows this line; blank the preamble (its calibration rows would
+            # read as a header), keeping the line numbers
+            start = next((i for i, line in enumerate(opening) if line.startswith("Test Data")), 0)
+            opening = ["\n"] * start + opening[start:]
         delimiter = _delimiter(opening)
         reader = csv.reader(itertools.chain(opening, lines), delimiter=delimiter)
         header, first, columns = _read_header(path, reader)
@@ -326,6 +340,9 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
                    taken=(it, ip, ifo))
         cols = [c for c in (it, ip, ifo, ir) if c is not None]
         data = _read_rows(path, reader, header, cols, first, decimal_comma=delimiter != ",")
+    if dmc is not None:  # volts to the channels' units, and the sample number to seconds
+        data, header = dmc_scaled(path, dmc, data, [header[c].strip() for c in cols])
+        it, ip, ifo = 0, 1, 2
     unit = _position_unit(header[ip], position_unit)
     scale = UNITS[unit]
     t = data[0] * _column_scale(header[it], TIME_UNITS, "time")
@@ -533,6 +550,31 @@ def _check_bag_file(path):
         kind = {".bag": "ROS 1 bag", ".db3": "ROS 2 SQLite bag", ".mcap": "MCAP bag"}[path.suffix]
         raise InputError(f"{path}: not a {kind} (it does not begin as one)")
     return size
+
+
+def concatenate(records):
+    """Several records as one, each its own segment in time: every record's times shifted to begin
+    100 median sample steps (the largest of the records') after the previous one ends, a gap at
+    which :func:`huntcrossley.adequacy.diagnose` sees a new segment, so that no check runs across
+    two records. Each keeps its own rate; the rate estimate reported is the least accurate one."""
+    if not records:
+        raise InputError("no record to concatenate")
+    steps = [float(np.median(np.diff(r.t))) for r in records if len(r.t) > 1]
+    gap = 100.0 * max(steps, default=1.0)
+    times, start = [], 0.0
+    for r in records:
+        times.append(r.t - r.t[0] + start)
+        start = float(times[-1][-1]) + gap
+    estimates = [r.rate_estimate for r in records if r.rate_estimate is not None]
+    worst = min(estimates, key=lambda e: (e.trusted, -e.error if math.isfinite(e.error) else -math.inf),
+                default=None)
+    units = {r.position_unit for r in records}
+    return Record(t=np.concatenate(times), d=np.concatenate([r.d for r in records]),
+                  dd=np.concatenate([r.dd for r in records]),
+                  force=np.concatenate([r.force for r in records]),
+                  source=" + ".join(r.source for r in records), columns=records[0].columns,
+                  rate_derived=any(r.rate_derived for r in records),
+                  position_unit=units.pop() if len(units) == 1 else "m", rate_estimate=worst)
 
 
 def load(path, **options):

@@ -13,30 +13,21 @@ def cmd_fit(args):
     from pathlib import Path
 
     from huntcrossley.fit import fit_record
-    from huntcrossley.io import UNITS, load
+    from huntcrossley.io import UNITS, concatenate
 
     options = dict(time_col=args.time_col, position_col=args.position_col, force_col=args.force_col,
                    rate_col=args.rate_col, position_unit=args.position_unit, force_topic=args.force_topic,
                    position_topic=args.position_topic, axis=args.axis)
-    try:
-        record = load(args.file, contact_offset=args.contact_offset, **options)
-    except InputError as exc:
-        if not (args.invert_position and str(exc).startswith("no sample is in contact")):
-            raise
-        # every position is at or past the offset, where inverted they may all be in contact; the
-        # reader refuses a record with no positive depth, so read it shifted 100 m and shift back
-        from huntcrossley.io import Length
-
-        record = load(args.file, contact_offset=Length(-100.0, "m"), **options)
-        offset = 0.0 if args.contact_offset is None else args.contact_offset.metres(record.position_unit)
-        record = dataclasses.replace(record, d=record.d - 100.0 - offset)
+    records = [_read(path, args, options) for path in args.file]
+    record = records[0] if len(records) == 1 else concatenate(records)
     result = fit_record(record, method=args.method, max_depth=args.max_depth,
                         invert_force=args.invert_force, invert_position=args.invert_position,
                         find_contact=args.contact_offset is None, reference_depth=args.reference_depth,
                         geometry=args.geometry, radius=args.radius)
     estimate = record.rate_estimate
     out = result.as_dict()
-    out["file"] = str(args.file)
+    out["file"] = record.source
+    out["files"] = [str(path) for path in args.file]
     out["position_unit"] = record.position_unit
     out["rate_derived"] = record.rate_derived
     if estimate is not None:
@@ -46,13 +37,13 @@ def cmd_fit(args):
     if args.out:
         from huntcrossley.report import figures
 
-        stem = "fit_" + Path(args.file).stem
+        stem = "fit_" + Path(args.file[0]).stem
         out["figures"] = [str(p) for p in figures.save(figures.figure_fit(result), args.out, stem)]
         if result.posterior is not None:  # a Bayesian method: its posterior, marginals and pairs
             from huntcrossley.report.posterior import figure_posterior
 
             out["figures"] += [str(p) for p in figures.save(figure_posterior(result), args.out,
-                                                            "posterior_" + Path(args.file).stem)]
+                                                            "posterior_" + Path(args.file[0]).stem)]
     for warning in result.warnings:
         print(f"{PROG}: warning: {warning}", file=sys.stderr)
     if args.json:
@@ -60,7 +51,7 @@ def cmd_fit(args):
         return 0
     unit = record.position_unit
     lo, hi = (v / UNITS[unit] for v in result.depth_range)
-    print(f"{args.file}: {result.samples_used} samples in contact, depth {lo:.3g}-{hi:.3g} {unit}")
+    print(f"{record.source}: {result.samples_used} samples in contact, depth {lo:.3g}-{hi:.3g} {unit}")
     print("  rate: " + (estimate.describe() if estimate is not None
                         else f"from the column {record.columns.get('rate', '')!r}"))
     units = result.units()
@@ -110,11 +101,30 @@ def cmd_fit(args):
     return 0
 
 
+def _read(path, args, options):
+    """One file's record (the contact offset applied; with --invert-position, read so that the
+    reader's check for samples in contact does not refuse it)."""
+    from huntcrossley.io import Length, load
+
+    try:
+        return load(path, contact_offset=args.contact_offset, **options)
+    except InputError as exc:
+        if not (args.invert_position and str(exc).startswith("no sample is in contact")):
+            raise
+    # every position is at or past the offset, where inverted they may all be in contact; the
+    # reader refuses a record with no positive depth, so read it shifted 100 m and shift back
+    record = load(path, contact_offset=Length(-100.0, "m"), **options)
+    offset = 0.0 if args.contact_offset is None else args.contact_offset.metres(record.position_unit)
+    return dataclasses.replace(record, d=record.d - 100.0 - offset)
+
+
 def _fit_arguments(p):
     from huntcrossley.fit import fit_methods
     from huntcrossley.io import RATE_NAMES, UNITS
 
-    p.add_argument("file", help="CSV file (instrument export or plain), ROS 1 .bag or ROS 2 bag")
+    p.add_argument("file", nargs="+", metavar="FILE",
+                   help="CSV file (instrument export or plain), Aurora DMC .ddf, ROS 1 .bag or ROS 2 "
+                        "bag; several are fitted as one record, each its own segment in time")
     p.add_argument("--method", default="batch", metavar="NAME",
                    help="batch (nonlinear least squares, default) or an online estimator of K, B, n: "
                         + ", ".join(fit_methods()[1:]))
