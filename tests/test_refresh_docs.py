@@ -60,21 +60,32 @@ def _prose_and_blocks(text):
     return prose, [float(x) for b in blocks for x in NUMBER.findall(b)]
 
 
-def test_the_readme_quotes_measured_numbers_from_generated_blocks():
-    """Every measured number the README's prose quotes (scientific notation, two or more
-    significant digits) is one of a generated block's, here or in docs/, as rounded."""
+#: numbers in prose that are settings, not measurements (page -> values as written)
+SETTINGS = {"docs/battery.md": {"3.8e5"}}  # the opensim-like material's K
+
+
+def test_the_docs_quote_measured_numbers_from_generated_blocks():
+    """Every measured number the README's and the docs' prose quotes (scientific notation, two or
+    more significant digits) is one of a generated block's, on any page, as rounded."""
     pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
     shown = []
     for page in pages:
         shown += _prose_and_blocks(page.read_text(encoding="utf-8"))[1]
-    prose = _prose_and_blocks((ROOT / "README.md").read_text(encoding="utf-8"))[0]
-    quoted = MEASURED.findall(prose)
-    assert quoted, "the README quotes no measured number: the pattern no longer matches"
-    for mantissa, exponent in quoted:
+    quoted = []
+    for page in pages:
+        prose = _prose_and_blocks(page.read_text(encoding="utf-8"))[0]
+        name = page.relative_to(ROOT).as_posix()
+        quoted += [(name, m, e) for m, e in MEASURED.findall(prose)
+                   if f"{m}e{e}" not in SETTINGS.get(name, ())]
+    assert any(name == "README.md" for name, _, _ in quoted), (
+        "the README quotes no measured number: the pattern no longer matches")
+    unmatched = []
+    for name, mantissa, exponent in quoted:
         digits = len(mantissa) - 2
         value = f"{mantissa}e{exponent}"
-        assert any(f"{y:.{digits}e}" == f"{float(value):.{digits}e}" for y in shown), (
-            f"README quotes {value}, which no generated block shows")
+        if not any(f"{y:.{digits}e}" == f"{float(value):.{digits}e}" for y in shown):
+            unmatched.append(f"{name}: {value}")
+    assert not unmatched, f"quoted in prose, shown by no generated block: {unmatched}"
 
 
 def test_a_number_changed_by_hand_is_stale_and_refreshed_back(tmp_path):

@@ -25,9 +25,9 @@ baseline, for any registered estimator (:func:`follower_baseline_step`)
     (the model the master renders, the hand-over), not in how the follower is driven. The
     estimator's prediction is not fed back: used as the compensation, its error in a direction
     the data do not excite (the rate coefficients, while the push is quasi-static) is a loop gain
-    with no bound; on a stiff rubber ``chebyshev_kf``'s rate coefficients reached -2e4 (the
-    material's 0.07), the discrete loop's velocity gain ``b dt |dF_hat/dv|`` went past 2, and the
-    follower's position oscillated and grew without bound (1.5e17 N when it was 47 km in). The
+    with no bound: on a stiff rubber pressed quasi-statically ``chebyshev_kf``'s model has a
+    velocity gain ``b dt |dF_hat/dv|`` past 2 at the follower's state, beyond which an explicitly
+    stepped velocity feedback is unstable (``benchmarks/teleop_cases.py --group controller``). The
     estimator is fed the measured depth ``x1 - x_e``, rate ``x2`` and force, through its compiled
     ``step_kernel``; its prediction (before the sample's update) is the hand-over criterion's
     estimated force; its ``model_kernel`` writes the model sent back.

@@ -97,18 +97,19 @@ def _gains(setup, stiffness):
     material with stiffness ``e k``, ``e = prior_scale - 1``. The tracking errors then obey
     ``s^2 + (c1 + c2) s + 1 + c1 c2 - b e k`` (``b = 1 / mass``), which holds the follower only
     while ``1 + c1 c2 > b e k``; the paper's gains do so 6.2 times over on its material and not
-    at all on a stiff one (GuAPE ran 0.77 mm deep, 73 N, into a stiff rubber whose static depth
-    at 3 N is 54 um). So ``c1 = c2 = c`` with ``1 + c^2`` the paper's margin times ``b e k``,
-    never below the paper's. ``c dt`` is 0.86 at K = 1e6 N/m, n = 1 and 3 N; a contact so stiff
-    that ``c dt`` nears 2 is more than the explicitly stepped loop can hold, whatever the gains.
+    at all on a stiff one (with the paper's gains GuAPE runs far deeper into a stiff rubber than
+    its static depth at 3 N, ``benchmarks/teleop_cases.py --group materials``). So
+    ``c1 = c2 = c`` with ``1 + c^2`` the paper's margin times ``b e k``, never below the
+    paper's. ``c dt`` is largest on the stiffest contacts (that script's margin table); a contact
+    so stiff that ``c dt`` nears 2 is more than the explicitly stepped loop can hold, whatever
+    the gains.
 
     With the gains raised, the accumulation's forgetting (where the setup leaves it at the
     paper's 0.8 /s) becomes ``0.8 sqrt(c1_paper / c)``: a stiffer loop holds the follower on its
     smooth reference, so the data excite the estimate less per second and the accumulation must
-    remember longer; with 0.8 /s the estimate wandered by 0.01 N along the basis's poorly
-    excited directions (found by runs, ``benchmarks/teleop_materials.py``: GuAPE's force MSE
-    over the last 2 s fell from 1e-4 to below 1e-6 N^2 on the stiff materials, from 7.5e-6 to
-    1.4e-8 at K = 1e6, n = 1)."""
+    remember longer; with 0.8 /s the estimate wanders along the basis's poorly excited
+    directions where the gains are raised most (``benchmarks/teleop_cases.py --group materials``
+    compares the two per material: where the gains are raised least, 0.8 /s does as well)."""
     import math
 
     from huntcrossley.teleop.setup import TELEOP
