@@ -120,3 +120,18 @@ def test_fit_cli_takes_several_files(capsys):
     assert out["adequacy"]
     assert main(["fit", str(TRIALS[0]), str(SKIN / "no-such.ddf")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_fit_cli_takes_a_contact_offset_per_file(capsys):
+    rests = (0.918, 1.201)  # the two trials' resting lengths (mm), as benchmarks/skin_fits.py finds them
+    assert main(["fit", *map(str, TRIALS[:2]), "--contact-offset", ",".join(map(str, rests)),
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    both = concatenate([load(path, contact_offset=Length(rest, None))
+                        for path, rest in zip(TRIALS[:2], rests, strict=True)])
+    expected = fit_record(both)
+    assert out["samples_used"] == expected.samples_used
+    assert out["n"] == pytest.approx(expected.n, rel=1e-12)
+    assert main(["fit", *map(str, TRIALS[:3]), "--contact-offset", "1,2"]) == 2
+    err = capsys.readouterr().err
+    assert "--contact-offset gives 2 lengths for 3 files" in err and err.count("\n") == 1

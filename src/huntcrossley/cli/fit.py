@@ -18,7 +18,12 @@ def cmd_fit(args):
     options = dict(time_col=args.time_col, position_col=args.position_col, force_col=args.force_col,
                    rate_col=args.rate_col, position_unit=args.position_unit, force_topic=args.force_topic,
                    position_topic=args.position_topic, axis=args.axis)
-    records = [_read(path, args, options) for path in args.file]
+    offsets = args.contact_offset
+    if offsets is not None and len(offsets) not in (1, len(args.file)):
+        raise InputError(f"--contact-offset gives {len(offsets)} lengths for {len(args.file)} files: "
+                         "give one for all, or one per file")
+    records = [_read(path, args, options, None if offsets is None else offsets[min(i, len(offsets) - 1)])
+               for i, path in enumerate(args.file)]
     record = records[0] if len(records) == 1 else concatenate(records)
     result = fit_record(record, method=args.method, max_depth=args.max_depth,
                         invert_force=args.invert_force, invert_position=args.invert_position,
@@ -101,20 +106,26 @@ def cmd_fit(args):
     return 0
 
 
-def _read(path, args, options):
-    """One file's record (the contact offset applied; with --invert-position, read so that the
-    reader's check for samples in contact does not refuse it)."""
+def _lengths(text):
+    """argparse type: one length or several, comma-separated (``1.2mm,0.9mm``)."""
+    parse = _length("finite")
+    return tuple(parse(part) for part in text.split(","))
+
+
+def _read(path, args, options, contact_offset):
+    """One file's record, ``contact_offset`` (a Length or None) applied; with --invert-position,
+    read so that the reader's check for samples in contact does not refuse it."""
     from huntcrossley.io import Length, load
 
     try:
-        return load(path, contact_offset=args.contact_offset, **options)
+        return load(path, contact_offset=contact_offset, **options)
     except InputError as exc:
         if not (args.invert_position and str(exc).startswith("no sample is in contact")):
             raise
     # every position is at or past the offset, where inverted they may all be in contact; the
     # reader refuses a record with no positive depth, so read it shifted 100 m and shift back
     record = load(path, contact_offset=Length(-100.0, "m"), **options)
-    offset = 0.0 if args.contact_offset is None else args.contact_offset.metres(record.position_unit)
+    offset = 0.0 if contact_offset is None else contact_offset.metres(record.position_unit)
     return dataclasses.replace(record, d=record.d - 100.0 - offset)
 
 
@@ -139,9 +150,11 @@ def _fit_arguments(p):
                         "fit, docs/fitting.md)")
     p.add_argument("--position-unit", choices=tuple(UNITS), default=None,
                    help="unit of position (default: the column's own, else m)")
-    p.add_argument("--contact-offset", type=_length("finite"), default=None,
-                   help="surface position, depth = position - offset (default 0): a length such as "
-                        "12, 12mm or 0.012m; a bare number is in the position's unit")
+    p.add_argument("--contact-offset", type=_lengths, default=None,
+                   help="surface position, depth = position - offset (default: the contact point found "
+                        "from the data where they call for it, else 0): a length such as 12, 12mm or "
+                        "0.012m, a bare number in the position's unit; with several files one for all "
+                        "or one per file, comma-separated")
     p.add_argument("--max-depth", type=_length("positive"), default=None,
                    help="use depths up to this: a length such as 5, 5mm or 0.005m; a bare number is "
                         "in the position's unit")
