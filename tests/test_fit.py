@@ -310,6 +310,8 @@ MOVING = 0.01 + 0.005 * np.sin(10 * T200)
      "the depth does not vary (every sample in contact at 0.002 m)"),
     (T200, np.full(200, 0.002), 1 + 0.1 * np.sin(5 * T200), "K and n cannot be told apart"),
     (T200, MOVING, np.full(200, 1.5), "the force does not vary (1.5 N at every depth in contact)"),
+    (T200, np.where(T200 < 0.1, 0.004, MOVING), np.where(T200 < 0.1, 1.5, -0.1),
+     "the depth does not vary where the force is positive (every such sample at 0.004 m)"),
     (T200, MOVING, np.zeros(200), "every force in contact is 0 N"),
     (T200, MOVING, -300 * MOVING**1.5, "only 0 of the 200 samples in contact have a positive"),
     (T200, MOVING * 1e298, 300 * MOVING**1.5 * 1e300, "depths reach 1.5e+296 m, beyond the 100 m"),

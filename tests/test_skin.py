@@ -47,9 +47,9 @@ def test_a_dmc_file_is_read_in_si_units_from_its_own_calibration():
 ROWS = tuple(f"{i}\t{0.5 + 0.01 * i:.2f}\t{0.2 + 0.02 * i:.2f}" for i in range(12))
 
 
-def _dmc(tmp_path, calibration, rows=ROWS, frequency="1000"):
+def _dmc(tmp_path, calibration, rows=ROWS, frequency="1000", data_line="Test Data in Volts:"):
     text = "\n".join(["DMCv5.3 Data File", f"Sample Frequency (Hz): {frequency}", "Calibration Data:",
-                      *calibration, "Test Comments:", "", "Protocol Array:", "", "Test Data in Volts:",
+                      *calibration, "Test Comments:", "", "Protocol Array:", "", data_line,
                       "", "Sample\tAI0\tAI1", *rows, ""])
     path = tmp_path / "trial.ddf"
     path.write_text(text)
@@ -66,21 +66,43 @@ def test_the_offset_is_subtracted_in_volts_before_the_scale(tmp_path):
     np.testing.assert_allclose(record.t, i * 1e-3, rtol=0, atol=1e-15)
 
 
+CAL = ["Channel\tAI0\tAI1", "Units\tmm\tmN", "Scale (units/V)\t1\t500", "Offset (volts)\t0\t0"]
+
+
 @pytest.mark.parametrize("calibration, frequency, options, message", [
-    (["Channel\tAI0\tAI1", "Units\tmm\tmN"], "1000", {},
-     "without a readable sample frequency and calibration"),
-    (["Channel\tAI0\tAI1", "Units\tmm\tmm", "Scale (units/V)\t1\t1", "Offset (volts)\t0\t0"], "1000", {},
-     "no channel in a force unit"),
-    (["Channel\tAI0\tAI1", "Units\tmm\tmN", "Scale (units/V)\t1\t1", "Offset (volts)\t0\t0"], "0", {},
-     "sample frequency 0 Hz: must be positive"),
-    (["Channel\tAI0\tAI1", "Units\tmm\tmN", "Scale (units/V)\t1\t1", "Offset (volts)\t0\t0"], "1000",
-     {"time_col": "Sample"}, "its time is the sample number over the sample frequency"),
+    (CAL[:2], "1000", {}, "without its Scale (units/V), Offset (volts) row(s)"),
+    (["Channel\tAI0\tAI1", "Units\tmm\tmm", *CAL[2:]], "1000", {},
+     "no channel in a force unit (n, kn, mn) with a non-zero scale"),
+    (["Channel\tAI0\tAI1", CAL[1], "Scale (units/V)\t1\t0", CAL[3]], "1000", {},
+     "no channel in a force unit (n, kn, mn) with a non-zero scale"),
+    (["Channel\tAI0\tAI0", *CAL[1:]], "1000", {}, "channel 'AI0' is named twice"),
+    (["Channel\tAI0\tAI1", CAL[1], "Scale (units/V)\t1\tinf", CAL[3]], "1000", {},
+     "the Scale (units/V) row holds inf: must be finite"),
+    (["Channel\tAI0\tAI1", CAL[1], "Scale (units/V)\t1\t1e308", "Offset (volts)\t0\t-2"], "1000", {},
+     "channel 'AI1' scaled by 1e+308 mN/V overflows"),
+    (CAL, "0", {}, "sample frequency 0 Hz: must be positive and at most 1e+09 Hz"),
+    (CAL, "1e300", {}, "sample frequency 1e+300 Hz: must be positive and at most 1e+09 Hz"),
+    (CAL, "fast", {}, "sample frequency 'fast' is not a number"),
+    (CAL, "1000", {"time_col": "Sample"}, "its time is the sample number over the sample frequency"),
+    (CAL, "1000", {"position_col": "AI1"}, "channel 'AI1' is in mN, not a position unit"),
 ])
 def test_a_bad_dmc_file_is_refused_in_one_line(tmp_path, calibration, frequency, options, message):
     path = _dmc(tmp_path, calibration, frequency=frequency)
     with pytest.raises(InputError, match=re.escape(message)) as caught:
         load(path, **options)
     assert "\n" not in str(caught.value)
+
+
+def test_a_dmc_file_without_its_data_line_is_refused(tmp_path):
+    with pytest.raises(InputError, match="without its 'Test Data in Volts:' line"):
+        load(_dmc(tmp_path, CAL, data_line="Samples follow"))
+
+
+def test_a_dmc_file_with_trailing_tabs_and_a_leading_blank_line_reads(tmp_path):
+    path = _dmc(tmp_path, [c + "\t" for c in CAL])
+    path.write_text("\n" + path.read_text())
+    record = load(path)
+    np.testing.assert_allclose(record.force, (0.2 + 0.02 * np.arange(12)) * 500 * 1e-3, rtol=1e-12)
 
 
 def test_records_concatenated_keep_their_own_segments_and_rates():
@@ -135,3 +157,28 @@ def test_fit_cli_takes_a_contact_offset_per_file(capsys):
     assert main(["fit", *map(str, TRIALS[:3]), "--contact-offset", "1,2"]) == 2
     err = capsys.readouterr().err
     assert "--contact-offset gives 2 lengths for 3 files" in err and err.count("\n") == 1
+
+
+def _csv(path, unit, step, scale=1.0):
+    """A small ramp-and-back indentation in ``unit``, one sample every ``step`` s."""
+    t = np.arange(400) * step
+    d = 0.002 * np.sin(np.pi * t / t[-1]) / scale
+    force = 1000.0 * (d * scale) ** 1.5
+    rows = "\n".join(f"{a:.9g},{b:.9g},{c:.9g}" for a, b, c in zip(t, d, force, strict=True))
+    path.write_text(f"time (s),position ({unit}),force (N)\n{rows}\n")
+    return str(path)
+
+
+@pytest.mark.parametrize("make, args, message", [
+    (lambda tmp: [str(TRIALS[0]), str(TRIALS[0])], [], "a file is given twice"),
+    (lambda tmp: [_csv(tmp / "a.csv", "mm", 1e-3, 1e-3), _csv(tmp / "b.csv", "m", 1e-3)],
+     ["--max-depth", "1"], "the files' positions are in m and mm: give --max-depth with its unit"),
+    (lambda tmp: [_csv(tmp / "a.csv", "m", 1e-3), _csv(tmp / "b.csv", "m", 2e-2)], [],
+     "the records are sampled at different rates"),
+    (lambda tmp: [str(TRIALS[0]), _csv(tmp / "c.csv", "m", 1e-3)], ["--force-col", "AI1"],
+     "c.csv: no column 'AI1'"),
+])
+def test_fit_cli_refuses_files_that_cannot_be_one_record(tmp_path, capsys, make, args, message):
+    assert main(["fit", *make(tmp_path), *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1, err

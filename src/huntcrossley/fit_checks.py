@@ -195,6 +195,11 @@ def check_data(d, dd, force):
     if float(np.min(d)) >= deepest * (1.0 - 1e-9):
         raise InputError(f"the depth does not vary (every sample in contact at {deepest:.6g} m): K "
                          "and n cannot be told apart without a range of depths")
+    pushed = d[force > 0]
+    if float(np.min(pushed)) >= float(np.max(pushed)) * (1.0 - 1e-9):
+        raise InputError(f"the depth does not vary where the force is positive (every such sample at "
+                         f"{float(np.max(pushed)):.6g} m): K and n cannot be told apart without a "
+                         "range of depths")
     if float(np.max(force) - np.min(force)) <= 1e-12 * strongest:
         raise InputError(f"the force does not vary ({force[0]:.6g} N at every depth in contact): no "
                          "Hunt-Crossley law fits it; check the force column")

@@ -289,7 +289,9 @@ def _with_rate(t, d, rate=None):
 
 def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col=None,
              position_unit=None, contact_offset=0.0):
-    """Read a CSV export, skipping any free-text lines before the column header.
+    """Read a CSV export, skipping any free-text lines before the column header, or an Aurora
+    Scientific DMC data file (:mod:`huntcrossley.aurora_dmc`: its volts scaled by its own
+    calibration, its time the sample number over its sample frequency).
 
     The fields may be separated by any of :data:`DELIMITERS`; with ";" or tabs, a number may have a
     comma for its decimal point.
@@ -328,8 +330,7 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
                                                  force_col or dmc["force"])
             # the data's header follows this line; blank the preamble (its calibration rows would
             # read as a header), keeping the line numbers
-            start = next((i for i, line in enumerate(opening) if line.startswith("Test Data")), 0)
-            opening = ["\n"] * start + opening[start:]
+            opening = ["\n"] * dmc["data_line"] + opening[dmc["data_line"]:]
         delimiter = _delimiter(opening)
         reader = csv.reader(itertools.chain(opening, lines), delimiter=delimiter)
         header, first, columns = _read_header(path, reader)
@@ -556,10 +557,16 @@ def concatenate(records):
     """Several records as one, each its own segment in time: every record's times shifted to begin
     100 median sample steps (the largest of the records') after the previous one ends, a gap at
     which :func:`huntcrossley.adequacy.diagnose` sees a new segment, so that no check runs across
-    two records. Each keeps its own rate; the rate estimate reported is the least accurate one."""
+    two records. Each keeps its own rate; the rate estimate reported is the least accurate one.
+    Records sampled at rates more than twofold apart are refused (the segments would not show)."""
     if not records:
         raise InputError("no record to concatenate")
     steps = [float(np.median(np.diff(r.t))) for r in records if len(r.t) > 1]
+    if steps and max(steps) > 2.0 * min(steps):
+        # the adequacy checks split a record where a step exceeds 5 of its median steps: a slower
+        # record's every step would read as a gap
+        raise InputError(f"the records are sampled at different rates (every {min(steps):.3g} s to "
+                         f"every {max(steps):.3g} s): fit them separately, or resample them alike")
     gap = 100.0 * max(steps, default=1.0)
     times, start = [], 0.0
     for r in records:

@@ -1,4 +1,5 @@
-"""``huntcrossley fit FILE``: K, B, n of a recorded CSV or ROS bag, with identifiability."""
+"""``huntcrossley fit FILE [FILE ...]``: K, B, n of recorded CSV, Aurora DMC files or ROS bags
+(several fitted as one record), with identifiability and what the law misses."""
 
 from __future__ import annotations
 
@@ -18,12 +19,31 @@ def cmd_fit(args):
     options = dict(time_col=args.time_col, position_col=args.position_col, force_col=args.force_col,
                    rate_col=args.rate_col, position_unit=args.position_unit, force_topic=args.force_topic,
                    position_topic=args.position_topic, axis=args.axis)
+    files = [str(path) for path in args.file]
     offsets = args.contact_offset
-    if offsets is not None and len(offsets) not in (1, len(args.file)):
-        raise InputError(f"--contact-offset gives {len(offsets)} lengths for {len(args.file)} files: "
+    if offsets is not None and len(offsets) not in (1, len(files)):
+        raise InputError(f"--contact-offset gives {len(offsets)} lengths for {len(files)} file"
+                         f"{'s' if len(files) > 1 else ''}: "
                          "give one for all, or one per file")
-    records = [_read(path, args, options, None if offsets is None else offsets[min(i, len(offsets) - 1)])
-               for i, path in enumerate(args.file)]
+    if len({Path(f).resolve() for f in files}) < len(files):
+        raise InputError("a file is given twice: each record would count twice in the fit")
+    records = []
+    for i, path in enumerate(files):
+        try:
+            records.append(_read(path, args, options,
+                                 None if offsets is None else offsets[min(i, len(offsets) - 1)]))
+        except InputError as exc:
+            if len(files) == 1 or str(exc).startswith(path):
+                raise
+            raise InputError(f"{path}: {exc}") from None
+    units = {r.position_unit for r in records}
+    bare = [flag for flag, value in (("--contact-offset", offsets), ("--max-depth", args.max_depth),
+                                     ("--reference-depth", args.reference_depth))
+            if value is not None and any(v.unit is None for v in (value if flag == "--contact-offset"
+                                                                  else (value,)))]
+    if len(units) > 1 and bare:
+        raise InputError(f"the files' positions are in {' and '.join(sorted(units))}: give {bare[0]} "
+                         "with its unit (5mm, 0.005m)")
     record = records[0] if len(records) == 1 else concatenate(records)
     result = fit_record(record, method=args.method, max_depth=args.max_depth,
                         invert_force=args.invert_force, invert_position=args.invert_position,
@@ -31,8 +51,8 @@ def cmd_fit(args):
                         geometry=args.geometry, radius=args.radius)
     estimate = record.rate_estimate
     out = result.as_dict()
-    out["file"] = record.source
-    out["files"] = [str(path) for path in args.file]
+    out["file"] = " + ".join(files)
+    out["files"] = files
     out["position_unit"] = record.position_unit
     out["rate_derived"] = record.rate_derived
     if estimate is not None:
@@ -42,13 +62,13 @@ def cmd_fit(args):
     if args.out:
         from huntcrossley.report import figures
 
-        stem = "fit_" + Path(args.file[0]).stem
+        stem = "fit_" + Path(files[0]).stem + (f"_and_{len(files) - 1}_more" if len(files) > 1 else "")
         out["figures"] = [str(p) for p in figures.save(figures.figure_fit(result), args.out, stem)]
         if result.posterior is not None:  # a Bayesian method: its posterior, marginals and pairs
             from huntcrossley.report.posterior import figure_posterior
 
             out["figures"] += [str(p) for p in figures.save(figure_posterior(result), args.out,
-                                                            "posterior_" + Path(args.file[0]).stem)]
+                                                            "posterior_" + stem[len("fit_"):])]
     for warning in result.warnings:
         print(f"{PROG}: warning: {warning}", file=sys.stderr)
     if args.json:
@@ -56,7 +76,7 @@ def cmd_fit(args):
         return 0
     unit = record.position_unit
     lo, hi = (v / UNITS[unit] for v in result.depth_range)
-    print(f"{record.source}: {result.samples_used} samples in contact, depth {lo:.3g}-{hi:.3g} {unit}")
+    print(f"{out['file']}: {result.samples_used} samples in contact, depth {lo:.3g}-{hi:.3g} {unit}")
     print("  rate: " + (estimate.describe() if estimate is not None
                         else f"from the column {record.columns.get('rate', '')!r}"))
     units = result.units()
