@@ -14,7 +14,12 @@ directional forgetting ``lambda``, measurement variance ``r`` in the log's units
 
 Validity gate. The approximation holds only for depths well above contact, forces well above
 zero and ``|(B/K) dd| < z_max`` (with the current B/K): other samples are gated out (status 3,
-counted in ``counts['gated']``; health "rejecting" when they are most of the recent ones).
+counted in ``counts['gated']``; health "rejecting" when they are most of the recent ones). When
+the last condition refuses :data:`GATE_RESTART` samples in a row, B/K restarts from its prior
+and the estimate is reopened as for a changed material, ``ln K`` taking ``(B/K) dd`` in so that
+the prediction does not jump: the estimate's B/K, fitted
+to a misfit (an indentation's first, shallowest samples), would otherwise refuse every later
+sample, the ones that would correct it (a deviation from the method: docs/paper-notes.md).
 """
 
 from __future__ import annotations
@@ -43,6 +48,9 @@ from huntcrossley.model.law import haddadi_to_hc, hc_force
 from huntcrossley.model.vector import export_hc
 
 __all__ = ["Haddadi", "haddadi_prediction", "haddadi_regressor"]
+
+#: samples in a row the validity gate refuses for the estimate's B/K before B/K restarts
+GATE_RESTART = 50
 
 
 @helper
@@ -83,10 +91,35 @@ def _learn(s, g, d, dd, force, p):
     then the engine's correction with the measurement variance ``r`` (relative to the log)."""
     y = haddadi_regressor(s.phi, d, dd, force)
     predicted = haddadi_prediction(s.theta, d, dd)
-    if not (d > g.d_min * s.scales[D_CENTRE] and force > g.f_min * s.scales[F_SCALE]
-            and abs(s.theta[1] * dd) < g.z_max):
+    if not (d > g.d_min * s.scales[D_CENTRE] and force > g.f_min * s.scales[F_SCALE]):
         return GATED, predicted
+    if abs(s.theta[1] * dd) >= g.z_max:
+        s.gate_run[0] += 1.0
+        if s.gate_run[0] >= GATE_RESTART:
+            _restart_ratio(s, dd)
+        return GATED, predicted
+    s.gate_run[0] = 0.0
     return correct(s, g, y, predicted, 1e-12, g.r, d, force, p)
+
+
+@helper
+def _restart_ratio(s, dd):
+    """B/K learned afresh from its prior and the estimate reopened, its residual statistics
+    restarted, the prediction at the rate ``dd`` kept (``ln K`` takes ``(B/K) dd`` in): when the
+    validity gate has refused :data:`GATE_RESTART` samples in a row, it is the estimate's B/K,
+    not the data, that is out of the validity range (a B/K fitted to a misfit, such as an
+    indentation's first, shallowest samples, then refuses every later sample that would correct
+    it)."""
+    s.theta[0] += s.theta[1] * dd
+    s.theta[1] = 0.0
+    for i in range(3):
+        s.P[1, i] = 0.0
+        s.P[i, 1] = 0.0
+    for i in range(3):  # reopened as for a changed material: ln K and n were fitted with that B/K
+        s.P[i, i] += s.P0[i]
+    s.resid_var[0] = 0.0  # the errors of that estimate say nothing of the next one's noise
+    s.resid_n[0] = 0.0
+    s.gate_run[0] = 0.0
 
 
 @helper

@@ -75,7 +75,8 @@ _GUARD, _GUARD_BOOK = guard_fields("p")
 #: health bookkeeping and scratch
 LINEAR_STATE = Layout(
     "LinearState", __name__,
-    theta=("p",), P=("p", "p"), P0=("p",), bound=("p",), n_delta=(1,), scales=(4,), ready=(1,),
+    theta=("p",), P=("p", "p"), P0=("p",), bound=("p",), gate_run=(1,), n_delta=(1,), scales=(4,),
+    ready=(1,),
     boot=(3, BOOTSTRAP), boot_n=(1,), depth_stats=(5,), **_GUARD,
     phi=("p",), work=(2, "p"), A=("p", "p"), tmp=("p", "p"),
     bookkeeping=_GUARD_BOOK, scratch=("phi", "work", "A", "tmp"),
