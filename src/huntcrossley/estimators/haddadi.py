@@ -15,7 +15,8 @@ directional forgetting ``lambda``, measurement variance ``r`` in the log's units
 Validity gate. The approximation holds only for depths well above contact, forces well above
 zero and ``|(B/K) dd| < z_max`` (with the current B/K): other samples are gated out (status 3,
 counted in ``counts['gated']``; health "rejecting" when they are most of the recent ones). When
-the last condition refuses :data:`GATE_RESTART` samples in a row, B/K restarts from its prior
+the last condition refuses :data:`GATE_RESTART` samples in a row while it would refuse the
+record's RMS rate too, B/K restarts from its prior
 and the estimate is reopened as for a changed material, ``ln K`` taking ``(B/K) dd`` in so that
 the prediction does not jump: the estimate's B/K, fitted
 to a misfit (an indentation's first, shallowest samples), would otherwise refuse every later
@@ -37,6 +38,7 @@ from huntcrossley.estimators.regression import (
     D_CENTRE,
     F_SCALE,
     HADDADI,
+    V_SCALE,
     LinearRegression,
     correct,
     learn_scales,
@@ -49,7 +51,8 @@ from huntcrossley.model.vector import export_hc
 
 __all__ = ["Haddadi", "haddadi_prediction", "haddadi_regressor"]
 
-#: samples in a row the validity gate refuses for the estimate's B/K before B/K restarts
+#: samples in a row the validity gate refuses for the estimate's B/K (one that puts the record's
+#: RMS rate out of the gate's range) before B/K restarts
 GATE_RESTART = 50
 
 
@@ -94,9 +97,12 @@ def _learn(s, g, d, dd, force, p):
     if not (d > g.d_min * s.scales[D_CENTRE] and force > g.f_min * s.scales[F_SCALE]):
         return GATED, predicted
     if abs(s.theta[1] * dd) >= g.z_max:
-        s.gate_run[0] += 1.0
-        if s.gate_run[0] >= GATE_RESTART:
-            _restart_ratio(s, dd)
+        # counted only while the estimate puts the record's typical (RMS) rate out of the range
+        # too: a fast stretch of a motion is gated for its own rate, not for the estimate's
+        if abs(s.theta[1]) * s.scales[V_SCALE] >= g.z_max:
+            s.gate_run[0] += 1.0
+            if s.gate_run[0] >= GATE_RESTART:
+                _restart_ratio(s, dd)
         return GATED, predicted
     s.gate_run[0] = 0.0
     return correct(s, g, y, predicted, 1e-12, g.r, d, force, p)
