@@ -97,6 +97,7 @@ def test_a_changed_helper_is_recompiled(tmp_path, cache_dir):
     pkg = tmp_path / "site" / "huntcrossley"
     shutil.copytree(PACKAGE, pkg, ignore=shutil.ignore_patterns("__pycache__"))
     env = dict(os.environ, PYTHONPATH=str(tmp_path / "site"))
+    env.pop("NUMBA_CACHE_DIR", None)  # next to the sources means: numba's default, whatever the caller set
     if cache_dir:
         env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
 

@@ -44,17 +44,20 @@ def test_cholesky_solve_matches_numpy_and_refuses_an_indefinite_matrix():
 
 
 def test_refresh_cache_drops_kernels_compiled_from_other_sources(tmp_path):
-    from huntcrossley._compile import STAMP, refresh_cache
+    from huntcrossley._compile import STAMP, cache_directories, refresh_cache
 
     pkg = tmp_path / "pkg"
-    (pkg / "sub" / "__pycache__").mkdir(parents=True)
+    (pkg / "sub").mkdir(parents=True)
     (pkg / "a.py").write_text("from huntcrossley._compile import helper\nx = 1\n")
     (pkg / "sub" / "b.py").write_text("from huntcrossley._compile import loop\ny = 2\n")
     (pkg / "c.py").write_text("z = 0  # no compiled code here\n")
-    kernel = pkg / "sub" / "__pycache__" / "b.f-1.py311.nbi"
+    # wherever numba keeps them (next to the sources, or under NUMBA_CACHE_DIR): pkg's, then sub's
+    top, sub = cache_directories(pkg)
+    sub.mkdir(parents=True, exist_ok=True)
+    kernel = sub / "b.f-1.py311.nbi"
     kernel.write_text("cached")
     assert refresh_cache(pkg)  # no stamp yet: whatever is cached is of unknown sources
-    assert not kernel.exists() and (pkg / "__pycache__" / STAMP).exists()
+    assert not kernel.exists() and (top / STAMP).exists()
     kernel.write_text("cached")
     assert not refresh_cache(pkg) and kernel.exists()  # sources unchanged: the cache stays
     (pkg / "c.py").write_text("z = 1\n")  # a file without compiled code: nothing to recompile
