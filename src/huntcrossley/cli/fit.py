@@ -37,10 +37,10 @@ def cmd_fit(args):
                 raise
             raise InputError(f"{path}: {exc}") from None
     units = {r.position_unit for r in records}
-    bare = [flag for flag, value in (("--contact-offset", offsets), ("--max-depth", args.max_depth),
-                                     ("--reference-depth", args.reference_depth))
-            if value is not None and any(v.unit is None for v in (value if flag == "--contact-offset"
-                                                                  else (value,)))]
+    lengths = {"--contact-offset": offsets or (), "--max-depth": (args.max_depth,),
+               "--reference-depth": (args.reference_depth,)}
+    bare = [flag for flag, given in lengths.items()
+            if any(v is not None and v.unit is None for v in given)]
     if len(units) > 1 and bare:
         raise InputError(f"the files' positions are in {' and '.join(sorted(units))}: give {bare[0]} "
                          "with its unit (5mm, 0.005m)")
