@@ -237,8 +237,9 @@ def test_the_data_step_is_weighted_least_squares():
 @pytest.mark.parametrize("name", ["ekf", "ukf"])
 def test_the_filters_gather_the_data_they_used(name):
     """The EKF's and UKF's interval data (``fit_M``, ``fit_M2``, ``fit_u``): the forgetting sums of
-    ``J J^T`` and ``J z`` over the samples they learned from, at each sample's prior estimate,
-    recomputed from the record and the run's history."""
+    ``J J^T`` and ``J z`` over the samples they learned from, at each sample's prior estimate, and
+    over the samples the start was fitted to, at the start, recomputed from the record and the
+    run's history."""
     from huntcrossley.estimators.kalman_data import FIT_MEMORY
 
     d, dd, f, _ = record("damped-gel", 5)
@@ -246,8 +247,11 @@ def test_the_filters_gather_the_data_they_used(name):
     h = est.run(d, dd, f)
     v = est._state.views
     ln_c = v.ln_c[0]
-    used = np.flatnonzero((h.status == 0) & np.isfinite(h.predicted))
-    K, B, n = h.K[used - 1], h.B[used - 1], h.n[used - 1]  # each sample's prior estimate
+    learned = np.flatnonzero((h.status == 0) & np.isfinite(h.predicted))
+    held = np.arange(learned[0])  # the start was fitted to these: linearised at the start
+    used = np.concatenate([held, learned])
+    prior = np.concatenate([np.full(held.size, held[-1]), learned - 1])
+    K, B, n = h.K[prior], h.B[prior], h.n[prior]  # each sample's prior estimate
     shift = np.exp(n * ln_c)
     x = np.log(d[used]) - ln_c
     dn = np.exp(n * x)
@@ -260,6 +264,34 @@ def test_the_filters_gather_the_data_they_used(name):
     np.testing.assert_allclose(v.fit_M, J.T @ (w[:, None] * J), rtol=1e-8)
     np.testing.assert_allclose(v.fit_M2, J.T @ (w[:, None] ** 2 * J), rtol=1e-8)
     np.testing.assert_allclose(v.fit_u, J.T @ (w * z), rtol=1e-8)
+
+
+@pytest.mark.parametrize("name", ["ekf", "ukf"])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_filters_intervals_on_a_short_slow_ramp_are_as_wide_as_least_squares(name, seed):
+    """An instrument's indentation test: 300 samples at 10 Hz, 0.167 mm/s (the start holds 250 of
+    them). K + B v and n are identified, their intervals cover the truth and are at most 3 times
+    as wide as scipy's least-squares fit of F = K d^n to the same data (they were 10 to 15 times
+    when the held samples' information was left out)."""
+    from scipy.optimize import curve_fit
+
+    rng = np.random.default_rng(seed)
+    v, K, B, n = 1.0 / 6000.0, 6000.0, 2000.0, 1.1
+    d = 2e-5 + v * np.arange(300) * 0.1
+    f = d**n * (K + B * v)
+    f = f + 0.005 * f.max() * rng.standard_normal(d.size)
+    d = d + 1e-6 * rng.standard_normal(d.size)
+    dd = v + 2e-6 * rng.standard_normal(d.size)
+    _, cov = curve_fit(lambda x, k, e: k * x**e, d, f, p0=(K, n))
+    half = quantile(0.95) * np.sqrt(np.diag(cov))
+    est = make(name, dt=0.1)
+    est.run(d, dd, f)
+    interval = est.interval()
+    assert est.identified == {"K": True, "B": False, "n": True}
+    for i, (key, truth) in enumerate((("K", K + B * v), ("n", n))):
+        lo, hi = interval[key]
+        assert lo <= truth <= hi
+        assert 0.5 * (hi - lo) < 3.0 * half[i]
 
 
 def test_k_and_n_are_judged_by_the_information_given_b_where_b_is_not_identified():

@@ -15,7 +15,6 @@ from huntcrossley.cli.common import (
     emit_json,
     nonnegative,
     positive,
-    sensor_noise_flags,
 )
 
 
@@ -80,12 +79,10 @@ def _format_live(result, setup, title):
     else:
         lines.append(f"  force MSE after the hand-over = {_g(result.get('force_mse'))} N^2; offline "
                      f"replay of the realised channel: {_g(result.get('offline_force_mse'))} N^2")
-    limit = result.get("render_limit")
-    if limit:
-        lines.append(f"  render limits {limit['force_limit']:g} N, {limit['force_rate_limit']:g} N/s: "
-                     f"{limit['force_limited']} periods clamped at the force limit, "
-                     f"{limit['rate_limited']} by the rate limit, {limit['not_a_number']} NaN")
-    return lines
+    from huntcrossley.experiments.teleop_report import render_limit_line
+
+    limits = render_limit_line(result.get("render_limit"))
+    return lines + ([limits] if limits else [])
 
 
 def _pct(v):
@@ -156,24 +153,10 @@ def _channel_flags(p):
 
 
 def _live_arguments(p):
-    from huntcrossley.cli.common import _method_names
-    from huntcrossley.cli.teleop import _material, _material_step
-    from huntcrossley.teleop.setup import TELEOP
+    from huntcrossley.cli.teleop import setup_flags
 
     _channel_flags(p)
-    p.add_argument("--material", type=_material, default=None, metavar="K,B,n",
-                   help=f"the environment's Hunt-Crossley material (default {TELEOP.K:g},{TELEOP.B:g},"
-                        f"{TELEOP.n:g})")
-    p.add_argument("--material-step", type=_material_step, default=None, metavar="K,B,n@T",
-                   help="the material becomes K,B,n at T seconds")
-    p.add_argument("--estimator", default=None, metavar="NAME",
-                   help="the follower's estimator: guape (default) or " + ", ".join(_method_names()))
-    p.add_argument("--peak-force", type=positive, default=None, metavar="N",
-                   help="the contact force (N) the default operator presses with on a material other "
-                        "than the paper's (default 3)")
-    sensor_noise_flags(p)
-    p.add_argument("--config", default=None, metavar="FILE.toml",
-                   help="TOML file of setup fields (any of TeleopSetup's); flags override it")
+    setup_flags(p)
     p.add_argument("--out", default="out",
                    help="directory of the logs, live.json and the figures (default ./out)")
     p.add_argument("--json", action="store_true", help="JSON on stdout")

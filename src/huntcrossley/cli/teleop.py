@@ -129,6 +129,26 @@ def cmd_teleop(args):
     return status
 
 
+
+def setup_flags(p):
+    """The follower's estimator, the environment, the operator's force, the sensor noise and a
+    TOML file of setup fields: the options ``teleop`` and ``live`` share."""
+    from huntcrossley.teleop.setup import TELEOP as T
+
+    p.add_argument("--estimator", default=None, metavar="NAME",
+                   help="the follower's estimator: guape (default) or " + ", ".join(_method_names()))
+    p.add_argument("--material", type=_material, default=None, metavar="K,B,n",
+                   help=f"the environment's Hunt-Crossley material (default {T.K:g},{T.B:g},{T.n:g})")
+    p.add_argument("--peak-force", type=positive, default=None, metavar="N",
+                   help="the contact force (N) the default operator presses with on a material other "
+                        "than the paper's (default 3); the operator's force and the basis range are "
+                        "chosen from the material for it")
+    p.add_argument("--material-step", type=_material_step, default=None, metavar="K,B,n@T",
+                   help="the material becomes K,B,n at T seconds")
+    sensor_noise_flags(p)
+    p.add_argument("--config", default=None, metavar="FILE.toml",
+                   help="TOML file of setup fields (any of TeleopSetup's); flags override it")
+
 def _teleop_arguments(p):
     from huntcrossley.teleop.channel import JITTER_DISTRIBUTIONS, MAX_DELAY
     from huntcrossley.teleop.setup import TELEOP as T
@@ -161,22 +181,10 @@ def _teleop_arguments(p):
                    help="CSV of recorded one-way delays per packet (a 'delay' column, s, or "
                         f"'forward' and 'backward'), each from 0 to {MAX_DELAY:g} s; replaces "
                         "--rtt and --jitter (not given with them)")
-    p.add_argument("--estimator", default=None, metavar="NAME",
-                   help="the follower's estimator: guape (default) or " + ", ".join(_method_names()))
-    p.add_argument("--material", type=_material, default=None, metavar="K,B,n",
-                   help=f"the environment's Hunt-Crossley material (default {T.K:g},{T.B:g},{T.n:g})")
-    p.add_argument("--peak-force", type=positive, default=None, metavar="N",
-                   help="the contact force (N) the default operator presses with on a material other "
-                        "than the paper's (default 3); the operator's force and the basis range are "
-                        "chosen from the material for it")
-    p.add_argument("--material-step", type=_material_step, default=None, metavar="K,B,n@T",
-                   help="the material becomes K,B,n at T seconds")
     p.add_argument("--seed", type=_whole(0), default=None,
                    help="seed of the channels' jitter, loss and reordering and of the sensor noise "
                         "(default 0)")
-    sensor_noise_flags(p)
-    p.add_argument("--config", default=None, metavar="FILE.toml",
-                   help="TOML file of setup fields (any of TeleopSetup's); flags override it")
+    setup_flags(p)
     p.add_argument("--out", default=None, help="directory for Figs. 5 and 6 (PNG and SVG)")
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_teleop)

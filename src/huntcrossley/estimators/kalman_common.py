@@ -220,6 +220,12 @@ def _initialise(s, g, log_params):
     for i in range(3):
         s.reopen[i] = s.tuning[i]
     fit_reset(s)
+    # the held samples are data the start was fitted to: their information counts, linearised
+    # at the start (without them a short record's sums hold only its last samples)
+    Kc, Bc, n = centred_params(s.x, log_params)
+    for k in range(count):
+        fit_sample(s, s.boot[0, k] - ln_c, s.boot[1, k], s.boot[2, k], Kc, Bc, n)
+        fit_accumulate(s)
     s.started[0] = 1.0
 
 

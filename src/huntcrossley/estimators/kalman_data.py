@@ -5,7 +5,8 @@ docs/estimators.md, "Uncertainty").
 Each accepted sample adds the gradient ``J`` of the law in the centred parameters
 ``theta = (K c^n, B c^n, n)`` at the measured depth and rate and the prior estimate, and its
 Gauss-Newton working response ``z = force - F + J theta``, to exponentially forgetting sums over
-the last ``FIT_MEMORY`` samples (weights ``w = lambda^age``): ``M = sum w J J^T``,
+the last ``FIT_MEMORY`` samples (weights ``w = lambda^age``; when the filter starts, the samples
+its start was fitted to come first, each linearised at the start): ``M = sum w J J^T``,
 ``M2 = sum w^2 J J^T`` and ``u = sum w J z``. From them, on demand, one Gauss-Newton step from the
 filter's estimate and the step's sandwich covariance
 (:func:`~huntcrossley.estimators.uncertainty.data_step`). About 30 multiply-adds a sample.

@@ -9,7 +9,7 @@ import dataclasses
 from huntcrossley import paper
 from huntcrossley._text import coef, sci
 
-__all__ = ["format_teleop", "paper_comparable", "teleop_result"]
+__all__ = ["format_teleop", "paper_comparable", "render_limit_line", "teleop_result"]
 
 
 def paper_comparable(setup):
@@ -108,10 +108,24 @@ def format_teleop(run, result, comparable):
     else:
         lines.append(f"  tracking RMSE: - (no command reached the follower in {setup.duration:g} s; "
                      f"{_delay_text(run, 0, d_fwd)})")
+    limits = render_limit_line(result.get("render_limit"))
+    if limits:
+        lines.append(limits)
     for name, c in result["channel"].items():
         lines.append(f"  {name} channel: {c['sent']} sent, {c['delivered']} delivered, {c['lost']} lost, "
                      f"{c['late_dropped']} dropped as late, {c['in_flight']} in flight at the end")
     return lines
+
+
+def render_limit_line(limit):
+    """The master's render limits and how often each clamped (a run summary's ``render_limit``),
+    as one line of a text report; None where the run does not know the counts."""
+    if not limit or limit.get("force_limited") is None:
+        return None
+    counts = (f"{limit['force_limited']} periods clamped at the force limit",
+              f"{limit['rate_limited']} by the rate limit", f"{limit['not_a_number']} with a NaN demand")
+    return (f"  render limits {limit['force_limit']:g} N, {limit['force_rate_limit']:g} N/s: "
+            + ", ".join(counts))
 
 
 def _delay_text(run, direction, delay):
