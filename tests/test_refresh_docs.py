@@ -60,8 +60,15 @@ def _prose_and_blocks(text):
     return prose, [float(x) for b in blocks for x in NUMBER.findall(b)]
 
 
-#: numbers in prose that are settings, not measurements (page -> values as written)
-SETTINGS = {"docs/battery.md": {"3.8e5"}}  # the opensim-like material's K
+#: numbers in prose that are settings, levels or the paper's, not measurements (page -> values
+#: as written)
+SETTINGS = {"docs/battery.md": {"3.8e5"},  # the opensim-like material's K
+            "docs/estimators.md": {"0.999", "99.9"},  # the RLS forgetting; an interval's level
+            "docs/paper-notes.md": {"0.999"},  # Quad Poly's forgetting
+            "docs/sweeps.md": {"97.5"}}  # a percentile
+#: a decimal number with two or more significant digits, not part of a longer token (a version,
+#: an address, a file name, scientific notation)
+DECIMAL = re.compile(r"(?<![\w.\-/])(\d+\.\d+)(?![\w.]*[/\\])(?![\d.]|e[-+]?\d)", re.I)
 
 
 def test_the_docs_quote_measured_numbers_from_generated_blocks():
@@ -85,6 +92,29 @@ def test_the_docs_quote_measured_numbers_from_generated_blocks():
         value = f"{mantissa}e{exponent}"
         if not any(f"{y:.{digits}e}" == f"{float(value):.{digits}e}" for y in shown):
             unmatched.append(f"{name}: {value}")
+    assert not unmatched, f"quoted in prose, shown by no generated block: {unmatched}"
+
+
+def test_the_docs_quote_measured_decimals_from_generated_blocks():
+    """Every decimal number (two or more significant digits) in the README's and the docs' prose,
+    outside inline code (commands, settings), is one of a generated block's, on any page, as
+    rounded, or a setting listed in :data:`SETTINGS`."""
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    shown = []
+    for page in pages:
+        shown += _prose_and_blocks(page.read_text(encoding="utf-8"))[1]
+    unmatched, checked = [], 0
+    for page in pages:
+        name = page.relative_to(ROOT).as_posix()
+        prose = re.sub(r"`[^`]*`", "", _prose_and_blocks(page.read_text(encoding="utf-8"))[0])
+        for text in DECIMAL.findall(prose):
+            if len(text.replace(".", "").lstrip("0")) < 2 or text in SETTINGS.get(name, ()):
+                continue
+            checked += 1
+            places, value = len(text.split(".")[1]), float(text)
+            if not any(round(y, places) == value for y in shown):
+                unmatched.append(f"{name}: {text}")
+    assert checked > 20, "the pattern no longer matches the docs' decimals"
     assert not unmatched, f"quoted in prose, shown by no generated block: {unmatched}"
 
 
@@ -122,3 +152,29 @@ def test_a_failing_command_is_an_error(tmp_path):
                                                  "<!-- generated: huntcrossley chebyshev --K -1 -->"))
     r = refresh("--check", "--root", root, "--only=--K -1")
     assert r.returncode == 2 and "exited 2" in r.stderr, r.stderr
+
+
+def test_a_command_ending_in_2_to_1_shows_its_standard_error_too(tmp_path):
+    """``2>&1`` merges the command's standard error into its block, as a terminal shows the two,
+    all but the package's one-time compiling notice; without it only standard output is shown."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    try:
+        import refresh_docs
+    finally:
+        sys.path.pop(0)
+    from huntcrossley._compile import NOTICE
+
+    assert NOTICE.startswith(refresh_docs.COMPILING)
+    script = tmp_path / "talk.py"
+    script.write_text("import sys\nprint('out', flush=True)\n"
+                      "print(sys.argv[1], file=sys.stderr, flush=True)\nprint('after', flush=True)\n")
+    root = tmp_path / "root"
+    (root / "docs").mkdir(parents=True)
+    merged, plain = f"python {script} warned 2>&1", f"python {script} warned"
+    notice = f"python {script} '{NOTICE}' 2>&1"
+    block = "<!-- generated: {} -->\n```text\n```\n<!-- end generated -->\n\n"
+    (root / "README.md").write_text("".join(block.format(c) for c in (merged, plain, notice)))
+    r = refresh("--root", root)
+    assert r.returncode == 0, r.stdout + r.stderr
+    blocks = re.findall(r"```text\n(.*?)```", (root / "README.md").read_text(), re.S)
+    assert blocks == ["out\nwarned\nafter\n", "out\nafter\n", "out\nafter\n"]

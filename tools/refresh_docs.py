@@ -21,7 +21,8 @@ Usage::
 
 A command is ``huntcrossley ARGS`` (run as ``python -m huntcrossley.cli ARGS`` with this
 checkout's ``src`` first on the path) or ``python ARGS`` (this interpreter); it runs in the
-repository's top directory, and only its standard output goes into the block. ``--root DIR``
+repository's top directory, and only its standard output goes into the block (and its standard
+error too, as a terminal shows the two, for a command that ends in ``2>&1``). ``--root DIR``
 reads and writes the pages of another copy of the tree (the commands still run here). Exit
 status: 0 done or up to date, 1 stale blocks (``--check``), 2 a bad marker or a failed command.
 """
@@ -46,6 +47,8 @@ BLOCK = re.compile(r"^<!-- generated(?P<slow> slow)?: (?P<command>.+?) -->\n(?P<
 OPENERS = re.compile(r"^<!-- (generated|end generated)\b.*$", re.M)
 #: seconds one command may take (a slow benchmark takes a few minutes)
 TIMEOUT = 1800
+#: how the package's one-time notice that it is compiling its kernels begins (``_compile.NOTICE``)
+COMPILING = "huntcrossley: compiling the kernels on first use"
 
 
 class Failure(Exception):
@@ -96,19 +99,29 @@ def argv(command):
     raise Failure(f"generated block command {command!r}: must start with 'huntcrossley' or 'python'")
 
 
+#: a command ending so shows its standard error too, merged as a terminal shows it
+MERGED = " 2>&1"
+
+
 def run(command):
-    """The command's standard output, as a block shows it (trailing spaces and blank lines off)."""
+    """The command's standard output (and its standard error, for a command ending in
+    :data:`MERGED`, but for the one-time notice that kernels are compiling), as a block shows it
+    (trailing spaces and blank lines off)."""
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), *filter(None, [env.get("PYTHONPATH")])])
+    merged = command.endswith(MERGED)
     try:
-        proc = subprocess.run(argv(command), cwd=ROOT, env=env, capture_output=True, text=True,
+        proc = subprocess.run(argv(command.removesuffix(MERGED)), cwd=ROOT, env=env, text=True,
+                              stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT if merged else subprocess.PIPE,
                               timeout=TIMEOUT, stdin=subprocess.DEVNULL)
     except subprocess.TimeoutExpired:
         raise Failure(f"{command!r} took more than {TIMEOUT} s") from None
     if proc.returncode != 0:
-        last = (proc.stderr.strip().splitlines() or ["(no message)"])[-1]
+        last = ((proc.stdout if merged else proc.stderr).strip().splitlines() or ["(no message)"])[-1]
         raise Failure(f"{command!r} exited {proc.returncode}: {last}")
-    lines = [line.rstrip() for line in proc.stdout.splitlines()]
+    lines = [line.rstrip() for line in proc.stdout.splitlines()
+             if not (merged and line.startswith(COMPILING))]
     while lines and not lines[-1]:
         lines.pop()
     return "\n".join(lines) + "\n"
