@@ -97,11 +97,13 @@ def measure_suite():
     root = Path(__file__).resolve().parents[1]
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"],
+        proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rfE"],
                               cwd=root, capture_output=True, text=True, env=_env(Path(tmp) / "cache"))
         wall = time.perf_counter() - t0
-    last = (proc.stdout.strip().splitlines() or ["(no output)"])[-1]
-    return {"wall_s": wall, "summary": last.strip("= "), "returncode": proc.returncode}
+    lines = proc.stdout.strip().splitlines() or ["(no output)"]
+    failed = [line.split(" - ")[0] for line in lines if line.startswith(("FAILED ", "ERROR "))]
+    return {"wall_s": wall, "summary": lines[-1].strip("= "), "returncode": proc.returncode,
+            "failed": failed}
 
 
 def _names():
@@ -236,6 +238,7 @@ def format_report(out):
     if "suite" in out:
         r = out["suite"]
         lines.append(f"test suite (python -m pytest, empty cache): {r['wall_s']:.0f} s, {r['summary']}")
+        lines += [f"  {name}" for name in r.get("failed", [])]
     if "estimators" in out:
         lines.append(f"{'estimator':18s} {'first step':>11s} {'warm':>8s} {'ratio':>7s} "
                      f"{'import':>7s} {'warm':>6s} {'specs':>6s}")
