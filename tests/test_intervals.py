@@ -108,12 +108,7 @@ def test_converged_is_rarely_wrong(study):
     assert wrong <= max(0.02 * converged, 0), f"{wrong} of {converged} converged runs were wrong"
 
 
-RAMP_PASSES = ("gradient_descent", "lm", "ekf", "ukf")
-RAMP_LEFT = {"haddadi": "the log-linear fit of a ramp's noisy forces biases K by about 9 %"}
-
-
-@pytest.mark.parametrize("name", [*RAMP_PASSES, *(pytest.param(m, marks=pytest.mark.xfail(
-    reason=why, strict=True)) for m, why in RAMP_LEFT.items())])
+@pytest.mark.parametrize("name", ["haddadi", "gradient_descent", "lm", "ekf", "ukf"])
 def test_a_constant_speed_ramp_identifies_K_and_n_not_B(name):
     d, dd, f, k_eff = ramp(seed=0)
     est = make(name)

@@ -14,7 +14,13 @@ directional forgetting ``lambda``, measurement variance ``r`` in the log's units
 
 Validity gate. The approximation holds only for depths well above contact, forces well above
 zero and ``|(B/K) dd| < z_max`` (with the current B/K): other samples are gated out (status 3,
-counted in ``counts['gated']``; health "rejecting" when they are most of the recent ones). When
+counted in ``counts['gated']``; health "rejecting" when they are most of the recent ones). "Well
+above zero" is also :data:`GATE_NOISE` standard deviations of the force's noise (estimated from
+the second differences of the forces learned from), judged on the predicted force, which a
+sample's noise does not move, or on half the measured force where the estimate predicts far too
+little; :data:`GATE_RESTART` such refusals in a row of forces above that level reopen the
+estimate (fitted, then, to the first and noisiest samples). The logarithm of a noisy small force
+is biased, ``E ln(F + e) ~ ln F - (sigma / F)^2 / 2`` (a deviation: docs/paper-notes.md). When
 the last condition refuses :data:`GATE_RESTART` samples in a row while it would refuse the
 record's RMS rate too, B/K restarts from its prior
 and the estimate is reopened as for a changed material, ``ln K`` taking ``(B/K) dd`` in so that
@@ -33,7 +39,7 @@ from huntcrossley._compile import helper, loop
 from huntcrossley._validate import InputError, nonnegative, positive
 from huntcrossley.estimators._base import register
 from huntcrossley.estimators.loops import linear_kernels
-from huntcrossley.estimators.policy import GATED
+from huntcrossley.estimators.policy import ALPHA, GATED, USED, WARMUP
 from huntcrossley.estimators.regression import (
     D_CENTRE,
     F_SCALE,
@@ -54,6 +60,9 @@ __all__ = ["Haddadi", "haddadi_prediction", "haddadi_regressor"]
 #: samples in a row the validity gate refuses for the estimate's B/K (one that puts the record's
 #: RMS rate out of the gate's range) before B/K restarts
 GATE_RESTART = 50
+#: forces within this many noise standard deviations of zero are gated out: their logarithm is
+#: biased (``E ln(F + e) ~ ln F - (sigma / F)^2 / 2``, 0.5 % at 10)
+GATE_NOISE = 10.0
 
 
 @helper
@@ -96,6 +105,16 @@ def _learn(s, g, d, dd, force, p):
     predicted = haddadi_prediction(s.theta, d, dd)
     if not (d > g.d_min * s.scales[D_CENTRE] and force > g.f_min * s.scales[F_SCALE]):
         return GATED, predicted
+    # judged on the predicted force, which the sample's noise does not move (gating the measured
+    # one keeps the samples whose noise is positive, a bias), or on half the measured force
+    # where the estimate predicts far too little
+    floor = GATE_NOISE * _force_noise(s)
+    if max(predicted, 0.5 * force) <= floor:
+        if force > floor:  # the data stand above the noise where the estimate does not
+            s.gate_run[0] += 1.0
+            if s.gate_run[0] >= GATE_RESTART:
+                _reopen(s)
+        return GATED, predicted
     if abs(s.theta[1] * dd) >= g.z_max:
         # counted only while the estimate puts the record's typical (RMS) rate out of the range
         # too: a fast stretch of a motion is gated for its own rate, not for the estimate's
@@ -105,7 +124,44 @@ def _learn(s, g, d, dd, force, p):
                 _restart_ratio(s, dd)
         return GATED, predicted
     s.gate_run[0] = 0.0
-    return correct(s, g, y, predicted, 1e-12, g.r, d, force, p)
+    status, predicted = correct(s, g, y, predicted, 1e-12, g.r, d, force, p)
+    if status == USED:
+        _note_force(s, force)
+    return status, predicted
+
+
+@helper
+def _force_noise(s):
+    """The force's noise standard deviation, from the second differences of the forces learned
+    from, ``(F_k - 2 F_k-1 + F_k-2)^2 / 6`` averaged as the residuals are (``noise = [F_k-1,
+    F_k-2, mean, count]``): a smooth motion sampled fast differs by little else, and this needs
+    no estimate. 0 until WARMUP differences are in."""
+    return math.sqrt(s.noise[2]) if s.noise[3] >= 2.0 + WARMUP else 0.0
+
+
+@helper
+def _note_force(s, force):
+    """A learned sample's force into :func:`_force_noise`'s statistics."""
+    k = s.noise[3]
+    if k >= 2.0:
+        d2 = force - 2.0 * s.noise[0] + s.noise[1]
+        s.noise[2] += max(1.0 / (k - 1.0), ALPHA) * (d2 * d2 / 6.0 - s.noise[2])
+    s.noise[1] = s.noise[0]
+    s.noise[0] = force
+    s.noise[3] = k + 1.0
+
+
+@helper
+def _reopen(s):
+    """The estimate reopened as for a changed material, its residual statistics restarted: when
+    the noise gate has refused :data:`GATE_RESTART` samples in a row whose force stands above the
+    noise while the estimate's does not, the estimate (fitted to the first, noisiest samples) is
+    wrong."""
+    for i in range(3):
+        s.P[i, i] += s.P0[i]
+    s.resid_var[0] = 0.0
+    s.resid_n[0] = 0.0
+    s.gate_run[0] = 0.0
 
 
 @helper

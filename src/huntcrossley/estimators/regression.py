@@ -47,16 +47,7 @@ from huntcrossley._state import Layout, StateField, symmetric_positive_definite
 from huntcrossley._validate import in_unit_interval, nonnegative, positive
 from huntcrossley.estimators import uncertainty
 from huntcrossley.estimators._base import Estimator, ThetaField
-from huntcrossley.estimators.policy import (
-    CHANGE,
-    REJECT,
-    REJECTED,
-    USED,
-    WARMUP,
-    gate,
-    guard_fields,
-    learn,
-)
+from huntcrossley.estimators.policy import CHANGE, REJECT, REJECTED, USED, WARMUP, gate, guard_fields, learn
 from huntcrossley.model.vector import PARAM_MAX
 
 #: the methods' codes, stored in the state's settings (``kind``)
@@ -75,7 +66,8 @@ _GUARD, _GUARD_BOOK = guard_fields("p")
 #: health bookkeeping and scratch
 LINEAR_STATE = Layout(
     "LinearState", __name__,
-    theta=("p",), P=("p", "p"), P0=("p",), bound=("p",), gate_run=(1,), n_delta=(1,), scales=(4,),
+    theta=("p",), P=("p", "p"), P0=("p",), bound=("p",), gate_run=(1,), noise=(4,), n_delta=(1,),
+    scales=(4,),
     ready=(1,),
     boot=(3, BOOTSTRAP), boot_n=(1,), depth_stats=(5,), **_GUARD,
     phi=("p",), work=(2, "p"), A=("p", "p"), tmp=("p", "p"),

@@ -105,11 +105,12 @@ def _gains(setup, stiffness):
     the gains.
 
     With the gains raised, the accumulation's forgetting (where the setup leaves it at the
-    paper's 0.8 /s) becomes ``0.8 sqrt(c1_paper / c)``: a stiffer loop holds the follower on its
-    smooth reference, so the data excite the estimate less per second and the accumulation must
-    remember longer; with 0.8 /s the estimate wanders along the basis's poorly excited
-    directions where the gains are raised most (``benchmarks/teleop_cases.py --group materials``
-    compares the two per material: where the gains are raised least, 0.8 /s does as well)."""
+    default, 0.8 /s; the paper has none) becomes ``0.8 sqrt(c1_paper / c)``: a stiffer loop holds
+    the follower on its smooth reference, so the data excite the estimate less per second and the
+    accumulation must remember longer; with 0.8 /s the estimate wanders along the basis's poorly
+    excited directions where the gains are raised most (``benchmarks/teleop_cases.py --group
+    materials`` compares the two per material: where the gains are raised least, 0.8 /s does as
+    well)."""
     import math
 
     from huntcrossley.teleop.setup import TELEOP
