@@ -325,3 +325,33 @@ def test_a_contract_estimators_loops_load_from_the_disk_cache_in_the_next_proces
     other = {name.rsplit("_", 1)[0] for name in run("other_name")}
     assert "step_other_name_KnownExponent" in other
     assert not any("Bayes" in name for name in other)
+
+
+EMPTY_PROBE = """
+from huntcrossley import _compile
+from huntcrossley.report import reproduce
+empty = _compile.cache_is_empty()
+ahead = reproduce._compile_ahead()
+print(empty, ahead is not None)
+reproduce._stop(ahead)
+"""
+
+
+def test_a_first_run_is_told_from_the_cache_and_compiles_ahead_only_then(tmp_path):
+    """``cache_is_empty`` on an empty ``NUMBA_CACHE_DIR``: True, and reproduce's compile-ahead
+    process starts (on two or more cores); once a kernel is cached (the notice test's two): False,
+    and no process starts."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+
+    def probe():
+        r = subprocess.run([sys.executable, "-c", EMPTY_PROBE], capture_output=True, text=True,
+                           env=env, timeout=600)
+        assert r.returncode == 0, r.stderr
+        return r.stdout.split()
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    assert probe() == ["True", str(cores >= 2)]
+    r = subprocess.run([sys.executable, "-c", FIRST_USE], capture_output=True, text=True, env=env,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert probe() == ["False", "False"]

@@ -30,8 +30,15 @@ def quick_run(tmp_path_factory):
 def test_quick_run_writes_report_numbers_and_figures(quick_run):
     out, proc = quick_run
     assert proc.returncode == 0, proc.stderr
-    # progress on the terminal, one line per experiment
-    assert [line.split("]")[0] for line in proc.stderr.splitlines()] == [f"[{i}/7" for i in range(1, 8)]
+    # progress on the terminal, one line per experiment (on an empty kernel cache the first
+    # compile's notice interrupts one, which is restated after it)
+    from huntcrossley._compile import NOTICE
+
+    lines = proc.stderr.splitlines()
+    assert lines.count(NOTICE) <= 1
+    finished = [line for line in lines if line != NOTICE and not line.endswith("...")]
+    assert [line.split("]")[0] for line in finished] == [f"[{i}/7" for i in range(1, 8)]
+    assert all(line.startswith("[") for line in lines if line != NOTICE)
     results = json.loads((out / "results.json").read_text())
     assert set(results) == {"paper", "provenance", "run", "chebyshev", "comparison", "battery",
                             "coverage", "guape", "teleop", "monte_carlo"}

@@ -35,7 +35,10 @@ numba sends only when it compiles, never when it loads a kernel from the cache, 
 prints nothing; kernels compiled without a disk cache (every session) do not count.
 
 :func:`warm_up` loads one tiny loop, so that a process that forks workers (the sweep's
-forkserver) sets numba's code generator up once, before they are forked.
+forkserver) sets numba's code generator up once, before they are forked. :func:`cache_is_empty`
+tells a first run, on which ``huntcrossley reproduce`` starts a second process that compiles
+ahead of it into the same cache (:func:`huntcrossley.experiments.reproduction.compile_ahead`), so
+that two cores compile at once.
 
 Constant loop bounds. The small linear algebra of the estimators (3 x 3 to 8 x 8) runs about
 twice as fast when LLVM knows the size and unrolls. numba compiles one specialisation per argument
@@ -69,8 +72,8 @@ from numba.core import event
 
 from huntcrossley import _progress
 
-__all__ = ["generate", "helper", "loop", "occasional", "refresh_cache", "sources_digest", "static_size",
-           "warm_up"]
+__all__ = ["cache_is_empty", "generate", "helper", "loop", "occasional", "refresh_cache", "sources_digest",
+           "static_size", "warm_up"]
 
 STAMP = "huntcrossley-sources.sha256"
 PACKAGE_DIR = Path(__file__).parent
@@ -150,6 +153,20 @@ def refresh_cache(package_dir=PACKAGE_DIR):
         except OSError:
             continue  # a cache we cannot write is one numba cannot write either
     return dropped
+
+
+def cache_is_empty(package_dir=PACKAGE_DIR):
+    """Whether the disk cache holds none of this package's kernels (a fresh install, or sources
+    changed since the last run): where a first run compiles everything. False without a disk
+    cache, or where the cache cannot be read."""
+    if not CACHE:
+        return False
+    modules = {p.stem for p in Path(package_dir).rglob("*.py")}
+    try:
+        return not any(cached.name.split(".", 1)[0] in modules
+                       for cache in cache_directories(package_dir) for cached in cache.glob("*.nbi"))
+    except Exception:  # numba's locators not as expected: as without a cache
+        return False
 
 
 def _start_cache():

@@ -20,8 +20,8 @@ import numpy as np
 from huntcrossley import paper
 
 __all__ = ["QUICK_BATTERY", "Study", "battery_study", "chebyshev_reference", "chebyshev_study",
-           "comparison_study", "coverage_study", "first_contact", "guape_study", "monte_carlo_study",
-           "teleop_study"]
+           "compile_ahead", "comparison_study", "coverage_study", "first_contact", "guape_study",
+           "monte_carlo_study", "teleop_study"]
 
 
 @dataclass
@@ -41,6 +41,27 @@ class Study:
     setup: object = None
     runs: dict = field(default_factory=dict)
     numbers: dict = field(default_factory=dict)
+
+
+def compile_ahead():
+    """Compile the kernels a reproduction uses into the disk cache, in the reverse of the order it
+    first needs them: the teleoperator's, GuAPE's, then every estimator's from the last. On a
+    first run (:func:`huntcrossley._compile.cache_is_empty`) ``huntcrossley reproduce`` runs this
+    in a second process while it works, so that two cores compile at once: whichever comes to a
+    kernel second loads it from the cache instead of compiling it."""
+    from huntcrossley.estimators import ESTIMATORS, make
+    from huntcrossley.experiments.scenarios import GUAPE
+    from huntcrossley.experiments.simulate import simulate_guape
+    from huntcrossley.teleop.loop import simulate_teleop
+    from huntcrossley.teleop.setup import TELEOP
+
+    simulate_teleop(TELEOP.with_(duration=0.05))
+    simulate_guape(GUAPE.with_(duration=0.05))
+    d = np.linspace(0.01, 0.02, 60)
+    for name in reversed(list(ESTIMATORS)):
+        est = make(name)
+        est.update(0.05, 0.01, 1.0)
+        est.run(d, np.full_like(d, 0.01), 300.0 * d**1.5)
 
 
 def chebyshev_study():

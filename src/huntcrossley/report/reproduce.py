@@ -23,8 +23,10 @@ import contextlib
 import errno
 import html
 import json
+import multiprocessing
 import os
 import shutil
+import signal
 import time
 import traceback
 import uuid
@@ -86,6 +88,45 @@ def _compile_timer(record):
             record[0] += stamp - start if depth == 0 else 0.0
 
 
+def _compile_ahead():
+    """On a first run (no kernel in the disk cache) with two or more cores, a second process that
+    compiles ahead of this one (:func:`~huntcrossley.experiments.reproduction.compile_ahead`),
+    silent; else None."""
+    from huntcrossley._compile import cache_is_empty
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    if cores < 2 or not cache_is_empty():
+        return None
+    try:
+        proc = multiprocessing.get_context("spawn").Process(
+            target=_compile_quietly, name="huntcrossley-compile-ahead", daemon=True)
+        proc.start()
+    except Exception:  # a help, never a cause of failure
+        return None
+    return proc
+
+
+def _compile_quietly():
+    """The compile-ahead process: its output and Ctrl-C are the parent's business."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.dup2(devnull, 2)
+    from huntcrossley.experiments.reproduction import compile_ahead
+
+    compile_ahead()
+
+
+def _stop(proc):
+    """End the compile-ahead process, if any (it is only ever ahead: what it has not compiled,
+    this process compiles itself)."""
+    if proc is None:
+        return
+    if proc.is_alive():
+        proc.terminate()
+    proc.join(5.0)
+
+
 def _drop_stale_scratch(out):
     """Remove scratch directories left by runs that were killed (their process is gone)."""
     for scratch in out.glob(_SCRATCH + "*"):
@@ -119,6 +160,7 @@ def run_all(out, *, quick=False, progress=None, experiments=None):
     (scratch / "pid").write_text(str(os.getpid()))
     todo = experiments or EXPERIMENTS
     done, interrupted, fault = [], None, None
+    ahead = _compile_ahead() if experiments is None else None
     try:
         for i, (key, label, fn) in enumerate(todo, 1):
             if progress is not None:
@@ -160,6 +202,7 @@ def run_all(out, *, quick=False, progress=None, experiments=None):
         except (OSError, InputError) as exc:  # a failed write (InputError from _files)
             raise InputError(_in_place(exc, scratch, out)) from None
     finally:
+        _stop(ahead)
         shutil.rmtree(scratch, ignore_errors=True)
     if interrupted is not None:
         raise Interrupted(done)
