@@ -2,8 +2,8 @@
 (:func:`huntcrossley.sweep.monte_carlo_table`, the same as ``huntcrossley sweep
 examples/table1_monte_carlo.toml`` then ``summarise_seeds``), printed as its table.
 
-Usage: ``python benchmarks/monte_carlo_table.py [--seeds 50] [--workers 2]``; about 1.7 s of one
-core per seed.
+Usage: ``python benchmarks/monte_carlo_table.py [--seeds 50] [--workers 2]`` (its time: the
+scaling blocks of docs/sweeps.md).
 """
 
 import argparse

@@ -6,6 +6,7 @@ viscoelastic.csv`` into a temporary folder and runs ``huntcrossley fit viscoelas
 output) in the order they come. Usage: ``python benchmarks/viscoelastic_fit.py``; a few seconds.
 """
 
+import os
 import subprocess
 import sys
 import tempfile
@@ -20,8 +21,11 @@ def main():
                         "viscoelastic.csv"], cwd=tmp, check=True)
         proc = subprocess.run([sys.executable, "-m", "huntcrossley.cli", "fit", "viscoelastic.csv",
                                "--contact-offset", "0"], cwd=tmp, stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, text=True)
-    sys.stdout.write(proc.stdout)
+                              stderr=subprocess.STDOUT, text=True,
+                              env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    # the one-time notice that the kernels are compiling is not the command's output
+    sys.stdout.writelines(line for line in proc.stdout.splitlines(keepends=True)
+                          if not line.startswith("huntcrossley: compiling the kernels"))
     return proc.returncode
 
 

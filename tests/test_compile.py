@@ -333,7 +333,9 @@ from huntcrossley.report import reproduce
 empty = _compile.cache_is_empty()
 ahead = reproduce._compile_ahead()
 print(empty, ahead is not None)
-reproduce._stop(ahead)
+if ahead is not None:
+    reproduce._stop(ahead)
+    assert ahead.returncode is not None
 """
 
 

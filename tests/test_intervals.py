@@ -305,3 +305,21 @@ def test_k_and_n_are_judged_by_the_information_given_b_where_b_is_not_identified
     _, var, identified, _ = uncertainty.identify(values, info, given_b)
     assert all(identified.values())
     np.testing.assert_allclose(var, [1.0, 1e-4, 1e-4], rtol=1e-9)
+
+
+@pytest.mark.parametrize("factor", [0.1, 10.0])
+def test_haddadi_after_a_tenfold_material_change_is_right_or_says_so(factor):
+    """A material ten times softer or stiffer halfway through 20 s, force noise 1 % of the peak:
+    Haddadi's noise gate (forces within 5 noise deviations of zero) must not leave it claiming an
+    estimate it does not have: its K within 25 % of the new material's or its health not
+    "converged"/"partial"."""
+    rng = np.random.default_rng(1)
+    t = np.arange(20000) * 1e-3
+    d = 0.005 + 0.003 * np.sin(2 * np.pi * t) + 0.001 * np.sin(2 * np.pi * 3.1 * t)
+    dd = np.gradient(d, 1e-3)
+    K, B = np.where(t < 10, 2e4, 2e4 * factor), np.where(t < 10, 800.0, 800.0 * factor)
+    f = d**1.3 * (K + B * dd)
+    f = f + 0.01 * np.abs(f).max() * rng.standard_normal(t.size)
+    est = make("haddadi")
+    est.run(d, dd + 1e-3 * rng.standard_normal(t.size), f)
+    assert abs(est.K / (2e4 * factor) - 1) < 0.25 or est.health not in ("converged", "partial")

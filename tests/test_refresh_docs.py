@@ -166,8 +166,7 @@ def test_a_command_ending_in_2_to_1_shows_its_standard_error_too(tmp_path):
 
     assert NOTICE.startswith(refresh_docs.COMPILING)
     script = tmp_path / "talk.py"
-    script.write_text("import sys\nprint('out', flush=True)\n"
-                      "print(sys.argv[1], file=sys.stderr, flush=True)\nprint('after', flush=True)\n")
+    script.write_text("import sys\nprint('out')\nprint(sys.argv[1], file=sys.stderr)\nprint('after')\n")
     root = tmp_path / "root"
     (root / "docs").mkdir(parents=True)
     merged, plain = f"python {script} warned 2>&1", f"python {script} warned"

@@ -110,6 +110,8 @@ def run(command):
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), *filter(None, [env.get("PYTHONPATH")])])
     merged = command.endswith(MERGED)
+    if merged:  # unbuffered, so that the two streams interleave as they would on a terminal
+        env["PYTHONUNBUFFERED"] = "1"
     try:
         proc = subprocess.run(argv(command.removesuffix(MERGED)), cwd=ROOT, env=env, text=True,
                               stdout=subprocess.PIPE,

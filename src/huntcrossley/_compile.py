@@ -144,7 +144,8 @@ def refresh_cache(package_dir=PACKAGE_DIR):
         try:
             if stamp.exists() and stamp.read_text() == digest:
                 continue
-            for cached in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
+            # with numba's temporary files, which a process killed while writing leaves behind
+            for cached in [*cache.glob("*.nbi"), *cache.glob("*.nbc"), *cache.glob("*.nb?.tmp.*")]:
                 if cached.name.split(".", 1)[0] in modules:  # numba names them module.function-...
                     cached.unlink(missing_ok=True)
             cache.mkdir(parents=True, exist_ok=True)
@@ -163,8 +164,9 @@ def cache_is_empty(package_dir=PACKAGE_DIR):
         return False
     modules = {p.stem for p in Path(package_dir).rglob("*.py")}
     try:
-        return not any(cached.name.split(".", 1)[0] in modules
-                       for cache in cache_directories(package_dir) for cached in cache.glob("*.nbi"))
+        caches = cache_directories(package_dir)
+        return bool(caches) and not any(cached.name.split(".", 1)[0] in modules
+                                        for cache in caches for cached in cache.glob("*.nbi"))
     except Exception:  # numba's locators not as expected: as without a cache
         return False
 

@@ -13,7 +13,7 @@ def cmd_reproduce(args):
     from huntcrossley.report.reproduce import Interrupted, run_all
 
     try:
-        done = run_all(args.out, quick=args.quick, progress=sys.stderr)
+        done = run_all(args.out, quick=args.quick, progress=sys.stderr, compile_ahead=True)
     except Interrupted as exc:
         print(Path(args.out) / "report.html")
         print(Path(args.out) / "results.json")

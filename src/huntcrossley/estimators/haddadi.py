@@ -16,7 +16,7 @@ Validity gate. The approximation holds only for depths well above contact, force
 zero and ``|(B/K) dd| < z_max`` (with the current B/K): other samples are gated out (status 3,
 counted in ``counts['gated']``; health "rejecting" when they are most of the recent ones). "Well
 above zero" is also :data:`GATE_NOISE` standard deviations of the force's noise (estimated from
-the second differences of the forces learned from), judged on the predicted force, which a
+the second differences of the forces), judged on the predicted force, which a
 sample's noise does not move, or on half the measured force where the estimate predicts far too
 little; :data:`GATE_RESTART` such refusals in a row of forces above that level reopen the
 estimate (fitted, then, to the first and noisiest samples). The logarithm of a noisy small force
@@ -39,7 +39,7 @@ from huntcrossley._compile import helper, loop
 from huntcrossley._validate import InputError, nonnegative, positive
 from huntcrossley.estimators._base import register
 from huntcrossley.estimators.loops import linear_kernels
-from huntcrossley.estimators.policy import ALPHA, GATED, USED, WARMUP
+from huntcrossley.estimators.policy import ALPHA, GATED, KAPPA2, REJECTED, WARMUP
 from huntcrossley.estimators.regression import (
     D_CENTRE,
     F_SCALE,
@@ -61,8 +61,9 @@ __all__ = ["Haddadi", "haddadi_prediction", "haddadi_regressor"]
 #: RMS rate out of the gate's range) before B/K restarts
 GATE_RESTART = 50
 #: forces within this many noise standard deviations of zero are gated out: their logarithm is
-#: biased (``E ln(F + e) ~ ln F - (sigma / F)^2 / 2``, 0.5 % at 10)
-GATE_NOISE = 10.0
+#: biased (``E ln(F + e) ~ ln F - (sigma / F)^2 / 2``, 2 % at 5); a higher one leaves too few
+#: samples where a material softens to forces a few tens of noise deviations high
+GATE_NOISE = 5.0
 
 
 @helper
@@ -110,12 +111,17 @@ def _learn(s, g, d, dd, force, p):
     # where the estimate predicts far too little
     floor = GATE_NOISE * _force_noise(s)
     if max(predicted, 0.5 * force) <= floor:
+        _note_force(s, force)
         if force > floor:  # the data stand above the noise where the estimate does not
-            s.gate_run[0] += 1.0
-            if s.gate_run[0] >= GATE_RESTART:
-                _reopen(s)
+            s.noise[4] += 1.0
+            if s.noise[4] >= GATE_RESTART:
+                _reopen(s, force, predicted)
+        else:
+            s.noise[4] = 0.0
         return GATED, predicted
+    s.noise[4] = 0.0
     if abs(s.theta[1] * dd) >= g.z_max:
+        _note_force(s, force)
         # counted only while the estimate puts the record's typical (RMS) rate out of the range
         # too: a fast stretch of a motion is gated for its own rate, not for the estimate's
         if abs(s.theta[1]) * s.scales[V_SCALE] >= g.z_max:
@@ -125,43 +131,51 @@ def _learn(s, g, d, dd, force, p):
         return GATED, predicted
     s.gate_run[0] = 0.0
     status, predicted = correct(s, g, y, predicted, 1e-12, g.r, d, force, p)
-    if status == USED:
+    if status != REJECTED:  # a refused sample leaves no trace
         _note_force(s, force)
     return status, predicted
 
 
 @helper
 def _force_noise(s):
-    """The force's noise standard deviation, from the second differences of the forces learned
-    from, ``(F_k - 2 F_k-1 + F_k-2)^2 / 6`` averaged as the residuals are (``noise = [F_k-1,
-    F_k-2, mean, count]``): a smooth motion sampled fast differs by little else, and this needs
-    no estimate. 0 until WARMUP differences are in."""
+    """The force's noise standard deviation from its second differences, ``(F_k - 2 F_k-1 +
+    F_k-2)^2 / 6`` averaged as the residuals are (``noise = [F_k-1, F_k-2, mean, count, noise
+    gate's refusals in a row]``), over the samples within the depth and force scales that the
+    innovation test does not refuse: a smooth motion sampled fast differs by little else, and
+    this needs no estimate. 0 until WARMUP differences are in."""
     return math.sqrt(s.noise[2]) if s.noise[3] >= 2.0 + WARMUP else 0.0
 
 
 @helper
 def _note_force(s, force):
-    """A learned sample's force into :func:`_force_noise`'s statistics."""
+    """A sample's force into :func:`_force_noise`'s statistics; a second difference beyond
+    ``KAPPA2`` times the mean (a step of the material, a spike) counts as that much."""
     k = s.noise[3]
     if k >= 2.0:
         d2 = force - 2.0 * s.noise[0] + s.noise[1]
-        s.noise[2] += max(1.0 / (k - 1.0), ALPHA) * (d2 * d2 / 6.0 - s.noise[2])
+        term = d2 * d2 / 6.0
+        if k >= 2.0 + WARMUP:
+            term = min(term, KAPPA2 * s.noise[2])
+        s.noise[2] += max(1.0 / (k - 1.0), ALPHA) * (term - s.noise[2])
     s.noise[1] = s.noise[0]
     s.noise[0] = force
     s.noise[3] = k + 1.0
 
 
 @helper
-def _reopen(s):
-    """The estimate reopened as for a changed material, its residual statistics restarted: when
-    the noise gate has refused :data:`GATE_RESTART` samples in a row whose force stands above the
-    noise while the estimate's does not, the estimate (fitted to the first, noisiest samples) is
+def _reopen(s, force, predicted):
+    """The estimate reopened as for a changed material, ``ln K`` moved so that it predicts this
+    sample's force (so the next samples pass), its residual statistics restarted: when the noise
+    gate has refused :data:`GATE_RESTART` samples in a row whose force stands above the noise
+    while the estimate's does not, the estimate (fitted to the first, noisiest samples) is
     wrong."""
+    if predicted > 0.0:
+        s.theta[0] += math.log(force / predicted)
     for i in range(3):
         s.P[i, i] += s.P0[i]
     s.resid_var[0] = 0.0
     s.resid_n[0] = 0.0
-    s.gate_run[0] = 0.0
+    s.noise[4] = 0.0
 
 
 @helper

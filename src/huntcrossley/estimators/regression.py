@@ -66,7 +66,7 @@ _GUARD, _GUARD_BOOK = guard_fields("p")
 #: health bookkeeping and scratch
 LINEAR_STATE = Layout(
     "LinearState", __name__,
-    theta=("p",), P=("p", "p"), P0=("p",), bound=("p",), gate_run=(1,), noise=(4,), n_delta=(1,),
+    theta=("p",), P=("p", "p"), P0=("p",), bound=("p",), gate_run=(1,), noise=(5,), n_delta=(1,),
     scales=(4,),
     ready=(1,),
     boot=(3, BOOTSTRAP), boot_n=(1,), depth_stats=(5,), **_GUARD,

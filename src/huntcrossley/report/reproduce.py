@@ -23,10 +23,10 @@ import contextlib
 import errno
 import html
 import json
-import multiprocessing
 import os
 import shutil
-import signal
+import subprocess
+import sys
 import time
 import traceback
 import uuid
@@ -65,6 +65,7 @@ class Interrupted(KeyboardInterrupt):
 
 
 _SCRATCH = ".reproduce-"  # prefix of a run's scratch directory inside ``out``
+_EVERY_EXPERIMENT = EXPERIMENTS  # a run of them all compiles ahead (a test's subset does not)
 
 
 @contextlib.contextmanager
@@ -88,33 +89,36 @@ def _compile_timer(record):
             record[0] += stamp - start if depth == 0 else 0.0
 
 
+#: the compile-ahead process's program: it ends itself when its parent is gone (killed, say)
+_AHEAD = """
+import os, threading, time
+parent = os.getppid()
+def watch():
+    while os.getppid() == parent:
+        time.sleep(0.5)
+    os._exit(0)
+threading.Thread(target=watch, daemon=True).start()
+from huntcrossley.experiments.reproduction import compile_ahead
+compile_ahead()
+"""
+
+
 def _compile_ahead():
     """On a first run (no kernel in the disk cache) with two or more cores, a second process that
-    compiles ahead of this one (:func:`~huntcrossley.experiments.reproduction.compile_ahead`),
-    silent; else None."""
-    from huntcrossley._compile import cache_is_empty
+    compiles ahead of this one (:func:`~huntcrossley.experiments.reproduction.compile_ahead`):
+    silent, in a session of its own (the terminal's Ctrl-C is this process's to handle), ended
+    with the run or with this process; else None."""
+    from huntcrossley import _compile
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    if cores < 2 or not cache_is_empty():
+    if cores < 2 or not _compile.cache_is_empty():
         return None
     try:
-        proc = multiprocessing.get_context("spawn").Process(
-            target=_compile_quietly, name="huntcrossley-compile-ahead", daemon=True)
-        proc.start()
-    except Exception:  # a help, never a cause of failure
+        return subprocess.Popen([sys.executable, "-c", _AHEAD], stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True)
+    except OSError:  # a help, never a cause of failure
         return None
-    return proc
-
-
-def _compile_quietly():
-    """The compile-ahead process: its output and Ctrl-C are the parent's business."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(devnull, 1)
-    os.dup2(devnull, 2)
-    from huntcrossley.experiments.reproduction import compile_ahead
-
-    compile_ahead()
 
 
 def _stop(proc):
@@ -122,9 +126,13 @@ def _stop(proc):
     this process compiles itself)."""
     if proc is None:
         return
-    if proc.is_alive():
+    if proc.poll() is None:
         proc.terminate()
-    proc.join(5.0)
+    try:
+        proc.wait(5.0)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
 
 
 def _drop_stale_scratch(out):
@@ -139,8 +147,10 @@ def _drop_stale_scratch(out):
             continue
 
 
-def run_all(out, *, quick=False, progress=None, experiments=None):
-    """Run every experiment into ``out``; returns the list of :class:`Experiment`.
+def run_all(out, *, quick=False, progress=None, experiments=None, compile_ahead=False):
+    """Run every experiment into ``out``; returns the list of :class:`Experiment`. With
+    ``compile_ahead``, every experiment and an empty kernel cache, a second process compiles ahead
+    of this one (``huntcrossley reproduce`` asks for it).
 
     Raises
     ------
@@ -159,9 +169,9 @@ def run_all(out, *, quick=False, progress=None, experiments=None):
     fig_dir.mkdir(parents=True)
     (scratch / "pid").write_text(str(os.getpid()))
     todo = experiments or EXPERIMENTS
-    done, interrupted, fault = [], None, None
-    ahead = _compile_ahead() if experiments is None else None
+    done, interrupted, fault, ahead = [], None, None, None
     try:
+        ahead = _compile_ahead() if compile_ahead and todo is _EVERY_EXPERIMENT else None
         for i, (key, label, fn) in enumerate(todo, 1):
             if progress is not None:
                 _progress.start(progress, f"[{i}/{len(todo)}] {label} ...")
