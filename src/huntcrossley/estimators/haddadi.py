@@ -222,9 +222,10 @@ class Haddadi(LinearRegression):
 
     ``ln F = ln K + n ln d + ln(1 + (B/K) dd)`` with ``ln(1 + z) ~ z`` gives ``y = ln F``,
     ``phi = [1, dd, ln d]``, ``theta = [ln K, B/K, n]``. The approximation holds only for depths
-    well above contact, forces well above zero and ``|(B/K) dd| < z_max`` (with the current B/K):
-    other samples are gated out (status 3, counted in ``counts['gated']``; health "rejecting"
-    when they are most of the recent ones).
+    well above contact, forces well above zero (and above :data:`GATE_NOISE` deviations of their
+    noise: module docstring) and ``|(B/K) dd| < z_max`` (with the current B/K): other samples are
+    gated out (status 3, counted in ``counts['gated']``; health "rejecting" when they are most of
+    the recent ones).
 
     Parameters
     ----------

@@ -174,7 +174,8 @@ def _start(s):
 
 @occasional
 def _initialise(s, g, log_params):
-    """After the held samples: the start, the centre, the scale-free tuning (module docstring)."""
+    """After the held samples: the start, the centre, the scale-free tuning (module docstring),
+    and the held samples' information in the data sums (:mod:`~huntcrossley.estimators.kalman_data`)."""
     count = int(s.boot_n[0])
     t = s.theta_lm
     K, B, n = t[0], t[1], t[2]
