@@ -438,11 +438,13 @@ def test_units_in_column_names_are_read(tmp_path, columns, scales):
 
 @pytest.mark.parametrize("column,needle", [("Load (lbf)", "unknown force unit 'lbf'"),
                                            ("Time (fortnights)", "unknown time unit 'fortnights'"),
-                                           ("Depth (in)", "unknown length unit 'in'")])
+                                           ("Depth (in)", "unknown length unit 'in'"),
+                                           ("Force (MN)", "MN reads as meganewtons"),
+                                           ("force_MN", "MN reads as meganewtons")])
 def test_a_unit_it_cannot_read_is_refused(tmp_path, column, needle):
     t, d, dd, f = probe(n=200, noise=0.0)
     names = {"Load": ["time", "depth", column], "Time": [column, "depth", "force"],
-             "Depth": ["time", column, "force"]}[column.split()[0]]
+             "Depth": ["time", column, "force"]}.get(column.split()[0], ["time", "depth", column])
     p = write_csv(tmp_path / "bad_unit.csv", [], names, zip(t, d, f, strict=True))
     with pytest.raises(InputError, match=re.escape(needle)):
         read_csv(p)

@@ -195,11 +195,19 @@ def _unit_of(name, known=()):
     return None
 
 
+#: units read case-blind that, spelled exactly so, are SI symbols of another magnitude
+_CASE_MEANS = {"MN": "meganewtons (mN is millinewtons)"}
+
+
 def _column_scale(name, units, what):
     """The factor to SI of a time or force column, from its header's unit (none: SI)."""
     unit = _unit_of(name, units)
     if unit is None:
         return 1.0
+    spelled = next((u for u in _CASE_MEANS if re.search(rf"(?<![a-zA-Z]){u}(?![a-zA-Z])", name)), None)
+    if spelled is not None and spelled.lower() == unit:
+        raise InputError(f"column {name.strip()!r}: {spelled} reads as {_CASE_MEANS[spelled]}; "
+                         "name the unit as it is meant (mN, N or kN)")
     if unit not in units:
         raise InputError(f"column {name.strip()!r}: unknown {what} unit {unit!r}; this reads "
                          f"{', '.join(units)}")
