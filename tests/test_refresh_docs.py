@@ -63,7 +63,8 @@ def _prose_and_blocks(text):
 #: numbers in prose that are settings, levels or the paper's, not measurements (page -> values
 #: as written)
 SETTINGS = {"docs/battery.md": {"3.8e5"},  # the opensim-like material's K
-            "docs/estimators.md": {"0.999", "99.9"},  # the RLS forgetting; an interval's level
+            # the RLS forgetting; an interval's level; "converged"'s relative width
+            "docs/estimators.md": {"0.999", "99.9", "10"},
             "docs/paper-notes.md": {"0.999"},  # Quad Poly's forgetting
             "docs/sweeps.md": {"97.5"}}  # a percentile
 #: a decimal number with two or more significant digits, not part of a longer token (a version,
@@ -115,6 +116,35 @@ def test_the_docs_quote_measured_decimals_from_generated_blocks():
             if not any(round(y, places) == value for y in shown):
                 unmatched.append(f"{name}: {text}")
     assert checked > 20, "the pattern no longer matches the docs' decimals"
+    assert not unmatched, f"quoted in prose, shown by no generated block: {unmatched}"
+
+
+#: a percentage (``27 %``, ``-6.2 %``, ``+-10 %``), not part of a longer token
+PERCENT = re.compile(r"(?<![\w.\-/+])(?:\+-)?([-+]?\d+(?:\.\d+)?)\s?%")
+
+
+def test_the_docs_quote_measured_percentages_from_generated_blocks():
+    """Every percentage with two or more significant digits in the README's and the docs' prose,
+    outside inline code, is one of a generated block's numbers (as a percentage or a fraction),
+    on any page, as rounded, or a setting listed in :data:`SETTINGS`."""
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    shown = []
+    for page in pages:
+        shown += _prose_and_blocks(page.read_text(encoding="utf-8"))[1]
+    unmatched, checked = [], 0
+    for page in pages:
+        name = page.relative_to(ROOT).as_posix()
+        prose = re.sub(r"`[^`]*`", "", _prose_and_blocks(page.read_text(encoding="utf-8"))[0])
+        for text in PERCENT.findall(prose):
+            digits = text.lstrip("+-").replace(".", "").lstrip("0")
+            if len(digits) < 2 or text.lstrip("+") in SETTINGS.get(name, ()):
+                continue
+            checked += 1
+            places = len(text.split(".")[1]) if "." in text else 0
+            value = float(text)
+            if not any(round(y, places) == value or round(100.0 * y, places) == value for y in shown):
+                unmatched.append(f"{name}: {text} %")
+    assert checked > 20, "the pattern no longer matches the docs' percentages"
     assert not unmatched, f"quoted in prose, shown by no generated block: {unmatched}"
 
 
