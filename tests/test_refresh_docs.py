@@ -68,8 +68,9 @@ SETTINGS = {"docs/battery.md": {"3.8e5"},  # the opensim-like material's K
             "docs/paper-notes.md": {"0.999"},  # Quad Poly's forgetting
             "docs/sweeps.md": {"97.5"}}  # a percentile
 #: a decimal number with two or more significant digits, not part of a longer token (a version,
-#: an address, a file name, scientific notation)
-DECIMAL = re.compile(r"(?<![\w.\-/])(\d+\.\d+)(?![\w.]*[/\\])(?![\d.]|e[-+]?\d)", re.I)
+#: an address, a file name, scientific notation, a hyphenated name): negative ones and the upper
+#: ends of ranges (``1.30-1.31``) too
+DECIMAL = re.compile(r"(?<![\w./])(?<![A-Za-z_]-)(-?\d+\.\d+)(?![\w.]*[/\\])(?![\d.]|e[-+]?\d)", re.I)
 
 
 def test_the_docs_quote_measured_numbers_from_generated_blocks():
@@ -109,11 +110,12 @@ def test_the_docs_quote_measured_decimals_from_generated_blocks():
         name = page.relative_to(ROOT).as_posix()
         prose = re.sub(r"`[^`]*`", "", _prose_and_blocks(page.read_text(encoding="utf-8"))[0])
         for text in DECIMAL.findall(prose):
-            if len(text.replace(".", "").lstrip("0")) < 2 or text in SETTINGS.get(name, ()):
+            if len(text.lstrip("-").replace(".", "").lstrip("0")) < 2 or text in SETTINGS.get(name, ()):
                 continue
             checked += 1
             places, value = len(text.split(".")[1]), float(text)
-            if not any(round(y, places) == value for y in shown):
+            # a negative one may be quoted as a fall ("K -6.2 %" of a block's "6.2 lower")
+            if not any(round(y, places) in (value, abs(value)) for y in shown):
                 unmatched.append(f"{name}: {text}")
     assert checked > 20, "the pattern no longer matches the docs' decimals"
     assert not unmatched, f"quoted in prose, shown by no generated block: {unmatched}"
