@@ -87,6 +87,16 @@ def test_every_module_has_a_layer():
         _layer(module)
 
 
+#: a module's most lines: one longer than this no longer reads top to bottom
+MAX_MODULE_LINES = 599
+
+
+def test_every_module_is_under_600_lines():
+    long = {m: n for m, path in MODULES.items()
+            if (n := len(path.read_text(encoding="utf-8").splitlines())) > MAX_MODULE_LINES}
+    assert not long, f"modules of 600 lines or more: {long}"
+
+
 def test_the_library_never_imports_an_application():
     bad = [f"{m} imports {i}" for m, imports in GRAPH.items() if _layer(m) == "library"
            for i in sorted(imports) if _layer(i) == "application"]

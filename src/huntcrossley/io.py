@@ -34,9 +34,8 @@ from huntcrossley._validate import InputError, finite
 from huntcrossley.aurora_dmc import dmc_calibration, dmc_scaled
 from huntcrossley.rate import RateEstimate, derive_rate, estimate_rate
 
-__all__ = ["DELIMITERS", "Length", "MAX_FILE_BYTES", "MAX_LINE_CHARS", "MAX_ROWS", "RATE_NAMES",
-           "Record", "UNITS", "concatenate", "derive_rate", "load", "parse_length", "read_bag",
-           "read_csv"]
+__all__ = ["DELIMITERS", "Length", "MAX_FILE_BYTES", "MAX_LINE_CHARS", "MAX_ROWS", "RATE_NAMES", "Record",
+           "UNITS", "concatenate", "derive_rate", "load", "parse_length", "read_bag", "read_csv"]
 
 #: length units a header, ``position_unit`` or a length's suffix may name, in metres
 UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6}
@@ -53,8 +52,7 @@ MAX_ROWS = 2_000_000
 MAX_PREAMBLE_LINES = 1000
 #: the longest time span read, s (32 years: a longer one is a time column not in seconds)
 MAX_SPAN = 1e9
-#: how each kind of bag file begins: a file that does not is refused before the bag reader sees
-#: it (given a file of zeros, that reader read all of it into memory)
+#: how each kind of bag file begins: others are refused first (the bag reader read zeros whole)
 BAG_MAGIC = {".bag": b"#ROSBAG V2.0\n", ".db3": b"SQLite format 3\x00", ".mcap": b"\x89MCAP0\r\n"}
 #: the largest ``metadata.yaml`` of a ROS 2 bag folder read (it lists the storage files)
 MAX_METADATA_BYTES = 2**20
@@ -195,18 +193,13 @@ def _unit_of(name, known=()):
     return None
 
 
-#: units read case-blind that, spelled exactly so, are SI symbols of another magnitude
-_CASE_MEANS = {"MN": "meganewtons (mN is millinewtons)"}
-
-
 def _column_scale(name, units, what):
     """The factor to SI of a time or force column, from its header's unit (none: SI)."""
     unit = _unit_of(name, units)
     if unit is None:
         return 1.0
-    spelled = next((u for u in _CASE_MEANS if re.search(rf"(?<![a-zA-Z]){u}(?![a-zA-Z])", name)), None)
-    if spelled is not None and spelled.lower() == unit:
-        raise InputError(f"column {name.strip()!r}: {spelled} reads as {_CASE_MEANS[spelled]}; "
+    if unit == "mn" and re.search(r"(?<![a-zA-Z])MN(?![a-zA-Z])", name):  # read case-blind, but SI's
+        raise InputError(f"column {name.strip()!r}: MN reads as meganewtons (mN is millinewtons); "
                          "name the unit as it is meant (mN, N or kN)")
     if unit not in units:
         raise InputError(f"column {name.strip()!r}: unknown {what} unit {unit!r}; this reads "

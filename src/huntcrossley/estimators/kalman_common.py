@@ -7,12 +7,9 @@ constant, plus process noise ``q``; measurement ``z = [F, d]`` with ``F = d^n (K
 predicted state is the same filter with the usual indexing.)
 
 Beyond the paper (which found no convergence with K, B, n all unknown), two options:
-
-``log_params``
-    the state holds ``ln K`` and ``ln B`` instead of K and B, so the three parameters have similar
-    magnitudes and the stiffness and damping stay positive;
-``use_rate``
-    the measured rate ``dd`` is a third measurement (the paper measures only F and d).
+``log_params``, the state holds ``ln K`` and ``ln B`` instead of K and B (the three parameters of
+similar magnitudes, the stiffness and damping positive); ``use_rate``, the measured rate ``dd`` is
+a third measurement (the paper measures only F and d).
 
 Scale-free defaults (``scale_free=True``). The first samples in contact are held back (at least
 ``BOOTSTRAP``, more while they do not yet determine K, B and n, at most ``BOOTSTRAP_MAX``): from
@@ -20,21 +17,16 @@ them come the start (:func:`~huntcrossley.estimators.start.first_guess`), a cent
 depth ``c`` (their geometric mean) and the record's scales, and the filter then runs on
 ``x = [d, dd, ln(K c^n), ln(B c^n), n]``: the same law, ``F = (d / c)^n (K c^n + B c^n dd)``, in
 coordinates where the stiffness and exponent directions are nearly orthogonal. ``p0``, ``q`` and
-``r`` are then relative: the parameters' prior and drift variances in log units, the noise of
-force, depth and rate relative to their RMS (the rate's drift comes from the first samples' rate
-changes). Those relative settings have their own names, ``p0_log``, ``q_log`` and ``r_rel`` (3
-each); ``p0``, ``q`` and ``r`` are accepted for them as before. With ``scale_free=False`` the
-filter is the plain one: ``theta0``, ``p0``, ``q``, ``r`` absolute, in the units of the state (5,
-5 and 3 entries), no centre, no held samples.
+``r`` are then relative (named ``p0_log``, ``q_log``, ``r_rel``, 3 each; ``p0``, ``q``, ``r`` are
+accepted for them): the parameters' prior and drift variances in log units, the noise of force,
+depth and rate relative to their RMS (the rate's drift from the first samples' rate changes).
+With ``scale_free=False`` the filter is the plain one: ``theta0``, ``p0``, ``q``, ``r`` absolute,
+in the state's units (5, 5 and 3 entries), no centre, no held samples.
 
-Settings and attributes. The constructor's settings stay as given (``p0_log``, ``q_log``,
-``r_rel`` or ``p0``, ``q0``, ``r0``); the attributes ``q`` and ``r`` are the filter's own Q and R
-diagonals, always absolute, in the state's units (with ``scale_free``, set from the relative
-settings and the record's scales once the held samples are in).
-
-As in filterpy, the state (``x``, ``P``), the noise (``q``, ``r``: the diagonals of Q and R) and the
-last accepted update's innovation ``y`` and its covariance ``S`` are attributes: ``y^T S^-1 y`` is
-the normalised innovation squared (NIS) for a consistency check.
+As in filterpy, the state (``x``, ``P``), the noise (``q``, ``r``: Q's and R's diagonals, always
+absolute, in the state's units, set from the relative settings once the held samples are in; the
+settings stay as given) and the last accepted update's innovation ``y`` and its covariance ``S``
+are attributes: ``y^T S^-1 y`` is the normalised innovation squared (NIS) for a consistency check.
 """
 
 from __future__ import annotations
