@@ -243,20 +243,20 @@ def _pick(header, wanted, candidates, what, required=True, taken=()):
     return None
 
 
-def _check_time(t):
+def _check_time(t, path):
     step = np.diff(t)
     if np.any(step < 0):
         i = int(np.argmax(step < 0)) + 1
-        raise InputError(f"time goes backwards at sample {i} ({t[i - 1]:g} s then {t[i]:g} s)")
+        raise InputError(f"{path}: time goes backwards at sample {i} ({t[i - 1]:g} s then {t[i]:g} s)")
     if np.any(step == 0):
         i = int(np.argmax(step == 0)) + 1
-        raise InputError(f"time stamp repeats at sample {i} ({t[i]:g} s)"
+        raise InputError(f"{path}: time stamp repeats at sample {i} ({t[i]:g} s)"
                          + (" (time stamps this large cannot resolve the steps between samples)"
                             if abs(t[i]) > 1e15 else ""))
     with np.errstate(over="ignore"):
         span = float(t[-1] - t[0])
     if not span <= MAX_SPAN:
-        raise InputError(f"the time stamps span {span:.3g} s, more than {MAX_SPAN:g} s (32 years): "
+        raise InputError(f"{path}: the time stamps span {span:.3g} s, more than {MAX_SPAN:g} s (32 years): "
                          "give time in seconds")
 
 
@@ -348,7 +348,7 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
     unit = _position_unit(header[ip], position_unit)
     scale = UNITS[unit]
     t = data[0] * _column_scale(header[it], TIME_UNITS, "time")
-    _check_time(t)
+    _check_time(t, path)
     d = data[1] * scale - _metres(contact_offset, unit)
     force = data[2] * _column_scale(header[ifo], FORCE_UNITS, "force")
     names = {"time": header[it].strip(), "position": header[ip].strip(), "force": header[ifo].strip()}
@@ -496,7 +496,7 @@ def read_bag(path, *, force_topic, position_topic, axis="z", position_unit="m", 
     for name, tt in ((force_topic, tf), (position_topic, tp)):
         if len(tt) == 0:
             raise InputError(f"{path}: topic {name!r} has no messages")
-        _check_time(tt)
+        _check_time(tt, path)
     keep = (tf >= tp[0]) & (tf <= tp[-1])
     if keep.sum() < 5:
         raise InputError(f"{path}: the force and position topics overlap in fewer than 5 samples")
@@ -504,7 +504,7 @@ def read_bag(path, *, force_topic, position_topic, axis="z", position_unit="m", 
     pos = np.interp(t, tp, p) * UNITS[position_unit]
     d = pos - _metres(contact_offset, position_unit)
     t = t - t[0]
-    _check_time(t)
+    _check_time(t, path)
     dd, _, estimate = _with_rate(t, d)
     return Record(t=t, d=d, dd=dd, force=sign * f[keep], source=str(path),
                   columns={"force": force_topic, "position": position_topic}, rate_derived=True,
