@@ -436,15 +436,54 @@ def test_units_in_column_names_are_read(tmp_path, columns, scales):
     assert res.B == pytest.approx(B, rel=1e-2)
 
 
+def test_a_micrometre_written_with_mu_reads_as_um(tmp_path):
+    t, d, dd, f = probe(n=200, noise=0.0)
+    for mu in ("µ", "μ"):  # the micro sign and the Greek letter
+        p = write_csv(tmp_path / "mu.csv", [], ["time", f"depth ({mu}m)", "force"],
+                      zip(t, d * 1e6, f, strict=True))
+        rec = read_csv(p)
+        assert rec.position_unit == "um"
+        np.testing.assert_allclose(rec.d, d, rtol=1e-9)  # as written, to 10 digits
+
+
+@pytest.mark.parametrize("position,rate,factor", [("depth (m)", "rate (mm/s)", 1e-3),
+                                                  ("depth (mm)", "rate (m/s)", 1.0),
+                                                  ("depth (mm)", "rate (um/ms)", 1e-3),
+                                                  ("depth (mm)", "rate", 1e-3)])
+def test_a_rate_column_is_read_in_its_own_unit(tmp_path, position, rate, factor):
+    """A rate column's header unit (a length over a time) is its own, not the position's; without
+    one, the rate is in the position's unit per second."""
+    t, d, dd, f = probe(n=200, noise=0.0)
+    scale = 1e3 if "(mm)" in position else 1.0
+    p = write_csv(tmp_path / "rate.csv", [], ["time", position, rate, "force"],
+                  zip(t, d * scale, dd / factor, f, strict=True))
+    np.testing.assert_allclose(read_csv(p).dd, dd, rtol=1e-9, atol=1e-15)  # written to 10 digits
+
+
+def test_a_rate_unit_it_cannot_read_is_refused(tmp_path):
+    t, d, dd, f = probe(n=200, noise=0.0)
+    p = write_csv(tmp_path / "rate.csv", [], ["time", "depth", "rate (in/s)", "force"],
+                  zip(t, d, dd, f, strict=True))
+    with pytest.raises(InputError, match=re.escape("unknown rate unit 'in/s'")):
+        read_csv(p)
+
+
 @pytest.mark.parametrize("column,needle", [("Load (lbf)", "unknown force unit 'lbf'"),
                                            ("Time (fortnights)", "unknown time unit 'fortnights'"),
                                            ("Depth (in)", "unknown length unit 'in'"),
                                            ("Force (MN)", "MN reads as meganewtons"),
-                                           ("force_MN", "MN reads as meganewtons")])
+                                           ("force_MN", "MN reads as meganewtons"),
+                                           ("Force (µN)", "unknown force unit 'un'"),
+                                           ("Depth (%)", "unknown length unit '%'"),
+                                           ("Load (N/m)", "unknown force unit 'n/m'"),
+                                           ("depth_in", "unknown length unit 'in'"),
+                                           ("load_lbf", "unknown force unit 'lbf'"),
+                                           ("Time (days)", "unknown time unit 'days'")])
 def test_a_unit_it_cannot_read_is_refused(tmp_path, column, needle):
     t, d, dd, f = probe(n=200, noise=0.0)
-    names = {"Load": ["time", "depth", column], "Time": [column, "depth", "force"],
-             "Depth": ["time", column, "force"]}.get(column.split()[0], ["time", "depth", column])
+    first = re.split(r"[\s_]", column)[0].lower()
+    names = {"time": [column, "depth", "force"], "depth": ["time", column, "force"]}.get(
+        first, ["time", "depth", column])
     p = write_csv(tmp_path / "bad_unit.csv", [], names, zip(t, d, f, strict=True))
     with pytest.raises(InputError, match=re.escape(needle)):
         read_csv(p)

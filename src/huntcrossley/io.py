@@ -32,13 +32,24 @@ import numpy as np
 
 from huntcrossley._validate import InputError, finite
 from huntcrossley.aurora_dmc import dmc_calibration, dmc_scaled
+from huntcrossley.columns import (
+    FORCE_NAMES,
+    FORCE_UNITS,
+    POSITION_NAMES,
+    RATE_NAMES,
+    TIME_NAMES,
+    TIME_UNITS,
+    UNITS,
+    column_scale,
+    pick,
+    position_unit_of,
+    rate_scale,
+)
 from huntcrossley.rate import RateEstimate, derive_rate, estimate_rate
 
 __all__ = ["DELIMITERS", "Length", "MAX_FILE_BYTES", "MAX_LINE_CHARS", "MAX_ROWS", "RATE_NAMES", "Record",
            "UNITS", "concatenate", "derive_rate", "load", "parse_length", "read_bag", "read_csv"]
 
-#: length units a header, ``position_unit`` or a length's suffix may name, in metres
-UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6}
 #: the largest file read (1 GiB)
 MAX_FILE_BYTES = 1 << 30
 #: field separators of a CSV export, tried in this order; with ';' or tabs between the fields the
@@ -56,14 +67,6 @@ MAX_SPAN = 1e9
 BAG_MAGIC = {".bag": b"#ROSBAG V2.0\n", ".db3": b"SQLite format 3\x00", ".mcap": b"\x89MCAP0\r\n"}
 #: the largest ``metadata.yaml`` of a ROS 2 bag folder read (it lists the storage files)
 MAX_METADATA_BYTES = 2**20
-
-_TIME_NAMES = ("time", "t", "timestamp", "stamp")
-_POSITION_NAMES = ("compression", "depth", "penetration", "position", "displacement", "extension", "x")
-_FORCE_NAMES = ("load", "force", "fz", "f")
-#: the column names taken as the depth rate when no ``rate_col`` is given (compared without their
-#: bracketed unit, ignoring case, with ``_`` and ``-`` read as spaces)
-RATE_NAMES = ("depth rate", "penetration rate", "rate", "velocity", "speed")
-
 
 @dataclass(frozen=True)
 class Length:
@@ -176,73 +179,6 @@ def _is_header(row):
     return len(row) >= 2 and not any(_is_number(c) for c in row)
 
 
-#: time and force units a header may name, in seconds and newtons
-TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "min": 60.0, "h": 3600.0}
-FORCE_UNITS = {"n": 1.0, "kn": 1e3, "mn": 1e-3}
-
-
-def _unit_of(name, known=()):
-    """The unit a column name carries: in brackets (``depth (mm)``, ``Fz [N]``), or as a suffix
-    that is one of the ``known`` units (``depth_mm``, ``time ms``)."""
-    m = re.search(r"[\(\[]\s*([a-zA-Z]+)\s*[\)\]]", name)
-    if m:
-        return m.group(1).lower()
-    m = re.search(r"[\s_\-]([a-zA-Z]+)\s*$", name)
-    if m and m.group(1).lower() in known:
-        return m.group(1).lower()
-    return None
-
-
-def _column_scale(name, units, what):
-    """The factor to SI of a time or force column, from its header's unit (none: SI)."""
-    unit = _unit_of(name, units)
-    if unit is None:
-        return 1.0
-    if unit == "mn" and re.search(r"(?<![a-zA-Z])MN(?![a-zA-Z])", name):  # read case-blind, but SI's
-        raise InputError(f"column {name.strip()!r}: MN reads as meganewtons (mN is millinewtons); "
-                         "name the unit as it is meant (mN, N or kN)")
-    if unit not in units:
-        raise InputError(f"column {name.strip()!r}: unknown {what} unit {unit!r}; this reads "
-                         f"{', '.join(units)}")
-    return units[unit]
-
-
-_SUFFIXES = {*UNITS, *TIME_UNITS, *FORCE_UNITS}
-
-
-def _bare(name):
-    """A column name without its unit (bracketed, or a known unit as its last word), lower case,
-    with ``_`` and ``-`` read as spaces."""
-    words = re.sub(r"[_\-\s]+", " ", re.sub(r"[\(\[].*?[\)\]]", "", name)).strip().lower().split()
-    if len(words) > 1 and words[-1] in _SUFFIXES:
-        words = words[:-1]
-    return " ".join(words)
-
-
-def _pick(header, wanted, candidates, what, required=True, taken=()):
-    """Column index for ``wanted`` (a name given by the user) or the first matching candidate
-    (an exact name first, then a name that begins with one, skipping the columns ``taken``)."""
-    if wanted is not None:
-        for i, name in enumerate(header):
-            if name.strip() == wanted or _bare(name) == _bare(wanted):
-                return i
-        raise InputError(f"no column {wanted!r}; the columns are: {', '.join(h.strip() for h in header)}")
-    for cand in candidates:
-        for i, name in enumerate(header):
-            if i not in taken and _bare(name) == cand:
-                return i
-    for cand in candidates:
-        for i, name in enumerate(header):
-            if i not in taken and len(cand) > 2 and _bare(name).startswith(cand):
-                return i
-    if required:
-        raise InputError(
-            f"no {what} column found (give --{what}-col); the columns are: "
-            f"{', '.join(h.strip() for h in header)}"
-        )
-    return None
-
-
 def _check_time(t, path):
     step = np.diff(t)
     if np.any(step < 0):
@@ -258,22 +194,6 @@ def _check_time(t, path):
     if not span <= MAX_SPAN:
         raise InputError(f"{path}: the time stamps span {span:.3g} s, more than {MAX_SPAN:g} s (32 years): "
                          "give time in seconds")
-
-
-def _position_unit(name, position_unit):
-    """The position column's unit: ``position_unit``, else the header's, else m."""
-    header_unit = _unit_of(name, UNITS)
-    if position_unit is None:
-        if header_unit is not None and header_unit not in UNITS:
-            raise InputError(f"column {name.strip()!r}: unknown length unit {header_unit!r}; give "
-                             f"--position-unit ({', '.join(UNITS)})")
-        position_unit = header_unit or "m"
-    if position_unit not in UNITS:
-        raise InputError(f"position unit must be one of {', '.join(UNITS)}, got {position_unit!r}")
-    if header_unit in UNITS and header_unit != position_unit:
-        raise InputError(f"column {name.strip()!r} is in {header_unit} but the position unit given is "
-                         f"{position_unit}")
-    return position_unit
 
 
 def _with_rate(t, d, rate=None):
@@ -335,26 +255,27 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
         delimiter = _delimiter(opening)
         reader = csv.reader(itertools.chain(opening, lines), delimiter=delimiter)
         header, first, columns = _read_header(path, reader)
-        it = _pick(header, time_col, _TIME_NAMES, "time")
-        ip = _pick(header, position_col, _POSITION_NAMES, "position", taken=(it,))
-        ifo = _pick(header, force_col, _FORCE_NAMES, "force", taken=(it, ip))
-        ir = _pick(header, rate_col, RATE_NAMES, "rate", required=rate_col is not None,
+        it = pick(header, time_col, TIME_NAMES, "time")
+        ip = pick(header, position_col, POSITION_NAMES, "position", taken=(it,))
+        ifo = pick(header, force_col, FORCE_NAMES, "force", taken=(it, ip))
+        ir = pick(header, rate_col, RATE_NAMES, "rate", required=rate_col is not None,
                    taken=(it, ip, ifo))
         cols = [c for c in (it, ip, ifo, ir) if c is not None]
         data = _read_rows(path, reader, header, cols, first, decimal_comma=delimiter != ",")
     if dmc is not None:  # volts to the channels' units, and the sample number to seconds
         data, header = dmc_scaled(path, dmc, data, [header[c].strip() for c in cols])
         it, ip, ifo = 0, 1, 2
-    unit = _position_unit(header[ip], position_unit)
+    unit = position_unit_of(header[ip], position_unit)
     scale = UNITS[unit]
-    t = data[0] * _column_scale(header[it], TIME_UNITS, "time")
+    t = data[0] * column_scale(header[it], TIME_UNITS, "time")
     _check_time(t, path)
     d = data[1] * scale - _metres(contact_offset, unit)
-    force = data[2] * _column_scale(header[ifo], FORCE_UNITS, "force")
+    force = data[2] * column_scale(header[ifo], FORCE_UNITS, "force")
     names = {"time": header[it].strip(), "position": header[ip].strip(), "force": header[ifo].strip()}
     if ir is not None:
         names["rate"] = header[ir].strip()
-    dd, derived, estimate = _with_rate(t, d, data[3] * scale if ir is not None else None)
+    rate = data[3] * rate_scale(header[ir], unit) if ir is not None else None
+    dd, derived, estimate = _with_rate(t, d, rate)
     return Record(t=t, d=d, dd=dd, force=force, source=str(path), columns=names, rate_derived=derived,
                   position_unit=unit, rate_estimate=estimate)
 

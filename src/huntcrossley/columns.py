@@ -1,0 +1,124 @@
+"""The columns of a CSV export: which is which, by name, and the units their headers carry.
+
+A unit is read from the header, bracketed (``depth (mm)``, ``Fz [N]``, ``rate (mm/s)``) or as the
+name's last word when that is a unit this reads (``depth_mm``, ``time ms``); case is ignored
+(``MN``, meganewtons as written, is refused rather than read as millinewtons) and ``µ`` or ``μ``
+reads as ``u``. A bracketed unit this does not read, or a last word that is a common unit it does
+not read (``depth_in``, ``load_lbf``), is refused with an :class:`~huntcrossley.InputError`
+naming it, never read as SI. A rate column's unit is a length over a time (``mm/s``); without
+one, the rate is in the position's unit per second.
+"""
+
+from __future__ import annotations
+
+import re
+
+from huntcrossley._validate import InputError
+
+__all__ = ["FORCE_NAMES", "FORCE_UNITS", "POSITION_NAMES", "RATE_NAMES", "TIME_NAMES", "TIME_UNITS",
+           "UNITS", "column_scale", "pick", "position_unit_of", "rate_scale", "unit_of"]
+
+#: length units a header, ``position_unit`` or a length's suffix may name, in metres
+UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6}
+#: time and force units a header may name, in seconds and newtons
+TIME_UNITS = {"s": 1.0, "sec": 1.0, "ms": 1e-3, "us": 1e-6, "min": 60.0, "h": 3600.0}
+FORCE_UNITS = {"n": 1.0, "kn": 1e3, "mn": 1e-3}
+#: units a column name's last word may be that this does not read: refused, not read as SI
+FOREIGN_SUFFIXES = {"in", "inch", "inches", "ft", "nm", "km", "lbf", "lb", "kgf", "gf", "dn", "un",
+                    "ns", "day", "days", "hr", "hrs", "msec", "pct"}
+TIME_NAMES = ("time", "t", "timestamp", "stamp")
+POSITION_NAMES = ("compression", "depth", "penetration", "position", "displacement", "extension", "x")
+FORCE_NAMES = ("load", "force", "fz", "f")
+#: the column names taken as the depth rate when no ``rate_col`` is given (compared without their
+#: bracketed unit, ignoring case, with ``_`` and ``-`` read as spaces)
+RATE_NAMES = ("depth rate", "penetration rate", "rate", "velocity", "speed")
+
+_SUFFIXES = {*UNITS, *TIME_UNITS, *FORCE_UNITS}
+
+
+def unit_of(name, known=()):
+    """The unit a column name carries, lower case, ``µ`` as ``u``: in brackets (any text), or as a
+    last word that is one of the ``known`` units or of :data:`FOREIGN_SUFFIXES`; None if none."""
+    m = re.search(r"[\(\[]\s*([^\(\)\[\]]*?)\s*[\)\]]", name)
+    if m:
+        return m.group(1).lower().replace("µ", "u").replace("μ", "u").replace(" ", "") or None
+    m = re.search(r"[\s_\-]([a-zA-Z]+)\s*$", name)
+    if m and (m.group(1).lower() in known or m.group(1).lower() in FOREIGN_SUFFIXES):
+        return m.group(1).lower()
+    return None
+
+
+def column_scale(name, units, what):
+    """The factor to SI of a time or force column, from its header's unit (none: SI)."""
+    unit = unit_of(name, units)
+    if unit is None:
+        return 1.0
+    if unit == "mn" and re.search(r"(?<![a-zA-Z])MN(?![a-zA-Z])", name):  # read case-blind, but SI's
+        raise InputError(f"column {name.strip()!r}: MN reads as meganewtons (mN is millinewtons); "
+                         "name the unit as it is meant (mN, N or kN)")
+    if unit not in units:
+        raise InputError(f"column {name.strip()!r}: unknown {what} unit {unit!r}; this reads "
+                         f"{', '.join(units)}")
+    return units[unit]
+
+
+def position_unit_of(name, position_unit):
+    """The position column's unit: ``position_unit``, else the header's, else m."""
+    header_unit = unit_of(name, UNITS)
+    if position_unit is None:
+        if header_unit is not None and header_unit not in UNITS:
+            raise InputError(f"column {name.strip()!r}: unknown length unit {header_unit!r}; give "
+                             f"--position-unit ({', '.join(UNITS)})")
+        position_unit = header_unit or "m"
+    if position_unit not in UNITS:
+        raise InputError(f"position unit must be one of {', '.join(UNITS)}, got {position_unit!r}")
+    if header_unit in UNITS and header_unit != position_unit:
+        raise InputError(f"column {name.strip()!r} is in {header_unit} but the position unit given is "
+                         f"{position_unit}")
+    return position_unit
+
+
+def rate_scale(name, position_unit):
+    """The factor to m/s of a rate column: its header's unit, a length over a time (``mm/s``),
+    or, without one, the position's unit per second."""
+    unit = unit_of(name)
+    if unit is None:
+        return UNITS[position_unit]
+    length, _, time = unit.partition("/")
+    if length not in UNITS or time not in TIME_UNITS:
+        raise InputError(f"column {name.strip()!r}: unknown rate unit {unit!r}; this reads a length "
+                         f"({', '.join(UNITS)}) over a time ({', '.join(TIME_UNITS)}), such as mm/s")
+    return UNITS[length] / TIME_UNITS[time]
+
+
+def _bare(name):
+    """A column name without its unit (bracketed, or a known unit as its last word), lower case,
+    with ``_`` and ``-`` read as spaces."""
+    words = re.sub(r"[_\-\s]+", " ", re.sub(r"[\(\[].*?[\)\]]", "", name)).strip().lower().split()
+    if len(words) > 1 and words[-1] in _SUFFIXES | FOREIGN_SUFFIXES:
+        words = words[:-1]
+    return " ".join(words)
+
+
+def pick(header, wanted, candidates, what, required=True, taken=()):
+    """Column index for ``wanted`` (a name given by the user) or the first matching candidate
+    (an exact name first, then a name that begins with one, skipping the columns ``taken``)."""
+    if wanted is not None:
+        for i, name in enumerate(header):
+            if name.strip() == wanted or _bare(name) == _bare(wanted):
+                return i
+        raise InputError(f"no column {wanted!r}; the columns are: {', '.join(h.strip() for h in header)}")
+    for cand in candidates:
+        for i, name in enumerate(header):
+            if i not in taken and _bare(name) == cand:
+                return i
+    for cand in candidates:
+        for i, name in enumerate(header):
+            if i not in taken and len(cand) > 2 and _bare(name).startswith(cand):
+                return i
+    if required:
+        raise InputError(
+            f"no {what} column found (give --{what}-col); the columns are: "
+            f"{', '.join(h.strip() for h in header)}"
+        )
+    return None
