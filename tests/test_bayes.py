@@ -171,3 +171,23 @@ def test_fit_method_bayes_reports_the_posterior_and_draws_it(tmp_path, capsys):
         assert lo <= truth <= hi and out["identifiable"][name]
     assert any(p.endswith("posterior_silicone.png") for p in out["figures"])
     assert (tmp_path / "figs" / "posterior_silicone.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("prior", [{"K_prior": (300.0, 0.01)}, {"n_prior": (1.5, 1e-3)}])
+def test_a_prior_far_narrower_than_the_data_reads_out(prior):
+    """A prior much tighter than the data's spread (on K in physical units, or on n within one
+    grid step) leaves every read-out working: K under a tight K prior is the prior's, not the
+    data's (not identified), and the rest cover the truth."""
+    t = np.arange(3000) * 1e-3
+    d, dd = 0.05 + 0.02 * np.sin(2 * t), 0.04 * np.cos(2 * t)
+    est = make("bayes", **prior)
+    est.run(d, dd, d**1.5 * (300.0 + 122.0 * dd))
+    interval = est.interval()
+    assert est.health in ("converging", "converged", "partial")
+    for name, truth in (("B", 122.0), ("n", 1.5)):
+        assert interval[name][0] <= truth <= interval[name][1]
+    if "K_prior" in prior:
+        assert not est.identified["K"] and interval["K"] is None
+    else:
+        assert interval["K"][0] <= 300.0 <= interval["K"][1]
+    assert np.all(np.isfinite(est.posterior_samples(100, seed=0)))

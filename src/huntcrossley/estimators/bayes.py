@@ -404,7 +404,9 @@ class Bayes(Estimator):
         w = np.exp(self._state.views.log_prior[:self.nodes])
         w /= w.sum()
         m = w @ self.grid
-        return math.sqrt(float(w @ (self.grid - m) ** 2))
+        # no narrower than the grid resolves: a prior within one node spans its step
+        step = float(self.grid[1] - self.grid[0])
+        return max(math.sqrt(float(w @ (self.grid - m) ** 2)), step / math.sqrt(12.0))
 
     def posterior_samples(self, size=2000, seed=None, *, as_reported=False):
         """``size`` draws of ``(K, B, n)`` from the joint posterior, an array ``(size, 3)``. With

@@ -12,6 +12,8 @@ import math
 import numpy as np
 from scipy.special import gammaln
 
+from huntcrossley._validate import InputError
+
 __all__ = ["Posterior", "VIF_LIMIT_B"]
 
 #: B is not identified where the damping column is this collinear with the elastic one (as ``fit``)
@@ -35,7 +37,7 @@ class Posterior:
         mk, mb, l00, l01, l11, const, q0 = pr[:, :7].T
         A00, A01, A11 = st[:, 0], st[:, 1], st[:, 2]
         L00, L01, L11 = l00 + A00, l01 + A01, l11 + A11
-        det0 = l00 * l11 - l01**2
+        det0 = np.exp(2.0 * (pr[:, 5] - v.log_prior[:G]))  # stored exactly: l00 l11 - l01^2 cancels
         gram = np.maximum(A00 * A11 - A01**2, 0.0)
         det = det0 + (l00 * A11 + l11 * A00 - 2.0 * l01 * A01) + gram
         r0, r1 = l00 * mk + l01 * mb + st[:, 3], l01 * mk + l11 * mb + st[:, 4]
@@ -78,7 +80,11 @@ class Posterior:
         for _ in range(8):
             n = np.linspace(lo, hi, FINE)
             L = self.log_density_n(n)
-            w = np.exp(L - L.max())
+            if not np.isfinite(L).any():
+                raise InputError("the posterior is not finite on the grid of n: a prior far narrower "
+                                 "than the data's spread (K_prior, B_prior) leaves it beyond the "
+                                 "arithmetic; widen the prior")
+            w = np.exp(np.where(np.isfinite(L), L - np.nanmax(np.where(np.isfinite(L), L, np.nan)), -np.inf))
             keep = np.flatnonzero(w > 1e-14)
             i0, i1 = keep[0], keep[-1]
             if i1 - i0 >= 200 or hi - lo < 1e-12 * max(abs(hi), 1.0):
