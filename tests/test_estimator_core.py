@@ -2,6 +2,7 @@
 that leave no trace, input checks, and a registry that a new estimator joins with one class."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -275,3 +276,18 @@ def test_a_compiled_driver_steps_any_estimator_through_its_kernels():
         assert used == b.counts["used"] > 0
         np.testing.assert_array_equal(a.theta, b.theta)
         np.testing.assert_array_equal(model, b.model())
+
+
+@pytest.mark.parametrize("name,settings,needle", [
+    ("lm", {"max_iter": 10**19}, "max_iter must be from 1 to 2147483647"),
+    ("gradient_descent", {"iterations": 2**63}, "iterations must be from 1 to 2147483647"),
+    ("lm", {"window": None}, "window must be a whole number, got None"),
+    ("chebyshev_rls", {"terms": [3]}, "terms must be a whole number, got [3]"),
+    ("lm", {"window": 1e300}, "window must be from 1 to 2147483647"),
+    ("lm", {"min_samples": 600}, "min_samples (600) exceeds the window (500 samples)"),
+])
+def test_counts_beyond_what_the_loops_hold_are_refused(name, settings, needle):
+    """A count a compiled loop would overflow (it ran no iteration and reported an estimate), a
+    count that is not a number, and a window too short to ever solve, are refused by name."""
+    with pytest.raises(InputError, match=re.escape(needle)):
+        make(name, **settings)

@@ -48,13 +48,21 @@ def nonnegative(name: str, value) -> float:
     return v
 
 
+#: the largest count a setting may take: the compiled loops count in 32-bit-safe integers
+MAX_COUNT = 2**31 - 1
+
+
 def positive_int(name: str, value) -> int:
-    """Return ``value`` as an int >= 1."""
-    if isinstance(value, bool) or not float(value).is_integer():
+    """Return ``value`` as an int from 1 to :data:`MAX_COUNT`."""
+    try:
+        whole = not isinstance(value, bool) and float(value).is_integer()
+    except (TypeError, ValueError, OverflowError):
+        whole = False
+    if not whole:
         raise InputError(f"{name} must be a whole number, got {value!r}")
     v = int(value)
-    if v < 1:
-        raise InputError(f"{name} must be at least 1, got {v}")
+    if not 1 <= v <= MAX_COUNT:
+        raise InputError(f"{name} must be from 1 to {MAX_COUNT}, got {v}")
     return v
 
 

@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from huntcrossley._compile import helper, loop
-from huntcrossley._validate import nonnegative, positive, positive_int
+from huntcrossley._validate import InputError, nonnegative, positive, positive_int
 from huntcrossley.estimators._base import register
 from huntcrossley.estimators.loops import window_kernels
 from huntcrossley.estimators.window import (
@@ -235,6 +235,9 @@ class MiniBatchLM(WindowEstimator):
         self.theta0 = start_of(theta0)
         self.window_size = positive_int("window", window)
         self.min_samples = max(3, positive_int("min_samples", min_samples))
+        if self.min_samples > self.window_size:
+            raise InputError(f"min_samples ({self.min_samples}) exceeds the window ({self.window_size} "
+                             "samples): the window would never hold enough to solve")
         self.max_iter = positive_int("max_iter", max_iter)
         self.xtol = positive("xtol", xtol)
         self.gtol = nonnegative("gtol", gtol)
