@@ -61,6 +61,8 @@ RULES = [
     (OperatorSettings, {"peak_force": 0.0}, "peak_force must be positive"),
     (OperatorSettings, {"operator_trace": 7}, "operator_trace must be a file name"),
     (OperatorSettings, {"user_bias": "2.5"}, "user_bias must be a number"),
+    (OperatorSettings, {"user_bias": math.nan}, "user_bias must be finite, got nan"),
+    (OperatorSettings, {"user_omega": math.inf}, "user_omega must be finite, got inf"),
     (SensorNoise, {"noise_force": -1.0}, "noise_force must be non-negative"),
     (SensorNoise, {"noise_position": 0.2}, "noise_position must be at most 0.1 m"),
     (SensorNoise, {"noise_velocity": 11.0}, "noise_velocity must be at most 10 m/s"),

@@ -3,6 +3,7 @@ changes, read from a mapping (a TOML table)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import fields, replace
 
 import numpy as np
@@ -70,6 +71,8 @@ class Settings:
                                  f"({type(value).__name__})")
             if isinstance(value, int | np.integer) and abs(int(value)) > MAX_INT:
                 raise InputError(f"{name} must be at most 2^63 - 1 in magnitude, got {value:.3g}")
+            if not math.isfinite(value):
+                raise InputError(f"{name} must be finite, got {value!r}")
 
     def _check(self, positives, nonnegatives=()):
         """The checks every scenario makes: the kinds of values, the material, signs, and 10 to
