@@ -189,3 +189,49 @@ def test_a_relaxing_hold_is_not_read_as_an_inverted_position():
     res = fit_record(Record(t, d, np.gradient(d, t), f, position_unit="mm"))
     assert res.inverted == {"force": False, "position": False}
     assert not any("invert" in w for w in res.warnings)
+
+
+@pytest.mark.parametrize("series,needle", [
+    ({"t": [], "d": [], "dd": [], "force": []}, "record t must be a 1-D array of samples, got shape (0,)"),
+    ({"force": "nan at 5"}, "record force is not finite at sample 5"),
+    ({"d": "one short"}, "record t, d, dd, force differ in length (400, 399, 400, 400)"),
+    ({"d": "two rows"}, "record d must be a 1-D array of samples, got shape (2, 400)"),
+    ({"t": ["a"] * 400}, "record t must be an array of numbers"),
+])
+def test_a_record_built_in_python_is_checked_as_a_files_is(series, needle):
+    t = np.arange(400) * 1e-3
+    d = 0.002 + 0.01 * t
+    good = {"t": t, "d": d, "dd": np.full(400, 0.01), "force": 300.0 * d**1.5}
+    changed = {k: {"nan at 5": np.where(np.arange(400) == 5, np.nan, good[k]),
+                   "one short": good[k][:-1], "two rows": np.stack([good[k], good[k]])}[v]
+               if isinstance(v, str) else v for k, v in series.items()}
+    with pytest.raises(InputError, match=re.escape(needle)):
+        Record(**{**good, **changed})
+
+
+def test_lengths_given_as_text_or_out_of_range_are_read_or_refused():
+    t = np.arange(400) * 1e-3
+    d = 0.002 + 0.01 * t + 0.001 * np.sin(30 * t)
+    dd = 0.01 + 0.03 * np.cos(30 * t)
+    rec = Record(t, d, dd, d**1.5 * (300.0 + 122.0 * dd))
+    assert fit_record(rec, max_depth="5mm").K == pytest.approx(fit_record(rec, max_depth=0.005).K,
+                                                               rel=1e-12)
+    with pytest.raises(InputError, match=re.escape("unknown length unit 'in' in '5in'")):
+        fit_record(rec, max_depth="5in")
+    with pytest.raises(InputError, match="the reference depth must be a length from 1e-12 to 100 m"):
+        fit_record(rec, reference_depth=1e300)
+
+
+def test_load_refuses_an_option_it_does_not_take_and_a_path_that_is_not_one(tmp_path):
+    from huntcrossley.io import Length, load
+
+    path = tmp_path / "r.csv"
+    path.write_text("time,depth,force\n" + "".join(f"{i * 1e-3},{1e-3 + i * 1e-5},{i * 0.01}\n"
+                                                    for i in range(50)))
+    assert len(load(path, position_unit="m").t) == 50
+    with pytest.raises(InputError, match="load has no option 'positon_unit'"):
+        load(path, positon_unit="mm")  # a typo would have read the depths in metres
+    with pytest.raises(InputError, match="a path must be a file name, got None"):
+        load(None)
+    with pytest.raises(InputError, match="unknown length unit 'in'"):
+        Length(5.0, "in")

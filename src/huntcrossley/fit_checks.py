@@ -11,7 +11,7 @@ import numpy as np
 from scipy.special import stdtrit
 
 from huntcrossley._validate import InputError
-from huntcrossley.io import Length
+from huntcrossley.io import Length, parse_length
 from huntcrossley.model.vector import D_MAX, D_MIN, FORCE_MAX, RATE_MAX
 
 __all__ = ["DEPTH_MIN", "INVERTED_RHO", "MIN_SAMPLES", "check_data", "default_reference_depth", "metres",
@@ -29,7 +29,17 @@ INVERTED_RHO = -0.5
 
 
 def metres(length, unit):
-    return length.metres(unit) if isinstance(length, Length) else float(length)
+    """A length in metres: a :class:`~huntcrossley.io.Length`, text such as ``5mm`` (a bare number
+    in the data's ``unit``) or a number (m)."""
+    if isinstance(length, str):
+        length = parse_length(length)
+    if isinstance(length, Length):
+        return length.metres(unit)
+    try:
+        return float(length)
+    except (TypeError, ValueError):
+        raise InputError(f"a length must be a number (m), a Length or text such as 5mm, got "
+                         f"{length!r}") from None
 
 
 def offset_text(contact, unit, inverted, what):
@@ -100,8 +110,9 @@ def reference_depth_of(d, unit, reference_depth):
     depth used; an :class:`~huntcrossley.InputError` unless it is a positive length."""
     depth = (default_reference_depth(float(np.max(d)), unit) if reference_depth is None
              else metres(reference_depth, unit))
-    if not (depth > 0 and math.isfinite(depth)):
-        raise InputError(f"the reference depth must be a positive length, got {reference_depth}")
+    if not (D_MIN <= depth <= D_MAX):
+        raise InputError(f"the reference depth must be a length from {D_MIN:g} to {D_MAX:g} m, got "
+                         f"{reference_depth}")
     return depth
 
 

@@ -68,6 +68,7 @@ BAG_MAGIC = {".bag": b"#ROSBAG V2.0\n", ".db3": b"SQLite format 3\x00", ".mcap":
 #: the largest ``metadata.yaml`` of a ROS 2 bag folder read (it lists the storage files)
 MAX_METADATA_BYTES = 2**20
 
+
 @dataclass(frozen=True)
 class Length:
     """A length as a user gave it: a value and its unit, or ``unit=None`` for the data's unit.
@@ -80,6 +81,10 @@ class Length:
 
     value: float
     unit: str | None = None
+
+    def __post_init__(self):
+        if self.unit is not None and self.unit not in UNITS:
+            raise InputError(f"unknown length unit {self.unit!r}; use {', '.join(UNITS)}")
 
     def metres(self, data_unit="m"):
         """The length in metres, reading a bare value in ``data_unit``."""
@@ -129,6 +134,28 @@ class Record:
     rate_derived: bool = False
     position_unit: str = "m"
     rate_estimate: RateEstimate | None = None
+
+    def __post_init__(self):
+        """The four series as 1-D float arrays of one length, every value finite; else an
+        :class:`~huntcrossley.InputError` naming the series (a record built in Python is checked
+        as a file's is)."""
+        for name in ("t", "d", "dd", "force"):
+            try:
+                values = np.asarray(getattr(self, name), dtype=float)
+            except (TypeError, ValueError):
+                raise InputError(f"record {name} must be an array of numbers") from None
+            if values.ndim != 1 or not values.size:
+                raise InputError(f"record {name} must be a 1-D array of samples, got shape {values.shape}")
+            bad = np.flatnonzero(~np.isfinite(values))
+            if bad.size:
+                raise InputError(f"record {name} is not finite at sample {int(bad[0])}")
+            setattr(self, name, values)
+        if len({len(self.t), len(self.d), len(self.dd), len(self.force)}) != 1:
+            raise InputError(f"record t, d, dd, force differ in length ({len(self.t)}, {len(self.d)}, "
+                             f"{len(self.dd)}, {len(self.force)})")
+        if self.position_unit not in UNITS:
+            raise InputError(f"record position unit must be one of {', '.join(UNITS)}, "
+                             f"got {self.position_unit!r}")
 
 
 def _regular_file(path, what="file"):
@@ -508,13 +535,19 @@ def concatenate(records):
 
 def load(path, **options):
     """Read ``path`` as a bag (``.bag``, ``.db3``, ``.mcap`` or a ROS 2 bag folder) or as CSV."""
+    if not isinstance(path, str | os.PathLike):
+        raise InputError(f"a path must be a file name, got {path!r}")
+    bag_keys = {"force_topic", "position_topic", "axis", "position_unit", "contact_offset", "sign"}
+    csv_keys = {"time_col", "position_col", "force_col", "rate_col", "position_unit", "contact_offset"}
+    unknown = sorted(set(options) - csv_keys - bag_keys)
+    if unknown:
+        raise InputError(f"load has no option {unknown[0]!r}; it takes "
+                         f"{', '.join(sorted(csv_keys | bag_keys))}")
     p = Path(path)
     is_bag = p.suffix in (".bag", ".db3", ".mcap") or (p.is_dir() and (p / "metadata.yaml").exists())
     if is_bag:
-        bag_keys = {"force_topic", "position_topic", "axis", "position_unit", "contact_offset", "sign"}
         missing = [k for k in ("force_topic", "position_topic") if not options.get(k)]
         if missing:
             raise InputError(f"{p} is a bag: give --{missing[0].replace('_', '-')}")
         return read_bag(p, **{k: v for k, v in options.items() if k in bag_keys and v is not None})
-    csv_keys = {"time_col", "position_col", "force_col", "rate_col", "position_unit", "contact_offset"}
     return read_csv(p, **{k: v for k, v in options.items() if k in csv_keys and v is not None})
