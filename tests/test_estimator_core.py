@@ -291,3 +291,16 @@ def test_counts_beyond_what_the_loops_hold_are_refused(name, settings, needle):
     count that is not a number, and a window too short to ever solve, are refused by name."""
     with pytest.raises(InputError, match=re.escape(needle)):
         make(name, **settings)
+
+
+@pytest.mark.parametrize("name,settings,needle", [
+    ("ekf", {"p0": (0.0, 0.0, 0.0)}, "p0_log must be positive"),
+    ("ukf", {"scale_free": False, "p0": (0.0,) * 5}, "p0 must be positive"),
+    ("ekf", {"dt": True}, "dt must be a number, got True"),
+    ("ekf", {"scale_free": False, "theta0": "abc"}, "theta0 must be numbers, got 'abc'"),
+])
+def test_settings_that_would_break_a_read_out_later_are_refused_now(name, settings, needle):
+    """A zero prior variance (the filter's P singular: health raised LinAlgError), a bool for a
+    number, text for an array."""
+    with pytest.raises(InputError, match=re.escape(needle)):
+        make(name, **settings)

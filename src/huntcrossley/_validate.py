@@ -24,8 +24,10 @@ class InputError(ValueError):
 def finite(name: str, value) -> float:
     """Return ``value`` as a float, raising :class:`InputError` if it is not a finite number."""
     try:
+        if isinstance(value, bool) or type(value).__name__ == "bool_":
+            raise TypeError  # True is no number of a setting's
         v = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(f"{name} must be a number, got {value!r}") from None
     if not math.isfinite(v):
         raise InputError(f"{name} must be finite, got {v}")
@@ -79,7 +81,10 @@ def finite_array(name: str, values) -> np.ndarray:
     """Return ``values`` as a 1-D float array with no NaN or infinity."""
     import numpy as np  # here, so that the command line starts without NumPy (cli.main)
 
-    a = np.asarray(values, dtype=float)
+    try:
+        a = np.asarray(values, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f"{name} must be numbers, got {values!r}"[:200]) from None
     if not np.all(np.isfinite(a)):
         bad = int(np.count_nonzero(~np.isfinite(a)))
         raise InputError(f"{name} has {bad} non-finite value(s)")

@@ -414,9 +414,8 @@ def _scale_free_setting(new_name, new, old_name, old, default):
 
 class JointKalman(Estimator):
     """The Python side of both filters: the settings, the state, health (module docstring). A
-    filter supplies ``_kernels``, its compiled ``(step, run, used)`` loops (``step(buf, d, dd,
-    force) -> (status, predicted)``, ``run(buf, d, dd, force, theta_hist, predicted, status)``,
-    and ``used(buf, d, dd, force) -> bool``, the step :meth:`update` calls)."""
+    filter supplies ``_kernels``, its compiled loops ``step(buf, d, dd, force) -> (status,
+    predicted)``, ``run(buf, d, dd, force, theta_hist, predicted, status)``, ``used(...)``."""
 
     _kernels: tuple = ()
     parameter_names = ("K", "B", "n")
@@ -466,6 +465,8 @@ class JointKalman(Estimator):
             self.r0 = _diag("r", R if r is None else r, 3)
             if self.log_params and np.any(self.theta0[:2] <= 0):
                 raise InputError("theta0 K and B must be positive with log_params")
+        if not np.all(self.p0 > 0):  # a zero prior variance fixes that entry for ever (P singular)
+            raise InputError(("p0_log" if self.scale_free else "p0") + " must be positive")
         if np.any(self.r0[: self._m] <= 0):
             raise InputError(("r_rel" if self.scale_free else "r")
                              + " must be positive for every measurement used")
