@@ -2,6 +2,7 @@
 of an impact; the approximate relations' published formulas; bad input."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -131,3 +132,10 @@ def test_other_bad_input():
     with pytest.raises(InputError, match="K must be positive"):
         HuntCrossley(K=0.0, B=1.0, n=1.5).restitution(0.5)
     assert HuntCrossley.from_restitution(2e4, 1.5, 1.0, 0.5).B == 0.0
+
+
+def test_a_value_just_outside_is_named_as_given_not_rounded_in():
+    with pytest.raises(InputError, match=re.escape("restitution must be in (0, 1], got 1.0000001")):
+        HuntCrossley.from_restitution(2e4, 1.5, 1.0000001, 0.5)
+    with pytest.raises(InputError, match=re.escape("must be in (-1, 0.5], got 0.50000001")):
+        HuntCrossley.from_hertz(5e6, 0.50000001, 0.01)

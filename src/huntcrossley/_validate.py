@@ -73,7 +73,7 @@ def in_unit_interval(name: str, value, *, open_left: bool = True) -> float:
     v = finite(name, value)
     if v > 1 or v < 0 or (open_left and v == 0):
         lo = "(0" if open_left else "[0"
-        raise InputError(f"{name} must be in {lo}, 1], got {v:g}")
+        raise InputError(f"{name} must be in {lo}, 1], got {v!r}")  # repr: 1.0000001 is not 1
     return v
 
 

@@ -61,7 +61,7 @@ def _modulus(name, value):
 def _poisson(name, value):
     v = finite(name, value)
     if not -1.0 < v <= 0.5:
-        raise InputError(f"{name} must be in (-1, 0.5], got {v:g}")
+        raise InputError(f"{name} must be in (-1, 0.5], got {v!r}")
     return v
 
 
