@@ -58,3 +58,31 @@ def test_after_its_first_estimate_a_window_method_predicts_a_finite_force_throug
     assert first <= 100  # the bootstrap's samples only
     assert np.all(np.isfinite(history.predicted[first:]))
     assert est.health_reason and history.status[first:].size
+
+
+SPIKES = [("force", 5, 3000.0), ("depth", 5, 99.0), ("rate", 5, 50.0), ("force", 0, 9e8),
+          ("rate", 5, 9e3), ("force", 49, 1e4)]
+
+
+#: the paper's own filters hold no samples back (the first sets d and dd, from a given start)
+HOLDING = sorted(n for n in ESTIMATORS if getattr(make(n), "scale_free", True))
+
+
+@pytest.mark.parametrize("name", HOLDING)
+@pytest.mark.parametrize("channel,index,value", SPIKES)
+def test_a_spike_among_the_held_samples_moves_nothing(name, channel, index, value):
+    """A spike among the first samples, the ones held back to set the scales and the start (so
+    no innovation test can judge them), is dropped and counted as rejected: every prediction is
+    that of the same record without that sample, to round-off."""
+    d, dd, force = _record()
+    clean = make(name)
+    clean.run(*(np.delete(x, index) for x in (d, dd, force)))
+    series = {"depth": d.copy(), "rate": dd.copy(), "force": force.copy()}
+    series[channel][index] = value
+    spiked = make(name)
+    spiked.run(series["depth"], series["rate"], series["force"])
+    scale = float(np.sqrt(np.mean(force**2)))
+    for probe in PROBES:
+        assert abs(spiked.predict_force(*probe) - clean.predict_force(*probe)) < 1e-9 * scale
+    assert spiked.counts["rejected"] >= clean.counts["rejected"] + 1
+    assert sum(spiked.counts.values()) == len(d)

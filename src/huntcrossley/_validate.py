@@ -91,6 +91,16 @@ def finite_array(name: str, values) -> np.ndarray:
     return a
 
 
+def nonnegative_vector(name: str, values, size: int) -> np.ndarray:
+    """Return ``values`` as a new array of ``size`` finite numbers >= 0."""
+    import numpy as np
+
+    v = finite_array(name, values)
+    if v.shape != (size,) or np.any(v < 0):
+        raise InputError(f"{name} must be {size} non-negative numbers")
+    return v.copy()
+
+
 def known_methods(methods, known) -> list:
     """Return ``methods`` (estimators' names) as a list, each one of ``known`` and given once."""
     methods = list(methods)

@@ -70,7 +70,7 @@ import numpy as np
 
 from huntcrossley._validate import InputError
 from huntcrossley.estimators._base import Estimator
-from huntcrossley.estimators.policy import estimator_layout, kernel, project_hc
+from huntcrossley.estimators.policy import drop_spikes, estimator_layout, kernel, project_hc
 from huntcrossley.estimators.posterior import Posterior
 from huntcrossley.estimators.registry import register
 
@@ -234,23 +234,30 @@ def _bootstrap(s, g):
 
 @kernel
 def _held_back(s, g, d, dd, force):
-    """True while the first samples are held back (this one kept; the last of them bootstraps)."""
+    """``(held, dropped)``: whether the first samples are still held back, this one among them;
+    once ``HOLD`` are in, the spikes among them are dropped (``policy.drop_spikes``: they would
+    set the scales) and the holding goes on until ``HOLD`` remain, which bootstrap."""
     m = int(s.nheld[0])
     if m < HOLD:
         s.held[m, 0], s.held[m, 1], s.held[m, 2] = d, dd, force
         s.nheld[0] = m + 1
+        dropped = False
         if m + 1 == HOLD:
-            _bootstrap(s, g)
-        return True
-    return False
+            kept, dropped = drop_spikes(s, s.held[:, 0], s.held[:, 1], s.held[:, 2], HOLD, False)
+            s.nheld[0] = kept
+            if kept == HOLD:
+                _bootstrap(s, g)
+        return True, dropped
+    return False, False
 
 
 @kernel
 def bayes_correct(s, g, d, dd, force, change):
     """Hold the first samples, then the NIG update of every node and the estimate (module
     docstring); a new material (``change``) forgets the data, back to the prior."""
-    if _held_back(s, g, d, dd, force):
-        return True
+    held, dropped = _held_back(s, g, d, dd, force)
+    if held:
+        return not dropped
     if change:
         for j in range(int(g.nodes)):
             for i in range(5):

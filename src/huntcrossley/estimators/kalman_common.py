@@ -39,7 +39,7 @@ from numba import types
 
 from huntcrossley._compile import helper, loop, occasional
 from huntcrossley._state import Layout, StateField, symmetric_positive_definite
-from huntcrossley._validate import InputError, finite_array, positive
+from huntcrossley._validate import InputError, finite_array, nonnegative_vector, positive
 from huntcrossley.estimators._base import Estimator
 from huntcrossley.estimators.kalman_data import fit_accumulate, fit_reset, fit_sample, hc_information
 from huntcrossley.estimators.levenberg_marquardt import LM_FTOL, LM_TAU, LMScratch, lm_solve
@@ -49,6 +49,7 @@ from huntcrossley.estimators.policy import (
     REJECTED,
     USED,
     WARMUP,
+    drop_spikes,
     gate,
     guard_fields,
     in_box,
@@ -279,9 +280,14 @@ def begin_sample(s, g, d, dd, force, log_params):
         s.boot[1, k] = dd
         s.boot[2, k] = force
         s.boot_n[0] = k + 1
-        if (k + 1) % BOOTSTRAP == 0 and (_start(s) >= DETERMINED or k + 1 == BOOTSTRAP_MAX):
-            _initialise(s, g, log_params)
-        return USED, math.nan, False, False
+        status = USED
+        if (k + 1) % BOOTSTRAP == 0:  # the spikes dropped first: they would set the start
+            kept, dropped = drop_spikes(s, s.boot[0], s.boot[1], s.boot[2], k + 1, True)
+            s.boot_n[0] = kept
+            status = REJECTED if dropped else USED
+            if kept == k + 1 and (_start(s) >= DETERMINED or k + 1 == BOOTSTRAP_MAX):
+                _initialise(s, g, log_params)
+        return status, math.nan, False, False
     K, B, n = state_params(s.x, log_params, s.ln_c[0])
     predicted = hc_force(d, dd, K, B, n)
     r2 = (force - predicted) ** 2
@@ -385,13 +391,6 @@ def _kalman_predict(buf, d, dd):
     return hc_force(d, dd, K, B, n)
 
 
-def _diag(name, values, size):
-    v = finite_array(name, values)
-    if v.shape != (size,) or np.any(v < 0):
-        raise InputError(f"{name} must be {size} non-negative numbers")
-    return v.copy()
-
-
 def _noise(est, values):
     if np.any(values < 0):
         raise InputError("noise variances must be non-negative")
@@ -409,7 +408,7 @@ def _scale_free_setting(new_name, new, old_name, old, default):
         raise InputError(f"{new_name} and {old_name} are the same setting with scale_free=True; "
                          f"give {new_name} alone")
     value = new if new is not None else old
-    return _diag(new_name, default if value is None else value, 3)
+    return nonnegative_vector(new_name, default if value is None else value, 3)
 
 
 class JointKalman(Estimator):
@@ -459,10 +458,10 @@ class JointKalman(Estimator):
                 raise InputError("p0_log, q_log and r_rel are the scale-free settings; with "
                                  "scale_free=False give p0, q and r (absolute)")
             self.p0_log = self.q_log = self.r_rel = None
-            self.theta0 = _diag("theta0", THETA0 if theta0 is None else theta0, 3)
-            self.p0 = _diag("p0", P0 if p0 is None else p0, 5)
-            self.q0 = _diag("q", Q if q is None else q, 5)
-            self.r0 = _diag("r", R if r is None else r, 3)
+            self.theta0 = nonnegative_vector("theta0", THETA0 if theta0 is None else theta0, 3)
+            self.p0 = nonnegative_vector("p0", P0 if p0 is None else p0, 5)
+            self.q0 = nonnegative_vector("q", Q if q is None else q, 5)
+            self.r0 = nonnegative_vector("r", R if r is None else r, 3)
             if self.log_params and np.any(self.theta0[:2] <= 0):
                 raise InputError("theta0 K and B must be positive with log_params")
         if not np.all(self.p0 > 0):  # a zero prior variance fixes that entry for ever (P singular)

@@ -24,7 +24,7 @@ import math
 from functools import partial
 
 from huntcrossley._compile import generate, helper, loop, occasional
-from huntcrossley.estimators.policy import USED, bookkeep, screen, skipped_prediction
+from huntcrossley.estimators.policy import REJECTED, USED, bookkeep, screen, skipped_prediction
 from huntcrossley.estimators.regression import BOOTSTRAP, hold_back, robust_depth_range, unpack_linear
 from huntcrossley.estimators.window import unpack_window, window_begin, window_finish, window_push
 
@@ -44,7 +44,10 @@ def update_{tag}(s, g, d, dd, force, p):
         predicted = skipped_prediction(status)
     elif s.ready[0] == 0.0:
         predicted = math.nan  # no estimate yet
-        if hold_back(s, d, dd, force):
+        done, dropped = hold_back(s, d, dd, force)
+        if dropped:
+            status = REJECTED
+        if done:
             finish_bootstrap_{tag}(s, g, s.theta.shape[0])  # a run-time p: one compile for all
     else:
         status, predicted = learn(s, g, d, dd, force, p)
@@ -108,8 +111,8 @@ def linear_kernels(initialise, learn_sample, predict, export, *, module, name):
     namespace = {"initialise": initialise, "learn": learn_sample, "predict": predict,
                  "screen": screen, "skipped_prediction": skipped_prediction, "hold_back": hold_back,
                  "bookkeep": bookkeep, "unpack_linear": unpack_linear,
-                 "robust_depth_range": robust_depth_range, "USED": USED, "BOOTSTRAP": BOOTSTRAP,
-                 "math": math}
+                 "robust_depth_range": robust_depth_range, "USED": USED, "REJECTED": REJECTED,
+                 "BOOTSTRAP": BOOTSTRAP, "math": math}
     made = generate(_LINEAR_LOOPS, namespace,
                     [("finish_bootstrap", occasional), ("update", helper), ("step", loop),
                      ("run", loop), ("predict", loop)],

@@ -14,13 +14,14 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
-from huntcrossley._compile import generate, helper, loop
+from huntcrossley._compile import generate, helper, loop, occasional
 from huntcrossley._state import Layout
 from huntcrossley.model.vector import D_MAX, D_MIN, FORCE_MAX, N_MAX, N_MIN, PARAM_MAX, RATE_MAX, export_hc
 
 __all__ = ["ACCEPT", "CHANGE", "GATED", "NON_FINITE", "OUT_OF_CONTACT", "REJECT", "REJECTED",
-           "STATUS_NAMES", "USED", "bookkeep", "contract_kernels", "estimator_layout", "export_theta_hc",
-           "gate", "guard_fields", "in_box", "kernel", "learn", "project_hc", "screen", "skipped_prediction"]
+           "STATUS_NAMES", "USED", "bookkeep", "contract_kernels", "drop_spikes", "estimator_layout",
+           "export_theta_hc", "gate", "guard_fields", "in_box", "kernel", "learn", "project_hc", "screen",
+           "skipped_prediction"]
 
 #: compile a piece of an estimator's step (its ``predict_kernel``, ``correct_kernel``,
 #: ``export_kernel``): the compiled path of every estimator's per-sample code,
@@ -37,6 +38,11 @@ ACCEPT, REJECT, CHANGE = 0, 1, 2
 #: health bookkeeping: fractions of recent samples (forgetting HEALTH_ALPHA), a checkpoint of the
 #: estimate every CHECKPOINT used samples
 HEALTH_ALPHA, CHECKPOINT = 1.0 / 500.0, 1000
+#: a held sample is a spike where a channel lies further from the median of its four neighbours
+#: than SPIKE_MADS median absolute deviations of that channel's held values, plus a tenth of
+#: their median's size (the held samples set the scales the innovation test judges by, so it
+#: cannot judge them)
+SPIKE_MADS = 20.0
 
 
 def guard_fields(p):
@@ -119,6 +125,104 @@ def bookkeep(s, status, theta, predicted):
     s.drift_prev[0] = s.drift[0]
     s.drift[0] = math.sqrt(num / den) if den > 0.0 else math.inf
     s.since_ref[0] = 0.0
+
+
+@helper
+def _value(x, k, exp_of):
+    return math.exp(x[k]) if exp_of else x[k]
+
+
+@helper
+def _order_stat(x, count, exp_of, centre, rank):
+    """The ``rank``-th smallest of ``|v_k - centre|`` (``v_k = x_k``, or ``e^x_k`` when
+    ``exp_of``; ``centre`` NaN: of ``v_k`` itself) over ``count`` values, without a copy."""
+    for i in range(count):
+        vi = _value(x, i, exp_of)
+        vi = vi if math.isnan(centre) else abs(vi - centre)
+        below = equal = 0
+        for j in range(count):
+            vj = _value(x, j, exp_of)
+            vj = vj if math.isnan(centre) else abs(vj - centre)
+            below += vj < vi
+            equal += vj == vi
+        if below <= rank < below + equal:
+            return vi
+    return math.nan
+
+
+@helper
+def _median(x, count, exp_of, centre):
+    return 0.5 * (_order_stat(x, count, exp_of, centre, (count - 1) // 2)
+                  + _order_stat(x, count, exp_of, centre, count // 2))
+
+
+@helper
+def _last_if_nan(v):
+    return math.inf if math.isnan(v) else v
+
+
+@helper
+def _median_of_four(w, x, y, z):
+    """The median of those of ``w, x, y, z`` that are not NaN (two to four of them)."""
+    v0, v1, v2, v3 = _last_if_nan(w), _last_if_nan(x), _last_if_nan(y), _last_if_nan(z)
+    v0, v1 = min(v0, v1), max(v0, v1)  # a sorting network for four
+    v2, v3 = min(v2, v3), max(v2, v3)
+    v0, v2 = min(v0, v2), max(v0, v2)
+    v1, v3 = min(v1, v3), max(v1, v3)
+    v1, v2 = min(v1, v2), max(v1, v2)
+    m = (not math.isnan(w)) + (not math.isnan(x)) + (not math.isnan(y)) + (not math.isnan(z))
+    if m == 4:
+        return 0.5 * (v1 + v2)
+    if m == 3:
+        return v1
+    return 0.5 * (v0 + v1)
+
+
+@helper
+def _spike_limit(x, count, exp_of):
+    """:data:`SPIKE_MADS` median absolute deviations of the held values plus a tenth of their
+    median's size; infinite (no screen) where most of them are equal, as a held depth's rate is,
+    which gives the deviations no scale."""
+    med = _median(x, count, exp_of, math.nan)
+    mad = _median(x, count, exp_of, med)
+    return SPIKE_MADS * mad + 0.1 * abs(med) if mad > 0.0 else math.inf
+
+
+@helper
+def _beside(x, k, count, exp_of):
+    return _value(x, k, exp_of) if k < count else math.nan
+
+
+@occasional
+def drop_spikes(s, a, b, c, count, log_a):
+    """Drop the spikes (:data:`SPIKE_MADS`) among the first ``count`` held samples, channels
+    ``a`` (logarithms when ``log_a``), ``b``, ``c``: the rest move down in order, each dropped
+    one before the last recounted as rejected (the last, this step's sample, is counted by the
+    caller). Returns ``(how many remain, whether the last was dropped)``."""
+    if count < 5:
+        return count, False
+    limit_a, limit_b, limit_c = _spike_limit(a, count, log_a), _spike_limit(b, count, False), \
+        _spike_limit(c, count, False)
+    # the values of samples k-2 and k-1 as held (their places may hold later samples by now)
+    a2 = a1 = b2 = b1 = c2 = c1 = math.nan
+    kept = 0
+    for k in range(count):
+        va, vb, vc = _value(a, k, log_a), b[k], c[k]
+        raw = a[k]
+        spike = (abs(va - _median_of_four(a2, a1, _beside(a, k + 1, count, log_a),
+                                          _beside(a, k + 2, count, log_a))) > limit_a
+                 or abs(vb - _median_of_four(b2, b1, _beside(b, k + 1, count, False),
+                                             _beside(b, k + 2, count, False))) > limit_b
+                 or abs(vc - _median_of_four(c2, c1, _beside(c, k + 1, count, False),
+                                             _beside(c, k + 2, count, False))) > limit_c)
+        if spike and k < count - 1:
+            s.counts[USED] -= 1.0
+            s.counts[REJECTED] += 1.0
+        if not spike:
+            a[kept], b[kept], c[kept] = raw, vb, vc
+            kept += 1
+        a2, a1, b2, b1, c2, c1 = a1, va, b1, vb, c1, vc
+    return kept, kept < count and spike
 
 
 @helper

@@ -47,7 +47,17 @@ from huntcrossley._state import Layout, StateField, symmetric_positive_definite
 from huntcrossley._validate import in_unit_interval, nonnegative, positive
 from huntcrossley.estimators import uncertainty
 from huntcrossley.estimators._base import Estimator, ThetaField
-from huntcrossley.estimators.policy import CHANGE, REJECT, REJECTED, USED, WARMUP, gate, guard_fields, learn
+from huntcrossley.estimators.policy import (
+    CHANGE,
+    REJECT,
+    REJECTED,
+    USED,
+    WARMUP,
+    drop_spikes,
+    gate,
+    guard_fields,
+    learn,
+)
 from huntcrossley.model.vector import PARAM_MAX
 
 #: the methods' codes, stored in the state's settings (``kind``)
@@ -141,13 +151,20 @@ def gaussian_update(theta, P, phi, y, lam, q, r, bound, work, p):
 
 @helper
 def hold_back(s, d, dd, force):
-    """Hold one sample in contact back for the bootstrap; True once ``BOOTSTRAP`` are in."""
+    """Hold one sample in contact back for the bootstrap; once ``BOOTSTRAP`` are in, the spikes
+    among them are dropped (:func:`~huntcrossley.estimators.policy.drop_spikes`: they would set the
+    scales) and the holding goes on until ``BOOTSTRAP`` remain. Returns ``(all in, this sample
+    dropped)``."""
     k = int(s.boot_n[0])
     s.boot[0, k] = d
     s.boot[1, k] = dd
     s.boot[2, k] = force
     s.boot_n[0] = k + 1
-    return k + 1 == BOOTSTRAP
+    if k + 1 < BOOTSTRAP:
+        return False, False
+    kept, dropped = drop_spikes(s, s.boot[0], s.boot[1], s.boot[2], BOOTSTRAP, False)
+    s.boot_n[0] = kept
+    return kept == BOOTSTRAP, dropped
 
 
 @helper

@@ -45,6 +45,7 @@ from huntcrossley.estimators.policy import (
     REJECT,
     REJECTED,
     USED,
+    drop_spikes,
     gate,
     guard_fields,
     learn,
@@ -199,7 +200,16 @@ def window_begin(s, g, d, dd, h):
         window_push(s, d, dd, h)
         count = int(s.ring[1])
         if count >= min(BOOTSTRAP, s.window.shape[1]):
-            _bootstrap(s, g, count)
+            # the spikes among the first samples dropped (they would set the scales), then
+            # filling goes on until enough remain
+            kept, dropped = drop_spikes(s, s.window[0], s.window[1], s.window[2], count, True)
+            if kept == count:
+                _bootstrap(s, g, count)
+            else:
+                s.ring[1] = float(kept)
+                s.ring[0] = float(kept % s.window.shape[1])
+            if dropped:
+                return REJECTED, predicted, 0.0, False
         return USED, predicted, 0.0, False
     predicted = hc_force(d, dd, s.theta[0], s.theta[1], s.theta[2])
     r2 = (h - predicted) ** 2
