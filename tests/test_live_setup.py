@@ -1,8 +1,12 @@
 """``live`` takes the teleoperator's material, estimator, config and noise like ``teleop``; its
 summary explains a missing hand-over; its figures say live or offline."""
 
-from huntcrossley.cli import build_parser
+import pytest
+
+from huntcrossley import InputError
+from huntcrossley.cli import build_parser, main
 from huntcrossley.cli.live import _format_live, _live_run_setup
+from huntcrossley.live import run_follower, run_live, run_master
 from huntcrossley.teleop.setup import TELEOP
 
 
@@ -50,3 +54,18 @@ def test_a_live_run_with_noise_and_another_material_matches_its_offline_replay(t
     result = run_live(setup, tmp_path, figures=False)
     assert result["completed"]
     assert result["render_max_difference_N"] < 1e-9  # the follower drew the same noise
+
+
+def test_a_reduced_packet_rate_is_refused_by_every_live_side_before_it_starts(tmp_path, capsys):
+    """A live side sends one packet every period: a config's packet_rate would do nothing live
+    and fail the offline replay after the session (it did, exit 1): refused up front."""
+    setup = TELEOP.with_(packet_rate=100.0, duration=1.0, rtt=0.0)
+    for run in (lambda: run_live(setup, tmp_path), lambda: run_follower(("127.0.0.1", 0), setup=setup),
+                lambda: run_master(("127.0.0.1", 9), setup=setup)):
+        with pytest.raises(InputError, match="packet_rate is the simulated testbed's"):
+            run()
+    config = tmp_path / "rate.toml"
+    config.write_text("packet_rate = 100.0\n")
+    assert main(["live", "--duration", "1", "--rtt", "0", "--config", str(config),
+                 "--out", str(tmp_path / "out")]) == 2
+    assert "packet_rate is the simulated testbed's" in capsys.readouterr().err

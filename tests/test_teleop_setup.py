@@ -88,6 +88,7 @@ CROSS_RULES = [
     ({"K": 1e12}, "the material K=1e+12, B=122, n=1.5 gives"),
     ({"layer": (1e12, 122.0, 1.5, 0.02)}, "the layer K=1e+12"),
     ({"duration": 0.005}, "duration must be at least 10 samples"),
+    ({"K": 0.0}, "the material's K must be positive for teleoperation"),
 ]
 
 

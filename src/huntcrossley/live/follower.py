@@ -23,6 +23,7 @@ from huntcrossley.live.process import (
     _release_process,
     _Socket,
     _warm,
+    live_setup,
 )
 from huntcrossley.live.realtime import (
     Clock,
@@ -61,9 +62,7 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
         A key shared with the master (:func:`~huntcrossley.live.wire.read_key`): every packet
         carries its MAC, and one without is refused.
     """
-    from huntcrossley.teleop.setup import TELEOP
-
-    setup = TELEOP if setup is None else setup
+    setup = live_setup(setup)
     clock = Clock(clock_offset)
     sock = _Socket(wire.bind(tuple(listen)), clock, tuple(peer) if peer else None, key)
     address = sock.sock.getsockname()[:2]

@@ -28,6 +28,7 @@ from huntcrossley.live.process import (
     _release_process,
     _Socket,
     _warm,
+    live_setup,
 )
 from huntcrossley.live.realtime import (
     Clock,
@@ -64,9 +65,8 @@ def run_master(follower, *, setup=None, emulate=True, bind=("127.0.0.1", 0), out
         A key shared with the follower (as :func:`run_follower`'s).
     """
     from huntcrossley.teleop import Master
-    from huntcrossley.teleop.setup import TELEOP
 
-    setup = TELEOP if setup is None else setup
+    setup = live_setup(setup)
     clock = Clock()
     sock = _Socket(wire.bind(tuple(bind)), clock, key=key)
     link = link_conn = None

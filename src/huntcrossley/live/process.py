@@ -18,7 +18,7 @@ from huntcrossley.live.realtime import (
 )
 from huntcrossley.teleop.signals import SIGNALS
 
-__all__ = ["CONNECT_TIMEOUT", "FADE", "HOLD", "PINGS", "PeerError"]
+__all__ = ["CONNECT_TIMEOUT", "FADE", "HOLD", "PINGS", "PeerError", "live_setup"]
 
 #: seconds without a newer backward packet, beyond the held one's measured age, before the
 #: master's force starts to fade
@@ -127,6 +127,20 @@ class _Socket:
 
     def wait(self, timeout):
         select.select([self.sock], [], [], max(timeout, 0.0))
+
+
+def live_setup(setup):
+    """The setup a live side runs (the paper's by default), refusing what a live side cannot
+    do: it sends one packet every period, so a reduced ``packet_rate`` (the simulated testbed's)
+    would do nothing live and fail the offline replay."""
+    from huntcrossley._validate import InputError
+    from huntcrossley.teleop.setup import TELEOP
+
+    setup = TELEOP if setup is None else setup
+    if setup.packet_rate is not None:
+        raise InputError("packet_rate is the simulated testbed's (huntcrossley teleop); a live side "
+                         "sends one packet every period")
+    return setup
 
 
 def _environment(setup):

@@ -165,11 +165,12 @@ def run_live(setup=None, out="out", *, figures=True, follower_clock_offset=0.0, 
         or died, and ``files``.
     """
     from huntcrossley._files import output_dir, write_text
+    from huntcrossley.live.process import live_setup
     from huntcrossley.live.sides import _warm, run_follower, run_master
     from huntcrossley.teleop.scale import for_material
     from huntcrossley.teleop.setup import TELEOP
 
-    setup = TELEOP.with_(rtt=0.4, duration=6.0) if setup is None else setup
+    setup = live_setup(TELEOP.with_(rtt=0.4, duration=6.0) if setup is None else setup)
     setup = for_material(setup)  # both sides and the offline replay: the operator of its material
     out = output_dir(out)
     signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C stops it, however started

@@ -281,6 +281,9 @@ class TeleopSetup(Settings):
                              f"reference model is stepped by explicit Euler), got {self.reference_omega:g}")
         if self.environment is None:
             self._check_force("the material", self.K, self.B, self.n)
+            if not self.K > 0:  # the operator's push finds no depth where it is held
+                raise InputError(f"the material's K must be positive for teleoperation (the operator "
+                                 f"presses into it), got {self.K:g}")
         if self.material_step is not None:
             self._check_force("the stepped material", *self.material_step[:3])
             if self.material_step[3] >= self.duration:
