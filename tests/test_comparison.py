@@ -136,6 +136,7 @@ def test_compare_cli_bad_method():
     ({"noise_velocity": 11.0}, "noise_velocity must be at most 10 m/s"),
     ({"duration": 1000.001}, "duration must be at most 1,000,000 samples"),
     ({"duration": 2.0, "dt": 1e-9}, "duration must be at most 1,000,000 samples (0.001 s at 1e+09 Hz)"),
+    ({"K": 1e308}, "the material K=1e+308, B=122, n=1.5 gives 5.81e+306 N at the deepest depth 0.15 m"),
 ])
 def test_scenario_settings_bounded(changes, needle):
     with pytest.raises(InputError, match=re.escape(needle)):
@@ -174,3 +175,12 @@ def test_quad_polys_force_mse_brackets_the_papers_by_its_forgetting():
         mse[forgetting] = float(np.mean((history.predicted[half:] - traj.force[half:]) ** 2))
     theirs = paper.TABLE_I["Quad Poly"]["force_mse"]
     assert mse[0.998] < theirs < mse[0.999]
+
+
+def test_an_estimate_no_sample_moved_has_not_converged():
+    """Table I's t_c is when the estimate settles; one that never moved (no sample in contact)
+    settled at once, yet converged to nothing."""
+    _, results = compare(NOISE_FREE.with_(offset=-0.2, duration=1.0), methods=["haddadi", "lm"])
+    for result in results.values():
+        assert result.counts["used"] == 0
+        assert not result.converged and result.convergence_time is None

@@ -74,6 +74,22 @@ class Settings:
             if not math.isfinite(value):
                 raise InputError(f"{name} must be finite, got {value!r}")
 
+    @staticmethod
+    def _check_force(name, K, B, n, depth, rate, where):
+        """Refuse a material whose force at ``depth`` and ``rate`` (``where`` says what they are)
+        exceeds :data:`~huntcrossley.model.vector.FORCE_MAX`, beyond which every estimator
+        rejects a sample as implausible: its run would only overflow."""
+        from huntcrossley.model.vector import FORCE_MAX
+
+        try:
+            force = (K + B * abs(rate)) * max(depth, 0.0) ** n  # no force out of contact
+        except OverflowError:  # Python floats raise where NumPy's would be inf
+            force = math.inf
+        if not force <= FORCE_MAX:
+            raise InputError(f"{name} K={K:g}, B={B:g}, n={n:g} gives {force:.3g} N at {where}, above "
+                             f"the {FORCE_MAX:g} N beyond which the estimators reject a sample as "
+                             "implausible")
+
     def _check(self, positives, nonnegatives=()):
         """The checks every scenario makes: the kinds of values, the material, signs, and 10 to
         :data:`MAX_SAMPLES` samples."""

@@ -138,7 +138,9 @@ def convergence_time(t, values, tol=0.05, smooth=1.0, vector=False):
 
 def approximation_floor(est, traj):
     """Force MSE of the best fixed fit of ``est``'s model to the noise-free record ``traj`` (None
-    for a method without one: see ``Estimator.best_fixed_fit``)."""
+    for a method without one: see ``Estimator.best_fixed_fit``, or a record never in contact)."""
+    if not np.any(traj.d > 0):
+        return None
     pred = est.best_fixed_fit(traj.d, traj.dd, traj.force)
     return None if pred is None else float(np.mean((pred - traj.force) ** 2))
 
@@ -202,6 +204,8 @@ def compare(setup: ComparisonSetup = COMPARISON, methods=None, *, tol=0.05, prog
             series = {"theta": hist.theta}
             values = hist.theta
         t_c = convergence_time(traj.t, values, tol, vector=not est.estimates_hc)
+        if not hist.counts.get("used", 0):  # an estimate no sample moved has not converged
+            t_c = None
         window = slice(int(round(t_c / setup.dt)) if t_c is not None else len(traj.t) * 3 // 4, None)
         stats = {k: {"mean": np.mean(v[window], axis=0), "var": np.var(v[window], axis=0)}
                  for k, v in series.items()}

@@ -87,6 +87,9 @@ class ComparisonSetup(Settings):
         SensorNoise(self.noise_force, self.noise_position, self.noise_velocity)  # within NOISE_LIMITS
         if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) or self.seed < 0:
             raise InputError(f"seed must be a non-negative whole number, got {self.seed!r}")
+        deepest, fastest = self.offset + abs(self.amplitude), abs(self.amplitude * self.omega)
+        self._check_force("the material", self.K, self.B, self.n, deepest, fastest,
+                          f"the deepest depth {deepest:g} m and the fastest rate {fastest:g} m/s")
 
 
 COMPARISON = ComparisonSetup()

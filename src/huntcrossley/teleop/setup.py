@@ -226,21 +226,10 @@ class TeleopSetup(Settings):
     surface_motion: tuple[float, float] | None = None
     environment: object | None = None
 
-    def _check_force(self, name, K, B, n):
-        """Refuse a material whose force at the basis depth ``L_d = 2 / n_delta`` (and 1 m/s of
-        rate) exceeds :data:`~huntcrossley.model.vector.FORCE_MAX`, beyond which every
-        estimator rejects a sample as implausible: its run would only overflow."""
-        from huntcrossley.model.vector import FORCE_MAX
-
+    def _check_material_force(self, name, K, B, n):
+        """The force at the basis depth ``L_d = 2 / n_delta`` and 1 m/s within the plausible."""
         depth = 2.0 / self.n_delta
-        try:
-            force = K * depth**n + B * depth**n
-        except OverflowError:  # Python floats raise where NumPy's would be inf
-            force = math.inf
-        if not force <= FORCE_MAX:
-            raise InputError(f"{name} K={K:g}, B={B:g}, n={n:g} gives {force:.3g} N at the basis "
-                             f"depth {depth:g} m and 1 m/s, above the {FORCE_MAX:g} N beyond which "
-                             "the estimators reject a sample as implausible")
+        self._check_force(name, K, B, n, depth, 1.0, f"the basis depth {depth:g} m and 1 m/s")
 
     def __post_init__(self):
         # the run itself: its length, basis and seed
@@ -280,17 +269,17 @@ class TeleopSetup(Settings):
             raise InputError(f"reference_omega must be below 2 / dt = {2 / self.dt:g} rad/s (the "
                              f"reference model is stepped by explicit Euler), got {self.reference_omega:g}")
         if self.environment is None:
-            self._check_force("the material", self.K, self.B, self.n)
+            self._check_material_force("the material", self.K, self.B, self.n)
             if not self.K > 0:  # the operator's push finds no depth where it is held
                 raise InputError(f"the material's K must be positive for teleoperation (the operator "
                                  f"presses into it), got {self.K:g}")
         if self.material_step is not None:
-            self._check_force("the stepped material", *self.material_step[:3])
+            self._check_material_force("the stepped material", *self.material_step[:3])
             if self.material_step[3] >= self.duration:
                 raise InputError(f"material_step changes the material at {self.material_step[3]:g} s, "
                                  f"not within the run's {self.duration:g} s duration")
         if self.layer is not None:
-            self._check_force("the layer", *self.layer[:3])
+            self._check_material_force("the layer", *self.layer[:3])
 
     @classmethod
     def compose(cls, *parts, **values):
