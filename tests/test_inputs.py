@@ -116,6 +116,32 @@ def test_a_delay_trace_with_a_byte_order_mark_is_read(tmp_path):
     np.testing.assert_allclose(bwd, [0.15, np.nan])
 
 
+def test_a_blank_line_in_a_one_column_trace_is_a_lost_packet_not_a_shift(tmp_path):
+    """The docs: an empty cell marks a lost packet; in a one-column trace that cell is a blank
+    line (skipped, it shifted every later delay by a packet); blank lines at the end are none."""
+    trace = tmp_path / "trace.csv"
+    trace.write_text("delay\n0.1\n\n0.3\n  \n0.5\n\n\n")
+    fwd, bwd = read_delay_trace(trace)
+    np.testing.assert_array_equal(fwd, [0.1, np.nan, 0.3, np.nan, 0.5])
+    np.testing.assert_array_equal(bwd, fwd)
+    two = tmp_path / "two.csv"
+    two.write_text("time,delay\n0,0.1\n\n1,0.2\n")  # with two columns a blank line is no row
+    np.testing.assert_array_equal(read_delay_trace(two)[0], [0.1, 0.2])
+
+
+@pytest.mark.parametrize("header,needle", [
+    ("forward,backward,delay", "has a 'delay' column for both directions and 'forward' too"),
+    ("delay,backward", "has a 'delay' column for both directions and 'backward' too"),
+    ("delay,delay", "names its delay column 2 times"),
+    ("delay_ms,delay", "names its delay column 2 times (or in two units)"),
+    ("forward,forward_s,backward", "names its forward column 2 times"),
+])
+def test_a_trace_whose_columns_contradict_is_refused(tmp_path, header, needle):
+    trace = tmp_path / "trace.csv"
+    trace.write_text(header + "\n" + ",".join(["0.1"] * len(header.split(","))) + "\n")
+    refused(lambda: read_delay_trace(trace), needle)
+
+
 @pytest.mark.parametrize("text,needle", [
     ("time,delay\n0,0.1\n0.1\n", "line 3 has 1 field, the header 2"),
     ("time,delay\n0,0.1\n\n# gap\n1,0.2,9\n", "line 5 has 3 fields, the header 2"),

@@ -335,15 +335,19 @@ def read_delay_trace(path, max_bytes=None):
     if not header:
         raise InputError(f"{name}: needs a header and at least one row")
 
-    def column(*names):
-        for col in names:
-            for unit, scale in (("", 1.0), ("_s", 1.0), ("_ms", 1e-3)):
-                if col + unit in header:
-                    return header.index(col + unit), scale
-        return None
+    def column(col):
+        found = [(i, scale) for unit, scale in (("", 1.0), ("_s", 1.0), ("_ms", 1e-3))
+                 for i, h in enumerate(header) if h == col + unit]
+        if len(found) > 1:
+            raise InputError(f"{name}: names its {col} column {len(found)} times (or in two units); "
+                             "keep one")
+        return found[0] if found else None
 
     both = column("delay")
     fwd, bwd = column("forward"), column("backward")
+    if both is not None and (fwd is not None or bwd is not None):
+        raise InputError(f"{name}: has a 'delay' column for both directions and "
+                         f"'{'forward' if fwd is not None else 'backward'}' too; keep one or the pair")
     if both is None and (fwd is None or bwd is None):
         names = [h for h in header if h]
         found = (", ".join(names) if names and len(names) <= 20

@@ -2,7 +2,8 @@
 
 A table is a regular file of UTF-8 text (a byte-order mark is accepted), at most
 :data:`MAX_BYTES`: a header naming the columns, then one row per line with as many fields as the
-header (comment lines ``#...`` and blank lines skipped), at most :data:`MAX_ROWS` rows and
+header (comment lines ``#...`` and blank lines skipped, but in a one-column table, where a blank
+line between rows is its empty cell: a delay trace's lost packet), at most :data:`MAX_ROWS` rows and
 :data:`MAX_LINE_CHARS` characters a line. It is read a line at a time, so memory follows what is
 kept, not the file's size. A file that breaks any of this is refused in one line naming the line,
 and nothing of its content is echoed but short printable names and numbers (:func:`shown`).
@@ -37,8 +38,8 @@ def shown(text, quote=True):
 
 
 def _lines(fh, path, what, where):
-    """The lines of ``fh`` that hold data (not blank, not a comment); ``where[0]`` is the number
-    of the last line read."""
+    """The lines of ``fh`` but comments, a blank one as ``"\n"`` (:func:`iter_rows` decides what
+    it means); ``where[0]`` is the number of the last line read."""
     while True:
         try:
             line = fh.readline(MAX_LINE_CHARS + 1)
@@ -56,7 +57,9 @@ def _lines(fh, path, what, where):
         if "\0" in line:
             raise InputError(f"{what} {str(path)!r} line {where[0]} holds NUL bytes; a binary file, "
                              "not a CSV table")
-        if line.strip() and not line.startswith("#"):
+        if not line.strip():
+            yield "\n"
+        elif not line.startswith("#"):
             yield line
 
 
@@ -86,13 +89,20 @@ def iter_rows(path, what, max_bytes=None):
         where = [0]
         reader = csv.reader(_lines(fh, path, what, where))
         width = None
-        rows = 0
+        rows = blanks = 0
         try:
             for fields in reader:
+                if not fields:  # a blank line: an empty cell of a one-column table, else nothing
+                    blanks += width == 1
+                    continue
                 if width is None:
                     width = len(fields)
                     yield where[0], [h.strip().lower() for h in fields]
                     continue
+                for _ in range(blanks):  # between rows (not trailing): each an empty row
+                    yield where[0], [""]
+                rows += blanks
+                blanks = 0
                 if len(fields) != width:
                     raise InputError(f"{what} {str(path)!r} line {where[0]} has {len(fields)} "
                                      f"field{'s' if len(fields) != 1 else ''}, the header {width}")
