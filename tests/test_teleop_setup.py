@@ -47,6 +47,8 @@ RULES = [
     (Estimation, {"estimator_settings": {"q": 1.0}}, "estimator_settings apply to a registered "
                                                      "estimator, not guape"),
     (Estimation, {"estimator": "lm", "estimator_settings": {"nope": 1}}, "lm has no setting nope"),
+    (Estimation, {"estimator": "chebyshev_kf", "estimator_settings": {"terms": 5}},
+     "estimator_settings terms: the follower's estimator takes the setup's basis"),
     (Estimation, {"c1": 0.0}, "c1 must be positive"),
     (Estimation, {"c2": -20.0}, "c2 must be positive"),
     (Estimation, {"reference_omega": 0.0}, "reference_omega must be positive"),

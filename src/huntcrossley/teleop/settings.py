@@ -257,6 +257,12 @@ class Estimation(Settings):
             if unknown:
                 raise InputError(f"{self.estimator} has no setting {', '.join(unknown)}; its "
                                  f"settings are {', '.join(known)}")
+            # the setup's own: its basis (the projection the results are judged on) and period
+            own = sorted(set(settings) & {"terms", "n_delta", "L_delta", "dt"})
+            if own:
+                raise InputError(f"estimator_settings {', '.join(own)}: the follower's estimator "
+                                 "takes the setup's basis and period; set the setup's terms, "
+                                 "n_delta or dt instead")
         object.__setattr__(self, "estimator_settings", dict(settings))
 
     def __hash__(self):
