@@ -33,6 +33,15 @@ def test_the_summary_explains_a_missing_handover():
     text = "\n".join(_format_live(result, TELEOP, "live"))
     assert "no hand-over in the live run's 3 s" in text and "never met the 0.01 N tolerance" in text
     assert "= - N^2" not in text
+    assert text.startswith("live, RTT 2 s")
+
+
+def test_the_summary_names_a_delay_trace_not_the_round_trip_it_overrides(tmp_path):
+    trace = tmp_path / "trace.csv"
+    trace.write_text("delay\n0.05\n")
+    result = {"packets": {}, "completed": True, "periods": 3000, "force_mse": None}
+    text = "\n".join(_format_live(result, TELEOP.with_(delay_trace=str(trace)), "live"))
+    assert text.startswith(f"live, delays from {trace}") and "RTT" not in text.splitlines()[0]
 
 
 def test_figure_5_says_live_or_offline():

@@ -61,8 +61,8 @@ def _live_exit(result, what):
 
 def _format_live(result, setup, title):
     pk = result["packets"]
-    lines = [f"{title}, RTT {setup.rtt:g} s" + (f", jitter {1e3 * setup.jitter:g} ms" if setup.jitter
-                                                 else "")
+    channel = (f"delays from {setup.delay_trace}" if setup.delay_trace else f"RTT {setup.rtt:g} s")
+    lines = [f"{title}, {channel}" + (f", jitter {1e3 * setup.jitter:g} ms" if setup.jitter else "")
              + (f", loss {100 * setup.loss:g} %" if setup.loss else "")
              + f", {result.get('periods', 0) * setup.dt:g} s at {1 / setup.dt:g} Hz: "
              + ("completed" if result.get("completed") else f"stopped ({result.get('stop_reason')})")]
