@@ -161,6 +161,10 @@ def test_a_bad_delay_trace_is_refused_in_one_line(tmp_path, text, message):
     ({"jitter_dist": "uniform"}, r"jitter_dist 'uniform' \(the jitter's distribution\) needs jitter above 0"),
     ({"pareto_shape": 2.0}, "finite variance"),
     ({"reorder": 1.5}, r"reorder must be in \[0, 1\]"),
+    ({"jitter": 0.01, "pareto_shape": 4.0}, r"pareto_shape 4 \(the Pareto jitter's tail\) needs "
+                                            "jitter_dist 'pareto'"),
+    ({"reorder_delay": 0.01}, r"reorder_delay 0.01 s \(how long a reordered packet is held back\) "
+                              "needs reorder above 0"),
 ])
 def test_bad_channel_settings_are_refused(settings, message):
     with pytest.raises(InputError, match=message):

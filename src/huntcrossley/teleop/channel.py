@@ -54,6 +54,8 @@ __all__ = ["JITTER_DISTRIBUTIONS", "MAX_DELAY", "ChannelModel", "Schedule", "del
            "read_delay_trace"]
 
 JITTER_DISTRIBUTIONS = ("normal", "uniform", "pareto")
+#: the Pareto jitter's default shape and a reordered packet's default hold-back (s)
+PARETO_SHAPE, REORDER_DELAY = 3.0, 0.005
 
 #: the longest one-way delay, jitter (standard deviation) and reordering hold-back (s): an hour,
 #: far beyond any run (at most 1000 s), and small enough that every arrival time, in control
@@ -184,11 +186,11 @@ class ChannelModel:
     period: float = 1e-3
     jitter: float = 0.0
     jitter_dist: str = "normal"
-    pareto_shape: float = 3.0
+    pareto_shape: float = PARETO_SHAPE
     loss: float = 0.0
     burst: float = 1.0
     reorder: float = 0.0
-    reorder_delay: float = 0.005
+    reorder_delay: float = REORDER_DELAY
     trace: np.ndarray | None = None
 
     def __post_init__(self):
@@ -269,6 +271,12 @@ def check_channel(delay, period, jitter, jitter_dist, pareto_shape, loss, burst,
     reorder = finite("reorder", reorder)
     if not 0 <= reorder <= 1:
         raise InputError(f"reorder must be in [0, 1], got {reorder:g}")
+    if pareto_shape != PARETO_SHAPE and jitter_dist != "pareto":
+        raise InputError(f"pareto_shape {pareto_shape:g} (the Pareto jitter's tail) needs "
+                         "jitter_dist 'pareto'")
+    if reorder_delay != REORDER_DELAY and reorder == 0:
+        raise InputError(f"reorder_delay {reorder_delay:g} s (how long a reordered packet is held "
+                         "back) needs reorder above 0")
 
 
 def _seed_sequence(seed):
@@ -279,7 +287,7 @@ def _seed_sequence(seed):
     return np.random.SeedSequence(int(seed))
 
 
-def jitter_draws(dist, std, n, rng, pareto_shape=3.0):
+def jitter_draws(dist, std, n, rng, pareto_shape=PARETO_SHAPE):
     """``n`` draws of zero-mean jitter of standard deviation ``std`` (module docstring)."""
     if dist == "normal":
         return std * rng.standard_normal(n)

@@ -30,6 +30,7 @@ import numpy as np
 from huntcrossley import paper
 from huntcrossley._settings import MAX_SAMPLES, Settings
 from huntcrossley._validate import InputError, nonnegative, positive
+from huntcrossley.teleop.channel import PARETO_SHAPE, REORDER_DELAY
 
 __all__ = ["NOISE_LIMITS", "ChannelSettings", "Devices", "Estimation", "OperatorSettings",
            "Rendering", "SensorNoise", "trace_clash"]
@@ -84,11 +85,11 @@ class ChannelSettings(Settings):
     dt: float = 1e-3
     jitter: float = 0.0
     jitter_dist: Literal["normal", "uniform", "pareto"] = "normal"
-    pareto_shape: float = 3.0
+    pareto_shape: float = PARETO_SHAPE
     loss: float = 0.0
     burst: float = 1.0
     reorder: float = 0.0
-    reorder_delay: float = 0.005
+    reorder_delay: float = REORDER_DELAY
     packet_rate: float | None = None
     delay_trace: str | None = None
 
