@@ -304,3 +304,13 @@ def test_settings_that_would_break_a_read_out_later_are_refused_now(name, settin
     number, text for an array."""
     with pytest.raises(InputError, match=re.escape(needle)):
         make(name, **settings)
+
+
+@pytest.mark.parametrize("name,setting", [("ekf", "log_params"), ("ukf", "use_rate"),
+                                          ("ekf", "scale_free"), ("bayes", "positive"),
+                                          ("lm", "strict")])
+@pytest.mark.parametrize("value", ["no", math.nan, [1.0], 2])
+def test_a_flag_takes_true_or_false_not_anything_truthy(name, setting, value):
+    """``bool("no")`` is True: a flag given text, a NaN or a list would have been switched on."""
+    with pytest.raises(InputError, match=f"{setting} must be true or false"):
+        make(name, **{setting: value})

@@ -40,7 +40,12 @@ class Settings:
     """Shared by the scenario settings: a copy with some values changed, validated again."""
 
     def with_(self, **changes):
-        """A copy with some settings changed."""
+        """A copy with some settings changed (an unknown name raises :class:`InputError`)."""
+        names = {f.name for f in fields(self) if f.init}
+        unknown = sorted(set(changes) - names)
+        if unknown:
+            raise InputError(f"unknown setting {unknown[0]!r} of {type(self).__name__}; settings are "
+                             f"{', '.join(sorted(names))}")
         return replace(self, **changes)
 
     def with_mapping(self, values, where="settings"):

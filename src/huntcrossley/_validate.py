@@ -34,6 +34,16 @@ def finite(name: str, value) -> float:
     return v
 
 
+def flag(name: str, value) -> bool:
+    """Return ``value`` as a bool: True, False (NumPy's too), 1 or 0; anything else (``"no"``, a
+    NaN, a list) raises :class:`InputError`, where ``bool()`` would read it as True."""
+    if isinstance(value, bool) or type(value).__name__ == "bool_":
+        return bool(value)
+    if isinstance(value, int) and value in (0, 1):
+        return bool(value)
+    raise InputError(f"{name} must be true or false, got {value!r}")
+
+
 def positive(name: str, value) -> float:
     """Return ``value`` as a float > 0."""
     v = finite(name, value)

@@ -72,7 +72,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.special import stdtrit
 
-from huntcrossley._validate import InputError
+from huntcrossley._validate import InputError, flag
 from huntcrossley.estimators import ESTIMATORS, make
 from huntcrossley.fit_checks import (
     DEPTH_MIN,
@@ -303,7 +303,9 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
         raise InputError("a radius needs a geometry (--geometry sphere or flat-punch)")
     unit = record.position_unit
     warnings = []
-    inverted = {"force": bool(invert_force), "position": bool(invert_position)}
+    invert_force, find_contact = flag("invert_force", invert_force), flag("find_contact", find_contact)
+    invert_position = flag("invert_position", invert_position)
+    inverted = {"force": invert_force, "position": invert_position}
     d_all, dd_all, f_all = record.d, record.dd, record.force
     if invert_force:
         f_all = -f_all

@@ -73,7 +73,7 @@ import numpy as np
 
 from huntcrossley import paper
 from huntcrossley._state import StateField
-from huntcrossley._validate import InputError
+from huntcrossley._validate import InputError, flag
 from huntcrossley.estimators.consistency import running_findings
 from huntcrossley.estimators.history import History, counts_of
 from huntcrossley.estimators.policy import (
@@ -263,7 +263,7 @@ class Estimator(Uncertain):
         return None
 
     def __init__(self, *, strict=False):
-        self._strict = bool(strict)
+        self._strict = flag("strict", strict)
         self.reset()
 
     @property
@@ -274,7 +274,7 @@ class Estimator(Uncertain):
 
     @strict.setter
     def strict(self, value):
-        self._strict = bool(value)
+        self._strict = flag("strict", value)
         self._plain = self._kept and not self._strict
 
     @classmethod

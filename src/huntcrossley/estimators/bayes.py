@@ -68,7 +68,7 @@ import math
 
 import numpy as np
 
-from huntcrossley._validate import InputError
+from huntcrossley._validate import InputError, flag
 from huntcrossley.estimators._base import Estimator
 from huntcrossley.estimators.policy import drop_spikes, estimator_layout, kernel, project_hc
 from huntcrossley.estimators.posterior import Posterior
@@ -348,7 +348,7 @@ class Bayes(Estimator):
         self.K_prior = _pair("K_prior", K_prior)
         self.B_prior = _pair("B_prior", B_prior)
         self.noise_prior = (a0, None if sigma0 is None else float(sigma0))
-        self.positive = bool(positive)
+        self.positive = flag("positive", positive)
         self.forgetting = float(forgetting)
         self.identify_ratio = float(identify_ratio)
         self._cache = None

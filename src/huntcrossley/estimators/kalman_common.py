@@ -39,7 +39,7 @@ from numba import types
 
 from huntcrossley._compile import helper, loop, occasional
 from huntcrossley._state import Layout, StateField, symmetric_positive_definite
-from huntcrossley._validate import InputError, finite_array, nonnegative_vector, positive
+from huntcrossley._validate import InputError, finite_array, flag, nonnegative_vector, positive
 from huntcrossley.estimators._base import Estimator
 from huntcrossley.estimators.kalman_data import fit_accumulate, fit_reset, fit_sample, hc_information
 from huntcrossley.estimators.levenberg_marquardt import LM_FTOL, LM_TAU, LMScratch, lm_solve
@@ -440,10 +440,10 @@ class JointKalman(Estimator):
 
     def __init__(self, *, theta0, dt, p0, q, r, log_params, use_rate, scale_free, strict,
                  p0_log=None, q_log=None, r_rel=None, spread=0.0, wm=(), wc=()):
-        self.scale_free = bool(scale_free)
+        self.scale_free = flag("scale_free", scale_free)
         self.dt = positive("dt", dt)
-        self.log_params = bool(log_params)
-        self.use_rate = bool(use_rate)
+        self.log_params = flag("log_params", log_params)
+        self.use_rate = flag("use_rate", use_rate)
         if self.scale_free:
             if theta0 is not None:
                 raise InputError("theta0 is learned from the data with scale_free=True; give "
