@@ -288,3 +288,11 @@ def _estimator():
     from huntcrossley.estimators import make
 
     return make("chebyshev_kf")
+
+
+def test_with_refuses_a_setting_it_does_not_have():
+    from huntcrossley.experiments.scenarios import COMPARISON
+
+    for settings in (TELEOP, COMPARISON):
+        with pytest.raises(InputError, match="unknown setting 'bogus' of"):
+            settings.with_(bogus=1)
