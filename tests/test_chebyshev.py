@@ -145,3 +145,11 @@ def test_coefficients_beyond_the_float_range_and_too_many_terms_refused():
     with pytest.raises(InputError, match=f"terms must be at most {MAX_TERMS}"):
         chebyshev_moments(1.5, 10_000_000)
     assert len(chebyshev_moments(1.5, MAX_TERMS)) == MAX_TERMS
+
+
+def test_a_nan_depth_or_rate_gives_a_nan_force_not_the_out_of_contact_zero():
+    basis = ChebyshevBasis(terms=3, n_delta=20.0)
+    theta = basis.project(HuntCrossley(300.0, 122.0, 1.5))
+    assert np.isnan(basis.force(theta, np.nan, 0.0)) and np.isnan(basis.force(theta, 0.05, np.nan))
+    out = basis.force(theta, np.array([0.05, np.nan, -0.01]), 0.0)
+    assert out[0] == pytest.approx(basis.force(theta, 0.05, 0.0)) and np.isnan(out[1]) and out[2] == 0.0

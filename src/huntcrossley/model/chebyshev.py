@@ -235,11 +235,14 @@ class ChebyshevBasis:
         return np.concatenate([t, t * dd[..., None]], axis=-1)
 
     def force(self, theta, d, dd):
-        """``theta^T phi(d, dd)``, the approximated contact force."""
+        """``theta^T phi(d, dd)``, the approximated contact force (NaN where ``d`` or ``dd`` is:
+        not a depth out of contact)."""
         theta = np.asarray(theta, dtype=float)
         if theta.shape != (self.size,):
             raise InputError(f"theta must have {self.size} entries for {self.terms} terms")
-        return self.regressor(d, dd) @ theta
+        force = self.regressor(d, dd) @ theta
+        unknown = np.isnan(np.asarray(d, dtype=float)) | np.isnan(np.asarray(dd, dtype=float))
+        return np.where(unknown, np.nan, force)[()] if np.any(unknown) else force
 
     def project(self, model: HuntCrossley):
         """``theta = [alpha, beta]`` for a Hunt-Crossley ``model`` (see :func:`project`)."""
