@@ -89,6 +89,9 @@ def test_output_dir_refuses_files_and_creates_directories(tmp_path):
         output_dir(tmp_path / "file" / "sub")
     made = output_dir(tmp_path / "new" / "deeper")
     assert made.is_dir()
+    for empty in ("", "  "):  # Path("") is the working directory: figures written there by a slip
+        with pytest.raises(InputError, match="--out is empty; give a directory"):
+            output_dir(empty)
 
 
 def test_replace_dir_swaps_whole(tmp_path):

@@ -72,6 +72,8 @@ def output_dir(path, option="--out"):
         If ``path`` (or one of its parents) exists and is not a directory, or cannot be created
         or written to.
     """
+    if not str(path).strip():  # Path("") is the working directory: an empty option is a slip
+        raise InputError(f"{option} is empty; give a directory")
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise InputError(f"{option} {p} is a file, not a directory")
