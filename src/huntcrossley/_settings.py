@@ -110,9 +110,9 @@ class Settings:
         for name in nonnegatives:
             nonnegative(name, getattr(self, name))
         if self.duration < 10 * self.dt:
-            raise InputError(f"duration must be at least 10 samples, got {self.duration:g} s")
+            raise InputError(f"duration must be at least 10 samples, got {self.duration:.12g} s")
         if self.duration / self.dt > MAX_SAMPLES:
             raise InputError(f"duration must be at most {MAX_SAMPLES:,} samples "
                              f"({MAX_SAMPLES * self.dt:g} s at {1 / self.dt:g} Hz), got "
-                             f"{self.duration:g} s")
+                             f"{self.duration:.12g} s")
 
