@@ -42,6 +42,16 @@ def test_a_run_that_diverges_says_what_ran_away_and_exits_1(capsys, tmp_path):
     assert "status: diverged: the follower ran away" in text
 
 
+def test_a_run_that_stops_early_counts_its_packets_consistently(capsys):
+    """The step a run stops in sent and received unrecorded: counted, so no channel shows more
+    packets delivered than sent (it showed -1 in flight at a zero round trip)."""
+    code, out = _teleop(capsys, "--rtt", "0", "--material", "1e-6,1,1.5", "--duration", "2")
+    assert code == 1 and not out["completed"]
+    for counts in out["channel"].values():
+        assert counts["in_flight"] >= 0
+        assert counts["sent"] == counts["delivered"] + counts["lost"] + counts["late_dropped"] + counts["in_flight"]
+
+
 def test_a_run_too_short_for_the_handover_is_incomplete(capsys):
     code, out = _teleop(capsys, "--duration", "0.9")  # the 1 s backward delay: no estimate arrives
     assert code == 1 and out["status"] == "incomplete"

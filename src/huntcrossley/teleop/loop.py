@@ -431,7 +431,8 @@ class TeleopRun:
         """Per direction: packets sent, delivered (kept by the receiver), lost, dropped as late
         (older than one already held), and still in flight at the end."""
         out = {}
-        steps = len(self.t)
+        # a run that stopped early sent and received in the step it stopped in, unrecorded
+        steps = len(self.t) + (0 if self.completed else 1)
         for i, (name, schedule) in enumerate(zip(("forward", "backward"), self.schedules,
                                                  strict=True)):
             _, arrival, status = delivery(schedule, self.setup.dt, steps)
