@@ -49,7 +49,7 @@ def test_a_run_that_stops_early_counts_its_packets_consistently(capsys):
     assert code == 1 and not out["completed"]
     for counts in out["channel"].values():
         assert counts["in_flight"] >= 0
-        assert counts["sent"] == counts["delivered"] + counts["lost"] + counts["late_dropped"] + counts["in_flight"]
+        assert counts["sent"] == sum(counts[k] for k in ("delivered", "lost", "late_dropped", "in_flight"))
 
 
 def test_a_run_too_short_for_the_handover_is_incomplete(capsys):
