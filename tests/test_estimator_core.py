@@ -314,3 +314,14 @@ def test_a_flag_takes_true_or_false_not_anything_truthy(name, setting, value):
     """``bool("no")`` is True: a flag given text, a NaN or a list would have been switched on."""
     with pytest.raises(InputError, match=f"{setting} must be true or false"):
         make(name, **{setting: value})
+
+
+@pytest.mark.parametrize("name,settings,needle", [
+    ("ukf", {"beta": math.nan}, "beta must be finite"),
+    ("ukf", {"kappa": math.inf}, "kappa must be finite"),
+    ("haddadi", {"theta0": (math.nan, 0.0, 1.0)}, "theta0 has 1 non-finite value(s)"),
+    ("haddadi", {"theta0": [0.0, "x", 1.0]}, "theta0 must be numbers"),
+])
+def test_non_finite_settings_are_refused_not_carried_into_the_state(name, settings, needle):
+    with pytest.raises(InputError, match=re.escape(needle)):
+        make(name, **settings)

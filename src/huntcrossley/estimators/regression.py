@@ -44,7 +44,7 @@ import numpy as np
 
 from huntcrossley._compile import helper, static_size
 from huntcrossley._state import Layout, StateField, symmetric_positive_definite
-from huntcrossley._validate import in_unit_interval, nonnegative, positive
+from huntcrossley._validate import finite_array, in_unit_interval, nonnegative, positive
 from huntcrossley.estimators import uncertainty
 from huntcrossley.estimators._base import Estimator, ThetaField
 from huntcrossley.estimators.policy import (
@@ -279,7 +279,7 @@ class LinearRegression(Estimator):
                    check=symmetric_positive_definite)
 
     def __init__(self, *, theta0, p0, forgetting=1.0, q=0.0, r=1.0, strict=False):
-        self.theta0 = np.array(theta0, dtype=float)
+        self.theta0 = finite_array("theta0", theta0).copy()
         self.p0 = positive("p0", p0)
         self.forgetting = in_unit_interval("forgetting", forgetting)
         self.q = nonnegative("q", q)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from huntcrossley._compile import helper
-from huntcrossley._validate import InputError, positive
+from huntcrossley._validate import InputError, finite, positive
 from huntcrossley.estimators._base import Variant, register
 from huntcrossley.estimators.kalman_common import (
     NS,
@@ -151,6 +151,7 @@ class UKF(JointKalman):
                  r_rel=None, log_params=True, use_rate=True, scale_free=True, alpha=0.5, beta=2.0,
                  kappa=0.0, strict=False):
         self.alpha = positive("alpha", alpha)
+        kappa, beta = finite("kappa", kappa), finite("beta", beta)
         lam = self.alpha**2 * (NX + kappa) - NX
         spread = NX + lam
         if spread <= 0:
