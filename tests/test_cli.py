@@ -146,3 +146,18 @@ def test_chebyshev_of_a_huge_stiffness_prints_short_numbers(capsys):
     out = capsys.readouterr().out
     assert "theta = [1.3421e+306, 1.6105e+306, 2.3008e+305, 1.6374, 1.9649, 0.2807]" in out
     assert max(len(line) for line in out.splitlines()) < 200
+
+
+@pytest.mark.parametrize("argv,taken", [
+    (["compare", "--duration", "0.5", "--methods", "lm"], "figure3_linearised.png"),
+    (["figure", "1"], "figure1_chebyshev.svg"),
+    (["battery", "--cases", "paper", "--methods", "lm"], "battery.json"),
+])
+def test_an_output_name_taken_by_a_directory_is_refused_before_any_work(tmp_path, capsys, argv, taken):
+    """The run, and every other file, came first and the refusal after (a completed compare
+    lost its table; a figure's PNG was written without its SVG)."""
+    (tmp_path / taken).mkdir()
+    assert main([*argv, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1] == f"huntcrossley: error: cannot write {tmp_path / taken}: a directory has that name"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [taken]

@@ -27,6 +27,8 @@ def cmd_compare(args):
         noise_position=args.noise_position, noise_velocity=args.noise_velocity,
     )
     methods = method_list(args.methods)
+    if args.out:  # before the run: a name the figures cannot take is refused at once
+        figures.check_targets(args.out, ["figure2_nonlinear", "figure3_linearised"])
     traj, results = compare(setup, methods, progress=sys.stderr)
     for r in results.values():
         if r.warning():

@@ -15,12 +15,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from huntcrossley._files import atomic_path, output_dir  # noqa: E402
+from huntcrossley._validate import InputError  # noqa: E402
 from huntcrossley.experiments.reproduction import chebyshev_reference  # noqa: E402, F401  (its old path)
 from huntcrossley.model.chebyshev import ChebyshevBasis  # noqa: E402
 from huntcrossley.model.contact import HuntCrossley  # noqa: E402
 from huntcrossley.report.fit_figure import figure_fit  # noqa: E402, F401  (kept at its old path)
 
-__all__ = ["figure_1", "save"]
+__all__ = ["check_targets", "figure_1", "save"]
 
 
 def save(fig, out_dir, stem, formats=("png", "svg")):
@@ -32,7 +33,7 @@ def save(fig, out_dir, stem, formats=("png", "svg")):
     failure.
     """
     try:
-        out = output_dir(out_dir, "figure directory")
+        out = check_targets(out_dir, [stem], formats)
         paths = []
         for fmt in formats:
             path = out / f"{stem}.{fmt}"
@@ -42,6 +43,18 @@ def save(fig, out_dir, stem, formats=("png", "svg")):
     finally:
         plt.close(fig)
     return paths
+
+
+def check_targets(out_dir, stems, formats=("png", "svg")):
+    """The figure directory (created if missing), once no ``stem.<fmt>`` in it is a directory:
+    checked before a figure is drawn, or before the run that draws it, so that a name taken by a
+    directory is refused before any work or any file is written. Returns the directory."""
+    out = output_dir(out_dir, "figure directory")
+    for stem in stems:
+        for fmt in formats:
+            if (out / f"{stem}.{fmt}").is_dir():
+                raise InputError(f"cannot write {out / f'{stem}.{fmt}'}: a directory has that name")
+    return out
 
 
 def figure_1(model=None, *, terms=(3, 4, 5), n_delta=20.0, samples=400):
