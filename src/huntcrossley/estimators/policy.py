@@ -39,10 +39,10 @@ ACCEPT, REJECT, CHANGE = 0, 1, 2
 #: estimate every CHECKPOINT used samples
 HEALTH_ALPHA, CHECKPOINT = 1.0 / 500.0, 1000
 #: a held sample is a spike where a channel lies further from the median of its four neighbours
-#: than SPIKE_MADS median absolute deviations of that channel's held values, plus a tenth of
-#: their median's size (the held samples set the scales the innovation test judges by, so it
-#: cannot judge them)
-SPIKE_MADS = 20.0
+#: than SPIKE_MADS median absolute deviations of that channel's held values plus SPIKE_SIZES times
+#: their median's size: a gross error only (the held samples set the scales the innovation test
+#: judges by, so it cannot judge them; a derived rate's edge, even reversed, is no spike)
+SPIKE_MADS, SPIKE_SIZES = 20.0, 2.0
 
 
 def guard_fields(p):
@@ -180,12 +180,12 @@ def _median_of_four(w, x, y, z):
 
 @helper
 def _spike_limit(x, count, exp_of):
-    """:data:`SPIKE_MADS` median absolute deviations of the held values plus a tenth of their
-    median's size; infinite (no screen) where most of them are equal, as a held depth's rate is,
-    which gives the deviations no scale."""
+    """:data:`SPIKE_MADS` median absolute deviations of the held values plus :data:`SPIKE_SIZES`
+    times their median's size; infinite (no screen) where most of them are equal, as a held
+    depth's rate is, which gives the deviations no scale."""
     med = _median(x, count, exp_of, math.nan)
     mad = _median(x, count, exp_of, med)
-    return SPIKE_MADS * mad + 0.1 * abs(med) if mad > 0.0 else math.inf
+    return SPIKE_MADS * mad + SPIKE_SIZES * abs(med) if mad > 0.0 else math.inf
 
 
 @helper
