@@ -113,14 +113,19 @@ def test_convergence_time_definition():
 def test_compare_cli_json(capsys, tmp_path):
     assert main(["compare", "--duration", "2", "--methods", "haddadi,chebyshev_kf", "--json",
                  "--out", str(tmp_path)]) == 0
-    out = json.loads(capsys.readouterr().out)
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
     h = out["methods"]["haddadi"]
     assert set(h) >= {"converged", "convergence_time", "K", "B", "n", "force_mse"}
     assert set(h["K"]) == {"mean", "var"}
     assert len(out["methods"]["chebyshev_kf"]["theta"]) == 8
+    # both are Fig. 3's (linearised): Fig. 2 would be empty, and is not drawn
     assert sorted(p.rsplit("/", 1)[1] for p in out["figures"]) == [
-        "figure2_nonlinear.png", "figure2_nonlinear.svg", "figure3_linearised.png",
-        "figure3_linearised.svg"]
+        "figure3_linearised.png", "figure3_linearised.svg"]
+    assert "note: Fig. 2 not drawn: none of the methods run is in it" in captured.err
+    assert main(["compare", "--duration", "2", "--methods", "lm,haddadi", "--json",
+                 "--out", str(tmp_path / "both")]) == 0
+    assert len(json.loads(capsys.readouterr().out)["figures"]) == 4
 
 
 def test_compare_cli_bad_method():

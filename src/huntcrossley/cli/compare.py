@@ -35,8 +35,13 @@ def cmd_compare(args):
             print(f"{PROG}: warning: {r.warning()}", file=sys.stderr)
     paths = []
     if args.out:
-        paths += figures.save(figures.figure_2(traj, results, setup), args.out, "figure2_nonlinear")
-        paths += figures.save(figures.figure_3(traj, results, setup), args.out, "figure3_linearised")
+        for number, stem, draw in ((2, "figure2_nonlinear", figures.figure_2),
+                                   (3, "figure3_linearised", figures.figure_3)):
+            if figures.methods_in(number, results):
+                paths += figures.save(draw(traj, results, setup), args.out, stem)
+            else:  # an empty figure would say nothing
+                print(f"{PROG}: note: Fig. {number} not drawn: none of the methods run is in it",
+                      file=sys.stderr)
     if args.json:
         emit_json({"setup": dataclasses.asdict(setup),
                    "methods": {k: r.as_dict() for k, r in results.items()},

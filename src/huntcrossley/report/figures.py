@@ -21,7 +21,7 @@ from huntcrossley.model.chebyshev import ChebyshevBasis  # noqa: E402
 from huntcrossley.model.contact import HuntCrossley  # noqa: E402
 from huntcrossley.report.fit_figure import figure_fit  # noqa: E402, F401  (kept at its old path)
 
-__all__ = ["check_targets", "figure_1", "save"]
+__all__ = ["check_targets", "figure_1", "methods_in", "save"]
 
 
 def save(fig, out_dir, stem, formats=("png", "svg")):
@@ -174,6 +174,11 @@ def _error_panel(ax, t, traj, results, names):
     ax.set_xlabel("time (s)")
     ax.grid(alpha=0.3)
     _legend_outside(ax)
+
+
+def methods_in(number, results):
+    """The methods of ``results`` that the paper's figure ``number`` (2 or 3) shows."""
+    return _in_figure(number, results)
 
 
 def _in_figure(number, results, *, hc=None):
