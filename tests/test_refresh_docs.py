@@ -150,6 +150,45 @@ def test_the_docs_quote_measured_percentages_from_generated_blocks():
     assert not unmatched, f"quoted in prose, shown by no generated block: {unmatched}"
 
 
+#: whole numbers of three or more digits the prose may state without a block: exit codes, limits,
+#: the wire format's byte offsets, ports, and the references' years, volumes and pages
+WHOLE_SETTINGS = {
+    "README.md": {"130"},
+    "docs/conversions.md": {"1975", "1990", "112", "369", "2011", "357", "2004", "209", "1882", "156",
+                            "1965"},
+    "docs/fitting.md": {"65,536", "2,000,000"},
+    "docs/live.md": {"130", "268", "264", "4096", "248", "9001"},
+    "docs/sweeps.md": {"130", "128"},
+    "docs/teleoperation.md": {"3600", "7200", "65,536"},
+}
+#: a whole number of three or more digits (``1,000,000`` too), not part of a decimal, a longer
+#: token, a percentage or scientific notation
+WHOLE = re.compile(r"(?<![\w.\-/,])(\d{1,3}(?:,\d{3})+|\d{3,})(?![\w.]*[/\\])(?![\d.,]\d|e[-+]?\d|%)",
+                   re.I)
+
+
+def test_the_docs_quote_measured_whole_numbers_from_generated_blocks():
+    """Every whole number of three or more digits in the prose, outside inline code, is one a
+    generated block shows, or one of :data:`WHOLE_SETTINGS` (a measurement typed into prose, a
+    count of runs or a time, goes stale)."""
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    shown = []
+    for page in pages:
+        shown += _prose_and_blocks(page.read_text(encoding="utf-8"))[1]
+    unmatched, checked = [], 0
+    for page in pages:
+        name = page.relative_to(ROOT).as_posix()
+        prose = re.sub(r"`[^`]*`", "", _prose_and_blocks(page.read_text(encoding="utf-8"))[0])
+        for text in WHOLE.findall(prose):
+            if text in WHOLE_SETTINGS.get(name, ()):
+                continue
+            checked += 1
+            if float(text.replace(",", "")) not in shown:
+                unmatched.append(f"{name}: {text}")
+    assert checked > 50, "the pattern no longer matches the docs' whole numbers"
+    assert not unmatched, f"quoted in prose, shown by no generated block: {unmatched}"
+
+
 def test_a_number_changed_by_hand_is_stale_and_refreshed_back(tmp_path):
     root = copy_pages(tmp_path)
     readme = root / "README.md"
