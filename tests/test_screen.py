@@ -86,3 +86,47 @@ def test_a_spike_among_the_held_samples_moves_nothing(name, channel, index, valu
         assert abs(spiked.predict_force(*probe) - clean.predict_force(*probe)) < 1e-9 * scale
     assert spiked.counts["rejected"] >= clean.counts["rejected"] + 1
     assert sum(spiked.counts.values()) == len(d)
+
+
+def _clean_records():
+    """Records whose first samples change fast but hold no spike: a ramp then a hold, a 10 Hz
+    press through a toe, a dwell then a press, a tenfold stiffness step among the first 50."""
+    rng = np.random.default_rng(2)
+    k = np.arange(400)
+    d = 1e-4 + 1e-5 * np.minimum(k, 20) + 1e-8 * rng.standard_normal(400)
+    dd = np.gradient(d, 1e-3)
+    yield "ramp then hold", d, dd, d**1.5 * (1e4 + 50.0 * dd)
+    k = np.arange(200)
+    d = 1e-3 + 1e-5 * k
+    force = 0.01 + 1e8 * np.clip(d - d[35], 0.0, None) ** 2 + 1e-3 * np.random.default_rng(0).normal(size=200)
+    yield "10 Hz toe", d, np.full(200, 1e-4), force
+    t = np.arange(3000) * 1e-3
+    d = np.where(t < 0.04, 0.01, 0.01 + 0.02 * np.sin(2.0 * (t - 0.04)) ** 2)
+    dd = np.gradient(d, 1e-3)
+    yield "dwell then press", d, dd, d**1.5 * (300.0 + 122.0 * dd)
+    d, dd = 0.05 + 0.02 * np.sin(2.0 * t), 0.04 * np.cos(2.0 * t)
+    stiffness = np.where(np.arange(3000) < 46, 300.0, 3e3)
+    yield "stiffness x10 at sample 46", d, dd, d**1.5 * (stiffness + 122.0 * dd)
+
+
+@pytest.mark.parametrize("name", HOLDING)
+def test_the_spike_screen_drops_nothing_of_a_record_that_changes_fast_at_its_start(name):
+    """A fast rise, a step of depth or of material agrees with one side of it: no spike. The
+    screen runs once the first 50 samples are held and recounts what it drops as rejected, after
+    the history recorded it as used: every rejection is one the history shows (bayes's own
+    innovation test judges held samples too)."""
+    from huntcrossley.estimators.policy import REJECTED
+
+    for label, d, dd, force in _clean_records():
+        est = make(name)
+        status = np.asarray(est.run(d[:50], dd[:50], force[:50]).status)
+        assert est.counts["rejected"] == np.count_nonzero(status == REJECTED), label
+        assert name == "bayes" or est.counts["rejected"] == 0, label
+
+
+def test_a_spike_beside_a_good_sample_drops_only_the_spike():
+    d, dd, force = _record()
+    force[48] *= 50.0
+    est = make("lm")
+    est.run(d, dd, force)
+    assert est.counts["rejected"] == 1

@@ -38,11 +38,12 @@ ACCEPT, REJECT, CHANGE = 0, 1, 2
 #: health bookkeeping: fractions of recent samples (forgetting HEALTH_ALPHA), a checkpoint of the
 #: estimate every CHECKPOINT used samples
 HEALTH_ALPHA, CHECKPOINT = 1.0 / 500.0, 1000
-#: a held sample is a spike where a channel lies further from the median of its four neighbours
-#: than SPIKE_MADS median absolute deviations of that channel's held values plus SPIKE_SIZES times
-#: their median's size: a gross error only (the held samples set the scales the innovation test
-#: judges by, so it cannot judge them; a derived rate's edge, even reversed, is no spike)
-SPIKE_MADS, SPIKE_SIZES = 20.0, 2.0
+#: a held sample is a spike where, on each side that has two samples, a channel lies further
+#: from their mean than SPIKE_STEPS times the step between them plus SPIKE_SHARE of their mean's
+#: size, in the same direction on both sides: an isolated gross error, not a fast rise or a step
+#: (which agree with one side), judged without any scale (the held samples set the scales the
+#: innovation test judges by, so it cannot judge them)
+SPIKE_STEPS, SPIKE_SHARE = 20.0, 0.01
 
 
 def guard_fields(p):
@@ -133,96 +134,52 @@ def _value(x, k, exp_of):
 
 
 @helper
-def _order_stat(x, count, exp_of, centre, rank):
-    """The ``rank``-th smallest of ``|v_k - centre|`` (``v_k = x_k``, or ``e^x_k`` when
-    ``exp_of``; ``centre`` NaN: of ``v_k`` itself) over ``count`` values, without a copy."""
-    for i in range(count):
-        vi = _value(x, i, exp_of)
-        vi = vi if math.isnan(centre) else abs(vi - centre)
-        below = equal = 0
-        for j in range(count):
-            vj = _value(x, j, exp_of)
-            vj = vj if math.isnan(centre) else abs(vj - centre)
-            below += vj < vi
-            equal += vj == vi
-        if below <= rank < below + equal:
-            return vi
-    return math.nan
+def _side_deviation(v, near, far):
+    """How far ``v`` lies beyond what the side ``near, far`` (the nearer sample first) allows:
+    positive above, negative below, 0 within :data:`SPIKE_STEPS` steps of their mean."""
+    mean = 0.5 * (near + far)
+    allowed = SPIKE_STEPS * abs(near - far) + SPIKE_SHARE * abs(mean)
+    excess = abs(v - mean) - allowed
+    return 0.0 if not excess > 0.0 else math.copysign(excess, v - mean)
 
 
 @helper
-def _median(x, count, exp_of, centre):
-    return 0.5 * (_order_stat(x, count, exp_of, centre, (count - 1) // 2)
-                  + _order_stat(x, count, exp_of, centre, count // 2))
-
-
-@helper
-def _last_if_nan(v):
-    return math.inf if math.isnan(v) else v
-
-
-@helper
-def _median_of_four(w, x, y, z):
-    """The median of those of ``w, x, y, z`` that are not NaN (two to four of them)."""
-    v0, v1, v2, v3 = _last_if_nan(w), _last_if_nan(x), _last_if_nan(y), _last_if_nan(z)
-    v0, v1 = min(v0, v1), max(v0, v1)  # a sorting network for four
-    v2, v3 = min(v2, v3), max(v2, v3)
-    v0, v2 = min(v0, v2), max(v0, v2)
-    v1, v3 = min(v1, v3), max(v1, v3)
-    v1, v2 = min(v1, v2), max(v1, v2)
-    m = (not math.isnan(w)) + (not math.isnan(x)) + (not math.isnan(y)) + (not math.isnan(z))
-    if m == 4:
-        return 0.5 * (v1 + v2)
-    if m == 3:
-        return v1
-    return 0.5 * (v0 + v1)
-
-
-@helper
-def _spike_limit(x, count, exp_of):
-    """:data:`SPIKE_MADS` median absolute deviations of the held values plus :data:`SPIKE_SIZES`
-    times their median's size; infinite (no screen) where most of them are equal, as a held
-    depth's rate is, which gives the deviations no scale."""
-    med = _median(x, count, exp_of, math.nan)
-    mad = _median(x, count, exp_of, med)
-    return SPIKE_MADS * mad + SPIKE_SIZES * abs(med) if mad > 0.0 else math.inf
-
-
-@helper
-def _beside(x, k, count, exp_of):
-    return _value(x, k, exp_of) if k < count else math.nan
+def _is_spike(x, k, count, exp_of, before2, before1):
+    """Whether sample ``k`` of channel ``x`` is a spike (:data:`SPIKE_STEPS`); ``before2`` and
+    ``before1`` are samples ``k-2`` and ``k-1`` as held (their places may hold later ones)."""
+    v = _value(x, k, exp_of)
+    left = _side_deviation(v, before1, before2) if k >= 2 else 0.0
+    right = (_side_deviation(v, _value(x, k + 1, exp_of), _value(x, k + 2, exp_of))
+             if k + 2 < count else 0.0)
+    if k >= 2 and k + 2 < count:
+        return left * right > 0.0  # beyond both sides, the same way
+    return left != 0.0 or right != 0.0  # at an end, beyond the one side there is
 
 
 @occasional
-def drop_spikes(s, a, b, c, count, log_a):
-    """Drop the spikes (:data:`SPIKE_MADS`) among the first ``count`` held samples, channels
-    ``a`` (logarithms when ``log_a``), ``b``, ``c``: the rest move down in order, each dropped
-    one before the last recounted as rejected (the last, this step's sample, is counted by the
-    caller). Returns ``(how many remain, whether the last was dropped)``."""
-    if count < 5:
+def drop_spikes(s, depth, rate, force, count, log_depth):
+    """Drop the spikes (:data:`SPIKE_STEPS`) among the first ``count`` held samples, by channel
+    ``depth`` (logarithms when ``log_depth``), ``rate``, ``force``: the rest move down in order,
+    each dropped one before the last recounted as rejected (the last, this step's sample, is
+    counted by the caller). Returns ``(how many remain, whether the last was dropped)``."""
+    if count < 3:
         return count, False
-    limit_a, limit_b, limit_c = _spike_limit(a, count, log_a), _spike_limit(b, count, False), \
-        _spike_limit(c, count, False)
-    # the values of samples k-2 and k-1 as held (their places may hold later samples by now)
-    a2 = a1 = b2 = b1 = c2 = c1 = math.nan
+    d2 = d1 = v2 = v1 = f2 = f1 = math.nan  # samples k-2 and k-1 as held
     kept = 0
+    spike = False
     for k in range(count):
-        va, vb, vc = _value(a, k, log_a), b[k], c[k]
-        raw = a[k]
-        spike = (abs(va - _median_of_four(a2, a1, _beside(a, k + 1, count, log_a),
-                                          _beside(a, k + 2, count, log_a))) > limit_a
-                 or abs(vb - _median_of_four(b2, b1, _beside(b, k + 1, count, False),
-                                             _beside(b, k + 2, count, False))) > limit_b
-                 or abs(vc - _median_of_four(c2, c1, _beside(c, k + 1, count, False),
-                                             _beside(c, k + 2, count, False))) > limit_c)
+        dk, vk, fk = _value(depth, k, log_depth), rate[k], force[k]
+        raw = depth[k]
+        spike = (_is_spike(depth, k, count, log_depth, d2, d1) or _is_spike(rate, k, count, False, v2, v1)
+                 or _is_spike(force, k, count, False, f2, f1))
         if spike and k < count - 1:
             s.counts[USED] -= 1.0
             s.counts[REJECTED] += 1.0
         if not spike:
-            a[kept], b[kept], c[kept] = raw, vb, vc
+            depth[kept], rate[kept], force[kept] = raw, vk, fk
             kept += 1
-        a2, a1, b2, b1, c2, c1 = a1, va, b1, vb, c1, vc
-    return kept, kept < count and spike
+        d2, d1, v2, v1, f2, f1 = d1, dk, v1, vk, f1, fk
+    return kept, spike
 
 
 @helper
