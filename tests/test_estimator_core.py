@@ -325,3 +325,8 @@ def test_a_flag_takes_true_or_false_not_anything_truthy(name, setting, value):
 def test_non_finite_settings_are_refused_not_carried_into_the_state(name, settings, needle):
     with pytest.raises(InputError, match=re.escape(needle)):
         make(name, **settings)
+
+
+def test_a_flag_takes_numpys_booleans_and_integers_0_and_1():
+    assert make("ekf", log_params=np.bool_(False)).log_params is False
+    assert make("ekf", use_rate=np.int64(1)).use_rate is True

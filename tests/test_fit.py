@@ -460,6 +460,31 @@ def test_a_rate_column_is_read_in_its_own_unit(tmp_path, position, rate, factor)
     np.testing.assert_allclose(read_csv(p).dd, dd, rtol=1e-9, atol=1e-15)  # written to 10 digits
 
 
+@pytest.mark.parametrize("columns,scales", [
+    (["t", "depth_µm", "velocity_mm_s", "force"], (1.0, 1e6, 1e3, 1.0)),
+    (["t", "Depth µm", "velocity mm/s", "Force (N)"], (1.0, 1e6, 1e3, 1.0)),
+    (["Time (s)", "Position (mm) abs", "rate", "Fz [1]"], (1.0, 1e3, 1e3, 1.0)),
+    (["time", "depth", "rate", "Force (ch 1)"], (1.0, 1.0, 1.0, 1.0)),
+])
+def test_units_as_last_words_and_bracketed_words_read_right(tmp_path, columns, scales):
+    """A unit as the name's last words (``depth_µm``, ``velocity_mm_s``), the first of a
+    bracket's comma-separated words; a bracket of several words or none a letter is no unit."""
+    t, d, dd, f = probe(n=200, noise=0.0)
+    p = write_csv(tmp_path / "u.csv", [], columns,
+                  zip(t * scales[0], d * scales[1], dd * scales[2], f * scales[3], strict=True))
+    rec = read_csv(p)
+    np.testing.assert_allclose(rec.d, d, rtol=1e-9)
+    np.testing.assert_allclose(rec.dd, dd, rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(rec.force, f, rtol=1e-9)
+
+
+def test_the_first_of_a_brackets_comma_separated_words_is_its_unit():
+    from huntcrossley.columns import FORCE_UNITS, unit_of
+
+    assert unit_of("Force (N, filtered)", FORCE_UNITS) == "n"
+    assert unit_of("Load [kN, raw]", FORCE_UNITS) == "kn"
+
+
 def test_a_rate_unit_it_cannot_read_is_refused(tmp_path):
     t, d, dd, f = probe(n=200, noise=0.0)
     p = write_csv(tmp_path / "rate.csv", [], ["time", "depth", "rate (in/s)", "force"],

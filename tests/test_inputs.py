@@ -120,7 +120,7 @@ def test_a_blank_line_in_a_one_column_trace_is_a_lost_packet_not_a_shift(tmp_pat
     """The docs: an empty cell marks a lost packet; in a one-column trace that cell is a blank
     line (skipped, it shifted every later delay by a packet); blank lines at the end are none."""
     trace = tmp_path / "trace.csv"
-    trace.write_text("delay\n0.1\n\n0.3\n  \n0.5\n\n\n")
+    trace.write_text("delay\n\n0.1\n\n0.3\n  \n0.5\n\n\n")  # none before the first row either
     fwd, bwd = read_delay_trace(trace)
     np.testing.assert_array_equal(fwd, [0.1, np.nan, 0.3, np.nan, 0.5])
     np.testing.assert_array_equal(bwd, fwd)

@@ -21,10 +21,16 @@ class InputError(ValueError):
     """A bad argument or data value, with a one-line message naming the problem."""
 
 
+def _is_bool(value) -> bool:
+    """A Python or NumPy bool (``numpy.bool_``, named ``bool`` from NumPy 2)."""
+    return isinstance(value, bool) or (type(value).__module__ == "numpy"
+                                       and type(value).__name__ in ("bool", "bool_"))
+
+
 def finite(name: str, value) -> float:
     """Return ``value`` as a float, raising :class:`InputError` if it is not a finite number."""
     try:
-        if isinstance(value, bool) or type(value).__name__ == "bool_":
+        if _is_bool(value):
             raise TypeError  # True is no number of a setting's
         v = float(value)
     except (TypeError, ValueError, OverflowError):
@@ -37,10 +43,10 @@ def finite(name: str, value) -> float:
 def flag(name: str, value) -> bool:
     """Return ``value`` as a bool: True, False (NumPy's too), 1 or 0; anything else (``"no"``, a
     NaN, a list) raises :class:`InputError`, where ``bool()`` would read it as True."""
-    if isinstance(value, bool) or type(value).__name__ == "bool_":
+    if _is_bool(value):
         return bool(value)
-    if isinstance(value, int) and value in (0, 1):
-        return bool(value)
+    if hasattr(value, "__index__") and value.__index__() in (0, 1):  # int, NumPy's integers
+        return bool(value.__index__())
     raise InputError(f"{name} must be true or false, got {value!r}")
 
 

@@ -36,15 +36,26 @@ RATE_NAMES = ("depth rate", "penetration rate", "rate", "velocity", "speed")
 _SUFFIXES = {*UNITS, *TIME_UNITS, *FORCE_UNITS}
 
 
+def _folded(text):
+    return text.lower().replace("µ", "u").replace("μ", "u")
+
+
 def unit_of(name, known=()):
-    """The unit a column name carries, lower case, ``µ`` as ``u``: in brackets (any text), or as a
-    last word that is one of the ``known`` units or of :data:`FOREIGN_SUFFIXES`; None if none."""
+    """The unit a column name carries, lower case, ``µ`` as ``u``, or None: in brackets, the
+    bracket's one word (``(mm)``, ``[µN]``, ``(mm/s)``, ``(%)``) or the first of several before a
+    comma (``(N, filtered)``; several words otherwise, ``(ch 1)``, or a number, ``[1]``, are no
+    unit);
+    else a last word that is one of the ``known`` units or of :data:`FOREIGN_SUFFIXES`
+    (``depth_mm``, ``depth µm``), or a length over a time (``velocity mm/s``, ``velocity_mm_s``)."""
     m = re.search(r"[\(\[]\s*([^\(\)\[\]]*?)\s*[\)\]]", name)
-    if m:
-        return m.group(1).lower().replace("µ", "u").replace("μ", "u").replace(" ", "") or None
-    m = re.search(r"[\s_\-]([a-zA-Z]+)\s*$", name)
-    if m and (m.group(1).lower() in known or m.group(1).lower() in FOREIGN_SUFFIXES):
-        return m.group(1).lower()
+    if m and not re.fullmatch(r"[\d\s.]*", m.group(1)):
+        words = m.group(1).split(",")[0].split()
+        return _folded(words[0]) if len(words) == 1 else None
+    words = [_folded(w) for w in re.split(r"[\s_\-]+", name.strip()) if w]
+    if len(words) > 1 and (words[-1] in known or words[-1] in FOREIGN_SUFFIXES or "/" in words[-1]):
+        return words[-1]
+    if len(words) > 2 and words[-2] in UNITS and words[-1] in TIME_UNITS:
+        return f"{words[-2]}/{words[-1]}"
     return None
 
 
@@ -81,7 +92,7 @@ def position_unit_of(name, position_unit):
 def rate_scale(name, position_unit):
     """The factor to m/s of a rate column: its header's unit, a length over a time (``mm/s``),
     or, without one, the position's unit per second."""
-    unit = unit_of(name)
+    unit = unit_of(name, ())
     if unit is None:
         return UNITS[position_unit]
     length, _, time = unit.partition("/")
@@ -94,8 +105,10 @@ def rate_scale(name, position_unit):
 def _bare(name):
     """A column name without its unit (bracketed, or a known unit as its last word), lower case,
     with ``_`` and ``-`` read as spaces."""
-    words = re.sub(r"[_\-\s]+", " ", re.sub(r"[\(\[].*?[\)\]]", "", name)).strip().lower().split()
-    if len(words) > 1 and words[-1] in _SUFFIXES | FOREIGN_SUFFIXES:
+    words = _folded(re.sub(r"[_\-\s]+", " ", re.sub(r"[\(\[].*?[\)\]]", "", name))).strip().split()
+    if len(words) > 2 and words[-2] in UNITS and words[-1] in TIME_UNITS:  # velocity_mm_s
+        words = words[:-2]
+    elif len(words) > 1 and (words[-1] in _SUFFIXES | FOREIGN_SUFFIXES or "/" in words[-1]):
         words = words[:-1]
     return " ".join(words)
 

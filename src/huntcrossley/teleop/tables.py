@@ -92,8 +92,8 @@ def iter_rows(path, what, max_bytes=None):
         rows = blanks = 0
         try:
             for fields in reader:
-                if not fields:  # a blank line: an empty cell of a one-column table, else nothing
-                    blanks += width == 1
+                if not fields:  # between a one-column table's rows, a blank line is its empty cell
+                    blanks += width == 1 and rows > 0
                     continue
                 if width is None:
                     width = len(fields)
