@@ -39,11 +39,12 @@ ACCEPT, REJECT, CHANGE = 0, 1, 2
 #: estimate every CHECKPOINT used samples
 HEALTH_ALPHA, CHECKPOINT = 1.0 / 500.0, 1000
 #: a held sample is a spike where, on each side that has two samples, a channel lies further
-#: from their mean than SPIKE_STEPS times the step between them plus SPIKE_SHARE of their mean's
-#: size, in the same direction on both sides: an isolated gross error, not a fast rise or a step
-#: (which agree with one side), judged without any scale (the held samples set the scales the
-#: innovation test judges by, so it cannot judge them)
-SPIKE_STEPS, SPIKE_SHARE = 20.0, 0.01
+#: from their mean than SPIKE_STEPS times the larger of the step between them and the channel's
+#: median step (over the last SPIKE_WINDOW held samples: the noise's scale), plus SPIKE_SHARE of
+#: their mean's size, in the same direction on both sides: an isolated gross error, not a fast
+#: rise or a step, which agree with one side (the held samples set the scales the innovation
+#: test judges by, so it cannot judge them)
+SPIKE_STEPS, SPIKE_SHARE, SPIKE_WINDOW = 20.0, 0.01, 64
 
 
 def guard_fields(p):
@@ -134,22 +135,46 @@ def _value(x, k, exp_of):
 
 
 @helper
-def _side_deviation(v, near, far):
+def _median_step(x, count, exp_of):
+    """The median of ``|x_k - x_k-1|`` over the last :data:`SPIKE_WINDOW` of ``count`` samples,
+    by rank (no copy; at most SPIKE_WINDOW^2 comparisons)."""
+    lo = max(1, count - SPIKE_WINDOW)
+    m = count - lo
+    lower, upper = (m - 1) // 2, m // 2
+    found_lower = found_upper = math.nan
+    for i in range(lo, count):
+        step = abs(_value(x, i, exp_of) - _value(x, i - 1, exp_of))
+        below = equal = 0
+        for j in range(lo, count):
+            other = abs(_value(x, j, exp_of) - _value(x, j - 1, exp_of))
+            below += other < step
+            equal += other == step
+        if below <= lower < below + equal:
+            found_lower = step
+        if below <= upper < below + equal:
+            found_upper = step
+    return 0.5 * (found_lower + found_upper)
+
+
+@helper
+def _side_deviation(v, near, far, scale):
     """How far ``v`` lies beyond what the side ``near, far`` (the nearer sample first) allows:
-    positive above, negative below, 0 within :data:`SPIKE_STEPS` steps of their mean."""
+    positive above, negative below, 0 within :data:`SPIKE_STEPS` steps (the larger of theirs and
+    ``scale``) of their mean."""
     mean = 0.5 * (near + far)
-    allowed = SPIKE_STEPS * abs(near - far) + SPIKE_SHARE * abs(mean)
+    allowed = SPIKE_STEPS * max(abs(near - far), scale) + SPIKE_SHARE * abs(mean)
     excess = abs(v - mean) - allowed
     return 0.0 if not excess > 0.0 else math.copysign(excess, v - mean)
 
 
 @helper
-def _is_spike(x, k, count, exp_of, before2, before1):
+def _is_spike(x, k, count, exp_of, before2, before1, scale):
     """Whether sample ``k`` of channel ``x`` is a spike (:data:`SPIKE_STEPS`); ``before2`` and
-    ``before1`` are samples ``k-2`` and ``k-1`` as held (their places may hold later ones)."""
+    ``before1`` are samples ``k-2`` and ``k-1`` as held (their places may hold later ones),
+    ``scale`` the channel's median step."""
     v = _value(x, k, exp_of)
-    left = _side_deviation(v, before1, before2) if k >= 2 else 0.0
-    right = (_side_deviation(v, _value(x, k + 1, exp_of), _value(x, k + 2, exp_of))
+    left = _side_deviation(v, before1, before2, scale) if k >= 2 else 0.0
+    right = (_side_deviation(v, _value(x, k + 1, exp_of), _value(x, k + 2, exp_of), scale)
              if k + 2 < count else 0.0)
     if k >= 2 and k + 2 < count:
         return left * right > 0.0  # beyond both sides, the same way
@@ -164,14 +189,17 @@ def drop_spikes(s, depth, rate, force, count, log_depth):
     counted by the caller). Returns ``(how many remain, whether the last was dropped)``."""
     if count < 3:
         return count, False
+    scale_d = _median_step(depth, count, log_depth)
+    scale_v, scale_f = _median_step(rate, count, False), _median_step(force, count, False)
     d2 = d1 = v2 = v1 = f2 = f1 = math.nan  # samples k-2 and k-1 as held
     kept = 0
     spike = False
     for k in range(count):
         dk, vk, fk = _value(depth, k, log_depth), rate[k], force[k]
         raw = depth[k]
-        spike = (_is_spike(depth, k, count, log_depth, d2, d1) or _is_spike(rate, k, count, False, v2, v1)
-                 or _is_spike(force, k, count, False, f2, f1))
+        spike = (_is_spike(depth, k, count, log_depth, d2, d1, scale_d)
+                 or _is_spike(rate, k, count, False, v2, v1, scale_v)
+                 or _is_spike(force, k, count, False, f2, f1, scale_f))
         if spike and k < count - 1:
             s.counts[USED] -= 1.0
             s.counts[REJECTED] += 1.0
