@@ -280,3 +280,18 @@ def test_kalman_filters_match_filterpy(name):
         np.testing.assert_allclose(ours.P, peer.P, rtol=1e-6, atol=1e-15)
         compared += 1
     assert compared == 19
+
+
+@pytest.mark.parametrize("name", ["ekf", "ukf"])
+def test_a_filter_whose_own_step_is_refused_in_a_row_starts_again(name):
+    """A tenfold stiffer material where the filter has just started (a noise-free record holds
+    500 samples before the filter starts): the innovation test accepts the samples, but each step
+    towards them would leave the plausibility box, refused. Ten refusals in a row are a changed
+    material, as ten rejections are: the filter starts again and follows (it rejected all 2,500
+    remaining samples)."""
+    t = np.arange(3000) * 1e-3
+    d, dd = 0.05 + 0.02 * np.sin(2.0 * t), 0.04 * np.cos(2.0 * t)
+    stiffness = np.where(np.arange(3000) < 500, 300.0, 3000.0)
+    est = make(name)
+    est.run(d, dd, d**1.5 * (stiffness + 122.0 * dd))
+    assert est.counts["rejected"] <= 20 and est.K == pytest.approx(3000.0, rel=0.01)

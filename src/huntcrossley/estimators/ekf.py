@@ -31,6 +31,7 @@ from huntcrossley.estimators.kalman_common import (
     record_theta,
     unpack_kalman,
 )
+from huntcrossley.estimators.kalman_restart import after_update
 from huntcrossley.estimators.loops import kalman_kernels
 from huntcrossley.model.law import hc_gradient_ln, hc_motion_gradient
 
@@ -94,7 +95,7 @@ def _ekf_update(s, g, d, dd, force):
         s.S_work[2, c] = s.C[1, c]
     for a in range(3):
         s.S_work[a, a] += s.r[a]
-    return measurement_update(s, m, log_params), predicted
+    return after_update(s, g, measurement_update(s, m, log_params)), predicted
 
 
 

@@ -108,7 +108,7 @@ _GUARD, _GUARD_BOOK = guard_fields(3)
 KALMAN_STATE = Layout(
     "KalmanState", __name__,
     x=(NX,), P=(NX, NX), q=(NX,), r=(3,), started=(1,), y=(3,), S=(3, 3), wm=(NS,), wc=(NS,),
-    ln_c=(1,), reopen=(3,), boot=(3, BOOTSTRAP_MAX), boot_n=(1,), tuning=(6,), **_GUARD,
+    ln_c=(1,), reopen=(3,), boot=(3, BOOTSTRAP_MAX), boot_n=(1,), tuning=(6,), refused=(1,), **_GUARD,
     fit_M=(3, 3), fit_M2=(3, 3), fit_u=(3,), fit_j=(4,),
     bookkeeping=_GUARD_BOOK,
     xp=(NX,), Pp=(NX, NX), H=(3, NX), C=(NX, 3), S_work=(3, 3), L=(3, 3), gain=(NX, 3), col=(3,),

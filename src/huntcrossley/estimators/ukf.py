@@ -32,6 +32,7 @@ from huntcrossley.estimators.kalman_common import (
     state_params,
     unpack_kalman,
 )
+from huntcrossley.estimators.kalman_restart import after_update
 from huntcrossley.estimators.loops import kalman_kernels
 from huntcrossley.estimators.policy import REJECTED
 from huntcrossley.linalg import cholesky
@@ -122,7 +123,7 @@ def _ukf_update(s, g, d, dd, force):
         for i in range(NX):
             for a in range(m):
                 s.C[i, a] += s.wc[k] * (s.sig[k, i] - s.xp[i]) * (s.Z[k, a] - s.zp[a])
-    return measurement_update(s, m, log_params), predicted
+    return after_update(s, g, measurement_update(s, m, log_params)), predicted
 
 
 
