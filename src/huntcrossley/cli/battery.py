@@ -10,7 +10,6 @@ from huntcrossley.cli.common import _method_names, _whole, emit_json, method_lis
 def cmd_battery(args):
     from huntcrossley._files import write_text
     from huntcrossley._json import dumps
-    from huntcrossley._validate import InputError
     from huntcrossley.experiments.battery import (
         CASES,
         battery_methods,
@@ -24,10 +23,7 @@ def cmd_battery(args):
     methods = battery_methods(methods)
     cases = list(CASES) if args.cases is None else select_cases(args.cases)
     if args.out:  # before the run: names the outputs cannot take are refused at once
-        out = figures.check_targets(args.out, ["battery"])
-        taken = [p for p in (out / "battery.txt", out / "battery.json") if p.is_dir()]
-        if taken:
-            raise InputError(f"cannot write {taken[0]}: a directory has that name")
+        figures.check_targets(args.out, ["battery"], ("txt", "png", "svg", "json"))
     print(f"battery: {len(cases)} cases x {len(methods)} methods, {args.jobs} process"
           + ("es" if args.jobs > 1 else ""), file=sys.stderr, flush=True)
     results = run_battery(methods, cases, jobs=args.jobs, progress=sys.stderr)

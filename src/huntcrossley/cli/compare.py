@@ -27,16 +27,16 @@ def cmd_compare(args):
         noise_position=args.noise_position, noise_velocity=args.noise_velocity,
     )
     methods = method_list(args.methods)
+    drawn = ((2, "figure2_nonlinear", figures.figure_2), (3, "figure3_linearised", figures.figure_3))
     if args.out:  # before the run: a name the figures cannot take is refused at once
-        figures.check_targets(args.out, ["figure2_nonlinear", "figure3_linearised"])
+        figures.check_targets(args.out, [stem for _, stem, _ in drawn])
     traj, results = compare(setup, methods, progress=sys.stderr)
     for r in results.values():
         if r.warning():
             print(f"{PROG}: warning: {r.warning()}", file=sys.stderr)
     paths = []
     if args.out:
-        for number, stem, draw in ((2, "figure2_nonlinear", figures.figure_2),
-                                   (3, "figure3_linearised", figures.figure_3)):
+        for number, stem, draw in drawn:
             if figures.methods_in(number, results):
                 paths += figures.save(draw(traj, results, setup), args.out, stem)
             else:  # an empty figure would say nothing
