@@ -97,26 +97,36 @@ def test_the_docs_quote_measured_numbers_from_generated_blocks():
     assert not unmatched, f"quoted in prose, shown by no generated block: {unmatched}"
 
 
+def _quoted_beside_blocks(pattern, skip, shown_as):
+    """Over the README's and the docs' prose outside inline code: how many numbers ``pattern``
+    finds that ``skip(page, text)`` does not pass over, and ``"page: text"`` of those that
+    ``shown_as(text, shown)`` finds in no generated block (``shown``: every block's numbers)."""
+    pages = [(p.relative_to(ROOT).as_posix(), _prose_and_blocks(p.read_text(encoding="utf-8")))
+             for p in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]]
+    shown = [y for _, (_, numbers) in pages for y in numbers]
+    unmatched, checked = [], 0
+    for name, (prose, _) in pages:
+        for text in pattern.findall(re.sub(r"`[^`]*`", "", prose)):
+            if skip(name, text):
+                continue
+            checked += 1
+            if not shown_as(text, shown):
+                unmatched.append(f"{name}: {text}")
+    return checked, unmatched
+
+
 def test_the_docs_quote_measured_decimals_from_generated_blocks():
     """Every decimal number (two or more significant digits) in the README's and the docs' prose,
     outside inline code (commands, settings), is one of a generated block's, on any page, as
     rounded, or a setting listed in :data:`SETTINGS`."""
-    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-    shown = []
-    for page in pages:
-        shown += _prose_and_blocks(page.read_text(encoding="utf-8"))[1]
-    unmatched, checked = [], 0
-    for page in pages:
-        name = page.relative_to(ROOT).as_posix()
-        prose = re.sub(r"`[^`]*`", "", _prose_and_blocks(page.read_text(encoding="utf-8"))[0])
-        for text in DECIMAL.findall(prose):
-            if len(text.lstrip("-").replace(".", "").lstrip("0")) < 2 or text in SETTINGS.get(name, ()):
-                continue
-            checked += 1
-            places, value = len(text.split(".")[1]), float(text)
-            # a negative one may be quoted as a fall ("K -6.2 %" of a block's "6.2 lower")
-            if not any(round(y, places) in (value, abs(value)) for y in shown):
-                unmatched.append(f"{name}: {text}")
+    def shown_as(text, shown):
+        places, value = len(text.split(".")[1]), float(text)
+        # a negative one may be quoted as a fall ("K -6.2 %" of a block's "6.2 lower")
+        return any(round(y, places) in (value, abs(value)) for y in shown)
+
+    checked, unmatched = _quoted_beside_blocks(
+        DECIMAL, lambda name, text: (len(text.lstrip("-").replace(".", "").lstrip("0")) < 2
+                                     or text in SETTINGS.get(name, ())), shown_as)
     assert checked > 20, "the pattern no longer matches the docs' decimals"
     assert not unmatched, f"quoted in prose, shown by no generated block: {unmatched}"
 
@@ -129,25 +139,15 @@ def test_the_docs_quote_measured_percentages_from_generated_blocks():
     """Every percentage with two or more significant digits in the README's and the docs' prose,
     outside inline code, is one of a generated block's numbers (as a percentage or a fraction),
     on any page, as rounded, or a setting listed in :data:`SETTINGS`."""
-    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-    shown = []
-    for page in pages:
-        shown += _prose_and_blocks(page.read_text(encoding="utf-8"))[1]
-    unmatched, checked = [], 0
-    for page in pages:
-        name = page.relative_to(ROOT).as_posix()
-        prose = re.sub(r"`[^`]*`", "", _prose_and_blocks(page.read_text(encoding="utf-8"))[0])
-        for text in PERCENT.findall(prose):
-            digits = text.lstrip("+-").replace(".", "").lstrip("0")
-            if len(digits) < 2 or text.lstrip("+") in SETTINGS.get(name, ()):
-                continue
-            checked += 1
-            places = len(text.split(".")[1]) if "." in text else 0
-            value = float(text)
-            if not any(round(y, places) == value or round(100.0 * y, places) == value for y in shown):
-                unmatched.append(f"{name}: {text} %")
+    def shown_as(text, shown):
+        places, value = (len(text.split(".")[1]) if "." in text else 0), float(text)
+        return any(round(y, places) == value or round(100.0 * y, places) == value for y in shown)
+
+    checked, unmatched = _quoted_beside_blocks(
+        PERCENT, lambda name, text: (len(text.lstrip("+-").replace(".", "").lstrip("0")) < 2
+                                     or text.lstrip("+") in SETTINGS.get(name, ())), shown_as)
     assert checked > 20, "the pattern no longer matches the docs' percentages"
-    assert not unmatched, f"quoted in prose, shown by no generated block: {unmatched}"
+    assert not unmatched, f"quoted in prose, shown by no generated block: {[u + ' %' for u in unmatched]}"
 
 
 #: whole numbers of three or more digits the prose may state without a block: exit codes, limits,
@@ -171,20 +171,9 @@ def test_the_docs_quote_measured_whole_numbers_from_generated_blocks():
     """Every whole number of three or more digits in the prose, outside inline code, is one a
     generated block shows, or one of :data:`WHOLE_SETTINGS` (a measurement typed into prose, a
     count of runs or a time, goes stale)."""
-    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-    shown = []
-    for page in pages:
-        shown += _prose_and_blocks(page.read_text(encoding="utf-8"))[1]
-    unmatched, checked = [], 0
-    for page in pages:
-        name = page.relative_to(ROOT).as_posix()
-        prose = re.sub(r"`[^`]*`", "", _prose_and_blocks(page.read_text(encoding="utf-8"))[0])
-        for text in WHOLE.findall(prose):
-            if text in WHOLE_SETTINGS.get(name, ()):
-                continue
-            checked += 1
-            if float(text.replace(",", "")) not in shown:
-                unmatched.append(f"{name}: {text}")
+    checked, unmatched = _quoted_beside_blocks(
+        WHOLE, lambda name, text: text in WHOLE_SETTINGS.get(name, ()),
+        lambda text, shown: float(text.replace(",", "")) in shown)
     assert checked > 50, "the pattern no longer matches the docs' whole numbers"
     assert not unmatched, f"quoted in prose, shown by no generated block: {unmatched}"
 
