@@ -65,7 +65,6 @@ class Interrupted(KeyboardInterrupt):
 
 
 _SCRATCH = ".reproduce-"  # prefix of a run's scratch directory inside ``out``
-_EVERY_EXPERIMENT = EXPERIMENTS  # a run of them all compiles ahead (a test's subset does not)
 
 
 @contextlib.contextmanager
@@ -171,7 +170,8 @@ def run_all(out, *, quick=False, progress=None, experiments=None, compile_ahead=
     todo = experiments or EXPERIMENTS
     done, interrupted, fault, ahead = [], None, None, None
     try:
-        ahead = _compile_ahead() if compile_ahead and todo is _EVERY_EXPERIMENT else None
+        # a run of them all compiles ahead (a test's subset does not)
+        ahead = _compile_ahead() if compile_ahead and todo is EXPERIMENTS else None
         for i, (key, label, fn) in enumerate(todo, 1):
             if progress is not None:
                 _progress.start(progress, f"[{i}/{len(todo)}] {label} ...")
