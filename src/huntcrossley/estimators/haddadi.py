@@ -171,11 +171,18 @@ def _reopen(s, force, predicted):
     wrong."""
     if predicted > 0.0:
         s.theta[0] += math.log(force / predicted)
+    _reopen_estimate(s)
+    s.noise[4] = 0.0
+
+
+@helper
+def _reopen_estimate(s):
+    """Reopened as for a changed material (``P += P0``), the residual statistics restarted: the
+    errors of the estimate before say nothing of the next one's noise."""
     for i in range(3):
         s.P[i, i] += s.P0[i]
     s.resid_var[0] = 0.0
     s.resid_n[0] = 0.0
-    s.noise[4] = 0.0
 
 
 @helper
@@ -191,10 +198,7 @@ def _restart_ratio(s, dd):
     for i in range(3):
         s.P[1, i] = 0.0
         s.P[i, 1] = 0.0
-    for i in range(3):  # reopened as for a changed material: ln K and n were fitted with that B/K
-        s.P[i, i] += s.P0[i]
-    s.resid_var[0] = 0.0  # the errors of that estimate say nothing of the next one's noise
-    s.resid_n[0] = 0.0
+    _reopen_estimate(s)  # ln K and n were fitted with that B/K
     s.gate_run[0] = 0.0
 
 
