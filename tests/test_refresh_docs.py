@@ -150,31 +150,36 @@ def test_the_docs_quote_measured_percentages_from_generated_blocks():
     assert not unmatched, f"quoted in prose, shown by no generated block: {[u + ' %' for u in unmatched]}"
 
 
-#: whole numbers of three or more digits the prose may state without a block: exit codes, limits,
-#: the wire format's byte offsets, ports, and the references' years, volumes and pages
+#: whole numbers of two or more digits the prose may state without a block: exit codes, limits,
+#: a benchmark's seed counts, the wire format's byte offsets and sizes, ports, a record's own
+#: speeds, and the references' years, volumes and pages
 WHOLE_SETTINGS = {
-    "README.md": {"130"},
+    "README.md": {"130", "16"},
     "docs/conversions.md": {"1975", "1990", "112", "369", "2011", "357", "2004", "209", "1882", "156",
                             "1965"},
-    "docs/fitting.md": {"65,536", "2,000,000"},
-    "docs/live.md": {"130", "268", "264", "4096", "248", "9001"},
-    "docs/sweeps.md": {"130", "128"},
-    "docs/teleoperation.md": {"3600", "7200", "65,536"},
+    "docs/estimators.md": {"16"},  # the stride's cap; the depths of the n refit
+    # limits (the row limit in minutes at 1 kHz too) and a recording's own speeds
+    "docs/fitting.md": {"65,536", "2,000,000", "33", "15", "79"},
+    "docs/live.md": {"130", "268", "264", "4096", "248", "9001", "16", "64", "28", "48"},
+    "docs/paper-notes.md": {"16"},
+    "docs/sweeps.md": {"130", "128", "16", "53"},
+    "docs/teleoperation.md": {"3600", "7200", "65,536", "16", "64"},
 }
-#: a whole number of three or more digits (``1,000,000`` too), not part of a decimal, a longer
+#: a whole number of two or more digits (``1,000,000`` too), not part of a decimal, a longer
 #: token, a percentage or scientific notation
-WHOLE = re.compile(r"(?<![\w.\-/,])(\d{1,3}(?:,\d{3})+|\d{3,})(?![\w.]*[/\\])(?![\d.,]\d|e[-+]?\d|%)",
+WHOLE = re.compile(r"(?<![\w.\-/,+])(\d{1,3}(?:,\d{3})+|\d{2,})(?![\w.]*[/\\])(?![\d.,]\d|e[-+]?\d|%)",
                    re.I)
 
 
 def test_the_docs_quote_measured_whole_numbers_from_generated_blocks():
-    """Every whole number of three or more digits in the prose, outside inline code, is one a
+    """Every whole number of two or more digits in the prose, outside inline code, is one a
     generated block shows, or one of :data:`WHOLE_SETTINGS` (a measurement typed into prose, a
-    count of runs or a time, goes stale)."""
+    count of runs or a time, goes stale). A two-digit setting that some block happens to show
+    passes unlisted: the check catches a count that no block shows, not every setting."""
     checked, unmatched = _quoted_beside_blocks(
         WHOLE, lambda name, text: text in WHOLE_SETTINGS.get(name, ()),
         lambda text, shown: float(text.replace(",", "")) in shown)
-    assert checked > 50, "the pattern no longer matches the docs' whole numbers"
+    assert checked > 200, "the pattern no longer matches the docs' whole numbers"
     assert not unmatched, f"quoted in prose, shown by no generated block: {unmatched}"
 
 

@@ -81,7 +81,7 @@ HOLD, MAX_NODES = 50, 256
 
 STATE = estimator_layout(
     "BayesState", __name__, theta=(3,), stats=(MAX_NODES, 5), totals=(2,), prior=(MAX_NODES, 7),
-    log_prior=(MAX_NODES,), noise=(2,), scales=(5,), held=(HOLD, 3), nheld=(1,), node=(MAX_NODES, 6),
+    log_prior=(MAX_NODES,), noise=(2,), scales=(5,), held=(3, HOLD), nheld=(1,), node=(MAX_NODES, 6),
     scratch=("node",),
     settings=("nodes", "n_lo", "n_step", "forgetting", "a0", "noise_abs", "noise_rel", "k_mean", "k_sd",
               "b_mean", "b_sd", "physical_k", "physical_b", "positive"))
@@ -190,10 +190,10 @@ def _bootstrap(s, g):
     fed in."""
     sum_ln = sum_f2 = sum_v2 = sum_v = 0.0
     for k in range(HOLD):
-        sum_ln += math.log(s.held[k, 0])
-        sum_v += s.held[k, 1]
-        sum_v2 += s.held[k, 1] ** 2
-        sum_f2 += s.held[k, 2] ** 2
+        sum_ln += math.log(s.held[0, k])
+        sum_v += s.held[1, k]
+        sum_v2 += s.held[1, k] ** 2
+        sum_f2 += s.held[2, k] ** 2
     ln_c = sum_ln / HOLD
     v_s = math.sqrt(sum_v2 / HOLD)
     f_s = math.sqrt(sum_f2 / HOLD)
@@ -228,7 +228,7 @@ def _bootstrap(s, g):
             s.stats[j, i] = 0.0
     s.totals[0] = s.totals[1] = 0.0
     for k in range(HOLD):
-        _absorb(s, g, s.held[k, 0], s.held[k, 1], s.held[k, 2])
+        _absorb(s, g, s.held[0, k], s.held[1, k], s.held[2, k])
     _estimate(s, g)
 
 
@@ -239,11 +239,11 @@ def _held_back(s, g, d, dd, force):
     set the scales) and the holding goes on until ``HOLD`` remain, which bootstrap."""
     m = int(s.nheld[0])
     if m < HOLD:
-        s.held[m, 0], s.held[m, 1], s.held[m, 2] = d, dd, force
+        s.held[0, m], s.held[1, m], s.held[2, m] = d, dd, force
         s.nheld[0] = m + 1
         dropped = False
         if m + 1 == HOLD:
-            kept, dropped = drop_spikes(s, s.held[:, 0], s.held[:, 1], s.held[:, 2], HOLD, False)
+            kept, dropped = drop_spikes(s.counts, s.held[0], s.held[1], s.held[2], HOLD, False)
             s.nheld[0] = kept
             if kept == HOLD:
                 _bootstrap(s, g)

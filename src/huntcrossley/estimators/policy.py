@@ -134,7 +134,7 @@ def _value(x, k, exp_of):
     return math.exp(x[k]) if exp_of else x[k]
 
 
-@helper
+@occasional
 def _median_step(x, count, exp_of):
     """The median of ``|x_k - x_k-1|`` over the last :data:`SPIKE_WINDOW` of ``count`` samples,
     by rank (no copy; at most SPIKE_WINDOW^2 comparisons)."""
@@ -167,7 +167,7 @@ def _side_deviation(v, near, far, scale):
     return 0.0 if not excess > 0.0 else math.copysign(excess, v - mean)
 
 
-@helper
+@occasional
 def _is_spike(x, k, count, exp_of, before2, before1, scale):
     """Whether sample ``k`` of channel ``x`` is a spike (:data:`SPIKE_STEPS`); ``before2`` and
     ``before1`` are samples ``k-2`` and ``k-1`` as held (their places may hold later ones),
@@ -182,11 +182,13 @@ def _is_spike(x, k, count, exp_of, before2, before1, scale):
 
 
 @occasional
-def drop_spikes(s, depth, rate, force, count, log_depth):
+def drop_spikes(counts, depth, rate, force, count, log_depth):
     """Drop the spikes (:data:`SPIKE_STEPS`) among the first ``count`` held samples, by channel
     ``depth`` (logarithms when ``log_depth``), ``rate``, ``force``: the rest move down in order,
-    each dropped one before the last recounted as rejected (the last, this step's sample, is
-    counted by the caller). Returns ``(how many remain, whether the last was dropped)``."""
+    each dropped one before the last recounted as rejected in the status ``counts`` (the last,
+    this step's sample, is counted by the caller). Returns ``(how many remain, whether the last
+    was dropped)``. Called, not inlined, like its channel tests: it runs only while samples are
+    held, and one compiled copy serves every family (every caller passes contiguous rows)."""
     if count < 3:
         return count, False
     scale_d = _median_step(depth, count, log_depth)
@@ -201,8 +203,8 @@ def drop_spikes(s, depth, rate, force, count, log_depth):
                  or _is_spike(rate, k, count, False, v2, v1, scale_v)
                  or _is_spike(force, k, count, False, f2, f1, scale_f))
         if spike and k < count - 1:
-            s.counts[USED] -= 1.0
-            s.counts[REJECTED] += 1.0
+            counts[USED] -= 1.0
+            counts[REJECTED] += 1.0
         if not spike:
             depth[kept], rate[kept], force[kept] = raw, vk, fk
             kept += 1
