@@ -298,10 +298,15 @@ def test_counts_beyond_what_the_loops_hold_are_refused(name, settings, needle):
     ("ukf", {"scale_free": False, "p0": (0.0,) * 5}, "p0 must be positive"),
     ("ekf", {"dt": True}, "dt must be a number, got True"),
     ("ekf", {"scale_free": False, "theta0": "abc"}, "theta0 must be numbers, got 'abc'"),
+    ("lm", {"window": "500"}, "window must be a whole number, got '500'"),
+    ("haddadi", {"forgetting": "0.99"}, "forgetting must be a number, got '0.99'"),
+    ("haddadi", {"theta0": ["1", "2", "1.5"]}, "theta0 must be numbers"),
+    ("ukf", {"alpha": 1e10}, "alpha must be in (0, 1]"),
 ])
 def test_settings_that_would_break_a_read_out_later_are_refused_now(name, settings, needle):
     """A zero prior variance (the filter's P singular: health raised LinAlgError), a bool for a
-    number, text for an array."""
+    number, text for an array or a number (``float("500")`` would take it), a sigma-point spread
+    beyond the state's own (alpha 1e10: the interval then excluded the estimate)."""
     with pytest.raises(InputError, match=re.escape(needle)):
         make(name, **settings)
 

@@ -28,9 +28,10 @@ def _is_bool(value) -> bool:
 
 
 def finite(name: str, value) -> float:
-    """Return ``value`` as a float, raising :class:`InputError` if it is not a finite number."""
+    """Return ``value`` as a float, raising :class:`InputError` if it is not a finite number (a
+    bool or a string, ``"500"``, is not one: a string where a number belongs is a caller's slip)."""
     try:
-        if _is_bool(value):
+        if _is_bool(value) or isinstance(value, (str, bytes)):
             raise TypeError  # True is no number of a setting's
         v = float(value)
     except (TypeError, ValueError, OverflowError):
@@ -73,7 +74,7 @@ MAX_COUNT = 2**31 - 1
 def positive_int(name: str, value) -> int:
     """Return ``value`` as an int from 1 to :data:`MAX_COUNT`."""
     try:
-        whole = not isinstance(value, bool) and float(value).is_integer()
+        whole = not (_is_bool(value) or isinstance(value, (str, bytes))) and float(value).is_integer()
     except (TypeError, ValueError, OverflowError):
         whole = False
     if not whole:
@@ -98,6 +99,8 @@ def finite_array(name: str, values) -> np.ndarray:
     import numpy as np  # here, so that the command line starts without NumPy (cli.main)
 
     try:
+        if isinstance(values, (str, bytes)) or np.asarray(values).dtype.kind in "USb":
+            raise TypeError  # text, or bools, where numbers belong
         a = np.asarray(values, dtype=float)
     except (TypeError, ValueError, OverflowError):
         raise InputError(f"{name} must be numbers, got {values!r}"[:200]) from None
