@@ -106,7 +106,7 @@ def parse_length(text):
     unit = m.group(2).lower() or None
     if unit is not None and unit not in UNITS:
         raise InputError(f"unknown length unit {m.group(2)!r} in {text!r}; use {', '.join(UNITS)}")
-    return Length(finite("length", m.group(1)), unit)
+    return Length(finite("length", float(m.group(1))), unit)  # the pattern matched a number
 
 
 def _metres(length, data_unit):
