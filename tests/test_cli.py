@@ -124,7 +124,6 @@ def test_unknown_flags_point_to_the_subcommand_help(capsys):
     (["compare", "--methods", ","], "--methods names no method"),
     (["compare", "--methods", "lm,lm"], "lm given twice"),
     (["compare", "--methods", ",lm"], "--methods has an empty entry in ',lm'"),
-    (["chebyshev", "--n", "1e6"], "n must be at most 10 (the plausibility box)"),
     (["compare", "--methods", "lm,,ekf"], "--methods has an empty entry"),
     (["compare", "--methods", "lm,nope"], "unknown method(s) nope"),
 ])
@@ -138,8 +137,7 @@ def test_bad_values_refused_at_once_in_one_line(capsys, args, needle):
 
 
 def test_chebyshev_underflow_is_zeros_with_a_note(capsys):
-    # L_d^n = 1e-400 is below the smallest double: every coefficient is 0, and the note says why
-    assert main(["chebyshev", "--n", "10", "--L-delta", "1e-40"]) == 0
+    assert main(["chebyshev", "--n", "1e6"]) == 0
     out = capsys.readouterr().out
     assert "nan" not in out and "theta = [0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000]" in out
     assert "below the float range" in out

@@ -140,18 +140,11 @@ def test_rigidbodydynamics_conversion():
 @pytest.mark.parametrize(
     "K,B,n,what",
     [(-1, 1, 1.5, "K"), (1, -1, 1.5, "B"), (1, 1, 0, "n"), (1, 1, -2, "n"), (math.nan, 1, 1, "K"),
-     (1, math.inf, 1, "B"), (1, 1, 10.5, "n must be at most 10"), (1, 1, "1.5", "n must be a number, got")],
+     (1, math.inf, 1, "B"), (1, 1, "1.5", "n must be a number, got")],
 )
 def test_bad_parameters_name_the_problem(K, B, n, what):
     with pytest.raises(InputError, match=rf"^{what} "):
         HuntCrossley(K, B, n)
-
-
-def test_an_exponent_at_the_box_edge_is_a_material_and_beyond_it_is_not():
-    # n = N_MAX is the plausibility box's edge, which the wire's model check accepts too
-    assert HuntCrossley(1.0, 1.0, 10.0).force(0.5, 0.0) == pytest.approx(0.5**10)
-    with pytest.raises(InputError, match="n must be at most 10"):
-        HuntCrossley(1.0, 1.0, 10.0 + 1e-9)
 
 
 def test_a_simbody_pair_without_stiffness_is_refused_as_from_simbody_refuses_it():

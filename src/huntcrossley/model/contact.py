@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from huntcrossley._validate import InputError, nonnegative, positive
-from huntcrossley.model.law import N_MAX, hc_force, hc_force_array, hc_jacobian_array
+from huntcrossley.model.law import hc_force, hc_force_array, hc_jacobian_array
 
 __all__ = [
     "HuntCrossley",
@@ -45,8 +45,7 @@ def hunt_crossley_force(d, dd, K, B, n, *, clip_tensile=True):
     B : float
         Damping coefficient, N s/m**(n+1).
     n : float
-        Exponent (> 0, at most :data:`~huntcrossley.model.law.N_MAX`, the plausibility box's
-        bound that every estimator and the wire keep to).
+        Exponent (> 0).
     clip_tensile : bool, optional
         Clip negative (pulling) force to zero. Default True.
 
@@ -110,8 +109,7 @@ class HuntCrossley:
     B : float
         Damping coefficient (>= 0), N s/m**(n+1).
     n : float
-        Exponent (> 0, at most :data:`~huntcrossley.model.law.N_MAX`, the plausibility box's
-        bound that every estimator and the wire keep to).
+        Exponent (> 0).
     clip_tensile : bool
         Clip negative force to zero (default True).
     """
@@ -125,8 +123,6 @@ class HuntCrossley:
         object.__setattr__(self, "K", nonnegative("K", self.K))
         object.__setattr__(self, "B", nonnegative("B", self.B))
         object.__setattr__(self, "n", positive("n", self.n))
-        if self.n > N_MAX:
-            raise InputError(f"n must be at most {N_MAX:g} (the plausibility box), got {self.n:g}")
 
     def force(self, d, dd):
         """Contact force at penetration ``d`` and rate ``dd`` (see :func:`hunt_crossley_force`)."""

@@ -18,12 +18,8 @@ import math
 
 from huntcrossley._compile import helper, loop
 
-__all__ = ["N_MAX", "N_MIN", "hc_curvature", "hc_force", "hc_force_array", "hc_force_ln", "hc_gradient_ln",
+__all__ = ["hc_curvature", "hc_force", "hc_force_array", "hc_force_ln", "hc_gradient_ln",
            "hc_jacobian_array", "hc_motion_gradient", "haddadi_to_hc"]
-
-#: the range of the exponent n a material may have: the plausibility box of every estimate, the
-#: wire's model check and the material classes keep to it
-N_MIN, N_MAX = 0.01, 10.0
 
 
 @helper

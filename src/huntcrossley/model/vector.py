@@ -55,7 +55,7 @@ import numpy as np
 from huntcrossley._compile import helper, loop
 from huntcrossley._validate import InputError
 from huntcrossley.model.chebyshev import MAX_TERMS, chebyshev_force
-from huntcrossley.model.law import N_MAX, N_MIN, hc_force
+from huntcrossley.model.law import hc_force
 
 __all__ = ["D_MAX", "D_MIN", "FORCE_MAX", "MODEL_CHEBYSHEV", "MODEL_HC", "MODEL_HEADER", "N_MAX", "N_MIN",
            "PARAM_MAX", "RATE_MAX", "check_model", "export_hc", "model_force", "model_force_array",
@@ -66,8 +66,8 @@ D_MAX, RATE_MAX, FORCE_MAX = 100.0, 1e4, 1e9
 #: the shallowest depth that is contact (m): a picometre, below any measured contact and far above
 #: the subnormal numbers (5e-324) that a sensor's arithmetic can produce; shallower is no contact
 D_MIN = 1e-12
-#: plausibility of an estimate: |K|, |B| (the range of n, N_MIN and N_MAX, is the law's)
-PARAM_MAX = 1e15
+#: plausibility of an estimate: |K|, |B| and the range of n
+PARAM_MAX, N_MIN, N_MAX = 1e15, 0.01, 10.0
 
 
 #: the two forms of an exported model: [kind, n_delta, terms, K, B, n] or
