@@ -130,3 +130,25 @@ def test_a_spike_beside_a_good_sample_drops_only_the_spike():
     est = make("lm")
     est.run(d, dd, force)
     assert est.counts["rejected"] == 1
+
+
+@pytest.mark.parametrize("name", HOLDING)
+@pytest.mark.parametrize("at", [48, 49])
+def test_a_step_on_the_last_held_places_is_kept_the_second_time_not_dropped_for_ever(name, at):
+    """The last two held samples have one side only: beyond it, they are dropped once, and at the
+    next look kept (a step seen twice is the data). Dropped every time, every sample after the
+    step would be rejected in turn and the holding would never end (it froze every estimator)."""
+    d, dd, force = _record()
+    stiffness = np.where(np.arange(d.size) < at, 300.0, 3e3)
+    force = d**1.5 * (stiffness + 122.0 * dd) + np.random.default_rng(4).normal(0.0, 0.01, d.size)
+    est = make(name)
+    est.run(d, dd, force)
+    # the rest is the innovation test's: a change of material after a streak of rejections
+    assert est.counts["used"] >= 0.9 * d.size, est.counts
+    assert est.health != "rejecting", est.health_reason
+    if name == "gradient_descent":  # as slow after a change at sample 46, where no end is involved
+        assert est.health != "converged"
+        return
+    for probe in PROBES:  # the stiffer material's force, as far as each method's model reaches
+        truth = probe[0] ** 1.5 * (3e3 + 122.0 * probe[1])
+        assert est.predict_force(*probe) == pytest.approx(truth, rel=0.1)

@@ -243,7 +243,7 @@ def _held_back(s, g, d, dd, force):
         s.nheld[0] = m + 1
         dropped = False
         if m + 1 == HOLD:
-            kept, dropped = drop_spikes(s.counts, s.held[0], s.held[1], s.held[2], HOLD, False)
+            kept, dropped = drop_spikes(s.counts, s.spike_end, s.held[0], s.held[1], s.held[2], HOLD, False)
             s.nheld[0] = kept
             if kept == HOLD:
                 _bootstrap(s, g)

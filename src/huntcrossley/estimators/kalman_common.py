@@ -282,7 +282,7 @@ def begin_sample(s, g, d, dd, force, log_params):
         s.boot_n[0] = k + 1
         status = USED
         if (k + 1) % BOOTSTRAP == 0:  # the spikes dropped first: they would set the start
-            kept, dropped = drop_spikes(s.counts, s.boot[0], s.boot[1], s.boot[2], k + 1, True)
+            kept, dropped = drop_spikes(s.counts, s.spike_end, s.boot[0], s.boot[1], s.boot[2], k + 1, True)
             s.boot_n[0] = kept
             status = REJECTED if dropped else USED
             if kept == k + 1 and (_start(s) >= DETERMINED or k + 1 == BOOTSTRAP_MAX):

@@ -55,7 +55,7 @@ def guard_fields(p):
               "resid_lag": (1,), "streak": (1,), "seen": (1,), "frac_used": (1,),
               "frac_rejected": (1,), "frac_gated": (1,), "changes": (1,), "ref": (p,),
               "drift": (1,), "drift_prev": (1,), "since_ref": (1,),
-              "counts": (len(STATUS_NAMES),), "last_predicted": (1,)}
+              "counts": (len(STATUS_NAMES),), "last_predicted": (1,), "spike_end": (1,)}
     bookkeeping = ("streak", "seen", "frac_used", "frac_rejected", "frac_gated", "changes", "ref",
                    "drift", "drift_prev", "since_ref", "counts", "last_predicted")
     return fields, bookkeeping
@@ -182,13 +182,19 @@ def _is_spike(x, k, count, exp_of, before2, before1, scale):
 
 
 @occasional
-def drop_spikes(counts, depth, rate, force, count, log_depth):
+def drop_spikes(counts, ends_dropped, depth, rate, force, count, log_depth):
     """Drop the spikes (:data:`SPIKE_STEPS`) among the first ``count`` held samples, by channel
     ``depth`` (logarithms when ``log_depth``), ``rate``, ``force``: the rest move down in order,
     each dropped one before the last recounted as rejected in the status ``counts`` (the last,
     this step's sample, is counted by the caller). Returns ``(how many remain, whether the last
     was dropped)``. Called, not inlined, like its channel tests: it runs only while samples are
-    held, and one compiled copy serves every family (every caller passes contiguous rows)."""
+    held, and one compiled copy serves every family (every caller passes contiguous rows).
+
+    The last two samples have no second side yet: one beyond the side before it may be a spike or
+    the start of a step. It is dropped the first time; ``ends_dropped[0]`` (the state's
+    ``spike_end``) remembers that, and at the next call the last two are kept whatever their one
+    side says: a step, seen twice, is the data (else every sample after a step that fell on the
+    last held places would be dropped in turn, and the holding never end)."""
     if count < 3:
         return count, False
     scale_d = _median_step(depth, count, log_depth)
@@ -196,12 +202,19 @@ def drop_spikes(counts, depth, rate, force, count, log_depth):
     d2 = d1 = v2 = v1 = f2 = f1 = math.nan  # samples k-2 and k-1 as held
     kept = 0
     spike = False
+    confirmed = ends_dropped[0] > 0.0
+    ends_dropped[0] = 0.0
     for k in range(count):
         dk, vk, fk = _value(depth, k, log_depth), rate[k], force[k]
         raw = depth[k]
         spike = (_is_spike(depth, k, count, log_depth, d2, d1, scale_d)
                  or _is_spike(rate, k, count, False, v2, v1, scale_v)
                  or _is_spike(force, k, count, False, f2, f1, scale_f))
+        if spike and k >= 2 and k + 2 >= count:  # judged by the side before it alone
+            if confirmed:
+                spike = False
+            else:
+                ends_dropped[0] = 1.0
         if spike and k < count - 1:
             counts[USED] -= 1.0
             counts[REJECTED] += 1.0

@@ -162,7 +162,7 @@ def hold_back(s, d, dd, force):
     s.boot_n[0] = k + 1
     if k + 1 < BOOTSTRAP:
         return False, False
-    kept, dropped = drop_spikes(s.counts, s.boot[0], s.boot[1], s.boot[2], BOOTSTRAP, False)
+    kept, dropped = drop_spikes(s.counts, s.spike_end, s.boot[0], s.boot[1], s.boot[2], BOOTSTRAP, False)
     s.boot_n[0] = kept
     return kept == BOOTSTRAP, dropped
 

@@ -202,7 +202,8 @@ def window_begin(s, g, d, dd, h):
         if count >= min(BOOTSTRAP, s.window.shape[1]):
             # the spikes among the first samples dropped (they would set the scales), then
             # filling goes on until enough remain
-            kept, dropped = drop_spikes(s.counts, s.window[0], s.window[1], s.window[2], count, True)
+            kept, dropped = drop_spikes(s.counts, s.spike_end, s.window[0], s.window[1], s.window[2],
+                                        count, True)
             if kept == count:
                 _bootstrap(s, g, count)
             else:
