@@ -88,6 +88,28 @@ def test_a_spike_among_the_held_samples_moves_nothing(name, channel, index, valu
     assert sum(spiked.counts.values()) == len(d)
 
 
+PAIRS = [("force", 5, 3000.0), ("depth", 20, 99.0), ("rate", 44, -50.0)]
+
+
+@pytest.mark.parametrize("name", HOLDING)
+@pytest.mark.parametrize("channel,index,value", PAIRS)
+def test_two_spikes_in_a_row_among_the_held_samples_move_nothing(name, channel, index, value):
+    """A glitch two samples long (both beyond both sides of the pair, the same way) is dropped
+    as one spike: the predictions are those of the record without the two samples."""
+    d, dd, force = _record()
+    pair = [index, index + 1]
+    clean = make(name)
+    clean.run(*(np.delete(x, pair) for x in (d, dd, force)))
+    series = {"depth": d.copy(), "rate": dd.copy(), "force": force.copy()}
+    series[channel][pair] = [value, 0.9 * value]
+    spiked = make(name)
+    spiked.run(series["depth"], series["rate"], series["force"])
+    scale = float(np.sqrt(np.mean(force**2)))
+    for probe in PROBES:
+        assert abs(spiked.predict_force(*probe) - clean.predict_force(*probe)) < 1e-9 * scale
+    assert spiked.counts["rejected"] >= clean.counts["rejected"] + 2
+
+
 def _clean_records():
     """Records whose first samples change fast but hold no spike: a ramp then a hold, a 10 Hz
     press through a toe, a dwell then a press, a tenfold stiffness step among the first 50."""

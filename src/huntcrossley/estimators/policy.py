@@ -182,6 +182,22 @@ def _is_spike(x, k, count, exp_of, before2, before1, scale):
 
 
 @occasional
+def _is_pair_spike(x, k, count, exp_of, before2, before1, scale):
+    """Whether samples ``k`` and ``k+1`` of channel ``x`` are one spike two samples long: both
+    beyond the side before them (``before2``, ``before1``: samples ``k-2`` and ``k-1`` as held)
+    and beyond the side after them (``k+2``, ``k+3``), all four the same way."""
+    if k < 2 or k + 3 >= count:
+        return False
+    first, second = _value(x, k, exp_of), _value(x, k + 1, exp_of)
+    after1, after2 = _value(x, k + 2, exp_of), _value(x, k + 3, exp_of)
+    a = _side_deviation(first, before1, before2, scale)
+    b = _side_deviation(second, before1, before2, scale)
+    c = _side_deviation(first, after1, after2, scale)
+    e = _side_deviation(second, after1, after2, scale)
+    return (a > 0.0 and b > 0.0 and c > 0.0 and e > 0.0) or (a < 0.0 and b < 0.0 and c < 0.0 and e < 0.0)
+
+
+@occasional
 def drop_spikes(counts, ends_dropped, depth, rate, force, count, log_depth):
     """Drop the spikes (:data:`SPIKE_STEPS`) among the first ``count`` held samples, by channel
     ``depth`` (logarithms when ``log_depth``), ``rate``, ``force``: the rest move down in order,
@@ -190,11 +206,13 @@ def drop_spikes(counts, ends_dropped, depth, rate, force, count, log_depth):
     was dropped)``. Called, not inlined, like its channel tests: it runs only while samples are
     held, and one compiled copy serves every family (every caller passes contiguous rows).
 
-    The last two samples have no second side yet: one beyond the side before it may be a spike or
-    the start of a step. It is dropped the first time; ``ends_dropped[0]`` (the state's
-    ``spike_end``) remembers that, and at the next call the last two are kept whatever their one
-    side says: a step, seen twice, is the data (else every sample after a step that fell on the
-    last held places would be dropped in turn, and the holding never end)."""
+    Two spikes in a row (a glitch two samples long) are caught as one: both beyond both of their
+    sides (:func:`_is_pair_spike`). The last two samples have no second side yet: one beyond the
+    side before it may be a spike or the start of a step. It is dropped the first time;
+    ``ends_dropped[0]`` (the state's ``spike_end``) remembers that, and at the next call the last
+    two are kept whatever their one side says: a step, seen twice, is the data (else every sample
+    after a step that fell on the last held places would be dropped in turn, and the holding
+    never end)."""
     if count < 3:
         return count, False
     scale_d = _median_step(depth, count, log_depth)
@@ -204,12 +222,18 @@ def drop_spikes(counts, ends_dropped, depth, rate, force, count, log_depth):
     spike = False
     confirmed = ends_dropped[0] > 0.0
     ends_dropped[0] = 0.0
+    second_of_pair = False
     for k in range(count):
         dk, vk, fk = _value(depth, k, log_depth), rate[k], force[k]
         raw = depth[k]
-        spike = (_is_spike(depth, k, count, log_depth, d2, d1, scale_d)
-                 or _is_spike(rate, k, count, False, v2, v1, scale_v)
-                 or _is_spike(force, k, count, False, f2, f1, scale_f))
+        spike = second_of_pair or (_is_spike(depth, k, count, log_depth, d2, d1, scale_d)
+                                   or _is_spike(rate, k, count, False, v2, v1, scale_v)
+                                   or _is_spike(force, k, count, False, f2, f1, scale_f))
+        pair = not spike and (_is_pair_spike(depth, k, count, log_depth, d2, d1, scale_d)
+                              or _is_pair_spike(rate, k, count, False, v2, v1, scale_v)
+                              or _is_pair_spike(force, k, count, False, f2, f1, scale_f))
+        spike = spike or pair
+        second_of_pair = pair
         if spike and k >= 2 and k + 2 >= count:  # judged by the side before it alone
             if confirmed:
                 spike = False
