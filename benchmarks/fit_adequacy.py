@@ -6,7 +6,7 @@ beside the law, or beside its spring alone: a standard linear solid), where rate
 relaxation or creep should be named. The records are the adequacy tests' own
 (``tests/adequacy_records.py``); the tests run the first 40 and 20 of them.
 
-Usage: ``python benchmarks/fit_adequacy.py [--hc 120] [--ve 60]``; about a minute on two cores.
+Usage: ``python benchmarks/fit_adequacy.py [--hc 120] [--ve 60]``; about ten seconds on two cores.
 """
 
 import argparse

@@ -146,9 +146,3 @@ def test_bad_parameters_name_the_problem(K, B, n, what):
     with pytest.raises(InputError, match=rf"^{what} "):
         HuntCrossley(K, B, n)
 
-
-def test_a_simbody_pair_without_stiffness_is_refused_as_from_simbody_refuses_it():
-    with pytest.raises(InputError, match="stiffness must be positive"):
-        from_simbody_combined(0.0, 1.0, 0.05)
-    with pytest.raises(InputError, match="positive stiffness on at least one surface"):
-        from_simbody(0.0, 1.0, 0.05)

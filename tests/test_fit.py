@@ -358,6 +358,9 @@ def test_lengths_follow_the_data_unit_or_their_own_suffix(tmp_path, capsys):
         assert out["K"] == reference.K and out["n"] == reference.n
         assert out["samples_used"] == reference.samples_used < 2000
         assert out["position_unit"] == "mm"
+    # the API takes the same text: a bare number in the data's unit, or one with its own
+    for text in ("3", "3mm", "0.3 cm"):
+        assert fit_record(read_csv(path, contact_offset=text), max_depth=0.04).K == reference.K
 
 
 def test_a_negative_offset_with_an_exponent_is_a_value(tmp_path, capsys):

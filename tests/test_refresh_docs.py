@@ -157,7 +157,8 @@ WHOLE_SETTINGS = {
     "README.md": {"130", "16"},
     "docs/conversions.md": {"1975", "1990", "112", "369", "2011", "357", "2004", "209", "1882", "156",
                             "1965"},
-    "docs/estimators.md": {"16"},  # the stride's cap; the depths of the n refit
+    # the stride's cap; the depths of the n refit; the spike screen's window
+    "docs/estimators.md": {"16", "64"},
     # limits (the row limit in minutes at 1 kHz too) and a recording's own speeds
     "docs/fitting.md": {"65,536", "2,000,000", "33", "15", "79"},
     "docs/live.md": {"130", "268", "264", "4096", "248", "9001", "16", "64", "28", "48"},

@@ -88,14 +88,17 @@ def test_a_spike_among_the_held_samples_moves_nothing(name, channel, index, valu
     assert sum(spiked.counts.values()) == len(d)
 
 
-PAIRS = [("force", 5, 3000.0), ("depth", 20, 99.0), ("rate", 44, -50.0)]
+PAIRS = [("force", 5, 3000.0), ("depth", 20, 99.0), ("rate", 44, -50.0), ("force", 46, 3000.0),
+         ("force", 47, -3000.0), ("depth", 48, 99.0)]
 
 
 @pytest.mark.parametrize("name", HOLDING)
 @pytest.mark.parametrize("channel,index,value", PAIRS)
 def test_two_spikes_in_a_row_among_the_held_samples_move_nothing(name, channel, index, value):
     """A glitch two samples long (both beyond both sides of the pair, the same way) is dropped
-    as one spike: the predictions are those of the record without the two samples."""
+    as one spike, also where it ends one or none before the held samples do (47, 48; 48, 49),
+    and the sample after it is judged by the samples kept, not by the glitch: the predictions
+    are those of the record without the two samples."""
     d, dd, force = _record()
     pair = [index, index + 1]
     clean = make(name)
@@ -174,3 +177,19 @@ def test_a_step_on_the_last_held_places_is_kept_the_second_time_not_dropped_for_
     for probe in PROBES:  # the stiffer material's force, as far as each method's model reaches
         truth = probe[0] ** 1.5 * (3e3 + 122.0 * probe[1])
         assert est.predict_force(*probe) == pytest.approx(truth, rel=0.1)
+
+
+@pytest.mark.parametrize("name", HOLDING)
+def test_a_spike_arriving_on_the_last_held_place_after_one_dropped_there_is_dropped_too(name):
+    """The end's memory keeps a step that is seen three times, not any sample that follows a
+    dropped one: two different spikes, each arriving on the last held place, are both dropped."""
+    d, dd, force = _record()
+    clean = make(name)
+    clean.run(*(np.delete(x, [49, 50]) for x in (d, dd, force)))
+    spiked_force = force.copy()
+    spiked_force[49], spiked_force[50] = 3000.0, -40.0
+    spiked = make(name)
+    spiked.run(d, dd, spiked_force)
+    scale = float(np.sqrt(np.mean(force**2)))
+    for probe in PROBES:
+        assert abs(spiked.predict_force(*probe) - clean.predict_force(*probe)) < 1e-9 * scale

@@ -110,7 +110,10 @@ def parse_length(text):
 
 
 def _metres(length, data_unit):
-    """A length in metres: a :class:`Length`, or a number already in metres."""
+    """A length in metres: a :class:`Length`, text such as ``5mm`` (a bare number in
+    ``data_unit``), or a number already in metres."""
+    if isinstance(length, str):
+        length = parse_length(length)
     if isinstance(length, Length):
         return length.metres(data_unit)
     return finite("length", length)

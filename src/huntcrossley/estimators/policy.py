@@ -55,7 +55,7 @@ def guard_fields(p):
               "resid_lag": (1,), "streak": (1,), "seen": (1,), "frac_used": (1,),
               "frac_rejected": (1,), "frac_gated": (1,), "changes": (1,), "ref": (p,),
               "drift": (1,), "drift_prev": (1,), "since_ref": (1,),
-              "counts": (len(STATUS_NAMES),), "last_predicted": (1,), "spike_end": (1,)}
+              "counts": (len(STATUS_NAMES),), "last_predicted": (1,), "spike_end": (4,)}
     bookkeeping = ("streak", "seen", "frac_used", "frac_rejected", "frac_gated", "changes", "ref",
                    "drift", "drift_prev", "since_ref", "counts", "last_predicted")
     return fields, bookkeeping
@@ -168,28 +168,29 @@ def _side_deviation(v, near, far, scale):
 
 
 @occasional
-def _is_spike(x, k, count, exp_of, before2, before1, scale):
+def _is_spike(x, k, count, exp_of, has_left, before2, before1, scale):
     """Whether sample ``k`` of channel ``x`` is a spike (:data:`SPIKE_STEPS`); ``before2`` and
-    ``before1`` are samples ``k-2`` and ``k-1`` as held (their places may hold later ones),
-    ``scale`` the channel's median step."""
+    ``before1`` are the last two samples kept before it (``has_left``: there are two), ``scale``
+    the channel's median step."""
     v = _value(x, k, exp_of)
-    left = _side_deviation(v, before1, before2, scale) if k >= 2 else 0.0
+    left = _side_deviation(v, before1, before2, scale) if has_left else 0.0
     right = (_side_deviation(v, _value(x, k + 1, exp_of), _value(x, k + 2, exp_of), scale)
              if k + 2 < count else 0.0)
-    if k >= 2 and k + 2 < count:
+    if has_left and k + 2 < count:
         return left * right > 0.0  # beyond both sides, the same way
     return left != 0.0 or right != 0.0  # at an end, beyond the one side there is
 
 
 @occasional
-def _is_pair_spike(x, k, count, exp_of, before2, before1, scale):
+def _is_pair_spike(x, k, count, exp_of, has_left, before2, before1, scale):
     """Whether samples ``k`` and ``k+1`` of channel ``x`` are one spike two samples long: both
-    beyond the side before them (``before2``, ``before1``: samples ``k-2`` and ``k-1`` as held)
-    and beyond the side after them (``k+2``, ``k+3``), all four the same way."""
-    if k < 2 or k + 3 >= count:
+    beyond the side before them (the last two kept) and the side after them (``k+2``, ``k+3``;
+    ``k+2`` alone where the held samples end there), all four the same way."""
+    if not has_left or k + 2 >= count:
         return False
     first, second = _value(x, k, exp_of), _value(x, k + 1, exp_of)
-    after1, after2 = _value(x, k + 2, exp_of), _value(x, k + 3, exp_of)
+    after1 = _value(x, k + 2, exp_of)
+    after2 = _value(x, k + 3, exp_of) if k + 3 < count else after1
     a = _side_deviation(first, before1, before2, scale)
     b = _side_deviation(second, before1, before2, scale)
     c = _side_deviation(first, after1, after2, scale)
@@ -197,8 +198,25 @@ def _is_pair_spike(x, k, count, exp_of, before2, before1, scale):
     return (a > 0.0 and b > 0.0 and c > 0.0 and e > 0.0) or (a < 0.0 and b < 0.0 and c < 0.0 and e < 0.0)
 
 
+@helper
+def _step_seen_again(memory, d, v, f, scale_d, scale_v, scale_f):
+    """For an end sample beyond the side before it: whether it is the third such in a row that
+    agrees with the one before (within :data:`SPIKE_STEPS` median steps plus :data:`SPIKE_SHARE`
+    in every channel): a step, which is kept. ``memory = [how many agreed in a row, depth, rate,
+    force of the last]``; else it is remembered and dropped."""
+    agrees = (memory[0] > 0.0 and _side_deviation(d, memory[1], memory[1], scale_d) == 0.0
+              and _side_deviation(v, memory[2], memory[2], scale_v) == 0.0
+              and _side_deviation(f, memory[3], memory[3], scale_f) == 0.0)
+    if agrees and memory[0] >= 2.0:
+        memory[0] = 0.0
+        return True
+    memory[0] = memory[0] + 1.0 if agrees else 1.0
+    memory[1], memory[2], memory[3] = d, v, f
+    return False
+
+
 @occasional
-def drop_spikes(counts, ends_dropped, depth, rate, force, count, log_depth):
+def drop_spikes(counts, end_memory, depth, rate, force, count, log_depth):
     """Drop the spikes (:data:`SPIKE_STEPS`) among the first ``count`` held samples, by channel
     ``depth`` (logarithms when ``log_depth``), ``rate``, ``force``: the rest move down in order,
     each dropped one before the last recounted as rejected in the status ``counts`` (the last,
@@ -206,46 +224,45 @@ def drop_spikes(counts, ends_dropped, depth, rate, force, count, log_depth):
     was dropped)``. Called, not inlined, like its channel tests: it runs only while samples are
     held, and one compiled copy serves every family (every caller passes contiguous rows).
 
-    Two spikes in a row (a glitch two samples long) are caught as one: both beyond both of their
-    sides (:func:`_is_pair_spike`). The last two samples have no second side yet: one beyond the
-    side before it may be a spike or the start of a step. It is dropped the first time;
-    ``ends_dropped[0]`` (the state's ``spike_end``) remembers that, and at the next call the last
-    two are kept whatever their one side says: a step, seen twice, is the data (else every sample
-    after a step that fell on the last held places would be dropped in turn, and the holding
-    never end)."""
+    Each sample is judged against the last two kept before it and the two after it. Two spikes
+    in a row (a glitch two samples long) are caught as one: both beyond both of their sides
+    (:func:`_is_pair_spike`). The last two samples have no second side yet: one beyond the side
+    before it may be a spike or the start of a step. It is dropped and remembered in
+    ``end_memory`` (the state's ``spike_end``); when three such in a row agree with each other
+    (a step, seen three times) the third is kept (else every sample after a step that fell on
+    the last held places would be dropped in turn, and the holding never end)."""
     if count < 3:
         return count, False
     scale_d = _median_step(depth, count, log_depth)
     scale_v, scale_f = _median_step(rate, count, False), _median_step(force, count, False)
-    d2 = d1 = v2 = v1 = f2 = f1 = math.nan  # samples k-2 and k-1 as held
+    d2 = d1 = v2 = v1 = f2 = f1 = math.nan  # the last two samples kept
     kept = 0
     spike = False
-    confirmed = ends_dropped[0] > 0.0
-    ends_dropped[0] = 0.0
     second_of_pair = False
     for k in range(count):
         dk, vk, fk = _value(depth, k, log_depth), rate[k], force[k]
         raw = depth[k]
-        spike = second_of_pair or (_is_spike(depth, k, count, log_depth, d2, d1, scale_d)
-                                   or _is_spike(rate, k, count, False, v2, v1, scale_v)
-                                   or _is_spike(force, k, count, False, f2, f1, scale_f))
-        pair = not spike and (_is_pair_spike(depth, k, count, log_depth, d2, d1, scale_d)
-                              or _is_pair_spike(rate, k, count, False, v2, v1, scale_v)
-                              or _is_pair_spike(force, k, count, False, f2, f1, scale_f))
-        spike = spike or pair
-        second_of_pair = pair
-        if spike and k >= 2 and k + 2 >= count:  # judged by the side before it alone
-            if confirmed:
-                spike = False
-            else:
-                ends_dropped[0] = 1.0
+        left = kept >= 2
+        if second_of_pair:
+            spike, second_of_pair = True, False
+        else:
+            spike = (_is_spike(depth, k, count, log_depth, left, d2, d1, scale_d)
+                     or _is_spike(rate, k, count, False, left, v2, v1, scale_v)
+                     or _is_spike(force, k, count, False, left, f2, f1, scale_f))
+            second_of_pair = not spike and (
+                _is_pair_spike(depth, k, count, log_depth, left, d2, d1, scale_d)
+                or _is_pair_spike(rate, k, count, False, left, v2, v1, scale_v)
+                or _is_pair_spike(force, k, count, False, left, f2, f1, scale_f))
+            spike = spike or second_of_pair
+            if spike and not second_of_pair and left and k + 2 >= count:  # the side before alone
+                spike = not _step_seen_again(end_memory, dk, vk, fk, scale_d, scale_v, scale_f)
         if spike and k < count - 1:
             counts[USED] -= 1.0
             counts[REJECTED] += 1.0
         if not spike:
             depth[kept], rate[kept], force[kept] = raw, vk, fk
             kept += 1
-        d2, d1, v2, v1, f2, f1 = d1, dk, v1, vk, f1, fk
+            d2, d1, v2, v1, f2, f1 = d1, dk, v1, vk, f1, fk
     return kept, spike
 
 

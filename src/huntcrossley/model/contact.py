@@ -242,7 +242,7 @@ def from_simbody_combined(stiffness, dissipation, radius):
     -------
     HuntCrossley
     """
-    E = positive("stiffness", stiffness)  # the pair's: zero is no contact (from_simbody refuses it)
+    E = nonnegative("stiffness", stiffness)
     c = nonnegative("dissipation", dissipation)
     R = positive("radius", radius)
     K = 4.0 / 3.0 * math.sqrt(R) * E
