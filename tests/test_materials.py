@@ -202,6 +202,7 @@ def test_battery_command_exits_1_when_a_case_fails(capsys):
     (["--methods", "lm,lm"], "lm given twice"),
     (["--cases", "nosuch*"], "no case matches 'nosuch*'"),
     (["--cases", ","], "no case given"),
+    (["--cases", "paper,,firm-13"], "an empty entry among the cases 'paper,,firm-13'"),
     (["--jobs", "0"], "argument --jobs: must be at least 1"),
 ])
 def test_battery_command_bad_input_exits_2(capsys, args, needle):

@@ -417,9 +417,11 @@ def select_cases(spec):
     import fnmatch
 
     entries = [e.strip() for e in spec.split(",")] if isinstance(spec, str) else list(spec)
-    entries = [e for e in entries if e]
-    if not entries:
+    if not any(entries):
         raise InputError("no case given; name cases or patterns such as 'paper*' or '*+hold'")
+    if not all(entries):
+        raise InputError(f"an empty entry among the cases {spec!r}; give a comma-separated list of "
+                         f"case names or patterns")
     names = [c.name for c in CASES]
     chosen = set()
     for entry in entries:
