@@ -68,24 +68,32 @@ SPIKES = [("force", 5, 3000.0), ("depth", 5, 99.0), ("rate", 5, 50.0), ("force",
 HOLDING = sorted(n for n in ESTIMATORS if getattr(make(n), "scale_free", True))
 
 
+def _predicts_as_without(name, channel, indices, values):
+    """``name`` run on :func:`_record` with ``channel``'s samples ``indices`` set to ``values``
+    predicts, at every probe, what it predicts on the record without those samples, to
+    round-off; returns both estimators (spiked, clean)."""
+    d, dd, force = _record()
+    clean = make(name)
+    clean.run(*(np.delete(x, indices) for x in (d, dd, force)))
+    series = {"depth": d.copy(), "rate": dd.copy(), "force": force.copy()}
+    series[channel][indices] = values
+    spiked = make(name)
+    spiked.run(series["depth"], series["rate"], series["force"])
+    scale = float(np.sqrt(np.mean(force**2)))
+    for probe in PROBES:
+        assert abs(spiked.predict_force(*probe) - clean.predict_force(*probe)) < 1e-9 * scale
+    return spiked, clean
+
+
 @pytest.mark.parametrize("name", HOLDING)
 @pytest.mark.parametrize("channel,index,value", SPIKES)
 def test_a_spike_among_the_held_samples_moves_nothing(name, channel, index, value):
     """A spike among the first samples, the ones held back to set the scales and the start (so
     no innovation test can judge them), is dropped and counted as rejected: every prediction is
     that of the same record without that sample, to round-off."""
-    d, dd, force = _record()
-    clean = make(name)
-    clean.run(*(np.delete(x, index) for x in (d, dd, force)))
-    series = {"depth": d.copy(), "rate": dd.copy(), "force": force.copy()}
-    series[channel][index] = value
-    spiked = make(name)
-    spiked.run(series["depth"], series["rate"], series["force"])
-    scale = float(np.sqrt(np.mean(force**2)))
-    for probe in PROBES:
-        assert abs(spiked.predict_force(*probe) - clean.predict_force(*probe)) < 1e-9 * scale
+    spiked, clean = _predicts_as_without(name, channel, [index], [value])
     assert spiked.counts["rejected"] >= clean.counts["rejected"] + 1
-    assert sum(spiked.counts.values()) == len(d)
+    assert sum(spiked.counts.values()) == _record()[0].size
 
 
 PAIRS = [("force", 5, 3000.0), ("depth", 20, 99.0), ("rate", 44, -50.0), ("force", 46, 3000.0),
@@ -99,17 +107,7 @@ def test_two_spikes_in_a_row_among_the_held_samples_move_nothing(name, channel, 
     as one spike, also where it ends one or none before the held samples do (47, 48; 48, 49),
     and the sample after it is judged by the samples kept, not by the glitch: the predictions
     are those of the record without the two samples."""
-    d, dd, force = _record()
-    pair = [index, index + 1]
-    clean = make(name)
-    clean.run(*(np.delete(x, pair) for x in (d, dd, force)))
-    series = {"depth": d.copy(), "rate": dd.copy(), "force": force.copy()}
-    series[channel][pair] = [value, 0.9 * value]
-    spiked = make(name)
-    spiked.run(series["depth"], series["rate"], series["force"])
-    scale = float(np.sqrt(np.mean(force**2)))
-    for probe in PROBES:
-        assert abs(spiked.predict_force(*probe) - clean.predict_force(*probe)) < 1e-9 * scale
+    spiked, clean = _predicts_as_without(name, channel, [index, index + 1], [value, 0.9 * value])
     assert spiked.counts["rejected"] >= clean.counts["rejected"] + 2
 
 
@@ -183,13 +181,4 @@ def test_a_step_on_the_last_held_places_is_kept_the_second_time_not_dropped_for_
 def test_a_spike_arriving_on_the_last_held_place_after_one_dropped_there_is_dropped_too(name):
     """The end's memory keeps a step that is seen three times, not any sample that follows a
     dropped one: two different spikes, each arriving on the last held place, are both dropped."""
-    d, dd, force = _record()
-    clean = make(name)
-    clean.run(*(np.delete(x, [49, 50]) for x in (d, dd, force)))
-    spiked_force = force.copy()
-    spiked_force[49], spiked_force[50] = 3000.0, -40.0
-    spiked = make(name)
-    spiked.run(d, dd, spiked_force)
-    scale = float(np.sqrt(np.mean(force**2)))
-    for probe in PROBES:
-        assert abs(spiked.predict_force(*probe) - clean.predict_force(*probe)) < 1e-9 * scale
+    _predicts_as_without(name, "force", [49, 50], [3000.0, -40.0])
