@@ -152,9 +152,9 @@ class UKF(JointKalman):
                  r_rel=None, log_params=True, use_rate=True, scale_free=True, alpha=0.5, beta=2.0,
                  kappa=0.0, strict=False):
         self.alpha = positive("alpha", alpha)
-        if self.alpha > 1.0:  # beyond, the points lie outside the spread they stand for
-            raise InputError(f"alpha must be in (0, 1] (the sigma points' spread as a share of the "
-                             f"state's standard deviation), got {self.alpha:g}")
+        if self.alpha > 1.0:  # the scaled set's range (Van der Merwe): 1 is the unscaled set
+            raise InputError(f"alpha must be in (0, 1] (the scaling of the sigma points' spread), "
+                             f"got {self.alpha:g}")
         kappa, beta = finite("kappa", kappa), finite("beta", beta)
         lam = self.alpha**2 * (NX + kappa) - NX
         spread = NX + lam
