@@ -161,7 +161,7 @@ WHOLE_SETTINGS = {
     "docs/estimators.md": {"16", "64"},
     # limits (the row limit in minutes at 1 kHz too) and a recording's own speeds
     "docs/fitting.md": {"65,536", "2,000,000", "33", "15", "79"},
-    "docs/live.md": {"130", "268", "264", "4096", "248", "9001", "16", "64", "28", "48"},
+    "docs/live.md": {"130", "268", "264", "4096", "248", "9001", "16", "64", "28", "48", "23"},
     "docs/paper-notes.md": {"16"},
     "docs/sweeps.md": {"130", "128", "16", "53"},
     "docs/teleoperation.md": {"3600", "7200", "65,536", "16", "64"},
