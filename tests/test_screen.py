@@ -182,3 +182,62 @@ def test_a_spike_arriving_on_the_last_held_place_after_one_dropped_there_is_drop
     """The end's memory keeps a step that is seen three times, not any sample that follows a
     dropped one: two different spikes, each arriving on the last held place, are both dropped."""
     _predicts_as_without(name, "force", [49, 50], [3000.0, -40.0])
+
+
+def _hold_like_the_regressions(d, dd, force, held=50):
+    """The regressions' holding loop around ``policy.drop_spikes`` (``regression.hold_back``):
+    samples go in until ``held`` are in, the screen runs, what it drops leaves, the holding goes
+    on. Returns the stream indices of the samples dropped, and the screen's calls."""
+    from huntcrossley.estimators.policy import drop_spikes
+
+    buf = np.zeros((3, held))
+    index = np.zeros(held, dtype=int)
+    counts, memory = np.zeros(5), np.zeros(4)
+    n, dropped, calls = 0, [], 0
+    for i in range(d.size):
+        buf[:, n], index[n] = (d[i], dd[i], force[i]), i
+        n += 1
+        if n < held:
+            continue
+        before = index.copy()
+        kept, _ = drop_spikes(counts, memory, buf[0], buf[1], buf[2], held, False)
+        calls += 1
+        # the screen moves the kept samples down in order: match them to the stream in order
+        alive, row = [], 0
+        for j in before:
+            if row < kept and (buf[0, row], buf[1, row], buf[2, row]) == (d[j], dd[j], force[j]):
+                alive.append(j)
+                row += 1
+        assert len(alive) == kept
+        dropped += [j for j in before if j not in alive]
+        index[:kept] = alive
+        n = kept
+        if kept == held:
+            return dropped, calls
+    return dropped, calls
+
+
+@pytest.mark.parametrize("knee", [46, 47, 48, 49, 50])
+def test_a_rise_that_starts_on_the_last_held_places_costs_at_most_two_samples(knee):
+    """A dwell, then a press (a knee in depth, rate and force) where the held samples end: the
+    first arrivals after the knee are beyond the flat side before them; the third in a row is
+    kept (a rise, seen three times), so the knee costs at most two samples, not the rest of the
+    rise (142 of them, before: each new arrival was compared with the same flat side)."""
+    t = np.arange(400.0)
+    d = np.where(t < knee, 1e-3, 1e-3 + 1e-4 * (t - knee + 1))
+    dd = np.where(t < knee, 0.0, 0.1)
+    force = 1e5 * d**1.5
+    dropped, calls = _hold_like_the_regressions(d, dd, force)
+    assert len(dropped) <= 2 and calls <= 3, (dropped, calls)
+    assert all(j >= knee for j in dropped)
+
+
+def test_a_glitch_after_a_dropped_end_sample_is_dropped_not_taken_for_a_step():
+    """The run of arrivals beyond the side ends at one within it: spikes at 49, 51 and 52 with a
+    good sample at 50 between are all dropped (the good one kept)."""
+    t = np.arange(200.0)
+    d, dd = 1e-3 + 1e-5 * t, np.full(200, 1e-2)
+    force = 5.0 + 0.1 * t
+    force[[10, 49, 51, 52]] = 1000.0
+    dropped, _ = _hold_like_the_regressions(d, dd, force)
+    assert dropped == [10, 49, 51, 52]

@@ -199,19 +199,33 @@ def _is_pair_spike(x, k, count, exp_of, has_left, before2, before1, scale):
 
 
 @helper
-def _step_seen_again(memory, d, v, f, scale_d, scale_v, scale_f):
-    """For an end sample beyond the side before it: whether it is the third such in a row that
-    agrees with the one before (within :data:`SPIKE_STEPS` median steps plus :data:`SPIKE_SHARE`
-    in every channel): a step, which is kept. ``memory = [how many agreed in a row, depth, rate,
-    force of the last]``; else it is remembered and dropped."""
-    agrees = (memory[0] > 0.0 and _side_deviation(d, memory[1], memory[1], scale_d) == 0.0
-              and _side_deviation(v, memory[2], memory[2], scale_v) == 0.0
-              and _side_deviation(f, memory[3], memory[3], scale_f) == 0.0)
+def _end_direction(dk, vk, fk, d2, d1, v2, v1, f2, f1, scale_d, scale_v, scale_f):
+    """Which channel of an end sample lies beyond the side before it, and which way: 1 to 6
+    (depth below, above; rate; force), the first that does; 0 if none."""
+    x = _side_deviation(dk, d1, d2, scale_d)
+    if x != 0.0:
+        return 1.0 if x < 0.0 else 2.0
+    x = _side_deviation(vk, v1, v2, scale_v)
+    if x != 0.0:
+        return 3.0 if x < 0.0 else 4.0
+    x = _side_deviation(fk, f1, f2, scale_f)
+    if x != 0.0:
+        return 5.0 if x < 0.0 else 6.0
+    return 0.0
+
+
+@helper
+def _step_seen_again(memory, direction):
+    """For an end sample beyond the side before it (``direction``, :func:`_end_direction`):
+    whether it is the third such arrival in a row beyond it the same way, a step or a rise, which
+    is kept. ``memory = [how many in a row, their direction, samples kept after the last call,
+    -]``; else the run is counted on and the sample dropped."""
+    agrees = memory[0] > 0.0 and memory[1] == direction
     if agrees and memory[0] >= 2.0:
         memory[0] = 0.0
         return True
     memory[0] = memory[0] + 1.0 if agrees else 1.0
-    memory[1], memory[2], memory[3] = d, v, f
+    memory[1] = direction
     return False
 
 
@@ -227,10 +241,11 @@ def drop_spikes(counts, end_memory, depth, rate, force, count, log_depth):
     Each sample is judged against the last two kept before it and the two after it. Two spikes
     in a row (a glitch two samples long) are caught as one: both beyond both of their sides
     (:func:`_is_pair_spike`). The last two samples have no second side yet: one beyond the side
-    before it may be a spike or the start of a step. It is dropped and remembered in
-    ``end_memory`` (the state's ``spike_end``); when three such in a row agree with each other
-    (a step, seen three times) the third is kept (else every sample after a step that fell on
-    the last held places would be dropped in turn, and the holding never end)."""
+    before it may be a spike or the start of a step or a rise. It is dropped and counted in
+    ``end_memory`` (the state's ``spike_end``); the third arrival in a row beyond that side the
+    same way (a step or a rise, seen three times) is kept, and an arrival within its side ends
+    the run (else every sample after a step or a knee that fell on the last held places would be
+    dropped in turn)."""
     if count < 3:
         return count, False
     scale_d = _median_step(depth, count, log_depth)
@@ -239,6 +254,7 @@ def drop_spikes(counts, end_memory, depth, rate, force, count, log_depth):
     kept = 0
     spike = False
     second_of_pair = False
+    arrived = int(end_memory[2])  # the samples from here on arrived since the last call
     for k in range(count):
         dk, vk, fk = _value(depth, k, log_depth), rate[k], force[k]
         raw = depth[k]
@@ -254,8 +270,12 @@ def drop_spikes(counts, end_memory, depth, rate, force, count, log_depth):
                 or _is_pair_spike(rate, k, count, False, left, v2, v1, scale_v)
                 or _is_pair_spike(force, k, count, False, left, f2, f1, scale_f))
             spike = spike or second_of_pair
-            if spike and not second_of_pair and left and k + 2 >= count:  # the side before alone
-                spike = not _step_seen_again(end_memory, dk, vk, fk, scale_d, scale_v, scale_f)
+            if left and k + 2 >= count:  # an end sample: the side before it alone
+                if spike and not second_of_pair:
+                    spike = not _step_seen_again(end_memory, _end_direction(
+                        dk, vk, fk, d2, d1, v2, v1, f2, f1, scale_d, scale_v, scale_f))
+                elif not spike and k >= arrived:  # an arrival within its side ends a run
+                    end_memory[0] = 0.0
         if spike and k < count - 1:
             counts[USED] -= 1.0
             counts[REJECTED] += 1.0
@@ -263,6 +283,7 @@ def drop_spikes(counts, end_memory, depth, rate, force, count, log_depth):
             depth[kept], rate[kept], force[kept] = raw, vk, fk
             kept += 1
             d2, d1, v2, v1, f2, f1 = d1, dk, v1, vk, f1, fk
+    end_memory[2] = kept
     return kept, spike
 
 
