@@ -157,10 +157,11 @@ def test_a_spike_beside_a_good_sample_drops_only_the_spike():
 
 @pytest.mark.parametrize("name", HOLDING)
 @pytest.mark.parametrize("at", [48, 49])
-def test_a_step_on_the_last_held_places_is_kept_the_second_time_not_dropped_for_ever(name, at):
-    """The last two held samples have one side only: beyond it, they are dropped once, and at the
-    next look kept (a step seen twice is the data). Dropped every time, every sample after the
-    step would be rejected in turn and the holding would never end (it froze every estimator)."""
+def test_a_step_on_the_last_held_places_is_kept_not_dropped_for_ever(name, at):
+    """The last two held samples have one side only: beyond it, arrivals are dropped until the
+    third in a row beyond it the same way, which is kept (a step seen three times is the data).
+    Dropped every time, every sample after the step would be rejected in turn and the holding
+    would never end (it froze every estimator)."""
     d, dd, force = _record()
     stiffness = np.where(np.arange(d.size) < at, 300.0, 3e3)
     force = d**1.5 * (stiffness + 122.0 * dd) + np.random.default_rng(4).normal(0.0, 0.01, d.size)
