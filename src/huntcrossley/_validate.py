@@ -99,9 +99,10 @@ def finite_array(name: str, values) -> np.ndarray:
     import numpy as np  # here, so that the command line starts without NumPy (cli.main)
 
     try:
-        if isinstance(values, (str, bytes)) or np.asarray(values).dtype.kind in "USb":
+        a = np.asarray(values)
+        if a.dtype.kind in "USb":
             raise TypeError  # text, or bools, where numbers belong
-        a = np.asarray(values, dtype=float)
+        a = a.astype(float, copy=False)
     except (TypeError, ValueError, OverflowError):
         raise InputError(f"{name} must be numbers, got {values!r}"[:200]) from None
     if not np.all(np.isfinite(a)):
