@@ -86,7 +86,11 @@ def test_setting_the_covariance_is_what_the_next_update_uses(name):
     else:
         # one force measurement: the step is P- phi err / (r + phi^T P- phi), and P- (forgetting
         # along phi included) scales with P, so b's step is a's times 4 (r + v) / (r + 4 v), in (1, 4)
-        ratio = step_b / step_a
+        # (Haddadi's B/K, held out of its regression while the rate has barely varied, moves in
+        # neither)
+        moved = step_a != 0.0
+        assert moved.sum() >= 2 and np.array_equal(step_b[~moved], step_a[~moved])
+        ratio = step_b[moved] / step_a[moved]
         np.testing.assert_allclose(ratio, ratio[0], rtol=1e-6)
         assert 1.0 < ratio[0] < 4.0
 

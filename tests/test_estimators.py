@@ -64,6 +64,32 @@ def test_haddadi_learns_a_viscous_material_probed_slowly():
     assert est.n == pytest.approx(n, rel=0.002)
 
 
+def test_haddadi_at_one_rate_gives_k_plus_b_v_and_n_then_learns_b_once_the_rate_varies():
+    """A constant-speed indentation leaves B/K out of Haddadi's regression: at one rate v the law
+    is exactly ln F = ln(K + B v) + n ln d, so K + B v and n come out exact (closed form) and B is
+    not identified ("partial"). When the probe then oscillates, the full regression, run beside it
+    on the same samples, takes over: on the log-linear environment F = K d^n exp((B/K) dd) it is
+    exact, as the method is where it is not held."""
+    K, B, n, v = 250.0, 90.0, 1.4, 0.02
+    ramp_t = np.arange(2000) * 1e-3
+    d_ramp, dd_ramp = 0.01 + v * ramp_t, np.full_like(ramp_t, v)
+    est = make("haddadi", forgetting=1.0, p0=1e6, r=1e-8)
+    est.run(d_ramp, dd_ramp, d_ramp**n * (K + B * v))
+    assert est.K == pytest.approx(K + B * v, rel=1e-9) and est.n == pytest.approx(n, rel=1e-9)
+    assert est.identified == {"K": True, "B": False, "n": True} and est.health == "partial"
+    assert "K absorbs B times the rate" in est.identification["B"]
+
+    est = make("haddadi", forgetting=1.0, p0=1e6, r=1e-8)
+    t = np.arange(6000) * 1e-3
+    depth_end = d_ramp[-1] + v * 1e-3
+    d = np.concatenate([d_ramp, depth_end + 0.01 * np.sin(5 * t)])
+    dd = np.concatenate([dd_ramp, 0.05 * np.cos(5 * t)])
+    h = est.run(d, dd, K * d**n * np.exp(B / K * dd))
+    assert (h.theta[:2000, 1] == 0.0).all()  # held out while the rate stayed at v
+    assert est.K == pytest.approx(K, rel=1e-6) and est.B == pytest.approx(B, rel=1e-6)
+    assert est.n == pytest.approx(n, rel=1e-6)
+
+
 def test_quadpoly_exact_on_quadratic_environment():
     d, dd = excitation()
     a1, a2, b1, b2 = 20.0, 900.0, 8.0, 300.0

@@ -559,17 +559,11 @@ def test_an_online_method_that_determines_nothing_reports_no_law(tmp_path, capsy
     assert "= not determined (no law)" in text and "force RMSE: no law determined" in text
 
 
-PHANTOM_LEFT = {("EF10_0T_A1", "haddadi"): "with the depths as recorded (no contact point applied) "
-                "Haddadi's B/K absorbs the misfit near contact and its gate refuses most samples"}
-
-
 @pytest.mark.parametrize("method", ["haddadi", "lm", "ekf", "ukf", "bayes"])
 @pytest.mark.parametrize("name", ["EF10_0T_A1", "EF30_0T_A1", "EF50_0T_A1"])
-def test_online_methods_fit_the_phantoms_as_the_batch_fit_does(name, method, request):
+def test_online_methods_fit_the_phantoms_as_the_batch_fit_does(name, method):
     """A constant-speed compression: K and n, not B, and the force at 3 mm and n within 5 % of
     the batch fit's (issue #24)."""
-    if (name, method) in PHANTOM_LEFT:
-        request.applymarker(pytest.mark.xfail(reason=PHANTOM_LEFT[name, method], strict=True))
     rec = load(DATA / f"{name}.csv")
     batch = fit_record(rec, max_depth=0.005, reference_depth=0.003)
     res = fit_record(rec, method=method, max_depth=0.005, reference_depth=0.003)

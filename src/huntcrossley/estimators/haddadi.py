@@ -39,7 +39,7 @@ from huntcrossley._compile import helper, loop
 from huntcrossley._validate import InputError, nonnegative, positive
 from huntcrossley.estimators._base import register
 from huntcrossley.estimators.loops import linear_kernels
-from huntcrossley.estimators.policy import ALPHA, GATED, KAPPA2, REJECTED, WARMUP
+from huntcrossley.estimators.policy import ALPHA, GATED, KAPPA2, REJECTED, USED, WARMUP
 from huntcrossley.estimators.regression import (
     D_CENTRE,
     F_SCALE,
@@ -47,10 +47,12 @@ from huntcrossley.estimators.regression import (
     V_SCALE,
     LinearRegression,
     correct,
+    gaussian_update,
     learn_scales,
     start_prior,
     unpack_linear,
 )
+from huntcrossley.estimators.start import START_B_CORRELATION, damping_undetermined, first_guess
 from huntcrossley.estimators.uncertainty import delta_method, hc_force_gradient, information_of
 from huntcrossley.model.law import haddadi_to_hc, hc_force
 from huntcrossley.model.vector import export_hc
@@ -60,6 +62,12 @@ __all__ = ["Haddadi", "haddadi_prediction", "haddadi_regressor"]
 #: samples in a row the validity gate refuses for the estimate's B/K (one that puts the record's
 #: RMS rate out of the gate's range) before B/K restarts
 GATE_RESTART = 50
+#: the partial start's sums of the rates since it began (``s.rate_sums``, forgotten as the
+#: update forgets): ``[N, sum dd, sum dd^2]``
+WEIGHT, SUM_RATE, SUM_RATE2 = range(3)
+#: a rate enters those sums clipped to this many times the held samples' RMS rate: one spike of
+#: the rate is not a motion that varies
+RATE_CLIP = 3.0
 #: forces within this many noise standard deviations of zero are gated out: their logarithm is
 #: biased (``E ln(F + e) ~ ln F - (sigma / F)^2 / 2``, 2 % at 5); a higher one leaves too few
 #: samples where a material softens to forces a few tens of noise deviations high
@@ -87,7 +95,8 @@ def haddadi_prediction(theta, d, dd):
 @helper
 def _initialise(s, g, p):
     """From the held samples: the record's scales and the prior, ``p0`` times the square of
-    ``(10, 1 / RMS rate, 1)`` for ``(ln K, B/K, n)``."""
+    ``(10, 1 / RMS rate, 1)`` for ``(ln K, B/K, n)``; the partial start where they leave B
+    undetermined (module docstring)."""
     force, centre, deepest, rate = learn_scales(s)
     for i in range(p):
         scale = (10.0, 1.0 / rate, 1.0)[i]  # ln K, B/K, n
@@ -96,6 +105,51 @@ def _initialise(s, g, p):
     # that a slow indentation's updates are not refused for a B/K that is large only in s/m
     s.bound[1] /= rate
     start_prior(s, p)
+    count = int(s.boot_n[0])
+    for k in range(count):
+        s.ln_boot[k] = math.log(s.boot[0, k])
+    K, B, n = first_guess(s.ln_boot, s.boot[1], s.boot[2], count)
+    s.partial[0] = 0.0
+    s.rate_sums[:] = 0.0
+    if damping_undetermined(s.ln_boot, s.boot[1], s.boot[2], count, K, B, n, s.A, s.tmp,
+                            s.work[0], s.work[1]):
+        s.partial[0] = 1.0
+        for i in range(p):
+            s.full_theta[i] = s.theta[i]
+            for j in range(p):
+                s.full_P[i, j] = s.P[i, j]
+        s.theta[1] = 0.0
+
+
+@helper
+def _note_rate(s, g, dd, p):
+    """A sample's rate (one the validity gates pass, before the innovation test: the partial
+    estimate, blind to the rate, refuses the samples of a new one) into the partial start's sums,
+    clipped to :data:`RATE_CLIP` RMS rates; B/K joins the regression once the rates no longer
+    correlate with a constant beyond ``START_B_CORRELATION`` (the start's own rule):
+    ``|sum dd| < c sqrt(N sum dd^2)``."""
+    t = s.rate_sums
+    limit = RATE_CLIP * s.scales[V_SCALE]
+    rate = min(max(dd, -limit), limit)
+    t[WEIGHT] = g.forgetting * t[WEIGHT] + 1.0
+    t[SUM_RATE] = g.forgetting * t[SUM_RATE] + rate
+    t[SUM_RATE2] = g.forgetting * t[SUM_RATE2] + rate * rate
+    if t[SUM_RATE] ** 2 < START_B_CORRELATION**2 * t[WEIGHT] * t[SUM_RATE2]:
+        _open_ratio(s, p)
+
+
+@helper
+def _open_ratio(s, p):
+    """B/K let into the regression: the estimate becomes the full regression's, run beside the
+    partial one on the same samples (:func:`_learn_full`); the residual statistics restart (the
+    partial start's are of weighted errors)."""
+    for i in range(p):
+        s.theta[i] = s.full_theta[i]
+        for j in range(p):
+            s.P[i, j] = s.full_P[i, j]
+    s.partial[0] = 0.0
+    s.resid_var[0] = 0.0
+    s.resid_n[0] = 0.0
 
 
 @helper
@@ -130,10 +184,39 @@ def _learn(s, g, d, dd, force, p):
                 _restart_ratio(s, dd)
         return GATED, predicted
     s.gate_run[0] = 0.0
-    status, predicted = correct(s, g, y, predicted, 1e-12, g.r, d, force, p)
+    if s.partial[0] != 0.0:
+        _note_rate(s, g, dd, p)
+    pinned = s.partial[0] != 0.0
+    full_y = 0.0
+    if pinned:
+        # the exact law at one rate, its log's noise that of a force's, (sigma / F)^2: weighted
+        # by the force (judged as the noise gate judges it) over the RMS force, whose log
+        # variance is r; the errors the policy sees are weighted so too
+        weight = max(predicted, 0.5 * force) / s.scales[F_SCALE]
+        full_y = weight * y
+        full_phi = s.tmp[1]  # the full regressor, weighted alike
+        full_phi[0], full_phi[1], full_phi[2] = weight, weight * dd, weight * s.phi[2]
+        # B/K out of the regression, held where it is (0: K absorbs B times the rate)
+        y = weight * (y - s.theta[1] * dd)
+        s.phi[0], s.phi[1], s.phi[2] = weight, 0.0, weight * s.phi[2]
+    status, predicted, changed = correct(s, g, y, predicted, 1e-12, g.r, d, force, p)
     if status != REJECTED:  # a refused sample leaves no trace
         _note_force(s, force)
+    if pinned and status == USED:
+        _learn_full(s, g, full_y, changed, p)
     return status, predicted
+
+
+@helper
+def _learn_full(s, g, y, changed, p):
+    """The full regression on the partial start's sample (its regressor in ``s.tmp[1]``, the
+    drift variances the correction left in ``s.tmp[0]``), reopened where the estimate was: what
+    B/K's joining the regression starts from (a step it would refuse leaves it as it was)."""
+    if changed:
+        for i in range(p):
+            s.full_P[i, i] += s.P0[i]
+    gaussian_update(s.full_theta, s.full_P, s.tmp[1], y, g.forgetting, s.tmp[0], g.r, s.bound,
+                    s.work, p)
 
 
 @helper
@@ -220,6 +303,12 @@ _KERNELS = linear_kernels(_initialise, _learn, _force, _export, module=__name__,
                           name="Haddadi")
 
 
+def _jacobian(a, b):
+    """d(K, B, n) / d(ln K, B/K, n) at ``ln K = a``, ``B/K = b``."""
+    K = math.exp(a)
+    return np.array([[K, 0.0, 0.0], [b * K, K, 0.0], [0.0, 0.0, 1.0]])
+
+
 @register
 class Haddadi(LinearRegression):
     """Log-linearised Hunt-Crossley by RLS (Haddadi & Hashtrudi-Zaad 2012; paper III, Table I).
@@ -292,22 +381,58 @@ class Haddadi(LinearRegression):
         if cov is None:
             return None
         a, b, n = self._state.views.theta
-        K = math.exp(a)
-        jac = np.array([[K, 0.0, 0.0], [b * K, K, 0.0], [0.0, 0.0, 1.0]])
-        return np.array([K, b * K, n]), delta_method(jac, cov)
+        return np.array([math.exp(a), b * math.exp(a), n]), delta_method(_jacobian(a, b), cov)
+
+    def _held_rate(self):
+        """The partial start's rate ``v`` (the forgetting mean of the rates it used), or None
+        where B/K is in the regression. Its ``ln K`` is ``c = ln K + (B/K) v``, B/K at its prior
+        (module docstring): the covariance in ``(c, B/K, n)`` is block-diagonal, and the
+        information is formed from those blocks (in ``(ln K, B/K, n)`` the two large, opposite
+        variances of ``ln K`` and B/K would cancel)."""
+        v = self._state.views
+        t = v.rate_sums
+        return t[SUM_RATE] / t[WEIGHT] if v.partial[0] and t[WEIGHT] > 0.0 else None
 
     def _hc_information(self):
-        got = self._hc_covariance()
-        return None if got is None else (got[0], information_of(got[1]))
+        rate = self._held_rate()
+        if rate is None:
+            got = self._hc_covariance()
+            return None if got is None else (got[0], information_of(got[1]))
+        cov = self._theta_covariance()
+        block = None if cov is None else information_of(cov[np.ix_([0, 2], [0, 2])])
+        if block is None:
+            return None
+        info = np.zeros((3, 3))  # in (c, B/K, n)
+        info[np.ix_([0, 2], [0, 2])] = block
+        info[1, 1] = 1.0 / cov[1, 1]
+        to_c = np.array([[1.0, rate, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])  # d(c, b, n)/d(a, b, n)
+        a, b, n = self._state.views.theta
+        inv_jac = np.linalg.inv(_jacobian(a, b))
+        info = inv_jac.T @ (to_c.T @ info @ to_c) @ inv_jac
+        return np.array([math.exp(a), b * math.exp(a), n]), info
 
     def _force_variance(self, d, dd):
-        """The law's force variance by the delta method; the noise, estimated in the log's units,
-        as a force variance ``F^2 resid_var``."""
-        got = self._hc_covariance()
-        if got is None:
+        """The law's force variance by the delta method (in ``(c, B/K, n)`` during the partial
+        start: :meth:`_held_rate`); the noise, estimated in the log's units, as a force variance:
+        ``F^2 resid_var``, or, in the partial start (whose errors are weighted to the RMS force),
+        ``F_rms^2 resid_var``."""
+        v = self._state.views
+        rate = self._held_rate()
+        if rate is None:
+            got = self._hc_covariance()
+            if got is None:
+                return None
+            force, grad = hc_force_gradient(d, dd, *got[0])
+            return float(grad @ got[1] @ grad), float(force**2 * v.resid_var[0])
+        cov = self._theta_covariance()
+        if cov is None:
             return None
-        force, grad = hc_force_gradient(d, dd, *got[0])
-        return float(grad @ got[1] @ grad), float(force**2 * self._state.views.resid_var[0])
+        a, b, n = v.theta
+        K = math.exp(a)
+        force = d**n * K * (1.0 + b * dd)
+        # F = e^(c - v b) d^n (1 + b dd)
+        grad = np.array([force, K * d**n * (dd - rate * (1.0 + b * dd)), force * math.log(d)])
+        return float(grad @ cov @ grad), float(v.scales[F_SCALE] ** 2 * v.resid_var[0])
 
     def _hc_from_theta(self, theta_rows):
         K = np.exp(theta_rows[:, 0])

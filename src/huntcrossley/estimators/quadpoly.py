@@ -119,7 +119,9 @@ def _learn(s, g, d, dd, force, p):
     y = quadpoly_regressor(s.phi, d, dd, force)
     predicted = linear_prediction(s.phi, s.theta, p)
     floor2 = 1e-12 * max(s.force_var[0], s.scales[F_SCALE] ** 2)
-    return correct(s, g, y, predicted, floor2, g.r * s.scales[F_SCALE] ** 2, d, force, p)
+    status, predicted, _ = correct(s, g, y, predicted, floor2, g.r * s.scales[F_SCALE] ** 2, d,
+                                   force, p)
+    return status, predicted
 
 
 @helper

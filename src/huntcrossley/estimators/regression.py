@@ -72,16 +72,19 @@ _GUARD, _GUARD_BOOK = guard_fields("p")
 
 #: the state of every linear estimator: the estimate, its covariance and prior diagonal, the
 #: Chebyshev basis scale, the record's scales [force, centre depth, deepest depth, rate], the
-#: bootstrap samples, statistics of ln d (Quad Poly's depth range), the innovation test; then
-#: health bookkeeping and scratch
+#: bootstrap samples, statistics of ln d (Quad Poly's depth range), Haddadi's partial start
+#: (``partial``, and the full regression run beside it, ``full_theta``, ``full_P``; the rates'
+#: sums, ``rate_sums``, are bookkeeping: :mod:`~huntcrossley.estimators.haddadi`), the
+#: innovation test; then health bookkeeping and scratch
 LINEAR_STATE = Layout(
     "LinearState", __name__,
     theta=("p",), P=("p", "p"), P0=("p",), bound=("p",), gate_run=(1,), noise=(5,), n_delta=(1,),
     scales=(4,),
     ready=(1,),
-    boot=(3, BOOTSTRAP), boot_n=(1,), depth_stats=(5,), **_GUARD,
-    phi=("p",), work=(2, "p"), A=("p", "p"), tmp=("p", "p"),
-    bookkeeping=_GUARD_BOOK, scratch=("phi", "work", "A", "tmp"),
+    boot=(3, BOOTSTRAP), boot_n=(1,), depth_stats=(5,), partial=(1,), full_theta=("p",),
+    full_P=("p", "p"), rate_sums=(3,), **_GUARD,
+    phi=("p",), work=(2, "p"), A=("p", "p"), tmp=("p", "p"), ln_boot=(BOOTSTRAP,),
+    bookkeeping=_GUARD_BOOK + ("rate_sums",), scratch=("phi", "work", "A", "tmp", "ln_boot"),
     settings=("kind", "forgetting", "q", "r", "p0", "fixed_range", "d_min", "f_min", "z_max"),
 )
 unpack_linear = LINEAR_STATE.unpack
@@ -215,14 +218,15 @@ def correct(s, g, y, predicted, floor2, r, d, force, p):
     """The update proper for a sample whose regressor ``s.phi`` and target ``y`` are filled:
     the innovation test (``floor2`` the smallest error variance it assumes), the Gaussian update
     with measurement variance ``r`` (a material change reopens the covariance by the prior), the
-    running statistics and ln d's (Quad Poly's depth range). Returns (status, predicted)."""
+    running statistics and ln d's (Quad Poly's depth range). Returns (status, predicted, whether
+    the innovation test took the sample for a changed material)."""
     err = y
     for i in range(p):
         err -= s.phi[i] * s.theta[i]
     r2 = err * err
     decision = gate(s, r2, floor2)
     if decision == REJECT:
-        return REJECTED, predicted
+        return REJECTED, predicted, False
     if decision == CHANGE:  # the material changed: reopen the covariance to learn it afresh
         for i in range(p):
             s.P[i, i] += s.P0[i]
@@ -230,7 +234,7 @@ def correct(s, g, y, predicted, floor2, r, d, force, p):
         s.tmp[0, i] = g.q * s.P0[i] / g.p0
     if not gaussian_update(s.theta, s.P, s.phi, y, g.forgetting, s.tmp[0], r, s.bound, s.work,
                            p):
-        return REJECTED, predicted
+        return REJECTED, predicted, False
     learn(s, err, force * force, decision == CHANGE)
     # ln d's running mean and spread (Welford), and the extremes: Quad Poly's depth range
     t = s.depth_stats
@@ -241,7 +245,7 @@ def correct(s, g, y, predicted, floor2, r, d, force, p):
     t[M2_LD] += delta * (ln_d - t[MEAN_LD])
     t[LO_D] = min(t[LO_D], d)
     t[HI_D] = max(t[HI_D], d)
-    return USED, predicted
+    return USED, predicted, decision == CHANGE
 
 
 @helper
