@@ -146,6 +146,73 @@ def test_a_rejected_sample_leaves_no_trace(name):
     np.testing.assert_array_equal(est._state.snapshot(), before)
 
 
+@pytest.mark.parametrize("name", list(ESTIMATORS))
+def test_a_restored_snapshot_replays_to_the_same_estimate(name):
+    """The state proper holds all that decides what comes next (Haddadi's partial start and its
+    rates' sums included): a snapshot restored and fed the same samples ends where the first pass
+    did."""
+    t = np.arange(3000) * 1e-3
+    d_in, dd_in, f_in = in_and_out_of_contact(3000)
+    d = np.concatenate([0.005 + 0.005 * t, d_in])  # a press at one rate, then in and out
+    dd = np.concatenate([np.full_like(t, 0.005), dd_in])
+    f = np.concatenate([d[:3000] ** 1.5 * (300.0 + 122.0 * 0.005), f_in])
+    est = make(name)
+    est.run(d[:2500], dd[:2500], f[:2500])
+    if name == "haddadi":
+        assert est._state.views.partial[0] == 1.0  # B/K held out at the snapshot
+    snapshot = est._state.snapshot()
+    est.run(d[2500:], dd[2500:], f[2500:])
+    first = est.model().copy()
+    est._state.restore(snapshot)
+    est.run(d[2500:], dd[2500:], f[2500:])
+    np.testing.assert_array_equal(est.model(), first)
+
+
+def in_and_out_of_contact(n=6000):
+    """Three 2 s periods of a press that leaves the material for 40 % of each, ending in
+    contact."""
+    t = np.arange(n) * 1e-3
+    d = 0.01 + 0.03 * np.sin(np.pi * t)
+    dd = 0.03 * np.pi * np.cos(np.pi * t)
+    return d, dd, np.where(d > 0, np.clip(d, 0, None) ** 1.5 * (300.0 + 122.0 * dd), 0.0)
+
+
+@pytest.mark.parametrize("name", list(ESTIMATORS))
+def test_out_of_contact_health_stays_what_the_last_contact_made_it(name):
+    """A tool lifted off the material is no fault: a second out of contact after a record that
+    goes in and out leaves health and its reason as they were (it said "rejecting" once most
+    recent samples were out of contact); samples that are not finite still count."""
+    d, dd, f = in_and_out_of_contact()
+    est = make(name)
+    est.run(d, dd, f)
+    before = (est.health, est.health_reason)
+    assert est.counts["out-of-contact"] > 2000
+    lifted = np.full(1000, -0.01)
+    est.run(lifted, np.zeros(1000), np.zeros(1000))
+    assert (est.health, est.health_reason) == before
+    est.run(np.full(1000, np.nan), np.zeros(1000), np.zeros(1000))
+    assert est.health == "rejecting" and "% skipped (not finite)" in est.health_reason
+
+
+def test_a_record_out_of_contact_only_says_so():
+    est = make("lm")
+    est.run(np.full(50, -0.01), np.zeros(50), np.zeros(50))
+    assert (est.health, est.health_reason) == ("converging", "no sample in contact yet")
+
+
+def test_haddadi_on_millinewton_forces_is_not_called_diverged():
+    """Haddadi's prediction errors are of ln F, relative already: compared with the RMS force in
+    N they called every contact of a few millinewtons diverged (a stiff-exponent gel, n = 2.5,
+    at 2 mm: forces under 1 mN)."""
+    t = np.arange(10000) * 1e-3
+    d = 0.002 + 0.0005 * np.sin(2 * np.pi * t)
+    dd = 0.0005 * 2 * np.pi * np.cos(2 * np.pi * t)
+    est = make("haddadi")
+    est.run(d, dd, d**2.5 * (5e3 + 200.0 * dd))
+    assert est.health == "converged", est.health_reason
+    assert est.n == pytest.approx(2.5, rel=1e-3)
+
+
 @pytest.mark.parametrize("bad", [None, "0.05", [0.05], np.array([0.05, 0.1]), True, object()])
 def test_update_takes_numbers_only(bad):
     est = make("lm")

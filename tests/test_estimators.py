@@ -73,13 +73,13 @@ def test_haddadi_at_one_rate_gives_k_plus_b_v_and_n_then_learns_b_once_the_rate_
     K, B, n, v = 250.0, 90.0, 1.4, 0.02
     ramp_t = np.arange(2000) * 1e-3
     d_ramp, dd_ramp = 0.01 + v * ramp_t, np.full_like(ramp_t, v)
-    est = make("haddadi", forgetting=1.0, p0=1e6, r=1e-8)
+    est = make("haddadi", forgetting=1.0, r=1e-8)
     est.run(d_ramp, dd_ramp, d_ramp**n * (K + B * v))
     assert est.K == pytest.approx(K + B * v, rel=1e-9) and est.n == pytest.approx(n, rel=1e-9)
     assert est.identified == {"K": True, "B": False, "n": True} and est.health == "partial"
     assert "K absorbs B times the rate" in est.identification["B"]
 
-    est = make("haddadi", forgetting=1.0, p0=1e6, r=1e-8)
+    est = make("haddadi", forgetting=1.0, r=1e-8)
     t = np.arange(6000) * 1e-3
     depth_end = d_ramp[-1] + v * 1e-3
     d = np.concatenate([d_ramp, depth_end + 0.01 * np.sin(5 * t)])
@@ -88,6 +88,46 @@ def test_haddadi_at_one_rate_gives_k_plus_b_v_and_n_then_learns_b_once_the_rate_
     assert (h.theta[:2000, 1] == 0.0).all()  # held out while the rate stayed at v
     assert est.K == pytest.approx(K, rel=1e-6) and est.B == pytest.approx(B, rel=1e-6)
     assert est.n == pytest.approx(n, rel=1e-6)
+
+
+def ramp_then_oscillation(K, B, n, seed, noise=0.01):
+    """5 s pressing at 2 mm/s, then 6 s of a 2 Hz, 4 mm oscillation; force noise ``noise`` of
+    the peak."""
+    v, w = 0.002, 2 * np.pi * 2.0
+    t0, t1 = np.arange(5000) * 1e-3, np.arange(6000) * 1e-3
+    d = np.concatenate([0.002 + v * t0, 0.002 + v * 5.0 + 0.004 * np.sin(w * t1)])
+    dd = np.concatenate([np.full_like(t0, v), 0.004 * w * np.cos(w * t1)])
+    f = d**n * (K + B * dd)
+    return d, dd, f + noise * f.max() * np.random.default_rng(seed).standard_normal(f.size)
+
+
+def test_haddadi_after_its_partial_start_has_honest_intervals():
+    """A press at one rate (B/K held out), then an oscillation (B/K joins): the estimate is the
+    method's own regression on all the samples, so its intervals are in the units of its noise
+    estimate (the regression run beside the partial one is unweighted; weighted, its information
+    was overstated and K's, B's and n's intervals all missed the truth)."""
+    K, B, n = 1000.0, 3000.0, 1.4
+    est = make("haddadi")
+    est.run(*ramp_then_oscillation(K, B, n, seed=0))
+    interval = est.interval()
+    for name, truth in (("K", K), ("B", B), ("n", n)):
+        assert interval[name][0] <= truth <= interval[name][1], (name, interval[name])
+    assert est.K == pytest.approx(K, rel=0.02) and est.B == pytest.approx(B, rel=0.02)
+    assert est.n == pytest.approx(n, rel=0.002)
+
+
+def test_setting_haddadis_theta_during_its_partial_start_ends_it():
+    """A theta set by hand while B/K is held out is the estimate from then on (B/K joins the
+    regression from it); the regression run beside would otherwise replace it at the switch."""
+    K, B, n = 250.0, 90.0, 1.4
+    d, dd, _ = ramp_then_oscillation(K, B, n, seed=0)
+    f = K * d**n * np.exp(B / K * dd)  # the log-linear environment: the method is exact on it
+    est = make("haddadi", forgetting=1.0, r=1e-8)
+    est.run(d[:2000], dd[:2000], f[:2000])
+    assert est.theta[1] == 0.0  # held out
+    est.theta = [math.log(K), B / K, n]
+    h = est.run(d[2000:], dd[2000:], f[2000:])
+    np.testing.assert_allclose(h.theta[:, 1], B / K, rtol=1e-6)
 
 
 def test_quadpoly_exact_on_quadratic_environment():

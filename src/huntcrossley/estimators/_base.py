@@ -486,7 +486,8 @@ class Estimator(Uncertain):
         v = self._state.views
         seen = int(v.seen[0])
         if seen == 0:
-            return "converging", "no sample yet"
+            return "converging", ("no sample in contact yet" if self.counts["out-of-contact"]
+                                  else "no sample yet")
         rejecting, why_rejecting = self._rejecting(seen)
         if not self._has_estimate():  # the state holds a placeholder, not an estimate to judge
             return ("rejecting", why_rejecting) if rejecting else ("unexcited", self._excitation()[1])
@@ -498,9 +499,14 @@ class Estimator(Uncertain):
                                      or not N_MIN < params[2] < N_MAX):
             return "diverged", (f"the estimate sits on the plausibility bound (K={params[0]:.3g}, "
                                 f"B={params[1]:.3g}, n={params[2]:.3g})")
-        if v.resid_n[0] >= WARMUP and v.resid_var[0] > 100.0 * v.force_var[0] > 0.0:
-            ratio = math.sqrt(v.resid_var[0] / v.force_var[0])
-            return "diverged", f"its prediction error is {ratio:.3g} times the RMS force"
+        # the RMS prediction error over the RMS force; Haddadi's errors are of ln F, relative
+        # already (comparing them with a force in N would call every millinewton contact diverged)
+        scale2 = 1.0 if self.relative_errors else v.force_var[0]
+        if v.resid_n[0] >= WARMUP and v.resid_var[0] > 100.0 * scale2 > 0.0:
+            ratio = math.sqrt(v.resid_var[0] / scale2)
+            return "diverged", (f"its prediction error is {ratio:.3g} times the RMS force" if not
+                                self.relative_errors else
+                                f"its relative prediction error (RMS, in ln F) is {ratio:.3g}")
         if rejecting:
             return "rejecting", why_rejecting
         unexcited, why = self._excitation()
@@ -520,16 +526,16 @@ class Estimator(Uncertain):
                               f"{CHECKPOINT} samples used")
 
     def _rejecting(self, seen):
-        """``(True, why)`` when most recent samples were not used."""
+        """``(True, why)`` when most recent samples in contact were not used (out of contact,
+        nothing is judged)."""
         v = self._state.views
         if not (seen >= WARMUP and v.frac_used[0] < 0.5):
             return False, ""
         recent = min(seen, int(1.0 / HEALTH_ALPHA))
         skipped = 1.0 - v.frac_used[0] - v.frac_rejected[0] - v.frac_gated[0]
-        return True, (f"of the last ~{recent} samples {100 * v.frac_rejected[0]:.0f} % were "
-                      f"rejected, {100 * v.frac_gated[0]:.0f} % gated out of the method's validity "
-                      f"range and {100 * max(skipped, 0.0):.0f} % skipped (non-finite or out of "
-                      f"contact)")
+        return True, (f"of the last ~{recent} samples in contact {100 * v.frac_rejected[0]:.0f} % "
+                      f"were rejected, {100 * v.frac_gated[0]:.0f} % gated out of the method's "
+                      f"validity range and {100 * max(skipped, 0.0):.0f} % skipped (not finite)")
 
     def _has_estimate(self):
         """False while the state holds only a placeholder (samples held back, no solve yet); by

@@ -27,6 +27,25 @@ and the estimate is reopened as for a changed material, ``ln K`` taking ``(B/K) 
 the prediction does not jump: the estimate's B/K, fitted
 to a misfit (an indentation's first, shallowest samples), would otherwise refuse every later
 sample, the ones that would correct it (a deviation from the method: docs/paper-notes.md).
+
+Partial start (a deviation: docs/paper-notes.md). Where the held samples leave B undetermined
+(:func:`~huntcrossley.estimators.start.damping_undetermined`, the filters' rule: the rate barely
+varies and B's relative standard error would exceed 25 %), B/K is held at its value (0 from the
+default start) and out of the regression, ``phi = [1, 0, ln d]``: at one rate the law is exactly
+``ln F = ln(K + B v) + n ln d`` (K absorbs B times the rate; nothing is linearised), and each
+sample is weighted as the logarithm of a force with a constant noise, whose variance is
+``(sigma / F)^2``: by ``max(predicted, half the measured force)`` over the held samples' RMS
+force (uniform weights in the logarithm let the smallest, noisiest forces near contact set n);
+no variance inflation applies (:data:`~huntcrossley.estimators.uncertainty.INFLATION` is the
+linearisation's). The innovation test allows, beyond the noise, the misfit a B/K within the
+validity range could cause at the sample's rate, ``z_max |dd - v| / v_rms`` (``v`` the mean rate
+held). The method's own regression runs beside it, unweighted, on the same samples; once the rates
+of the samples used (over about the last :data:`RATE_MEMORY` samples, each clipped to
+:data:`RATE_CLIP` RMS rates) no longer correlate with a constant beyond
+:data:`~huntcrossley.estimators.start.START_B_CORRELATION`, ``|sum dd| < 0.5 sqrt(N sum dd^2)``,
+B/K joins and the estimate becomes that regression's. Setting ``theta`` or ``P`` ends the partial
+start too (the estimate is then the one set). While B/K is held, K's and n's intervals are those
+of the partial regression (K as K + B v), B's that of its prior: B is not identified.
 """
 
 from __future__ import annotations
@@ -36,8 +55,9 @@ import math
 import numpy as np
 
 from huntcrossley._compile import helper, loop
+from huntcrossley._state import StateField, symmetric_positive_definite
 from huntcrossley._validate import InputError, nonnegative, positive
-from huntcrossley.estimators._base import register
+from huntcrossley.estimators._base import ThetaField, register
 from huntcrossley.estimators.loops import linear_kernels
 from huntcrossley.estimators.policy import ALPHA, GATED, KAPPA2, REJECTED, USED, WARMUP
 from huntcrossley.estimators.regression import (
@@ -68,6 +88,9 @@ WEIGHT, SUM_RATE, SUM_RATE2 = range(3)
 #: a rate enters those sums clipped to this many times the held samples' RMS rate: one spike of
 #: the rate is not a motion that varies
 RATE_CLIP = 3.0
+#: the sums forget at least this fast (samples): a change of motion after a long constant-speed
+#: stretch lets B/K in within about this many samples
+RATE_MEMORY = 100.0
 #: forces within this many noise standard deviations of zero are gated out: their logarithm is
 #: biased (``E ln(F + e) ~ ln F - (sigma / F)^2 / 2``, 2 % at 5); a higher one leaves too few
 #: samples where a material softens to forces a few tens of noise deviations high
@@ -123,17 +146,18 @@ def _initialise(s, g, p):
 
 @helper
 def _note_rate(s, g, dd, p):
-    """A sample's rate (one the validity gates pass, before the innovation test: the partial
-    estimate, blind to the rate, refuses the samples of a new one) into the partial start's sums,
-    clipped to :data:`RATE_CLIP` RMS rates; B/K joins the regression once the rates no longer
-    correlate with a constant beyond ``START_B_CORRELATION`` (the start's own rule):
+    """A used sample's rate into the partial start's sums,
+    clipped to :data:`RATE_CLIP` RMS rates, forgotten as the update forgets or over about
+    :data:`RATE_MEMORY` samples if that is shorter; B/K joins the regression once the rates no
+    longer correlate with a constant beyond ``START_B_CORRELATION`` (the start's own rule):
     ``|sum dd| < c sqrt(N sum dd^2)``."""
     t = s.rate_sums
     limit = RATE_CLIP * s.scales[V_SCALE]
     rate = min(max(dd, -limit), limit)
-    t[WEIGHT] = g.forgetting * t[WEIGHT] + 1.0
-    t[SUM_RATE] = g.forgetting * t[SUM_RATE] + rate
-    t[SUM_RATE2] = g.forgetting * t[SUM_RATE2] + rate * rate
+    lam = min(g.forgetting, 1.0 - 1.0 / RATE_MEMORY)
+    t[WEIGHT] = lam * t[WEIGHT] + 1.0
+    t[SUM_RATE] = lam * t[SUM_RATE] + rate
+    t[SUM_RATE2] = lam * t[SUM_RATE2] + rate * rate
     if t[SUM_RATE] ** 2 < START_B_CORRELATION**2 * t[WEIGHT] * t[SUM_RATE2]:
         _open_ratio(s, p)
 
@@ -184,34 +208,40 @@ def _learn(s, g, d, dd, force, p):
                 _restart_ratio(s, dd)
         return GATED, predicted
     s.gate_run[0] = 0.0
-    if s.partial[0] != 0.0:
-        _note_rate(s, g, dd, p)
     pinned = s.partial[0] != 0.0
-    full_y = 0.0
+    full_y = y
+    floor2 = 1e-12
     if pinned:
+        full_phi = s.tmp[1]  # the method's own regressor, for the regression run beside
+        full_phi[0], full_phi[1], full_phi[2] = s.phi[0], s.phi[1], s.phi[2]
         # the exact law at one rate, its log's noise that of a force's, (sigma / F)^2: weighted
         # by the force (judged as the noise gate judges it) over the RMS force, whose log
         # variance is r; the errors the policy sees are weighted so too
         weight = max(predicted, 0.5 * force) / s.scales[F_SCALE]
-        full_y = weight * y
-        full_phi = s.tmp[1]  # the full regressor, weighted alike
-        full_phi[0], full_phi[1], full_phi[2] = weight, weight * dd, weight * s.phi[2]
         # B/K out of the regression, held where it is (0: K absorbs B times the rate)
         y = weight * (y - s.theta[1] * dd)
         s.phi[0], s.phi[1], s.phi[2] = weight, 0.0, weight * s.phi[2]
-    status, predicted, changed = correct(s, g, y, predicted, 1e-12, g.r, d, force, p)
+        # the misfit a B/K within the validity range may cause at this rate passes the test
+        limit = RATE_CLIP * s.scales[V_SCALE]
+        t = s.rate_sums
+        held = t[SUM_RATE] / t[WEIGHT] if t[WEIGHT] > 0.0 else s.scales[V_SCALE]
+        misfit = weight * g.z_max * abs(min(max(dd, -limit), limit) - held) / s.scales[V_SCALE]
+        floor2 = max(floor2, misfit * misfit / KAPPA2)
+    status, predicted, changed = correct(s, g, y, predicted, floor2, g.r, d, force, p)
     if status != REJECTED:  # a refused sample leaves no trace
         _note_force(s, force)
     if pinned and status == USED:
         _learn_full(s, g, full_y, changed, p)
+        _note_rate(s, g, dd, p)
     return status, predicted
 
 
 @helper
 def _learn_full(s, g, y, changed, p):
-    """The full regression on the partial start's sample (its regressor in ``s.tmp[1]``, the
-    drift variances the correction left in ``s.tmp[0]``), reopened where the estimate was: what
-    B/K's joining the regression starts from (a step it would refuse leaves it as it was)."""
+    """The method's own regression (unweighted) on the partial start's sample, its regressor in
+    ``s.tmp[1]`` and the drift variances the correction left in ``s.tmp[0]``, reopened where the
+    estimate was: what B/K's joining the regression starts from (a step it would refuse leaves
+    it as it was)."""
     if changed:
         for i in range(p):
             s.full_P[i, i] += s.P0[i]
@@ -303,6 +333,22 @@ _KERNELS = linear_kernels(_initialise, _learn, _force, _export, module=__name__,
                           name="Haddadi")
 
 
+def _ending_partial_start(field_class, doc, **kwargs):
+    """A state field whose assignment also ends the partial start: B/K joins the regression from
+    the values set (the regression run beside would otherwise replace them at the switch)."""
+
+    class Field(field_class):
+        def __set__(self, obj, value):
+            super().__set__(obj, value)
+            v = obj._state.views
+            if v.partial[0]:
+                v.partial[0] = 0.0
+                v.resid_var[0] = 0.0  # the partial start's residuals are of weighted errors
+                v.resid_n[0] = 0.0
+
+    return Field(doc, **kwargs)
+
+
 def _jacobian(a, b):
     """d(K, B, n) / d(ln K, B/K, n) at ``ln K = a``, ``B/K = b``."""
     K = math.exp(a)
@@ -373,6 +419,15 @@ class Haddadi(LinearRegression):
     identifies = True
     relative_errors = True  # the policy's errors are of ln F
     _r_relative = False  # r is in the log's units
+
+    theta = _ending_partial_start(ThetaField, "The estimate ``[ln K, B/K, n]``: a copy; assigning sets "
+                              "it (and ends the partial start).")
+    P = _ending_partial_start(StateField, "Its covariance (symmetric positive definite); assigning sets "
+                          "it (and ends the partial start).", check=symmetric_positive_definite)
+
+    def _inflation(self):
+        # the inflation is the linearisation's; the partial regression is exact at its rate
+        return 1.0 if self._state.views.partial[0] else super()._inflation()
 
     def _hc_covariance(self):
         """(K, B, n) and their covariance: theta's (:meth:`_theta_covariance`, in ``ln K``,

@@ -104,10 +104,13 @@ def learn(s, err, f2, change):
 def bookkeep(s, status, theta, predicted):
     """Bookkeeping after each sample: the counts by status and the prediction (kept in the state,
     so that a compiled driver's samples are counted too and ``update`` has nothing to record), the
-    recent fractions by status, and every CHECKPOINT used samples the relative change of ``theta``
-    since the last checkpoint."""
+    recent fractions by status (of the samples in contact: a tool off the material is no fault,
+    and health stays what the last contact made it), and every CHECKPOINT used samples the
+    relative change of ``theta`` since the last checkpoint."""
     s.counts[status] += 1.0
     s.last_predicted[0] = predicted
+    if status == OUT_OF_CONTACT:
+        return
     s.seen[0] += 1.0
     a = max(1.0 / s.seen[0], HEALTH_ALPHA)
     s.frac_used[0] += a * ((1.0 if status == USED else 0.0) - s.frac_used[0])

@@ -73,9 +73,9 @@ _GUARD, _GUARD_BOOK = guard_fields("p")
 #: the state of every linear estimator: the estimate, its covariance and prior diagonal, the
 #: Chebyshev basis scale, the record's scales [force, centre depth, deepest depth, rate], the
 #: bootstrap samples, statistics of ln d (Quad Poly's depth range), Haddadi's partial start
-#: (``partial``, and the full regression run beside it, ``full_theta``, ``full_P``; the rates'
-#: sums, ``rate_sums``, are bookkeeping: :mod:`~huntcrossley.estimators.haddadi`), the
-#: innovation test; then health bookkeeping and scratch
+#: (``partial``, the rates' sums, and the regression run beside it, ``full_theta``, ``full_P``:
+#: :mod:`~huntcrossley.estimators.haddadi`), the innovation test; then health bookkeeping and
+#: scratch
 LINEAR_STATE = Layout(
     "LinearState", __name__,
     theta=("p",), P=("p", "p"), P0=("p",), bound=("p",), gate_run=(1,), noise=(5,), n_delta=(1,),
@@ -84,7 +84,7 @@ LINEAR_STATE = Layout(
     boot=(3, BOOTSTRAP), boot_n=(1,), depth_stats=(5,), partial=(1,), full_theta=("p",),
     full_P=("p", "p"), rate_sums=(3,), **_GUARD,
     phi=("p",), work=(2, "p"), A=("p", "p"), tmp=("p", "p"), ln_boot=(BOOTSTRAP,),
-    bookkeeping=_GUARD_BOOK + ("rate_sums",), scratch=("phi", "work", "A", "tmp", "ln_boot"),
+    bookkeeping=_GUARD_BOOK, scratch=("phi", "work", "A", "tmp", "ln_boot"),
     settings=("kind", "forgetting", "q", "r", "p0", "fixed_range", "d_min", "f_min", "z_max"),
 )
 unpack_linear = LINEAR_STATE.unpack
@@ -359,8 +359,12 @@ class LinearRegression(Estimator):
         r = self.r * (v.scales[F_SCALE] ** 2 if self._r_relative else 1.0)
         lam = self.forgetting
         sandwich = (1.0 + lam ** v.counts[USED]) / (1.0 + lam)
-        inflation = uncertainty.INFLATION.get(self.name, 1.0)
-        return v.P * (v.resid_var[0] / r * sandwich * inflation)
+        return v.P * (v.resid_var[0] / r * sandwich * self._inflation())
+
+    def _inflation(self):
+        """The variance inflation of this method's covariance
+        (:data:`~huntcrossley.estimators.uncertainty.INFLATION`)."""
+        return uncertainty.INFLATION.get(self.name, 1.0)
 
     def _force_variance(self, d, dd):
         """``phi^T C phi`` of the regression at ``(d, dd)`` (C: :meth:`_theta_covariance`) and the

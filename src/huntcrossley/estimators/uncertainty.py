@@ -304,7 +304,8 @@ class Uncertain:
 #: the shallow samples are far noisier than the running residual variance says), and its
 #: linearisation ln(1 + z) ~ z adds a bias; measured, its errors are 2.5 to 4 of its raw standard
 #: deviations on tests/test_intervals.py's records; a factor 8 in variance brings its 95 % coverage
-#: to 93-94 % (12 gave 100 %).
+#: to 93-94 % (12 gave 100 %). Not applied during Haddadi's partial start, whose regression is
+#: exact at its one rate and weights the samples by their force.
 INFLATION: dict = {"haddadi": 8.0}
 #: variance inflation per parameter (K, B, n) of a method's information about K, B, n, by the
 #: estimator's name (none elsewhere; none needed now: the joint Kalman filters take theirs from the
