@@ -294,6 +294,8 @@ def _reopen_estimate(s):
     errors of the estimate before say nothing of the next one's noise."""
     for i in range(3):
         s.P[i, i] += s.P0[i]
+        if s.partial[0] != 0.0:  # the regression run beside was fitted to the same samples
+            s.full_P[i, i] += s.P0[i]
     s.resid_var[0] = 0.0
     s.resid_n[0] = 0.0
 
