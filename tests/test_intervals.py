@@ -122,6 +122,20 @@ def test_a_constant_speed_ramp_identifies_K_and_n_not_B(name):
     assert 0.5 * sum(interval["n"]) == pytest.approx(1.3, rel=0.02)
 
 
+@pytest.mark.parametrize("name", ["haddadi", "lm", "ekf"])
+def test_b_not_identified_says_why_the_rate_or_the_noise(name):
+    """On the silicone's sinusoid the rate swings about zero and B (0.2 % of the force) is lost
+    in the noise; on a constant-speed ramp the rate does not vary: the reason says which."""
+    d, dd, f, _ = record("silicone", seed=0)
+    est = make(name)
+    est.run(d, dd, f)
+    assert not est.identified["B"]
+    assert "too small beside the noise, although the rate varies" in est.identification["B"]
+    est = make(name)
+    est.run(*ramp(seed=0)[:3])
+    assert "the rate barely varies" in est.identification["B"]
+
+
 def test_the_rls_force_interval_is_least_squares():
     """Chebyshev RLS without forgetting, from a vague prior: its force variance is the least
     squares' ``phi^T (A^T A)^-1 phi`` times the residual variance it estimated."""

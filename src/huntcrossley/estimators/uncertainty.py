@@ -30,6 +30,7 @@ from statistics import NormalDist
 import numpy as np
 
 from huntcrossley._validate import InputError
+from huntcrossley.estimators.start import START_B_CORRELATION
 
 __all__ = ["CONVERGED_WIDTH", "DEGENERATE", "IDENTIFIED_WIDTH", "NO_HC", "Uncertain", "data_step",
            "delta_method", "hc_force_gradient", "identify", "information_of", "quantile"]
@@ -169,9 +170,13 @@ def identify(values, info, given_b=None, *, width=None):
         var2, vif2 = _marginal(info_u[np.ix_(keep, keep)])
         values[0] = values[0] + rate * values[1]
         var[0], var[2], vif[0], vif[2] = var2[0], var2[1], vif2[0], vif2[1]
-        reasons["B"] += (f"; the rate barely varies apart from the stiffness (weighted mean rate "
-                         f"{rate:.3g} m/s), so K absorbs B times the rate: K is given as K + B v "
-                         "and n given B")
+        # K's and B's information correlate as the rate is constant: near 1 on a constant-speed
+        # ramp, near 0 where the rate swings about zero (B then only too small beside the noise)
+        corr = abs(info[0, 1]) / math.sqrt(info[0, 0] * info[1, 1]) if info[1, 1] > 0.0 else 1.0
+        why = ("the rate barely varies apart from the stiffness" if corr >= START_B_CORRELATION
+               else "the damping force is too small beside the noise, although the rate varies")
+        reasons["B"] += (f"; {why} (weighted mean rate {rate:.3g} m/s), so K absorbs B times the "
+                         "rate: K is given as K + B v and n given B")
     reasons["K"] = verdict(0, "K", "the stiffness")
     reasons["n"] = verdict(2, "n", "the exponent")
     identified = {k: not reasons[k] for k in NAMES}
