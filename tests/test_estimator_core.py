@@ -194,6 +194,22 @@ def test_out_of_contact_health_stays_what_the_last_contact_made_it(name):
     assert est.health == "rejecting" and "% skipped (not finite)" in est.health_reason
 
 
+@pytest.mark.parametrize("name", ["lm", "haddadi"])
+def test_diverged_is_a_prediction_error_ten_times_the_force(name):
+    """The rule in the units of the method's errors: forces for LM, relative errors (of ln F)
+    for Haddadi, whose RMS force of a few newtons says nothing of them."""
+    d, dd, f = record()
+    est = make(name)
+    est.run(d, dd, f)
+    v = est._state.views
+    scale2 = 1.0 if name == "haddadi" else v.force_var[0]
+    v.resid_var[0] = 99.0 * scale2
+    assert est.health != "diverged"
+    v.resid_var[0] = 121.0 * scale2
+    unit = "force (relative)" if name == "haddadi" else "RMS force"
+    assert (est.health, est.health_reason) == ("diverged", f"its prediction error is 11 times the {unit}")
+
+
 def test_a_record_out_of_contact_only_says_so():
     est = make("lm")
     est.run(np.full(50, -0.01), np.zeros(50), np.zeros(50))

@@ -74,7 +74,7 @@ import numpy as np
 from huntcrossley import paper
 from huntcrossley._state import StateField
 from huntcrossley._validate import InputError, flag
-from huntcrossley.estimators.consistency import running_findings
+from huntcrossley.estimators.consistency import error_scale, running_findings
 from huntcrossley.estimators.history import History, counts_of
 from huntcrossley.estimators.policy import (
     CHECKPOINT,
@@ -468,6 +468,7 @@ class Estimator(Uncertain):
 
     #: whether the policy's prediction errors are relative (Haddadi's, of ln F), not forces
     relative_errors = False
+    _error_unit = "RMS force"  # what those errors are measured against
 
     @property
     def adequacy(self):
@@ -485,9 +486,8 @@ class Estimator(Uncertain):
     def _assess(self):
         v = self._state.views
         seen = int(v.seen[0])
-        if seen == 0:
-            return "converging", ("no sample in contact yet" if self.counts["out-of-contact"]
-                                  else "no sample yet")
+        if seen == 0:  # out of contact, nothing is judged
+            return "converging", "no sample in contact yet" if any(self.counts.values()) else "no sample yet"
         rejecting, why_rejecting = self._rejecting(seen)
         if not self._has_estimate():  # the state holds a placeholder, not an estimate to judge
             return ("rejecting", why_rejecting) if rejecting else ("unexcited", self._excitation()[1])
@@ -499,14 +499,9 @@ class Estimator(Uncertain):
                                      or not N_MIN < params[2] < N_MAX):
             return "diverged", (f"the estimate sits on the plausibility bound (K={params[0]:.3g}, "
                                 f"B={params[1]:.3g}, n={params[2]:.3g})")
-        # the RMS prediction error over the RMS force; Haddadi's errors are of ln F, relative
-        # already (comparing them with a force in N would call every millinewton contact diverged)
-        scale2 = 1.0 if self.relative_errors else v.force_var[0]
-        if v.resid_n[0] >= WARMUP and v.resid_var[0] > 100.0 * scale2 > 0.0:
-            ratio = math.sqrt(v.resid_var[0] / scale2)
-            return "diverged", (f"its prediction error is {ratio:.3g} times the RMS force" if not
-                                self.relative_errors else
-                                f"its relative prediction error (RMS, in ln F) is {ratio:.3g}")
+        scale = error_scale(self)  # Haddadi's errors, of ln F, against 1, not a force in N
+        if v.resid_n[0] >= WARMUP and scale > 0.0 and (ratio := math.sqrt(v.resid_var[0]) / scale) > 10:
+            return "diverged", f"its prediction error is {ratio:.3g} times the {self._error_unit}"
         if rejecting:
             return "rejecting", why_rejecting
         unexcited, why = self._excitation()
@@ -526,8 +521,7 @@ class Estimator(Uncertain):
                               f"{CHECKPOINT} samples used")
 
     def _rejecting(self, seen):
-        """``(True, why)`` when most recent samples in contact were not used (out of contact,
-        nothing is judged)."""
+        """``(True, why)`` when most recent samples in contact were not used."""
         v = self._state.views
         if not (seen >= WARMUP and v.frac_used[0] < 0.5):
             return False, ""

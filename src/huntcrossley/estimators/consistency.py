@@ -51,6 +51,12 @@ def _finding(effect, evidence):
     return {"effect": effect, "evidence": evidence, "suggestion": _SUGGESTION}
 
 
+def error_scale(est):
+    """The scale of ``est``'s prediction errors: the RMS force, or 1 for a method whose errors
+    are relative already (Haddadi's, of ln F)."""
+    return 1.0 if est.relative_errors else math.sqrt(max(float(est._state.views.force_var[0]), 0.0))
+
+
 def running_findings(est, health=None):
     """What the running checks (module docstring) found about ``est``'s model: a list of
     ``{"effect", "evidence", "suggestion"}``, empty when they found nothing or have too few
@@ -74,8 +80,7 @@ def running_findings(est, health=None):
         return found
     rho = float(v.resid_lag[0] / v.resid_var[0])
     rms_error = math.sqrt(float(v.resid_var[0]))
-    # a method whose errors are relative (Haddadi's, of ln F) has them against 1, not the force
-    scale = 1.0 if est.relative_errors else math.sqrt(max(float(v.force_var[0]), 0.0))
+    scale = error_scale(est)
     structured = math.sqrt(max(rho, 0.0)) * rms_error
     if rho > RHO_LIMIT and scale > 0.0 and structured >= EFFECT * scale:
         found.append(_finding(
