@@ -146,11 +146,10 @@ def _initialise(s, g, p):
 
 @helper
 def _note_rate(s, g, dd, p):
-    """A used sample's rate into the partial start's sums,
-    clipped to :data:`RATE_CLIP` RMS rates, forgotten as the update forgets or over about
-    :data:`RATE_MEMORY` samples if that is shorter; B/K joins the regression once the rates no
-    longer correlate with a constant beyond ``START_B_CORRELATION`` (the start's own rule):
-    ``|sum dd| < c sqrt(N sum dd^2)``."""
+    """A used sample's rate into the partial start's sums, clipped to :data:`RATE_CLIP` RMS
+    rates, forgotten as the update forgets or over about :data:`RATE_MEMORY` samples if that is
+    shorter; B/K joins the regression once the rates no longer correlate with a constant beyond
+    ``START_B_CORRELATION`` (the start's own rule): ``|sum dd| < c sqrt(N sum dd^2)``."""
     t = s.rate_sums
     limit = RATE_CLIP * s.scales[V_SCALE]
     rate = min(max(dd, -limit), limit)
