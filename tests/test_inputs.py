@@ -2,6 +2,9 @@
 input files read with a size cap, streamed where they can be large, and refused in one line
 without echoing their content: as InputError from Python, one line and exit 2 from the CLI."""
 
+import math
+import re
+
 import pytest
 
 from huntcrossley import InputError
@@ -379,3 +382,24 @@ def test_a_spec_that_is_not_a_regular_utf8_file_is_refused_in_one_line(tmp_path,
         assert main(["sweep", str(path), "--store", str(tmp_path / "store")]) == 2
         assert "secret" not in one_line(capsys, needle)
     assert not (tmp_path / "store").exists()
+
+
+@pytest.mark.parametrize("setting,value,needle", [
+    ("max_depth", math.inf, "max depth must be finite, got inf"),
+    ("max_depth", [0.005], "max depth must be a number (m), a Length or text such as 5mm, got [0.005]"),
+    ("reference_depth", math.nan, "the reference depth must be finite, got nan"),
+    ("reference_depth", True, "the reference depth must be a number (m)"),
+    ("max_depth", "5 furlongs", "unknown length unit 'furlongs'"),
+])
+def test_fit_lengths_are_read_by_one_rule_that_names_them(setting, value, needle):
+    """Every length ``fit`` and the readers take (a number in m, a Length, text such as 5mm) goes
+    through ``io.metres``; what is no finite length is refused naming the setting."""
+    import numpy as np
+
+    from huntcrossley.fit import fit_record
+    from huntcrossley.io import Record
+
+    d = np.linspace(1e-4, 5e-3, 200)
+    rec = Record(t=np.arange(200) * 0.1, d=d, dd=np.full(200, 5e-4), force=300.0 * d**1.5)
+    with pytest.raises(InputError, match=re.escape(needle)):
+        fit_record(rec, **{setting: value})

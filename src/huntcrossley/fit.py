@@ -321,7 +321,7 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
                         "(invert_position=True) to say so")
     limit = None
     if max_depth is not None:
-        limit = metres(max_depth, unit)
+        limit = metres(max_depth, unit, "max depth")
         if not (limit > 0 and math.isfinite(limit)):
             raise InputError(f"max depth must be a positive number, got {max_depth}")
     contact = None

@@ -11,7 +11,7 @@ import numpy as np
 from scipy.special import stdtrit
 
 from huntcrossley._validate import InputError
-from huntcrossley.io import Length, parse_length
+from huntcrossley.io import metres
 from huntcrossley.model.vector import D_MAX, D_MIN, FORCE_MAX, RATE_MAX
 
 __all__ = ["DEPTH_MIN", "INVERTED_RHO", "MIN_SAMPLES", "check_data", "default_reference_depth", "metres",
@@ -26,20 +26,6 @@ DEPTH_MIN = D_MIN
 #: rank correlation of force with depth (over the samples above a tenth of the peak force) below
 #: which the position is read as inverted
 INVERTED_RHO = -0.5
-
-
-def metres(length, unit):
-    """A length in metres: a :class:`~huntcrossley.io.Length`, text such as ``5mm`` (a bare number
-    in the data's ``unit``) or a number (m)."""
-    if isinstance(length, str):
-        length = parse_length(length)
-    if isinstance(length, Length):
-        return length.metres(unit)
-    try:
-        return float(length)
-    except (TypeError, ValueError):
-        raise InputError(f"a length must be a number (m), a Length or text such as 5mm, got "
-                         f"{length!r}") from None
 
 
 def offset_text(contact, unit, inverted, what):
@@ -109,7 +95,7 @@ def reference_depth_of(d, unit, reference_depth):
     """The reference depth (m): the one given, or :func:`default_reference_depth` of the deepest
     depth used; an :class:`~huntcrossley.InputError` unless it is a positive length."""
     depth = (default_reference_depth(float(np.max(d)), unit) if reference_depth is None
-             else metres(reference_depth, unit))
+             else metres(reference_depth, unit, "the reference depth"))
     if not (D_MIN <= depth <= D_MAX):
         raise InputError(f"the reference depth must be a length from {D_MIN:g} to {D_MAX:g} m, got "
                          f"{reference_depth}")
@@ -137,7 +123,7 @@ def reference_force(values, with_b, names, cov, dof, d, dd, unit, reference_dept
     if geometry is not None:
         from huntcrossley.model.hertz import GEOMETRIES, stiffness
 
-        a = metres(radius, unit)
+        a = metres(radius, unit, "radius")
         c = stiffness(1.0, a, geometry) * depth ** GEOMETRIES[geometry]
         modulus = {"geometry": geometry, "radius": a, "depth": depth, "value": force / c,
                    "ci95": None if ci is None else [ci[0] / c, ci[1] / c]}

@@ -48,7 +48,7 @@ from huntcrossley.columns import (
 from huntcrossley.rate import RateEstimate, derive_rate, estimate_rate
 
 __all__ = ["DELIMITERS", "Length", "MAX_FILE_BYTES", "MAX_LINE_CHARS", "MAX_ROWS", "RATE_NAMES", "Record",
-           "UNITS", "concatenate", "derive_rate", "load", "parse_length", "read_bag", "read_csv"]
+           "UNITS", "concatenate", "derive_rate", "load", "metres", "parse_length", "read_bag", "read_csv"]
 
 #: the largest file read (1 GiB)
 MAX_FILE_BYTES = 1 << 30
@@ -109,14 +109,22 @@ def parse_length(text):
     return Length(finite("length", float(m.group(1))), unit)  # the pattern matched a number
 
 
-def _metres(length, data_unit):
+def metres(length, data_unit, name="length"):
     """A length in metres: a :class:`Length`, text such as ``5mm`` (a bare number in
-    ``data_unit``), or a number already in metres."""
+    ``data_unit``), or a number already in metres; an :class:`InputError` naming ``name`` for
+    anything else or a length that is not finite."""
     if isinstance(length, str):
         length = parse_length(length)
     if isinstance(length, Length):
-        return length.metres(data_unit)
-    return finite("length", length)
+        return finite(name, length.metres(data_unit))
+    try:
+        if isinstance(length, (bytes, bool, np.bool_)):
+            raise TypeError
+        value = float(length)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number (m), a Length or text such as 5mm, got "
+                         f"{length!r}") from None
+    return finite(name, value)
 
 
 @dataclass
@@ -299,7 +307,7 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
     scale = UNITS[unit]
     t = data[0] * column_scale(header[it], TIME_UNITS, "time")
     _check_time(t, path)
-    d = data[1] * scale - _metres(contact_offset, unit)
+    d = data[1] * scale - metres(contact_offset, unit, "contact offset")
     force = data[2] * column_scale(header[ifo], FORCE_UNITS, "force")
     names = {"time": header[it].strip(), "position": header[ip].strip(), "force": header[ifo].strip()}
     if ir is not None:
@@ -453,7 +461,7 @@ def read_bag(path, *, force_topic, position_topic, axis="z", position_unit="m", 
         raise InputError(f"{path}: the force and position topics overlap in fewer than 5 samples")
     t = tf[keep]
     pos = np.interp(t, tp, p) * UNITS[position_unit]
-    d = pos - _metres(contact_offset, position_unit)
+    d = pos - metres(contact_offset, position_unit, "contact offset")
     t = t - t[0]
     _check_time(t, path)
     dd, _, estimate = _with_rate(t, d)
