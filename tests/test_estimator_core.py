@@ -190,6 +190,8 @@ def test_out_of_contact_health_stays_what_the_last_contact_made_it(name):
     lifted = np.full(1000, -0.01)
     est.run(lifted, np.zeros(1000), np.zeros(1000))
     assert (est.health, est.health_reason) == before
+    est.run(np.full(1000, -0.01), np.zeros(1000), np.full(1000, np.nan))  # a blank force, lifted
+    assert (est.health, est.health_reason) == before
     est.run(np.full(1000, np.nan), np.zeros(1000), np.zeros(1000))
     assert est.health == "rejecting" and "% skipped (not finite)" in est.health_reason
 
@@ -202,11 +204,13 @@ def test_diverged_is_a_prediction_error_ten_times_the_force(name):
     est = make(name)
     est.run(d, dd, f)
     v = est._state.views
-    scale2 = 1.0 if name == "haddadi" else v.force_var[0]
-    v.resid_var[0] = 99.0 * scale2
+    # Haddadi's error e in ln F is a prediction off by a factor e^e: e^e - 1 times the force
+    rms = (lambda ratio: math.log1p(ratio)) if name == "haddadi" else (
+        lambda ratio: ratio * math.sqrt(v.force_var[0]))
+    v.resid_var[0] = rms(9.9) ** 2
     assert est.health != "diverged"
-    v.resid_var[0] = 121.0 * scale2
-    unit = "force (relative)" if name == "haddadi" else "RMS force"
+    v.resid_var[0] = rms(11.0) ** 2
+    unit = "force (RMS in ln F)" if name == "haddadi" else "RMS force"
     assert (est.health, est.health_reason) == ("diverged", f"its prediction error is 11 times the {unit}")
 
 

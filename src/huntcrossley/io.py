@@ -21,6 +21,7 @@ from __future__ import annotations
 import csv
 import itertools
 import math
+import numbers
 import os
 import re
 import stat
@@ -83,6 +84,9 @@ class Length:
     unit: str | None = None
 
     def __post_init__(self):
+        if isinstance(self.value, (str, bytes, bool, np.bool_)) or not isinstance(
+                self.value, (numbers.Real, np.floating, np.integer)):
+            raise InputError(f"a length's value must be a number, got {self.value!r}")
         if self.unit is not None and self.unit not in UNITS:
             raise InputError(f"unknown length unit {self.unit!r}; use {', '.join(UNITS)}")
 
@@ -106,7 +110,7 @@ def parse_length(text):
     unit = m.group(2).lower() or None
     if unit is not None and unit not in UNITS:
         raise InputError(f"unknown length unit {m.group(2)!r} in {text!r}; use {', '.join(UNITS)}")
-    return Length(finite("length", float(m.group(1))), unit)  # the pattern matched a number
+    return Length(finite(f"the length {text!r}", float(m.group(1))), unit)  # the pattern matched
 
 
 def metres(length, data_unit, name="length"):
@@ -114,7 +118,10 @@ def metres(length, data_unit, name="length"):
     ``data_unit``), or a number already in metres; an :class:`InputError` naming ``name`` for
     anything else or a length that is not finite."""
     if isinstance(length, str):
-        length = parse_length(length)
+        try:
+            length = parse_length(length)
+        except InputError as exc:
+            raise InputError(f"{name}: {exc}") from None
     if isinstance(length, Length):
         return finite(name, length.metres(data_unit))
     try:

@@ -74,7 +74,7 @@ import numpy as np
 from huntcrossley import paper
 from huntcrossley._state import StateField
 from huntcrossley._validate import InputError, flag
-from huntcrossley.estimators.consistency import error_scale, running_findings
+from huntcrossley.estimators.consistency import error_ratio, running_findings
 from huntcrossley.estimators.history import History, counts_of
 from huntcrossley.estimators.policy import (
     CHECKPOINT,
@@ -499,8 +499,7 @@ class Estimator(Uncertain):
                                      or not N_MIN < params[2] < N_MAX):
             return "diverged", (f"the estimate sits on the plausibility bound (K={params[0]:.3g}, "
                                 f"B={params[1]:.3g}, n={params[2]:.3g})")
-        scale = error_scale(self)  # Haddadi's errors, of ln F, against 1, not a force in N
-        if v.resid_n[0] >= WARMUP and scale > 0.0 and (ratio := math.sqrt(v.resid_var[0]) / scale) > 10:
+        if v.resid_n[0] >= WARMUP and (ratio := error_ratio(self)) > 10.0:  # Haddadi's: of ln F
             return "diverged", f"its prediction error is {ratio:.3g} times the {self._error_unit}"
         if rejecting:
             return "rejecting", why_rejecting

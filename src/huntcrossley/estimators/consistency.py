@@ -51,6 +51,16 @@ def _finding(effect, evidence):
     return {"effect": effect, "evidence": evidence, "suggestion": _SUGGESTION}
 
 
+def error_ratio(est):
+    """The RMS prediction error as a multiple of the force: over the RMS force, or, for errors
+    of ln F (Haddadi's), ``e^rms - 1`` (a prediction off by a factor ``e^rms``)."""
+    rms = math.sqrt(max(float(est._state.views.resid_var[0]), 0.0))
+    if est.relative_errors:
+        return math.expm1(min(rms, 700.0))
+    scale = error_scale(est)
+    return rms / scale if scale > 0.0 else 0.0
+
+
 def error_scale(est):
     """The scale of ``est``'s prediction errors: the RMS force, or 1 for a method whose errors
     are relative already (Haddadi's, of ln F)."""

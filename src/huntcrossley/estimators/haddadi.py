@@ -419,7 +419,7 @@ class Haddadi(LinearRegression):
 
     identifies = True
     relative_errors = True  # the policy's errors are of ln F
-    _error_unit = "force (relative)"
+    _error_unit = "force (RMS in ln F)"
     _r_relative = False  # r is in the log's units
 
     theta = _ending_partial_start(ThetaField, "The estimate ``[ln K, B/K, n]``: a copy; assigning sets "

@@ -294,11 +294,13 @@ def drop_spikes(counts, end_memory, depth, rate, force, count, log_depth):
 def screen(d, dd, force):
     """Status of a sample before any method looks at it: USED, NON_FINITE, OUT_OF_CONTACT (a depth
     at or below ``D_MIN``, a picometre: a subnormal depth is not contact, and its ``d^n`` would
-    poison a regression) or REJECTED (implausible magnitude)."""
+    poison a regression) or REJECTED (implausible magnitude). A finite depth out of contact is
+    out of contact whatever the other channels hold (an instrument may leave the force blank off
+    the material)."""
+    if math.isfinite(d) and not d > D_MIN:
+        return OUT_OF_CONTACT
     if not (math.isfinite(d) and math.isfinite(dd) and math.isfinite(force)):
         return NON_FINITE
-    if not d > D_MIN:
-        return OUT_OF_CONTACT
     if d > D_MAX or abs(dd) > RATE_MAX or abs(force) > FORCE_MAX:
         return REJECTED
     return USED

@@ -30,7 +30,6 @@ from statistics import NormalDist
 import numpy as np
 
 from huntcrossley._validate import InputError
-from huntcrossley.estimators.start import START_B_CORRELATION
 
 __all__ = ["CONVERGED_WIDTH", "DEGENERATE", "IDENTIFIED_WIDTH", "NO_HC", "Uncertain", "data_step",
            "delta_method", "hc_force_gradient", "identify", "information_of", "quantile"]
@@ -128,6 +127,13 @@ def _marginal(info):
     return var, vif
 
 
+#: K's and B's information correlating beyond this (squared) is a rate that barely varies: B
+#: keeps under 30 % of its information beside K's (a constant-speed ramp whose measured rate
+#: carries noise of half its value correlates at 0.8; a rate swinging from -1 to 3 times its
+#: mean at 0.33)
+RATE_CORRELATION2 = 0.7
+
+
 def identify(values, info, given_b=None, *, width=None):
     """The identification rule (module docstring) for an estimate ``values = [K, B, n]`` with
     information matrix ``info`` (3 x 3, in K, B, n). ``given_b``, if given, is the information to
@@ -159,6 +165,14 @@ def identify(values, info, given_b=None, *, width=None):
         return ""
 
     reasons["B"] = verdict(1, "B", "the damping")
+    # the rate is to blame where K's and B's information correlate as on a constant-speed ramp,
+    # or where B, given K, would be identified; else B is lost in the noise
+    corr2 = info[0, 1] ** 2 / (info[0, 0] * info[1, 1]) if info[0, 0] * info[1, 1] > 0.0 else 1.0
+    given_k = (z / math.sqrt(info[1, 1]) / abs(values[1]) if info[1, 1] > 0.0 and values[1] != 0.0
+               else math.inf)
+    why = ("the rate barely varies apart from the stiffness"
+           if corr2 >= RATE_CORRELATION2 or given_k < width else
+           "the damping force is too small beside the noise, although the rate varies")
     if reasons["B"] and given_b is not None and np.all(np.isfinite(given_b)):
         info = np.asarray(given_b, dtype=float)
     if reasons["B"] and info[0, 0] > 0.0:
@@ -170,11 +184,6 @@ def identify(values, info, given_b=None, *, width=None):
         var2, vif2 = _marginal(info_u[np.ix_(keep, keep)])
         values[0] = values[0] + rate * values[1]
         var[0], var[2], vif[0], vif[2] = var2[0], var2[1], vif2[0], vif2[1]
-        # K's and B's information correlate as the rate is constant: near 1 on a constant-speed
-        # ramp, near 0 where the rate swings about zero (B then only too small beside the noise)
-        corr = abs(info[0, 1]) / math.sqrt(info[0, 0] * info[1, 1]) if info[1, 1] > 0.0 else 1.0
-        why = ("the rate barely varies apart from the stiffness" if corr >= START_B_CORRELATION
-               else "the damping force is too small beside the noise, although the rate varies")
         reasons["B"] += (f"; {why} (weighted mean rate {rate:.3g} m/s), so K absorbs B times the "
                          "rate: K is given as K + B v and n given B")
     reasons["K"] = verdict(0, "K", "the stiffness")
