@@ -389,7 +389,9 @@ def test_a_spec_that_is_not_a_regular_utf8_file_is_refused_in_one_line(tmp_path,
     ("max_depth", [0.005], "max depth must be a number (m), a Length or text such as 5mm, got [0.005]"),
     ("reference_depth", math.nan, "the reference depth must be finite, got nan"),
     ("reference_depth", True, "the reference depth must be a number (m)"),
-    ("max_depth", "5 furlongs", "unknown length unit 'furlongs'"),
+    ("max_depth", "5 furlongs", "max depth: unknown length unit 'furlongs'"),
+    ("max_depth", "abc", "max depth: not a length: 'abc'"),
+    ("max_depth", "1e400", "max depth: the length '1e400' must be finite, got inf"),
 ])
 def test_fit_lengths_are_read_by_one_rule_that_names_them(setting, value, needle):
     """Every length ``fit`` and the readers take (a number in m, a Length, text such as 5mm) goes
@@ -403,3 +405,11 @@ def test_fit_lengths_are_read_by_one_rule_that_names_them(setting, value, needle
     rec = Record(t=np.arange(200) * 0.1, d=d, dd=np.full(200, 5e-4), force=300.0 * d**1.5)
     with pytest.raises(InputError, match=re.escape(needle)):
         fit_record(rec, **{setting: value})
+
+
+@pytest.mark.parametrize("value", ["5", None, True, [1.0]])
+def test_a_length_refuses_a_value_that_is_no_number(value):
+    from huntcrossley.io import Length
+
+    with pytest.raises(InputError, match="a length's value must be a number"):
+        Length(value, "mm")

@@ -136,6 +136,21 @@ def test_b_not_identified_says_why_the_rate_or_the_noise(name):
     assert "the rate barely varies" in est.identification["B"]
 
 
+@pytest.mark.parametrize("name", ["haddadi", "lm"])
+def test_a_rate_that_swings_past_zero_is_not_called_constant(name):
+    """A press at 1 mm/s with a 1 Hz swing of twice that (the rate from -1 to 3 mm/s) and a
+    damping force far below the noise: B is lost in the noise, not in a constant rate."""
+    t = np.arange(8000) * 1e-3
+    w = 2 * np.pi
+    d = 2e-4 + 1e-3 * t + 2e-3 / w * np.sin(w * t)
+    dd = 1e-3 + 2e-3 * np.cos(w * t)
+    f = d**1.5 * (2e5 + 1.0 * dd) + np.random.default_rng(0).normal(0.0, 0.02, t.size)
+    est = make(name)
+    est.run(d, dd, f)
+    assert not est.identified["B"]
+    assert "too small beside the noise, although the rate varies" in est.identification["B"]
+
+
 def test_the_rls_force_interval_is_least_squares():
     """Chebyshev RLS without forgetting, from a vague prior: its force variance is the least
     squares' ``phi^T (A^T A)^-1 phi`` times the residual variance it estimated."""
