@@ -84,8 +84,7 @@ class Length:
     unit: str | None = None
 
     def __post_init__(self):
-        if isinstance(self.value, (str, bytes, bool, np.bool_)) or not isinstance(
-                self.value, (numbers.Real, np.floating, np.integer)):
+        if isinstance(self.value, bool) or not isinstance(self.value, numbers.Real):
             raise InputError(f"a length's value must be a number, got {self.value!r}")
         if self.unit is not None and self.unit not in UNITS:
             raise InputError(f"unknown length unit {self.unit!r}; use {', '.join(UNITS)}")

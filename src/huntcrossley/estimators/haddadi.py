@@ -137,10 +137,7 @@ def _initialise(s, g, p):
     if damping_undetermined(s.ln_boot, s.boot[1], s.boot[2], count, K, B, n, s.A, s.tmp,
                             s.work[0], s.work[1]):
         s.partial[0] = 1.0
-        for i in range(p):
-            s.full_theta[i] = s.theta[i]
-            for j in range(p):
-                s.full_P[i, j] = s.P[i, j]
+        _copy_estimate(s.theta, s.P, s.full_theta, s.full_P, p)
         s.theta[1] = 0.0
 
 
@@ -151,8 +148,7 @@ def _note_rate(s, g, dd, p):
     shorter; B/K joins the regression once the rates no longer correlate with a constant beyond
     ``START_B_CORRELATION`` (the start's own rule): ``|sum dd| < c sqrt(N sum dd^2)``."""
     t = s.rate_sums
-    limit = RATE_CLIP * s.scales[V_SCALE]
-    rate = min(max(dd, -limit), limit)
+    rate = _clipped_rate(s, dd)
     lam = min(g.forgetting, 1.0 - 1.0 / RATE_MEMORY)
     t[WEIGHT] = lam * t[WEIGHT] + 1.0
     t[SUM_RATE] = lam * t[SUM_RATE] + rate
@@ -162,17 +158,37 @@ def _note_rate(s, g, dd, p):
 
 
 @helper
+def _copy_estimate(theta, P, to_theta, to_P, p):
+    """``theta`` and ``P`` into ``to_theta`` and ``to_P`` (element by element: the loops run
+    without reference counting, so no slice assignment)."""
+    for i in range(p):
+        to_theta[i] = theta[i]
+        for j in range(p):
+            to_P[i, j] = P[i, j]
+
+
+@helper
+def _clipped_rate(s, dd):
+    """``dd`` clipped to :data:`RATE_CLIP` times the held samples' RMS rate."""
+    limit = RATE_CLIP * s.scales[V_SCALE]
+    return min(max(dd, -limit), limit)
+
+
+@helper
+def _restart_residuals(s):
+    """The residual statistics restarted: the errors before say nothing of the next ones."""
+    s.resid_var[0] = 0.0
+    s.resid_n[0] = 0.0
+
+
+@helper
 def _open_ratio(s, p):
     """B/K let into the regression: the estimate becomes the full regression's, run beside the
     partial one on the same samples (:func:`_learn_full`); the residual statistics restart (the
     partial start's are of weighted errors)."""
-    for i in range(p):
-        s.theta[i] = s.full_theta[i]
-        for j in range(p):
-            s.P[i, j] = s.full_P[i, j]
+    _copy_estimate(s.full_theta, s.full_P, s.theta, s.P, p)
     s.partial[0] = 0.0
-    s.resid_var[0] = 0.0
-    s.resid_n[0] = 0.0
+    _restart_residuals(s)
 
 
 @helper
@@ -221,10 +237,9 @@ def _learn(s, g, d, dd, force, p):
         y = weight * (y - s.theta[1] * dd)
         s.phi[0], s.phi[1], s.phi[2] = weight, 0.0, weight * s.phi[2]
         # the misfit a B/K within the validity range may cause at this rate passes the test
-        limit = RATE_CLIP * s.scales[V_SCALE]
         t = s.rate_sums
         held = t[SUM_RATE] / t[WEIGHT] if t[WEIGHT] > 0.0 else s.scales[V_SCALE]
-        misfit = weight * g.z_max * abs(min(max(dd, -limit), limit) - held) / s.scales[V_SCALE]
+        misfit = weight * g.z_max * abs(_clipped_rate(s, dd) - held) / s.scales[V_SCALE]
         floor2 = max(floor2, misfit * misfit / KAPPA2)
     status, predicted, changed = correct(s, g, y, predicted, floor2, g.r, d, force, p)
     if status != REJECTED:  # a refused sample leaves no trace
@@ -295,8 +310,7 @@ def _reopen_estimate(s):
         s.P[i, i] += s.P0[i]
         if s.partial[0] != 0.0:  # the regression run beside was fitted to the same samples
             s.full_P[i, i] += s.P0[i]
-    s.resid_var[0] = 0.0
-    s.resid_n[0] = 0.0
+    _restart_residuals(s)
 
 
 @helper
@@ -422,10 +436,11 @@ class Haddadi(LinearRegression):
     _error_unit = "force (RMS in ln F)"
     _r_relative = False  # r is in the log's units
 
-    theta = _ending_partial_start(ThetaField, "The estimate ``[ln K, B/K, n]``: a copy; assigning sets "
-                              "it (and ends the partial start).")
-    P = _ending_partial_start(StateField, "Its covariance (symmetric positive definite); assigning sets "
-                          "it (and ends the partial start).", check=symmetric_positive_definite)
+    theta = _ending_partial_start(ThetaField, "The estimate ``[ln K, B/K, n]``: a copy; assigning "
+                                  "sets it (and ends the partial start).")
+    P = _ending_partial_start(StateField, "Its covariance (symmetric positive definite); assigning "
+                              "sets it (and ends the partial start).",
+                              check=symmetric_positive_definite)
 
     def _inflation(self):
         # the inflation is the linearisation's; the partial regression is exact at its rate
