@@ -150,27 +150,49 @@ def test_settings_are_checked():
     assert len(est.grid) == 41
 
 
+def _silicone_record(B):
+    t = np.arange(4000) * 1e-3
+    d = 0.01 + 0.005 * np.sin(2 * math.pi * t)
+    dd = 0.005 * 2 * math.pi * np.cos(2 * math.pi * t)
+    clean = d**1.3 * (2e4 + B * dd)
+    return t, d, dd, clean + np.random.default_rng(0).normal(0.0, 0.01 * clean.max(), len(t))
+
+
 def test_fit_method_bayes_reports_the_posterior_and_draws_it(tmp_path, capsys):
     import json
 
     from huntcrossley.cli import main
 
-    t = np.arange(4000) * 1e-3
-    d = 0.01 + 0.005 * np.sin(2 * math.pi * t)
-    dd = 0.005 * 2 * math.pi * np.cos(2 * math.pi * t)
-    clean = d**1.3 * (2e4 + 800.0 * dd)
-    f = clean + np.random.default_rng(0).normal(0.0, 0.01 * clean.max(), len(t))
+    t, d, dd, f = _silicone_record(3000.0)
     path = tmp_path / "silicone.csv"
     np.savetxt(path, np.column_stack([t, d, f, dd]), delimiter=",",
                header="time,position,force,velocity", comments="")
     assert main(["fit", str(path), "--method", "bayes", "--contact-offset", "0", "--json",
                  "--out", str(tmp_path / "figs")]) == 0
     out = json.loads(capsys.readouterr().out)
-    for name, truth in (("K", 2e4), ("B", 800.0), ("n", 1.3)):
+    for name, truth in (("K", 2e4), ("B", 3000.0), ("n", 1.3)):
         lo, hi = out["ci95"][name]
         assert lo <= truth <= hi and out["identifiable"][name]
     assert any(p.endswith("posterior_silicone.png") for p in out["figures"])
     assert (tmp_path / "figs" / "posterior_silicone.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("B", [1.0, 800.0])
+def test_a_damping_lost_in_the_noise_is_not_identified_as_by_every_method(B):
+    """The common rule (a 95 % interval within +-50 % of its centre) holds for the posterior too:
+    a damping force of 0.0001 % or 0.1 % of the elastic one under 1 % noise leaves B undetermined
+    for bayes as for LM and the EKF (the posterior's truncation at 0 had made B = 1 "identified",
+    its interval [1, 65]); K and n stay identified and covered, and health says "partial"."""
+    _, d, dd, f = _silicone_record(B)
+    for name in ("bayes", "lm", "ekf"):
+        est = make(name)
+        est.run(d, dd, f)
+        assert est.identified == {"K": True, "B": False, "n": True}, (name, est.identification)
+        assert "too small beside the noise" in est.identification["B"], est.identification["B"]
+        interval = est.interval()
+        assert interval["B"] is None
+        assert interval["K"][0] <= 2e4 <= interval["K"][1] and interval["n"][0] <= 1.3 <= interval["n"][1]
+        assert est.health == "partial", (name, est.health_reason)
 
 
 @pytest.mark.parametrize("prior", [{"K_prior": (300.0, 0.01)}, {"n_prior": (1.5, 1e-3)}])

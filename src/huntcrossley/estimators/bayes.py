@@ -57,9 +57,12 @@ for K and B the posterior standard deviation at a fixed noise level is at most
 independent of the noise level), and for B also the damping column is not collinear with the
 elastic one (variance inflation at most 1000, as ``fit``); for n the posterior standard deviation
 is at most ``identify_ratio`` of the prior's and its mode not within a step of the grid's end
-(else the range cuts the posterior off: widen ``n_range``). Where B is not identified (a constant-rate
-indentation), K, its interval and its identification are those given B at its prior mean (0 by
-default): K then absorbs B times the rate.
+(else the range cuts the posterior off: widen ``n_range``). Beyond the prior, every method's rule
+(:data:`~huntcrossley.estimators.uncertainty.IDENTIFIED_WIDTH`): the equal-tailed 95 % interval
+within +-50 % of its centre (a damping force lost in the noise narrows B well beyond a prior that
+allows it the whole force, yet leaves it undetermined). Where B is not identified (a constant-rate
+indentation, or that damping), K, its interval and its identification are those given B at its
+prior mean (0 by default): K then absorbs B times the rate.
 """
 
 from __future__ import annotations
@@ -71,7 +74,7 @@ import numpy as np
 from huntcrossley._validate import InputError, flag
 from huntcrossley.estimators._base import Estimator
 from huntcrossley.estimators.policy import drop_spikes, estimator_layout, kernel, project_hc
-from huntcrossley.estimators.posterior import Posterior
+from huntcrossley.estimators.posterior import Posterior, relative_width
 from huntcrossley.estimators.registry import register
 
 __all__ = ["Bayes", "HOLD", "MAX_NODES"]
@@ -319,6 +322,7 @@ class Bayes(Estimator):
     predict_kernel = bayes_force
     correct_kernel = bayes_correct
     targets = {"latency_us": 20.0}
+    identifies = True
 
     def __init__(self, *, n_range=(0.5, 5.0), nodes=91, n_prior=None, K_prior=None, B_prior=None,
                  noise_prior=(1.0, None), positive=True, forgetting=0.9999, identify_ratio=0.1,
@@ -449,6 +453,11 @@ class Bayes(Estimator):
         if not self.ready:
             return dict.fromkeys("KBn", f"the first {HOLD} samples in contact are held back")
         return self._posterior().identification()
+
+    def _identification_widths(self):
+        why = self.identification
+        widths = {k: relative_width(*v) for k, v in self.interval(0.95).items() if v is not None}
+        return {k: not r for k, r in why.items()}, why, widths
 
     def interval(self, level=0.95):
         """Equal-tailed credible intervals ``{"K": (lo, hi) or None, "B": ..., "n": ...}`` (None

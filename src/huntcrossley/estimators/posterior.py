@@ -13,13 +13,16 @@ import numpy as np
 from scipy.special import gammaln
 
 from huntcrossley._validate import InputError
+from huntcrossley.estimators import uncertainty
 
-__all__ = ["Posterior", "VIF_LIMIT_B"]
+__all__ = ["Posterior", "VIF_LIMIT_B", "relative_width"]
 
 #: B is not identified where the damping column is this collinear with the elastic one (as ``fit``)
 VIF_LIMIT_B = 1000.0
 #: points of the fine grid of n, and the draws behind the posterior's summaries
 FINE, REFERENCE = 2001, 20000
+#: the probabilities of an equal-tailed 95 % interval, the level identification is judged at
+Q95 = (0.025, 0.975)
 
 
 class Posterior:
@@ -52,7 +55,7 @@ class Posterior:
                   "A22": A11 + 2.0 * u * A01 + u * u * A00}
         self._node_L = self.q["lp"] + self.q["l0"] - 0.5 * self.q["logdet"] - self.a * np.log(bn)
         self._fine()
-        self._reference = self._conditional_k = None
+        self._reference = self._conditional_k = self._why = None
 
     # --- between nodes ------------------------------------------------------------------------
     def at(self, name, n):
@@ -169,14 +172,17 @@ class Posterior:
         return self._conditional_k
 
     # --- summaries ------------------------------------------------------------------------------
+    def n_quantiles(self, q):
+        """The posterior quantiles ``q`` of n (from its fine grid)."""
+        return np.interp(q, np.cumsum(self.fine_w), self.fine_n)
+
     def interval(self, level):
         why = self.identification()
         q = [(1.0 - level) / 2.0, (1.0 + level) / 2.0]
         x = self.reference_samples()
         out = dict.fromkeys("KBn")
         if not why["n"]:
-            cdf = np.cumsum(self.fine_w)
-            out["n"] = tuple(float(v) for v in np.interp(q, cdf, self.fine_n))
+            out["n"] = tuple(float(v) for v in self.n_quantiles(q))
         if not why["B"]:
             out["B"] = tuple(float(v) for v in np.quantile(x[:, 1], q))
         if not why["K"]:
@@ -212,6 +218,8 @@ class Posterior:
 
     def identification(self):
         """{"K", "B", "n"}: "" where identified, else why not (bayes module docstring)."""
+        if self._why is not None:
+            return dict(self._why)
         n = self.fine_n[int(np.argmax(self.fine_w))]
         L00, L01, L11 = (float(self.at(k, n)) for k in ("L00", "L01", "L11"))
         lk, lb = float(self.at("lk", n)), float(self.at("lb", n))
@@ -228,6 +236,9 @@ class Posterior:
                         "barely varies; K includes B times the rate")
         elif ratio_b > r:
             why["B"] = f"the data narrow B only to {ratio_b:.2g} of its prior's width"
+        elif wide := _too_wide(*np.quantile(self.reference_samples()[:, 1], Q95)):
+            why["B"] = (f"{wide}: the damping force is too small beside the noise, although the "
+                        "rate varies; K is given B at its prior mean")
         var_k = (L11 + 2.0 * u * L01 + u * u * L00) / det if not why["B"] else 1.0 / L00
         ratio_k = math.sqrt(max(lk * var_k, 0.0))
         ratio_n = self.n_sd / self.prior_sd_n
@@ -242,7 +253,14 @@ class Posterior:
             why["K"] = "K is determined only together with n, which is not"
         elif ratio_k > r:
             why["K"] = f"the data narrow K only to {ratio_k:.2g} of its prior's width"
-        return why
+        if not why["n"] and (wide := _too_wide(*self.n_quantiles(Q95))):
+            why["n"] = wide
+            why["K"] = why["K"] or "K is determined only together with n, which is not"
+        k = self.reference_samples()[:, 0] if not why["B"] else self._k_given_b_prior()
+        if not why["K"]:
+            why["K"] = _too_wide(*np.quantile(k, Q95))
+        self._why = why
+        return dict(why)
 
     def conditional(self, n):
         j = int(np.clip(np.rint((n - self.grid[0]) / self.h), 0, len(self.grid) - 1))
@@ -263,3 +281,18 @@ class Posterior:
         return (q["l0"] - 0.5 * q["logdet"] + self.a0 * math.log(self.b0) - self.a * np.log(q["bn"])
                 + gammaln(self.a) - gammaln(self.a0) - 0.5 * self.M * math.log(2.0 * math.pi)
                 - self.M * math.log(self.f_s))
+
+
+def relative_width(lo, hi):
+    """An interval's half-width relative to its centre (the measure of the common identification
+    rule, :data:`~huntcrossley.estimators.uncertainty.IDENTIFIED_WIDTH`)."""
+    return (hi - lo) / abs(hi + lo) if hi + lo != 0.0 else math.inf
+
+
+def _too_wide(lo, hi):
+    """Why a parameter whose 95 % interval is ``[lo, hi]`` is not identified, or ``""``."""
+    width = relative_width(lo, hi)
+    if width < uncertainty.IDENTIFIED_WIDTH:
+        return ""
+    return (f"its 95 % interval is +-{100 * width:.3g} % of its centre (identified needs under "
+            f"{100 * uncertainty.IDENTIFIED_WIDTH:.3g} %)")

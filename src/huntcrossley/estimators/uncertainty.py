@@ -296,7 +296,7 @@ class Uncertain:
         """``(health, reason)`` from the identification ("partial", "unexcited"); with every
         parameter identified ``(None, why)``, ``why`` saying which interval is too wide for
         "converged" (``""`` if none is)."""
-        centre, var, identified, reasons = self._identification()
+        identified, reasons, rel = self._identification_widths()
         got = [k for k in NAMES if identified[k]]
         missing = [k for k in NAMES if not identified[k]]
         if not got:
@@ -304,12 +304,19 @@ class Uncertain:
         if missing:
             return "partial", (", ".join(got) + " identified; " + "; ".join(
                 f"{k} not identified: {reasons[k]}" for k in missing))
-        rel = [quantile(0.95) * math.sqrt(var[i]) / abs(centre[i]) for i in range(3)]
-        i = int(np.argmax(rel))
-        if rel[i] <= CONVERGED_WIDTH:
+        name = max(NAMES, key=rel.get)
+        if rel[name] <= CONVERGED_WIDTH:
             return None, ""
-        return None, (f"{NAMES[i]}'s 95 % interval is +-{100 * rel[i]:.3g} % of the estimate "
+        return None, (f"{name}'s 95 % interval is +-{100 * rel[name]:.3g} % of the estimate "
                       f"(converged needs under {100 * CONVERGED_WIDTH:.3g} %)")
+
+    def _identification_widths(self):
+        """``(identified, reasons, widths)``: :attr:`identified`, :attr:`identification` and, per
+        identified parameter, its 95 % interval's half-width relative to the estimate."""
+        centre, var, identified, reasons = self._identification()
+        z = quantile(0.95)
+        return identified, reasons, {k: z * math.sqrt(var[i]) / abs(centre[i])
+                                     for i, k in enumerate(NAMES) if identified[k]}
 
 
 #: variance inflation of a method's own covariance where it is known to be overconfident, by the
