@@ -136,18 +136,29 @@ def test_b_not_identified_says_why_the_rate_or_the_noise(name):
     assert "the rate barely varies" in est.identification["B"]
 
 
-@pytest.mark.parametrize("name", ["haddadi", "lm"])
-def test_a_rate_that_swings_past_zero_is_not_called_constant(name):
-    """A press at 1 mm/s with a 1 Hz swing of twice that (the rate from -1 to 3 mm/s) and a
-    damping force far below the noise: B is lost in the noise, not in a constant rate."""
-    t = np.arange(8000) * 1e-3
-    w = 2 * np.pi
-    d = 2e-4 + 1e-3 * t + 2e-3 / w * np.sin(w * t)
-    dd = 1e-3 + 2e-3 * np.cos(w * t)
-    f = d**1.5 * (2e5 + 1.0 * dd) + np.random.default_rng(0).normal(0.0, 0.02, t.size)
+@pytest.mark.parametrize("name", HC_METHODS)
+@pytest.mark.parametrize("press", [True, False], ids=["press-and-swing", "swing-about-a-depth"])
+def test_a_rate_that_swings_past_zero_is_not_called_constant(name, press):
+    """A press at 1 mm/s with a 1 Hz swing of twice that (the rate from -1 to 3 mm/s), or a 1 Hz
+    swing of 3 mm about 5 mm, and a damping force far below the noise: B is lost in the noise, not
+    in a constant rate. The filters' information also holds their estimate's lag, whose error
+    correlates K and B (and their estimate of B is far off: 2200 for 1); the reason is judged on
+    the data's own."""
+    rng = np.random.default_rng(0)
+    if press:
+        t = np.arange(8000) * 1e-3
+        w = 2 * np.pi
+        d = 2e-4 + 1e-3 * t + 2e-3 / w * np.sin(w * t)
+        dd = 1e-3 + 2e-3 * np.cos(w * t)
+        f = d**1.5 * (2e5 + 1.0 * dd) + rng.normal(0.0, 0.02, t.size)
+    else:
+        t = np.arange(10000) * 1e-3
+        d = 0.005 + 0.003 * np.sin(2 * np.pi * t)
+        dd = 0.003 * 2 * np.pi * np.cos(2 * np.pi * t)
+        f = d**1.4 * (2e4 + 1.0 * dd) + rng.normal(0.0, 0.02, t.size)
     est = make(name)
     est.run(d, dd, f)
-    assert not est.identified["B"]
+    assert est.identified == {"K": True, "B": False, "n": True}, est.identification
     assert "too small beside the noise, although the rate varies" in est.identification["B"]
 
 

@@ -70,8 +70,9 @@ def hc_information(v, log_params):
     Gauss-Newton step from the estimate in K, B, n over the sums
     (:func:`~huntcrossley.estimators.uncertainty.data_step`), its sandwich covariance (``sigma^2``
     the running mean squared prediction error) plus the step's outer product (the estimate's lag
-    behind the data), inverted; and the same with B held (K and n judged given B where B is not
-    identified), a third entry where that step exists. None where the data give no step.
+    behind the data), inverted; the same with B held (K and n judged given B where B is not
+    identified), None where that step does not exist; and the data's ``sum J J^T`` (whether the
+    rate varies, which the lag's correlation of K and B hides). None where the data give no step.
 
     ``v`` is the filter's state (``x``, ``ln_c``, the sums ``fit_M``, ``fit_M2``, ``fit_u``,
     ``resid_var``); ``log_params`` whether ``x`` holds ``ln(K c^n)``, ``ln(B c^n)``.
@@ -91,6 +92,5 @@ def hc_information(v, log_params):
     step, cov = got
     info = uncertainty.information_of(cov + np.outer(step, step))
     held = uncertainty.data_step(M, M2, score, v.resid_var[0], keep=(0, 2))
-    if held is None:
-        return values, info
-    return values, info, uncertainty.information_of(cov + np.outer(held[0], held[0]))
+    given_b = None if held is None else uncertainty.information_of(cov + np.outer(held[0], held[0]))
+    return values, info, given_b, M

@@ -134,12 +134,14 @@ def _marginal(info):
 RATE_CORRELATION2 = 0.7
 
 
-def identify(values, info, given_b=None, *, width=None):
+def identify(values, info, given_b=None, design=None, *, width=None):
     """The identification rule (module docstring) for an estimate ``values = [K, B, n]`` with
     information matrix ``info`` (3 x 3, in K, B, n). ``given_b``, if given, is the information to
     judge K and n by where B is not identified (they are then judged given B: a method whose
     uncertainty given B differs from the conditional of ``info``, such as a lag of the estimate
-    that B's error dominates, says so here).
+    that B's error dominates, says so here). ``design``, if given, is the data's own information
+    (``sum J J^T``), which says whether the rate varies where ``info`` also holds the estimate's
+    lag (whose error correlates K and B whatever the rate did).
 
     Returns ``(centre, variance, identified, reasons)``: the values the intervals are centred on
     (K + B v where B is not identified), their variances, and per parameter whether it is
@@ -165,13 +167,13 @@ def identify(values, info, given_b=None, *, width=None):
         return ""
 
     reasons["B"] = verdict(1, "B", "the damping")
-    # the rate is to blame where K's and B's information correlate as on a constant-speed ramp,
-    # or where B, given K, would be identified; else B is lost in the noise
-    corr2 = info[0, 1] ** 2 / (info[0, 0] * info[1, 1]) if info[0, 0] * info[1, 1] > 0.0 else 1.0
-    given_k = (z / math.sqrt(info[1, 1]) / abs(values[1]) if info[1, 1] > 0.0 and values[1] != 0.0
-               else math.inf)
-    why = ("the rate barely varies apart from the stiffness"
-           if corr2 >= RATE_CORRELATION2 or given_k < width else
+    # the rate is to blame where the data's columns for K and B correlate as on a constant-speed
+    # ramp, else B is lost in the noise (asking whether B given K would be identified instead
+    # judges by the estimate of B, which is far off exactly there: an EKF's 2200 for a truth of 1)
+    rate_info = info if design is None else np.asarray(design, dtype=float)
+    corr2 = (rate_info[0, 1] ** 2 / (rate_info[0, 0] * rate_info[1, 1])
+             if rate_info[0, 0] * rate_info[1, 1] > 0.0 else 1.0)
+    why = ("the rate barely varies apart from the stiffness" if corr2 >= RATE_CORRELATION2 else
            "the damping force is too small beside the noise, although the rate varies")
     if reasons["B"] and given_b is not None and np.all(np.isfinite(given_b)):
         info = np.asarray(given_b, dtype=float)
@@ -208,8 +210,8 @@ class Uncertain:
 
     def _hc_information(self):
         """``(values [K, B, n], information 3 x 3 in K, B, n)`` of the current estimate, or None
-        (no estimate yet, or a method without K, B, n); a third entry, if any, is the information
-        given B (:func:`identify`'s ``given_b``)."""
+        (no estimate yet, or a method without K, B, n); a third and fourth entry, if any, are the
+        information given B and the data's own (:func:`identify`'s ``given_b``, ``design``)."""
         return None
 
     def _not_identified(self):
