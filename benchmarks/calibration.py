@@ -3,13 +3,14 @@ how often each 95 % interval covered the truth, over its materials and noise see
 fraction's Wilson 95 % interval, and how often "converged" came with a truth outside the 99.9 %
 interval. Deterministic (seeded); about a minute on two cores.
 
-    python benchmarks/calibration.py [--seeds 10]
+    python benchmarks/calibration.py [--seeds 10] [--duration 5] [--methods ekf,ukf]
 """
 
 from __future__ import annotations
 
 import argparse
 
+from huntcrossley import InputError
 from huntcrossley.experiments.calibration import (
     HC_METHODS,
     MATERIALS,
@@ -22,12 +23,20 @@ from huntcrossley.experiments.calibration import (
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--seeds", type=int, default=10, help="noise seeds per method and material")
+    p.add_argument("--duration", type=float, default=5.0, help="seconds of record (0.1 to 600)")
+    p.add_argument("--methods", default=",".join(HC_METHODS),
+                   help="comma-separated K, B, n estimators (default: all)")
     a = p.parse_args(argv)
     if a.seeds < 1:
         p.error("--seeds must be at least 1")
-    rows = coverage_rows(HC_METHODS, tuple(MATERIALS), a.seeds)
-    print(f"{len(rows)} runs: {len(HC_METHODS)} methods x {len(MATERIALS)} materials "
-          f"({', '.join(MATERIALS)}) x {a.seeds} seeds")
+    methods = tuple(m.strip() for m in a.methods.split(","))
+    try:
+        rows = coverage_rows(methods, tuple(MATERIALS), a.seeds, duration=a.duration)
+    except InputError as e:
+        p.error(str(e))
+    print(f"{len(rows)} runs: {len(methods)} methods x {len(MATERIALS)} materials "
+          f"({', '.join(MATERIALS)}) x {a.seeds} seeds"
+          + ("" if a.duration == 5.0 else f", {a.duration:g} s each"))
     print(format_coverage(coverage_table(rows)))
 
 

@@ -103,3 +103,34 @@ def test_coverage_runs_as_a_sweep(tmp_path):
             assert float(stored[key]) == pytest.approx(direct[key], rel=1e-12)
         assert bool(stored["K_covered"]) == direct["K_covered"]
         assert str(stored["health"].values) == direct["health"]
+
+
+def test_the_standardised_error_reads_an_interval_as_centre_plus_minus_z_sd():
+    from scipy.stats import norm
+
+    from huntcrossley.experiments.calibration import standardised_error
+
+    # [8, 12] at 95 %: centre 10, sd 2 / 1.95996...; truth 9 lies 1 / sd below the centre
+    assert standardised_error(8.0, 12.0, 9.0) == pytest.approx(norm.ppf(0.975) / 2.0, rel=1e-12)
+    assert standardised_error(8.0, 12.0, 10.0) == 0.0
+    assert standardised_error(8.0, 12.0, 13.0, level=0.5) == pytest.approx(-3.0 * norm.ppf(0.75) / 2.0)
+    rows = [{**_row("lm", True, None), "K_z": z, "n_z": None} for z in (1.0, -2.0, 2.0)]
+    table = coverage_table(rows)["lm"]
+    assert table["K"]["z_rms"] == pytest.approx(math.sqrt(3.0))
+    assert table["B"]["z_rms"] is None and table["n"]["z_rms"] is None
+
+
+@pytest.mark.parametrize("method", ["ekf", "ukf"])
+@pytest.mark.parametrize("duration", [2.0, 20.0])
+def test_the_filters_intervals_have_the_right_width_on_short_and_long_records(method, duration):
+    """The filters' errors over their intervals' sd have an RMS near 1 on records of 2 s and of
+    20 s (K and n, 4 materials x 20 seeds: the RMS of 80 draws is within 8 % of its value, one
+    sd; of 20, a third of the time beyond 16 %): the data's sums behind the intervals remember at least
+    as long as the filters do (with a memory of 2 s, a 20 s record's RMS was 0.42: intervals
+    more than twice too wide, all 40 of 40 covered)."""
+    from huntcrossley.experiments.calibration import coverage_rows
+
+    table = coverage_table(coverage_rows((method,), tuple(MATERIALS), 20, duration=duration))[method]
+    for k in ("K", "n"):
+        assert table[k]["identified"] >= 60
+        assert 0.75 <= table[k]["z_rms"] <= 1.3, (k, table[k])

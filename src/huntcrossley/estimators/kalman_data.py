@@ -24,10 +24,13 @@ from huntcrossley.model.law import hc_gradient_ln
 
 __all__ = ["FIT_MEMORY", "fit_accumulate", "fit_reset", "fit_sample", "hc_information"]
 
-#: the memory (samples) of the data's information: longer than the filters' own under their default
-#: drift (a few hundred samples), so that the data's estimate is at least as precise as theirs, and
-#: short enough to forget the transient after the start
-FIT_MEMORY = 2000.0
+#: the memory (samples) of the data's information: at least the filters' own under their default
+#: drift, which remember tens of seconds. Longer is the safe side: where the window is longer the
+#: step's outer product makes up the filter's lesser precision on average; where shorter, the
+#: window's variance is that of fewer data than the filter's and the step adds its own noise on
+#: top (2000 samples made the intervals of a 20 s record twice too wide, z's sd 0.4,
+#: ``benchmarks/calibration.py --duration``)
+FIT_MEMORY = 20000.0
 
 
 @helper

@@ -27,7 +27,7 @@ import numpy as np
 from huntcrossley._validate import MAX_INT, InputError, nonnegative, positive
 
 __all__ = ["HC_METHODS", "MATERIALS", "CoveragePoint", "coverage_rows", "coverage_table",
-           "format_coverage", "interval_truth"]
+           "format_coverage", "interval_truth", "standardised_error"]
 
 #: the K, B, n estimators whose intervals the study judges
 HC_METHODS = ("haddadi", "gradient_descent", "lm", "ekf", "ukf", "bayes")
@@ -126,11 +126,23 @@ class CoveragePoint:
             row[f"{k}_identified"] = i95[k] is not None
             row[f"{k}_lo"], row[f"{k}_hi"] = lo, hi
             row[f"{k}_covered"] = None if lo is None else bool(lo <= target[k] <= hi)
+            row[f"{k}_z"] = None if lo is None else standardised_error(lo, hi, target[k])
             out = i999[k] is not None and not i999[k][0] <= target[k] <= i999[k][1]
             row[f"{k}_outside_999"] = bool(out) if i999[k] is not None else None
             outside |= out
         row["converged_wrong"] = est.health == "converged" and bool(outside)
         return row
+
+
+def standardised_error(lo, hi, truth, level=0.95):
+    """``(centre - truth) / sd`` of an interval ``[lo, hi]`` read as ``centre +- z sd`` at
+    ``level``: over many runs its RMS is 1 where the intervals have the right width, below 1
+    where they are too wide, above where too narrow (what coverage alone shows only over hundreds
+    of runs: 40 of 40 covered is as likely from right intervals as from ones twice too wide)."""
+    from scipy.stats import norm
+
+    half = 0.5 * (hi - lo)
+    return float((0.5 * (lo + hi) - truth) / (half / norm.ppf(0.5 + level / 2))) if half > 0 else None
 
 
 def interval_truth(est, interval, truth):
@@ -162,7 +174,8 @@ def _binomial_interval(hits, count, level=0.95):
 
 def coverage_table(rows):
     """Per method and parameter: runs, identified, covered (95 % interval), the fraction covered
-    with its Wilson 95 % interval (None where nothing was identified); per method: runs ended
+    with its Wilson 95 % interval (None where nothing was identified) and the RMS of the
+    :func:`standardised_error` (``z_rms``); per method: runs ended
     ``"converged"`` and of those, how many with a truth outside the 99.9 % interval.
 
     Rows with an ``error`` (a sweep point that failed) are counted in ``failed`` only.
@@ -171,7 +184,7 @@ def coverage_table(rows):
     for row in rows:
         entry = table.setdefault(row["method"], {"runs": 0, "failed": 0, "converged": 0,
                                                  "converged_wrong": 0,
-                                                 **{k: {"identified": 0, "covered": 0}
+                                                 **{k: {"identified": 0, "covered": 0, "z": []}
                                                     for k in PARAMETERS}})
         if row.get("error"):
             entry["failed"] += 1
@@ -182,11 +195,15 @@ def coverage_table(rows):
         for k in PARAMETERS:
             entry[k]["identified"] += bool(row[f"{k}_identified"])
             entry[k]["covered"] += bool(row[f"{k}_covered"])
+            if row.get(f"{k}_z") is not None:
+                entry[k]["z"].append(row[f"{k}_z"])
     for entry in table.values():
         for k in PARAMETERS:
             c = entry[k]
             c["fraction"] = c["covered"] / c["identified"] if c["identified"] else None
             c["fraction_interval"] = _binomial_interval(c["covered"], c["identified"])
+            z = c.pop("z")
+            c["z_rms"] = float(np.sqrt(np.mean(np.square(z)))) if z else None
     return table
 
 
@@ -205,4 +222,10 @@ def format_coverage(table):
     for m, e in table.items():
         lines.append(f"{m:17s}" + "".join(f"{cell(e[k]):>22s}" for k in PARAMETERS)
                      + f"{e['converged']:>13d} ({e['converged_wrong']})")
+    lines.append("RMS of (centre - truth) / sd, sd = half-width / 1.96 (1: intervals of the right "
+                 "width; below 1 too wide, above too narrow)")
+    lines.append(f"{'method':17s}" + "".join(f"{k:>8s}" for k in PARAMETERS))
+    for m, e in table.items():
+        lines.append(f"{m:17s}" + "".join(
+            f"{'-' if e[k]['z_rms'] is None else format(e[k]['z_rms'], '.2f'):>8s}" for k in PARAMETERS))
     return "\n".join(lines)

@@ -273,7 +273,8 @@ def exp_coverage(out, quick):
         "Wilson 95 % interval over the runs.")
     ex.columns = ("method", "K: covered / identified (fraction [95 %])", "B: covered / identified",
                   "n: covered / identified", "ended 'converged'",
-                  "'converged' with the truth outside the 99.9 % interval")
+                  "'converged' with the truth outside the 99.9 % interval",
+                  "RMS of error / sd, K, B, n (1: intervals of the right width; below, too wide)")
 
     def cell(c):
         if c["fraction"] is None:
@@ -283,8 +284,9 @@ def exp_coverage(out, quick):
                 f"[{_whole_percent(lo)}, {_whole_percent(hi)}])")
 
     for m, e in table.items():
+        widths = ", ".join("-" if e[k].get("z_rms") is None else f"{e[k]['z_rms']:.2f}" for k in "KBn")
         ex.rows.append([m, cell(e["K"]), cell(e["B"]), cell(e["n"]), f"{e['converged']} of {e['runs']}",
-                        f"{e['converged_wrong']} of {e['converged']}"])
+                        f"{e['converged_wrong']} of {e['converged']}", widths])
         for k in ("K", "B", "n"):
             c = e[k]
             if c["fraction"] is not None and c["identified"] >= 20 and not 0.85 <= c["fraction"] <= 0.995:
