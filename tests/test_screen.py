@@ -97,16 +97,19 @@ def test_a_spike_among_the_held_samples_moves_nothing(name, channel, index, valu
 
 
 PAIRS = [("force", 5, 3000.0), ("depth", 20, 99.0), ("rate", 44, -50.0), ("force", 46, 3000.0),
-         ("force", 47, -3000.0), ("depth", 48, 99.0)]
+         ("force", 47, -3000.0), ("depth", 48, 99.0), ("force", 0, 3000.0), ("force", 1, 3000.0),
+         ("depth", 1, 99.0), ("rate", 1, -50.0)]
 
 
 @pytest.mark.parametrize("name", HOLDING)
 @pytest.mark.parametrize("channel,index,value", PAIRS)
 def test_two_spikes_in_a_row_among_the_held_samples_move_nothing(name, channel, index, value):
     """A glitch two samples long (both beyond both sides of the pair, the same way) is dropped
-    as one spike, also where it ends one or none before the held samples do (47, 48; 48, 49),
-    and the sample after it is judged by the samples kept, not by the glitch: the predictions
-    are those of the record without the two samples."""
+    as one spike, also where it ends one or none before the held samples do (47, 48; 48, 49)
+    or starts on the first or second of them (0, 1; 1, 2: no side before it, the five after it
+    judge), and the samples beside it are judged by the samples kept, not by the glitch: the
+    predictions are those of the record without the two samples (a good first sample before a
+    glitch at 1, 2 was dropped and the glitch kept)."""
     spiked, clean = _predicts_as_without(name, channel, [index, index + 1], [value, 0.9 * value])
     assert spiked.counts["rejected"] >= clean.counts["rejected"] + 2
 

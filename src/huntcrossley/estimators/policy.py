@@ -185,6 +185,39 @@ def _is_spike(x, k, count, exp_of, has_left, before2, before1, scale):
 
 
 @occasional
+def _is_start_spike(x, k, exp_of, scale):
+    """Whether sample ``k`` of channel ``x``, with fewer than two samples kept before it (the start
+    of the held samples), is a spike: beyond the median of the five after it by more than
+    :data:`SPIKE_STEPS` times the larger of their median step and ``scale``. A glitch of one or
+    two samples among those five moves neither median (judged by the two after it alone, a good
+    first sample before a two-sample glitch was dropped and the glitch kept); a ramp or a rise lies
+    within a few of its own steps of them."""
+    middle = math.nan
+    for i in range(k + 1, k + 6):
+        vi = _value(x, i, exp_of)
+        below = equal = 0
+        for j in range(k + 1, k + 6):
+            vj = _value(x, j, exp_of)
+            below += vj < vi
+            equal += vj == vi
+        if below <= 2 < below + equal:
+            middle = vi
+    low = high = math.nan  # the 2nd and 3rd smallest of the four steps between the five
+    for i in range(k + 2, k + 6):
+        si = abs(_value(x, i, exp_of) - _value(x, i - 1, exp_of))
+        below = equal = 0
+        for j in range(k + 2, k + 6):
+            sj = abs(_value(x, j, exp_of) - _value(x, j - 1, exp_of))
+            below += sj < si
+            equal += sj == si
+        if below <= 1 < below + equal:
+            low = si
+        if below <= 2 < below + equal:
+            high = si
+    return _side_deviation(_value(x, k, exp_of), middle, middle, max(0.5 * (low + high), scale)) != 0.0
+
+
+@occasional
 def _is_pair_spike(x, k, count, exp_of, has_left, before2, before1, scale):
     """Whether samples ``k`` and ``k+1`` of channel ``x`` are one spike two samples long: both
     beyond the side before them (the last two kept) and the side after them (``k+2``, ``k+3``;
@@ -241,7 +274,8 @@ def drop_spikes(counts, end_memory, depth, rate, force, count, log_depth):
     was dropped)``. Called, not inlined, like its channel tests: it runs only while samples are
     held, and one compiled copy serves every family (every caller passes contiguous rows).
 
-    Each sample is judged against the last two kept before it and the two after it. Two spikes
+    Each sample is judged against the last two kept before it and the two after it; with fewer
+    than two kept before it, against the five after it (:func:`_is_start_spike`). Two spikes
     in a row (a glitch two samples long) are caught as one: both beyond both of their sides
     (:func:`_is_pair_spike`). The last two samples have no second side yet: one beyond the side
     before it may be a spike or the start of a step or a rise. It is dropped and counted in
@@ -264,6 +298,9 @@ def drop_spikes(counts, end_memory, depth, rate, force, count, log_depth):
         left = kept >= 2
         if second_of_pair:
             spike, second_of_pair = True, False
+        elif kept < 2 and k + 6 <= count:  # the start: no side before it to judge by
+            spike = (_is_start_spike(depth, k, log_depth, scale_d) or _is_start_spike(rate, k, False, scale_v)
+                     or _is_start_spike(force, k, False, scale_f))
         else:
             spike = (_is_spike(depth, k, count, log_depth, left, d2, d1, scale_d)
                      or _is_spike(rate, k, count, False, left, v2, v1, scale_v)
