@@ -137,26 +137,37 @@ def _value(x, k, exp_of):
     return math.exp(x[k]) if exp_of else x[k]
 
 
+@helper
+def _entry(x, i, exp_of, steps):
+    """Sample ``i`` of channel ``x``, or with ``steps`` its step ``|x_i - x_i-1|``."""
+    return abs(_value(x, i, exp_of) - _value(x, i - 1, exp_of)) if steps else _value(x, i, exp_of)
+
+
 @occasional
-def _median_step(x, count, exp_of):
-    """The median of ``|x_k - x_k-1|`` over the last :data:`SPIKE_WINDOW` of ``count`` samples,
-    by rank (no copy; at most SPIKE_WINDOW^2 comparisons)."""
-    lo = max(1, count - SPIKE_WINDOW)
-    m = count - lo
+def _median(x, lo, hi, exp_of, steps):
+    """The median of the samples (``steps``: of the steps) ``lo`` to ``hi - 1`` of channel ``x``,
+    by rank (no copy; ``(hi - lo)^2`` comparisons)."""
+    m = hi - lo
     lower, upper = (m - 1) // 2, m // 2
     found_lower = found_upper = math.nan
-    for i in range(lo, count):
-        step = abs(_value(x, i, exp_of) - _value(x, i - 1, exp_of))
+    for i in range(lo, hi):
+        v = _entry(x, i, exp_of, steps)
         below = equal = 0
-        for j in range(lo, count):
-            other = abs(_value(x, j, exp_of) - _value(x, j - 1, exp_of))
-            below += other < step
-            equal += other == step
+        for j in range(lo, hi):
+            other = _entry(x, j, exp_of, steps)
+            below += other < v
+            equal += other == v
         if below <= lower < below + equal:
-            found_lower = step
+            found_lower = v
         if below <= upper < below + equal:
-            found_upper = step
+            found_upper = v
     return 0.5 * (found_lower + found_upper)
+
+
+@helper
+def _median_step(x, count, exp_of):
+    """The median of ``|x_k - x_k-1|`` over the last :data:`SPIKE_WINDOW` of ``count`` samples."""
+    return _median(x, max(1, count - SPIKE_WINDOW), count, exp_of, True)
 
 
 @helper
@@ -192,29 +203,9 @@ def _is_start_spike(x, k, exp_of, scale):
     two samples among those five moves neither median (judged by the two after it alone, a good
     first sample before a two-sample glitch was dropped and the glitch kept); a ramp or a rise lies
     within a few of its own steps of them."""
-    middle = math.nan
-    for i in range(k + 1, k + 6):
-        vi = _value(x, i, exp_of)
-        below = equal = 0
-        for j in range(k + 1, k + 6):
-            vj = _value(x, j, exp_of)
-            below += vj < vi
-            equal += vj == vi
-        if below <= 2 < below + equal:
-            middle = vi
-    low = high = math.nan  # the 2nd and 3rd smallest of the four steps between the five
-    for i in range(k + 2, k + 6):
-        si = abs(_value(x, i, exp_of) - _value(x, i - 1, exp_of))
-        below = equal = 0
-        for j in range(k + 2, k + 6):
-            sj = abs(_value(x, j, exp_of) - _value(x, j - 1, exp_of))
-            below += sj < si
-            equal += sj == si
-        if below <= 1 < below + equal:
-            low = si
-        if below <= 2 < below + equal:
-            high = si
-    return _side_deviation(_value(x, k, exp_of), middle, middle, max(0.5 * (low + high), scale)) != 0.0
+    spread = max(_median(x, k + 2, k + 6, exp_of, True), scale)
+    middle = _median(x, k + 1, k + 6, exp_of, False)
+    return _side_deviation(_value(x, k, exp_of), middle, middle, spread) != 0.0
 
 
 @occasional
