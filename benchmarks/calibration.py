@@ -14,6 +14,7 @@ from huntcrossley import InputError
 from huntcrossley.experiments.calibration import (
     HC_METHODS,
     MATERIALS,
+    CoveragePoint,
     coverage_rows,
     coverage_table,
     format_coverage,
@@ -29,8 +30,10 @@ def main(argv=None):
     a = p.parse_args(argv)
     if a.seeds < 1:
         p.error("--seeds must be at least 1")
-    methods = tuple(m.strip() for m in a.methods.split(","))
+    methods = tuple(dict.fromkeys(m.strip() for m in a.methods.split(",")))  # each once, in order
     try:
+        for m in methods:  # every name checked before any runs
+            CoveragePoint(method=m, duration=a.duration)
         rows = coverage_rows(methods, tuple(MATERIALS), a.seeds, duration=a.duration)
     except InputError as e:
         p.error(str(e))

@@ -213,3 +213,36 @@ def test_a_prior_far_narrower_than_the_data_reads_out(prior):
     else:
         assert interval["K"][0] <= 300.0 <= interval["K"][1]
     assert np.all(np.isfinite(est.posterior_samples(100, seed=0)))
+
+
+def test_a_posterior_of_n_cut_by_its_range_leaves_B_undetermined_too():
+    """On the damped gel (n = 1.4) with ``n_range=(0.5, 1.2)`` the posterior of n runs against
+    the range's end: K and B are determined only together with n (B's interval had been
+    (69, 71) for a truth of 150, "identified")."""
+    t = np.arange(5000) * 1e-3
+    w = 4 * np.pi
+    d, dd = 0.02 + 0.01 * np.sin(w * t), 0.01 * w * np.cos(w * t)
+    f = d**1.4 * (100.0 + 150.0 * dd)
+    f = f + 0.01 * np.abs(f).max() * np.random.default_rng(0).standard_normal(t.size)
+    est = make("bayes", n_range=(0.5, 1.2))
+    est.run(d, dd, f)
+    assert est.identified == {"K": False, "B": False, "n": False}, est.identification
+    assert "together with n" in est.identification["B"]
+    assert est.interval() == {"K": None, "B": None, "n": None}
+    wide = make("bayes")
+    wide.run(d, dd, f)
+    assert wide.identified["B"] and wide.interval()["B"][0] <= 150.0 <= wide.interval()["B"][1]
+
+
+def test_on_a_constant_speed_ramp_bayes_blames_the_rate():
+    """A ramp at 2 mm/s whose measured rate carries noise: B is not identified, and the reason
+    is the rate's, as for every method (it had said "although the rate varies")."""
+    rng = np.random.default_rng(0)
+    t = np.arange(10000) * 1e-3
+    d = 0.001 + 0.002 * t
+    f = d**1.3 * (2e4 + 800.0 * 0.002)
+    est = make("bayes")
+    est.run(d + 1e-5 * rng.standard_normal(t.size), 0.002 + 1e-3 * rng.standard_normal(t.size),
+            f + 0.01 * f.max() * rng.standard_normal(t.size))
+    assert not est.identified["B"]
+    assert "the rate barely varies" in est.identification["B"], est.identification["B"]

@@ -363,3 +363,27 @@ def test_haddadi_after_a_tenfold_material_change_is_right_or_says_so(factor):
     est = make("haddadi")
     est.run(d, dd + 1e-3 * rng.standard_normal(t.size), f)
     assert abs(est.K / (2e4 * factor) - 1) < 0.25 or est.health not in ("converged", "partial")
+
+
+@pytest.mark.parametrize("name", ["ekf", "ukf"])
+def test_after_a_change_the_filter_did_not_see_its_K_interval_still_covers(name):
+    """K up 10 % halfway through 20 s of the silicone's sinusoid: too small a step for the
+    filters to start again, and their B runs off (12,000 for 800) to follow it. The data rule
+    that B out, so K is not judged given it (the fit given that B put K's interval at +-0.6 %
+    about the filter's 22,240, covering the new 22,000 in none of 10 seeds), and K + B v is
+    taken at the rate the data weigh (the lag's share of the information had put it at
+    -0.085 m/s, beyond the record's peak rate, and the interval beside the estimate)."""
+    covered = 0
+    t = np.arange(20000) * 1e-3
+    w = 3 * np.pi
+    d, dd = 0.005 + 0.003 * np.sin(w * t), 0.003 * w * np.cos(w * t)
+    for seed in range(10):
+        rng = np.random.default_rng(seed)
+        f = d**1.3 * (np.where(t < 10.0, 2e4, 2.2e4) + 800.0 * dd)
+        f = f + 0.01 * np.abs(f[:10000]).max() * rng.standard_normal(t.size)
+        est = make(name)
+        est.run(d + 1e-5 * rng.standard_normal(t.size), dd + 1e-3 * rng.standard_normal(t.size), f)
+        lo, hi = est.interval()["K"]
+        assert lo <= est.K <= hi
+        covered += lo <= 2.2e4 <= hi
+    assert covered >= 9

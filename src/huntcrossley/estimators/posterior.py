@@ -237,8 +237,10 @@ class Posterior:
         elif ratio_b > r:
             why["B"] = f"the data narrow B only to {ratio_b:.2g} of its prior's width"
         elif wide := _too_wide(*np.quantile(self.reference_samples()[:, 1], Q95)):
-            why["B"] = (f"{wide}: the damping force is too small beside the noise, although the "
-                        "rate varies; K is given B at its prior mean")
+            cause = ("the rate barely varies apart from the stiffness"
+                     if 1.0 - 1.0 / vif >= uncertainty.RATE_CORRELATION2 else
+                     "the damping force is too small beside the noise, although the rate varies")
+            why["B"] = f"{wide}: {cause}; K is given B at its prior mean"
         var_k = (L11 + 2.0 * u * L01 + u * u * L00) / det if not why["B"] else 1.0 / L00
         ratio_k = math.sqrt(max(lk * var_k, 0.0))
         ratio_n = self.n_sd / self.prior_sd_n
@@ -247,6 +249,7 @@ class Posterior:
             why["n"] = (f"the posterior of n runs against the end of its range [{lo:g}, {hi:g}] "
                         "(widen n_range)")
             why["K"] = "K is determined only together with n, which is not"
+            why["B"] = why["B"] or "B is determined only together with n, which is not"
         elif ratio_n > r:
             why["n"] = (f"the data narrow n only to {ratio_n:.2g} of its prior's width (the depth "
                         "barely varies)")

@@ -140,8 +140,8 @@ def identify(values, info, given_b=None, design=None, *, width=None):
     judge K and n by where B is not identified (they are then judged given B: a method whose
     uncertainty given B differs from the conditional of ``info``, such as a lag of the estimate
     that B's error dominates, says so here). ``design``, if given, is the data's own information
-    (``sum J J^T``), which says whether the rate varies where ``info`` also holds the estimate's
-    lag (whose error correlates K and B whatever the rate did).
+    (``sum J J^T``), which says whether the rate varies, and at what rate K absorbs B, where
+    ``info`` also holds the estimate's lag (whose error correlates K and B whatever the rate did).
 
     Returns ``(centre, variance, identified, reasons)``: the values the intervals are centred on
     (K + B v where B is not identified), their variances, and per parameter whether it is
@@ -177,9 +177,10 @@ def identify(values, info, given_b=None, design=None, *, width=None):
            "the damping force is too small beside the noise, although the rate varies")
     if reasons["B"] and given_b is not None and np.all(np.isfinite(given_b)):
         info = np.asarray(given_b, dtype=float)
-    if reasons["B"] and info[0, 0] > 0.0:
-        # K absorbs B v: the coordinates (K + v B, B, n), B dropped (given B)
-        rate = info[0, 1] / info[0, 0]
+    if reasons["B"] and info[0, 0] > 0.0 and rate_info[0, 0] > 0.0:
+        # K absorbs B v: the coordinates (K + v B, B, n), B dropped (given B); v is the rate the
+        # data weigh (the lag's share of a filter's information would shift K by its own error)
+        rate = rate_info[0, 1] / rate_info[0, 0]
         A = np.array([[1.0, -rate, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
         info_u = A.T @ info @ A
         keep = [0, 2]
