@@ -134,3 +134,34 @@ def test_the_filters_intervals_have_the_right_width_on_short_and_long_records(me
     for k in ("K", "n"):
         assert table[k]["identified"] >= 60
         assert 0.75 <= table[k]["z_rms"] <= 1.3, (k, table[k])
+
+
+def test_a_coverage_sweep_whose_batches_differ_in_what_was_identified_loads(tmp_path):
+    """One batch in which B was identified in no run stores B's columns as nulls, another holds
+    booleans: the store loads (it had raised pyarrow's "incompatible types: double vs bool"),
+    with NaN where B was not identified, and the rows read back through pandas, whose missing
+    values are NaN, make the same table as the points' own rows."""
+    import pandas as pd
+
+    from huntcrossley.sweep import load, parse_spec, run_sweep
+
+    spec = {"experiment": "coverage", "grid": {"method": ["lm"], "material": ["silicone", "damped-gel"]},
+            "fixed": {"seed": 0, "duration": 1.0}, "batch_size": 1}
+    summary = run_sweep(parse_spec(spec), tmp_path / "store", workers=1, processes=False)
+    assert summary["failed"] == 0
+    ds = load(tmp_path / "store")
+    direct = {m: CoveragePoint(method="lm", material=m, seed=0, duration=1.0).run()
+              for m in ("silicone", "damped-gel")}
+    assert direct["silicone"]["B_covered"] is None and direct["damped-gel"]["B_covered"] is not None
+    assert math.isnan(float(ds["B_covered"].sel({"method": "lm", "material": "silicone"})))
+    assert (float(ds["B_covered"].sel({"method": "lm", "material": "damped-gel"}))
+            == float(direct["damped-gel"]["B_covered"]))
+    rows = pd.read_parquet(tmp_path / "store" / "batches").to_dict("records")
+    got, want = coverage_table(rows)["lm"], coverage_table(list(direct.values()))["lm"]
+    assert (got["runs"], got["failed"]) == (2, 0)
+    for k in ("K", "B", "n"):
+        assert (got[k]["identified"], got[k]["covered"]) == (want[k]["identified"], want[k]["covered"])
+        if want[k]["z_rms"] is None:
+            assert got[k]["z_rms"] is None
+        else:
+            assert got[k]["z_rms"] == pytest.approx(want[k]["z_rms"], rel=1e-12)

@@ -20,6 +20,7 @@ weighed (K absorbs B times the rate): that is the truth it is judged against.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -186,17 +187,17 @@ def coverage_table(rows):
                                                  "converged_wrong": 0,
                                                  **{k: {"identified": 0, "covered": 0, "z": []}
                                                     for k in PARAMETERS}})
-        if row.get("error"):
+        if _given(row.get("error")):
             entry["failed"] += 1
             continue
         entry["runs"] += 1
         entry["converged"] += row["health"] == "converged"
-        entry["converged_wrong"] += bool(row["converged_wrong"])
+        entry["converged_wrong"] += _given(row["converged_wrong"])
         for k in PARAMETERS:
-            entry[k]["identified"] += bool(row[f"{k}_identified"])
-            entry[k]["covered"] += bool(row[f"{k}_covered"])
-            if row.get(f"{k}_z") is not None:
-                entry[k]["z"].append(row[f"{k}_z"])
+            entry[k]["identified"] += _given(row[f"{k}_identified"])
+            entry[k]["covered"] += _given(row[f"{k}_covered"])
+            if _given(row.get(f"{k}_z"), numbers=True):
+                entry[k]["z"].append(float(row[f"{k}_z"]))
     for entry in table.values():
         for k in PARAMETERS:
             c = entry[k]
@@ -205,6 +206,15 @@ def coverage_table(rows):
             z = c.pop("z")
             c["z_rms"] = float(np.sqrt(np.mean(np.square(z)))) if z else None
     return table
+
+
+def _given(value, numbers=False):
+    """Whether a row's entry holds something: not None, not NaN (rows read back from a sweep's
+    Parquet files through pandas have NaN where a value is missing), and, unless ``numbers``,
+    true or a non-empty error."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return False
+    return True if numbers else bool(value)
 
 
 def format_coverage(table):

@@ -396,7 +396,7 @@ def load(path):
             raise InputError(f"store {path}: {exc}; rerun the sweep to compute it again") from None
         tables.append(table)
     if tables:
-        table = pa.concat_tables(tables, promote_options="permissive")
+        table = pa.concat_tables(_typed_alike(tables), promote_options="permissive")
     else:
         table = pa.table({"point": pa.array([], pa.int64()), "error": pa.array([], pa.string())})
 
@@ -462,6 +462,28 @@ def load(path):
     return xr.Dataset(data_vars, coords=coords,
                       attrs={"experiment": spec.experiment, "spec": spec.canonical_json(),
                              "spec_hash": spec.hash})
+
+
+def _typed_alike(tables):
+    """The batches with a column that is null throughout one of them given the type another
+    batch gives it (a batch stores such a column as float64; beside another batch's booleans or
+    strings the concatenation would fail: a coverage sweep whose B was identified in no run of one
+    batch but in some of another)."""
+    import pyarrow as pa
+
+    types = {}
+    for table in tables:
+        for field in table.schema:
+            if table.column(field.name).null_count < table.num_rows:
+                types.setdefault(field.name, field.type)
+    out = []
+    for table in tables:
+        for i, field in enumerate(table.schema):
+            want = types.get(field.name, field.type)
+            if table.num_rows and table.column(i).null_count == table.num_rows and field.type != want:
+                table = table.set_column(i, field.name, pa.nulls(table.num_rows, want))
+        out.append(table)
+    return out
 
 
 def _spec_data(canonical):
