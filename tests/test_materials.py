@@ -201,8 +201,8 @@ def test_battery_command_exits_1_when_a_case_fails(capsys):
     (["--methods", ","], "--methods names no method"),
     (["--methods", "lm,lm"], "lm given twice"),
     (["--cases", "nosuch*"], "no case matches 'nosuch*'"),
-    (["--cases", ","], "no case given"),
-    (["--cases", "paper,,firm-13"], "an empty entry among the cases 'paper,,firm-13'"),
+    (["--cases", ","], "the case list names no case"),
+    (["--cases", "paper,,firm-13"], "the case list has an empty entry in 'paper,,firm-13'"),
     (["--jobs", "0"], "argument --jobs: must be at least 1"),
 ])
 def test_battery_command_bad_input_exits_2(capsys, args, needle):

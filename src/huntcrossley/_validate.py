@@ -121,6 +121,19 @@ def nonnegative_vector(name: str, values, size: int) -> np.ndarray:
     return v.copy()
 
 
+def listed(what: str, value, noun: str, plural: str | None = None) -> list:
+    """The entries of ``value``, a comma-separated string or a list of strings, stripped; an
+    InputError naming ``what`` where it names none or has an empty entry (``noun``, ``plural``:
+    what an entry is, for the message)."""
+    items = [e.strip() for e in (value.split(",") if isinstance(value, str) else value)]
+    hint = f"give a comma-separated list of {plural or noun + 's'}"
+    if not any(items):
+        raise InputError(f"{what} names no {noun}; {hint}")
+    if not all(items):
+        raise InputError(f"{what} has an empty entry in {value!r}; {hint}")
+    return items
+
+
 def known_methods(methods, known) -> list:
     """Return ``methods`` (estimators' names) as a list, each one of ``known`` and given once."""
     methods = list(methods)

@@ -150,16 +150,9 @@ def method_list(text):
     """The estimators named by ``--methods`` (a comma-separated list), or None when not given."""
     if text is None:
         return None
-    from huntcrossley._validate import InputError
+    from huntcrossley._validate import listed
 
-    methods = [m.strip() for m in text.split(",")]
-    if not any(methods):
-        raise InputError(f"--methods names no method; give a comma-separated list of: "
-                         f"{', '.join(_method_names())}")
-    if not all(methods):
-        raise InputError(f"--methods has an empty entry in {text!r}; give a comma-separated list "
-                         f"of method names")
-    return methods
+    return listed("--methods", text, "method")
 
 
 def sensor_noise_flags(p):

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from huntcrossley._validate import InputError, known_methods
+from huntcrossley._validate import InputError, known_methods, listed
 
 __all__ = ["CASES", "LABELS", "BatteryPoint", "Case", "CaseResult", "battery_methods", "format_table",
            "generate", "judge", "linear_optimum", "run_battery", "run_case", "select_cases"]
@@ -416,12 +416,7 @@ def select_cases(spec):
     """
     import fnmatch
 
-    entries = [e.strip() for e in spec.split(",")] if isinstance(spec, str) else list(spec)
-    if not any(entries):
-        raise InputError("no case given; name cases or patterns such as 'paper*' or '*+hold'")
-    if not all(entries):
-        raise InputError(f"an empty entry among the cases {spec!r}; give a comma-separated list of "
-                         f"case names or patterns")
+    entries = listed("the case list", spec, "case", "case names or patterns such as 'paper*' or '*+hold'")
     names = [c.name for c in CASES]
     chosen = set()
     for entry in entries:

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from huntcrossley._validate import MAX_INT, InputError
+from huntcrossley._validate import MAX_INT, InputError, listed
 
 __all__ = ["EXPERIMENTS", "UNAVAILABLE", "Experiment", "Option", "compute_batch", "get", "flatten"]
 
@@ -325,14 +325,9 @@ def compute_batch(experiment, fixed, points):
 def _parse_methods(where, value):
     from huntcrossley.estimators import ESTIMATORS as METHODS
 
-    if isinstance(value, str):
-        value = [m.strip() for m in value.split(",")] if value.strip() else []
-    if not isinstance(value, list | tuple) or not all(isinstance(m, str) for m in value):
+    if not isinstance(value, str | list | tuple) or not all(isinstance(m, str) for m in value):
         raise InputError(f"{where} must be an array of method names, got {_describe(value)}")
-    if not value:
-        raise InputError(f"{where} must name at least one method")
-    if not all(m.strip() for m in value):
-        raise InputError(f"{where} has an empty method name")
+    value = listed(where, value, "method")
     unknown = [m for m in value if m not in METHODS]
     if unknown:
         raise InputError(f"{where}: unknown method(s) {', '.join(unknown)}; choose from "
