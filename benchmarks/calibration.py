@@ -1,9 +1,9 @@
 """The calibration study of every K, B, n estimator's intervals (huntcrossley.experiments.calibration):
 how often each 95 % interval covered the truth, over its materials and noise seeds, with the
 fraction's Wilson 95 % interval, and how often "converged" came with a truth outside the 99.9 %
-interval. Deterministic (seeded); about a minute on two cores.
+interval. Deterministic (seeded); a few minutes on two cores.
 
-    python benchmarks/calibration.py [--seeds 10] [--duration 5] [--methods ekf,ukf]
+    python benchmarks/calibration.py [--seeds 20] [--duration 5] [--methods ekf,ukf]
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from huntcrossley.experiments.calibration import (
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--seeds", type=int, default=10, help="noise seeds per method and material")
+    p.add_argument("--seeds", type=int, default=20, help="noise seeds per method and material")
     p.add_argument("--duration", type=float, default=5.0, help="seconds of record (0.1 to 600)")
     p.add_argument("--methods", default=",".join(HC_METHODS),
                    help="comma-separated K, B, n estimators (default: all)")
