@@ -161,9 +161,12 @@ WHOLE_SETTINGS = {
     "docs/estimators.md": {"16", "64"},
     # limits (the row limit in minutes at 1 kHz too) and a recording's own speeds
     "docs/fitting.md": {"65,536", "2,000,000", "33", "15", "79"},
-    "docs/live.md": {"130", "268", "264", "4096", "248", "9001", "16", "64", "28", "48", "23"},
+    # the battery's shallow-fast case moves at 12 and 21 Hz
+    "docs/battery.md": {"21"},
+    "docs/live.md": {"130", "268", "264", "4096", "248", "9001", "16", "64", "28", "48", "23", "240"},
     "docs/paper-notes.md": {"16"},
-    "docs/sweeps.md": {"130", "128", "16", "53"},
+    # examples/teleop_map.toml's point count (5 x 4 x 4 x 3)
+    "docs/sweeps.md": {"130", "128", "16", "53", "240"},
     "docs/teleoperation.md": {"3600", "7200", "65,536", "16", "64"},
 }
 #: a whole number of two or more digits (``1,000,000`` too), not part of a decimal, a longer
