@@ -22,6 +22,8 @@ UNIT = re.compile(r"\([^()]*[^()\s-][^()]*\)|\[[^\]]*\w[^\]]*\]")
 #: a number as a tick shows it: 0.5, -3, 1e-05, 10^{-3} (mathtext), 2x10^{4}
 NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)(e[-+]?\d+)?(x?10\^-?\d+)?$|^10\^-?\d+$")
 CODE_NAME = re.compile(r"\b[A-Za-z]+_(mean|var|mse|error|rel|rms|estimate|true)\b")
+#: a setting as code writes it, ``noise_force=0.001``
+CODE_SETTING = re.compile(r"\b[a-z]+(?:_[a-z0-9]+)+=")
 
 
 def _numeric(text):
@@ -49,7 +51,8 @@ def problems(fig):
                 out.append(f"{axis.axis_name} axis {label!r} (ticks {ticks[:3]}) has no unit")
             if "unit not recorded" in label:
                 out.append(f"{label!r}: a quantity the table of units lacks")
-    out += [f"code name in {t!r}" for t in texts if CODE_NAME.search(t)]
+    texts += [t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()]
+    out += [f"code name in {t!r}" for t in texts if CODE_NAME.search(t) or CODE_SETTING.search(t)]
     plt.close(fig)
     return out
 
@@ -183,6 +186,22 @@ def test_sweep_box_plots_and_heatmaps(monkeypatch, tmp_path):
     assert [(stem, found) for stem, found in drawn if found] == []
 
 
+def test_sweep_figures_over_three_parameters_name_the_third_as_a_quantity(monkeypatch, tmp_path):
+    """A heatmap per value of a third parameter: its title says "force noise sigma_F = 0.001 N",
+    not the setting's code form "noise_force=0.001"."""
+    plots, drawn = _saved_figures(monkeypatch)
+    plots.write_figures(_compare_dataset([("K", [100.0, 300.0]), ("n", [1.2, 1.5]),
+                                          ("noise_force", [0.001, 0.01])]), tmp_path)
+    assert sum(stem.startswith("heatmap") for stem, _ in drawn) == 2
+    assert [(stem, found) for stem, found in drawn if found] == []
+    titles = []
+    monkeypatch.setattr(plots, "_save",
+                        lambda fig, out, stem, formats: titles.append(fig.get_suptitle()) or [])
+    plots.write_figures(_compare_dataset([("K", [100.0, 300.0]), ("n", [1.2, 1.5]),
+                                          ("noise_force", [0.001, 0.01])]), tmp_path)
+    assert any("force noise sigma_F = 0.001 N" in t for t in titles), titles
+
+
 def test_sweep_line_plot(monkeypatch, tmp_path):
     plots, drawn = _saved_figures(monkeypatch)
     plots.write_figures(_compare_dataset([("noise_force", [0.001, 0.01, 0.1])]), tmp_path)
@@ -215,3 +234,12 @@ def test_every_parameter_of_the_sweepable_settings_has_a_unit():
     numeric = {f.name for s in (COMPARISON, TELEOP, BatteryPoint()) for f in dataclasses.fields(s)
                if str(f.type).replace(" ", "") in ("float", "int", "float|None", "int|None")}
     assert numeric - set(QUANTITIES) == set()
+
+
+def test_the_coverage_figure():
+    from huntcrossley.experiments.calibration import CoveragePoint, coverage_table
+    from huntcrossley.report.coverage_figure import figure_coverage
+
+    rows = [CoveragePoint(method=m, material=mat, seed=0, duration=1.0).run()
+            for m in ("lm", "ekf") for mat in ("silicone", "damped-gel")]
+    assert problems(figure_coverage(coverage_table(rows))) == []

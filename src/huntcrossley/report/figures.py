@@ -281,7 +281,7 @@ def figure_guape(run, setup):
     ax2.semilogy(t[sl], moving_rms(run.force_hat - run.force, width)[sl], color="C3", lw=0.8)
     ax2.set_ylabel("force error, 50 ms RMS (N)", color="C3")
     return _finish(fig, axes, f"GuAPE (section IV): K={setup.K:g}, B={setup.B:g}, n={setup.n:g}, "
-                   f"x_e={setup.x_e:g} m")
+                   f"surface x_e = {setup.x_e:g} m")
 
 
 def _follower_name(setup):

@@ -121,12 +121,23 @@ def _label(value):
     return str(value)
 
 
+def _shown(sel):
+    """A selection of grid values as a title says it: ``"force noise sigma_F = 0.001 N"``, a
+    parameter without a recorded quantity by its name (``"method = lm"``)."""
+    parts = []
+    for name, value in sel.items():
+        quantity, unit = QUANTITIES.get(name, (name, ""))
+        unit = "" if unit in ("", _DIMLESS, "no unit") else f" {unit}"
+        parts.append(f"{quantity} = {_label(value)}{unit}")
+    return ", ".join(parts)
+
+
 def _stem(*parts):
     return re.sub(r"[^A-Za-z0-9._=-]+", "_", "_".join(p for p in parts if p))
 
 
 def _combos(ds, dims):
-    """Every combination of values of ``dims``: (selection dict, text)."""
+    """Every combination of values of ``dims``: (selection dict, its text for file names)."""
     for values in itertools.product(*(ds[d].values for d in dims)):
         sel = dict(zip(dims, values, strict=True))
         yield sel, ", ".join(f"{d}={_label(v)}" for d, v in sel.items())
@@ -229,7 +240,7 @@ def _boxes(ds, exp, spec, grid, rows, out, naming, progress):
                                   fontsize=6, labelpad=1)
                 ax.grid(alpha=0.3, axis="x")
         fig.suptitle(f"Experiment {exp.name}: spread over {ds.sizes[SEED]} seeds, each panel on its own scale"
-                     + (f" ({text})" if text else "") + ("; dashed: truth" if truth else ""),
+                     + (f" ({_shown(sel)})" if sel else "") + ("; dashed: truth" if truth else ""),
                      fontsize=10)
         fig.tight_layout()
         paths += _save(fig, out, naming[0] + _stem("box", text), naming[1])
@@ -253,9 +264,9 @@ def _lines(sub, exp, d, row_combos, log):
     """The metric against one parameter, a line per row."""
     fig, ax = plt.subplots(figsize=(7, 4.5))
     x = np.arange(sub.sizes[d])
-    for rsel, rtext in row_combos:
+    for rsel, _ in row_combos:
         panel = sub.sel(rsel) if rsel else sub
-        ax.plot(x, panel.transpose(d).values, "o-", label=rtext or None)
+        ax.plot(x, panel.transpose(d).values, "o-", label=_shown(rsel) or None)
     ax.set_xticks(x, [_label(v) for v in sub[d].values])
     ax.set_xlabel(describe(d))
     ax.set_ylabel(describe(exp.heatmap_var))
@@ -277,7 +288,7 @@ def _heatmaps(sub, exp, axes_dims, row_combos, finite, log):
             Normalize(finite.min(), finite.max()) if finite.size else None)
     y, x = axes_dims
     cmap = plt.get_cmap("viridis").with_extremes(bad=NO_VALUE)
-    for ax, (rsel, rtext) in zip(axes.flat, row_combos, strict=False):
+    for ax, (rsel, _) in zip(axes.flat, row_combos, strict=False):
         panel = sub.sel(rsel) if rsel else sub
         image = panel.transpose(y, x).values
         mesh = ax.imshow(np.ma.masked_invalid(image), origin="lower", aspect="auto", cmap=cmap,
@@ -293,8 +304,8 @@ def _heatmaps(sub, exp, axes_dims, row_combos, finite, log):
                 ax.text(j, i, "-" if not np.isfinite(value) else f"{value:.2g}", ha="center",
                         va="center", fontsize=6, color="k" if light else "w")
         fig.colorbar(mesh, ax=ax, label=describe(exp.heatmap_var))
-        if rtext:
-            ax.set_title(rtext, fontsize=9)
+        if rsel:
+            ax.set_title(_shown(rsel), fontsize=9)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     if not np.all(np.isfinite(sub.values)):
@@ -327,7 +338,7 @@ def _maps(ds, exp, grid, varying, rows, out, naming, progress):
             fig = _heatmaps(sub, exp, axes_dims, row_combos, finite, log)
         over = f", mean over {ds.sizes[SEED]} seeds" if SEED in grid else ""
         fig.suptitle(f"Experiment {exp.name}: {describe(exp.heatmap_var)}{over}"
-                     + (f" ({text})" if text else "")
+                     + (f" ({_shown(sel)})" if sel else "")
                      + ("; grey: no value" if len(axes_dims) == 2 else ""))
         fig.tight_layout()
         paths += _save(fig, out, naming[0] + _stem("heatmap" if len(axes_dims) == 2 else "line",
