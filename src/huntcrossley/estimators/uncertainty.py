@@ -224,13 +224,14 @@ class Uncertain:
         return "no estimate yet"
 
     def _information(self):
-        """:meth:`_hc_information` with the per-parameter inflation of :data:`PARAMETER_INFLATION`."""
+        """:meth:`_hc_information` with the per-parameter inflation of :data:`PARAMETER_INFLATION`
+        (of the estimate's information, not of the data's own, ``design``, whose rate it keeps)."""
         got = self._hc_information()
         factors = PARAMETER_INFLATION.get(getattr(self, "name", ""))
         if got is None or factors is None:
             return got
         inv = 1.0 / np.sqrt(np.asarray(factors, dtype=float))
-        return (got[0], *(i if i is None else i * np.outer(inv, inv) for i in got[1:]))
+        return (got[0], *(i if i is None else i * np.outer(inv, inv) for i in got[1:3]), *got[3:])
 
     def _identification(self):
         got = self._information()
