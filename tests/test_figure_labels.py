@@ -243,3 +243,11 @@ def test_the_coverage_figure():
     rows = [CoveragePoint(method=m, material=mat, seed=0, duration=1.0).run()
             for m in ("lm", "ekf") for mat in ("silicone", "damped-gel")]
     assert problems(figure_coverage(coverage_table(rows))) == []
+
+
+def test_the_battery_figure():
+    """A grid of names (cases by estimators): no numeric axis, so no unit is owed; no code name."""
+    from huntcrossley.experiments.battery import run_battery, select_cases
+
+    results = run_battery(["lm", "chebyshev_rls"], select_cases("paper,firm-13"))
+    assert problems(figures.figure_battery(results)) == []
