@@ -156,9 +156,10 @@ def test_the_docs_quote_measured_percentages_from_generated_blocks():
 WHOLE_SETTINGS = {
     "README.md": {"130", "16"},
     "docs/conversions.md": {"1975", "1990", "112", "369", "2011", "357", "2004", "209", "1882", "156",
-                            "1965"},
-    # the stride's cap; the depths of the n refit; the spike screen's window
-    "docs/estimators.md": {"16", "64"},
+                            "1965", "11"},
+    # the stride's cap; the depths of the n refit; the spike screen's window; the diverged rule's
+    # factor (an error 10 times the force: a prediction off by a factor of 11)
+    "docs/estimators.md": {"16", "64", "11"},
     # limits (the row limit in minutes at 1 kHz too) and a recording's own speeds
     "docs/fitting.md": {"65,536", "2,000,000", "33", "15", "79"},
     # the battery's shallow-fast case moves at 12 and 21 Hz
