@@ -94,12 +94,12 @@ def hc_information(v, log_params):
         return None
     step, cov = got
     info = uncertainty.information_of(cov + np.outer(step, step))
-    held = uncertainty.data_step(M, M2, score, v.resid_var[0], keep=(0, 2))
     if abs(step[1]) > uncertainty.quantile(0.999) * math.sqrt(max(cov[1, 1], 0.0)):
         # the data rule the filter's B out (after a change it did not see, say): K and n given
         # that B would be judged where the data are not; so their marginals, B decoupled
         given_b = _b_decoupled(cov + np.outer(step, step), M)
     else:
+        held = uncertainty.data_step(M, M2, score, v.resid_var[0], keep=(0, 2))
         given_b = None if held is None else uncertainty.information_of(cov + np.outer(held[0], held[0]))
     return values, info, given_b, M
 
@@ -108,9 +108,8 @@ def _b_decoupled(cov, M):
     """The information of ``cov`` (in K, B, n) with B made independent of ``K + v B`` and n, ``v``
     the rate the data ``M`` weigh (:func:`~huntcrossley.estimators.uncertainty.identify`'s): its
     K and n given B are then their marginals."""
-    rate = M[0, 1] / M[0, 0] if M[0, 0] > 0.0 else 0.0
-    A = np.array([[1.0, -rate, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])  # (K + v B, B, n) -> (K, B, n)
-    A_inv = np.linalg.inv(A)
+    rate = uncertainty.absorbing_rate(M)
+    A, A_inv = uncertainty.from_absorbed(rate), uncertainty.from_absorbed(-rate)
     cov_u = A_inv @ cov @ A_inv.T
     cov_u[0, 1] = cov_u[1, 0] = cov_u[1, 2] = cov_u[2, 1] = 0.0
     return uncertainty.information_of(A @ cov_u @ A.T)

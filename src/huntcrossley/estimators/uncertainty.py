@@ -134,6 +134,17 @@ def _marginal(info):
 RATE_CORRELATION2 = 0.7
 
 
+def absorbing_rate(info):
+    """The rate ``v`` at which K absorbs B, ``K + B v``, in the information ``info`` (3 x 3, in K,
+    B, n): the data's weighted mean rate ``I_KB / I_KK`` (0 without information about K)."""
+    return info[0, 1] / info[0, 0] if info[0, 0] > 0.0 else 0.0
+
+
+def from_absorbed(rate):
+    """The map from ``(K + v B, B, n)`` to ``(K, B, n)`` at the rate ``v``."""
+    return np.array([[1.0, -rate, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+
+
 def identify(values, info, given_b=None, design=None, *, width=None):
     """The identification rule (module docstring) for an estimate ``values = [K, B, n]`` with
     information matrix ``info`` (3 x 3, in K, B, n). ``given_b``, if given, is the information to
@@ -180,8 +191,8 @@ def identify(values, info, given_b=None, design=None, *, width=None):
     if reasons["B"] and info[0, 0] > 0.0 and rate_info[0, 0] > 0.0:
         # K absorbs B v: the coordinates (K + v B, B, n), B dropped (given B); v is the rate the
         # data weigh (the lag's share of a filter's information would shift K by its own error)
-        rate = rate_info[0, 1] / rate_info[0, 0]
-        A = np.array([[1.0, -rate, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+        rate = absorbing_rate(rate_info)
+        A = from_absorbed(rate)
         info_u = A.T @ info @ A
         keep = [0, 2]
         var2, vif2 = _marginal(info_u[np.ix_(keep, keep)])
