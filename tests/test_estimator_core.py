@@ -223,13 +223,17 @@ def test_a_record_out_of_contact_only_says_so():
 def test_haddadi_on_millinewton_forces_is_not_called_diverged():
     """Haddadi's prediction errors are of ln F, relative already: compared with the RMS force in
     N they called every contact of a few millinewtons diverged (a stiff-exponent gel, n = 2.5,
-    at 2 mm: forces under 1 mN)."""
+    at 2 mm: forces under 1 mN); noise-free, every interval holds the truth."""
     t = np.arange(10000) * 1e-3
     d = 0.002 + 0.0005 * np.sin(2 * np.pi * t)
     dd = 0.0005 * 2 * np.pi * np.cos(2 * np.pi * t)
     est = make("haddadi")
     est.run(d, dd, d**2.5 * (5e3 + 200.0 * dd))
     assert est.health == "converged", est.health_reason
+    intervals = est.interval()
+    for name, truth, width in (("K", 5e3, 0.01), ("B", 200.0, 0.1), ("n", 2.5, 0.001)):
+        lo, hi = intervals[name]
+        assert lo <= truth <= hi and hi - lo < 2 * width * truth, (name, lo, hi)
     assert est.n == pytest.approx(2.5, rel=1e-3)
 
 

@@ -184,6 +184,57 @@ def test_the_rls_force_interval_is_least_squares():
             sigma2 * (1 + phi @ inv @ phi)), rel=1e-4)
 
 
+@pytest.mark.parametrize("seed", [0, 1])
+def test_haddadis_covariance_is_the_least_squares_sandwich(seed):
+    """Without forgetting, Haddadi's tracked error covariance is White's heteroscedasticity-
+    consistent sandwich of the batch least squares of ``ln F`` on ``[1, dd, ln d]``,
+    ``(A^T A)^-1 A^T diag(r^2) A (A^T A)^-1`` (the log of a force with constant noise has a
+    variance that varies as ``1 / F^2``: the plain ``sigma^2 (A^T A)^-1`` is a quarter too
+    narrow for n here and 30 % too wide for B/K)."""
+    K, B, n, centre, amplitude, hz = MATERIALS["silicone"]
+    t = np.arange(10000) * 1e-3
+    w = 2 * np.pi * hz
+    d = centre + amplitude * np.sin(w * t)
+    dd = amplitude * w * np.cos(w * t)
+    f0 = d**n * (K + B * dd)
+    f = f0 + 0.01 * f0.max() * np.random.default_rng(seed).standard_normal(t.size)
+    est = make("haddadi", forgetting=1.0)
+    est.run(d, dd, f)
+    assert est.counts["used"] == t.size
+    A = np.stack([np.ones_like(d), dd, np.log(d)], axis=1)
+    y = np.log(f)
+    r = y - A @ np.linalg.lstsq(A, y, rcond=None)[0]
+    inv = np.linalg.inv(A.T @ A)
+    sandwich = inv @ (A.T * r**2) @ A @ inv
+    np.testing.assert_allclose(np.sqrt(np.diag(est._theta_covariance())),
+                               np.sqrt(np.diag(sandwich)), rtol=0.01)
+
+
+@pytest.mark.parametrize("material", [(100.0, 150.0, 1.4, 0.02, 0.01, 2.0),
+                                      (100.0, 100.0, 1.4, 0.02, 0.01, 2.0),
+                                      (2e4, 3e3, 1.3, 0.005, 0.003, 1.5)])
+def test_haddadis_tracked_bias_is_its_error_on_noise_free_data(material):
+    """Noise-free, Haddadi's error is all its linearisation's, ``ln(1 + z) ~ z``: the bias its
+    intervals carry is that error, against the truth, within 5 % (damping shares up to 19 %)."""
+    from huntcrossley.estimators.haddadi import linearisation_bias
+
+    K, B, n, centre, amplitude, hz = material
+    t = np.arange(10000) * 1e-3
+    w = 2 * np.pi * hz
+    d = centre + amplitude * np.sin(w * t)
+    dd = amplitude * w * np.cos(w * t)
+    est = make("haddadi")
+    est.run(d, dd, d**n * (K + B * dd))
+    v = est._state.views
+    error = est.theta - np.array([math.log(K), B / K, n])
+    bias = linearisation_bias(v.err_bias, v.err_moments, est.theta[1])
+    np.testing.assert_allclose(bias, error, rtol=0.05)
+    # and the intervals hold the truth: the bias is on each variance
+    got = est.interval()
+    for name, truth in zip("KBn", (K, B, n), strict=True):
+        assert got[name][0] <= truth <= got[name][1], (name, got[name], truth)
+
+
 def test_the_window_force_interval_is_the_delta_method():
     """LM's force interval: the law's gradient through ``sigma^2 (J^T J)^-1`` over its window."""
     d, dd, f, _ = record("gel", 1)

@@ -35,9 +35,8 @@ default start) and out of the regression, ``phi = [1, 0, ln d]``: at one rate th
 ``ln F = ln(K + B v) + n ln d`` (K absorbs B times the rate; nothing is linearised), and each
 sample is weighted as the logarithm of a force with a constant noise, whose variance is
 ``(sigma / F)^2``: by ``max(predicted, half the measured force)`` over the held samples' RMS
-force (uniform weights in the logarithm let the smallest, noisiest forces near contact set n);
-no variance inflation applies (:data:`~huntcrossley.estimators.uncertainty.INFLATION` is the
-linearisation's). The innovation test allows, beyond the noise, the misfit a B/K within the
+force (uniform weights in the logarithm let the smallest, noisiest forces near contact set n).
+The innovation test allows, beyond the noise, the misfit a B/K within the
 validity range could cause at the sample's rate, ``z_max |dd - v| / v_rms`` (``v`` the mean rate
 held). The method's own regression runs beside it, unweighted, on the same samples; once the rates
 of the samples used (over about the last :data:`RATE_MEMORY` samples, each clipped to
@@ -46,6 +45,21 @@ of the samples used (over about the last :data:`RATE_MEMORY` samples, each clipp
 B/K joins and the estimate becomes that regression's. Setting ``theta`` or ``P`` ends the partial
 start too (the estimate is then the one set). While B/K is held, K's and n's intervals are those
 of the partial regression (K as K + B v), B's that of its prior: B is not identified.
+
+Intervals (beyond the paper: docs/estimators.md, "Uncertainty"). The update's ``P`` assumes one
+noise variance in ``ln F``, but a force's constant noise makes that of its log vary as ``1 / F^2``,
+and the linearisation leaves ``ln(1 + z) - z`` out of every sample: ``P`` scaled by the residual
+variance is far too narrow on both counts. So the regression's error ``theta - theta_true`` is
+followed through each update it makes, ``T = I - k phi^T`` with the update's gain ``k``: its
+covariance from the noise, ``C = T C T^T + k k^T e^2`` with each sample's own residual ``e``
+(White's heteroscedasticity-consistent sandwich, recursively, and with whatever weights the
+forgetting gave: without forgetting it is the batch least squares' sandwich); the prior's part,
+transported alike and scaled by the residual variance as ``P`` is; and the bias, ``beta = T beta +
+k m`` with ``m`` the sample's misfit, the linearisation's (at the current B/K, from sums of
+``dd^j`` over the series of ``ln(1 + z) - z`` to ``z^5``: :func:`linearisation_bias`) and the log's
+own, ``-(sigma / F)^2 / 2`` (sigma the force noise above). Each parameter's variance carries its
+bias squared (its mean squared error). Noise-free, that bias is the method's error
+(tests/test_intervals.py).
 """
 
 from __future__ import annotations
@@ -64,11 +78,13 @@ from huntcrossley.estimators.regression import (
     D_CENTRE,
     F_SCALE,
     HADDADI,
+    MISFIT_ORDER,
     V_SCALE,
     LinearRegression,
     correct,
     gaussian_update,
     learn_scales,
+    linear_prediction,
     start_prior,
     unpack_linear,
 )
@@ -95,6 +111,21 @@ RATE_MEMORY = 100.0
 #: biased (``E ln(F + e) ~ ln F - (sigma / F)^2 / 2``, 2 % at 5); a higher one leaves too few
 #: samples where a material softens to forces a few tens of noise deviations high
 GATE_NOISE = 5.0
+#: the smallest error variance of ln F the innovation test and the tracked error assume (a part
+#: per million of the force): on noise-free data the error's covariance would otherwise collapse
+#: onto the one direction the data determine least, and read as a confounding
+ERROR_FLOOR2 = 1e-12
+
+
+def linearisation_bias(log_sums, rate_sums, ratio):
+    """theta's bias (module docstring, "Intervals"): the log's own, ``log_sums`` (``L``), and the
+    linearisation's at the B/K ``ratio``, ``sum_j c_j ratio^j G_j`` over the ``rate_sums``
+    ``G_j`` (rows for ``j = 2 .. MISFIT_ORDER``), ``c_j = (-1)^(j+1) / j`` the series of
+    ``ln(1 + z) - z``."""
+    out = np.array(log_sums, dtype=float)
+    for row, j in enumerate(range(2, MISFIT_ORDER + 1)):
+        out += (-1.0) ** (j + 1) / j * ratio**j * rate_sums[row]
+    return out
 
 
 @helper
@@ -225,7 +256,7 @@ def _learn(s, g, d, dd, force, p):
     s.gate_run[0] = 0.0
     pinned = s.partial[0] != 0.0
     full_y = y
-    floor2 = 1e-12
+    floor2 = ERROR_FLOOR2
     if pinned:
         full_phi = s.tmp[1]  # the method's own regressor, for the regression run beside
         full_phi[0], full_phi[1], full_phi[2] = s.phi[0], s.phi[1], s.phi[2]
@@ -241,26 +272,107 @@ def _learn(s, g, d, dd, force, p):
         held = t[SUM_RATE] / t[WEIGHT] if t[WEIGHT] > 0.0 else s.scales[V_SCALE]
         misfit = weight * g.z_max * abs(_clipped_rate(s, dd) - held) / s.scales[V_SCALE]
         floor2 = max(floor2, misfit * misfit / KAPPA2)
+    # the mean of the log of this noisy force below the log of the force (the measured one: the
+    # estimate's may be far off early), for _track_error
+    log_bias = -0.5 * (_force_noise(s) / force) ** 2
+    err = y - linear_prediction(s.phi, s.theta, p)  # before the update
     status, predicted, changed = correct(s, g, y, predicted, floor2, g.r, d, force, p)
     if status != REJECTED:  # a refused sample leaves no trace
         _note_force(s, force)
-    if pinned and status == USED:
-        _learn_full(s, g, full_y, changed, p)
-        _note_rate(s, g, dd, p)
+    if status == USED:
+        if pinned:
+            _learn_full(s, g, full_y, dd, log_bias, changed, p)
+            _note_rate(s, g, dd, p)
+        else:
+            _track_error(s, g, s.phi, err, s.theta[1], dd, log_bias, changed, p)
     return status, predicted
 
 
 @helper
-def _learn_full(s, g, y, changed, p):
+def _learn_full(s, g, y, dd, log_bias, changed, p):
     """The method's own regression (unweighted) on the partial start's sample, its regressor in
     ``s.tmp[1]`` and the drift variances the correction left in ``s.tmp[0]``, reopened where the
     estimate was: what B/K's joining the regression starts from (a step it would refuse leaves
-    it as it was)."""
+    it as it was), its error tracked (:func:`_track_error`)."""
     if changed:
         for i in range(p):
             s.full_P[i, i] += s.P0[i]
-    gaussian_update(s.full_theta, s.full_P, s.tmp[1], y, g.forgetting, s.tmp[0], g.r, s.bound,
-                    s.work, p)
+    err = y - linear_prediction(s.tmp[1], s.full_theta, p)
+    ratio = s.full_theta[1]
+    if gaussian_update(s.full_theta, s.full_P, s.tmp[1], y, g.forgetting, s.tmp[0], g.r, s.bound,
+                       s.work, p):
+        _track_error(s, g, s.tmp[1], err, ratio, dd, log_bias, changed, p)
+
+
+@helper
+def _linearisation_misfit(z):
+    """What the linearisation leaves out of ``ln F`` at ``z = (B/K) dd``: ``ln(1 + z) - z``
+    by its series to ``z^MISFIT_ORDER`` (:func:`linearisation_bias` sums the bias so)."""
+    acc = 0.0
+    power = z
+    for j in range(2, MISFIT_ORDER + 1):
+        power *= z
+        acc += (-1.0 if j % 2 == 0 else 1.0) * power / j
+    return acc
+
+
+@helper
+def _track_error(s, g, phi, err, ratio, dd, log_bias, changed, p):
+    """The regression's error ``theta - theta_true`` followed through the update just made
+    (module docstring, "Intervals"). With the gain ``k = w / s``, ``s = r + phi^T w`` (``w = P-
+    phi``, left in ``s.work[0]`` by the update), ``T = I - k phi^T``: the noise's part of its
+    covariance, ``C = T C T^T + k k^T e^2`` (``e = err r / s - m`` the sample's residual after the
+    update, ``err`` its error before, less ``m``, what the regression leaves out of ``ln F`` here
+    at the estimate's B/K, ``ratio``); the prior's, in the units of ``r`` as ``P`` is, ``R = T R-
+    T^T`` (``R-`` reopened and drifted as ``P`` was); and the sums the bias is formed from at the
+    current B/K (:func:`linearisation_bias`): ``G_j = T G_j + k dd^j`` and the log's own bias,
+    ``L = T L + k log_bias``."""
+    w = s.work[0]
+    denom = g.r
+    for i in range(p):
+        denom += phi[i] * w[i]
+        s.err_prior[i, i] += s.tmp[0, i] + (s.P0[i] if changed else 0.0)
+    # the sample's noise as its residual after the update (before it, the error holds the
+    # estimate's own, which the prior's part carries already)
+    z = min(max(ratio * dd, -g.z_max), g.z_max)  # within the range the series holds in
+    e = err * g.r / denom - _linearisation_misfit(z) - log_bias
+    _transport_covariance(s.err_cov, phi, w, denom, max(e * e, ERROR_FLOOR2), s.work[1], p)
+    _transport_covariance(s.err_prior, phi, w, denom, 0.0, s.work[1], p)
+    _transport(s.err_bias, phi, w, denom, log_bias, p)
+    power = dd
+    for j in range(MISFIT_ORDER - 1):
+        power *= dd
+        _transport(s.err_moments[j], phi, w, denom, power, p)
+
+
+@helper
+def _transport_covariance(M, phi, w, denom, noise, a, p):
+    """``M = (I - k phi^T) M (I - k phi^T)^T + k k^T noise``, ``k = w / denom``, in place (``a``
+    scratch for ``M phi``); written to both triangles, so M stays exactly symmetric."""
+    c = 0.0
+    for i in range(p):
+        acc = 0.0
+        for j in range(p):
+            acc += M[i, j] * phi[j]
+        a[i] = acc
+        c += phi[i] * acc
+    for i in range(p):
+        ki = w[i] / denom
+        for j in range(i, p):
+            kj = w[j] / denom
+            value = M[i, j] - ki * a[j] - a[i] * kj + ki * kj * (c + noise)
+            M[i, j] = value
+            M[j, i] = value
+
+
+@helper
+def _transport(v, phi, w, denom, drive, p):
+    """``v = (I - k phi^T) v + k drive``, ``k = w / denom``, in place."""
+    proj = 0.0
+    for i in range(p):
+        proj += phi[i] * v[i]
+    for i in range(p):
+        v[i] += w[i] / denom * (drive - proj)
 
 
 @helper
@@ -308,6 +420,7 @@ def _reopen_estimate(s):
     errors of the estimate before say nothing of the next one's noise."""
     for i in range(3):
         s.P[i, i] += s.P0[i]
+        s.err_prior[i, i] += s.P0[i]
         if s.partial[0] != 0.0:  # the regression run beside was fitted to the same samples
             s.full_P[i, i] += s.P0[i]
     _restart_residuals(s)
@@ -326,6 +439,13 @@ def _restart_ratio(s, dd):
     for i in range(3):
         s.P[1, i] = 0.0
         s.P[i, 1] = 0.0
+        s.err_cov[1, i] = 0.0
+        s.err_cov[i, 1] = 0.0
+        s.err_prior[1, i] = 0.0
+        s.err_prior[i, 1] = 0.0
+    s.err_bias[1] = 0.0
+    for j in range(MISFIT_ORDER - 1):
+        s.err_moments[j, 1] = 0.0
     _reopen_estimate(s)  # ln K and n were fitted with that B/K
     s.gate_run[0] = 0.0
 
@@ -349,13 +469,18 @@ _KERNELS = linear_kernels(_initialise, _learn, _force, _export, module=__name__,
 
 
 def _ending_partial_start(field_class, doc, **kwargs):
-    """A state field whose assignment also ends the partial start: B/K joins the regression from
-    the values set (the regression run beside would otherwise replace them at the switch)."""
+    """A state field whose assignment also ends the partial start (B/K joins the regression from
+    the values set: the regression run beside would otherwise replace them at the switch) and
+    restarts the tracked error from ``P``."""
 
     class Field(field_class):
         def __set__(self, obj, value):
             super().__set__(obj, value)
             v = obj._state.views
+            v.err_prior[:, :] = v.P  # the error is now the one set: no noise or bias tracked in it
+            v.err_cov[:, :] = 0.0
+            v.err_bias[:] = 0.0
+            v.err_moments[:, :] = 0.0
             if v.partial[0]:
                 v.partial[0] = 0.0
                 v.resid_var[0] = 0.0  # the partial start's residuals are of weighted errors
@@ -442,18 +567,36 @@ class Haddadi(LinearRegression):
                               "sets it (and ends the partial start).",
                               check=symmetric_positive_definite)
 
-    def _inflation(self):
-        # the inflation is the linearisation's; the partial regression is exact at its rate
-        return 1.0 if self._state.views.partial[0] else super()._inflation()
+    def _theta_covariance(self):
+        """theta's error covariance as the update tracked it (module docstring, "Intervals");
+        during the partial start, whose regression is exact at its one rate and weighted by the
+        force, the engine's ``P`` scaled by the residual variance
+        (:meth:`LinearRegression._theta_covariance`)."""
+        v = self._state.views
+        if v.partial[0]:
+            return super()._theta_covariance()
+        if v.ready[0] == 0.0 or v.resid_n[0] < WARMUP:
+            return None
+        # the prior's part scaled as the engine scales P (its prior is one in the units of r)
+        prior = v.err_prior * (v.resid_var[0] / self.r)
+        return (v.err_cov + prior) * self._inflation()
 
     def _hc_covariance(self):
         """(K, B, n) and their covariance: theta's (:meth:`_theta_covariance`, in ``ln K``,
-        ``B/K``, ``n``) mapped by the delta method, ``K = e^a``, ``B = b e^a``."""
+        ``B/K``, ``n``) mapped by the delta method, ``K = e^a``, ``B = b e^a``, and, outside the
+        partial start, each parameter's tracked bias squared on its variance (its mean squared
+        error: one known direction added as a covariance would read as a confounding)."""
         cov = self._theta_covariance()
         if cov is None:
             return None
-        a, b, n = self._state.views.theta
-        return np.array([math.exp(a), b * math.exp(a), n]), delta_method(_jacobian(a, b), cov)
+        v = self._state.views
+        a, b, n = v.theta
+        jac = _jacobian(a, b)
+        cov = delta_method(jac, cov)
+        if not v.partial[0]:
+            cov = cov + np.diag((jac @ linearisation_bias(v.err_bias, v.err_moments, b)) ** 2
+                                * self._inflation())
+        return np.array([math.exp(a), b * math.exp(a), n]), cov
 
     def _held_rate(self):
         """The partial start's rate ``v`` (the forgetting mean of the rates it used), or None

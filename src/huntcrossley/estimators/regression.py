@@ -64,6 +64,9 @@ from huntcrossley.model.vector import PARAM_MAX
 HADDADI, QUADPOLY, CHEBYSHEV = 0, 1, 2
 #: samples in contact held back to learn the record's scales before the first update
 BOOTSTRAP = 50
+#: the highest power of ``(B/K) dd`` in Haddadi's linearisation misfit, ``ln(1 + z) - z``, its
+#: intervals' bias is formed from (the next term is under 1e-5 within its ``z_max = 0.2``)
+MISFIT_ORDER = 5
 
 __all__ = ["BOOTSTRAP", "LINEAR_STATE", "LinearRegression", "correct", "gaussian_update", "hold_back",
            "learn_scales", "linear_prediction", "robust_depth_range", "start_prior"]
@@ -74,15 +77,18 @@ _GUARD, _GUARD_BOOK = guard_fields("p")
 #: Chebyshev basis scale, the record's scales [force, centre depth, deepest depth, rate], the
 #: bootstrap samples, statistics of ln d (Quad Poly's depth range), Haddadi's partial start
 #: (``partial``, the rates' sums, and the regression run beside it, ``full_theta``, ``full_P``:
-#: :mod:`~huntcrossley.estimators.haddadi`), the innovation test; then health bookkeeping and
-#: scratch
+#: :mod:`~huntcrossley.estimators.haddadi`), Haddadi's error covariance, the noise's part and the
+#: prior's, and the sums of its bias (``err_cov``, ``err_prior``, ``err_bias``, ``err_moments``),
+#: the innovation test; then health
+#: bookkeeping and scratch
 LINEAR_STATE = Layout(
     "LinearState", __name__,
     theta=("p",), P=("p", "p"), P0=("p",), bound=("p",), gate_run=(1,), noise=(5,), n_delta=(1,),
     scales=(4,),
     ready=(1,),
     boot=(3, BOOTSTRAP), boot_n=(1,), depth_stats=(5,), partial=(1,), full_theta=("p",),
-    full_P=("p", "p"), rate_sums=(3,), **_GUARD,
+    full_P=("p", "p"), rate_sums=(3,), err_cov=("p", "p"), err_prior=("p", "p"), err_bias=("p",),
+    err_moments=(MISFIT_ORDER - 1, "p"), **_GUARD,
     phi=("p",), work=(2, "p"), A=("p", "p"), tmp=("p", "p"), ln_boot=(BOOTSTRAP,),
     bookkeeping=_GUARD_BOOK, scratch=("phi", "work", "A", "tmp", "ln_boot"),
     settings=("kind", "forgetting", "q", "r", "p0", "fixed_range", "d_min", "f_min", "z_max"),
@@ -197,10 +203,16 @@ def learn_scales(s):
 @helper
 def start_prior(s, p):
     """The prior covariance ``P = diag(P0)`` (the method has set ``P0``, ``p0`` times the square
-    of each entry's natural scale); the estimator is ready."""
+    of each entry's natural scale), the prior's part of the error covariance Haddadi tracks too,
+    the rest of it and its bias 0; the estimator is ready."""
     for i in range(p):
+        s.err_bias[i] = 0.0
+        for j in range(MISFIT_ORDER - 1):
+            s.err_moments[j, i] = 0.0
         for j in range(p):
             s.P[i, j] = s.P0[i] if i == j else 0.0
+            s.err_prior[i, j] = s.P[i, j]
+            s.err_cov[i, j] = 0.0
     s.ready[0] = 1.0
 
 

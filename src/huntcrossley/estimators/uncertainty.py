@@ -4,10 +4,11 @@ The pieces every method shares (issue #22; docs/estimators.md, "Uncertainty"):
 
 - the level of an interval to its normal quantile (:func:`quantile`);
 - the delta method, a covariance mapped through a Jacobian (:func:`delta_method`);
-- the identification rule (:func:`identify`): a parameter is *identified* when the information
-  about it is not degenerate (its variance inflation, the ratio of its marginal to its conditional
-  variance, is below ``DEGENERATE``) and the relative half-width of its 95 % interval is below
-  ``IDENTIFIED_WIDTH`` (settable: ``huntcrossley.estimators.uncertainty.IDENTIFIED_WIDTH = ...``);
+- the identification rule (:func:`identify`): a parameter is *identified* when the relative
+  half-width of its 95 % interval is below ``IDENTIFIED_WIDTH`` (settable:
+  ``huntcrossley.estimators.uncertainty.IDENTIFIED_WIDTH = ...``); where it is not, its reason says
+  whether the data confound it with the others (its variance inflation, the ratio of its marginal
+  to its conditional variance, at least ``DEGENERATE``) or only leave it too wide;
 - partial identification: where B is not identified (a constant-speed ramp: the damping force
   ``B dd`` is then a constant multiple of the elastic one), K absorbs B times the rate: the
   interval given for K is that of ``K + B v`` (``v`` the rate the data saw, weighted as the
@@ -38,8 +39,10 @@ __all__ = ["CONVERGED_WIDTH", "DEGENERATE", "IDENTIFIED_WIDTH", "NO_HC", "Uncert
 IDENTIFIED_WIDTH = 0.5
 #: "converged" needs every parameter identified with a 95 % relative half-width below this
 CONVERGED_WIDTH = 0.1
-#: a parameter whose marginal variance exceeds its conditional variance (all others known) by
-#: this factor is not identified: the data confound it with the others
+#: a parameter not identified whose marginal variance exceeds its conditional variance (all
+#: others known) by this factor is one the data confound with the others (a narrow interval
+#: identifies a parameter however much of it comes through the others: on noise-free data the
+#: error is all in the direction the data determine least)
 DEGENERATE = 1e6
 #: the reason given for each parameter by a method that estimates no K, B, n
 NO_HC = "this method estimates no K, B, n"
@@ -170,12 +173,12 @@ def identify(values, info, given_b=None, design=None, *, width=None):
 
     def verdict(i, name, what):
         rel = z * math.sqrt(var[i]) / abs(values[i]) if values[i] != 0.0 else math.inf
+        if rel < width:
+            return ""
         if not vif[i] < DEGENERATE:
             return f"the data confound {what} with the other parameters (no information of its own)"
-        if not rel < width:
-            return (f"its 95 % interval is +-{100 * rel:.3g} % of the estimate (identified needs "
-                    f"under {100 * width:.3g} %)")
-        return ""
+        return (f"its 95 % interval is +-{100 * rel:.3g} % of the estimate (identified needs "
+                f"under {100 * width:.3g} %)")
 
     reasons["B"] = verdict(1, "B", "the damping")
     # the rate is to blame where the data's columns for K and B correlate as on a constant-speed
@@ -335,14 +338,9 @@ class Uncertain:
 
 
 #: variance inflation of a method's own covariance where it is known to be overconfident, by the
-#: estimator's name (1 elsewhere), read by the method's module. Haddadi: the log-linear regression
-#: weighs every sample alike although the noise of ln F is that of F divided by F (heteroscedastic:
-#: the shallow samples are far noisier than the running residual variance says), and its
-#: linearisation ln(1 + z) ~ z adds a bias; measured, its errors are 2.5 to 4 of its raw standard
-#: deviations on tests/test_intervals.py's records; a factor 8 in variance brings its 95 % coverage
-#: to 93-94 % (12 gave 100 %). Not applied during Haddadi's partial start, whose regression is
-#: exact at its one rate and weights the samples by their force.
-INFLATION: dict = {"haddadi": 8.0}
+#: estimator's name (1 elsewhere; none needed now: Haddadi's tracks its error, heteroscedastic
+#: noise and linearisation bias included, ``estimators/haddadi.py``), read by the method's module
+INFLATION: dict = {}
 #: variance inflation per parameter (K, B, n) of a method's information about K, B, n, by the
 #: estimator's name (none elsewhere; none needed now: the joint Kalman filters take theirs from the
 #: data they used, ``kalman_common.JointKalman._hc_information``)
