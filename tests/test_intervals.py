@@ -229,10 +229,14 @@ def test_haddadis_tracked_bias_is_its_error_on_noise_free_data(material):
     error = est.theta - np.array([math.log(K), B / K, n])
     bias = linearisation_bias(v.err_bias, v.err_moments, est.theta[1])
     np.testing.assert_allclose(bias, error, rtol=0.05)
-    # and the intervals hold the truth: the bias is on each variance
+    # and the intervals hold the truth: the bias is on each variance, and on each force's
     got = est.interval()
     for name, truth in zip("KBn", (K, B, n), strict=True):
         assert got[name][0] <= truth <= got[name][1], (name, got[name], truth)
+    for x, v in [(centre, 0.0), (centre + 0.5 * amplitude, 0.5 * amplitude * w),
+                 (centre - 0.5 * amplitude, -0.5 * amplitude * w)]:
+        lo, hi = est.force_interval(x, v)
+        assert lo <= x**n * (K + B * v) <= hi, (x, v, lo, hi)
 
 
 def test_the_window_force_interval_is_the_delta_method():

@@ -58,8 +58,8 @@ transported alike and scaled by the residual variance as ``P`` is; and the bias,
 k m`` with ``m`` the sample's misfit, the linearisation's (at the current B/K, from sums of
 ``dd^j`` over the series of ``ln(1 + z) - z`` to ``z^5``: :func:`linearisation_bias`) and the log's
 own, ``-(sigma / F)^2 / 2`` (sigma the force noise above). Each parameter's variance carries its
-bias squared (its mean squared error). Noise-free, that bias is the method's error
-(tests/test_intervals.py).
+bias squared (its mean squared error), a predicted force's the force's own bias squared.
+Noise-free, that bias is the method's error (tests/test_intervals.py).
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ import math
 
 import numpy as np
 
-from huntcrossley._compile import helper, loop
+from huntcrossley._compile import helper, loop, occasional
 from huntcrossley._state import StateField, symmetric_positive_definite
 from huntcrossley._validate import InputError, nonnegative, positive
 from huntcrossley.estimators._base import ThetaField, register
@@ -272,9 +272,9 @@ def _learn(s, g, d, dd, force, p):
         held = t[SUM_RATE] / t[WEIGHT] if t[WEIGHT] > 0.0 else s.scales[V_SCALE]
         misfit = weight * g.z_max * abs(_clipped_rate(s, dd) - held) / s.scales[V_SCALE]
         floor2 = max(floor2, misfit * misfit / KAPPA2)
-    # the mean of the log of this noisy force below the log of the force (the measured one: the
-    # estimate's may be far off early), for _track_error
-    log_bias = -0.5 * (_force_noise(s) / force) ** 2
+    # the mean of the log of this noisy force below the log of the force, for _track_error (the
+    # force judged as the noise gate judges it: at least GATE_NOISE deviations, so at most 2 %)
+    log_bias = -0.5 * (_force_noise(s) / max(predicted, 0.5 * force)) ** 2
     err = y - linear_prediction(s.phi, s.theta, p)  # before the update
     status, predicted, changed = correct(s, g, y, predicted, floor2, g.r, d, force, p)
     if status != REJECTED:  # a refused sample leaves no trace
@@ -323,26 +323,41 @@ def _track_error(s, g, phi, err, ratio, dd, log_bias, changed, p):
     phi``, left in ``s.work[0]`` by the update), ``T = I - k phi^T``: the noise's part of its
     covariance, ``C = T C T^T + k k^T e^2`` (``e = err r / s - m`` the sample's residual after the
     update, ``err`` its error before, less ``m``, what the regression leaves out of ``ln F`` here
-    at the estimate's B/K, ``ratio``); the prior's, in the units of ``r`` as ``P`` is, ``R = T R-
-    T^T`` (``R-`` reopened and drifted as ``P`` was); and the sums the bias is formed from at the
-    current B/K (:func:`linearisation_bias`): ``G_j = T G_j + k dd^j`` and the log's own bias,
-    ``L = T L + k log_bias``."""
+    at the estimate's B/K, ``ratio``, the rate clipped to the validity range there); the prior's,
+    in the units of ``r`` as ``P`` is, ``R = T R- T^T`` (``R-`` reopened and drifted as ``P``
+    was); and the sums the bias is formed from at the current B/K (:func:`linearisation_bias`):
+    ``G_j = T G_j + k dd^j`` and the log's own bias, ``L = T L + k log_bias``."""
     w = s.work[0]
     denom = g.r
     for i in range(p):
         denom += phi[i] * w[i]
-        s.err_prior[i, i] += s.tmp[0, i] + (s.P0[i] if changed else 0.0)
+    # the rate within the validity range at this B/K, where the series holds (the partial
+    # start's regression beside is not gated by it)
+    if abs(ratio * dd) > g.z_max:
+        dd = math.copysign(g.z_max / abs(ratio), dd)
     # the sample's noise as its residual after the update (before it, the error holds the
     # estimate's own, which the prior's part carries already)
-    z = min(max(ratio * dd, -g.z_max), g.z_max)  # within the range the series holds in
-    e = err * g.r / denom - _linearisation_misfit(z) - log_bias
-    _transport_covariance(s.err_cov, phi, w, denom, max(e * e, ERROR_FLOOR2), s.work[1], p)
-    _transport_covariance(s.err_prior, phi, w, denom, 0.0, s.work[1], p)
-    _transport(s.err_bias, phi, w, denom, log_bias, p)
+    e = err * g.r / denom - _linearisation_misfit(ratio * dd) - log_bias
+    _transport_error(s.err_cov, s.err_prior, s.err_bias, s.err_moments, s.tmp[0], s.P0, changed,
+                     phi, w, denom, max(e * e, ERROR_FLOOR2), log_bias, dd, s.work[1], p)
+
+
+@occasional
+def _transport_error(C, R, L, G, drift, P0, changed, phi, w, denom, noise, log_bias, dd, a, p):
+    """:func:`_track_error`'s transports, ``T = I - k phi^T``, ``k = w / denom``: ``R`` reopened
+    (``P0`` where ``changed``) and drifted (``drift``) as ``P`` was, then ``T R T^T``; ``C = T C
+    T^T + k k^T noise``; ``L = T L + k log_bias``; ``G_j = T G_j + k dd^j`` (``a`` scratch).
+    Called, not inlined: it is most of the method's compiled code; its arrays, not the state,
+    passed (the state's many fields made each call cost more than the update)."""
+    for i in range(p):
+        R[i, i] += drift[i] + (P0[i] if changed else 0.0)
+    _transport_covariance(C, phi, w, denom, noise, a, p)
+    _transport_covariance(R, phi, w, denom, 0.0, a, p)
+    _transport(L, phi, w, denom, log_bias, p)
     power = dd
     for j in range(MISFIT_ORDER - 1):
         power *= dd
-        _transport(s.err_moments[j], phi, w, denom, power, p)
+        _transport(G[j], phi, w, denom, power, p)
 
 
 @helper
@@ -581,11 +596,12 @@ class Haddadi(LinearRegression):
         prior = v.err_prior * (v.resid_var[0] / self.r)
         return (v.err_cov + prior) * self._inflation()
 
-    def _hc_covariance(self):
+    def _hc_covariance(self, with_bias=True):
         """(K, B, n) and their covariance: theta's (:meth:`_theta_covariance`, in ``ln K``,
         ``B/K``, ``n``) mapped by the delta method, ``K = e^a``, ``B = b e^a``, and, outside the
         partial start, each parameter's tracked bias squared on its variance (its mean squared
-        error: one known direction added as a covariance would read as a confounding)."""
+        error: one known direction added as a covariance would read as a confounding); the bias
+        in K, B, n as a third entry (None during the partial start)."""
         cov = self._theta_covariance()
         if cov is None:
             return None
@@ -593,10 +609,13 @@ class Haddadi(LinearRegression):
         a, b, n = v.theta
         jac = _jacobian(a, b)
         cov = delta_method(jac, cov)
+        bias = None
         if not v.partial[0]:
-            cov = cov + np.diag((jac @ linearisation_bias(v.err_bias, v.err_moments, b)) ** 2
-                                * self._inflation())
-        return np.array([math.exp(a), b * math.exp(a), n]), cov
+            bias = jac @ linearisation_bias(v.err_bias, v.err_moments, b) * math.sqrt(
+                self._inflation())
+            if with_bias:
+                cov = cov + np.diag(bias**2)
+        return np.array([math.exp(a), b * math.exp(a), n]), cov, bias
 
     def _held_rate(self):
         """The partial start's rate ``v`` (the forgetting mean of the rates it used), or None
@@ -634,11 +653,12 @@ class Haddadi(LinearRegression):
         v = self._state.views
         rate = self._held_rate()
         if rate is None:
-            got = self._hc_covariance()
+            got = self._hc_covariance(with_bias=False)
             if got is None:
                 return None
             force, grad = hc_force_gradient(d, dd, *got[0])
-            return float(grad @ got[1] @ grad), float(force**2 * v.resid_var[0])
+            bias = 0.0 if got[2] is None else float(grad @ got[2])  # the force's own bias
+            return float(grad @ got[1] @ grad) + bias * bias, float(force**2 * v.resid_var[0])
         cov = self._theta_covariance()
         if cov is None:
             return None
