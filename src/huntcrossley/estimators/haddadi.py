@@ -117,14 +117,19 @@ GATE_NOISE = 5.0
 ERROR_FLOOR2 = 1e-12
 
 
+@helper
+def misfit_coefficient(j):
+    """``c_j = (-1)^(j+1) / j``, the coefficient of ``z^j`` in ``ln(1 + z) - z`` (``j >= 2``)."""
+    return (1.0 if j % 2 else -1.0) / j
+
+
 def linearisation_bias(log_sums, rate_sums, ratio):
     """theta's bias (module docstring, "Intervals"): the log's own, ``log_sums`` (``L``), and the
     linearisation's at the B/K ``ratio``, ``sum_j c_j ratio^j G_j`` over the ``rate_sums``
-    ``G_j`` (rows for ``j = 2 .. MISFIT_ORDER``), ``c_j = (-1)^(j+1) / j`` the series of
-    ``ln(1 + z) - z``."""
+    ``G_j`` (rows for ``j = 2 .. MISFIT_ORDER``, :func:`misfit_coefficient`)."""
     out = np.array(log_sums, dtype=float)
-    for row, j in enumerate(range(2, MISFIT_ORDER + 1)):
-        out += (-1.0) ** (j + 1) / j * ratio**j * rate_sums[row]
+    for row, j in enumerate(range(2, MISFIT_ORDER + 1)):  # the Python function: nothing to compile
+        out += misfit_coefficient.py_func(j) * ratio**j * rate_sums[row]
     return out
 
 
@@ -275,7 +280,8 @@ def _learn(s, g, d, dd, force, p):
     # the mean of the log of this noisy force below the log of the force, for _track_error (the
     # force judged as the noise gate judges it: at least GATE_NOISE deviations, so at most 2 %)
     log_bias = -0.5 * (_force_noise(s) / max(predicted, 0.5 * force)) ** 2
-    err = y - linear_prediction(s.phi, s.theta, p)  # before the update
+    err = y - linear_prediction(s.phi, s.theta, p)  # before the update, as its B/K is
+    ratio = s.theta[1]
     status, predicted, changed = correct(s, g, y, predicted, floor2, g.r, d, force, p)
     if status != REJECTED:  # a refused sample leaves no trace
         _note_force(s, force)
@@ -284,7 +290,7 @@ def _learn(s, g, d, dd, force, p):
             _learn_full(s, g, full_y, dd, log_bias, changed, p)
             _note_rate(s, g, dd, p)
         else:
-            _track_error(s, g, s.phi, err, s.theta[1], dd, log_bias, changed, p)
+            _track_error(s, g, s.phi, err, ratio, dd, log_bias, changed, p)
     return status, predicted
 
 
@@ -312,7 +318,7 @@ def _linearisation_misfit(z):
     power = z
     for j in range(2, MISFIT_ORDER + 1):
         power *= z
-        acc += (-1.0 if j % 2 == 0 else 1.0) * power / j
+        acc += misfit_coefficient(j) * power
     return acc
 
 
