@@ -216,7 +216,7 @@ def test_haddadis_covariance_is_the_least_squares_sandwich(seed):
 def test_haddadis_tracked_bias_is_its_error_on_noise_free_data(material):
     """Noise-free, Haddadi's error is all its linearisation's, ``ln(1 + z) ~ z``: the bias its
     intervals carry is that error, against the truth, within 5 % (damping shares up to 19 %)."""
-    from huntcrossley.estimators.haddadi import linearisation_bias
+    from huntcrossley.estimators.haddadi_error import linearisation_bias
 
     K, B, n, centre, amplitude, hz = material
     t = np.arange(10000) * 1e-3
