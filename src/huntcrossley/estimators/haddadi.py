@@ -100,6 +100,8 @@ RATE_MEMORY = 100.0
 #: biased (``E ln(F + e) ~ ln F - (sigma / F)^2 / 2``, 2 % at 5); a higher one leaves too few
 #: samples where a material softens to forces a few tens of noise deviations high
 GATE_NOISE = 5.0
+
+
 @helper
 def haddadi_regressor(phi, d, dd, force):
     """Fill ``phi = [1, dd, ln d]`` for an in-contact sample; return ``y = ln F`` (``-inf`` for a

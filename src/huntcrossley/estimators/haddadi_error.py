@@ -26,8 +26,8 @@ import numpy as np
 from huntcrossley._compile import helper, occasional
 from huntcrossley.estimators.regression import MISFIT_ORDER
 
-__all__ = ["ERROR_FLOOR2", "linearisation_bias", "linearisation_misfit", "misfit_coefficient", "track_error",
-           "transport_error"]
+__all__ = ["ERROR_FLOOR2", "linearisation_bias", "linearisation_misfit", "misfit_coefficient",
+           "track_error", "transport_error"]
 
 #: the smallest error variance of ln F the innovation test and the tracked error assume (a part
 #: per million of the force): on noise-free data the error's covariance would otherwise collapse

@@ -79,8 +79,7 @@ _GUARD, _GUARD_BOOK = guard_fields("p")
 #: (``partial``, the rates' sums, and the regression run beside it, ``full_theta``, ``full_P``:
 #: :mod:`~huntcrossley.estimators.haddadi`), Haddadi's error covariance, the noise's part and the
 #: prior's, and the sums of its bias (``err_cov``, ``err_prior``, ``err_bias``, ``err_moments``),
-#: the innovation test; then health
-#: bookkeeping and scratch
+#: the innovation test; then health bookkeeping and scratch
 LINEAR_STATE = Layout(
     "LinearState", __name__,
     theta=("p",), P=("p", "p"), P0=("p",), bound=("p",), gate_run=(1,), noise=(5,), n_delta=(1,),

@@ -339,7 +339,8 @@ class Uncertain:
 
 #: variance inflation of a method's own covariance where it is known to be overconfident, by the
 #: estimator's name (1 elsewhere; none needed now: Haddadi's tracks its error, heteroscedastic
-#: noise and linearisation bias included, ``estimators/haddadi.py``), read by the method's module
+#: noise and linearisation bias included, ``estimators/haddadi_error.py``), read by the method's
+#: module
 INFLATION: dict = {}
 #: variance inflation per parameter (K, B, n) of a method's information about K, B, n, by the
 #: estimator's name (none elsewhere; none needed now: the joint Kalman filters take theirs from the
