@@ -32,9 +32,8 @@ from huntcrossley.estimators._base import register
 from huntcrossley.estimators.loops import linear_kernels
 from huntcrossley.estimators.regression import (
     CHEBYSHEV,
-    F_SCALE,
     LinearRegression,
-    correct,
+    correct_force,
     learn_scales,
     linear_prediction,
     start_prior,
@@ -126,10 +125,7 @@ def _learn(s, g, d, dd, force, p):
         widen_range(s, 2.0 / (WIDEN * d), s.theta.shape[0])  # a run-time p: one compile for all
     fill_regressor(s.phi, d, dd, s.n_delta[0], p // 2)
     predicted = linear_prediction(s.phi, s.theta, p)
-    floor2 = 1e-12 * max(s.force_var[0], s.scales[F_SCALE] ** 2)
-    status, predicted, _ = correct(s, g, force, predicted, floor2, g.r * s.scales[F_SCALE] ** 2,
-                                   d, force, p)
-    return status, predicted
+    return correct_force(s, g, force, d, force, p), predicted
 
 
 @helper

@@ -249,9 +249,8 @@ def _learn(s, g, d, dd, force, p):
     # the mean of the log of this noisy force below the log of the force, for track_error (the
     # force judged as the noise gate judges it: at least GATE_NOISE deviations, so at most 2 %)
     log_bias = -0.5 * (_force_noise(s) / max(predicted, 0.5 * force)) ** 2
-    err = y - linear_prediction(s.phi, s.theta, p)  # before the update, as its B/K is
-    ratio = s.theta[1]
-    status, predicted, changed = correct(s, g, y, predicted, floor2, g.r, d, force, p)
+    ratio = s.theta[1]  # before the update, as the innovation is
+    status, changed, err = correct(s, g, y, floor2, g.r, d, force, p)
     if status != REJECTED:  # a refused sample leaves no trace
         _note_force(s, force)
     if status == USED:
@@ -331,6 +330,14 @@ def _reopen_estimate(s):
 
 
 @helper
+def _forget_entry(matrix, k):
+    """Row and column ``k`` of a covariance zeroed: what it said of entry ``k`` no longer holds."""
+    for i in range(matrix.shape[0]):
+        matrix[k, i] = 0.0
+        matrix[i, k] = 0.0
+
+
+@helper
 def _restart_ratio(s, dd):
     """B/K learned afresh from its prior and the estimate reopened, its residual statistics
     restarted, the prediction at the rate ``dd`` kept (``ln K`` takes ``(B/K) dd`` in): when the
@@ -340,13 +347,8 @@ def _restart_ratio(s, dd):
     it)."""
     s.theta[0] += s.theta[1] * dd
     s.theta[1] = 0.0
-    for i in range(3):
-        s.P[1, i] = 0.0
-        s.P[i, 1] = 0.0
-        s.err_cov[1, i] = 0.0
-        s.err_cov[i, 1] = 0.0
-        s.err_prior[1, i] = 0.0
-        s.err_prior[i, 1] = 0.0
+    for matrix in (s.P, s.err_cov, s.err_prior):
+        _forget_entry(matrix, 1)
     s.err_bias[1] = 0.0
     for j in range(MISFIT_ORDER - 1):
         s.err_moments[j, 1] = 0.0

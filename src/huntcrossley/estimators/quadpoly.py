@@ -29,10 +29,9 @@ from huntcrossley._compile import helper, loop
 from huntcrossley.estimators._base import register
 from huntcrossley.estimators.loops import linear_kernels
 from huntcrossley.estimators.regression import (
-    F_SCALE,
     QUADPOLY,
     LinearRegression,
-    correct,
+    correct_force,
     learn_scales,
     linear_prediction,
     robust_depth_range,
@@ -118,10 +117,7 @@ def _learn(s, g, d, dd, force, p):
     correction with the measurement variance ``r`` times the squared RMS force."""
     y = quadpoly_regressor(s.phi, d, dd, force)
     predicted = linear_prediction(s.phi, s.theta, p)
-    floor2 = 1e-12 * max(s.force_var[0], s.scales[F_SCALE] ** 2)
-    status, predicted, _ = correct(s, g, y, predicted, floor2, g.r * s.scales[F_SCALE] ** 2, d,
-                                   force, p)
-    return status, predicted
+    return correct_force(s, g, y, d, force, p), predicted
 
 
 @helper

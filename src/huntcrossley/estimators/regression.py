@@ -45,19 +45,8 @@ import numpy as np
 from huntcrossley._compile import helper, static_size
 from huntcrossley._state import Layout, StateField, symmetric_positive_definite
 from huntcrossley._validate import finite_array, in_unit_interval, nonnegative, positive
-from huntcrossley.estimators import uncertainty
+from huntcrossley.estimators import policy, uncertainty
 from huntcrossley.estimators._base import Estimator, ThetaField
-from huntcrossley.estimators.policy import (
-    CHANGE,
-    REJECT,
-    REJECTED,
-    USED,
-    WARMUP,
-    drop_spikes,
-    gate,
-    guard_fields,
-    learn,
-)
 from huntcrossley.model.vector import PARAM_MAX
 
 #: the methods' codes, stored in the state's settings (``kind``)
@@ -68,10 +57,10 @@ BOOTSTRAP = 50
 #: intervals' bias is formed from (the next term is under 1e-5 within its ``z_max = 0.2``)
 MISFIT_ORDER = 5
 
-__all__ = ["BOOTSTRAP", "LINEAR_STATE", "LinearRegression", "correct", "gaussian_update", "hold_back",
-           "learn_scales", "linear_prediction", "robust_depth_range", "start_prior"]
+__all__ = ["BOOTSTRAP", "LINEAR_STATE", "LinearRegression", "correct", "correct_force", "gaussian_update",
+           "hold_back", "learn_scales", "linear_prediction", "robust_depth_range", "start_prior"]
 
-_GUARD, _GUARD_BOOK = guard_fields("p")
+_GUARD, _GUARD_BOOK = policy.guard_fields("p")
 
 #: the state of every linear estimator: the estimate, its covariance and prior diagonal, the
 #: Chebyshev basis scale, the record's scales [force, centre depth, deepest depth, rate], the
@@ -170,7 +159,8 @@ def hold_back(s, d, dd, force):
     s.boot_n[0] = k + 1
     if k + 1 < BOOTSTRAP:
         return False, False
-    kept, dropped = drop_spikes(s.counts, s.spike_end, s.boot[0], s.boot[1], s.boot[2], BOOTSTRAP, False)
+    kept, dropped = policy.drop_spikes(s.counts, s.spike_end, s.boot[0], s.boot[1], s.boot[2], BOOTSTRAP,
+                                       False)
     s.boot_n[0] = kept
     return kept == BOOTSTRAP, dropped
 
@@ -225,28 +215,26 @@ def linear_prediction(phi, theta, p):
 
 
 @helper
-def correct(s, g, y, predicted, floor2, r, d, force, p):
+def correct(s, g, y, floor2, r, d, force, p):
     """The update proper for a sample whose regressor ``s.phi`` and target ``y`` are filled:
     the innovation test (``floor2`` the smallest error variance it assumes), the Gaussian update
     with measurement variance ``r`` (a material change reopens the covariance by the prior), the
-    running statistics and ln d's (Quad Poly's depth range). Returns (status, predicted, whether
-    the innovation test took the sample for a changed material)."""
-    err = y
-    for i in range(p):
-        err -= s.phi[i] * s.theta[i]
-    r2 = err * err
-    decision = gate(s, r2, floor2)
-    if decision == REJECT:
-        return REJECTED, predicted, False
-    if decision == CHANGE:  # the material changed: reopen the covariance to learn it afresh
+    running statistics and ln d's (Quad Poly's depth range). Returns (status, whether the
+    innovation test took the sample for a changed material, the innovation ``y - phi^T theta``
+    before the update)."""
+    err = y - linear_prediction(s.phi, s.theta, p)
+    decision = policy.gate(s, err * err, floor2)
+    if decision == policy.REJECT:
+        return policy.REJECTED, False, err
+    if decision == policy.CHANGE:  # the material changed: reopen the covariance to learn it afresh
         for i in range(p):
             s.P[i, i] += s.P0[i]
     for i in range(p):  # the drift variance of each entry, relative to its prior
         s.tmp[0, i] = g.q * s.P0[i] / g.p0
     if not gaussian_update(s.theta, s.P, s.phi, y, g.forgetting, s.tmp[0], r, s.bound, s.work,
                            p):
-        return REJECTED, predicted, False
-    learn(s, err, force * force, decision == CHANGE)
+        return policy.REJECTED, False, err
+    policy.learn(s, err, force * force, decision == policy.CHANGE)
     # ln d's running mean and spread (Welford), and the extremes: Quad Poly's depth range
     t = s.depth_stats
     t[N_LD] += 1.0
@@ -256,7 +244,16 @@ def correct(s, g, y, predicted, floor2, r, d, force, p):
     t[M2_LD] += delta * (ln_d - t[MEAN_LD])
     t[LO_D] = min(t[LO_D], d)
     t[HI_D] = max(t[HI_D], d)
-    return USED, predicted, decision == CHANGE
+    return policy.USED, decision == policy.CHANGE, err
+
+
+@helper
+def correct_force(s, g, y, d, force, p):
+    """:func:`correct` for a regression whose target is the force itself (Chebyshev, Quad Poly):
+    its measurement variance ``r`` and its smallest error variance relative to the squared RMS
+    force; returns the status."""
+    floor2 = 1e-12 * max(s.force_var[0], s.scales[F_SCALE] ** 2)
+    return correct(s, g, y, floor2, g.r * s.scales[F_SCALE] ** 2, d, force, p)[0]
 
 
 @helper
@@ -365,11 +362,11 @@ class LinearRegression(Estimator):
         update assumed, times the sandwich factor of exponentially weighted least squares,
         ``(1 + lambda^N) / (1 + lambda)`` after N samples; None before an estimate."""
         v = self._state.views
-        if v.ready[0] == 0.0 or v.resid_n[0] < WARMUP:
+        if v.ready[0] == 0.0 or v.resid_n[0] < policy.WARMUP:
             return None
         r = self.r * (v.scales[F_SCALE] ** 2 if self._r_relative else 1.0)
         lam = self.forgetting
-        sandwich = (1.0 + lam ** v.counts[USED]) / (1.0 + lam)
+        sandwich = (1.0 + lam ** v.counts[policy.USED]) / (1.0 + lam)
         return v.P * (v.resid_var[0] / r * sandwich * self._inflation())
 
     def _inflation(self):

@@ -19,19 +19,9 @@ import numpy as np
 
 from huntcrossley._compile import helper
 from huntcrossley._validate import InputError, finite, positive
+from huntcrossley.estimators import kalman_common as joint
 from huntcrossley.estimators._base import Variant, register
-from huntcrossley.estimators.kalman_common import (
-    NS,
-    NX,
-    PAPER_FORM,
-    PAPER_FORM_NOTE,
-    JointKalman,
-    begin_sample,
-    measurement_update,
-    record_theta,
-    state_params,
-    unpack_kalman,
-)
+from huntcrossley.estimators.kalman_common import NS, NX
 from huntcrossley.estimators.kalman_restart import after_update
 from huntcrossley.estimators.loops import kalman_kernels
 from huntcrossley.estimators.policy import REJECTED
@@ -44,7 +34,7 @@ __all__ = ["PaperUKF", "UKF"]
 @helper
 def measure(x, log_params, ln_c, m, out):
     """``h(x) = [F(x), d, (dd)]`` into ``out[:m]``."""
-    K, B, n = state_params(x, log_params, ln_c)
+    K, B, n = joint.state_params(x, log_params, ln_c)
     out[0] = hc_force(x[0], x[1], K, B, n)
     out[1] = x[0]
     if m == 3:
@@ -101,7 +91,7 @@ def _ukf_update(s, g, d, dd, force):
     ``zp``, ``S`` and ``C``."""
     log_params = g.log_params != 0.0
     m = int(g.m)
-    status, predicted, proceed, _ = begin_sample(s, g, d, dd, force, log_params)
+    status, predicted, proceed, _ = joint.begin_sample(s, g, d, dd, force, log_params)
     if not proceed:
         return status, predicted
     if not _sigma_points(s, s.x, s.P, g.spread):
@@ -123,16 +113,16 @@ def _ukf_update(s, g, d, dd, force):
         for i in range(NX):
             for a in range(m):
                 s.C[i, a] += s.wc[k] * (s.sig[k, i] - s.xp[i]) * (s.Z[k, a] - s.zp[a])
-    return after_update(s, g, measurement_update(s, m, log_params)), predicted
+    return after_update(s, g, joint.measurement_update(s, m, log_params)), predicted
 
 
 
-_KERNELS = kalman_kernels(unpack_kalman, _ukf_update, record_theta, module=__name__,
+_KERNELS = kalman_kernels(joint.unpack_kalman, _ukf_update, joint.record_theta, module=__name__,
                           name="UKF")
 
 
 @register
-class UKF(JointKalman):
+class UKF(joint.JointKalman):
     """Unscented Kalman filter on ``x = [d, dd, K, B, n]`` with Merwe's scaled sigma points (paper
     III, Table I).
 
@@ -178,5 +168,5 @@ class PaperUKF(Variant, UKF):
     name = "ukf_paper"
     description = "the UKF as the paper formulates it: [d, dd, K, B, n], only F and d measured"
     variant_of = "ukf"
-    variant_settings = PAPER_FORM
-    study_note = PAPER_FORM_NOTE
+    variant_settings = joint.PAPER_FORM
+    study_note = joint.PAPER_FORM_NOTE

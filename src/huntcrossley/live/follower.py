@@ -9,28 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from huntcrossley.live import wire
+from huntcrossley.live import process, wire
 from huntcrossley.live.log import LogWriter, columns
-from huntcrossley.live.process import (
-    _claim_process,
-    _environment,
-    _finishing,
-    _follower_for,
-    _freeze_heap,
-    _ms,
-    _no_gc,
-    _quantile,
-    _release_process,
-    _Socket,
-    _warm,
-    live_setup,
-)
-from huntcrossley.live.realtime import (
-    Clock,
-    Pacer,
-    realtime_priority,
-    timing_metrics,
-)
+from huntcrossley.live.process import live_setup
+from huntcrossley.live.realtime import Clock, Pacer, realtime_priority, timing_metrics
 from huntcrossley.teleop.signals import SIGNALS, SURFACE, T
 
 __all__ = ["run_follower"]
@@ -64,13 +46,13 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
     """
     setup = live_setup(setup)
     clock = Clock(clock_offset)
-    sock = _Socket(wire.bind(tuple(listen)), clock, tuple(peer) if peer else None, key)
+    sock = process.Socket(wire.bind(tuple(listen)), clock, tuple(peer) if peer else None, key)
     address = sock.sock.getsockname()[:2]
     try:  # a follower that fails before it is ready leaves the process as it found it
-        _warm(setup)
-        follower = _follower_for(setup)  # built before a session, so that period 0 is on time
-        kernel, params = _environment(setup)
-        _freeze_heap()
+        process.warm(setup)
+        follower = process.follower_for(setup)  # built before a session, so that period 0 is on time
+        kernel, params = process.environment(setup)
+        process.freeze_heap()
         if conn is not None:
             conn.send(("ready", address))
         if on_ready is not None:
@@ -80,7 +62,7 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
         gc.unfreeze()
         raise
     writer = None
-    claimed = _claim_process()
+    claimed = process.claim()
     result = {"side": "follower", "listen": wire.format_address(address), "completed": False,
               "stop_reason": None, "realtime_priority": realtime_priority()}  # pongs on time too
     try:
@@ -100,7 +82,7 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
         result["stop_reason"] = result.get("stop_reason") or ("interrupted" if writer is not None else
                                                               "interrupted before a master came")
     finally:
-        _finishing()
+        process.finishing()
         if writer is not None:
             result["log"] = str(writer.finish())
             if sock.peer is not None and result["stop_reason"] != "master stopped":
@@ -109,7 +91,7 @@ def run_follower(listen, *, setup=None, peer=None, duration=None, out=".", clock
         result["packets"] = sock.counts.as_dict(lost=None)
         sock.sock.close()
         gc.unfreeze()
-        _release_process(claimed)
+        process.release(claimed)
     return result
 
 
@@ -137,7 +119,7 @@ def _await_master(sock, dt):
 
 def _follower_loop(sock, follower, kernel, params, setup, start, steps, peer_timeout, writer,
                    master_steps):
-    with _no_gc():
+    with process.no_gc():
         return _follower_periods(sock, follower, kernel, params, setup, start, steps, peer_timeout,
                                  writer, master_steps)
 
@@ -210,5 +192,5 @@ def _follower_periods(sock, follower, kernel, params, setup, start, steps, peer_
     return {"completed": done == steps and stop_reason is None, "periods": done,
             "stop_reason": stop_reason or "duration reached", "fault": fault,
             "timing": timing_metrics(starts[:done], ends[:done], start, dt),
-            "one_way_delay_ms_p50": _ms(_quantile(seq_delay[:, 1], 50)),
+            "one_way_delay_ms_p50": process.ms(process.quantile(seq_delay[:, 1], 50)),
             "_delays": seq_delay}

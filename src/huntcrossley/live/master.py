@@ -11,32 +11,10 @@ from pathlib import Path
 
 import numpy as np
 
-from huntcrossley.live import wire
+from huntcrossley.live import process, wire
 from huntcrossley.live.log import LogWriter, columns
-from huntcrossley.live.process import (
-    CONNECT_TIMEOUT,
-    FADE,
-    HOLD,
-    PINGS,
-    PeerError,
-    _claim_process,
-    _environment,
-    _finishing,
-    _freeze_heap,
-    _no_gc,
-    _operator,
-    _release_process,
-    _Socket,
-    _warm,
-    live_setup,
-)
-from huntcrossley.live.realtime import (
-    Clock,
-    Pacer,
-    estimate_offset,
-    realtime_priority,
-    timing_metrics,
-)
+from huntcrossley.live.process import CONNECT_TIMEOUT, FADE, HOLD, PINGS, PeerError, live_setup
+from huntcrossley.live.realtime import Clock, Pacer, estimate_offset, realtime_priority, timing_metrics
 from huntcrossley.teleop.signals import F_ENV_MASTER, SIGNALS, T
 
 __all__ = ["run_master"]
@@ -68,20 +46,20 @@ def run_master(follower, *, setup=None, emulate=True, bind=("127.0.0.1", 0), out
 
     setup = live_setup(setup)
     clock = Clock()
-    sock = _Socket(wire.bind(tuple(bind)), clock, key=key)
+    sock = process.Socket(wire.bind(tuple(bind)), clock, key=key)
     link = link_conn = None
     result = {"side": "master", "follower": wire.format_address(follower), "completed": False,
               "stop_reason": None, "emulated": bool(emulate)}
     writer = None
-    claimed = _claim_process()
+    claimed = process.claim()
     try:
         if emulate:
             link, link_conn, peer = _start_link(setup, follower, sock.sock.getsockname()[:2], bind[0])
         else:
             peer = tuple(follower)
         sock.peer = peer
-        _warm(setup)
-        _freeze_heap()
+        process.warm(setup)
+        process.freeze_heap()
         result["realtime_priority"] = realtime_priority()  # before the pings: a fair offset
         offset, ping_rtt, nonce = _ping(sock)
         sock.nonce = nonce
@@ -90,8 +68,8 @@ def run_master(follower, *, setup=None, emulate=True, bind=("127.0.0.1", 0), out
         peer_timeout = 2.0 + setup.rtt + 6 * setup.jitter
         master = Master.for_setup(setup)
         expect = master.sizes[1] - 2
-        kernel, params = _environment(setup)
-        operator = _operator(setup)
+        kernel, params = process.environment(setup)
+        operator = process.operator(setup)
         writer = LogWriter(Path(out) / log_name, columns(0),
                            [f"huntcrossley live master log: dt {setup.dt:g} s; periods {steps}; "
                             f"rtt {setup.rtt:g} s; jitter {setup.jitter:g} s; loss {setup.loss:g}; "
@@ -104,7 +82,7 @@ def run_master(follower, *, setup=None, emulate=True, bind=("127.0.0.1", 0), out
     except KeyboardInterrupt:
         result["stop_reason"] = result.get("stop_reason") or "interrupted"
     finally:
-        _finishing()
+        process.finishing()
         if writer is not None and result.get("stop_reason") != "follower stopped":
             for _ in range(3):
                 sock.send(wire.STOP, 0, clock())
@@ -117,7 +95,7 @@ def run_master(follower, *, setup=None, emulate=True, bind=("127.0.0.1", 0), out
             result["packets"]["lost"] = result["link"]["counts"]["backward"]["dropped"]
         sock.sock.close()
         gc.unfreeze()
-        _release_process(claimed)
+        process.release(claimed)
     return result
 
 
@@ -133,17 +111,17 @@ def _start_link(setup, follower, master, bind_host):
 
     ctx = multiprocessing.get_context("fork")
     mine, theirs = ctx.Pipe()
-    process = ctx.Process(target=run_link, args=(setup, tuple(follower), tuple(master), theirs),
+    link_process = ctx.Process(target=run_link, args=(setup, tuple(follower), tuple(master), theirs),
                           kwargs={"bind_host": bind_host}, name="huntcrossley-link", daemon=True)
-    process.start()
+    link_process.start()
     if not mine.poll(10.0):
-        process.kill()
-        raise PeerError("the link process did not start")
+        link_process.kill()
+        raise PeerError("the link link_process did not start")
     kind, (master_side, _) = mine.recv()
-    return process, mine, tuple(master_side)
+    return link_process, mine, tuple(master_side)
 
 
-def _stop_link(process, conn):
+def _stop_link(link_process, conn):
     result = None
     try:
         conn.send("stop")
@@ -154,10 +132,10 @@ def _stop_link(process, conn):
             kind, result = conn.recv()
         except EOFError:
             result = None
-    process.join(2.0)
-    if process.is_alive():
-        process.kill()
-        process.join()
+    link_process.join(2.0)
+    if link_process.is_alive():
+        link_process.kill()
+        link_process.join()
     return result
 
 
@@ -214,7 +192,7 @@ def _start(sock, offset, setup, peer_timeout, lead, nonce):
 
 
 def _master_loop(*args):
-    with _no_gc():
+    with process.no_gc():
         return _master_periods(*args)
 
 

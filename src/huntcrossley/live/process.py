@@ -12,13 +12,12 @@ import signal
 import numpy as np
 
 from huntcrossley.live import wire
-from huntcrossley.live.realtime import (
-    restore_scheduling,
-    scheduling,
-)
+from huntcrossley.live.realtime import restore_scheduling, scheduling
 from huntcrossley.teleop.signals import SIGNALS
 
-__all__ = ["CONNECT_TIMEOUT", "FADE", "HOLD", "PINGS", "PeerError", "live_setup"]
+__all__ = ["CONNECT_TIMEOUT", "FADE", "HOLD", "PINGS", "PeerError", "Socket", "claim", "environment",
+           "finishing", "follower_for", "freeze_heap", "live_setup", "ms", "no_gc", "operator", "quantile",
+           "release", "warm"]
 
 #: seconds without a newer backward packet, beyond the held one's measured age, before the
 #: master's force starts to fade
@@ -41,7 +40,7 @@ class PeerError(RuntimeError):
     """The peer did not answer, or answered with something that does not fit this side."""
 
 
-def _finishing():
+def finishing():
     """Once a side is stopping, a second Ctrl-C (or SIGTERM) must not cut its log short."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -50,7 +49,7 @@ def _finishing():
 def _interrupt_on_sigterm():
     """SIGTERM stops a side as Ctrl-C does, and Ctrl-C stops it even when the process was started
     with SIGINT ignored (as a shell starts a background job). Returns the handlers it replaced,
-    for :func:`_restore_signals`."""
+    for :func:`release`."""
 
     def interrupt(signum, frame):
         raise KeyboardInterrupt
@@ -61,13 +60,13 @@ def _interrupt_on_sigterm():
     return saved
 
 
-def _claim_process():
+def claim():
     """A side's hold on its process: Ctrl-C and SIGTERM stop it (:func:`_interrupt_on_sigterm`);
-    returns what :func:`_release_process` puts back."""
+    returns what :func:`release` puts back."""
     return _interrupt_on_sigterm(), scheduling()
 
 
-def _release_process(claimed):
+def release(claimed):
     """A side run in-process leaves the process as it found it: its Ctrl-C and SIGTERM handling
     (ignored signals are inherited by every program the process starts afterwards) and its
     scheduling (a real-time class left behind starves whatever the process runs next)."""
@@ -77,11 +76,12 @@ def _release_process(claimed):
     restore_scheduling(saved)
 
 
-def _quantile(values, q):
+def quantile(values, q):
+    """The ``q``-th percentile of ``values``, None for none."""
     return float(np.percentile(values, q)) if len(values) else None
 
 
-class _Socket:
+class Socket:
     """A bound socket with its peer and its counts (the wire's refusal rules); with a shared
     ``key``, every packet sent carries its MAC over the session's ``nonce`` (0 for ping and pong)
     and every packet received must carry one."""
@@ -143,14 +143,16 @@ def live_setup(setup):
     return setup
 
 
-def _environment(setup):
+def environment(setup):
+    """The setup's environment as ``(compiled kernel, its parameters)``, as the offline loop runs it."""
     from huntcrossley.teleop.environment import environment_for
 
     env = environment_for(setup)
     return env.compiled(), np.ascontiguousarray(env.parameters(), dtype=float)
 
 
-def _operator(setup):
+def operator(setup):
+    """The setup's operator as ``force(t)``, through the offline loop's compiled kernel."""
     from huntcrossley.teleop.operator import operator_for, user_force
 
     op = operator_for(setup)
@@ -158,27 +160,28 @@ def _operator(setup):
     return lambda t: user_force(params, table, t)
 
 
-def _follower_for(setup):
+def follower_for(setup):
+    """The follower component for a live side (no monitor: the loop records what it needs)."""
     from huntcrossley.teleop import Follower
 
     return Follower.for_setup(setup, monitor=False)
 
 
-def _warm(setup):
+def warm(setup):
     """Run each side's steps once on throw-away components, so that loading the compiled code
     from numba's cache happens before period 0, not in it."""
     from huntcrossley.teleop import Master
 
-    f, m = _follower_for(setup), Master.for_setup(setup, history=4)
-    kernel, params = _environment(setup)
+    f, m = follower_for(setup), Master.for_setup(setup, history=4)
+    kernel, params = environment(setup)
     row = np.full(len(SIGNALS), np.nan)
     f.receive(m.emit(0, 0.0))
     f.step(0.0, kernel(params, 0.0, f.x[0], f.x[1])[0], row)
     m.receive(f.emit(0, 0.0))
-    m.step(0, 0.0, _operator(setup)(0.0), row)
+    m.step(0, 0.0, operator(setup)(0.0), row)
 
 
-def _freeze_heap():
+def freeze_heap():
     """Collect once and freeze what survives (out of later collections), before the session's
     start is agreed: a full collection over a large heap (a test session's, a notebook's) takes up
     to seconds, which must not fall between agreeing on period 0 and running it. Undone by
@@ -188,7 +191,7 @@ def _freeze_heap():
 
 
 @contextlib.contextmanager
-def _no_gc():
+def no_gc():
     """No garbage collection during the loop: a collection takes milliseconds, a deadline or
     more. The loop creates no reference cycles, so nothing accumulates."""
     enabled = gc.isenabled()
@@ -200,5 +203,6 @@ def _no_gc():
             gc.enable()
 
 
-def _ms(v):
+def ms(v):
+    """Seconds as milliseconds, None kept."""
     return None if v is None else 1e3 * v

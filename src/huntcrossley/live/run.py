@@ -165,8 +165,8 @@ def run_live(setup=None, out="out", *, figures=True, follower_clock_offset=0.0, 
         or died, and ``files``.
     """
     from huntcrossley._files import output_dir, write_text
-    from huntcrossley.live.process import live_setup
-    from huntcrossley.live.sides import _warm, run_follower, run_master
+    from huntcrossley.live.process import live_setup, warm
+    from huntcrossley.live.sides import run_follower, run_master
     from huntcrossley.teleop.scale import for_material
     from huntcrossley.teleop.setup import TELEOP
 
@@ -178,7 +178,7 @@ def run_live(setup=None, out="out", *, figures=True, follower_clock_offset=0.0, 
         (out / name).unlink(missing_ok=True)
     # the sides' compiled code, compiled (or loaded from the cache) here once: the forked
     # processes inherit it instead of each compiling it beside the other's real-time loop
-    _warm(setup)
+    warm(setup)
     ctx = multiprocessing.get_context("fork")
     sides = {}
 

@@ -45,6 +45,8 @@ from __future__ import annotations
 
 from huntcrossley.live.follower import run_follower
 from huntcrossley.live.master import run_master
-from huntcrossley.live.process import CONNECT_TIMEOUT, FADE, HOLD, PINGS, PeerError, _Socket, _warm  # noqa: F401
+from huntcrossley.live.process import CONNECT_TIMEOUT, FADE, HOLD, PINGS, PeerError  # noqa: F401
+from huntcrossley.live.process import Socket as _Socket  # noqa: F401  (kept importable here)
+from huntcrossley.live.process import warm as _warm  # noqa: F401
 
 __all__ = ["FADE", "HOLD", "PINGS", "run_follower", "run_master"]
