@@ -55,6 +55,29 @@ def test_a_node_is_batch_bayesian_regression_and_its_evidence_the_t_density():
         assert log_ev[j] == pytest.approx(expected, rel=1e-8)
 
 
+def test_with_forgetting_a_node_is_as_sure_as_its_weighted_least_squares():
+    """Forgetting weighs sample i by ``w_i = lambda^(N - i)``; the weighted least-squares estimate's
+    covariance is then the sandwich ``s^2 (X^T W X)^-1 X^T W^2 X (X^T W X)^-1`` (NumPy), which a
+    posterior of the weighted sums alone, ``s^2 (X^T W X)^-1``, overstates by (1 + lambda) / (1 +
+    lambda^N): 1.9 here."""
+    rng = np.random.default_rng(5)
+    N, lam, n = 3000, 0.999, 1.4
+    d = rng.uniform(0.002, 0.02, N)
+    dd = rng.uniform(-0.05, 0.05, N)
+    f = d**n * (3e4 + 900.0 * dd) + rng.normal(0.0, 0.02, N)
+    est = make("bayes", forgetting=lam, noise_prior=(1.0, 0.02))
+    est.run(d, dd, f)
+    node = est.conditional(n)
+    X = np.column_stack([d**n, d**n * dd])
+    w = lam ** np.arange(N - 1, -1, -1.0)
+    bread = np.linalg.inv(X.T @ (w[:, None] * X))
+    sandwich = bread @ (X.T @ ((w * w)[:, None] * X)) @ bread
+    sigma2 = node["b"] / (node["a"] - 1.0)  # the node's own noise estimate, in N^2
+    np.testing.assert_allclose(np.sqrt(np.diag(node["cov"])), np.sqrt(np.diag(sigma2 * sandwich)),
+                               rtol=0.05)
+    assert sigma2 == pytest.approx(0.02**2, rel=0.1)
+
+
 def _armcmc(seed, b=0.5, samples=2000):
     """ARMCMC's data generator: F = d^1.7 (2 + b dd) + N(0, 0.5^2), d and dd uniform on [0, 2]."""
     rng = np.random.default_rng(seed)

@@ -52,9 +52,8 @@ def _truth_of(est, interval, truth):
     """The truth each interval is of: K + B v where B is not identified (K absorbs B v)."""
     K, B, n = truth
     out = {"K": K, "B": B, "n": n}
-    if interval["B"] is None and interval["K"] is not None and est.B != 0.0:
-        centre = 0.5 * (interval["K"][0] + interval["K"][1])
-        out["K"] = K + (centre - est.K) / est.B * B  # the rate the estimator weighed
+    if interval["B"] is None and interval["K"] is not None:
+        out["K"] = K + est.absorbed_rate * B  # the rate the estimator weighed (checked on a ramp below)
     return out
 
 
@@ -120,6 +119,19 @@ def test_a_constant_speed_ramp_identifies_K_and_n_not_B(name):
     assert interval["B"] is None
     assert 0.5 * sum(interval["K"]) == pytest.approx(k_eff, rel=0.05)
     assert 0.5 * sum(interval["n"]) == pytest.approx(1.3, rel=0.02)
+
+
+@pytest.mark.parametrize("name", HC_METHODS)
+def test_on_a_constant_speed_ramp_k_absorbs_b_at_the_ramps_speed(name):
+    """Where B is not identified, ``absorbed_rate`` is the rate K absorbs B at: on a ramp at 2 mm/s
+    (measured with 1 mm/s of noise), 2 mm/s; None where B is identified."""
+    d, dd, f, _ = ramp(seed=0)
+    est = make(name)
+    est.run(d, dd, f)
+    assert est.absorbed_rate == pytest.approx(0.002, rel=0.05)  # 3 sd of 1,000 samples of rate noise
+    est = make(name)
+    est.run(*record("damped-gel", seed=0)[:3])
+    assert est.identified["B"] and est.absorbed_rate is None
 
 
 @pytest.mark.parametrize("name", ["haddadi", "lm", "ekf"])

@@ -19,13 +19,23 @@ The NIG update per node (forgetting ``lambda`` of the data, not of the prior). P
 ``sigma^2 ~ IG(a0, b0)``, ``beta' | sigma^2 ~ N(mu0, sigma^2 Lambda0^-1)``. Sufficient statistics,
 per sample::
 
-    A <- lambda A + phi phi^T,  r <- lambda r + phi y,  C <- lambda C + y^2,  M <- lambda M + 1
+    A <- lambda A + phi phi^T,  r <- lambda r + phi y,  C <- lambda C + y^2,  M <- lambda M + 1,
+    M2 <- lambda^2 M2 + 1
 
-give the posterior ``Lambda = Lambda0 + A``, ``mu = Lambda^-1 (Lambda0 mu0 + r)``,
-``a = a0 + M / 2``, ``b = b0 + (C + mu0^T Lambda0 mu0 - mu^T Lambda mu) / 2``; ``beta'`` is then
-Student-t with ``2a`` degrees of freedom, location ``mu``, scale ``(b / a) Lambda^-1``, and the next
-force is Student-t too (location ``phi^T mu``, scale ``(b / a)(1 + phi^T Lambda^-1 phi)``). With
-``lambda = 1`` it is batch Bayesian linear regression exactly (tested).
+give, with ``A, r, C, M`` scaled by ``w = M / M2`` (below), the posterior ``Lambda = Lambda0 + A``,
+``mu = Lambda^-1 (Lambda0 mu0 + r)``, ``a = a0 + M / 2``, ``b = b0 + (C + mu0^T Lambda0 mu0 - mu^T
+Lambda mu) / 2``; ``beta'`` is then Student-t with ``2a`` degrees of freedom, location ``mu``, scale
+``(b / a) Lambda^-1``, and the next force is Student-t too (location ``phi^T mu``, scale ``(b /
+a)(1 + phi^T Lambda^-1 phi)``). With ``lambda = 1`` (``w = 1``) it is batch Bayesian linear
+regression exactly (tested).
+
+Forgetting. Sample ``i`` of ``N`` enters with the weight ``lambda^(N - i)``; the weighted sums alone
+would make a posterior as sure as ``M = sum w_i`` samples, but the estimate they give varies as
+that of ``M^2 / M2`` samples (``M2 = sum w_i^2``, Kish's effective count: the weighted
+least-squares sandwich ``(X^T W X)^-1 X^T W^2 X (X^T W X)^-1``), up to twice as many: its intervals
+were up to 1.4 times too wide (``benchmarks/calibration.py --duration 20``). So every data sum is
+scaled by ``M / M2`` before use (a tempered likelihood, the same for every node, so the estimate
+barely moves); the noise estimate ``b / a`` is unchanged by it (tested against the sandwich).
 
 The marginal likelihood per node, the noise variance and ``beta`` integrated out::
 
@@ -83,7 +93,7 @@ __all__ = ["Bayes", "HOLD", "MAX_NODES"]
 HOLD, MAX_NODES = 50, 256
 
 STATE = estimator_layout(
-    "BayesState", __name__, theta=(3,), stats=(MAX_NODES, 5), totals=(2,), prior=(MAX_NODES, 7),
+    "BayesState", __name__, theta=(3,), stats=(MAX_NODES, 5), totals=(3,), prior=(MAX_NODES, 7),
     log_prior=(MAX_NODES,), noise=(2,), scales=(5,), held=(3, HOLD), nheld=(1,), node=(MAX_NODES, 6),
     scratch=("node",),
     settings=("nodes", "n_lo", "n_step", "forgetting", "a0", "noise_abs", "noise_rel", "k_mean", "k_sd",
@@ -105,6 +115,7 @@ def _absorb(s, g, d, dd, force):
     lam = g.forgetting
     s.totals[0] = lam * s.totals[0] + y * y
     s.totals[1] = lam * s.totals[1] + 1.0
+    s.totals[2] = lam * lam * s.totals[2] + 1.0  # the weights' squares: the count they are worth
     p = math.exp(g.n_lo * x)
     ratio = math.exp(g.n_step * x)
     for j in range(int(g.nodes)):
@@ -122,23 +133,24 @@ def _estimate(s, g):
     """Every node's posterior (mean of beta', b, log marginal likelihood less its common terms),
     then theta: the vertex in n of ``b`` about the most likely node, K and B interpolated there."""
     G = int(g.nodes)
-    a = s.noise[0] + 0.5 * s.totals[1]
+    worth = s.totals[1] / s.totals[2] if s.totals[2] > 0.0 else 1.0  # module docstring, "Forgetting"
+    a = s.noise[0] + 0.5 * worth * s.totals[1]
     b0 = s.noise[1]
     best = 0
     best_L = -math.inf
     for j in range(G):
         mk, mb, l00, l01, l11 = s.prior[j, 0], s.prior[j, 1], s.prior[j, 2], s.prior[j, 3], s.prior[j, 4]
-        A00, A01, A11 = s.stats[j, 0], s.stats[j, 1], s.stats[j, 2]
+        A00, A01, A11 = worth * s.stats[j, 0], worth * s.stats[j, 1], worth * s.stats[j, 2]
         L00, L01, L11 = l00 + A00, l01 + A01, l11 + A11
         # |Lambda0 + A| term by term (each >= 0), the data's Gram determinant apart: A is singular
         # at a constant rate, where L00 L11 - L01^2 would cancel
         det = (l00 * l11 - l01 * l01) + (l00 * A11 + l11 * A00 - 2.0 * l01 * A01) + max(
             A00 * A11 - A01 * A01, 0.0)
-        r0 = l00 * mk + l01 * mb + s.stats[j, 3]
-        r1 = l01 * mk + l11 * mb + s.stats[j, 4]
+        r0 = l00 * mk + l01 * mb + worth * s.stats[j, 3]
+        r1 = l01 * mk + l11 * mb + worth * s.stats[j, 4]
         muk = (L11 * r0 - L01 * r1) / det
         mub = (L00 * r1 - L01 * r0) / det
-        bn = max(b0 + 0.5 * (s.totals[0] + s.prior[j, 6] - (muk * r0 + mub * r1)), b0)
+        bn = max(b0 + 0.5 * (worth * s.totals[0] + s.prior[j, 6] - (muk * r0 + mub * r1)), b0)
         L = s.prior[j, 5] - 0.5 * math.log(det) - a * math.log(bn)
         s.node[j, 0] = muk
         s.node[j, 1] = mub
@@ -229,7 +241,7 @@ def _bootstrap(s, g):
         s.prior[j, 6] = lk * mk * mk + lb * mb * mb
         for i in range(5):
             s.stats[j, i] = 0.0
-    s.totals[0] = s.totals[1] = 0.0
+    s.totals[0] = s.totals[1] = s.totals[2] = 0.0
     for k in range(HOLD):
         _absorb(s, g, s.held[0, k], s.held[1, k], s.held[2, k])
     _estimate(s, g)
@@ -265,7 +277,7 @@ def bayes_correct(s, g, d, dd, force, change):
         for j in range(int(g.nodes)):
             for i in range(5):
                 s.stats[j, i] = 0.0
-        s.totals[0] = s.totals[1] = 0.0
+        s.totals[0] = s.totals[1] = s.totals[2] = 0.0
     _absorb(s, g, d, dd, force)
     _estimate(s, g)
     return True
@@ -458,6 +470,15 @@ class Bayes(Estimator):
         why = self.identification
         widths = {k: relative_width(*v) for k, v in self.interval(0.95).items() if v is not None}
         return {k: not r for k, r in why.items()}, why, widths
+
+    @property
+    def absorbed_rate(self):
+        """The rate ``v`` (m/s) at which K absorbs B where B is not identified: K's interval is
+        then of ``K + (B - B0) v``, ``B0`` B's prior mean (0 by default); None where B is
+        identified."""
+        if not self.ready or self.identified["B"]:
+            return None
+        return self._posterior().absorbed_rate()
 
     def interval(self, level=0.95):
         """Equal-tailed credible intervals ``{"K": (lo, hi) or None, "B": ..., "n": ...}`` (None

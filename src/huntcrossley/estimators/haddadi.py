@@ -87,9 +87,10 @@ __all__ = ["Haddadi", "haddadi_prediction", "haddadi_regressor"]
 #: samples in a row the validity gate refuses for the estimate's B/K (one that puts the record's
 #: RMS rate out of the gate's range) before B/K restarts
 GATE_RESTART = 50
-#: the partial start's sums of the rates since it began (``s.rate_sums``, forgotten as the
-#: update forgets): ``[N, sum dd, sum dd^2]``
-WEIGHT, SUM_RATE, SUM_RATE2 = range(3)
+#: the partial start's sums of the rates since it began (``s.rate_sums``, forgotten over at most
+#: :data:`RATE_MEMORY` samples): ``[N, sum dd, sum dd^2]``, then ``[N, sum dd]`` forgotten as the
+#: update forgets, whose mean is the rate its K absorbs B at
+WEIGHT, SUM_RATE, SUM_RATE2, WEIGHT_LONG, SUM_RATE_LONG = range(5)
 #: a rate enters those sums clipped to this many times the held samples' RMS rate: one spike of
 #: the rate is not a motion that varies
 RATE_CLIP = 3.0
@@ -158,6 +159,8 @@ def _note_rate(s, g, dd, p):
     t[WEIGHT] = lam * t[WEIGHT] + 1.0
     t[SUM_RATE] = lam * t[SUM_RATE] + rate
     t[SUM_RATE2] = lam * t[SUM_RATE2] + rate * rate
+    t[WEIGHT_LONG] = g.forgetting * t[WEIGHT_LONG] + 1.0
+    t[SUM_RATE_LONG] = g.forgetting * t[SUM_RATE_LONG] + rate
     if t[SUM_RATE] ** 2 < START_B_CORRELATION**2 * t[WEIGHT] * t[SUM_RATE2]:
         _open_ratio(s, p)
 
@@ -509,14 +512,14 @@ class Haddadi(LinearRegression):
         return np.array([math.exp(a), b * math.exp(a), n]), cov, bias
 
     def _held_rate(self):
-        """The partial start's rate ``v`` (the forgetting mean of the rates it used), or None
-        where B/K is in the regression. Its ``ln K`` is ``c = ln K + (B/K) v``, B/K at its prior
-        (module docstring): the covariance in ``(c, B/K, n)`` is block-diagonal, and the
+        """The partial start's rate ``v`` (the mean of the rates it used, forgotten as the update
+        forgets), or None where B/K is in the regression. Its ``ln K`` is ``c = ln K + (B/K) v``,
+        B/K at its prior (module docstring): the covariance in ``(c, B/K, n)`` is block-diagonal, and the
         information is formed from those blocks (in ``(ln K, B/K, n)`` the two large, opposite
         variances of ``ln K`` and B/K would cancel)."""
         v = self._state.views
         t = v.rate_sums
-        return t[SUM_RATE] / t[WEIGHT] if v.partial[0] and t[WEIGHT] > 0.0 else None
+        return t[SUM_RATE_LONG] / t[WEIGHT_LONG] if v.partial[0] and t[WEIGHT_LONG] > 0.0 else None
 
     def _hc_information(self):
         rate = self._held_rate()

@@ -33,7 +33,12 @@ class Posterior:
         self.grid, self.h, self.positive, self.ratio = grid, grid[1] - grid[0], positive, ratio
         self.prior_sd_n = prior_sd_n
         st, pr = v.stats[:G].copy(), v.prior[:G].copy()
-        C, M = float(v.totals[0]), float(v.totals[1])
+        C, M, M2 = (float(x) for x in v.totals[:3])
+        # the data's sums scaled to the count the forgotten samples are worth (bayes module
+        # docstring, "Forgetting"): 1 without forgetting
+        worth = M / M2 if M2 > 0.0 else 1.0
+        st *= worth
+        C, M = C * worth, M * worth
         a0, b0 = float(v.noise[0]), float(v.noise[1])
         self.ln_c, self.v_s, self.f_s = (float(x) for x in v.scales[:3])
         self.ubar = float(v.scales[4])  # statistics and prior in [K'' = K' + ubar B', B'] (bayes)
@@ -189,6 +194,13 @@ class Posterior:
             k = x[:, 0] if not why["B"] else self._k_given_b_prior()
             out["K"] = tuple(float(v) for v in np.quantile(k, q))
         return out
+
+    def absorbed_rate(self):
+        """The rate ``v`` (m/s) at which K given B at its prior mean ``B0`` absorbs B, ``K + (B -
+        B0) v``, at the most likely n: the data pin ``K'' + (L01 / L00) B'``, that is ``K' + (ubar
+        + L01 / L00) B'``."""
+        n = self.fine_n[int(np.argmax(self.fine_w))]
+        return float(self.v_s * (self.ubar + self.at("L01", n) / self.at("L00", n)))
 
     def mean(self):
         mean = dict(zip("KBn", self.reference_samples().mean(axis=0).tolist(), strict=True))

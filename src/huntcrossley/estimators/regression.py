@@ -75,7 +75,7 @@ LINEAR_STATE = Layout(
     scales=(4,),
     ready=(1,),
     boot=(3, BOOTSTRAP), boot_n=(1,), depth_stats=(5,), partial=(1,), full_theta=("p",),
-    full_P=("p", "p"), rate_sums=(3,), err_cov=("p", "p"), err_prior=("p", "p"), err_bias=("p",),
+    full_P=("p", "p"), rate_sums=(5,), err_cov=("p", "p"), err_prior=("p", "p"), err_bias=("p",),
     err_moments=(MISFIT_ORDER - 1, "p"), **_GUARD,
     phi=("p",), work=(2, "p"), A=("p", "p"), tmp=("p", "p"), ln_boot=(BOOTSTRAP,),
     bookkeeping=_GUARD_BOOK, scratch=("phi", "work", "A", "tmp", "ln_boot"),

@@ -265,6 +265,16 @@ class Uncertain:
         """``{"K": reason, ...}``: why each parameter is not identified (``""`` where it is)."""
         return self._identification()[3]
 
+    @property
+    def absorbed_rate(self):
+        """The rate ``v`` (m/s) at which K absorbs B where B is not identified: K's interval is
+        then of ``K + B v`` (module docstring); None where B is identified or nothing is."""
+        got = self._information()
+        if got is None or self._identification()[2]["B"]:
+            return None
+        design = got[3] if len(got) > 3 and got[3] is not None else got[1]
+        return float(absorbing_rate(np.asarray(design, dtype=float)))
+
     def interval(self, level=0.95):
         """``{"K": (lo, hi) or None, "B": ..., "n": ...}``: the ``level`` confidence interval of
         each identified parameter, None where it is not identified (:attr:`identification` says

@@ -151,9 +151,9 @@ def interval_truth(est, interval, truth):
     the material ``truth = (K, B, n)``: where B is not identified, K's is of ``K + B v`` at the rate
     ``v`` the estimator weighed (module docstring)."""
     target = dict(zip(PARAMETERS, truth, strict=True))
-    if interval["B"] is None and interval["K"] is not None and est.B != 0.0:
-        # K absorbs B times the rate: the rate it weighed is its K's excess over B
-        target["K"] = truth[0] + (0.5 * sum(interval["K"]) - est.K) / est.B * truth[1]
+    rate = est.absorbed_rate
+    if interval["B"] is None and interval["K"] is not None and rate is not None:
+        target["K"] = truth[0] + rate * truth[1]
     return target
 
 
