@@ -99,7 +99,8 @@ class CoveragePoint:
     def record(self):
         """``(d, dd, force, (K, B, n))``: the noisy record and the truth."""
         K, B, n, centre, amplitude, hz = MATERIALS[self.material]
-        rng = np.random.default_rng(self.seed)
+        # each material its own noise: a seed shared across materials would repeat the runs' errors
+        rng = np.random.default_rng((self.seed, list(MATERIALS).index(self.material)))
         t = np.arange(int(round(self.duration * 1000))) * 1e-3
         w = 2 * np.pi * hz
         d = centre + amplitude * np.sin(w * t)
