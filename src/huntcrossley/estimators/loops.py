@@ -25,32 +25,41 @@ from functools import partial
 
 from huntcrossley._compile import generate, helper, loop, occasional
 from huntcrossley.estimators.policy import REJECTED, USED, bookkeep, screen, skipped_prediction
-from huntcrossley.estimators.regression import BOOTSTRAP, hold_back, robust_depth_range, unpack_linear
+from huntcrossley.estimators.regression import hold_back, robust_depth_range, unpack_linear
 from huntcrossley.estimators.window import unpack_window, window_begin, window_finish, window_push
 
 __all__ = ["kalman_kernels", "linear_kernels", "window_kernels"]
 
 
 _LINEAR_LOOPS = """
-def finish_bootstrap_{tag}(s, g, p):
+def initialise_{tag}(s, g, p):
     initialise(s, g, p)
-    for j in range(BOOTSTRAP):
-        learn(s, g, s.boot[0, j], s.boot[1, j], s.boot[2, j], p)
 
 
 def update_{tag}(s, g, d, dd, force, p):
     status = screen(d, dd, force)
-    if status != USED:
-        predicted = skipped_prediction(status)
-    elif s.ready[0] == 0.0:
+    predicted = skipped_prediction(status)
+    live = 1 if status == USED else 0  # this sample to learn from
+    replay = 0  # the held samples to learn from first: the bootstrap, once they are all in
+    if live and s.ready[0] == 0.0:
+        live = 0
         predicted = math.nan  # no estimate yet
         done, dropped = hold_back(s, d, dd, force)
         if dropped:
             status = REJECTED
         if done:
-            finish_bootstrap_{tag}(s, g, s.theta.shape[0])  # a run-time p: one compile for all
-    else:
-        status, predicted = learn(s, g, d, dd, force, p)
+            initialise_{tag}(s, g, s.theta.shape[0])  # a run-time p: one compile for all
+            replay = int(s.boot_n[0])
+    # one call site of the method's learning for held and live samples alike (the loops inline
+    # it: a second would compile the method twice)
+    for j in range(replay + live):
+        if j < replay:
+            dj, ddj, fj = s.boot[0, j], s.boot[1, j], s.boot[2, j]
+        else:
+            dj, ddj, fj = d, dd, force
+        learned, prediction = learn(s, g, dj, ddj, fj, p)
+        if j >= replay:
+            status, predicted = learned, prediction
     bookkeep(s, status, s.theta, predicted)
     return status, predicted
 
@@ -112,9 +121,9 @@ def linear_kernels(initialise, learn_sample, predict, export, *, module, name):
                  "screen": screen, "skipped_prediction": skipped_prediction, "hold_back": hold_back,
                  "bookkeep": bookkeep, "unpack_linear": unpack_linear,
                  "robust_depth_range": robust_depth_range, "USED": USED, "REJECTED": REJECTED,
-                 "BOOTSTRAP": BOOTSTRAP, "math": math}
+                 "math": math}
     made = generate(_LINEAR_LOOPS, namespace,
-                    [("finish_bootstrap", occasional), ("update", helper), ("step", loop),
+                    [("initialise", occasional), ("update", helper), ("step", loop),
                      ("run", loop), ("predict", loop)],
                     module=module, name=name)
     return made["step"], made["run"], made["predict"], export
