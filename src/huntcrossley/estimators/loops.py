@@ -74,7 +74,7 @@ def run_{tag}(buf, size, d, dd, force, theta_hist, predicted, status, range_hist
     p = len(size)
     s, g = unpack_linear(buf, p)
     for k in range(d.shape[0]):
-        status[k], predicted[k] = update_{tag}(s, g, d[k], dd[k], force[k], p)
+        status[k], predicted[k] = step_{tag}(buf, size, d[k], dd[k], force[k])  # compiled once, called
         for i in range(p):
             theta_hist[k, i] = s.theta[i]
         if k < range_hist.shape[0]:
