@@ -22,7 +22,9 @@ function the teleoperator offers for it):
     ``_nrt`` is a numba option without a public name (numba compiles its own hot string kernels
     with it). Where a numba release no longer accepts it, the loops compile with reference counting
     (slower, same results) and a warning says so; ``tests/test_compile.py`` fails on such a release
-    so that it is noticed.
+    so that it is noticed. A loop over a record calls its method's one-sample loop rather than
+    inlining the method again (every family's does: each method is compiled once; what the call
+    costs per sample is in ``huntcrossley bench``'s batch rows).
 
 All three follow IEEE division (``error_model="numpy"``): a zero divisor gives inf or NaN, which
 the kernels' finiteness checks turn into a rejected sample rather than an exception.

@@ -22,11 +22,11 @@ per sample::
     A <- lambda A + phi phi^T,  r <- lambda r + phi y,  C <- lambda C + y^2,  M <- lambda M + 1,
     M2 <- lambda^2 M2 + 1
 
-give, with ``A, r, C, M`` scaled by ``w = M / M2`` (below), the posterior ``Lambda = Lambda0 + A``,
+give, with ``A, r, C, M`` scaled by ``M / M2`` (below), the posterior ``Lambda = Lambda0 + A``,
 ``mu = Lambda^-1 (Lambda0 mu0 + r)``, ``a = a0 + M / 2``, ``b = b0 + (C + mu0^T Lambda0 mu0 - mu^T
 Lambda mu) / 2``; ``beta'`` is then Student-t with ``2a`` degrees of freedom, location ``mu``, scale
 ``(b / a) Lambda^-1``, and the next force is Student-t too (location ``phi^T mu``, scale ``(b /
-a)(1 + phi^T Lambda^-1 phi)``). With ``lambda = 1`` (``w = 1``) it is batch Bayesian linear
+a)(1 + phi^T Lambda^-1 phi)``). With ``lambda = 1`` (``M / M2 = 1``) it is batch Bayesian linear
 regression exactly (tested).
 
 Forgetting. Sample ``i`` of ``N`` enters with the weight ``lambda^(N - i)``; the weighted sums alone

@@ -38,7 +38,9 @@ sample is weighted as the logarithm of a force with a constant noise, whose vari
 force (uniform weights in the logarithm let the smallest, noisiest forces near contact set n).
 The innovation test allows, beyond the noise, the misfit a B/K within the
 validity range could cause at the sample's rate, ``z_max |dd - v| / v_rms`` (``v`` the mean rate
-held). The method's own regression runs beside it, unweighted, on the same samples; once the rates
+of about the last :data:`RATE_MEMORY` samples, which follows a change of motion sooner than the
+rate K absorbs B at, the mean over the update's memory: ``absorbed_rate``).
+The method's own regression runs beside it, unweighted, on the same samples; once the rates
 of the samples used (over about the last :data:`RATE_MEMORY` samples, each clipped to
 :data:`RATE_CLIP` RMS rates) no longer correlate with a constant beyond
 :data:`~huntcrossley.estimators.start.START_B_CORRELATION`, ``|sum dd| < 0.5 sqrt(N sum dd^2)``,
@@ -151,7 +153,8 @@ def _initialise(s, g, p):
 def _note_rate(s, g, dd, p):
     """A used sample's rate into the partial start's sums, clipped to :data:`RATE_CLIP` RMS
     rates, forgotten as the update forgets or over about :data:`RATE_MEMORY` samples if that is
-    shorter; B/K joins the regression once the rates no longer correlate with a constant beyond
+    shorter (and into the sums of the rate K absorbs B at, forgotten as the update forgets);
+    B/K joins the regression once the rates no longer correlate with a constant beyond
     ``START_B_CORRELATION`` (the start's own rule): ``|sum dd| < c sqrt(N sum dd^2)``."""
     t = s.rate_sums
     rate = _clipped_rate(s, dd)

@@ -154,7 +154,8 @@ def interval_truth(est, interval, truth):
     target = dict(zip(PARAMETERS, truth, strict=True))
     rate = est.absorbed_rate
     if interval["B"] is None and interval["K"] is not None and rate is not None:
-        target["K"] = truth[0] + rate * truth[1]
+        given = (getattr(est, "B_prior", None) or (0.0,))[0]  # bayes's K is given B at its prior mean
+        target["K"] = truth[0] + rate * (truth[1] - given)
     return target
 
 

@@ -116,7 +116,7 @@ def _start_link(setup, follower, master, bind_host):
     link_process.start()
     if not mine.poll(10.0):
         link_process.kill()
-        raise PeerError("the link link_process did not start")
+        raise PeerError("the link process did not start")
     kind, (master_side, _) = mine.recv()
     return link_process, mine, tuple(master_side)
 
