@@ -19,7 +19,7 @@ import numpy as np
 
 from huntcrossley import paper
 
-__all__ = ["QUICK_BATTERY", "Study", "battery_study", "chebyshev_reference", "chebyshev_study",
+__all__ = ["AHEAD_FIRST", "QUICK_BATTERY", "Study", "battery_study", "chebyshev_reference", "chebyshev_study",
            "compile_ahead", "comparison_study", "coverage_study", "first_contact", "guape_study",
            "monte_carlo_study", "teleop_study"]
 
@@ -43,25 +43,40 @@ class Study:
     numbers: dict = field(default_factory=dict)
 
 
+#: what :func:`compile_ahead` compiles first: the joint filters, the costliest to compile, which
+#: the reproduction's comparison comes to after six others (their paper forms share their kernels)
+AHEAD_FIRST = ("ukf", "ekf", "bayes")
+
+
 def compile_ahead():
-    """Compile the kernels a reproduction uses into the disk cache, in the reverse of the order it
-    first needs them: the teleoperator's, GuAPE's, then every estimator's from the last. On a
-    first run (:func:`huntcrossley._compile.cache_is_empty`) ``huntcrossley reproduce`` runs this
-    in a second process while it works, so that two cores compile at once: whichever comes to a
-    kernel second loads it from the cache instead of compiling it."""
+    """Compile the kernels a reproduction uses into the disk cache, ahead of it: the joint filters
+    and bayes (:data:`AHEAD_FIRST`), the teleoperator's and GuAPE's, then the other estimators
+    from the last the reproduction needs. On a first run
+    (:func:`huntcrossley._compile.cache_is_empty`) ``huntcrossley reproduce`` runs this in a second
+    process while it works, so that two cores compile at once: whichever comes to a kernel second
+    loads it from the cache instead of compiling it (two that come to it at once both compile it,
+    so the order keeps them apart: the reproduction starts with the first estimators)."""
     from huntcrossley.estimators import ESTIMATORS, make
     from huntcrossley.experiments.scenarios import GUAPE
     from huntcrossley.experiments.simulate import simulate_guape
     from huntcrossley.teleop.loop import simulate_teleop
     from huntcrossley.teleop.setup import TELEOP
 
-    simulate_teleop(TELEOP.with_(duration=0.05))
-    simulate_guape(GUAPE.with_(duration=0.05))
     d = np.linspace(0.01, 0.02, 60)
-    for name in reversed(list(ESTIMATORS)):
+
+    def estimator(name):
         est = make(name)
         est.update(0.05, 0.01, 1.0)
         est.run(d, np.full_like(d, 0.01), 300.0 * d**1.5)
+
+    first = [name for name in AHEAD_FIRST if name in ESTIMATORS]
+    for name in first:
+        estimator(name)
+    simulate_teleop(TELEOP.with_(duration=0.05))
+    simulate_guape(GUAPE.with_(duration=0.05))
+    for name in reversed(list(ESTIMATORS)):
+        if name not in first:
+            estimator(name)
 
 
 def chebyshev_study():
