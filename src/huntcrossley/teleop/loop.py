@@ -20,11 +20,10 @@ The components' steps (:mod:`~huntcrossley.teleop.master`, :mod:`~huntcrossley.t
 :mod:`~huntcrossley.teleop.environment`, :mod:`~huntcrossley.teleop.operator`) are compiled
 functions; this loop calls them and a live process calls the very same ones
 (:func:`simulate_stepwise` does it from Python, period by period, as a paced real-time loop would).
-With GuAPE and the built-in environment the loop is cached on disk. With a registered estimator
-on the follower it is compiled once per estimator with the estimator's step and export as its
-globals, and cached on disk as the estimator's own loops are. numba cannot cache a loop that takes
-compiled functions as arguments across sessions, so with a user's environment (or GuAPE and a
-user's environment) it is compiled in memory once per session.
+The loop takes a registered estimator's compiled step and export functions as arguments; numba
+cannot cache a function with such arguments across sessions, so with one of them (or a user's
+environment) the loop is compiled in memory once per session, and with GuAPE and the built-in
+environment it is cached on disk.
 """
 
 from __future__ import annotations
@@ -34,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from huntcrossley._compile import generate, helper, loop, static_size
+from huntcrossley._compile import loop, static_size
 from huntcrossley.estimators import Estimator
 from huntcrossley.guape import GuapeGains, unpack_guape
 from huntcrossley.model.chebyshev import ChebyshevBasis
@@ -96,9 +95,8 @@ def _drive(steps, dt, every, master, master_called, follower, guape, guape_calle
     specialisation holds only the code its arguments need. With GuAPE and the built-in
     environment (cached on disk) every step is inlined, the states unpacked once (GuAPE's
     matrices cost a reshape each per unpacking): ``master`` and ``guape`` are given.
-    Otherwise it calls the steps (``master_called``, ``guape_called``) so that it stays small,
-    compiled once per estimator and cached (:func:`_estimator_drive`) or, with a user's
-    environment, once per session.
+    Otherwise the loop is compiled once per session, and calls the steps (``master_called``,
+    ``guape_called``) so that it stays small.
     """
     p = len(size)
     if master is not None:
@@ -183,33 +181,6 @@ def _drive(steps, dt, every, master, master_called, follower, guape, guape_calle
 
 _drive_cached = loop(_drive)
 _drive_fresh = loop(_drive, cache=False)
-_drive_inlined = helper(_drive, cache=False)  # inlined into _ESTIMATOR_DRIVE's loops, never called
-
-#: the loop with a registered estimator's steps as its globals, not its arguments: numba caches a
-#: loop that takes compiled functions as arguments only for the session, but one that names them
-#: as globals on disk, as it does an estimator's own loops (:func:`_estimator_drive`)
-_ESTIMATOR_DRIVE = """
-def drive_{tag}(steps, dt, every, master_called, follower, size, monitor, control, args,
-                export_args, env_params, operator, fwd, bwd, counts, sig, models, noise):
-    return drive(steps, dt, every, None, master_called, follower, None, None, size, monitor,
-                 control, step, args, export, export_args, env_params, None, None, operator, fwd,
-                 bwd, counts, sig, models, noise)
-"""
-_estimator_drives = {}
-
-
-def _estimator_drive(estimator):
-    """The loop for a registered estimator on the follower and the built-in environment, compiled
-    once for its steps and cached on disk as its own loops are (:func:`_compile.generate
-    <huntcrossley._compile.generate>`, in the file of the estimator's class)."""
-    step, export = estimator.step_kernel[0], estimator.model_kernel[0]
-    if (step, export) not in _estimator_drives:
-        kind = type(estimator)
-        namespace = {"drive": _drive_inlined, "step": step, "export": export}
-        _estimator_drives[step, export] = generate(
-            _ESTIMATOR_DRIVE, namespace, [("drive", loop)], module=kind.__module__,
-            name=f"{kind.__qualname__}.teleop")["drive"]
-    return _estimator_drives[step, export]
 
 
 def sensor_noise(setup: TeleopSetup, steps=None):
@@ -328,18 +299,13 @@ def simulate_teleop(setup: TeleopSetup = TELEOP, *, gains=None, monitor=True, sc
     else:
         guape = follower.guape.buffer
     cached = guape is not None  # GuAPE and the built-in environment: the loop is cached on disk
-    size, operator = static_size(parts.basis.size), (parts.operator.params, parts.operator.table_array)
-    if control is not None and not custom_env:  # the estimator's own loop, cached on disk too
-        done = _estimator_drive(follower.estimator)(
-            steps, s.dt, s.packet_every, master.args, follower.args, size, monitor, control, est[1],
-            est[3], _environment_args(env, False)[0], operator, fwd, bwd, counts, sig, models,
-            parts.noise)
-    else:
-        drive = _drive_cached if cached else _drive_fresh
-        done = drive(steps, s.dt, s.packet_every, master.args if cached else None,
-                     None if cached else master.args, follower.args, guape, called, size, monitor,
-                     control, *est, *_environment_args(env, custom_env), operator, fwd, bwd, counts,
-                     sig, models, parts.noise)
+    drive = _drive_cached if cached else _drive_fresh
+    done = drive(steps, s.dt, s.packet_every, master.args if cached else None,
+                 None if cached else master.args, follower.args, guape, called,
+                 static_size(parts.basis.size), monitor, control, *est,
+                 *_environment_args(env, custom_env),
+                 (parts.operator.params, parts.operator.table_array), fwd, bwd, counts, sig, models,
+                 parts.noise)
     return TeleopRun(setup=s, gains=parts.gains, signals=sig[:done], models=models[:done],
                      theta_true=parts.theta_true, theta_prior=parts.theta_prior,
                      completed=done == steps, schedules=parts.schedules, received=counts,
