@@ -517,9 +517,9 @@ class Haddadi(LinearRegression):
     def _held_rate(self):
         """The partial start's rate ``v`` (the mean of the rates it used, forgotten as the update
         forgets), or None where B/K is in the regression. Its ``ln K`` is ``c = ln K + (B/K) v``,
-        B/K at its prior (module docstring): the covariance in ``(c, B/K, n)`` is block-diagonal, and the
-        information is formed from those blocks (in ``(ln K, B/K, n)`` the two large, opposite
-        variances of ``ln K`` and B/K would cancel)."""
+        B/K at its prior (module docstring): the covariance in ``(c, B/K, n)`` is block-diagonal,
+        and the information is formed from those blocks (in ``(ln K, B/K, n)`` the two large,
+        opposite variances of ``ln K`` and B/K would cancel)."""
         v = self._state.views
         t = v.rate_sums
         return t[SUM_RATE_LONG] / t[WEIGHT_LONG] if v.partial[0] and t[WEIGHT_LONG] > 0.0 else None

@@ -87,7 +87,7 @@ def track_error(s, g, phi, err, ratio, dd, log_bias, changed, p):
     # estimate's own, which the prior's part carries already)
     e = err * g.r / denom - linearisation_misfit(ratio * dd) - log_bias
     transport_error(s.err_cov, s.err_prior, s.err_bias, s.err_moments, s.tmp[0], s.P0, changed,
-                     phi, w, denom, max(e * e, ERROR_FLOOR2), log_bias, dd, s.work[1], p)
+                    phi, w, denom, max(e * e, ERROR_FLOOR2), log_bias, dd, s.work[1], p)
 
 
 @occasional

@@ -269,8 +269,8 @@ class Uncertain:
     def absorbed_rate(self):
         """The rate ``v`` (m/s) at which K absorbs B where B is not identified: K's interval is
         then of ``K + B v`` (module docstring); None where B is identified or nothing is."""
-        got = self._information()
-        if got is None or self._identification()[2]["B"]:
+        got = self._information()  # once: identify judges B from it too
+        if got is None or identify(*got)[2]["B"]:
             return None
         design = got[3] if len(got) > 3 and got[3] is not None else got[1]
         return float(absorbing_rate(np.asarray(design, dtype=float)))
