@@ -454,3 +454,42 @@ def test_after_a_change_the_filter_did_not_see_its_K_interval_still_covers(name)
         assert lo <= est.K <= hi
         covered += lo <= 2.2e4 <= hi
     assert covered >= 9
+
+
+def test_health_and_intervals_are_worked_out_once_per_state(monkeypatch):
+    d, dd, f, _ = record("silicone", 4)
+    est = make("ekf")
+    est.run(d, dd, f)
+    calls = []
+    inner = type(est)._hc_information
+    monkeypatch.setattr(type(est), "_hc_information", lambda self: calls.append(1) or inner(self))
+    first = est.interval()
+    reads = (est.health, est.health_reason, est.identified, est.identification, est.interval())
+    assert len(calls) == 1 and reads[-1] == first
+    est.theta = np.asarray(est.theta)  # the same values: the state is as it was
+    assert est.interval() == first and len(calls) == 1
+    theta = np.asarray(est.theta).copy()
+    theta[2] += 0.01  # n moved: what is derived from the state is derived again
+    est.theta = theta
+    assert est.interval()["n"] != first["n"] and len(calls) == 2
+    est.update(d[100], dd[100], f[100])
+    est.health  # noqa: B018
+    assert len(calls) == 3
+
+
+@pytest.mark.parametrize("record_of", ["sine", "ramp"])
+def test_a_parameter_inflation_widens_that_parameters_interval(monkeypatch, record_of):
+    # information scaled by 1 / sqrt(4) in K on both sides: K's variance 4 times, its interval
+    # twice as wide about the same centre; where B is not identified (the ramp) K is judged by the
+    # information given B, inflated the same way
+    d, dd, f, *_ = record("damped-gel", 5) if record_of == "sine" else ramp(5)
+    est = make("ekf")
+    est.run(d, dd, f)
+    plain = est.interval()
+    assert plain["K"] is not None and (plain["B"] is None) == (record_of == "ramp")
+    monkeypatch.setitem(uncertainty.PARAMETER_INFLATION, "ekf", (4.0, 1.0, 1.0))
+    wide = est.interval()
+    half = (plain["K"][1] - plain["K"][0]) / 2
+    assert (wide["K"][1] - wide["K"][0]) / 2 == pytest.approx(2 * half, rel=1e-9)
+    assert sum(wide["K"]) == pytest.approx(sum(plain["K"]), rel=1e-12)
+    assert wide["n"] == pytest.approx(plain["n"], rel=1e-12)

@@ -118,13 +118,27 @@ class State:
     after it, and nothing carries over in the scratch from one call to the next.
     """
 
-    __slots__ = ("buffer", "views", "persistent", "_names")
+    __slots__ = ("buffer", "views", "persistent", "_names", "_memos")
 
     def __init__(self, buffer, views, persistent, names):
         self.buffer = buffer
         self.views = views
         self.persistent = buffer[:persistent]
         self._names = names
+        self._memos = {}
+
+    def remember(self, name, extra, compute):
+        """``compute()``, worked out once while the whole buffer and ``extra`` (anything else the
+        result depends on) stay as they were: what Python derives from the state and reads
+        several times a sample (health, its reason, intervals) costs a comparison, not a
+        recomputation. Any change to the state, by a kernel or by setting an attribute, shows."""
+        got = self._memos.get(name)
+        if got is not None and got[1] == extra and np.array_equal(got[0], self.buffer, equal_nan=True):
+            return got[2]
+        before = self.buffer.copy()
+        value = compute()
+        self._memos[name] = (before, extra, value)
+        return value
 
     @property
     def settings(self):

@@ -82,6 +82,21 @@ def _latency(est, d, dd, f):
     return out / 1e3
 
 
+def _health_cost(est, d, dd, f, count=200):
+    """Median cost (us) of reading :attr:`health` once after each new sample, once the record's
+    first part is in (health, its reason and the intervals share the work done on a new sample)."""
+    est.reset()
+    start = len(d) - count
+    est.run(d[:start], dd[:start], f[:start])
+    times = []
+    for k in range(start, len(d)):
+        est.update(d[k], dd[k], f[k])
+        t0 = time.perf_counter_ns()
+        est.health  # noqa: B018  (timed)
+        times.append(time.perf_counter_ns() - t0)
+    return float(np.median(times)) / 1e3
+
+
 def bench_estimators(n, repeats):
     """Latency and batch throughput of every registered estimator (variants aside) on the
     section III record, against the targets each class declares."""
@@ -116,6 +131,8 @@ def bench_estimators(n, repeats):
                          target=None if batch is None else f"<= {batch:g} us/sample",
                          meets=None if batch is None else bmed <= batch,
                          note=f"{1e6 / bmed:,.0f} samples/s{note}"))
+        rows.append(Case(f"{name}: health after a new sample", _health_cost(est, d, dd, f), "us",
+                         note="median of 200 reads, one after each update"))
     # the paper's gradient-descent setting: one sample, 1000 iterations per step
     est = make("gradient_descent", window=1, iterations=1000)
     est.run(d[:50], dd[:50], f[:50])

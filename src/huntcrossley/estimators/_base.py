@@ -453,13 +453,13 @@ class Estimator(Uncertain):
     def health(self):
         """One of ``"converging"``, ``"converged"``, ``"partial"``, ``"unexcited"``, ``"rejecting"``,
         ``"diverged"`` (module docstring); :attr:`health_reason` says why."""
-        return self._assess()[0]
+        return self._assessed()[0]
 
     @property
     def health_reason(self):
         """Why :attr:`health` says what it says, in words, and what the running checks of the
         model found it misses (:attr:`adequacy`)."""
-        verdict, reason = self._assess()
+        verdict, reason = self._assessed()
         found = running_findings(self, verdict)
         if not found:
             return reason

@@ -367,7 +367,6 @@ class Bayes(Estimator):
         self.positive = flag("positive", positive)
         self.forgetting = float(forgetting)
         self.identify_ratio = float(identify_ratio)
-        self._cache = None
         super().__init__(strict=strict)
 
     @property
@@ -390,7 +389,6 @@ class Bayes(Estimator):
                         noise_abs=self.noise_prior[1] or 0.0, noise_rel=0.01, k_mean=k_mean,
                         k_sd=k_sd, b_mean=b_mean, b_sd=b_sd, physical_k=self.K_prior is not None,
                         physical_b=self.B_prior is not None, positive=self.positive)
-        self._cache = None
 
     def excitation(self):
         held = int(self._state.views.nheld[0])
@@ -409,17 +407,12 @@ class Bayes(Estimator):
         return bool(self._state.views.scales[3] > 0.0)
 
     def _posterior(self):
-        """The posterior's pieces (cached until the next sample)."""
-        key = (int(self._state.views.seen[0]), self._state.views.theta.tobytes())
-        if self._cache is not None and self._cache[0] == key:
-            return self._cache[1]
+        """The posterior's pieces (worked out once per state)."""
         if not self.ready:
             raise InputError(f"no posterior yet: the first {HOLD} samples in contact are held back to "
                              "learn the record's scales")
-        p = Posterior(self._state.views, self.grid, self.positive, self.identify_ratio,
-                           self._prior_sd_n())
-        self._cache = (key, p)
-        return p
+        return self._remember("posterior", lambda: Posterior(
+            self._state.views, self.grid, self.positive, self.identify_ratio, self._prior_sd_n()))
 
     def _prior_sd_n(self):
         if self.n_prior is None:

@@ -94,13 +94,15 @@ def hc_information(v, log_params):
         return None
     step, cov = got
     info = uncertainty.information_of(cov + np.outer(step, step))
-    if abs(step[1]) > uncertainty.quantile(0.999) * math.sqrt(max(cov[1, 1], 0.0)):
-        # the data rule the filter's B out (after a change it did not see, say): K and n given
-        # that B would be judged where the data are not; so their marginals, B decoupled
-        given_b = _b_decoupled(cov + np.outer(step, step), M)
-    else:
+
+    def given_b():  # needed only where B is not identified
+        if abs(step[1]) > uncertainty.quantile(0.999) * math.sqrt(max(cov[1, 1], 0.0)):
+            # the data rule the filter's B out (after a change it did not see, say): K and n
+            # given that B would be judged where the data are not; so their marginals, B decoupled
+            return _b_decoupled(cov + np.outer(step, step), M)
         held = uncertainty.data_step(M, M2, score, v.resid_var[0], keep=(0, 2))
-        given_b = None if held is None else uncertainty.information_of(cov + np.outer(held[0], held[0]))
+        return None if held is None else uncertainty.information_of(cov + np.outer(held[0], held[0]))
+
     return values, info, given_b, M
 
 

@@ -60,7 +60,8 @@ class Posterior:
                   "A22": A11 + 2.0 * u * A01 + u * u * A00}
         self._node_L = self.q["lp"] + self.q["l0"] - 0.5 * self.q["logdet"] - self.a * np.log(bn)
         self._fine()
-        self._reference = self._conditional_k = self._why = None
+        self._reference = self._conditional_k = self._why = self._cells = None
+        self._tables, self._quantiles = {}, {}
 
     # --- between nodes ------------------------------------------------------------------------
     def at(self, name, n):
@@ -108,42 +109,62 @@ class Posterior:
 
     # --- draws ----------------------------------------------------------------------------------
     def draw_n(self, size, rng):
-        i = rng.choice(len(self.fine_n), size=size, p=self.fine_w)
-        n = self.fine_n[i] + (rng.random(size) - 0.5) * self.step
-        return np.clip(n, self.grid[0], self.grid[-1])
+        """Stratified draws of n, one per ``1/size`` of its probability, uniform within a cell of
+        the fine grid (cell ``j`` spans nodes ``j, j+1`` and holds their mean weight): ``(n, cell,
+        s)``, ``n = fine_n[cell] + s step``, sorted (the callers shuffle their rows). Stratified,
+        each draw's marginal is still the posterior's, with less spread between runs."""
+        if self._cells is None:
+            self._cells = np.cumsum(0.5 * (self.fine_w[:-1] + self.fine_w[1:]))
+        c = self._cells
+        u = (np.arange(size) + rng.random(size)) * (c[-1] / size)
+        cell = np.minimum(np.searchsorted(c, u, side="right"), len(c) - 1)
+        s = rng.random(size)
+        return self.fine_n[cell] + s * self.step, cell, s
 
-    def _draw_beta(self, n, rng):
-        """[K', B'] | n, data: Student-t (sigma^2 ~ IG(a, b), then Gaussian), positive if asked."""
-        size = len(n)
-        muk, mub = self.at("muk", n), self.at("mub", n)
-        L00, L01, L11 = self.at("L00", n), self.at("L01", n), self.at("L11", n)
-        bn = np.maximum(self.at("bn", n), self.b0)
-        det = np.exp(self.at("logdet", n))
-        s00, s01, s11 = L11 / det, -L01 / det, L00 / det
-        c00 = np.sqrt(np.maximum(s00, 0.0))
-        c10 = np.where(c00 > 0, s01 / np.where(c00 > 0, c00, 1.0), 0.0)
-        c11 = np.sqrt(np.maximum(s11 - c10**2, 0.0))
-        out = np.empty((size, 2))
-        todo = np.arange(size)
-        for _ in range(100):
-            sigma = np.sqrt(bn[todo] / rng.gamma(self.a, 1.0, len(todo)))
-            e0, e1 = rng.standard_normal(len(todo)), rng.standard_normal(len(todo))
-            out[todo, 1] = mub[todo] + sigma * (c10[todo] * e0 + c11[todo] * e1)
-            out[todo, 0] = muk[todo] + sigma * c00[todo] * e0 - self.ubar * out[todo, 1]
-            if not self.positive:
-                break
-            todo = todo[(out[todo, 0] < 0) | (out[todo, 1] < 0)]
+    def _along(self, name, cell, s):
+        """Quantity ``name`` at the drawn n: tabulated on the fine grid once (:meth:`at`), then
+        linear within each cell (at least 200 cells span the posterior of n, :meth:`_fine`)."""
+        y = self._table(name)
+        return y[cell] + s * (y[cell + 1] - y[cell])
+
+    def _table(self, name):
+        """Quantity ``name`` on the fine grid of n (cached)."""
+        if name not in self._tables:
+            self._tables[name] = self.at(name, self.fine_n)
+        return self._tables[name]
+
+    def _draw_beta(self, cell, s, rng):
+        """[K', B'] | n, data: Student-t (sigma^2 ~ IG(a, b), then Gaussian), positive if asked
+        (a draw outside redrawn, up to 100 times, then clipped)."""
+        muk, mub = self._along("muk", cell, s), self._along("mub", cell, s)
+        L00, L01, L11 = (self._along(k, cell, s) for k in ("L00", "L01", "L11"))
+        bn = np.maximum(self._along("bn", cell, s), self.b0)
+        det = np.exp(self._along("logdet", cell, s))
+        c00 = np.sqrt(np.maximum(L11 / det, 0.0))
+        c10 = np.where(c00 > 0, -L01 / det / np.where(c00 > 0, c00, 1.0), 0.0)
+        c11 = np.sqrt(np.maximum(L00 / det - c10**2, 0.0))
+
+        def draw(bn, c00, c10, c11, muk, mub):
+            sigma = np.sqrt(bn / rng.gamma(self.a, 1.0, len(bn)))
+            e0, e1 = rng.standard_normal(len(bn)), rng.standard_normal(len(bn))
+            b = mub + sigma * (c10 * e0 + c11 * e1)
+            return muk + sigma * c00 * e0 - self.ubar * b, b
+
+        out = np.column_stack(draw(bn, c00, c10, c11, muk, mub))
+        for _ in range(99 if self.positive else 0):
+            todo = np.flatnonzero((out[:, 0] < 0) | (out[:, 1] < 0))
             if not len(todo):
                 break
+            out[todo] = np.column_stack(draw(*(x[todo] for x in (bn, c00, c10, c11, muk, mub))))
         if self.positive:
             np.maximum(out, 0.0, out=out)
         return out
 
     def samples(self, size, rng):
-        n = self.draw_n(size, rng)
-        beta = self._draw_beta(n, rng)
+        n, cell, s = self.draw_n(size, rng)
+        beta = self._draw_beta(cell, s, rng)
         K, B = self._to_physical(beta[:, 0], beta[:, 1], n)
-        return np.column_stack([K, B, n])
+        return np.column_stack([K, B, n])[rng.permutation(size)]
 
     def reference_samples(self):
         """20,000 draws, seed 0: the summaries' draws (cached)."""
@@ -153,22 +174,25 @@ class Posterior:
 
     def given_b_prior(self, size, rng):
         """Draws of (K, B, n) with B at its prior mean: K | B, n (where B is not identified)."""
-        n = self.draw_n(size, rng)
-        L00, mb = self.at("L00", n), self.at("mb", n)
-        mean = self.at("muk", n) - self.at("L01", n) / L00 * (mb - self.at("mub", n)) - self.ubar * mb
-        bn = np.maximum(self.at("bn", n), self.b0)
-        kp = np.empty(size)
-        todo = np.arange(size)
-        for _ in range(100):
-            sigma = np.sqrt(bn[todo] / rng.gamma(self.a, 1.0, len(todo)) / L00[todo])
-            kp[todo] = mean[todo] + sigma * rng.standard_normal(len(todo))
-            todo = todo[kp[todo] < 0] if self.positive else todo[:0]
+        n, cell, s = self.draw_n(size, rng)
+        L00, mb = self._along("L00", cell, s), self._along("mb", cell, s)
+        mean = (self._along("muk", cell, s) - self._along("L01", cell, s) / L00
+                * (mb - self._along("mub", cell, s)) - self.ubar * mb)
+        bn = np.maximum(self._along("bn", cell, s), self.b0)
+
+        def draw(bn, L00, mean):
+            return mean + np.sqrt(bn / rng.gamma(self.a, 1.0, len(bn)) / L00) * rng.standard_normal(len(bn))
+
+        kp = draw(bn, L00, mean)
+        for _ in range(99 if self.positive else 0):
+            todo = np.flatnonzero(kp < 0)
             if not len(todo):
                 break
+            kp[todo] = draw(bn[todo], L00[todo], mean[todo])
         if self.positive:
             np.maximum(kp, 0.0, out=kp)
         K, B = self._to_physical(kp, mb, n)
-        return np.column_stack([K, B, n])
+        return np.column_stack([K, B, n])[rng.permutation(size)]
 
     def _k_given_b_prior(self):
         """20,000 draws of K given B at its prior mean, seed 1 (cached)."""
@@ -184,15 +208,13 @@ class Posterior:
     def interval(self, level):
         why = self.identification()
         q = [(1.0 - level) / 2.0, (1.0 + level) / 2.0]
-        x = self.reference_samples()
         out = dict.fromkeys("KBn")
         if not why["n"]:
             out["n"] = tuple(float(v) for v in self.n_quantiles(q))
         if not why["B"]:
-            out["B"] = tuple(float(v) for v in np.quantile(x[:, 1], q))
+            out["B"] = self.interval_of("B", level)
         if not why["K"]:
-            k = x[:, 0] if not why["B"] else self._k_given_b_prior()
-            out["K"] = tuple(float(v) for v in np.quantile(k, q))
+            out["K"] = self.interval_of("K", level, given_b_prior=bool(why["B"]))
         return out
 
     def absorbed_rate(self):
@@ -248,7 +270,7 @@ class Posterior:
                         "barely varies; K includes B times the rate")
         elif ratio_b > r:
             why["B"] = f"the data narrow B only to {ratio_b:.2g} of its prior's width"
-        elif wide := _too_wide(*np.quantile(self.reference_samples()[:, 1], Q95)):
+        elif wide := self._too_wide("B", given_b_prior=False):
             cause = ("the rate barely varies apart from the stiffness"
                      if 1.0 - 1.0 / vif >= uncertainty.RATE_CORRELATION2 else
                      "the damping force is too small beside the noise, although the rate varies")
@@ -271,11 +293,22 @@ class Posterior:
         if not why["n"] and (wide := _too_wide(*self.n_quantiles(Q95))):
             why["n"] = wide
             why["K"] = why["K"] or "K is determined only together with n, which is not"
-        k = self.reference_samples()[:, 0] if not why["B"] else self._k_given_b_prior()
         if not why["K"]:
-            why["K"] = _too_wide(*np.quantile(k, Q95))
+            why["K"] = self._too_wide("K", given_b_prior=bool(why["B"]))
         self._why = why
         return dict(why)
+
+    def interval_of(self, name, level, given_b_prior=False):
+        """The equal-tailed ``level`` interval of K or B from the reference draws (cached)."""
+        key = (name, level, given_b_prior)
+        if key not in self._quantiles:
+            q = [(1.0 - level) / 2.0, (1.0 + level) / 2.0]
+            x = self._k_given_b_prior() if given_b_prior else self.reference_samples()[:, "KB".index(name)]
+            self._quantiles[key] = tuple(float(v) for v in np.quantile(x, q))
+        return self._quantiles[key]
+
+    def _too_wide(self, name, given_b_prior):
+        return _too_wide(*self.interval_of(name, 0.95, given_b_prior))
 
     def conditional(self, n):
         j = int(np.clip(np.rint((n - self.grid[0]) / self.h), 0, len(self.grid) - 1))

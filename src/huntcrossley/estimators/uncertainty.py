@@ -153,7 +153,8 @@ def identify(values, info, given_b=None, design=None, *, width=None):
     information matrix ``info`` (3 x 3, in K, B, n). ``given_b``, if given, is the information to
     judge K and n by where B is not identified (they are then judged given B: a method whose
     uncertainty given B differs from the conditional of ``info``, such as a lag of the estimate
-    that B's error dominates, says so here). ``design``, if given, is the data's own information
+    that B's error dominates, says so here), or a function of no arguments returning it (called
+    only there). ``design``, if given, is the data's own information
     (``sum J J^T``), which says whether the rate varies, and at what rate K absorbs B, where
     ``info`` also holds the estimate's lag (whose error correlates K and B whatever the rate did).
 
@@ -189,6 +190,8 @@ def identify(values, info, given_b=None, design=None, *, width=None):
              if rate_info[0, 0] * rate_info[1, 1] > 0.0 else 1.0)
     why = ("the rate barely varies apart from the stiffness" if corr2 >= RATE_CORRELATION2 else
            "the damping force is too small beside the noise, although the rate varies")
+    if reasons["B"] and callable(given_b):
+        given_b = given_b()
     if reasons["B"] and given_b is not None and np.all(np.isfinite(given_b)):
         info = np.asarray(given_b, dtype=float)
     if reasons["B"] and info[0, 0] > 0.0 and rate_info[0, 0] > 0.0:
@@ -240,37 +243,63 @@ class Uncertain:
     def _information(self):
         """:meth:`_hc_information` with the per-parameter inflation of :data:`PARAMETER_INFLATION`
         (of the estimate's information, not of the data's own, ``design``, whose rate it keeps)."""
-        got = self._hc_information()
-        factors = PARAMETER_INFLATION.get(getattr(self, "name", ""))
-        if got is None or factors is None:
-            return got
-        inv = 1.0 / np.sqrt(np.asarray(factors, dtype=float))
-        return (got[0], *(i if i is None else i * np.outer(inv, inv) for i in got[1:3]), *got[3:])
+        return self._judged()[0]
 
     def _identification(self):
-        got = self._information()
+        return self._judged()[1]
+
+    def _remember(self, name, compute):
+        """``compute()`` once per state and setting of the module's limits
+        (:meth:`~huntcrossley._state.State.remember`): health, its reason, the intervals and the
+        identification read the same small matrices on every sample, which from Python cost far
+        more than comparing the state with the one they were worked out for."""
+        state = getattr(self, "_state", None)
+        if state is None:
+            return compute()
+        name_ = getattr(self, "name", "")
+        limits = (IDENTIFIED_WIDTH, CONVERGED_WIDTH, DEGENERATE, RATE_CORRELATION2,
+                  INFLATION.get(name_), PARAMETER_INFLATION.get(name_))
+        return state.remember(name, limits, compute)
+
+    def _assessed(self):
+        """``(health, reason)`` (:meth:`_assess`), once per state."""
+        return self._remember("health", self._assess)
+
+    def _judged(self):
+        """``(information, identification)``, once per state."""
+        return self._remember("identification", self._judge)
+
+    def _judge(self):
+        got = self._hc_information()
+        factors = PARAMETER_INFLATION.get(getattr(self, "name", ""))
+        if got is not None and factors is not None:
+            scale = np.outer(*[1.0 / np.sqrt(np.asarray(factors, dtype=float))] * 2)
+            given_b = got[2] if len(got) > 2 else None
+            if callable(given_b):
+                given_b = given_b()
+            got = (got[0], *(i if i is None else i * scale for i in (got[1], given_b)), *got[3:])
         if got is None:
             why = self._not_identified()
-            return None, None, dict.fromkeys(NAMES, False), dict.fromkeys(NAMES, why)
-        return identify(*got)
+            return got, (None, None, dict.fromkeys(NAMES, False), dict.fromkeys(NAMES, why))
+        return got, identify(*got)
 
     @property
     def identified(self):
         """``{"K": bool, "B": bool, "n": bool}``: which parameters the data determine (module
         docstring)."""
-        return self._identification()[2]
+        return dict(self._identification()[2])
 
     @property
     def identification(self):
         """``{"K": reason, ...}``: why each parameter is not identified (``""`` where it is)."""
-        return self._identification()[3]
+        return dict(self._identification()[3])
 
     @property
     def absorbed_rate(self):
         """The rate ``v`` (m/s) at which K absorbs B where B is not identified: K's interval is
         then of ``K + B v`` (module docstring); None where B is identified or nothing is."""
-        got = self._information()  # once: identify judges B from it too
-        if got is None or identify(*got)[2]["B"]:
+        got = self._information()
+        if got is None or self._identification()[2]["B"]:
             return None
         design = got[3] if len(got) > 3 and got[3] is not None else got[1]
         return float(absorbing_rate(np.asarray(design, dtype=float)))
