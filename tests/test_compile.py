@@ -327,6 +327,40 @@ def test_a_contract_estimators_loops_load_from_the_disk_cache_in_the_next_proces
     assert not any("Bayes" in name for name in other)
 
 
+TELEOP_USE = """
+from numba.core import event
+compiled = []
+class Count(event.Listener):
+    def on_start(self, ev):
+        compiled.append(ev.data["dispatcher"].py_func.__name__)
+    def on_end(self, ev):
+        pass
+event.register("numba:compile", Count())
+from huntcrossley.teleop import simulate_teleop
+from huntcrossley.teleop.setup import TELEOP
+for name in ("chebyshev_kf", "lm"):
+    print(len(simulate_teleop(TELEOP.with_(estimator=name, duration=0.05), monitor=False).t))
+print(" ".join(sorted(set(compiled))) or "-")
+"""
+
+
+def test_the_teleoperators_loop_with_an_estimator_loads_from_the_disk_cache_in_the_next_process():
+    """With a registered estimator on the follower the loop is generated for its steps and cached:
+    the next process compiles no loop (the first, run in the kernels' default cache, compiles only
+    what that cache lacks)."""
+
+    def run():
+        r = subprocess.run([sys.executable, "-c", TELEOP_USE], capture_output=True, text=True,
+                           timeout=900)
+        assert r.returncode == 0, r.stderr
+        lines = r.stdout.split("\n")
+        assert lines[:2] == ["50", "50"]
+        return lines[2]
+
+    run()
+    assert run() == "-"
+
+
 EMPTY_PROBE = """
 from huntcrossley import _compile
 from huntcrossley.report import reproduce

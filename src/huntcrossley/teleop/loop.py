@@ -20,20 +20,22 @@ The components' steps (:mod:`~huntcrossley.teleop.master`, :mod:`~huntcrossley.t
 :mod:`~huntcrossley.teleop.environment`, :mod:`~huntcrossley.teleop.operator`) are compiled
 functions; this loop calls them and a live process calls the very same ones
 (:func:`simulate_stepwise` does it from Python, period by period, as a paced real-time loop would).
-The loop takes a registered estimator's compiled step and export functions as arguments; numba
-cannot cache a function with such arguments across sessions, so with one of them (or a user's
-environment) the loop is compiled in memory once per session, and with GuAPE and the built-in
-environment it is cached on disk.
+With GuAPE and the built-in environment the loop is cached on disk. With a registered estimator
+on the follower it is compiled once per estimator from the loop's own source with the estimator's
+step and export as its globals (:func:`_estimator_drive`), and cached on disk as the estimator's
+own loops are. numba cannot cache a loop that takes compiled functions as arguments across
+sessions, so with a user's environment it is compiled in memory once per session.
 """
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from huntcrossley._compile import loop, static_size
+from huntcrossley._compile import generate, loop, static_size
 from huntcrossley.estimators import Estimator
 from huntcrossley.guape import GuapeGains, unpack_guape
 from huntcrossley.model.chebyshev import ChebyshevBasis
@@ -95,8 +97,9 @@ def _drive(steps, dt, every, master, master_called, follower, guape, guape_calle
     specialisation holds only the code its arguments need. With GuAPE and the built-in
     environment (cached on disk) every step is inlined, the states unpacked once (GuAPE's
     matrices cost a reshape each per unpacking): ``master`` and ``guape`` are given.
-    Otherwise the loop is compiled once per session, and calls the steps (``master_called``,
-    ``guape_called``) so that it stays small.
+    Otherwise it calls the steps (``master_called``, ``guape_called``) so that it stays small,
+    compiled once per estimator and cached (:func:`_estimator_drive`) or, with a user's
+    environment, once per session.
     """
     p = len(size)
     if master is not None:
@@ -181,6 +184,36 @@ def _drive(steps, dt, every, master, master_called, follower, guape, guape_calle
 
 _drive_cached = loop(_drive)
 _drive_fresh = loop(_drive, cache=False)
+
+
+def _estimator_template():
+    """:func:`_drive`'s source as a template for :func:`~huntcrossley._compile.generate`, with
+    ``step`` and ``export`` its globals rather than its arguments: numba caches a loop that takes
+    compiled functions as arguments only for the session, but one that names them as globals on
+    disk. From the one source, so the two cannot drift apart."""
+    head, body = inspect.getsource(_drive).split("):\n", 1)
+    params = [p.strip() for p in head.removeprefix("def _drive(").split(",")]
+    if not head.startswith("def _drive(") or not {"step", "export"} <= set(params):
+        raise RuntimeError("teleop.loop: _drive's signature is not as _estimator_template expects")
+    kept = ", ".join(p for p in params if p not in ("step", "export"))
+    return f"def drive_{{tag}}({kept}):\n" + body.replace("{", "{{").replace("}", "}}")
+
+
+_estimator_drives = {}
+
+
+def _estimator_drive(estimator):
+    """The loop for a registered estimator on the follower and the built-in environment
+    (:func:`_estimator_template`), compiled once for its steps and cached on disk, in the file of
+    the estimator's class, as its own loops are (:func:`~huntcrossley._compile.generate`)."""
+    step, export = estimator.step_kernel[0], estimator.model_kernel[0]
+    if (step, export) not in _estimator_drives:
+        kind = type(estimator)
+        namespace = dict(_drive.__globals__, step=step, export=export)
+        _estimator_drives[step, export] = generate(
+            _estimator_template(), namespace, [("drive", loop)], module=kind.__module__,
+            name=f"{kind.__qualname__}.teleop")["drive"]
+    return _estimator_drives[step, export]
 
 
 def sensor_noise(setup: TeleopSetup, steps=None):
@@ -299,13 +332,18 @@ def simulate_teleop(setup: TeleopSetup = TELEOP, *, gains=None, monitor=True, sc
     else:
         guape = follower.guape.buffer
     cached = guape is not None  # GuAPE and the built-in environment: the loop is cached on disk
-    drive = _drive_cached if cached else _drive_fresh
-    done = drive(steps, s.dt, s.packet_every, master.args if cached else None,
-                 None if cached else master.args, follower.args, guape, called,
-                 static_size(parts.basis.size), monitor, control, *est,
-                 *_environment_args(env, custom_env),
-                 (parts.operator.params, parts.operator.table_array), fwd, bwd, counts, sig, models,
-                 parts.noise)
+    rest = (static_size(parts.basis.size), monitor, control)
+    tail = (*_environment_args(env, custom_env), (parts.operator.params, parts.operator.table_array),
+            fwd, bwd, counts, sig, models, parts.noise)
+    if control is not None and not custom_env:  # the estimator's loop, cached on disk too
+        done = _estimator_drive(follower.estimator)(
+            steps, s.dt, s.packet_every, None, master.args, follower.args, None, None, *rest, est[1],
+            est[3], *tail)
+    else:
+        drive = _drive_cached if cached else _drive_fresh
+        done = drive(steps, s.dt, s.packet_every, master.args if cached else None,
+                     None if cached else master.args, follower.args, guape, called, *rest, *est,
+                     *tail)
     return TeleopRun(setup=s, gains=parts.gains, signals=sig[:done], models=models[:done],
                      theta_true=parts.theta_true, theta_prior=parts.theta_prior,
                      completed=done == steps, schedules=parts.schedules, received=counts,
