@@ -19,9 +19,9 @@ import numpy as np
 
 from huntcrossley import paper
 
-__all__ = ["AHEAD_FIRST", "QUICK_BATTERY", "Study", "battery_study", "chebyshev_reference", "chebyshev_study",
-           "compile_ahead", "comparison_study", "coverage_study", "first_contact", "guape_study",
-           "monte_carlo_study", "teleop_study"]
+__all__ = ["AHEAD_FIRST", "QUICK_BATTERY", "QUICK_TELEOP", "Study", "battery_study", "chebyshev_reference",
+           "chebyshev_study", "compile_ahead", "comparison_study", "coverage_study", "first_contact",
+           "guape_study", "monte_carlo_study", "teleop_study"]
 
 
 @dataclass
@@ -46,12 +46,15 @@ class Study:
 #: what :func:`compile_ahead` compiles first: the joint filters, the costliest to compile, which
 #: the reproduction's comparison comes to after six others (their paper forms share their kernels)
 AHEAD_FIRST = ("ukf", "ekf", "bayes")
+#: the estimators a quick reproduction runs on the teleoperator's follower (a full one: all)
+QUICK_TELEOP = ("chebyshev_kf", "lm")
 
 
 def compile_ahead():
     """Compile the kernels a reproduction uses into the disk cache, ahead of it: the joint filters
     and bayes (:data:`AHEAD_FIRST`), the teleoperator's and GuAPE's, then the other estimators
-    from the last the reproduction needs. On a first run
+    from the last the reproduction needs, then the teleoperator's loop with each estimator on its
+    follower (:data:`QUICK_TELEOP` first). On a first run
     (:func:`huntcrossley._compile.cache_is_empty`) ``huntcrossley reproduce`` runs this in a second
     process while it works, so that two cores compile at once: whichever comes to a kernel second
     loads it from the cache instead of compiling it (two that come to it at once both compile it,
@@ -68,6 +71,7 @@ def compile_ahead():
         est = make(name)
         est.update(0.05, 0.01, 1.0)
         est.run(d, np.full_like(d, 0.01), 300.0 * d**1.5)
+        est.predict_force(0.015, 0.0)
 
     first = [name for name in AHEAD_FIRST if name in ESTIMATORS]
     for name in first:
@@ -77,6 +81,8 @@ def compile_ahead():
     for name in reversed(list(ESTIMATORS)):
         if name not in first:
             estimator(name)
+    for name in dict.fromkeys([*QUICK_TELEOP, *ESTIMATORS]):  # the teleoperator's loop for each
+        simulate_teleop(TELEOP.with_(estimator=name, duration=0.05), monitor=False)
 
 
 def chebyshev_study():
@@ -222,7 +228,7 @@ def teleop_study(quick=False):
     s["jitter_loss"] = degraded.summary()
     s["jitter_loss"]["setting"] = {"jitter": degraded_setup.jitter, "loss": degraded_setup.loss}
 
-    names = ["guape"] + (["chebyshev_kf", "lm"] if quick else list(ESTIMATORS))
+    names = ["guape"] + (list(QUICK_TELEOP) if quick else list(ESTIMATORS))
     study.runs["estimators"] = {name: simulate_teleop(TELEOP.with_(estimator=name), monitor=False)
                                 for name in names}
     for name, r in study.runs["estimators"].items():
