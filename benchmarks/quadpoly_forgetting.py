@@ -1,7 +1,7 @@
 """Quad Poly's Table I force MSE against its forgetting factor, beside the paper's value: the
 paper gives no forgetting factor, and Table I's value lies between this regressor's with the
-default (0.999) and with a shorter memory (docs/paper-notes.md). Deterministic (Table I's
-seeded record); a few seconds.
+default (0.999) and with a shorter memory, which the section III study uses
+(docs/paper-notes.md). Deterministic (Table I's seeded record); a few seconds.
 
     python benchmarks/quadpoly_forgetting.py
 """
@@ -14,6 +14,7 @@ import numpy as np
 
 from huntcrossley import paper
 from huntcrossley.estimators import make
+from huntcrossley.estimators.quadpoly import QuadPoly
 from huntcrossley.experiments.scenarios import COMPARISON, comparison_trajectory
 
 FORGETTING = (0.9995, 0.999, 0.9985, 0.998, 0.997)
@@ -31,7 +32,8 @@ def main(argv=None):
         est = make("quadpoly", forgetting=forgetting)
         history = est.run(traj.d_meas, traj.dd_meas, traj.force_meas)
         mse = float(np.mean((history.predicted[half:] - traj.force[half:]) ** 2))
-        mark = " (the default)" if forgetting == make("quadpoly").forgetting else ""
+        mark = {make("quadpoly").forgetting: " (the default)",
+                QuadPoly.study_forgetting: " (the section III study's)"}.get(forgetting, "")
         print(f"{forgetting:>10g}  {mse:>15.3e}  {'below' if mse <= theirs else 'above'}{mark}")
 
 

@@ -182,6 +182,15 @@ def test_quad_polys_force_mse_brackets_the_papers_by_its_forgetting():
     assert mse[0.998] < theirs < mse[0.999]
 
 
+def test_the_section_iii_studys_quad_poly_is_at_or_below_the_papers_force_mse():
+    """The study runs Quad Poly with the shorter memory of the test above (its
+    ``study_forgetting``): converged, its force MSE at or below Table I's, as the paper's."""
+    result = compare(COMPARISON, ["quadpoly"], keep_history=False)[1]["quadpoly"]
+    row = paper.TABLE_I["Quad Poly"]
+    assert result.converged == row["converged"]
+    assert result.force_mse <= row["force_mse"]
+
+
 def test_an_estimate_no_sample_moved_has_not_converged():
     """Table I's t_c is when the estimate settles; one that never moved (no sample in contact)
     settled at once, yet converged to nothing."""

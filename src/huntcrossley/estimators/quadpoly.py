@@ -163,7 +163,12 @@ class QuadPoly(LinearRegression):
     description = "HC law with d^n replaced by a quadratic c1 d + c2 d^2, by RLS with forgetting"
     paper_row = "Quad Poly"
     figure = 3
-    study_note = "regressor derived here (d^n ~ c1 d + c2 d^2); its fixed-fit floor is {floor:.2e}"
+    study_note = ("regressor derived here (d^n ~ c1 d + c2 d^2), forgetting 0.998 (the paper gives "
+                  "none); its fixed-fit floor is {floor:.2e}")
+    #: the forgetting factor of the section III study: the paper gives none, and Table I's force
+    #: MSE lies between this regressor's with the default and with this shorter memory, the
+    #: largest factor of ``benchmarks/quadpoly_forgetting.py``'s at or below it
+    study_forgetting = 0.998
     parameter_names = ("a1", "a2", "b1", "b2")
     #: judged in the battery by its force error against its regressor's optimum, not by K, B, n
     judged_on = "force"
@@ -174,6 +179,11 @@ class QuadPoly(LinearRegression):
         super().__init__(theta0=np.zeros(4), p0=p0, forgetting=forgetting, r=r, strict=strict)
 
     _records_ranges = True
+
+    @classmethod
+    def study_settings(cls, setup):
+        """The section III study's forgetting factor, :attr:`study_forgetting`."""
+        return {"forgetting": cls.study_forgetting}
 
     def _hc_from_theta(self, theta_rows):
         return self._hc_fit(theta_rows, np.broadcast_to(self.depth_range, (len(theta_rows), 2)))
