@@ -540,20 +540,9 @@ class Estimator(Uncertain):
         return self.excitation()
 
     # --- the estimate -------------------------------------------------------------------------
-    @property
-    def K(self):
-        """Current stiffness estimate (N/m^n)."""
-        return float(self._hc()[0])
-
-    @property
-    def B(self):
-        """Current damping estimate (N s/m^(n+1))."""
-        return float(self._hc()[1])
-
-    @property
-    def n(self):
-        """Current exponent estimate."""
-        return float(self._hc()[2])
+    K = property(lambda self: float(self._hc()[0]), doc="Current stiffness estimate (N/m^n).")
+    B = property(lambda self: float(self._hc()[1]), doc="Current damping estimate (N s/m^(n+1)).")
+    n = property(lambda self: float(self._hc()[2]), doc="Current exponent estimate.")
 
     def _hc(self):
         if not self.estimates_hc:

@@ -48,17 +48,9 @@ class History:
             self._hc = self.derive()
         return self._hc
 
-    @property
-    def K(self):
-        return self._hc_rows()[0]
-
-    @property
-    def B(self):
-        return self._hc_rows()[1]
-
-    @property
-    def n(self):
-        return self._hc_rows()[2]
+    K = property(lambda self: self._hc_rows()[0], doc="Stiffness after each sample (or None).")
+    B = property(lambda self: self._hc_rows()[1], doc="Damping after each sample (or None).")
+    n = property(lambda self: self._hc_rows()[2], doc="Exponent after each sample (or None).")
 
 
 def counts_of(status):
