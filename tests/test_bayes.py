@@ -269,3 +269,32 @@ def test_on_a_constant_speed_ramp_bayes_blames_the_rate():
             f + 0.01 * f.max() * rng.standard_normal(t.size))
     assert not est.identified["B"]
     assert "the rate barely varies" in est.identification["B"], est.identification["B"]
+
+
+def test_health_from_the_deciding_draws_is_the_verdict_of_the_reference_draws():
+    from huntcrossley.estimators import Estimator
+    from huntcrossley.estimators.posterior import ROUGH, ROUGH_MARGIN, relative_width
+    from huntcrossley.experiments.calibration import MATERIALS, CoveragePoint
+
+    verdicts = set()
+    for material in MATERIALS:
+        d, dd, f, _ = CoveragePoint(material=material, seed=3, duration=3.0).record()
+        est = make("bayes")
+        start = 0
+        for stop in (150, 400, 1000, 3000):
+            est.run(d[start:stop], dd[start:stop], f[start:stop])
+            start = stop
+            precise = Estimator._assess(est)  # every decision from the 20,000 reference draws
+            assert est.health == precise[0], (material, stop)
+            assert est.health_reason.startswith(precise[1]), (material, stop)  # + running findings
+            verdicts.add(est.health)
+            p = est._posterior()
+            for name, given_b in (("K", False), ("B", False), ("K", True)):
+                reference = relative_width(*p.interval_of(name, 0.95, given_b))
+                rng = np.random.default_rng(11)
+                draws = p.given_b_prior(ROUGH, rng) if given_b else p.samples(ROUGH, rng)
+                x = draws[:, "KB".index(name)]
+                rough = relative_width(*np.quantile(x, [0.025, 0.975]))
+                # the margin is several times what the rough widths err by
+                assert abs(rough / reference - 1.0) < ROUGH_MARGIN / 2, (material, stop, name)
+    assert {"converged", "partial"} <= verdicts

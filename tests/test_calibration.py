@@ -118,6 +118,20 @@ def test_the_standardised_error_reads_an_interval_as_centre_plus_minus_z_sd():
     table = coverage_table(rows)["lm"]
     assert table["K"]["z_rms"] == pytest.approx(math.sqrt(3.0))
     assert table["B"]["z_rms"] is None and table["n"]["z_rms"] is None
+    assert table["K"]["z_rms_chance"] == pytest.approx((0.2682, 1.7653), abs=5e-4)  # sqrt(chi2(3) / 3)
+    assert table["B"]["z_rms_chance"] is None
+
+
+@pytest.mark.parametrize("runs", [20, 40, 80])
+def test_the_chance_range_of_the_rms_holds_95_percent_of_right_widths_rms(runs):
+    from huntcrossley.experiments.calibration import chance_range
+
+    # independent: the RMS of standard normal errors (intervals of the right width), drawn
+    rms = np.sqrt(np.mean(np.random.default_rng(runs).standard_normal((40_000, runs)) ** 2, axis=1))
+    lo, hi = chance_range(runs)
+    assert np.mean(rms < lo) == pytest.approx(0.025, abs=0.003)
+    assert np.mean(rms > hi) == pytest.approx(0.025, abs=0.003)
+    assert chance_range(0) is None
 
 
 @pytest.mark.parametrize("method", ["ekf", "ukf"])

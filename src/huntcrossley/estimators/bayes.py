@@ -414,6 +414,16 @@ class Bayes(Estimator):
         return self._remember("posterior", lambda: Posterior(
             self._state.views, self.grid, self.positive, self.identify_ratio, self._prior_sd_n()))
 
+    def _assess(self):
+        """The verdict from the posterior's deciding draws (:meth:`Posterior.deciding`: health after
+        every sample, at a tenth of the cost); the reason, when read, from the reference draws."""
+        if not self.ready:
+            return super()._assess()
+        with self._posterior().deciding():
+            verdict = super()._assess()[0]
+        full = super()._assess
+        return verdict, lambda: full()[1]
+
     def _prior_sd_n(self):
         if self.n_prior is None:
             return (self.n_range[1] - self.n_range[0]) / math.sqrt(12.0)

@@ -8,6 +8,7 @@ The equations are in :mod:`huntcrossley.estimators.bayes`. Everything here is Nu
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 
 import numpy as np
 from scipy.special import gammaln
@@ -21,6 +22,10 @@ __all__ = ["Posterior", "VIF_LIMIT_B", "relative_width"]
 VIF_LIMIT_B = 1000.0
 #: points of the fine grid of n, and the draws behind the posterior's summaries
 FINE, REFERENCE = 2001, 20000
+#: the draws behind the decisions health takes after every sample (:meth:`Posterior.deciding`),
+#: and how near a limit of width their interval's width sends the decision to the reference draws
+#: (their width errs by at most about 7 %, 3 sd, beside the reference's)
+ROUGH, ROUGH_MARGIN = 2000, 0.25
 #: the probabilities of an equal-tailed 95 % interval, the level identification is judged at
 Q95 = (0.025, 0.975)
 
@@ -60,28 +65,40 @@ class Posterior:
                   "A22": A11 + 2.0 * u * A01 + u * u * A00}
         self._node_L = self.q["lp"] + self.q["l0"] - 0.5 * self.q["logdet"] - self.a * np.log(bn)
         self._fine()
-        self._reference = self._conditional_k = self._why = self._cells = None
-        self._tables, self._quantiles = {}, {}
+        self._reference = self._conditional_k = self._cells = None
+        self._tables, self._quantiles, self._why = {}, {}, {}
+        self._rough = False
 
     # --- between nodes ------------------------------------------------------------------------
-    def at(self, name, n):
+    def at(self, name, n, weights=None):
         """Quantity ``name`` at exponents ``n``, interpolated by the cubic through the four nodes
-        about each (the quadratic through three at a grid of three)."""
-        n = np.asarray(n, dtype=float)
-        G, y = len(self.grid), self.q[name]
+        about each (the quadratic through three at a grid of three); ``weights``, the
+        interpolation's at ``n`` (:meth:`_weights`), where several quantities are read there."""
+        k, weights = weights or self._weights(n)
+        y = self.q[name]
+        out = weights[0] * y[k - 1] + weights[1] * y[k] + weights[2] * y[k + 1]
+        return out + weights[3] * y[k + 2] if len(weights) > 3 else out
+
+    def _weights(self, n):
+        """The interpolation's nodes and weights at ``n``."""
+        m = np.asarray(n, dtype=float)
+        G = len(self.grid)
         if G < 4:
-            k = np.clip(np.rint((n - self.grid[0]) / self.h).astype(int), 1, G - 2)
-            t = (n - self.grid[k]) / self.h
-            return 0.5 * t * (t - 1.0) * y[k - 1] + (1.0 - t * t) * y[k] + 0.5 * t * (t + 1.0) * y[k + 1]
-        k = np.clip(np.floor((n - self.grid[0]) / self.h).astype(int), 1, G - 3)
-        t = (n - self.grid[k]) / self.h  # nodes k-1, k, k+1, k+2 at t = -1, 0, 1, 2
-        return (-t * (t - 1.0) * (t - 2.0) / 6.0 * y[k - 1] + (t + 1.0) * (t - 1.0) * (t - 2.0) / 2.0 * y[k]
-                - (t + 1.0) * t * (t - 2.0) / 2.0 * y[k + 1] + (t + 1.0) * t * (t - 1.0) / 6.0 * y[k + 2])
+            k = np.clip(np.rint((m - self.grid[0]) / self.h).astype(int), 1, G - 2)
+            t = (m - self.grid[k]) / self.h
+            got = k, (0.5 * t * (t - 1.0), 1.0 - t * t, 0.5 * t * (t + 1.0))
+        else:
+            k = np.clip(np.floor((m - self.grid[0]) / self.h).astype(int), 1, G - 3)
+            t = (m - self.grid[k]) / self.h  # nodes k-1, k, k+1, k+2 at t = -1, 0, 1, 2
+            got = k, (-t * (t - 1.0) * (t - 2.0) / 6.0, (t + 1.0) * (t - 1.0) * (t - 2.0) / 2.0,
+                      -(t + 1.0) * t * (t - 2.0) / 2.0, (t + 1.0) * t * (t - 1.0) / 6.0)
+        return got
 
     def log_density_n(self, n):
         """The posterior log density of n (unnormalised)."""
-        bn = np.maximum(self.at("bn", n), self.b0)
-        return self.at("lp", n) + self.at("l0", n) - 0.5 * self.at("logdet", n) - self.a * np.log(bn)
+        w = self._weights(n)
+        bn = np.maximum(self.at("bn", n, w), self.b0)
+        return self.at("lp", n, w) + self.at("l0", n, w) - 0.5 * self.at("logdet", n, w) - self.a * np.log(bn)
 
     def _fine(self):
         """The posterior of n on a fine grid, zoomed in until its mass spans many points."""
@@ -130,7 +147,9 @@ class Posterior:
     def _table(self, name):
         """Quantity ``name`` on the fine grid of n (cached)."""
         if name not in self._tables:
-            self._tables[name] = self.at(name, self.fine_n)
+            if "weights" not in self._tables:
+                self._tables["weights"] = self._weights(self.fine_n)
+            self._tables[name] = self.at(name, self.fine_n, self._tables["weights"])
         return self._tables[name]
 
     def _draw_beta(self, cell, s, rng):
@@ -232,8 +251,8 @@ class Posterior:
 
     def mode(self):
         n = self.fine_n
-        score = (self.log_density_n(n) + 0.5 * self.at("logdet", n)
-                 - np.log(np.maximum(self.at("bn", n), self.b0)) + 2.0 * n * self.ln_c)
+        score = (self.log_density_n(n) + 0.5 * self._table("logdet")
+                 - np.log(np.maximum(self._table("bn"), self.b0)) + 2.0 * n * self.ln_c)
         i = int(np.argmax(score))
         kp, bp = float(self.at("muk", n[i])), float(self.at("mub", n[i]))
         u = self.ubar
@@ -250,15 +269,28 @@ class Posterior:
         K, B = self._to_physical(kp, bp, n[i])
         return [float(K), float(B), float(n[i])]
 
+    @contextmanager
+    def deciding(self):
+        """Within it, K's and B's 95 % intervals come from :data:`ROUGH` draws wherever their width
+        lies far enough from the limits (identified, converged) to decide as the reference draws
+        would: health's verdict after each sample, at a tenth of the cost. The intervals a user is
+        shown, and the numbers a reason quotes, are the reference's."""
+        self._rough = True
+        try:
+            yield self
+        finally:
+            self._rough = False
+
     def identification(self):
         """{"K", "B", "n"}: "" where identified, else why not (bayes module docstring)."""
-        if self._why is not None:
-            return dict(self._why)
+        if self._rough in self._why:
+            return dict(self._why[self._rough])
         n = self.fine_n[int(np.argmax(self.fine_w))]
-        L00, L01, L11 = (float(self.at(k, n)) for k in ("L00", "L01", "L11"))
-        lk, lb = float(self.at("lk", n)), float(self.at("lb", n))
-        A00, A22, gram = (max(float(self.at(k, n)), 0.0) for k in ("A00", "A22", "gram"))
-        det = math.exp(float(self.at("logdet", n)))
+        w = self._weights(n)
+        L00, L01, L11 = (float(self.at(k, n, w)) for k in ("L00", "L01", "L11"))
+        lk, lb = float(self.at("lk", n, w)), float(self.at("lb", n, w))
+        A00, A22, gram = (max(float(self.at(k, n, w)), 0.0) for k in ("A00", "A22", "gram"))
+        det = math.exp(float(self.at("logdet", n, w)))
         why = dict.fromkeys("KBn", "")
         r, u = self.ratio, self.ubar
         # the variance inflation of the damping column d^n dd against the elastic d^n, uncentred
@@ -295,17 +327,34 @@ class Posterior:
             why["K"] = why["K"] or "K is determined only together with n, which is not"
         if not why["K"]:
             why["K"] = self._too_wide("K", given_b_prior=bool(why["B"]))
-        self._why = why
+        self._why[self._rough] = why
         return dict(why)
 
     def interval_of(self, name, level, given_b_prior=False):
-        """The equal-tailed ``level`` interval of K or B from the reference draws (cached)."""
+        """The equal-tailed ``level`` interval of K or B from the reference draws (cached); within
+        :meth:`deciding`, from fewer draws where they decide alike."""
+        if self._rough and level == 0.95:
+            rough = self._rough_interval(name, given_b_prior)
+            width = relative_width(*rough)
+            if all(abs(width - limit) > ROUGH_MARGIN * limit
+                   for limit in (uncertainty.IDENTIFIED_WIDTH, uncertainty.CONVERGED_WIDTH)):
+                return rough
         key = (name, level, given_b_prior)
         if key not in self._quantiles:
             q = [(1.0 - level) / 2.0, (1.0 + level) / 2.0]
             x = self._k_given_b_prior() if given_b_prior else self.reference_samples()[:, "KB".index(name)]
             self._quantiles[key] = tuple(float(v) for v in np.quantile(x, q))
         return self._quantiles[key]
+
+    def _rough_interval(self, name, given_b_prior):
+        """K's or B's 95 % interval from :data:`ROUGH` draws, seed 2 (cached)."""
+        key = ("rough", given_b_prior)
+        if key not in self._quantiles:
+            rng = np.random.default_rng(2)
+            x = self.given_b_prior(ROUGH, rng) if given_b_prior else self.samples(ROUGH, rng)
+            self._quantiles[key] = np.quantile(x[:, :2], Q95, axis=0)
+        i = "KB".index(name)
+        return float(self._quantiles[key][0, i]), float(self._quantiles[key][1, i])
 
     def _too_wide(self, name, given_b_prior):
         return _too_wide(*self.interval_of(name, 0.95, given_b_prior))

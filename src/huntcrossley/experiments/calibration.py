@@ -27,7 +27,7 @@ import numpy as np
 
 from huntcrossley._validate import MAX_INT, InputError, nonnegative, positive
 
-__all__ = ["HC_METHODS", "MATERIALS", "CoveragePoint", "coverage_rows", "coverage_table",
+__all__ = ["HC_METHODS", "MATERIALS", "CoveragePoint", "chance_range", "coverage_rows", "coverage_table",
            "format_coverage", "interval_truth", "standardised_error"]
 
 #: the K, B, n estimators whose intervals the study judges
@@ -207,7 +207,21 @@ def coverage_table(rows):
             c["fraction_interval"] = _binomial_interval(c["covered"], c["identified"])
             z = c.pop("z")
             c["z_rms"] = float(np.sqrt(np.mean(np.square(z)))) if z else None
+            c["z_rms_chance"] = chance_range(len(z))
     return table
+
+
+def chance_range(runs, level=0.95):
+    """Where the RMS of ``runs`` standardised errors falls with probability ``level`` when the
+    intervals have the right width: the sum of their squares is then chi-squared with ``runs``
+    degrees of freedom. Over 40 runs it is about 0.78 to 1.22, so an RMS of 1.2 there is chance,
+    not a narrow interval. None for no runs."""
+    from scipy.stats import chi2
+
+    if runs == 0:
+        return None
+    tail = (1 - level) / 2
+    return (math.sqrt(chi2.ppf(tail, runs) / runs), math.sqrt(chi2.ppf(1 - tail, runs) / runs))
 
 
 def _given(value, numbers=False):
@@ -235,9 +249,16 @@ def format_coverage(table):
         lines.append(f"{m:17s}" + "".join(f"{cell(e[k]):>22s}" for k in PARAMETERS)
                      + f"{e['converged']:>13d} ({e['converged_wrong']})")
     lines.append("RMS of (centre - truth) / sd, sd = half-width / 1.96 (1: intervals of the right "
-                 "width; below 1 too wide, above too narrow)")
-    lines.append(f"{'method':17s}" + "".join(f"{k:>8s}" for k in PARAMETERS))
+                 "width; below 1 too wide, above too narrow), and in brackets the range 95 % of "
+                 "such RMSs over as many runs fall in where the widths are right")
+    lines.append(f"{'method':17s}" + "".join(f"{k:>19s}" for k in PARAMETERS))
+
+    def width(c):
+        if c["z_rms"] is None:
+            return "-"
+        lo, hi = c["z_rms_chance"]
+        return f"{c['z_rms']:.2f} [{lo:.2f}-{hi:.2f}]"
+
     for m, e in table.items():
-        lines.append(f"{m:17s}" + "".join(
-            f"{'-' if e[k]['z_rms'] is None else format(e[k]['z_rms'], '.2f'):>8s}" for k in PARAMETERS))
+        lines.append(f"{m:17s}" + "".join(f"{width(e[k]):>19s}" for k in PARAMETERS))
     return "\n".join(lines)

@@ -274,7 +274,8 @@ def exp_coverage(out, quick):
     ex.columns = ("method", "K: covered / identified (fraction [95 %])", "B: covered / identified",
                   "n: covered / identified", "ended 'converged'",
                   "'converged' with the truth outside the 99.9 % interval",
-                  "RMS of error / sd, K, B, n (1: intervals of the right width; below, too wide)")
+                  "RMS of error / sd, K, B, n (1: intervals of the right width; below, too wide), "
+                  "in brackets the range right widths give by chance over as many runs")
 
     def cell(c):
         if c["fraction"] is None:
@@ -284,7 +285,7 @@ def exp_coverage(out, quick):
                 f"[{_whole_percent(lo)}, {_whole_percent(hi)}])")
 
     for m, e in table.items():
-        widths = ", ".join("-" if e[k].get("z_rms") is None else f"{e[k]['z_rms']:.2f}" for k in "KBn")
+        widths = ", ".join(_z_rms_cell(e[k]) for k in "KBn")
         ex.rows.append([m, cell(e["K"]), cell(e["B"]), cell(e["n"]), f"{e['converged']} of {e['runs']}",
                         f"{e['converged_wrong']} of {e['converged']}", widths])
         for k in ("K", "B", "n"):
@@ -493,6 +494,15 @@ def exp_monte_carlo(out, quick):
             "a regression's theta, not K, B and n). Notice where the dashed truth "
             "falls against each box: a box away from it is a bias, not noise.")
     return ex
+
+
+def _z_rms_cell(c):
+    """A parameter's RMS standardised error with the range right widths give by chance (a dash
+    where it was never identified)."""
+    if c.get("z_rms") is None:
+        return "-"
+    chance = c.get("z_rms_chance")
+    return f"{c['z_rms']:.2f}" + ("" if chance is None else f" [{chance[0]:.2f}, {chance[1]:.2f}]")
 
 
 EXPERIMENTS = [
