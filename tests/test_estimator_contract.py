@@ -111,6 +111,41 @@ def test_model_health_and_step_kernel(example, name):
     assert not np.any(est.theta == 12345.0)  # theta is a copy for every estimator
 
 
+@pytest.mark.parametrize("name", NAMES)
+def test_every_estimator_pickles_and_goes_on_as_the_original(example, name):
+    import copy
+    import pickle
+
+    d, dd, f = record(3000)
+    est = make(name)
+    est.run(d[:1500], dd[:1500], f[:1500])
+    twins = [pickle.loads(pickle.dumps(est)), copy.deepcopy(est)]
+    assert all(t._state.buffer is not est._state.buffer for t in twins)
+    rest = est.run(d[1500:], dd[1500:], f[1500:])
+    for twin in twins:
+        got = twin.run(d[1500:], dd[1500:], f[1500:])
+        np.testing.assert_array_equal(got.theta, rest.theta)
+        np.testing.assert_array_equal(got.predicted, rest.predicted)
+        assert twin.counts == est.counts and estimator_health(twin) == estimator_health(est)
+
+
+def test_a_pickled_estimator_goes_on_in_another_process(tmp_path):
+    import pickle
+
+    d, dd, f = record(3000)
+    est = make("ekf")
+    est.run(d[:1500], dd[:1500], f[:1500])
+    (tmp_path / "ekf.pickle").write_bytes(pickle.dumps(est))
+    np.save(tmp_path / "rest.npy", np.stack([d[1500:], dd[1500:], f[1500:]]))
+    code = ("import pickle, sys, numpy as np; p = sys.argv[1]; "
+            "est = pickle.loads(open(p + '/ekf.pickle', 'rb').read()); "
+            "d, dd, f = np.load(p + '/rest.npy'); np.save(p + '/theta.npy', est.run(d, dd, f).theta)")
+    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    here = est.run(d[1500:], dd[1500:], f[1500:]).theta
+    np.testing.assert_array_equal(np.load(tmp_path / "theta.npy"), here)
+
+
 @pytest.fixture(scope="module")
 def study(example):
     from huntcrossley.experiments.comparison import compare

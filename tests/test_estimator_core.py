@@ -45,6 +45,21 @@ def test_layout_lays_fields_out_in_one_buffer():
     assert views.P[1, 2] == 7.0 and settings.lam == 0.99
     with pytest.raises(TypeError, match="needs sizes"):
         layout.allocate()
+    # pickled, the views are made again on the buffer, not copied beside it
+    import pickle
+
+    again = pickle.loads(pickle.dumps(state))
+    np.testing.assert_array_equal(again.buffer, state.buffer)
+    assert all(np.shares_memory(view, again.buffer) for view in again.views)
+    again.views.P[1, 2] = 8.0
+    assert layout.unpack(again.buffer, 4)[0].P[1, 2] == 8.0 and s.P[1, 2] == 7.0
+    assert again.settings == {"lam": 0.99, "q": 1e-3} and len(again.persistent) == len(state.persistent)
+    from huntcrossley._state import _restore_state
+
+    with pytest.raises(InputError, match="is not the one the state was pickled with"):
+        _restore_state(layout.key, (4,), state.buffer[:-1])
+    with pytest.raises(InputError, match="cannot be imported here"):
+        _restore_state(("no_such_module_here", "Probe"), (4,), state.buffer)
 
 
 def settable(est):

@@ -32,6 +32,7 @@ views) and a warning says so.
 from __future__ import annotations
 
 import collections
+import importlib
 import math
 import warnings
 
@@ -118,14 +119,22 @@ class State:
     after it, and nothing carries over in the scratch from one call to the next.
     """
 
-    __slots__ = ("buffer", "views", "persistent", "_names", "_memos")
+    __slots__ = ("buffer", "views", "persistent", "_names", "_memos", "_layout", "_sizes")
 
-    def __init__(self, buffer, views, persistent, names):
+    def __init__(self, buffer, views, persistent, names, layout=None, sizes=()):
         self.buffer = buffer
         self.views = views
         self.persistent = buffer[:persistent]
         self._names = names
         self._memos = {}
+        self._layout, self._sizes = layout, tuple(sizes)
+
+    def __reduce__(self):
+        # the views are rebuilt on the buffer (pickled, they would be copies sharing nothing);
+        # the layout is named by its module and name, which make it again when imported
+        if self._layout is None:
+            raise TypeError("a State made without its Layout cannot be pickled")
+        return _restore_state, (self._layout.key, self._sizes, self.buffer)
 
     def remember(self, name, extra, compute):
         """``compute()``, worked out once while the whole buffer and ``extra`` (anything else the
@@ -158,6 +167,31 @@ class State:
     def restore(self, snapshot):
         """Put back a :meth:`snapshot`."""
         self.persistent[:] = snapshot
+
+
+def _restore_state(key, sizes, buffer):
+    """A pickled :class:`State` again: its layout's :meth:`Layout.allocate`, the buffer put in."""
+    module, name = key
+    if key not in _LAYOUTS:
+        try:
+            importlib.import_module(module)
+        except ImportError as exc:
+            raise InputError(f"state layout {name!r}: its module {module} cannot be imported "
+                             f"here ({exc})") from None
+    layout = _LAYOUTS.get(key)
+    if layout is None:
+        raise InputError(f"no state layout {name!r} in {module}: the state was pickled by another "
+                         "version of the code")
+    state = layout.allocate(**dict(zip(layout.sizes, sizes, strict=True)))
+    if state.buffer.shape != np.shape(buffer):
+        raise InputError(f"state layout {name!r} of {module} is not the one the state was pickled "
+                         f"with ({len(buffer)} values, the layout has {len(state.buffer)})")
+    state.buffer[:] = buffer
+    return state
+
+
+#: every layout made, by (module, name): what a pickled state names
+_LAYOUTS = {}
 
 
 def _dims(shape):
@@ -212,6 +246,8 @@ class Layout:
         self._unpack_python, self.persistent = self._generate()
         kernel = self._generate(compiled=_INTERNALS is not None)[0]
         self.unpack = njit(inline="always", error_model="numpy")(kernel)
+        self.key = (module, name)
+        _LAYOUTS[self.key] = self
 
     def _generate(self, compiled=False):
         """Source of ``unpack``. The state proper comes first, then the bookkeeping, then the
@@ -281,7 +317,8 @@ class Layout:
         values = [int(sizes[k]) for k in self.sizes]
         buffer = np.zeros(self.size(**sizes))
         persistent = eval(self.persistent, {}, dict(zip(self.sizes, values, strict=True)))
-        return State(buffer, self._unpack_python(buffer, *values)[0], persistent, self.setting_names)
+        return State(buffer, self._unpack_python(buffer, *values)[0], persistent, self.setting_names,
+                     self, values)
 
 
 class StateField:

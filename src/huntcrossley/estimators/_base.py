@@ -558,6 +558,15 @@ class Estimator(Uncertain):
     def _hc_from_record(self, theta_rows, extra):
         return self._hc_from_theta(theta_rows)
 
+    def __getstate__(self):
+        """Pickled: the settings and the state; the kernels bound to it are bound again."""
+        return {k: v for k, v in vars(self).items() if not callable(v)}
+
+    def __setstate__(self, attrs):
+        self.__dict__.update(attrs)
+        self._init_state()
+        self._state.buffer[:] = attrs["_state"].buffer
+
     def __repr__(self):
         est = (
             f"K={self.K:.4g}, B={self.B:.4g}, n={self.n:.4g}"
