@@ -78,16 +78,20 @@ def data_step(M, M2, score, sigma2, keep=None):
     M = np.asarray(M, dtype=float)
     M = 0.5 * (M + M.T)
     p = len(M)
-    idx = np.arange(p) if keep is None else np.asarray(keep)
-    sub = M[np.ix_(idx, idx)]
-    d = np.diag(sub)
-    if not (np.all(np.isfinite(M)) and np.all(d > 0.0) and math.isfinite(sigma2)):
+    sub = M if keep is None else M[np.ix_(keep, keep)]
+    d = sub.diagonal()
+    if not (np.isfinite(M).all() and (d > 0.0).all() and math.isfinite(sigma2)):
         return None
     scale = np.sqrt(d)
-    w, v = np.linalg.eigh(sub / np.outer(scale, scale))
+    outer = scale[:, None] * scale
+    w, v = np.linalg.eigh(sub / outer)
     good = w > 1e-12 * w[-1]
-    pinv = np.zeros((p, p))
-    pinv[np.ix_(idx, idx)] = (v[:, good] / w[good]) @ v[:, good].T / np.outer(scale, scale)
+    inv = ((v / w) @ v.T if good.all() else (v[:, good] / w[good]) @ v[:, good].T) / outer
+    if keep is None:
+        pinv = inv
+    else:
+        pinv = np.zeros((p, p))
+        pinv[np.ix_(keep, keep)] = inv
     step = pinv @ np.asarray(score, dtype=float)
     return step, sigma2 * pinv @ np.asarray(M2, dtype=float) @ pinv
 
@@ -96,21 +100,30 @@ def information_of(cov):
     """The information matrix (inverse covariance) of a covariance, through its eigenvalues: a
     direction of zero or non-finite variance gets none (a covariance that is not finite: None)."""
     cov = np.asarray(cov, dtype=float)
-    if not np.all(np.isfinite(cov)):
+    if not np.isfinite(cov).all():
         return None
     cov = 0.5 * (cov + cov.T)
-    scale = np.sqrt(np.clip(np.diag(cov), 1e-300, None))
-    w, v = np.linalg.eigh(cov / np.outer(scale, scale))
+    scale = np.sqrt(np.maximum(cov.diagonal(), 1e-300))
+    outer = scale[:, None] * scale
+    w, v = np.linalg.eigh(cov / outer)
+    if w[0] > 1e-14 * max(w[-1], 1e-300):  # every direction has variance: the plain inverse
+        return (v / w) @ v.T / outer
     inv = np.where(w > 1e-14 * max(w[-1], 1e-300), 1.0 / np.where(w > 0, w, 1.0), 0.0)
-    return (v * inv) @ v.T / np.outer(scale, scale)
+    return (v * inv) @ v.T / outer
 
 
 def _marginal(info):
     """Marginal variances of an information matrix, and each one's variance inflation (marginal
     over conditional); inf where the information is degenerate."""
     info = 0.5 * (info + info.T)
-    d = np.diag(info).copy()
+    d = info.diagonal().copy()
     p = len(d)
+    if (d > 0.0).all():  # the common case: every parameter informed, the information regular
+        scale = np.sqrt(d)
+        w, v = np.linalg.eigh(info / (scale[:, None] * scale))
+        if w[0] > 1e-12:
+            inflation = ((v / w) * v).sum(axis=1)  # the diagonal of the normalised inverse
+            return inflation / d, inflation
     var, vif = np.full(p, math.inf), np.full(p, math.inf)
     ok = d > 0.0
     if not ok.any():
