@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import logging
 import os
 import time
@@ -279,15 +280,20 @@ def _compute(spec, st, todo, summary, report, workers, scheduler, client, proces
         raise
     finally:
         # the teardown of a cluster of our own: its comms may close under a message in flight
-        # (an inproc CommClosedError, logged with its traceback) after every result is stored
-        logger = logging.getLogger("distributed")
-        level = logger.level
+        # (an inproc CommClosedError, logged with its traceback) after every result is stored,
+        # and, on a loaded machine, a comm's timed-out future is collected unread (asyncio's
+        # "Future exception was never retrieved"); both only after every result is stored
+        loggers = [logging.getLogger(name) for name in ("distributed", "asyncio")]
+        levels = [logger.level for logger in loggers]
         if cluster is not None:
-            logger.setLevel(logging.CRITICAL + 1)
+            for logger in loggers:
+                logger.setLevel(logging.CRITICAL + 1)
         try:
             if own_client is not None:
                 own_client.close()
             if cluster is not None:
                 cluster.close()
+                gc.collect()  # the teardown's unread futures reported (silenced) now, not later
         finally:
-            logger.setLevel(level)
+            for logger, level in zip(loggers, levels, strict=True):
+                logger.setLevel(level)
