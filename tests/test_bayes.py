@@ -276,7 +276,7 @@ def test_health_from_the_deciding_draws_is_the_verdict_of_the_reference_draws():
     from huntcrossley.estimators.posterior import ROUGH, ROUGH_MARGIN, relative_width
     from huntcrossley.experiments.calibration import MATERIALS, CoveragePoint
 
-    verdicts = set()
+    verdicts, rough_used = set(), 0
     for material in MATERIALS:
         d, dd, f, _ = CoveragePoint(material=material, seed=3, duration=3.0).record()
         est = make("bayes")
@@ -289,6 +289,11 @@ def test_health_from_the_deciding_draws_is_the_verdict_of_the_reference_draws():
             assert est.health_reason.startswith(precise[1]), (material, stop)  # + running findings
             verdicts.add(est.health)
             p = est._posterior()
+            rough_used += any(k[0] == "rough" for k in p._quantiles)
+            # the intervals shown are the reference draws', whatever health drew before
+            untouched = make("bayes")
+            untouched.run(d[:stop], dd[:stop], f[:stop])
+            assert est.interval() == untouched.interval(), (material, stop)
             for name, given_b in (("K", False), ("B", False), ("K", True)):
                 reference = relative_width(*p.interval_of(name, 0.95, given_b))
                 rng = np.random.default_rng(11)
@@ -297,4 +302,4 @@ def test_health_from_the_deciding_draws_is_the_verdict_of_the_reference_draws():
                 rough = relative_width(*np.quantile(x, [0.025, 0.975]))
                 # the margin is several times what the rough widths err by
                 assert abs(rough / reference - 1.0) < ROUGH_MARGIN / 2, (material, stop, name)
-    assert {"converged", "partial"} <= verdicts
+    assert {"converged", "partial"} <= verdicts and rough_used >= 8  # of 16 states

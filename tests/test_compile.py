@@ -336,9 +336,10 @@ class Count(event.Listener):
     def on_end(self, ev):
         pass
 event.register("numba:compile", Count())
+import sys
 from huntcrossley.teleop import simulate_teleop
 from huntcrossley.teleop.setup import TELEOP
-for name in ("chebyshev_kf", "lm"):
+for name in sys.argv[1].split(","):
     print(len(simulate_teleop(TELEOP.with_(estimator=name, duration=0.05), monitor=False).t))
 print(" ".join(sorted(set(compiled))) or "-")
 """
@@ -347,18 +348,19 @@ print(" ".join(sorted(set(compiled))) or "-")
 def test_the_teleoperators_loop_with_an_estimator_loads_from_the_disk_cache_in_the_next_process():
     """With a registered estimator on the follower the loop is generated for its steps and cached:
     the next process compiles no loop (the first, run in the kernels' default cache, compiles only
-    what that cache lacks)."""
+    what that cache lacks), also for another estimator that steps with the same kernels
+    (chebyshev_rls, chebyshev_kf's: the loop is named after the class that owns them)."""
 
-    def run():
-        r = subprocess.run([sys.executable, "-c", TELEOP_USE], capture_output=True, text=True,
-                           timeout=900)
+    def run(names):
+        r = subprocess.run([sys.executable, "-c", TELEOP_USE, names], capture_output=True,
+                           text=True, timeout=900)
         assert r.returncode == 0, r.stderr
         lines = r.stdout.split("\n")
         assert lines[:2] == ["50", "50"]
         return lines[2]
 
-    run()
-    assert run() == "-"
+    run("chebyshev_kf,lm")
+    assert run("chebyshev_rls,lm") == "-"
 
 
 EMPTY_PROBE = """

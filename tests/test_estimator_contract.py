@@ -119,11 +119,18 @@ def test_every_estimator_pickles_and_goes_on_as_the_original(example, name):
     d, dd, f = record(3000)
     est = make(name)
     est.run(d[:1500], dd[:1500], f[:1500])
+    est.note = math.sqrt  # an attribute of the user's that is a function is kept
     twins = [pickle.loads(pickle.dumps(est)), copy.deepcopy(est)]
-    assert all(t._state.buffer is not est._state.buffer for t in twins)
-    rest = est.run(d[1500:], dd[1500:], f[1500:])
+    for twin in twins:  # bound to their own buffers, both the step and the export
+        assert twin._state.buffer is not est._state.buffer and twin.note is math.sqrt
+        assert twin.step_kernel[1][0] is twin._state.buffer
+        assert twin.model_kernel[1][0] is twin._state.buffer
+    # sample by sample (the bound step) and then as a record
+    here = [est.update(float(d[k]), float(dd[k]), float(f[k])) for k in range(1500, 1700)]
+    rest = est.run(d[1700:], dd[1700:], f[1700:])
     for twin in twins:
-        got = twin.run(d[1500:], dd[1500:], f[1500:])
+        assert [twin.update(float(d[k]), float(dd[k]), float(f[k])) for k in range(1500, 1700)] == here
+        got = twin.run(d[1700:], dd[1700:], f[1700:])
         np.testing.assert_array_equal(got.theta, rest.theta)
         np.testing.assert_array_equal(got.predicted, rest.predicted)
         assert twin.counts == est.counts and estimator_health(twin) == estimator_health(est)

@@ -57,9 +57,19 @@ def test_layout_lays_fields_out_in_one_buffer():
     from huntcrossley._state import _restore_state
 
     with pytest.raises(InputError, match="is not the one the state was pickled with"):
-        _restore_state(layout.key, (4,), state.buffer[:-1])
+        _restore_state(layout.key, (4,), state.buffer[:-1], layout.fingerprint)
     with pytest.raises(InputError, match="cannot be imported here"):
-        _restore_state(("no_such_module_here", "Probe"), (4,), state.buffer)
+        _restore_state(("no_such_module_here", "Probe"), (4,), state.buffer, layout.fingerprint)
+    # the same name and size, the fields in another order (a module edited, then reloaded)
+    blob = pickle.dumps(state)
+    Layout("Probe", __name__, P=("p", "p"), theta=("p",), work=(2, "p"), tag=(3,),
+           scratch=("work",), settings=("lam", "q"))
+    try:
+        with pytest.raises(InputError, match="its fields or their order differ"):
+            pickle.loads(blob)
+    finally:
+        Layout("Probe", __name__, theta=("p",), P=("p", "p"), work=(2, "p"), tag=(3,),
+               scratch=("work",), settings=("lam", "q"))
 
 
 def settable(est):

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from huntcrossley.estimators import make, uncertainty
+from huntcrossley.estimators import ESTIMATORS, make, uncertainty
 from huntcrossley.estimators.uncertainty import NO_HC, quantile
 
 HC_METHODS = ("haddadi", "gradient_descent", "lm", "ekf", "ukf", "bayes")
@@ -475,6 +475,28 @@ def test_health_and_intervals_are_worked_out_once_per_state(monkeypatch):
     est.update(d[100], dd[100], f[100])
     est.health  # noqa: B018
     assert len(calls) == 3
+    # a list of inflation factors changed in place, or given as an array, is a new setting too
+    factors = [1.0, 1.0, 1.0]
+    monkeypatch.setitem(uncertainty.PARAMETER_INFLATION, "ekf", factors)
+    plain = est.interval()
+    factors[0] = 4.0
+    wide = est.interval()
+    assert wide["K"] != plain["K"] and len(calls) == 5
+    # the same factors as an array: the same key by value, so no new work and no ambiguity
+    monkeypatch.setitem(uncertainty.PARAMETER_INFLATION, "ekf", np.array([4.0, 1.0, 1.0]))
+    assert est.interval() == wide and len(calls) == 5
+
+
+def test_a_keyword_setting_changed_after_a_read_is_read_again():
+    d, dd, f, _ = record("damped-gel", 5)
+    est = make("bayes")
+    est.run(d, dd, f)
+    assert est.health == "converged" and all(est.identified.values())
+    est.identify_ratio = 1e-9  # no posterior is that much narrower than its prior
+    fresh = make("bayes", identify_ratio=1e-9)
+    fresh.run(d, dd, f)
+    assert est.identified == fresh.identified and not any(est.identified.values())
+    assert est.health == fresh.health == "unexcited"
 
 
 @pytest.mark.parametrize("record_of", ["sine", "ramp"])
@@ -493,3 +515,16 @@ def test_a_parameter_inflation_widens_that_parameters_interval(monkeypatch, reco
     assert (wide["K"][1] - wide["K"][0]) / 2 == pytest.approx(2 * half, rel=1e-9)
     assert sum(wide["K"]) == pytest.approx(sum(plain["K"]), rel=1e-12)
     assert wide["n"] == pytest.approx(plain["n"], rel=1e-12)
+
+
+@pytest.mark.parametrize("name", sorted(ESTIMATORS))
+def test_every_estimators_health_is_remembered_until_its_state_changes(name):
+    # with its default settings (None, NaN and tuples among them), a second read is the same
+    # result object, worked out once; a new sample works it out again
+    d, dd, f, _ = record("damped-gel", 2)
+    est = make(name)
+    est.run(d[:-1], dd[:-1], f[:-1])
+    first = est._assessed()
+    assert est._assessed() is first
+    est.update(d[-1], dd[-1], f[-1])
+    assert est._assessed() is not first

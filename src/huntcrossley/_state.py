@@ -134,15 +134,17 @@ class State:
         # the layout is named by its module and name, which make it again when imported
         if self._layout is None:
             raise TypeError("a State made without its Layout cannot be pickled")
-        return _restore_state, (self._layout.key, self._sizes, self.buffer)
+        return _restore_state, (self._layout.key, self._sizes, self.buffer, self._layout.fingerprint)
 
     def remember(self, name, extra, compute):
         """``compute()``, worked out once while the whole buffer and ``extra`` (anything else the
         result depends on) stay as they were: what Python derives from the state and reads
         several times a sample (health, its reason, intervals) costs a comparison, not a
-        recomputation. Any change to the state, by a kernel or by setting an attribute, shows."""
+        recomputation. Any change to the buffer, by a kernel or by setting a state field, shows
+        (compared bit for bit: -0.0 is not 0.0, a NaN is itself)."""
         got = self._memos.get(name)
-        if got is not None and got[1] == extra and np.array_equal(got[0], self.buffer, equal_nan=True):
+        if got is not None and got[1] == extra and np.array_equal(got[0].view(np.int64),
+                                                                  self.buffer.view(np.int64)):
             return got[2]
         before = self.buffer.copy()
         value = compute()
@@ -169,8 +171,9 @@ class State:
         self.persistent[:] = snapshot
 
 
-def _restore_state(key, sizes, buffer):
-    """A pickled :class:`State` again: its layout's :meth:`Layout.allocate`, the buffer put in."""
+def _restore_state(key, sizes, buffer, fingerprint):
+    """A pickled :class:`State` again: its layout's :meth:`Layout.allocate`, the buffer put in,
+    once the layout is the one it was pickled with (its fields, sizes, order: ``fingerprint``)."""
     module, name = key
     if key not in _LAYOUTS:
         try:
@@ -183,9 +186,9 @@ def _restore_state(key, sizes, buffer):
         raise InputError(f"no state layout {name!r} in {module}: the state was pickled by another "
                          "version of the code")
     state = layout.allocate(**dict(zip(layout.sizes, sizes, strict=True)))
-    if state.buffer.shape != np.shape(buffer):
+    if state.buffer.shape != np.shape(buffer) or fingerprint != layout.fingerprint:
         raise InputError(f"state layout {name!r} of {module} is not the one the state was pickled "
-                         f"with ({len(buffer)} values, the layout has {len(state.buffer)})")
+                         "with (another version of the code: its fields or their order differ)")
     state.buffer[:] = buffer
     return state
 
@@ -247,6 +250,7 @@ class Layout:
         kernel = self._generate(compiled=_INTERNALS is not None)[0]
         self.unpack = njit(inline="always", error_model="numpy")(kernel)
         self.key = (module, name)
+        self.fingerprint = repr((self.fields, self.setting_names, self.bookkeeping, self.scratch))
         _LAYOUTS[self.key] = self
 
     def _generate(self, compiled=False):

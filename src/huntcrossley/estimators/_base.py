@@ -157,7 +157,8 @@ class Estimator(Uncertain):
 
     The built-in families implement the same interface through their own compiled loops (one
     module per method): ``_init_state()`` sets ``self._state``, ``self._step`` (the one-sample
-    kernel bound to the state, a ``functools.partial``) and ``self._export``; ``_run``,
+    kernel bound to the state, a ``functools.partial``) and ``self._export`` (anything else it
+    binds to the state named in ``_bound_to_state``, for pickling); ``_run``,
     ``_predict``, ``_has_estimate``, ``_excitation`` and ``_hc_from_theta`` complete it.
 
     Metadata (class attributes) read by the study, the figures, the report and the bench:
@@ -293,8 +294,8 @@ class Estimator(Uncertain):
 
     @classmethod
     def study_settings(cls, setup):
-        """Settings for the section III scenario ``setup`` (a ComparisonSetup): the scenario's
-        sample period or basis where the method needs them."""
+        """Settings for the section III scenario ``setup`` (a ComparisonSetup): its sample period
+        or basis where the method needs them, and the study's own tuning (Quad Poly's forgetting)."""
         return {}
 
     def best_fixed_fit(self, d, dd, force):
@@ -558,9 +559,12 @@ class Estimator(Uncertain):
     def _hc_from_record(self, theta_rows, extra):
         return self._hc_from_theta(theta_rows)
 
+    #: what ``_init_state`` binds to the buffer: not pickled, bound again to the copy's (a family
+    _bound_to_state = ("_step", "_export")  # that binds more names them)
+
     def __getstate__(self):
         """Pickled: the settings and the state; the kernels bound to it are bound again."""
-        return {k: v for k, v in vars(self).items() if not callable(v)}
+        return {k: v for k, v in vars(self).items() if k not in self._bound_to_state}
 
     def __setstate__(self, attrs):
         self.__dict__.update(attrs)
@@ -568,11 +572,8 @@ class Estimator(Uncertain):
         self._state.buffer[:] = attrs["_state"].buffer
 
     def __repr__(self):
-        est = (
-            f"K={self.K:.4g}, B={self.B:.4g}, n={self.n:.4g}"
-            if self.estimates_hc
-            else "theta=" + np.array2string(np.asarray(self.theta), precision=4)
-        )
+        est = (f"K={self.K:.4g}, B={self.B:.4g}, n={self.n:.4g}" if self.estimates_hc
+               else "theta=" + np.array2string(np.asarray(self.theta), precision=4))
         return f"<{type(self).__name__} {est}, used={self.counts['used']}>"
 
 

@@ -435,7 +435,9 @@ class Bayes(Estimator):
         return max(math.sqrt(float(w @ (self.grid - m) ** 2)), step / math.sqrt(12.0))
 
     def posterior_samples(self, size=2000, seed=None, *, as_reported=False):
-        """``size`` draws of ``(K, B, n)`` from the joint posterior, an array ``(size, 3)``. With
+        """``size`` draws of ``(K, B, n)`` from the joint posterior, an array ``(size, 3)``, stratified
+        in n (each row's distribution is the posterior, the rows spread over it more evenly than
+        independent draws, in shuffled order). With
         ``as_reported``, where B is not identified, draws of K and n given B at its prior mean (B's
         column that mean), the posterior :meth:`interval` reports."""
         p, rng = self._posterior(), np.random.default_rng(seed)

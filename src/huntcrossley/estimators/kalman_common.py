@@ -479,6 +479,8 @@ class JointKalman(Estimator):
     def _m(self):
         return 3 if self.use_rate else 2
 
+    _bound_to_state = ("_step", "_export", "_used", "_buffer")
+
     def _init_state(self):
         self._state = KALMAN_STATE.allocate()
         s = self._state.views

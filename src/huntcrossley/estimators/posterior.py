@@ -24,7 +24,8 @@ VIF_LIMIT_B = 1000.0
 FINE, REFERENCE = 2001, 20000
 #: the draws behind the decisions health takes after every sample (:meth:`Posterior.deciding`),
 #: and how near a limit of width their interval's width sends the decision to the reference draws
-#: (their width errs by at most about 7 %, 3 sd, beside the reference's)
+#: (tests/test_bayes.py checks that their width lies within half the margin of the reference's,
+#: on the calibration's materials from the first samples on)
 ROUGH, ROUGH_MARGIN = 2000, 0.25
 #: the probabilities of an equal-tailed 95 % interval, the level identification is judged at
 Q95 = (0.025, 0.975)
@@ -275,11 +276,11 @@ class Posterior:
         lies far enough from the limits (identified, converged) to decide as the reference draws
         would: health's verdict after each sample, at a tenth of the cost. The intervals a user is
         shown, and the numbers a reason quotes, are the reference's."""
-        self._rough = True
+        before, self._rough = self._rough, True
         try:
             yield self
         finally:
-            self._rough = False
+            self._rough = before
 
     def identification(self):
         """{"K", "B", "n"}: "" where identified, else why not (bayes module docstring)."""
@@ -332,7 +333,10 @@ class Posterior:
 
     def interval_of(self, name, level, given_b_prior=False):
         """The equal-tailed ``level`` interval of K or B from the reference draws (cached); within
-        :meth:`deciding`, from fewer draws where they decide alike."""
+        :meth:`deciding`, from fewer draws where they decide alike. ``given_b_prior``: K's given B
+        at its prior mean (where B is not identified)."""
+        if given_b_prior and name != "K":
+            raise ValueError("only K is drawn given B at its prior mean")
         if self._rough and level == 0.95:
             rough = self._rough_interval(name, given_b_prior)
             width = relative_width(*rough)

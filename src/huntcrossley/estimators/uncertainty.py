@@ -232,6 +232,30 @@ def hc_force_gradient(d, dd, K, B, n):
     return force, np.array([dn, dn * dd, force * math.log(d)])
 
 
+def _frozen(value):
+    """``value`` as a key that compares by value, now: a string or a number as it is (a NaN by
+    its bits), an array or a sequence of numbers by its shape and bits, anything else by its repr."""
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return repr(value)
+    return array.shape, array.tobytes()
+
+
+_SETTING_NAMES = {}
+
+
+def _setting_names(kind):
+    """The keyword settings of an estimator class (its ``defaults()``), which Python-side
+    derivations may read beside the state (bayes's ``identify_ratio``, say)."""
+    if kind not in _SETTING_NAMES:
+        defaults = getattr(kind, "defaults", None)
+        _SETTING_NAMES[kind] = tuple(defaults()) if defaults is not None else ()
+    return _SETTING_NAMES[kind]
+
+
 class Uncertain:
     """The uncertainty interface every estimator has (module docstring); the defaults are those
     of a method that estimates no K, B, n."""
@@ -242,7 +266,8 @@ class Uncertain:
     def _hc_information(self):
         """``(values [K, B, n], information 3 x 3 in K, B, n)`` of the current estimate, or None
         (no estimate yet, or a method without K, B, n); a third and fourth entry, if any, are the
-        information given B and the data's own (:func:`identify`'s ``given_b``, ``design``)."""
+        information given B (or a function of no arguments giving it, called only where B is not
+        identified) and the data's own (:func:`identify`'s ``given_b``, ``design``)."""
         return None
 
     def _not_identified(self):
@@ -262,17 +287,18 @@ class Uncertain:
         return self._judged()[1]
 
     def _remember(self, name, compute):
-        """``compute()`` once per state and setting of the module's limits
-        (:meth:`~huntcrossley._state.State.remember`): health, its reason, the intervals and the
-        identification read the same small matrices on every sample, which from Python cost far
-        more than comparing the state with the one they were worked out for."""
+        """``compute()`` once per state, setting of the module's limits and of the estimator's
+        keyword settings (:meth:`~huntcrossley._state.State.remember`): health, its reason, the
+        intervals and the identification read the same small matrices on every sample, which from
+        Python cost far more than comparing the state with the one they were worked out for."""
         state = getattr(self, "_state", None)
         if state is None:
             return compute()
-        name_ = getattr(self, "name", "")
-        limits = (IDENTIFIED_WIDTH, CONVERGED_WIDTH, DEGENERATE, RATE_CORRELATION2,
-                  INFLATION.get(name_), PARAMETER_INFLATION.get(name_))
-        return state.remember(name, limits, compute)
+        method = getattr(self, "name", "")
+        key = (IDENTIFIED_WIDTH, CONVERGED_WIDTH, DEGENERATE, RATE_CORRELATION2,
+               _frozen(INFLATION.get(method)), _frozen(PARAMETER_INFLATION.get(method)),
+               tuple(_frozen(getattr(self, k, None)) for k in _setting_names(type(self))))
+        return state.remember(name, key, compute)
 
     def _assessed(self):
         """``(health, reason)`` (:meth:`_assess`), once per state."""

@@ -29,6 +29,7 @@ sessions, so with a user's environment it is compiled in memory once per session
 
 from __future__ import annotations
 
+import ast
 import inspect
 import math
 from dataclasses import dataclass
@@ -186,33 +187,46 @@ _drive_cached = loop(_drive)
 _drive_fresh = loop(_drive, cache=False)
 
 
+#: :func:`_drive`'s parameters in order (its callers pass them by these names), and those the
+#: loop for a registered estimator takes as its globals instead (:func:`_estimator_template`)
+DRIVE_PARAMETERS = tuple(inspect.signature(_drive).parameters)
+_AS_GLOBALS = ("step", "export")
+
+
 def _estimator_template():
     """:func:`_drive`'s source as a template for :func:`~huntcrossley._compile.generate`, with
     ``step`` and ``export`` its globals rather than its arguments: numba caches a loop that takes
     compiled functions as arguments only for the session, but one that names them as globals on
-    disk. From the one source, so the two cannot drift apart."""
-    head, body = inspect.getsource(_drive).split("):\n", 1)
-    params = [p.strip() for p in head.removeprefix("def _drive(").split(",")]
-    if not head.startswith("def _drive(") or not {"step", "export"} <= set(params):
-        raise RuntimeError("teleop.loop: _drive's signature is not as _estimator_template expects")
-    kept = ", ".join(p for p in params if p not in ("step", "export"))
+    disk. From the one source, so the two cannot drift apart: its parameters from its signature,
+    its body from where the parser says it starts."""
+    source = inspect.getsource(_drive)
+    first = ast.parse(source).body[0].body[0].lineno  # the body's first line (its docstring)
+    body = "".join(source.splitlines(keepends=True)[first - 1:])
+    kept = ", ".join(p for p in DRIVE_PARAMETERS if p not in _AS_GLOBALS)
     return f"def drive_{{tag}}({kept}):\n" + body.replace("{", "{{").replace("}", "}}")
 
 
 _estimator_drives = {}
 
 
+def _kernel_owner(estimator):
+    """The class whose compiled kernels ``estimator`` steps with (a registered variant shares its
+    base's): the teleoperator's loop for them is named, and cached, after it."""
+    return next((c for c in type(estimator).__mro__
+                 if "_kernels" in c.__dict__ or "_contract_kernels" in c.__dict__), type(estimator))
+
+
 def _estimator_drive(estimator):
     """The loop for a registered estimator on the follower and the built-in environment
     (:func:`_estimator_template`), compiled once for its steps and cached on disk, in the file of
-    the estimator's class, as its own loops are (:func:`~huntcrossley._compile.generate`)."""
+    the class that owns them, as its own loops are (:func:`~huntcrossley._compile.generate`)."""
     step, export = estimator.step_kernel[0], estimator.model_kernel[0]
     if (step, export) not in _estimator_drives:
-        kind = type(estimator)
+        owner = _kernel_owner(estimator)
         namespace = dict(_drive.__globals__, step=step, export=export)
         _estimator_drives[step, export] = generate(
-            _estimator_template(), namespace, [("drive", loop)], module=kind.__module__,
-            name=f"{kind.__qualname__}.teleop")["drive"]
+            _estimator_template(), namespace, [("drive", loop)], module=owner.__module__,
+            name=f"{owner.__qualname__}.teleop")["drive"]
     return _estimator_drives[step, export]
 
 
@@ -332,18 +346,21 @@ def simulate_teleop(setup: TeleopSetup = TELEOP, *, gains=None, monitor=True, sc
     else:
         guape = follower.guape.buffer
     cached = guape is not None  # GuAPE and the built-in environment: the loop is cached on disk
-    rest = (static_size(parts.basis.size), monitor, control)
-    tail = (*_environment_args(env, custom_env), (parts.operator.params, parts.operator.table_array),
-            fwd, bwd, counts, sig, models, parts.noise)
+    env_params, env_fn, user_params = _environment_args(env, custom_env)
+    by_name = {"steps": steps, "dt": s.dt, "every": s.packet_every,
+               "master": master.args if cached else None,
+               "master_called": None if cached else master.args, "follower": follower.args,
+               "guape": guape, "guape_called": called, "size": static_size(parts.basis.size),
+               "monitor": monitor, "control": control, "step": est[0], "args": est[1],
+               "export": est[2], "export_args": est[3], "env_params": env_params, "env_fn": env_fn,
+               "user_params": user_params,
+               "operator": (parts.operator.params, parts.operator.table_array), "fwd": fwd,
+               "bwd": bwd, "counts": counts, "sig": sig, "models": models, "noise": parts.noise}
     if control is not None and not custom_env:  # the estimator's loop, cached on disk too
         done = _estimator_drive(follower.estimator)(
-            steps, s.dt, s.packet_every, None, master.args, follower.args, None, None, *rest, est[1],
-            est[3], *tail)
+            *(by_name[p] for p in DRIVE_PARAMETERS if p not in _AS_GLOBALS))
     else:
-        drive = _drive_cached if cached else _drive_fresh
-        done = drive(steps, s.dt, s.packet_every, master.args if cached else None,
-                     None if cached else master.args, follower.args, guape, called, *rest, *est,
-                     *tail)
+        done = (_drive_cached if cached else _drive_fresh)(*(by_name[p] for p in DRIVE_PARAMETERS))
     return TeleopRun(setup=s, gains=parts.gains, signals=sig[:done], models=models[:done],
                      theta_true=parts.theta_true, theta_prior=parts.theta_prior,
                      completed=done == steps, schedules=parts.schedules, received=counts,
