@@ -114,6 +114,25 @@ def test_two_spikes_in_a_row_among_the_held_samples_move_nothing(name, channel, 
     assert spiked.counts["rejected"] >= clean.counts["rejected"] + 2
 
 
+GLITCHES = [("depth", 20, 3, 0.09), ("force", 10, 4, 30.0), ("rate", 30, 5, 5.0),
+            ("force", 44, 3, -20.0), ("depth", 8, 5, 0.01), ("rate", 40, 4, -3.0)]
+
+
+@pytest.mark.parametrize("name", HOLDING)
+@pytest.mark.parametrize("channel,index,length,value", GLITCHES)
+def test_a_glitch_of_three_to_five_samples_among_the_held_samples_moves_nothing(
+        name, channel, index, length, value):
+    """A glitch of several samples in one channel (each beyond both sides of it, the same way,
+    the channels back where they were after it) is dropped as one: the predictions are those of
+    the record without it (one that reaches the last held sample is judged only as a single
+    spike is, and one within the first seven confuses the start's test: docs/estimators.md, "Any
+    material")."""
+    indices = list(range(index, index + length))
+    values = [value * (1.0 + 0.05 * j) for j in range(length)]
+    spiked, clean = _predicts_as_without(name, channel, indices, values)
+    assert spiked.counts["rejected"] >= clean.counts["rejected"] + length
+
+
 def _clean_records():
     """Records whose first samples change fast but hold no spike: a ramp then a hold, a 10 Hz
     press through a toe, a dwell then a press, a tenfold stiffness step among the first 50."""
@@ -133,6 +152,11 @@ def _clean_records():
     d, dd = 0.05 + 0.02 * np.sin(2.0 * t), 0.04 * np.cos(2.0 * t)
     stiffness = np.where(np.arange(3000) < 46, 300.0, 3e3)
     yield "stiffness x10 at sample 46", d, dd, d**1.5 * (stiffness + 122.0 * dd)
+    # a fast step of depth over three samples: its rate is a pulse three samples long that
+    # returns, but the depth and the force step across it
+    d = 0.05 + 0.02 * np.sin(2.0 * t) + 0.01 * np.clip((np.arange(3000) - 24) / 3.0, 0.0, 1.0)
+    dd = np.gradient(d, 1e-3)
+    yield "a depth step over three samples at sample 25", d, dd, d**1.5 * (300.0 + 122.0 * dd)
 
 
 @pytest.mark.parametrize("name", HOLDING)

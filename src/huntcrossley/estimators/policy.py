@@ -45,6 +45,10 @@ HEALTH_ALPHA, CHECKPOINT = 1.0 / 500.0, 1000
 #: rise or a step, which agree with one side (the held samples set the scales the innovation
 #: test judges by, so it cannot judge them)
 SPIKE_STEPS, SPIKE_SHARE, SPIKE_WINDOW = 20.0, 0.01, 64
+#: the longest glitch dropped as one: a run of held samples, each beyond both sides of the run in
+#: the same direction, across which no channel steps (it returns where it left: a glitch, where a
+#: fast step of depth, whose rate is a pulse, moves the depth and the force across it)
+SPIKE_RUN = 5
 
 
 def guard_fields(p):
@@ -209,20 +213,31 @@ def _is_start_spike(x, k, exp_of, scale):
 
 
 @occasional
-def _is_pair_spike(x, k, count, exp_of, has_left, before2, before1, scale):
-    """Whether samples ``k`` and ``k+1`` of channel ``x`` are one spike two samples long: both
-    beyond the side before them (the last two kept) and the side after them (``k+2``, ``k+3``;
-    ``k+2`` alone where the held samples end there), all four the same way."""
-    if not has_left or k + 2 >= count:
+def _is_run_spike(x, k, length, count, exp_of, has_left, before2, before1, scale):
+    """Whether samples ``k`` to ``k + length - 1`` of channel ``x`` are one spike ``length``
+    samples long: each beyond the side before them (the last two kept) and the side after them
+    (``k+length``, ``k+length+1``; ``k+length`` alone where the held samples end there), all the
+    same way."""
+    if not has_left or k + length >= count:
         return False
-    first, second = _value(x, k, exp_of), _value(x, k + 1, exp_of)
-    after1 = _value(x, k + 2, exp_of)
-    after2 = _value(x, k + 3, exp_of) if k + 3 < count else after1
-    a = _side_deviation(first, before1, before2, scale)
-    b = _side_deviation(second, before1, before2, scale)
-    c = _side_deviation(first, after1, after2, scale)
-    e = _side_deviation(second, after1, after2, scale)
-    return (a > 0.0 and b > 0.0 and c > 0.0 and e > 0.0) or (a < 0.0 and b < 0.0 and c < 0.0 and e < 0.0)
+    after1 = _value(x, k + length, exp_of)
+    after2 = _value(x, k + length + 1, exp_of) if k + length + 1 < count else after1
+    way = 0.0
+    for j in range(k, k + length):
+        v = _value(x, j, exp_of)
+        before = _side_deviation(v, before1, before2, scale)
+        after = _side_deviation(v, after1, after2, scale)
+        if not before * after > 0.0 or before * way < 0.0:
+            return False
+        way = before
+    return True
+
+
+@helper
+def _returns(x, k, length, exp_of, before1, scale):
+    """Whether channel ``x`` after the run ``k .. k+length-1`` lies where it was before it (the
+    last sample kept), within what a side allows: no step across the run."""
+    return _side_deviation(_value(x, k + length, exp_of), before1, before1, scale) == 0.0
 
 
 @helper
@@ -281,14 +296,15 @@ def drop_spikes(counts, end_memory, depth, rate, force, count, log_depth):
     d2 = d1 = v2 = v1 = f2 = f1 = math.nan  # the last two samples kept
     kept = 0
     spike = False
-    second_of_pair = False
+    run_left = 0  # samples of a run found before this one still to drop
     arrived = int(end_memory[2])  # the samples from here on arrived since the last call
     for k in range(count):
         dk, vk, fk = _value(depth, k, log_depth), rate[k], force[k]
         raw = depth[k]
         left = kept >= 2
-        if second_of_pair:
-            spike, second_of_pair = True, False
+        run_start = False
+        if run_left > 0:
+            spike, run_left = True, run_left - 1
         elif kept < 2 and k + 6 <= count:  # the start: no side before it to judge by
             spike = (_is_start_spike(depth, k, log_depth, scale_d) or _is_start_spike(rate, k, False, scale_v)
                      or _is_start_spike(force, k, False, scale_f))
@@ -296,13 +312,18 @@ def drop_spikes(counts, end_memory, depth, rate, force, count, log_depth):
             spike = (_is_spike(depth, k, count, log_depth, left, d2, d1, scale_d)
                      or _is_spike(rate, k, count, False, left, v2, v1, scale_v)
                      or _is_spike(force, k, count, False, left, f2, f1, scale_f))
-            second_of_pair = not spike and (
-                _is_pair_spike(depth, k, count, log_depth, left, d2, d1, scale_d)
-                or _is_pair_spike(rate, k, count, False, left, v2, v1, scale_v)
-                or _is_pair_spike(force, k, count, False, left, f2, f1, scale_f))
-            spike = spike or second_of_pair
+            for length in range(2, SPIKE_RUN + 1):
+                if spike:
+                    break
+                if ((_is_run_spike(depth, k, length, count, log_depth, left, d2, d1, scale_d)
+                     or _is_run_spike(rate, k, length, count, False, left, v2, v1, scale_v)
+                     or _is_run_spike(force, k, length, count, False, left, f2, f1, scale_f))
+                        and (length == 2 or (_returns(depth, k, length, log_depth, d1, scale_d)
+                                             and _returns(rate, k, length, False, v1, scale_v)
+                                             and _returns(force, k, length, False, f1, scale_f)))):
+                    spike, run_start, run_left = True, True, length - 1
             if left and k + 2 >= count:  # an end sample: the side before it alone
-                if spike and not second_of_pair:
+                if spike and not run_start:
                     spike = not _step_seen_again(end_memory, _end_direction(
                         dk, vk, fk, d2, d1, v2, v1, f2, f1, scale_d, scale_v, scale_f))
                 elif not spike and k >= arrived:  # an arrival within its side ends a run
