@@ -279,8 +279,8 @@ def test_a_numba_without_its_array_internals_unpacks_by_slicing():
     assert r.stdout.split() == ["True", "True", "5.0"]  # x = [0, 1], M = [[2, 3], [4, 5]]
 
 
-CONTRACT_USE = """
-import importlib.util, sys
+#: a script's first lines: the names of the kernels numba compiles, in ``compiled``
+COUNT_COMPILES = """
 from numba.core import event
 compiled = []
 class Count(event.Listener):
@@ -289,6 +289,10 @@ class Count(event.Listener):
     def on_end(self, ev):
         pass
 event.register("numba:compile", Count())
+"""
+
+CONTRACT_USE = COUNT_COMPILES + """
+import importlib.util, sys
 spec = importlib.util.spec_from_file_location(sys.argv[2], sys.argv[1])
 module = importlib.util.module_from_spec(spec)
 sys.modules[spec.name] = module
@@ -327,15 +331,7 @@ def test_a_contract_estimators_loops_load_from_the_disk_cache_in_the_next_proces
     assert not any("Bayes" in name for name in other)
 
 
-TELEOP_USE = """
-from numba.core import event
-compiled = []
-class Count(event.Listener):
-    def on_start(self, ev):
-        compiled.append(ev.data["dispatcher"].py_func.__name__)
-    def on_end(self, ev):
-        pass
-event.register("numba:compile", Count())
+TELEOP_USE = COUNT_COMPILES + """
 import sys
 from huntcrossley.teleop import simulate_teleop
 from huntcrossley.teleop.setup import TELEOP

@@ -420,6 +420,7 @@ class JointKalman(Estimator):
     parameter_names = ("K", "B", "n")
     figure = 2
     study_note = "ln K, ln B in the state and the rate measured: {conv}"
+    _bound_to_state = ("_step", "_export", "_used", "_buffer")  # by _init_state
 
     @classmethod
     def study_settings(cls, setup):
@@ -478,8 +479,6 @@ class JointKalman(Estimator):
     @property
     def _m(self):
         return 3 if self.use_rate else 2
-
-    _bound_to_state = ("_step", "_export", "_used", "_buffer")
 
     def _init_state(self):
         self._state = KALMAN_STATE.allocate()
