@@ -66,7 +66,7 @@ class Posterior:
                   "A22": A11 + 2.0 * u * A01 + u * u * A00}
         self._node_L = self.q["lp"] + self.q["l0"] - 0.5 * self.q["logdet"] - self.a * np.log(bn)
         self._fine()
-        self._reference = self._conditional_k = self._cells = None
+        self._reference = self._conditional_k = self._cells = self._fine_weights = None
         self._tables, self._quantiles, self._why = {}, {}, {}
         self._rough = False
 
@@ -87,13 +87,11 @@ class Posterior:
         if G < 4:
             k = np.clip(np.rint((m - self.grid[0]) / self.h).astype(int), 1, G - 2)
             t = (m - self.grid[k]) / self.h
-            got = k, (0.5 * t * (t - 1.0), 1.0 - t * t, 0.5 * t * (t + 1.0))
-        else:
-            k = np.clip(np.floor((m - self.grid[0]) / self.h).astype(int), 1, G - 3)
-            t = (m - self.grid[k]) / self.h  # nodes k-1, k, k+1, k+2 at t = -1, 0, 1, 2
-            got = k, (-t * (t - 1.0) * (t - 2.0) / 6.0, (t + 1.0) * (t - 1.0) * (t - 2.0) / 2.0,
-                      -(t + 1.0) * t * (t - 2.0) / 2.0, (t + 1.0) * t * (t - 1.0) / 6.0)
-        return got
+            return k, (0.5 * t * (t - 1.0), 1.0 - t * t, 0.5 * t * (t + 1.0))
+        k = np.clip(np.floor((m - self.grid[0]) / self.h).astype(int), 1, G - 3)
+        t = (m - self.grid[k]) / self.h  # nodes k-1, k, k+1, k+2 at t = -1, 0, 1, 2
+        return k, (-t * (t - 1.0) * (t - 2.0) / 6.0, (t + 1.0) * (t - 1.0) * (t - 2.0) / 2.0,
+                   -(t + 1.0) * t * (t - 2.0) / 2.0, (t + 1.0) * t * (t - 1.0) / 6.0)
 
     def log_density_n(self, n):
         """The posterior log density of n (unnormalised)."""
@@ -148,9 +146,9 @@ class Posterior:
     def _table(self, name):
         """Quantity ``name`` on the fine grid of n (cached)."""
         if name not in self._tables:
-            if "weights" not in self._tables:
-                self._tables["weights"] = self._weights(self.fine_n)
-            self._tables[name] = self.at(name, self.fine_n, self._tables["weights"])
+            if self._fine_weights is None:
+                self._fine_weights = self._weights(self.fine_n)
+            self._tables[name] = self.at(name, self.fine_n, self._fine_weights)
         return self._tables[name]
 
     def _draw_beta(self, cell, s, rng):

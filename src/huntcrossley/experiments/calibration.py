@@ -28,7 +28,7 @@ import numpy as np
 from huntcrossley._validate import MAX_INT, InputError, nonnegative, positive
 
 __all__ = ["HC_METHODS", "MATERIALS", "CoveragePoint", "chance_range", "coverage_rows", "coverage_table",
-           "format_coverage", "interval_truth", "standardised_error"]
+           "format_coverage", "interval_truth", "standardised_error", "z_rms_text"]
 
 #: the K, B, n estimators whose intervals the study judges
 HC_METHODS = ("haddadi", "gradient_descent", "lm", "ekf", "ukf", "bayes")
@@ -224,6 +224,15 @@ def chance_range(runs, level=0.95):
     return (math.sqrt(chi2.ppf(tail, runs) / runs), math.sqrt(chi2.ppf(1 - tail, runs) / runs))
 
 
+def z_rms_text(cell):
+    """A :func:`coverage_table` cell's RMS standardised error with the range right widths give by
+    chance over as many runs, ``"1.02 [0.90-1.10]"``, or ``"-"`` where it was never identified."""
+    if cell.get("z_rms") is None:
+        return "-"
+    lo, hi = cell["z_rms_chance"]
+    return f"{cell['z_rms']:.2f} [{lo:.2f}-{hi:.2f}]"
+
+
 def _given(value, numbers=False):
     """Whether a row's entry holds something: not None, not NaN (rows read back from a sweep's
     Parquet files through pandas have NaN where a value is missing), and, unless ``numbers``,
@@ -252,13 +261,6 @@ def format_coverage(table):
                  "width; below 1 too wide, above too narrow), and in brackets the range 95 % of "
                  "such RMSs over as many runs fall in where the widths are right")
     lines.append(f"{'method':17s}" + "".join(f"{k:>19s}" for k in PARAMETERS))
-
-    def width(c):
-        if c["z_rms"] is None:
-            return "-"
-        lo, hi = c["z_rms_chance"]
-        return f"{c['z_rms']:.2f} [{lo:.2f}-{hi:.2f}]"
-
     for m, e in table.items():
-        lines.append(f"{m:17s}" + "".join(f"{width(e[k]):>19s}" for k in PARAMETERS))
+        lines.append(f"{m:17s}" + "".join(f"{z_rms_text(e[k]):>19s}" for k in PARAMETERS))
     return "\n".join(lines)

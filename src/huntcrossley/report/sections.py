@@ -252,6 +252,7 @@ def exp_battery(out, quick):
 def exp_coverage(out, quick):
     """Beyond section III: how often each K, B, n estimator's 95 % interval covers the truth, and
     how often its "converged" is wrong (the calibration study)."""
+    from huntcrossley.experiments.calibration import z_rms_text
     from huntcrossley.report import figures
     from huntcrossley.report.coverage_figure import figure_coverage
 
@@ -285,7 +286,7 @@ def exp_coverage(out, quick):
                 f"[{_whole_percent(lo)}, {_whole_percent(hi)}])")
 
     for m, e in table.items():
-        widths = ", ".join(_z_rms_cell(e[k]) for k in "KBn")
+        widths = ", ".join(z_rms_text(e[k]) for k in "KBn")
         ex.rows.append([m, cell(e["K"]), cell(e["B"]), cell(e["n"]), f"{e['converged']} of {e['runs']}",
                         f"{e['converged_wrong']} of {e['converged']}", widths])
         for k in ("K", "B", "n"):
@@ -494,15 +495,6 @@ def exp_monte_carlo(out, quick):
             "a regression's theta, not K, B and n). Notice where the dashed truth "
             "falls against each box: a box away from it is a bias, not noise.")
     return ex
-
-
-def _z_rms_cell(c):
-    """A parameter's RMS standardised error with the range right widths give by chance (a dash
-    where it was never identified)."""
-    if c.get("z_rms") is None:
-        return "-"
-    chance = c.get("z_rms_chance")
-    return f"{c['z_rms']:.2f}" + ("" if chance is None else f" [{chance[0]:.2f}, {chance[1]:.2f}]")
 
 
 EXPERIMENTS = [
