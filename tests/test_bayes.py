@@ -272,11 +272,14 @@ def test_on_a_constant_speed_ramp_bayes_blames_the_rate():
 
 
 def test_health_from_the_deciding_draws_is_the_verdict_of_the_reference_draws():
+    """Health decides from the exact quantiles wherever they hold, and elsewhere from 2,000 draws
+    wherever their width lies far from a limit: its verdict is the one the exact quantiles and the
+    20,000 reference draws give."""
     from huntcrossley.estimators import Estimator
     from huntcrossley.estimators.posterior import ROUGH, ROUGH_MARGIN, relative_width
     from huntcrossley.experiments.calibration import MATERIALS, CoveragePoint
 
-    verdicts, rough_used = set(), 0
+    verdicts, rough_used, exact_used = set(), 0, 0
     for material in MATERIALS:
         d, dd, f, _ = CoveragePoint(material=material, seed=3, duration=3.0).record()
         est = make("bayes")
@@ -284,13 +287,14 @@ def test_health_from_the_deciding_draws_is_the_verdict_of_the_reference_draws():
         for stop in (150, 400, 1000, 3000):
             est.run(d[start:stop], dd[start:stop], f[start:stop])
             start = stop
-            precise = Estimator._assess(est)  # every decision from the 20,000 reference draws
+            precise = Estimator._assess(est)  # every decision exact or from the 20,000 draws
             assert est.health == precise[0], (material, stop)
             assert est.health_reason.startswith(precise[1]), (material, stop)  # + running findings
             verdicts.add(est.health)
             p = est._posterior()
             rough_used += any(k[0] == "rough" for k in p._quantiles)
-            # the intervals shown are the reference draws', whatever health drew before
+            exact_used += all(q is not None for q in p._exact.values())
+            # the intervals shown are the exact or reference draws', whatever health drew before
             untouched = make("bayes")
             untouched.run(d[:stop], dd[:stop], f[:stop])
             assert est.interval() == untouched.interval(), (material, stop)
@@ -302,4 +306,104 @@ def test_health_from_the_deciding_draws_is_the_verdict_of_the_reference_draws():
                 rough = relative_width(*np.quantile(x, [0.025, 0.975]))
                 # the margin is several times what the rough widths err by
                 assert abs(rough / reference - 1.0) < ROUGH_MARGIN / 2, (material, stop, name)
-    assert {"converged", "partial"} <= verdicts and rough_used >= 8  # of 16 states
+    # of 16 states: the first samples' leave the damping's sign open, and the draws decide there
+    assert {"converged", "partial"} <= verdicts and rough_used >= 2 and exact_used >= 12
+
+
+def test_the_t_cdf_expansion_is_within_3e_7_of_scipy():
+    from scipy.special import stdtr
+
+    from huntcrossley.estimators.posterior import EXPANDED_DOF, t_cdf
+
+    z = np.linspace(-9.0, 9.0, 4001)
+    for nu in (EXPANDED_DOF, 1500.0, 4000.0, 1e5):
+        assert np.max(np.abs(t_cdf(nu, z) - stdtr(nu, z))) < 3e-7, nu
+    assert np.array_equal(t_cdf(EXPANDED_DOF - 1.0, z), stdtr(EXPANDED_DOF - 1.0, z))
+
+
+def _quadrature_quantile(p, name, given_b, q, guess):
+    """The ``q`` quantile of K or B by adaptive quadrature (SciPy) of the posterior of n (its
+    interpolated density) against each n's Student-t CDF, truncated at 0, and a root finder:
+    independent of the cells, merging, expansion and Newton of ``exact_quantiles``."""
+    from scipy import integrate, optimize
+    from scipy.special import stdtr
+
+    nu, u = 2 * p.a, p.ubar
+    lo, hi, peak = p.fine_n[0], p.fine_n[-1], p.fine_n[np.argmax(p.fine_w)]
+    top = float(p.log_density_n(np.array([peak]))[0])
+
+    def dens(n):
+        return math.exp(float(p.log_density_n(np.array([n]))[0]) - top)
+
+    def conditional(n):  # location and scale of K or B given n, as the module docstring has them
+        g = {k: float(p.at(k, np.array([n]))[0])
+             for k in ("muk", "mub", "L00", "L01", "L11", "logdet", "bn", "mb")}
+        s2 = max(g["bn"], p.b0) / p.a
+        scale = p.f_s * math.exp(-n * p.ln_c)
+        if given_b:
+            loc = g["muk"] - g["L01"] / g["L00"] * (g["mb"] - g["mub"]) - u * g["mb"]
+            return scale * loc, scale * math.sqrt(s2 / g["L00"])
+        var = s2 / math.exp(g["logdet"])
+        if name == "K":
+            return (scale * (g["muk"] - u * g["mub"]),
+                    scale * math.sqrt(var * (g["L11"] + 2 * u * g["L01"] + u * u * g["L00"])))
+        return scale / p.v_s * g["mub"], scale / p.v_s * math.sqrt(var * g["L00"])
+
+    def integral(fn):
+        return integrate.quad(fn, lo, hi, points=[peak], limit=400, epsabs=0.0, epsrel=1e-10)[0]
+
+    total = integral(dens)
+
+    def cdf(x):
+        def part(n):
+            m, s = conditional(n)
+            below = stdtr(nu, -m / s)
+            return dens(n) * max(stdtr(nu, (x - m) / s) - below, 0.0) / (1.0 - below)
+        return integral(part) / total
+
+    return optimize.brentq(lambda x: cdf(x) - q, 0.9 * guess, 1.1 * guess, xtol=1e-12 * guess)
+
+
+@pytest.mark.parametrize(("material", "name", "given_b"), [
+    ("damped-gel", "K", False),  # K's marginal, B's sign settled
+    ("silicone", "B", False),  # a damping near 0: each n's Student-t truncated at 0
+    ("silicone", "K", True),  # K given B at its prior mean
+])
+def test_exact_quantiles_are_the_quadrature_of_the_posterior(material, name, given_b):
+    from huntcrossley.experiments.calibration import CoveragePoint
+
+    d, dd, f, _ = CoveragePoint(material=material, seed=0, duration=3.0).record()
+    est = make("bayes")
+    est.run(d, dd, f)
+    p = est._posterior()
+    exact = p.exact_quantiles([0.025, 0.975], name, given_b)
+    assert exact is not None
+    quad = [_quadrature_quantile(p, name, given_b, q, x) for q, x in zip((0.025, 0.975), exact, strict=True)]
+    # within 1e-3 of the half-width: 20,000 draws err by about 1e-2
+    np.testing.assert_allclose(exact, quad, atol=1e-3 * (quad[1] - quad[0]) / 2, rtol=0)
+    shown = est.interval()[name]  # the interval a user reads is this one, where it is identified
+    assert shown is None if name == "B" else shown == pytest.approx(tuple(exact), rel=1e-12)
+
+
+def test_exact_quantiles_agree_with_many_draws_and_give_way_to_them_where_a_truncation_counts():
+    """The draws sample the same posterior (gamma, normal): 400,000 of them give the exact
+    quantiles within five of their standard errors; where the other coefficient's mass below 0 is
+    not negligible, the exact quantiles give way to the draws (None)."""
+    from huntcrossley.experiments.calibration import CoveragePoint
+
+    d, dd, f, _ = CoveragePoint(material="damped-gel", seed=0, duration=3.0).record()
+    est = make("bayes")
+    est.run(d, dd, f)
+    p = est._posterior()
+    x = p.samples(400000, np.random.default_rng(4))
+    for i, name in enumerate("KB"):
+        exact = p.exact_quantiles([0.025, 0.975], name)
+        batches = np.quantile(x[:, i].reshape(40, -1), [0.025, 0.975], axis=1)
+        se = batches.std(axis=1, ddof=1) / math.sqrt(40)
+        assert np.all(np.abs(exact - np.quantile(x[:, i], [0.025, 0.975])) < 5 * se), name
+    d, dd, f, _ = CoveragePoint(material="silicone", seed=0, duration=3.0).record()
+    est = make("bayes")
+    est.run(d, dd, f)
+    assert est._posterior().exact_quantiles([0.025, 0.975], "K") is None  # B's sign is open
+    lo, hi = est.force_interval(0.004, 0.01)  # from the draws then
+    assert 0 < lo < hi

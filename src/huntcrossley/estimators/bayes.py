@@ -73,6 +73,13 @@ within +-50 % of its centre (a damping force lost in the noise narrows B well be
 allows it the whole force, yet leaves it undetermined). Where B is not identified (a constant-rate
 indentation, or that damping), K, its interval and its identification are those given B at its
 prior mean (0 by default): K then absorbs B times the rate.
+
+Intervals. Equal-tailed: n's from its fine grid; K's, B's and the force's the exact quantiles of
+their marginal, a mixture over the fine grid's cells of each n's Student-t (truncated at 0 with
+``positive``, per n, as the draws are), solved by safeguarded Newton
+(:meth:`~huntcrossley.estimators.posterior.Posterior.exact_quantiles`); where the other
+coefficient's mass below 0 is not negligible (the first samples, a damping whose sign is open), from
+20,000 posterior draws.
 """
 
 from __future__ import annotations
@@ -415,8 +422,9 @@ class Bayes(Estimator):
             self._state.views, self.grid, self.positive, self.identify_ratio, self._prior_sd_n()))
 
     def _assess(self):
-        """The verdict from the posterior's deciding draws (:meth:`Posterior.deciding`: health after
-        every sample, at a tenth of the cost); the reason, when read, from the reference draws."""
+        """The verdict from the exact quantiles, or where they do not hold the posterior's deciding
+        draws (:meth:`Posterior.deciding`: at a tenth of the cost); the reason, when read, from
+        the exact quantiles or the reference draws."""
         if not self.ready:
             return super()._assess()
         with self._posterior().deciding():
@@ -501,12 +509,8 @@ class Bayes(Estimator):
             raise InputError(f"level must be in (0, 1), got {level!r}")
         if not self.ready:
             return None
-        x = self._posterior().reference_samples()
-        d, dd = np.broadcast_arrays(np.asarray(d, dtype=float), np.asarray(dd, dtype=float))
-        f = np.where(d[..., None] > 0, np.abs(d[..., None]) ** x[:, 2] * (x[:, 0] + x[:, 1] * dd[..., None]),
-                     0.0)
-        lo, hi = np.quantile(f, [(1 - level) / 2, (1 + level) / 2], axis=-1)
-        if lo.ndim == 0:
+        lo, hi = self._posterior().force_interval(d, dd, level)
+        if np.ndim(lo) == 0:
             return float(lo), float(hi)
         return lo, hi
 

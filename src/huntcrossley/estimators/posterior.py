@@ -1,5 +1,6 @@
 """The posterior of the ``bayes`` estimator, read from its state: the nodes' Normal-Inverse-Gamma
-posteriors, the density of n between them, draws, intervals, the mode and identification.
+posteriors, the density of n between them, draws, exact marginal quantiles, intervals, the mode
+and identification.
 
 The equations are in :mod:`huntcrossley.estimators.bayes`. Everything here is NumPy over the grid
 (plain Python, called when asked, never in the 1 kHz loop).
@@ -11,7 +12,7 @@ import math
 from contextlib import contextmanager
 
 import numpy as np
-from scipy.special import gammaln
+from scipy.special import gammaln, ndtr, ndtri, stdtr, stdtrit
 
 from huntcrossley._validate import InputError
 from huntcrossley.estimators import uncertainty
@@ -22,13 +23,22 @@ __all__ = ["Posterior", "VIF_LIMIT_B", "relative_width"]
 VIF_LIMIT_B = 1000.0
 #: points of the fine grid of n, and the draws behind the posterior's summaries
 FINE, REFERENCE = 2001, 20000
-#: the draws behind the decisions health takes after every sample (:meth:`Posterior.deciding`),
-#: and how near a limit of width their interval's width sends the decision to the reference draws
+#: the draws behind the decisions health takes after every sample where the exact quantiles do not
+#: hold (:meth:`Posterior.deciding`), and how near a limit of width their interval's width sends
+#: the decision to the reference draws
 #: (tests/test_bayes.py checks that their width lies within half the margin of the reference's,
 #: on the calibration's materials from the first samples on)
 ROUGH, ROUGH_MARGIN = 2000, 0.25
 #: the probabilities of an equal-tailed 95 % interval, the level identification is judged at
 Q95 = (0.025, 0.975)
+#: the exact quantiles (:meth:`Posterior.exact_quantiles`) neglect a truncation at 0 whose mass
+#: is at most this (what it moves a quantile by, in probability); a component's Student-t CDF is
+#: taken as 0 or 1 beyond where its tail is below ``TAIL``
+NEGLIGIBLE, TAIL = 1e-9, 1e-17
+#: cells whose locations differ by at most this fraction of their scale are merged (exact quantiles)
+MERGE_SPAN = 0.3
+#: from these degrees of freedom on, the Student-t CDF is its expansion about the normal (t_cdf)
+EXPANDED_DOF = 1000.0
 
 
 class Posterior:
@@ -67,8 +77,8 @@ class Posterior:
         self._node_L = self.q["lp"] + self.q["l0"] - 0.5 * self.q["logdet"] - self.a * np.log(bn)
         self._fine()
         self._reference = self._conditional_k = self._cells = self._fine_weights = None
-        self._tables, self._quantiles, self._why = {}, {}, {}
-        self._rough = False
+        self._tables, self._quantiles, self._why, self._exact = {}, {}, {}, {}
+        self._rough, self._tail, self._cell_table = False, None, None
 
     # --- between nodes ------------------------------------------------------------------------
     def at(self, name, n, weights=None):
@@ -218,6 +228,118 @@ class Posterior:
             self._conditional_k = self.given_b_prior(REFERENCE, np.random.default_rng(1))[:, 0]
         return self._conditional_k
 
+    # --- exact marginals ------------------------------------------------------------------------
+    def _middles(self):
+        """The quantities at the middle of each cell of n's fine grid that holds more than
+        :data:`TAIL` of the mass (together less than the grid's size times it), where the draws
+        are uniform in n and the quantities linear: a dict of arrays (cached)."""
+        if self._cell_table is None:
+            c = 0.5 * (self.fine_w[:-1] + self.fine_w[1:])
+            keep = np.flatnonzero(c > TAIL * c.sum())
+            t = {k: 0.5 * (self._table(k)[keep] + self._table(k)[keep + 1])
+                 for k in ("muk", "mub", "L00", "L01", "L11", "logdet", "bn", "mb")}
+            t["c"] = c[keep] / c[keep].sum()
+            t["v"] = np.maximum(t.pop("bn"), self.b0) / self.a  # the t's squared scale, per unit
+            t["det"] = np.exp(t.pop("logdet"))
+            t["n"] = self.fine_n[keep] + 0.5 * self.step
+            t["scale"] = self.f_s * np.exp(-t["n"] * self.ln_c)
+            self._cell_table = t
+        return self._cell_table
+
+    def components(self, name, given_b_prior=False, rate=None, depth=None):
+        """The marginal of ``name`` ("K", "B", or "F", the force ``d^n (K + B dd)`` at ``depth``
+        d and ``rate`` dd) as a mixture over the cells of n's fine grid (:meth:`_middles`): per cell
+        its mass, and its Student-t's location and scale (``2a`` degrees of freedom) in physical
+        units; and the mass below 0, where ``positive`` truncates there, of the quantity itself
+        (K, B) and of the other coefficients: ``(mass, loc, scale, own, other)``. As the draws:
+        ``[K'', B'] | n ~ t(mu, (b / a) Lambda^-1)``, ``K' = K'' - ubar B'``."""
+        t = self._middles()
+        muk, mub, L00, L01, L11, u = t["muk"], t["mub"], t["L00"], t["L01"], t["L11"], self.ubar
+        var = t["v"] / t["det"]  # times the adjugate of Lambda: the covariance
+        loc_k, sd_k = muk - u * mub, np.sqrt(var * np.maximum(L11 + 2.0 * u * L01 + u * u * L00, 0.0))
+        loc_b, sd_b = mub, np.sqrt(var * L00)
+        scale, none = t["scale"], np.zeros_like(muk)
+        if name == "K" and given_b_prior:  # K' given B' at its prior mean mb
+            mb = t["mb"]
+            loc, sd, other = muk - L01 / L00 * (mb - mub) - u * mb, np.sqrt(t["v"] / L00), none
+        elif name == "K":
+            loc, sd, other = loc_k, sd_k, self._below_zero(loc_b, sd_b)
+        elif name == "B":
+            loc, sd, other = loc_b, sd_b, self._below_zero(loc_k, sd_k)
+            scale = scale / self.v_s
+        elif name == "F":  # d^n scale(n) (K'' + w B'), w = dd / v - ubar
+            w = rate / self.v_s - u
+            loc, sd = muk + w * mub, np.sqrt(var * np.maximum(L11 - 2.0 * w * L01 + w * w * L00, 0.0))
+            other = self._below_zero(loc_k, sd_k) + self._below_zero(loc_b, sd_b)
+            scale = scale * depth ** t["n"]
+        else:
+            raise ValueError(f"no marginal of {name!r}")
+        own = self._below_zero(loc, sd) if name != "F" else none
+        return t["c"], scale * loc, scale * sd, own, other
+
+    def _below_zero(self, loc, sd):
+        """Each cell's Student-t mass below 0 (0 without ``positive``)."""
+        out = np.zeros_like(loc)
+        if not self.positive:
+            return out
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = np.where(sd > 0, -loc / sd, np.where(loc < 0, np.inf, -np.inf))
+        out[z >= self._z_tail()] = 1.0
+        near = np.abs(z) < self._z_tail()
+        out[near] = t_cdf(2.0 * self.a, z[near])
+        return out
+
+    def _z_tail(self):
+        """Where the Student-t's tail mass falls below :data:`TAIL`."""
+        if self._tail is None:
+            self._tail = -float(stdtrit(2.0 * self.a, TAIL))
+        return self._tail
+
+    def exact_quantiles(self, probs, name, given_b_prior=False, rate=None, depth=None):
+        """The quantiles ``probs`` of the marginal of ``name`` (:meth:`components`), solved from
+        its mixture CDF by safeguarded Newton, each cell truncated at 0 as the draws are (per n);
+        or None where a truncation this neglects, that of the other coefficients, holds more than
+        :data:`NEGLIGIBLE` (there only the draws give it). Exact up to the fine grid: the draws'
+        model without their sampling error."""
+        c, loc, sd, own, other = self.components(name, given_b_prior, rate, depth)
+        kept = 1.0 - own  # each cell's mass above 0, what its truncation renormalises by
+        if np.any(sd <= 0) or np.any(kept - other <= 0):
+            return None
+        if float(c @ (other / (kept - other))) > NEGLIGIBLE:  # what neglecting it moves the CDF by
+            return None
+        c, loc, sd, own = _merged(c, loc, sd, own)
+        kept = 1.0 - own
+        nu, z_tail = 2.0 * self.a, self._z_tail()
+        log_norm = gammaln(0.5 * (nu + 1.0)) - gammaln(0.5 * nu) - 0.5 * math.log(nu * math.pi)
+        probs = np.asarray(probs, dtype=float)
+        lo = np.full(probs.shape, float(np.min(loc - z_tail * sd)))
+        hi = np.full(probs.shape, float(np.max(loc + z_tail * sd)))
+        if self.positive:
+            lo = np.maximum(lo, 0.0)
+        mean = float(c @ loc)
+        spread = math.sqrt(max(float(c @ (sd**2 + (loc - mean) ** 2)), 0.0))
+        x = np.clip(mean + spread * ndtri(probs), lo, hi)  # the normal's, to start from
+        weight, density_weight = c / kept, c / (sd * kept)
+        for _ in range(200):
+            z = (x[:, None] - loc) / sd
+            above = np.where(z >= z_tail, c, 0.0).sum(axis=1)  # cells wholly below x
+            i, j = np.nonzero(np.abs(z) < z_tail)  # the cells whose CDF at x is neither 0 nor 1
+            zn = z[i, j]
+            F = above + np.bincount(i, weight[j] * np.maximum(t_cdf(nu, zn) - own[j], 0.0),
+                                    minlength=len(x))
+            f = np.bincount(i, density_weight[j] * np.exp(log_norm - 0.5 * (nu + 1.0)
+                                                          * np.log1p(zn**2 / nu)), minlength=len(x))
+            if np.all(np.abs(F - probs) <= 1e-12):
+                break
+            below = F < probs
+            lo, hi = np.where(below, x, lo), np.where(below, hi, x)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = x - (F - probs) / f
+            x = np.where((f > 0) & (step > lo) & (step < hi), step, 0.5 * (lo + hi))
+            if np.all(hi - lo <= 1e-12 * np.maximum(np.abs(x), spread)):
+                break
+        return x
+
     # --- summaries ------------------------------------------------------------------------------
     def n_quantiles(self, q):
         """The posterior quantiles ``q`` of n (from its fine grid)."""
@@ -270,10 +392,11 @@ class Posterior:
 
     @contextmanager
     def deciding(self):
-        """Within it, K's and B's 95 % intervals come from :data:`ROUGH` draws wherever their width
-        lies far enough from the limits (identified, converged) to decide as the reference draws
-        would: health's verdict after each sample, at a tenth of the cost. The intervals a user is
-        shown, and the numbers a reason quotes, are the reference's."""
+        """Within it, K's and B's 95 % intervals where the exact quantiles do not hold come from
+        :data:`ROUGH` draws wherever their width lies far enough from the limits (identified,
+        converged) to decide as the reference draws would: health's verdict after each sample, at
+        a tenth of the cost. The intervals a user is shown, and the numbers a reason quotes, are
+        the exact or the reference's."""
         before, self._rough = self._rough, True
         try:
             yield self
@@ -330,23 +453,48 @@ class Posterior:
         return dict(why)
 
     def interval_of(self, name, level, given_b_prior=False):
-        """The equal-tailed ``level`` interval of K or B from the reference draws (cached); within
-        :meth:`deciding`, from fewer draws where they decide alike. ``given_b_prior``: K's given B
-        at its prior mean (where B is not identified)."""
+        """The equal-tailed ``level`` interval of K or B (cached): its exact quantiles
+        (:meth:`exact_quantiles`) wherever they hold, else from the reference draws, or, within
+        :meth:`deciding`, from fewer draws where they decide alike. ``given_b_prior``: K's given
+        B at its prior mean (where B is not identified)."""
         if given_b_prior and name != "K":
             raise ValueError("only K is drawn given B at its prior mean")
+        key = (name, level, given_b_prior)
+        q = [(1.0 - level) / 2.0, (1.0 + level) / 2.0]
+        if key not in self._exact:
+            exact = self.exact_quantiles(q, name, given_b_prior)
+            self._exact[key] = None if exact is None else (float(exact[0]), float(exact[1]))
+        if self._exact[key] is not None:
+            return self._exact[key]
         if self._rough and level == 0.95:
             rough = self._rough_interval(name, given_b_prior)
             width = relative_width(*rough)
             if all(abs(width - limit) > ROUGH_MARGIN * limit
                    for limit in (uncertainty.IDENTIFIED_WIDTH, uncertainty.CONVERGED_WIDTH)):
                 return rough
-        key = (name, level, given_b_prior)
         if key not in self._quantiles:
-            q = [(1.0 - level) / 2.0, (1.0 + level) / 2.0]
             x = self._k_given_b_prior() if given_b_prior else self.reference_samples()[:, "KB".index(name)]
             self._quantiles[key] = tuple(float(v) for v in np.quantile(x, q))
         return self._quantiles[key]
+
+    def force_interval(self, d, dd, level):
+        """The equal-tailed ``level`` interval of the law's force ``d^n (K + B dd)`` at each depth
+        ``d`` and rate ``dd`` (broadcast arrays): exact (:meth:`exact_quantiles`) where it holds,
+        else from the reference draws. ``(lo, hi)`` arrays."""
+        q = [(1.0 - level) / 2.0, (1.0 + level) / 2.0]
+        d, dd = np.broadcast_arrays(np.asarray(d, dtype=float), np.asarray(dd, dtype=float))
+        lo, hi = np.zeros(d.shape), np.zeros(d.shape)
+        for i in np.ndindex(d.shape):
+            if not d[i] > 0.0:
+                continue  # out of contact: no force
+            exact = self.exact_quantiles(q, "F", rate=float(dd[i]), depth=float(d[i]))
+            if exact is None:
+                x = self.reference_samples()
+                f = np.where(d[..., None] > 0, np.abs(d[..., None]) ** x[:, 2]
+                             * (x[:, 0] + x[:, 1] * dd[..., None]), 0.0)
+                return tuple(np.quantile(f, q, axis=-1))
+            lo[i], hi[i] = exact
+        return lo, hi
 
     def _rough_interval(self, name, given_b_prior):
         """K's or B's 95 % interval from :data:`ROUGH` draws, seed 2 (cached)."""
@@ -380,6 +528,33 @@ class Posterior:
         return (q["l0"] - 0.5 * q["logdet"] + self.a0 * math.log(self.b0) - self.a * np.log(q["bn"])
                 + gammaln(self.a) - gammaln(self.a0) - 0.5 * self.M * math.log(2.0 * math.pi)
                 - self.M * math.log(self.f_s))
+
+
+def t_cdf(nu, z):
+    """The Student-t CDF with ``nu`` degrees of freedom: scipy's, or beyond
+    :data:`EXPANDED_DOF` its first-order expansion about the normal, ``Phi(z) - phi(z) (z^3 + z)
+    / (4 nu)``, within 3e-7 there (tests/test_bayes.py) at a twentieth of the cost."""
+    if nu < EXPANDED_DOF:
+        return stdtr(nu, z)
+    return ndtr(z) - np.exp(-0.5 * z * z) * (z**3 + z) / (4.0 * nu * math.sqrt(2.0 * math.pi))
+
+
+def _merged(c, loc, sd, own):
+    """Runs of neighbouring cells merged into one where their locations lie within
+    :data:`MERGE_SPAN` of their scale (where n moves the quantity far less than its conditional
+    spread): one Student-t of the run's mass, mean and variance in place of its nearly equal ones
+    (the error is of the fourth power of the span)."""
+    if len(c) < 2:
+        return c, loc, sd, own
+    run = np.floor(np.concatenate([[0.0], np.cumsum(np.abs(np.diff(loc)) / sd[:-1])]) / MERGE_SPAN)
+    edges = np.flatnonzero(np.concatenate([[True], run[1:] != run[:-1]]))
+    if len(edges) > 0.8 * len(c):
+        return c, loc, sd, own
+    mass = np.add.reduceat(c, edges)
+    mean = np.add.reduceat(c * loc, edges) / mass
+    var = np.add.reduceat(c * (sd**2 + loc**2), edges) / mass - mean**2
+    sd_merged = np.sqrt(np.maximum(var, np.minimum.reduceat(sd, edges) ** 2))
+    return mass, mean, sd_merged, np.add.reduceat(c * own, edges) / mass
 
 
 def relative_width(lo, hi):
