@@ -115,7 +115,10 @@ def test_two_spikes_in_a_row_among_the_held_samples_move_nothing(name, channel, 
 
 
 GLITCHES = [("depth", 20, 3, 0.09), ("force", 10, 4, 30.0), ("rate", 30, 5, 5.0),
-            ("force", 44, 3, -20.0), ("depth", 8, 5, 0.01), ("rate", 40, 4, -3.0)]
+            ("force", 44, 3, -20.0), ("depth", 8, 5, 0.01), ("rate", 40, 4, -3.0),
+            # within the first seven, where the start's test judges: on the first samples too
+            ("force", 2, 3, 30.0), ("depth", 1, 4, 0.09), ("rate", 0, 5, 5.0), ("force", 0, 3, -20.0),
+            ("depth", 3, 5, 0.01)]
 
 
 @pytest.mark.parametrize("name", HOLDING)
@@ -124,13 +127,30 @@ def test_a_glitch_of_three_to_five_samples_among_the_held_samples_moves_nothing(
         name, channel, index, length, value):
     """A glitch of several samples in one channel (each beyond both sides of it, the same way,
     the channels back where they were after it) is dropped as one: the predictions are those of
-    the record without it (one that reaches the last held sample is judged only as a single
-    spike is, and one within the first seven confuses the start's test: docs/estimators.md, "Any
-    material")."""
+    the record without it, also among the first samples, where fewer than two are kept before it
+    (one that reaches the last held sample is judged only as a single spike is: docs/estimators.md,
+    "Any material")."""
     indices = list(range(index, index + length))
     values = [value * (1.0 + 0.05 * j) for j in range(length)]
     spiked, clean = _predicts_as_without(name, channel, indices, values)
     assert spiked.counts["rejected"] >= clean.counts["rejected"] + length
+
+
+@pytest.mark.parametrize("name", HOLDING)
+def test_a_material_step_among_the_first_held_samples_costs_the_samples_before_it(name):
+    """A tenfold stiffness step at the fifth held sample: the level before it is too short to
+    tell from a glitch, and is dropped (it would mix two materials in the start): the
+    predictions are those of the record without those samples."""
+    d, dd, _ = _record()
+    stiffness = np.where(np.arange(d.size) < 5, 300.0, 3e3)
+    force = d**1.5 * (stiffness + 122.0 * dd) + np.random.default_rng(3).normal(0.0, 0.01, d.size)
+    stepped, clean = make(name), make(name)
+    stepped.run(d, dd, force)
+    clean.run(d[5:], dd[5:], force[5:])
+    assert stepped.counts["rejected"] == clean.counts["rejected"] + 5
+    scale = float(np.sqrt(np.mean(force**2)))
+    for probe in PROBES:
+        assert abs(stepped.predict_force(*probe) - clean.predict_force(*probe)) < 1e-9 * scale
 
 
 def _clean_records():

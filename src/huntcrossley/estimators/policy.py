@@ -49,6 +49,10 @@ SPIKE_STEPS, SPIKE_SHARE, SPIKE_WINDOW = 20.0, 0.01, 64
 #: the same direction, across which no channel steps (it returns where it left: a glitch, where a
 #: fast step of depth, whose rate is a pulse, moves the depth and the force across it)
 SPIKE_RUN = 5
+#: a sample at the start of the held samples (fewer than two kept before it) is judged by the
+#: median of this many after it: more than twice the longest glitch, so that none moves it (a
+#: level of at most SPIKE_RUN samples at the very start, another after it, is taken for a glitch)
+START_AFTER = 2 * SPIKE_RUN + 1
 
 
 def guard_fields(p):
@@ -200,15 +204,17 @@ def _is_spike(x, k, count, exp_of, has_left, before2, before1, scale):
 
 
 @occasional
-def _is_start_spike(x, k, exp_of, scale):
+def _is_start_spike(x, k, count, exp_of, scale):
     """Whether sample ``k`` of channel ``x``, with fewer than two samples kept before it (the start
-    of the held samples), is a spike: beyond the median of the five after it by more than
-    :data:`SPIKE_STEPS` times the larger of their median step and ``scale``. A glitch of one or
-    two samples among those five moves neither median (judged by the two after it alone, a good
-    first sample before a two-sample glitch was dropped and the glitch kept); a ramp or a rise lies
-    within a few of its own steps of them."""
-    spread = max(_median(x, k + 2, k + 6, exp_of, True), scale)
-    middle = _median(x, k + 1, k + 6, exp_of, False)
+    of the held samples), is a spike: beyond the median of the :data:`START_AFTER` after it (as
+    many as there are of the ``count`` held, at least five) by more than :data:`SPIKE_STEPS`
+    times the larger of their median step and ``scale``. A glitch of up to :data:`SPIKE_RUN`
+    samples among them moves neither median (judged by the two after it alone, a good first sample
+    before a two-sample glitch was dropped and the glitch kept; by five, one before a glitch of
+    three); a ramp or a rise lies within a few of its own steps of them."""
+    end = k + 1 + min(START_AFTER, count - k - 1)
+    spread = max(_median(x, k + 2, end, exp_of, True), scale)
+    middle = _median(x, k + 1, end, exp_of, False)
     return _side_deviation(_value(x, k, exp_of), middle, middle, spread) != 0.0
 
 
@@ -281,9 +287,9 @@ def drop_spikes(counts, end_memory, depth, rate, force, count, log_depth):
     held, and one compiled copy serves every family (every caller passes contiguous rows).
 
     Each sample is judged against the last two kept before it and the two after it; with fewer
-    than two kept before it, against the five after it (:func:`_is_start_spike`). Two spikes
-    in a row (a glitch two samples long) are caught as one: both beyond both of their sides
-    (:func:`_is_pair_spike`). The last two samples have no second side yet: one beyond the side
+    than two kept before it, against the :data:`START_AFTER` after it (:func:`_is_start_spike`).
+    A glitch of two to :data:`SPIKE_RUN` samples is caught as one: each beyond both sides of the
+    run (:func:`_is_run_spike`). The last two samples have no second side yet: one beyond the side
     before it may be a spike or the start of a step or a rise. It is dropped and counted in
     ``end_memory`` (the state's ``spike_end``); the third arrival in a row beyond that side the
     same way (a step or a rise, seen three times) is kept, and an arrival within its side ends
@@ -306,8 +312,9 @@ def drop_spikes(counts, end_memory, depth, rate, force, count, log_depth):
         if run_left > 0:
             spike, run_left = True, run_left - 1
         elif kept < 2 and k + 6 <= count:  # the start: no side before it to judge by
-            spike = (_is_start_spike(depth, k, log_depth, scale_d) or _is_start_spike(rate, k, False, scale_v)
-                     or _is_start_spike(force, k, False, scale_f))
+            spike = (_is_start_spike(depth, k, count, log_depth, scale_d)
+                     or _is_start_spike(rate, k, count, False, scale_v)
+                     or _is_start_spike(force, k, count, False, scale_f))
         else:
             spike = (_is_spike(depth, k, count, log_depth, left, d2, d1, scale_d)
                      or _is_spike(rate, k, count, False, left, v2, v1, scale_v)
