@@ -293,7 +293,7 @@ def test_health_from_the_deciding_draws_is_the_verdict_of_the_reference_draws():
             verdicts.add(est.health)
             p = est._posterior()
             rough_used += any(k[0] == "rough" for k in p._quantiles)
-            exact_used += all(q is not None for q in p._exact.values())
+            exact_used += bool(p._exact) and all(q is not None for q in p._exact.values())
             # the intervals shown are the exact or reference draws', whatever health drew before
             untouched = make("bayes")
             untouched.run(d[:stop], dd[:stop], f[:stop])
@@ -364,15 +364,29 @@ def _quadrature_quantile(p, name, given_b, q, guess):
     return optimize.brentq(lambda x: cdf(x) - q, 0.9 * guess, 1.1 * guess, xtol=1e-12 * guess)
 
 
+def _narrow_depths():
+    """Depths within +-2 % of 5 mm, no damping, 5 % noise: n barely pinned, so the scale of B
+    given n varies some 300-fold over the posterior of n (cells of unequal scales)."""
+    t = np.arange(3000) * 1e-3
+    d = 0.005 * (1 + 0.02 * np.sin(2 * np.pi * 3 * t))
+    dd = 0.005 * 0.02 * 2 * np.pi * 3 * np.cos(2 * np.pi * 3 * t)
+    f = d**1.5 * 1e4
+    return d, dd, f + 0.05 * np.sqrt(np.mean(f**2)) * np.random.default_rng(0).standard_normal(t.size)
+
+
 @pytest.mark.parametrize(("material", "name", "given_b"), [
     ("damped-gel", "K", False),  # K's marginal, B's sign settled
     ("silicone", "B", False),  # a damping near 0: each n's Student-t truncated at 0
     ("silicone", "K", True),  # K given B at its prior mean
+    ("narrow depths", "B", False),  # and scales that differ from cell to cell
 ])
 def test_exact_quantiles_are_the_quadrature_of_the_posterior(material, name, given_b):
     from huntcrossley.experiments.calibration import CoveragePoint
 
-    d, dd, f, _ = CoveragePoint(material=material, seed=0, duration=3.0).record()
+    if material == "narrow depths":
+        d, dd, f = _narrow_depths()
+    else:
+        d, dd, f, _ = CoveragePoint(material=material, seed=0, duration=3.0).record()
     est = make("bayes")
     est.run(d, dd, f)
     p = est._posterior()
@@ -383,6 +397,14 @@ def test_exact_quantiles_are_the_quadrature_of_the_posterior(material, name, giv
     np.testing.assert_allclose(exact, quad, atol=1e-3 * (quad[1] - quad[0]) / 2, rtol=0)
     shown = est.interval()[name]  # the interval a user reads is this one, where it is identified
     assert shown is None if name == "B" else shown == pytest.approx(tuple(exact), rel=1e-12)
+
+
+def _within_draws(exact, x, se_times=5.0):
+    """Whether quantiles ``exact`` (2.5 %, 97.5 %) lie within ``se_times`` standard errors (from
+    40 batches) of those of the draws ``x``."""
+    batches = np.quantile(x.reshape(40, -1), [0.025, 0.975], axis=1)
+    se = batches.std(axis=1, ddof=1) / math.sqrt(40)
+    return bool(np.all(np.abs(np.asarray(exact) - np.quantile(x, [0.025, 0.975])) < se_times * se))
 
 
 def test_exact_quantiles_agree_with_many_draws_and_give_way_to_them_where_a_truncation_counts():
@@ -397,13 +419,17 @@ def test_exact_quantiles_agree_with_many_draws_and_give_way_to_them_where_a_trun
     p = est._posterior()
     x = p.samples(400000, np.random.default_rng(4))
     for i, name in enumerate("KB"):
-        exact = p.exact_quantiles([0.025, 0.975], name)
-        batches = np.quantile(x[:, i].reshape(40, -1), [0.025, 0.975], axis=1)
-        se = batches.std(axis=1, ddof=1) / math.sqrt(40)
-        assert np.all(np.abs(exact - np.quantile(x[:, i], [0.025, 0.975])) < 5 * se), name
+        assert _within_draws(p.exact_quantiles([0.025, 0.975], name), x[:, i]), name
+    # the force, also where it is negative (unloading faster than K / B: it is not truncated)
+    for depth, rate in ((0.004, 0.01), (0.004, -1.0), (0.02, 0.3)):
+        force = depth ** x[:, 2] * (x[:, 0] + x[:, 1] * rate)
+        assert _within_draws(est.force_interval(depth, rate), force), (depth, rate)
+    assert est.force_interval(0.004, -1.0)[1] < 0.0
     d, dd, f, _ = CoveragePoint(material="silicone", seed=0, duration=3.0).record()
     est = make("bayes")
     est.run(d, dd, f)
-    assert est._posterior().exact_quantiles([0.025, 0.975], "K") is None  # B's sign is open
-    lo, hi = est.force_interval(0.004, 0.01)  # from the draws then
-    assert 0 < lo < hi
+    p = est._posterior()
+    assert p.exact_quantiles([0.025, 0.975], "K") is None  # B's sign is open
+    x = p.reference_samples()  # the force's interval from the draws then
+    expected = np.quantile(0.004 ** x[:, 2] * (x[:, 0] + x[:, 1] * 0.01), [0.025, 0.975])
+    assert est.force_interval(0.004, 0.01) == pytest.approx(tuple(expected), rel=1e-12)

@@ -106,7 +106,7 @@ PAIRS = [("force", 5, 3000.0), ("depth", 20, 99.0), ("rate", 44, -50.0), ("force
 def test_two_spikes_in_a_row_among_the_held_samples_move_nothing(name, channel, index, value):
     """A glitch two samples long (both beyond both sides of the pair, the same way) is dropped
     as one spike, also where it ends one or none before the held samples do (47, 48; 48, 49)
-    or starts on the first or second of them (0, 1; 1, 2: no side before it, the five after it
+    or starts on the first or second of them (0, 1; 1, 2: no side before it, the eleven after it
     judge), and the samples beside it are judged by the samples kept, not by the glitch: the
     predictions are those of the record without the two samples (a good first sample before a
     glitch at 1, 2 was dropped and the glitch kept)."""
@@ -137,17 +137,18 @@ def test_a_glitch_of_three_to_five_samples_among_the_held_samples_moves_nothing(
 
 
 @pytest.mark.parametrize("name", HOLDING)
-def test_a_material_step_among_the_first_held_samples_costs_the_samples_before_it(name):
-    """A tenfold stiffness step at the fifth held sample: the level before it is too short to
-    tell from a glitch, and is dropped (it would mix two materials in the start): the
+@pytest.mark.parametrize("at", [5, 7])
+def test_a_material_step_among_the_first_held_samples_costs_the_samples_before_it(name, at):
+    """A tenfold stiffness step at the sixth or eighth held sample: the level before it is too
+    short to tell from a glitch, and is dropped (it would mix two materials in the start): the
     predictions are those of the record without those samples."""
     d, dd, _ = _record()
-    stiffness = np.where(np.arange(d.size) < 5, 300.0, 3e3)
+    stiffness = np.where(np.arange(d.size) < at, 300.0, 3e3)
     force = d**1.5 * (stiffness + 122.0 * dd) + np.random.default_rng(3).normal(0.0, 0.01, d.size)
     stepped, clean = make(name), make(name)
     stepped.run(d, dd, force)
-    clean.run(d[5:], dd[5:], force[5:])
-    assert stepped.counts["rejected"] == clean.counts["rejected"] + 5
+    clean.run(d[at:], dd[at:], force[at:])
+    assert stepped.counts["rejected"] == clean.counts["rejected"] + at
     scale = float(np.sqrt(np.mean(force**2)))
     for probe in PROBES:
         assert abs(stepped.predict_force(*probe) - clean.predict_force(*probe)) < 1e-9 * scale

@@ -85,7 +85,8 @@ def _latency(est, d, dd, f):
 def _health_cost(est, d, dd, f, count=200):
     """Median cost (us) of reading :attr:`health` once after each new sample, once the record's
     first part is in (health, its reason and the intervals share the work done on a new sample;
-    bayes's reason, drawn from its full posterior draws, costs more when read)."""
+    bayes's reason, where its exact quantiles give way to its full posterior draws, costs more
+    when read)."""
     est.reset()
     start = len(d) - count
     est.run(d[:start], dd[:start], f[:start])

@@ -461,7 +461,7 @@ class Estimator(Uncertain):
         """Why :attr:`health` says what it says, in words, and what the running checks of the
         model found it misses (:attr:`adequacy`)."""
         verdict, reason = self._assessed()
-        if callable(reason):  # worked out only when read (bayes: its numbers from the full draws)
+        if callable(reason):  # worked out only when read (bayes: from its exact or full draws' numbers)
             reason = self._remember("health_reason", reason)
         found = running_findings(self, verdict)
         if not found:

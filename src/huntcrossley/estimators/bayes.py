@@ -72,7 +72,10 @@ is at most ``identify_ratio`` of the prior's and its mode not within a step of t
 within +-50 % of its centre (a damping force lost in the noise narrows B well beyond a prior that
 allows it the whole force, yet leaves it undetermined). Where B is not identified (a constant-rate
 indentation, or that damping), K, its interval and its identification are those given B at its
-prior mean (0 by default): K then absorbs B times the rate.
+prior mean (0 by default): K then absorbs B times the rate. (The noise level there is the one
+the data give, not conditioned on that B, which would widen K by about ``sqrt(1 + z^2 / 2a)``,
+``z`` the prior mean's distance from B's posterior in its standard deviations: negligible where B
+is not identified.)
 
 Intervals. Equal-tailed: n's from its fine grid; K's, B's and the force's the exact quantiles of
 their marginal, a mixture over the fine grid's cells of each n's Student-t (truncated at 0 with

@@ -51,7 +51,8 @@ SPIKE_STEPS, SPIKE_SHARE, SPIKE_WINDOW = 20.0, 0.01, 64
 SPIKE_RUN = 5
 #: a sample at the start of the held samples (fewer than two kept before it) is judged by the
 #: median of this many after it: more than twice the longest glitch, so that none moves it (a
-#: level of at most SPIKE_RUN samples at the very start, another after it, is taken for a glitch)
+#: level of up to seven samples at the very start, another after it, is taken for a glitch: six
+#: fall to the first pass, the first sample to the pass after the holding refills)
 START_AFTER = 2 * SPIKE_RUN + 1
 
 

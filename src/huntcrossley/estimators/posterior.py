@@ -35,8 +35,9 @@ Q95 = (0.025, 0.975)
 #: is at most this (what it moves a quantile by, in probability); a component's Student-t CDF is
 #: taken as 0 or 1 beyond where its tail is below ``TAIL``
 NEGLIGIBLE, TAIL = 1e-9, 1e-17
-#: cells whose locations differ by at most this fraction of their scale are merged (exact quantiles)
-MERGE_SPAN = 0.3
+#: cells whose locations differ by at most this fraction of their scale, and whose scales differ by
+#: at most this fraction, are merged (exact quantiles; tests/test_bayes.py checks the result)
+MERGE_SPAN, MERGE_SCALE = 0.3, 0.02
 #: from these degrees of freedom on, the Student-t CDF is its expansion about the normal (t_cdf)
 EXPANDED_DOF = 1000.0
 
@@ -303,41 +304,54 @@ class Posterior:
         model without their sampling error."""
         c, loc, sd, own, other = self.components(name, given_b_prior, rate, depth)
         kept = 1.0 - own  # each cell's mass above 0, what its truncation renormalises by
-        if np.any(sd <= 0) or np.any(kept - other <= 0):
+        finite = np.isfinite(loc).all() and np.isfinite(sd).all()
+        if not (finite and np.all(sd > 0) and np.all(kept - other > 0)):
             return None
         if float(c @ (other / (kept - other))) > NEGLIGIBLE:  # what neglecting it moves the CDF by
             return None
-        c, loc, sd, own = _merged(c, loc, sd, own)
-        kept = 1.0 - own
+        c, loc, sd = _merged(c, loc, sd)
+        truncated = self.positive and name != "F"  # the force itself is not truncated
         nu, z_tail = 2.0 * self.a, self._z_tail()
+        # each merged cell's mass below and above 0, the smaller one from its own tail (no
+        # cancellation where nearly all of a cell lies below 0)
+        own = self._below_zero(loc, sd) if truncated else np.zeros_like(loc)
+        heavy = own > 0.5
+        kept, any_heavy = 1.0 - own, bool(heavy.any())
+        kept[heavy] = t_cdf(nu, loc[heavy] / sd[heavy])
+        if np.any(kept <= 0.0):
+            return None
         log_norm = gammaln(0.5 * (nu + 1.0)) - gammaln(0.5 * nu) - 0.5 * math.log(nu * math.pi)
         probs = np.asarray(probs, dtype=float)
         lo = np.full(probs.shape, float(np.min(loc - z_tail * sd)))
         hi = np.full(probs.shape, float(np.max(loc + z_tail * sd)))
-        if self.positive:
+        if truncated:
             lo = np.maximum(lo, 0.0)
         mean = float(c @ loc)
         spread = math.sqrt(max(float(c @ (sd**2 + (loc - mean) ** 2)), 0.0))
         x = np.clip(mean + spread * ndtri(probs), lo, hi)  # the normal's, to start from
         weight, density_weight = c / kept, c / (sd * kept)
+        tol = 1e-10 * np.minimum(probs, 1.0 - probs)
         for _ in range(200):
             z = (x[:, None] - loc) / sd
             above = np.where(z >= z_tail, c, 0.0).sum(axis=1)  # cells wholly below x
             i, j = np.nonzero(np.abs(z) < z_tail)  # the cells whose CDF at x is neither 0 nor 1
             zn = z[i, j]
-            F = above + np.bincount(i, weight[j] * np.maximum(t_cdf(nu, zn) - own[j], 0.0),
-                                    minlength=len(x))
+            # a cell's CDF at x above its truncation: T(z) - T(z0), or where it is heavy
+            # T(-z0) - T(-z), both of its mass above 0
+            part = t_cdf(nu, zn) - own[j]
+            if any_heavy and (h := heavy[j]).any():
+                part[h] = kept[j[h]] - t_cdf(nu, -zn[h])
+            F = above + np.bincount(i, weight[j] * np.maximum(part, 0.0), minlength=len(x))
             f = np.bincount(i, density_weight[j] * np.exp(log_norm - 0.5 * (nu + 1.0)
                                                           * np.log1p(zn**2 / nu)), minlength=len(x))
-            if np.all(np.abs(F - probs) <= 1e-12):
-                break
             below = F < probs
             lo, hi = np.where(below, x, lo), np.where(below, hi, x)
+            done = (np.abs(F - probs) <= tol) | (hi - lo <= 1e-12 * np.maximum(np.abs(x), spread))
+            if done.all():
+                break
             with np.errstate(divide="ignore", invalid="ignore"):
                 step = x - (F - probs) / f
-            x = np.where((f > 0) & (step > lo) & (step < hi), step, 0.5 * (lo + hi))
-            if np.all(hi - lo <= 1e-12 * np.maximum(np.abs(x), spread)):
-                break
+            x = np.where(done, x, np.where((f > 0) & (step > lo) & (step < hi), step, 0.5 * (lo + hi)))
         return x
 
     # --- summaries ------------------------------------------------------------------------------
@@ -533,28 +547,31 @@ class Posterior:
 def t_cdf(nu, z):
     """The Student-t CDF with ``nu`` degrees of freedom: scipy's, or beyond
     :data:`EXPANDED_DOF` its first-order expansion about the normal, ``Phi(z) - phi(z) (z^3 + z)
-    / (4 nu)``, within 3e-7 there (tests/test_bayes.py) at a twentieth of the cost."""
+    / (4 nu)``, within 3e-7 there (tests/test_bayes.py) at a fifth of the cost."""
     if nu < EXPANDED_DOF:
         return stdtr(nu, z)
     return ndtr(z) - np.exp(-0.5 * z * z) * (z**3 + z) / (4.0 * nu * math.sqrt(2.0 * math.pi))
 
 
-def _merged(c, loc, sd, own):
+def _merged(c, loc, sd):
     """Runs of neighbouring cells merged into one where their locations lie within
-    :data:`MERGE_SPAN` of their scale (where n moves the quantity far less than its conditional
-    spread): one Student-t of the run's mass, mean and variance in place of its nearly equal ones
-    (the error is of the fourth power of the span)."""
+    :data:`MERGE_SPAN` of their scale and their scales within :data:`MERGE_SCALE` of each other
+    (where n moves the quantity far less than its conditional spread): one Student-t of the run's
+    mass, mean and variance (about the run's first location, without cancellation) in place of
+    its nearly equal ones."""
     if len(c) < 2:
-        return c, loc, sd, own
-    run = np.floor(np.concatenate([[0.0], np.cumsum(np.abs(np.diff(loc)) / sd[:-1])]) / MERGE_SPAN)
+        return c, loc, sd
+    moved = np.abs(np.diff(loc)) / sd[:-1] / MERGE_SPAN + np.abs(np.diff(np.log(sd))) / MERGE_SCALE
+    run = np.floor(np.concatenate([[0.0], np.cumsum(moved)]))
     edges = np.flatnonzero(np.concatenate([[True], run[1:] != run[:-1]]))
     if len(edges) > 0.8 * len(c):
-        return c, loc, sd, own
+        return c, loc, sd
+    ref = np.repeat(loc[edges], np.diff(np.append(edges, len(c))))
     mass = np.add.reduceat(c, edges)
-    mean = np.add.reduceat(c * loc, edges) / mass
-    var = np.add.reduceat(c * (sd**2 + loc**2), edges) / mass - mean**2
+    shift = np.add.reduceat(c * (loc - ref), edges) / mass
+    var = np.add.reduceat(c * (sd**2 + (loc - ref) ** 2), edges) / mass - shift**2
     sd_merged = np.sqrt(np.maximum(var, np.minimum.reduceat(sd, edges) ** 2))
-    return mass, mean, sd_merged, np.add.reduceat(c * own, edges) / mass
+    return mass, loc[edges] + shift, sd_merged
 
 
 def relative_width(lo, hi):
