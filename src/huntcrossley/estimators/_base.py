@@ -560,7 +560,8 @@ class Estimator(Uncertain):
         return self._hc_from_theta(theta_rows)
 
     #: what ``_init_state`` binds to the buffer: not pickled, bound again to the copy's (a family
-    _bound_to_state = ("_step", "_export")  # that binds more names them)
+    #: that binds more names them)
+    _bound_to_state = ("_step", "_export")
 
     def __getstate__(self):
         """Pickled: the settings and the state; the kernels bound to it are bound again."""

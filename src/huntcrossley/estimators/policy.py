@@ -210,9 +210,9 @@ def _is_start_spike(x, k, count, exp_of, scale):
     of the held samples), is a spike: beyond the median of the :data:`START_AFTER` after it (as
     many as there are of the ``count`` held, at least five) by more than :data:`SPIKE_STEPS`
     times the larger of their median step and ``scale``. A glitch of up to :data:`SPIKE_RUN`
-    samples among them moves neither median (judged by the two after it alone, a good first sample
-    before a two-sample glitch was dropped and the glitch kept; by five, one before a glitch of
-    three); a ramp or a rise lies within a few of its own steps of them."""
+    samples among them moves neither median (among fewer it could: a good first sample before it
+    would be dropped and the glitch kept); a ramp or a rise lies within a few of its own steps of
+    them."""
     end = k + 1 + min(START_AFTER, count - k - 1)
     spread = max(_median(x, k + 2, end, exp_of, True), scale)
     middle = _median(x, k + 1, end, exp_of, False)

@@ -309,12 +309,14 @@ class Posterior:
             return None
         if float(c @ (other / (kept - other))) > NEGLIGIBLE:  # what neglecting it moves the CDF by
             return None
-        c, loc, sd = _merged(c, loc, sd)
+        merged = _merged(c, loc, sd)
+        if merged[0] is not c:  # cells merged: their mass below 0 is the merged Student-t's
+            c, loc, sd = merged
+            own = self._below_zero(loc, sd) if name != "F" else np.zeros_like(loc)
         truncated = self.positive and name != "F"  # the force itself is not truncated
         nu, z_tail = 2.0 * self.a, self._z_tail()
-        # each merged cell's mass below and above 0, the smaller one from its own tail (no
-        # cancellation where nearly all of a cell lies below 0)
-        own = self._below_zero(loc, sd) if truncated else np.zeros_like(loc)
+        # each cell's mass above 0 from its own tail where it is the smaller (no cancellation
+        # where nearly all of a cell lies below 0)
         heavy = own > 0.5
         kept, any_heavy = 1.0 - own, bool(heavy.any())
         kept[heavy] = t_cdf(nu, loc[heavy] / sd[heavy])
@@ -558,7 +560,7 @@ def _merged(c, loc, sd):
     :data:`MERGE_SPAN` of their scale and their scales within :data:`MERGE_SCALE` of each other
     (where n moves the quantity far less than its conditional spread): one Student-t of the run's
     mass, mean and variance (about the run's first location, without cancellation) in place of
-    its nearly equal ones."""
+    its nearly equal ones. The arrays given, unchanged, where there is little to merge."""
     if len(c) < 2:
         return c, loc, sd
     moved = np.abs(np.diff(loc)) / sd[:-1] / MERGE_SPAN + np.abs(np.diff(np.log(sd))) / MERGE_SCALE
