@@ -7,6 +7,7 @@ offending quantity; the CLI turns it into ``huntcrossley: error: ...`` and exit 
 from __future__ import annotations
 
 import math
+import numbers
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -109,6 +110,31 @@ def finite_array(name: str, values) -> np.ndarray:
         bad = int(np.count_nonzero(~np.isfinite(a)))
         raise InputError(f"{name} has {bad} non-finite value(s)")
     return a
+
+
+def real_sample(name: str, value) -> float:
+    """Return one sample ``value`` as a float: a real number (NaN and infinity too: the bad-sample
+    policy skips them), not a string, None, bool or array."""
+    if type(value) is float:
+        return value  # first: a 1 kHz loop's case
+    if isinstance(value, numbers.Real) and not _is_bool(value):
+        return float(value)
+    import numpy as np
+
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "fiu":
+        return float(value)
+    raise InputError(f"{name} must be a real number, got {value!r}")
+
+
+def sample_array(name: str, values) -> np.ndarray:
+    """Return a record's ``values`` as a contiguous float array (NaN and infinity kept: the
+    bad-sample policy skips them)."""
+    import numpy as np
+
+    try:
+        return np.ascontiguousarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be an array of numbers") from None
 
 
 def nonnegative_vector(name: str, values, size: int) -> np.ndarray:

@@ -66,14 +66,13 @@ from __future__ import annotations
 
 import inspect
 import math
-import numbers
 from functools import partial
 
 import numpy as np
 
 from huntcrossley import paper
 from huntcrossley._state import StateField
-from huntcrossley._validate import InputError, flag
+from huntcrossley._validate import InputError, flag, real_sample, sample_array
 from huntcrossley.estimators.consistency import error_ratio, running_findings
 from huntcrossley.estimators.history import History, counts_of
 from huntcrossley.estimators.policy import (
@@ -111,25 +110,6 @@ class ThetaField(StateField):
         if obj is None:
             return self
         return getattr(obj._state.views, self.name).copy()
-
-
-def _real(name, value):
-    """``value`` as a float if it is one real number (not a string, None, bool or array)."""
-    if type(value) is float:
-        return value
-    if isinstance(value, numbers.Real) and not isinstance(value, bool):
-        return float(value)
-    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "fiu":
-        return float(value)
-    raise InputError(f"{name} must be a real number, got {value!r}")
-
-
-def _record(name, values):
-    try:
-        a = np.ascontiguousarray(values, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be an array of numbers") from None
-    return a
 
 
 class Estimator(Uncertain):
@@ -342,7 +322,7 @@ class Estimator(Uncertain):
         # kernel, whose bookkeeping counts the sample (each Python step here costs a 1 kHz loop)
         if self._plain and type(d) is float and type(dd) is float and type(force) is float:
             return self._step(d, dd, force)[0] == USED
-        d, dd, force = _real("d", d), _real("dd", dd), _real("force", force)
+        d, dd, force = real_sample("d", d), real_sample("dd", dd), real_sample("force", force)
         if self._strict:
             if not (math.isfinite(d) and math.isfinite(dd) and math.isfinite(force)):
                 raise InputError(f"non-finite sample: d={d}, dd={dd}, force={force}")
@@ -367,7 +347,7 @@ class Estimator(Uncertain):
         -------
         History
         """
-        d, dd, force = _record("d", d), _record("dd", dd), _record("force", force)
+        d, dd, force = sample_array("d", d), sample_array("dd", dd), sample_array("force", force)
         if not (d.ndim == dd.ndim == force.ndim == 1) or not (len(d) == len(dd) == len(force)):
             raise InputError("d, dd and force must be 1-D arrays of the same length")
         if self.strict:
@@ -441,7 +421,7 @@ class Estimator(Uncertain):
         """Force (N) the current estimate predicts at depth ``d`` (m) and rate ``dd`` (m/s): 0 out
         of contact, NaN for a NaN or infinite input (no estimate reaches an infinite depth or
         rate: each would give its own extrapolation, inf, NaN or a clipped value)."""
-        d, dd = _real("d", d), _real("dd", dd)
+        d, dd = real_sample("d", d), real_sample("dd", dd)
         if not (math.isfinite(d) and math.isfinite(dd)):
             return math.nan
         return float(self._predict(d, dd))
