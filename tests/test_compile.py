@@ -81,6 +81,54 @@ def test_helpers_inline_into_loops():
     assert _sum_rows.targetoptions["_nrt"] is False
 
 
+@helper
+def _scaled(x, k):
+    return k * x if x > 0.0 else -x
+
+
+@helper
+def _twice_scaled(x, k):
+    y = _scaled(x, k)
+    return y + _scaled(y - 1.0, k)
+
+
+def _nested(a, out):
+    for i in range(a.shape[0]):
+        out[i] = _twice_scaled(a[i], 3.0) if i % 2 else _scaled(a[i], 0.5)
+
+
+def test_the_kernels_inline_through_the_splicing_inliner_to_the_same_results(monkeypatch):
+    """Every kernel compiles through the package's pipeline, whose inliner splices each callee in
+    uncopied (``_compile`` module docstring, "The inliner"): nested helpers inlined at each call
+    site (four here: two direct, two within the outer helper) give the same numbers as numba's
+    own pipeline. On a numba release whose inliner is built otherwise PIPELINE is None: this
+    fails, so that it is noticed."""
+    from numba import njit
+
+    from huntcrossley import _compile
+
+    assert _compile.PIPELINE is not None
+    assert _sum_rows._compiler.pipeline_class is _compile.PIPELINE
+    spliced = []
+    worker = _compile.PIPELINE.worker
+    inline_function = worker.inline_function
+    monkeypatch.setattr(worker, "inline_function",
+                        lambda self, *a, **k: spliced.append(a[3].__name__) or inline_function(self, *a, **k))
+    a = np.linspace(-2.0, 2.0, 41)
+    ours, numbas = np.empty_like(a), np.empty_like(a)
+    loop(_nested, cache=False)(a, ours)
+    njit(error_model="numpy")(_nested)(a, numbas)  # numba's own pipeline and inliner
+    assert sorted(spliced) == ["_scaled", "_scaled", "_scaled", "_twice_scaled"]
+
+    def scaled(x, k):
+        return k * x if x > 0.0 else -x
+
+    expected = [scaled(x, 3.0) + scaled(scaled(x, 3.0) - 1.0, 3.0) if i % 2 else scaled(x, 0.5)
+                for i, x in enumerate(a)]
+    np.testing.assert_array_equal(ours, numbas)
+    np.testing.assert_array_equal(ours, expected)
+
+
 STALE_PROBE = """
 from huntcrossley.estimators import make
 est = make("chebyshev_rls", terms=2)
@@ -160,14 +208,29 @@ print(len(_compile._smallest.signatures))
 """
 
 
-@pytest.mark.parametrize("probe", [NO_LOCATORS, NO_NRT], ids=["cache-locators", "nrt-option"])
+NO_INLINER = """
+import warnings
+import numba.core.untyped_passes as passes
+del passes.InlineInlinables  # as if a numba release named its inlining pass otherwise
+with warnings.catch_warnings(record=True) as caught:
+    warnings.simplefilter("always")
+    from huntcrossley import _compile
+print(_compile.PIPELINE is None, any("inliner" in str(w.message) for w in caught))
+_compile.warm_up()
+print(len(_compile._smallest.signatures))
+"""
+
+
+@pytest.mark.parametrize("probe", [NO_LOCATORS, NO_NRT, NO_INLINER],
+                         ids=["cache-locators", "nrt-option", "inliner"])
 def test_a_numba_without_its_private_names_costs_speed_not_the_import(probe):
-    """The two private numba names the compile path uses: without either, the package still
-    imports and compiles (without a disk cache, or with reference counting), with a warning."""
+    """The private numba names the compile path uses: without any of them, the package still
+    imports and compiles (without a disk cache, with reference counting, or with numba's own
+    inliner), with a warning."""
     r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.split() == ["False", "True", "1"] if probe is NO_LOCATORS else \
-        r.stdout.split() == ["True", "True", "1"]
+    assert r.stdout.split() == (["False", "True", "1"] if probe is NO_LOCATORS else
+                                ["True", "True", "1"])
 
 
 FIRST_USE = """
@@ -363,7 +426,7 @@ EMPTY_PROBE = """
 from huntcrossley import _compile
 from huntcrossley.report import reproduce
 empty = _compile.cache_is_empty()
-ahead = reproduce._compile_ahead()
+ahead = reproduce._compile_ahead(quick=True)
 print(empty, ahead is not None)
 if ahead is not None:
     reproduce._stop(ahead)

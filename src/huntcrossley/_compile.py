@@ -29,10 +29,24 @@ function the teleoperator offers for it):
 All three follow IEEE division (``error_model="numpy"``): a zero divisor gives inf or NaN, which
 the kernels' finiteness checks turn into a rejected sample rather than an exception.
 
+The inliner. All three compile through one ``pipeline_class`` (:data:`PIPELINE`): numba's own
+nopython pipeline with one pass swapped, the one that inlines ``inline="always"`` functions.
+numba's translates the callee afresh at every call site, then deep-copies that translation twice
+before splicing it in, block by block, and each block's copy copies the callee's whole scope again:
+the copies grow with the square of a helper's size, and they cost a third of a first compile
+here (numba issue 8989, https://github.com/numba/numba/issues/8989, reports the same). The
+translation is the call site's own, so the copies protect nothing; the swapped pass splices it in
+uncopied, as numba-cuda's pull request 689 (https://github.com/NVIDIA/numba-cuda/pull/689) does.
+The code compiled is the same (``tests/test_compile.py`` checks it); only the first compile is
+faster (``benchmarks/compile_time.py``). Only this package's kernels use it. The pass, its worker
+and the pipeline's builder are numba's without public names: where a numba release has them
+otherwise, the kernels compile with numba's own pipeline (slower to compile, the same kernels)
+and a warning says so; ``tests/test_compile.py`` fails on such a release so that it is noticed.
+
 The first run. A process that compiles a cached kernel (none of them in the disk cache yet, or the
 sources changed since) says so once on stderr, :data:`NOTICE`: compiling takes seconds per
-estimator and minutes for all that ``huntcrossley reproduce`` runs, and without a word the first
-run would look stuck. It listens to numba's ``numba:compile`` event (``numba.core.event``), which
+estimator and a minute or more for all that ``huntcrossley reproduce`` runs, and without a word
+the first run would look stuck. It listens to numba's ``numba:compile`` event (``numba.core.event``), which
 numba sends only when it compiles, never when it loads a kernel from the cache, so a warm run
 prints nothing; kernels compiled without a disk cache (every session) do not count.
 
@@ -196,13 +210,100 @@ def _no_refcount_option():
     return {"_nrt": False}
 
 
+def _inliner_pipeline():
+    """numba's nopython compiler with its pass inlining ``inline="always"`` functions swapped for
+    one that splices each callee in uncopied (module docstring, "The inliner"), as a
+    ``pipeline_class`` (its ``worker``, the inline worker it uses); None, with a warning, where
+    this numba's inliner is not as expected."""
+    try:
+        from numba.core import compiler, ir, postproc
+        from numba.core.analysis import compute_cfg_from_blocks
+        from numba.core.compiler_machinery import register_pass
+        from numba.core.inline_closurecall import InlineWorker, callee_ir_validator
+        from numba.core.ir_utils import guard, simplify_CFG
+        from numba.core.untyped_passes import InlineInlinables
+
+        def swapped(pm):
+            pm.passes = [(_SplicingInliner if cls is InlineInlinables else cls, why)
+                         for cls, why in pm.passes]
+            pm._finalized = False
+            pm.finalize()
+            return pm
+
+        def untyped_pipeline(state):
+            return swapped(compiler.DefaultPassBuilder.define_untyped_pipeline(state))
+
+        class SplicingWorker(InlineWorker):
+            """numba's inline worker, splicing each callee's fresh translation in uncopied."""
+
+            def __init__(self, *args, **kwargs):
+                super().__init__(*args, **kwargs)
+                self._compiler_pipeline = untyped_pipeline  # a callee's own helpers so too
+
+            def inline_function(self, caller_ir, block, i, function, arg_typs=None):
+                callee_ir = self.run_untyped_passes(function)
+                blocks = list(callee_ir.blocks.values())
+                for b in blocks:  # copy.deepcopy asks the instance: each block copies as itself
+                    b.__deepcopy__ = lambda memo, b=b: b
+                try:
+                    return self.inline_ir(caller_ir, block, i, callee_ir,
+                                          function.__code__.co_freevars, arg_typs=arg_typs)
+                finally:
+                    for b in blocks:
+                        b.__dict__.pop("__deepcopy__", None)
+
+        @register_pass(mutates_CFG=True, analysis_only=False)
+        class _SplicingInliner(InlineInlinables):
+            """numba's ``InlineInlinables`` (its ``run_pass``) with :class:`SplicingWorker`."""
+
+            _name = "huntcrossley_inline_inlinables"
+
+            def run_pass(self, state):
+                worker = SplicingWorker(state.typingctx, state.targetctx, state.locals,
+                                        state.pipeline, state.flags, validator=callee_ir_validator)
+                modified = False
+                work_list = list(state.func_ir.blocks.items())
+                while work_list:
+                    label, block = work_list.pop()
+                    for i, instr in enumerate(block.body):
+                        if (isinstance(instr, ir.Assign) and isinstance(instr.value, ir.Expr)
+                                and instr.value.op == "call"):
+                            if guard(self._do_work, state, work_list, block, i, instr.value, worker):
+                                modified = True
+                                break  # the block's structure changed
+                if modified:
+                    cfg = compute_cfg_from_blocks(state.func_ir.blocks)
+                    for dead in cfg.dead_nodes():
+                        del state.func_ir.blocks[dead]
+                    postproc.PostProcessor(state.func_ir).run()
+                    state.func_ir.blocks = simplify_CFG(state.func_ir.blocks)
+                return modified
+
+        class Compiler(compiler.CompilerBase):
+            """numba's nopython pipeline with the splicing inliner."""
+
+            def define_pipelines(self):
+                return [swapped(compiler.DefaultPassBuilder.define_nopython_pipeline(self.state))]
+
+    except Exception as exc:  # a numba release whose inliner is built otherwise
+        warnings.warn(f"huntcrossley: numba's inliner is not as expected ({exc!r}); the kernels "
+                      "compile with numba's own (a slower first compile, the same kernels)",
+                      stacklevel=2)
+        return None
+    Compiler.worker = SplicingWorker
+    return Compiler
+
+
 CACHE = _start_cache()
 NO_REFCOUNT = _no_refcount_option()
+#: the compiler every kernel is compiled with (None: numba's own)
+PIPELINE = _inliner_pipeline()
+_WITH_PIPELINE = {} if PIPELINE is None else {"pipeline_class": PIPELINE}
 
 #: the line a process prints once when it first compiles a cached kernel (module docstring); the
 #: times are benchmarks/compile_time.py's on two cores
 NOTICE = ("huntcrossley: compiling the kernels on first use (tens of seconds per estimator, "
-          "several minutes for all of `huntcrossley reproduce`, on 2 cores); later runs load "
+          "one to two minutes for all of `huntcrossley reproduce`, on 2 cores); later runs load "
           "them from the disk cache")
 
 
@@ -238,7 +339,8 @@ def _cached(dispatcher):
 def helper(fn, cache=True):
     """Compile ``fn`` as an inlined piece of the compiled loops (module docstring); ``cache=False``
     for one with no source file (:func:`generate`)."""
-    compiled = njit(cache=cache and CACHE, nogil=True, inline="always", error_model="numpy")(fn)
+    compiled = njit(cache=cache and CACHE, nogil=True, inline="always", error_model="numpy",
+                    **_WITH_PIPELINE)(fn)
     return _cached(compiled) if cache else compiled
 
 
@@ -253,14 +355,15 @@ def loop(fn=None, cache=True, *, release_gil=True):
     if fn is None:
         return lambda f: loop(f, cache=cache, release_gil=release_gil)
     compiled = njit(cache=cache and CACHE, nogil=release_gil, error_model="numpy",
-                    **NO_REFCOUNT)(fn)
+                    **NO_REFCOUNT, **_WITH_PIPELINE)(fn)
     return _cached(compiled) if cache else compiled
 
 
 def occasional(fn, cache=True):
     """Compile ``fn`` as a piece run now and then, called rather than inlined (module docstring);
     ``cache=False`` for one with no source file (:func:`generate`)."""
-    compiled = njit(cache=cache and CACHE, nogil=True, error_model="numpy", **NO_REFCOUNT)(fn)
+    compiled = njit(cache=cache and CACHE, nogil=True, error_model="numpy", **NO_REFCOUNT,
+                    **_WITH_PIPELINE)(fn)
     return _cached(compiled) if cache else compiled
 
 

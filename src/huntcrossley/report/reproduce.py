@@ -98,13 +98,14 @@ def watch():
     os._exit(0)
 threading.Thread(target=watch, daemon=True).start()
 from huntcrossley.experiments.reproduction import compile_ahead
-compile_ahead()
+compile_ahead(quick={quick})
 """
 
 
-def _compile_ahead():
+def _compile_ahead(quick):
     """On a first run (no kernel in the disk cache) with two or more cores, a second process that
-    compiles ahead of this one (:func:`~huntcrossley.experiments.reproduction.compile_ahead`):
+    compiles ahead of this one what a reproduction (``quick`` or not) uses
+    (:func:`~huntcrossley.experiments.reproduction.compile_ahead`):
     silent, in a session of its own (the terminal's Ctrl-C is this process's to handle), ended
     with the run or with this process; else None."""
     from huntcrossley import _compile
@@ -113,9 +114,9 @@ def _compile_ahead():
     if cores < 2 or not _compile.cache_is_empty():
         return None
     try:
-        return subprocess.Popen([sys.executable, "-c", _AHEAD], stdin=subprocess.DEVNULL,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                start_new_session=True)
+        return subprocess.Popen([sys.executable, "-c", _AHEAD.format(quick=bool(quick))],
+                                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL, start_new_session=True)
     except OSError:  # a help, never a cause of failure
         return None
 
@@ -171,7 +172,7 @@ def run_all(out, *, quick=False, progress=None, experiments=None, compile_ahead=
     done, interrupted, fault, ahead = [], None, None, None
     try:
         # a run of them all compiles ahead (a test's subset does not)
-        ahead = _compile_ahead() if compile_ahead and todo is EXPERIMENTS else None
+        ahead = _compile_ahead(quick) if compile_ahead and todo is EXPERIMENTS else None
         for i, (key, label, fn) in enumerate(todo, 1):
             if progress is not None:
                 _progress.start(progress, f"[{i}/{len(todo)}] {label} ...")
