@@ -129,6 +129,29 @@ def test_the_kernels_inline_through_the_splicing_inliner_to_the_same_results(mon
     np.testing.assert_array_equal(ours, expected)
 
 
+def _weighted(a, n, flag):
+    return a[0] * n + (1.0 if flag else 0.0)
+
+
+def _calls_with_constants(a):
+    return _one_for_all(a, 50, False) + _one_for_all(a, 40, True)
+
+
+_one_for_all = None
+
+
+def test_an_occasional_function_compiles_once_for_callers_passing_different_constants():
+    """Constants passed from compiled code (50 and 40, False and True) are typed as a plain
+    integer and bool: one compiled copy, not one per value (``_compile`` module docstring)."""
+    global _one_for_all
+    from huntcrossley._compile import occasional
+
+    _one_for_all = occasional(_weighted, cache=False)
+    a = np.array([2.0])
+    assert loop(_calls_with_constants, cache=False)(a) == 2.0 * 50 + 2.0 * 40 + 1.0
+    assert [tuple(str(t) for t in sig[1:]) for sig in _one_for_all.signatures] == [("int64", "bool")]
+
+
 STALE_PROBE = """
 from huntcrossley.estimators import make
 est = make("chebyshev_rls", terms=2)

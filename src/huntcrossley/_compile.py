@@ -14,6 +14,9 @@ function the teleoperator offers for it):
     range): compiled once as a function of its own and called, not inlined, because inlining at
     numba IR level is what compiling costs most (a helper inlined twice is compiled twice), and a
     call per start costs nothing measurable. Like a loop, it runs without reference counting.
+    It is compiled once for all its callers: a constant argument (``50``, ``True``) is typed as a
+    plain integer or bool, where numba would compile one copy per constant value a caller passes
+    (its literal types; ``Dispatcher.get_call_template``, a name without a public promise).
 :func:`loop`
     an entry point called from Python that runs one sample, a record or a simulation. It
     allocates nothing (its caller passes the state and the scratch space), so it is compiled
@@ -360,11 +363,24 @@ def loop(fn=None, cache=True, *, release_gil=True):
 
 
 def occasional(fn, cache=True):
-    """Compile ``fn`` as a piece run now and then, called rather than inlined (module docstring);
-    ``cache=False`` for one with no source file (:func:`generate`)."""
+    """Compile ``fn`` as a piece run now and then, called rather than inlined, once for all its
+    callers (module docstring); ``cache=False`` for one with no source file (:func:`generate`)."""
     compiled = njit(cache=cache and CACHE, nogil=True, error_model="numpy", **NO_REFCOUNT,
                     **_WITH_PIPELINE)(fn)
+    _typed_without_literals(compiled)
     return _cached(compiled) if cache else compiled
+
+
+def _typed_without_literals(dispatcher):
+    """Have compiled callers type their arguments to ``dispatcher`` without literal types."""
+    from numba.core.types import unliteral
+
+    resolve = dispatcher.get_call_template
+
+    def get_call_template(args, kws):
+        return resolve(tuple(unliteral(a) for a in args), {k: unliteral(v) for k, v in kws.items()})
+
+    dispatcher.get_call_template = get_call_template
 
 
 def generate(template, namespace, compilers, *, module, name):
