@@ -53,9 +53,9 @@ QUICK_TELEOP = ("chebyshev_kf", "lm")
 def compile_ahead(quick=False):
     """Compile the kernels a reproduction uses into the disk cache, ahead of it, in the order it
     comes to them late: the joint filters and bayes (:data:`AHEAD_FIRST`), the teleoperator's
-    loop and GuAPE's, then every other estimator with its defaults (the material battery's, and
-    the predictions of those the comparison compiled first), then the teleoperator's loop with
-    each estimator on its follower (:data:`QUICK_TELEOP` only, with ``quick``). On a first run
+    loop, every other estimator with its defaults (the material battery's, and the predictions of
+    those the comparison compiled first), GuAPE's, then the teleoperator's loop with each
+    estimator on its follower (:data:`QUICK_TELEOP` only, with ``quick``). On a first run
     (:func:`huntcrossley._compile.cache_is_empty`) ``huntcrossley reproduce`` runs this in a second
     process while it works, so that two cores compile at once: whichever comes to a kernel second
     loads it from the cache instead of compiling it (two that come to it at once both compile it,
@@ -78,10 +78,10 @@ def compile_ahead(quick=False):
     for name in first:
         estimator(name)
     simulate_teleop(TELEOP.with_(duration=0.05))
-    simulate_guape(GUAPE.with_(duration=0.05))
     for name in ESTIMATORS:
         if name not in first:
             estimator(name)
+    simulate_guape(GUAPE.with_(duration=0.05))
     on_follower = QUICK_TELEOP if quick else dict.fromkeys([*QUICK_TELEOP, *ESTIMATORS])
     for name in on_follower:
         simulate_teleop(TELEOP.with_(estimator=name, duration=0.05), monitor=False)
