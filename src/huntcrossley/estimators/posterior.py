@@ -177,14 +177,19 @@ class Posterior:
             sigma = np.sqrt(bn / rng.gamma(self.a, 1.0, len(bn)))
             e0, e1 = rng.standard_normal(len(bn)), rng.standard_normal(len(bn))
             b = mub + sigma * (c10 * e0 + c11 * e1)
-            return muk + sigma * c00 * e0 - self.ubar * b, b
+            return np.column_stack([muk + sigma * c00 * e0 - self.ubar * b, b])
 
-        out = np.column_stack(draw(bn, c00, c10, c11, muk, mub))
+        return self._redrawn(draw, (bn, c00, c10, c11, muk, mub))
+
+    def _redrawn(self, draw, args):
+        """``draw(*args)``, each row with a negative entry drawn again from its own arguments'
+        rows, up to 100 times in all, then clipped at 0, where ``positive`` (else as drawn)."""
+        out = draw(*args)
         for _ in range(99 if self.positive else 0):
-            todo = np.flatnonzero((out[:, 0] < 0) | (out[:, 1] < 0))
+            todo = np.flatnonzero((out < 0).reshape(len(out), -1).any(axis=1))
             if not len(todo):
                 break
-            out[todo] = np.column_stack(draw(*(x[todo] for x in (bn, c00, c10, c11, muk, mub))))
+            out[todo] = draw(*(x[todo] for x in args))
         if self.positive:
             np.maximum(out, 0.0, out=out)
         return out
@@ -212,14 +217,7 @@ class Posterior:
         def draw(bn, L00, mean):
             return mean + np.sqrt(bn / rng.gamma(self.a, 1.0, len(bn)) / L00) * rng.standard_normal(len(bn))
 
-        kp = draw(bn, L00, mean)
-        for _ in range(99 if self.positive else 0):
-            todo = np.flatnonzero(kp < 0)
-            if not len(todo):
-                break
-            kp[todo] = draw(bn[todo], L00[todo], mean[todo])
-        if self.positive:
-            np.maximum(kp, 0.0, out=kp)
+        kp = self._redrawn(draw, (bn, L00, mean))
         K, B = self._to_physical(kp, mb, n)
         return np.column_stack([K, B, n])[rng.permutation(size)]
 
