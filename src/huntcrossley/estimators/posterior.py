@@ -79,7 +79,7 @@ class Posterior:
         self._fine()
         self._reference = self._conditional_k = self._cells = self._fine_weights = None
         self._tables, self._quantiles, self._why, self._exact = {}, {}, {}, {}
-        self._rough, self._tail, self._cell_table = False, None, None
+        self._rough, self._tail, self._cell_table, self._force_other = False, None, None, None
 
     # --- between nodes ------------------------------------------------------------------------
     def at(self, name, n, weights=None):
@@ -269,8 +269,9 @@ class Posterior:
         elif name == "F":  # d^n scale(n) (K'' + w B'), w = dd / v - ubar
             w = rate / self.v_s - u
             loc, sd = muk + w * mub, np.sqrt(var * np.maximum(L11 - 2.0 * w * L01 + w * w * L00, 0.0))
-            other = self._below_zero(loc_k, sd_k) + self._below_zero(loc_b, sd_b)
-            scale = scale * depth ** t["n"]
+            if self._force_other is None:  # the same at every depth and rate
+                self._force_other = self._below_zero(loc_k, sd_k) + self._below_zero(loc_b, sd_b)
+            other, scale = self._force_other, scale * depth ** t["n"]
         else:
             raise ValueError(f"no marginal of {name!r}")
         own = self._below_zero(loc, sd) if name != "F" else none
