@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from huntcrossley._compile import helper, loop, static_size
+from huntcrossley._compile import helper, loop, occasional, static_size
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "huntcrossley"
 
@@ -98,27 +98,42 @@ def _nested(a, out):
 
 
 def test_the_kernels_inline_through_the_splicing_inliner_to_the_same_results(monkeypatch):
-    """Every kernel compiles through the package's pipeline, whose inliner splices each callee in
-    uncopied (``_compile`` module docstring, "The inliner"): nested helpers inlined at each call
-    site (four here: two direct, two within the outer helper) give the same numbers as numba's
-    own pipeline. On a numba release whose inliner is built otherwise PIPELINE is None: this
-    fails, so that it is noticed."""
+    """Every kernel compiles through the package's pipeline, whose inliner splices each callee's
+    own translation in uncopied (``_compile`` module docstring, "The inliner"): nested helpers
+    inlined at each call site (four here: two direct, two within the outer helper), the blocks
+    spliced in the very ones translated, none left marked, and the same numbers as numba's own
+    pipeline. On a numba release whose inliner is built otherwise PIPELINE is None: this fails,
+    so that it is noticed."""
     from numba import njit
 
     from huntcrossley import _compile
 
     assert _compile.PIPELINE is not None
     assert _sum_rows._compiler.pipeline_class is _compile.PIPELINE
-    spliced = []
     worker = _compile.PIPELINE.worker
-    inline_function = worker.inline_function
-    monkeypatch.setattr(worker, "inline_function",
-                        lambda self, *a, **k: spliced.append(a[3].__name__) or inline_function(self, *a, **k))
+    translated, spliced = {}, []
+    run_untyped_passes, inline_ir = worker.run_untyped_passes, worker.inline_ir
+
+    def translate(self, func, enable_ssa=False):
+        ir = run_untyped_passes(self, func, enable_ssa)
+        translated[func.__name__] = translated.get(func.__name__, []) + list(ir.blocks.values())
+        return ir
+
+    def splice(self, *args, **kwargs):
+        got = inline_ir(self, *args, **kwargs)
+        spliced.extend(b for _, b in got[3][1:])  # the first is the caller's block split off
+        return got
+
+    monkeypatch.setattr(worker, "run_untyped_passes", translate)
+    monkeypatch.setattr(worker, "inline_ir", splice)
     a = np.linspace(-2.0, 2.0, 41)
     ours, numbas = np.empty_like(a), np.empty_like(a)
     loop(_nested, cache=False)(a, ours)
     njit(error_model="numpy")(_nested)(a, numbas)  # numba's own pipeline and inliner
-    assert sorted(spliced) == ["_scaled", "_scaled", "_scaled", "_twice_scaled"]
+    assert sorted(len(v) > 0 and k for k, v in translated.items()) == ["_scaled", "_twice_scaled"]
+    fresh = {id(b) for blocks in translated.values() for b in blocks}
+    assert spliced and all(id(b) in fresh for b in spliced)  # not copies
+    assert not any("__deepcopy__" in vars(b) for blocks in translated.values() for b in blocks)
 
     def scaled(x, k):
         return k * x if x > 0.0 else -x
@@ -137,16 +152,12 @@ def _calls_with_constants(a):
     return _one_for_all(a, 50, False) + _one_for_all(a, 40, True)
 
 
-_one_for_all = None
+_one_for_all = occasional(_weighted, cache=False)
 
 
 def test_an_occasional_function_compiles_once_for_callers_passing_different_constants():
     """Constants passed from compiled code (50 and 40, False and True) are typed as a plain
     integer and bool: one compiled copy, not one per value (``_compile`` module docstring)."""
-    global _one_for_all
-    from huntcrossley._compile import occasional
-
-    _one_for_all = occasional(_weighted, cache=False)
     a = np.array([2.0])
     assert loop(_calls_with_constants, cache=False)(a) == 2.0 * 50 + 2.0 * 40 + 1.0
     assert [tuple(str(t) for t in sig[1:]) for sig in _one_for_all.signatures] == [("int64", "bool")]
@@ -234,7 +245,9 @@ print(len(_compile._smallest.signatures))
 NO_INLINER = """
 import warnings
 import numba.core.untyped_passes as passes
-del passes.InlineInlinables  # as if a numba release named its inlining pass otherwise
+def _do_work(self, state, work_list, block, i, expr, inline_worker, *, more):
+    raise AssertionError("called")
+passes.InlineInlinables._do_work = _do_work  # as if a numba release built its inliner otherwise
 with warnings.catch_warnings(record=True) as caught:
     warnings.simplefilter("always")
     from huntcrossley import _compile

@@ -37,21 +37,29 @@ nopython pipeline with one pass swapped, the one that inlines ``inline="always"`
 numba's translates the callee afresh at every call site, then deep-copies that translation twice
 before splicing it in, block by block, and each block's copy copies the callee's whole scope again:
 the copies grow with the square of a helper's size, and they cost a third of a first compile
-here (numba issue 8989, https://github.com/numba/numba/issues/8989, reports the same). The
-translation is the call site's own, so the copies protect nothing; the swapped pass splices it in
-uncopied, as numba-cuda's pull request 689 (https://github.com/NVIDIA/numba-cuda/pull/689) does.
-The code compiled is the same (``tests/test_compile.py`` checks it); only the first compile is
-faster (``benchmarks/compile_time.py``). Only this package's kernels use it. The pass, its worker
-and the pipeline's builder are numba's without public names: where a numba release has them
-otherwise, the kernels compile with numba's own pipeline (slower to compile, the same kernels)
-and a warning says so; ``tests/test_compile.py`` fails on such a release so that it is noticed.
+here. (numba issue 8989, https://github.com/numba/numba/issues/8989, reported inlining's copies
+dominating compile time; its redundant copy was removed, these two remain.) The translation is
+the call site's own, so the copies protect nothing; the swapped pass splices it in uncopied, as
+numba-cuda's open pull request 689 (https://github.com/NVIDIA/numba-cuda/pull/689) proposes. The
+kernels compute the same (``tests/test_compile.py`` compares one with numba's own pipeline); only
+the first compile is faster (``benchmarks/compile_time.py``). Only this package's kernels use it
+(a dispatcher pickled to another process comes back with numba's own). The pass is registered as
+``huntcrossley_inline_inlinables``, the name numba's debugging options and pass timings show.
+
+The pass, its worker and the pipeline's builder are numba's without public names. Their
+signatures are checked on import: where a numba release has them otherwise, the kernels compile
+with numba's own pipeline (slower to compile, the same kernels) and a warning says so, and
+``tests/test_compile.py`` fails on such a release so that it is noticed. Should a release hand
+the inliner a translation it has spliced before (a cache of callees' translations), that call
+site is inlined by numba's own copying path, with a warning.
 
 The first run. A process that compiles a cached kernel (none of them in the disk cache yet, or the
 sources changed since) says so once on stderr, :data:`NOTICE`: compiling takes seconds per
 estimator and a minute or more for all that ``huntcrossley reproduce`` runs, and without a word
-the first run would look stuck. It listens to numba's ``numba:compile`` event (``numba.core.event``), which
-numba sends only when it compiles, never when it loads a kernel from the cache, so a warm run
-prints nothing; kernels compiled without a disk cache (every session) do not count.
+the first run would look stuck. It listens to numba's ``numba:compile`` event
+(``numba.core.event``), which numba sends only when it compiles, never when it loads a kernel
+from the cache, so a warm run prints nothing; kernels compiled without a disk cache (every
+session) do not count.
 
 :func:`warm_up` loads one tiny loop, so that a process that forks workers (the sweep's
 forkserver) sets numba's code generator up once, before they are forked. :func:`cache_is_empty`
@@ -213,87 +221,113 @@ def _no_refcount_option():
     return {"_nrt": False}
 
 
+#: the signatures of numba's private pieces the inliner relies on (module docstring)
+_INLINER_SIGNATURES = {
+    "InlineInlinables._do_work": "(self, state, work_list, block, i, expr, inline_worker)",
+    "InlineWorker.__init__": ("(self, typingctx=None, targetctx=None, locals=None, pipeline=None, "
+                              "flags=None, validator=<function callee_ir_validator>, "
+                              "typemap=None, calltypes=None)"),
+    "InlineWorker.inline_function": "(self, caller_ir, block, i, function, arg_typs=None)",
+    "InlineWorker.inline_ir": ("(self, caller_ir, block, i, callee_ir, callee_freevars, "
+                               "arg_typs=None)"),
+    "InlineWorker.run_untyped_passes": "(self, func, enable_ssa=False)",
+}
+
+
+def _signature(fn):
+    import inspect
+
+    return re.sub(r"<function (\w+) at 0x[0-9a-f]+>", r"<function \1>", str(inspect.signature(fn)))
+
+
 def _inliner_pipeline():
-    """numba's nopython compiler with its pass inlining ``inline="always"`` functions swapped for
-    one that splices each callee in uncopied (module docstring, "The inliner"), as a
-    ``pipeline_class`` (its ``worker``, the inline worker it uses); None, with a warning, where
-    this numba's inliner is not as expected."""
+    """The ``pipeline_class`` of every kernel: numba's nopython compiler with the pass that inlines
+    ``inline="always"`` functions swapped for one whose worker splices each callee in uncopied
+    (module docstring, "The inliner"; the class's ``worker`` is that worker's class). None, with a
+    warning, where this numba's inliner is not as expected."""
+    import weakref
+
     try:
-        from numba.core import compiler, ir, postproc
-        from numba.core.analysis import compute_cfg_from_blocks
+        from numba.core import compiler
         from numba.core.compiler_machinery import register_pass
-        from numba.core.inline_closurecall import InlineWorker, callee_ir_validator
-        from numba.core.ir_utils import guard, simplify_CFG
+        from numba.core.inline_closurecall import InlineWorker
         from numba.core.untyped_passes import InlineInlinables
 
-        def swapped(pm):
-            pm.passes = [(_SplicingInliner if cls is InlineInlinables else cls, why)
-                         for cls, why in pm.passes]
-            pm._finalized = False
-            pm.finalize()
-            return pm
-
-        def untyped_pipeline(state):
-            return swapped(compiler.DefaultPassBuilder.define_untyped_pipeline(state))
-
-        class SplicingWorker(InlineWorker):
-            """numba's inline worker, splicing each callee's fresh translation in uncopied."""
-
-            def __init__(self, *args, **kwargs):
-                super().__init__(*args, **kwargs)
-                self._compiler_pipeline = untyped_pipeline  # a callee's own helpers so too
-
-            def inline_function(self, caller_ir, block, i, function, arg_typs=None):
-                callee_ir = self.run_untyped_passes(function)
-                blocks = list(callee_ir.blocks.values())
-                for b in blocks:  # copy.deepcopy asks the instance: each block copies as itself
-                    b.__deepcopy__ = lambda memo, b=b: b
-                try:
-                    return self.inline_ir(caller_ir, block, i, callee_ir,
-                                          function.__code__.co_freevars, arg_typs=arg_typs)
-                finally:
-                    for b in blocks:
-                        b.__dict__.pop("__deepcopy__", None)
-
-        @register_pass(mutates_CFG=True, analysis_only=False)
-        class _SplicingInliner(InlineInlinables):
-            """numba's ``InlineInlinables`` (its ``run_pass``) with :class:`SplicingWorker`."""
-
-            _name = "huntcrossley_inline_inlinables"
-
-            def run_pass(self, state):
-                worker = SplicingWorker(state.typingctx, state.targetctx, state.locals,
-                                        state.pipeline, state.flags, validator=callee_ir_validator)
-                modified = False
-                work_list = list(state.func_ir.blocks.items())
-                while work_list:
-                    label, block = work_list.pop()
-                    for i, instr in enumerate(block.body):
-                        if (isinstance(instr, ir.Assign) and isinstance(instr.value, ir.Expr)
-                                and instr.value.op == "call"):
-                            if guard(self._do_work, state, work_list, block, i, instr.value, worker):
-                                modified = True
-                                break  # the block's structure changed
-                if modified:
-                    cfg = compute_cfg_from_blocks(state.func_ir.blocks)
-                    for dead in cfg.dead_nodes():
-                        del state.func_ir.blocks[dead]
-                    postproc.PostProcessor(state.func_ir).run()
-                    state.func_ir.blocks = simplify_CFG(state.func_ir.blocks)
-                return modified
-
-        class Compiler(compiler.CompilerBase):
-            """numba's nopython pipeline with the splicing inliner."""
-
-            def define_pipelines(self):
-                return [swapped(compiler.DefaultPassBuilder.define_nopython_pipeline(self.state))]
-
+        pieces = {"InlineInlinables._do_work": InlineInlinables._do_work,
+                  **{f"InlineWorker.{k}": getattr(InlineWorker, k) for k in
+                     ("__init__", "inline_function", "inline_ir", "run_untyped_passes")}}
+        differ = [k for k, fn in pieces.items() if _signature(fn) != _INLINER_SIGNATURES[k]]
+        if differ:
+            raise LookupError(f"{', '.join(differ)} not as expected")
     except Exception as exc:  # a numba release whose inliner is built otherwise
-        warnings.warn(f"huntcrossley: numba's inliner is not as expected ({exc!r}); the kernels "
+        warnings.warn(f"huntcrossley: numba's inliner is not as expected ({exc}); the kernels "
                       "compile with numba's own (a slower first compile, the same kernels)",
                       stacklevel=2)
         return None
-    Compiler.worker = SplicingWorker
+
+    handed = weakref.WeakSet()  # every translation spliced in uncopied, to tell one reused
+
+    def swapped(pm):
+        pm.passes = [(SplicingInliner if cls is InlineInlinables else cls, why)
+                     for cls, why in pm.passes]
+        pm._finalized = False
+        pm.finalize()
+        return pm
+
+    class SplicingWorker(InlineWorker):
+        """numba's inline worker, splicing each callee's fresh translation in uncopied."""
+
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            # a callee's own helpers are inlined so too
+            self._compiler_pipeline = lambda state: swapped(
+                compiler.DefaultPassBuilder.define_untyped_pipeline(state))
+
+        def inline_function(self, caller_ir, block, i, function, arg_typs=None):
+            """numba's, less the copies: ``run_untyped_passes`` translates ``function`` afresh
+            for this call site, so no one else holds the blocks spliced in (the first item
+            returned is that translation, spliced, not an unmutated copy)."""
+            callee_ir = self.run_untyped_passes(function)
+            if callee_ir in handed:  # not fresh after all: numba's copying path
+                warnings.warn("huntcrossley: numba handed its inliner a translation used before; "
+                              "inlining it with numba's copies", stacklevel=2)
+                return self.inline_ir(caller_ir, block, i, callee_ir,
+                                      function.__code__.co_freevars, arg_typs=arg_typs)
+            handed.add(callee_ir)
+            blocks = list(callee_ir.blocks.values())
+            for b in blocks:  # copy.deepcopy asks the instance: each block copies as itself
+                b.__deepcopy__ = lambda memo, b=b: b
+            try:
+                return self.inline_ir(caller_ir, block, i, callee_ir,
+                                      function.__code__.co_freevars, arg_typs=arg_typs)
+            finally:
+                for b in blocks:
+                    b.__dict__.pop("__deepcopy__", None)
+
+    @register_pass(mutates_CFG=True, analysis_only=False)
+    class SplicingInliner(InlineInlinables):
+        """numba's ``InlineInlinables``, its call sites inlined by :class:`SplicingWorker`."""
+
+        _name = "huntcrossley_inline_inlinables"
+
+        def _do_work(self, state, work_list, block, i, expr, inline_worker):
+            worker = getattr(inline_worker, "splicing", None)
+            if worker is None:  # one per run of the pass, as numba's own worker
+                worker = inline_worker.splicing = SplicingWorker(
+                    inline_worker.typingctx, inline_worker.targetctx, inline_worker.locals,
+                    inline_worker.pipeline, inline_worker.flags, inline_worker.validator)
+            return super()._do_work(state, work_list, block, i, expr, worker)
+
+    class Compiler(compiler.CompilerBase):
+        """numba's compiler (``numba.core.compiler.Compiler``) with the splicing inliner."""
+
+        worker = SplicingWorker
+
+        def define_pipelines(self):
+            if self.state.flags.force_pyobject:  # numba's object mode, as numba's own compiler
+                return [compiler.DefaultPassBuilder.define_objectmode_pipeline(self.state)]
+            return [swapped(compiler.DefaultPassBuilder.define_nopython_pipeline(self.state))]
+
     return Compiler
 
 
@@ -372,10 +406,16 @@ def occasional(fn, cache=True):
 
 
 def _typed_without_literals(dispatcher):
-    """Have compiled callers type their arguments to ``dispatcher`` without literal types."""
+    """Have compiled callers type their arguments to ``dispatcher`` without literal types (so an
+    occasional function cannot ask for one with ``numba.literally``; none does). Where this numba
+    has no ``get_call_template`` to wrap, a warning, and numba's literal typing."""
     from numba.core.types import unliteral
 
-    resolve = dispatcher.get_call_template
+    resolve = getattr(dispatcher, "get_call_template", None)
+    if resolve is None:
+        warnings.warn("huntcrossley: numba's dispatchers have no get_call_template; occasional "
+                      "kernels compile once per constant a caller passes", stacklevel=3)
+        return
 
     def get_call_template(args, kws):
         return resolve(tuple(unliteral(a) for a in args), {k: unliteral(v) for k, v in kws.items()})

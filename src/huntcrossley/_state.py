@@ -299,8 +299,8 @@ class Layout:
             namespace_views = _views_kernel(self.views, order)
         # the settings' offset worked out once (each value indexing by the whole sum would put it
         # in the compiled IR once per setting, in every kernel unpack is inlined into)
-        lines.append(f"    at = {starts['settings'][0]}")
-        values = ", ".join(f"buf[at + {i}]" for i in range(len(self.setting_names))) or "0.0"
+        lines.append(f"    _settings_at = {starts['settings'][0]}")
+        values = ", ".join(f"buf[_settings_at + {i}]" for i in range(len(self.setting_names))) or "0.0"
         made = (f"views({body})" if body is not None
                 else f"_views(buf, ({''.join(f'{k}, ' for k in self.sizes)}))")
         source = (f"def unpack(buf, {', '.join(self.sizes)}):\n" + "".join(f"{ln}\n" for ln in lines)

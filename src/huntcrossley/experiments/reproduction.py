@@ -51,15 +51,16 @@ QUICK_TELEOP = ("chebyshev_kf", "lm")
 
 
 def compile_ahead(quick=False):
-    """Compile the kernels a reproduction uses into the disk cache, ahead of it, in the order it
-    comes to them late: the joint filters and bayes (:data:`AHEAD_FIRST`), the teleoperator's
-    loop, every other estimator with its defaults (the material battery's, and the predictions of
-    those the comparison compiled first), GuAPE's, then the teleoperator's loop with each
-    estimator on its follower (:data:`QUICK_TELEOP` only, with ``quick``). On a first run
-    (:func:`huntcrossley._compile.cache_is_empty`) ``huntcrossley reproduce`` runs this in a second
-    process while it works, so that two cores compile at once: whichever comes to a kernel second
-    loads it from the cache instead of compiling it (two that come to it at once both compile it,
-    so the order keeps them apart: the reproduction starts with the other estimators)."""
+    """Compile the kernels a reproduction uses into the disk cache, ahead of it: first what it
+    comes to late in its comparison, the joint filters and bayes (:data:`AHEAD_FIRST`), then the
+    teleoperator's loop, every other estimator with its defaults (the material battery's, and the
+    predictions of those the comparison compiled itself by then), GuAPE's, and the teleoperator's
+    loop with each estimator on its follower (:data:`QUICK_TELEOP` only, with ``quick``). On a
+    first run (:func:`huntcrossley._compile.cache_is_empty`) ``huntcrossley reproduce`` runs this
+    in a second process while it works, so that two cores compile at once: whichever comes to a
+    kernel second loads it from the cache instead of compiling it (two that come to it at once
+    both compile it: this order keeps the two apart better than the other estimators in reverse,
+    timed on an empty cache with ``benchmarks/compile_time.py``)."""
     from huntcrossley.estimators import ESTIMATORS, make
     from huntcrossley.experiments.scenarios import GUAPE
     from huntcrossley.experiments.simulate import simulate_guape
