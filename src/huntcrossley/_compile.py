@@ -36,8 +36,8 @@ The inliner. All three compile through one ``pipeline_class`` (:data:`PIPELINE`)
 nopython pipeline with one pass swapped, the one that inlines ``inline="always"`` functions.
 numba's translates the callee afresh at every call site, then deep-copies that translation twice
 before splicing it in, block by block, and each block's copy copies the callee's whole scope again:
-the copies grow with the square of a helper's size, and they cost a third of a first compile
-here. (numba issue 8989, https://github.com/numba/numba/issues/8989, reported inlining's copies
+the copies grow with the square of a helper's size, and they cost a quarter to a third of a
+first compile here. (numba issue 8989, https://github.com/numba/numba/issues/8989, reported inlining's copies
 dominating compile time; its redundant copy was removed, these two remain.) The translation is
 the call site's own, so the copies protect nothing; the swapped pass splices it in uncopied, as
 numba-cuda's open pull request 689 (https://github.com/NVIDIA/numba-cuda/pull/689) proposes. The
