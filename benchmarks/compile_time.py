@@ -7,7 +7,9 @@ Every measurement runs in fresh subprocesses on an empty numba cache of its own 
 ``reproduce``
     ``huntcrossley reproduce --quick`` twice, one after the other on the same empty cache: the
     first compiles, the second loads; reports both wall times and their ratio (``full``: the same
-    for the whole ``reproduce``, the README's first command).
+    for the whole ``reproduce``, the README's first command). With ``--runs N``, N such pairs one
+    after the other, each on an empty cache of its own: the medians, and the ratios' range (a
+    first run varies by several seconds from one to the next on a busy machine).
 ``estimators``
     for each registered estimator, a fresh process on an empty cache: import, then build it, one
     ``update`` and one ``run`` timed (what bench's compile rows time), then the same again warm;
@@ -25,7 +27,7 @@ Every measurement runs in fresh subprocesses on an empty numba cache of its own 
     the README's test command, timed once on an empty cache (a fresh checkout's first run).
 
 Usage: ``python benchmarks/compile_time.py [reproduce] [full] [estimators] [stages] [suite]
-[--estimator ekf] [--json]``; reproduce, estimators and stages by default. On two cores:
+[--runs 1] [--estimator ekf] [--json]``; reproduce, estimators and stages by default. On two cores:
 ``reproduce`` a few minutes, ``full`` about twice that, ``estimators`` about 15 s per estimator,
 ``stages`` under half a minute, ``suite`` a quarter of an hour. On a loaded machine quote ratios
 measured in the same run, not the absolute times.
@@ -34,6 +36,7 @@ measured in the same run, not the absolute times.
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -75,20 +78,28 @@ def _run(args, cache, **kw):
     return wall, proc
 
 
-def measure_reproduce(quick=True):
+def measure_reproduce(quick=True, runs=1):
     """``reproduce --quick`` (or the whole ``reproduce``) on an empty cache, then again on the
-    cache it filled."""
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        rows = {}
-        for label in ("first", "warm"):
-            wall, proc = _run([sys.executable, "-m", "huntcrossley.cli", "reproduce",
-                               *(["--quick"] if quick else []), "--out", str(tmp / label)],
-                              tmp / "cache")
-            rows[f"{label}_s"] = wall
-            rows[f"{label}_notice"] = [ln for ln in proc.stderr.splitlines() if "compil" in ln]
-        rows["ratio"] = rows["first_s"] / rows["warm_s"]
-    return rows
+    cache it filled; ``runs`` such pairs, one after the other, each on a cache of its own: the
+    medians of the first runs, of the warm runs and of each pair's ratio, and the ratios' range."""
+    pairs = []
+    for _ in range(runs):
+        with tempfile.TemporaryDirectory() as tmp:
+            tmp = Path(tmp)
+            pair = {}
+            for label in ("first", "warm"):
+                wall, proc = _run([sys.executable, "-m", "huntcrossley.cli", "reproduce",
+                                   *(["--quick"] if quick else []), "--out", str(tmp / label)],
+                                  tmp / "cache")
+                pair[f"{label}_s"] = wall
+                pair[f"{label}_notice"] = [ln for ln in proc.stderr.splitlines() if "compil" in ln]
+            pairs.append(pair)
+    ratios = [p["first_s"] / p["warm_s"] for p in pairs]
+    return {"runs": runs, "first_s": statistics.median(p["first_s"] for p in pairs),
+            "warm_s": statistics.median(p["warm_s"] for p in pairs),
+            "ratio": statistics.median(ratios), "ratio_range": (min(ratios), max(ratios)),
+            "first_notice": all(p["first_notice"] for p in pairs),
+            "warm_notice": [ln for p in pairs for ln in p["warm_notice"]]}
 
 
 def measure_suite():
@@ -231,8 +242,12 @@ def format_report(out):
     for key, command in (("reproduce", "reproduce --quick"), ("full", "reproduce")):
         if key in out:
             r = out[key]
-            lines += [f"{command}: first {r['first_s']:.1f} s, warm {r['warm_s']:.1f} s, "
-                      f"first / warm {r['ratio']:.2f}x",
+            runs = r.get("runs", 1)
+            medians = f" (medians of {runs} pairs, each on an empty cache)" if runs > 1 else ""
+            spread = (f" ({r['ratio_range'][0]:.2f}-{r['ratio_range'][1]:.2f}x)" if runs > 1
+                      else "")
+            lines += [f"{command}: first {r['first_s']:.1f} s, warm {r['warm_s']:.1f} s{medians}, "
+                      f"first / warm {r['ratio']:.2f}x{spread}",
                       f"  notice on the first run: {'yes' if r['first_notice'] else 'none'}; on the "
                       f"warm run: {'yes' if r['warm_notice'] else 'none'}"]
     if "suite" in out:
@@ -268,6 +283,8 @@ def main():
                         "estimators, stages, suite (default: reproduce, estimators, stages)")
     parser.add_argument("--estimator", default="ekf", help="the estimator of 'stages' (default ekf)")
     parser.add_argument("--only", nargs="+", help="'estimators' for these names only")
+    parser.add_argument("--runs", type=int, default=1, help="'reproduce' and 'full': pairs of a "
+                        "first and a warm run, each pair on an empty cache (default 1)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of the table")
     parser.add_argument("--child-stages", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -284,9 +301,9 @@ def main():
     if "estimators" in what:
         out["estimators"] = measure_estimators(args.only)
     if "reproduce" in what:
-        out["reproduce"] = measure_reproduce()
+        out["reproduce"] = measure_reproduce(runs=args.runs)
     if "full" in what:
-        out["full"] = measure_reproduce(quick=False)
+        out["full"] = measure_reproduce(quick=False, runs=args.runs)
     if "suite" in what:
         out["suite"] = measure_suite()
     print(json.dumps(out, indent=1) if args.json else format_report(out))
