@@ -295,6 +295,8 @@ def main():
     known = {"reproduce", "full", "estimators", "stages", "suite"}
     if set(what) - known:
         parser.error(f"unknown measurement(s) {sorted(set(what) - known)}")
+    if args.runs < 1:
+        parser.error(f"--runs must be at least 1, got {args.runs}")
     out = {}
     if "stages" in what:
         out["stages"] = {"estimator": args.estimator, **measure_stages(args.estimator)}
