@@ -288,13 +288,13 @@ def _inliner_pipeline():
             for this call site, so no one else holds the blocks spliced in (the first item
             returned is that translation, spliced, not an unmutated copy)."""
             callee_ir = self.run_untyped_passes(function)
+            blocks = []  # those to splice uncopied: none of a translation used before
             if callee_ir in handed:  # not fresh after all: numba's copying path
                 warnings.warn("huntcrossley: numba handed its inliner a translation used before; "
                               "inlining it with numba's copies", stacklevel=2)
-                return self.inline_ir(caller_ir, block, i, callee_ir,
-                                      function.__code__.co_freevars, arg_typs=arg_typs)
-            handed.add(callee_ir)
-            blocks = list(callee_ir.blocks.values())
+            else:
+                handed.add(callee_ir)
+                blocks = list(callee_ir.blocks.values())
             for b in blocks:  # copy.deepcopy asks the instance: each block copies as itself
                 b.__deepcopy__ = lambda memo, b=b: b
             try:
@@ -333,6 +333,19 @@ def _inliner_pipeline():
 
 CACHE = _start_cache()
 NO_REFCOUNT = _no_refcount_option()
+def _unliteral_option():
+    """Whether this numba's dispatchers have the ``get_call_template`` that
+    :func:`_typed_without_literals` wraps (module docstring, :func:`occasional`), else a warning."""
+    from numba.core.dispatcher import Dispatcher
+
+    if callable(getattr(Dispatcher, "get_call_template", None)):
+        return True
+    warnings.warn("huntcrossley: numba's dispatchers have no get_call_template; occasional "
+                  "kernels compile once per constant a caller passes", stacklevel=2)
+    return False
+
+
+UNLITERAL = _unliteral_option()
 #: the compiler every kernel is compiled with (None: numba's own)
 PIPELINE = _inliner_pipeline()
 _WITH_PIPELINE = {} if PIPELINE is None else {"pipeline_class": PIPELINE}
@@ -407,15 +420,13 @@ def occasional(fn, cache=True):
 
 def _typed_without_literals(dispatcher):
     """Have compiled callers type their arguments to ``dispatcher`` without literal types (so an
-    occasional function cannot ask for one with ``numba.literally``; none does). Where this numba
-    has no ``get_call_template`` to wrap, a warning, and numba's literal typing."""
+    occasional function cannot ask for one with ``numba.literally``; none does); where this numba
+    has no ``get_call_template`` to wrap (:data:`UNLITERAL`), numba's literal typing."""
     from numba.core.types import unliteral
 
-    resolve = getattr(dispatcher, "get_call_template", None)
-    if resolve is None:
-        warnings.warn("huntcrossley: numba's dispatchers have no get_call_template; occasional "
-                      "kernels compile once per constant a caller passes", stacklevel=3)
+    if not UNLITERAL:
         return
+    resolve = dispatcher.get_call_template
 
     def get_call_template(args, kws):
         return resolve(tuple(unliteral(a) for a in args), {k: unliteral(v) for k, v in kws.items()})
