@@ -313,12 +313,36 @@ def test_health_from_the_deciding_draws_is_the_verdict_of_the_reference_draws():
 def test_the_t_cdf_expansion_is_within_3e_7_of_scipy():
     from scipy.special import stdtr
 
-    from huntcrossley.estimators.posterior import EXPANDED_DOF, t_cdf
+    from huntcrossley.estimators.posterior_kernels import EXPANDED_DOF, t_cdf
 
     z = np.linspace(-9.0, 9.0, 4001)
     for nu in (EXPANDED_DOF, 1500.0, 4000.0, 1e5):
         assert np.max(np.abs(t_cdf(nu, z) - stdtr(nu, z))) < 3e-7, nu
-    assert np.array_equal(t_cdf(EXPANDED_DOF - 1.0, z), stdtr(EXPANDED_DOF - 1.0, z))
+
+
+def _t_cdf_closed_form(nu, z):
+    """The Student-t CDF where it has a closed form: Cauchy's (nu = 1) and nu = 2's."""
+    if nu == 1.0:
+        return 0.5 + np.arctan(z) / np.pi
+    return 0.5 + z / (2.0 * np.sqrt(2.0 + z * z))
+
+
+@pytest.mark.parametrize("nu", [1.0, 2.0, 3.5, 10.0, 61.0, 400.0, 999.0])
+def test_the_t_cdf_below_the_expansion_is_the_incomplete_beta(nu):
+    """Against the closed forms at nu = 1 and 2 (where scipy's ``stdtr`` is off by 1.6e-9 near
+    0), else scipy's: both tails, relative to their own size (the truncation masses are read from
+    the smaller), and across the switch between the two continued fractions."""
+    from scipy.special import stdtr
+
+    from huntcrossley.estimators.posterior_kernels import t_cdf
+
+    z = np.concatenate([np.linspace(-40.0, 40.0, 8001), [0.0, 1e-8, -1e-8, 1e-3, 7.0, -7.0]])
+    got = t_cdf(nu, z)
+    want = _t_cdf_closed_form(nu, z) if nu <= 2.0 else stdtr(nu, z)
+    assert np.max(np.abs(got - want)) < 1e-14, nu
+    small = want < 0.5
+    assert np.max(np.abs(got[small] / want[small] - 1.0)) < 1e-11, nu
+    assert t_cdf(nu, 0.0) == 0.5
 
 
 def _quadrature_quantile(p, name, given_b, q, guess):

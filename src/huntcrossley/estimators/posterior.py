@@ -2,8 +2,9 @@
 posteriors, the density of n between them, draws, exact marginal quantiles, intervals, the mode
 and identification.
 
-The equations are in :mod:`huntcrossley.estimators.bayes`. Everything here is NumPy over the grid
-(plain Python, called when asked, never in the 1 kHz loop).
+The equations are in :mod:`huntcrossley.estimators.bayes`. Everything here is called when asked,
+never in the 1 kHz loop: NumPy over the grid, its arithmetic over the fine grid's cells compiled
+(:mod:`~huntcrossley.estimators.posterior_kernels`).
 """
 
 from __future__ import annotations
@@ -12,9 +13,10 @@ import math
 from contextlib import contextmanager
 
 import numpy as np
-from scipy.special import gammaln, ndtr, ndtri, stdtr, stdtrit
+from scipy.special import gammaln, stdtrit
 
 from huntcrossley._validate import InputError
+from huntcrossley.estimators import posterior_kernels as kernels
 from huntcrossley.estimators import uncertainty
 
 __all__ = ["Posterior", "VIF_LIMIT_B", "relative_width"]
@@ -38,8 +40,6 @@ NEGLIGIBLE, TAIL = 1e-9, 1e-17
 #: cells whose locations differ by at most this fraction of their scale, and whose scales differ by
 #: at most this fraction, are merged (exact quantiles; tests/test_bayes.py checks the result)
 MERGE_SPAN, MERGE_SCALE = 0.3, 0.02
-#: from these degrees of freedom on, the Student-t CDF is its expansion about the normal (t_cdf)
-EXPANDED_DOF = 1000.0
 
 
 class Posterior:
@@ -75,57 +75,43 @@ class Posterior:
                   "bn": bn, "lp": v.log_prior[:G].copy(), "l0": 0.5 * np.log(det0), "lk": l00,
                   "lb": det0 / l00, "mk": mk - u * mb, "mb": mb, "A00": A00, "gram": gram,
                   "A22": A11 + 2.0 * u * A01 + u * u * A00}
-        self._node_L = self.q["lp"] + self.q["l0"] - 0.5 * self.q["logdet"] - self.a * np.log(bn)
+        self._rows = {name: i for i, name in enumerate(self.q)}
+        self._stack = np.array(list(self.q.values()))
         self._fine()
-        self._reference = self._conditional_k = self._cells = self._fine_weights = None
-        self._tables, self._quantiles, self._why, self._exact = {}, {}, {}, {}
+        self._reference = self._conditional_k = self._cells = self._tables = None
+        self._quantiles, self._why, self._exact = {}, {}, {}
         self._rough, self._tail, self._cell_table, self._force_other = False, None, None, None
 
     # --- between nodes ------------------------------------------------------------------------
-    def at(self, name, n, weights=None):
+    def at(self, name, n):
         """Quantity ``name`` at exponents ``n``, interpolated by the cubic through the four nodes
-        about each (the quadratic through three at a grid of three); ``weights``, the
-        interpolation's at ``n`` (:meth:`_weights`), where several quantities are read there."""
-        k, weights = weights or self._weights(n)
-        y = self.q[name]
-        out = weights[0] * y[k - 1] + weights[1] * y[k] + weights[2] * y[k + 1]
-        return out + weights[3] * y[k + 2] if len(weights) > 3 else out
+        about each (the quadratic through three at a grid of three)."""
+        return self.at_all(n, (name,))[name]
 
-    def _weights(self, n):
-        """The interpolation's nodes and weights at ``n``."""
+    def at_all(self, n, names=None):
+        """``{name: quantity at n}`` for ``names`` (all the node quantities by default), read at
+        ``n`` together (:func:`~huntcrossley.estimators.posterior_kernels.interpolate`)."""
+        names = tuple(self.q) if names is None else names
         m = np.asarray(n, dtype=float)
-        G = len(self.grid)
-        if G < 4:
-            k = np.clip(np.rint((m - self.grid[0]) / self.h).astype(int), 1, G - 2)
-            t = (m - self.grid[k]) / self.h
-            return k, (0.5 * t * (t - 1.0), 1.0 - t * t, 0.5 * t * (t + 1.0))
-        k = np.clip(np.floor((m - self.grid[0]) / self.h).astype(int), 1, G - 3)
-        t = (m - self.grid[k]) / self.h  # nodes k-1, k, k+1, k+2 at t = -1, 0, 1, 2
-        return k, (-t * (t - 1.0) * (t - 2.0) / 6.0, (t + 1.0) * (t - 1.0) * (t - 2.0) / 2.0,
-                   -(t + 1.0) * t * (t - 2.0) / 2.0, (t + 1.0) * t * (t - 1.0) / 6.0)
+        rows = self._stack[[self._rows[k] for k in names]]
+        y = kernels.interpolate(rows, self.grid, m.reshape(-1))
+        return {k: y[i].reshape(m.shape) for i, k in enumerate(names)}
 
     def log_density_n(self, n):
         """The posterior log density of n (unnormalised)."""
-        w = self._weights(n)
-        bn = np.maximum(self.at("bn", n, w), self.b0)
-        return self.at("lp", n, w) + self.at("l0", n, w) - 0.5 * self.at("logdet", n, w) - self.a * np.log(bn)
+        y = self.at_all(n, ("lp", "l0", "logdet", "bn"))
+        bn = np.maximum(y["bn"], self.b0)
+        return y["lp"] + y["l0"] - 0.5 * y["logdet"] - self.a * np.log(bn)
 
     def _fine(self):
         """The posterior of n on a fine grid, zoomed in until its mass spans many points."""
-        lo, hi = float(self.grid[0]), float(self.grid[-1])
-        for _ in range(8):
-            n = np.linspace(lo, hi, FINE)
-            L = self.log_density_n(n)
-            if not np.isfinite(L).any():
-                raise InputError("the posterior is not finite on the grid of n: a prior far narrower "
-                                 "than the data's spread (K_prior, B_prior) leaves it beyond the "
-                                 "arithmetic; widen the prior")
-            w = np.exp(np.where(np.isfinite(L), L - np.nanmax(np.where(np.isfinite(L), L, np.nan)), -np.inf))
-            keep = np.flatnonzero(w > 1e-14)
-            i0, i1 = keep[0], keep[-1]
-            if i1 - i0 >= 200 or hi - lo < 1e-12 * max(abs(hi), 1.0):
-                break
-            lo, hi = n[max(i0 - 1, 0)], n[min(i1 + 1, FINE - 1)]
+        rows = self._stack[[self._rows[k] for k in ("lp", "l0", "logdet", "bn")]]
+        found = kernels.fine_grid(rows, self.grid, self.a, self.b0, FINE)
+        if found is None:
+            raise InputError("the posterior is not finite on the grid of n: a prior far narrower "
+                             "than the data's spread (K_prior, B_prior) leaves it beyond the "
+                             "arithmetic; widen the prior")
+        n, w = found
         self.fine_n, self.fine_w, self.step = n, w / w.sum(), n[1] - n[0]
         self.n_mean = float(self.fine_w @ n)
         self.n_sd = math.sqrt(max(float(self.fine_w @ (n - self.n_mean) ** 2), 0.0))
@@ -155,11 +141,9 @@ class Posterior:
         return y[cell] + s * (y[cell + 1] - y[cell])
 
     def _table(self, name):
-        """Quantity ``name`` on the fine grid of n (cached)."""
-        if name not in self._tables:
-            if self._fine_weights is None:
-                self._fine_weights = self._weights(self.fine_n)
-            self._tables[name] = self.at(name, self.fine_n, self._fine_weights)
+        """Quantity ``name`` on the fine grid of n (all of them worked out at once, then cached)."""
+        if self._tables is None:
+            self._tables = self.at_all(self.fine_n)
         return self._tables[name]
 
     def _draw_beta(self, cell, s, rng):
@@ -233,11 +217,11 @@ class Posterior:
         :data:`TAIL` of the mass (together less than the grid's size times it), where the draws
         are uniform in n and the quantities linear: a dict of arrays (cached)."""
         if self._cell_table is None:
-            c = 0.5 * (self.fine_w[:-1] + self.fine_w[1:])
-            keep = np.flatnonzero(c > TAIL * c.sum())
-            t = {k: 0.5 * (self._table(k)[keep] + self._table(k)[keep + 1])
-                 for k in ("muk", "mub", "L00", "L01", "L11", "logdet", "bn", "mb")}
-            t["c"] = c[keep] / c[keep].sum()
+            names = ("muk", "mub", "L00", "L01", "L11", "logdet", "bn", "mb")
+            rows = self._stack[[self._rows[k] for k in names]]
+            c, middles, keep = kernels.cells(rows, self.grid, self.fine_n, self.fine_w, TAIL)
+            t = dict(zip(names, middles, strict=True))
+            t["c"] = c / c.sum()
             t["v"] = np.maximum(t.pop("bn"), self.b0) / self.a  # the t's squared scale, per unit
             t["det"] = np.exp(t.pop("logdet"))
             t["n"] = self.fine_n[keep] + 0.5 * self.step
@@ -279,15 +263,9 @@ class Posterior:
 
     def _below_zero(self, loc, sd):
         """Each cell's Student-t mass below 0 (0 without ``positive``)."""
-        out = np.zeros_like(loc)
         if not self.positive:
-            return out
-        with np.errstate(divide="ignore", invalid="ignore"):
-            z = np.where(sd > 0, -loc / sd, np.where(loc < 0, np.inf, -np.inf))
-        out[z >= self._z_tail()] = 1.0
-        near = np.abs(z) < self._z_tail()
-        out[near] = t_cdf(2.0 * self.a, z[near])
-        return out
+            return np.zeros_like(loc)
+        return kernels.below_zero(loc, sd, 2.0 * self.a, self._z_tail())
 
     def _z_tail(self):
         """Where the Student-t's tail mass falls below :data:`TAIL`."""
@@ -302,58 +280,9 @@ class Posterior:
         :data:`NEGLIGIBLE` (there only the draws give it). Exact up to the fine grid: the draws'
         model without their sampling error."""
         c, loc, sd, own, other = self.components(name, given_b_prior, rate, depth)
-        kept = 1.0 - own  # each cell's mass above 0, what its truncation renormalises by
-        finite = np.isfinite(loc).all() and np.isfinite(sd).all()
-        if not (finite and np.all(sd > 0) and np.all(kept - other > 0)):
-            return None
-        if float(c @ (other / (kept - other))) > NEGLIGIBLE:  # what neglecting it moves the CDF by
-            return None
-        merged = _merged(c, loc, sd)
-        if merged[0] is not c:  # cells merged: their mass below 0 is the merged Student-t's
-            c, loc, sd = merged
-            own = self._below_zero(loc, sd) if name != "F" else np.zeros_like(loc)
-        truncated = self.positive and name != "F"  # the force itself is not truncated
-        nu, z_tail = 2.0 * self.a, self._z_tail()
-        # each cell's mass above 0 from its own tail where it is the smaller (no cancellation
-        # where nearly all of a cell lies below 0)
-        heavy = own > 0.5
-        kept, any_heavy = 1.0 - own, bool(heavy.any())
-        kept[heavy] = t_cdf(nu, loc[heavy] / sd[heavy])
-        if np.any(kept <= 0.0):
-            return None
-        log_norm = gammaln(0.5 * (nu + 1.0)) - gammaln(0.5 * nu) - 0.5 * math.log(nu * math.pi)
-        probs = np.asarray(probs, dtype=float)
-        lo = np.full(probs.shape, float(np.min(loc - z_tail * sd)))
-        hi = np.full(probs.shape, float(np.max(loc + z_tail * sd)))
-        if truncated:
-            lo = np.maximum(lo, 0.0)
-        mean = float(c @ loc)
-        spread = math.sqrt(max(float(c @ (sd**2 + (loc - mean) ** 2)), 0.0))
-        x = np.clip(mean + spread * ndtri(probs), lo, hi)  # the normal's, to start from
-        weight, density_weight = c / kept, c / (sd * kept)
-        tol = 1e-10 * np.minimum(probs, 1.0 - probs)
-        for _ in range(200):
-            z = (x[:, None] - loc) / sd
-            above = np.where(z >= z_tail, c, 0.0).sum(axis=1)  # cells wholly below x
-            i, j = np.nonzero(np.abs(z) < z_tail)  # the cells whose CDF at x is neither 0 nor 1
-            zn = z[i, j]
-            # a cell's CDF at x above its truncation: T(z) - T(z0), or where it is heavy
-            # T(-z0) - T(-z), both of its mass above 0
-            part = t_cdf(nu, zn) - own[j]
-            if any_heavy and (h := heavy[j]).any():
-                part[h] = kept[j[h]] - t_cdf(nu, -zn[h])
-            F = above + np.bincount(i, weight[j] * np.maximum(part, 0.0), minlength=len(x))
-            f = np.bincount(i, density_weight[j] * np.exp(log_norm - 0.5 * (nu + 1.0)
-                                                          * np.log1p(zn**2 / nu)), minlength=len(x))
-            below = F < probs
-            lo, hi = np.where(below, x, lo), np.where(below, hi, x)
-            done = (np.abs(F - probs) <= tol) | (hi - lo <= 1e-12 * np.maximum(np.abs(x), spread))
-            if done.all():
-                break
-            with np.errstate(divide="ignore", invalid="ignore"):
-                step = x - (F - probs) / f
-            x = np.where(done, x, np.where((f > 0) & (step > lo) & (step < hi), step, 0.5 * (lo + hi)))
-        return x
+        return kernels.exact_quantiles(probs, c, loc, sd, own, other, truncated=self.positive and name != "F",
+                               nu=2.0 * self.a, z_tail=self._z_tail(), negligible=NEGLIGIBLE,
+                               span=MERGE_SPAN, scale=MERGE_SCALE)
 
     # --- summaries ------------------------------------------------------------------------------
     def n_quantiles(self, q):
@@ -423,11 +352,10 @@ class Posterior:
         if self._rough in self._why:
             return dict(self._why[self._rough])
         n = self.fine_n[int(np.argmax(self.fine_w))]
-        w = self._weights(n)
-        L00, L01, L11 = (float(self.at(k, n, w)) for k in ("L00", "L01", "L11"))
-        lk, lb = float(self.at("lk", n, w)), float(self.at("lb", n, w))
-        A00, A22, gram = (max(float(self.at(k, n, w)), 0.0) for k in ("A00", "A22", "gram"))
-        det = math.exp(float(self.at("logdet", n, w)))
+        y = {k: float(v) for k, v in self.at_all(n).items()}
+        L00, L01, L11, lk, lb = (y[k] for k in ("L00", "L01", "L11", "lk", "lb"))
+        A00, A22, gram = (max(y[k], 0.0) for k in ("A00", "A22", "gram"))
+        det = math.exp(y["logdet"])
         why = dict.fromkeys("KBn", "")
         r, u = self.ratio, self.ubar
         # the variance inflation of the damping column d^n dd against the elastic d^n, uncentred
@@ -543,36 +471,6 @@ class Posterior:
         return (q["l0"] - 0.5 * q["logdet"] + self.a0 * math.log(self.b0) - self.a * np.log(q["bn"])
                 + gammaln(self.a) - gammaln(self.a0) - 0.5 * self.M * math.log(2.0 * math.pi)
                 - self.M * math.log(self.f_s))
-
-
-def t_cdf(nu, z):
-    """The Student-t CDF with ``nu`` degrees of freedom: scipy's, or beyond
-    :data:`EXPANDED_DOF` its first-order expansion about the normal, ``Phi(z) - phi(z) (z^3 + z)
-    / (4 nu)``, within 3e-7 there (tests/test_bayes.py) at a fifth of the cost."""
-    if nu < EXPANDED_DOF:
-        return stdtr(nu, z)
-    return ndtr(z) - np.exp(-0.5 * z * z) * (z**3 + z) / (4.0 * nu * math.sqrt(2.0 * math.pi))
-
-
-def _merged(c, loc, sd):
-    """Runs of neighbouring cells merged into one where their locations lie within
-    :data:`MERGE_SPAN` of their scale and their scales within :data:`MERGE_SCALE` of each other
-    (where n moves the quantity far less than its conditional spread): one Student-t of the run's
-    mass, mean and variance (about the run's first location, without cancellation) in place of
-    its nearly equal ones. The arrays given, unchanged, where there is little to merge."""
-    if len(c) < 2:
-        return c, loc, sd
-    moved = np.abs(np.diff(loc)) / sd[:-1] / MERGE_SPAN + np.abs(np.diff(np.log(sd))) / MERGE_SCALE
-    run = np.floor(np.concatenate([[0.0], np.cumsum(moved)]))
-    edges = np.flatnonzero(np.concatenate([[True], run[1:] != run[:-1]]))
-    if len(edges) > 0.8 * len(c):
-        return c, loc, sd
-    ref = np.repeat(loc[edges], np.diff(np.append(edges, len(c))))
-    mass = np.add.reduceat(c, edges)
-    shift = np.add.reduceat(c * (loc - ref), edges) / mass
-    var = np.add.reduceat(c * (sd**2 + (loc - ref) ** 2), edges) / mass - shift**2
-    sd_merged = np.sqrt(np.maximum(var, np.minimum.reduceat(sd, edges) ** 2))
-    return mass, loc[edges] + shift, sd_merged
 
 
 def relative_width(lo, hi):

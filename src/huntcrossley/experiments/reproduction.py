@@ -52,7 +52,8 @@ QUICK_TELEOP = ("chebyshev_kf", "lm")
 
 def compile_ahead(quick=False):
     """Compile the kernels a reproduction uses into the disk cache, ahead of it: first what it
-    comes to late in its comparison, the joint filters and bayes (:data:`AHEAD_FIRST`), then the
+    comes to late in its comparison, the joint filters and bayes (:data:`AHEAD_FIRST`; each
+    estimator's run, prediction and health, whose summaries bayes compiles too), then the
     teleoperator's loop, every other estimator with its defaults (the material battery's, and the
     predictions of those the comparison compiled itself by then), GuAPE's, and the teleoperator's
     loop with each estimator on its follower (:data:`QUICK_TELEOP` only, with ``quick``). On a
@@ -74,6 +75,7 @@ def compile_ahead(quick=False):
         est.update(0.05, 0.01, 1.0)
         est.run(d, np.full_like(d, 0.01), 300.0 * d**1.5)
         est.predict_force(0.015, 0.0)
+        est.health  # noqa: B018  (its summaries: bayes's posterior kernels)
 
     first = [name for name in AHEAD_FIRST if name in ESTIMATORS]
     for name in first:

@@ -1,0 +1,371 @@
+"""The compiled arithmetic of the ``bayes`` posterior's summaries (:mod:`~huntcrossley.estimators.posterior`):
+the cubic between the nodes of n, the Student-t CDF, each cell's mass below 0, and the quantiles
+of a mixture of truncated Student-t's. Called from Python when a summary is asked for (health after
+a sample, an interval), never in the 1 kHz loop; compiled because NumPy spent most of such a call
+on its own overhead over the few thousand cells of n's fine grid.
+
+The Student-t CDF with ``nu`` degrees of freedom is ``1 - I_x(nu / 2, 1 / 2) / 2`` at ``z > 0``,
+``x = nu / (nu + z^2)``, with ``I`` the regularised incomplete beta function, evaluated by its
+continued fraction (modified Lentz; the fraction of ``I_{1-x}(b, a)`` where ``x`` lies beyond
+``(a + 1) / (a + b + 2)``, where the other converges slowly). Beyond :data:`EXPANDED_DOF` degrees
+of freedom it is the first-order expansion about the normal, ``Phi(z) - phi(z) (z^3 + z) / (4
+nu)``, within 3e-7 there at a fraction of the cost. ``tests/test_bayes.py`` checks both against
+scipy's ``stdtr``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.special import ndtri
+
+from huntcrossley._compile import helper, loop, occasional
+
+__all__ = ["EXPANDED_DOF", "below_zero", "cells", "exact_quantiles", "fine_grid", "interpolate", "t_cdf"]
+
+#: from these degrees of freedom on, the Student-t CDF is its expansion about the normal
+EXPANDED_DOF = 1000.0
+_SQRT2, _SQRT2PI = math.sqrt(2.0), math.sqrt(2.0 * math.pi)
+_TINY = 1e-300  # Lentz's guard against a zero denominator
+_LOG_SQRT_PI = 0.5 * math.log(math.pi)
+
+
+@helper
+def _beta_fraction(a, b, x):
+    """The continued fraction of ``I_x(a, b)`` (``I_x = x^a (1 - x)^b / (a B(a, b))`` times it)."""
+    d = 1.0 - (a + b) * x / (a + 1.0)
+    d = 1.0 / (d if abs(d) > _TINY else _TINY)
+    c, h = 1.0, d
+    for m in range(1, 400):
+        m2 = 2.0 * m
+        for coefficient in (m * (b - m) * x / ((a - 1.0 + m2) * (a + m2)),
+                            -(a + m) * (a + b + m) * x / ((a + m2) * (a + 1.0 + m2))):
+            d = 1.0 + coefficient * d
+            d = 1.0 / (d if abs(d) > _TINY else _TINY)
+            c = 1.0 + coefficient / c
+            c = c if abs(c) > _TINY else _TINY
+            h *= d * c
+        if abs(d * c - 1.0) < 1e-16:
+            break
+    return h
+
+
+@helper
+def t_cdf_at(nu, z):
+    """The Student-t CDF with ``nu`` degrees of freedom at ``z`` (module docstring)."""
+    if nu >= EXPANDED_DOF:
+        return 0.5 * math.erfc(-z / _SQRT2) - math.exp(-0.5 * z * z) * (z**3 + z) / (4.0 * nu * _SQRT2PI)
+    return _t_cdf_by_beta(nu, z)
+
+
+@occasional
+def _t_cdf_by_beta(nu, z):
+    """The Student-t CDF from the incomplete beta function (module docstring): called, not
+    inlined, as it serves only the first samples (under :data:`EXPANDED_DOF` degrees of freedom),
+    and compiling its continued fraction into every caller would cost seconds."""
+    z2 = z * z
+    if z2 == 0.0:
+        return 0.5
+    a, b = 0.5 * nu, 0.5
+    x, y = nu / (nu + z2), z2 / (nu + z2)  # x and 1 - x, each without cancellation
+    # x^a y^b / B(a, b), B(a, 1/2) = Gamma(a) sqrt(pi) / Gamma(a + 1/2); for large a the log of
+    # Gamma(a + 1/2) / Gamma(a) from its asymptotic series, where the difference of lgamma's
+    # would lose 1e-13 to cancellation
+    if a < 20.0:
+        log_ratio = math.lgamma(a + 0.5) - math.lgamma(a)
+    else:
+        log_ratio = (0.5 * math.log(a) - 1.0 / (8.0 * a) + 1.0 / (192.0 * a**3) - 1.0 / (640.0 * a**5)
+                     + 17.0 / (14336.0 * a**7))
+    front = math.exp(log_ratio - _LOG_SQRT_PI - a * math.log1p(z2 / nu) + b * math.log(y))
+    if x < (a + 1.0) / (a + b + 2.0):
+        regularised = front * _beta_fraction(a, b, x) / a
+    else:
+        regularised = 1.0 - front * _beta_fraction(b, a, y) / b
+    tail = 0.5 * regularised  # P(T > |z|)
+    return 1.0 - tail if z > 0.0 else tail
+
+
+@loop
+def _t_cdf_into(nu, z, out):
+    for i in range(len(z)):
+        out[i] = t_cdf_at(nu, z[i])
+
+
+def t_cdf(nu, z):
+    """The Student-t CDF with ``nu`` degrees of freedom at ``z`` (an array or a float)."""
+    z = np.asarray(z, dtype=float)
+    flat = np.ascontiguousarray(z.ravel())
+    out = np.empty(flat.shape)
+    _t_cdf_into(float(nu), flat, out)
+    return out.reshape(z.shape) if z.ndim else float(out[0])
+
+
+@helper
+def _node_weights(grid, step, m):
+    """The nodes ``k-1 .. k+2`` about ``m`` and the cubic's weights on them (``t`` = -1, 0, 1, 2);
+    on a grid of three, the quadratic's on ``k-1 .. k+1`` (the fourth weight 0)."""
+    G = len(grid)
+    if G < 4:
+        k = min(max(int(np.rint((m - grid[0]) / step)), 1), G - 2)
+        t = (m - grid[k]) / step
+        return k, 0.5 * t * (t - 1.0), 1.0 - t * t, 0.5 * t * (t + 1.0), 0.0
+    k = min(max(int(math.floor((m - grid[0]) / step)), 1), G - 3)
+    t = (m - grid[k]) / step
+    return (k, -t * (t - 1.0) * (t - 2.0) / 6.0, (t + 1.0) * (t - 1.0) * (t - 2.0) / 2.0,
+            -(t + 1.0) * t * (t - 2.0) / 2.0, (t + 1.0) * t * (t - 1.0) / 6.0)
+
+
+@helper
+def _between(y, r, k, w0, w1, w2, w3):
+    """Row ``r`` of ``y`` at the point whose nodes and weights :func:`_node_weights` gave."""
+    out = w0 * y[r, k - 1] + w1 * y[r, k] + w2 * y[r, k + 1]
+    return out + w3 * y[r, k + 2] if y.shape[1] >= 4 else out
+
+
+@loop
+def _interpolate_into(y, grid, step, n, out):
+    for i in range(len(n)):
+        k, w0, w1, w2, w3 = _node_weights(grid, step, n[i])
+        for r in range(y.shape[0]):
+            out[r, i] = _between(y, r, k, w0, w1, w2, w3)
+
+
+def interpolate(y, grid, n):
+    """Rows ``y`` (quantities at the nodes ``grid``, evenly spaced) at the exponents ``n``: the
+    cubic through the four nodes about each (the quadratic through three on a grid of three)."""
+    n, grid = np.ascontiguousarray(n, dtype=float), np.ascontiguousarray(grid, dtype=float)
+    out = np.empty((y.shape[0], len(n)))
+    _interpolate_into(y, grid, float(grid[1] - grid[0]), n, out)
+    return out
+
+
+@loop
+def _fine_into(rows, grid, step, a, b0, lo, hi, n, w):
+    FINE = len(n)
+    for _ in range(8):
+        spacing = (hi - lo) / (FINE - 1)
+        for i in range(FINE):  # as np.linspace
+            n[i] = lo + i * spacing
+        n[FINE - 1] = hi
+        peak = -math.inf
+        for i in range(FINE):
+            k, w0, w1, w2, w3 = _node_weights(grid, step, n[i])
+            bn = max(_between(rows, 3, k, w0, w1, w2, w3), b0)
+            w[i] = (_between(rows, 0, k, w0, w1, w2, w3) + _between(rows, 1, k, w0, w1, w2, w3)
+                    - 0.5 * _between(rows, 2, k, w0, w1, w2, w3) - a * math.log(bn))
+            if math.isfinite(w[i]) and w[i] > peak:
+                peak = w[i]
+        if peak == -math.inf:
+            return False
+        first_kept, last_kept = -1, -1
+        for i in range(FINE):
+            w[i] = math.exp(w[i] - peak) if math.isfinite(w[i]) else 0.0
+            if w[i] > 1e-14:
+                last_kept = i
+                if first_kept < 0:
+                    first_kept = i
+        if last_kept - first_kept >= 200 or hi - lo < 1e-12 * max(abs(hi), 1.0):
+            break
+        lo, hi = n[max(first_kept - 1, 0)], n[min(last_kept + 1, FINE - 1)]
+    return True
+
+
+def fine_grid(rows, grid, a, b0, size):
+    """The posterior of n on ``size`` points, zoomed in (up to 8 times) until the points where its
+    density exceeds 1e-14 of its peak span at least 200 of them: ``(n, weights)`` (unnormalised,
+    peak 1), or None where the log density is finite nowhere. ``rows``: the node quantities
+    ``lp, l0, logdet, bn`` of the density ``lp + l0 - logdet / 2 - a ln max(bn, b0)``."""
+    n, w = np.empty(size), np.empty(size)
+    grid = np.ascontiguousarray(grid, dtype=float)
+    found = _fine_into(np.ascontiguousarray(rows, dtype=float), grid, float(grid[1] - grid[0]), float(a),
+                       float(b0), float(grid[0]), float(grid[-1]), n, w)
+    return (n, w) if found else None
+
+
+@loop
+def _cells_into(rows, grid, step, fine_n, fine_w, tail, mass, middles, kept_at):
+    """Each cell of the fine grid (between its points ``j`` and ``j + 1``) holding more than
+    ``tail`` of the mass: its mass, and ``rows`` at its middle (the mean of their values at the two
+    ends, where the draws are uniform in n and the rows linear); the number of such cells."""
+    total = 0.0
+    for j in range(len(fine_n) - 1):
+        total += 0.5 * (fine_w[j] + fine_w[j + 1])
+    count = 0
+    for j in range(len(fine_n) - 1):
+        c = 0.5 * (fine_w[j] + fine_w[j + 1])
+        if not c > tail * total:
+            continue
+        k0, a0, a1, a2, a3 = _node_weights(grid, step, fine_n[j])
+        k1, b0, b1, b2, b3 = _node_weights(grid, step, fine_n[j + 1])
+        for r in range(rows.shape[0]):
+            middles[r, count] = 0.5 * (_between(rows, r, k0, a0, a1, a2, a3)
+                                       + _between(rows, r, k1, b0, b1, b2, b3))
+        mass[count], kept_at[count] = c, j
+        count += 1
+    return count
+
+
+def cells(rows, grid, fine_n, fine_w, tail):
+    """``(mass, middles, index)`` of the cells of the fine grid of n holding more than ``tail`` of
+    its mass: their masses (unnormalised), ``rows`` (node quantities) at their middles, and the
+    index of each cell's first point."""
+    grid = np.ascontiguousarray(grid, dtype=float)
+    size = len(fine_n) - 1
+    mass, middles, index = np.empty(size), np.empty((rows.shape[0], size)), np.empty(size, dtype=np.int64)
+    count = _cells_into(np.ascontiguousarray(rows, dtype=float), grid, float(grid[1] - grid[0]),
+                        np.ascontiguousarray(fine_n, dtype=float), np.ascontiguousarray(fine_w, dtype=float),
+                        float(tail), mass, middles, index)
+    return mass[:count], middles[:, :count], index[:count]
+
+
+@helper
+def _merge(c, loc, sd, span, scale, run, mass, centre, spread):
+    """Runs of neighbouring Student-t's merged into one where their locations lie within ``span``
+    of their scale and their scales within ``scale`` of each other: one of the run's mass, mean
+    and variance (about the run's first location, without cancellation, no narrower than its
+    narrowest), into ``mass, centre, spread``; the number of runs, or -1 (nothing written) where
+    more than 0.8 of the cells would remain."""
+    N, runs, total = len(c), 1, 0.0
+    if N < 2:
+        return -1
+    run[0] = 0.0
+    for j in range(1, N):
+        total += (abs(loc[j] - loc[j - 1]) / sd[j - 1] / span
+                  + abs(math.log(sd[j]) - math.log(sd[j - 1])) / scale)
+        run[j] = math.floor(total)
+        if run[j] != run[j - 1]:
+            runs += 1
+    if runs > 0.8 * N:
+        return -1
+    k, ref, m, s1, s2, smallest = -1, 0.0, 0.0, 0.0, 0.0, 0.0
+    for j in range(N + 1):
+        if j == N or j == 0 or run[j] != run[j - 1]:
+            if k >= 0:
+                shift = s1 / m
+                mass[k], centre[k] = m, ref + shift
+                spread[k] = math.sqrt(max(s2 / m - shift * shift, smallest * smallest))
+            if j == N:
+                break
+            k, ref, m, s1, s2, smallest = k + 1, loc[j], 0.0, 0.0, 0.0, sd[j]
+        m += c[j]
+        s1 += c[j] * (loc[j] - ref)
+        s2 += c[j] * (sd[j] ** 2 + (loc[j] - ref) ** 2)
+        smallest = min(smallest, sd[j])
+    return runs
+
+
+@helper
+def _below_zero_of(loc, sd, nu, z_tail):
+    """A Student-t's mass below 0, taken as 0 or 1 where 0 lies ``z_tail`` scales or more beyond
+    its location."""
+    z = -loc / sd if sd > 0.0 else (math.inf if loc < 0.0 else -math.inf)
+    return 1.0 if z >= z_tail else (t_cdf_at(nu, z) if abs(z) < z_tail else 0.0)
+
+
+@loop
+def _below_zero_into(loc, sd, nu, z_tail, out):
+    for j in range(len(loc)):
+        out[j] = _below_zero_of(loc[j], sd[j], nu, z_tail)
+
+
+def below_zero(loc, sd, nu, z_tail):
+    """Each Student-t's mass below 0 (``nu`` degrees of freedom, location ``loc``, scale ``sd``),
+    taken as 0 or 1 where 0 lies ``z_tail`` scales or more beyond the location."""
+    out = np.empty(len(loc))
+    _below_zero_into(np.ascontiguousarray(loc, dtype=float), np.ascontiguousarray(sd, dtype=float),
+                     float(nu), float(z_tail), out)
+    return out
+
+
+@helper
+def _quantile(prob, x, lo, hi, spread, c, loc, sd, own, kept, heavy, N, nu, z_tail, log_norm):
+    """The ``prob`` quantile of the mixture's first ``N`` cells by safeguarded Newton from ``x``
+    within ``[lo, hi]`` (:func:`exact_quantiles`)."""
+    tol = 1e-10 * min(prob, 1.0 - prob)
+    for _ in range(200):
+        F, f = 0.0, 0.0
+        for j in range(N):
+            z = (x - loc[j]) / sd[j]
+            if z >= z_tail:  # the cell wholly below x
+                F += c[j]
+            elif abs(z) < z_tail:  # its CDF at x is neither 0 nor 1
+                # above its truncation: T(z) - T(z0), or where it is heavy T(-z0) - T(-z), both
+                # of its mass above 0
+                part = kept[j] - t_cdf_at(nu, -z) if heavy[j] else t_cdf_at(nu, z) - own[j]
+                F += c[j] / kept[j] * max(part, 0.0)
+                f += c[j] / (sd[j] * kept[j]) * math.exp(log_norm - 0.5 * (nu + 1.0) * math.log1p(z * z / nu))
+        if F < prob:
+            lo = x
+        else:
+            hi = x
+        if abs(F - prob) <= tol or hi - lo <= 1e-12 * max(abs(x), spread):
+            break
+        step = x - (F - prob) / f if f > 0.0 else math.nan
+        x = step if lo < step < hi else 0.5 * (lo + hi)
+    return x
+
+
+@loop
+def _exact_into(c, loc, sd, own, other, truncated, nu, z_tail, log_norm, negligible, span, scale,
+                probs, z_start, run, mc, mloc, msd, mown, kept, heavy, out):
+    N = len(c)
+    neglected = 0.0
+    for j in range(N):
+        if not (math.isfinite(loc[j]) and math.isfinite(sd[j]) and sd[j] > 0.0
+                and 1.0 - own[j] - other[j] > 0.0):
+            return False
+        neglected += c[j] * (other[j] / (1.0 - own[j] - other[j]))
+    if neglected > negligible:  # what neglecting the others' truncation moves the CDF by
+        return False
+    runs = _merge(c, loc, sd, span, scale, run, mc, mloc, msd)
+    if runs < 0:
+        runs = N
+        for j in range(N):
+            mc[j], mloc[j], msd[j], mown[j] = c[j], loc[j], sd[j], own[j]
+    else:  # cells merged: their mass below 0 is the merged Student-t's
+        for j in range(runs):
+            mown[j] = _below_zero_of(mloc[j], msd[j], nu, z_tail) if truncated else 0.0
+    lo, hi, mean = math.inf, -math.inf, 0.0
+    for j in range(runs):
+        # each cell's mass above 0 from its own tail where it is the smaller (no cancellation
+        # where nearly all of a cell lies below 0)
+        heavy[j] = mown[j] > 0.5
+        kept[j] = t_cdf_at(nu, mloc[j] / msd[j]) if heavy[j] else 1.0 - mown[j]
+        if not kept[j] > 0.0:
+            return False
+        lo, hi = min(lo, mloc[j] - z_tail * msd[j]), max(hi, mloc[j] + z_tail * msd[j])
+        mean += mc[j] * mloc[j]
+    if truncated:
+        lo = max(lo, 0.0)
+    spread = 0.0
+    for j in range(runs):
+        spread += mc[j] * (msd[j] ** 2 + (mloc[j] - mean) ** 2)
+    spread = math.sqrt(max(spread, 0.0))
+    for p in range(len(probs)):
+        start = min(max(mean + spread * z_start[p], lo), hi)  # the normal's
+        out[p] = _quantile(probs[p], start, lo, hi, spread, mc, mloc, msd, mown, kept, heavy, runs, nu,
+                           z_tail, log_norm)
+    return True
+
+
+def exact_quantiles(probs, c, loc, sd, own, other, *, truncated, nu, z_tail, negligible, span, scale):
+    """The quantiles ``probs`` of a mixture of Student-t's (``nu`` degrees of freedom; masses
+    ``c`` summing to 1, locations ``loc``, scales ``sd``), each cell truncated below 0 where
+    ``truncated`` (its mass there ``own``), solved from the mixture CDF by safeguarded Newton from
+    the normal's quantiles: to 1e-10 of ``min(p, 1 - p)`` in probability, or a bracket of 1e-12
+    of the larger of ``|x|`` and the mixture's spread. A component's CDF is 0 or 1 beyond
+    ``z_tail`` scales. Runs of nearly equal cells are merged first (:func:`_merge`, ``span``,
+    ``scale``). ``other``: each cell's mass lost to a truncation of other coefficients, which
+    this neglects: None where it would move the CDF by more than ``negligible`` (or a cell is
+    not finite)."""
+    probs = np.ascontiguousarray(probs, dtype=float)
+    log_norm = math.lgamma(0.5 * (nu + 1.0)) - math.lgamma(0.5 * nu) - 0.5 * math.log(nu * math.pi)
+    N = len(c)
+    scratch = [np.empty(N) for _ in range(6)]
+    out = np.empty(len(probs))
+    arrays = (np.ascontiguousarray(a, dtype=float) for a in (c, loc, sd, own, other))
+    found = _exact_into(*arrays, bool(truncated), float(nu), float(z_tail), log_norm, float(negligible),
+                        float(span), float(scale), probs, np.ascontiguousarray(ndtri(probs)), *scratch,
+                        np.empty(N, dtype=np.bool_), out)
+    return out if found else None
