@@ -49,38 +49,22 @@ class Posterior:
         G = len(grid)
         self.grid, self.h, self.positive, self.ratio = grid, grid[1] - grid[0], positive, ratio
         self.prior_sd_n = prior_sd_n
-        st, pr = v.stats[:G].copy(), v.prior[:G].copy()
         C, M, M2 = (float(x) for x in v.totals[:3])
         # the data's sums scaled to the count the forgotten samples are worth (bayes module
         # docstring, "Forgetting"): 1 without forgetting
         worth = M / M2 if M2 > 0.0 else 1.0
-        st *= worth
         C, M = C * worth, M * worth
         a0, b0 = float(v.noise[0]), float(v.noise[1])
         self.ln_c, self.v_s, self.f_s = (float(x) for x in v.scales[:3])
         self.ubar = float(v.scales[4])  # statistics and prior in [K'' = K' + ubar B', B'] (bayes)
-        mk, mb, l00, l01, l11, const, q0 = pr[:, :7].T
-        A00, A01, A11 = st[:, 0], st[:, 1], st[:, 2]
-        L00, L01, L11 = l00 + A00, l01 + A01, l11 + A11
-        det0 = np.exp(2.0 * (pr[:, 5] - v.log_prior[:G]))  # stored exactly: l00 l11 - l01^2 cancels
-        gram = np.maximum(A00 * A11 - A01**2, 0.0)
-        det = det0 + (l00 * A11 + l11 * A00 - 2.0 * l01 * A01) + gram
-        r0, r1 = l00 * mk + l01 * mb + st[:, 3], l01 * mk + l11 * mb + st[:, 4]
-        muk = (L11 * r0 - L01 * r1) / det
-        mub = (L00 * r1 - L01 * r0) / det
-        bn = np.maximum(b0 + 0.5 * (C + q0 - (muk * r0 + mub * r1)), b0)
         self.a, self.b0, self.a0, self.M = a0 + 0.5 * M, b0, a0, M
-        u = self.ubar
-        self.q = {"muk": muk, "mub": mub, "L00": L00, "L01": L01, "L11": L11, "logdet": np.log(det),
-                  "bn": bn, "lp": v.log_prior[:G].copy(), "l0": 0.5 * np.log(det0), "lk": l00,
-                  "lb": det0 / l00, "mk": mk - u * mb, "mb": mb, "A00": A00, "gram": gram,
-                  "A22": A11 + 2.0 * u * A01 + u * u * A00}
-        self._rows = {name: i for i, name in enumerate(self.q)}
-        self._stack = np.array(list(self.q.values()))
+        self._stack = kernels.nodes(v.stats[:G], v.prior[:G], v.log_prior[:G], worth, C, b0, self.ubar)
+        self._rows = {name: i for i, name in enumerate(kernels.NODE_ROWS)}
+        self.q = dict(zip(kernels.NODE_ROWS, self._stack, strict=True))
         self._fine()
         self._reference = self._conditional_k = self._cells = self._tables = None
         self._quantiles, self._why, self._exact = {}, {}, {}
-        self._rough, self._tail, self._cell_table, self._force_other = False, None, None, None
+        self._rough, self._tail, self._cell_table = False, None, None
 
     # --- between nodes ------------------------------------------------------------------------
     def at(self, name, n):
@@ -213,53 +197,25 @@ class Posterior:
 
     # --- exact marginals ------------------------------------------------------------------------
     def _middles(self):
-        """The quantities at the middle of each cell of n's fine grid that holds more than
-        :data:`TAIL` of the mass (together less than the grid's size times it), where the draws
-        are uniform in n and the quantities linear: a dict of arrays (cached)."""
+        """The table of the cells of n's fine grid that hold more than :data:`TAIL` of the mass
+        (:func:`~huntcrossley.estimators.posterior_kernels.cells`; cached)."""
         if self._cell_table is None:
-            names = ("muk", "mub", "L00", "L01", "L11", "logdet", "bn", "mb")
-            rows = self._stack[[self._rows[k] for k in names]]
-            c, middles, keep = kernels.cells(rows, self.grid, self.fine_n, self.fine_w, TAIL)
-            t = dict(zip(names, middles, strict=True))
-            t["c"] = c / c.sum()
-            t["v"] = np.maximum(t.pop("bn"), self.b0) / self.a  # the t's squared scale, per unit
-            t["det"] = np.exp(t.pop("logdet"))
-            t["n"] = self.fine_n[keep] + 0.5 * self.step
-            t["scale"] = self.f_s * np.exp(-t["n"] * self.ln_c)
-            self._cell_table = t
+            rows = self._stack[[self._rows[k] for k in kernels.CELL_NODES]]
+            self._cell_table = kernels.cells(rows, self.grid, self.fine_n, self.fine_w, TAIL, self.b0, self.a,
+                                             self.f_s, self.ln_c)
         return self._cell_table
 
     def components(self, name, given_b_prior=False, rate=None, depth=None):
         """The marginal of ``name`` ("K", "B", or "F", the force ``d^n (K + B dd)`` at ``depth``
-        d and ``rate`` dd) as a mixture over the cells of n's fine grid (:meth:`_middles`): per cell
-        its mass, and its Student-t's location and scale (``2a`` degrees of freedom) in physical
-        units; and the mass below 0, where ``positive`` truncates there, of the quantity itself
-        (K, B) and of the other coefficients: ``(mass, loc, scale, own, other)``. As the draws:
-        ``[K'', B'] | n ~ t(mu, (b / a) Lambda^-1)``, ``K' = K'' - ubar B'``."""
-        t = self._middles()
-        muk, mub, L00, L01, L11, u = t["muk"], t["mub"], t["L00"], t["L01"], t["L11"], self.ubar
-        var = t["v"] / t["det"]  # times the adjugate of Lambda: the covariance
-        loc_k, sd_k = muk - u * mub, np.sqrt(var * np.maximum(L11 + 2.0 * u * L01 + u * u * L00, 0.0))
-        loc_b, sd_b = mub, np.sqrt(var * L00)
-        scale, none = t["scale"], np.zeros_like(muk)
-        if name == "K" and given_b_prior:  # K' given B' at its prior mean mb
-            mb = t["mb"]
-            loc, sd, other = muk - L01 / L00 * (mb - mub) - u * mb, np.sqrt(t["v"] / L00), none
-        elif name == "K":
-            loc, sd, other = loc_k, sd_k, self._below_zero(loc_b, sd_b)
-        elif name == "B":
-            loc, sd, other = loc_b, sd_b, self._below_zero(loc_k, sd_k)
-            scale = scale / self.v_s
-        elif name == "F":  # d^n scale(n) (K'' + w B'), w = dd / v - ubar
-            w = rate / self.v_s - u
-            loc, sd = muk + w * mub, np.sqrt(var * np.maximum(L11 - 2.0 * w * L01 + w * w * L00, 0.0))
-            if self._force_other is None:  # the same at every depth and rate
-                self._force_other = self._below_zero(loc_k, sd_k) + self._below_zero(loc_b, sd_b)
-            other, scale = self._force_other, scale * depth ** t["n"]
-        else:
+        d and ``rate`` dd; K given B at its prior mean with ``given_b_prior``) as a mixture over
+        the cells of n's fine grid: ``(mass, loc, scale, own, other)``
+        (:func:`~huntcrossley.estimators.posterior_kernels.marginal`)."""
+        if name not in ("K", "B", "F"):
             raise ValueError(f"no marginal of {name!r}")
-        own = self._below_zero(loc, sd) if name != "F" else none
-        return t["c"], scale * loc, scale * sd, own, other
+        key = "K|B0" if name == "K" and given_b_prior else name
+        extra = {"rate": rate, "depth": depth} if name == "F" else {}
+        return kernels.marginal(key, self._middles(), ubar=self.ubar, v_s=self.v_s, positive=self.positive,
+                                nu=2.0 * self.a, z_tail=self._z_tail(), **extra)
 
     def _below_zero(self, loc, sd):
         """Each cell's Student-t mass below 0 (0 without ``positive``)."""

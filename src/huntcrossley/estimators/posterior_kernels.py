@@ -22,13 +22,15 @@ from scipy.special import ndtri
 
 from huntcrossley._compile import helper, loop, occasional
 
-__all__ = ["EXPANDED_DOF", "below_zero", "cells", "exact_quantiles", "fine_grid", "interpolate", "t_cdf"]
+__all__ = ["CELL_NODES", "CELL_ROWS", "EXPANDED_DOF", "MARGINALS", "NODE_ROWS", "below_zero", "cells",
+           "exact_quantiles", "fine_grid", "interpolate", "marginal", "nodes", "t_cdf"]
 
 #: from these degrees of freedom on, the Student-t CDF is its expansion about the normal
 EXPANDED_DOF = 1000.0
 _SQRT2, _SQRT2PI = math.sqrt(2.0), math.sqrt(2.0 * math.pi)
 _TINY = 1e-300  # Lentz's guard against a zero denominator
 _LOG_SQRT_PI = 0.5 * math.log(math.pi)
+_LOG_KEPT = math.log(1e-14) - 1e-6  # below it exp() is below 1e-14 whatever its rounding
 
 
 @helper
@@ -101,6 +103,45 @@ def t_cdf(nu, z):
     return out.reshape(z.shape) if z.ndim else float(out[0])
 
 
+#: the quantities :func:`nodes` gives at each node of the grid of n, in this order
+NODE_ROWS = ("muk", "mub", "L00", "L01", "L11", "logdet", "bn", "lp", "l0", "lk", "lb", "mk", "mb", "A00",
+             "gram", "A22")
+
+
+@loop
+def _nodes_into(stats, prior, log_prior, worth, C, b0, u, out):
+    for j in range(out.shape[1]):
+        mk, mb, l00, l01, l11 = prior[j, 0], prior[j, 1], prior[j, 2], prior[j, 3], prior[j, 4]
+        q0 = prior[j, 6]
+        A00, A01, A11 = stats[j, 0] * worth, stats[j, 1] * worth, stats[j, 2] * worth
+        L00, L01, L11 = l00 + A00, l01 + A01, l11 + A11
+        det0 = math.exp(2.0 * (prior[j, 5] - log_prior[j]))  # stored exactly: l00 l11 - l01^2 cancels
+        gram = max(A00 * A11 - A01**2, 0.0)
+        det = det0 + (l00 * A11 + l11 * A00 - 2.0 * l01 * A01) + gram
+        r0, r1 = l00 * mk + l01 * mb + stats[j, 3] * worth, l01 * mk + l11 * mb + stats[j, 4] * worth
+        muk = (L11 * r0 - L01 * r1) / det
+        mub = (L00 * r1 - L01 * r0) / det
+        out[0, j], out[1, j], out[2, j], out[3, j], out[4, j] = muk, mub, L00, L01, L11
+        out[5, j] = math.log(det)
+        out[6, j] = max(b0 + 0.5 * (C + q0 - (muk * r0 + mub * r1)), b0)
+        out[7, j], out[8, j], out[9, j], out[10, j] = log_prior[j], 0.5 * math.log(det0), l00, det0 / l00
+        out[11, j], out[12, j], out[13, j], out[14, j] = mk - u * mb, mb, A00, gram
+        out[15, j] = A11 + 2.0 * u * A01 + u * u * A00
+
+
+def nodes(stats, prior, log_prior, worth, C, b0, ubar):
+    """Each node's posterior of ``[K'', B']`` given n (:mod:`~huntcrossley.estimators.bayes`): the
+    Normal-Inverse-Gamma update of the prior (``prior``: mean, precision, its log-determinant's
+    half and the prior's quadratic form) by the data's sums ``stats`` (scaled by ``worth``, the
+    count the forgotten samples are worth; ``C`` the sum of squared forces, scaled likewise),
+    and what identification reads: rows :data:`NODE_ROWS`, a column per node."""
+    out = np.empty((len(NODE_ROWS), len(log_prior)))
+    _nodes_into(np.ascontiguousarray(stats, dtype=float), np.ascontiguousarray(prior, dtype=float),
+                np.ascontiguousarray(log_prior, dtype=float), float(worth), float(C), float(b0), float(ubar),
+                out)
+    return out
+
+
 @helper
 def _node_weights(grid, step, m):
     """The nodes ``k-1 .. k+2`` about ``m`` and the cubic's weights on them (``t`` = -1, 0, 1, 2);
@@ -141,9 +182,9 @@ def interpolate(y, grid, n):
 
 
 @loop
-def _fine_into(rows, grid, step, a, b0, lo, hi, n, w):
+def _fine_into(rows, grid, step, a, b0, lo, hi, n, w, e, near):
     FINE = len(n)
-    for _ in range(8):
+    for zoom in range(8):
         spacing = (hi - lo) / (FINE - 1)
         for i in range(FINE):  # as np.linspace
             n[i] = lo + i * spacing
@@ -158,15 +199,22 @@ def _fine_into(rows, grid, step, a, b0, lo, hi, n, w):
                 peak = w[i]
         if peak == -math.inf:
             return False
+        # the points whose weight exp(L - peak) exceeds 1e-14: only those within a margin of
+        # ln 1e-14 can (the exponentials of a pass that is zoomed past are not needed)
         first_kept, last_kept = -1, -1
         for i in range(FINE):
-            w[i] = math.exp(w[i] - peak) if math.isfinite(w[i]) else 0.0
-            if w[i] > 1e-14:
-                last_kept = i
-                if first_kept < 0:
-                    first_kept = i
-        if last_kept - first_kept >= 200 or hi - lo < 1e-12 * max(abs(hi), 1.0):
-            break
+            near[i] = math.isfinite(w[i]) and w[i] - peak > _LOG_KEPT
+            if near[i]:
+                e[i] = math.exp(w[i] - peak)
+                if e[i] > 1e-14:
+                    last_kept = i
+                    if first_kept < 0:
+                        first_kept = i
+        final = last_kept - first_kept >= 200 or hi - lo < 1e-12 * max(abs(hi), 1.0)
+        if final or zoom == 7:
+            for i in range(FINE):
+                w[i] = e[i] if near[i] else (math.exp(w[i] - peak) if math.isfinite(w[i]) else 0.0)
+            return True
         lo, hi = n[max(first_kept - 1, 0)], n[min(last_kept + 1, FINE - 1)]
     return True
 
@@ -179,44 +227,104 @@ def fine_grid(rows, grid, a, b0, size):
     n, w = np.empty(size), np.empty(size)
     grid = np.ascontiguousarray(grid, dtype=float)
     found = _fine_into(np.ascontiguousarray(rows, dtype=float), grid, float(grid[1] - grid[0]), float(a),
-                       float(b0), float(grid[0]), float(grid[-1]), n, w)
+                       float(b0), float(grid[0]), float(grid[-1]), n, w, np.empty(size),
+                       np.empty(size, np.bool_))
     return (n, w) if found else None
 
 
+#: the node quantities :func:`cells` reads, in this order
+CELL_NODES = ("muk", "mub", "L00", "L01", "L11", "bn", "logdet", "mb")
+#: the rows of the table of cells :func:`cells` writes: each cell's mass (summing to 1), the
+#: node quantities at its middle (``v = max(bn, b0) / a``, the Student-t's squared scale per unit
+#: of the adjugate, and ``det = exp(logdet)``), its middle ``n`` and ``scale = f_s exp(-n ln_c)``
+CELL_ROWS = ("c", "muk", "mub", "L00", "L01", "L11", "v", "det", "mb", "n", "scale")
+#: the marginals :func:`marginal` gives
+MARGINALS = {"K": 0, "K|B0": 1, "B": 2, "F": 3}
+
+
 @loop
-def _cells_into(rows, grid, step, fine_n, fine_w, tail, mass, middles, kept_at):
-    """Each cell of the fine grid (between its points ``j`` and ``j + 1``) holding more than
-    ``tail`` of the mass: its mass, and ``rows`` at its middle (the mean of their values at the two
-    ends, where the draws are uniform in n and the rows linear); the number of such cells."""
+def _cells_into(rows, grid, step, fine_n, fine_w, tail, b0, a, f_s, ln_c, ends, table):
     total = 0.0
     for j in range(len(fine_n) - 1):
         total += 0.5 * (fine_w[j] + fine_w[j + 1])
-    count = 0
+    count, mass, half, last = 0, 0.0, 0.5 * (fine_n[1] - fine_n[0]), -2
     for j in range(len(fine_n) - 1):
         c = 0.5 * (fine_w[j] + fine_w[j + 1])
         if not c > tail * total:
             continue
-        k0, a0, a1, a2, a3 = _node_weights(grid, step, fine_n[j])
-        k1, b0, b1, b2, b3 = _node_weights(grid, step, fine_n[j + 1])
-        for r in range(rows.shape[0]):
-            middles[r, count] = 0.5 * (_between(rows, r, k0, a0, a1, a2, a3)
-                                       + _between(rows, r, k1, b0, b1, b2, b3))
-        mass[count], kept_at[count] = c, j
+        # the rows at the cell's two ends (its left the last cell's right, where that was kept)
+        if last != j - 1:
+            k, x0, x1, x2, x3 = _node_weights(grid, step, fine_n[j])
+            for r in range(len(CELL_NODES)):
+                ends[r, 1] = _between(rows, r, k, x0, x1, x2, x3)
+        k, x0, x1, x2, x3 = _node_weights(grid, step, fine_n[j + 1])
+        for r in range(len(CELL_NODES)):  # into rows 1 to 8: bn and logdet into v's and det's
+            ends[r, 0], ends[r, 1] = ends[r, 1], _between(rows, r, k, x0, x1, x2, x3)
+            table[r + 1, count] = 0.5 * (ends[r, 0] + ends[r, 1])
+        last = j
+        table[6, count] = max(table[6, count], b0) / a
+        table[7, count] = math.exp(table[7, count])
+        table[0, count] = c
+        table[9, count] = fine_n[j] + half
+        table[10, count] = f_s * math.exp(-table[9, count] * ln_c)
+        mass += c
         count += 1
+    for j in range(count):
+        table[0, j] /= mass
     return count
 
 
-def cells(rows, grid, fine_n, fine_w, tail):
-    """``(mass, middles, index)`` of the cells of the fine grid of n holding more than ``tail`` of
-    its mass: their masses (unnormalised), ``rows`` (node quantities) at their middles, and the
-    index of each cell's first point."""
+def cells(rows, grid, fine_n, fine_w, tail, b0, a, f_s, ln_c):
+    """The table of the cells of the fine grid of n (between its points ``j`` and ``j + 1``)
+    holding more than ``tail`` of its mass (together less than the grid's size times it), with
+    the node quantities ``rows`` (:data:`CELL_NODES`) at each one's middle, the mean of their
+    values at its two ends (the draws are uniform in n within a cell, the quantities linear):
+    rows :data:`CELL_ROWS`, a column per cell."""
     grid = np.ascontiguousarray(grid, dtype=float)
-    size = len(fine_n) - 1
-    mass, middles, index = np.empty(size), np.empty((rows.shape[0], size)), np.empty(size, dtype=np.int64)
+    table = np.empty((len(CELL_ROWS), len(fine_n) - 1))
     count = _cells_into(np.ascontiguousarray(rows, dtype=float), grid, float(grid[1] - grid[0]),
                         np.ascontiguousarray(fine_n, dtype=float), np.ascontiguousarray(fine_w, dtype=float),
-                        float(tail), mass, middles, index)
-    return mass[:count], middles[:, :count], index[:count]
+                        float(tail), float(b0), float(a), float(f_s), float(ln_c),
+                        np.empty((len(CELL_NODES), 2)), table)
+    return np.ascontiguousarray(table[:, :count])
+
+
+@loop
+def _marginal_into(mode, table, u, v_s, w, depth, positive, nu, z_tail, c, loc, sd, own, other):
+    for j in range(table.shape[1]):
+        muk, mub, L00, L01, L11 = table[1, j], table[2, j], table[3, j], table[4, j], table[5, j]
+        v, det, mb, scale = table[6, j], table[7, j], table[8, j], table[10, j]
+        var = v / det  # times the adjugate of Lambda: the covariance
+        loc_k, sd_k = muk - u * mub, math.sqrt(var * max(L11 + 2.0 * u * L01 + u * u * L00, 0.0))
+        loc_b, sd_b = mub, math.sqrt(var * L00)
+        below_k = _below_zero_of(loc_k, sd_k, nu, z_tail) if positive and mode != 1 else 0.0
+        below_b = _below_zero_of(loc_b, sd_b, nu, z_tail) if positive and mode != 1 else 0.0
+        if mode == 1:  # K' given B' at its prior mean mb
+            at, spread = muk - L01 / L00 * (mb - mub) - u * mb, math.sqrt(v / L00)
+            own[j], other[j] = _below_zero_of(at, spread, nu, z_tail) if positive else 0.0, 0.0
+        elif mode == 0:
+            at, spread, own[j], other[j] = loc_k, sd_k, below_k, below_b
+        elif mode == 2:
+            at, spread, own[j], other[j] = loc_b, sd_b, below_b, below_k
+            scale = scale / v_s
+        else:  # d^n scale(n) (K'' + w B'), w = dd / v - ubar; the force itself is not truncated
+            at, spread = muk + w * mub, math.sqrt(var * max(L11 - 2.0 * w * L01 + w * w * L00, 0.0))
+            own[j], other[j], scale = 0.0, below_k + below_b, scale * depth ** table[9, j]
+        c[j], loc[j], sd[j] = table[0, j], scale * at, scale * spread
+
+
+def marginal(name, table, *, ubar, v_s, positive, nu, z_tail, rate=0.0, depth=1.0):
+    """The marginal of ``name`` (a key of :data:`MARGINALS`: K, K given B at its prior mean, B,
+    or F, the force ``d^n (K + B dd)`` at ``depth`` d and ``rate`` dd) as a mixture over the
+    cells of ``table`` (:func:`cells`): per cell its mass, its Student-t's location and scale
+    (``nu`` degrees of freedom) in physical units, and, where ``positive`` truncates at 0, the
+    mass below 0 of the quantity itself (K, B) and of the other coefficients: ``(c, loc, sd, own,
+    other)``. As the draws: ``[K'', B'] | n ~ t(mu, (b / a) Lambda^-1)``, ``K' = K'' - ubar B'``
+    (:mod:`~huntcrossley.estimators.bayes`)."""
+    out = [np.empty(table.shape[1]) for _ in range(5)]
+    _marginal_into(MARGINALS[name], table, float(ubar), float(v_s), float(rate) / float(v_s) - float(ubar),
+                   float(depth), bool(positive), float(nu), float(z_tail), *out)
+    return tuple(out)
 
 
 @helper

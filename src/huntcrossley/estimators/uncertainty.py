@@ -237,6 +237,8 @@ def _frozen(value):
     its bits), an array or a sequence of numbers by its shape and bits, anything else by its repr."""
     if value is None or isinstance(value, (bool, int, str)):
         return value
+    if type(value) is float:  # the common case, without an array (-0.0 is not 0.0)
+        return "float", value.hex()
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
