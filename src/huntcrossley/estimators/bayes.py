@@ -95,6 +95,7 @@ from huntcrossley._validate import InputError, flag
 from huntcrossley.estimators._base import Estimator
 from huntcrossley.estimators.policy import drop_spikes, estimator_layout, kernel, project_hc
 from huntcrossley.estimators.posterior import Posterior, relative_width
+from huntcrossley.estimators.posterior_kernels import node_posterior
 from huntcrossley.estimators.registry import register
 
 __all__ = ["Bayes", "HOLD", "MAX_NODES"]
@@ -149,18 +150,9 @@ def _estimate(s, g):
     best = 0
     best_L = -math.inf
     for j in range(G):
-        mk, mb, l00, l01, l11 = s.prior[j, 0], s.prior[j, 1], s.prior[j, 2], s.prior[j, 3], s.prior[j, 4]
-        A00, A01, A11 = worth * s.stats[j, 0], worth * s.stats[j, 1], worth * s.stats[j, 2]
-        L00, L01, L11 = l00 + A00, l01 + A01, l11 + A11
-        # |Lambda0 + A| term by term (each >= 0), the data's Gram determinant apart: A is singular
-        # at a constant rate, where L00 L11 - L01^2 would cancel
-        det = (l00 * l11 - l01 * l01) + (l00 * A11 + l11 * A00 - 2.0 * l01 * A01) + max(
-            A00 * A11 - A01 * A01, 0.0)
-        r0 = l00 * mk + l01 * mb + worth * s.stats[j, 3]
-        r1 = l01 * mk + l11 * mb + worth * s.stats[j, 4]
-        muk = (L11 * r0 - L01 * r1) / det
-        mub = (L00 * r1 - L01 * r0) / det
-        bn = max(b0 + 0.5 * (worth * s.totals[0] + s.prior[j, 6] - (muk * r0 + mub * r1)), b0)
+        det0 = s.prior[j, 2] * s.prior[j, 4] - s.prior[j, 3] * s.prior[j, 3]
+        L00, L01, L11, det, _, muk, mub, bn = node_posterior(s.prior, s.stats, j, worth, worth * s.totals[0],
+                                                             b0, det0)
         L = s.prior[j, 5] - 0.5 * math.log(det) - a * math.log(bn)
         s.node[j, 0] = muk
         s.node[j, 1] = mub

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from huntcrossley._compile import helper, loop
+from huntcrossley._compile import helper, loop, occasional
 from huntcrossley._validate import InputError, nonnegative, positive, positive_int
 from huntcrossley.estimators._base import register
 from huntcrossley.estimators.loops import window_kernels
@@ -37,10 +37,17 @@ __all__ = ["LMScratch", "LM_FTOL", "LM_TAU", "MiniBatchLM", "fit_least_squares",
 #: Levenberg-Marquardt: initial damping factor (Nielsen's tau) and relative-reduction tolerance
 LM_TAU, LM_FTOL = 1e-3, 1e-12
 
-#: the scratch lm_solve needs, for callers whose state holds it under other names
+#: the scratch lm_solve needs: every caller passes one (so that lm_solve is compiled once), from
+#: its state's fields whatever their names
 LMScratch = collections.namedtuple("LMScratch", ["A", "A_trial", "M", "L", "g", "g_trial", "rhs",
                                                  "step", "trial"], module=__name__)
 
+
+
+@helper
+def _scratch(s):
+    """The :data:`LMScratch` of a window state."""
+    return LMScratch(s.A, s.A_trial, s.M, s.L, s.g, s.g_trial, s.rhs, s.step, s.trial)
 
 
 @helper
@@ -75,7 +82,7 @@ def _raise_damping(mu, nu, A, tau):
     return mu * nu, nu * 2.0
 
 
-@helper
+@occasional
 def lm_solve(theta, ln_d, dd, h, count, max_iter, xtol, gtol, tau, ftol, w):
     """Levenberg-Marquardt (Marquardt's diagonal scaling, Nielsen's damping update) in place; the
     paper's mini-batch LM (section III; lsqnonlin in the paper).
@@ -86,8 +93,11 @@ def lm_solve(theta, ln_d, dd, h, count, max_iter, xtol, gtol, tau, ftol, w):
 
     Minimises ``sum_k (d_k^n (K + B dd_k) - h_k)^2`` over the first ``count`` samples, from
     ``theta``. Stops when the step is below ``xtol (|theta| + xtol)``, ``|g|_inf < gtol`` or the
-    predicted reduction below ``ftol`` (relative). ``w`` holds the scratch (a WindowState).
+    predicted reduction below ``ftol`` (relative). ``w`` holds the scratch (an :data:`LMScratch`).
     Returns the number of iterations; ``theta`` is left unchanged if no step reduced the cost.
+
+    Compiled once and called by every solver (the mini-batch step, the batch fit, the filters'
+    start), not inlined into each: a call around a solve over a window costs nothing measurable.
     """
     A, g = w.A, w.g
     mu = 0.0  # warm-started: try the Gauss-Newton step first (Moré's LM allows a zero parameter)
@@ -145,7 +155,7 @@ def lm_solve(theta, ln_d, dd, h, count, max_iter, xtol, gtol, tau, ftol, w):
 @loop
 def _lm_fit(theta, ln_d, dd, h, max_iter, xtol, gtol, work):
     return lm_solve(theta, ln_d, dd, h, ln_d.shape[0], max_iter, xtol, gtol, LM_TAU, LM_FTOL,
-                    unpack_window(work, 0)[0])
+                    _scratch(unpack_window(work, 0)[0]))
 
 
 def window_solver(*, max_iter=50, xtol=1e-10, gtol=1e-14):
@@ -193,7 +203,7 @@ def _solve(s, g, count):
     current estimate, once the window holds ``min_samples``."""
     if count >= g.min_samples:
         lm_solve(s.theta, s.window[0], s.window[1], s.window[2], count, int(g.max_iter), g.xtol,
-                 g.gtol, g.tau, g.ftol, s)
+                 g.gtol, g.tau, g.ftol, _scratch(s))
 
 
 _KERNELS = window_kernels(_solve, module=__name__, name="MiniBatchLM")

@@ -10,7 +10,7 @@ continued fraction (modified Lentz; the fraction of ``I_{1-x}(b, a)`` where ``x`
 ``(a + 1) / (a + b + 2)``, where the other converges slowly). Beyond :data:`EXPANDED_DOF` degrees
 of freedom it is the first-order expansion about the normal, ``Phi(z) - phi(z) (z^3 + z) / (4
 nu)``, within 3e-7 there at a fraction of the cost. ``tests/test_bayes.py`` checks both against
-scipy's ``stdtr``.
+closed forms and scipy's ``stdtr``.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from scipy.special import ndtri
 from huntcrossley._compile import helper, loop, occasional
 
 __all__ = ["CELL_NODES", "CELL_ROWS", "EXPANDED_DOF", "MARGINALS", "NODE_ROWS", "below_zero", "cells",
-           "exact_quantiles", "fine_grid", "interpolate", "marginal", "nodes", "t_cdf"]
+           "exact_quantiles", "fine_grid", "interpolate", "marginal", "node_posterior", "nodes", "t_cdf"]
 
 #: from these degrees of freedom on, the Student-t CDF is its expansion about the normal
 EXPANDED_DOF = 1000.0
@@ -108,22 +108,37 @@ NODE_ROWS = ("muk", "mub", "L00", "L01", "L11", "logdet", "bn", "lp", "l0", "lk"
              "gram", "A22")
 
 
+@helper
+def node_posterior(prior, stats, j, worth, C, b0, det0):
+    """Node ``j``'s Normal-Inverse-Gamma posterior (:mod:`~huntcrossley.estimators.bayes`, "The
+    NIG update per node"): ``Lambda = Lambda0 + A``, its determinant term by term (each >= 0:
+    ``det0 = |Lambda0|``, the cross terms, the data's Gram determinant, which at a constant rate
+    is exactly 0 where ``L00 L11 - L01^2`` would cancel), ``mu = Lambda^-1 (Lambda0 mu0 + r)`` and
+    ``b`` (less ``b0`` at least 0). ``stats`` and ``C`` scaled by ``worth`` (forgetting). Returns
+    ``(L00, L01, L11, det, gram, muk, mub, b)``."""
+    mk, mb, l00, l01, l11 = prior[j, 0], prior[j, 1], prior[j, 2], prior[j, 3], prior[j, 4]
+    A00, A01, A11 = worth * stats[j, 0], worth * stats[j, 1], worth * stats[j, 2]
+    L00, L01, L11 = l00 + A00, l01 + A01, l11 + A11
+    gram = max(A00 * A11 - A01 * A01, 0.0)
+    det = det0 + (l00 * A11 + l11 * A00 - 2.0 * l01 * A01) + gram
+    r0 = l00 * mk + l01 * mb + worth * stats[j, 3]
+    r1 = l01 * mk + l11 * mb + worth * stats[j, 4]
+    muk = (L11 * r0 - L01 * r1) / det
+    mub = (L00 * r1 - L01 * r0) / det
+    b = max(b0 + 0.5 * (C + prior[j, 6] - (muk * r0 + mub * r1)), b0)
+    return L00, L01, L11, det, gram, muk, mub, b
+
+
 @loop
 def _nodes_into(stats, prior, log_prior, worth, C, b0, u, out):
     for j in range(out.shape[1]):
-        mk, mb, l00, l01, l11 = prior[j, 0], prior[j, 1], prior[j, 2], prior[j, 3], prior[j, 4]
-        q0 = prior[j, 6]
-        A00, A01, A11 = stats[j, 0] * worth, stats[j, 1] * worth, stats[j, 2] * worth
-        L00, L01, L11 = l00 + A00, l01 + A01, l11 + A11
+        mk, mb, l00 = prior[j, 0], prior[j, 1], prior[j, 2]
+        A00, A01, A11 = worth * stats[j, 0], worth * stats[j, 1], worth * stats[j, 2]
         det0 = math.exp(2.0 * (prior[j, 5] - log_prior[j]))  # stored exactly: l00 l11 - l01^2 cancels
-        gram = max(A00 * A11 - A01**2, 0.0)
-        det = det0 + (l00 * A11 + l11 * A00 - 2.0 * l01 * A01) + gram
-        r0, r1 = l00 * mk + l01 * mb + stats[j, 3] * worth, l01 * mk + l11 * mb + stats[j, 4] * worth
-        muk = (L11 * r0 - L01 * r1) / det
-        mub = (L00 * r1 - L01 * r0) / det
+        L00, L01, L11, det, gram, muk, mub, bn = node_posterior(prior, stats, j, worth, C, b0, det0)
         out[0, j], out[1, j], out[2, j], out[3, j], out[4, j] = muk, mub, L00, L01, L11
         out[5, j] = math.log(det)
-        out[6, j] = max(b0 + 0.5 * (C + q0 - (muk * r0 + mub * r1)), b0)
+        out[6, j] = bn
         out[7, j], out[8, j], out[9, j], out[10, j] = log_prior[j], 0.5 * math.log(det0), l00, det0 / l00
         out[11, j], out[12, j], out[13, j], out[14, j] = mk - u * mb, mb, A00, gram
         out[15, j] = A11 + 2.0 * u * A01 + u * u * A00
@@ -131,10 +146,11 @@ def _nodes_into(stats, prior, log_prior, worth, C, b0, u, out):
 
 def nodes(stats, prior, log_prior, worth, C, b0, ubar):
     """Each node's posterior of ``[K'', B']`` given n (:mod:`~huntcrossley.estimators.bayes`): the
-    Normal-Inverse-Gamma update of the prior (``prior``: mean, precision, its log-determinant's
-    half and the prior's quadratic form) by the data's sums ``stats`` (scaled by ``worth``, the
-    count the forgotten samples are worth; ``C`` the sum of squared forces, scaled likewise),
-    and what identification reads: rows :data:`NODE_ROWS`, a column per node."""
+    Normal-Inverse-Gamma update (:func:`node_posterior`) of the prior (``prior``, the state's: mean
+    and precision, the log prior of n plus half the precision's log-determinant, the quadratic
+    form of the mean) by the data's sums ``stats`` (scaled by ``worth``, the count the forgotten
+    samples are worth; ``C`` the sum of squared forces, scaled likewise), and what identification
+    reads: rows :data:`NODE_ROWS`, a column per node."""
     out = np.empty((len(NODE_ROWS), len(log_prior)))
     _nodes_into(np.ascontiguousarray(stats, dtype=float), np.ascontiguousarray(prior, dtype=float),
                 np.ascontiguousarray(log_prior, dtype=float), float(worth), float(C), float(b0), float(ubar),

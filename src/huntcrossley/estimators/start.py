@@ -1,12 +1,14 @@
 """Data-driven starts of the Hunt-Crossley estimators, shared by the window methods and the
 filters: a first guess of ``(K, B, n)`` from a few samples, and how well samples determine them.
+The two every start calls, :func:`first_guess` and :func:`damping_undetermined`, are compiled
+once and called (``huntcrossley._compile.occasional``), not inlined into each start.
 """
 
 from __future__ import annotations
 
 import math
 
-from huntcrossley._compile import helper
+from huntcrossley._compile import helper, occasional
 from huntcrossley.linalg import cholesky, cholesky_solve, smallest_eigenvalue
 from huntcrossley.model.law import hc_gradient_ln
 
@@ -19,7 +21,7 @@ __all__ = ["START_B_CORRELATION", "START_B_RSE", "damping_undetermined", "determ
 START_B_RSE, START_B_CORRELATION = 0.25, 0.5
 
 
-@helper
+@occasional
 def first_guess(ln_d, dd, h, count):
     """A data-driven start for the Hunt-Crossley estimators from a few samples (``ln d``, ``dd``,
     force): the log-linear fit ``ln h = ln K + n ln d`` (n = 1.5 if the depth barely varies, held
@@ -158,7 +160,7 @@ def fit_without_damping(ln_d, h, count, K, n):
     return math.exp(a - n * ln_c), n
 
 
-@helper
+@occasional
 def damping_undetermined(ln_d, dd, h, count, K, B, n, A, L, rhs, col):
     """Whether ``count`` samples leave B undetermined at the fit ``(K, B, n)`` (``START_B_RSE``,
     ``START_B_CORRELATION``): on a constant-speed ramp only the rate's noise tells B from K, and
