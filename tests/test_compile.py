@@ -459,15 +459,58 @@ def test_the_teleoperators_loop_with_an_estimator_loads_from_the_disk_cache_in_t
 
 
 EMPTY_PROBE = """
+import tempfile
 from huntcrossley import _compile
 from huntcrossley.report import reproduce
 empty = _compile.cache_is_empty()
-ahead = reproduce._compile_ahead(quick=True)
+ahead = reproduce._compile_ahead(True, tempfile.mkdtemp())
 print(empty, ahead is not None)
 if ahead is not None:
     reproduce._stop(ahead)
     assert ahead.returncode is not None
 """
+
+TAKE_TURNS = """
+import sys, time
+from pathlib import Path
+import numpy as np
+from numba.core import event
+from huntcrossley import _compile
+from huntcrossley.model.law import hc_force_array
+compiled = []
+class Count(event.Listener):
+    def on_start(self, ev):
+        if ev.data["dispatcher"] is hc_force_array:
+            compiled.append(1)
+    def on_end(self, ev):
+        pass
+event.register("numba:compile", Count())
+_compile.take_turns(sys.argv[1])
+me, other = Path(sys.argv[2]), Path(sys.argv[3])
+me.touch()
+while not other.exists():  # both imported: the two first calls come together
+    time.sleep(0.001)
+out = np.empty(2)
+hc_force_array(np.full(2, 0.01), np.zeros(2), 100.0, 0.0, 2.0, False, out)
+print(len(compiled), out[0])
+"""
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="turns are taken with fcntl")
+def test_two_processes_taking_turns_compile_a_kernel_once(tmp_path):
+    """Two processes calling a cached kernel at the same moment on an empty cache, taking turns:
+    one compiles it, the other waits and loads it from the cache (without turns both compile it,
+    as a first run and its compile-ahead process did; not asserted: that depends on timing)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    (tmp_path / "turns").mkdir()
+    ready = [tmp_path / "a", tmp_path / "b"]
+    procs = [subprocess.Popen([sys.executable, "-c", TAKE_TURNS, str(tmp_path / "turns"), str(ready[i]),
+                               str(ready[1 - i])], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True, env=env) for i in range(2)]
+    outs = [p.communicate(timeout=600) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [o[1] for o in outs]
+    assert all(float(o[0].split()[1]) == pytest.approx(100.0 * 0.01**2, rel=1e-15) for o in outs)
+    assert sorted(int(o[0].split()[0]) for o in outs) == [0, 1]
 
 
 def test_a_first_run_is_told_from_the_cache_and_compiles_ahead_only_then(tmp_path):

@@ -65,7 +65,9 @@ session) do not count.
 forkserver) sets numba's code generator up once, before they are forked. :func:`cache_is_empty`
 tells a first run, on which ``huntcrossley reproduce`` starts a second process that compiles
 ahead of it into the same cache (:func:`huntcrossley.experiments.reproduction.compile_ahead`), so
-that two cores compile at once.
+that two cores compile at once. The two take turns per kernel (:func:`take_turns`): whichever
+comes to a kernel the other is compiling waits for it and loads it, where both compiled it at
+once (the run's bayes summaries and the ahead's, say: seconds of a first run).
 
 Constant loop bounds. The small linear algebra of the estimators (3 x 3 to 8 x 8) runs about
 twice as fast when LLVM knows the size and unrolls. numba compiles one specialisation per argument
@@ -100,7 +102,7 @@ from numba.core import event
 from huntcrossley import _progress
 
 __all__ = ["cache_is_empty", "generate", "helper", "loop", "occasional", "refresh_cache", "sources_digest",
-           "static_size", "warm_up"]
+           "static_size", "take_turns", "warm_up"]
 
 STAMP = "huntcrossley-sources.sha256"
 PACKAGE_DIR = Path(__file__).parent
@@ -378,11 +380,51 @@ class _FirstCompile(event.Listener):
 _CACHED = set()  # id() of the dispatchers compiled here with a disk cache (they live as long)
 if CACHE:
     event.register("numba:compile", _FirstCompile())
+#: where this process and another compiling into the same disk cache take turns (:func:`take_turns`)
+_TURNS = None
+
+
+def take_turns(directory):
+    """Have this process take turns per kernel with others that compile into the same disk cache
+    and were given the same ``directory`` (a first run's compile-ahead process and the run it
+    compiles for): whichever comes second to a kernel the other is compiling waits for it, then
+    loads it from the cache, where both would compile it at once. Each kernel and signature is
+    an exclusive ``flock`` on a file in ``directory`` while it compiles (released by the system
+    if the process dies); nested compiles take theirs in call order, which has no cycles, so two
+    processes never wait on each other. ``None`` stops it. Where ``fcntl`` is missing (Windows),
+    nothing changes."""
+    global _TURNS
+    _TURNS = None if directory is None else Path(directory)
+
+
+def _in_turn(dispatcher):
+    """``dispatcher.compile`` (numba's: it loads from the disk cache before it compiles) taken in
+    turn (:func:`take_turns`)."""
+    try:
+        import fcntl
+    except ImportError:
+        return
+    compile_now = dispatcher.compile
+    name = f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__qualname__}"
+
+    def compile(sig):
+        if _TURNS is None:
+            return compile_now(sig)
+        key = hashlib.sha256(f"{name}:{sig}".encode()).hexdigest()[:24]
+        with open(_TURNS / f"{key}.lock", "a") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            try:
+                return compile_now(sig)
+            finally:
+                fcntl.flock(lock, fcntl.LOCK_UN)
+
+    dispatcher.compile = compile
 
 
 def _cached(dispatcher):
     if CACHE:
         _CACHED.add(id(dispatcher))
+        _in_turn(dispatcher)
     return dispatcher
 
 

@@ -59,9 +59,10 @@ def compile_ahead(quick=False):
     loop with each estimator on its follower (:data:`QUICK_TELEOP` only, with ``quick``). On a
     first run (:func:`huntcrossley._compile.cache_is_empty`) ``huntcrossley reproduce`` runs this
     in a second process while it works, so that two cores compile at once: whichever comes to a
-    kernel second loads it from the cache instead of compiling it (two that come to it at once
-    both compile it: this order keeps the two apart better than the other estimators in reverse,
-    timed on an empty cache with ``benchmarks/compile_time.py``)."""
+    kernel second loads it from the cache instead of compiling it, and one that comes to it while
+    the other compiles it waits for it (:func:`huntcrossley._compile.take_turns`). This order keeps
+    the two apart better than the other estimators in reverse (timed on an empty
+    cache with ``benchmarks/compile_time.py``)."""
     from huntcrossley.estimators import ESTIMATORS, make
     from huntcrossley.experiments.scenarios import GUAPE
     from huntcrossley.experiments.simulate import simulate_guape

@@ -27,6 +27,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 import traceback
 import uuid
@@ -97,28 +98,33 @@ def watch():
         time.sleep(0.5)
     os._exit(0)
 threading.Thread(target=watch, daemon=True).start()
+from huntcrossley import _compile
+_compile.take_turns({turns!r})
 from huntcrossley.experiments.reproduction import compile_ahead
 compile_ahead(quick={quick})
 """
 
 
-def _compile_ahead(quick):
+def _compile_ahead(quick, turns):
     """On a first run (no kernel in the disk cache) with two or more cores, a second process that
     compiles ahead of this one what a reproduction (``quick`` or not) uses
-    (:func:`~huntcrossley.experiments.reproduction.compile_ahead`):
-    silent, in a session of its own (the terminal's Ctrl-C is this process's to handle), ended
-    with the run or with this process; else None."""
+    (:func:`~huntcrossley.experiments.reproduction.compile_ahead`), the two taking turns per
+    kernel in the directory ``turns`` (:func:`huntcrossley._compile.take_turns`): silent, in a
+    session of its own (the terminal's Ctrl-C is this process's to handle), ended with the run or
+    with this process; else None."""
     from huntcrossley import _compile
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     if cores < 2 or not _compile.cache_is_empty():
         return None
     try:
-        return subprocess.Popen([sys.executable, "-c", _AHEAD.format(quick=bool(quick))],
+        proc = subprocess.Popen([sys.executable, "-c", _AHEAD.format(quick=bool(quick), turns=str(turns))],
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL, start_new_session=True)
     except OSError:  # a help, never a cause of failure
         return None
+    _compile.take_turns(turns)
+    return proc
 
 
 def _stop(proc):
@@ -170,9 +176,10 @@ def run_all(out, *, quick=False, progress=None, experiments=None, compile_ahead=
     (scratch / "pid").write_text(str(os.getpid()))
     todo = experiments or EXPERIMENTS
     done, interrupted, fault, ahead = [], None, None, None
+    turns = Path(tempfile.mkdtemp(prefix="huntcrossley-turns-"))
     try:
         # a run of them all compiles ahead (a test's subset does not)
-        ahead = _compile_ahead(quick) if compile_ahead and todo is EXPERIMENTS else None
+        ahead = _compile_ahead(quick, turns) if compile_ahead and todo is EXPERIMENTS else None
         for i, (key, label, fn) in enumerate(todo, 1):
             if progress is not None:
                 _progress.start(progress, f"[{i}/{len(todo)}] {label} ...")
@@ -213,7 +220,12 @@ def run_all(out, *, quick=False, progress=None, experiments=None, compile_ahead=
         except (OSError, InputError) as exc:  # a failed write (InputError from _files)
             raise InputError(_in_place(exc, scratch, out)) from None
     finally:
-        _stop(ahead)
+        if ahead is not None:
+            _stop(ahead)
+            from huntcrossley import _compile
+
+            _compile.take_turns(None)
+        shutil.rmtree(turns, ignore_errors=True)
         shutil.rmtree(scratch, ignore_errors=True)
     if interrupted is not None:
         raise Interrupted(done)
