@@ -313,11 +313,12 @@ def test_health_from_the_deciding_draws_is_the_verdict_of_the_reference_draws():
 def test_the_t_cdf_expansion_is_within_3e_7_of_scipy():
     from scipy.special import stdtr
 
-    from huntcrossley.estimators.posterior_kernels import EXPANDED_DOF, t_cdf
+    from huntcrossley.estimators.student_t import EXPANDED_DOF, t_cdf
 
     z = np.linspace(-9.0, 9.0, 4001)
     for nu in (EXPANDED_DOF, 1500.0, 4000.0, 1e5):
         assert np.max(np.abs(t_cdf(nu, z) - stdtr(nu, z))) < 3e-7, nu
+        assert list(t_cdf(nu, [-np.inf, -1e200, -50.0, 50.0, 1e200, np.inf])) == [0, 0, 0, 1, 1, 1]
 
 
 def _t_cdf_closed_form(nu, z):
@@ -334,7 +335,7 @@ def test_the_t_cdf_below_the_expansion_is_the_incomplete_beta(nu):
     the smaller), and across the switch between the two continued fractions."""
     from scipy.special import stdtr
 
-    from huntcrossley.estimators.posterior_kernels import t_cdf
+    from huntcrossley.estimators.student_t import t_cdf
 
     z = np.concatenate([np.linspace(-40.0, 40.0, 8001), [0.0, 1e-8, -1e-8, 1e-3, 7.0, -7.0]])
     got = t_cdf(nu, z)
@@ -343,6 +344,7 @@ def test_the_t_cdf_below_the_expansion_is_the_incomplete_beta(nu):
     small = want < 0.5
     assert np.max(np.abs(got[small] / want[small] - 1.0)) < 1e-11, nu
     assert t_cdf(nu, 0.0) == 0.5
+    assert list(t_cdf(nu, [-np.inf, -1e200, 1e200, np.inf])) == [0.0, 0.0, 1.0, 1.0]
 
 
 def _quadrature_quantile(p, name, given_b, q, guess):

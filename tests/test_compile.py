@@ -460,14 +460,16 @@ def test_the_teleoperators_loop_with_an_estimator_loads_from_the_disk_cache_in_t
 
 EMPTY_PROBE = """
 import tempfile
+from pathlib import Path
 from huntcrossley import _compile
 from huntcrossley.report import reproduce
 empty = _compile.cache_is_empty()
-ahead = reproduce._compile_ahead(True, tempfile.mkdtemp())
-print(empty, ahead is not None)
-if ahead is not None:
-    reproduce._stop(ahead)
-    assert ahead.returncode is not None
+with tempfile.TemporaryDirectory() as scratch:
+    ahead = reproduce._compile_ahead(True, Path(scratch) / "turns")
+    print(empty, ahead is not None)
+    if ahead is not None:
+        reproduce._stop(ahead)
+        assert ahead.returncode is not None and _compile._TURNS is None
 """
 
 TAKE_TURNS = """
@@ -494,6 +496,54 @@ out = np.empty(2)
 hc_force_array(np.full(2, 0.01), np.zeros(2), 100.0, 0.0, 2.0, False, out)
 print(len(compiled), out[0])
 """
+
+
+TURNS_KERNELS = """
+from huntcrossley._compile import loop
+
+
+@loop
+def x(a):
+    a[0] += 1.0
+
+
+@loop
+def y(a):
+    x(a)
+"""
+
+THREADS_TAKING_TURNS = """
+import faulthandler, sys, threading, time
+import numpy as np
+from numba.core.compiler_lock import global_compiler_lock
+from huntcrossley import _compile
+sys.path.insert(0, sys.argv[1])
+import turns_kernels as k
+_compile.take_turns(sys.argv[2])
+faulthandler.dump_traceback_later(120, exit=True)
+global_compiler_lock.acquire()  # this thread compiling y, which holds numba's lock, ...
+a = np.zeros(1)
+first = threading.Thread(target=lambda: k.x(a))  # ... while another calls x first
+first.start()
+time.sleep(0.5)
+k.y(a)  # y's typing compiles x
+global_compiler_lock.release()
+first.join(120)
+print(first.is_alive(), a[0])
+"""
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="turns are taken with fcntl")
+def test_threads_taking_turns_do_not_wait_on_each_other(tmp_path):
+    """A thread that calls a kernel first while another, holding numba's compiler lock, compiles
+    a kernel that calls it: the turns are taken after numba's lock, so both finish."""
+    (tmp_path / "turns_kernels.py").write_text(TURNS_KERNELS)
+    (tmp_path / "turns").mkdir()
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    r = subprocess.run([sys.executable, "-c", THREADS_TAKING_TURNS, str(tmp_path), str(tmp_path / "turns")],
+                       capture_output=True, text=True, env=env, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["False", "2.0"]
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="turns are taken with fcntl")

@@ -10,6 +10,7 @@ from scipy.optimize import brentq
 from scipy.special import stdtr, stdtrit
 
 from huntcrossley.estimators import posterior_kernels as kernels
+from huntcrossley.estimators.student_t import EXPANDED_DOF
 
 Z_TAIL = 40.0  # wide: the tails neglected are below anything these tests resolve
 
@@ -39,7 +40,7 @@ def _quantiles(c, loc, sd, nu, truncated, probs=PROBS):
 
 def _exact(c, loc, sd, nu, truncated, probs=PROBS):
     c, loc, sd = (np.asarray(x, dtype=float) for x in (c, loc, sd))
-    own = kernels.below_zero(loc, sd, nu, Z_TAIL) if truncated else np.zeros_like(loc)
+    own = stdtr(nu, -loc / sd) if truncated else np.zeros_like(loc)
     return kernels.exact_quantiles(probs, c, loc, sd, own, np.zeros_like(loc), truncated=truncated, nu=nu,
                                    z_tail=Z_TAIL, negligible=1e-9, span=0.3, scale=0.02)
 
@@ -47,7 +48,7 @@ def _exact(c, loc, sd, nu, truncated, probs=PROBS):
 def _check(got, c, loc, sd, nu, truncated):
     """Below the expansion's degrees of freedom the quantiles are SciPy's; beyond, the CDF there
     is within the expansion's 3e-7 of the probability."""
-    if nu < kernels.EXPANDED_DOF:
+    if nu < EXPANDED_DOF:
         assert got == pytest.approx(_quantiles(c, loc, sd, nu, truncated), rel=1e-8)
     else:
         cdf = _cdf(c, loc, sd, nu, truncated)
@@ -58,7 +59,7 @@ def _check(got, c, loc, sd, nu, truncated):
 def test_one_student_t_gives_scipys_quantiles(nu):
     got = _exact([1.0], [2.0], [0.5], nu, truncated=False)
     _check(got, [1.0], [2.0], [0.5], nu, truncated=False)
-    if nu < kernels.EXPANDED_DOF:
+    if nu < EXPANDED_DOF:
         assert got == pytest.approx(2.0 + 0.5 * stdtrit(nu, PROBS), rel=1e-9)
 
 
@@ -70,6 +71,12 @@ def test_a_truncated_mixture_gives_the_brentq_quantiles(nu):
     assert np.all(got > 0.0)
 
 
+def _runs(c, loc, sd):
+    """How many runs the cells merge into (-1: not merged)."""
+    scratch = [np.empty(len(c)) for _ in range(4)]
+    return kernels._merge(c, loc, sd, 0.3, 0.02, *scratch)
+
+
 def test_merged_cells_keep_the_mixtures_quantiles():
     """300 cells whose locations drift by a small fraction of their scale: merged into a few
     runs (moment-matched), the quantiles stay within 1e-4 of the half-width of the unmerged
@@ -78,8 +85,27 @@ def test_merged_cells_keep_the_mixtures_quantiles():
     sd = np.full(300, 0.5)
     c = np.exp(-0.5 * ((loc - 1.3) / 0.1) ** 2)
     c /= c.sum()
+    assert 0 < _runs(c, loc, sd) < 0.8 * len(c)
     got, want = _exact(c, loc, sd, 800.0, truncated=False), _quantiles(c, loc, sd, 800.0, truncated=False)
     assert np.max(np.abs(got - want)) < 1e-4 * (want[2] - want[0]) / 2
+
+
+def test_cells_a_truncation_counts_for_merge_within_narrower_spans():
+    """Cells near 0 and truncated there: merged at the full spans into 3 runs, each truncated as
+    one Student-t, their quantiles miss SciPy's by 2.5e-3 of the half-width; merged within a
+    tenth of the spans, by under 1e-4."""
+    loc = np.linspace(0.05, 0.25, 300)
+    sd = np.full(300, 0.3)
+    c = np.full(300, 1.0 / 300)
+    assert _runs(c, loc, sd) == 3
+    got, want = _exact(c, loc, sd, 30.0, truncated=True), _quantiles(c, loc, sd, 30.0, truncated=True)
+    assert np.max(np.abs(got - want)) < 1e-4 * (want[2] - want[0]) / 2
+
+
+def test_an_empty_mixture_has_no_quantiles():
+    empty = np.zeros(0)
+    assert kernels.exact_quantiles([0.5], empty, empty, empty, empty, empty, truncated=False, nu=10.0,
+                                   z_tail=Z_TAIL, negligible=1e-9, span=0.3, scale=0.02) is None
 
 
 def test_a_mass_the_truncation_of_others_would_move_gives_none():

@@ -388,11 +388,14 @@ def take_turns(directory):
     """Have this process take turns per kernel with others that compile into the same disk cache
     and were given the same ``directory`` (a first run's compile-ahead process and the run it
     compiles for): whichever comes second to a kernel the other is compiling waits for it, then
-    loads it from the cache, where both would compile it at once. Each kernel and signature is
-    an exclusive ``flock`` on a file in ``directory`` while it compiles (released by the system
-    if the process dies); nested compiles take theirs in call order, which has no cycles, so two
-    processes never wait on each other. ``None`` stops it. Where ``fcntl`` is missing (Windows),
-    nothing changes."""
+    loads it from the cache, where both would compile it at once. A kernel not yet in this
+    process's memory is compiled under an exclusive ``flock`` on a file in ``directory`` named by
+    the kernel (one per kernel, as numba's cache index is one per kernel), taken after numba's
+    own compiler lock, so that this process's threads take the two in one order; nested compiles
+    take theirs in call order, which has no cycles, so two processes never wait on each other. A
+    lock the system releases when its holder dies; one that cannot be taken (the directory gone,
+    a file system without locks) is compiled without. ``None`` stops it. Where ``fcntl`` or
+    numba's compiler lock is missing (Windows, another numba), nothing changes."""
     global _TURNS
     _TURNS = None if directory is None else Path(directory)
 
@@ -402,21 +405,31 @@ def _in_turn(dispatcher):
     turn (:func:`take_turns`)."""
     try:
         import fcntl
+
+        from numba.core import sigutils
+        from numba.core.compiler_lock import global_compiler_lock
     except ImportError:
         return
     compile_now = dispatcher.compile
-    name = f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__qualname__}"
+    key = hashlib.sha256(f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__qualname__}".encode())
+    name = key.hexdigest()[:24] + ".lock"
 
     def compile(sig):
-        if _TURNS is None:
+        if _TURNS is None or tuple(sigutils.normalize_signature(sig)[0]) in dispatcher.overloads:
             return compile_now(sig)
-        key = hashlib.sha256(f"{name}:{sig}".encode()).hexdigest()[:24]
-        with open(_TURNS / f"{key}.lock", "a") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)
+        with global_compiler_lock:
+            lock = None
+            try:
+                lock = open(_TURNS / name, "a")  # noqa: SIM115  (held across the compile)
+                fcntl.flock(lock, fcntl.LOCK_EX)
+            except OSError:
+                if lock is not None:
+                    lock.close()
+                return compile_now(sig)
             try:
                 return compile_now(sig)
             finally:
-                fcntl.flock(lock, fcntl.LOCK_UN)
+                lock.close()  # releases the lock
 
     dispatcher.compile = compile
 

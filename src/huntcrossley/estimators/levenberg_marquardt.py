@@ -165,6 +165,7 @@ def window_solver(*, max_iter=50, xtol=1e-10, gtol=1e-14):
     work = WINDOW_STATE.allocate(window=0).buffer
 
     def solve(theta, ln_d, dd, h):
+        ln_d, dd, h = (np.ascontiguousarray(x, dtype=float) for x in (ln_d, dd, h))  # one signature
         return _lm_fit(theta, ln_d, dd, h, int(max_iter), float(xtol), float(gtol), work)
 
     return solve

@@ -3,8 +3,8 @@ posteriors, the density of n between them, draws, exact marginal quantiles, inte
 and identification.
 
 The equations are in :mod:`huntcrossley.estimators.bayes`. Everything here is called when asked,
-never in the 1 kHz loop: NumPy over the grid, its arithmetic over the fine grid's cells compiled
-(:mod:`~huntcrossley.estimators.posterior_kernels`).
+never in the 1 kHz loop: the arithmetic over the nodes and the fine grid's cells compiled
+(:mod:`~huntcrossley.estimators.posterior_kernels`), the draws and what is read from them NumPy.
 """
 
 from __future__ import annotations
@@ -38,7 +38,8 @@ Q95 = (0.025, 0.975)
 #: taken as 0 or 1 beyond where its tail is below ``TAIL``
 NEGLIGIBLE, TAIL = 1e-9, 1e-17
 #: cells whose locations differ by at most this fraction of their scale, and whose scales differ by
-#: at most this fraction, are merged (exact quantiles; tests/test_bayes.py checks the result)
+#: at most this fraction, are merged (exact quantiles; tests/test_posterior_kernels.py checks the
+#: result)
 MERGE_SPAN, MERGE_SCALE = 0.3, 0.02
 
 
@@ -119,7 +120,7 @@ class Posterior:
         return self.fine_n[cell] + s * self.step, cell, s
 
     def _along(self, name, cell, s):
-        """Quantity ``name`` at the drawn n: tabulated on the fine grid once (:meth:`at`), then
+        """Quantity ``name`` at the drawn n: tabulated on the fine grid once (:meth:`at_all`), then
         linear within each cell (at least 200 cells span the posterior of n, :meth:`_fine`)."""
         y = self._table(name)
         return y[cell] + s * (y[cell + 1] - y[cell])
@@ -216,12 +217,6 @@ class Posterior:
         extra = {"rate": rate, "depth": depth} if name == "F" else {}
         return kernels.marginal(key, self._middles(), ubar=self.ubar, v_s=self.v_s, positive=self.positive,
                                 nu=2.0 * self.a, z_tail=self._z_tail(), **extra)
-
-    def _below_zero(self, loc, sd):
-        """Each cell's Student-t mass below 0 (0 without ``positive``)."""
-        if not self.positive:
-            return np.zeros_like(loc)
-        return kernels.below_zero(loc, sd, 2.0 * self.a, self._z_tail())
 
     def _z_tail(self):
         """Where the Student-t's tail mass falls below :data:`TAIL`."""

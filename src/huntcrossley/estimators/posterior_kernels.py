@@ -1,16 +1,12 @@
 """The compiled arithmetic of the ``bayes`` posterior's summaries (:mod:`~huntcrossley.estimators.posterior`):
-the cubic between the nodes of n, the Student-t CDF, each cell's mass below 0, and the quantiles
-of a mixture of truncated Student-t's. Called from Python when a summary is asked for (health after
-a sample, an interval), never in the 1 kHz loop; compiled because NumPy spent most of such a call
-on its own overhead over the few thousand cells of n's fine grid.
-
-The Student-t CDF with ``nu`` degrees of freedom is ``1 - I_x(nu / 2, 1 / 2) / 2`` at ``z > 0``,
-``x = nu / (nu + z^2)``, with ``I`` the regularised incomplete beta function, evaluated by its
-continued fraction (modified Lentz; the fraction of ``I_{1-x}(b, a)`` where ``x`` lies beyond
-``(a + 1) / (a + b + 2)``, where the other converges slowly). Beyond :data:`EXPANDED_DOF` degrees
-of freedom it is the first-order expansion about the normal, ``Phi(z) - phi(z) (z^3 + z) / (4
-nu)``, within 3e-7 there at a fraction of the cost. ``tests/test_bayes.py`` checks both against
-closed forms and scipy's ``stdtr``.
+each node's Normal-Inverse-Gamma posterior (:func:`nodes`), the cubic between the nodes of n
+(:func:`interpolate`), the posterior of n on its fine grid (:func:`fine_grid`), the table of the
+grid's cells (:func:`cells`), the marginals of K, B and the force as mixtures of Student-t's over
+them with their masses below 0 (:func:`marginal`), and such a mixture's quantiles, each cell
+truncated at 0 (:func:`exact_quantiles`, on :mod:`~huntcrossley.estimators.student_t`). Called
+from Python when a summary is asked for (health after a sample, an interval), never in the 1 kHz
+loop; compiled because NumPy spent most of such a call on its own overhead over the two thousand
+cells of n's fine grid.
 """
 
 from __future__ import annotations
@@ -20,87 +16,14 @@ import math
 import numpy as np
 from scipy.special import ndtri
 
-from huntcrossley._compile import helper, loop, occasional
+from huntcrossley._compile import helper, loop
+from huntcrossley.estimators.student_t import t_cdf_at
 
-__all__ = ["CELL_NODES", "CELL_ROWS", "EXPANDED_DOF", "MARGINALS", "NODE_ROWS", "below_zero", "cells",
-           "exact_quantiles", "fine_grid", "interpolate", "marginal", "node_posterior", "nodes", "t_cdf"]
+__all__ = ["CELL_NODES", "CELL_ROWS", "MARGINALS", "NODE_ROWS", "cells", "exact_quantiles", "fine_grid",
+           "interpolate", "marginal", "node_posterior", "nodes"]
 
-#: from these degrees of freedom on, the Student-t CDF is its expansion about the normal
-EXPANDED_DOF = 1000.0
-_SQRT2, _SQRT2PI = math.sqrt(2.0), math.sqrt(2.0 * math.pi)
-_TINY = 1e-300  # Lentz's guard against a zero denominator
-_LOG_SQRT_PI = 0.5 * math.log(math.pi)
 _LOG_KEPT = math.log(1e-14) - 1e-6  # below it exp() is below 1e-14 whatever its rounding
-
-
-@helper
-def _beta_fraction(a, b, x):
-    """The continued fraction of ``I_x(a, b)`` (``I_x = x^a (1 - x)^b / (a B(a, b))`` times it)."""
-    d = 1.0 - (a + b) * x / (a + 1.0)
-    d = 1.0 / (d if abs(d) > _TINY else _TINY)
-    c, h = 1.0, d
-    for m in range(1, 400):
-        m2 = 2.0 * m
-        for coefficient in (m * (b - m) * x / ((a - 1.0 + m2) * (a + m2)),
-                            -(a + m) * (a + b + m) * x / ((a + m2) * (a + 1.0 + m2))):
-            d = 1.0 + coefficient * d
-            d = 1.0 / (d if abs(d) > _TINY else _TINY)
-            c = 1.0 + coefficient / c
-            c = c if abs(c) > _TINY else _TINY
-            h *= d * c
-        if abs(d * c - 1.0) < 1e-16:
-            break
-    return h
-
-
-@helper
-def t_cdf_at(nu, z):
-    """The Student-t CDF with ``nu`` degrees of freedom at ``z`` (module docstring)."""
-    if nu >= EXPANDED_DOF:
-        return 0.5 * math.erfc(-z / _SQRT2) - math.exp(-0.5 * z * z) * (z**3 + z) / (4.0 * nu * _SQRT2PI)
-    return _t_cdf_by_beta(nu, z)
-
-
-@occasional
-def _t_cdf_by_beta(nu, z):
-    """The Student-t CDF from the incomplete beta function (module docstring): called, not
-    inlined, as it serves only the first samples (under :data:`EXPANDED_DOF` degrees of freedom),
-    and compiling its continued fraction into every caller would cost seconds."""
-    z2 = z * z
-    if z2 == 0.0:
-        return 0.5
-    a, b = 0.5 * nu, 0.5
-    x, y = nu / (nu + z2), z2 / (nu + z2)  # x and 1 - x, each without cancellation
-    # x^a y^b / B(a, b), B(a, 1/2) = Gamma(a) sqrt(pi) / Gamma(a + 1/2); for large a the log of
-    # Gamma(a + 1/2) / Gamma(a) from its asymptotic series, where the difference of lgamma's
-    # would lose 1e-13 to cancellation
-    if a < 20.0:
-        log_ratio = math.lgamma(a + 0.5) - math.lgamma(a)
-    else:
-        log_ratio = (0.5 * math.log(a) - 1.0 / (8.0 * a) + 1.0 / (192.0 * a**3) - 1.0 / (640.0 * a**5)
-                     + 17.0 / (14336.0 * a**7))
-    front = math.exp(log_ratio - _LOG_SQRT_PI - a * math.log1p(z2 / nu) + b * math.log(y))
-    if x < (a + 1.0) / (a + b + 2.0):
-        regularised = front * _beta_fraction(a, b, x) / a
-    else:
-        regularised = 1.0 - front * _beta_fraction(b, a, y) / b
-    tail = 0.5 * regularised  # P(T > |z|)
-    return 1.0 - tail if z > 0.0 else tail
-
-
-@loop
-def _t_cdf_into(nu, z, out):
-    for i in range(len(z)):
-        out[i] = t_cdf_at(nu, z[i])
-
-
-def t_cdf(nu, z):
-    """The Student-t CDF with ``nu`` degrees of freedom at ``z`` (an array or a float)."""
-    z = np.asarray(z, dtype=float)
-    flat = np.ascontiguousarray(z.ravel())
-    out = np.empty(flat.shape)
-    _t_cdf_into(float(nu), flat, out)
-    return out.reshape(z.shape) if z.ndim else float(out[0])
+_NEAR_ZERO_MERGE = 0.1  # the merging spans, where a truncation at 0 counts (exact_quantiles)
 
 
 #: the quantities :func:`nodes` gives at each node of the grid of n, in this order
@@ -145,12 +68,30 @@ def _nodes_into(stats, prior, log_prior, worth, C, b0, u, out):
 
 
 def nodes(stats, prior, log_prior, worth, C, b0, ubar):
-    """Each node's posterior of ``[K'', B']`` given n (:mod:`~huntcrossley.estimators.bayes`): the
-    Normal-Inverse-Gamma update (:func:`node_posterior`) of the prior (``prior``, the state's: mean
-    and precision, the log prior of n plus half the precision's log-determinant, the quadratic
-    form of the mean) by the data's sums ``stats`` (scaled by ``worth``, the count the forgotten
-    samples are worth; ``C`` the sum of squared forces, scaled likewise), and what identification
-    reads: rows :data:`NODE_ROWS`, a column per node."""
+    """Each node's posterior of ``[K'', B']`` given n (:mod:`~huntcrossley.estimators.bayes`),
+    the Normal-Inverse-Gamma update of :func:`node_posterior`, and what identification reads.
+
+    Parameters
+    ----------
+    stats : ndarray, shape (G, 5)
+        The data's sums per node (the state's ``stats``).
+    prior : ndarray, shape (G, 7)
+        The prior per node (the state's: mean and precision of ``[K'', B']``, the log prior of n
+        plus half the precision's log-determinant, the quadratic form of the mean).
+    log_prior : ndarray, shape (G,)
+        The log prior of n at the nodes.
+    worth : float
+        The count the forgotten samples are worth, over their weights' sum (``M / M2``).
+    C : float
+        The sum of squared (scaled) forces, times ``worth``.
+    b0, ubar : float
+        The noise prior's scale; the centre of the rate (the statistics' shear).
+
+    Returns
+    -------
+    ndarray, shape (len(NODE_ROWS), G)
+        Rows :data:`NODE_ROWS`, a column per node.
+    """
     out = np.empty((len(NODE_ROWS), len(log_prior)))
     _nodes_into(np.ascontiguousarray(stats, dtype=float), np.ascontiguousarray(prior, dtype=float),
                 np.ascontiguousarray(log_prior, dtype=float), float(worth), float(C), float(b0), float(ubar),
@@ -189,9 +130,26 @@ def _interpolate_into(y, grid, step, n, out):
 
 
 def interpolate(y, grid, n):
-    """Rows ``y`` (quantities at the nodes ``grid``, evenly spaced) at the exponents ``n``: the
-    cubic through the four nodes about each (the quadratic through three on a grid of three)."""
+    """Quantities known at the nodes of n, between them: the cubic through the four nodes about
+    each point (the quadratic through three on a grid of three).
+
+    Parameters
+    ----------
+    y : ndarray, shape (rows, G)
+        The quantities at the nodes.
+    grid : ndarray, shape (G,)
+        The nodes, evenly spaced (G >= 3).
+    n : array_like, shape (m,)
+        Where.
+
+    Returns
+    -------
+    ndarray, shape (rows, m)
+    """
     n, grid = np.ascontiguousarray(n, dtype=float), np.ascontiguousarray(grid, dtype=float)
+    y = np.ascontiguousarray(y, dtype=float)
+    if y.ndim != 2 or y.shape[1] != len(grid) or len(grid) < 3:
+        raise ValueError(f"y needs a column per node of a grid of 3 or more: {y.shape}, {len(grid)} nodes")
     out = np.empty((y.shape[0], len(n)))
     _interpolate_into(y, grid, float(grid[1] - grid[0]), n, out)
     return out
@@ -236,10 +194,27 @@ def _fine_into(rows, grid, step, a, b0, lo, hi, n, w, e, near):
 
 
 def fine_grid(rows, grid, a, b0, size):
-    """The posterior of n on ``size`` points, zoomed in (up to 8 times) until the points where its
-    density exceeds 1e-14 of its peak span at least 200 of them: ``(n, weights)`` (unnormalised,
-    peak 1), or None where the log density is finite nowhere. ``rows``: the node quantities
-    ``lp, l0, logdet, bn`` of the density ``lp + l0 - logdet / 2 - a ln max(bn, b0)``."""
+    """The posterior of n on ``size`` evenly spaced points, zoomed in (up to 7 times) until the
+    points where its density exceeds 1e-14 of its peak span at least 200 of them.
+
+    Parameters
+    ----------
+    rows : ndarray, shape (4, G)
+        The node quantities ``lp, l0, logdet, bn`` of the log density ``lp + l0 - logdet / 2 - a
+        ln max(bn, b0)`` (:func:`nodes`).
+    grid : ndarray, shape (G,)
+        The nodes of n.
+    a, b0 : float
+        The noise posterior's shape; the noise prior's scale.
+    size : int
+        Points of the fine grid.
+
+    Returns
+    -------
+    (n, weights) or None
+        The points and the density there (unnormalised, peak 1); None where the log density is
+        finite nowhere.
+    """
     n, w = np.empty(size), np.empty(size)
     grid = np.ascontiguousarray(grid, dtype=float)
     found = _fine_into(np.ascontiguousarray(rows, dtype=float), grid, float(grid[1] - grid[0]), float(a),
@@ -292,10 +267,29 @@ def _cells_into(rows, grid, step, fine_n, fine_w, tail, b0, a, f_s, ln_c, ends, 
 
 def cells(rows, grid, fine_n, fine_w, tail, b0, a, f_s, ln_c):
     """The table of the cells of the fine grid of n (between its points ``j`` and ``j + 1``)
-    holding more than ``tail`` of its mass (together less than the grid's size times it), with
-    the node quantities ``rows`` (:data:`CELL_NODES`) at each one's middle, the mean of their
-    values at its two ends (the draws are uniform in n within a cell, the quantities linear):
-    rows :data:`CELL_ROWS`, a column per cell."""
+    that hold more than ``tail`` of its mass (together less than the grid's size times it).
+
+    Parameters
+    ----------
+    rows : ndarray, shape (len(CELL_NODES), G)
+        The node quantities :data:`CELL_NODES`.
+    grid : ndarray, shape (G,)
+        The nodes of n.
+    fine_n, fine_w : ndarray
+        The fine grid and its weights (:func:`fine_grid`).
+    tail : float
+        The smallest share of the mass a cell kept holds.
+    b0, a, f_s, ln_c : float
+        The noise prior's scale, the noise posterior's shape, the force scale and the log of the
+        depth's centre.
+
+    Returns
+    -------
+    ndarray, shape (len(CELL_ROWS), cells)
+        Rows :data:`CELL_ROWS`, a column per cell: the node quantities at its middle, the mean of
+        their values at its two ends (the draws are uniform in n within a cell, the quantities
+        linear).
+    """
     grid = np.ascontiguousarray(grid, dtype=float)
     table = np.empty((len(CELL_ROWS), len(fine_n) - 1))
     count = _cells_into(np.ascontiguousarray(rows, dtype=float), grid, float(grid[1] - grid[0]),
@@ -330,13 +324,33 @@ def _marginal_into(mode, table, u, v_s, w, depth, positive, nu, z_tail, c, loc, 
 
 
 def marginal(name, table, *, ubar, v_s, positive, nu, z_tail, rate=0.0, depth=1.0):
-    """The marginal of ``name`` (a key of :data:`MARGINALS`: K, K given B at its prior mean, B,
-    or F, the force ``d^n (K + B dd)`` at ``depth`` d and ``rate`` dd) as a mixture over the
-    cells of ``table`` (:func:`cells`): per cell its mass, its Student-t's location and scale
-    (``nu`` degrees of freedom) in physical units, and, where ``positive`` truncates at 0, the
-    mass below 0 of the quantity itself (K, B) and of the other coefficients: ``(c, loc, sd, own,
-    other)``. As the draws: ``[K'', B'] | n ~ t(mu, (b / a) Lambda^-1)``, ``K' = K'' - ubar B'``
-    (:mod:`~huntcrossley.estimators.bayes`)."""
+    """A marginal of the posterior as a mixture of Student-t's over the cells of n's fine grid.
+    As the draws: ``[K'', B'] | n ~ t(mu, (b / a) Lambda^-1)``, ``K' = K'' - ubar B'``
+    (:mod:`~huntcrossley.estimators.bayes`).
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`MARGINALS`: ``"K"``, ``"K|B0"`` (K given B at its prior mean), ``"B"``,
+        or ``"F"``, the force ``d^n (K + B dd)`` at ``depth`` d and ``rate`` dd.
+    table : ndarray
+        The cells (:func:`cells`).
+    ubar, v_s : float
+        The rate's centre and scale (the statistics' coordinates).
+    positive : bool
+        Whether K and B are truncated at 0.
+    nu, z_tail : float
+        Degrees of freedom; the scales beyond which a Student-t's tail counts as nothing.
+    rate, depth : float
+        The force's (``"F"`` only).
+
+    Returns
+    -------
+    (c, loc, sd, own, other) : tuple of ndarray
+        Per cell its mass, its Student-t's location and scale in physical units, and where
+        ``positive`` the mass below 0 of the quantity itself (K, B; 0 for the force) and of the
+        other coefficients.
+    """
     out = [np.empty(table.shape[1]) for _ in range(5)]
     _marginal_into(MARGINALS[name], table, float(ubar), float(v_s), float(rate) / float(v_s) - float(ubar),
                    float(depth), bool(positive), float(nu), float(z_tail), *out)
@@ -387,21 +401,6 @@ def _below_zero_of(loc, sd, nu, z_tail):
     return 1.0 if z >= z_tail else (t_cdf_at(nu, z) if abs(z) < z_tail else 0.0)
 
 
-@loop
-def _below_zero_into(loc, sd, nu, z_tail, out):
-    for j in range(len(loc)):
-        out[j] = _below_zero_of(loc[j], sd[j], nu, z_tail)
-
-
-def below_zero(loc, sd, nu, z_tail):
-    """Each Student-t's mass below 0 (``nu`` degrees of freedom, location ``loc``, scale ``sd``),
-    taken as 0 or 1 where 0 lies ``z_tail`` scales or more beyond the location."""
-    out = np.empty(len(loc))
-    _below_zero_into(np.ascontiguousarray(loc, dtype=float), np.ascontiguousarray(sd, dtype=float),
-                     float(nu), float(z_tail), out)
-    return out
-
-
 @helper
 def _quantile(prob, x, lo, hi, spread, c, loc, sd, own, kept, heavy, N, nu, z_tail, log_norm):
     """The ``prob`` quantile of the mixture's first ``N`` cells by safeguarded Newton from ``x``
@@ -434,6 +433,8 @@ def _quantile(prob, x, lo, hi, spread, c, loc, sd, own, kept, heavy, N, nu, z_ta
 def _exact_into(c, loc, sd, own, other, truncated, nu, z_tail, log_norm, negligible, span, scale,
                 probs, z_start, run, mc, mloc, msd, mown, kept, heavy, out):
     N = len(c)
+    if N == 0:
+        return False
     neglected = 0.0
     for j in range(N):
         if not (math.isfinite(loc[j]) and math.isfinite(sd[j]) and sd[j] > 0.0
@@ -442,12 +443,19 @@ def _exact_into(c, loc, sd, own, other, truncated, nu, z_tail, log_norm, negligi
         neglected += c[j] * (other[j] / (1.0 - own[j] - other[j]))
     if neglected > negligible:  # what neglecting the others' truncation moves the CDF by
         return False
-    runs = _merge(c, loc, sd, span, scale, run, mc, mloc, msd)
+    # where a truncation counts, runs merge within a tenth of the spans: a run truncated as one
+    # Student-t misses its cells' masses below 0 (in tests/test_posterior_kernels.py's case by
+    # 2.5e-3 of the half-width at the full spans, 3e-5 at a tenth)
+    near_zero = False
+    for j in range(N):
+        near_zero = near_zero or (truncated and own[j] > negligible)
+    narrow = _NEAR_ZERO_MERGE if near_zero else 1.0
+    runs = _merge(c, loc, sd, span * narrow, scale * narrow, run, mc, mloc, msd)
     if runs < 0:
         runs = N
         for j in range(N):
             mc[j], mloc[j], msd[j], mown[j] = c[j], loc[j], sd[j], own[j]
-    else:  # cells merged: their mass below 0 is the merged Student-t's
+    else:  # cells merged: their mass below 0 (negligible) is the merged Student-t's
         for j in range(runs):
             mown[j] = _below_zero_of(mloc[j], msd[j], nu, z_tail) if truncated else 0.0
     lo, hi, mean = math.inf, -math.inf, 0.0
@@ -474,15 +482,38 @@ def _exact_into(c, loc, sd, own, other, truncated, nu, z_tail, log_norm, negligi
 
 
 def exact_quantiles(probs, c, loc, sd, own, other, *, truncated, nu, z_tail, negligible, span, scale):
-    """The quantiles ``probs`` of a mixture of Student-t's (``nu`` degrees of freedom; masses
-    ``c`` summing to 1, locations ``loc``, scales ``sd``), each cell truncated below 0 where
-    ``truncated`` (its mass there ``own``), solved from the mixture CDF by safeguarded Newton from
-    the normal's quantiles: to 1e-10 of ``min(p, 1 - p)`` in probability, or a bracket of 1e-12
-    of the larger of ``|x|`` and the mixture's spread. A component's CDF is 0 or 1 beyond
-    ``z_tail`` scales. Runs of nearly equal cells are merged first (:func:`_merge`, ``span``,
-    ``scale``). ``other``: each cell's mass lost to a truncation of other coefficients, which
-    this neglects: None where it would move the CDF by more than ``negligible`` (or a cell is
-    not finite)."""
+    """The quantiles of a mixture of Student-t's, each truncated below 0 where asked, solved from
+    the mixture's CDF by safeguarded Newton from the normal's quantiles: to 1e-10 of ``min(p, 1 -
+    p)`` in probability, or a bracket of 1e-12 of the larger of ``|x|`` and the mixture's spread.
+    Runs of nearly equal cells are merged first (:func:`_merge`; within a tenth of the spans
+    where a truncation counts).
+
+    Parameters
+    ----------
+    probs : array_like
+        The probabilities.
+    c, loc, sd : ndarray
+        The cells' masses (summing to 1), locations and scales.
+    own : ndarray
+        Each cell's mass below 0 (where ``truncated``).
+    other : ndarray
+        Each cell's mass lost to a truncation of other coefficients, which this neglects.
+    truncated : bool
+        Whether each cell is truncated below 0.
+    nu, z_tail : float
+        Degrees of freedom; the scales beyond which a cell's CDF is 0 or 1.
+    negligible : float
+        The most that neglecting ``other`` may move the CDF by.
+    span, scale : float
+        Merge cells whose locations lie within ``span`` of their scale and whose scales lie
+        within ``scale`` of each other.
+
+    Returns
+    -------
+    ndarray or None
+        The quantiles; None where neglecting ``other`` would move the CDF by more than
+        ``negligible``, a cell is not finite, or there is none.
+    """
     probs = np.ascontiguousarray(probs, dtype=float)
     log_norm = math.lgamma(0.5 * (nu + 1.0)) - math.lgamma(0.5 * nu) - 0.5 * math.log(nu * math.pi)
     N = len(c)

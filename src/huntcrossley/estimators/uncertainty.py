@@ -233,8 +233,10 @@ def hc_force_gradient(d, dd, K, B, n):
 
 
 def _frozen(value):
-    """``value`` as a key that compares by value, now: a string or a number as it is (a NaN by
-    its bits), an array or a sequence of numbers by its shape and bits, anything else by its repr."""
+    """``value`` as a key that compares by value, now: a string, an integer or None as it is, a
+    Python float by its hex form (-0.0 is not 0.0; every NaN alike), an array, a NumPy number or a
+    sequence of numbers by its shape and bits, anything else by its repr. (The same number as a
+    float and as a NumPy float makes two keys: a recomputation, never a wrong hit.)"""
     if value is None or isinstance(value, (bool, int, str)):
         return value
     if type(value) is float:  # the common case, without an array (-0.0 is not 0.0)

@@ -27,7 +27,6 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 import time
 import traceback
 import uuid
@@ -118,6 +117,7 @@ def _compile_ahead(quick, turns):
     if cores < 2 or not _compile.cache_is_empty():
         return None
     try:
+        Path(turns).mkdir(parents=True, exist_ok=True)
         proc = subprocess.Popen([sys.executable, "-c", _AHEAD.format(quick=bool(quick), turns=str(turns))],
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL, start_new_session=True)
@@ -129,9 +129,12 @@ def _compile_ahead(quick, turns):
 
 def _stop(proc):
     """End the compile-ahead process, if any (it is only ever ahead: what it has not compiled,
-    this process compiles itself)."""
+    this process compiles itself), and the turns taken with it."""
     if proc is None:
         return
+    from huntcrossley import _compile
+
+    _compile.take_turns(None)
     if proc.poll() is None:
         proc.terminate()
     try:
@@ -176,10 +179,10 @@ def run_all(out, *, quick=False, progress=None, experiments=None, compile_ahead=
     (scratch / "pid").write_text(str(os.getpid()))
     todo = experiments or EXPERIMENTS
     done, interrupted, fault, ahead = [], None, None, None
-    turns = Path(tempfile.mkdtemp(prefix="huntcrossley-turns-"))
     try:
-        # a run of them all compiles ahead (a test's subset does not)
-        ahead = _compile_ahead(quick, turns) if compile_ahead and todo is EXPERIMENTS else None
+        # a run of them all compiles ahead (a test's subset does not), the two taking turns in
+        # the scratch directory (gone with it)
+        ahead = _compile_ahead(quick, scratch / "turns") if compile_ahead and todo is EXPERIMENTS else None
         for i, (key, label, fn) in enumerate(todo, 1):
             if progress is not None:
                 _progress.start(progress, f"[{i}/{len(todo)}] {label} ...")
@@ -220,12 +223,7 @@ def run_all(out, *, quick=False, progress=None, experiments=None, compile_ahead=
         except (OSError, InputError) as exc:  # a failed write (InputError from _files)
             raise InputError(_in_place(exc, scratch, out)) from None
     finally:
-        if ahead is not None:
-            _stop(ahead)
-            from huntcrossley import _compile
-
-            _compile.take_turns(None)
-        shutil.rmtree(turns, ignore_errors=True)
+        _stop(ahead)
         shutil.rmtree(scratch, ignore_errors=True)
     if interrupted is not None:
         raise Interrupted(done)
