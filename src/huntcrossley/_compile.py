@@ -223,6 +223,18 @@ def _no_refcount_option():
     return {"_nrt": False}
 
 
+def _unliteral_option():
+    """Whether this numba's dispatchers have the ``get_call_template`` that
+    :func:`_typed_without_literals` wraps (module docstring, :func:`occasional`), else a warning."""
+    from numba.core.dispatcher import Dispatcher
+
+    if callable(getattr(Dispatcher, "get_call_template", None)):
+        return True
+    warnings.warn("huntcrossley: numba's dispatchers have no get_call_template; occasional "
+                  "kernels compile once per constant a caller passes", stacklevel=2)
+    return False
+
+
 #: the signatures of numba's private pieces the inliner relies on (module docstring)
 _INLINER_SIGNATURES = {
     "InlineInlinables._do_work": "(self, state, work_list, block, i, expr, inline_worker)",
@@ -335,18 +347,6 @@ def _inliner_pipeline():
 
 CACHE = _start_cache()
 NO_REFCOUNT = _no_refcount_option()
-def _unliteral_option():
-    """Whether this numba's dispatchers have the ``get_call_template`` that
-    :func:`_typed_without_literals` wraps (module docstring, :func:`occasional`), else a warning."""
-    from numba.core.dispatcher import Dispatcher
-
-    if callable(getattr(Dispatcher, "get_call_template", None)):
-        return True
-    warnings.warn("huntcrossley: numba's dispatchers have no get_call_template; occasional "
-                  "kernels compile once per constant a caller passes", stacklevel=2)
-    return False
-
-
 UNLITERAL = _unliteral_option()
 #: the compiler every kernel is compiled with (None: numba's own)
 PIPELINE = _inliner_pipeline()

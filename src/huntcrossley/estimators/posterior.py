@@ -41,6 +41,8 @@ NEGLIGIBLE, TAIL = 1e-9, 1e-17
 #: at most this fraction, are merged (exact quantiles; tests/test_posterior_kernels.py checks the
 #: result)
 MERGE_SPAN, MERGE_SCALE = 0.3, 0.02
+#: each node quantity's row in a posterior's stack of them
+_ROW = {name: i for i, name in enumerate(kernels.NODE_ROWS)}
 
 
 class Posterior:
@@ -60,7 +62,6 @@ class Posterior:
         self.ubar = float(v.scales[4])  # statistics and prior in [K'' = K' + ubar B', B'] (bayes)
         self.a, self.b0, self.a0, self.M = a0 + 0.5 * M, b0, a0, M
         self._stack = kernels.nodes(v.stats[:G], v.prior[:G], v.log_prior[:G], worth, C, b0, self.ubar)
-        self._rows = {name: i for i, name in enumerate(kernels.NODE_ROWS)}
         self.q = dict(zip(kernels.NODE_ROWS, self._stack, strict=True))
         self._fine()
         self._reference = self._conditional_k = self._cells = self._tables = None
@@ -78,19 +79,19 @@ class Posterior:
         ``n`` together (:func:`~huntcrossley.estimators.posterior_kernels.interpolate`)."""
         names = tuple(self.q) if names is None else names
         m = np.asarray(n, dtype=float)
-        rows = self._stack[[self._rows[k] for k in names]]
+        rows = self._stack[[_ROW[k] for k in names]]
         y = kernels.interpolate(rows, self.grid, m.reshape(-1))
         return {k: y[i].reshape(m.shape) for i, k in enumerate(names)}
 
     def log_density_n(self, n):
         """The posterior log density of n (unnormalised)."""
-        y = self.at_all(n, ("lp", "l0", "logdet", "bn"))
-        bn = np.maximum(y["bn"], self.b0)
-        return y["lp"] + y["l0"] - 0.5 * y["logdet"] - self.a * np.log(bn)
+        m = np.asarray(n, dtype=float)
+        rows = self._stack[[_ROW[k] for k in kernels.DENSITY_NODES]]
+        return kernels.log_density(rows, self.grid, self.a, self.b0, m.reshape(-1)).reshape(m.shape)
 
     def _fine(self):
         """The posterior of n on a fine grid, zoomed in until its mass spans many points."""
-        rows = self._stack[[self._rows[k] for k in ("lp", "l0", "logdet", "bn")]]
+        rows = self._stack[[_ROW[k] for k in kernels.DENSITY_NODES]]
         found = kernels.fine_grid(rows, self.grid, self.a, self.b0, FINE)
         if found is None:
             raise InputError("the posterior is not finite on the grid of n: a prior far narrower "
@@ -201,7 +202,7 @@ class Posterior:
         """The table of the cells of n's fine grid that hold more than :data:`TAIL` of the mass
         (:func:`~huntcrossley.estimators.posterior_kernels.cells`; cached)."""
         if self._cell_table is None:
-            rows = self._stack[[self._rows[k] for k in kernels.CELL_NODES]]
+            rows = self._stack[[_ROW[k] for k in kernels.CELL_NODES]]
             self._cell_table = kernels.cells(rows, self.grid, self.fine_n, self.fine_w, TAIL, self.b0, self.a,
                                              self.f_s, self.ln_c)
         return self._cell_table
@@ -232,8 +233,8 @@ class Posterior:
         model without their sampling error."""
         c, loc, sd, own, other = self.components(name, given_b_prior, rate, depth)
         return kernels.exact_quantiles(probs, c, loc, sd, own, other, truncated=self.positive and name != "F",
-                               nu=2.0 * self.a, z_tail=self._z_tail(), negligible=NEGLIGIBLE,
-                               span=MERGE_SPAN, scale=MERGE_SCALE)
+                                       nu=2.0 * self.a, z_tail=self._z_tail(), negligible=NEGLIGIBLE,
+                                       span=MERGE_SPAN, scale=MERGE_SCALE)
 
     # --- summaries ------------------------------------------------------------------------------
     def n_quantiles(self, q):

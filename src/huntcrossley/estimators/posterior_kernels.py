@@ -1,6 +1,7 @@
 """The compiled arithmetic of the ``bayes`` posterior's summaries (:mod:`~huntcrossley.estimators.posterior`):
 each node's Normal-Inverse-Gamma posterior (:func:`nodes`), the cubic between the nodes of n
-(:func:`interpolate`), the posterior of n on its fine grid (:func:`fine_grid`), the table of the
+(:func:`interpolate`), the posterior of n between them (:func:`log_density`) and on its fine grid
+(:func:`fine_grid`), the table of the
 grid's cells (:func:`cells`), the marginals of K, B and the force as mixtures of Student-t's over
 them with their masses below 0 (:func:`marginal`), and such a mixture's quantiles, each cell
 truncated at 0 (:func:`exact_quantiles`, on :mod:`~huntcrossley.estimators.student_t`). Called
@@ -19,8 +20,8 @@ from scipy.special import ndtri
 from huntcrossley._compile import helper, loop
 from huntcrossley.estimators.student_t import t_cdf_at
 
-__all__ = ["CELL_NODES", "CELL_ROWS", "MARGINALS", "NODE_ROWS", "cells", "exact_quantiles", "fine_grid",
-           "interpolate", "marginal", "node_posterior", "nodes"]
+__all__ = ["CELL_NODES", "CELL_ROWS", "DENSITY_NODES", "MARGINALS", "NODE_ROWS", "cells", "exact_quantiles",
+           "fine_grid", "interpolate", "log_density", "marginal", "node_posterior", "nodes"]
 
 _LOG_KEPT = math.log(1e-14) - 1e-6  # below it exp() is below 1e-14 whatever its rounding
 _NEAR_ZERO_MERGE = 0.1  # the merging spans, where a truncation at 0 counts (exact_quantiles)
@@ -155,6 +156,51 @@ def interpolate(y, grid, n):
     return out
 
 
+#: the node quantities the log density of n reads (:func:`log_density`, :func:`fine_grid`)
+DENSITY_NODES = ("lp", "l0", "logdet", "bn")
+
+
+@helper
+def _log_density_at(rows, grid, step, a, b0, m):
+    """The posterior log density of n at ``m``, unnormalised: ``lp + l0 - logdet / 2 - a ln
+    max(bn, b0)`` of the rows :data:`DENSITY_NODES` between the nodes."""
+    k, w0, w1, w2, w3 = _node_weights(grid, step, m)
+    bn = max(_between(rows, 3, k, w0, w1, w2, w3), b0)
+    return (_between(rows, 0, k, w0, w1, w2, w3) + _between(rows, 1, k, w0, w1, w2, w3)
+            - 0.5 * _between(rows, 2, k, w0, w1, w2, w3) - a * math.log(bn))
+
+
+@loop
+def _log_density_into(rows, grid, step, a, b0, n, out):
+    for i in range(len(n)):
+        out[i] = _log_density_at(rows, grid, step, a, b0, n[i])
+
+
+def log_density(rows, grid, a, b0, n):
+    """The posterior log density of n, unnormalised.
+
+    Parameters
+    ----------
+    rows : ndarray, shape (4, G)
+        The node quantities :data:`DENSITY_NODES` (:func:`nodes`).
+    grid : ndarray, shape (G,)
+        The nodes of n.
+    a, b0 : float
+        The noise posterior's shape; the noise prior's scale.
+    n : array_like, shape (m,)
+        Where.
+
+    Returns
+    -------
+    ndarray, shape (m,)
+    """
+    grid, n = np.ascontiguousarray(grid, dtype=float), np.ascontiguousarray(n, dtype=float)
+    out = np.empty(len(n))
+    _log_density_into(np.ascontiguousarray(rows, dtype=float), grid, float(grid[1] - grid[0]), float(a),
+                      float(b0), n, out)
+    return out
+
+
 @loop
 def _fine_into(rows, grid, step, a, b0, lo, hi, n, w, e, near):
     FINE = len(n)
@@ -165,10 +211,7 @@ def _fine_into(rows, grid, step, a, b0, lo, hi, n, w, e, near):
         n[FINE - 1] = hi
         peak = -math.inf
         for i in range(FINE):
-            k, w0, w1, w2, w3 = _node_weights(grid, step, n[i])
-            bn = max(_between(rows, 3, k, w0, w1, w2, w3), b0)
-            w[i] = (_between(rows, 0, k, w0, w1, w2, w3) + _between(rows, 1, k, w0, w1, w2, w3)
-                    - 0.5 * _between(rows, 2, k, w0, w1, w2, w3) - a * math.log(bn))
+            w[i] = _log_density_at(rows, grid, step, a, b0, n[i])
             if math.isfinite(w[i]) and w[i] > peak:
                 peak = w[i]
         if peak == -math.inf:
@@ -200,8 +243,7 @@ def fine_grid(rows, grid, a, b0, size):
     Parameters
     ----------
     rows : ndarray, shape (4, G)
-        The node quantities ``lp, l0, logdet, bn`` of the log density ``lp + l0 - logdet / 2 - a
-        ln max(bn, b0)`` (:func:`nodes`).
+        The node quantities :data:`DENSITY_NODES` of the log density (:func:`log_density`).
     grid : ndarray, shape (G,)
         The nodes of n.
     a, b0 : float
