@@ -98,8 +98,14 @@ def test_cells_a_truncation_counts_for_merge_within_narrower_spans():
     sd = np.full(300, 0.3)
     c = np.full(300, 1.0 / 300)
     assert _runs(c, loc, sd) == 3
-    got, want = _exact(c, loc, sd, 30.0, truncated=True), _quantiles(c, loc, sd, 30.0, truncated=True)
-    assert np.max(np.abs(got - want)) < 1e-4 * (want[2] - want[0]) / 2
+    want = _quantiles(c, loc, sd, 30.0, truncated=True)
+    half = (want[2] - want[0]) / 2
+    runs = [np.empty(len(c)) for _ in range(4)]
+    merged = kernels._merge(c, loc, sd, 0.3, 0.02, *runs)
+    at_full_spans = _exact(*(x[:merged] for x in runs[1:]), 30.0, truncated=True)
+    assert np.max(np.abs(at_full_spans - want)) > 2e-3 * half
+    got = _exact(c, loc, sd, 30.0, truncated=True)
+    assert np.max(np.abs(got - want)) < 1e-4 * half
 
 
 def test_an_empty_mixture_has_no_quantiles():
