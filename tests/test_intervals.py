@@ -336,6 +336,41 @@ def test_the_data_step_is_weighted_least_squares():
     np.testing.assert_allclose(step, [held[0], 0.0, held[1]], rtol=1e-9, atol=1e-12)
 
 
+def test_information_and_marginals_against_numpy_inverses():
+    """``information_of`` is the inverse of a regular covariance and, of a singular one, the
+    pseudo-inverse in unit-diagonal scaling; ``marginal`` gives the diagonal of the inverse
+    information and the variance inflation (that diagonal in unit-diagonal scaling), inf for what
+    a degenerate information does not reach; all against numpy's (LAPACK's) inverses."""
+    rng = np.random.default_rng(6)
+    for _ in range(200):
+        J = rng.standard_normal((3, 12)) * 10.0 ** rng.uniform(-4, 4, size=(3, 1))
+        info = J @ J.T
+        cov = np.linalg.inv(info)
+        np.testing.assert_allclose(uncertainty.information_of(cov), info, rtol=1e-7,
+                                   atol=1e-9 * np.abs(info).max())
+        var, vif = uncertainty.marginal(info)
+        np.testing.assert_allclose(var, np.diag(cov), rtol=1e-9)
+        scale = np.sqrt(np.diag(info))
+        np.testing.assert_allclose(vif, np.diag(np.linalg.inv(info / np.outer(scale, scale))), rtol=1e-9)
+        var, vif = uncertainty.marginal(info, keep=(0, 2))  # the parameters K and n given B
+        np.testing.assert_allclose(var, np.diag(np.linalg.inv(info[np.ix_([0, 2], [0, 2])])), rtol=1e-9)
+    # a singular covariance (no variance along (1, -1, 0) in unit-diagonal scaling): the
+    # pseudo-inverse there, no information along that direction
+    cov = np.array([[4.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 9.0]])
+    scale = np.sqrt(np.diag(cov))
+    expected = np.linalg.pinv(cov / np.outer(scale, scale)) / np.outer(scale, scale)
+    np.testing.assert_allclose(uncertainty.information_of(cov), expected, atol=1e-14)
+    assert uncertainty.information_of(np.diag([1.0, np.nan, 1.0])) is None
+    # K and B confounded (equal columns): their marginals are infinite, n's is its own
+    var, vif = uncertainty.marginal(np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 4.0]]))
+    assert np.isinf(var[:2]).all() and np.isinf(vif[:2]).all()
+    assert var[2] == pytest.approx(0.25, rel=1e-14) and vif[2] == pytest.approx(1.0, rel=1e-14)
+    # a parameter without information: infinite, the others as if it were absent
+    var, vif = uncertainty.marginal(np.array([[2.0, 0.0, 1.0], [0.0, 0.0, 0.0], [1.0, 0.0, 3.0]]))
+    np.testing.assert_allclose(var[[0, 2]], np.diag(np.linalg.inv([[2.0, 1.0], [1.0, 3.0]])), rtol=1e-14)
+    assert math.isinf(var[1]) and math.isinf(vif[1])
+
+
 @pytest.mark.parametrize("name", ["ekf", "ukf"])
 def test_the_filters_gather_the_data_they_used(name):
     """The EKF's and UKF's interval data (``fit_M``, ``fit_M2``, ``fit_u``): the forgetting sums of

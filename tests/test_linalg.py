@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from huntcrossley.linalg import cholesky, cholesky_solve, smallest_eigenvalue
+from huntcrossley.linalg import cholesky, cholesky_solve, smallest_eigenvalue, symmetric_eigen
 
 
 def _symmetric(rng, n, eigenvalues):
@@ -28,6 +28,26 @@ def test_smallest_eigenvalue_of_a_diagonal_and_a_repeated_spectrum():
     rng = np.random.default_rng(1)
     a = _symmetric(rng, 6, np.array([2.0, 2.0, 2.0, 5.0, 5.0, 9.0]))
     assert smallest_eigenvalue(a, np.empty((6, 6))) == pytest.approx(2.0, rel=1e-13)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 5, 6])
+def test_symmetric_eigen_matches_lapack_over_eleven_decades(n):
+    """Eigenvalues ascending as ``numpy.linalg.eigh``'s; the vectors orthonormal and
+    reconstructing the matrix (a vector's sign is arbitrary, so they are compared through those)."""
+    rng = np.random.default_rng(10 + n)
+    for _ in range(50):
+        ev = 10.0 ** rng.uniform(-6, 5, size=n) * rng.choice([-1.0, 1.0, 1.0], size=n)
+        a = _symmetric(rng, n, ev)
+        w, V, work = np.empty(n), np.empty((n, n)), np.empty((n, n))
+        symmetric_eigen(a, w, V, work)
+        np.testing.assert_allclose(w, np.linalg.eigvalsh(a), rtol=0, atol=1e-13 * np.abs(ev).max())
+        np.testing.assert_allclose(V.T @ V, np.eye(n), atol=1e-13)
+        np.testing.assert_allclose((V * w) @ V.T, a, atol=1e-13 * np.abs(ev).max())
+        for k in range(n):  # each vector is LAPACK's, up to its sign, where the values are apart
+            gaps = np.abs(np.delete(w, k) - w[k])
+            if gaps.size == 0 or gaps.min() > 1e-3 * np.abs(ev).max():
+                lapack = np.linalg.eigh(a)[1][:, k]
+                assert abs(abs(V[:, k] @ lapack) - 1.0) < 1e-9
 
 
 def test_cholesky_solve_matches_numpy_and_refuses_an_indefinite_matrix():

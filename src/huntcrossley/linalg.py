@@ -47,16 +47,20 @@ def cholesky_solve(L, b, x):
 
 
 @helper
-def smallest_eigenvalue(A, work):
-    """Smallest eigenvalue of symmetric ``A`` by cyclic Jacobi rotations (Golub and Van Loan,
-    Matrix Computations, section 8.5); ``work`` is n x n scratch. Allocates nothing, so the
-    compiled loops can monitor it; Jacobi is accurate to ``eps ||A||`` or better."""
-    n = A.shape[0]
+def jacobi_diagonalise(work, V, vectors):
+    """Diagonalise symmetric ``work`` in place by cyclic Jacobi rotations (Golub and Van Loan,
+    Matrix Computations, section 8.5): its diagonal then holds the eigenvalues; with ``vectors``,
+    ``V`` (n x n) their eigenvectors as columns (``V`` untouched without). Allocates nothing;
+    Jacobi is accurate to ``eps ||A||`` or better."""
+    n = work.shape[0]
     scale = 0.0
     for i in range(n):
         for j in range(n):
-            work[i, j] = A[i, j]
-            scale += A[i, j] * A[i, j]
+            scale += work[i, j] * work[i, j]
+    if vectors:
+        for i in range(n):
+            for j in range(n):
+                V[i, j] = 1.0 if i == j else 0.0
     for _ in range(60):  # converges quadratically: a 6 x 6 takes 5-8 sweeps
         off = 0.0
         for i in range(n):
@@ -83,7 +87,47 @@ def smallest_eigenvalue(A, work):
                     aqk = work[q, k]
                     work[p, k] = c * apk - s * aqk
                     work[q, k] = s * apk + c * aqk
+                if vectors:  # V <- V J: A = V diag(work) V^T
+                    for k in range(n):
+                        vkp = V[k, p]
+                        vkq = V[k, q]
+                        V[k, p] = c * vkp - s * vkq
+                        V[k, q] = s * vkp + c * vkq
+
+
+@helper
+def smallest_eigenvalue(A, work):
+    """Smallest eigenvalue of symmetric ``A`` (:func:`jacobi_diagonalise`); ``work`` is n x n
+    scratch. Allocates nothing, so the compiled loops can monitor it."""
+    n = A.shape[0]
+    for i in range(n):
+        for j in range(n):
+            work[i, j] = A[i, j]
+    jacobi_diagonalise(work, work, False)
     smallest = work[0, 0]
     for i in range(1, n):
         smallest = min(smallest, work[i, i])
     return smallest
+
+
+@helper
+def symmetric_eigen(A, w, V, work):
+    """Eigenvalues of symmetric ``A`` in ascending order into ``w`` and their unit eigenvectors as
+    the columns of ``V`` (:func:`jacobi_diagonalise`; ``work`` n x n scratch), as
+    ``numpy.linalg.eigh`` gives them up to each vector's sign. Allocates nothing."""
+    n = A.shape[0]
+    for i in range(n):
+        for j in range(n):
+            work[i, j] = A[i, j]
+    jacobi_diagonalise(work, V, True)
+    for i in range(n):
+        w[i] = work[i, i]
+    for i in range(n - 1):  # selection sort, the vectors with their values (n is at most 6)
+        low = i
+        for j in range(i + 1, n):
+            if w[j] < w[low]:
+                low = j
+        if low != i:
+            w[i], w[low] = w[low], w[i]
+            for k in range(n):
+                V[k, i], V[k, low] = V[k, low], V[k, i]

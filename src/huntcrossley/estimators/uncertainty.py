@@ -26,14 +26,16 @@ J^T J over their window, O(window p^2)).
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from statistics import NormalDist
 
 import numpy as np
 
 from huntcrossley._validate import InputError
+from huntcrossley.estimators import uncertainty_kernels as kernels
 
 __all__ = ["CONVERGED_WIDTH", "DEGENERATE", "IDENTIFIED_WIDTH", "NO_HC", "Uncertain", "data_step",
-           "delta_method", "hc_force_gradient", "identify", "information_of", "quantile"]
+           "delta_method", "hc_force_gradient", "identify", "information_of", "marginal", "quantile"]
 
 #: a parameter is identified when the relative half-width of its 95 % interval is below this
 IDENTIFIED_WIDTH = 0.5
@@ -54,6 +56,11 @@ def quantile(level):
     level = float(level)
     if not 0.0 < level < 1.0:
         raise InputError(f"level must lie in (0, 1), got {level}")
+    return _normal_quantile(level)
+
+
+@lru_cache(maxsize=64)
+def _normal_quantile(level):
     return NormalDist().inv_cdf(0.5 + 0.5 * level)
 
 
@@ -64,6 +71,20 @@ def delta_method(jacobian, cov):
     return jacobian @ np.asarray(cov, dtype=float) @ jacobian.T
 
 
+def _mask(p, keep):
+    """``keep`` (indices, or None for all of ``p``) as a mask of 1.0 and 0.0."""
+    if keep is None:
+        return np.ones(p)
+    mask = np.zeros(p)
+    mask[list(keep)] = 1.0
+    return mask
+
+
+def _scratch(p):
+    """The scratch arrays of the compiled arithmetic (:mod:`~huntcrossley.estimators.uncertainty_kernels`)."""
+    return np.empty((4, p, p)), np.empty((4, p))
+
+
 def data_step(M, M2, score, sigma2, keep=None):
     """One Gauss-Newton step on weighted data, and its covariance.
 
@@ -72,74 +93,41 @@ def data_step(M, M2, score, sigma2, keep=None):
     Returns ``(step, cov)``: ``step = M^+ score`` (the weighted least squares' solution less the
     estimate) and ``cov = sigma2 M^+ M2 M^+`` (its sandwich covariance, the noise of variance
     ``sigma2``), ``M^+`` the pseudo-inverse (in unit-diagonal scaling: a direction the data do not
-    excite gets no step and no variance, hence no information); with ``keep`` (indices) the step
-    in those coordinates only, the others held (zero there). None without data.
+    excite, an eigenvalue up to ``1e-12`` times the largest, gets no step and no variance, hence no
+    information); with ``keep`` (indices) the step in those coordinates only, the others held
+    (zero there). None without data.
     """
-    M = np.asarray(M, dtype=float)
-    M = 0.5 * (M + M.T)
+    M = np.ascontiguousarray(M, dtype=float)
     p = len(M)
-    sub = M if keep is None else M[np.ix_(keep, keep)]
-    d = sub.diagonal()
-    if not (np.isfinite(M).all() and (d > 0.0).all() and math.isfinite(sigma2)):
+    mask = _mask(p, keep)
+    step, cov = np.empty(p), np.empty((p, p))
+    if not kernels.data_step(M, np.ascontiguousarray(M2, dtype=float),
+                             np.ascontiguousarray(score, dtype=float), float(sigma2), mask, step, cov,
+                             *_scratch(p)):
         return None
-    scale = np.sqrt(d)
-    outer = scale[:, None] * scale
-    w, v = np.linalg.eigh(sub / outer)
-    good = w > 1e-12 * w[-1]
-    inv = ((v / w) @ v.T if good.all() else (v[:, good] / w[good]) @ v[:, good].T) / outer
-    if keep is None:
-        pinv = inv
-    else:
-        pinv = np.zeros((p, p))
-        pinv[np.ix_(keep, keep)] = inv
-    step = pinv @ np.asarray(score, dtype=float)
-    return step, sigma2 * pinv @ np.asarray(M2, dtype=float) @ pinv
+    return step, cov
 
 
 def information_of(cov):
-    """The information matrix (inverse covariance) of a covariance, through its eigenvalues: a
-    direction of zero or non-finite variance gets none (a covariance that is not finite: None)."""
-    cov = np.asarray(cov, dtype=float)
-    if not np.isfinite(cov).all():
-        return None
-    cov = 0.5 * (cov + cov.T)
-    scale = np.sqrt(np.maximum(cov.diagonal(), 1e-300))
-    outer = scale[:, None] * scale
-    w, v = np.linalg.eigh(cov / outer)
-    if w[0] > 1e-14 * max(w[-1], 1e-300):  # every direction has variance: the plain inverse
-        return (v / w) @ v.T / outer
-    inv = np.where(w > 1e-14 * max(w[-1], 1e-300), 1.0 / np.where(w > 0, w, 1.0), 0.0)
-    return (v * inv) @ v.T / outer
+    """The information matrix (inverse covariance) of a covariance, through its eigenvalues in
+    unit-diagonal scaling: a direction of zero or non-finite variance (up to ``1e-14`` times the
+    largest) gets none (a covariance that is not finite: None)."""
+    cov = np.ascontiguousarray(cov, dtype=float)
+    info = np.empty_like(cov)
+    return info if kernels.information(cov, info, *_scratch(len(cov))) else None
 
 
-def _marginal(info):
-    """Marginal variances of an information matrix, and each one's variance inflation (marginal
-    over conditional); inf where the information is degenerate."""
-    info = 0.5 * (info + info.T)
-    d = info.diagonal().copy()
-    p = len(d)
-    if (d > 0.0).all():  # the common case: every parameter informed, the information regular
-        scale = np.sqrt(d)
-        w, v = np.linalg.eigh(info / (scale[:, None] * scale))
-        if w[0] > 1e-12:
-            inflation = ((v / w) * v).sum(axis=1)  # the diagonal of the normalised inverse
-            return inflation / d, inflation
-    var, vif = np.full(p, math.inf), np.full(p, math.inf)
-    ok = d > 0.0
-    if not ok.any():
-        return var, vif
-    idx = np.flatnonzero(ok)
-    sub = info[np.ix_(idx, idx)]
-    scale = np.sqrt(np.diag(sub))
-    w, v = np.linalg.eigh(sub / np.outer(scale, scale))
-    good = w > 1e-12
-    loads = (v[:, ~good] ** 2).sum(axis=1) if (~good).any() else np.zeros(len(idx))
-    inv = (v[:, good] / w[good]) @ v[:, good].T
-    for j, i in enumerate(idx):
-        if loads[j] > 1e-6:
-            continue
-        var[i] = inv[j, j] / scale[j] ** 2
-        vif[i] = inv[j, j]
+def marginal(info, keep=None):
+    """Marginal variances of an information matrix (the parameters ``keep``, indices, or all), and
+    each one's variance inflation (marginal over conditional); inf where the information is
+    degenerate: a parameter without information of its own, or loaded by a direction the
+    information does not reach."""
+    info = np.ascontiguousarray(info, dtype=float)
+    p = len(info)
+    mask = _mask(p, keep)
+    m = int(mask.sum())
+    var, vif = np.empty(m), np.empty(m)
+    kernels.marginal(info, mask, var, vif, *_scratch(p))
     return var, vif
 
 
@@ -183,7 +171,7 @@ def identify(values, info, given_b=None, design=None, *, width=None):
     if info is None or not (np.all(np.isfinite(info)) and np.all(np.isfinite(values))):
         why = "the estimate or its information is not finite"
         return values, np.full(3, math.inf), dict.fromkeys(NAMES, False), dict.fromkeys(NAMES, why)
-    var, vif = _marginal(info)
+    var, vif = marginal(info)
 
     def verdict(i, name, what):
         rel = z * math.sqrt(var[i]) / abs(values[i]) if values[i] != 0.0 else math.inf
@@ -213,8 +201,7 @@ def identify(values, info, given_b=None, design=None, *, width=None):
         rate = absorbing_rate(rate_info)
         A = from_absorbed(rate)
         info_u = A.T @ info @ A
-        keep = [0, 2]
-        var2, vif2 = _marginal(info_u[np.ix_(keep, keep)])
+        var2, vif2 = marginal(info_u, keep=(0, 2))
         values[0] = values[0] + rate * values[1]
         var[0], var[2], vif[0], vif[2] = var2[0], var2[1], vif2[0], vif2[1]
         reasons["B"] += (f"; {why} (weighted mean rate {rate:.3g} m/s), so K absorbs B times the "
