@@ -76,11 +76,14 @@ class Posterior:
 
     def at_all(self, n, names=None):
         """``{name: quantity at n}`` for ``names`` (all the node quantities by default), read at
-        ``n`` together (:func:`~huntcrossley.estimators.posterior_kernels.interpolate`)."""
+        ``n`` together (:func:`~huntcrossley.estimators.posterior_kernels.interpolate`): floats
+        for a number ``n``, arrays of its shape for an array."""
         names = tuple(self.q) if names is None else names
         m = np.asarray(n, dtype=float)
         rows = self._stack[[_ROW[k] for k in names]]
         y = kernels.interpolate(rows, self.grid, m.reshape(-1))
+        if m.ndim == 0:  # a number for a number
+            return {k: float(y[i, 0]) for i, k in enumerate(names)}
         return {k: y[i].reshape(m.shape) for i, k in enumerate(names)}
 
     def log_density_n(self, n):

@@ -285,11 +285,18 @@ class Uncertain:
         state = getattr(self, "_state", None)
         if state is None:
             return compute()
+        key = self.__dict__.get("_settings_key")
+        if key is not None:  # within another's compute(): nothing has changed the settings since
+            return state.remember(name, key, compute)
         method = getattr(self, "name", "")
         key = (IDENTIFIED_WIDTH, CONVERGED_WIDTH, DEGENERATE, RATE_CORRELATION2,
                _frozen(INFLATION.get(method)), _frozen(PARAMETER_INFLATION.get(method)),
                tuple(_frozen(getattr(self, k, None)) for k in _setting_names(type(self))))
-        return state.remember(name, key, compute)
+        self._settings_key = key
+        try:
+            return state.remember(name, key, compute)
+        finally:
+            self._settings_key = None
 
     def _assessed(self):
         """``(health, reason)`` (:meth:`_assess`), once per state."""
