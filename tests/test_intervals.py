@@ -371,6 +371,83 @@ def test_information_and_marginals_against_numpy_inverses():
     assert math.isinf(var[1]) and math.isinf(vif[1])
 
 
+def _near_singular(eps):
+    """A unit-diagonal 3 x 3 whose eigenvalues are 2 - eps, 1 and eps, the last along
+    (1, -1, 0) / sqrt(2)."""
+    c = 1.0 - eps
+    return np.array([[1.0, c, 0.0], [c, 1.0, 0.0], [0.0, 0.0, 1.0]])
+
+
+def test_the_cuts_on_small_eigenvalues_fall_where_documented():
+    """Either side of each cut by a factor of ten: ``data_step`` steps along a direction whose
+    unit-diagonal eigenvalue is above ``1e-12`` times the largest and not below it;
+    ``information_of`` gives information along a variance above ``1e-14`` times the largest and
+    none below; ``marginal`` leaves K and B finite where the eigenvalue is above ``1e-12`` and
+    infinite below, and a parameter infinite where it loads a null direction by more than
+    ``1e-6``."""
+    null = np.array([1.0, -1.0, 0.0]) / math.sqrt(2.0)
+    scale = np.array([1e3, 2.0, 1e-2])  # unit-diagonal scaling undoes these
+    outer = np.outer(scale, scale)
+    for eps, kept in ((1e-11, True), (1e-13, False)):  # relative to the largest, 2 - eps
+        M = _near_singular(eps) * outer
+        step, _ = uncertainty.data_step(M, M, null * scale, 1.0)
+        along = (step * scale) @ null  # the step in unit-diagonal coordinates, along the null
+        assert (abs(along - 1.0 / eps) < 1e-3 / eps) if kept else abs(along) < 1e-6
+    for eps, kept in ((2e-13, True), (2e-15, False)):
+        info = uncertainty.information_of(_near_singular(eps) * outer) * outer
+        assert (abs(null @ info @ null - 1.0 / eps) < 0.1 / eps) if kept else abs(null @ info @ null) < 10.0
+    for eps, finite in ((1e-11, True), (1e-13, False)):
+        var, _ = uncertainty.marginal(_near_singular(eps) / outer)
+        assert np.isfinite(var[:2]).all() == finite and math.isfinite(var[2])
+    for delta, finite in ((1e-2, False), (1e-4, True)):  # the third parameter's load: 5e-5, 5e-9
+        v = np.array([1.0, -1.0, delta]) / math.sqrt(2.0 + delta**2)
+        C = np.eye(3) - np.outer(v, v)
+        d = np.sqrt(np.diag(C))
+        u = np.linalg.eigh(C / np.outer(d, d))[1][:, 0]  # the null direction after scaling
+        assert (u[2] ** 2 < 1e-6) == finite
+        var, vif = uncertainty.marginal(C)
+        assert math.isfinite(var[2]) == finite and math.isinf(var[0]) and math.isinf(var[1])
+
+
+@pytest.mark.parametrize("p", [1, 2, 4, 5])
+def test_the_uncertainty_arithmetic_for_any_number_of_parameters(p):
+    """``data_step``, ``information_of`` and ``marginal`` for ``p`` parameters against numpy's
+    solves and inverses, and a ``keep`` given out of order (the results in index order)."""
+    rng = np.random.default_rng(p)
+    J = rng.standard_normal((p, 30)) * 10.0 ** rng.uniform(-3, 3, size=(p, 1))
+    M, M2, score = J @ J.T, 0.5 * J @ J.T, rng.standard_normal(p)
+    step, cov = uncertainty.data_step(M, M2, score, 0.2)
+    np.testing.assert_allclose(step, np.linalg.solve(M, score), rtol=1e-9)
+    inv = np.linalg.inv(M)
+    np.testing.assert_allclose(cov, 0.2 * inv @ M2 @ inv, rtol=1e-8, atol=1e-12 * np.abs(cov).max())
+    np.testing.assert_allclose(uncertainty.information_of(inv), M, rtol=1e-7, atol=1e-9 * np.abs(M).max())
+    var, _ = uncertainty.marginal(M)
+    np.testing.assert_allclose(var, np.diag(inv), rtol=1e-9)
+    if p > 2:
+        keep = (p - 1, 0)
+        var, _ = uncertainty.marginal(M, keep=keep)
+        np.testing.assert_allclose(var, np.diag(np.linalg.inv(M[np.ix_([0, p - 1], [0, p - 1])])), rtol=1e-9)
+
+
+def test_the_uncertainty_arithmetic_refuses_mismatched_shapes_and_non_finite_information():
+    from huntcrossley._validate import InputError
+
+    with pytest.raises(InputError, match="M2 must be a 3 x 3 matrix"):
+        uncertainty.data_step(np.eye(3), np.eye(2), np.ones(3), 1.0)
+    with pytest.raises(InputError, match="score must have 3 entries"):
+        uncertainty.data_step(np.eye(3), np.eye(3), np.ones(2), 1.0)
+    with pytest.raises(InputError, match="info must be a square matrix"):
+        uncertainty.marginal(np.ones((2, 3)))
+    info = np.eye(3)
+    info[0, 1] = info[1, 0] = np.nan
+    var, vif = uncertainty.marginal(info)
+    assert np.isinf(var).all() and np.isinf(vif).all()
+    huge = np.diag([1e308, 1e308, 1.0])
+    huge[0, 1] = huge[1, 0] = 0.9e308  # the symmetric part without overflow
+    step, _ = uncertainty.data_step(huge, huge, np.array([1e308, 0.0, 1.0]), 1.0)
+    np.testing.assert_allclose(step, np.linalg.solve(huge / 1e308, [1.0, 0.0, 1e-308]), rtol=1e-9)
+
+
 @pytest.mark.parametrize("name", ["ekf", "ukf"])
 def test_the_filters_gather_the_data_they_used(name):
     """The EKF's and UKF's interval data (``fit_M``, ``fit_M2``, ``fit_u``): the forgetting sums of

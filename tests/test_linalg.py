@@ -30,7 +30,7 @@ def test_smallest_eigenvalue_of_a_diagonal_and_a_repeated_spectrum():
     assert smallest_eigenvalue(a, np.empty((6, 6))) == pytest.approx(2.0, rel=1e-13)
 
 
-@pytest.mark.parametrize("n", [1, 2, 3, 5, 6])
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6])
 def test_symmetric_eigen_matches_lapack_over_eleven_decades(n):
     """Eigenvalues ascending as ``numpy.linalg.eigh``'s; the vectors orthonormal and
     reconstructing the matrix (a vector's sign is arbitrary, so they are compared through those)."""
@@ -48,6 +48,20 @@ def test_symmetric_eigen_matches_lapack_over_eleven_decades(n):
             if gaps.size == 0 or gaps.min() > 1e-3 * np.abs(ev).max():
                 lapack = np.linalg.eigh(a)[1][:, k]
                 assert abs(abs(V[:, k] @ lapack) - 1.0) < 1e-9
+
+
+def test_symmetric_eigen_of_a_diagonal_and_a_repeated_spectrum():
+    w, V, work = np.empty(3), np.empty((3, 3)), np.empty((3, 3))
+    symmetric_eigen(np.diag([3.0, -2.0, 7.0]), w, V, work)
+    assert list(w) == [-2.0, 3.0, 7.0]
+    np.testing.assert_array_equal(np.abs(V), [[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    rng = np.random.default_rng(3)
+    a = _symmetric(rng, 6, np.array([2.0, 2.0, 2.0, 5.0, 5.0, 9.0]))
+    w, V, work = np.empty(6), np.empty((6, 6)), np.empty((6, 6))
+    symmetric_eigen(a, w, V, work)
+    np.testing.assert_allclose(w, [2.0, 2.0, 2.0, 5.0, 5.0, 9.0], rtol=1e-13)
+    np.testing.assert_allclose((V * w) @ V.T, a, atol=1e-13 * 9.0)
+    np.testing.assert_allclose(V.T @ V, np.eye(6), atol=1e-13)
 
 
 def test_cholesky_solve_matches_numpy_and_refuses_an_indefinite_matrix():

@@ -51,7 +51,8 @@ def jacobi_diagonalise(work, V, vectors):
     """Diagonalise symmetric ``work`` in place by cyclic Jacobi rotations (Golub and Van Loan,
     Matrix Computations, section 8.5): its diagonal then holds the eigenvalues; with ``vectors``,
     ``V`` (n x n) their eigenvectors as columns (``V`` untouched without). Allocates nothing;
-    Jacobi is accurate to ``eps ||A||`` or better."""
+    Jacobi is accurate to ``eps ||A||`` or better. A matrix with a NaN is left as it is (the
+    rotations stop at once): its callers check finiteness first."""
     n = work.shape[0]
     scale = 0.0
     for i in range(n):
@@ -122,7 +123,7 @@ def symmetric_eigen(A, w, V, work):
     jacobi_diagonalise(work, V, True)
     for i in range(n):
         w[i] = work[i, i]
-    for i in range(n - 1):  # selection sort, the vectors with their values (n is at most 6)
+    for i in range(n - 1):  # selection sort, the vectors with their values (n is small)
         low = i
         for j in range(i + 1, n):
             if w[j] < w[low]:

@@ -26,6 +26,7 @@ J^T J over their window, O(window p^2)).
 from __future__ import annotations
 
 import math
+import threading
 from functools import lru_cache
 from statistics import NormalDist
 
@@ -80,6 +81,15 @@ def _mask(p, keep):
     return mask
 
 
+def _square(name, a, p=None):
+    """``a`` as a C-contiguous float matrix, square (of size ``p`` if given)."""
+    a = np.ascontiguousarray(a, dtype=float)
+    if a.ndim != 2 or a.shape[0] != a.shape[1] or (p is not None and a.shape[0] != p) or not a.size:
+        size = "a square matrix" if p is None else f"a {p} x {p} matrix"
+        raise InputError(f"{name} must be {size}, got shape {a.shape}")
+    return a
+
+
 def _scratch(p):
     """The scratch arrays of the compiled arithmetic (:mod:`~huntcrossley.estimators.uncertainty_kernels`)."""
     return np.empty((4, p, p)), np.empty((4, p))
@@ -95,34 +105,41 @@ def data_step(M, M2, score, sigma2, keep=None):
     ``sigma2``), ``M^+`` the pseudo-inverse (in unit-diagonal scaling: a direction the data do not
     excite, an eigenvalue up to ``1e-12`` times the largest, gets no step and no variance, hence no
     information); with ``keep`` (indices) the step in those coordinates only, the others held
-    (zero there). None without data.
+    (zero there). None without data (``M`` or ``sigma2`` not finite, a kept diagonal entry of
+    ``M`` not positive).
     """
-    M = np.ascontiguousarray(M, dtype=float)
+    M = _square("M", M)
     p = len(M)
-    mask = _mask(p, keep)
+    M2 = _square("M2", M2, p)
+    score = np.ascontiguousarray(score, dtype=float)
+    if score.shape != (p,):
+        raise InputError(f"score must have {p} entries, got shape {score.shape}")
     step, cov = np.empty(p), np.empty((p, p))
-    if not kernels.data_step(M, np.ascontiguousarray(M2, dtype=float),
-                             np.ascontiguousarray(score, dtype=float), float(sigma2), mask, step, cov,
-                             *_scratch(p)):
+    if not kernels.data_step(M, M2, score, float(sigma2), _mask(p, keep), step, cov, *_scratch(p)):
         return None
     return step, cov
 
 
 def information_of(cov):
     """The information matrix (inverse covariance) of a covariance, through its eigenvalues in
-    unit-diagonal scaling: a direction of zero or non-finite variance (up to ``1e-14`` times the
-    largest) gets none (a covariance that is not finite: None)."""
-    cov = np.ascontiguousarray(cov, dtype=float)
+    unit-diagonal scaling: a direction whose variance is at most ``1e-14`` times the largest
+    (zero, say) gets no information; a covariance that is not finite gives None."""
+    cov = _square("cov", cov)
     info = np.empty_like(cov)
     return info if kernels.information(cov, info, *_scratch(len(cov))) else None
 
 
 def marginal(info, keep=None):
-    """Marginal variances of an information matrix (the parameters ``keep``, indices, or all), and
-    each one's variance inflation (marginal over conditional); inf where the information is
-    degenerate: a parameter without information of its own, or loaded by a direction the
-    information does not reach."""
-    info = np.ascontiguousarray(info, dtype=float)
+    """Marginal variances of an information matrix and each one's variance inflation (marginal
+    over conditional, in unit-diagonal scaling).
+
+    ``keep`` (indices, or None for all) selects the parameters the information is about (the
+    submatrix on them); the results are for those, in ascending index order. A parameter gets inf
+    for both where the information is degenerate for it: none of its own (a diagonal entry not
+    positive), or it loads by more than ``1e-6`` a direction the information does not reach (a
+    unit-diagonal eigenvalue up to ``1e-12``). Information that is not finite gives inf for all.
+    """
+    info = _square("info", info)
     p = len(info)
     mask = _mask(p, keep)
     m = int(mask.sum())
@@ -236,6 +253,8 @@ def _frozen(value):
 
 
 _SETTING_NAMES = {}
+#: per thread, the settings key of each estimator (by id) whose summary is being worked out
+_WORKING = threading.local()
 
 
 def _setting_names(kind):
@@ -285,18 +304,19 @@ class Uncertain:
         state = getattr(self, "_state", None)
         if state is None:
             return compute()
-        key = self.__dict__.get("_settings_key")
-        if key is not None:  # within another's compute(): nothing has changed the settings since
+        working = _WORKING.__dict__.setdefault("keys", {})
+        key = working.get(id(self))
+        if key is not None:  # within another summary's compute(), which changes no setting
             return state.remember(name, key, compute)
         method = getattr(self, "name", "")
         key = (IDENTIFIED_WIDTH, CONVERGED_WIDTH, DEGENERATE, RATE_CORRELATION2,
                _frozen(INFLATION.get(method)), _frozen(PARAMETER_INFLATION.get(method)),
                tuple(_frozen(getattr(self, k, None)) for k in _setting_names(type(self))))
-        self._settings_key = key
+        working[id(self)] = key
         try:
             return state.remember(name, key, compute)
         finally:
-            self._settings_key = None
+            del working[id(self)]
 
     def _assessed(self):
         """``(health, reason)`` (:meth:`_assess`), once per state."""

@@ -8,7 +8,10 @@ overhead over 3 x 3 matrices (six eigen-decompositions and some forty small prod
 health read after a new sample).
 
 Each function takes its outputs and the scratch arrays ``work`` (``4 x p x p``) and ``vec``
-(``4 x p``) from its caller, and allocates nothing.
+(``4 x p``) from its caller, and allocates nothing. The eigen-decomposition (:func:`_scaled_eigen`)
+leaves the scaled submatrix in ``work[0]``, the eigenvectors in ``work[1]`` (``work[2]`` its
+scratch) and the kept indices, scales and eigenvalues in ``vec[0]``, ``vec[1]`` and ``vec[2]``;
+``vec[3]`` holds a kernel's own mask and ``work[3]`` :func:`data_step`'s pseudo-inverse.
 """
 
 from __future__ import annotations
@@ -40,7 +43,7 @@ def _scaled_eigen(A, keep, floor, work, vec):
         i = int(idx[a])
         for b in range(m):
             j = int(idx[b])
-            sub[a, b] = 0.5 * (A[i, j] + A[j, i]) / (scale[a] * scale[b])
+            sub[a, b] = (0.5 * A[i, j] + 0.5 * A[j, i]) / (scale[a] * scale[b])  # no overflow
     symmetric_eigen(sub, w[:m], work[1, :m, :m], work[2, :m, :m])
     return m
 
@@ -127,19 +130,26 @@ def information(cov, info, work, vec):
 def marginal(info, keep, var, vif, work, vec):
     """The marginal variances of the parameters an information matrix ``info`` holds on the kept
     indices (``keep`` non-zero), and each one's variance inflation (marginal over conditional, in
-    unit-diagonal scaling), into ``var`` and ``vif`` (their kept entries, in order)
+    unit-diagonal scaling), into ``var`` and ``vif`` (their kept entries, in index order)
     (:func:`huntcrossley.estimators.uncertainty.marginal`): inf for a parameter without
     information of its own or along a direction the information does not reach (eigenvalues up
-    to ``1e-12``, loading it by more than ``1e-6``)."""
+    to ``1e-12``, loading it by more than ``1e-6``), and for all where the kept information is not
+    finite."""
     p = info.shape[0]
     sub_keep = vec[3]
     n_kept = 0
+    finite = True
     for i in range(p):
         sub_keep[i] = 1.0 if keep[i] != 0.0 and info[i, i] > 0.0 else 0.0
         if keep[i] != 0.0:
             var[n_kept] = math.inf
             vif[n_kept] = math.inf
             n_kept += 1
+            for j in range(p):
+                if keep[j] != 0.0 and not math.isfinite(info[i, j]):
+                    finite = False
+    if not finite:  # information that is not finite determines nothing
+        return
     m = _scaled_eigen(info, sub_keep, 0.0, work, vec)
     idx, w, V = vec[0], vec[2], work[1]
     for a in range(m):
