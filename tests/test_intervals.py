@@ -251,9 +251,13 @@ def test_haddadis_tracked_bias_is_its_error_on_noise_free_data(material):
         assert lo <= x**n * (K + B * v) <= hi, (x, v, lo, hi)
 
 
-def test_the_window_force_interval_is_the_delta_method():
-    """LM's force interval: the law's gradient through ``sigma^2 (J^T J)^-1`` over its window."""
-    d, dd, f, _ = record("gel", 1)
+@pytest.mark.parametrize("material", ["gel", "silicone", "rubber"])
+def test_the_window_force_interval_is_the_delta_method(material):
+    """LM's force interval: the law's gradient through ``sigma^2 (J^T J)^-1`` over its window, on
+    materials whose information spans many decades in K, B, n units too (the silicone's and the
+    rubber's smallest eigenvalue is below 1e-13 of the largest: a pseudo-inverse cut in those units
+    dropped a direction and gave half-widths two to four times too narrow)."""
+    d, dd, f, _ = record(material, 1)
     est = make("lm")
     est.run(d, dd, f)
     count = int(est._state.views.ring[1])
@@ -263,7 +267,8 @@ def test_the_window_force_interval_is_the_delta_method():
     F = dn * (K + B * rate)
     J = np.stack([dn, dn * rate, F * ln_d], axis=1)
     cov = np.sum((h - F) ** 2) / (count - 3) * np.linalg.inv(J.T @ J)
-    x, v = 0.021, 0.03
+    *_, centre, amplitude, hz = MATERIALS[material]
+    x, v = centre + 0.1 * amplitude, amplitude * 2.0 * math.pi * hz  # within the record, at its top rate
     g = np.array([x**n, x**n * v, x**n * (K + B * v) * math.log(x)])
     lo, hi = est.force_interval(x, v)
     assert (hi - lo) / 2 == pytest.approx(quantile(0.95) * math.sqrt(g @ cov @ g), rel=1e-6)

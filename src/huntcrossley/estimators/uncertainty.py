@@ -384,7 +384,7 @@ class Uncertain:
             return None
         values, info = got[0], got[1]
         _, grad = hc_force_gradient(d, dd, *values)
-        cov = np.linalg.pinv(0.5 * (info + info.T), rcond=1e-12, hermitian=True)
+        cov = information_of(info)  # the same inversion, information to covariance (unit-diagonal scaled)
         return float(grad @ cov @ grad), float(self._state.views.resid_var[0])
 
     def force_interval(self, d, dd, level=0.95, prediction=False):
