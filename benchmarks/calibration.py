@@ -1,7 +1,7 @@
-"""The calibration study of every K, B, n estimator's intervals (huntcrossley.experiments.calibration):
-how often each 95 % interval covered the truth, over its materials and noise seeds, with the
-fraction's Wilson 95 % interval, and how often "converged" came with a truth outside the 99.9 %
-interval. Deterministic (seeded); a few minutes on two cores.
+"""The calibration study of every estimator's intervals (huntcrossley.experiments.calibration): how
+often each 95 % interval of K, B, n and of the mean force covered the truth, over its materials and
+noise seeds, with the fraction's Wilson 95 % interval, and how often "converged" came with a truth
+outside the 99.9 % interval. Deterministic (seeded); a few minutes on two cores.
 
     python benchmarks/calibration.py [--seeds 20] [--duration 5] [--methods ekf,ukf]
 """
@@ -12,8 +12,8 @@ import argparse
 
 from huntcrossley import InputError
 from huntcrossley.experiments.calibration import (
-    HC_METHODS,
     MATERIALS,
+    METHODS,
     CoveragePoint,
     coverage_rows,
     coverage_table,
@@ -25,8 +25,8 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--seeds", type=int, default=20, help="noise seeds per method and material")
     p.add_argument("--duration", type=float, default=5.0, help="seconds of record (0.1 to 600)")
-    p.add_argument("--methods", default=",".join(HC_METHODS),
-                   help="comma-separated K, B, n estimators (default: all)")
+    p.add_argument("--methods", default=",".join(METHODS),
+                   help="comma-separated estimators (default: the K, B, n ones and the force regressions)")
     a = p.parse_args(argv)
     if a.seeds < 1:
         p.error("--seeds must be at least 1")

@@ -43,8 +43,7 @@ def test_the_noise_is_as_stated_and_seeded():
 
 
 @pytest.mark.parametrize("change, message", [
-    ({"method": "chebyshev_kf"}, "method must be a K, B, n estimator"),
-    ({"method": "nosuch"}, "method must be a K, B, n estimator"),
+    ({"method": "nosuch"}, "method must be a registered estimator"),
     ({"material": "steel"}, "unknown material 'steel'"),
     ({"seed": -1}, "seed must be a non-negative whole number"),
     ({"seed": True}, "seed must be a non-negative whole number"),
@@ -179,3 +178,41 @@ def test_a_coverage_sweep_whose_batches_differ_in_what_was_identified_loads(tmp_
             assert got[k]["z_rms"] is None
         else:
             assert got[k]["z_rms"] == pytest.approx(want[k]["z_rms"], rel=1e-12)
+
+
+def test_the_force_point_is_on_the_motion_and_its_force_the_laws():
+    """The point F is judged at: on the record's motion (depth and rate on its ellipse), the law's
+    force there, drawn from the seed apart from the record's noise (phases spread over the cycle)."""
+    phases = []
+    for material, (K, B, n, centre, amplitude, hz) in MATERIALS.items():
+        for seed in range(20):
+            x, v, F = CoveragePoint(material=material, seed=seed).force_point()
+            s, c = (x - centre) / amplitude, v / (amplitude * 2 * np.pi * hz)
+            assert s * s + c * c == pytest.approx(1.0, rel=1e-12)
+            assert F == pytest.approx(x**n * (K + B * v), rel=1e-14)
+            phases.append(math.atan2(s, c))
+    assert CoveragePoint(seed=3).force_point() == CoveragePoint(seed=3).force_point()
+    # 80 phases uniform on the circle: each quarter holds 20 +- 4 (one sd), all four at least 8
+    counts = np.histogram(phases, bins=4, range=(-np.pi, np.pi))[0]
+    assert counts.min() >= 8
+
+
+def test_a_regression_is_judged_on_its_force_alone():
+    """A force regression (no K, B, n intervals) runs as a point: K, B, n unidentified, F judged;
+    the table says it has no K, B, n of its own rather than "not identified"."""
+    from huntcrossley.experiments.calibration import format_coverage
+
+    point = CoveragePoint(method="chebyshev_kf", material="silicone", seed=0)
+    row = point.run()
+    assert not any(row[f"{k}_identified"] for k in "KBn")
+    lo, hi = row["F_lo"], row["F_hi"]
+    assert row["F_identified"] and lo < hi and row["F_covered"] == (lo <= row["F_true"] <= hi)
+    assert row["F_true"] == point.force_point()[2]
+    lm = CoveragePoint(method="lm", material="silicone", seed=0).run()
+    table = coverage_table([row, lm])
+    assert table["chebyshev_kf"]["identifies"] is False and table["lm"]["identifies"] is True
+    assert (table["chebyshev_kf"]["F"]["identified"], table["chebyshev_kf"]["F"]["covered"]) == (
+        1, int(row["F_covered"]))
+    text = format_coverage(table)
+    line = next(ln for ln in text.splitlines() if ln.startswith("chebyshev_kf"))
+    assert "no K, B, n of its own" in line and "not identified" not in line

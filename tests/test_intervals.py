@@ -175,8 +175,9 @@ def test_a_rate_that_swings_past_zero_is_not_called_constant(name, press):
 
 
 def test_the_rls_force_interval_is_least_squares():
-    """Chebyshev RLS without forgetting, from a vague prior: its force variance is the least
-    squares' ``phi^T (A^T A)^-1 phi`` times the residual variance it estimated."""
+    """Chebyshev RLS without forgetting, from a vague prior: its estimate's force variance is the
+    least squares' ``phi^T (A^T A)^-1 phi`` times the residual variance it estimated (no model
+    error is significant here); the interval it gives holds that one (and the next terms')."""
     d, dd, f, _ = record("silicone", 0)
     est = make("chebyshev_rls", forgetting=1.0, L_delta=0.02, p0=1e12)
     est.run(d, dd, f)
@@ -185,15 +186,18 @@ def test_the_rls_force_interval_is_least_squares():
     np.testing.assert_allclose(est.theta, theta, rtol=1e-5, atol=1e-6 * np.abs(theta).max())
     sigma2 = float(est._state.views.resid_var[0])
     inv = np.linalg.inv(A.T @ A)
+    assert est.model_error == 0.0
     for x, v in [(0.004, 0.01), (0.006, -0.02), (0.003, 0.0)]:
         phi = est.basis.regressor(np.array([x]), np.array([v]))[0]
-        half = quantile(0.95) * math.sqrt(sigma2 * phi @ inv @ phi)
+        var, noise = est._force_variance(x, v)
+        assert var == pytest.approx(sigma2 * phi @ inv @ phi, rel=2e-4)
+        assert noise == sigma2
+        half = quantile(0.95) * math.sqrt(var)
         lo, hi = est.force_interval(x, v)
-        assert (hi - lo) / 2 == pytest.approx(half, rel=1e-4)
-        assert (lo + hi) / 2 == pytest.approx(est.predict_force(x, v), rel=1e-12)
+        centre = est.predict_force(x, v)
+        assert lo <= centre - half * (1 - 1e-12) and centre + half * (1 - 1e-12) <= hi
         plo, phi_ = est.force_interval(x, v, prediction=True)
-        assert (phi_ - plo) / 2 == pytest.approx(quantile(0.95) * math.sqrt(
-            sigma2 * (1 + phi @ inv @ phi)), rel=1e-4)
+        assert plo <= centre - quantile(0.95) * math.sqrt(var + noise) * (1 - 1e-12)
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -286,6 +290,139 @@ def test_the_regressions_have_force_intervals_and_no_hc_intervals(name):
     lo, hi = est.force_interval(0.005, 0.01)
     assert lo < est.predict_force(0.005, 0.01) < hi
     assert est.force_interval(-0.001, 0.0) == (0.0, 0.0)
+
+
+def _misfit_by_numpy(est, d, dd, f):
+    """The model error's two mean squares and N_eff recomputed here: the residuals of the final
+    estimate over every sample (all used), forgotten with memory ``MISFIT_MEMORY``."""
+    from huntcrossley.estimators.model_error import MISFIT_MEMORY
+
+    A, y = est._design(d, dd, f)
+    e = y - A @ est.theta
+    w = (1.0 - 1.0 / MISFIT_MEMORY) ** np.arange(e.size)[::-1]
+    mean_e2 = np.sum(w * e**2) / w.sum()
+    mean_de2 = np.sum(w[1:] * np.diff(e) ** 2) / w[1:].sum()
+    return mean_e2, mean_de2, w.sum() ** 2 / np.sum(w**2)
+
+
+@pytest.mark.parametrize("material", ["gel", "silicone", "rubber"])
+def test_the_model_error_is_the_residuals_part_beyond_the_noise(material):
+    """Quad Poly's regressor only approximates ``d^n``: its model error is the residuals' mean
+    square less half that of their differences (recomputed here), and that is, within a fifth,
+    the mean square of the estimate's error against the noise-free law."""
+    d, dd, f, (K, B, n) = record(material, 4)
+    est = make("quadpoly")
+    est.run(d, dd, f)
+    assert est.counts["used"] == d.size
+    mean_e2, mean_de2, _ = _misfit_by_numpy(est, d, dd, f)
+    assert est.model_error ** 2 == pytest.approx(mean_e2 - mean_de2 / 2, rel=1e-6)
+    A, _ = est._design(d, dd, f)
+    w = (1.0 - 1.0 / 1000) ** np.arange(d.size)[::-1]
+    law = d**n * (K + B * dd)  # the law at the depths and rates the regression was given
+    assert est.model_error ** 2 == pytest.approx(np.sum(w * (law - A @ est.theta) ** 2) / w.sum(),
+                                                 rel=0.2)
+
+
+def test_the_model_error_is_zero_where_the_regressor_holds_the_law():
+    """``F = d^2 (K + B dd)`` is in Quad Poly's span: over 20 noise seeds its model error is
+    significant in at most one (three standard deviations: about one in 700 by chance), and its
+    estimate's force variance is then the regression's alone."""
+    K, B, n = 2e4, 800.0, 2.0
+    t = np.arange(5000) * 1e-3
+    w = 2 * np.pi * 1.5
+    d0 = 0.005 + 0.003 * np.sin(w * t)
+    dd0 = 0.003 * w * np.cos(w * t)
+    f0 = d0**n * (K + B * dd0)
+    nonzero = 0
+    for seed in range(20):
+        f = f0 + 0.01 * f0.max() * np.random.default_rng(seed).standard_normal(t.size)
+        est = make("quadpoly")
+        est.run(d0, dd0, f)
+        nonzero += est.model_error > 0.0
+        if est.model_error == 0.0:
+            mean_e2, mean_de2, n_eff = _misfit_by_numpy(est, d0, dd0, f)
+            assert mean_e2 - mean_de2 / 2 <= 3.0 * (mean_de2 / 2) / math.sqrt(n_eff) * (1 + 1e-9)
+            cov = est._theta_covariance()
+            phi = est._design(np.array([0.006]), np.array([0.01]), np.array([1.0]))[0][0]
+            assert est._force_variance(0.006, 0.01)[0] == pytest.approx(phi @ cov @ phi, rel=1e-12)
+    assert nonzero <= 1
+
+
+@pytest.mark.parametrize("name", ["quadpoly", "chebyshev_rls", "chebyshev_kf"])
+@pytest.mark.parametrize("material", ["damped-gel", "silicone", "rubber"])
+def test_the_regressions_force_intervals_cover_the_law(name, material):
+    """The mean force's 95 % interval covers the law's force over a cycle, the ends of the depths
+    visited included, in at least 90 % of 80 points (10 seeds, 8 phases). Quad Poly's quadratic
+    misses ``d^n`` by about 1 % of the force: without its model error in the interval it covered
+    none of them. Three Chebyshev terms miss it by a fifth of the noise at the ends, two to four
+    times their own half-width there: without the next terms' interval they covered 55 to 70 %."""
+    K, B, n, centre, amplitude, hz = MATERIALS[material]
+    covered = 0
+    for seed in range(SEEDS):
+        d, dd, f, _ = record(material, seed)
+        est = make(name)
+        est.run(d, dd, f)
+        for phase in np.linspace(-0.5 * np.pi, 1.5 * np.pi, 9)[:-1]:
+            x = centre + amplitude * math.sin(phase)
+            v = amplitude * 2 * math.pi * hz * math.cos(phase)
+            lo, hi = est.force_interval(x, v)
+            assert lo <= est.predict_force(x, v) <= hi
+            covered += lo <= x**n * (K + B * v) <= hi
+    assert covered >= 0.9 * 8 * SEEDS
+
+
+@pytest.mark.parametrize("name", ["quadpoly", "chebyshev_kf"])
+def test_the_next_terms_interval_is_weighted_least_squares(name):
+    """The interval of the regression with the next two terms, recomputed here: numpy's weighted
+    least squares of the force on ``[phi, psi]`` over the record (every sample used), the
+    weights those of the misfit sums' memory, the variance ``s^2 x^T (A^T W A)^-1 x`` times
+    ``sum w^2 / sum w`` with ``s^2`` on ``N_eff - p - 2`` degrees of freedom."""
+    from huntcrossley.estimators.model_error import MISFIT_MEMORY, next_terms_interval
+
+    d, dd, f, _ = record("silicone", 6)
+    est = make(name)
+    est.run(d, dd, f)
+    assert est.counts["used"] == d.size
+    A, y = est._design(d, dd, f)
+    Z = np.hstack([A, np.stack([est._next_terms(a, b) for a, b in zip(d, dd, strict=True)])])
+    w = (1.0 - 1.0 / MISFIT_MEMORY) ** np.arange(d.size)[::-1]
+    sw = np.sqrt(w)
+    theta, *_ = np.linalg.lstsq(Z * sw[:, None], y * sw, rcond=None)
+    n_eff = w.sum() ** 2 / np.sum(w**2)
+    s2 = np.sum(w * (y - Z @ theta) ** 2) / w.sum() * n_eff / (n_eff - Z.shape[1])
+    inverse = np.linalg.inv((Z.T * w) @ Z)
+    for x, v in [(0.002, 0.02), (0.005, -0.01), (0.008, 0.0)]:
+        zq = np.concatenate([est._design_row(x, v), est._next_terms(x, v)])
+        sd = math.sqrt(s2 * zq @ inverse @ zq * np.sum(w**2) / w.sum())
+        lo, hi = next_terms_interval(est._state.views, est._design_row(x, v), est._next_terms(x, v),
+                                     quantile(0.95))
+        assert (lo + hi) / 2 == pytest.approx(zq @ theta, rel=1e-7)
+        assert (hi - lo) / 2 == pytest.approx(quantile(0.95) * sd, rel=1e-5)
+        plo, phi_ = next_terms_interval(est._state.views, est._design_row(x, v), est._next_terms(x, v),
+                                        quantile(0.95), prediction=True)
+        assert (phi_ - plo) / 2 == pytest.approx(quantile(0.95) * math.sqrt(sd**2 + s2), rel=1e-5)
+        wide = est.force_interval(x, v)
+        assert wide[0] <= lo and hi <= wide[1]
+
+
+def test_a_wider_chebyshev_basis_starts_the_model_error_afresh():
+    """The misfit sums are of the regressor in its basis: a deeper sample that widens the basis
+    starts them again, so they count the samples since (forgotten) and no older one."""
+    from huntcrossley.estimators.model_error import MISFIT_MEMORY, W_SUM
+
+    d, dd, f, _ = record("silicone", 5)
+    est = make("chebyshev_kf")
+    est.run(d[:2000], dd[:2000], f[:2000])
+    before, n_delta = est.counts["used"], est.basis.n_delta
+    deeper = np.full(300, 1.5 * d.max())
+    est.run(deeper, np.zeros(300), deeper**1.3 * 2e4)  # the law there, at rest
+    assert est.basis.n_delta < n_delta
+    used = est.counts["used"] - before
+    assert used >= 250
+    lam = 1.0 - 1.0 / MISFIT_MEMORY
+    since = (1 - lam**used) / (1 - lam)  # the samples used since the first deeper one widened it
+    assert est._state.views.mis_s[W_SUM] == pytest.approx(since, rel=1e-12)
+    assert make("haddadi").model_error is None
 
 
 def test_the_threshold_and_level_are_settable(monkeypatch):

@@ -443,18 +443,20 @@ def test_a_failed_experiment_makes_the_run_incomplete(tmp_path, monkeypatch):
 
 
 def test_the_calibration_section_counts_every_run(quick_run):
-    """The quick report's calibration: every K, B, n estimator on the four materials over three
-    seeds, each count a whole number of runs, each fraction the count's and inside its Wilson
-    interval; the caption quotes the table's own totals."""
-    from huntcrossley.experiments.calibration import HC_METHODS, MATERIALS
+    """The quick report's calibration: every K, B, n estimator and force regression on the four
+    materials over three seeds, each count a whole number of runs, each fraction the count's and
+    inside its Wilson interval; the caption quotes the table's own totals."""
+    from huntcrossley.experiments.calibration import MATERIALS, METHODS
 
     out, _ = quick_run
     numbers = json.loads((out / "results.json").read_text())["coverage"]["numbers"]
-    assert numbers["seeds"] == 3 and list(numbers["table"]) == list(HC_METHODS)
+    assert numbers["seeds"] == 3 and list(numbers["table"]) == list(METHODS)
     for entry in numbers["table"].values():
         assert entry["runs"] == 3 * len(MATERIALS) and entry["failed"] == 0
         assert 0 <= entry["converged_wrong"] <= entry["converged"] <= entry["runs"]
-        for k in ("K", "B", "n"):
+        if not entry["identifies"]:  # a force regression: judged on F in every run
+            assert entry["F"]["identified"] == entry["runs"] and entry["K"]["identified"] == 0
+        for k in ("K", "B", "n", "F"):
             c = entry[k]
             assert 0 <= c["covered"] <= c["identified"] <= entry["runs"]
             if c["identified"]:
@@ -462,6 +464,6 @@ def test_the_calibration_section_counts_every_run(quick_run):
                 assert c["fraction"] == pytest.approx(c["covered"] / c["identified"])
                 assert lo <= c["fraction"] <= hi
     page = (out / "report.html").read_text()
-    wrong = sum(e["converged_wrong"] for e in numbers["table"].values())
-    converged = sum(e["converged"] for e in numbers["table"].values())
+    wrong = sum(e["converged_wrong"] for e in numbers["table"].values() if e["identifies"])
+    converged = sum(e["converged"] for e in numbers["table"].values() if e["identifies"])
     assert f"in {wrong} of {converged} converged runs" in page

@@ -30,6 +30,7 @@ import numpy as np
 from huntcrossley._compile import helper, loop, occasional
 from huntcrossley.estimators._base import register
 from huntcrossley.estimators.loops import linear_kernels
+from huntcrossley.estimators.model_error import reset_misfit
 from huntcrossley.estimators.regression import (
     CHEBYSHEV,
     LinearRegression,
@@ -64,7 +65,7 @@ def widen_range(s, n_delta_new, p):
     """Change the Chebyshev basis to ``N_d' = n_delta_new`` (a wider range) and carry theta, P and
     the checkpoint over exactly: ``sum c_i T_i(N_d d - 1) = sum c'_j T_j(N_d' d - 1)`` for every d,
     the new coefficients found by interpolation at the m Chebyshev nodes of the new range (exact,
-    the model being a polynomial of degree m - 1 in d)."""
+    the model being a polynomial of degree m - 1 in d). The model error's sums start afresh."""
     m = p // 2
     ratio = s.n_delta[0] / n_delta_new  # x = ratio (x' + 1) - 1
     for j in range(m):
@@ -100,6 +101,7 @@ def widen_range(s, n_delta_new, p):
             s.P[i, j] = acc
             s.P[j, i] = acc
     s.n_delta[0] = n_delta_new
+    reset_misfit(s, p)  # its sums are in the old basis
 
 
 
@@ -123,7 +125,11 @@ def _learn(s, g, d, dd, force, p):
     ``phi^T theta``, then the engine's correction with ``r`` times the squared RMS force."""
     if g.fixed_range == 0.0 and d * s.n_delta[0] > 2.0:
         widen_range(s, 2.0 / (WIDEN * d), s.theta.shape[0])  # a run-time p: one compile for all
-    fill_regressor(s.phi, d, dd, s.n_delta[0], p // 2)
+    m = p // 2
+    fill_regressor(s.phi, d, dd, s.n_delta[0], m)
+    xb = s.n_delta[0] * d - 1.0  # the next terms T_m, dd T_m, for the model error's interval
+    s.psi[0] = xb if m == 1 else 2.0 * xb * s.phi[m - 1] - s.phi[m - 2]
+    s.psi[1] = s.psi[0] * dd
     predicted = linear_prediction(s.phi, s.theta, p)
     return correct_force(s, g, force, d, force, p), predicted
 
@@ -180,6 +186,12 @@ class _ChebyshevEstimator(LinearRegression):
 
     def _design(self, d, dd, force):
         return self.basis.regressor(d, dd), force
+
+    def _next_terms(self, d, dd):
+        from numpy.polynomial import chebyshev
+
+        t = chebyshev.chebval(self.basis.n_delta * d - 1.0, [0.0] * self.basis.terms + [1.0])
+        return np.array([t, t * dd])
 
     def regressor_family(self, d, dd):
         """A design matrix spanning this method's regressor family over samples ``d``, ``dd``: the

@@ -447,6 +447,7 @@ class Haddadi(LinearRegression):
     _kind = HADDADI
     _kernels = _KERNELS
     _theta_max = 50.0  # |ln K|, |n| and |B/K| times the RMS rate: keeps e^theta0 and d^n representable
+    _model_error = False  # its misfit is the linearisation's, carried in its intervals' bias
 
     def __init__(self, *, forgetting=0.999, p0=10.0, theta0=(0.0, 0.0, 1.0), d_min=0.05, f_min=1e-3,
                  z_max=0.2, r=1e-4, strict=False):

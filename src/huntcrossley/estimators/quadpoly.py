@@ -116,6 +116,8 @@ def _learn(s, g, d, dd, force, p):
     """One screened sample: the regressor, the prediction ``phi^T theta``, then the engine's
     correction with the measurement variance ``r`` times the squared RMS force."""
     y = quadpoly_regressor(s.phi, d, dd, force)
+    s.psi[0] = d * d * d  # the next terms, for the model error's interval
+    s.psi[1] = d * d * d * dd
     predicted = linear_prediction(s.phi, s.theta, p)
     return correct_force(s, g, y, d, force, p), predicted
 
@@ -200,6 +202,9 @@ class QuadPoly(LinearRegression):
 
     def _design(self, d, dd, force):
         return np.stack([d, d * d, d * dd, d * d * dd], axis=1), force
+
+    def _next_terms(self, d, dd):
+        return np.array([d**3, d**3 * dd])
 
     def regressor_family(self, d, dd):
         """A design matrix spanning this method's regressor family ``[d, d^2, d dd, d^2 dd]`` over

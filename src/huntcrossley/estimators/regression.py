@@ -47,6 +47,12 @@ from huntcrossley._state import Layout, StateField, symmetric_positive_definite
 from huntcrossley._validate import finite_array, in_unit_interval, nonnegative, positive
 from huntcrossley.estimators import policy, uncertainty
 from huntcrossley.estimators._base import Estimator, ThetaField
+from huntcrossley.estimators.model_error import (
+    learn_misfit,
+    model_error_variance,
+    next_terms_interval,
+    reset_misfit,
+)
 from huntcrossley.model.vector import PARAM_MAX
 
 #: the methods' codes, stored in the state's settings (``kind``)
@@ -76,9 +82,10 @@ LINEAR_STATE = Layout(
     ready=(1,),
     boot=(3, BOOTSTRAP), boot_n=(1,), depth_stats=(5,), partial=(1,), full_theta=("p",),
     full_P=("p", "p"), rate_sums=(5,), err_cov=("p", "p"), err_prior=("p", "p"), err_bias=("p",),
-    err_moments=(MISFIT_ORDER - 1, "p"), **_GUARD,
-    phi=("p",), work=(2, "p"), A=("p", "p"), tmp=("p", "p"), ln_boot=(BOOTSTRAP,),
-    bookkeeping=_GUARD_BOOK, scratch=("phi", "work", "A", "tmp", "ln_boot"),
+    err_moments=(MISFIT_ORDER - 1, "p"), mis_A=("p", "p"), mis_D=("p", "p"), mis_b=(2, "p"),
+    mis_c=(2, "p"), mis_q=(5,), mis_prev=("p",), mis_s=(7,), **_GUARD,
+    phi=("p",), psi=(2,), work=(2, "p"), A=("p", "p"), tmp=("p", "p"), ln_boot=(BOOTSTRAP,),
+    bookkeeping=_GUARD_BOOK, scratch=("phi", "psi", "work", "A", "tmp", "ln_boot"),
     settings=("kind", "forgetting", "q", "r", "p0", "fixed_range", "d_min", "f_min", "z_max"),
 )
 unpack_linear = LINEAR_STATE.unpack
@@ -194,6 +201,7 @@ def start_prior(s, p):
     """The prior covariance ``P = diag(P0)`` (the method has set ``P0``, ``p0`` times the square
     of each entry's natural scale), the prior's part of the error covariance Haddadi tracks too,
     the rest of it and its bias 0; the estimator is ready."""
+    reset_misfit(s, p)
     for i in range(p):
         s.err_bias[i] = 0.0
         for j in range(MISFIT_ORDER - 1):
@@ -253,7 +261,12 @@ def correct_force(s, g, y, d, force, p):
     its measurement variance ``r`` and its smallest error variance relative to the squared RMS
     force; returns the status."""
     floor2 = 1e-12 * max(s.force_var[0], s.scales[F_SCALE] ** 2)
-    return correct(s, g, y, floor2, g.r * s.scales[F_SCALE] ** 2, d, force, p)[0]
+    status, changed, _ = correct(s, g, y, floor2, g.r * s.scales[F_SCALE] ** 2, d, force, p)
+    if status == policy.USED:
+        if changed:  # the data before the change say nothing of the new material's model error
+            reset_misfit(s, p)
+        learn_misfit(s, y, p)
+    return status
 
 
 @helper
@@ -374,14 +387,59 @@ class LinearRegression(Estimator):
         (:data:`~huntcrossley.estimators.uncertainty.INFLATION`)."""
         return uncertainty.INFLATION.get(self.name, 1.0)
 
+    #: whether the force interval holds the regression's model error
+    #: (:mod:`~huntcrossley.estimators.model_error`): the force regressions', whose regressor only
+    #: approximates the law (not Haddadi's)
+    _model_error = True
+
     def _force_variance(self, d, dd):
-        """``phi^T C phi`` of the regression at ``(d, dd)`` (C: :meth:`_theta_covariance`) and the
-        estimated noise variance."""
+        """``phi^T C phi`` of the regression at ``(d, dd)`` (C: :meth:`_theta_covariance`) plus
+        its model error (:func:`model_error_variance`), and the estimated noise variance."""
         cov = self._theta_covariance()
         if cov is None:
             return None
-        phi = self._design(np.array([d]), np.array([dd]), np.array([1.0]))[0][0]
-        return float(phi @ cov @ phi), float(self._state.views.resid_var[0])
+        phi = self._design_row(d, dd)
+        misfit = model_error_variance(self._state.views) if self._model_error else 0.0
+        return float(phi @ cov @ phi) + misfit, float(self._state.views.resid_var[0])
+
+    def force_interval(self, d, dd, level=0.95, prediction=False):
+        """``(lo, hi)``: the ``level`` interval of the mean force at ``(d, dd)`` (with
+        ``prediction``, of a measured force), as for every estimator, with the regression's model
+        error in it, for the force regressions (not Haddadi):
+
+        - its variance holds the model error's mean square (:attr:`model_error`);
+        - it is widened to hold the interval the regression with the method's next two
+          regressors (``_next_terms``: Chebyshev's ``T_m``, ``dd T_m``; Quad Poly's ``d^3``,
+          ``d^3 dd``) gives there, fitted by least squares over the samples the model error's
+          sums remember (:func:`next_terms_interval`). A polynomial's misfit is largest at the
+          ends of the depths visited and follows its first neglected term, which the mean square
+          cannot tell from noise where it is below the noise's resolution but above the
+          estimate's own uncertainty.
+
+        None without an estimate; ``(0, 0)`` out of contact.
+        """
+        got = super().force_interval(d, dd, level, prediction)
+        if got is None or not self._model_error or not float(d) > 0.0:
+            return got
+        wider = next_terms_interval(self._state.views, self._design_row(float(d), float(dd)),
+                                    self._next_terms(float(d), float(dd)), uncertainty.quantile(level),
+                                    prediction)
+        return got if wider is None else (min(got[0], wider[0]), max(got[1], wider[1]))
+
+    def _design_row(self, d, dd):
+        return self._design(np.array([d]), np.array([dd]), np.array([1.0]))[0][0]
+
+    def _next_terms(self, d, dd):
+        """The method's next two regressors at ``(d, dd)`` (``s.psi`` in its kernel)."""
+        raise NotImplementedError
+
+    @property
+    def model_error(self):
+        """The RMS of the regression's model error at its current estimate (N; the part of its
+        residuals the noise does not explain, :func:`model_error_variance`), 0 where it is not
+        significant: it is added to :meth:`force_interval`'s variance. None for a method that
+        does not measure it (Haddadi's, whose regression is of ln F and its misfit its own)."""
+        return math.sqrt(model_error_variance(self._state.views)) if self._model_error else None
 
     def _design(self, d, dd, force):
         """The regression ``y ~ A theta`` of this method over a record (for the fixed fit)."""

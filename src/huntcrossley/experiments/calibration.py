@@ -5,9 +5,12 @@ One :class:`CoveragePoint` is one estimator on one seeded record: a sinusoidal i
 of :data:`MATERIALS` at 1 kHz, with white Gaussian noise on the force (a fraction of its peak), the
 depth and the rate. Its row says, per parameter, whether the estimator marked it identified,
 whether its 95 % interval covered the truth, and whether the truth lay outside its 99.9 % interval;
-:func:`coverage_table` gathers rows into the fraction covered per estimator and parameter, each
-with its binomial 95 % interval. It is the sweep experiment ``coverage``
-(``examples/coverage.toml``) and a section of the reproduction report.
+and, as a fourth quantity ``F``, whether the 95 % interval of the mean force it predicts
+(``force_interval``) covered the law's force at one point of the motion, drawn from the seed
+(:meth:`CoveragePoint.force_point`). The force regressions (:data:`FORCE_METHODS`), which estimate
+no K, B, n, are judged on ``F`` alone. :func:`coverage_table` gathers rows into the fraction
+covered per estimator and quantity, each with its binomial 95 % interval. It is the sweep
+experiment ``coverage`` (``examples/coverage.toml``) and a section of the reproduction report.
 
 Where an estimator leaves B unidentified, K's interval is of ``K + B v`` at the rate ``v`` it
 weighed (K absorbs B times the rate): that is the truth it is judged against.
@@ -27,11 +30,16 @@ import numpy as np
 
 from huntcrossley._validate import MAX_INT, InputError, nonnegative, positive
 
-__all__ = ["HC_METHODS", "MATERIALS", "CoveragePoint", "chance_range", "coverage_rows", "coverage_table",
-           "format_coverage", "interval_truth", "standardised_error", "z_rms_text"]
+__all__ = ["FORCE_METHODS", "HC_METHODS", "MATERIALS", "METHODS", "CoveragePoint", "chance_range",
+           "coverage_rows", "coverage_table", "format_coverage", "interval_truth", "standardised_error",
+           "z_rms_text"]
 
 #: the K, B, n estimators whose intervals the study judges
 HC_METHODS = ("haddadi", "gradient_descent", "lm", "ekf", "ukf", "bayes")
+#: the force regressions, judged on their force intervals alone (they estimate no K, B, n)
+FORCE_METHODS = ("quadpoly", "chebyshev_rls", "chebyshev_kf")
+#: every method the study judges
+METHODS = HC_METHODS + FORCE_METHODS
 
 #: name -> (K, B, n, centre depth (m), amplitude (m), frequency (Hz)): a soft gel, a damped gel
 #: (damping about a fifth of the force), a silicone (0.2 %), a stiff rubber
@@ -41,6 +49,8 @@ MATERIALS = {"gel": (40.0, 8.0, 1.2, 0.02, 0.01, 1.5),
              "rubber": (4e5, 6e3, 1.5, 0.002, 0.001, 1.5)}
 
 PARAMETERS = ("K", "B", "n")
+#: the parameters and the mean force at the point :meth:`CoveragePoint.force_point` draws
+QUANTITIES = (*PARAMETERS, "F")
 
 
 @dataclass(frozen=True)
@@ -50,7 +60,7 @@ class CoveragePoint:
     Attributes
     ----------
     method : str
-        A registered K, B, n estimator.
+        A registered estimator (one without K, B, n of its own is judged on its force alone).
     material : str
         A name in :data:`MATERIALS`.
     seed : int
@@ -74,9 +84,8 @@ class CoveragePoint:
     def __post_init__(self):
         from huntcrossley.estimators import ESTIMATORS
 
-        if self.method not in ESTIMATORS or not ESTIMATORS[self.method].estimates_hc:
-            names = [n for n, c in ESTIMATORS.items() if c.estimates_hc]
-            raise InputError(f"method must be a K, B, n estimator ({', '.join(names)}), "
+        if self.method not in ESTIMATORS:
+            raise InputError(f"method must be a registered estimator ({', '.join(ESTIMATORS)}), "
                              f"got {self.method!r}")
         if self.material not in MATERIALS:
             raise InputError(f"unknown material {self.material!r}; materials are "
@@ -110,6 +119,17 @@ class CoveragePoint:
                 dd + self.noise_velocity * rng.standard_normal(t.size),
                 f + self.noise_force * np.abs(f).max() * rng.standard_normal(t.size), (K, B, n))
 
+    def force_point(self):
+        """``(d, dd, force)``: the point of the motion at which the mean force's interval is
+        judged, at a phase drawn uniformly from the seed (apart from the record's noise), and the
+        law's force there."""
+        K, B, n, centre, amplitude, hz = MATERIALS[self.material]
+        rng = np.random.default_rng((self.seed, list(MATERIALS).index(self.material), 1))
+        phase = rng.uniform(0.0, 2.0 * np.pi)
+        d = centre + amplitude * math.sin(phase)
+        dd = amplitude * 2.0 * np.pi * hz * math.cos(phase)
+        return d, dd, d**n * (K + B * dd)
+
     def run(self):
         """Run the estimator over the record; its row (see the module docstring)."""
         from huntcrossley.estimators import make
@@ -117,6 +137,8 @@ class CoveragePoint:
         d, dd, f, truth = self.record()
         est = make(self.method)
         est.run(d, dd, f)
+        xq, vq, fq = self.force_point()
+        f95 = est.force_interval(xq, vq, 0.95)
         i95, i999 = est.interval(0.95), est.interval(0.999)
         target = interval_truth(est, i95, truth)
         row = {"method": self.method, "material": self.material, "health": est.health,
@@ -133,6 +155,10 @@ class CoveragePoint:
             row[f"{k}_outside_999"] = bool(out) if i999[k] is not None else None
             outside |= out
         row["converged_wrong"] = est.health == "converged" and bool(outside)
+        lo, hi = f95 if f95 is not None else (None, None)
+        row.update({"F_true": fq, "F_identified": f95 is not None, "F_lo": lo, "F_hi": hi,
+                    "F_covered": None if lo is None else bool(lo <= fq <= hi),
+                    "F_z": None if lo is None else standardised_error(lo, hi, fq)})
         return row
 
 
@@ -159,7 +185,7 @@ def interval_truth(est, interval, truth):
     return target
 
 
-def coverage_rows(methods=HC_METHODS, materials=tuple(MATERIALS), seeds=10, **settings):
+def coverage_rows(methods=METHODS, materials=tuple(MATERIALS), seeds=10, **settings):
     """The study's rows: every method on every material for seeds ``0 .. seeds - 1``."""
     return [CoveragePoint(method=m, material=mat, seed=s, **settings).run()
             for m in methods for mat in materials for s in range(seeds)]
@@ -176,32 +202,39 @@ def _binomial_interval(hits, count, level=0.95):
 
 
 def coverage_table(rows):
-    """Per method and parameter: runs, identified, covered (95 % interval), the fraction covered
-    with its Wilson 95 % interval (None where nothing was identified) and the RMS of the
-    :func:`standardised_error` (``z_rms``); per method: runs ended
+    """Per method and quantity (K, B, n and the mean force F): runs, identified (for F: with a
+    force interval), covered (95 % interval), the fraction covered with its Wilson 95 % interval
+    (None where nothing was identified) and the RMS of the :func:`standardised_error`
+    (``z_rms``); per method: whether it reports intervals of K, B, n (``identifies``), runs ended
     ``"converged"`` and of those, how many with a truth outside the 99.9 % interval.
 
-    Rows with an ``error`` (a sweep point that failed) are counted in ``failed`` only.
+    Rows with an ``error`` (a sweep point that failed) are counted in ``failed`` only; rows
+    without F (stored before it was judged) leave its cell empty.
     """
+    from huntcrossley.estimators import ESTIMATORS
+
     table = {}
     for row in rows:
-        entry = table.setdefault(row["method"], {"runs": 0, "failed": 0, "converged": 0,
-                                                 "converged_wrong": 0,
-                                                 **{k: {"identified": 0, "covered": 0, "z": []}
-                                                    for k in PARAMETERS}})
+        method = row["method"]
+        entry = table.setdefault(method, {"runs": 0, "failed": 0, "converged": 0,
+                                          "converged_wrong": 0,
+                                          "identifies": method not in ESTIMATORS
+                                          or bool(ESTIMATORS[method].identifies),
+                                          **{k: {"identified": 0, "covered": 0, "z": []}
+                                             for k in QUANTITIES}})
         if _given(row.get("error")):
             entry["failed"] += 1
             continue
         entry["runs"] += 1
         entry["converged"] += row["health"] == "converged"
         entry["converged_wrong"] += _given(row["converged_wrong"])
-        for k in PARAMETERS:
-            entry[k]["identified"] += _given(row[f"{k}_identified"])
-            entry[k]["covered"] += _given(row[f"{k}_covered"])
+        for k in QUANTITIES:
+            entry[k]["identified"] += _given(row.get(f"{k}_identified"))
+            entry[k]["covered"] += _given(row.get(f"{k}_covered"))
             if _given(row.get(f"{k}_z"), numbers=True):
                 entry[k]["z"].append(float(row[f"{k}_z"]))
     for entry in table.values():
-        for k in PARAMETERS:
+        for k in QUANTITIES:
             c = entry[k]
             c["fraction"] = c["covered"] / c["identified"] if c["identified"] else None
             c["fraction_interval"] = _binomial_interval(c["covered"], c["identified"])
@@ -243,8 +276,9 @@ def _given(value, numbers=False):
 
 
 def format_coverage(table):
-    """:func:`coverage_table` as text: per method, each parameter's covered / identified and the
-    fraction with its Wilson 95 % interval, and how often ``"converged"`` was wrong."""
+    """:func:`coverage_table` as text: per K, B, n method, each parameter's covered / identified
+    and the fraction with its Wilson 95 % interval, and how often ``"converged"`` was wrong; the
+    same for every method's mean force; then the RMS standardised errors."""
 
     def cell(c):
         if c["fraction"] is None:
@@ -252,15 +286,20 @@ def format_coverage(table):
         lo, hi = c["fraction_interval"]
         return f"{c['covered']}/{c['identified']} {100 * c['fraction']:.0f}% [{100 * lo:.0f}-{100 * hi:.0f}]"
 
+    def z_cell(e, k):
+        return z_rms_text(e[k]) if e["identifies"] or k == "F" else "no K, B, n"
+
     lines = [f"{'method':17s}{'K covered':>22s}{'B covered':>22s}{'n covered':>22s}"
-             f"{'converged (wrong)':>19s}"]
+             f"{'converged (wrong)':>19s}{'F covered':>22s}"]
     for m, e in table.items():
-        lines.append(f"{m:17s}" + "".join(f"{cell(e[k]):>22s}" for k in PARAMETERS)
-                     + f"{e['converged']:>13d} ({e['converged_wrong']})")
+        hc = ("".join(f"{cell(e[k]):>22s}" for k in PARAMETERS)
+              + f"{e['converged']:>13d} ({e['converged_wrong']})" if e["identifies"]
+              else f"{'no K, B, n of its own':>66s}{e['converged']:>13d} ({e['converged_wrong']})")
+        lines.append(f"{m:17s}" + hc + f"{cell(e['F']):>22s}")
     lines.append("RMS of (centre - truth) / sd, sd = half-width / 1.96 (1: intervals of the right "
                  "width; below 1 too wide, above too narrow), and in brackets the range 95 % of "
                  "such RMSs over as many runs fall in where the widths are right")
-    lines.append(f"{'method':17s}" + "".join(f"{k:>19s}" for k in PARAMETERS))
+    lines.append(f"{'method':17s}" + "".join(f"{k:>19s}" for k in QUANTITIES))
     for m, e in table.items():
-        lines.append(f"{m:17s}" + "".join(f"{z_rms_text(e[k]):>19s}" for k in PARAMETERS))
+        lines.append(f"{m:17s}" + "".join(f"{z_cell(e, k):>19s}" for k in QUANTITIES))
     return "\n".join(lines)

@@ -185,12 +185,13 @@ def battery_study(quick=False):
 
 
 def coverage_study(quick=False):
-    """Beyond section III: the calibration of every K, B, n estimator's intervals
-    (:mod:`huntcrossley.experiments.calibration`) over its materials and noise seeds."""
-    from huntcrossley.experiments.calibration import HC_METHODS, MATERIALS, coverage_rows, coverage_table
+    """Beyond section III: the calibration of every K, B, n estimator's intervals and of the force
+    regressions' force intervals (:mod:`huntcrossley.experiments.calibration`) over its materials
+    and noise seeds."""
+    from huntcrossley.experiments.calibration import MATERIALS, METHODS, coverage_rows, coverage_table
 
     seeds = 3 if quick else 10
-    rows = coverage_rows(HC_METHODS, tuple(MATERIALS), seeds)
+    rows = coverage_rows(METHODS, tuple(MATERIALS), seeds)
     return Study(None, {"rows": rows}, {"seeds": seeds, "materials": {k: list(v) for k, v in
                                                                        MATERIALS.items()},
                                         "table": coverage_table(rows)})

@@ -1,5 +1,5 @@
-"""The calibration study's figure: per estimator and parameter, the fraction of identified runs
-whose 95 % interval covered the truth, with its binomial interval
+"""The calibration study's figure: per estimator and quantity (K, B, n and the mean force F), the
+fraction of identified runs whose 95 % interval covered the truth, with its binomial interval
 (:mod:`huntcrossley.experiments.calibration`)."""
 
 from __future__ import annotations
@@ -15,20 +15,26 @@ __all__ = ["figure_coverage"]
 
 
 def figure_coverage(table, *, band=(0.85, 0.995), title=""):
-    """Bars of the fraction covered per method (groups) and parameter (colours), whiskers its
-    Wilson 95 % interval, the nominal 95 % dashed and ``band`` shaded; a parameter a method never
-    identified is marked "not identified" instead of a bar."""
+    """Bars of the fraction covered per method (groups) and quantity (colours: K, B, n, the mean
+    force F), whiskers its Wilson 95 % interval, the nominal 95 % dashed and ``band`` shaded; a
+    parameter a method never identified is marked "not identified" instead of a bar, and a method
+    with no K, B, n intervals of its own (``identifies`` false) "no K, B, n"."""
     methods = list(table)
-    params = ("K", "B", "n")
-    fig, ax = plt.subplots(figsize=(10.5, 4.2), layout="constrained")
+    params = ("K", "B", "n", "F")
+    fig, ax = plt.subplots(figsize=(12.0, 4.2), layout="constrained")
     ax.axhspan(*band, color="0.9", zorder=0, label=f"{100 * band[0]:g}-{100 * band[1]:g} %")
     ax.axhline(0.95, color="k", ls="--", lw=0.8, label="nominal 95 %")
     width = 0.8 / len(params)
     for j, k in enumerate(params):
-        x = np.arange(len(methods)) + (j - 1) * width
+        x = np.arange(len(methods)) + (j - 1.5) * width
         for i, m in enumerate(methods):
-            cell = table[m][k]
-            if cell["fraction"] is None:
+            cell = table[m].get(k)
+            if k != "F" and not table[m].get("identifies", True):
+                if k == "B":
+                    ax.text(x[i], 0.02, "no K, B, n", rotation=90, ha="center", va="bottom",
+                            fontsize=7, color="0.4")
+                continue
+            if cell is None or cell["fraction"] is None:
                 ax.text(x[i], 0.02, "not identified", rotation=90, ha="center", va="bottom",
                         fontsize=7, color=f"C{j}")
                 continue

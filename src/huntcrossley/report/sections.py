@@ -250,8 +250,8 @@ def exp_battery(out, quick):
 
 
 def exp_coverage(out, quick):
-    """Beyond section III: how often each K, B, n estimator's 95 % interval covers the truth, and
-    how often its "converged" is wrong (the calibration study)."""
+    """Beyond section III: how often each estimator's 95 % intervals of K, B, n and of the mean
+    force cover the truth, and how often its "converged" is wrong (the calibration study)."""
     from huntcrossley.experiments.calibration import z_rms_text
     from huntcrossley.report import figures
     from huntcrossley.report.coverage_figure import figure_coverage
@@ -265,49 +265,58 @@ def exp_coverage(out, quick):
     materials = "; ".join(f"{name} K = {K:g}, B = {B:g}, n = {n:g} at {1e3 * c:g} +- {1e3 * a:g} mm, "
                           f"{hz:g} Hz" for name, (K, B, n, c, a, hz) in num["materials"].items())
     ex.intro = (
-        f"Every K, B, n estimator with its defaults on {len(num['materials'])} materials over "
-        f"{seeds} noise seeds (huntcrossley.experiments.calibration, the sweep experiment "
-        "`coverage`, examples/coverage.toml): 5 s sinusoidal indentations at 1 kHz with white "
-        "Gaussian noise on the force (1 % of its peak), the depth (10 um) and the rate (1 mm/s); "
-        f"{materials}. A parameter counts where the estimator marked it identified; where B is not, "
-        "K's interval is judged against K + B v, the rate it weighed. Each fraction carries its "
-        "Wilson 95 % interval over the runs.")
+        f"Every K, B, n estimator and force regression with its defaults on {len(num['materials'])} "
+        f"materials over {seeds} noise seeds (huntcrossley.experiments.calibration, the sweep "
+        "experiment `coverage`, examples/coverage.toml): 5 s sinusoidal indentations at 1 kHz with "
+        "white Gaussian noise on the force (1 % of its peak), the depth (10 um) and the rate "
+        f"(1 mm/s); {materials}. A parameter counts where the estimator marked it identified; "
+        "where B is not, K's interval is judged against K + B v, the rate it weighed. F is the "
+        "95 % interval of the mean force against the law's force at one point of the motion, its "
+        "phase drawn from the seed; the force regressions, which estimate no K, B, n of their own, "
+        "are judged on F alone. Each fraction carries its Wilson 95 % interval over the runs.")
     ex.columns = ("method", "K: covered / identified (fraction [95 %])", "B: covered / identified",
-                  "n: covered / identified", "ended 'converged'",
+                  "n: covered / identified", "F: covered / with an interval", "ended 'converged'",
                   "'converged' with the truth outside the 99.9 % interval",
-                  "RMS of error / sd, K, B, n (1: intervals of the right width; below, too wide), "
+                  "RMS of error / sd, K, B, n, F (1: intervals of the right width; below, too wide), "
                   "in brackets the range right widths give by chance over as many runs")
 
-    def cell(c):
+    def cell(c, e):
         if c["fraction"] is None:
-            return f"not identified in any of the {runs // len(table)} runs"
+            return f"not identified in any of the {e['runs']} runs"
         lo, hi = c["fraction_interval"]
         return (f"{c['covered']} / {c['identified']} ({_whole_percent(c['fraction'])} "
                 f"[{_whole_percent(lo)}, {_whole_percent(hi)}])")
 
+    own = "no K, B, n of its own"
     for m, e in table.items():
-        widths = ", ".join(z_rms_text(e[k]) for k in "KBn")
-        ex.rows.append([m, cell(e["K"]), cell(e["B"]), cell(e["n"]), f"{e['converged']} of {e['runs']}",
-                        f"{e['converged_wrong']} of {e['converged']}", widths])
-        for k in ("K", "B", "n"):
+        hc = e["identifies"]
+        widths = ", ".join(z_rms_text(e[k]) if hc or k == "F" else "-" for k in "KBnF")
+        ex.rows.append([m, *(cell(e[k], e) if hc else own for k in "KBn"), cell(e["F"], e),
+                        f"{e['converged']} of {e['runs']}",
+                        f"{e['converged_wrong']} of {e['converged']}" if hc else "-", widths])
+        for k in ("K", "B", "n", "F"):
             c = e[k]
-            if c["fraction"] is not None and c["identified"] >= 20 and not 0.85 <= c["fraction"] <= 0.995:
-                ex.warnings.append(f"{m}'s 95 % interval of {k} covers the truth in "
+            if c["fraction"] is None or c["identified"] < 20 or not (hc or k == "F"):
+                continue
+            if c["fraction"] < 0.85 or (k != "F" and c["fraction"] > 0.995):
+                what = "the mean force" if k == "F" else k
+                ex.warnings.append(f"{m}'s 95 % interval of {what} covers the truth in "
                                    f"{_whole_percent(c['fraction'])} of {c['identified']} runs")
     ex.figures.append(figures.save(figure_coverage(table), out, "coverage", formats=("png",))[0])
-    worst = min(((m, k, e[k]) for m, e in table.items() for k in ("K", "B", "n")
-                 if e[k]["fraction"] is not None), key=lambda x: x[2]["fraction"], default=None)
-    wrong = sum(e["converged_wrong"] for e in table.values())
-    converged = sum(e["converged"] for e in table.values())
+    worst = min(((m, k, e[k]) for m, e in table.items() for k in ("K", "B", "n", "F")
+                 if e[k]["fraction"] is not None and (e["identifies"] or k == "F")),
+                key=lambda x: x[2]["fraction"], default=None)
+    wrong = sum(e["converged_wrong"] for e in table.values() if e["identifies"])
+    converged = sum(e["converged"] for e in table.values() if e["identifies"])
     ex.captions["coverage"] = (
-        "Per estimator (a group) and parameter (a colour), the fraction of the runs that identified "
-        "it whose 95 % interval covered the truth, whiskers its Wilson 95 % interval, the nominal "
-        "95 % dashed and 85-99.5 % shaded; the count in each bar. "
+        "Per estimator (a group) and quantity (a colour: K, B, n and the mean force F), the fraction "
+        "of the runs that identified it whose 95 % interval covered the truth, whiskers its Wilson "
+        "95 % interval, the nominal 95 % dashed and 85-99.5 % shaded; the count in each bar. "
         + ("" if worst is None else
            f"Notice the lowest, {worst[0]}'s {worst[1]} at {_whole_percent(worst[2]['fraction'])} of "
            f"{worst[2]['identified']}, ")
         + f"and that 'converged' came with a truth outside the 99.9 % interval in {wrong} of "
-        f"{converged} converged runs.")
+        f"{converged} converged runs of the K, B, n estimators.")
     return ex
 
 
