@@ -113,6 +113,10 @@ def test_the_standardised_error_reads_an_interval_as_centre_plus_minus_z_sd():
     assert standardised_error(8.0, 12.0, 9.0) == pytest.approx(norm.ppf(0.975) / 2.0, rel=1e-12)
     assert standardised_error(8.0, 12.0, 10.0) == 0.0
     assert standardised_error(8.0, 12.0, 13.0, level=0.5) == pytest.approx(-3.0 * norm.ppf(0.75) / 2.0)
+    # about an estimate of 9 in [8, 12]: the half-width on the truth's side, 3 above, 1 below
+    z = norm.ppf(0.975)
+    assert standardised_error(8.0, 12.0, 10.5, centre=9.0) == pytest.approx(-1.5 / (3.0 / z), rel=1e-12)
+    assert standardised_error(8.0, 12.0, 8.5, centre=9.0) == pytest.approx(0.5 / (1.0 / z), rel=1e-12)
     rows = [{**_row("lm", True, None), "K_z": z, "n_z": None} for z in (1.0, -2.0, 2.0)]
     table = coverage_table(rows)["lm"]
     assert table["K"]["z_rms"] == pytest.approx(math.sqrt(3.0))
@@ -199,7 +203,7 @@ def test_the_force_point_is_on_the_motion_and_its_force_the_laws():
 
 def test_a_regression_is_judged_on_its_force_alone():
     """A force regression (no K, B, n intervals) runs as a point: K, B, n unidentified, F judged;
-    the table says it has no K, B, n of its own rather than "not identified"."""
+    the table says it gives no K, B, n intervals rather than "not identified"."""
     from huntcrossley.experiments.calibration import format_coverage
 
     point = CoveragePoint(method="chebyshev_kf", material="silicone", seed=0)
@@ -215,4 +219,4 @@ def test_a_regression_is_judged_on_its_force_alone():
         1, int(row["F_covered"]))
     text = format_coverage(table)
     line = next(ln for ln in text.splitlines() if ln.startswith("chebyshev_kf"))
-    assert "no K, B, n of its own" in line and "not identified" not in line
+    assert "no K, B, n intervals" in line and "not identified" not in line

@@ -177,7 +177,10 @@ def test_a_rate_that_swings_past_zero_is_not_called_constant(name, press):
 def test_the_rls_force_interval_is_least_squares():
     """Chebyshev RLS without forgetting, from a vague prior: its estimate's force variance is the
     least squares' ``phi^T (A^T A)^-1 phi`` times the residual variance it estimated (no model
-    error is significant here); the interval it gives holds that one (and the next terms')."""
+    error is significant here); the interval it gives is the union of that one and the next
+    terms' (both with the noise for a prediction interval)."""
+    from huntcrossley.estimators.model_error import next_terms_interval
+
     d, dd, f, _ = record("silicone", 0)
     est = make("chebyshev_rls", forgetting=1.0, L_delta=0.02, p0=1e12)
     est.run(d, dd, f)
@@ -192,12 +195,12 @@ def test_the_rls_force_interval_is_least_squares():
         var, noise = est._force_variance(x, v)
         assert var == pytest.approx(sigma2 * phi @ inv @ phi, rel=2e-4)
         assert noise == sigma2
-        half = quantile(0.95) * math.sqrt(var)
-        lo, hi = est.force_interval(x, v)
-        centre = est.predict_force(x, v)
-        assert lo <= centre - half * (1 - 1e-12) and centre + half * (1 - 1e-12) <= hi
-        plo, phi_ = est.force_interval(x, v, prediction=True)
-        assert plo <= centre - quantile(0.95) * math.sqrt(var + noise) * (1 - 1e-12)
+        centre, z = est.predict_force(x, v), quantile(0.95)
+        for prediction, spread in ((False, var), (True, var + noise)):
+            nt = next_terms_interval(est._state.views, phi, est._next_terms(x, v), z, prediction)
+            own = (centre - z * math.sqrt(spread), centre + z * math.sqrt(spread))
+            assert est.force_interval(x, v, prediction=prediction) == pytest.approx(
+                (min(own[0], nt[0]), max(own[1], nt[1])), rel=1e-12)
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -352,27 +355,36 @@ def test_the_model_error_is_zero_where_the_regressor_holds_the_law():
 @pytest.mark.parametrize("material", ["damped-gel", "silicone", "rubber"])
 def test_the_regressions_force_intervals_cover_the_law(name, material):
     """The mean force's 95 % interval covers the law's force over a cycle, the ends of the depths
-    visited included, in at least 90 % of 80 points (10 seeds, 8 phases). Quad Poly's quadratic
-    misses ``d^n`` by about 1 % of the force: without its model error in the interval it covered
-    none of them. Three Chebyshev terms miss it by a fifth of the noise at the ends, two to four
-    times their own half-width there: without the next terms' interval they covered 55 to 70 %."""
+    visited included, in at least 90 % of 80 points (10 seeds, 8 phases), with half-widths that
+    stay useful. Quad Poly's quadratic misses ``d^n`` by about 1 % of the force, three Chebyshev
+    terms by less, most at the ends. Measured by switching each part off: Quad Poly's covered 64
+    to 72 of 80 without the model error's variance, 1 to 3 without it and the next terms'
+    interval; Chebyshev's 29 to 44 of 80 without the next terms' interval."""
     K, B, n, centre, amplitude, hz = MATERIALS[material]
-    covered = 0
+    covered, halves = 0, []
     for seed in range(SEEDS):
         d, dd, f, _ = record(material, seed)
         est = make(name)
         est.run(d, dd, f)
+        sigma = 0.01 * np.abs(d**n * (K + B * dd)).max()  # about the force noise's sd
         for phase in np.linspace(-0.5 * np.pi, 1.5 * np.pi, 9)[:-1]:
             x = centre + amplitude * math.sin(phase)
             v = amplitude * 2 * math.pi * hz * math.cos(phase)
             lo, hi = est.force_interval(x, v)
             assert lo <= est.predict_force(x, v) <= hi
             covered += lo <= x**n * (K + B * v) <= hi
+            halves.append((hi - lo) / 2 / sigma)
     assert covered >= 0.9 * 8 * SEEDS
+    # and not by being useless: after 5000 samples, well under the noise for Chebyshev, within
+    # twice it for Quad Poly, whose model error is about the noise
+    assert np.median(halves) <= (2.0 if name == "quadpoly" else 0.3)
 
 
-@pytest.mark.parametrize("name", ["quadpoly", "chebyshev_kf"])
-def test_the_next_terms_interval_is_weighted_least_squares(name):
+@pytest.mark.parametrize("name, settings", [("quadpoly", {}), ("chebyshev_kf", {}),
+                                            ("chebyshev_kf", {"terms": 1}), ("chebyshev_rls", {"terms": 2}),
+                                            ("chebyshev_rls", {"terms": 5}),
+                                            ("chebyshev_kf", {"L_delta": 0.012})])
+def test_the_next_terms_interval_is_weighted_least_squares(name, settings):
     """The interval of the regression with the next two terms, recomputed here: numpy's weighted
     least squares of the force on ``[phi, psi]`` over the record (every sample used), the
     weights those of the misfit sums' memory, the variance ``s^2 x^T (A^T W A)^-1 x`` times
@@ -380,11 +392,14 @@ def test_the_next_terms_interval_is_weighted_least_squares(name):
     from huntcrossley.estimators.model_error import MISFIT_MEMORY, next_terms_interval
 
     d, dd, f, _ = record("silicone", 6)
-    est = make(name)
+    est = make(name, **settings)
     est.run(d, dd, f)
     assert est.counts["used"] == d.size
     A, y = est._design(d, dd, f)
     Z = np.hstack([A, np.stack([est._next_terms(a, b) for a, b in zip(d, dd, strict=True)])])
+    if name != "quadpoly":  # the next terms are T_m and dd T_m of the basis, by numpy
+        t = np.polynomial.chebyshev.chebval(est.basis.n_delta * d - 1, [0] * est.basis.terms + [1])
+        np.testing.assert_allclose(Z[:, -2:], np.stack([t, t * dd], axis=1), rtol=1e-12, atol=1e-12)
     w = (1.0 - 1.0 / MISFIT_MEMORY) ** np.arange(d.size)[::-1]
     sw = np.sqrt(w)
     theta, *_ = np.linalg.lstsq(Z * sw[:, None], y * sw, rcond=None)
@@ -401,8 +416,45 @@ def test_the_next_terms_interval_is_weighted_least_squares(name):
         plo, phi_ = next_terms_interval(est._state.views, est._design_row(x, v), est._next_terms(x, v),
                                         quantile(0.95), prediction=True)
         assert (phi_ - plo) / 2 == pytest.approx(quantile(0.95) * math.sqrt(sd**2 + s2), rel=1e-5)
-        wide = est.force_interval(x, v)
-        assert wide[0] <= lo and hi <= wide[1]
+        own = est.predict_force(x, v) + np.array([-1, 1]) * quantile(0.95) * math.sqrt(
+            est._force_variance(x, v)[0])
+        assert est.force_interval(x, v) == pytest.approx((min(own[0], lo), max(own[1], hi)), rel=1e-12)
+
+
+@pytest.mark.parametrize("name", ["quadpoly", "chebyshev_kf"])
+def test_a_material_change_starts_the_model_error_afresh(name):
+    """The gate takes a tenfold stiffening for a changed material: the sums start again there, so
+    they count the samples used since (forgotten) and no older one."""
+    from huntcrossley.estimators.model_error import MISFIT_MEMORY, W_SUM
+
+    d, dd, f, _ = record("silicone", 7)
+    est = make(name)
+    est.run(d[:3000], dd[:3000], f[:3000])
+    before = est.counts["used"]
+    est.run(d[3000:], dd[3000:], 10.0 * f[3000:])
+    assert est._state.views.changes[0] >= 1, est.counts  # the gate saw the change
+    lam = 1.0 - 1.0 / MISFIT_MEMORY
+    used = est.counts["used"] - before  # the stiffer material's samples used, from the change on
+    # (kept, the sums would hold (1 - lam^(before + used)) / (1 - lam), a seventh more)
+    assert est._state.views.mis_s[W_SUM] == pytest.approx((1 - lam**used) / (1 - lam), rel=1e-9)
+
+
+def test_on_a_ramp_the_next_terms_widen_only_the_depths_remembered():
+    """A constant-speed ramp: the sums remember the last second's depths; the next terms' fit
+    widens the interval there and nowhere else (at the ramp's first depths that fit would
+    extrapolate 20 times the force), and no interval is wider than a tenth of its force."""
+    d, dd, f, _ = ramp(0)
+    est = make("chebyshev_rls")
+    est.run(d, dd, f)
+    last = d[-1000:]
+    for x in (0.003, 0.008, 0.012, 0.016, float(np.median(last)), float(last.min()) + 1e-4):
+        lo, hi = est.force_interval(x, 0.002)
+        own = est.predict_force(x, 0.002) + np.array([-1, 1]) * quantile(0.95) * math.sqrt(
+            est._force_variance(x, 0.002)[0])
+        inside = x >= np.percentile(last, 1)
+        if not inside:
+            assert (lo, hi) == pytest.approx(tuple(own), rel=1e-12)
+        assert hi - lo < 0.2 * est.predict_force(x, 0.002)
 
 
 def test_a_wider_chebyshev_basis_starts_the_model_error_afresh():

@@ -124,14 +124,16 @@ def _learn(s, g, d, dd, force, p):
     """One screened sample: the range (widened for a deeper sample), the regressor, the prediction
     ``phi^T theta``, then the engine's correction with ``r`` times the squared RMS force."""
     if g.fixed_range == 0.0 and d * s.n_delta[0] > 2.0:
-        widen_range(s, 2.0 / (WIDEN * d), s.theta.shape[0])  # a run-time p: one compile for all
+        # a run-time p: one compile for all; before the gate, so a deep spike the gate then
+        # refuses widens the range too (exactly), and starts the model error's sums afresh
+        widen_range(s, 2.0 / (WIDEN * d), s.theta.shape[0])
     m = p // 2
     fill_regressor(s.phi, d, dd, s.n_delta[0], m)
     xb = s.n_delta[0] * d - 1.0  # the next terms T_m, dd T_m, for the model error's interval
     s.psi[0] = xb if m == 1 else 2.0 * xb * s.phi[m - 1] - s.phi[m - 2]
     s.psi[1] = s.psi[0] * dd
     predicted = linear_prediction(s.phi, s.theta, p)
-    return correct_force(s, g, force, d, force, p), predicted
+    return correct_force(s, g, force, d, dd, force, p), predicted
 
 
 @helper

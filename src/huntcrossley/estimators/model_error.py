@@ -10,7 +10,8 @@ Every sample the update used adds to sums forgotten with memory :data:`MISFIT_ME
   estimate that the noise does not explain (the residuals' mean square less half that of their
   differences), 0 where it is not significant;
 - :func:`next_terms_interval`: the interval of the force by the regression with the method's next
-  two regressors (``s.psi``), by weighted least squares over the same samples.
+  two regressors (``s.psi``), by weighted least squares over the same samples, at the depths and
+  rates they remember (:func:`remembered`).
 
 The sums start afresh (:func:`reset_misfit`) at the start, at a material change the gate took and
 at a change of the Chebyshev basis.
@@ -24,21 +25,26 @@ import numpy as np
 
 from huntcrossley._compile import helper
 
-__all__ = ["MISFIT_MEMORY", "MISFIT_SIGNIFICANCE", "learn_misfit", "model_error_variance",
-           "next_terms_interval", "reset_misfit"]
+__all__ = ["MISFIT_MEMORY", "MISFIT_SIGNIFICANCE", "REMEMBERED_SPREAD", "learn_misfit",
+           "model_error_variance", "next_terms_interval", "remembered", "reset_misfit"]
 
 #: the memory, in samples used, of the sums that measure the force regressions' model error
-#: (:func:`learn_misfit`): about a cycle of the slowest motion the battery tries at 1 kHz
+#: (:func:`learn_misfit`): that of the regressions' default forgetting, 0.999
 MISFIT_MEMORY = 1000
 #: a model error counts once it exceeds this many of its standard deviations under white noise
 MISFIT_SIGNIFICANCE = 3.0
-YY, DYY, W_SUM, W2_SUM, WD_SUM, PREV_Y, HAS_PREV = range(7)  # the scalars of the misfit sums
+#: the next terms' interval applies within this many standard deviations of the mean depth and
+#: rate the sums remember (beyond, the fit would extrapolate what it no longer remembers)
+REMEMBERED_SPREAD = 2.0
+#: the scalars of the misfit sums
+YY, DYY, W_SUM, W2_SUM, WD_SUM, PREV_Y, HAS_PREV, D_SUM, D2_SUM, V_SUM, V2_SUM = range(11)
+SCALARS = 11
 
 
 @helper
 def reset_misfit(s, p):
     """Forget the misfit sums (at the start, a material change, a change of basis)."""
-    for k in range(7):
+    for k in range(SCALARS):
         s.mis_s[k] = 0.0
     for k in range(5):
         s.mis_q[k] = 0.0
@@ -52,18 +58,23 @@ def reset_misfit(s, p):
 
 
 @helper
-def learn_misfit(s, y, p):
-    """Add the sample just used (``s.phi``, ``y``, and the method's next two regressors
-    ``s.psi``) to the exponentially forgotten sums (memory :data:`MISFIT_MEMORY`) that give the
-    residuals' mean square at any theta, ``sum w (y - phi^T theta)^2 / sum w``, and that of the
-    differences between consecutive samples used, both quadratic in theta
-    (:func:`model_error_variance`), and the normal equations of the regression on ``[phi, psi]``
-    (:meth:`huntcrossley.estimators.regression.LinearRegression.force_interval`). Upper triangles only."""
+def learn_misfit(s, y, d, dd, p):
+    """Add the sample just used (``s.phi``, ``y``, the method's next two regressors ``s.psi``,
+    its depth ``d`` and rate ``dd``) to the exponentially forgotten sums (memory
+    :data:`MISFIT_MEMORY`) that give the residuals' mean square at any theta, ``sum w (y - phi^T
+    theta)^2 / sum w``, and that of the differences between consecutive samples used, both
+    quadratic in theta (:func:`model_error_variance`); the normal equations of the regression on
+    ``[phi, psi]`` (:func:`next_terms_interval`); the remembered depths' and rates' means and
+    spreads. Upper triangles only."""
     lam = 1.0 - 1.0 / MISFIT_MEMORY
     m = s.mis_s
     m[YY] = lam * m[YY] + y * y
     m[W_SUM] = lam * m[W_SUM] + 1.0
     m[W2_SUM] = lam * lam * m[W2_SUM] + 1.0
+    m[D_SUM] = lam * m[D_SUM] + d
+    m[D2_SUM] = lam * m[D2_SUM] + d * d
+    m[V_SUM] = lam * m[V_SUM] + dd
+    m[V2_SUM] = lam * m[V2_SUM] + dd * dd
     q = s.mis_q
     q[0] = lam * q[0] + s.psi[0] * y
     q[1] = lam * q[1] + s.psi[1] * y
@@ -93,7 +104,8 @@ def learn_misfit(s, y, p):
 
 def model_error_variance(views):
     """The force regression's model error at its current estimate: the mean square of the part of
-    its residuals that the noise does not explain, 0 where that is not significant.
+    its residuals that the noise does not explain, 0 where that is not significant, None before
+    ``2 MISFIT_SIGNIFICANCE^2`` (18) pairs of consecutive samples are in (not measured).
 
     With residuals ``e_k = y_k - phi_k^T theta`` over the samples used (forgotten with memory
     :data:`MISFIT_MEMORY`) made of white noise of variance ``s^2`` and a misfit ``m_k`` that
@@ -101,8 +113,9 @@ def model_error_variance(views):
     ``mean((e_k - e_{k-1})^2) = 2 s^2``: their difference, ``mean(e^2) - mean(de^2) / 2`` (the
     residuals' lag-one autocovariance), is ``mean(m^2)``, with standard deviation ``s^2 /
     sqrt(N_eff)`` where there is no misfit (``N_eff = (sum w)^2 / sum w^2``). It counts above
-    :data:`MISFIT_SIGNIFICANCE` of those; a noise correlated from sample to sample counts as
-    misfit (wider intervals, never narrower).
+    :data:`MISFIT_SIGNIFICANCE` of those. A noise positively correlated from sample to sample
+    counts as misfit (wider intervals); a negatively correlated one (a differenced or quantised
+    sensor) can hide a misfit.
 
     Parameters
     ----------
@@ -110,11 +123,11 @@ def model_error_variance(views):
 
     Returns
     -------
-    float
+    float or None
     """
     m = views.mis_s
     if m[WD_SUM] < 2.0 * MISFIT_SIGNIFICANCE ** 2:
-        return 0.0
+        return None
     a = -views.theta
     sym_a = np.triu(views.mis_A) + np.triu(views.mis_A, 1).T
     sym_d = np.triu(views.mis_D) + np.triu(views.mis_D, 1).T
@@ -123,18 +136,38 @@ def model_error_variance(views):
     noise = 0.5 * max(mean_de2, 0.0)
     misfit = mean_e2 - noise
     n_eff = m[W_SUM] ** 2 / m[W2_SUM]
+    if not math.isfinite(misfit):
+        return None
     return float(misfit) if misfit > MISFIT_SIGNIFICANCE * noise / math.sqrt(n_eff) else 0.0
+
+
+def remembered(views, d, dd):
+    """Whether depth ``d`` and rate ``dd`` lie within :data:`REMEMBERED_SPREAD` standard
+    deviations of the mean depth and rate of the samples the sums remember (for a sinusoid that
+    spans its whole range; for a ramp, the depths of the last memory's samples)."""
+    m = views.mis_s
+    if not m[W_SUM] > 0.0:
+        return False
+    for value, total, square in ((d, m[D_SUM], m[D2_SUM]), (dd, m[V_SUM], m[V2_SUM])):
+        mean = total / m[W_SUM]
+        spread = math.sqrt(max(square / m[W_SUM] - mean * mean, 0.0))
+        if not abs(value - mean) <= REMEMBERED_SPREAD * spread * (1.0 + 1e-9) + 1e-12 * abs(mean):
+            return False
+    return True
 
 
 def next_terms_interval(views, phi, psi, z, prediction=False):
     """``(lo, hi)``: the interval ``F_e +- z sd`` of the force at a point whose regressors are
     ``phi`` and ``psi`` by the weighted least squares of ``y`` on ``[phi, psi]`` over the samples
     the misfit sums remember (weights ``w``, memory :data:`MISFIT_MEMORY`), with ``sd^2 = s^2 x^T
-    M^+ x (sum w^2 / sum w)`` (the sandwich of slowly changing regressors), ``s^2`` the weighted
-    residual variance on ``N_eff - p - 2`` degrees of freedom and ``M^+`` the pseudo-inverse of the
-    normal matrix in unit-diagonal scaling (a direction the samples leave undetermined is left
-    out: the estimate's own interval, from its prior, holds it). With ``prediction``, ``s^2``
-    added. None before ``N_eff`` reaches ten per coefficient."""
+    M^+ x (sum w^2 / sum w)`` (the sandwich ``M^-1 (sum w^2 x x^T) M^-1`` of weighted least
+    squares where the regressors' spread does not trend over the memory: a periodic motion, not a
+    ramp, whose points outside what the sums remember :func:`remembered` leaves out), ``s^2``
+    the weighted residual variance on ``N_eff - p - 2`` degrees of freedom and ``M^+`` the
+    pseudo-inverse of the normal matrix in unit-diagonal scaling (a direction the samples leave
+    undetermined is left out: the estimate's own interval, from its prior, holds it). With
+    ``prediction``, ``s^2`` added. None before ``N_eff`` reaches ten per coefficient (with
+    memory 1000, never for 99 Chebyshev terms or more) or where the numbers are not finite."""
     m, q = views.mis_s, views.mis_q
     p = phi.shape[0]
     k = p + 2
@@ -159,5 +192,7 @@ def next_terms_interval(views, phi, psi, z, prediction=False):
     x = np.concatenate([phi, psi]) / scale
     var = s2 * (x @ inverse @ x) * m[W2_SUM] / m[W_SUM] + (s2 if prediction else 0.0)
     force = float(x @ theta)
+    if not (math.isfinite(var) and math.isfinite(force)):
+        return None
     half = z * math.sqrt(max(var, 0.0))
     return force - half, force + half

@@ -119,7 +119,7 @@ def _learn(s, g, d, dd, force, p):
     s.psi[0] = d * d * d  # the next terms, for the model error's interval
     s.psi[1] = d * d * d * dd
     predicted = linear_prediction(s.phi, s.theta, p)
-    return correct_force(s, g, y, d, force, p), predicted
+    return correct_force(s, g, y, d, dd, force, p), predicted
 
 
 @helper

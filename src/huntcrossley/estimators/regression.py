@@ -48,9 +48,11 @@ from huntcrossley._validate import finite_array, in_unit_interval, nonnegative, 
 from huntcrossley.estimators import policy, uncertainty
 from huntcrossley.estimators._base import Estimator, ThetaField
 from huntcrossley.estimators.model_error import (
+    SCALARS,
     learn_misfit,
     model_error_variance,
     next_terms_interval,
+    remembered,
     reset_misfit,
 )
 from huntcrossley.model.vector import PARAM_MAX
@@ -83,7 +85,7 @@ LINEAR_STATE = Layout(
     boot=(3, BOOTSTRAP), boot_n=(1,), depth_stats=(5,), partial=(1,), full_theta=("p",),
     full_P=("p", "p"), rate_sums=(5,), err_cov=("p", "p"), err_prior=("p", "p"), err_bias=("p",),
     err_moments=(MISFIT_ORDER - 1, "p"), mis_A=("p", "p"), mis_D=("p", "p"), mis_b=(2, "p"),
-    mis_c=(2, "p"), mis_q=(5,), mis_prev=("p",), mis_s=(7,), **_GUARD,
+    mis_c=(2, "p"), mis_q=(5,), mis_prev=("p",), mis_s=(SCALARS,), **_GUARD,
     phi=("p",), psi=(2,), work=(2, "p"), A=("p", "p"), tmp=("p", "p"), ln_boot=(BOOTSTRAP,),
     bookkeeping=_GUARD_BOOK, scratch=("phi", "psi", "work", "A", "tmp", "ln_boot"),
     settings=("kind", "forgetting", "q", "r", "p0", "fixed_range", "d_min", "f_min", "z_max"),
@@ -256,16 +258,17 @@ def correct(s, g, y, floor2, r, d, force, p):
 
 
 @helper
-def correct_force(s, g, y, d, force, p):
+def correct_force(s, g, y, d, dd, force, p):
     """:func:`correct` for a regression whose target is the force itself (Chebyshev, Quad Poly):
     its measurement variance ``r`` and its smallest error variance relative to the squared RMS
-    force; returns the status."""
+    force, and the sample added to the model error's sums (its next terms in ``s.psi``,
+    :mod:`~huntcrossley.estimators.model_error`); returns the status."""
     floor2 = 1e-12 * max(s.force_var[0], s.scales[F_SCALE] ** 2)
     status, changed, _ = correct(s, g, y, floor2, g.r * s.scales[F_SCALE] ** 2, d, force, p)
     if status == policy.USED:
         if changed:  # the data before the change say nothing of the new material's model error
             reset_misfit(s, p)
-        learn_misfit(s, y, p)
+        learn_misfit(s, y, d, dd, p)
     return status
 
 
@@ -399,27 +402,29 @@ class LinearRegression(Estimator):
         if cov is None:
             return None
         phi = self._design_row(d, dd)
-        misfit = model_error_variance(self._state.views) if self._model_error else 0.0
-        return float(phi @ cov @ phi) + misfit, float(self._state.views.resid_var[0])
+        misfit = model_error_variance(self._state.views) if self._model_error else None
+        return float(phi @ cov @ phi) + (misfit or 0.0), float(self._state.views.resid_var[0])
 
     def force_interval(self, d, dd, level=0.95, prediction=False):
         """``(lo, hi)``: the ``level`` interval of the mean force at ``(d, dd)`` (with
         ``prediction``, of a measured force), as for every estimator, with the regression's model
         error in it, for the force regressions (not Haddadi):
 
-        - its variance holds the model error's mean square (:attr:`model_error`);
+        - its variance holds the model error's mean square (:attr:`model_error` is its RMS);
         - it is widened to hold the interval the regression with the method's next two
           regressors (``_next_terms``: Chebyshev's ``T_m``, ``dd T_m``; Quad Poly's ``d^3``,
           ``d^3 dd``) gives there, fitted by least squares over the samples the model error's
-          sums remember (:func:`next_terms_interval`). A polynomial's misfit is largest at the
-          ends of the depths visited and follows its first neglected term, which the mean square
-          cannot tell from noise where it is below the noise's resolution but above the
-          estimate's own uncertainty.
+          sums remember (:func:`next_terms_interval`), at the depths and rates they remember
+          (:func:`remembered`: beyond, on a ramp's earlier depths, say, that fit would
+          extrapolate). A polynomial's misfit is largest at the ends of the depths visited and
+          follows its first neglected term, which the mean square cannot tell from noise where it
+          is below the noise's resolution but above the estimate's own uncertainty.
 
         None without an estimate; ``(0, 0)`` out of contact.
         """
         got = super().force_interval(d, dd, level, prediction)
-        if got is None or not self._model_error or not float(d) > 0.0:
+        if (got is None or not self._model_error or not float(d) > 0.0
+                or not remembered(self._state.views, float(d), float(dd))):
             return got
         wider = next_terms_interval(self._state.views, self._design_row(float(d), float(dd)),
                                     self._next_terms(float(d), float(dd)), uncertainty.quantile(level),
@@ -437,9 +442,11 @@ class LinearRegression(Estimator):
     def model_error(self):
         """The RMS of the regression's model error at its current estimate (N; the part of its
         residuals the noise does not explain, :func:`model_error_variance`), 0 where it is not
-        significant: it is added to :meth:`force_interval`'s variance. None for a method that
-        does not measure it (Haddadi's, whose regression is of ln F and its misfit its own)."""
-        return math.sqrt(model_error_variance(self._state.views)) if self._model_error else None
+        significant: its square is added to :meth:`force_interval`'s variance. None where it is
+        not measured: before 18 pairs of consecutive samples are in, and for a method that does
+        not measure it (Haddadi's, whose regression is of ln F and its misfit its own)."""
+        variance = model_error_variance(self._state.views) if self._model_error else None
+        return None if variance is None else math.sqrt(variance)
 
     def _design(self, d, dd, force):
         """The regression ``y ~ A theta`` of this method over a record (for the fixed fit)."""

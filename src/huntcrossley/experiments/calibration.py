@@ -7,8 +7,8 @@ depth and the rate. Its row says, per parameter, whether the estimator marked it
 whether its 95 % interval covered the truth, and whether the truth lay outside its 99.9 % interval;
 and, as a fourth quantity ``F``, whether the 95 % interval of the mean force it predicts
 (``force_interval``) covered the law's force at one point of the motion, drawn from the seed
-(:meth:`CoveragePoint.force_point`). The force regressions (:data:`FORCE_METHODS`), which estimate
-no K, B, n, are judged on ``F`` alone. :func:`coverage_table` gathers rows into the fraction
+(:meth:`CoveragePoint.force_point`). The force regressions (:data:`FORCE_METHODS`), which give
+no K, B, n intervals, are judged on ``F`` alone. :func:`coverage_table` gathers rows into the fraction
 covered per estimator and quantity, each with its binomial 95 % interval. It is the sweep
 experiment ``coverage`` (``examples/coverage.toml``) and a section of the reproduction report.
 
@@ -36,7 +36,7 @@ __all__ = ["FORCE_METHODS", "HC_METHODS", "MATERIALS", "METHODS", "CoveragePoint
 
 #: the K, B, n estimators whose intervals the study judges
 HC_METHODS = ("haddadi", "gradient_descent", "lm", "ekf", "ukf", "bayes")
-#: the force regressions, judged on their force intervals alone (they estimate no K, B, n)
+#: the force regressions, judged on their force intervals alone (they give no K, B, n intervals)
 FORCE_METHODS = ("quadpoly", "chebyshev_rls", "chebyshev_kf")
 #: every method the study judges
 METHODS = HC_METHODS + FORCE_METHODS
@@ -158,19 +158,26 @@ class CoveragePoint:
         lo, hi = f95 if f95 is not None else (None, None)
         row.update({"F_true": fq, "F_identified": f95 is not None, "F_lo": lo, "F_hi": hi,
                     "F_covered": None if lo is None else bool(lo <= fq <= hi),
-                    "F_z": None if lo is None else standardised_error(lo, hi, fq)})
+                    "F_z": None if lo is None else standardised_error(
+                        lo, hi, fq, centre=est.predict_force(xq, vq))})
         return row
 
 
-def standardised_error(lo, hi, truth, level=0.95):
+def standardised_error(lo, hi, truth, level=0.95, centre=None):
     """``(centre - truth) / sd`` of an interval ``[lo, hi]`` read as ``centre +- z sd`` at
     ``level``: over many runs its RMS is 1 where the intervals have the right width, below 1
     where they are too wide, above where too narrow (what coverage alone shows only over hundreds
-    of runs: 40 of 40 covered is as likely from right intervals as from ones twice too wide)."""
+    of runs: 40 of 40 covered is as likely from right intervals as from ones twice too wide).
+    With ``centre`` (the estimate, for an interval not centred on it), ``sd`` is the half-width on
+    the truth's side of it over ``z``."""
     from scipy.stats import norm
 
-    half = 0.5 * (hi - lo)
-    return float((0.5 * (lo + hi) - truth) / (half / norm.ppf(0.5 + level / 2))) if half > 0 else None
+    z = norm.ppf(0.5 + level / 2)
+    if centre is None:
+        centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    else:
+        half = hi - centre if truth > centre else centre - lo
+    return float((centre - truth) / (half / z)) if half > 0 else None
 
 
 def interval_truth(est, interval, truth):
@@ -287,16 +294,17 @@ def format_coverage(table):
         return f"{c['covered']}/{c['identified']} {100 * c['fraction']:.0f}% [{100 * lo:.0f}-{100 * hi:.0f}]"
 
     def z_cell(e, k):
-        return z_rms_text(e[k]) if e["identifies"] or k == "F" else "no K, B, n"
+        return z_rms_text(e[k]) if e["identifies"] or k == "F" else "no interval"
 
     lines = [f"{'method':17s}{'K covered':>22s}{'B covered':>22s}{'n covered':>22s}"
-             f"{'converged (wrong)':>19s}{'F covered':>22s}"]
+             f"{'converged (wrong)':>19s}{'F covered':>24s}"]
     for m, e in table.items():
         hc = ("".join(f"{cell(e[k]):>22s}" for k in PARAMETERS)
               + f"{e['converged']:>13d} ({e['converged_wrong']})" if e["identifies"]
-              else f"{'no K, B, n of its own':>66s}{e['converged']:>13d} ({e['converged_wrong']})")
-        lines.append(f"{m:17s}" + hc + f"{cell(e['F']):>22s}")
-    lines.append("RMS of (centre - truth) / sd, sd = half-width / 1.96 (1: intervals of the right "
+              else f"{'no K, B, n intervals':>66s}{e['converged']:>13d} (-)")
+        lines.append(f"{m:17s}" + hc + f"{cell(e['F']):>24s}")
+    lines.append("RMS of (centre - truth) / sd, sd = half-width / 1.96 (for F: the estimate's force "
+                 "for the centre, the half-width on the truth's side of it; 1: intervals of the right "
                  "width; below 1 too wide, above too narrow), and in brackets the range 95 % of "
                  "such RMSs over as many runs fall in where the widths are right")
     lines.append(f"{'method':17s}" + "".join(f"{k:>19s}" for k in QUANTITIES))

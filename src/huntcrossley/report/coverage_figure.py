@@ -18,7 +18,7 @@ def figure_coverage(table, *, band=(0.85, 0.995), title=""):
     """Bars of the fraction covered per method (groups) and quantity (colours: K, B, n, the mean
     force F), whiskers its Wilson 95 % interval, the nominal 95 % dashed and ``band`` shaded; a
     parameter a method never identified is marked "not identified" instead of a bar, and a method
-    with no K, B, n intervals of its own (``identifies`` false) "no K, B, n"."""
+    with no K, B, n intervals (``identifies`` false) "no K, B, n intervals"."""
     methods = list(table)
     params = ("K", "B", "n", "F")
     fig, ax = plt.subplots(figsize=(12.0, 4.2), layout="constrained")
@@ -31,7 +31,7 @@ def figure_coverage(table, *, band=(0.85, 0.995), title=""):
             cell = table[m].get(k)
             if k != "F" and not table[m].get("identifies", True):
                 if k == "B":
-                    ax.text(x[i], 0.02, "no K, B, n", rotation=90, ha="center", va="bottom",
+                    ax.text(x[i], 0.02, "no K, B, n intervals", rotation=90, ha="center", va="bottom",
                             fontsize=7, color="0.4")
                 continue
             if cell is None or cell["fraction"] is None:

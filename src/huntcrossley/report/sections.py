@@ -272,7 +272,7 @@ def exp_coverage(out, quick):
         f"(1 mm/s); {materials}. A parameter counts where the estimator marked it identified; "
         "where B is not, K's interval is judged against K + B v, the rate it weighed. F is the "
         "95 % interval of the mean force against the law's force at one point of the motion, its "
-        "phase drawn from the seed; the force regressions, which estimate no K, B, n of their own, "
+        "phase drawn from the seed; the force regressions, which give no K, B, n intervals, "
         "are judged on F alone. Each fraction carries its Wilson 95 % interval over the runs.")
     ex.columns = ("method", "K: covered / identified (fraction [95 %])", "B: covered / identified",
                   "n: covered / identified", "F: covered / with an interval", "ended 'converged'",
@@ -287,7 +287,7 @@ def exp_coverage(out, quick):
         return (f"{c['covered']} / {c['identified']} ({_whole_percent(c['fraction'])} "
                 f"[{_whole_percent(lo)}, {_whole_percent(hi)}])")
 
-    own = "no K, B, n of its own"
+    own = "no K, B, n intervals"
     for m, e in table.items():
         hc = e["identifies"]
         widths = ", ".join(z_rms_text(e[k]) if hc or k == "F" else "-" for k in "KBnF")
