@@ -129,8 +129,7 @@ def _learn(s, g, d, dd, force, p):
         widen_range(s, 2.0 / (WIDEN * d), s.theta.shape[0])
     m = p // 2
     fill_regressor(s.phi, d, dd, s.n_delta[0], m)
-    xb = s.n_delta[0] * d - 1.0  # the next terms T_m, dd T_m, for the model error's interval
-    s.psi[0] = xb if m == 1 else 2.0 * xb * s.phi[m - 1] - s.phi[m - 2]
+    s.psi[0] = _chebyshev_t(m, s.n_delta[0] * d - 1.0)  # the next terms, for the model error
     s.psi[1] = s.psi[0] * dd
     predicted = linear_prediction(s.phi, s.theta, p)
     return correct_force(s, g, force, d, dd, force, p), predicted
@@ -190,10 +189,9 @@ class _ChebyshevEstimator(LinearRegression):
         return self.basis.regressor(d, dd), force
 
     def _next_terms(self, d, dd):
-        from numpy.polynomial import chebyshev
-
-        t = chebyshev.chebval(self.basis.n_delta * d - 1.0, [0.0] * self.basis.terms + [1.0])
-        return np.array([t, t * dd])
+        m = self.basis.terms
+        phi = ChebyshevBasis(terms=m + 1, n_delta=self.basis.n_delta).regressor(d, dd)
+        return np.array([phi[m], phi[2 * m + 1]])  # T_m and dd T_m
 
     def regressor_family(self, d, dd):
         """A design matrix spanning this method's regressor family over samples ``d``, ``dd``: the

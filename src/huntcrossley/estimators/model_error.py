@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from huntcrossley._compile import helper
+from huntcrossley.estimators import uncertainty
 
 __all__ = ["MISFIT_MEMORY", "MISFIT_SIGNIFICANCE", "REMEMBERED_SPREAD", "learn_misfit",
            "model_error_variance", "next_terms_interval", "remembered", "reset_misfit"]
@@ -129,16 +130,19 @@ def model_error_variance(views):
     if m[WD_SUM] < 2.0 * MISFIT_SIGNIFICANCE ** 2:
         return None
     a = -views.theta
-    sym_a = np.triu(views.mis_A) + np.triu(views.mis_A, 1).T
-    sym_d = np.triu(views.mis_D) + np.triu(views.mis_D, 1).T
-    mean_e2 = (m[YY] + 2.0 * a @ views.mis_b[0] + a @ sym_a @ a) / m[W_SUM]
-    mean_de2 = (m[DYY] + 2.0 * a @ views.mis_b[1] + a @ sym_d @ a) / m[WD_SUM]
+    mean_e2 = (m[YY] + 2.0 * a @ views.mis_b[0] + a @ _symmetric(views.mis_A) @ a) / m[W_SUM]
+    mean_de2 = (m[DYY] + 2.0 * a @ views.mis_b[1] + a @ _symmetric(views.mis_D) @ a) / m[WD_SUM]
     noise = 0.5 * max(mean_de2, 0.0)
     misfit = mean_e2 - noise
     n_eff = m[W_SUM] ** 2 / m[W2_SUM]
     if not math.isfinite(misfit):
         return None
     return float(misfit) if misfit > MISFIT_SIGNIFICANCE * noise / math.sqrt(n_eff) else 0.0
+
+
+def _symmetric(upper):
+    """The symmetric matrix whose upper triangle ``upper`` holds (the sums keep that one only)."""
+    return np.triu(upper) + np.triu(upper, 1).T
 
 
 def remembered(views, d, dd):
@@ -165,7 +169,8 @@ def next_terms_interval(views, phi, psi, z, prediction=False):
     ramp, whose points outside what the sums remember :func:`remembered` leaves out), ``s^2``
     the weighted residual variance on ``N_eff - p - 2`` degrees of freedom and ``M^+`` the
     pseudo-inverse of the normal matrix in unit-diagonal scaling (a direction the samples leave
-    undetermined is left out: the estimate's own interval, from its prior, holds it). With
+    undetermined is left out: the estimate's own interval, from its prior, holds it), both by
+    :func:`huntcrossley.estimators.uncertainty.data_step` from a zero start. With
     ``prediction``, ``s^2`` added. None before ``N_eff`` reaches ten per coefficient (with
     memory 1000, never for 99 Chebyshev terms or more) or where the numbers are not finite."""
     m, q = views.mis_s, views.mis_q
@@ -175,22 +180,18 @@ def next_terms_interval(views, phi, psi, z, prediction=False):
         return None
     n_eff = m[W_SUM] ** 2 / m[W2_SUM]
     M = np.empty((k, k))
-    M[:p, :p] = np.triu(views.mis_A) + np.triu(views.mis_A, 1).T
+    M[:p, :p] = _symmetric(views.mis_A)
     M[p:, :p] = views.mis_c
     M[:p, p:] = views.mis_c.T
     M[p:, p:] = [[q[2], q[3]], [q[3], q[4]]]
     r = np.concatenate([views.mis_b[0], q[:2]])
-    scale = np.sqrt(np.diag(M))
-    if not np.all(scale > 0.0) or not np.all(np.isfinite(M)):
+    got = uncertainty.data_step(M, M * (m[W2_SUM] / m[W_SUM]), r, 1.0)
+    if got is None:
         return None
-    eigenvalues, vectors = np.linalg.eigh(M / np.outer(scale, scale))
-    kept = eigenvalues > 1e-12 * eigenvalues[-1]
-    inverse = (vectors[:, kept] / eigenvalues[kept]) @ vectors[:, kept].T
-    rs = r / scale
-    theta = inverse @ rs
-    s2 = max(m[YY] - rs @ theta, 0.0) / m[W_SUM] * n_eff / (n_eff - k)
-    x = np.concatenate([phi, psi]) / scale
-    var = s2 * (x @ inverse @ x) * m[W2_SUM] / m[W_SUM] + (s2 if prediction else 0.0)
+    theta, cov = got
+    s2 = max(m[YY] - r @ theta, 0.0) / m[W_SUM] * n_eff / (n_eff - k)
+    x = np.concatenate([phi, psi])
+    var = s2 * (x @ cov @ x) + (s2 if prediction else 0.0)
     force = float(x @ theta)
     if not (math.isfinite(var) and math.isfinite(force)):
         return None
