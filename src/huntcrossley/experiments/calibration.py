@@ -31,8 +31,8 @@ import numpy as np
 from huntcrossley._validate import MAX_INT, InputError, nonnegative, positive
 
 __all__ = ["FORCE_METHODS", "HC_METHODS", "MATERIALS", "METHODS", "CoveragePoint", "chance_range",
-           "coverage_rows", "coverage_table", "format_coverage", "interval_truth", "standardised_error",
-           "z_rms_text"]
+           "coverage_rows", "coverage_table", "format_coverage", "interval_truth", "judged",
+           "standardised_error", "z_rms_text"]
 
 #: the K, B, n estimators whose intervals the study judges
 HC_METHODS = ("haddadi", "gradient_descent", "lm", "ekf", "ukf", "bayes")
@@ -105,16 +105,20 @@ class CoveragePoint:
         """A copy with some fields changed, validated again."""
         return replace(self, **changes)
 
+    def _motion(self, phase):
+        """Depth, rate and the law's force of the material's sinusoid at ``phase`` (rad)."""
+        K, B, n, centre, amplitude, hz = MATERIALS[self.material]
+        d = centre + amplitude * np.sin(phase)
+        dd = amplitude * (2 * np.pi * hz) * np.cos(phase)
+        return d, dd, d**n * (K + B * dd)
+
     def record(self):
         """``(d, dd, force, (K, B, n))``: the noisy record and the truth."""
-        K, B, n, centre, amplitude, hz = MATERIALS[self.material]
+        K, B, n, _, _, hz = MATERIALS[self.material]
         # each material its own noise: a seed shared across materials would repeat the runs' errors
         rng = np.random.default_rng((self.seed, list(MATERIALS).index(self.material)))
         t = np.arange(int(round(self.duration * 1000))) * 1e-3
-        w = 2 * np.pi * hz
-        d = centre + amplitude * np.sin(w * t)
-        dd = amplitude * w * np.cos(w * t)
-        f = d**n * (K + B * dd)
+        d, dd, f = self._motion(2 * np.pi * hz * t)
         return (d + self.noise_position * rng.standard_normal(t.size),
                 dd + self.noise_velocity * rng.standard_normal(t.size),
                 f + self.noise_force * np.abs(f).max() * rng.standard_normal(t.size), (K, B, n))
@@ -123,12 +127,8 @@ class CoveragePoint:
         """``(d, dd, force)``: the point of the motion at which the mean force's interval is
         judged, at a phase drawn uniformly from the seed (apart from the record's noise), and the
         law's force there."""
-        K, B, n, centre, amplitude, hz = MATERIALS[self.material]
         rng = np.random.default_rng((self.seed, list(MATERIALS).index(self.material), 1))
-        phase = rng.uniform(0.0, 2.0 * np.pi)
-        d = centre + amplitude * math.sin(phase)
-        dd = amplitude * 2.0 * np.pi * hz * math.cos(phase)
-        return d, dd, d**n * (K + B * dd)
+        return tuple(float(x) for x in self._motion(rng.uniform(0.0, 2.0 * np.pi)))
 
     def run(self):
         """Run the estimator over the record; its row (see the module docstring)."""
@@ -273,6 +273,12 @@ def z_rms_text(cell):
     return f"{cell['z_rms']:.2f} [{lo:.2f}-{hi:.2f}]"
 
 
+def judged(entry, quantity):
+    """Whether a :func:`coverage_table` entry's ``quantity`` ("K", "B", "n" or "F") is judged:
+    the mean force always, K, B and n for a method that reports their intervals."""
+    return quantity == "F" or entry.get("identifies", True)
+
+
 def _given(value, numbers=False):
     """Whether a row's entry holds something: not None, not NaN (rows read back from a sweep's
     Parquet files through pandas have NaN where a value is missing), and, unless ``numbers``,
@@ -294,13 +300,13 @@ def format_coverage(table):
         return f"{c['covered']}/{c['identified']} {100 * c['fraction']:.0f}% [{100 * lo:.0f}-{100 * hi:.0f}]"
 
     def z_cell(e, k):
-        return z_rms_text(e[k]) if e["identifies"] or k == "F" else "no interval"
+        return z_rms_text(e[k]) if judged(e, k) else "no interval"
 
     lines = [f"{'method':17s}{'K covered':>22s}{'B covered':>22s}{'n covered':>22s}"
              f"{'converged (wrong)':>19s}{'F covered':>24s}"]
     for m, e in table.items():
         hc = ("".join(f"{cell(e[k]):>22s}" for k in PARAMETERS)
-              + f"{e['converged']:>13d} ({e['converged_wrong']})" if e["identifies"]
+              + f"{e['converged']:>13d} ({e['converged_wrong']})" if judged(e, "K")
               else f"{'no K, B, n intervals':>66s}{e['converged']:>13d} (-)")
         lines.append(f"{m:17s}" + hc + f"{cell(e['F']):>24s}")
     lines.append("RMS of (centre - truth) / sd, sd = half-width / 1.96 (for F: the estimate's force "

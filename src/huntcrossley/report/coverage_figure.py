@@ -11,6 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from huntcrossley.experiments.calibration import judged  # noqa: E402
+
 __all__ = ["figure_coverage"]
 
 
@@ -29,7 +31,7 @@ def figure_coverage(table, *, band=(0.85, 0.995), title=""):
         x = np.arange(len(methods)) + (j - 1.5) * width
         for i, m in enumerate(methods):
             cell = table[m].get(k)
-            if k != "F" and not table[m].get("identifies", True):
+            if not judged(table[m], k):
                 if k == "B":
                     ax.text(x[i], 0.02, "no K, B, n intervals", rotation=90, ha="center", va="bottom",
                             fontsize=7, color="0.4")

@@ -252,7 +252,7 @@ def exp_battery(out, quick):
 def exp_coverage(out, quick):
     """Beyond section III: how often each estimator's 95 % intervals of K, B, n and of the mean
     force cover the truth, and how often its "converged" is wrong (the calibration study)."""
-    from huntcrossley.experiments.calibration import z_rms_text
+    from huntcrossley.experiments.calibration import judged, z_rms_text
     from huntcrossley.report import figures
     from huntcrossley.report.coverage_figure import figure_coverage
 
@@ -289,14 +289,13 @@ def exp_coverage(out, quick):
 
     own = "no K, B, n intervals"
     for m, e in table.items():
-        hc = e["identifies"]
-        widths = ", ".join(z_rms_text(e[k]) if hc or k == "F" else "-" for k in "KBnF")
-        ex.rows.append([m, *(cell(e[k], e) if hc else own for k in "KBn"), cell(e["F"], e),
+        widths = ", ".join(z_rms_text(e[k]) if judged(e, k) else "-" for k in "KBnF")
+        ex.rows.append([m, *(cell(e[k], e) if judged(e, k) else own for k in "KBn"), cell(e["F"], e),
                         f"{e['converged']} of {e['runs']}",
-                        f"{e['converged_wrong']} of {e['converged']}" if hc else "-", widths])
+                        f"{e['converged_wrong']} of {e['converged']}" if judged(e, "K") else "-", widths])
         for k in ("K", "B", "n", "F"):
             c = e[k]
-            if c["fraction"] is None or c["identified"] < 20 or not (hc or k == "F"):
+            if c["fraction"] is None or c["identified"] < 20 or not judged(e, k):
                 continue
             if c["fraction"] < 0.85 or (k != "F" and c["fraction"] > 0.995):
                 what = "the mean force" if k == "F" else k
@@ -304,10 +303,10 @@ def exp_coverage(out, quick):
                                    f"{_whole_percent(c['fraction'])} of {c['identified']} runs")
     ex.figures.append(figures.save(figure_coverage(table), out, "coverage", formats=("png",))[0])
     worst = min(((m, k, e[k]) for m, e in table.items() for k in ("K", "B", "n", "F")
-                 if e[k]["fraction"] is not None and (e["identifies"] or k == "F")),
+                 if e[k]["fraction"] is not None and judged(e, k)),
                 key=lambda x: x[2]["fraction"], default=None)
-    wrong = sum(e["converged_wrong"] for e in table.values() if e["identifies"])
-    converged = sum(e["converged"] for e in table.values() if e["identifies"])
+    wrong = sum(e["converged_wrong"] for e in table.values() if judged(e, "K"))
+    converged = sum(e["converged"] for e in table.values() if judged(e, "K"))
     ex.captions["coverage"] = (
         "Per estimator (a group) and quantity (a colour: K, B, n and the mean force F), the fraction "
         "of the runs that identified it whose 95 % interval covered the truth, whiskers its Wilson "
