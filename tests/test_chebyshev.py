@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import quad
 
 from huntcrossley import ChebyshevBasis, HuntCrossley, InputError, chebyshev_moments, project
-from huntcrossley.model.chebyshev import fill_regressor
+from huntcrossley.model.chebyshev import chebyshev_force, chebyshev_t, fill_regressor
 
 PAPER_THETA = [4.0263, 4.8316, 0.6902, 1.6374, 1.9649, 0.2807]  # section VI, to 4 decimals
 
@@ -101,6 +101,31 @@ def test_regressor_layout_and_out_of_contact_zero():
     np.testing.assert_array_equal(out, 0.0)
 
 
+
+def test_the_compiled_recurrence_is_numpys_chebyshev_polynomials():
+    """The one compiled recurrence (``next_chebyshev``) behind ``chebyshev_t``, ``fill_regressor``
+    and ``chebyshev_force`` against numpy's Chebyshev series, inside [-1, 1] and beyond it (a
+    basis extrapolates past L_d), up to 12 terms."""
+    for x in (-1.5, -1.0, -0.3, 0.0, 0.7, 1.0, 1.8):
+        for j in range(12):
+            unit = np.zeros(j + 1)
+            unit[j] = 1.0
+            assert chebyshev_t(j, x) == pytest.approx(np.polynomial.chebyshev.chebval(x, unit),
+                                                      rel=1e-12, abs=1e-12)
+    rng = np.random.default_rng(4)
+    for terms in (1, 2, 5, 12):
+        theta = np.concatenate([[9.0, 9.0], rng.normal(size=2 * terms)])  # two header entries
+        for d, dd in ((0.03, 0.2), (0.12, -0.05)):  # x = 0.2 and 1.4 at N_d = 20
+            x = 20.0 * d - 1.0
+            out = np.empty(2 * terms)
+            fill_regressor(out, d, dd, 20.0, terms)
+            t = np.polynomial.chebyshev.chebvander(x, terms - 1)[0]
+            np.testing.assert_allclose(out, np.concatenate([t, t * dd]), rtol=1e-12, atol=1e-12)
+            expected = t @ theta[2:2 + terms] + dd * (t @ theta[2 + terms:])
+            assert chebyshev_force(theta, 2, d, dd, 20.0, terms) == pytest.approx(expected, rel=1e-12)
+    assert chebyshev_force(theta, 2, 0.0, 1.0, 20.0, 12) == 0.0
+
+
 @pytest.mark.parametrize(
     "kwargs,what",
     [({"terms": 0}, "terms"), ({"L_delta": 0.0}, "L_delta"), ({"n_delta": -1.0}, "n_delta"),
@@ -153,3 +178,33 @@ def test_a_nan_depth_or_rate_gives_a_nan_force_not_the_out_of_contact_zero():
     assert np.isnan(basis.force(theta, np.nan, 0.0)) and np.isnan(basis.force(theta, 0.05, np.nan))
     out = basis.force(theta, np.array([0.05, np.nan, -0.01]), 0.0)
     assert out[0] == pytest.approx(basis.force(theta, 0.05, 0.0)) and np.isnan(out[1]) and out[2] == 0.0
+
+
+@pytest.mark.parametrize("name", ["chebyshev_rls", "chebyshev_kf"])
+def test_a_depth_spike_the_update_refuses_leaves_the_basis_range(name):
+    """One depth sample of 6 cm in a sinusoid of 4-12 mm (a glitch of the depth sensor) is
+    refused: the range stays the one the held samples set, and the verdict and the force are those
+    of the record without it. (Widened for the spike, the basis spanned 9 cm, resolved the depths
+    visited with a sliver of its polynomials, and the RLS said "unexcited".)"""
+    from huntcrossley.estimators import make
+    from huntcrossley.estimators.regression import BOOTSTRAP
+
+    rng = np.random.default_rng(1)
+    t = np.arange(20000) * 1e-3
+    d, dd = 0.008 + 0.004 * np.sin(6 * t), 0.024 * np.cos(6 * t)
+    truth = d**1.4 * (2e4 + 300.0 * dd)
+    f = truth + rng.normal(0.0, 0.05, d.size)
+    clean, spiked = make(name), make(name)
+    clean.run(d, dd, f)
+    d_spike = d.copy()
+    d_spike[5000] = 0.06
+    f_spike = f.copy()
+    f_spike[5000] = 80.0
+    spiked.run(d_spike, dd, f_spike)
+    assert spiked.counts["rejected"] == 1
+    held = d[:BOOTSTRAP]  # the samples the start held back set the range
+    assert spiked.basis.n_delta == clean.basis.n_delta == pytest.approx(2.0 / (1.5 * held.max()), rel=1e-12)
+    assert spiked.health == clean.health == "converged"
+    for x, v in zip(d[-3000::300], dd[-3000::300], strict=True):
+        want = x**1.4 * (2e4 + 300.0 * v)
+        assert spiked.predict_force(x, v) == pytest.approx(want, abs=0.05)

@@ -472,7 +472,8 @@ def test_a_wider_chebyshev_basis_starts_the_model_error_afresh():
     used = est.counts["used"] - before
     assert used >= 250
     lam = 1.0 - 1.0 / MISFIT_MEMORY
-    since = (1 - lam**used) / (1 - lam)  # the samples used since the first deeper one widened it
+    # the samples used since the first deeper one, learned in the old basis, widened it
+    since = (1 - lam ** (used - 1)) / (1 - lam)
     assert est._state.views.mis_s[W_SUM] == pytest.approx(since, rel=1e-12)
     assert make("haddadi").model_error is None
 

@@ -17,8 +17,9 @@ square of each entry's natural scale (the RMS force for alpha, the RMS force ove
 beta). The prediction is ``phi^T theta``; the exported model is theta with its basis.
 
 The basis range. Unless ``L_delta`` or ``n_delta`` is given, the range is chosen from the held
-samples, ``WIDEN`` times the deepest depth, and a deeper sample widens it to ``WIDEN`` times its
-depth (:func:`widen_range`, theta and P carried over exactly).
+samples, ``WIDEN`` times the deepest depth, and a deeper sample the update used widens it to
+``WIDEN`` times its depth (:func:`widen_range`, theta and P carried over exactly); one the update
+refused (a spike) leaves it as it was.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from huntcrossley._compile import helper, loop, occasional
 from huntcrossley.estimators._base import register
 from huntcrossley.estimators.loops import linear_kernels
 from huntcrossley.estimators.model_error import reset_misfit
+from huntcrossley.estimators.policy import USED
 from huntcrossley.estimators.regression import (
     CHEBYSHEV,
     LinearRegression,
@@ -40,24 +42,13 @@ from huntcrossley.estimators.regression import (
     start_prior,
     unpack_linear,
 )
-from huntcrossley.model.chebyshev import ChebyshevBasis, fill_regressor
+from huntcrossley.model.chebyshev import ChebyshevBasis, chebyshev_t, fill_regressor
 from huntcrossley.model.vector import MODEL_CHEBYSHEV, MODEL_HEADER
 
 #: a deeper sample widens the Chebyshev basis range to this many times its depth
 WIDEN = 1.5
 
 __all__ = ["ChebyshevKF", "ChebyshevRLS", "WIDEN", "widen_range"]
-
-
-@helper
-def _chebyshev_t(j, x):
-    """``T_j(x)`` by the recurrence (any x: outside [-1, 1] the polynomial extrapolates)."""
-    if j == 0:
-        return 1.0
-    t_prev, t = 1.0, x
-    for _ in range(1, j):
-        t_prev, t = t, 2.0 * x * t - t_prev
-    return t
 
 
 @occasional
@@ -73,7 +64,7 @@ def widen_range(s, n_delta_new, p):
             acc = 0.0
             for k in range(m):
                 xk = math.cos(math.pi * (k + 0.5) / m)
-                acc += _chebyshev_t(j, xk) * _chebyshev_t(i, ratio * (xk + 1.0) - 1.0)
+                acc += chebyshev_t(j, xk) * chebyshev_t(i, ratio * (xk + 1.0) - 1.0)
             value = acc * (1.0 if j == 0 else 2.0) / m
             for b in range(2):  # the same map for the alpha and the beta block
                 for c in range(2):
@@ -121,18 +112,21 @@ def _initialise(s, g, p):
 
 @helper
 def _learn(s, g, d, dd, force, p):
-    """One screened sample: the range (widened for a deeper sample), the regressor, the prediction
-    ``phi^T theta``, then the engine's correction with ``r`` times the squared RMS force."""
-    if g.fixed_range == 0.0 and d * s.n_delta[0] > 2.0:
-        # a run-time p: one compile for all; before the gate, so a deep spike the gate then
-        # refuses widens the range too (exactly), and starts the model error's sums afresh
-        widen_range(s, 2.0 / (WIDEN * d), s.theta.shape[0])
+    """One screened sample: the regressor, the prediction ``phi^T theta``, the engine's correction
+    with ``r`` times the squared RMS force, then the range widened for a deeper sample used."""
     m = p // 2
+    # a deeper sample is judged and learned in the current basis (its polynomials extrapolate
+    # there, and span the same space as the wider basis's): only one the update used widens it,
+    # so that a spike the gate refuses leaves the range, and the resolution over the depths really
+    # visited, as they were
     fill_regressor(s.phi, d, dd, s.n_delta[0], m)
-    s.psi[0] = _chebyshev_t(m, s.n_delta[0] * d - 1.0)  # the next terms, for the model error
+    s.psi[0] = chebyshev_t(m, s.n_delta[0] * d - 1.0)  # the next terms, for the model error
     s.psi[1] = s.psi[0] * dd
     predicted = linear_prediction(s.phi, s.theta, p)
-    return correct_force(s, g, force, d, dd, force, p), predicted
+    status = correct_force(s, g, force, d, dd, force, p)
+    if status == USED and g.fixed_range == 0.0 and d * s.n_delta[0] > 2.0:
+        widen_range(s, 2.0 / (WIDEN * d), s.theta.shape[0])  # a run-time p: one compile for all
+    return status, predicted
 
 
 @helper

@@ -26,7 +26,9 @@ __all__ = [
     "ChebyshevBasis",
     "chebyshev_force",
     "chebyshev_moments",
+    "chebyshev_t",
     "fill_regressor",
+    "next_chebyshev",
     "project",
 ]
 
@@ -143,6 +145,25 @@ def project(K, B, n, *, terms=3, L_delta=None, n_delta=None):
 
 
 @helper
+def next_chebyshev(x, t_prev, t):
+    """``T_{j+1}(x) = 2 x T_j(x) - T_{j-1}(x)``, the recurrence of the Chebyshev polynomials of the
+    first kind (``T_0 = 1``, ``T_1 = x``), written once for every compiled kernel. Compiled kernel."""
+    return 2.0 * x * t - t_prev
+
+
+@helper
+def chebyshev_t(j, x):
+    """``T_j(x)`` by :func:`next_chebyshev` (any x: outside [-1, 1] the polynomial extrapolates).
+    Compiled kernel."""
+    if j == 0:
+        return 1.0
+    t_prev, t = 1.0, x
+    for _ in range(1, j):
+        t_prev, t = t, next_chebyshev(x, t_prev, t)
+    return t
+
+
+@helper
 def fill_regressor(out, d, dd, n_delta, terms):
     """Write ``phi(d, dd)`` into ``out`` (length ``2 terms``); zero out of contact. Compiled kernel."""
     if not d > 0.0:
@@ -158,7 +179,7 @@ def fill_regressor(out, d, dd, n_delta, terms):
     t_prev = 1.0
     t = xb
     for j in range(2, terms):
-        t_prev, t = t, 2.0 * xb * t - t_prev  # T_{j} = 2 x T_{j-1} - T_{j-2}
+        t_prev, t = t, next_chebyshev(xb, t_prev, t)
         out[j] = t
         out[terms + j] = t * dd
 
@@ -175,7 +196,7 @@ def chebyshev_force(theta, offset, d, dd, n_delta, terms):
     t = xb
     for j in range(1, terms):
         f += (theta[offset + j] + theta[offset + terms + j] * dd) * t
-        t_prev, t = t, 2.0 * xb * t - t_prev
+        t_prev, t = t, next_chebyshev(xb, t_prev, t)
     return f
 
 
