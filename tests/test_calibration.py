@@ -87,21 +87,28 @@ def test_the_table_counts_and_its_intervals_are_wilsons():
 
 
 def test_coverage_runs_as_a_sweep(tmp_path):
-    """Two points through the sweep: the stored rows are the points' own."""
+    """Four points through the sweep: the stored rows are the points' own, and the figures map
+    the mean force's coverage, which a force regression (no K, B, n intervals) has too."""
     from huntcrossley.sweep import load, parse_spec, run_sweep
+    from huntcrossley.sweep.plots import write_figures
 
-    spec = {"experiment": "coverage", "grid": {"method": ["lm"], "seed": [0, 1]},
+    spec = {"experiment": "coverage", "grid": {"method": ["lm", "quadpoly"], "seed": [0, 1]},
             "fixed": {"material": "silicone", "duration": 2.0}}
     summary = run_sweep(parse_spec(spec), tmp_path / "store", workers=1, processes=False)
-    assert (summary["points"], summary["computed"], summary["failed"]) == (2, 2, 0)
+    assert (summary["points"], summary["computed"], summary["failed"]) == (4, 4, 0)
     ds = load(tmp_path / "store")
     for seed in (0, 1):
         direct = CoveragePoint(method="lm", material="silicone", seed=seed, duration=2.0).run()
         stored = ds.sel({"method": "lm", "seed": seed})
-        for key in ("K_lo", "K_hi", "n_lo", "n_hi", "K_true"):
+        for key in ("K_lo", "K_hi", "n_lo", "n_hi", "K_true", "F_lo", "F_hi", "F_z"):
             assert float(stored[key]) == pytest.approx(direct[key], rel=1e-12)
         assert bool(stored["K_covered"]) == direct["K_covered"]
         assert str(stored["health"].values) == direct["health"]
+        regression = CoveragePoint(method="quadpoly", material="silicone", seed=seed, duration=2.0).run()
+        assert regression["K_covered"] is None and regression["F_covered"] is not None
+        assert bool(ds.sel({"method": "quadpoly", "seed": seed})["F_covered"]) == regression["F_covered"]
+    names = sorted(p.name for p in write_figures(ds, tmp_path / "figures", formats=("png",)))
+    assert names == ["box_method=lm.png", "box_method=quadpoly.png", "line_F_covered.png"]
 
 
 def test_the_standardised_error_reads_an_interval_as_centre_plus_minus_z_sd():

@@ -384,11 +384,18 @@ def _run_coverage(point, options):
     return [point.run()]
 
 
+#: the coverage study's standardised errors (estimate - truth over the standard deviation its 95 %
+#: interval implies, :func:`~huntcrossley.experiments.calibration.standardised_error`): a standard
+#: normal, centred on 0 with spread 1, where the intervals have the right width
+COVERAGE_ERRORS = ("K_z", "B_z", "n_z", "F_z")
+
+
 def _coverage_experiment():
     from huntcrossley.experiments.calibration import CoveragePoint
 
+    # the mean force's interval is the one every method reports (the regressions no K, B, n ones)
     return Experiment(name="coverage", settings=CoveragePoint(), run=_run_coverage,
-                      box_vars=("K_lo", "K_hi"), heatmap_var="K_covered")
+                      box_vars=COVERAGE_ERRORS, heatmap_var="F_covered")
 
 
 def _compare_experiment():

@@ -84,6 +84,11 @@ QUANTITIES = {
     "n_estimate": ("n, estimate", _DIMLESS), "K_true": ("K, truth", _K), "B_true": ("B, truth", _B),
     "n_true": ("n, truth", _DIMLESS), "spike_move": ("largest move at the spike, relative", _DIMLESS),
     "rejected_after_hold": ("samples rejected after the hold", "count"),
+    # results: the coverage study
+    **{f"{q}_z": (f"{q}, standardised error", _DIMLESS) for q in ("K", "B", "n", "F")},
+    **{f"{q}_covered": (f"{q} in its 95 % interval, fraction of runs", _DIMLESS)
+       for q in ("K", "B", "n", "F")},
+    "F_true": ("mean force at the judged point, truth", "N"),
 }
 
 #: the colour of a heatmap cell with no value
