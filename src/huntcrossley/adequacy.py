@@ -53,6 +53,8 @@ from scipy.optimize import minimize_scalar
 from scipy.stats import f as f_dist
 from scipy.stats import norm
 
+from huntcrossley.model.contact import hunt_crossley_force, hunt_crossley_jacobian
+
 __all__ = ["ALPHA", "EFFECT", "RESTATED", "diagnose", "warning_text"]
 
 #: significance level of each check
@@ -83,8 +85,9 @@ def _rho1(r):
 
 
 def _design(d, dd, n):
-    dn = d**n
-    return np.column_stack([dn, dn * dd])
+    """The law's columns for K and B at exponent n, ``[d^n, d^n dd]`` (its Jacobian's first two,
+    which do not depend on K and B)."""
+    return hunt_crossley_jacobian(d, dd, 1.0, 0.0, n)[:, :2]
 
 
 def _linear(d, dd, f, n, B=None):
@@ -127,16 +130,9 @@ def _refit(d, dd, f, n=None, B=None):
                                   options={"xatol": 1e-7}).x)
     coef, ssr_value = _linear(d, dd, f, n, B)
     K, Bv = float(coef[0]), float(coef[1])
-    dn = d**n
-    pred = dn * (K + Bv * dd)
-    cols, names = [dn], ["K"]
-    if B is None:
-        cols.append(dn * dd)
-        names.append("B")
-    if free_n:
-        cols.append(pred * np.log(d))
-        names.append("n")
-    J = np.column_stack(cols)
+    pred = hunt_crossley_force(d, dd, K, Bv, n, clip_tensile=False)
+    names = ["K", *(["B"] if B is None else []), *(["n"] if free_n else [])]
+    J = hunt_crossley_jacobian(d, dd, K, Bv, n)[:, ["KBn".index(name) for name in names]]
     dof = max(len(f) - len(names), 1)
     ci = {}
     norms = np.linalg.norm(J, axis=0)

@@ -12,6 +12,7 @@ from scipy.special import stdtrit
 
 from huntcrossley._validate import InputError
 from huntcrossley.io import metres
+from huntcrossley.model.contact import hunt_crossley_force, hunt_crossley_jacobian
 from huntcrossley.model.vector import D_MAX, D_MIN, FORCE_MAX, RATE_MAX
 
 __all__ = ["DEPTH_MIN", "INVERTED_RHO", "MIN_SAMPLES", "check_data", "default_reference_depth", "metres",
@@ -109,9 +110,8 @@ def reference_force(values, with_b, names, cov, dof, d, dd, unit, reference_dept
     K, n = values["K"], values["n"]
     B = values["B"] if with_b else 0.0
     rate = float(np.mean(dd))
-    dn = depth**n
-    force = dn * (K + B * rate)
-    grad = {"K": dn, "B": dn * rate, "n": force * math.log(depth)}
+    force = hunt_crossley_force(depth, rate, K, B, n, clip_tensile=False)
+    grad = dict(zip("KBn", hunt_crossley_jacobian([depth], [rate], K, B, n)[0], strict=True))
     ci = None
     if cov is not None:
         g = np.array([grad[name] for name in names])

@@ -34,6 +34,7 @@ import numpy as np
 
 from huntcrossley._validate import InputError
 from huntcrossley.estimators import uncertainty_kernels as kernels
+from huntcrossley.model.contact import hunt_crossley_force, hunt_crossley_jacobian
 
 __all__ = ["CONVERGED_WIDTH", "DEGENERATE", "IDENTIFIED_WIDTH", "NO_HC", "Uncertain", "data_step",
            "delta_method", "hc_force_gradient", "identify", "information_of", "marginal", "quantile"]
@@ -230,10 +231,10 @@ def identify(values, info, given_b=None, design=None, *, width=None):
 
 
 def hc_force_gradient(d, dd, K, B, n):
-    """The force of the law and its gradient in (K, B, n) at one sample."""
-    dn = d**n
-    force = dn * (K + B * dd)
-    return force, np.array([dn, dn * dd, force * math.log(d)])
+    """The force of the law (eq. (1), not clipped) and its gradient in (K, B, n) at one sample
+    (:func:`~huntcrossley.model.contact.hunt_crossley_jacobian`)."""
+    return (hunt_crossley_force(d, dd, K, B, n, clip_tensile=False),
+            hunt_crossley_jacobian([d], [dd], K, B, n)[0])
 
 
 def _frozen(value):

@@ -29,6 +29,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from huntcrossley._validate import MAX_INT, InputError, nonnegative, positive
+from huntcrossley.model.contact import hunt_crossley_force
 
 __all__ = ["FORCE_METHODS", "HC_METHODS", "MATERIALS", "METHODS", "CoveragePoint", "chance_range",
            "coverage_rows", "coverage_table", "format_coverage", "interval_truth", "judged",
@@ -110,7 +111,7 @@ class CoveragePoint:
         K, B, n, centre, amplitude, hz = MATERIALS[self.material]
         d = centre + amplitude * np.sin(phase)
         dd = amplitude * (2 * np.pi * hz) * np.cos(phase)
-        return d, dd, d**n * (K + B * dd)
+        return d, dd, hunt_crossley_force(d, dd, K, B, n, clip_tensile=False)
 
     def record(self):
         """``(d, dd, force, (K, B, n))``: the noisy record and the truth."""
