@@ -203,8 +203,8 @@ def _estimate(s, g):
 
 @kernel
 def _bootstrap(s, g):
-    """The record's scales from the held samples, the prior in their units, then the held samples
-    fed in."""
+    """The record's scales from the held samples, the prior in their units and the statistics
+    emptied (:func:`bayes_correct` then feeds the held samples in)."""
     sum_ln = sum_f2 = sum_v2 = sum_v = 0.0
     for k in range(HOLD):
         sum_ln += math.log(s.held[0, k])
@@ -244,43 +244,50 @@ def _bootstrap(s, g):
         for i in range(5):
             s.stats[j, i] = 0.0
     s.totals[0] = s.totals[1] = s.totals[2] = 0.0
-    for k in range(HOLD):
-        _absorb(s, g, s.held[0, k], s.held[1, k], s.held[2, k])
-    _estimate(s, g)
 
 
 @kernel
 def _held_back(s, g, d, dd, force):
-    """``(held, dropped)``: whether the first samples are still held back, this one among them;
-    once ``HOLD`` are in, the spikes among them are dropped (``policy.drop_spikes``: they would
-    set the scales) and the holding goes on until ``HOLD`` remain, which bootstrap."""
+    """``(held, dropped, started)``: whether the first samples are still held back, this one among
+    them; once ``HOLD`` are in, the spikes among them are dropped (``policy.drop_spikes``: they
+    would set the scales) and the holding goes on until ``HOLD`` remain, which bootstrap
+    (``started``)."""
     m = int(s.nheld[0])
     if m < HOLD:
         s.held[0, m], s.held[1, m], s.held[2, m] = d, dd, force
         s.nheld[0] = m + 1
         dropped = False
+        started = False
         if m + 1 == HOLD:
             kept, dropped = drop_spikes(s.counts, s.spike_end, s.held[0], s.held[1], s.held[2], HOLD, False)
             s.nheld[0] = kept
             if kept == HOLD:
                 _bootstrap(s, g)
-        return True, dropped
-    return False, False
+                started = True
+        return True, dropped, started
+    return False, False, False
 
 
 @kernel
 def bayes_correct(s, g, d, dd, force, change):
     """Hold the first samples, then the NIG update of every node and the estimate (module
     docstring); a new material (``change``) forgets the data, back to the prior."""
-    held, dropped = _held_back(s, g, d, dd, force)
-    if held:
+    held, dropped, started = _held_back(s, g, d, dd, force)
+    if held and not started:
         return not dropped
-    if change:
+    if change and not started:
         for j in range(int(g.nodes)):
             for i in range(5):
                 s.stats[j, i] = 0.0
         s.totals[0] = s.totals[1] = s.totals[2] = 0.0
-    _absorb(s, g, d, dd, force)
+    # the held samples once the start has set the scales, else this one: one call site each of
+    # absorbing and estimating (the kernels inline them: a second would compile them twice)
+    for k in range(HOLD if started else 1):
+        if started:
+            dk, ddk, fk = s.held[0, k], s.held[1, k], s.held[2, k]
+        else:
+            dk, ddk, fk = d, dd, force
+        _absorb(s, g, dk, ddk, fk)
     _estimate(s, g)
     return True
 

@@ -260,28 +260,34 @@ def _learn(s, g, d, dd, force, p):
     if status != REJECTED:  # a refused sample leaves no trace
         _note_force(s, force)
     if status == USED:
+        # the error of the estimate the sample updated, the full regression's in the partial
+        # start: one call site (the kernels inline it: a second would compile it twice)
+        tracked, phi, err_t, ratio_t = True, s.phi, err, ratio
         if pinned:
-            _learn_full(s, g, full_y, dd, log_bias, changed, p)
+            tracked, err_t, ratio_t = _learn_full(s, g, full_y, changed, p)
+            phi = s.tmp[1]
+        if tracked:
+            track_error(s, g, phi, err_t, ratio_t, dd, log_bias, changed, p)
+        if pinned:
             _note_rate(s, g, dd, p)
-        else:
-            track_error(s, g, s.phi, err, ratio, dd, log_bias, changed, p)
     return status, predicted
 
 
 @helper
-def _learn_full(s, g, y, dd, log_bias, changed, p):
+def _learn_full(s, g, y, changed, p):
     """The method's own regression (unweighted) on the partial start's sample, its regressor in
     ``s.tmp[1]`` and the drift variances the correction left in ``s.tmp[0]``, reopened where the
     estimate was: what B/K's joining the regression starts from (a step it would refuse leaves
-    it as it was), its error tracked (:mod:`~huntcrossley.estimators.haddadi_error`)."""
+    it as it was). Returns whether it was updated, its innovation and its B/K before the update
+    (whose error :mod:`~huntcrossley.estimators.haddadi_error` then tracks)."""
     if changed:
         for i in range(p):
             s.full_P[i, i] += s.P0[i]
     err = y - linear_prediction(s.tmp[1], s.full_theta, p)
     ratio = s.full_theta[1]
-    if gaussian_update(s.full_theta, s.full_P, s.tmp[1], y, g.forgetting, s.tmp[0], g.r, s.bound,
-                       s.work, p):
-        track_error(s, g, s.tmp[1], err, ratio, dd, log_bias, changed, p)
+    updated = gaussian_update(s.full_theta, s.full_P, s.tmp[1], y, g.forgetting, s.tmp[0], g.r,
+                              s.bound, s.work, p)
+    return updated, err, ratio
 
 
 @helper
