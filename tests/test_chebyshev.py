@@ -101,7 +101,6 @@ def test_regressor_layout_and_out_of_contact_zero():
     np.testing.assert_array_equal(out, 0.0)
 
 
-
 def test_the_compiled_recurrence_is_numpys_chebyshev_polynomials():
     """The one compiled recurrence (``next_chebyshev``) behind ``chebyshev_t``, ``fill_regressor``
     and ``chebyshev_force`` against numpy's Chebyshev series, inside [-1, 1] and beyond it (a
@@ -115,7 +114,7 @@ def test_the_compiled_recurrence_is_numpys_chebyshev_polynomials():
     rng = np.random.default_rng(4)
     for terms in (1, 2, 5, 12):
         theta = np.concatenate([[9.0, 9.0], rng.normal(size=2 * terms)])  # two header entries
-        for d, dd in ((0.03, 0.2), (0.12, -0.05)):  # x = 0.2 and 1.4 at N_d = 20
+        for d, dd in ((0.03, 0.2), (0.12, -0.05)):  # x = -0.4 and 1.4 at N_d = 20
             x = 20.0 * d - 1.0
             out = np.empty(2 * terms)
             fill_regressor(out, d, dd, 20.0, terms)
@@ -123,7 +122,7 @@ def test_the_compiled_recurrence_is_numpys_chebyshev_polynomials():
             np.testing.assert_allclose(out, np.concatenate([t, t * dd]), rtol=1e-12, atol=1e-12)
             expected = t @ theta[2:2 + terms] + dd * (t @ theta[2 + terms:])
             assert chebyshev_force(theta, 2, d, dd, 20.0, terms) == pytest.approx(expected, rel=1e-12)
-    assert chebyshev_force(theta, 2, 0.0, 1.0, 20.0, 12) == 0.0
+    assert chebyshev_force(np.ones(26), 2, 0.0, 1.0, 20.0, 12) == 0.0  # out of contact
 
 
 @pytest.mark.parametrize(

@@ -251,3 +251,41 @@ def test_the_battery_figure():
 
     results = run_battery(["lm", "chebyshev_rls"], select_cases("paper,firm-13"))
     assert problems(figures.figure_battery(results)) == []
+
+
+def test_coverage_figures_draw_fractions_from_0_to_1_and_errors_about_0(monkeypatch, tmp_path):
+    """A coverage sweep's heatmap of F_covered on a fixed linear scale from 0 to 1 (not a log
+    scale over 0.05 to 1), its box plots of standardised errors on linear axes (all positive,
+    spanning decades, would go log) with a dashed line at 0."""
+    import xarray as xr
+    from matplotlib.colors import LogNorm
+
+    from huntcrossley.sweep import plots
+
+    rng = np.random.default_rng(1)
+    coords = {"method": ["lm", "quadpoly"], "material": ["gel", "rubber"], "seed": [0, 1, 2]}
+    shape = (2, 2, 3)
+    covered = np.ones(shape)
+    covered[0, 0] = [0.0, 0.0, 1.0]
+    covered[1, 1] = [0.0, 1.0, 1.0]  # fractions from 1/3 to 1: a scale from the data starts at 1/3
+    data = {"F_covered": (list(coords), covered),
+            "F_z": (list(coords), 10.0 ** rng.uniform(-2, 1, shape)),
+            "K_z": (list(coords), rng.standard_normal(shape))}
+    spec = {"experiment": "coverage", "grid": [[k, v] for k, v in coords.items()], "fixed": {}}
+    ds = xr.Dataset(data, coords=coords, attrs={"experiment": "coverage", "spec": json.dumps(spec)})
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, out, stem, formats: figures.append((stem, fig)) or [])
+    plots.write_figures(ds, tmp_path)
+    maps = [fig for stem, fig in figures if stem.startswith("heatmap")]
+    assert len(maps) == 1
+    norm = maps[0].axes[0].images[0].norm
+    assert not isinstance(norm, LogNorm) and (norm.vmin, norm.vmax) == (0.0, 1.0)
+    boxes = [fig for stem, fig in figures if stem.startswith("box")]
+    assert boxes
+    for fig in boxes:
+        assert "dashed: 0" in fig.get_suptitle()
+        panels = [ax for ax in fig.axes if ax.get_title().startswith("F, standardised")]
+        assert panels and all(ax.get_xscale() == "linear" for ax in panels)
+        assert all(any(list(line.get_xdata()) == [0.0, 0.0] for line in ax.lines) for ax in panels)
+    for _, fig in figures:
+        plt.close(fig)

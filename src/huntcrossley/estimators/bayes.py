@@ -250,8 +250,8 @@ def _bootstrap(s, g):
 def _held_back(s, g, d, dd, force):
     """``(held, dropped, started)``: whether the first samples are still held back, this one among
     them; once ``HOLD`` are in, the spikes among them are dropped (``policy.drop_spikes``: they
-    would set the scales) and the holding goes on until ``HOLD`` remain, which bootstrap
-    (``started``)."""
+    would set the scales) and the holding goes on until ``HOLD`` remain; then the start sets the
+    scales and the prior (``started``), and the caller feeds the held samples in."""
     m = int(s.nheld[0])
     if m < HOLD:
         s.held[0, m], s.held[1, m], s.held[2, m] = d, dd, force

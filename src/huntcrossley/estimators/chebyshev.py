@@ -115,10 +115,11 @@ def _learn(s, g, d, dd, force, p):
     """One screened sample: the regressor, the prediction ``phi^T theta``, the engine's correction
     with ``r`` times the squared RMS force, then the range widened for a deeper sample used."""
     m = p // 2
-    # a deeper sample is judged and learned in the current basis (its polynomials extrapolate
-    # there, and span the same space as the wider basis's): only one the update used widens it,
-    # so that a spike the gate refuses leaves the range, and the resolution over the depths really
-    # visited, as they were
+    # a deeper sample is judged and learned in the current basis: its polynomials extrapolate there
+    # and span the same space as the wider basis's, so the prediction and the gate's decision are
+    # the same (the update's forgetting and drift put their variance where this basis's regressor
+    # points); only a sample the update used widens the range, so that a spike the gate refuses
+    # leaves it, and the resolution over the depths really visited, as they were
     fill_regressor(s.phi, d, dd, s.n_delta[0], m)
     s.psi[0] = chebyshev_t(m, s.n_delta[0] * d - 1.0)  # the next terms, for the model error
     s.psi[1] = s.psi[0] * dd
@@ -213,7 +214,7 @@ class ChebyshevRLS(_ChebyshevEstimator):
         Chebyshev terms m (theta has 2 m entries).
     L_delta, n_delta : float, optional
         Penetration limit, or ``N_d = 2 / L_d``; by default chosen from the data (1.5 times the
-        deepest depth, widened as deeper samples arrive).
+        deepest depth held, widened once the update uses a deeper sample).
     forgetting : float
         Forgetting factor lambda in (0, 1].
     p0 : float

@@ -31,8 +31,8 @@ Scale-free settings. The first ``BOOTSTRAP`` samples in contact are held back an
 record's scales (:func:`learn_scales`): the RMS force, the geometric-mean depth, the deepest depth
 and the RMS rate. The prior covariance, the measurement and drift variances and Haddadi's validity
 limits are set in those units (``p0``, ``r``, ``q`` are relative), the Chebyshev basis range is
-chosen to span the depths seen (and widened, with theta carried over exactly, when a deeper sample
-arrives), and the held samples are then fed through the update; no sample is lost.
+chosen to span the depths held (and widened, with theta carried over exactly, once the update
+uses a deeper sample), and the held samples are then fed through the update; no sample is lost.
 """
 
 from __future__ import annotations

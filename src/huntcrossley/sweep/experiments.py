@@ -384,10 +384,16 @@ def _run_coverage(point, options):
     return [point.run()]
 
 
-#: the coverage study's standardised errors (estimate - truth over the standard deviation its 95 %
-#: interval implies, :func:`~huntcrossley.experiments.calibration.standardised_error`): a standard
-#: normal, centred on 0 with spread 1, where the intervals have the right width
+#: the coverage study's standardised errors (the 95 % interval's centre, for F the estimate, minus
+#: the truth over the standard deviation the interval implies,
+#: :func:`~huntcrossley.experiments.calibration.standardised_error`): a standard normal, centred on
+#: 0 with spread 1, where the intervals have the right width
 COVERAGE_ERRORS = ("K_z", "B_z", "n_z", "F_z")
+
+
+def _coverage_centre(settings):
+    """The box plots' reference: 0, the standardised errors' centre where the intervals are right."""
+    return dict.fromkeys(COVERAGE_ERRORS, 0.0)
 
 
 def _coverage_experiment():
@@ -395,7 +401,7 @@ def _coverage_experiment():
 
     # the mean force's interval is the one every method reports (the regressions no K, B, n ones)
     return Experiment(name="coverage", settings=CoveragePoint(), run=_run_coverage,
-                      box_vars=COVERAGE_ERRORS, heatmap_var="F_covered")
+                      box_vars=COVERAGE_ERRORS, heatmap_var="F_covered", truth=_coverage_centre)
 
 
 def _compare_experiment():

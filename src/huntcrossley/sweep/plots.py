@@ -86,13 +86,24 @@ QUANTITIES = {
     "rejected_after_hold": ("samples rejected after the hold", "count"),
     # results: the coverage study
     **{f"{q}_z": (f"{q}, standardised error", _DIMLESS) for q in ("K", "B", "n", "F")},
-    **{f"{q}_covered": (f"{q} in its 95 % interval, fraction of runs", _DIMLESS)
+    **{f"{q}_covered": (f"{q} in its 95 % interval, fraction of the runs that gave one", _DIMLESS)
        for q in ("K", "B", "n", "F")},
     "F_true": ("mean force at the judged point, truth", "N"),
 }
 
 #: the colour of a heatmap cell with no value
 NO_VALUE = "0.85"
+
+
+def _is_fraction(name):
+    """Whether a variable is a fraction of runs (a pass, a convergence, a coverage: the mean over
+    seeds of a yes or no), drawn on a fixed linear scale from 0 to 1."""
+    return name in ("passed", "converged") or name.endswith("_covered")
+
+
+def _is_standardised(name):
+    """Whether a variable is a standardised error (signed, about 0: never on a log axis)."""
+    return name.endswith("_z")
 
 
 def describe(name):
@@ -234,7 +245,7 @@ def _boxes(ds, exp, spec, grid, rows, out, naming, progress):
                 ax.set_yticks([])
                 if name in truth:
                     ax.axvline(truth[name], color="k", ls="--", lw=1)
-                if np.all(values > 0) and values.max() / values.min() > 30:
+                if not _is_standardised(name) and np.all(values > 0) and values.max() / values.min() > 30:
                     ax.set_xscale("log")
                 else:
                     ax.xaxis.set_major_locator(MaxNLocator(4))
@@ -245,11 +256,20 @@ def _boxes(ds, exp, spec, grid, rows, out, naming, progress):
                                   fontsize=6, labelpad=1)
                 ax.grid(alpha=0.3, axis="x")
         fig.suptitle(f"Experiment {exp.name}: spread over {ds.sizes[SEED]} seeds, each panel on its own scale"
-                     + (f" ({_shown(sel)})" if sel else "") + ("; dashed: truth" if truth else ""),
+                     + (f" ({_shown(sel)})" if sel else "") + _reference_text(truth, names),
                      fontsize=10)
         fig.tight_layout()
         paths += _save(fig, out, naming[0] + _stem("box", text), naming[1])
     return paths
+
+
+def _reference_text(truth, names):
+    """What the box plots' dashed lines are: the truth, or 0 for standardised errors."""
+    if not truth:
+        return ""
+    if all(_is_standardised(n) for n in names if n in truth):
+        return "; dashed: 0, where right intervals centre their errors"
+    return "; dashed: truth"
 
 
 def _truth(ds, exp, spec, grid, sel):
@@ -277,6 +297,8 @@ def _lines(sub, exp, d, row_combos, log):
     ax.set_ylabel(describe(exp.heatmap_var))
     if log:
         ax.set_yscale("log")
+    if _is_fraction(exp.heatmap_var):
+        ax.set_ylim(-0.02, 1.02)
     if any(text for _, text in row_combos):
         ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
@@ -289,7 +311,8 @@ def _heatmaps(sub, exp, axes_dims, row_combos, finite, log):
     ncols = min(n, 3)
     nrows = -(-n // ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(5.2 * ncols, 4.2 * nrows), squeeze=False)
-    norm = (LogNorm(finite.min(), finite.max()) if log else
+    norm = (Normalize(0.0, 1.0) if _is_fraction(exp.heatmap_var) else
+            LogNorm(finite.min(), finite.max()) if log else
             Normalize(finite.min(), finite.max()) if finite.size else None)
     y, x = axes_dims
     cmap = plt.get_cmap("viridis").with_extremes(bad=NO_VALUE)
@@ -336,7 +359,8 @@ def _maps(ds, exp, grid, varying, rows, out, naming, progress):
         if others:  # grid dimensions of one value
             sub = sub.isel({d: 0 for d in others})
         finite = sub.values[np.isfinite(sub.values)]
-        log = finite.size > 0 and np.all(finite > 0) and finite.max() / finite.min() > 10
+        log = (not _is_fraction(exp.heatmap_var) and finite.size > 0 and np.all(finite > 0)
+               and finite.max() / finite.min() > 10)
         if len(axes_dims) == 1:
             fig = _lines(sub, exp, axes_dims[0], row_combos, log)
         else:
