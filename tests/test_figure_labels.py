@@ -287,5 +287,13 @@ def test_coverage_figures_draw_fractions_from_0_to_1_and_errors_about_0(monkeypa
         panels = [ax for ax in fig.axes if ax.get_title().startswith("F, standardised")]
         assert panels and all(ax.get_xscale() == "linear" for ax in panels)
         assert all(any(list(line.get_xdata()) == [0.0, 0.0] for line in ax.lines) for ax in panels)
+    assert (maps[0].axes[0].get_xlabel(), maps[0].axes[0].get_ylabel()) == ("material", "method")
+    # the coverage study's force noise is a fraction of the peak force, the comparison's newtons
+    from huntcrossley.sweep import experiments
+
+    coverage = plots._quantities(experiments.get("coverage"))
+    want = "force noise, fraction of the peak force (dimensionless)"
+    assert plots.describe("noise_force", coverage) == want
+    assert plots.describe("noise_force") == "force noise sigma_F (N)"
     for _, fig in figures:
         plt.close(fig)

@@ -87,6 +87,10 @@ class Experiment:
         Variable the figures map over the first two grid parameters.
     truth : callable, optional
         ``truth(settings) -> {variable: value}``: reference lines for the box plots.
+    quantities : dict of str -> (str, str)
+        What a parameter or result is and its unit in this experiment's figures, where that
+        differs from :data:`huntcrossley.sweep.plots.QUANTITIES` (the coverage study's force
+        noise is a fraction of the peak force, not newtons).
     files : dict of str -> callable
         Parameters that name an input file, each with the function that reads it: the spec
         resolves such a name relative to the spec file, and reads every file once on the
@@ -104,6 +108,7 @@ class Experiment:
     box_vars: tuple = ()
     heatmap_var: str | None = None
     truth: Callable[[object], dict] | None = None
+    quantities: Mapping[str, tuple] = field(default_factory=dict)
     files: Mapping[str, Callable[[str], object]] = field(default_factory=dict)
 
     def parameter_names(self):
@@ -401,7 +406,9 @@ def _coverage_experiment():
 
     # the mean force's interval is the one every method reports (the regressions no K, B, n ones)
     return Experiment(name="coverage", settings=CoveragePoint(), run=_run_coverage,
-                      box_vars=COVERAGE_ERRORS, heatmap_var="F_covered", truth=_coverage_centre)
+                      box_vars=COVERAGE_ERRORS, heatmap_var="F_covered", truth=_coverage_centre,
+                      quantities={"noise_force": ("force noise, fraction of the peak force",
+                                                  "dimensionless")})
 
 
 def _compare_experiment():

@@ -84,6 +84,8 @@ QUANTITIES = {
     "n_estimate": ("n, estimate", _DIMLESS), "K_true": ("K, truth", _K), "B_true": ("B, truth", _B),
     "n_true": ("n, truth", _DIMLESS), "spike_move": ("largest move at the spike, relative", _DIMLESS),
     "rejected_after_hold": ("samples rejected after the hold", "count"),
+    # names, not quantities
+    "method": ("method", ""), "material": ("material", ""), "estimator": ("estimator", ""),
     # results: the coverage study
     **{f"{q}_z": (f"{q}, standardised error", _DIMLESS) for q in ("K", "B", "n", "F")},
     **{f"{q}_covered": (f"{q} in its 95 % interval, fraction of the runs that gave one", _DIMLESS)
@@ -106,16 +108,17 @@ def _is_standardised(name):
     return name.endswith("_z")
 
 
-def describe(name):
-    """``"quantity (unit)"`` for a variable or parameter of a sweep (:data:`QUANTITIES`).
+def describe(name, quantities=QUANTITIES):
+    """``"quantity (unit)"`` for a variable or parameter of a sweep (:data:`QUANTITIES`, or an
+    experiment's own ``quantities`` over them); a name (``method``) alone.
 
     >>> describe("force_mse")
     'force MSE (N^2)'
     >>> describe("something_new")
     'something_new (unit not recorded)'
     """
-    quantity, unit = QUANTITIES.get(name, (name, "unit not recorded"))
-    return f"{quantity} ({unit})"
+    quantity, unit = quantities.get(name, (name, "unit not recorded"))
+    return f"{quantity} ({unit})" if unit else quantity
 
 
 def _save(fig, out, stem, formats):
@@ -137,12 +140,17 @@ def _label(value):
     return str(value)
 
 
-def _shown(sel):
+def _quantities(exp):
+    """:data:`QUANTITIES` with the experiment's own (``Experiment.quantities``) over them."""
+    return {**QUANTITIES, **exp.quantities}
+
+
+def _shown(sel, quantities=QUANTITIES):
     """A selection of grid values as a title says it: ``"force noise sigma_F = 0.001 N"``, a
     parameter without a recorded quantity by its name (``"method = lm"``)."""
     parts = []
     for name, value in sel.items():
-        quantity, unit = QUANTITIES.get(name, (name, ""))
+        quantity, unit = quantities.get(name, (name, ""))
         unit = "" if unit in ("", _DIMLESS, "no unit") else f" {unit}"
         parts.append(f"{quantity} = {_label(value)}{unit}")
     return ", ".join(parts)
@@ -214,6 +222,7 @@ def _hbox(ax, values):
 def _boxes(ds, exp, spec, grid, rows, out, naming, progress):
     """Small multiples: a row per method (row value), a column per variable, each panel on its
     own scale (methods differ by orders of magnitude), the truth dashed."""
+    q = _quantities(exp)
     others = [d for d in grid if d != SEED and ds.sizes[d] > 1]
     names = [v for v in exp.box_vars if v in ds]
     paths = []
@@ -234,9 +243,9 @@ def _boxes(ds, exp, spec, grid, rows, out, naming, progress):
                 if j == 0:
                     ax.set_ylabel(label, rotation=0, ha="right", va="center", fontsize=8)
                 if i == 0:
-                    ax.set_title(QUANTITIES.get(name, (name,))[0], fontsize=9)
+                    ax.set_title(q.get(name, (name,))[0], fontsize=9)
                 if i == len(labels) - 1:
-                    ax.set_xlabel(describe(name), fontsize=8)
+                    ax.set_xlabel(describe(name, q), fontsize=8)
                 if not values.size:
                     ax.set_xticks([])
                     ax.text(0.5, 0.5, "-", ha="center", va="center", transform=ax.transAxes)
@@ -252,11 +261,11 @@ def _boxes(ds, exp, spec, grid, rows, out, naming, progress):
                     ax.ticklabel_format(axis="x", useOffset=False)
                 ax.tick_params(axis="x", labelsize=7)
                 if i < len(labels) - 1:  # the unit of the column is under its last panel
-                    ax.set_xlabel(f"({QUANTITIES.get(name, (name, 'unit not recorded'))[1]})",
+                    ax.set_xlabel(f"({q.get(name, (name, 'unit not recorded'))[1]})",
                                   fontsize=6, labelpad=1)
                 ax.grid(alpha=0.3, axis="x")
         fig.suptitle(f"Experiment {exp.name}: spread over {ds.sizes[SEED]} seeds, each panel on its own scale"
-                     + (f" ({_shown(sel)})" if sel else "") + _reference_text(truth, names),
+                     + (f" ({_shown(sel, q)})" if sel else "") + _reference_text(truth, names),
                      fontsize=10)
         fig.tight_layout()
         paths += _save(fig, out, naming[0] + _stem("box", text), naming[1])
@@ -287,14 +296,15 @@ def _truth(ds, exp, spec, grid, sel):
 
 def _lines(sub, exp, d, row_combos, log):
     """The metric against one parameter, a line per row."""
+    q = _quantities(exp)
     fig, ax = plt.subplots(figsize=(7, 4.5))
     x = np.arange(sub.sizes[d])
     for rsel, _ in row_combos:
         panel = sub.sel(rsel) if rsel else sub
-        ax.plot(x, panel.transpose(d).values, "o-", label=_shown(rsel) or None)
+        ax.plot(x, panel.transpose(d).values, "o-", label=_shown(rsel, q) or None)
     ax.set_xticks(x, [_label(v) for v in sub[d].values])
-    ax.set_xlabel(describe(d))
-    ax.set_ylabel(describe(exp.heatmap_var))
+    ax.set_xlabel(describe(d, q))
+    ax.set_ylabel(describe(exp.heatmap_var, q))
     if log:
         ax.set_yscale("log")
     if _is_fraction(exp.heatmap_var):
@@ -307,6 +317,7 @@ def _lines(sub, exp, d, row_combos, log):
 
 def _heatmaps(sub, exp, axes_dims, row_combos, finite, log):
     """The metric over two parameters, a panel per row (grey: no value)."""
+    q = _quantities(exp)
     n = len(row_combos)
     ncols = min(n, 3)
     nrows = -(-n // ncols)
@@ -324,16 +335,16 @@ def _heatmaps(sub, exp, axes_dims, row_combos, finite, log):
         ax.set_xticks(np.arange(panel.sizes[x]), [_label(v) for v in panel[x].values],
                       rotation=45, fontsize=8)
         ax.set_yticks(np.arange(panel.sizes[y]), [_label(v) for v in panel[y].values], fontsize=8)
-        ax.set_xlabel(describe(x))
-        ax.set_ylabel(describe(y))
+        ax.set_xlabel(describe(x, q))
+        ax.set_ylabel(describe(y, q))
         if image.size <= 120:
             for (i, j), value in np.ndenumerate(image):
                 light = np.isfinite(value) and norm is not None and norm(value) > 0.6
                 ax.text(j, i, "-" if not np.isfinite(value) else f"{value:.2g}", ha="center",
                         va="center", fontsize=6, color="k" if light else "w")
-        fig.colorbar(mesh, ax=ax, label=describe(exp.heatmap_var))
+        fig.colorbar(mesh, ax=ax, label=describe(exp.heatmap_var, q))
         if rsel:
-            ax.set_title(_shown(rsel), fontsize=9)
+            ax.set_title(_shown(rsel, q), fontsize=9)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     if not np.all(np.isfinite(sub.values)):
@@ -346,6 +357,7 @@ def _heatmaps(sub, exp, axes_dims, row_combos, finite, log):
 
 
 def _maps(ds, exp, grid, varying, rows, out, naming, progress):
+    q = _quantities(exp)
     var = ds[exp.heatmap_var]
     if SEED in var.dims:
         var = var.mean(SEED, skipna=True)
@@ -366,8 +378,8 @@ def _maps(ds, exp, grid, varying, rows, out, naming, progress):
         else:
             fig = _heatmaps(sub, exp, axes_dims, row_combos, finite, log)
         over = f", mean over {ds.sizes[SEED]} seeds" if SEED in grid else ""
-        fig.suptitle(f"Experiment {exp.name}: {describe(exp.heatmap_var)}{over}"
-                     + (f" ({_shown(sel)})" if sel else "")
+        fig.suptitle(f"Experiment {exp.name}: {describe(exp.heatmap_var, q)}{over}"
+                     + (f" ({_shown(sel, q)})" if sel else "")
                      + ("; grey: no value" if len(axes_dims) == 2 else ""))
         fig.tight_layout()
         paths += _save(fig, out, naming[0] + _stem("heatmap" if len(axes_dims) == 2 else "line",
