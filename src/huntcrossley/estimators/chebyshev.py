@@ -42,7 +42,7 @@ from huntcrossley.estimators.regression import (
     start_prior,
     unpack_linear,
 )
-from huntcrossley.model.chebyshev import ChebyshevBasis, chebyshev_t, fill_regressor
+from huntcrossley.model.chebyshev import ChebyshevBasis, chebyshev_t, fill_regressor, next_chebyshev
 from huntcrossley.model.vector import MODEL_CHEBYSHEV, MODEL_HEADER
 
 #: a deeper sample widens the Chebyshev basis range to this many times its depth
@@ -121,7 +121,9 @@ def _learn(s, g, d, dd, force, p):
     # points); only a sample the update used widens the range, so that a spike the gate refuses
     # leaves it, and the resolution over the depths really visited, as they were
     fill_regressor(s.phi, d, dd, s.n_delta[0], m)
-    s.psi[0] = chebyshev_t(m, s.n_delta[0] * d - 1.0)  # the next terms, for the model error
+    # the next terms T_m, dd T_m (for the model error) one step on from the regressor's last two
+    xb = s.n_delta[0] * d - 1.0
+    s.psi[0] = xb if m == 1 else next_chebyshev(xb, s.phi[m - 2], s.phi[m - 1])
     s.psi[1] = s.psi[0] * dd
     predicted = linear_prediction(s.phi, s.theta, p)
     status = correct_force(s, g, force, d, dd, force, p)
