@@ -81,10 +81,10 @@ def compile_ahead(quick=False):
     first = [name for name in AHEAD_FIRST if name in ESTIMATORS]
     for name in first:
         estimator(name)
-    simulate_teleop(TELEOP.with_(duration=0.05))
     for name in ESTIMATORS:
         if name not in first:
             estimator(name)
+    simulate_teleop(TELEOP.with_(duration=0.05))
     simulate_guape(GUAPE.with_(duration=0.05))
     on_follower = QUICK_TELEOP if quick else dict.fromkeys([*QUICK_TELEOP, *ESTIMATORS])
     for name in on_follower:

@@ -44,7 +44,7 @@ import numpy as np
 
 from huntcrossley._compile import helper, loop
 from huntcrossley._state import Layout
-from huntcrossley.guape import guape_step, reference_model, unpack_guape
+from huntcrossley.guape import reference_model, step_guape, unpack_guape
 from huntcrossley.model.vector import MODEL_CHEBYSHEV, MODEL_HEADER
 from huntcrossley.plant import euler_step
 from huntcrossley.teleop.environment import contact_force
@@ -146,20 +146,6 @@ def receive(s, packet):
 
 
 @helper
-def guape_period(s, g, window, c, cg, p, monitor, t, fe, row, nx, nv):
-    """One period under GuAPE with measured force ``fe``, and the device state measured with the
-    errors ``nx``, ``nv`` (sensor noise, 0 without); False (state untouched) if GuAPE's step
-    would not be finite."""
-    r = _reference(s)
-    if not guape_step(c, cg, s.x[0] + nx, s.x[1] + nv, r, monitor, p):
-        return False
-    _begin(s, t, fe, row)
-    row[LAMBDA_MIN] = c.out[4]
-    _finish(s, g, window, r, c.out[0], c.out[5], fe, row)
-    return True
-
-
-@helper
 def export_guape(c, cg, p, model):
     """GuAPE's estimate as a Chebyshev model vector ``[kind, n_delta, terms, theta...]``."""
     model[0] = MODEL_CHEBYSHEV
@@ -224,14 +210,20 @@ def follower_state(buf, window):
 
 @loop
 def follower_guape_step(buf, window, guape_buf, size, monitor, t, fe, row, model, nx, nv):
-    """One period under GuAPE with measured force ``fe`` and state errors ``nx``, ``nv``
-    (:func:`guape_period`), its estimate into ``model``; records into ``row``. Returns False
-    (the state left as it was) if GuAPE's step would not be finite."""
+    """One period under GuAPE with measured force ``fe`` and the device state measured with the
+    errors ``nx``, ``nv`` (sensor noise, 0 without), its estimate into ``model``; records into
+    ``row``. Returns False (the state left as it was) if GuAPE's step would not be finite.
+    GuAPE's step is called, not inlined: it is compiled once, for GuAPE stepped alone and on the
+    follower alike."""
     p = len(size)
     s, g = unpack_follower(buf, window)
-    c, cg = unpack_guape(guape_buf, p)
-    if not guape_period(s, g, window, c, cg, p, monitor, t, fe, row, nx, nv):
+    r = _reference(s)
+    if not step_guape(guape_buf, size, s.x[0] + nx, s.x[1] + nv, r, monitor):
         return False
+    c, cg = unpack_guape(guape_buf, p)
+    _begin(s, t, fe, row)
+    row[LAMBDA_MIN] = c.out[4]
+    _finish(s, g, window, r, c.out[0], c.out[5], fe, row)
     export_guape(c, cg, p, model)
     return True
 

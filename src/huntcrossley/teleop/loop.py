@@ -38,38 +38,28 @@ import numpy as np
 
 from huntcrossley._compile import generate, loop, static_size
 from huntcrossley.estimators import Estimator
-from huntcrossley.guape import GuapeGains, unpack_guape
+from huntcrossley.guape import GuapeGains
 from huntcrossley.model.chebyshev import ChebyshevBasis
 from huntcrossley.model.contact import HuntCrossley
 from huntcrossley.model.vector import MODEL_CHEBYSHEV, MODEL_HC
 from huntcrossley.teleop.channel import Schedule, delivery
-from huntcrossley.teleop.environment import ContactEnvironment, contact_force, environment_for
+from huntcrossley.teleop.environment import ContactEnvironment, environment_for
 from huntcrossley.teleop.follower import (
     Follower,
-    export_guape,
     follower_baseline_step,
     follower_emit,
     follower_guape_step,
     follower_receive,
     follower_sense,
     follower_state,
-    guape_period,
-    unpack_follower,
 )
-from huntcrossley.teleop.follower import emit as follower_emit_packet
-from huntcrossley.teleop.follower import receive as follower_keep
 from huntcrossley.teleop.master import (
     Master,
     master_emit,
     master_period,
     master_receive,
     master_state,
-    render,
-    unpack_master,
 )
-from huntcrossley.teleop.master import emit as master_emit_h
-from huntcrossley.teleop.master import receive as master_keep
-from huntcrossley.teleop.operator import user_force
 from huntcrossley.teleop.packets import FORWARD_LENGTH
 from huntcrossley.teleop.scale import for_material
 from huntcrossley.teleop.setup import TELEOP, TeleopSetup
@@ -78,36 +68,25 @@ from huntcrossley.teleop.signals import COL, F_ENV_MASTER, SIGNALS, SURFACE, T
 __all__ = ["SIGNALS", "TeleopRun", "channels_for", "sensor_noise", "simulate_stepwise", "simulate_teleop"]
 
 
-def _drive(steps, dt, every, master, master_called, follower, guape, guape_called, size, monitor,
-           control, step, args, export, export_args, env_params, env_fn, user_params, operator, fwd,
-           bwd, counts, sig, models, noise):
+def _drive(steps, dt, every, master, follower, guape, size, monitor, control, step, args, export,
+           export_args, env_params, env_fn, user_params, operator, fwd, bwd, counts, sig, models, noise):
     """The loop of the module docstring, on the components' compiled steps.
 
-    ``master`` or ``master_called`` is the master's state ``(buffer, model, packet, history)``,
-    ``follower = (buffer, window)`` the follower's; ``guape`` or ``guape_called`` GuAPE's state
-    with ``size = static_size(p)``, or both None for a registered estimator: ``control`` the
-    baseline controller's state and ``step, args, export, export_args`` the estimator's
-    ``step_kernel`` and ``model_kernel`` (all None with GuAPE). ``env_params`` are the built-in
-    environment's parameters (empty for a user's environment: ``env_fn`` with ``user_params``,
-    else None); ``operator = (params, table)``; ``fwd``, ``bwd`` ``(packets, order,
-    arrival_step)``; ``counts[direction] = [delivered, late]``; ``noise`` the follower's sensor
-    errors per period, ``(force, position, velocity)`` (no rows: none). Returns the periods
-    completed.
+    ``master`` is the master's state ``(buffer, model, packet, history)``, ``follower = (buffer,
+    window)`` the follower's; ``guape`` GuAPE's state with ``size = static_size(p)``, or None for a
+    registered estimator: ``control`` the baseline controller's state and ``step, args, export,
+    export_args`` the estimator's ``step_kernel`` and ``model_kernel`` (all None with GuAPE).
+    ``env_params`` are the built-in environment's parameters (empty for a user's environment:
+    ``env_fn`` with ``user_params``, else None); ``operator = (params, table)``; ``fwd``, ``bwd``
+    ``(packets, order, arrival_step)``; ``counts[direction] = [delivered, late]``; ``noise`` the
+    follower's sensor errors per period, ``(force, position, velocity)`` (no rows: none). Returns
+    the periods completed.
 
-    numba drops a branch on ``x is None`` or ``x is not None`` when ``x`` is None, so each
-    specialisation holds only the code its arguments need. With GuAPE and the built-in
-    environment (cached on disk) every step is inlined, the states unpacked once (GuAPE's
-    matrices cost a reshape each per unpacking): ``master`` and ``guape`` are given.
-    Otherwise it calls the steps (``master_called``, ``guape_called``) so that it stays small,
-    compiled once per estimator and cached (:func:`_estimator_drive`) or, with a user's
-    environment, once per session.
+    It calls the components' steps rather than inlining them, so that it stays small: each is
+    compiled once, for this loop, the one generated per estimator (:func:`_estimator_drive`) and a
+    live process alike. numba drops a branch on ``x is None`` or ``x is not None`` when ``x`` is
+    None, so each specialisation holds only the calls its arguments need.
     """
-    p = len(size)
-    if master is not None:
-        ms, mg = unpack_master(master[0], master[1], master[2], master[3])
-    if guape is not None:
-        fs, fg = unpack_follower(follower[0], follower[1])
-        c, cg = unpack_guape(guape, p)
     f_packets, f_order, f_arrival = fwd
     b_packets, b_order, b_arrival = bwd
     f_next = 0
@@ -118,22 +97,12 @@ def _drive(steps, dt, every, master, master_called, follower, guape, guape_calle
         send = k % every == 0
         j = k // every
         if send:
-            if master is not None:
-                master_emit_h(ms, j, t, f_packets[j])
-            if master_called is not None:
-                master_emit(*master_called, j, t, f_packets[j])
+            master_emit(*master, j, t, f_packets[j])
         while f_next < f_order.shape[0] and f_arrival[f_order[f_next]] <= k:
-            packet = f_packets[f_order[f_next]]
-            if guape is not None:
-                kept = follower_keep(fs, packet)
-            else:
-                kept = follower_receive(*follower, packet)
+            kept = follower_receive(*follower, f_packets[f_order[f_next]])
             counts[0, 0 if kept else 1] += 1
             f_next += 1
-        if guape is not None:
-            fe, row[SURFACE] = contact_force(env_params, t, fs.x[0], fs.x[1])
-        else:
-            d, dd, fe = follower_sense(*follower, env_params, t, row)
+        d, dd, fe = follower_sense(*follower, env_params, t, row)
         if env_fn is not None:
             x, v = follower_state(*follower)
             fe, row[SURFACE] = env_fn(user_params, t, x, v)
@@ -144,12 +113,7 @@ def _drive(steps, dt, every, master, master_called, follower, guape, guape_calle
             nx = noise[k, 1]
             nv = noise[k, 2]
         if guape is not None:
-            if not guape_period(fs, fg, follower[1], c, cg, p, monitor, t, fe, row, nx, nv):
-                return k
-            export_guape(c, cg, p, models[k])
-        if guape_called is not None:
-            if not follower_guape_step(*follower, guape_called, size, monitor, t, fe, row, models[k],
-                                       nx, nv):
+            if not follower_guape_step(*follower, guape, size, monitor, t, fe, row, models[k], nx, nv):
                 return k
         if step is not None:
             _, predicted = step(*args, d + nx, dd + nv, fe)
@@ -157,29 +121,16 @@ def _drive(steps, dt, every, master, master_called, follower, guape, guape_calle
                 return k
             export(*export_args, models[k])
         if send:
-            if guape is not None:
-                follower_emit_packet(fs, j, t, models[k], b_packets[j])
-            else:
-                follower_emit(*follower, j, t, models[k], b_packets[j])
+            follower_emit(*follower, j, t, models[k], b_packets[j])
         while b_next < b_order.shape[0] and b_arrival[b_order[b_next]] <= k:
-            packet = b_packets[b_order[b_next]]
-            kept = False
-            if master is not None:
-                kept = master_keep(ms, packet, master[2])
-            if master_called is not None:
-                kept = master_receive(*master_called, packet)
+            kept = master_receive(*master, b_packets[b_order[b_next]])
             counts[1, 0 if kept else 1] += 1
             b_next += 1
-        if master is not None:
-            row[T] = t
-            row[F_ENV_MASTER] = contact_force(env_params, t, ms.x[0], ms.x[1])[0]
-            render(ms, mg, master[3], k, t, user_force(operator[0], operator[1], t), row)
-        if master_called is not None:
-            fm = 0.0
-            if env_fn is not None:
-                xm, vm = master_state(*master_called)
-                fm = env_fn(user_params, t, xm, vm)[0]
-            master_period(*master_called, k, t, operator[0], operator[1], env_params, fm, row)
+        fm = 0.0
+        if env_fn is not None:
+            xm, vm = master_state(*master)
+            fm = env_fn(user_params, t, xm, vm)[0]
+        master_period(*master, k, t, operator[0], operator[1], env_params, fm, row)
     return steps
 
 
@@ -336,21 +287,16 @@ def simulate_teleop(setup: TeleopSetup = TELEOP, *, gains=None, monitor=True, sc
     counts = np.zeros((2, 2), dtype=np.int64)
     env = parts.environment
     custom_env = not isinstance(env, ContactEnvironment)
-    guape = called = control = None
+    guape = control = None
     est = (None, None, None, None)
     if follower.guape is None:
         control = follower.control.buffer
         est = (*follower.estimator.step_kernel, *follower.estimator.model_kernel)
-    elif custom_env:
-        called = follower.guape.buffer
     else:
         guape = follower.guape.buffer
-    cached = guape is not None  # GuAPE and the built-in environment: the loop is cached on disk
     env_params, env_fn, user_params = _environment_args(env, custom_env)
-    by_name = {"steps": steps, "dt": s.dt, "every": s.packet_every,
-               "master": master.args if cached else None,
-               "master_called": None if cached else master.args, "follower": follower.args,
-               "guape": guape, "guape_called": called, "size": static_size(parts.basis.size),
+    by_name = {"steps": steps, "dt": s.dt, "every": s.packet_every, "master": master.args,
+               "follower": follower.args, "guape": guape, "size": static_size(parts.basis.size),
                "monitor": monitor, "control": control, "step": est[0], "args": est[1],
                "export": est[2], "export_args": est[3], "env_params": env_params, "env_fn": env_fn,
                "user_params": user_params,
@@ -360,7 +306,7 @@ def simulate_teleop(setup: TeleopSetup = TELEOP, *, gains=None, monitor=True, sc
         done = _estimator_drive(follower.estimator)(
             *(by_name[p] for p in DRIVE_PARAMETERS if p not in _AS_GLOBALS))
     else:
-        done = (_drive_cached if cached else _drive_fresh)(*(by_name[p] for p in DRIVE_PARAMETERS))
+        done = (_drive_fresh if custom_env else _drive_cached)(*(by_name[p] for p in DRIVE_PARAMETERS))
     return TeleopRun(setup=s, gains=parts.gains, signals=sig[:done], models=models[:done],
                      theta_true=parts.theta_true, theta_prior=parts.theta_prior,
                      completed=done == steps, schedules=parts.schedules, received=counts,
