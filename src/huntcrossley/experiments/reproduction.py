@@ -53,10 +53,11 @@ QUICK_TELEOP = ("chebyshev_kf", "lm")
 def compile_ahead(quick=False):
     """Compile the kernels a reproduction uses into the disk cache, ahead of it: first what it
     comes to late in its comparison, the joint filters and bayes (:data:`AHEAD_FIRST`; each
-    estimator's run, prediction and health, whose summaries bayes compiles too), then the
-    teleoperator's loop, every other estimator with its defaults (the material battery's, and the
-    predictions of those the comparison compiled itself by then), GuAPE's, and the teleoperator's
-    loop with each estimator on its follower (:data:`QUICK_TELEOP` only, with ``quick``). On a
+    estimator's run, prediction and health, whose summaries bayes compiles too), then every
+    other estimator with its defaults (the material battery's, which the run comes to right after
+    its comparison, and the predictions of those the comparison compiled itself by then), then the
+    teleoperator's loop with GuAPE (GuAPE's step with it) and with each estimator on its follower
+    (:data:`QUICK_TELEOP` only, with ``quick``). On a
     first run (:func:`huntcrossley._compile.cache_is_empty`) ``huntcrossley reproduce`` runs this
     in a second process while it works, so that two cores compile at once: whichever comes to a
     kernel second loads it from the cache instead of compiling it, and one that comes to it while
