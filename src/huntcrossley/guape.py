@@ -47,7 +47,7 @@ from huntcrossley._validate import InputError, nonnegative, positive
 from huntcrossley.linalg import cholesky, cholesky_solve, smallest_eigenvalue
 from huntcrossley.model.chebyshev import ChebyshevBasis, fill_regressor
 
-__all__ = ["GUAPE_STATE", "GuAPE", "GuapeGains", "guape_step", "reference_model", "step_guape"]
+__all__ = ["GUAPE_STATE", "GuAPE", "GuapeGains", "guape_buffer_step", "guape_step", "reference_model"]
 
 #: GuAPE's state: reference model, swapping filter (xhat, W, eps), data accumulation (Q, psi),
 #: the estimate; its gains (diagonals) and reference model; the last step's outputs
@@ -252,10 +252,11 @@ def guape_step(s, g, x0, x1, r, monitor, p):
 
 
 @loop
-def step_guape(buf, size, x0, x1, r, monitor):
-    """One control period of GuAPE (:func:`guape_step`) on its state buffer ``buf``, with
-    ``size = static_size(p)``: the compiled step :class:`GuAPE` and the teleoperator's follower
-    both call."""
+def guape_buffer_step(buf, size, x0, x1, r, monitor):
+    """One control period of GuAPE (:func:`guape_step`) on its state buffer ``buf`` (a
+    :data:`GUAPE_STATE`), with ``size = static_size(p)``: the compiled step :class:`GuAPE` and the
+    teleoperator's follower both call. Returns False (the state untouched) if the step would not
+    be finite; the outputs are in the buffer's ``out``."""
     p = len(size)
     s, g = unpack_guape(buf, p)
     return guape_step(s, g, x0, x1, r, monitor, p)
@@ -352,7 +353,7 @@ class GuAPE:
         FloatingPointError
             If the step would make the state non-finite (state left as it was).
         """
-        if not step_guape(self._state.buffer, self._size, float(x[0]), float(x[1]), float(r),
+        if not guape_buffer_step(self._state.buffer, self._size, float(x[0]), float(x[1]), float(r),
                            monitor):
             raise FloatingPointError("GuAPE step diverged (non-finite state)")
         return float(self.out[0])

@@ -56,14 +56,15 @@ def compile_ahead(quick=False):
     estimator's run, prediction and health, whose summaries bayes compiles too), then every
     other estimator with its defaults (the material battery's, which the run comes to right after
     its comparison, and the predictions of those the comparison compiled itself by then), then the
-    teleoperator's loop with GuAPE (GuAPE's step with it) and with each estimator on its follower
-    (:data:`QUICK_TELEOP` only, with ``quick``). On a
+    teleoperator's loop with GuAPE (GuAPE's step with it), GuAPE alone, and the teleoperator's
+    loop with each estimator on its follower (:data:`QUICK_TELEOP` only, with ``quick``). On a
     first run (:func:`huntcrossley._compile.cache_is_empty`) ``huntcrossley reproduce`` runs this
     in a second process while it works, so that two cores compile at once: whichever comes to a
     kernel second loads it from the cache instead of compiling it, and one that comes to it while
-    the other compiles it waits for it (:func:`huntcrossley._compile.take_turns`). This order keeps
-    the two apart better than the other estimators in reverse (timed on an empty
-    cache with ``benchmarks/compile_time.py``)."""
+    the other compiles it waits for it (:func:`huntcrossley._compile.take_turns`). The order follows
+    the run's: each piece is meant to be ready before the run comes to it (the other estimators in
+    reverse kept the two apart worse, timed on an empty cache with
+    ``benchmarks/compile_time.py``)."""
     from huntcrossley.estimators import ESTIMATORS, make
     from huntcrossley.experiments.scenarios import GUAPE
     from huntcrossley.experiments.simulate import simulate_guape

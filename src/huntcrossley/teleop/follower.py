@@ -44,7 +44,7 @@ import numpy as np
 
 from huntcrossley._compile import helper, loop
 from huntcrossley._state import Layout
-from huntcrossley.guape import reference_model, step_guape, unpack_guape
+from huntcrossley.guape import guape_buffer_step, reference_model, unpack_guape
 from huntcrossley.model.vector import MODEL_CHEBYSHEV, MODEL_HEADER
 from huntcrossley.plant import euler_step
 from huntcrossley.teleop.environment import contact_force
@@ -218,7 +218,7 @@ def follower_guape_step(buf, window, guape_buf, size, monitor, t, fe, row, model
     p = len(size)
     s, g = unpack_follower(buf, window)
     r = _reference(s)
-    if not step_guape(guape_buf, size, s.x[0] + nx, s.x[1] + nv, r, monitor):
+    if not guape_buffer_step(guape_buf, size, s.x[0] + nx, s.x[1] + nv, r, monitor):
         return False
     c, cg = unpack_guape(guape_buf, p)
     _begin(s, t, fe, row)

@@ -238,8 +238,8 @@ def master_period(buf, model, packet_length, history, k, t, op_params, op_table,
     """The offline loop's master period: the operator's force at ``t``, the environment's force
     at the master's state (the built-in environment's if ``env_params`` is non-empty, else
     ``f_env``) recorded for the transparency metrics, then :func:`render`. A call of its own, not
-    inlined: the master's state has no matrices, so unpacking it costs nothing, and the loops
-    compiled for each estimator stay small."""
+    inlined: the master's state has no matrices, so unpacking it costs nothing, and every offline
+    loop calls this one compiled step."""
     s, g = unpack_master(buf, model, packet_length, history)
     row[T] = t
     if env_params.shape[0] > 0:
