@@ -8,11 +8,11 @@ function the teleoperator offers for it):
     a piece of a loop run every sample (the contact law, a regressor, a factorisation, one filter
     step). It is inlined into its callers at numba IR level, so that LLVM optimises it with the
     loop around it (the small linear algebra unrolled, the state kept in registers): compiled as
-    functions of their own, the helpers left the estimators' record loops two to three times
-    slower. A call from one :func:`loop` to another (a record's loop to its one-sample loop, the
-    teleoperator's loop to its components' steps) costs the call and nothing more, since loops
-    count no references; with reference counting (a numba release without ``_nrt``, below) each
-    array argument would cost an atomic increment and decrement per call.
+    functions of their own, the helpers left the estimators' record loops severalfold slower when
+    that was tried. A call from one :func:`loop` to another (a record's loop to its one-sample
+    loop, the teleoperator's loop to its components' steps) costs the call and nothing more,
+    since loops count no references; with reference counting (a numba release without ``_nrt``,
+    below) each array argument would cost an atomic increment and decrement per call.
 :func:`occasional`
     a piece run now and then (an estimator's start from its first samples, a change of basis
     range): compiled once as a function of its own and called, not inlined, because inlining at

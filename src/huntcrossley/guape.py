@@ -354,7 +354,7 @@ class GuAPE:
             If the step would make the state non-finite (state left as it was).
         """
         if not guape_buffer_step(self._state.buffer, self._size, float(x[0]), float(x[1]), float(r),
-                           monitor):
+                                 monitor):
             raise FloatingPointError("GuAPE step diverged (non-finite state)")
         return float(self.out[0])
 
