@@ -72,6 +72,77 @@ def test_every_rejection_is_counted_by_its_reason():
         wire.encode(wire.FORWARD, 0, 0.0, np.zeros(wire.PAYLOAD + 1))
 
 
+def test_a_data_packet_from_ahead_of_the_receivers_clock_is_refused():
+    # period 500's packet (send time 0.5 s) arriving when the receiver's run time is t
+    packet = wire.decode(wire.encode(wire.FORWARD, 500, 0.5, [0.01, 0.0]))[0]
+    assert wire.forward_problem(packet, 1000, 0.001) is None  # no clock given: not checked
+    assert wire.forward_problem(packet, 1000, 0.001, now=0.5 - wire.AHEAD_MAX) is None
+    problem = wire.forward_problem(packet, 1000, 0.001, now=0.5 - wire.AHEAD_MAX - 0.001)
+    assert problem.startswith("send time 0.5 s is more than 0.25 s ahead of this side's run time")
+    model = [1.0, 20.0, 3.0, 2.0, 2.5, 0.7, 0.8, 1.0, 0.3]  # GuAPE's: 3 Chebyshev terms, N_d 20
+    back = wire.decode(wire.encode(wire.BACKWARD, 500, 0.5, [np.nan, 1.0, 1.0, 0.03, 0.0, *model]))[0]
+    assert wire.backward_problem(back, 1000, 0.001, 14, now=0.6) is None
+    assert wire.backward_problem(back, 1000, 0.001, 14, now=0.1)[0] == "bounds"
+
+
+def test_a_side_whose_parent_died_does_not_block_sending_its_result():
+    """A side's process closes the parent's end of its pipe: with its parent gone (the end
+    closed, nothing reading), sending a result larger than the pipe holds ends at once instead
+    of blocking forever on a reader that is itself."""
+    import multiprocessing
+
+    from huntcrossley.live.run import _entry
+
+    ctx = multiprocessing.get_context("fork")
+    mine, theirs = ctx.Pipe()
+    big = {"_delays": np.zeros((30_000, 2))}  # 480 kB, beyond a pipe's buffer
+
+    def side(conn):
+        time.sleep(0.3)  # the parent's end is closed by then
+        return big
+
+    process = ctx.Process(target=_entry, args=(side, theirs, {}, [mine]))
+    process.start()
+    theirs.close()
+    mine.close()
+    process.join(20)
+    alive = process.is_alive()
+    if alive:
+        process.kill()
+        process.join()
+    assert not alive and process.exitcode == 0
+
+
+@pytest.mark.parametrize(("result", "status"), [
+    # the follower died: the master was stopped for it (its stop reason "interrupted")
+    ({"completed": False, "stop_reason": "interrupted", "interrupted": False,
+      "errors": {"follower": "the follower process died (exit code -9)"}}, 1),
+    ({"completed": False, "stop_reason": "interrupted", "interrupted": True,
+      "errors": {"master": "interrupted", "follower": "interrupted"}}, 130),
+    ({"completed": True, "stop_reason": "duration reached", "interrupted": False, "errors": {}}, 0),
+])
+def test_a_live_run_whose_side_died_exits_1_not_as_interrupted(result, status, capsys):
+    from huntcrossley.cli.live import _live_exit
+
+    assert _live_exit(result, "the live run") == status
+    err = capsys.readouterr().err
+    assert ("follower process died" in err) == (status == 1)
+    assert ("interrupted" in err) == (status == 130)
+
+
+def test_refused_packets_are_warned_of_on_a_completed_run(capsys):
+    from huntcrossley.cli.live import _live_exit
+
+    packets = {"malformed": 3, "malformed_by_reason": {"crc": 1, "model": 2},
+               "last_refused": "terms 1e+09 beyond 1000"}
+    result = {"completed": True, "stop_reason": "duration reached", "packets": packets,
+              "follower": {"packets": {"malformed": 0, "malformed_by_reason": {}}}}
+    assert _live_exit(result, "the live run") == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err == ["huntcrossley: warning: the master refused 3 packets (1 crc, 2 model); the last: "
+                   "terms 1e+09 beyond 1000"]
+
+
 @settings(max_examples=300, deadline=None)
 @given(st.binary(min_size=0, max_size=600))
 def test_fuzz_garbage_is_refused(data):

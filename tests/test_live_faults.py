@@ -79,6 +79,9 @@ BACKWARD_FAULTS = {
     "x NaN": lambda k: _backward(k, x=math.nan),
     "v 1e308": lambda k: _backward(k, v=1e308),
     "short": lambda k: _backward(k, length=8),
+    # its own period's send time, but 0.3 s ahead of the master's clock: held, it would have
+    # made every real packet late for 0.3 s (wire.AHEAD_MAX)
+    "from the future": lambda k: _backward(k + 300),
 }
 
 
@@ -278,6 +281,24 @@ def test_model_forces_refuses_what_is_not_a_model():
     assert got[0] == pytest.approx(0.5 - 0.8 + 0.2 * 0.28, rel=1e-12)
 
 
+def test_a_follower_sending_only_stale_packets_is_silent_and_the_master_says_why(tmp_path):
+    """After period 100 the fake follower replays period 100's packet: nothing newer is ever
+    held, so once the silence timeout (2 s with no emulated channel) has passed the master
+    stops and reports the follower silent, naming the stale packets, not completed."""
+    fake = FakeFollower(lambda k: _backward(min(k, 100)), every=1)
+    fake.thread.start()
+    proc, result, log = _run_master(tmp_path, fake, duration=4.0)
+    fake.thread.join(10)
+    assert proc.returncode == 1, proc.stderr
+    assert result["completed"] is False
+    assert result["stop_reason"].startswith("follower silent for 2.0")
+    assert "nothing newer than period 100 arrived" in result["stop_reason"]
+    assert "dropped as late" in result["stop_reason"]
+    assert np.max(log["held_seq"]) == 100
+    # stopped 2 s after the last packet held (period 100's, 0.1 s in), well before the end
+    assert 2.0 < log["t"][-1] < 2.3
+
+
 # --- the follower ---------------------------------------------------------------------------
 
 
@@ -308,7 +329,7 @@ class Follower:
 
 def _handshake(sock, follower, *, lead=0.3, duration=1.0, start=None):
     """Ping ``follower`` and start a session of ``duration`` s ``lead`` s ahead: ``(period 0 on
-    the shared clock, nonce)``, or None if it does not answer."""
+    the shared clock, nonce)`` once period 0 has begun, or None if it does not answer."""
     sock.sendto(wire.encode(wire.PING, 0, time.monotonic()), follower)
     got = _receive(sock, 2.0)
     if got is None or got[0].type != wire.PONG:
@@ -319,6 +340,7 @@ def _handshake(sock, follower, *, lead=0.3, duration=1.0, start=None):
     got = _receive(sock, 2.0)
     if got is None or got[0].type != wire.START_ACK or got[0].payload.tolist() != [nonce]:
         return None
+    time.sleep(max(0.0, t0 - time.monotonic()))  # as a master: nothing of the session before period 0
     return t0, nonce
 
 
@@ -333,6 +355,7 @@ FORWARD_FAULTS = {
     "seq 2^64-1": lambda k: _forward(2**64 - 1, send_time=k * DT),
     "send time 1e308": lambda k: _forward(k, send_time=1e308),
     "three values": lambda k: wire.encode(wire.FORWARD, k, k * DT, [0.0, 0.0, 0.0]),
+    "from the future": lambda k: _forward(k + 300, x=0.0),
 }
 
 
@@ -368,6 +391,26 @@ def test_no_forward_packet_crashes_or_freezes_the_follower(tmp_path):
     assert held.max() < 1000 and held[-1] > 800
     assert np.all(np.isfinite(rows[:, names.index("x_f")]))
     assert result["packets"]["received"] == sent
+
+
+def test_a_master_sending_only_stale_packets_is_silent_to_the_follower(tmp_path):
+    follower = Follower(tmp_path)
+    master = _udp()
+    try:
+        session = _handshake(master, follower.address, duration=4.0)
+        assert session is not None
+        t0, _ = session
+        while time.monotonic() < t0 + 3.5:  # period 100's command replayed after period 100
+            k = max(int((time.monotonic() - t0) / DT), 0)
+            master.sendto(_forward(min(k, 100), x=0.02), follower.address)
+            time.sleep(0.005)
+        code, result, err = follower.finish()
+    finally:
+        master.close()
+    assert code == 1, err
+    assert result["stop_reason"].startswith("master silent for 2.0")
+    assert "nothing newer than period 100 arrived" in result["stop_reason"]
+    assert result["packets"]["late"] > 100 and result["packets"]["malformed"] == 0
 
 
 def test_a_start_far_ahead_is_refused_and_the_follower_serves_the_next(tmp_path):

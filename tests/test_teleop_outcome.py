@@ -60,6 +60,16 @@ def test_a_run_too_short_for_the_handover_is_incomplete(capsys):
     assert "no hand-over: no estimate reached the master" in capsys.readouterr().out
 
 
+def test_no_estimate_in_time_names_the_delay_the_channel_realised_not_the_nominal_one():
+    # every backward packet held back 3 s more than the 1 s half of the 2 s round trip: 4 s
+    run = simulate_teleop(TELEOP.with_(duration=1.5, reorder=1.0, reorder_delay=3.0), monitor=False)
+    result = outcome(run)
+    assert result["status"] == "incomplete"
+    assert result["status_reason"] == "no estimate reached the master in 1.5 s (one-way delay 4 s)"
+    run = simulate_teleop(TELEOP.with_(duration=0.9), monitor=False)
+    assert outcome(run)["status_reason"].endswith("(one-way delay 1 s)")
+
+
 def test_an_estimate_that_never_meets_the_tolerance_says_how_far_it_is():
     run = simulate_teleop(TELEOP.with_(duration=3.0, handover_tol=1e-9))
     out = outcome(run)

@@ -606,8 +606,9 @@ def test_an_all_lost_delay_trace_says_so_not_the_ignored_round_trip(capsys, tmp_
     trace.write_text("delay\nlost\nnan\n")
     assert main(["teleop", "--duration", "1", "--delay-trace", str(trace)]) == 1
     out = capsys.readouterr().out
-    assert "one-way delay" not in out
-    assert out.count("the delay trace delivered no packet: every packet was lost") == 2
+    assert "one-way delay" not in out and "backward delay" not in out
+    # the status, the hand-over and the tracking lines
+    assert out.count("the delay trace delivered no packet: every packet was lost") == 3
     trace.write_text("delay\n5\n")
     assert main(["teleop", "--duration", "1", "--delay-trace", str(trace)]) == 1
     out = capsys.readouterr().out

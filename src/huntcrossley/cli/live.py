@@ -44,19 +44,39 @@ def _live_setup(args):
 
 
 def _live_exit(result, what):
-    """Exit status of a live command: 0 if it ran its course, 130 if interrupted, 1 (with one
-    line on stderr) if it ended early because of its peer."""
-    if result.get("interrupted") or result.get("stop_reason") == "interrupted":
+    """Exit status of a live command: 0 if it ran its course, 1 (with one line on stderr) if it
+    ended early because of its peer or a side failed or died, 130 if interrupted (and nothing
+    failed: a side stopped because the other died is that failure, not an interrupt). A warning
+    line on stderr names packets refused from the peer, whatever the status."""
+    _warn_refused(result, "the follower" if what == "the follower" else "the master")
+    reasons = [f"{side}: {msg}" for side, msg in (result.get("errors") or {}).items()
+               if msg != "interrupted"]
+    stop = result.get("stop_reason")
+    if not reasons and (result.get("interrupted") or stop == "interrupted"):
         print(f"{PROG}: interrupted: the logs are written", file=sys.stderr)
         return 130
-    reasons = [f"{side}: {msg}" for side, msg in (result.get("errors") or {}).items()]
-    if not result.get("completed"):
-        reasons.insert(0, result.get("stop_reason") or "stopped early")
+    if not result.get("completed") and stop != "interrupted":
+        reasons.insert(0, stop or "stopped early")
     if reasons:
         print(f"{PROG}: error: {what} ended early: {'; '.join(reasons)} (the logs are written)",
               file=sys.stderr)
         return 1
     return 0
+
+
+def _warn_refused(result, own):
+    """One stderr line per side whose socket refused packets (malformed, or a field out of its
+    bounds): a peer that sends them is broken or hostile, which a completed run would hide.
+    ``own`` names the side whose counts ``result["packets"]`` are."""
+    sides = [(own, result.get("packets"))]
+    if isinstance(result.get("follower"), dict):  # live: the follower's beside the master's
+        sides.append(("the follower", result["follower"].get("packets")))
+    for who, packets in sides:
+        if packets and packets.get("malformed"):
+            why = ", ".join(f"{n} {reason}" for reason, n in packets["malformed_by_reason"].items() if n)
+            last = packets.get("last_refused")
+            print(f"{PROG}: warning: {who} refused {packets['malformed']} packets ({why})"
+                  + (f"; the last: {last}" if last else ""), file=sys.stderr)
 
 
 def _format_live(result, setup, title):
@@ -78,7 +98,9 @@ def _format_live(result, setup, title):
                                              f"{result.get('offline_status')}: {why}" if why else ""))
     else:
         lines.append(f"  force MSE after the hand-over = {_g(result.get('force_mse'))} N^2; offline "
-                     f"replay of the realised channel: {_g(result.get('offline_force_mse'))} N^2")
+                     f"replay of the realised channel: {_g(result.get('offline_force_mse'))} N^2"
+                     + ("" if result.get("completed") else " (up to the early stop: the periods after "
+                        "a peer fell silent or died, the force fading, count in both)"))
     from huntcrossley.experiments.teleop_report import render_limit_line
 
     limits = render_limit_line(result.get("render_limit"))

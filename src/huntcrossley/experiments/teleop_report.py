@@ -62,9 +62,10 @@ def teleop_result(run):
 
 def format_teleop(run, result, comparable):
     """The ``teleop`` report as lines of text."""
+    from huntcrossley.teleop.outcome import delay_words
+
     setup = run.setup
     fmt = ", ".join
-    d_fwd, d_bwd = (d * setup.dt for d in setup.delays)
     channel = ("delays from " + str(setup.delay_trace) if setup.delay_trace else
                f"RTT {setup.rtt:g} s") + (
         f", jitter {1e3 * setup.jitter:g} ms ({setup.jitter_dist})" if setup.jitter else "") + (
@@ -92,7 +93,7 @@ def format_teleop(run, result, comparable):
                      + (" (paper: about 2.5 s)" if comparable else ""))
     elif result["channel"]["backward"]["delivered"] == 0:
         lines.append(f"  no hand-over: no estimate reached the master in {setup.duration:g} s "
-                     f"({_delay_text(run, 1, d_bwd)})")
+                     f"({delay_words(run, 1)})")
     elif result["status"] in ("no hand-over", "incomplete"):
         lines.append(f"  no hand-over: {result['status_reason']}")
     if result["force_mse"] is not None:
@@ -107,7 +108,7 @@ def format_teleop(run, result, comparable):
         lines.append(f"  tracking RMSE (follower - delayed master) = {result['tracking_rmse']:.3e} m")
     else:
         lines.append(f"  tracking RMSE: - (no command reached the follower in {setup.duration:g} s; "
-                     f"{_delay_text(run, 0, d_fwd)})")
+                     f"{delay_words(run, 0)})")
     limits = render_limit_line(result.get("render_limit"))
     if limits:
         lines.append(limits)
@@ -126,19 +127,5 @@ def render_limit_line(limit):
               f"{limit['rate_limited']} by the rate limit", f"{limit['not_a_number']} with a NaN demand")
     return (f"  render limits {limit['force_limit']:g} N, {limit['force_rate_limit']:g} N/s: "
             + ", ".join(counts))
-
-
-def _delay_text(run, direction, delay):
-    """Why no packet arrived in one direction (0 forward, 1 backward): its constant delay, or
-    what the delay trace did."""
-    if not run.setup.delay_trace:
-        return f"one-way delay {delay:g} s"
-    import numpy as np
-
-    delays = run.schedules[direction].delay
-    delays = delays[np.isfinite(delays)]
-    if not delays.size:
-        return "the delay trace delivered no packet: every packet was lost"
-    return f"the delay trace's shortest delay is {delays.min():g} s"
 
 

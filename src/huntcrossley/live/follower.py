@@ -134,7 +134,7 @@ def _follower_periods(sock, follower, kernel, params, setup, start, steps, peer_
     row = np.full(len(SIGNALS), np.nan)
     back = np.empty(follower.packet_length)
     starts, ends = np.zeros(steps), np.zeros(steps)
-    delays, held, last_rx = [], -1, None
+    delays, held, last_rx, late_since_held = [], -1, None, 0
     stop_reason, done, fault = None, 0, None
     counts = sock.counts
     try:
@@ -144,19 +144,19 @@ def _follower_periods(sock, follower, kernel, params, setup, start, steps, peer_
             rx = rx_late = 0
             for packet, arrival in sock.packets():
                 if packet.type == wire.FORWARD:
-                    problem = wire.forward_problem(packet, master_steps, dt)
+                    problem = wire.forward_problem(packet, master_steps, dt, arrival - start)
                     if problem is not None:
                         counts.refuse("bounds", problem)
                         continue
                     counts.received += 1
                     rx += 1
-                    last_rx = arrival
                     delays.append((packet.seq, arrival - start - packet.send_time))
                     if follower.receive(packet.vector()):
-                        held = packet.seq
+                        held, last_rx, late_since_held = packet.seq, arrival, 0  # silence: none newer
                     else:
                         counts.late += 1
                         rx_late += 1
+                        late_since_held += 1
                 elif packet.type == wire.STOP:
                     stop_reason = "master stopped"
                 elif packet.type == wire.START:
@@ -183,7 +183,7 @@ def _follower_periods(sock, follower, kernel, params, setup, start, steps, peer_
             done = k + 1
             quiet = ended - (last_rx if last_rx is not None else start)
             if stop_reason is None and quiet > peer_timeout:
-                stop_reason = f"master silent for {quiet:.2f} s"
+                stop_reason = f"master silent for {quiet:.2f} s" + process.late_words(late_since_held, held)
             if stop_reason is not None:
                 break
     except KeyboardInterrupt:

@@ -205,7 +205,7 @@ def _master_periods(sock, master, expect, kernel, params, operator, setup, start
     starts, ends = np.zeros(steps), np.zeros(steps)
     delays, echoes = [], []
     held, held_arrival, fade = -1, None, 0.0
-    last_rx = None
+    late_since_held = 0
     stop_reason, done, fault, peak = None, 0, None, 0.0
     counts = sock.counts
     try:
@@ -218,21 +218,21 @@ def _master_periods(sock, master, expect, kernel, params, operator, setup, start
             rx = rx_late = 0
             for packet, arrival in sock.packets():
                 if packet.type == wire.BACKWARD:
-                    problem = wire.backward_problem(packet, steps, dt, expect)
+                    run_arrival = arrival - start
+                    problem = wire.backward_problem(packet, steps, dt, expect, run_arrival)
                     if problem is not None:
                         counts.refuse(*problem)
                         continue
                     counts.received += 1
                     rx += 1
-                    run_arrival = arrival - start
-                    last_rx = run_arrival
                     delays.append((packet.seq, run_arrival - packet.send_time))
                     echoes.append((packet.seq, packet.payload[0]))
-                    if master.receive(packet.vector()):
-                        held, held_arrival = packet.seq, run_arrival
+                    if master.receive(packet.vector()):  # silence: no newer model held
+                        held, held_arrival, late_since_held = packet.seq, run_arrival, 0
                     else:
                         counts.late += 1
                         rx_late += 1
+                        late_since_held += 1
                 elif packet.type == wire.STOP:
                     stop_reason = "follower stopped"
             if held_arrival is not None:  # the silent-peer fade (module docstring)
@@ -257,9 +257,9 @@ def _master_periods(sock, master, expect, kernel, params, operator, setup, start
                         fade])
             writer.maybe_flush(ended)
             done = k + 1
-            quiet = t - (last_rx if last_rx is not None else 0.0)
+            quiet = t - (held_arrival if held_arrival is not None else 0.0)
             if stop_reason is None and quiet > peer_timeout:
-                stop_reason = f"follower silent for {quiet:.2f} s"
+                stop_reason = f"follower silent for {quiet:.2f} s" + process.late_words(late_since_held, held)
                 if counts.last_problem:
                     stop_reason += (f" ({sum(counts.checks.values())} of its packets refused, the "
                                     f"last: {counts.last_problem})")

@@ -16,8 +16,8 @@ from huntcrossley.live.realtime import restore_scheduling, scheduling
 from huntcrossley.teleop.signals import SIGNALS
 
 __all__ = ["CONNECT_TIMEOUT", "FADE", "HOLD", "PINGS", "PeerError", "Socket", "claim", "environment",
-           "finishing", "follower_for", "freeze_heap", "live_setup", "ms", "no_gc", "operator", "quantile",
-           "release", "warm"]
+           "finishing", "follower_for", "freeze_heap", "late_words", "live_setup", "ms", "no_gc", "operator",
+           "quantile", "release", "warm"]
 
 #: seconds without a newer backward packet, beyond the held one's measured age, before the
 #: master's force starts to fade
@@ -206,3 +206,12 @@ def no_gc():
 def ms(v):
     """Seconds as milliseconds, None kept."""
     return None if v is None else 1e3 * v
+
+
+def late_words(late, held):
+    """What a side's silence stop reason adds when packets did come, every one older than the
+    newest held (period ``held``): the peer was not silent, its packets were stale."""
+    if not late:
+        return ""
+    return (f" (nothing newer than period {held} arrived; {late} older packets did, dropped as "
+            "late)")

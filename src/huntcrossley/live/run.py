@@ -124,19 +124,28 @@ def _public(result):
     return {k: v for k, v in result.items() if not k.startswith("_")}
 
 
-def _entry(fn, conn, kwargs):
-    """A side's process: run ``fn`` and send its result (or its error) up the pipe."""
+def _entry(fn, conn, kwargs, parent_ends):
+    """A side's process: run ``fn`` and send its result (or its error) up the pipe.
+
+    It first closes the parent's ends of every pipe it inherited through the fork, its own
+    among them: holding its own pipe's other end, a side whose parent had died would block
+    forever sending its result (the pipe would still have a reader, itself) instead of being
+    told the pipe is broken."""
     from huntcrossley.live.sides import PeerError
 
+    for end in parent_ends:
+        end.close()
     try:
         result = fn(conn=conn, **kwargs)
-        conn.send(("result", result))
+        message = ("result", result)
     except (InputError, PeerError) as exc:
-        conn.send(("error", str(exc)))
+        message = ("error", str(exc))
     except KeyboardInterrupt:
-        conn.send(("error", "interrupted"))
+        message = ("error", "interrupted")
     except Exception as exc:  # reported, not lost: the parent prints it  # noqa: BLE001
-        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        message = ("error", f"{type(exc).__name__}: {exc}")
+    with contextlib.suppress(OSError):  # the parent is gone: nobody to tell, the logs are written
+        conn.send(message)
 
 
 def run_live(setup=None, out="out", *, figures=True, follower_clock_offset=0.0, fault=None):
@@ -184,7 +193,9 @@ def run_live(setup=None, out="out", *, figures=True, follower_clock_offset=0.0, 
 
     def start(name, fn, kwargs):
         mine, theirs = ctx.Pipe()
-        process = ctx.Process(target=_entry, args=(fn, theirs, kwargs), name=f"huntcrossley-{name}")
+        parent_ends = [mine, *(side["conn"] for side in sides.values())]
+        process = ctx.Process(target=_entry, args=(fn, theirs, kwargs, parent_ends),
+                              name=f"huntcrossley-{name}")
         # frozen across the fork: a side's garbage collections then never walk the heap it
         # inherits (in a large process, a notebook or a test session, walking it copies it page
         # by page and costs the side's real-time loop seconds)
@@ -193,6 +204,7 @@ def run_live(setup=None, out="out", *, figures=True, follower_clock_offset=0.0, 
             process.start()
         finally:
             gc.unfreeze()
+        theirs.close()  # the side's end is the side's: its death then reads as the pipe's end here
         sides[name] = {"process": process, "conn": mine, "ready": None, "result": None}
         return sides[name]
 

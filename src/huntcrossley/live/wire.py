@@ -35,7 +35,10 @@ time, a duration or a state out of its range, ``model`` for a model vector that
 does not carry this session's nonce), and dropped:
 
 - data packets: the sequence number a whole period ``0 <= seq < periods`` of the session, the
-  send time its period's (``seq dt``, to half a period), positions within
+  send time its period's (``seq dt``, to half a period) and, where the receiver gives its own run
+  time at arrival, not more than :data:`AHEAD_MAX` s ahead of it (a packet cannot arrive before it
+  was sent: one claiming a later period would otherwise be held, and every real packet after it
+  dropped as late, until the session reached that period), positions within
   :data:`POSITION_MAX` m and velocities within :data:`VELOCITY_MAX` m/s; backward ones also the
   echo NaN or within the session, ``ready`` 0 or 1, the force finite within
   :data:`FORCE_MAX` N, and the model;
@@ -91,6 +94,11 @@ CHECKS = ("bounds", "model", "session", "auth")
 POSITION_MAX, VELOCITY_MAX = 10.0, 100.0
 #: the largest |force| (N) a backward packet may carry (the estimators' plausibility bound)
 FORCE_MAX = 1e9
+#: how far (s) a data packet's send time may lie ahead of the receiver's run time at its arrival
+#: (chosen: above the error of the master's clock-offset estimate, at most half its best ping
+#: round trip, and short enough that a forged packet holds a side for no longer than the master's
+#: silent-peer hold and fade)
+AHEAD_MAX = 0.25
 #: how far period 0 of a start may lie ahead (s) or behind (s) the follower's clock on arrival
 START_AHEAD, START_BEHIND = 30.0, 1.0
 #: the longest silence timeout (s) a start may ask for
@@ -241,6 +249,7 @@ class Counts:
         out = {"sent": self.sent, "received": self.received, "lost": lost, "late": self.late,
                "malformed": self.malformed, "foreign": self.foreign}
         out["malformed_by_reason"] = {**self.reasons, **self.checks}
+        out["last_refused"] = self.last_problem
         return out
 
 
@@ -248,21 +257,25 @@ def _finite_within(value, bound):
     return math.isfinite(value) and abs(value) <= bound
 
 
-def _data_problem(packet, periods, dt):
+def _data_problem(packet, periods, dt, now):
     """What is wrong with a data packet's sequence number and send time (None if nothing)."""
     if not packet.seq < periods:
         return f"sequence number {packet.seq} beyond the session's {periods} periods"
     if not (math.isfinite(packet.send_time) and abs(packet.send_time - packet.seq * dt) <= dt / 2):
         return f"send time {packet.send_time:g} s is not period {packet.seq}'s"
+    if now is not None and not packet.send_time <= now + AHEAD_MAX:
+        return (f"send time {packet.send_time:g} s is more than {AHEAD_MAX:g} s ahead of this side's "
+                f"run time {now:.3f} s at its arrival")
     return None
 
 
-def forward_problem(packet, periods, dt):
+def forward_problem(packet, periods, dt, now=None):
     """What is wrong with a forward packet ``[x, v]`` of a session of ``periods`` periods of
-    ``dt`` s (module docstring), in words; None if nothing."""
+    ``dt`` s arriving at the receiver's run time ``now`` s (None: not checked; module docstring),
+    in words; None if nothing."""
     if len(packet.payload) != 2:
         return f"a forward packet carries 2 values, got {len(packet.payload)}"
-    problem = _data_problem(packet, periods, dt)
+    problem = _data_problem(packet, periods, dt, now)
     if problem:
         return problem
     x, v = float(packet.payload[0]), float(packet.payload[1])
@@ -271,16 +284,17 @@ def forward_problem(packet, periods, dt):
     return None
 
 
-def backward_problem(packet, periods, dt, length):
+def backward_problem(packet, periods, dt, length, now=None):
     """What is wrong with a backward packet ``[echo_time, ready, force, x, v, model...]`` of
-    ``length`` values (module docstring), in words; None if nothing. Returns ``(check, words)``
+    ``length`` values arriving at the receiver's run time ``now`` s (None: not checked; module
+    docstring), in words; None if nothing. Returns ``(check, words)``
     (``check`` in :data:`CHECKS`) or None."""
     from huntcrossley.model.vector import model_problem
 
     if len(packet.payload) != length:
         return "bounds", (f"the follower's backward packets carry {len(packet.payload)} values, this "
                           f"master expects {length} (another estimator?)")
-    problem = _data_problem(packet, periods, dt)
+    problem = _data_problem(packet, periods, dt, now)
     if problem:
         return "bounds", problem
     echo, ready, force, x, v = (float(value) for value in packet.payload[:5])

@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-__all__ = ["STATUSES", "outcome"]
+__all__ = ["STATUSES", "delay_words", "outcome"]
 
 STATUSES = ("ok", "inaccurate", "diverged", "no hand-over", "incomplete")
 
@@ -85,12 +85,34 @@ def _status(run):
     ready = ready_time(run)
     if run.received is not None and run.received[1, 0] == 0:
         return "incomplete", (f"no estimate reached the master in {s.duration:g} s "
-                              f"(backward delay {s.delays[1] * s.dt:g} s)")
+                              f"({delay_words(run, 1)})")
     if ready is not None:
         return "incomplete", (f"the estimate met the tolerance at the follower at {ready:.2f} s, "
                               f"too late for the hand-over to reach the master and complete "
                               f"within the {s.duration:g} s run")
     return "no hand-over", _never_met(run)
+
+
+def delay_words(run, direction):
+    """Why no packet arrived in one direction (0 forward, 1 backward) of ``run``, in words: the
+    delays its channel realised (a constant delay, or their range where jitter or reordering made
+    them differ; a delay trace's shortest), or that every packet was lost."""
+    s = run.setup
+    nominal = s.delays[direction] * s.dt
+    schedules = getattr(run, "schedules", ()) or ()
+    if len(schedules) <= direction:
+        return f"one-way delay {nominal:g} s"
+    delays = schedules[direction].arrival_time - schedules[direction].send_time
+    delays = delays[np.isfinite(delays)]
+    if s.delay_trace:  # its delays replace the round trip, which is not to be quoted
+        if not delays.size:
+            return "the delay trace delivered no packet: every packet was lost"
+        return f"the delay trace's shortest delay is {delays.min():g} s"
+    if not delays.size:
+        return f"every one of the {len(schedules[direction])} packets was lost"
+    if np.ptp(delays) < 0.5 * s.dt:
+        return f"one-way delay {delays.min():g} s"
+    return f"one-way delays {delays.min():g} to {delays.max():g} s (nominal {nominal:g} s)"
 
 
 def _span(run, mask):
