@@ -113,6 +113,89 @@ def test_a_forgotten_offset_is_found_and_named(tmp_path, capsys):
     assert res.K == pytest.approx(K, rel=0.1) and abs(res.n - N) < 0.05
 
 
+def test_an_offset_given_wrongly_is_corrected_from_it_either_way(tmp_path, capsys):
+    """The surface at 3 mm: given 2 mm (too shallow: force starts at 1 mm of depth) or 4 mm (too
+    deep: force at depths <= 0), the hint names the surface's position, 3 mm, not the depth
+    the contact was found at in the shifted depths."""
+    t, depth, _, force = indentation()
+    path = write(tmp_path / "offset.csv", t, 1e3 * (depth + 0.003), force)
+    for given in ("2mm", "4mm"):
+        code, out, err = fit_cli(capsys, path, "--contact-offset", given)
+        assert code == 0
+        named = float(re.search(r"--contact-offset ([-\d.]+)mm", err).group(1))
+        assert named == pytest.approx(3.0, abs=0.01), (given, err)
+    # inverted (a height falling into the sample, the surface at 7 mm): given 6 mm, still 7 mm
+    path = write(tmp_path / "height.csv", t, 1e3 * (0.007 - depth), force)
+    code, out, err = fit_cli(capsys, path, "--contact-offset", "6mm", "--invert-position")
+    named = float(re.search(r"--contact-offset ([-\d.]+)mm", err).group(1))
+    assert code == 0 and named == pytest.approx(7.0, abs=0.01), err
+
+
+def test_intervals_carry_the_doubt_of_a_contact_point_found_from_the_data():
+    """The surface 12 mm below the record's 0 (a 2 mm approach at zero force), the force noise
+    0.5 % of its peak, the position's 1 um: over 40 seeds the 95 % intervals of K and n hold the
+    truth about as often as they say (they held it in 45 and 36 of 100 with the contact point
+    taken as known, against 96 with the true offset given)."""
+    k, b, n = 2000.0, 150.0, 1.4
+    t = np.arange(0, 4.0, 1e-3)
+    w1, w2 = 2 * np.pi * 0.75, 2 * np.pi * 3
+    depth = -0.002 + 0.0045 * (1 - np.cos(w1 * t)) + 0.0005 * np.sin(w2 * t)
+    rate = 0.0045 * w1 * np.sin(w1 * t) + 0.0005 * w2 * np.cos(w2 * t)
+    inside = np.maximum(depth, 0.0)
+    force = np.maximum(inside**n * (k + b * rate), 0.0)
+    held = {"K": 0, "n": 0}
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        noisy = force + rng.normal(0, 0.005 * force.max(), t.size)
+        d = depth + rng.normal(0, 1e-6, t.size) - 0.012
+        res = fit_record(Record(t=t, d=d, dd=rate, force=noisy), find_contact=True)
+        assert res.contact_point["applied"]
+        held["K"] += res.ci95["K"][0] <= k <= res.ci95["K"][1]
+        held["n"] += res.ci95["n"][0] <= n <= res.ci95["n"][1]
+    assert held["K"] >= 34 and held["n"] >= 34, held  # 95 % of 40 is 38; 34 is 2.9 sd below
+
+
+def test_a_depth_range_too_narrow_for_n_reports_the_force_not_k_b_n(capsys, tmp_path):
+    """+-0.15 um about 5 mm: the force there is determined, n (and with it K and B, whose units
+    carry n) is not, and says so without a number; the reference force is at the data's depth."""
+    t = np.arange(0, 3.0, 1e-3)
+    depth = 0.005 + 1.5e-7 * np.sin(2 * np.pi * 2 * t)
+    rate = 1.5e-7 * 2 * np.pi * 2 * np.cos(2 * np.pi * 2 * t)
+    force = depth**1.6 * (800.0 + 200.0 * rate)
+    noisy = force + np.random.default_rng(16).normal(0, 1e-3 * force.max(), t.size)
+    res = fit_record(Record(t=t, d=depth, dd=rate, force=noisy))
+    assert res.K is None and res.B is None and res.n is None
+    assert not any(res.identifiable.values())
+    assert res.reasons["n"].startswith("n is not determined: its 95 % interval")
+    assert "K's unit carries n" in res.reasons["K"]
+    ref = res.reference_force
+    assert ref["depth"] == pytest.approx(0.005)
+    # the force at 5 mm: 800 * 0.005^1.6 N, within its interval
+    assert ref["ci95"][0] <= 800.0 * 0.005**1.6 <= ref["ci95"][1]
+    assert not any("solver's range" in w for w in res.warnings)
+    path = tmp_path / "narrow.csv"
+    np.savetxt(path, np.c_[t, depth, rate, noisy], delimiter=",", header="time,depth,rate,force",
+               comments="")
+    assert main(["fit", str(path), "--rate-col", "rate", "--contact-offset", "0"]) == 0
+    text = capsys.readouterr().out
+    assert "K = not identifiable" in text and "n = not identifiable" in text
+    assert "force at 0.005 m = " in text
+
+
+def test_a_position_column_naming_no_unit_read_as_metres_is_warned_of_when_implausibly_deep(
+        tmp_path, capsys):
+    t, depth, _, force = indentation()
+    path = tmp_path / "plain.csv"
+    np.savetxt(path, np.c_[t, 1e3 * depth, force], delimiter=",", header="time,position,force",
+               comments="")
+    code, out, err = fit_cli(capsys, str(path), "--contact-offset", "0")
+    assert code == 0 and "the deepest depth is 0.01 m" not in err
+    assert "names no unit, so it is read in metres" in err and "--position-unit" in err
+    code, out, err = fit_cli(capsys, str(path), "--contact-offset", "0", "--position-unit", "mm")
+    assert code == 0 and "names no unit" not in err
+    fitted_right(out)
+
+
 def test_the_contact_point_is_reported_with_its_interval(tmp_path, capsys):
     t, depth, _, force = indentation(seed=3)
     path = write(tmp_path / "toe.csv", t, 1e3 * (depth + 0.0002), force)  # 0.2 mm: a toe, not a fault

@@ -25,9 +25,11 @@ The checks:
 - **relaxation or creep**: the residual's drift during holds (the depth steady: relaxation; the
   force steady: creep, judged steady on the even samples and its drift tested on the odd ones, so
   that the noise that picked a window is not the noise tested; the holds tested together at
-  :data:`ALPHA`, Bonferroni) and the residual's step at turnarounds from loading to unloading, where the
-  law's damping term makes the force jump and a relaxing material's force jumps less (at least a
-  fifth less) or not at all;
+  :data:`ALPHA`, Bonferroni);
+- **relaxation or rate-independent hysteresis** (:data:`TURNAROUND`): the residual's step at
+  turnarounds from loading to unloading, where the law's damping term makes the force jump and the
+  measured force jumps less (at least a fifth less) or not at all, as a relaxing material's or a
+  rate-independent hysteresis's does (at one speed the two, and B, are not told apart);
 - **strain stiffening or softening** (or **depth dependence** where n goes up and down across the
   bands; where a viscoelastic effect is found too, the finding says it may follow from it): K and
   n (and B where the band identifies it) refitted in
@@ -55,7 +57,7 @@ from scipy.stats import norm
 
 from huntcrossley.model.contact import hunt_crossley_force, hunt_crossley_jacobian
 
-__all__ = ["ALPHA", "EFFECT", "RESTATED", "diagnose", "warning_text"]
+__all__ = ["ALPHA", "EFFECT", "RESTATED", "TURNAROUND", "diagnose", "warning_text"]
 
 #: significance level of each check
 ALPHA = 1e-3
@@ -351,6 +353,11 @@ def _edge_value(y, x, at):
     return float(slope * at + icpt)
 
 
+#: the turnaround check's effect: the force continuous where the law's jumps, which relaxation
+#: and a rate-independent hysteresis both give
+TURNAROUND = "relaxation or rate-independent hysteresis"
+
+
 def _turnarounds(d, dd, f, model, r, rms, segments, w=10):
     """The residual's step where loading turns to unloading: lines fitted to the ``w`` samples
     each side, met at the turnaround. A damped law's force jumps there (B d^n dd reverses with the
@@ -385,12 +392,15 @@ def _turnarounds(d, dd, f, model, r, rms, segments, w=10):
         return None
     measured = mean_jump + mean_step
     return _finding(
-        "relaxation",
+        TURNAROUND,
         f"at {len(steps)} turnaround(s) from loading to unloading the law's force jumps by "
         f"{mean_jump:+.3g} N on average (B d^n dd reversing with the rate) while the measured force "
-        f"changes by {measured:+.3g} N (lines through {w} samples each side)",
-        "use a viscoelastic model (a standard linear solid, a Maxwell arm beside the law): the force "
-        "relaxes rather than being damped")
+        f"changes by {measured:+.3g} N (lines through {w} samples each side): what B stands for is "
+        "not viscous damping",
+        "a relaxing material's force (a viscoelastic model: a standard linear solid, a Maxwell arm "
+        "beside the law) or a rate-independent hysteresis (a loading and an unloading law) would do "
+        "this; records at two or more speeds tell them apart, and at one speed B is not told from "
+        "either")
 
 
 def _strain(d, dd, f, r, B, rms, unit_scale, unit):
@@ -533,7 +543,7 @@ def diagnose(result, t, unit="m", rate_trusted=True):
 
 #: the effects that make depth bands differ without any change of stiffness with depth: the
 #: bands also differ in rate and in how long the material has been held
-_VISCOUS = ("rate dependence", "relaxation", "creep")
+_VISCOUS = ("rate dependence", "relaxation", "creep", TURNAROUND)
 
 
 def _qualify_depth_bands(findings):

@@ -14,13 +14,22 @@ infinity.
 
 Confidence intervals are the usual linearised ones: ``cov = s^2 (J^T J)^-1`` with
 ``s^2 = SSR / (N - p)``, half-width ``t_{0.975, N-p} sqrt(cov_ii)``, carried through the scaling
-by its Jacobian. Where ``J^T J`` is singular there is no interval, and the result says so.
+by its Jacobian. Where ``J^T J`` is singular there is no interval, and the result says so. Where
+a contact point ``d0`` was fitted and applied (below) it is a fourth parameter, ``p`` counts it,
+and K, B, n's intervals carry its doubt: their covariance gains ``g g^T var(d0)``, ``g`` how the
+fit moves per unit of ``d0`` (through its Jacobian column ``-dF/dd = -n F / d``) and ``var(d0)``
+from its profile interval.
 
 Identifiability. A parameter's variance inflation factor ``VIF_i = 1 / (1 - R_i^2)``, ``R_i^2`` the
 fit of its Jacobian column on the others', measures how collinear it is. When ``VIF_B > 1000`` (the
 approach speed barely varies, so ``B d^n dd`` is ``K d^n`` times a constant), B is reported as not
 identifiable and the model refitted without it: K then stands for ``K + B mean(dd)``. When
-``VIF_n > 1e4`` (the depth barely varies), n is flagged likewise. When the rate was derived from
+``VIF_n > 1e4``, n is flagged likewise. A narrow depth range shows less in ``VIF_n`` (the scaled
+problem's K is the force at the deepest depth, which stays determined) than in n's interval: the
+batch fit reports n not identifiable when its 95 % interval is wider than :data:`N_INTERVAL_MAX`, and then
+neither are K and B, whose units carry n (the force at the reference depth, below, is what such
+data determine). A parameter not identifiable is reported without a number (None), with the
+reason; :attr:`FitResult.law` keeps the law fitted. When the rate was derived from
 the depth and its estimated error is too large to trust (:mod:`huntcrossley.rate`), B is reported
 as not identifiable, with the reason; K and n still come from the fit with the damping term.
 
@@ -51,13 +60,17 @@ the given depths have no contact at all; and warned about, naming ``--contact-of
 farther from 0 than :data:`OFFSET_WARN` of the deepest depth (a forgotten offset rather than the
 toe of a test) or the given depths had no contact. Without ``find_contact``, the contact point is
 looked for when the fit looks like a forgotten offset (an n above 4, an n at or outside the
-solver's limits with R^2 above 0.99, or more than 5 % of the samples in contact carrying under
-1 % of the peak force), and a warning names ``--contact-offset`` when it would be applied; an
-odd n the contact point does not explain brings the same hint.
+solver's limits with R^2 above 0.99, more than 5 % of the samples in contact carrying under
+1 % of the peak force, or force before contact: at least :data:`MIN_SAMPLES` samples, and 2 % of
+the record, at depths <= 0 carrying more than :data:`EARLY_FORCE` of the peak), and a warning
+names ``--contact-offset`` when it would be applied (the position to give: the offset the depths
+were read with, ``contact_offset``, plus the contact's depth); an odd n the contact point does
+not explain, or force before contact it does not place, brings a hint too.
 
 Steadier numbers for repeat tests. K and n trade off across repeats; the force the law gives at a
 reference depth (by default half the deepest depth used, rounded down to one significant figure in
-the data's unit) at the mean rate in contact varies far less. It is reported with its interval
+the data's unit; where that is shallower than every depth used, a preloaded record, the median
+depth rounded to two) at the mean rate in contact varies far less. It is reported with its interval
 (linearised through the same covariance), and, for a stated geometry and radius, as an equivalent
 modulus ``E* = F_ref / (c depth^n_geo)`` (:func:`huntcrossley.model.hertz.equivalent_modulus`: a
 sphere's ``c = (4/3) sqrt(R)``, ``n_geo = 3/2``; a flat punch's ``c = 2 a``, ``n_geo = 1``).
@@ -98,6 +111,16 @@ __all__ = ["DEPTH_MIN", "FitResult", "MIN_SAMPLES", "OFFSET_GAIN", "OFFSET_WARN"
 VIF_LIMIT = {"B": 1e3, "n": 1e4}
 #: force RMSE, relative to the RMS force, above which a fit is called poor
 POOR_FIT = 0.05
+#: n is not determined (nor, with it, K and B, whose units carry n) when its 95 % interval is
+#: wider than this (chosen: wider than from a linear law, n = 1, to a quadratic one, n = 2)
+N_INTERVAL_MAX = 1.0
+#: samples at depths <= 0 carrying more than this fraction of the peak force, and five times the
+#: force's noise there, are force before contact: the surface lies shallower than the depths' 0
+#: (a contact offset given too deep), or the force is offset
+EARLY_FORCE = 0.01
+#: a deepest depth beyond this (m), read from a position column that names no unit, is warned of
+#: (chosen: beyond any indentation a haptic or tissue test makes; a column in mm read as m)
+DEEP_UNNAMED = 0.1
 #: an applied contact point farther from the depths' 0 than this fraction of the deepest depth is
 #: warned about (a forgotten offset); nearer, it is the usual toe of an indentation test, reported
 OFFSET_WARN = 0.1
@@ -231,6 +254,52 @@ def _vif(J):
     return out
 
 
+def _contact_doubt(J, column, contact, depth_scale, dof, s2):
+    """What a fitted contact point adds to the scaled K, B, n's covariance (module docstring):
+    ``g g^T var(c)``, ``g = -(J^T J)^-1 J^T j`` how the fit moves per unit of the scaled contact
+    point ``c = d0 / D`` (``j`` its column), ``var(c)`` from its profile interval (the linearised
+    one, from the samples in contact alone, is narrower than the contact's scatter: the profile
+    counts the samples out of contact too); the four parameters' linearised block where the
+    profile gave no interval."""
+    ci = contact["ci95"]
+    if ci is None:
+        J4 = np.column_stack([J, column])
+        full = s2 * np.linalg.inv(J4.T @ J4)
+        return full[:-1, :-1] - s2 * np.linalg.inv(J.T @ J)
+    g = -np.linalg.solve(J.T @ J, J.T @ column)
+    var_c = ((ci[1] - ci[0]) / 2.0 / stdtrit(dof, 0.975) / depth_scale) ** 2
+    return np.outer(g, g) * var_c
+
+
+def _early_force(d, force, limit):
+    """``(count, largest force)`` of the samples at depths <= 0 carrying more than
+    :data:`EARLY_FORCE` of the peak force in contact and five times the force's noise out of
+    contact (from successive differences, robust to the force's own course), or None where there
+    are too few to say so (fewer than :data:`MIN_SAMPLES`, or under 1 % of the record)."""
+    inside = d > 0 if limit is None else (d > 0) & (d <= limit)
+    if not inside.any():
+        return None
+    peak = float(np.max(force[inside]))
+    out = d <= 0
+    pairs = out[1:] & out[:-1]
+    noise = (1.4826 * float(np.median(np.abs(np.diff(force)[pairs]))) / math.sqrt(2.0)
+             if np.count_nonzero(pairs) >= MIN_SAMPLES else 0.0)
+    early = out & (force > max(EARLY_FORCE * peak, 5.0 * noise))
+    count = int(np.count_nonzero(early))
+    if count < max(MIN_SAMPLES, 0.01 * len(d)):
+        return None
+    return count, float(np.max(force[early]))
+
+
+def _unit_unnamed(record):
+    """Whether the record's position column names no unit of its own (read as metres)."""
+    from huntcrossley.columns import unit_of
+    from huntcrossley.io import UNITS
+
+    name = record.columns.get("position")
+    return name is not None and unit_of(name, UNITS) is None
+
+
 def _to_scaled(theta, scales):
     """[K, B, n] in SI units -> the scaled problem's (module docstring)."""
     D, V, F = scales
@@ -257,7 +326,7 @@ def _from_scaled(theta_s, scales):
 
 def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=False,
                invert_position=False, find_contact=False, reference_depth=None, geometry=None,
-               radius=None):
+               radius=None, contact_offset=0.0):
     """Fit K, B, n to ``record`` (module docstring).
 
     Parameters
@@ -278,9 +347,14 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
         (module docstring); default False, the record's depths as they are.
     reference_depth : float or Length, optional
         The depth of :attr:`FitResult.reference_force` (default: half the deepest depth used,
-        rounded down to one significant figure in the data's unit).
+        rounded down to one significant figure in the data's unit; in a preloaded record the
+        median depth, module docstring).
     geometry : {"sphere", "flat-punch"}, optional
         With ``radius`` (m or a Length; a sphere's R*, a punch's a): report the equivalent modulus.
+    contact_offset : float or None
+        The position (m) the record's depths count from (its reader's ``contact_offset``), so that
+        a contact point found is named as the position to give; None where the depths of several
+        files count from different ones (the hint then names the shift).
 
     Returns
     -------
@@ -331,7 +405,8 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
             d_all = d_all - contact["depth"]
             deepest = float(np.max(d_all if limit is None else np.minimum(d_all, limit)))
             if contact["ssr_gain"] is None or abs(contact["depth"]) > OFFSET_WARN * deepest:
-                warnings.append(offset_text(contact, unit, inverted["position"], "fitted from there"))
+                warnings.append(offset_text(contact, unit, inverted["position"], "fitted from there",
+                                            contact_offset))
     keep = d_all > 0
     if limit is not None:
         keep &= d_all <= limit
@@ -344,6 +419,10 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
     if not keep.any():
         raise InputError("no sample is in contact (depth > 0): check the contact offset and units")
     d, dd, force = d_all[keep], dd_all[keep], f_all[keep]
+    if unit == "m" and float(np.max(d)) > DEEP_UNNAMED and _unit_unnamed(record):
+        warnings.append(f"the deepest depth is {float(np.max(d)):.3g} m: the position column "
+                        f"{record.columns.get('position', '')!r} names no unit, so it is read in metres; "
+                        "if it is in mm (or another unit), give --position-unit")
     if len(d) < MIN_SAMPLES:
         raise InputError(f"only {len(d)} samples in contact; the fit needs at least {MIN_SAMPLES}")
     check_data(d, dd, force)
@@ -395,8 +474,12 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
     cols = [0, 1, 2] if with_b else [0, 2]
     J = J[:, cols]
     names = [("K", "B", "n")[c] for c in cols]
+    # a contact point fitted and applied is a fourth parameter (module docstring): its column is
+    # d/d(d0) of F(d - d0) = -dF/dd = -n F / d (the law's depth derivative)
+    fitted_d0 = contact is not None and contact["applied"]
+    d0_column = -theta_s[2] * F_s / ds if fitted_d0 else None
     resid_s = fs - F_s
-    dof = max(len(d) - len(names), 1)
+    dof = max(len(d) - len(names) - fitted_d0, 1)
     s2 = resid_s @ resid_s / dof
     theta = _from_scaled(theta_s, scales)
     # d(theta)/d(theta_s): K = K' F D^-n, B = B' F D^-n / V, n = n
@@ -408,7 +491,10 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
                   [0.0, 0.0, 1.0]])[np.ix_(cols, cols)]
     ci95 = dict.fromkeys(("K", "B", "n"))
     try:
-        cov = T @ (s2 * np.linalg.inv(J.T @ J)) @ T.T
+        cov_s = s2 * np.linalg.inv(J.T @ J)
+        if fitted_d0:
+            cov_s = cov_s + _contact_doubt(J, d0_column, contact, scales[0], dof, s2)
+        cov = T @ cov_s @ T.T
         half = stdtrit(dof, 0.975) * np.sqrt(np.maximum(np.diag(cov), 0.0))
     except np.linalg.LinAlgError:
         cov = None
@@ -426,6 +512,22 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
     if vif_final["n"] > VIF_LIMIT["n"]:
         identifiable["n"] = False
         reasons["n"] = f"n is collinear with K (VIF {vif_final['n']:.3g}): the depth range is too narrow"
+    elif method == "batch" and (ci95["n"] is None or not ci95["n"][1] - ci95["n"][0] <= N_INTERVAL_MAX):
+        # (the batch fit's intervals are at its optimum; an online method's final estimate is
+        # judged by its own identification)
+        identifiable["n"] = False
+        spread = ("no interval" if ci95["n"] is None else
+                  f"its 95 % interval, [{ci95['n'][0]:.3g}, {ci95['n'][1]:.3g}], is wider than "
+                  f"{N_INTERVAL_MAX:g}")
+        reasons["n"] = (f"n is not determined: {spread}; the depths, {float(d.min()):.4g} to "
+                        f"{float(d.max()):.4g} m, span too little to tell how the force grows with depth")
+    if not identifiable["n"]:  # K's unit is N/m^n and B's N s/m^(n+1): neither is without n
+        for name in ("K", "B"):
+            if identifiable[name]:
+                identifiable[name] = False
+                reasons[name] = (f"{name}'s unit carries n, which these data do not determine; the force "
+                                 "at the reference depth is what they do")
+        ci95 = dict.fromkeys(ci95)
     if not identifiable["B"]:
         ci95["B"] = None
 
@@ -441,22 +543,31 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
                         f"the RMS force; {why}")
     r2 = 1.0 - float(resid @ resid) / ss_tot
     n_fit = values["n"]
-    if not N_MIN <= n_fit <= N_MAX:
-        warnings.append(f"n = {n_fit:.4g} is outside the solver's range ({N_MIN:g} to {N_MAX:g}): the "
-                        "law does not fit these data")
-    elif not N_MIN * 1.001 < n_fit < N_MAX * 0.999:
-        bound = N_MIN if n_fit <= N_MIN * 1.001 else N_MAX
-        warnings.append(f"n = {n_fit:.4g} is at the solver's limit ({bound:g}; its range is {N_MIN:g} to "
-                        f"{N_MAX:g}): the law does not fit these data")
-    odd_n = n_fit > 4.0 or (r2 > 0.99 and not N_MIN * 1.001 < n_fit < N_MAX * 0.999)
+    if identifiable["n"]:  # else its reason says why: the data do not determine n, whatever it is
+        if not N_MIN <= n_fit <= N_MAX:
+            warnings.append(f"n = {n_fit:.4g} is outside the solver's range ({N_MIN:g} to {N_MAX:g}): the "
+                            "law does not fit these data")
+        elif not N_MIN * 1.001 < n_fit < N_MAX * 0.999:
+            bound = N_MIN if n_fit <= N_MIN * 1.001 else N_MAX
+            warnings.append(f"n = {n_fit:.4g} is at the solver's limit ({bound:g}; its range is {N_MIN:g} "
+                            f"to {N_MAX:g}): the law does not fit these data")
+    odd_n = identifiable["n"] and (n_fit > 4.0 or (r2 > 0.99 and not N_MIN * 1.001 < n_fit < N_MAX * 0.999))
     toe = float(np.mean(force < 0.01 * float(np.max(force))))  # samples in contact carrying ~no force
+    early = _early_force(d_all, f_all, limit)
     hinted = False
-    if not find_contact and (odd_n or toe > 0.05):
+    if not find_contact and (odd_n or toe > 0.05 or early is not None):
         found = contact_point(d_all, dd_all, f_all, limit)
         if found is not None and found["applied"]:
-            warnings.append(offset_text(found, unit, inverted["position"], "not fitted from there")
-                            + ", or leave it out for fit to find it")
+            warnings.append(offset_text(found, unit, inverted["position"], "not fitted from there",
+                                        contact_offset) + ", or leave it out for fit to find it")
             hinted = True
+    if early is not None and not hinted and not (contact is not None and contact["applied"]):
+        warnings.append(f"{early[0]} samples at depths <= 0 (out of contact as the depths are given) "
+                        f"carry up to {early[1]:.3g} N, more than {100 * EARLY_FORCE:g} % of the peak "
+                        "force and the noise: the surface lies shallower than the depths' 0, or the "
+                        "force is offset (the load cell's zero); check --contact-offset"
+                        + (", or leave it out for fit to find the contact point" if not find_contact
+                           else ""))
     if odd_n and not hinted and not (contact is not None and contact["applied"]):
         warnings.append(f"n = {n_fit:.4g} is how a forgotten contact offset looks (depths counted from "
                         "before or after the surface): give --contact-offset (the surface's position)"
@@ -479,7 +590,8 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
     posterior = (est.posterior_samples(4000, seed=0, as_reported=True)
                  if method != "batch" and hasattr(est, "posterior_samples") else None)
     result = FitResult(
-        K=values["K"], B=values["B"] if identifiable["B"] else None, n=values["n"], ci95=ci95,
+        K=values["K"] if identifiable["K"] else None, B=values["B"] if identifiable["B"] else None,
+        n=values["n"] if identifiable["n"] else None, ci95=ci95,
         identifiable=identifiable, reasons=reasons, force_rmse=rmse,
         r2=r2, samples_used=int(len(d)),
         depth_range=(float(d.min()), float(d.max())), method=method,

@@ -29,22 +29,30 @@ DEPTH_MIN = D_MIN
 INVERTED_RHO = -0.5
 
 
-def offset_text(contact, unit, inverted, what):
+def offset_text(contact, unit, inverted, what, offset=0.0):
     """The warning that the depths look offset, naming ``--contact-offset`` with the surface's
-    position (taking the depths as given with no offset)."""
+    position: the depths count from the position ``offset`` (m; the offset they were read with),
+    and a contact found at depth ``c`` lies at ``offset + c``, or ``offset - c`` where the position
+    decreases into the sample. ``offset`` None (files read with different offsets): the shift to
+    make to each."""
     from huntcrossley.io import UNITS
 
     scale = UNITS.get(unit, 1.0)
     sign = -1.0 if inverted else 1.0
-    at = sign * contact["depth"] / scale
+    base = 0.0 if offset is None else offset / scale
+    at = base + sign * contact["depth"] / scale
     ci = contact["ci95"]
     interval = ""
     if ci is not None:
-        lo, hi = sorted((sign * ci[0] / scale, sign * ci[1] / scale))
+        lo, hi = sorted((base + sign * ci[0] / scale, base + sign * ci[1] / scale))
         interval = f" (95% CI [{lo:.6g}, {hi:.6g}] {unit})"
     gain = contact["ssr_gain"]
     cut = (f"; that cuts the squared error to {100 * gain:.2g} % of that at the depths as given"
            if gain is not None else "; the depths as given hold no contact")
+    if offset is None:
+        return (f"the depths look offset: the force sets in {at:+.6g} {unit}{interval} from each "
+                f"file's contact offset, not at the depths' 0 ({what}){cut}: add {at:+.6g}{unit} to "
+                "each --contact-offset to set it")
     return (f"the depths look offset: the force sets in at the position {at:.6g} {unit}{interval}, not "
             f"at the depths' 0 ({what}){cut}: give --contact-offset {at:.6g}{unit} to set it")
 
@@ -59,6 +67,17 @@ def default_reference_depth(deepest, unit):
         return deepest
     step = 10.0 ** math.floor(math.log10(half))
     return math.floor(half / step + 1e-9) * step * scale
+
+
+def _median_depth(d, unit):
+    """The median of ``d`` rounded to two significant figures in the data's unit (m), or the
+    median itself where the rounded one falls outside the depths."""
+    from huntcrossley.io import UNITS
+
+    scale = UNITS.get(unit, 1.0)
+    median = float(np.median(d))
+    rounded = float(f"{median / scale:.2g}") * scale
+    return rounded if float(np.min(d)) <= rounded <= float(np.max(d)) else median
 
 
 def online_reference(est, identified, reference, modulus):
@@ -94,9 +113,16 @@ def online_uncertainty(est, reasons):
 
 def reference_depth_of(d, unit, reference_depth):
     """The reference depth (m): the one given, or :func:`default_reference_depth` of the deepest
-    depth used; an :class:`~huntcrossley.InputError` unless it is a positive length."""
-    depth = (default_reference_depth(float(np.max(d)), unit) if reference_depth is None
-             else metres(reference_depth, unit, "the reference depth"))
+    depth used, unless that lies shallower than every depth used (a preloaded record): then the
+    median depth, rounded to two significant figures in the data's unit where that stays within
+    the depths, so that the force reported there is the data's, not an extrapolation. An
+    :class:`~huntcrossley.InputError` unless it is a positive length."""
+    if reference_depth is None:
+        depth = default_reference_depth(float(np.max(d)), unit)
+        if depth < float(np.min(d)):
+            depth = _median_depth(d, unit)
+    else:
+        depth = metres(reference_depth, unit, "the reference depth")
     if not (D_MIN <= depth <= D_MAX):
         raise InputError(f"the reference depth must be a length from {D_MIN:g} to {D_MAX:g} m, got "
                          f"{reference_depth}")

@@ -45,10 +45,14 @@ def cmd_fit(args):
         raise InputError(f"the files' positions are in {' and '.join(sorted(units))}: give {bare[0]} "
                          "with its unit (5mm, 0.005m)")
     record = records[0] if len(records) == 1 else concatenate(records)
+    given = {0.0} if offsets is None else {o.metres(r.position_unit) for o, r in
+                                          zip(offsets * len(records) if len(offsets) == 1 else offsets,
+                                              records, strict=True)}
     result = fit_record(record, method=args.method, max_depth=args.max_depth,
                         invert_force=args.invert_force, invert_position=args.invert_position,
                         find_contact=args.contact_offset is None, reference_depth=args.reference_depth,
-                        geometry=args.geometry, radius=args.radius)
+                        geometry=args.geometry, radius=args.radius,
+                        contact_offset=given.pop() if len(given) == 1 else None)
     estimate = record.rate_estimate
     out = result.as_dict()
     out["file"] = " + ".join(files)
@@ -184,7 +188,8 @@ def _fit_arguments(p):
                    help="the position decreases into the sample: depth = offset - position")
     p.add_argument("--reference-depth", type=_length("positive"), default=None,
                    help="depth of the reported force (default: half the deepest, rounded down to one "
-                        "significant figure in the position's unit)")
+                        "significant figure in the position's unit; in a record shallower nowhere "
+                        "than that, the median depth)")
     p.add_argument("--geometry", choices=("sphere", "flat-punch"), default=None,
                    help="with --radius: the equivalent modulus of the force at the reference depth")
     p.add_argument("--radius", type=_length("positive"), default=None,
