@@ -280,16 +280,36 @@ def test_a_relaxing_hold_is_not_read_as_an_inverted_position():
     ({"d": "one short"}, "record t, d, dd, force differ in length (400, 399, 400, 400)"),
     ({"d": "two rows"}, "record d must be a 1-D array of samples, got shape (2, 400)"),
     ({"t": ["a"] * 400}, "record t must be an array of numbers"),
+    ({"d": "complex"}, "record d must be real numbers, not complex"),
+    ({"t": "backwards"}, "record: time goes backwards at sample 200 (0.199 s then 0.1 s)"),
+    ({"t": "repeats"}, "record: time stamp repeats at sample 200 (0.199 s)"),
+    ({"t": "span 1e300"}, "record: the time stamps span 1e+300 s, more than"),
 ])
 def test_a_record_built_in_python_is_checked_as_a_files_is(series, needle):
     t = np.arange(400) * 1e-3
     d = 0.002 + 0.01 * t
     good = {"t": t, "d": d, "dd": np.full(400, 0.01), "force": 300.0 * d**1.5}
     changed = {k: {"nan at 5": np.where(np.arange(400) == 5, np.nan, good[k]),
-                   "one short": good[k][:-1], "two rows": np.stack([good[k], good[k]])}[v]
+                   "one short": good[k][:-1], "two rows": np.stack([good[k], good[k]]),
+                   "complex": good[k] + 1e-3j,
+                   "backwards": np.where(np.arange(400) == 200, 0.1, good[k]),
+                   "repeats": np.where(np.arange(400) == 200, good[k][199], good[k]),
+                   "span 1e300": np.where(np.arange(400) == 399, 1e300, good[k])}[v]
                if isinstance(v, str) else v for k, v in series.items()}
     with pytest.raises(InputError, match=re.escape(needle)):
         Record(**{**good, **changed})
+
+
+def test_records_to_concatenate_and_forces_beyond_any_contacts_are_refused_before_any_work():
+    from huntcrossley.io import concatenate
+
+    with pytest.raises(InputError, match="concatenate takes Records"):
+        concatenate([1])
+    t = np.arange(2000) * 1e-3
+    d = 0.005 * (1 - np.cos(2 * np.pi * t)) / 2 - 0.001  # an approach out of contact, then contact
+    force = 1e200 * np.maximum(d, 0) ** 1.5
+    with pytest.raises(InputError, match=re.escape("forces reach 2.53e+196 N, beyond the 1e+09 N")):
+        fit_record(Record(t, d, np.gradient(d, t), force), find_contact=True)  # the contact search too
 
 
 def test_lengths_given_as_text_or_out_of_range_are_read_or_refused():

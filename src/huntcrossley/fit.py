@@ -89,8 +89,11 @@ from huntcrossley._validate import InputError, flag
 from huntcrossley.estimators import ESTIMATORS, make
 from huntcrossley.fit_checks import (
     DEPTH_MIN,
+    EARLY_FORCE,
     MIN_SAMPLES,
     check_data,
+    check_magnitudes,
+    early_force,
     metres,
     offset_text,
     online_reference,
@@ -99,8 +102,16 @@ from huntcrossley.fit_checks import (
     reference_depth_of,
     reference_force,
     refuse_negative_force,
+    unit_unnamed,
 )
-from huntcrossley.fit_contact import OFFSET_GAIN, PROFILE_SAMPLES, contact_point, initial_guess, solve
+from huntcrossley.fit_contact import (
+    OFFSET_GAIN,
+    PROFILE_SAMPLES,
+    contact_doubt,
+    contact_point,
+    initial_guess,
+    solve,
+)
 from huntcrossley.io import Length, Record
 from huntcrossley.model.contact import hunt_crossley_force, hunt_crossley_jacobian
 from huntcrossley.model.vector import N_MAX, N_MIN
@@ -114,10 +125,6 @@ POOR_FIT = 0.05
 #: n is not determined (nor, with it, K and B, whose units carry n) when its 95 % interval is
 #: wider than this (chosen: wider than from a linear law, n = 1, to a quadratic one, n = 2)
 N_INTERVAL_MAX = 1.0
-#: samples at depths <= 0 carrying more than this fraction of the peak force, and five times the
-#: force's noise there, are force before contact: the surface lies shallower than the depths' 0
-#: (a contact offset given too deep), or the force is offset
-EARLY_FORCE = 0.01
 #: a deepest depth beyond this (m), read from a position column that names no unit, is warned of
 #: (chosen: beyond any indentation a haptic or tissue test makes; a column in mm read as m)
 DEEP_UNNAMED = 0.1
@@ -254,52 +261,6 @@ def _vif(J):
     return out
 
 
-def _contact_doubt(J, column, contact, depth_scale, dof, s2):
-    """What a fitted contact point adds to the scaled K, B, n's covariance (module docstring):
-    ``g g^T var(c)``, ``g = -(J^T J)^-1 J^T j`` how the fit moves per unit of the scaled contact
-    point ``c = d0 / D`` (``j`` its column), ``var(c)`` from its profile interval (the linearised
-    one, from the samples in contact alone, is narrower than the contact's scatter: the profile
-    counts the samples out of contact too); the four parameters' linearised block where the
-    profile gave no interval."""
-    ci = contact["ci95"]
-    if ci is None:
-        J4 = np.column_stack([J, column])
-        full = s2 * np.linalg.inv(J4.T @ J4)
-        return full[:-1, :-1] - s2 * np.linalg.inv(J.T @ J)
-    g = -np.linalg.solve(J.T @ J, J.T @ column)
-    var_c = ((ci[1] - ci[0]) / 2.0 / stdtrit(dof, 0.975) / depth_scale) ** 2
-    return np.outer(g, g) * var_c
-
-
-def _early_force(d, force, limit):
-    """``(count, largest force)`` of the samples at depths <= 0 carrying more than
-    :data:`EARLY_FORCE` of the peak force in contact and five times the force's noise out of
-    contact (from successive differences, robust to the force's own course), or None where there
-    are too few to say so (fewer than :data:`MIN_SAMPLES`, or under 1 % of the record)."""
-    inside = d > 0 if limit is None else (d > 0) & (d <= limit)
-    if not inside.any():
-        return None
-    peak = float(np.max(force[inside]))
-    out = d <= 0
-    pairs = out[1:] & out[:-1]
-    noise = (1.4826 * float(np.median(np.abs(np.diff(force)[pairs]))) / math.sqrt(2.0)
-             if np.count_nonzero(pairs) >= MIN_SAMPLES else 0.0)
-    early = out & (force > max(EARLY_FORCE * peak, 5.0 * noise))
-    count = int(np.count_nonzero(early))
-    if count < max(MIN_SAMPLES, 0.01 * len(d)):
-        return None
-    return count, float(np.max(force[early]))
-
-
-def _unit_unnamed(record):
-    """Whether the record's position column names no unit of its own (read as metres)."""
-    from huntcrossley.columns import unit_of
-    from huntcrossley.io import UNITS
-
-    name = record.columns.get("position")
-    return name is not None and unit_of(name, UNITS) is None
-
-
 def _to_scaled(theta, scales):
     """[K, B, n] in SI units -> the scaled problem's (module docstring)."""
     D, V, F = scales
@@ -381,6 +342,7 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
     invert_position = flag("invert_position", invert_position)
     inverted = {"force": invert_force, "position": invert_position}
     d_all, dd_all, f_all = record.d, record.dd, record.force
+    check_magnitudes(d_all, dd_all, f_all)
     if invert_force:
         f_all = -f_all
     else:
@@ -419,7 +381,7 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
     if not keep.any():
         raise InputError("no sample is in contact (depth > 0): check the contact offset and units")
     d, dd, force = d_all[keep], dd_all[keep], f_all[keep]
-    if unit == "m" and float(np.max(d)) > DEEP_UNNAMED and _unit_unnamed(record):
+    if unit == "m" and float(np.max(d)) > DEEP_UNNAMED and unit_unnamed(record):
         warnings.append(f"the deepest depth is {float(np.max(d)):.3g} m: the position column "
                         f"{record.columns.get('position', '')!r} names no unit, so it is read in metres; "
                         "if it is in mm (or another unit), give --position-unit")
@@ -493,7 +455,7 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
     try:
         cov_s = s2 * np.linalg.inv(J.T @ J)
         if fitted_d0:
-            cov_s = cov_s + _contact_doubt(J, d0_column, contact, scales[0], dof, s2)
+            cov_s = cov_s + contact_doubt(J, d0_column, contact, scales[0], dof, s2)
         cov = T @ cov_s @ T.T
         half = stdtrit(dof, 0.975) * np.sqrt(np.maximum(np.diag(cov), 0.0))
     except np.linalg.LinAlgError:
@@ -553,7 +515,7 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
                             f"to {N_MAX:g}): the law does not fit these data")
     odd_n = identifiable["n"] and (n_fit > 4.0 or (r2 > 0.99 and not N_MIN * 1.001 < n_fit < N_MAX * 0.999))
     toe = float(np.mean(force < 0.01 * float(np.max(force))))  # samples in contact carrying ~no force
-    early = _early_force(d_all, f_all, limit)
+    early = early_force(d_all, f_all, limit)
     hinted = False
     if not find_contact and (odd_n or toe > 0.05 or early is not None):
         found = contact_point(d_all, dd_all, f_all, limit)

@@ -15,16 +15,20 @@ from huntcrossley.io import metres
 from huntcrossley.model.contact import hunt_crossley_force, hunt_crossley_jacobian
 from huntcrossley.model.vector import D_MAX, D_MIN, FORCE_MAX, RATE_MAX
 
-__all__ = ["DEPTH_MIN", "INVERTED_RHO", "MIN_SAMPLES", "check_data", "default_reference_depth", "metres",
-           "offset_text", "online_reference", "online_uncertainty", "position_inverted", "reference_depth_of",
-           "reference_force",
-           "refuse_negative_force"]
+__all__ = ["DEPTH_MIN", "EARLY_FORCE", "INVERTED_RHO", "MIN_SAMPLES", "check_data", "check_magnitudes",
+           "default_reference_depth", "early_force", "metres", "offset_text", "online_reference",
+           "online_uncertainty", "position_inverted", "reference_depth_of", "reference_force",
+           "refuse_negative_force", "unit_unnamed"]
 
 #: the fewest samples in contact a fit takes
 MIN_SAMPLES = 10
 #: the shallowest deepest-contact accepted, m (a picometre: below any measured contact)
 DEPTH_MIN = D_MIN
 #: rank correlation of force with depth (over the samples above a tenth of the peak force) below
+#: samples at depths <= 0 carrying more than this fraction of the peak force, and five times the
+#: force's noise there, are force before contact: the surface lies shallower than the depths' 0
+#: (a contact offset given too deep), or the force is offset
+EARLY_FORCE = 0.01
 #: which the position is read as inverted
 INVERTED_RHO = -0.5
 
@@ -192,21 +196,29 @@ def position_inverted(d, force):
     return bool(spearmanr(bins, medians)[0] < INVERTED_RHO)
 
 
-def check_data(d, dd, force):
-    """Refuse, saying what they lack, data no Hunt-Crossley fit can use."""
-    deepest, strongest = float(np.max(d)), float(np.max(np.abs(force)))
-    if deepest > D_MAX:
-        raise InputError(f"depths reach {deepest:.3g} m, beyond the {D_MAX:g} m of any contact: check "
-                         "the position unit and the contact offset")
-    if deepest < DEPTH_MIN:
-        raise InputError(f"the deepest contact is {deepest:.3g} m, below {DEPTH_MIN:g} m: check the "
-                         "position unit and the contact offset")
+def check_magnitudes(d, dd, force):
+    """Refuse a record whose depths, rates or forces lie beyond any contact's (the estimators'
+    plausibility limits), before any work on it: ``d`` may hold samples out of contact."""
+    farthest, strongest = float(np.max(np.abs(d))), float(np.max(np.abs(force)))
+    if farthest > D_MAX:
+        raise InputError(f"depths reach {float(np.max(d)) if farthest == np.max(d) else -farthest:.3g} "
+                         f"m, beyond the {D_MAX:g} m of any contact: check the position unit and the "
+                         "contact offset")
     if strongest > FORCE_MAX:
         raise InputError(f"forces reach {strongest:.3g} N, beyond the {FORCE_MAX:g} N of any contact: "
                          "check the force column and its unit")
     if np.max(np.abs(dd)) > RATE_MAX:
         raise InputError(f"rates reach {np.max(np.abs(dd)):.3g} m/s, beyond the {RATE_MAX:g} m/s of "
                          "any contact: check the rate column or the time unit")
+
+
+def check_data(d, dd, force):
+    """Refuse, saying what they lack, data no Hunt-Crossley fit can use."""
+    check_magnitudes(d, dd, force)
+    deepest, strongest = float(np.max(d)), float(np.max(np.abs(force)))
+    if deepest < DEPTH_MIN:
+        raise InputError(f"the deepest contact is {deepest:.3g} m, below {DEPTH_MIN:g} m: check the "
+                         "position unit and the contact offset")
     positive = int(np.count_nonzero(force > 0))
     if strongest == 0:
         raise InputError(f"every force in contact is 0 N ({len(force)} samples): nothing to fit; "
@@ -226,3 +238,32 @@ def check_data(d, dd, force):
     if float(np.max(force) - np.min(force)) <= 1e-12 * strongest:
         raise InputError(f"the force does not vary ({force[0]:.6g} N at every depth in contact): no "
                          "Hunt-Crossley law fits it; check the force column")
+
+
+def early_force(d, force, limit):
+    """``(count, largest force)`` of the samples at depths <= 0 carrying more than
+    :data:`EARLY_FORCE` of the peak force in contact and five times the force's noise out of
+    contact (from successive differences, robust to the force's own course), or None where there
+    are too few to say so (fewer than :data:`MIN_SAMPLES`, or under 1 % of the record)."""
+    inside = d > 0 if limit is None else (d > 0) & (d <= limit)
+    if not inside.any():
+        return None
+    peak = float(np.max(force[inside]))
+    out = d <= 0
+    pairs = out[1:] & out[:-1]
+    noise = (1.4826 * float(np.median(np.abs(np.diff(force)[pairs]))) / math.sqrt(2.0)
+             if np.count_nonzero(pairs) >= MIN_SAMPLES else 0.0)
+    early = out & (force > max(EARLY_FORCE * peak, 5.0 * noise))
+    count = int(np.count_nonzero(early))
+    if count < max(MIN_SAMPLES, 0.01 * len(d)):
+        return None
+    return count, float(np.max(force[early]))
+
+
+def unit_unnamed(record):
+    """Whether the record's position column names no unit of its own (read as metres)."""
+    from huntcrossley.columns import unit_of
+    from huntcrossley.io import UNITS
+
+    name = record.columns.get("position")
+    return name is not None and unit_of(name, UNITS) is None

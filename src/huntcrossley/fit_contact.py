@@ -9,14 +9,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.special import stdtrit
 
 from huntcrossley.estimators.nonlinear import fit_least_squares
 from huntcrossley.fit_checks import MIN_SAMPLES
 from huntcrossley.model.contact import hunt_crossley_force
 from huntcrossley.model.vector import N_MAX, N_MIN
 
-__all__ = ["OFFSET_GAIN", "PROFILE_SAMPLES", "contact_point", "find_contact", "initial_guess",
-           "profile_ssr", "solve"]
+__all__ = ["OFFSET_GAIN", "PROFILE_SAMPLES", "contact_doubt", "contact_point", "find_contact",
+           "initial_guess", "profile_ssr", "solve"]
 
 #: a found contact point is applied when it cuts the squared error at the given depths to below
 #: this fraction
@@ -146,3 +147,20 @@ def contact_point(d, dd, force, limit):
     applied = gain is None or (gain < OFFSET_GAIN and ci is not None and not ci[0] <= 0 <= ci[1])
     return {"depth": found["depth"], "ci95": None if ci is None else [float(ci[0]), float(ci[1])],
             "applied": bool(applied), "ssr_gain": gain}
+
+
+def contact_doubt(J, column, contact, depth_scale, dof, s2):
+    """What a fitted contact point adds to the scaled K, B, n's covariance (module docstring):
+    ``g g^T var(c)``, ``g = -(J^T J)^-1 J^T j`` how the fit moves per unit of the scaled contact
+    point ``c = d0 / D`` (``j`` its column), ``var(c)`` from its profile interval (the linearised
+    one, from the samples in contact alone, is narrower than the contact's scatter: the profile
+    counts the samples out of contact too); the four parameters' linearised block where the
+    profile gave no interval."""
+    ci = contact["ci95"]
+    if ci is None:
+        J4 = np.column_stack([J, column])
+        full = s2 * np.linalg.inv(J4.T @ J4)
+        return full[:-1, :-1] - s2 * np.linalg.inv(J.T @ J)
+    g = -np.linalg.solve(J.T @ J, J.T @ column)
+    var_c = ((ci[1] - ci[0]) / 2.0 / stdtrit(dof, 0.975) / depth_scale) ** 2
+    return np.outer(g, g) * var_c

@@ -158,9 +158,12 @@ class Record:
         as a file's is)."""
         for name in ("t", "d", "dd", "force"):
             try:
-                values = np.asarray(getattr(self, name), dtype=float)
+                raw = np.asarray(getattr(self, name))
+                values = None if np.iscomplexobj(raw) else raw.astype(float)
             except (TypeError, ValueError):
                 raise InputError(f"record {name} must be an array of numbers") from None
+            if values is None:  # float() of it would drop the imaginary part with only a warning
+                raise InputError(f"record {name} must be real numbers, not complex")
             if values.ndim != 1 or not values.size:
                 raise InputError(f"record {name} must be a 1-D array of samples, got shape {values.shape}")
             bad = np.flatnonzero(~np.isfinite(values))
@@ -173,6 +176,7 @@ class Record:
         if self.position_unit not in UNITS:
             raise InputError(f"record position unit must be one of {', '.join(UNITS)}, "
                              f"got {self.position_unit!r}")
+        _check_time(self.t, "record")
 
 
 def _regular_file(path, what="file"):
@@ -527,6 +531,8 @@ def concatenate(records):
     Records sampled at rates more than twofold apart are refused (the segments would not show)."""
     if not records:
         raise InputError("no record to concatenate")
+    if not all(isinstance(r, Record) for r in records):
+        raise InputError("concatenate takes Records (huntcrossley.io.Record), as load returns them")
     steps = [float(np.median(np.diff(r.t))) for r in records if len(r.t) > 1]
     if steps and max(steps) > 2.0 * min(steps):
         # the adequacy checks split a record where a step exceeds 5 of its median steps: a slower
