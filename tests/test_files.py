@@ -137,3 +137,53 @@ def test_a_full_disk_while_saving_a_figure_keeps_the_old_figure(tmp_path, capsys
     assert len(lines) == 1 and "No space left on device" in lines[0], lines
     assert lines[0].startswith("huntcrossley: error: cannot write ")
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_a_full_disk_on_the_second_format_keeps_both_old_figures(tmp_path, capsys, monkeypatch):
+    """The PNG is written, the SVG fails: neither is replaced (a run's figures replace the
+    previous run's as a whole), and no temporary is left."""
+    assert main(["figure", "1", "--out", str(tmp_path)]) == 0
+    capsys.readouterr()
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    from matplotlib.figure import Figure
+
+    savefig = Figure.savefig
+
+    def full_on_svg(self, fname, **kwargs):
+        if kwargs.get("format") == "svg":
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        kwargs["dpi"] = 30  # unlike the old PNG's bytes
+        return savefig(self, fname, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", full_on_svg)
+    assert main(["figure", "1", "--out", str(tmp_path)]) == 2
+    assert "No space left on device" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+    assert leftovers(tmp_path) == []
+
+
+def test_sigterm_stops_the_command_as_ctrl_c_does_and_leaves_no_temporary(tmp_path):
+    """``huntcrossley figure 1`` sent SIGTERM while it writes its figure: it ends with status 143,
+    saying so, the temporary removed and the old file kept."""
+    target = tmp_path / "figure1_chebyshev.png"
+    target.write_bytes(b"old")
+    script = textwrap.dedent(f"""
+        import os, signal, sys, time
+        import huntcrossley.cli as cli
+        from huntcrossley._files import atomic_path
+        from huntcrossley.report import figures
+
+        def save(fig, out_dir, stem, formats=("png", "svg")):
+            with atomic_path({str(target)!r}) as tmp:
+                tmp.write_bytes(b"new, half written")
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(30)
+
+        figures.save = save
+        sys.argv = ["huntcrossley", "figure", "1", "--out", {str(tmp_path)!r}]
+        cli.entry_point()
+    """)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 143, proc.stderr
+    assert proc.stderr.strip().splitlines()[-1] == "huntcrossley: terminated"
+    assert target.read_bytes() == b"old" and leftovers(tmp_path) == []

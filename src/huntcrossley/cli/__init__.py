@@ -10,6 +10,7 @@ name and renamed, so an interrupted command never leaves a truncated file.
 from __future__ import annotations
 
 import gc
+import signal
 import sys
 
 from huntcrossley._validate import InputError
@@ -113,15 +114,31 @@ def main(argv=None):
         print(f"{PROG}: error: not enough memory for this run (try a shorter --duration or a smaller "
               "file)", file=sys.stderr)
         return 2
+    except _Terminated:
+        print(f"{PROG}: terminated", file=sys.stderr)
+        return 128 + signal.SIGTERM
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the command is, as Ctrl-C's KeyboardInterrupt is: every temporary
+    file being written is removed on the way out (``timeout``, ``kill`` and batch schedulers send
+    it), and the exit status is 143."""
+
+
+def _terminate(signum, frame):
+    raise _Terminated
+
+
 def entry_point():
-    """The ``huntcrossley`` command: :func:`main`, then exit with its status. What is alive is
-    frozen out of the interpreter's last garbage collections first: over numba's and dask's
-    objects they took 0.3 s of each command's exit, and the operating system frees the memory."""
+    """The ``huntcrossley`` command: :func:`main`, then exit with its status; SIGTERM stops it as
+    Ctrl-C does (:class:`_Terminated`). What is alive is frozen out of the interpreter's last
+    garbage collections first: over numba's and dask's objects they took 0.3 s of each command's
+    exit, and the operating system frees the memory."""
+    if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:  # an ignored SIGTERM stays ignored
+        signal.signal(signal.SIGTERM, _terminate)
     code = main()
     gc.freeze()
     sys.exit(code)

@@ -6,6 +6,7 @@ Each ``figure_*`` function takes the numbers it plots (computed elsewhere) and r
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 
 import matplotlib
@@ -27,19 +28,18 @@ __all__ = ["check_targets", "figure_1", "methods_in", "save"]
 def save(fig, out_dir, stem, formats=("png", "svg")):
     """Write ``fig`` to ``out_dir/stem.<fmt>`` for each format; return the paths written.
 
-    ``out_dir`` is created if missing (:func:`huntcrossley._files.output_dir`); each file is
-    written under a temporary name and renamed (:func:`huntcrossley._files.atomic_path`), so an
-    interrupted save leaves the previous file whole. The figure is closed afterwards, also on
-    failure.
+    ``out_dir`` is created if missing (:func:`huntcrossley._files.output_dir`); every format is
+    written under a temporary name (:func:`huntcrossley._files.atomic_path`), and they are renamed
+    only once all are written, so an interrupted or failed save leaves the previous files whole,
+    none replaced by the new run's. The figure is closed afterwards, also on failure.
     """
     try:
         out = check_targets(out_dir, [stem], formats)
-        paths = []
-        for fmt in formats:
-            path = out / f"{stem}.{fmt}"
-            with atomic_path(path) as tmp:
+        paths = [out / f"{stem}.{fmt}" for fmt in formats]
+        with contextlib.ExitStack() as renames:
+            temps = [renames.enter_context(atomic_path(path)) for path in paths]
+            for fmt, tmp in zip(formats, temps, strict=True):
                 fig.savefig(tmp, format=fmt, dpi=150, bbox_inches="tight")
-            paths.append(path)
     finally:
         plt.close(fig)
     return paths
