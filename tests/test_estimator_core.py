@@ -273,6 +273,20 @@ def test_update_takes_numbers_only(bad):
     assert est.update(np.float32(0.05), 0, np.array(1.0)) is True  # numpy scalars are numbers
 
 
+def test_a_record_of_anything_but_real_numbers_and_a_bad_make_are_refused_as_input_errors():
+    est = make("lm")
+    for bad in ([0.01 + 1j], [None], [True]):  # complex, None (not NaN), booleans
+        with pytest.raises(InputError, match="d must be an array of real numbers"):
+            est.run(bad, [0.0], [1.0])
+    assert sum(est.counts.values()) == 0
+    with pytest.raises(InputError, match="d is beyond the float range"):
+        est.update(10**400, 0.0, 1.0)
+    with pytest.raises(InputError, match="unknown method"):
+        make(["lm"])
+    with pytest.raises(InputError, match="lm has no setting 'bogus'; its settings: theta0, window"):
+        make("lm", bogus=1)
+
+
 @pytest.mark.parametrize("name", list(ESTIMATORS))
 def test_predict_of_nan_or_infinity_is_nan(name):
     est = make(name)

@@ -117,12 +117,15 @@ def real_sample(name: str, value) -> float:
     policy skips them), not a string, None, bool or array."""
     if type(value) is float:
         return value  # first: a 1 kHz loop's case
-    if isinstance(value, numbers.Real) and not _is_bool(value):
-        return float(value)
     import numpy as np
 
-    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "fiu":
-        return float(value)
+    real = isinstance(value, numbers.Real) and not _is_bool(value)
+    if real or (isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "fiu"):
+        try:
+            return float(value)
+        except OverflowError:  # an int beyond the float range
+            raise InputError(f"{name} is beyond the float range (an integer of {len(str(value))} "
+                             "digits)") from None
     raise InputError(f"{name} must be a real number, got {value!r}")
 
 
@@ -132,9 +135,14 @@ def sample_array(name: str, values) -> np.ndarray:
     import numpy as np
 
     try:
-        return np.ascontiguousarray(values, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be an array of numbers") from None
+        raw = np.asarray(values)
+        # refused as a sample is (real_sample): complex (float() would drop the imaginary part),
+        # booleans, and None (which would pass as NaN, a sample the policy skips)
+        if raw.dtype.kind in "cb" or (raw.dtype.kind == "O" and any(v is None for v in raw.flat)):
+            raise TypeError
+        return np.ascontiguousarray(raw, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f"{name} must be an array of real numbers") from None
 
 
 def nonnegative_vector(name: str, values, size: int) -> np.ndarray:

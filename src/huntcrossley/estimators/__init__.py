@@ -18,6 +18,8 @@ written to the contract (docs/estimators.md, :class:`Estimator`), registered by 
 :func:`register`.
 """
 
+import inspect
+
 from huntcrossley._validate import InputError
 from huntcrossley.estimators._base import Estimator, Variant, estimator_health
 from huntcrossley.estimators.bayes import Bayes
@@ -71,6 +73,12 @@ def make(name, **settings):
     """
     try:
         cls = ESTIMATORS[name]
-    except KeyError:
+    except (KeyError, TypeError):  # TypeError: not a name at all (a list, say)
         raise InputError(f"unknown method {name!r}; choose from {', '.join(ESTIMATORS)}") from None
+    params = inspect.signature(cls).parameters
+    if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        taken = [k for k, p in params.items() if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)]
+        unknown = [key for key in settings if key not in taken]
+        if unknown:
+            raise InputError(f"{name} has no setting {unknown[0]!r}; its settings: {', '.join(taken)}")
     return cls(**settings)
