@@ -273,6 +273,24 @@ def test_update_takes_numbers_only(bad):
     assert est.update(np.float32(0.05), 0, np.array(1.0)) is True  # numpy scalars are numbers
 
 
+def test_an_estimate_of_negative_stiffness_is_not_called_converged():
+    """The force's sign flipped (a load cell reading compression as negative): lm fits the law
+    exactly, K = -300, and says that no contact has it; bayes, centred on 0, says so without an
+    infinite percentage."""
+    t = np.arange(0, 2, 1e-3)
+    d = 0.005 * (1 - np.cos(2 * np.pi * t)) / 2 + 1e-4
+    dd = np.gradient(d, t)
+    force = -d**1.5 * (300.0 + 122.0 * dd)
+    est = make("lm")
+    est.run(d, dd, force)
+    assert est.K == pytest.approx(-300.0, rel=1e-6)
+    assert est.health == "diverged" and "K = -300 is below zero" in est.health_reason
+    est = make("bayes")
+    est.run(d, dd, -force)
+    est.run(d, dd, force)
+    assert "inf %" not in est.health_reason
+
+
 def test_a_record_of_anything_but_real_numbers_and_a_bad_make_are_refused_as_input_errors():
     est = make("lm")
     for bad in ([0.01 + 1j], [None], [True]):  # complex, None (not NaN), booleans

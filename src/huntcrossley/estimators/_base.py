@@ -492,6 +492,10 @@ class Estimator(Uncertain):
             return verdict, why if unexcited and verdict == "unexcited" else wide
         if unexcited:
             return "unexcited", why
+        if model[0] == MODEL_HC and params[0] < 0.0:  # K identified (else "partial" above)
+            return "diverged", (f"the estimate's K = {params[0]:.4g} is below zero: no passive contact "
+                                "has a negative stiffness (the force's sign, or the law, is wrong for "
+                                "these data)")
         if not math.isfinite(v.drift[0]):
             return "converging", f"fewer than {2 * CHECKPOINT} samples used so far"
         if wide:

@@ -439,5 +439,8 @@ def _too_wide(lo, hi):
     width = relative_width(lo, hi)
     if width < uncertainty.IDENTIFIED_WIDTH:
         return ""
+    if not math.isfinite(width):  # centred on 0: no relative width to quote
+        return (f"its 95 % interval, [{lo:.3g}, {hi:.3g}], is centred on 0 (identified needs a "
+                f"half-width under {100 * uncertainty.IDENTIFIED_WIDTH:.3g} % of its centre)")
     return (f"its 95 % interval is +-{100 * width:.3g} % of its centre (identified needs under "
             f"{100 * uncertainty.IDENTIFIED_WIDTH:.3g} %)")
