@@ -198,3 +198,26 @@ def test_an_estimate_no_sample_moved_has_not_converged():
     for result in results.values():
         assert result.counts["used"] == 0
         assert not result.converged and result.convergence_time is None
+
+
+def test_a_run_too_short_for_a_first_estimate_reports_none_not_the_placeholder(capsys):
+    """10 samples: lm, ekf, chebyshev_kf and haddadi hold only their starting placeholders, so
+    no estimate is printed (their row's cells say "-"), none counts as converged, and the JSON
+    gives null."""
+    import json
+
+    from huntcrossley.cli import main
+
+    assert main(["compare", "--duration", "0.01", "--methods", "lm,ekf,chebyshev_kf,haddadi",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    results = out["methods"]
+    for name in ("lm", "ekf", "haddadi"):
+        row = results[name]
+        assert row["converged"] is False and row["K"] is None and row["n"] is None, row
+    assert results["chebyshev_kf"]["theta"] is None
+    assert main(["compare", "--duration", "0.01", "--methods", "lm,chebyshev_kf"]) == 0
+    text = capsys.readouterr().out
+    lm = next(line for line in text.splitlines() if line.startswith("lm "))
+    assert lm.split()[1:] == ["no", "-", "-", "-", "-", "-", "-"]
+    assert "no estimate: the run ended before its first one" in text

@@ -21,6 +21,7 @@ approximation floor
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -59,7 +60,7 @@ class MethodResult:
     name: str
     converged: bool
     convergence_time: float | None
-    stats: dict  # parameter name -> {"mean", "var"}
+    stats: dict  # parameter name -> {"mean", "var"}, or None where it ended with no estimate
     force_mse: float
     floor: float | None
     counts: dict
@@ -84,8 +85,9 @@ class MethodResult:
                "samples": self.counts, "seconds": self.seconds, "health": self.health,
                "health_reason": self.health_reason}
         if "theta" in self.stats:
-            out["theta"] = self.stats["theta"]["mean"]
-            out["theta_var"] = self.stats["theta"]["var"]
+            theta = self.stats["theta"] or {"mean": None, "var": None}  # None: no estimate
+            out["theta"] = theta["mean"]
+            out["theta_var"] = theta["var"]
         else:
             out.update({k: v for k, v in self.stats.items()})
         return out
@@ -215,6 +217,8 @@ def compare(setup: ComparisonSetup = COMPARISON, methods=None, *, tol=0.05, prog
                     stats[k][s] = float(stats[k][s])
                 else:
                     stats[k][s] = stats[k][s].tolist()
+        if not est.has_estimate:  # its state holds a placeholder (a run too short): no numbers
+            t_c, stats = None, dict.fromkeys(series)
         err = hist.predicted[half:] - traj.force[half:]
         health, health_reason = estimator_health(est)
         results[name] = MethodResult(
@@ -244,19 +248,22 @@ def format_table(results, setup: ComparisonSetup):
         mean, var = entry
         return f"{mean:.{digits}f} ({var:.3g})".rjust(width)
 
+    def ours(name, r):
+        entry = r.stats.get(name)
+        return None if entry is None else (entry["mean"], entry["var"])
+
     for name, r in results.items():
-        hc = "K" in r.stats
+        mse = f"{r.force_mse:10.3e}" if math.isfinite(r.force_mse) else f"{'-':>10s}"
         lines.append(
             f"{name:18s} {'yes' if r.converged else 'no':>5s} "
             f"{(f'{r.convergence_time:.2f}' if r.converged else '-'):>7s} "
-            f"{cell((r.stats['K']['mean'], r.stats['K']['var']) if hc else None, 22, 3)} "
-            f"{cell((r.stats['B']['mean'], r.stats['B']['var']) if hc else None, 22, 3)} "
-            f"{cell((r.stats['n']['mean'], r.stats['n']['var']) if hc else None, 20, 4)} "
-            f"{r.force_mse:10.3e} {(f'{r.floor:9.2e}' if r.floor is not None else '-'):>9s}"
+            f"{cell(ours('K', r), 22, 3)} {cell(ours('B', r), 22, 3)} {cell(ours('n', r), 20, 4)} "
+            f"{mse} {(f'{r.floor:9.2e}' if r.floor is not None else '-'):>9s}"
         )
-        if not hc:
-            lines.append(" " * 19 + "theta = [" + ", ".join(f"{v:.4f}" for v in r.stats["theta"]["mean"])
-                         + "]")
+        if "theta" in r.stats:
+            theta = r.stats["theta"]
+            lines.append(" " * 19 + ("no estimate: the run ended before its first one" if theta is None else
+                                     "theta = [" + ", ".join(f"{v:.4f}" for v in theta["mean"]) + "]"))
         p = paper_row(name)
         if p:
             lines.append(

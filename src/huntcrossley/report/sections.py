@@ -118,10 +118,10 @@ def exp_comparison(out, quick):
         theirs = paper_row(name) or {}
         cells = []
         for key, digits in (("K", 3), ("B", 3), ("n", 4)):
-            ours = _mean_var(r.stats[key], digits) if key in r.stats else None
+            ours = _mean_var(r.stats[key], digits) if r.stats.get(key) is not None else None
             their = f"{theirs[key][0]:.{digits}f} ({theirs[key][1]:.3g})" if key in theirs else "-"
             cells.append(f"{ours} / {their}" if ours else None)
-        if "theta" in r.stats:
+        if r.stats.get("theta") is not None:
             mean, var = r.stats["theta"]["mean"], r.stats["theta"]["var"]
             cells[0] = "theta = [" + ", ".join(f"{v:.4f}" for v in mean) + "]"
             cells[1] = f"variance of each entry at most {max(var):.3g}"
