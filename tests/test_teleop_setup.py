@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 
 import numpy as np
 import pytest
@@ -296,3 +297,19 @@ def test_with_refuses_a_setting_it_does_not_have():
     for settings in (TELEOP, COMPARISON):
         with pytest.raises(InputError, match="unknown setting 'bogus' of"):
             settings.with_(bogus=1)
+
+
+@pytest.mark.parametrize(("change", "needle"), [
+    ({"user_bias": 1e300}, "user_bias must be within +-1e+09 N"),
+    ({"user_amplitude": -1e300}, "user_amplitude must be within +-1e+09 N"),
+    ({"user_omega": -5.0}, "user_omega must be non-negative"),
+    ({"user_omega": 4000.0}, "user_omega must be below pi / dt = 3141.59 rad/s"),
+    ({"stiffness": 1e300}, "stiffness must be at most 1e+09 N/m"),
+    ({"surface_motion": (1e300, 1e300)}, "surface_motion must be an amplitude within +-1 m"),
+    ({"x_e": -1.0}, "x_e (the surface) must be from 0 to 1 m ahead of the devices' start"),
+])
+def test_a_setup_number_beyond_any_run_is_refused_naming_it(change, needle):
+    """Numbers that once ran into infinities or a divergence at once (a user force of 1e300 N,
+    a device of 1e300 N/m, a surface moving 1e300 m, one 1 m behind the start)."""
+    with pytest.raises(InputError, match=re.escape(needle)):
+        TELEOP.with_(**change)

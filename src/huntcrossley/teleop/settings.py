@@ -29,7 +29,8 @@ import numpy as np
 
 from huntcrossley import paper
 from huntcrossley._settings import MAX_SAMPLES, Settings
-from huntcrossley._validate import InputError, nonnegative, positive
+from huntcrossley._validate import InputError, finite, nonnegative, positive
+from huntcrossley.model.vector import FORCE_MAX
 from huntcrossley.teleop.channel import PARETO_SHAPE, REORDER_DELAY
 
 __all__ = ["NOISE_LIMITS", "ChannelSettings", "Devices", "Estimation", "OperatorSettings",
@@ -187,6 +188,10 @@ class Devices(Settings):
     def __post_init__(self):
         self._check_types()
         self.plant()  # noqa: B018  (validates mass, damping, stiffness)
+        for name, unit in (("mass", "kg"), ("damping", "N s/m"), ("stiffness", "N/m")):
+            if not getattr(self, name) <= DEVICE_MAX:
+                raise InputError(f"{name} must be at most {DEVICE_MAX:g} {unit} (far beyond any haptic "
+                                 f"device's), got {getattr(self, name):g}")
         positive("force_limit", self.force_limit)
         positive("force_rate_limit", self.force_rate_limit)
 
@@ -309,6 +314,15 @@ class Rendering(Settings):
             raise InputError(f"no_pull must be true or false, got {self.no_pull!r}")
 
 
+#: the largest mass (kg), damping (N s/m) and stiffness (N/m) of a device (chosen: far beyond any
+#: haptic device's, and far below where the simulation's squares would overflow)
+DEVICE_MAX = 1e9
+#: the largest user force a setup may ask of the operator, N: any contact's (the estimators'
+#: plausibility bound; a material's scaled operator, :mod:`~huntcrossley.teleop.scale`, may ask far
+#: more than a hand's push of a near-void material)
+OPERATOR_FORCE_MAX = FORCE_MAX
+
+
 @dataclass(frozen=True)
 class OperatorSettings(Settings):
     """The user's force on the master (:mod:`huntcrossley.teleop.operator`).
@@ -332,6 +346,11 @@ class OperatorSettings(Settings):
 
     def __post_init__(self):
         self._check_types()
+        for name in ("user_bias", "user_amplitude"):
+            if not abs(finite(name, getattr(self, name))) <= OPERATOR_FORCE_MAX:
+                raise InputError(f"{name} must be within +-{OPERATOR_FORCE_MAX:g} N (any contact's), got "
+                                 f"{getattr(self, name):g}")
+        nonnegative("user_omega", self.user_omega)
         _file_name("operator_trace", self.operator_trace)
         if self.peak_force is not None:
             positive("peak_force", self.peak_force)

@@ -69,6 +69,11 @@ def _declare_components(cls):
     return cls
 
 
+#: the farthest surface from the devices' start, m, and the largest amplitude of its motion
+#: (chosen: a haptic device's workspace is well within a metre)
+SURFACE_MAX = SURFACE_MOTION_MAX = 1.0
+
+
 @dataclass(frozen=True)
 @_declare_components
 class TeleopSetup(Settings):
@@ -265,6 +270,19 @@ class TeleopSetup(Settings):
         if self.handover_window / self.dt > MAX_SAMPLES:
             raise InputError(f"handover_window must be at most {MAX_SAMPLES:,} samples "
                              f"({MAX_SAMPLES * self.dt:g} s), got {self.handover_window:g} s")
+        nyquist = math.pi / self.dt
+        if not self.user_omega < nyquist:
+            raise InputError(f"user_omega must be below pi / dt = {nyquist:g} rad/s (the force would "
+                             f"alias at 1 / dt samples per second), got {self.user_omega:g}")
+        if self.surface_motion is not None:
+            amplitude, omega = self.surface_motion
+            if not (abs(amplitude) <= SURFACE_MOTION_MAX and omega < nyquist):
+                raise InputError(f"surface_motion must be an amplitude within +-{SURFACE_MOTION_MAX:g} m "
+                                 f"and an omega below pi / dt = {nyquist:g} rad/s, got "
+                                 f"{self.surface_motion}")
+        if not 0.0 <= self.x_e <= SURFACE_MAX:
+            raise InputError(f"x_e (the surface) must be from 0 to {SURFACE_MAX:g} m ahead of the devices' "
+                             f"start at 0 m, got {self.x_e:g}")
         if not self.reference_omega * self.dt < 2:
             raise InputError(f"reference_omega must be below 2 / dt = {2 / self.dt:g} rad/s (the "
                              f"reference model is stepped by explicit Euler), got {self.reference_omega:g}")
