@@ -15,6 +15,7 @@ import pyarrow.parquet as pq
 import pytest
 from scipy import stats
 
+from huntcrossley import InputError
 from huntcrossley.cli import main
 from huntcrossley.estimators import ESTIMATORS
 from huntcrossley.experiments.comparison import compare
@@ -292,6 +293,13 @@ def test_parameters_are_the_settings_fields(monkeypatch):
     assert exp.build(s.point(3))[0] == Extended(jitter=0.05, estimator="lm")
     with pytest.raises(ValueError, match="grid.estimator.0. must be a string"):
         parse_spec({"experiment": "extended", "grid": {"estimator": [3]}})
+
+
+def test_an_estimator_setting_out_of_range_is_refused_with_the_spec_before_any_point_runs():
+    spec = {"experiment": "teleop", "grid": {"seed": [0]},
+            "fixed": {"estimator": "lm", "estimator_settings": {"window": -1}}}
+    with pytest.raises(InputError, match=r"grid point \(seed=0\): window must be from 1 to"):
+        parse_spec(spec)
 
 
 def test_teleop_points_figures_and_a_failing_point(tmp_path, monkeypatch):

@@ -269,6 +269,7 @@ class Estimation(Settings):
                 raise InputError(f"estimator_settings {', '.join(own)}: the follower's estimator "
                                  "takes the setup's basis and period; set the setup's terms, "
                                  "n_delta or dt instead")
+            ESTIMATORS[self.estimator](**settings)  # its values, judged by it: now, not mid-run
         object.__setattr__(self, "estimator_settings", dict(settings))
 
     def __hash__(self):
