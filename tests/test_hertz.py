@@ -2,6 +2,7 @@
 bounces at its stated restitution in an independent simulation."""
 
 import math
+import re
 import sys
 from pathlib import Path
 
@@ -80,3 +81,46 @@ def test_bad_input(kwargs, needle):
         HuntCrossley.from_hertz(args.pop("youngs_modulus"), args.pop("poisson_ratio"),
                                 args.pop("radius"), **args)
     assert needle in str(info.value)
+
+
+@pytest.mark.parametrize("kwargs,about", [
+    ({"K": 13811.5, "n": 10, "radius": 1e-3, "depth": 1e300}, "3.28e+2555"),  # the review's case
+    ({"K": 13811.5, "n": 10, "radius": 1e-3, "depth": 1e-300}, "3.28e-2545"),  # would underflow to 0
+    ({"K": 1.0, "n": 1e300, "radius": 1.0, "depth": 2.0}, "10^3.01e+299"),
+    ({"K": 1e-300, "n": 1.5, "radius": 1e300}, "7.5e-451"),  # 0.75 K / sqrt(R)
+    ({"K": 1e-300, "n": 1.0, "radius": 1e300, "geometry": "flat-punch", "poisson_ratio": 0.5},
+     "3.75e-601"),  # 0.75 K / (2 a)
+])
+def test_an_equivalent_modulus_beyond_the_float_range_is_refused(kwargs, about):
+    # E* = K d^(n - n_geo) / c, c = (4/3) sqrt(R) or 2 a: for the first ln E* = ln 13811.5
+    # + 8.5 ln 1e300 - ln(0.042164) = 9.533 + 5871.6 + 3.166 = 5884.3, E* = 10^2555.52 = 3.28e2555
+    with pytest.raises(InputError, match=r"^the equivalent modulus E\*? ?is beyond the float range \(about "
+                       + re.escape(about)):
+        hertz.equivalent_modulus(**kwargs)
+
+
+def test_a_secant_modulus_in_range_through_an_out_of_range_power_is_computed():
+    # d^(n - n_geo) = 1e600 and 1e-600, beyond the float range; K d^2 / ((4/3) sqrt(1)) is not
+    for K, d, E in ((1e-300, 1e300, 7.5e299), (1e300, 1e-300, 7.5e-301)):
+        assert hertz.equivalent_modulus(K, 3.5, radius=1.0, depth=d) == pytest.approx(E, rel=1e-12)
+
+
+@pytest.mark.parametrize("call,needle", [
+    (lambda: hertz.hertz_law(1e300, 0.0, 1e300), "K is beyond the float range (about 1.33e+450 N/m^1.5"),
+    (lambda: hertz.hertz_law(1e-300, 0.0, 1e-300), "K is beyond the float range (about 1.33e-450 N/m^1.5"),
+    (lambda: hertz.flat_punch_law(1e300, 0.0, 1e300), "K is beyond the float range (about 2e+600 N/m^1"),
+    (lambda: hertz.flat_punch_law(1e-300, 0.0, 1e-300), "K is beyond the float range (about 2e-600 N/m^1"),
+    (lambda: hertz.contact_modulus(1e-320, 0.0), "E* is beyond the float range (about 1e-320 Pa"),
+    (lambda: hertz.contact_modulus(1.7e308, 0.5), "E* is beyond the float range (about 2.27e+308 Pa"),
+    (lambda: hertz.effective_radius(1e-320), "R* is beyond the float range (about 1e-320 m"),
+    (lambda: HuntCrossley.from_hertz(1e-300, 0.0, 1.0, restitution=0.5, impact_speed=1e300),
+     "B is beyond the float range"),  # B = 1.4328 (4/3) 1e-300 / 1e300
+])
+def test_a_constant_beyond_the_float_range_is_refused(call, needle):
+    with pytest.raises(InputError, match=re.escape(needle)):
+        call()
+
+
+def test_a_stiffness_in_range_past_an_overflowing_product_is_computed():
+    # (4/3) E = 2e308 overflows; (4/3) E sqrt(0.01) = 2e307 does not
+    assert hertz.hertz_law(1.5e308, 0.0, 0.01)[0] == pytest.approx(2e307, rel=1e-12)

@@ -139,3 +139,34 @@ def test_a_value_just_outside_is_named_as_given_not_rounded_in():
         HuntCrossley.from_restitution(2e4, 1.5, 1.0000001, 0.5)
     with pytest.raises(InputError, match=re.escape("must be in (-1, 0.5], got 0.50000001")):
         HuntCrossley.from_hertz(5e6, 0.50000001, 0.01)
+
+
+@pytest.mark.parametrize("K,e,v0,relation,about", [
+    (1e300, 0.8, 1e-300, "exact", "e+599"),  # B = 0.373 K / v0 would be inf
+    (1e-300, 0.8, 1e300, "exact", "e-601"),  # ... and would underflow to 0
+    (1e300, 0.5, 1e-10, "gonthier", "e+310"),
+])
+def test_a_damping_beyond_the_float_range_is_refused(K, e, v0, relation, about):
+    with pytest.raises(InputError, match=r"^B is beyond the float range \(about [0-9.]+" + re.escape(about)):
+        rs.damping(K, e, v0, relation)
+    with pytest.raises(InputError, match="B is beyond the float range"):
+        HuntCrossley.from_restitution(K, 1.5, e, v0, relation=relation)
+
+
+def test_a_damping_in_range_whose_product_a_k_overflows_is_computed():
+    B = rs.damping(1.5e308, 0.1, 100.0)  # a K = 1.5e309 on the way to B = 1.5e307
+    assert closed_form(B / 1.5e308 * 100.0) == pytest.approx(0.1, abs=1e-9)
+    # a e -> 1 as a grows: (1 + a) / (1 - a e) = exp(a (1 + e)) puts a e = 1 - (1 + a) exp(-a (1 + e))
+    assert rs.restitution(1e300, 1e300, 1e10) == pytest.approx(1e-10, rel=1e-12)  # B v0 = 1e310
+
+
+@pytest.mark.parametrize("call,about", [
+    (lambda: rs.damping_factor(5e-324, "flores"), "3.24e+323"),  # 8 / (5 e): 1.6 / 4.94e-324
+    (lambda: rs.damping_factor(5e-324, "gonthier"), "2.02e+323"),  # 1 / e
+    (lambda: rs.damping_factor(5e-324, "exact"), "2.02e+323"),  # a e -> 1
+    (lambda: rs.restitution(1e-300, 1e300, 1e300), "1e+900"),  # e ~ 1 / a would underflow to 0
+    (lambda: rs.damping_ratio(1e300, 1e-300, 1e-300), "1e-900"),  # a would underflow to 0
+])
+def test_an_a_beyond_the_float_range_is_refused(call, about):
+    with pytest.raises(InputError, match=re.escape(f"a = B v0 / K is beyond the float range (about {about}")):
+        call()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import sys
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -93,6 +94,65 @@ def in_unit_interval(name: str, value, *, open_left: bool = True) -> float:
         lo = "(0" if open_left else "[0"
         raise InputError(f"{name} must be in {lo}, 1], got {v!r}")  # repr: 1.0000001 is not 1
     return v
+
+
+#: the normal floats' magnitudes: a result outside overflowed to inf or lost its digits on the way to 0
+FLOAT_MIN, FLOAT_MAX = sys.float_info.min, sys.float_info.max
+
+
+def _normal(x) -> bool:
+    return x is not None and FLOAT_MIN <= abs(x) <= FLOAT_MAX
+
+
+def magnitude(log_value: float) -> str:
+    """``exp(log_value)`` as text, also where it is beyond the float range: ``"1.33e-450"``."""
+    log10 = log_value / math.log(10.0)
+    if not abs(log10) < 1e6:
+        return f"10^{log10:.4g}"
+    whole = math.floor(log10)
+    mantissa = float(f"{10.0 ** (log10 - whole):.3g}")
+    if mantissa >= 10.0:  # 9.999 rounds up
+        mantissa, whole = mantissa / 10.0, whole + 1
+    return f"{mantissa:g}e{whole:+d}"
+
+
+def in_float_range(name: str, log_value: float, *steps, unit: str = "", detail: str = "") -> float:
+    """A positive result computed directly and in logarithms, refused beyond the float range.
+
+    Parameters
+    ----------
+    name : str
+        The result's name in the message.
+    log_value : float
+        The natural logarithm of the result, computed from the logarithms of the inputs.
+    *steps : float or None
+        The direct computation, its intermediate values and the result last (None: overflowed).
+    unit, detail : str
+        The result's unit and the inputs to name, for the message.
+
+    Returns
+    -------
+    float
+        The last of ``steps`` when every step is a normal float (as exact as the formula), else
+        ``exp(log_value)`` when that is one (an intermediate value over- or underflowed).
+
+    Raises
+    ------
+    InputError
+        ``"{name} is beyond the float range (about 1e+400 unit; detail)"`` when the result is
+        above ``FLOAT_MAX`` or below ``FLOAT_MIN`` (it would print as inf or as 0, or lose its digits).
+    """
+    if steps and all(_normal(s) for s in steps):
+        return float(steps[-1])
+    if math.log(FLOAT_MIN) <= log_value <= math.log(FLOAT_MAX):
+        try:
+            value = math.exp(log_value)
+        except OverflowError:
+            value = math.inf
+        if _normal(value):
+            return value
+    about = magnitude(log_value) + (f" {unit}" if unit else "")
+    raise InputError(f"{name} is beyond the float range (about {about}" + (f"; {detail})" if detail else ")"))
 
 
 def finite_array(name: str, values) -> np.ndarray:

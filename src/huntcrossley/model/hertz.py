@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 
-from huntcrossley._validate import InputError, finite, positive
+from huntcrossley._validate import InputError, finite, in_float_range, positive
 
 __all__ = ["GEOMETRIES", "contact_modulus", "effective_radius", "equivalent_modulus", "flat_punch_law",
            "hertz_law", "stiffness"]
@@ -58,6 +58,18 @@ def _modulus(name, value):
     return _positive_or_inf(name, value, "a rigid body")
 
 
+def _log_add(x, y):
+    """``log(exp(x) + exp(y))`` without leaving the float range; ``-inf`` stands for a zero term."""
+    if x < y:
+        x, y = y, x
+    return x if y == -math.inf else x + math.log1p(math.exp(y - x))
+
+
+def _log_inverse_sum(a, b):
+    """``log(1 / (1 / A + 1 / B))`` from ``a = log A``, ``b = log B`` (``inf``: an infinite one)."""
+    return -_log_add(-a, -b)
+
+
 def _poisson(name, value):
     v = finite(name, value)
     if not -1.0 < v <= 0.5:
@@ -73,6 +85,19 @@ def _radius(name, value):
 def contact_modulus(youngs_modulus, poisson_ratio, other_youngs_modulus=math.inf, other_poisson_ratio=0.0):
     """``E*`` with ``1 / E* = (1 - nu1^2) / E1 + (1 - nu2^2) / E2`` (Pa).
 
+    Parameters
+    ----------
+    youngs_modulus, poisson_ratio : float
+        E1 (Pa, ``inf``: rigid) and nu1 (in (-1, 0.5]).
+    other_youngs_modulus, other_poisson_ratio : float, optional
+        E2 and nu2; by default a rigid body.
+
+    Returns
+    -------
+    float
+        ``E*``, Pa; one beyond the float range (two moduli of 1e-320 Pa, say) raises
+        :class:`InputError`.
+
     Examples
     --------
     >>> round(contact_modulus(2e5, 0.0, 2e5, 0.0), 6)  # two equal bodies: half of each
@@ -82,15 +107,29 @@ def contact_modulus(youngs_modulus, poisson_ratio, other_youngs_modulus=math.inf
     E2 = _modulus("other_youngs_modulus", other_youngs_modulus)
     nu1 = _poisson("poisson_ratio", poisson_ratio)
     nu2 = _poisson("other_poisson_ratio", other_poisson_ratio)
-    compliance = (1.0 - nu1 * nu1) / E1 + (1.0 - nu2 * nu2) / E2
-    if compliance == 0.0:
-        raise InputError("both bodies are rigid (infinite moduli or a Poisson ratio of 1): no "
-                         "elastic contact")
-    return 1.0 / compliance
+    if math.isinf(E1) and math.isinf(E2):
+        raise InputError("both bodies are rigid (infinite moduli): no elastic contact")
+    c1, c2 = 1.0 - nu1 * nu1, 1.0 - nu2 * nu2  # in (0, 1]: nu in (-1, 0.5]
+    compliance = c1 / E1 + c2 / E2
+    return in_float_range("the contact modulus E*", _log_inverse_sum(math.log(E1) - math.log(c1),
+                                                                    math.log(E2) - math.log(c2)),
+                          compliance, 1.0 / compliance if compliance else None, unit="Pa",
+                          detail=", ".join(f"{who}E = {E:g} Pa, nu = {nu:g}" for who, E, nu in
+                                           (("", E1, nu1), ("other ", E2, nu2)) if math.isfinite(E)))
 
 
 def effective_radius(radius, other_radius=math.inf):
     """``R*`` with ``1 / R* = 1 / R1 + 1 / R2`` (m); a plane has ``R = inf``.
+
+    Parameters
+    ----------
+    radius, other_radius : float
+        R1 and R2, m (``inf``: a plane, the default for R2).
+
+    Returns
+    -------
+    float
+        ``R*``, m; one beyond the float range raises :class:`InputError`.
 
     Examples
     --------
@@ -101,19 +140,55 @@ def effective_radius(radius, other_radius=math.inf):
     R2 = _radius("other_radius", other_radius)
     if math.isinf(R1) and math.isinf(R2):
         raise InputError("both radii are infinite (two planes): a sphere contact needs a finite radius")
-    return 1.0 / (1.0 / R1 + 1.0 / R2)
+    curvature = 1.0 / R1 + 1.0 / R2
+    return in_float_range("the effective radius R*", _log_inverse_sum(math.log(R1), math.log(R2)),
+                          curvature, 1.0 / curvature if curvature else None, unit="m",
+                          detail=", ".join(f"{who}radius {R:g} m" for who, R in (("", R1), ("other ", R2))
+                                           if math.isfinite(R)))
+
+
+def _check_geometry(geometry):
+    if geometry not in GEOMETRIES:
+        raise InputError(f"unknown geometry {geometry!r}; choose one of {', '.join(GEOMETRIES)}")
+    return geometry
+
+
+def _log_factor(R, geometry):
+    """``log c`` of ``K = c E*``: ``c = (4/3) sqrt(R)`` for a sphere, ``2 R`` for a flat punch."""
+    if geometry == "sphere":
+        return math.log(4.0 / 3.0) + 0.5 * math.log(R)
+    return math.log(2.0) + math.log(R)
 
 
 def stiffness(modulus, radius, geometry="sphere"):
-    """K of ``geometry`` for a contact modulus ``E*`` (Pa) and radius (m): ``(4/3) E* sqrt(R*)``
-    for a sphere (``radius`` = R*), ``2 E* a`` for a flat punch (``radius`` = a)."""
+    """K of ``geometry`` for a contact modulus and a radius.
+
+    Parameters
+    ----------
+    modulus : float
+        ``E*``, Pa.
+    radius : float
+        m: R* for a sphere, the punch's a for a flat punch.
+    geometry : str
+        ``"sphere"`` (``K = (4/3) E* sqrt(R*)``) or ``"flat-punch"`` (``K = 2 E* a``).
+
+    Returns
+    -------
+    float
+        K, N/m^n; beyond the float range (1e300 Pa on 1e300 m, say) it raises :class:`InputError`.
+    """
     E = positive("contact modulus", modulus)
     R = positive("radius", radius)
+    _check_geometry(geometry)
     if geometry == "sphere":
-        return 4.0 / 3.0 * E * math.sqrt(R)
-    if geometry == "flat-punch":
-        return 2.0 * E * R
-    raise InputError(f"unknown geometry {geometry!r}; choose one of {', '.join(GEOMETRIES)}")
+        scaled = 4.0 / 3.0 * E
+        steps = (scaled, scaled * math.sqrt(R))
+    else:
+        scaled = 2.0 * E
+        steps = (scaled, scaled * R)
+    return in_float_range("K", math.log(E) + _log_factor(R, geometry), *steps,
+                          unit=f"N/m^{GEOMETRIES[geometry]:g}",
+                          detail=f"E* = {E:g} Pa, {'R*' if geometry == 'sphere' else 'a'} = {R:g} m")
 
 
 def _damping(K, restitution, impact_speed):
@@ -194,29 +269,43 @@ def equivalent_modulus(K, n, *, geometry="sphere", radius, depth=None, poisson_r
     Returns
     -------
     float
+        Pa. A modulus beyond the float range (above about 1.8e308 or below 2.2e-308, where it would
+        print as inf or 0) raises :class:`InputError`; it is computed in logarithms where the
+        direct formula would overflow on the way (``depth ** (n - n_geo)`` for a large n, say).
 
     Examples
     --------
     >>> round(equivalent_modulus(177777.7777777778, 1.5, radius=0.01, poisson_ratio=0.5), 3)
     1000000.0
     """
-    if geometry not in GEOMETRIES:
-        raise InputError(f"unknown geometry {geometry!r}; choose one of {', '.join(GEOMETRIES)}")
+    _check_geometry(geometry)
     K = positive("K", K)
     n = positive("n", n)
-    c = stiffness(1.0, radius, geometry)
+    R = positive("radius", radius)
+    log_c = _log_factor(R, geometry)
+    c = 4.0 / 3.0 * math.sqrt(R) if geometry == "sphere" else 2.0 * R
     n_geo = GEOMETRIES[geometry]
-    if abs(n - n_geo) <= 1e-9 * n_geo:
-        E = K / c
-    else:
+    # E* = K d^(n - n_geo) / c, with d^(n - n_geo) = 1 at the geometry's n
+    steps, log_E, detail = [c], math.log(K) - log_c, f"K = {K:g}, n = {n:g}, radius {R:g} m"
+    if abs(n - n_geo) > 1e-9 * n_geo:
         if depth is None:
             raise InputError(f"n = {n:g} is not the {geometry}'s {n_geo:g}: give a reference depth for "
                              "the modulus that carries the same force there")
         d = positive("depth", depth)
-        E = K * d ** (n - n_geo) / c
+        log_E += (n - n_geo) * math.log(d)
+        detail += f", depth {d:g} m"
+        try:
+            power = d ** (n - n_geo)
+        except OverflowError:
+            power = None
+        steps += [power, None if power is None else K * power]
+        steps.append(None if power is None else steps[-1] / c)
+    else:
+        steps.append(K / c)
     if poisson_ratio is not None:
         nu = _poisson("poisson_ratio", poisson_ratio)
-        E *= 1.0 - nu * nu
-    if not math.isfinite(E):
-        raise InputError(f"the equivalent modulus is beyond the float range (K = {K:g}, n = {n:g})")
-    return E
+        share = 1.0 - nu * nu
+        log_E += math.log(share)
+        steps.append(None if steps[-1] is None else steps[-1] * share)
+    name = "the equivalent modulus" + (" E" if poisson_ratio is not None else " E*")
+    return in_float_range(name, log_E, *steps, unit="Pa", detail=detail)

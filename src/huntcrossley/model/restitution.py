@@ -49,10 +49,10 @@ from __future__ import annotations
 
 import math
 
-from huntcrossley._validate import InputError, finite, in_unit_interval, nonnegative, positive
+from huntcrossley._validate import InputError, finite, in_float_range, in_unit_interval, nonnegative, positive
 
-__all__ = ["RELATIONS", "damping", "damping_factor", "delivered_restitution", "exact_damping_factor",
-           "exact_restitution", "restitution", "restitution_table"]
+__all__ = ["RELATIONS", "damping", "damping_factor", "damping_ratio", "delivered_restitution",
+           "exact_damping_factor", "exact_restitution", "restitution", "restitution_table"]
 
 #: the relations :func:`damping_factor` knows, the exact one first
 RELATIONS = ("exact", "hunt-crossley", "lankarani-nikravesh", "flores", "gonthier")
@@ -156,7 +156,9 @@ def exact_damping_factor(restitution):
         return 0.0
     from scipy.optimize import brentq
 
-    lo, hi = 1.5 * (1.0 - e), 1.0 / e
+    # a e -> 1 as e -> 0: an a beyond the float range when 1 / e is
+    lo, hi = 1.5 * (1.0 - e), in_float_range("a = B v0 / K", -math.log(e), 1.0 / e,
+                                             detail=f"restitution {e:g}")
     while exact_restitution(lo) <= e:  # not expected (Hunt and Crossley's a falls short)
         lo *= 0.5
     return float(brentq(lambda a: exact_restitution(a) - e, lo, hi, xtol=1e-300, rtol=8.9e-16,
@@ -176,6 +178,8 @@ def damping_factor(restitution, relation="exact"):
     Returns
     -------
     float
+        ``a``; for a restitution so small that ``a`` is beyond the float range (below about
+        5.6e-309 for the exact relation) :class:`InputError`.
 
     Examples
     --------
@@ -190,9 +194,14 @@ def damping_factor(restitution, relation="exact"):
         return 1.5 * (1.0 - e)
     if relation == "lankarani-nikravesh":
         return 0.75 * (1.0 - e * e)
+    if e == 1.0:
+        return 0.0  # every relation: no damping
+    detail = f"restitution {e:g}, {relation}"
     if relation == "flores":
-        return 8.0 * (1.0 - e) / (5.0 * e)
-    return (1.0 - e * e) / e  # gonthier
+        return in_float_range("a = B v0 / K", math.log(1.6) + math.log1p(-e) - math.log(e),
+                              5.0 * e, 8.0 * (1.0 - e) / (5.0 * e), detail=detail)
+    return in_float_range("a = B v0 / K", math.log1p(-e * e) - math.log(e), e, (1.0 - e * e) / e,
+                          detail=detail)  # gonthier
 
 
 def delivered_restitution(restitution, relation):
@@ -225,6 +234,9 @@ def damping(K, restitution, impact_speed, relation="exact"):
     Returns
     -------
     float
+        B; 0 for a restitution of 1. A B beyond the float range (above about 1.8e308, where it
+        would be inf, or below 2.2e-308, where it would underflow to 0: K = 1e300 met at 1e-300 m/s,
+        say) raises :class:`InputError`.
 
     Examples
     --------
@@ -233,22 +245,58 @@ def damping(K, restitution, impact_speed, relation="exact"):
     """
     K = positive("K", K)
     v0 = positive("impact speed", impact_speed)
-    return damping_factor(restitution, relation) * K / v0
+    a = damping_factor(restitution, relation)
+    if a == 0.0:
+        return 0.0  # no damping, exactly
+    detail = (f"K = {K:g}, restitution {float(restitution):g} at {v0:g} m/s, a = {a:.6g} by the "
+              f"{relation} relation")
+    return in_float_range("B", math.log(a) + math.log(K) - math.log(v0), a * K, a * K / v0,
+                          unit="N s/m^(n+1)", detail=detail)
+
+
+def damping_ratio(K, B, impact_speed):
+    """``a = B v0 / K``, the dimensionless damping the restitution depends on alone.
+
+    Parameters
+    ----------
+    K, B : float
+        Stiffness (> 0) and damping (>= 0).
+    impact_speed : float
+        v0 (> 0), m/s.
+
+    Returns
+    -------
+    float
+        ``a``; 0 for ``B = 0``. An ``a`` beyond the float range (B = 1e300 with K = 1e-300, say,
+        whose restitution underflows to 0; or one below 2.2e-308, which would print as 0) raises
+        :class:`InputError`.
+
+    Examples
+    --------
+    >>> damping_ratio(2e4, 4e4, 0.5)
+    1.0
+    """
+    K = positive("K", K)
+    B = nonnegative("B", B)
+    v0 = positive("impact speed", impact_speed)
+    if B == 0.0:
+        return 0.0
+    return in_float_range("a = B v0 / K", math.log(B) + math.log(v0) - math.log(K), B * v0, B * v0 / K,
+                          detail=f"K = {K:g}, B = {B:g}, impact speed {v0:g} m/s")
 
 
 def restitution(K, B, impact_speed):
     """The exact coefficient of restitution of ``F = K d^n + B d^n dd`` at ``impact_speed`` (any n,
     any mass).
 
+    ``a = B v0 / K`` beyond the float range raises :class:`InputError` (:func:`damping_ratio`).
+
     Examples
     --------
     >>> round(restitution(2e4, 4e4, 0.5), 6)
     0.593624
     """
-    K = positive("K", K)
-    B = nonnegative("B", B)
-    v0 = positive("impact speed", impact_speed)
-    return exact_restitution(B * v0 / K)
+    return exact_restitution(damping_ratio(K, B, impact_speed))
 
 
 def restitution_table(targets=(0.1, 0.3, 0.5, 0.7, 0.8, 0.9, 0.95, 0.99)):
