@@ -87,6 +87,33 @@ def test_the_table_holds_the_issues_numbers(capsys):
     assert code == 0 and row in text
 
 
+def test_extreme_restitutions_print_significant_figures(capsys):
+    # a tiny target: the exact a and Gonthier's are 1/e, Flores' 8 / (5 e), each delivering e ~ 1 / a
+    code, text, _ = convert(capsys, "restitution-table", "--targets", "1e-300,1")
+    rows = text.splitlines()[2:]
+    assert code == 0 and max(len(line) for line in rows) < 120, text
+    assert rows[0] == (f"1e-300 | 1e+300 | 1.5000, {closed_form(1.5):.3f} | 0.7500, {closed_form(0.75):.3f}"
+                       " | 1.6e+300, 6.25e-301 | 1e+300, 1e-300")
+    assert rows[1] == "1 | 0.0000 | 0.0000, 1.000 | 0.0000, 1.000 | 0.0000, 1.000 | 0.0000, 1.000"
+    code, text, _ = convert(capsys, "restitution", "--K", "1", "--n", "1.5", "--B", "1e300",
+                            "--impact-speed", "1")
+    assert code == 0 and "restitution 1e-300 (exact" in text  # e ~ 1 / a, not 0.000000
+
+
+def test_a_relation_whose_b_is_beyond_the_float_range_is_said(capsys):
+    # e = 1e-300: the exact a is 1e300, B = a K / v0 = 1e-100; Hunt and Crossley's a = 1.5 gives 1.5e-400
+    args = ["restitution", "--K", "1e-300", "--n", "1.5", "--restitution", "1e-300", "--impact-speed",
+            "1e100"]
+    code, out, _ = convert(capsys, *args, "--json")
+    result = json.loads(out)
+    assert code == 0 and result["B"] == pytest.approx(1e-100, rel=1e-12)
+    row = result["relations"]["hunt-crossley"]
+    assert row["B"] is None and "B is beyond the float range (about 1.5e-400" in row["B_error"]
+    assert result["relations"]["flores"]["B"] == pytest.approx(1.6e-100, rel=1e-12)
+    code, text, _ = convert(capsys, *args)
+    assert code == 0 and "out of range" in text.splitlines()[3]  # the hunt-crossley row
+
+
 @pytest.mark.parametrize("args,needle", [
     (["restitution", "--K", "2e4", "--n", "1.5", "--restitution", "1.2", "--impact-speed", "0.5"],
      "a restitution must be in (0, 1], got 1.2"),
@@ -104,6 +131,20 @@ def test_the_table_holds_the_issues_numbers(capsys):
     (["hertz", "--youngs-modulus", "5e6", "--poisson-ratio", "0.3", "--radius", "0.01", "--restitution",
       "0.5"], "together"),
     (["nothing"], "invalid choice"),
+    (["modulus", "--K", "13811.5", "--n", "10", "--radius", "1e-3", "--depth", "1e300"],
+     "the equivalent modulus E* is beyond the float range (about 3.28e+2555 Pa"),
+    (["modulus", "--K", "1e-300", "--n", "1.5", "--radius", "1e300", "--poisson-ratio", "0.5"],
+     "the equivalent modulus E* is beyond the float range (about 7.5e-451 Pa"),  # 0.75 K / sqrt(R)
+    (["restitution", "--K", "1e300", "--n", "1.5", "--restitution", "0.8", "--impact-speed", "1e-300"],
+     "B is beyond the float range (about 3.73e+599"),  # a = 0.373146 at 0.8
+    (["restitution", "--K", "1e300", "--n", "1.5", "--restitution", "0.8", "--impact-speed", "1e-300",
+      "--json"], "B is beyond the float range (about 3.73e+599"),
+    (["restitution", "--K", "1e-300", "--n", "1.5", "--restitution", "0.8", "--impact-speed", "1e300"],
+     "B is beyond the float range (about 3.73e-601"),
+    (["restitution", "--K", "1e300", "--n", "1.5", "--B", "1e-300", "--impact-speed", "1e-300"],
+     "a = B v0 / K is beyond the float range (about 1e-900"),
+    (["hertz", "--youngs-modulus", "1e-300", "--poisson-ratio", "0", "--radius", "1e-300"],
+     "K is beyond the float range (about 1.33e-450 N/m^1.5"),
 ])
 def test_bad_values_one_line_exit_2(capsys, args, needle):
     code, out, err = convert(capsys, *args)

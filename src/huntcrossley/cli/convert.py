@@ -45,6 +45,30 @@ def _targets(text):
 
 
 
+def _fixed(value, places):
+    """``value`` with ``places`` decimals where they show two significant digits or more and it is
+    below 1e6, else with ``places`` significant figures: a restitution of 1e-300 is not 0.000, an
+    ``a`` of 1e300 not three hundred digits."""
+    if value == 0 or 10.0 ** (1 - places) <= abs(value) < 1e6:
+        return f"{value:.{places}f}"
+    return f"{value:.{places}g}"
+
+
+def _relation_rows(K, e, v0):
+    """What each relation gives for restitution ``e``: its ``a``, its B (None, with the reason, where
+    that is beyond the float range) and the restitution it delivers."""
+    from huntcrossley.model import restitution as rs
+
+    rows = {}
+    for r in rs.RELATIONS:
+        row = rows[r] = {"a": rs.damping_factor(e, r), "B": None, "delivers": rs.delivered_restitution(e, r)}
+        try:
+            row["B"] = rs.damping(K, e, v0, r)
+        except InputError as error:
+            row["B_error"] = str(error)
+    return rows
+
+
 def _convert_options(args):
     """The values of the options ``args.conversion`` takes, refusing the missing and the foreign."""
     needs, takes = CONVERSIONS[args.conversion]
@@ -73,19 +97,18 @@ def cmd_convert(args):
         if "B" in given:
             if "relation" in given:
                 raise InputError("--relation applies with --restitution (the restitution of a B is exact)")
-            e = rs.restitution(K, given["B"], v0)
-            result = {"K": K, "B": given["B"], "n": n, "impact_speed": v0, "a": given["B"] * v0 / K,
-                      "restitution": e}
+            a = rs.damping_ratio(K, given["B"], v0)  # refused beyond the float range
+            e = rs.exact_restitution(a)
+            result = {"K": K, "B": given["B"], "n": n, "impact_speed": v0, "a": a, "restitution": e}
             if args.json:
                 emit_json(result)
                 return 0
             print(f"K = {K:g} N/m^{n:g}, B = {given['B']:g} N s/m^{n + 1:g} met at {v0:g} m/s: "
-                  f"restitution {e:.6f} (exact, any mass; a = B v0 / K = {result['a']:.6g})")
+                  f"restitution {_fixed(e, 6)} (exact, any mass; a = B v0 / K = {a:.6g})")
             return 0
         e, relation = given["restitution"], given.get("relation", "exact")
-        B = rs.damping(K, e, v0, relation)
-        rows = {r: {"a": rs.damping_factor(e, r), "B": rs.damping(K, e, v0, r),
-                    "delivers": rs.delivered_restitution(e, r)} for r in rs.RELATIONS}
+        B = rs.damping(K, e, v0, relation)  # refused beyond the float range, as in the API
+        rows = _relation_rows(K, e, v0)
         result = {"K": K, "n": n, "restitution": e, "impact_speed": v0, "relation": relation, "B": B,
                   "a": rows[relation]["a"], "delivers": rows[relation]["delivers"], "relations": rows}
         if args.json:
@@ -95,7 +118,8 @@ def cmd_convert(args):
               f"B = {B:.6g} N s/m^{n + 1:g} (a = B v0 / K = {result['a']:.6g})")
         print(f"  {'relation':<20} {'a = B v0 / K':>13} {'B':>13}  delivers e")
         for r, row in rows.items():
-            print(f"  {r:<20} {row['a']:>13.6g} {row['B']:>13.6g}  {row['delivers']:.6f}")
+            shown = "out of range" if row["B"] is None else f"{row['B']:.6g}"
+            print(f"  {r:<20} {row['a']:>13.6g} {shown:>13}  {_fixed(row['delivers'], 6)}")
         return 0
     if args.conversion == "hertz":
         geometry = given.get("geometry", "sphere")
@@ -158,8 +182,8 @@ def cmd_convert(args):
     print("target e | exact a | " + " | ".join(f"{r}: a, delivers e" for r in names))
     print("|".join(["---"] * (2 + len(names))))
     for e, row in table:
-        print(f"{e:g} | {row['exact'][0]:.4f} | "
-              + " | ".join(f"{row[r][0]:.4f}, {row[r][1]:.3f}" for r in names))
+        print(f"{e:g} | {_fixed(row['exact'][0], 4)} | "
+              + " | ".join(f"{_fixed(row[r][0], 4)}, {_fixed(row[r][1], 3)}" for r in names))
     return 0
 
 
