@@ -302,6 +302,21 @@ def test_an_estimator_setting_out_of_range_is_refused_with_the_spec_before_any_p
         parse_spec(spec)
 
 
+def test_an_unreachable_scheduler_leaves_no_store(tmp_path, monkeypatch):
+    """The scheduler is reached before the store is made: a run that cannot reach it leaves none
+    (it left an empty store, its manifest and lock, behind)."""
+    from huntcrossley.sweep import run as sweep_run
+
+    def unreachable(scheduler, report):
+        raise InputError(f"cannot reach the dask scheduler at {scheduler}: timed out")
+
+    monkeypatch.setattr(sweep_run, "_connect", unreachable)
+    spec = parse_spec({"experiment": "teleop", "grid": {"seed": [0]}, "fixed": {"duration": 1.0}})
+    with pytest.raises(InputError, match="cannot reach the dask scheduler"):
+        run_sweep(spec, tmp_path / "store", scheduler="tcp://127.0.0.1:1")
+    assert not (tmp_path / "store").exists()
+
+
 def test_teleop_points_figures_and_a_failing_point(tmp_path, monkeypatch):
     """Teleop points equal simulate_teleop's; a point that raises is stored failed, then retried."""
     from dask.distributed import Client, LocalCluster

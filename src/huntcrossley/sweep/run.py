@@ -169,6 +169,33 @@ def run_sweep(spec, store, *, workers=None, scheduler=None, client=None, process
                          "workers run the sweep")
     spec = spec if isinstance(spec, Spec) else read_spec(spec)
     report = _Progress(progress, spec.points, 0)
+    own = None
+    if client is None and scheduler is not None:  # before the store: an unreachable one leaves none
+        client = own = _connect(scheduler, report)
+    try:
+        return _run(spec, store, start=start, report=report, workers=workers, client=client,
+                    processes=processes)
+    finally:
+        if own is not None:
+            own.close()
+
+
+def _connect(scheduler, report):
+    """A client of the dask scheduler at ``scheduler``; InputError (one line) if unreachable."""
+    from dask.distributed import Client
+
+    try:
+        client = Client(scheduler, timeout="20s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise InputError(f"cannot reach the dask scheduler at {scheduler}: "
+                         f"{' '.join(str(exc).split())}") from None
+    n = len(client.scheduler_info().get("workers", {}))
+    report.say(f"connected to {scheduler} ({n} workers now)")
+    return client
+
+
+def _run(spec, store, *, start, report, workers, client, processes):
+    """The sweep on ``client`` (or a local cluster it starts), once the spec is read."""
     with Store.open(store, spec, warn=report.say) as st:
         stored = st.complete_batches(warn=report.say)
         todo = [b for b in range(spec.batches) if stored.get(b, 1) > 0]
@@ -184,7 +211,7 @@ def run_sweep(spec, store, *, workers=None, scheduler=None, client=None, process
                        f"{spec.resolved_batch_size}; {reused} points in the store, "
                        f"{spec.points - reused} to compute"
                        + (f" ({retry} batches again, for their failed points)" if retry else ""))
-            _compute(spec, st, todo, summary, report, workers, scheduler, client, processes)
+            _compute(spec, st, todo, summary, report, workers, client, processes)
     summary["computed"] = report.computed
     summary["failed"] = report.failed
     summary["not_ok"] = report.not_ok
@@ -220,21 +247,13 @@ def _local_config():
     return config
 
 
-def _compute(spec, st, todo, summary, report, workers, scheduler, client, processes):
+def _compute(spec, st, todo, summary, report, workers, client, processes):
     import dask
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = own_client = None
     try:
-        if client is None and scheduler is not None:
-            try:
-                client = own_client = Client(scheduler, timeout="20s")
-            except (OSError, TimeoutError, ValueError) as exc:
-                raise InputError(f"cannot reach the dask scheduler at {scheduler}: "
-                                 f"{' '.join(str(exc).split())}") from None
-            n = len(client.scheduler_info().get("workers", {}))
-            report.say(f"connected to {scheduler} ({n} workers now)")
-        elif client is None:
+        if client is None:
             n = min(workers or default_workers(), len(todo))
             with dask.config.set(_local_config()):
                 cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=processes,
