@@ -3,7 +3,8 @@
 import numpy as np
 
 
-def write_bag(path, t, position, force, *, ros1, position_type="PointStamped"):
+def write_bag(path, t, position, force, *, ros1, position_type="PointStamped", marker=False):
+    """``marker``: the position also on a third topic, ``/probe/marker``."""
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
@@ -41,6 +42,7 @@ def write_bag(path, t, position, force, *, ros1, position_type="PointStamped"):
     with writer:
         cf = writer.add_connection("/probe/wrench", wrench_type, typestore=store)
         cp = writer.add_connection("/probe/position", pos_type, typestore=store)
+        cm = writer.add_connection("/probe/marker", pos_type, typestore=store) if marker else None
         zero = Vector3(x=0.0, y=0.0, z=0.0)
         for i, (stamp, x, f) in enumerate(zip(t, position, force, strict=True)):
             ns = int(round(stamp * 1e9)) + 1_000_000_000
@@ -48,4 +50,6 @@ def write_bag(path, t, position, force, *, ros1, position_type="PointStamped"):
                                wrench=T["geometry_msgs/msg/Wrench"](force=Vector3(x=0.0, y=0.0, z=f),
                                                                     torque=zero))
             writer.write(cp, ns, serialize(position_msg(stamp + 1.0, x, i), pos_type))
+            if cm is not None:
+                writer.write(cm, ns, serialize(position_msg(stamp + 1.0, x, i), pos_type))
             writer.write(cf, ns, serialize(w, wrench_type))

@@ -226,6 +226,7 @@ def test_exports_with_semicolons_tabs_and_decimal_commas_read_as_the_plain_csv(t
 
 
 def test_bag_needs_topics(tmp_path):
+    (tmp_path / "x.bag").write_bytes(b"#ROSBAG V2.0\n")
     r = cli(str(tmp_path / "x.bag"))
     assert r.returncode == 2 and "--force-topic" in r.stderr
 
@@ -236,6 +237,143 @@ def test_bag_wrong_topic(tmp_path):
     write_bag(tmp_path / "p.bag", t, d, f, ros1=True)
     with pytest.raises(InputError, match="no topic '/nope'; the topics are: /probe/position, /probe/wrench"):
         load(tmp_path / "p.bag", force_topic="/nope", position_topic="/probe/position")
+
+
+# --- columns, topics and files the readers refuse, saying what they found ------------------------
+
+def small_csv(path, header, rows=40, extra=lambda i: []):
+    """A CSV of ``rows`` rows under ``header``: time, depth, force, then ``extra(i)``'s fields."""
+    body = "".join(",".join(str(v) for v in [0.1 * i, 0.001 * i, 0.5 * i, *extra(i)]) + "\n"
+                   for i in range(rows))
+    path.write_text(header + "\n" + body)
+    return path
+
+
+@pytest.mark.parametrize("extra,needle", [
+    (["--force-col", "depth", "--position-col", "depth"],
+     "column 'depth' is named as both the position and the force column"),
+    (["--force-col", "depth"], "no position column found other than 'depth', which is the force column"),
+    (["--force-col", "time"], "no time column found other than 'time', which is the force column"),
+    (["--time-col", "depth"], "no position column found other than 'depth', which is the time column"),
+    (["--rate-col", "force"], "no force column found other than 'force', which is the rate column"),
+])
+def test_one_column_is_never_two_roles(tmp_path, capsys, extra, needle):
+    path = small_csv(tmp_path / "good.csv", "time,depth,force")
+    assert main(["fit", str(path), *extra]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], lines
+
+
+def test_a_column_named_for_one_role_is_not_found_for_another(tmp_path):
+    path = small_csv(tmp_path / "two.csv", "time,depth,position,force", extra=lambda i: [2.0 * i])
+    rec = read_csv(path, force_col="depth")  # the position is then the other position-like column
+    assert rec.columns == {"time": "time", "position": "position", "force": "depth"}
+    np.testing.assert_allclose(rec.force, 0.001 * np.arange(40))
+
+
+def test_a_used_column_whose_name_is_repeated_is_refused_naming_its_columns(tmp_path):
+    path = small_csv(tmp_path / "dup.csv", "time,depth,force,force", extra=lambda i: [2.0 * i + 1])
+    for named in ({}, {"force_col": "force"}):
+        with pytest.raises(InputError) as info:
+            read_csv(path, **named)
+        assert str(info.value) == ("the column name 'force' (the force column) is in the header 2 times, "
+                                   "columns 3 and 4; rename them so that each is named once")
+    units = small_csv(tmp_path / "units.csv", "time,depth,force (N),force (kN)", extra=lambda i: [i])
+    with pytest.raises(InputError, match=re.escape("'force' fits columns 3 and 4 ('force (N)', "
+                                                   "'force (kN)'); name one in full")):
+        read_csv(units, force_col="force")
+    assert read_csv(units, force_col="force (kN)").force[2] == 2000.0
+    # a repeated name no role uses is no ambiguity
+    notes = small_csv(tmp_path / "notes.csv", "time,depth,force,note,note", extra=lambda i: [1, 2])
+    assert read_csv(notes).columns["force"] == "force"
+
+
+def test_one_topic_is_never_both_force_and_position(tmp_path):
+    pytest.importorskip("rosbags", reason="bags need the optional rosbags package")
+    t, d, dd, f = probe(100)
+    write_bag(tmp_path / "p.bag", t, d, f, ros1=True, marker=True)
+    with pytest.raises(InputError, match="'/probe/wrench' is given as both the force and the position topic"):
+        load(tmp_path / "p.bag", force_topic="/probe/wrench", position_topic="/probe/wrench")
+    with pytest.raises(InputError, match="force topic '/probe/marker' .* has no wrench"):
+        load(tmp_path / "p.bag", force_topic="/probe/marker", position_topic="/probe/position")
+
+
+def refused_by(call, needle):
+    with pytest.raises(InputError) as info:
+        call()
+    message = str(info.value)
+    assert "\n" not in message and needle in message, message
+    return message
+
+
+@pytest.mark.parametrize("name", ["run.bag", "run.mcap", "run.db3"])
+def test_a_missing_bag_is_no_such_file(tmp_path, capsys, name):
+    assert main(["fit", str(tmp_path / name)]) == 2
+    assert capsys.readouterr().err == f"huntcrossley: error: no such file: {tmp_path / name}\n"
+
+
+def test_a_storage_file_without_its_folder_and_bad_metadata_say_what_is_expected(tmp_path):
+    pytest.importorskip("rosbags", reason="bags need the optional rosbags package")
+    storage = tmp_path / "run.db3"
+    storage.write_bytes(b"SQLite format 3\x00" + bytes(100))
+    topics = {"force_topic": "/f", "position_topic": "/p"}
+    message = refused_by(lambda: load(storage, **topics), "a ROS 2 storage file is read with the metadata")
+    assert "give the bag folder" in message and "needs a metadata.yaml" not in message
+    (tmp_path / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  version: [8\n  storage: x\n")
+    message = refused_by(lambda: load(tmp_path, **topics), "metadata.yaml")
+    assert "line 2, column 12" in message
+
+
+@pytest.mark.parametrize("encoding", ["utf-16", "utf-16-le", "utf-16-be", "utf-32"])
+def test_a_utf16_or_utf32_csv_is_named_so(tmp_path, encoding):
+    path = tmp_path / "wide.csv"
+    path.write_bytes(small_csv(tmp_path / "plain.csv", "time,depth,force").read_text().encode(encoding))
+    refused_by(lambda: read_csv(path), f"wide.csv is {encoding[:6].upper()} text; save it as UTF-8")
+
+
+def test_text_that_is_not_utf8_is_refused_in_the_header_and_rows_not_in_free_text(tmp_path):
+    rows = "".join(f"{0.1 * i},{0.001 * i},{0.5 * i}\n" for i in range(40))
+    latin = tmp_path / "latin.csv"
+    latin.write_bytes("time,depth (µm),force\n".encode("latin-1") + rows.encode())
+    refused_by(lambda: read_csv(latin), "latin.csv: its column header is not UTF-8 text")
+    cell = tmp_path / "cell.csv"
+    cell.write_bytes(b"time,depth,force\n" + rows.encode() + b"4,0.04,2\xb5\n")
+    refused_by(lambda: read_csv(cell), "cell.csv: line 42 is not UTF-8 text")
+    preamble = tmp_path / "preamble.csv"
+    preamble.write_bytes("Operator: Müller\n".encode("latin-1") + b"time,depth (mm),force\n" + rows.encode())
+    assert read_csv(preamble).position_unit == "mm"
+
+
+def test_a_row_with_more_fields_than_the_header_is_refused_naming_its_line(tmp_path, capsys):
+    path = small_csv(tmp_path / "wide.csv", "time,depth,force",
+                     extra=lambda i: [9] if i == 5 else [])
+    assert main(["fit", str(path)]) == 2
+    assert "wide.csv: line 7 has 4 fields, the header has 3" in capsys.readouterr().err
+
+
+def test_options_of_the_other_kind_of_file_are_refused_not_ignored(tmp_path, capsys):
+    path = small_csv(tmp_path / "good.csv", "time,depth,force")
+    assert main(["fit", str(path), "--force-topic", "/ft"]) == 2
+    assert capsys.readouterr().err.endswith("good.csv: --force-topic applies to bags only\n")
+    refused_by(lambda: load(path, force_topic="/ft", position_topic="/p"),
+               "--force-topic and --position-topic apply to bags only")
+    assert main(["fit", str(tmp_path / "run.bag"), "--force-topic", "/f", "--position-topic", "/p",
+                 "--time-col", "t"]) == 2
+    assert capsys.readouterr().err.endswith("run.bag: --time-col applies to CSV files only\n")
+
+
+def test_a_bag_and_a_csv_file_fitted_together_each_take_their_own_options(tmp_path, capsys):
+    pytest.importorskip("rosbags", reason="bags need the optional rosbags package")
+    t, d, dd, f = probe(2000, noise=0.002)
+    write_bag(tmp_path / "p.bag", t, d + 0.1, f, ros1=True)
+    write_csv(tmp_path / "p.csv", [], ["t", "z", "fz"], zip(t, d, f, strict=True))
+    topics = ["--force-topic", "/probe/wrench", "--position-topic", "/probe/position"]
+    assert main(["fit", str(tmp_path / "p.csv"), *topics]) == 2  # alone, the CSV file refuses them
+    assert "apply to bags only" in capsys.readouterr().err
+    assert main(["fit", str(tmp_path / "p.bag"), str(tmp_path / "p.csv"), "--force-topic", "/probe/wrench",
+                 "--position-topic", "/probe/position", "--position-col", "z",
+                 "--contact-offset", "0.1,0", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["n"] == pytest.approx(N, rel=0.02)
 
 
 # --- inputs no fit can read: refused at once, in bounded time and memory -----------------------

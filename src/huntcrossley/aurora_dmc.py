@@ -18,7 +18,7 @@ import numpy as np
 
 from huntcrossley._validate import InputError
 
-__all__ = ["MAX_FREQUENCY", "dmc_calibration", "dmc_scaled"]
+__all__ = ["MAX_FREQUENCY", "dmc_calibration", "dmc_scaled", "dmc_unit"]
 
 #: the highest sample frequency read (Hz): beyond it the sample times cannot be told apart
 MAX_FREQUENCY = 1e9
@@ -92,16 +92,23 @@ def dmc_calibration(path, opening, lengths, forces):
             "data_line": data_line}
 
 
+def dmc_unit(path, dmc, name, role):
+    """The unit of channel ``name``, refused unless it is a ``role`` ("position" or "force") unit."""
+    known = dmc["lengths"] if role == "position" else dmc["forces"]
+    unit = dmc["channels"].get(name, ("", 0.0, 0.0))[0]
+    if unit.lower() not in known:
+        raise InputError(f"{path}: channel {name!r} is in {unit or 'no unit'}, not a {role} unit "
+                         f"({', '.join(sorted(known))})")
+    return unit
+
+
 def dmc_scaled(path, dmc, data, names):
     """The DMC columns (sample, position, force in volts) as time (s) and the channels' units,
     ``(V - offset) * scale``, with the header naming them."""
     out, header = [data[0] / dmc["fs"]], ["time (s)"]
-    for name, volts, (role, known) in zip(names[1:3], data[1:3], (("position", dmc["lengths"]),
-                                                                 ("force", dmc["forces"])), strict=True):
-        unit, scale, offset = dmc["channels"].get(name, ("", 0.0, 0.0))
-        if unit.lower() not in known:
-            raise InputError(f"{path}: channel {name!r} is in {unit or 'no unit'}, not a {role} unit "
-                             f"({', '.join(sorted(known))})")
+    for name, volts, role in zip(names[1:3], data[1:3], ("position", "force"), strict=True):
+        unit = dmc_unit(path, dmc, name, role)
+        _, scale, offset = dmc["channels"][name]
         with np.errstate(over="ignore", invalid="ignore"):
             values = (volts - offset) * scale
         if not np.all(np.isfinite(values)):

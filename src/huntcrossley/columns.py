@@ -16,7 +16,7 @@ import re
 from huntcrossley._validate import InputError
 
 __all__ = ["FORCE_NAMES", "FORCE_UNITS", "POSITION_NAMES", "RATE_NAMES", "TIME_NAMES", "TIME_UNITS",
-           "UNITS", "column_scale", "pick", "position_unit_of", "rate_scale", "unit_of"]
+           "UNITS", "column_scale", "pick_columns", "position_unit_of", "rate_scale", "unit_of"]
 
 #: length units a header, ``position_unit`` or a length's suffix may name, in metres
 UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6}
@@ -113,14 +113,26 @@ def _bare(name):
     return " ".join(words)
 
 
-def pick(header, wanted, candidates, what, required=True, taken=()):
-    """Column index for ``wanted`` (a name given by the user) or the first matching candidate
-    (an exact name first, then a name that begins with one, skipping the columns ``taken``)."""
-    if wanted is not None:
-        for i, name in enumerate(header):
-            if name.strip() == wanted or _bare(name) == _bare(wanted):
-                return i
+#: the roles a CSV column plays, in the order they are found by name, with the names each is found by
+ROLES = (("time", TIME_NAMES), ("position", POSITION_NAMES), ("force", FORCE_NAMES), ("rate", RATE_NAMES))
+
+
+def _named(header, wanted):
+    """The index of the column ``wanted`` names: the one so named (its unit included), else the one
+    named so without its unit; an :class:`InputError` when none is or the name fits several."""
+    exact = [i for i, name in enumerate(header) if name.strip() == wanted.strip()]
+    found = exact or [i for i, name in enumerate(header) if _bare(name) == _bare(wanted)]
+    if not found:
         raise InputError(f"no column {wanted!r}; the columns are: {', '.join(h.strip() for h in header)}")
+    if len({header[i].strip().casefold() for i in found}) > 1:  # one name twice: pick_columns says
+        raise InputError(f"{wanted!r} fits columns {_numbers(found)} "
+                         f"({', '.join(repr(header[i].strip()) for i in found)}); name one in full")
+    return found[0]
+
+
+def _by_name(header, candidates, taken):
+    """The first column not ``taken`` named one of ``candidates``: an exact name first, then a name
+    that begins with one (of three letters or more); None if none is."""
     for cand in candidates:
         for i, name in enumerate(header):
             if i not in taken and _bare(name) == cand:
@@ -129,9 +141,50 @@ def pick(header, wanted, candidates, what, required=True, taken=()):
         for i, name in enumerate(header):
             if i not in taken and len(cand) > 2 and _bare(name).startswith(cand):
                 return i
-    if required:
-        raise InputError(
-            f"no {what} column found (give --{what}-col); the columns are: "
-            f"{', '.join(h.strip() for h in header)}"
-        )
     return None
+
+
+def _numbers(indices):
+    """Column indices as the 1-based numbers a spreadsheet shows, ``2 and 4``, ``1, 2 and 5``."""
+    numbers = [str(i + 1) for i in indices]
+    return ", ".join(numbers[:-1]) + " and " + numbers[-1] if len(numbers) > 1 else numbers[0]
+
+
+def pick_columns(header, named):
+    """``{role: column index}`` for the :data:`ROLES` (rate only when a column gives it).
+
+    The columns ``named`` (``{role: name}``, a name or None) are taken first; each other role gets
+    the first column found by its names (:data:`ROLES`) among those not yet taken. Refused, with an
+    :class:`InputError`: one column named for two roles, a role no column is found for (saying
+    which role took the column that would have been its), and a column used whose name is in the
+    header more than once (a second column of that name could not be picked).
+    """
+    roles = {}
+    for role, _ in ROLES:
+        if named.get(role) is None:
+            continue
+        i = _named(header, named[role])
+        other = next((r for r, j in roles.items() if j == i), None)
+        if other is not None:
+            raise InputError(f"column {header[i].strip()!r} is named as both the {other} and the {role} "
+                             "column; each needs a column of its own")
+        roles[role] = i
+    for role, candidates in ROLES:
+        if role in roles:
+            continue
+        i = _by_name(header, candidates, set(roles.values()))
+        if i is not None:
+            roles[role] = i
+        elif role != "rate":  # without a rate column, the rate is derived from the depth
+            held = _by_name(header, candidates, ())
+            why = ("" if held is None else f" other than {header[held].strip()!r}, which is the "
+                   f"{next(r for r, j in roles.items() if j == held)} column")
+            raise InputError(f"no {role} column found{why} (give --{role}-col); the columns are: "
+                             f"{', '.join(h.strip() for h in header)}")
+    for role, i in roles.items():
+        same = [j for j, name in enumerate(header) if name.strip().casefold() == header[i].strip().casefold()]
+        if len(same) > 1:
+            raise InputError(f"the column name {header[i].strip()!r} (the {role} column) is in the header "
+                             f"{len(same)} times, columns {_numbers(same)}; rename them so that each "
+                             "is named once")
+    return roles

@@ -27,41 +27,44 @@ import re
 import stat
 from array import array
 from dataclasses import dataclass, field
+from io import TextIOWrapper
 from pathlib import Path
 
 import numpy as np
 
 from huntcrossley._validate import InputError, finite
-from huntcrossley.aurora_dmc import dmc_calibration, dmc_scaled
+from huntcrossley.aurora_dmc import dmc_calibration, dmc_scaled, dmc_unit
 from huntcrossley.columns import (
-    FORCE_NAMES,
     FORCE_UNITS,
-    POSITION_NAMES,
     RATE_NAMES,
-    TIME_NAMES,
     TIME_UNITS,
     UNITS,
     column_scale,
-    pick,
+    pick_columns,
     position_unit_of,
     rate_scale,
+)
+from huntcrossley.csvtext import (
+    DELIMITERS,
+    MAX_LINE_CHARS,
+    MAX_PREAMBLE_LINES,
+    delimiter_of,
+    not_utf8,
+    read_header,
+    refuse_wide_text,
+    shown,
+    text_lines,
 )
 from huntcrossley.rate import RateEstimate, derive_rate, estimate_rate
 
 __all__ = ["DELIMITERS", "Length", "MAX_FILE_BYTES", "MAX_LINE_CHARS", "MAX_ROWS", "RATE_NAMES", "Record",
-           "UNITS", "concatenate", "derive_rate", "load", "metres", "parse_length", "read_bag", "read_csv"]
+           "UNITS", "concatenate", "derive_rate", "is_bag", "load", "metres", "parse_length", "read_bag",
+           "read_csv"]
 
 #: the largest file read (1 GiB)
 MAX_FILE_BYTES = 1 << 30
-#: field separators of a CSV export, tried in this order; with ';' or tabs between the fields the
-#: decimal point may be a comma (an export made under a European locale)
-DELIMITERS = (",", ";", "\t")
-#: the longest line read, in characters (a CSV export's lines are far shorter)
-MAX_LINE_CHARS = 65_536
 #: the most data rows read (about 33 minutes at 1 kHz)
 MAX_ROWS = 2_000_000
-#: the most lines before the column header
-MAX_PREAMBLE_LINES = 1000
 #: the longest time span read, s (32 years: a longer one is a time column not in seconds)
 MAX_SPAN = 1e9
 #: how each kind of bag file begins: others are refused first (the bag reader read zeros whole)
@@ -199,34 +202,6 @@ def _regular_file(path, what="file"):
     return path
 
 
-def _lines(path, fh):
-    """The lines of ``fh``, refusing one longer than :data:`MAX_LINE_CHARS` or with NUL bytes."""
-    number = 0
-    while True:
-        line = fh.readline(MAX_LINE_CHARS + 1)
-        if not line:
-            return
-        number += 1
-        if len(line) > MAX_LINE_CHARS and line[-1] not in "\r\n":
-            raise InputError(f"{path}: line {number} is longer than {MAX_LINE_CHARS:,} characters; "
-                             "not a CSV export")
-        if "\0" in line:
-            raise InputError(f"{path}: line {number} holds NUL bytes; a binary file, not CSV text")
-        yield line
-
-
-def _is_number(text):
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
-def _is_header(row):
-    return len(row) >= 2 and not any(_is_number(c) for c in row)
-
-
 def _check_time(t, path):
     step = np.diff(t)
     if np.any(step < 0):
@@ -268,11 +243,12 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
     Parameters
     ----------
     path : str or Path
-        A regular file (module docstring for the limits on its size).
+        A regular file of UTF-8 text (module docstring for the limits on its size).
     time_col, position_col, force_col, rate_col : str, optional
-        Column names (with or without their unit in brackets). By default the first column called
-        time, compression/depth/position/displacement, load/force, and (optional) one of
-        :data:`RATE_NAMES`.
+        Column names (with or without their unit in brackets). By default the first column not
+        named for another role called time, compression/depth/position/displacement, load/force,
+        and (optional) one of :data:`RATE_NAMES` (:func:`huntcrossley.columns.pick_columns`: one
+        column for two roles, or a used one whose name the header repeats, is refused).
     position_unit : {"m", "cm", "mm", "um"}, optional
         Unit of the position (and rate, per second) column; default the unit in its header, else m.
     contact_offset : float or Length
@@ -284,30 +260,36 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
     """
     path = _regular_file(path)
     try:
-        fh = path.open(newline="", encoding="utf-8-sig", errors="replace")
+        raw = path.open("rb")
     except OSError as exc:
         raise InputError(f"cannot read {path}: {exc.strerror}") from None
-    with fh:
-        lines = _lines(path, fh)
+    with raw:
+        refuse_wide_text(path, raw.read(4096))
+        raw.seek(0)
+        # bytes that are not UTF-8 read as lone surrogates: a free-text line may hold them (an
+        # operator's name in Latin-1), the header and the data may not (not_utf8)
+        fh = TextIOWrapper(raw, newline="", encoding="utf-8-sig", errors="surrogateescape")
+        lines = text_lines(path, fh)
         opening = list(itertools.islice(lines, MAX_PREAMBLE_LINES + 2))
-        dmc = dmc_calibration(path, opening, UNITS, FORCE_UNITS)
+        dmc = dmc_calibration(path, [shown(line) for line in opening], UNITS, FORCE_UNITS)
         if dmc is not None:
             if time_col is not None or rate_col is not None:
                 raise InputError(f"{path} is an Aurora DMC data file: its time is the sample number "
                                  "over the sample frequency and it has no rate channel")
+            for name, role in ((position_col, "position"), (force_col, "force")):
+                if name in dmc["channels"]:  # the other role's default channel: say its unit is wrong
+                    dmc_unit(path, dmc, name, role)
             time_col, position_col, force_col = ("Sample", position_col or dmc["position"],
                                                  force_col or dmc["force"])
             # the data's header follows this line; blank the preamble (its calibration rows would
             # read as a header), keeping the line numbers
             opening = ["\n"] * dmc["data_line"] + opening[dmc["data_line"]:]
-        delimiter = _delimiter(opening)
+        delimiter = delimiter_of(opening)
         reader = csv.reader(itertools.chain(opening, lines), delimiter=delimiter)
-        header, first, columns = _read_header(path, reader)
-        it = pick(header, time_col, TIME_NAMES, "time")
-        ip = pick(header, position_col, POSITION_NAMES, "position", taken=(it,))
-        ifo = pick(header, force_col, FORCE_NAMES, "force", taken=(it, ip))
-        ir = pick(header, rate_col, RATE_NAMES, "rate", required=rate_col is not None,
-                   taken=(it, ip, ifo))
+        header, first, columns = read_header(path, reader)
+        roles = pick_columns(header, {"time": time_col, "position": position_col, "force": force_col,
+                                      "rate": rate_col})
+        it, ip, ifo, ir = (roles.get(role) for role in ("time", "position", "force", "rate"))
         cols = [c for c in (it, ip, ifo, ir) if c is not None]
         data = _read_rows(path, reader, header, cols, first, decimal_comma=delimiter != ",")
     if dmc is not None:  # volts to the channels' units, and the sample number to seconds
@@ -328,50 +310,6 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
                   position_unit=unit, rate_estimate=estimate)
 
 
-def _find_header(reader):
-    """``(header, (line number, first data row), why)``: the header is the first line of two or
-    more fields, none of them a number, followed by a line with as many fields. Without one,
-    header is None and ``why`` says what the opening lines held: ``"empty"`` (no line with text),
-    ``"end"`` (the file ended) or ``"limit"`` (:data:`MAX_PREAMBLE_LINES` lines read)."""
-    previous = None
-    for _ in range(MAX_PREAMBLE_LINES + 1):
-        row = next(reader, None)
-        if row is None:
-            return None, None, "empty" if previous is None else "end"
-        if not any(c.strip() for c in row):
-            continue
-        if previous is not None and _is_header(previous) and len(row) == len(previous):
-            return previous, (reader.line_num, row), None
-        previous = row
-    return None, None, "limit"
-
-
-def _delimiter(opening):
-    """The first of :data:`DELIMITERS` under which the file's ``opening`` lines hold a column
-    header followed by a row of as many fields (',' if none does: the error then says why)."""
-    for delimiter in DELIMITERS:
-        try:
-            if _find_header(csv.reader(opening, delimiter=delimiter))[0] is not None:
-                return delimiter
-        except csv.Error:
-            continue
-    return ","
-
-
-def _read_header(path, reader):
-    """``(header, first data row and its line number, columns)``, found by :func:`_find_header`."""
-    try:
-        header, first, why = _find_header(reader)
-    except csv.Error as exc:
-        raise InputError(f"{path}: line {reader.line_num}: {exc}") from None
-    if header is not None:
-        return header, first, len(header)
-    if why == "empty":
-        raise InputError(f"{path} is empty")
-    raise InputError(f"{path}: no column header followed by numeric rows found"
-                     + (f" in its first {MAX_PREAMBLE_LINES} lines" if why == "limit" else ""))
-
-
 def _read_rows(path, reader, header, cols, first, decimal_comma=False):
     """The numeric columns ``cols`` of every data row, as arrays (``decimal_comma``: a number may
     have a comma for its decimal point)."""
@@ -379,13 +317,16 @@ def _read_rows(path, reader, header, cols, first, decimal_comma=False):
     names = [header[c].strip() for c in cols]
 
     def take(line, row):
-        if len(row) < len(header):
+        if len(row) != len(header):
             raise InputError(f"{path}: line {line} has {len(row)} fields, the header has {len(header)}")
         for j, c in enumerate(cols):
             cell = row[c].strip()
             try:
                 v = float(cell.replace(",", ".") if decimal_comma else cell)
             except ValueError:
+                if not_utf8(cell):
+                    raise InputError(f"{path}: line {line} is not UTF-8 text; save the file as "
+                                     "UTF-8") from None
                 raise InputError(f"{path}: line {line}, column {names[j]!r}: not a number: "
                                  f"{cell[:40]!r}") from None
             if not math.isfinite(v):
@@ -415,7 +356,8 @@ def read_bag(path, *, force_topic, position_topic, axis="z", position_unit="m", 
     ``sign``; the position is the ``axis`` component of a ``geometry_msgs/PointStamped`` (``point``)
     or ``PoseStamped`` (``pose.position``) topic, linearly interpolated at the force time stamps
     (the header stamps, not the recording times). Samples outside the position topic's time span
-    are dropped. ``contact_offset`` is in metres, or a :class:`Length`.
+    are dropped. ``contact_offset`` is in metres, or a :class:`Length`. The two topics must differ;
+    a ``.db3`` or ``.mcap`` file is read with the ``metadata.yaml`` of its folder.
     """
     try:
         from rosbags.highlevel import AnyReader
@@ -424,7 +366,10 @@ def read_bag(path, *, force_topic, position_topic, axis="z", position_unit="m", 
                          "'huntcrossley[ros]'") from None
     path = Path(path)
     if not path.exists():
-        raise InputError(f"no such bag: {path}")
+        raise InputError(f"no such file: {path}")
+    if force_topic == position_topic:  # else every message would be read as both force and position
+        raise InputError(f"{path}: {force_topic!r} is given as both the force and the position topic; "
+                         "each needs a topic of its own")
     _check_bag(path)
     if axis not in ("x", "y", "z"):
         raise InputError(f"axis must be x, y or z, got {axis!r}")
@@ -444,6 +389,9 @@ def read_bag(path, *, force_topic, position_topic, axis="z", position_unit="m", 
                 msg = reader.deserialize(raw, conn.msgtype)
                 stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
                 if conn.topic == force_topic:
+                    if not hasattr(msg, "wrench"):
+                        raise InputError(f"{path}: force topic {conn.topic!r} ({conn.msgtype}) has no "
+                                         "wrench; it must be a geometry_msgs/WrenchStamped topic")
                     value = getattr(msg.wrench.force, axis)
                 elif hasattr(msg, "point"):
                     value = getattr(msg.point, axis)
@@ -459,7 +407,7 @@ def read_bag(path, *, force_topic, position_topic, axis="z", position_unit="m", 
     except InputError:
         raise
     except Exception as exc:  # rosbags raises its own types for unreadable bags
-        raise InputError(f"{path}: cannot read bag: {exc}") from None
+        raise InputError(f"{path}: cannot read bag: {_first_line(exc)}") from None
     tf, f = (np.frombuffer(v, dtype=float) for v in series[force_topic])
     tp, p = (np.frombuffer(v, dtype=float) for v in series[position_topic])
     for name, tt in ((force_topic, tf), (position_topic, tp)):
@@ -478,6 +426,15 @@ def read_bag(path, *, force_topic, position_topic, axis="z", position_unit="m", 
     return Record(t=t, d=d, dd=dd, force=sign * f[keep], source=str(path),
                   columns={"force": force_topic, "position": position_topic}, rate_derived=True,
                   position_unit=position_unit, rate_estimate=estimate)
+
+
+def _first_line(exc):
+    """The first line of ``exc``'s message, with the line and column of a YAML parser's error
+    (whose message goes on to quote the file over several lines)."""
+    text = str(exc).strip() or type(exc).__name__
+    first = text.splitlines()[0]
+    where = re.search(r"line (\d+), column (\d+)", text)
+    return first + (f" (line {where[1]}, column {where[2]})" if where and where[0] not in first else "")
 
 
 def _check_bag(path):
@@ -500,6 +457,9 @@ def _check_bag(path):
         return
     _check_bag_file(path)
     if path.suffix in (".db3", ".mcap"):  # read as its folder, with the folder's metadata.yaml
+        if not (path.parent / "metadata.yaml").is_file():
+            raise InputError(f"{path}: a ROS 2 storage file is read with the metadata.yaml of the bag "
+                             f"folder holding it, and {path.parent} has none; give the bag folder")
         _check_bag(path.parent)
 
 
@@ -557,7 +517,8 @@ def concatenate(records):
 
 
 def load(path, **options):
-    """Read ``path`` as a bag (``.bag``, ``.db3``, ``.mcap`` or a ROS 2 bag folder) or as CSV."""
+    """Read ``path`` as a bag (``.bag``, ``.db3``, ``.mcap`` or a ROS 2 bag folder) or as CSV; an
+    option of the other kind (a topic for a CSV file, a column for a bag) is refused, not ignored."""
     if not isinstance(path, str | os.PathLike):
         raise InputError(f"a path must be a file name, got {path!r}")
     bag_keys = {"force_topic", "position_topic", "axis", "position_unit", "contact_offset", "sign"}
@@ -567,10 +528,26 @@ def load(path, **options):
         raise InputError(f"load has no option {unknown[0]!r}; it takes "
                          f"{', '.join(sorted(csv_keys | bag_keys))}")
     p = Path(path)
-    is_bag = p.suffix in (".bag", ".db3", ".mcap") or (p.is_dir() and (p / "metadata.yaml").exists())
-    if is_bag:
+    bag = is_bag(p)
+    own = bag_keys if bag else csv_keys
+    other = sorted(k for k, v in options.items() if v is not None and k not in own)
+    if other:  # an option of the other kind of file would be ignored
+        flags = ", ".join("--" + k.replace("_", "-") for k in other)
+        flags = " and ".join(flags.rsplit(", ", 1))
+        raise InputError(f"{p}: {flags} appl{'ies' if len(other) == 1 else 'y'} to "
+                         f"{'CSV files' if bag else 'bags'} only")
+    if bag:
+        if not p.exists():
+            raise InputError(f"no such file: {p}")
         missing = [k for k in ("force_topic", "position_topic") if not options.get(k)]
         if missing:
             raise InputError(f"{p} is a bag: give --{missing[0].replace('_', '-')}")
-        return read_bag(p, **{k: v for k, v in options.items() if k in bag_keys and v is not None})
-    return read_csv(p, **{k: v for k, v in options.items() if k in csv_keys and v is not None})
+        return read_bag(p, **{k: v for k, v in options.items() if v is not None})
+    return read_csv(p, **{k: v for k, v in options.items() if v is not None})
+
+
+def is_bag(path):
+    """Whether :func:`load` reads ``path`` as a bag: a ``.bag``, ``.db3`` or ``.mcap`` file, or a
+    folder with a ``metadata.yaml`` (a ROS 2 bag)."""
+    path = Path(path)
+    return path.suffix in (".bag", ".db3", ".mcap") or (path.is_dir() and (path / "metadata.yaml").exists())

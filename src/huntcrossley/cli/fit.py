@@ -14,7 +14,7 @@ def cmd_fit(args):
     from pathlib import Path
 
     from huntcrossley.fit import fit_record
-    from huntcrossley.io import UNITS, concatenate
+    from huntcrossley.io import UNITS, concatenate, is_bag
 
     options = dict(time_col=args.time_col, position_col=args.position_col, force_col=args.force_col,
                    rate_col=args.rate_col, position_unit=args.position_unit, force_topic=args.force_topic,
@@ -27,10 +27,15 @@ def cmd_fit(args):
                          "give one for all, or one per file")
     if len({Path(f).resolve() for f in files}) < len(files):
         raise InputError("a file is given twice: each record would count twice in the fit")
+    kinds = {is_bag(f) for f in files}
     records = []
     for i, path in enumerate(files):
+        own = options
+        if len(kinds) > 1:  # bags fitted with CSV files: each takes its own kind's options
+            other = _CSV_ONLY if is_bag(path) else _BAG_ONLY
+            own = {k: v for k, v in options.items() if k not in other}
         try:
-            records.append(_read(path, args, options,
+            records.append(_read(path, args, own,
                                  None if offsets is None else offsets[min(i, len(offsets) - 1)]))
         except InputError as exc:
             if len(files) == 1 or str(exc).startswith(path):
@@ -130,6 +135,11 @@ def cmd_fit(args):
     return 0
 
 
+#: the options of only one kind of file (load refuses them given for the other kind)
+_BAG_ONLY = {"force_topic", "position_topic", "axis"}
+_CSV_ONLY = {"time_col", "position_col", "force_col", "rate_col"}
+
+
 def _lengths(text):
     """argparse type: one length or several, comma-separated (``1.2mm,0.9mm``)."""
     parse = _length("finite")
@@ -196,7 +206,7 @@ def _fit_arguments(p):
                    help="the sphere's R* or the flat punch's radius, a length like --max-depth")
     p.add_argument("--force-topic", default=None, help="bag: geometry_msgs/WrenchStamped topic")
     p.add_argument("--position-topic", default=None, help="bag: PointStamped or PoseStamped topic")
-    p.add_argument("--axis", choices=("x", "y", "z"), default="z", help="bag: axis (default z)")
+    p.add_argument("--axis", choices=("x", "y", "z"), default=None, help="bag: axis (default z)")
     p.add_argument("--out", default=None, help="directory for the data-against-model figure")
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=cmd_fit)
