@@ -297,10 +297,13 @@ def test_a_bad_file_named_by_a_spec_is_refused_on_the_client_in_one_line(tmp_pat
         needle = "names no such columns"
     elif kind == "directory":
         target.mkdir()
+        needle = "is a directory; only regular files are read"
     elif kind == "fifo":
         os.mkfifo(target)
+        needle = "is not a regular file (a pipe, device or socket)"
     elif kind == "device":
         target = "/dev/zero"
+        needle = "is not a regular file (a pipe, device or socket)"
     spec = tmp_path / "spec.toml"
     spec.write_text(f'experiment = "teleop"\n[fixed]\ndelay_trace = "{target}"\nrtt = 0.0\nduration = 0.05\n'
                     "[grid]\nseed = [0, 1]\n")

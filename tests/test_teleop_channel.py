@@ -146,8 +146,10 @@ def test_a_bad_delay_trace_is_refused_in_one_line(tmp_path, text, message):
     path.write_text(text)
     with pytest.raises(InputError, match=message):
         read_delay_trace(path)
-    with pytest.raises(InputError, match="no such regular file"):
+    with pytest.raises(InputError, match="is a directory; only regular files are read"):
         read_delay_trace(tmp_path)
+    with pytest.raises(InputError, match="no such regular file"):
+        read_delay_trace(tmp_path / "missing.csv")
 
 
 @pytest.mark.parametrize("settings,message", [

@@ -75,8 +75,6 @@ def iter_rows(path, what, max_bytes=None):
 
     path = Path(path)
     limit = MAX_BYTES if max_bytes is None else max_bytes
-    if not path.is_file():
-        raise InputError(f"{what} {str(path)!r}: no such regular file")
     import io
     import os
 
