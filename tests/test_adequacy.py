@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from huntcrossley.cli import main
 from huntcrossley.fit import fit_record
@@ -181,3 +182,27 @@ def test_creep_at_a_held_force_is_named_only_where_the_law_does_not_creep_so():
         assert "creep" in found, list(found)
         assert "at a steady force of about" in found["creep"]["evidence"]
         assert "the depth creeps" in found["creep"]["evidence"]
+
+
+def test_a_kelvin_voigt_record_names_its_damper_and_a_hunt_crossley_one_does_not():
+    """F = 300 d + 5 dd (a spring and a damper, whose force jumps with the rate), pressed 1-10 mm
+    at 1 Hz with a 5 Hz ripple: the fit names the damper not scaled by depth, with c at the
+    5 N s/m it was made with; the same press on the law, F = d^1.5 (300 + 30 dd), does not."""
+    import re
+
+    from huntcrossley.io import Record
+
+    t = np.arange(0, 6.0, 1e-3)
+    depth = 0.0045 * (1 - np.cos(2 * np.pi * t)) + 0.0005 * np.sin(2 * np.pi * 5 * t) + 0.001
+    rate = np.gradient(depth, t)
+    rng = np.random.default_rng(7)
+    kelvin_voigt = np.maximum(300.0 * depth + 5.0 * rate, 0.0)
+    res = fit_record(Record(t, depth, rate, kelvin_voigt + rng.normal(0, 0.002, t.size)))
+    found = {a["effect"]: a for a in res.adequacy}
+    assert "damping not scaled by depth" in found, list(found)
+    c = float(re.search(r"takes c = ([\d.e+-]+) N s/m", found["damping not scaled by depth"]["evidence"])
+              .group(1))
+    assert c == pytest.approx(5.0, rel=0.05)
+    law = depth**1.5 * (300.0 + 30.0 * rate)
+    res = fit_record(Record(t, depth, rate, law + rng.normal(0, 0.002 * law.max(), t.size)))
+    assert "damping not scaled by depth" not in {a["effect"] for a in res.adequacy}

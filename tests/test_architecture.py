@@ -26,7 +26,8 @@ APPLICATIONS = {"experiments", "report", "cli", "live", "sweep", "bench",
 LIBRARY = {"model", "estimators", "guape", "teleop", "io", "rate", "fit", "adequacy", "plant", "linalg",
            "paper", "_compile", "_state", "_validate", "_files", "_json", "_lazy", "_settings", "_text",
            "_progress",
-           "fit_checks", "fit_contact", "contact", "chebyshev", "aurora_dmc", "columns", "csvtext"}
+           "fit_checks", "fit_contact", "contact", "chebyshev", "aurora_dmc", "columns", "csvtext",
+           "adequacy_events"}
 
 
 def _modules():

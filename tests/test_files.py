@@ -187,3 +187,15 @@ def test_sigterm_stops_the_command_as_ctrl_c_does_and_leaves_no_temporary(tmp_pa
     assert proc.returncode == 143, proc.stderr
     assert proc.stderr.strip().splitlines()[-1] == "huntcrossley: terminated"
     assert target.read_bytes() == b"old" and leftovers(tmp_path) == []
+
+
+def test_a_command_that_stops_on_sigterm_itself_exits_143_not_130(monkeypatch):
+    """sweep, reproduce and the live commands catch the interrupt to write what they have and
+    return 130; after SIGTERM the command's status is 143."""
+    import huntcrossley.cli as cli
+    import huntcrossley.cli.sweep as sweep_cli
+
+    monkeypatch.setattr(sweep_cli, "cmd_sweep", lambda args: 130)
+    assert main(["sweep", "spec.toml", "--store", "s"]) == 130  # Ctrl-C
+    monkeypatch.setattr(cli, "_TERMINATED", [signal.SIGTERM])
+    assert main(["sweep", "spec.toml", "--store", "s"]) == 143

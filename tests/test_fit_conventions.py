@@ -180,6 +180,14 @@ def test_a_depth_range_too_narrow_for_n_reports_the_force_not_k_b_n(capsys, tmp_
     text = capsys.readouterr().out
     assert "K = not identifiable" in text and "n = not identifiable" in text
     assert "force at 0.005 m = " in text
+    # at two rates, the force rate-dependent beyond the law: the checks judge the law fitted (its
+    # n), with n itself not reported, and say what it misses rather than fail
+    t2 = np.concatenate([t, t[-1] + 1e-3 + t])
+    depth2 = np.concatenate([depth, 0.005 + 1.5e-7 * np.sin(2 * np.pi * 8 * t)])
+    rate2 = np.gradient(depth2, t2)
+    force2 = depth2**1.6 * (800.0 + 1e7 * np.abs(rate2) + 200.0 * rate2)
+    res = fit_record(Record(t=t2, d=depth2, dd=rate2, force=force2))
+    assert res.n is None and res.units()["K"] == "N/m^n"
 
 
 def test_a_position_column_naming_no_unit_read_as_metres_is_warned_of_when_implausibly_deep(

@@ -154,7 +154,7 @@ def test_the_docs_quote_measured_percentages_from_generated_blocks():
 #: a benchmark's seed counts, the wire format's byte offsets and sizes, ports, a record's own
 #: speeds, and the references' years, volumes and pages
 WHOLE_SETTINGS = {
-    "README.md": {"130", "16"},
+    "README.md": {"130", "143", "16"},
     "docs/conversions.md": {"1975", "1990", "112", "369", "2011", "357", "2004", "209", "1882", "156",
                             "1965", "11"},
     # the stride's cap; the depths of the n refit; the spike screen's window; the diverged rule's
@@ -167,7 +167,7 @@ WHOLE_SETTINGS = {
     "docs/live.md": {"130", "268", "264", "4096", "248", "9001", "16", "64", "28", "48", "23", "240"},
     "docs/paper-notes.md": {"16"},
     # examples/teleop_map.toml's point count (5 x 4 x 4 x 3)
-    "docs/sweeps.md": {"130", "128", "16", "53", "240"},
+    "docs/sweeps.md": {"130", "143", "128", "16", "53", "240"},
     "docs/teleoperation.md": {"3600", "7200", "65,536", "16", "64"},
 }
 #: a whole number of two or more digits (``1,000,000`` too), not part of a decimal, a longer

@@ -184,8 +184,8 @@ def real_sample(name: str, value) -> float:
         try:
             return float(value)
         except OverflowError:  # an int beyond the float range
-            raise InputError(f"{name} is beyond the float range (an integer of {len(str(value))} "
-                             "digits)") from None
+            raise InputError(f"{name} is beyond the float range (an integer of about "
+                             f"{int(value).bit_length() * 0.30103:.0f} digits)") from None
     raise InputError(f"{name} must be a real number, got {value!r}")
 
 

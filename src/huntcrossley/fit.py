@@ -61,7 +61,7 @@ farther from 0 than :data:`OFFSET_WARN` of the deepest depth (a forgotten offset
 toe of a test) or the given depths had no contact. Without ``find_contact``, the contact point is
 looked for when the fit looks like a forgotten offset (an n above 4, an n at or outside the
 solver's limits with R^2 above 0.99, more than 5 % of the samples in contact carrying under
-1 % of the peak force, or force before contact: at least :data:`MIN_SAMPLES` samples, and 2 % of
+1 % of the peak force, or force before contact: at least :data:`MIN_SAMPLES` samples, and 1 % of
 the record, at depths <= 0 carrying more than :data:`EARLY_FORCE` of the peak), and a warning
 names ``--contact-offset`` when it would be applied (the position to give: the offset the depths
 were read with, ``contact_offset``, plus the contact's depth); an odd n the contact point does
@@ -198,7 +198,7 @@ class FitResult:
     def units(self):
         """The units of K, B and n for this fit's n (n itself where none was determined)."""
         n = self.law[2] if self.law is not None else self.n
-        if n is None:
+        if n is None or self.K is self.B is self.n is None:  # no law, or none of it determined
             return {"K": "N/m^n", "B": "N s/m^(n+1)", "n": "dimensionless"}
         return {"K": f"N/m^{n:.4g}", "B": f"N s/m^{n + 1:.4g}", "n": "dimensionless"}
 
@@ -312,10 +312,11 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
         median depth, module docstring).
     geometry : {"sphere", "flat-punch"}, optional
         With ``radius`` (m or a Length; a sphere's R*, a punch's a): report the equivalent modulus.
-    contact_offset : float or None
-        The position (m) the record's depths count from (its reader's ``contact_offset``), so that
-        a contact point found is named as the position to give; None where the depths of several
-        files count from different ones (the hint then names the shift).
+    contact_offset : float, Length or None
+        The position (m, or a :class:`~huntcrossley.io.Length`) the record's depths count from
+        (its reader's ``contact_offset``), so that a contact point found is named as the position
+        to give; None where the depths of several files count from different ones (the hint then
+        names the shift).
 
     Returns
     -------
@@ -337,6 +338,8 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
     elif radius is not None:
         raise InputError("a radius needs a geometry (--geometry sphere or flat-punch)")
     unit = record.position_unit
+    if contact_offset is not None:
+        contact_offset = metres(contact_offset, unit, "contact offset")
     warnings = []
     invert_force, find_contact = flag("invert_force", invert_force), flag("find_contact", find_contact)
     invert_position = flag("invert_position", invert_position)
@@ -481,8 +484,8 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
         spread = ("no interval" if ci95["n"] is None else
                   f"its 95 % interval, [{ci95['n'][0]:.3g}, {ci95['n'][1]:.3g}], is wider than "
                   f"{N_INTERVAL_MAX:g}")
-        reasons["n"] = (f"n is not determined: {spread}; the depths, {float(d.min()):.4g} to "
-                        f"{float(d.max()):.4g} m, span too little to tell how the force grows with depth")
+        reasons["n"] = (f"n is not determined: {spread}; the depths, {float(d.min()):.6g} to "
+                        f"{float(d.max()):.6g} m, span too little to tell how the force grows with depth")
     if not identifiable["n"]:  # K's unit is N/m^n and B's N s/m^(n+1): neither is without n
         for name in ("K", "B"):
             if identifiable[name]:

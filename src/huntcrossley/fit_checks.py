@@ -24,11 +24,11 @@ __all__ = ["DEPTH_MIN", "EARLY_FORCE", "INVERTED_RHO", "MIN_SAMPLES", "check_dat
 MIN_SAMPLES = 10
 #: the shallowest deepest-contact accepted, m (a picometre: below any measured contact)
 DEPTH_MIN = D_MIN
-#: rank correlation of force with depth (over the samples above a tenth of the peak force) below
 #: samples at depths <= 0 carrying more than this fraction of the peak force, and five times the
 #: force's noise there, are force before contact: the surface lies shallower than the depths' 0
 #: (a contact offset given too deep), or the force is offset
 EARLY_FORCE = 0.01
+#: rank correlation of force with depth (over the samples above a tenth of the peak force) below
 #: which the position is read as inverted
 INVERTED_RHO = -0.5
 

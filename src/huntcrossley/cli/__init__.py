@@ -2,8 +2,9 @@
 
 Every subcommand has ``--help``; those that report numbers take ``--json`` for machine-readable
 output on stdout. Bad input, a fault (an ``--out`` that is a file, a full disk) or a run too large
-prints one line ``huntcrossley: error: ...`` on stderr and exits 2; Ctrl-C exits 130 (``reproduce``
-first writes the report of the experiments that finished). Outputs are written under a temporary
+prints one line ``huntcrossley: error: ...`` on stderr and exits 2; Ctrl-C exits 130, SIGTERM 143,
+each stopping the command the same way (``reproduce`` first writes the report of the experiments
+that finished). Outputs are written under a temporary
 name and renamed, so an interrupted command never leaves a truncated file.
 """
 
@@ -98,7 +99,9 @@ def main(argv=None):
             from huntcrossley._files import output_dir
 
             args.out = output_dir(args.out)
-        return args.func(args)
+        code = args.func(args)
+        # a command that stops on Ctrl-C itself (writing what it has) returns 130; on SIGTERM: 143
+        return 128 + signal.SIGTERM if code == 130 and _TERMINATED else code
     except (_UsageError, InputError) as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
@@ -128,7 +131,12 @@ class _Terminated(KeyboardInterrupt):
     it), and the exit status is 143."""
 
 
+#: set once SIGTERM has arrived (:func:`_terminate`)
+_TERMINATED = []
+
+
 def _terminate(signum, frame):
+    _TERMINATED.append(signum)
     raise _Terminated
 
 
