@@ -303,18 +303,25 @@ def test_an_estimator_setting_out_of_range_is_refused_with_the_spec_before_any_p
 
 
 def test_an_unreachable_scheduler_leaves_no_store(tmp_path, monkeypatch):
-    """The scheduler is reached before the store is made: a run that cannot reach it leaves none
-    (it left an empty store, its manifest and lock, behind)."""
+    """The scheduler is reached before a new store is made: a run that cannot reach it leaves none
+    (it left an empty store, its manifest and lock, behind); a complete store needs none."""
     from huntcrossley.sweep import run as sweep_run
 
-    def unreachable(scheduler, report):
+    def unreachable(scheduler, report, own):
         raise InputError(f"cannot reach the dask scheduler at {scheduler}: timed out")
 
-    monkeypatch.setattr(sweep_run, "_connect", unreachable)
     spec = parse_spec({"experiment": "teleop", "grid": {"seed": [0]}, "fixed": {"duration": 1.0}})
+    real_connect = sweep_run._connect
+    monkeypatch.setattr(sweep_run, "_connect", unreachable)
     with pytest.raises(InputError, match="cannot reach the dask scheduler"):
         run_sweep(spec, tmp_path / "store", scheduler="tcp://127.0.0.1:1")
     assert not (tmp_path / "store").exists()
+    # a store holding every point needs no scheduler: it reports them stored
+    monkeypatch.setattr(sweep_run, "_connect", real_connect)
+    assert run_sweep(spec, tmp_path / "store", workers=1, processes=False)["computed"] == 1
+    monkeypatch.setattr(sweep_run, "_connect", unreachable)
+    summary = run_sweep(spec, tmp_path / "store", scheduler="tcp://127.0.0.1:1")
+    assert summary["reused"] == 1 and summary["computed"] == 0
 
 
 def test_teleop_points_figures_and_a_failing_point(tmp_path, monkeypatch):

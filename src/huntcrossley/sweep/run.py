@@ -169,19 +169,22 @@ def run_sweep(spec, store, *, workers=None, scheduler=None, client=None, process
                          "workers run the sweep")
     spec = spec if isinstance(spec, Spec) else read_spec(spec)
     report = _Progress(progress, spec.points, 0)
-    own = None
-    if client is None and scheduler is not None:  # before the store: an unreachable one leaves none
-        client = own = _connect(scheduler, report)
+    own = []
+    if client is None and scheduler is not None and not Path(store).exists():
+        # before a new store is made: an unreachable scheduler leaves none (an existing store is
+        # opened first, and the scheduler reached only if some of its points are still to compute)
+        client = _connect(scheduler, report, own)
     try:
-        return _run(spec, store, start=start, report=report, workers=workers, client=client,
-                    processes=processes)
+        return _run(spec, store, start=start, report=report, workers=workers, scheduler=scheduler,
+                    client=client, processes=processes, own=own)
     finally:
-        if own is not None:
-            own.close()
+        for made in own:
+            made.close()
 
 
-def _connect(scheduler, report):
-    """A client of the dask scheduler at ``scheduler``; InputError (one line) if unreachable."""
+def _connect(scheduler, report, own):
+    """A client of the dask scheduler at ``scheduler`` (added to ``own``, the clients to close);
+    InputError (one line) if unreachable."""
     from dask.distributed import Client
 
     try:
@@ -189,12 +192,13 @@ def _connect(scheduler, report):
     except (OSError, TimeoutError, ValueError) as exc:
         raise InputError(f"cannot reach the dask scheduler at {scheduler}: "
                          f"{' '.join(str(exc).split())}") from None
+    own.append(client)
     n = len(client.scheduler_info().get("workers", {}))
     report.say(f"connected to {scheduler} ({n} workers now)")
     return client
 
 
-def _run(spec, store, *, start, report, workers, client, processes):
+def _run(spec, store, *, start, report, workers, scheduler, client, processes, own):
     """The sweep on ``client`` (or a local cluster it starts), once the spec is read."""
     with Store.open(store, spec, warn=report.say) as st:
         stored = st.complete_batches(warn=report.say)
@@ -211,6 +215,8 @@ def _run(spec, store, *, start, report, workers, client, processes):
                        f"{spec.resolved_batch_size}; {reused} points in the store, "
                        f"{spec.points - reused} to compute"
                        + (f" ({retry} batches again, for their failed points)" if retry else ""))
+            if client is None and scheduler is not None:
+                client = _connect(scheduler, report, own)
             _compute(spec, st, todo, summary, report, workers, client, processes)
     summary["computed"] = report.computed
     summary["failed"] = report.failed
