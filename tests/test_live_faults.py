@@ -413,6 +413,36 @@ def test_a_master_sending_only_stale_packets_is_silent_to_the_follower(tmp_path)
     assert result["packets"]["late"] > 100 and result["packets"]["malformed"] == 0
 
 
+def test_a_start_during_the_session_is_acknowledged_only_with_its_nonce(tmp_path):
+    """A start resent by the master (its acknowledgement lost) is acknowledged with the session's
+    nonce; one carrying another value (1e308, NaN) gets no answer, so nothing is echoed."""
+    follower = Follower(tmp_path)
+    master = _udp()
+    try:
+        session = _handshake(master, follower.address, duration=1.0)
+        assert session is not None
+        t0, nonce = session
+        acks = []
+
+        def start_with(value):
+            master.sendto(wire.encode(wire.START, 0, time.monotonic(), [t0, 1.0, DT, 2.0, value]),
+                          follower.address)
+            deadline = time.monotonic() + 0.2
+            while (got := _receive(master, max(0.0, deadline - time.monotonic()))) is not None:
+                if got[0].type == wire.START_ACK:
+                    acks.append(got[0].payload.tolist())
+                master.sendto(_forward(max(int((time.monotonic() - t0) / DT), 0)), follower.address)
+
+        start_with(1e308)
+        start_with(math.nan)
+        assert acks == []
+        start_with(nonce)
+        assert acks == [[nonce]]
+        follower.finish()
+    finally:
+        master.close()
+
+
 def test_a_start_far_ahead_is_refused_and_the_follower_serves_the_next(tmp_path):
     follower = Follower(tmp_path)
     master = _udp()

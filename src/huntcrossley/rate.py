@@ -235,9 +235,10 @@ def estimate_rate(t, d):
     rms = math.sqrt(float(np.mean(rate**2)))
     error = math.sqrt(random2 + bias2) / rms if rms > 0 else math.nan
     if math.isfinite(error) and error > TRUST_LIMIT:
-        reasons.append(f"its estimated error is {100 * error:.2g} % of its RMS (depth noise about "
-                       f"{noise * scale:.2g} in the depth's unit, sampled every {step:.3g} s), above "
-                       f"the {100 * TRUST_LIMIT:g} % at which B can be fitted")
+        reasons.append(f"its estimated error is {100 * error:.2g} % of its RMS (the depth scatters "
+                       f"about {noise * scale:.2g} in its unit about its local fit, noise or motion too "
+                       f"fast for the sampling every {step:.3g} s), above the {100 * TRUST_LIMIT:g} % at "
+                       "which B can be fitted")
     return RateEstimate(rate=rate * scale, half_width=h, step=step, noise=noise * scale, error=error,
                         trusted=not reasons, reason="; ".join(reasons), resampled=resampled)
 

@@ -159,8 +159,10 @@ def _follower_periods(sock, follower, kernel, params, setup, start, steps, peer_
                         late_since_held += 1
                 elif packet.type == wire.STOP:
                     stop_reason = "master stopped"
-                elif packet.type == wire.START:
-                    sock.send(wire.START_ACK, packet.seq, clock(), packet.payload[4:5])
+                elif packet.type == wire.START and packet.payload[4] == sock.nonce:
+                    # the master's start again (our acknowledgement lost): acknowledged with the
+                    # session's nonce; one without it is not this session's, and gets no echo
+                    sock.send(wire.START_ACK, packet.seq, clock(), [sock.nonce])
                 elif packet.type == wire.PING:
                     sock.send(wire.PONG, packet.seq, clock(), [packet.send_time, 0.0])
             row[:] = np.nan
