@@ -391,13 +391,28 @@ def test_monte_carlo_table_matches_direct_runs(client):
     K = np.array([r["lm"].stats["K"]["mean"] for r in direct])
     row = table.rows["lm"]["K"]
     assert row["runs"] == 4 and row["mean"] == pytest.approx(K.mean(), rel=1e-12)
-    assert row["range95"] == pytest.approx(np.percentile(K, [2.5, 97.5]), rel=1e-12)
+    # 4 runs are too few for a central 95 %: the spread is their smallest and largest
+    assert row["range95"] == pytest.approx([K.min(), K.max()], rel=1e-12) and row["range"] == "all 4"
     half = stats.t.ppf(0.975, 3) * K.std(ddof=1) / 2
     assert row["ci95"] == pytest.approx([K.mean() - half, K.mean() + half], rel=1e-12)
     mse = np.array([r["chebyshev_kf"].force_mse for r in direct])
     assert table.rows["chebyshev_kf"]["force_mse"]["mean"] == pytest.approx(mse.mean(), rel=1e-12)
     assert "K" not in table.rows["chebyshev_kf"] or table.rows["chebyshev_kf"]["K"]["runs"] == 0
-    assert "Table I over 4 seeds" in table.format()
+    assert "Table I over 4 seeds" in table.format() and "[min, max of runs]" in table.format()
+    converged = sum(bool(r["lm"].converged) for r in direct)
+    wilson = stats.binomtest(converged, 4).proportion_ci(0.95, method="wilson")
+    assert table.rows["lm"]["converged"]["ci95"] == pytest.approx([wilson.low, wilson.high])
+
+
+def test_the_spread_of_enough_runs_is_their_central_95_percent_and_a_fraction_stays_in_0_1():
+    from huntcrossley.sweep.table import RANGE_RUNS, _stats
+
+    x = np.random.default_rng(3).normal(size=RANGE_RUNS)
+    out = _stats(x)
+    assert out["range95"] == pytest.approx(np.percentile(x, [2.5, 97.5]), rel=1e-12)
+    assert out["range"] == "central 95 %"
+    every = _stats(np.ones(4), fraction=True)  # 4 of 4: the t interval was [1, 1]
+    assert 0.0 < every["ci95"][0] < 1.0 and every["ci95"][1] == pytest.approx(1.0)
 
 
 def test_a_materials_sweep_judges_the_battery_cases(tmp_path, client):

@@ -265,7 +265,8 @@ def teleop_study(quick=False):
 
 def monte_carlo_study(quick=False):
     """Section III over many seeds (a sweep on a local dask cluster): mean and spread of Table I,
-    and where the paper's single run falls against the central 95 % of ours."""
+    and where the paper's single run falls against the spread of ours (their central 95 %, or
+    with fewer runs than that shows, their smallest and largest: ``range95``)."""
     from huntcrossley.experiments.comparison import paper_row
     from huntcrossley.experiments.scenarios import COMPARISON
     from huntcrossley.sweep import monte_carlo_table

@@ -466,11 +466,17 @@ def exp_monte_carlo(out, quick):
 
     study = reproduction.monte_carlo_study(quick)
     setup, table, seeds = study.setup, study.runs["table"], len(study.numbers["seeds"])
-    ex = Experiment("monte_carlo", f"Section III over {seeds} seeds: Table I's mean and the central "
-                                   f"95 % of single runs ({setup.duration:g} s each, default noise)")
+    from huntcrossley.sweep.table import RANGE_RUNS
+
+    spread_of = ("the central 95 % of single runs" if seeds >= RANGE_RUNS else
+                 f"the smallest and largest of the {seeds} runs (too few for a central 95 %)")
+    ex = Experiment("monte_carlo", f"Section III over {seeds} seeds: Table I's mean and {spread_of} "
+                                   f"({setup.duration:g} s each, default noise)")
     ex.numbers = study.numbers
-    ex.columns = ("method", "runs converged", "K, B, n: mean [95 % of runs]",
-                  "force MSE (N^2): mean [95 % of runs]", "paper's force MSE (one run)",
+    which = "95 % of runs" if seeds >= RANGE_RUNS else f"min, max of {seeds} runs"
+    ours = "the central 95 % of our runs" if seeds >= RANGE_RUNS else f"all {seeds} of our runs"
+    ex.columns = ("method", "runs converged", f"K, B, n: mean [{which}]",
+                  f"force MSE (N^2): mean [{which}]", "paper's force MSE (one run)",
                   "the paper's run against ours")
 
     def spread(entry):
@@ -488,7 +494,7 @@ def exp_monte_carlo(out, quick):
                         and row["K"]["runs"] else "-", spread(row["force_mse"]),
                         theirs["force_mse"] if theirs else None,
                         "-" if where is None else
-                        f"its force MSE is {where} the central 95 % of our runs"])
+                        f"its force MSE is {where} {ours}"])
     paths = write_figures(table.dataset, out, prefix="monte_carlo_", formats=("png",))
     ex.figures += paths
     for path in paths:

@@ -27,8 +27,10 @@ class MonteCarloTable:
     rows : dict
         ``{method: {quantity: {"mean", "std", "ci95", "range95", "runs"}}}`` for the quantities
         K, B, n, force_mse, t_c, converged (the fraction of runs that converged); ``ci95`` is the
-        95 % confidence interval of the mean (Student t), ``range95`` the central 95 % of the
-        single runs (2.5 and 97.5 percentiles, interpolated); ``runs`` the runs with a value (a
+        95 % confidence interval of the mean (Student t; Wilson's for the converged fraction),
+        ``range95`` the central 95 % of the single runs (2.5 and 97.5 percentiles, interpolated;
+        with fewer than :data:`RANGE_RUNS` runs, their smallest and largest: ``range`` says
+        which); ``runs`` the runs with a value (a
         run that did not converge has no t_c; a Chebyshev method has no K, B, n).
     seeds : list of int
     dataset : xarray.Dataset
@@ -47,10 +49,12 @@ class MonteCarloTable:
         return {"seeds": list(self.seeds), "failed": self.failed, "methods": self.rows}
 
     def format(self):
-        """The table as text: mean and central 95 % of the runs for each method."""
-        head = (f"{'method':18s} {'conv.':>6s} {'K mean [95% of runs]':>27s} "
-                f"{'B mean [95% of runs]':>27s} {'n mean [95% of runs]':>27s} "
-                f"{'force MSE mean [95% of runs]':>34s}")
+        """The table as text: mean and central 95 % of the runs for each method (with fewer than
+        :data:`RANGE_RUNS` seeds, the smallest and largest run)."""
+        which = "95% of runs" if len(self.seeds) >= RANGE_RUNS else "min, max of runs"
+        head = (f"{'method':18s} {'conv.':>6s} {f'K mean [{which}]':>27s} "
+                f"{f'B mean [{which}]':>27s} {f'n mean [{which}]':>27s} "
+                f"{f'force MSE mean [{which}]':>34s}")
         lines = [f"Table I over {len(self.seeds)} seeds", head]
 
         def cell(entry, width, fmt):
@@ -68,21 +72,35 @@ class MonteCarloTable:
         return "\n".join(lines)
 
 
-def _stats(values):
-    """Mean, std, t interval of the mean and central 95 % of ``values`` (NaN left out)."""
+#: the fewest runs whose 2.5 and 97.5 percentiles lie within them (below, ``range95`` is the
+#: smallest and largest run: fewer runs cannot show a central 95 %)
+RANGE_RUNS = 40
+
+
+def _stats(values, fraction=False):
+    """Mean, std, 95 % interval of the mean (Student t; for a ``fraction`` of 0/1 values,
+    Wilson's score interval, within [0, 1]) and the central 95 % of ``values`` (NaN left out;
+    with fewer than :data:`RANGE_RUNS` runs their smallest and largest, ``"range"`` saying which)."""
     from scipy import stats
 
     x = np.asarray(values, dtype=float)
     x = x[np.isfinite(x)]
     n = int(x.size)
     if n == 0:
-        return {"mean": None, "std": None, "ci95": [None, None], "range95": [None, None], "runs": 0}
+        return {"mean": None, "std": None, "ci95": [None, None], "range95": [None, None], "runs": 0,
+                "range": None}
     mean = float(np.mean(x))
     std = float(np.std(x, ddof=1)) if n > 1 else 0.0
-    half = float(stats.t.ppf(0.975, n - 1) * std / math.sqrt(n)) if n > 1 else math.nan
-    lo, hi = np.quantile(x, [0.025, 0.975])
-    return {"mean": mean, "std": std, "ci95": [mean - half, mean + half],
-            "range95": [float(lo), float(hi)], "runs": n}
+    if fraction:
+        ci = stats.binomtest(int(round(x.sum())), n).proportion_ci(0.95, method="wilson")
+        interval = [float(ci.low), float(ci.high)]
+    else:
+        half = float(stats.t.ppf(0.975, n - 1) * std / math.sqrt(n)) if n > 1 else math.nan
+        interval = [mean - half, mean + half]
+    central = n >= RANGE_RUNS
+    lo, hi = np.quantile(x, [0.025, 0.975]) if central else (np.min(x), np.max(x))
+    return {"mean": mean, "std": std, "ci95": interval, "range95": [float(lo), float(hi)], "runs": n,
+            "range": "central 95 %" if central else f"all {n}"}
 
 
 def summarise_seeds(ds, dim="seed"):
@@ -111,7 +129,7 @@ def summarise_seeds(ds, dim="seed"):
     rows = {}
     for method in ds["method"].values:
         sub = ds.sel({"method": method})
-        rows[str(method)] = {name: _stats(sub[var].transpose(dim).values)
+        rows[str(method)] = {name: _stats(sub[var].transpose(dim).values, fraction=name == "converged")
                              for var, name in QUANTITIES.items() if var in sub}
     failed = int((ds["status"] != "ok").sum()) if "status" in ds else 0
     return MonteCarloTable(rows=rows, seeds=[int(s) for s in ds[dim].values], dataset=full,
