@@ -235,7 +235,8 @@ def teleop_study(quick=False):
     degraded_setup = TELEOP.with_(jitter=0.05, loss=0.05)
     degraded = study.runs["jitter_loss"] = simulate_teleop(degraded_setup, monitor=False)
     s["jitter_loss"] = degraded.summary()
-    s["jitter_loss"]["setting"] = {"jitter": degraded_setup.jitter, "loss": degraded_setup.loss}
+    s["jitter_loss"]["setting"] = {"jitter": degraded_setup.jitter, "loss": degraded_setup.loss,
+                                   "seed": degraded_setup.seed}
 
     names = ["guape"] + (list(QUICK_TELEOP) if quick else list(ESTIMATORS))
     study.runs["estimators"] = {name: simulate_teleop(TELEOP.with_(estimator=name), monitor=False)

@@ -287,8 +287,12 @@ def _provenance_table(prov):
             ("wall time", f"{prov['wall_s']:.1f} s, {prov['started']} to {prov['ended']} (UTC)")]
     cells = "".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(str(v))}</td></tr>"
                     for k, v in rows)
+    cite = (f"To cite it: the software as CITATION.cff in its repository gives it (huntcrossley "
+            f"{prov['huntcrossley']}, with the commit above), and the paper by its title (its copy "
+            "names no authors or venue); quote this report by its run id and the command line "
+            "above, which reproduce it.")
     return ("<details open><summary>What produced this report</summary>"
-            f"<table class='provenance'>{cells}</table></details>")
+            f"<table class='provenance'>{cells}</table><p>{html.escape(cite)}</p></details>")
 
 
 def write_report(experiments, out, *, quick=False, run_id=None, not_run=(), interrupted=None,

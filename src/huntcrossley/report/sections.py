@@ -105,7 +105,10 @@ def exp_comparison(out, quick):
         f"{setup.noise_velocity:g} m/s (seed {setup.seed}). Mean and variance are taken from the "
         "convergence time t_c to the end (the final quarter if the estimate did not converge); the "
         "force MSE over the second half, against the noise-free force (docs/estimators.md). "
-        "The paper's row sits beside ours.")
+        "Converged is the paper's test (the 1 s trailing average within 5 % of the reference "
+        "from t_c to the end); an estimator's own health, in the warnings above the table, judges "
+        "otherwise (how well the data excite it, its intervals) and may differ: an estimate can "
+        "settle on a record its health calls unexcited. The paper's row sits beside ours.")
     ex.columns = ("method", "converged (t_c s): ours / paper",
                   f"K ({units['K']}), mean (var): ours / paper",
                   f"B ({units['B']}), mean (var): ours / paper",
@@ -408,7 +411,9 @@ def exp_teleop(out, quick):
     jitter_ms, loss_pct = 1e3 * d["setting"]["jitter"], 100 * d["setting"]["loss"]
     ex.rows.append((f"force MSE after the hand-over, {jitter_ms:g} ms jitter, {loss_pct:g} % loss "
                     "(N^2)", d["force_mse"],
-                    None, f"hand-over at {_fmt(d['switch_time'])} s; lost {fwd['lost']} of "
+                    None, f"one draw of the channel (seed {d['setting']['seed']}; "
+                    "docs/teleoperation.md gives the spread over seeds); "
+                    f"hand-over at {_fmt(d['switch_time'])} s; lost {fwd['lost']} of "
                     f"{fwd['sent']} forward and {bwd['lost']} of {bwd['sent']} backward packets, "
                     f"{fwd['late_dropped']} and {bwd['late_dropped']} dropped as older than one held"))
     figure(figures.figure_teleop_channel(run, study.runs["jitter_loss"]), "teleop_channel", (
@@ -439,9 +444,10 @@ def exp_teleop(out, quick):
 
     step = s["material_step"]
     changing = study.runs["material_step"]
-    for label in changing:
+    for label, changed in changing.items():
         ex.rows.append((f"material {step['from_K']:g} -> {step['to_K']:g} N/m^n at "
-                        f"{step['time']:g} s, {label}: force MSE over the last 2 s (N^2)",
+                        f"{step['time']:g} s of a {changed.setup.duration:g} s run, {label}: force MSE "
+                        "over the last 2 s (N^2)",
                         s[f"material_step_{label}"]["force_mse_last_2s"], None,
                         "the HC law is the material's own model; its innovation test restarts it"
                         if label == "lm" else
