@@ -835,3 +835,17 @@ def test_every_estimators_health_is_remembered_until_its_state_changes(name):
     assert est._assessed() is first
     est.update(d[-1], dd[-1], f[-1])
     assert est._assessed() is not first
+
+
+def test_parameters_sharing_a_reason_are_named_once_with_it():
+    """The paper's EKF identifies none of K, B, n, for one reason: the health says it once
+    ("K, B, n not identified: ..."), not three times over."""
+    from huntcrossley.estimators import make
+
+    t = np.arange(0, 2, 1e-3)
+    d, dd = 0.1 + 0.05 * np.sin(2 * t), 0.1 * np.cos(2 * t)
+    est = make("ekf_paper")
+    est.run(d, dd, d**1.5 * (300.0 + 122.0 * dd))
+    assert est.health == "unexcited"
+    assert est.health_reason.count("not identified") == 1
+    assert est.health_reason.startswith("K, B, n not identified: ")

@@ -467,3 +467,11 @@ def test_the_calibration_section_counts_every_run(quick_run):
     wrong = sum(e["converged_wrong"] for e in numbers["table"].values() if e["identifies"])
     converged = sum(e["converged"] for e in numbers["table"].values() if e["identifies"])
     assert f"in {wrong} of {converged} converged runs" in page
+
+
+def test_round_off_is_shown_as_such_not_as_a_result():
+    from huntcrossley.report.sections import ROUND_OFF_MSE, _mse
+
+    assert _mse(1.3e-31) == "0 to round-off (1.3e-31: the model is exact on a noise-free record)"
+    assert _mse(0.0).startswith("0 to round-off")
+    assert _mse(7.7e-5) == 7.7e-5 and _mse(ROUND_OFF_MSE) == ROUND_OFF_MSE and _mse(None) is None

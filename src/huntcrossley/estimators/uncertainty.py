@@ -415,10 +415,9 @@ class Uncertain:
         got = [k for k in NAMES if identified[k]]
         missing = [k for k in NAMES if not identified[k]]
         if not got:
-            return "unexcited", "; ".join(f"{k} not identified: {reasons[k]}" for k in NAMES)
+            return "unexcited", _not_identified(NAMES, reasons)
         if missing:
-            return "partial", (", ".join(got) + " identified; " + "; ".join(
-                f"{k} not identified: {reasons[k]}" for k in missing))
+            return "partial", ", ".join(got) + " identified; " + _not_identified(missing, reasons)
         name = max(NAMES, key=rel.get)
         if rel[name] <= CONVERGED_WIDTH:
             return None, ""
@@ -443,3 +442,12 @@ INFLATION: dict = {}
 #: estimator's name (none elsewhere; none needed now: the joint Kalman filters take theirs from the
 #: data they used, ``kalman_common.JointKalman._hc_information``)
 PARAMETER_INFLATION: dict = {}
+
+
+def _not_identified(names, reasons):
+    """``"K not identified: why; B ..."``, the parameters that share a reason named once with it
+    (``"K, B, n not identified: why"``)."""
+    groups = {}
+    for name in names:
+        groups.setdefault(reasons[name], []).append(name)
+    return "; ".join(f"{', '.join(group)} not identified: {why}" for why, group in groups.items())

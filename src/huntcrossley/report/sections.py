@@ -57,6 +57,18 @@ def _fmt(value):
     return str(value)
 
 
+#: a force MSE below this (N^2: an RMS error of 1e-10 N, far below any force sensor) is round-off
+#: (an exact model on a noise-free record), shown as such rather than as a result
+ROUND_OFF_MSE = 1e-20
+
+
+def _mse(value):
+    """A force MSE as the report shows it: round-off said as such."""
+    if value is not None and 0.0 <= value < ROUND_OFF_MSE:
+        return f"0 to round-off ({float(value):.1e}: the model is exact on a noise-free record)"
+    return value
+
+
 def _mean_var(stats, digits):
     return f"{stats['mean']:.{digits}f} ({stats['var']:.3g})"
 
@@ -428,8 +440,8 @@ def exp_teleop(out, quick):
     rows = []
     for name in runs:
         e = s[f"estimator_{name}"]
-        rows.append([name, e["model_kind"], e["handover_start"], e["force_mse"],
-                     e["force_mse_last_2s"], e["transparency_rmse"], e["min_rendered_force"],
+        rows.append([name, e["model_kind"], e["handover_start"], _mse(e["force_mse"]),
+                     _mse(e["force_mse_last_2s"]), e["transparency_rmse"], e["min_rendered_force"],
                      "GuAPE (paper)" if name == "guape" else "baseline controller"])
     ex.tables.append((
         f"Estimators in the loop, {setup.rtt:g} s round trip (docs/teleoperation.md)",
@@ -448,7 +460,7 @@ def exp_teleop(out, quick):
         ex.rows.append((f"material {step['from_K']:g} -> {step['to_K']:g} N/m^n at "
                         f"{step['time']:g} s of a {changed.setup.duration:g} s run, {label}: force MSE "
                         "over the last 2 s (N^2)",
-                        s[f"material_step_{label}"]["force_mse_last_2s"], None,
+                        _mse(s[f"material_step_{label}"]["force_mse_last_2s"]), None,
                         "the HC law is the material's own model; its innovation test restarts it"
                         if label == "lm" else
                         "forgetting sets the memory, 1/sigma s: the change must be that far back"))
