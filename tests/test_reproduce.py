@@ -475,3 +475,17 @@ def test_round_off_is_shown_as_such_not_as_a_result():
     assert _mse(1.3e-31) == "0 to round-off (1.3e-31: the model is exact on a noise-free record)"
     assert _mse(0.0).startswith("0 to round-off")
     assert _mse(7.7e-5) == 7.7e-5 and _mse(ROUND_OFF_MSE) == ROUND_OFF_MSE and _mse(None) is None
+
+
+def test_the_reports_warnings_are_counted_on_the_console(monkeypatch, tmp_path, capsys):
+    from huntcrossley.cli import main
+    from huntcrossley.report import reproduce
+
+    def warns(out, quick):
+        return reproduce.Experiment("warns", "warns", warnings=["ekf: unexcited (why)", "lm: partial"])
+
+    monkeypatch.setattr(reproduce, "EXPERIMENTS", [("warns", "warns", warns)])
+    assert main(["reproduce", "--out", str(tmp_path)]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1] == (f"huntcrossley: warning: the report lists 2 warning(s), in warns (2): see "
+                       f"{tmp_path / 'report.html'}")

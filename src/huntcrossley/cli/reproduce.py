@@ -22,6 +22,11 @@ def cmd_reproduce(args):
         return 130
     print(Path(args.out) / "report.html")
     print(Path(args.out) / "results.json")
+    warned = [(e.key, len(e.warnings)) for e in done if e.warnings]
+    if warned:  # the report shows them; one line here, so that a run's console does not hide them
+        print(f"{PROG}: warning: the report lists {sum(n for _, n in warned)} warning(s), in "
+              + ", ".join(f"{key} ({n})" for key, n in warned)
+              + f": see {Path(args.out) / 'report.html'}", file=sys.stderr)
     failed = [e.key for e in done if e.error]
     if failed:
         print(f"{PROG}: error: experiment(s) failed: {', '.join(failed)} (see the report)",
