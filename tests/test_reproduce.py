@@ -35,6 +35,9 @@ def test_quick_run_writes_report_numbers_and_figures(quick_run):
     from huntcrossley._compile import NOTICE
 
     lines = proc.stderr.splitlines()
+    summary = [line for line in lines if line.startswith("huntcrossley: warning: the report lists")]
+    assert len(summary) <= 1 and (not summary or lines[-1] == summary[0])  # last, once
+    lines = [line for line in lines if line not in summary]
     assert lines.count(NOTICE) <= 1
     finished = [line for line in lines if line != NOTICE and not line.endswith("...")]
     assert [line.split("]")[0] for line in finished] == [f"[{i}/7" for i in range(1, 8)]

@@ -377,9 +377,17 @@ def exp_teleop(out, quick):
     setup, s = study.setup, study.numbers
     run, raw = study.runs["paper"], s["raw_rendering"]
     touch = "never" if s["first_contact"] is None else f"at {s['first_contact']:.2g} s"
-    ex = Experiment("teleop", f"Section VI: teleoperation, {setup.rtt:g} s round trip "
+    ex = Experiment("teleop", f"Sections V-VI: teleoperation, {setup.rtt:g} s round trip "
                               f"({setup.duration:g} s), and the testbed beyond the paper")
     ex.numbers = s
+    ex.intro = (
+        "Section V's master: a Smith predictor rendering the a-priori model until the follower's "
+        "estimate arrives, then blending to it with its sigmoid alpha, F = alpha F2 + (1 - alpha) "
+        "F1 (Fig. 4 is the paper's block diagram of this system, a drawing rather than a result: "
+        "not redrawn). "
+        "Section VI's simulation of it: the rows and figures below. Each run is one deterministic "
+        "simulation (no sensor noise, as the paper's); the jittered channel's is one draw of its "
+        "seed.")
 
     def figure(fig, stem, caption):
         path = figures.save(fig, out, stem)[0]
