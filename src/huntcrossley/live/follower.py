@@ -134,7 +134,7 @@ def _follower_periods(sock, follower, kernel, params, setup, start, steps, peer_
     row = np.full(len(SIGNALS), np.nan)
     back = np.empty(follower.packet_length)
     starts, ends = np.zeros(steps), np.zeros(steps)
-    delays, held, last_rx, late_since_held = [], -1, None, 0
+    delays, newest = [], process.Newest()
     stop_reason, done, fault = None, 0, None
     counts = sock.counts
     try:
@@ -151,12 +151,8 @@ def _follower_periods(sock, follower, kernel, params, setup, start, steps, peer_
                     counts.received += 1
                     rx += 1
                     delays.append((packet.seq, arrival - start - packet.send_time))
-                    if follower.receive(packet.vector()):
-                        held, last_rx, late_since_held = packet.seq, arrival, 0  # silence: none newer
-                    else:
-                        counts.late += 1
+                    if not newest.offer(follower.receive(packet.vector()), packet.seq, arrival, counts):
                         rx_late += 1
-                        late_since_held += 1
                 elif packet.type == wire.STOP:
                     stop_reason = "master stopped"
                 elif packet.type == wire.START and packet.payload[4] == sock.nonce:
@@ -179,13 +175,13 @@ def _follower_periods(sock, follower, kernel, params, setup, start, steps, peer_
             ended = clock()
             starts[k], ends[k] = began, ended
             miss = ended > start + (k + 1) * dt
-            writer.add([k, *row.tolist(), held, rx, rx_late, began - start, ended - start, miss, 0.0,
+            writer.add([k, *row.tolist(), newest.seq, rx, rx_late, began - start, ended - start, miss, 0.0,
                         *follower.model.tolist()])
             writer.maybe_flush(ended)
             done = k + 1
-            quiet = ended - (last_rx if last_rx is not None else start)
+            quiet = ended - (newest.arrival if newest.arrival is not None else start)
             if stop_reason is None and quiet > peer_timeout:
-                stop_reason = f"master silent for {quiet:.2f} s" + process.late_words(late_since_held, held)
+                stop_reason = f"master silent for {quiet:.2f} s" + newest.stale_words()
             if stop_reason is not None:
                 break
     except KeyboardInterrupt:

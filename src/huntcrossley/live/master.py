@@ -204,8 +204,7 @@ def _master_periods(sock, master, expect, kernel, params, operator, setup, start
     fwd = np.empty(4)
     starts, ends = np.zeros(steps), np.zeros(steps)
     delays, echoes = [], []
-    held, held_arrival, fade = -1, None, 0.0
-    late_since_held = 0
+    newest, fade = process.Newest(), 0.0
     stop_reason, done, fault, peak = None, 0, None, 0.0
     counts = sock.counts
     try:
@@ -227,16 +226,13 @@ def _master_periods(sock, master, expect, kernel, params, operator, setup, start
                     rx += 1
                     delays.append((packet.seq, run_arrival - packet.send_time))
                     echoes.append((packet.seq, packet.payload[0]))
-                    if master.receive(packet.vector()):  # silence: no newer model held
-                        held, held_arrival, late_since_held = packet.seq, run_arrival, 0
-                    else:
-                        counts.late += 1
+                    if not newest.offer(master.receive(packet.vector()), packet.seq, run_arrival,
+                                        counts):
                         rx_late += 1
-                        late_since_held += 1
                 elif packet.type == wire.STOP:
                     stop_reason = "follower stopped"
-            if held_arrival is not None:  # the silent-peer fade (module docstring)
-                target = min(max((t - held_arrival - HOLD) / FADE, 0.0), 1.0)
+            if newest.arrival is not None:  # the silent-peer fade (module docstring)
+                target = min(max((t - newest.arrival - HOLD) / FADE, 0.0), 1.0)
                 fade = target if target >= fade else max(target, fade - dt / FADE)
                 master.fade = fade
             row[:] = np.nan
@@ -253,13 +249,13 @@ def _master_periods(sock, master, expect, kernel, params, operator, setup, start
             ended = clock()
             starts[k], ends[k] = began, ended
             miss = ended > start + (k + 1) * dt
-            writer.add([k, *row.tolist(), held, rx, rx_late, began - start, ended - start, miss,
+            writer.add([k, *row.tolist(), newest.seq, rx, rx_late, began - start, ended - start, miss,
                         fade])
             writer.maybe_flush(ended)
             done = k + 1
-            quiet = t - (held_arrival if held_arrival is not None else 0.0)
+            quiet = t - (newest.arrival if newest.arrival is not None else 0.0)
             if stop_reason is None and quiet > peer_timeout:
-                stop_reason = f"follower silent for {quiet:.2f} s" + process.late_words(late_since_held, held)
+                stop_reason = f"follower silent for {quiet:.2f} s" + newest.stale_words()
                 if counts.last_problem:
                     stop_reason += (f" ({sum(counts.checks.values())} of its packets refused, the "
                                     f"last: {counts.last_problem})")

@@ -15,9 +15,9 @@ from huntcrossley.live import wire
 from huntcrossley.live.realtime import restore_scheduling, scheduling
 from huntcrossley.teleop.signals import SIGNALS
 
-__all__ = ["CONNECT_TIMEOUT", "FADE", "HOLD", "PINGS", "PeerError", "Socket", "claim", "environment",
-           "finishing", "follower_for", "freeze_heap", "late_words", "live_setup", "ms", "no_gc", "operator",
-           "quantile", "release", "warm"]
+__all__ = ["CONNECT_TIMEOUT", "FADE", "HOLD", "PINGS", "Newest", "PeerError", "Socket", "claim",
+           "environment", "finishing", "follower_for", "freeze_heap", "live_setup", "ms", "no_gc",
+           "operator", "quantile", "release", "warm"]
 
 #: seconds without a newer backward packet, beyond the held one's measured age, before the
 #: master's force starts to fade
@@ -208,10 +208,30 @@ def ms(v):
     return None if v is None else 1e3 * v
 
 
-def late_words(late, held):
-    """What a side's silence stop reason adds when packets did come, every one older than the
-    newest held (period ``held``): the peer was not silent, its packets were stale."""
-    if not late:
-        return ""
-    return (f" (nothing newer than period {held} arrived; {late} older packets did, dropped as "
-            "late)")
+class Newest:
+    """The newest data packet a side holds, its arrival (on the side's own clock) and how many
+    packets came since, every one older and dropped as late: what the silence timeout counts from
+    (docs/live.md, "Faults") and what its stop reason adds (:meth:`stale_words`)."""
+
+    __slots__ = ("arrival", "seq", "stale")
+
+    def __init__(self):
+        self.seq, self.arrival, self.stale = -1, None, 0
+
+    def offer(self, held, seq, arrival, counts):
+        """A packet of period ``seq`` the side ``held`` (newer than the one it held) or dropped as
+        late (counted in ``counts``); returns ``held``."""
+        if held:
+            self.seq, self.arrival, self.stale = seq, arrival, 0
+        else:
+            counts.late += 1
+            self.stale += 1
+        return held
+
+    def stale_words(self):
+        """What a silence stop reason adds when packets did come, every one older than the newest
+        held: the peer was not silent, its packets were stale ("" when none came)."""
+        if not self.stale:
+            return ""
+        return (f" (nothing newer than period {self.seq} arrived; {self.stale} older packets did, "
+                "dropped as late)")
