@@ -427,3 +427,18 @@ def test_ctrl_c_stops_the_live_run_and_writes_the_logs(tmp_path):
     assert 1000 <= len(rows) < 30000
     simulate_teleop  # noqa: B018  (the offline replay ran: live.json holds it)
     assert '"offline_force_mse"' in (tmp_path / "live.json").read_text()
+
+
+def test_a_master_that_clamped_its_force_says_so_on_a_completed_run(capsys):
+    from huntcrossley.cli.live import _live_exit
+
+    limit = {"force_limit": 8.0, "force_rate_limit": 2000.0, "max_abs_rendered_force": 8.0,
+             "force_limited": 980, "rate_limited": 0, "not_a_number": 2}
+    result = {"completed": True, "stop_reason": "duration reached", "render_limit": limit}
+    assert _live_exit(result, "the master") == 0
+    assert capsys.readouterr().err.splitlines() == [
+        "huntcrossley: warning: the master clamped its rendered force in 980 periods at the force "
+        "limit, 2 periods holding the last force for a NaN demand (8 N, 2000 N/s): the model it held "
+        "asked for more than the device renders"]
+    limit.update(force_limited=0, not_a_number=0)
+    assert _live_exit(result, "the master") == 0 and capsys.readouterr().err == ""

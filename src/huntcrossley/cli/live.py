@@ -66,8 +66,9 @@ def _live_exit(result, what):
 
 def _warn_refused(result, own):
     """One stderr line per side whose socket refused packets (malformed, or a field out of its
-    bounds): a peer that sends them is broken or hostile, which a completed run would hide.
-    ``own`` names the side whose counts ``result["packets"]`` are."""
+    bounds), and one where the master clamped its rendered force: a peer that sends such things
+    is broken or hostile, which a completed run would hide. ``own`` names the side whose counts
+    ``result["packets"]`` are."""
     sides = [(own, result.get("packets"))]
     if isinstance(result.get("follower"), dict):  # live: the follower's beside the master's
         sides.append(("the follower", result["follower"].get("packets")))
@@ -77,6 +78,15 @@ def _warn_refused(result, own):
             last = packets.get("last_refused")
             print(f"{PROG}: warning: {who} refused {packets['malformed']} packets ({why})"
                   + (f"; the last: {last}" if last else ""), file=sys.stderr)
+    limit = result.get("render_limit") or {}
+    clamped = [(limit.get(key) or 0, what) for key, what in (
+        ("force_limited", "at the force limit"), ("rate_limited", "by the rate limit"),
+        ("not_a_number", "holding the last force for a NaN demand"))]
+    if any(n for n, _ in clamped):  # the limits held, but the model asked for what no device gives
+        print(f"{PROG}: warning: the master clamped its rendered force in "
+              + ", ".join(f"{n} periods {what}" for n, what in clamped if n)
+              + f" ({limit['force_limit']:g} N, {limit['force_rate_limit']:g} N/s): the model it held "
+              "asked for more than the device renders", file=sys.stderr)
 
 
 def _format_live(result, setup, title):
