@@ -456,9 +456,8 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
                   [0.0, 0.0, 1.0]])[np.ix_(cols, cols)]
     ci95 = dict.fromkeys(("K", "B", "n"))
     try:
-        cov_s = s2 * np.linalg.inv(J.T @ J)
-        if fitted_d0:
-            cov_s = cov_s + contact_doubt(J, d0_column, contact, scales[0], dof, s2)
+        cov_s = (contact_doubt(J, d0_column, contact, scales[0], dof, s2) if fitted_d0
+                 else s2 * np.linalg.inv(J.T @ J))
         cov = T @ cov_s @ T.T
         half = stdtrit(dof, 0.975) * np.sqrt(np.maximum(np.diag(cov), 0.0))
     except np.linalg.LinAlgError:

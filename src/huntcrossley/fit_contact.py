@@ -150,17 +150,16 @@ def contact_point(d, dd, force, limit):
 
 
 def contact_doubt(J, column, contact, depth_scale, dof, s2):
-    """What a fitted contact point adds to the scaled K, B, n's covariance (module docstring):
-    ``g g^T var(c)``, ``g = -(J^T J)^-1 J^T j`` how the fit moves per unit of the scaled contact
-    point ``c = d0 / D`` (``j`` its column), ``var(c)`` from its profile interval (the linearised
-    one, from the samples in contact alone, is narrower than the contact's scatter: the profile
-    counts the samples out of contact too); the four parameters' linearised block where the
-    profile gave no interval."""
+    """The scaled K, B, n's covariance with a fitted contact point's doubt (module docstring of
+    :mod:`huntcrossley.fit`): ``s^2 (J^T J)^-1 + g g^T var(c)``, ``g = -(J^T J)^-1 J^T j`` how the
+    fit moves per unit of the scaled contact point ``c = d0 / D`` (``j`` its column), ``var(c)``
+    from its profile interval (the linearised one, from the samples in contact alone, is narrower
+    than the contact's scatter: the profile counts the samples out of contact too); the four
+    parameters' linearised block where the profile gave no interval."""
     ci = contact["ci95"]
     if ci is None:
         J4 = np.column_stack([J, column])
-        full = s2 * np.linalg.inv(J4.T @ J4)
-        return full[:-1, :-1] - s2 * np.linalg.inv(J.T @ J)
+        return (s2 * np.linalg.inv(J4.T @ J4))[:-1, :-1]
     g = -np.linalg.solve(J.T @ J, J.T @ column)
     var_c = ((ci[1] - ci[0]) / 2.0 / stdtrit(dof, 0.975) / depth_scale) ** 2
-    return np.outer(g, g) * var_c
+    return s2 * np.linalg.inv(J.T @ J) + np.outer(g, g) * var_c

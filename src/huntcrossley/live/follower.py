@@ -144,14 +144,16 @@ def _follower_periods(sock, follower, kernel, params, setup, start, steps, peer_
             rx = rx_late = 0
             for packet, arrival in sock.packets():
                 if packet.type == wire.FORWARD:
-                    problem = wire.forward_problem(packet, master_steps, dt, arrival - start)
+                    run_arrival = arrival - start
+                    problem = wire.forward_problem(packet, master_steps, dt, run_arrival)
                     if problem is not None:
                         counts.refuse("bounds", problem)
                         continue
                     counts.received += 1
                     rx += 1
-                    delays.append((packet.seq, arrival - start - packet.send_time))
-                    if not newest.offer(follower.receive(packet.vector()), packet.seq, arrival, counts):
+                    delays.append((packet.seq, run_arrival - packet.send_time))
+                    if not newest.offer(follower.receive(packet.vector()), packet.seq, run_arrival,
+                                        counts):
                         rx_late += 1
                 elif packet.type == wire.STOP:
                     stop_reason = "master stopped"
@@ -179,7 +181,7 @@ def _follower_periods(sock, follower, kernel, params, setup, start, steps, peer_
                         *follower.model.tolist()])
             writer.maybe_flush(ended)
             done = k + 1
-            quiet = ended - (newest.arrival if newest.arrival is not None else start)
+            quiet = ended - start - (newest.arrival if newest.arrival is not None else 0.0)
             if stop_reason is None and quiet > peer_timeout:
                 stop_reason = f"master silent for {quiet:.2f} s" + newest.stale_words()
             if stop_reason is not None:

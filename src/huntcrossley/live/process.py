@@ -209,7 +209,7 @@ def ms(v):
 
 
 class Newest:
-    """The newest data packet a side holds, its arrival (on the side's own clock) and how many
+    """The newest data packet a side holds, its arrival (the side's run time, s) and how many
     packets came since, every one older and dropped as late: what the silence timeout counts from
     (docs/live.md, "Faults") and what its stop reason adds (:meth:`stale_words`)."""
 

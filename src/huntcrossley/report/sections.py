@@ -489,18 +489,19 @@ def exp_monte_carlo(out, quick):
     """Section III over many seeds (a sweep on a local dask cluster): mean and spread of Table I."""
     from huntcrossley.experiments.comparison import paper_row
     from huntcrossley.sweep.plots import write_figures
+    from huntcrossley.sweep.table import RANGE_RUNS
 
     study = reproduction.monte_carlo_study(quick)
     setup, table, seeds = study.setup, study.runs["table"], len(study.numbers["seeds"])
-    from huntcrossley.sweep.table import RANGE_RUNS
-
-    spread_of = ("the central 95 % of single runs" if seeds >= RANGE_RUNS else
-                 f"the smallest and largest of the {seeds} runs (too few for a central 95 %)")
+    if seeds >= RANGE_RUNS:
+        spread_of, which, ours = ("the central 95 % of single runs", "95 % of runs",
+                                  "the central 95 % of our runs")
+    else:  # too few runs for a central 95 % (sweep.table): their smallest and largest
+        spread_of = f"the smallest and largest of the {seeds} runs (too few for a central 95 %)"
+        which, ours = f"min, max of {seeds} runs", f"all {seeds} of our runs"
     ex = Experiment("monte_carlo", f"Section III over {seeds} seeds: Table I's mean and {spread_of} "
                                    f"({setup.duration:g} s each, default noise)")
     ex.numbers = study.numbers
-    which = "95 % of runs" if seeds >= RANGE_RUNS else f"min, max of {seeds} runs"
-    ours = "the central 95 % of our runs" if seeds >= RANGE_RUNS else f"all {seeds} of our runs"
     ex.columns = ("method", "runs converged", f"K, B, n: mean [{which}]",
                   f"force MSE (N^2): mean [{which}]", "paper's force MSE (one run)",
                   "the paper's run against ours")
