@@ -24,8 +24,8 @@ APPLICATIONS = {"experiments", "report", "cli", "live", "sweep", "bench",
                 # the earlier layout's paths, kept (docs/architecture.md)
                 "scenarios", "comparison", "battery", "simulate", "figures", "reproduce"}
 LIBRARY = {"model", "estimators", "guape", "teleop", "io", "rate", "fit", "adequacy", "plant", "linalg",
-           "paper", "_compile", "_state", "_validate", "_files", "_json", "_lazy", "_settings", "_text",
-           "_progress",
+           "paper", "_compile", "_pipeline", "_state", "_validate", "_files", "_json", "_lazy", "_settings",
+           "_text", "_progress",
            "fit_checks", "fit_contact", "contact", "chebyshev", "aurora_dmc", "columns", "csvtext",
            "adequacy_events"}
 

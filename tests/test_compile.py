@@ -581,3 +581,105 @@ def test_a_first_run_is_told_from_the_cache_and_compiles_ahead_only_then(tmp_pat
                        timeout=600)
     assert r.returncode == 0, r.stderr
     assert probe() == ["False", "False"]
+
+
+CALLS_MODULE = """
+from numba import njit
+
+from huntcrossley._compile import loop, occasional
+
+
+@occasional
+def scaled(x, a):
+    for i in range(x.shape[0]):
+        x[i] *= a
+
+
+@loop
+def row_sum(row, work):
+    for i in range(row.shape[0]):
+        work[i] = row[i]
+    scaled(work, 2.0)
+    acc = 0.0
+    for i in range(work.shape[0]):
+        acc += work[i] * work[i]
+    return acc
+
+
+@loop
+def all_rows(a, work, out):
+    for k in range(a.shape[0]):
+        out[k] = row_sum(a[k], work)
+
+
+@njit(cache=True)
+def users(a, work, out):  # a numba function of a user's own, calling a kernel
+    all_rows(a, work, out)
+    return out.sum()
+"""
+
+CALLS_PROBE = """
+import importlib, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+import calls
+a, work, out = np.arange(12.0).reshape(3, 4), np.empty(4), np.empty(3)
+if sys.argv[2] == "foreign":  # the callee's cache entry written by numba's own pipeline
+    from numba import njit
+    foreign = njit(cache=True, nogil=True, error_model="numpy", _nrt=False)(calls.row_sum.py_func)
+    print(repr(float(foreign(a[0], work))))
+    sys.exit()
+for _ in range(2 if sys.argv[2] == "reload" else 1):
+    if sys.argv[2] == "users":
+        total = calls.users(a, work, out)
+    else:
+        calls.all_rows(a, work, out)
+        total = out.sum()
+    if not calls.row_sum.signatures:  # reloaded: its code is the first module's
+        print(repr(float(total)))
+        continue
+    callee = calls.row_sum.overloads[calls.row_sum.signatures[0]].fndesc.mangled_name
+    if calls.all_rows.signatures:  # not where a cached users() carries its code
+        module = calls.all_rows.overloads[calls.all_rows.signatures[0]].library._final_module
+        callee_defined = callee in {f.name for f in module.functions if not f.is_declaration}
+    print(repr(float(total)), callee, calls.all_rows.signatures and callee_defined)
+    if sys.argv[2] == "reload":
+        calls = importlib.reload(calls)  # its kernels again, under the same names
+"""
+
+
+def test_a_kernel_calls_a_cached_kernel_through_the_linker_in_this_process_and_the_next(tmp_path):
+    """A loop calling a cached loop (which calls an occasional function) does not carry the
+    callee's code (huntcrossley._pipeline, "Calls between cached kernels"); the next process
+    loads the caller first and its callee with it, or compiles the callee afresh if its cache
+    files are gone, under the same symbol, or loads one written under another symbol (by numba's
+    own pipeline); a user's own cached numba function calling the loop loads too; a module
+    reloaded in the same process still computes. The expected sum is the
+    closed form: each row doubled and squared, 4 * sum(k^2 for k < 12) = 2024."""
+    (tmp_path / "calls.py").write_text(CALLS_MODULE)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+
+    def probe(mode):
+        r = subprocess.run([sys.executable, "-c", CALLS_PROBE, str(tmp_path), mode],
+                           capture_output=True, text=True, env=env, timeout=600)
+        assert r.returncode == 0, r.stderr  # an unresolved symbol would abort the process
+        return [line.split() for line in r.stdout.splitlines()]
+
+    [[total, symbol, defined]] = probe("all_rows")  # compiled afresh
+    assert (float(total), defined) == (4.0 * sum(k * k for k in range(12)), "False")
+    assert probe("all_rows") == [[total, symbol, "False"]]  # loaded, the caller first
+    for cached in (tmp_path / "cache").rglob("calls.row_sum*"):
+        cached.unlink()
+    assert probe("all_rows") == [[total, symbol, "False"]]  # the callee compiled afresh
+    assert list((tmp_path / "cache").rglob("calls.row_sum*.nbi"))
+    assert probe("users")[0][:2] == [total, symbol]  # compiled afresh
+    for cached in [*(tmp_path / "cache").rglob("calls.row_sum*"),
+                   *(tmp_path / "cache").rglob("calls.all_rows*")]:
+        cached.unlink()
+    assert probe("users")[0][:2] == [total, symbol]  # loaded: the kernel it calls with it
+    assert [line[0] for line in probe("reload")] == [total, total]
+    for cached in (tmp_path / "cache").rglob("calls.row_sum*"):
+        cached.unlink()
+    assert probe("foreign") == [[repr(4.0 * sum(k * k for k in range(4)))]]
+    foreign = probe("all_rows")  # the caller calls the callee under the symbol it was compiled for
+    assert foreign[0][0] == total and foreign[0][1] != symbol

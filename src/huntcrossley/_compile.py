@@ -36,26 +36,13 @@ function the teleoperator offers for it):
 All three follow IEEE division (``error_model="numpy"``): a zero divisor gives inf or NaN, which
 the kernels' finiteness checks turn into a rejected sample rather than an exception.
 
-The inliner. All three compile through one ``pipeline_class`` (:data:`PIPELINE`): numba's own
-nopython pipeline with one pass swapped, the one that inlines ``inline="always"`` functions.
-numba's translates the callee afresh at every call site, then deep-copies that translation twice
-before splicing it in, block by block, and each block's copy copies the callee's whole scope again:
-the copies grow with the square of a helper's size, and they cost a quarter to a third of a
-first compile here. (numba issue 8989, https://github.com/numba/numba/issues/8989, reported inlining's copies
-dominating compile time; its redundant copy was removed, these two remain.) The translation is
-the call site's own, so the copies protect nothing; the swapped pass splices it in uncopied, as
-numba-cuda's open pull request 689 (https://github.com/NVIDIA/numba-cuda/pull/689) proposes. The
-kernels compute the same (``tests/test_compile.py`` compares one with numba's own pipeline); only
-the first compile is faster (``benchmarks/compile_time.py``). Only this package's kernels use it
-(a dispatcher pickled to another process comes back with numba's own). The pass is registered as
-``huntcrossley_inline_inlinables``, the name numba's debugging options and pass timings show.
-
-The pass, its worker and the pipeline's builder are numba's without public names. Their
-signatures are checked on import: where a numba release has them otherwise, the kernels compile
-with numba's own pipeline (slower to compile, the same kernels) and a warning says so, and
-``tests/test_compile.py`` fails on such a release so that it is noticed. Should a release hand
-the inliner a translation it has spliced before (a cache of callees' translations), that call
-site is inlined by numba's own copying path, with a warning.
+The compiler. All three compile through one ``pipeline_class`` (:data:`PIPELINE`, built by
+:mod:`huntcrossley._pipeline`): numba's own nopython pipeline with the pass that inlines
+``inline="always"`` functions swapped for one that splices each callee in without numba's copies of
+it, and the calls from one kernel to a cached loop or occasional function left to the JIT's linker
+rather than linking the callee's compiled code into every caller, which LLVM then optimised and
+emitted once per caller (``benchmarks/compile_time.py`` times the compile). Only this package's kernels
+use it (a dispatcher pickled to another process comes back with numba's own).
 
 The first run. A process that compiles a cached kernel (none of them in the disk cache yet, or the
 sources changed since) says so once on stderr, :data:`NOTICE`: compiling takes seconds per
@@ -103,7 +90,7 @@ from pathlib import Path
 from numba import njit
 from numba.core import event
 
-from huntcrossley import _progress
+from huntcrossley import _pipeline, _progress
 
 __all__ = ["cache_is_empty", "generate", "helper", "loop", "occasional", "refresh_cache", "sources_digest",
            "static_size", "take_turns", "warm_up"]
@@ -115,8 +102,8 @@ PACKAGE_DIR = Path(__file__).parent
 def _compiled_sources(package_dir):
     """The package's source files that hold compiled code (and so may be inlined elsewhere)."""
     return [p for p in sorted(package_dir.rglob("*.py"))
-            if b"huntcrossley._compile import" in p.read_bytes() or p.name in ("_compile.py",
-                                                                                "_state.py")]
+            if b"huntcrossley._compile import" in p.read_bytes()
+            or p.name in ("_compile.py", "_pipeline.py", "_state.py")]
 
 
 def _sources_digest(package_dir):
@@ -239,121 +226,11 @@ def _unliteral_option():
     return False
 
 
-#: the signatures of numba's private pieces the inliner relies on (module docstring)
-_INLINER_SIGNATURES = {
-    "InlineInlinables._do_work": "(self, state, work_list, block, i, expr, inline_worker)",
-    "InlineWorker.__init__": ("(self, typingctx=None, targetctx=None, locals=None, pipeline=None, "
-                              "flags=None, validator=<function callee_ir_validator>, "
-                              "typemap=None, calltypes=None)"),
-    "InlineWorker.inline_function": "(self, caller_ir, block, i, function, arg_typs=None)",
-    "InlineWorker.inline_ir": ("(self, caller_ir, block, i, callee_ir, callee_freevars, "
-                               "arg_typs=None)"),
-    "InlineWorker.run_untyped_passes": "(self, func, enable_ssa=False)",
-}
-
-
-def _signature(fn):
-    import inspect
-
-    return re.sub(r"<function (\w+) at 0x[0-9a-f]+>", r"<function \1>", str(inspect.signature(fn)))
-
-
-def _inliner_pipeline():
-    """The ``pipeline_class`` of every kernel: numba's nopython compiler with the pass that inlines
-    ``inline="always"`` functions swapped for one whose worker splices each callee in uncopied
-    (module docstring, "The inliner"; the class's ``worker`` is that worker's class). None, with a
-    warning, where this numba's inliner is not as expected."""
-    import weakref
-
-    try:
-        from numba.core import compiler
-        from numba.core.compiler_machinery import register_pass
-        from numba.core.inline_closurecall import InlineWorker
-        from numba.core.untyped_passes import InlineInlinables
-
-        pieces = {"InlineInlinables._do_work": InlineInlinables._do_work,
-                  **{f"InlineWorker.{k}": getattr(InlineWorker, k) for k in
-                     ("__init__", "inline_function", "inline_ir", "run_untyped_passes")}}
-        differ = [k for k, fn in pieces.items() if _signature(fn) != _INLINER_SIGNATURES[k]]
-        if differ:
-            raise LookupError(f"{', '.join(differ)} not as expected")
-    except Exception as exc:  # a numba release whose inliner is built otherwise
-        warnings.warn(f"huntcrossley: numba's inliner is not as expected ({exc}); the kernels "
-                      "compile with numba's own (a slower first compile, the same kernels)",
-                      stacklevel=2)
-        return None
-
-    handed = weakref.WeakSet()  # every translation spliced in uncopied, to tell one reused
-
-    def swapped(pm):
-        pm.passes = [(SplicingInliner if cls is InlineInlinables else cls, why)
-                     for cls, why in pm.passes]
-        pm._finalized = False
-        pm.finalize()
-        return pm
-
-    class SplicingWorker(InlineWorker):
-        """numba's inline worker, splicing each callee's fresh translation in uncopied."""
-
-        def __init__(self, *args, **kwargs):
-            super().__init__(*args, **kwargs)
-            # a callee's own helpers are inlined so too
-            self._compiler_pipeline = lambda state: swapped(
-                compiler.DefaultPassBuilder.define_untyped_pipeline(state))
-
-        def inline_function(self, caller_ir, block, i, function, arg_typs=None):
-            """numba's, less the copies: ``run_untyped_passes`` translates ``function`` afresh
-            for this call site, so no one else holds the blocks spliced in (the first item
-            returned is that translation, spliced, not an unmutated copy)."""
-            callee_ir = self.run_untyped_passes(function)
-            blocks = []  # those to splice uncopied: none of a translation used before
-            if callee_ir in handed:  # not fresh after all: numba's copying path
-                warnings.warn("huntcrossley: numba handed its inliner a translation used before; "
-                              "inlining it with numba's copies", stacklevel=2)
-            else:
-                handed.add(callee_ir)
-                blocks = list(callee_ir.blocks.values())
-            for b in blocks:  # copy.deepcopy asks the instance: each block copies as itself
-                b.__deepcopy__ = lambda memo, b=b: b
-            try:
-                return self.inline_ir(caller_ir, block, i, callee_ir,
-                                      function.__code__.co_freevars, arg_typs=arg_typs)
-            finally:
-                for b in blocks:
-                    b.__dict__.pop("__deepcopy__", None)
-
-    @register_pass(mutates_CFG=True, analysis_only=False)
-    class SplicingInliner(InlineInlinables):
-        """numba's ``InlineInlinables``, its call sites inlined by :class:`SplicingWorker`."""
-
-        _name = "huntcrossley_inline_inlinables"
-
-        def _do_work(self, state, work_list, block, i, expr, inline_worker):
-            worker = getattr(inline_worker, "splicing", None)
-            if worker is None:  # one per run of the pass, as numba's own worker
-                worker = inline_worker.splicing = SplicingWorker(
-                    inline_worker.typingctx, inline_worker.targetctx, inline_worker.locals,
-                    inline_worker.pipeline, inline_worker.flags, inline_worker.validator)
-            return super()._do_work(state, work_list, block, i, expr, worker)
-
-    class Compiler(compiler.CompilerBase):
-        """numba's compiler (``numba.core.compiler.Compiler``) with the splicing inliner."""
-
-        worker = SplicingWorker
-
-        def define_pipelines(self):
-            if self.state.flags.force_pyobject:  # numba's object mode, as numba's own compiler
-                return [compiler.DefaultPassBuilder.define_objectmode_pipeline(self.state)]
-            return [swapped(compiler.DefaultPassBuilder.define_nopython_pipeline(self.state))]
-
-    return Compiler
-
-
 CACHE = _start_cache()
 NO_REFCOUNT = _no_refcount_option()
 UNLITERAL = _unliteral_option()
 #: the compiler every kernel is compiled with (None: numba's own)
-PIPELINE = _inliner_pipeline()
+PIPELINE = _pipeline.build()
 _WITH_PIPELINE = {} if PIPELINE is None else {"pipeline_class": PIPELINE}
 
 #: the line a process prints once when it first compiles a cached kernel (module docstring); the
@@ -404,22 +281,24 @@ def take_turns(directory):
     _TURNS = None if directory is None else Path(directory)
 
 
-def _in_turn(dispatcher):
+def _in_turn(dispatcher, compiled=None):
     """``dispatcher.compile`` (numba's: it loads from the disk cache before it compiles) taken in
-    turn (:func:`take_turns`)."""
+    turn (:func:`take_turns`), and ``compiled(argtypes)`` told of each specialisation it compiled
+    or loaded (:func:`huntcrossley._pipeline.register`)."""
+    from numba.core import sigutils
+
     try:
         import fcntl
 
-        from numba.core import sigutils
         from numba.core.compiler_lock import global_compiler_lock
     except ImportError:
-        return
+        fcntl = None
     compile_now = dispatcher.compile
     key = hashlib.sha256(f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__qualname__}".encode())
     name = key.hexdigest()[:24] + ".lock"
 
-    def compile(sig):
-        if _TURNS is None or tuple(sigutils.normalize_signature(sig)[0]) in dispatcher.overloads:
+    def in_turn(sig, argtypes):
+        if _TURNS is None or fcntl is None or argtypes in dispatcher.overloads:
             return compile_now(sig)
         with global_compiler_lock:
             lock = None
@@ -435,13 +314,22 @@ def _in_turn(dispatcher):
             finally:
                 lock.close()  # releases the lock
 
+    def compile(sig):
+        argtypes = tuple(sigutils.normalize_signature(sig)[0])
+        entry = in_turn(sig, argtypes)
+        if compiled is not None:
+            compiled(argtypes)
+        return entry
+
     dispatcher.compile = compile
 
 
 def _cached(dispatcher):
     if CACHE:
         _CACHED.add(id(dispatcher))
-        _in_turn(dispatcher)
+        # the module a generated kernel belongs to (generate), else its own
+        module = dispatcher.py_func.__globals__.get("__kernel_module__", dispatcher.py_func.__module__)
+        _in_turn(dispatcher, None if PIPELINE is None else _pipeline.register(dispatcher, module))
     return dispatcher
 
 
@@ -534,7 +422,7 @@ def generate(template, namespace, compilers, *, module, name):
         tag = f"{tag}_{sources_digest()[:12]}"
     # a cached kernel's environment is rebuilt by importing its module by this name: one that is
     # always importable (a method's own module may not be, by name)
-    globals_ = dict(namespace, __name__=__name__)
+    globals_ = dict(namespace, __name__=__name__, __kernel_module__=module)
     exec(compile(template.format(tag=tag), source if cached else f"<{name} loops>", "exec"), globals_)
     made = {}
     for key, make in compilers:

@@ -1,0 +1,273 @@
+"""The compiler every kernel is compiled with (:data:`huntcrossley._compile.PIPELINE`): numba's
+nopython pipeline with two changes, both for a first compile's sake; the kernels compute the same.
+
+The inliner. numba's pass that inlines ``inline="always"`` functions translates the callee afresh
+at every call site, then deep-copies that translation twice before splicing it in, block by block,
+and each block's copy copies the callee's whole scope again: the copies grow with the square of a
+helper's size, and they cost a quarter to a third of a first compile here. (numba issue 8989,
+https://github.com/numba/numba/issues/8989, reported inlining's copies dominating compile time; its
+redundant copy was removed, these two remain.) The translation is the call site's own, so the
+copies protect nothing; the swapped pass splices it in uncopied, as numba-cuda's open pull request
+689 (https://github.com/NVIDIA/numba-cuda/pull/689) proposes. ``tests/test_compile.py`` compares a
+kernel with numba's own pipeline; ``benchmarks/compile_time.py`` times the first compile. The pass
+is registered as ``huntcrossley_inline_inlinables``, the name numba's debugging options and pass
+timings show.
+
+Calls between cached kernels. numba links a callee's whole compiled module into every caller
+(``CPUCodeLibrary.add_linking_library``), so that LLVM may inline it, and then optimises the
+caller's module and turns it into machine code with all of it, the callee's own callees included:
+a record's loop that calls its one-sample loop, which calls the estimator's start, had LLVM
+optimise and emit the start three times, and most of what LLVM optimised in a first
+``huntcrossley reproduce`` was such copies. Here a kernel's call to a cached kernel (a
+:func:`~huntcrossley._compile.loop` or :func:`~huntcrossley._compile.occasional` with a disk cache;
+helpers are inlined, never called) is left to the JIT's linker: numba compiles (or loads) the
+callee to type the call, so it is in this process's JIT already, and the caller's code calls its
+symbol. Two things make that hold in the next process, which loads the caller from the disk cache:
+
+- the caller's cache entry carries a step numba runs before it loads a cached kernel
+  (``reload_init``), one per callee, that loads or compiles the callee first
+  (:class:`LoadCallee`);
+- a cached kernel's symbol is the same in every process: numba names a kernel with a count of the
+  functions this process compiled (``FunctionIdentity.unique_id``), here replaced by a digest of
+  the kernel's module and name (:func:`stable_uid`), so that a callee compiled afresh (its cache
+  entry gone, or written by another process) defines the symbol its callers' code calls.
+
+What that gives up: LLVM can no longer inline a called loop or occasional function into its
+caller. Neither is meant to be inlined (a loop calls another once per sample at most, an occasional
+function runs now and then); ``huntcrossley bench``'s batch rows time the record loops that call
+them. A numba function of a user's own that calls a kernel links it as numba does, and inherits the
+steps that load the kernel's callees.
+
+The pieces used are numba's without public names: the pass, its worker and the pipeline's builder
+(their signatures checked on import, :data:`SIGNATURES`), the compiler state's ``func_id``,
+``library`` and a library's ``add_linking_library`` and ``_reload_init``. Where the signatures are
+otherwise, :func:`build` returns None and the kernels compile with numba's own pipeline (slower
+to compile, the same kernels), with a warning; ``tests/test_compile.py`` fails on such a release so
+that it is noticed. Should a release hand the inliner a translation it has spliced before (a cache
+of callees' translations), that call site is inlined by numba's own copying path, with a warning.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import importlib
+import re
+import warnings
+import weakref
+
+__all__ = ["LoadCallee", "build", "register", "stable_uid"]
+
+#: the signatures of numba's private pieces the inliner relies on (module docstring)
+SIGNATURES = {
+    "InlineInlinables._do_work": "(self, state, work_list, block, i, expr, inline_worker)",
+    "InlineWorker.__init__": ("(self, typingctx=None, targetctx=None, locals=None, pipeline=None, "
+                              "flags=None, validator=<function callee_ir_validator>, "
+                              "typemap=None, calltypes=None)"),
+    "InlineWorker.inline_function": "(self, caller_ir, block, i, function, arg_typs=None)",
+    "InlineWorker.inline_ir": ("(self, caller_ir, block, i, callee_ir, callee_freevars, "
+                               "arg_typs=None)"),
+    "InlineWorker.run_untyped_passes": "(self, func, enable_ssa=False)",
+}
+
+
+def _signature(fn):
+    import inspect
+
+    return re.sub(r"<function (\w+) at 0x[0-9a-f]+>", r"<function \1>", str(inspect.signature(fn)))
+
+
+def build():
+    """The ``pipeline_class`` of every kernel: numba's nopython compiler with the pass that inlines
+    ``inline="always"`` functions swapped for one whose worker splices each callee in uncopied
+    (module docstring, "The inliner"; the class's ``worker`` is that worker's class), and the
+    calls to cached kernels left to the JIT's linker ("Calls between cached kernels"). None, with
+    a warning, where this numba's inliner is not as expected."""
+    try:
+        from numba.core import compiler
+        from numba.core.compiler_machinery import register_pass
+        from numba.core.inline_closurecall import InlineWorker
+        from numba.core.untyped_passes import InlineInlinables
+
+        pieces = {"InlineInlinables._do_work": InlineInlinables._do_work,
+                  **{f"InlineWorker.{k}": getattr(InlineWorker, k) for k in
+                     ("__init__", "inline_function", "inline_ir", "run_untyped_passes")}}
+        differ = [k for k, fn in pieces.items() if _signature(fn) != SIGNATURES[k]]
+        if differ:
+            raise LookupError(f"{', '.join(differ)} not as expected")
+    except Exception as exc:  # a numba release whose inliner is built otherwise
+        warnings.warn(f"huntcrossley: numba's inliner is not as expected ({exc}); the kernels "
+                      "compile with numba's own (a slower first compile, the same kernels)",
+                      stacklevel=2)
+        return None
+
+    handed = weakref.WeakSet()  # every translation spliced in uncopied, to tell one reused
+
+    def swapped(pm):
+        pm.passes = [(SplicingInliner if cls is InlineInlinables else cls, why)
+                     for cls, why in pm.passes]
+        pm._finalized = False
+        pm.finalize()
+        return pm
+
+    class SplicingWorker(InlineWorker):
+        """numba's inline worker, splicing each callee's fresh translation in uncopied."""
+
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            # a callee's own helpers are inlined so too
+            self._compiler_pipeline = lambda state: swapped(
+                compiler.DefaultPassBuilder.define_untyped_pipeline(state))
+
+        def inline_function(self, caller_ir, block, i, function, arg_typs=None):
+            """numba's, less the copies: ``run_untyped_passes`` translates ``function`` afresh
+            for this call site, so no one else holds the blocks spliced in (the first item
+            returned is that translation, spliced, not an unmutated copy)."""
+            callee_ir = self.run_untyped_passes(function)
+            blocks = []  # those to splice uncopied: none of a translation used before
+            if callee_ir in handed:  # not fresh after all: numba's copying path
+                warnings.warn("huntcrossley: numba handed its inliner a translation used before; "
+                              "inlining it with numba's copies", stacklevel=2)
+            else:
+                handed.add(callee_ir)
+                blocks = list(callee_ir.blocks.values())
+            for b in blocks:  # copy.deepcopy asks the instance: each block copies as itself
+                b.__deepcopy__ = lambda memo, b=b: b
+            try:
+                return self.inline_ir(caller_ir, block, i, callee_ir,
+                                      function.__code__.co_freevars, arg_typs=arg_typs)
+            finally:
+                for b in blocks:
+                    b.__dict__.pop("__deepcopy__", None)
+
+    @register_pass(mutates_CFG=True, analysis_only=False)
+    class SplicingInliner(InlineInlinables):
+        """numba's ``InlineInlinables``, its call sites inlined by :class:`SplicingWorker`."""
+
+        _name = "huntcrossley_inline_inlinables"
+
+        def _do_work(self, state, work_list, block, i, expr, inline_worker):
+            worker = getattr(inline_worker, "splicing", None)
+            if worker is None:  # one per run of the pass, as numba's own worker
+                worker = inline_worker.splicing = SplicingWorker(
+                    inline_worker.typingctx, inline_worker.targetctx, inline_worker.locals,
+                    inline_worker.pipeline, inline_worker.flags, inline_worker.validator)
+            return super()._do_work(state, work_list, block, i, expr, worker)
+
+    class Compiler(compiler.CompilerBase):
+        """numba's compiler (``numba.core.compiler.Compiler``) with the splicing inliner, calling
+        cached kernels through the JIT's linker."""
+
+        worker = SplicingWorker
+
+        def define_pipelines(self):
+            if self.state.flags.force_pyobject:  # numba's object mode, as numba's own compiler
+                return [compiler.DefaultPassBuilder.define_objectmode_pipeline(self.state)]
+            _prepare(self.state)
+            return [swapped(compiler.DefaultPassBuilder.define_nopython_pipeline(self.state))]
+
+    return Compiler
+
+
+#: every cached kernel of this process by (its module, its qualified name)
+_KERNELS = {}
+#: the stable uid of each cached kernel's Python function (:func:`stable_uid`)
+_UIDS = {}
+#: a compiled library of a cached kernel -> the step that loads it (:class:`LoadCallee`)
+_CALLEES = weakref.WeakKeyDictionary()
+
+
+def stable_uid(module, qualname):
+    """The number in a cached kernel's symbol (module docstring): a digest of its module and name,
+    the same in every process, where numba counts the functions this process compiled."""
+    return int(hashlib.sha256(f"{module}:{qualname}".encode()).hexdigest()[:15], 16)
+
+
+@dataclasses.dataclass(frozen=True)
+class LoadCallee:
+    """The step a caller's cache entry runs before the caller is loaded (numba's ``reload_init``):
+    load or compile one callee, a cached kernel, into this process (module docstring).
+
+    Attributes
+    ----------
+    module : str
+        The module that defines the callee (imported if this process has not yet).
+    qualname : str
+        The callee's qualified name.
+    argtypes : tuple
+        The numba types the caller calls it with.
+    symbol : str
+        The callee's symbol the caller's code calls. Should the callee's cache entry have been
+        written under another (by numba's own pipeline: a kernel pickled to another process comes
+        back with it), that symbol is made a name of the callee's code, where the JIT would leave
+        the call unresolved.
+    """
+
+    module: str
+    qualname: str
+    argtypes: tuple
+    symbol: str
+
+    def __call__(self):
+        import llvmlite.binding as ll
+
+        dispatcher = _KERNELS.get((self.module, self.qualname))
+        if dispatcher is None:
+            importlib.import_module(self.module)
+            dispatcher = _KERNELS.get((self.module, self.qualname))
+        if dispatcher is None:  # without it, the JIT could not resolve the caller's call
+            raise RuntimeError(f"huntcrossley: a cached kernel calls {self.module}.{self.qualname}, "
+                               "which this process does not define; delete the numba cache files")
+        dispatcher.compile(self.argtypes)
+        found = dispatcher.overloads[self.argtypes]
+        if found.fndesc.mangled_name != self.symbol:
+            ll.add_symbol(self.symbol, found.library.get_pointer_to_function(found.fndesc.mangled_name))
+
+
+def register(dispatcher, module):
+    """Have the kernels call the cached kernel ``dispatcher`` (defined in ``module``) through the
+    JIT's linker, under a symbol that is the same in every process (module docstring).
+
+    Returns the function its compile calls after compiling or loading a specialisation,
+    ``compiled(argtypes)``; None where this process has a cached kernel of that name already (a
+    module reloaded): the second is linked as numba links.
+    """
+    key = (module, dispatcher.py_func.__qualname__)
+    if key in _KERNELS:
+        return None
+    _KERNELS[key] = dispatcher
+    _UIDS[dispatcher.py_func] = stable_uid(*key)
+
+    def compiled(argtypes):
+        found = dispatcher.overloads.get(tuple(argtypes))
+        if found is not None:
+            _CALLEES[found.library] = LoadCallee(*key, tuple(argtypes), found.fndesc.mangled_name)
+            # a library loaded from the cache starts without its steps: a user's function that
+            # links it inherits them from the library, as from one compiled in this process
+            found.library._reload_init.update(found.reload_init or ())
+
+    return compiled
+
+
+def _prepare(state):
+    """Before a kernel's passes run: its stable uid, if it is a cached kernel, and its code
+    library's calls to cached kernels left to the JIT's linker (module docstring)."""
+    uid = _UIDS.get(state.func_id.func)
+    if uid is not None:
+        state.func_id.unique_id = uid
+        state.func_id.unique_name = f"{state.func_id.func_qualname}${uid}"
+    if state.library is None:  # as numba's lowering would create it
+        state.library = state.targetctx.codegen().create_library(state.func_id.func_qualname)
+        state.library.enable_object_caching()
+    library = state.library
+    link = library.add_linking_library
+
+    def add_linking_library(callee):
+        load = _CALLEES.get(callee)
+        if load is None:  # numba's own code, or a kernel without a disk cache: linked
+            return link(callee)
+        callee._ensure_finalized()  # in this process's JIT, where the call resolves
+        library._reload_init.add(load)
+        return None
+
+    library.add_linking_library = add_linking_library
