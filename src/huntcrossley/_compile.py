@@ -235,9 +235,9 @@ _WITH_PIPELINE = {} if PIPELINE is None else {"pipeline_class": PIPELINE}
 
 #: the line a process prints once when it first compiles a cached kernel (module docstring); the
 #: times are benchmarks/compile_time.py's on two cores
-NOTICE = ("huntcrossley: compiling the kernels on first use (tens of seconds per estimator, "
-          "one to two minutes for all of `huntcrossley reproduce`, on 2 cores); later runs load "
-          "them from the disk cache")
+NOTICE = ("huntcrossley: compiling the kernels on first use (up to about 20 seconds per estimator, "
+          "a minute or so for all of `huntcrossley reproduce`, on 2 cores); later runs load them "
+          "from the disk cache")
 
 
 class _FirstCompile(event.Listener):

@@ -251,7 +251,7 @@ def guape_step(s, g, x0, x1, r, monitor, p):
     return True
 
 
-@loop
+@loop(release_gil=False)  # GuAPE.step calls it once per period from Python
 def guape_buffer_step(buf, size, x0, x1, r, monitor):
     """One control period of GuAPE (:func:`guape_step`) on its state buffer ``buf`` (a
     :data:`GUAPE_STATE`), with ``size = static_size(p)``: the compiled step :class:`GuAPE` and the
