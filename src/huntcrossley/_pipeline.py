@@ -38,9 +38,10 @@ function runs now and then); ``huntcrossley bench``'s batch rows time the record
 them. A numba function of a user's own that calls a kernel links it as numba does, and inherits the
 steps that load the kernel's callees.
 
-The pieces used are numba's without public names: the pass, its worker and the pipeline's builder
-(their signatures checked on import, :data:`SIGNATURES`), the compiler state's ``func_id``,
-``library`` and a library's ``add_linking_library`` and ``_reload_init``. Where the signatures are
+The pieces used are numba's without public names: the pass, its worker and the pipeline's builder,
+the cache's reload steps and a code library's linking hook (their signatures checked on import,
+:data:`SIGNATURES`), the compiler state's ``func_id`` and ``library``, and a library's
+``_reload_init`` (without it, a kernel links its callees as numba does). Where the signatures are
 otherwise, :func:`build` returns None and the kernels compile with numba's own pipeline (slower
 to compile, the same kernels), with a warning; ``tests/test_compile.py`` fails on such a release so
 that it is noticed. Should a release hand the inliner a translation it has spliced before (a cache
@@ -68,6 +69,10 @@ SIGNATURES = {
     "InlineWorker.inline_ir": ("(self, caller_ir, block, i, callee_ir, callee_freevars, "
                                "arg_typs=None)"),
     "InlineWorker.run_untyped_passes": "(self, func, enable_ssa=False)",
+    # what a call through the JIT's linker relies on: the cache's reload steps, the linking hook
+    "CompileResult._rebuild": ("(target_context, libdata, fndesc, env, signature, objectmode, "
+                               "lifted, typeann, reload_init, referenced_envs)"),
+    "CPUCodeLibrary.add_linking_library": "(self, library)",
 }
 
 
@@ -85,13 +90,16 @@ def build():
     a warning, where this numba's inliner is not as expected."""
     try:
         from numba.core import compiler
+        from numba.core.codegen import CPUCodeLibrary
         from numba.core.compiler_machinery import register_pass
         from numba.core.inline_closurecall import InlineWorker
         from numba.core.untyped_passes import InlineInlinables
 
         pieces = {"InlineInlinables._do_work": InlineInlinables._do_work,
                   **{f"InlineWorker.{k}": getattr(InlineWorker, k) for k in
-                     ("__init__", "inline_function", "inline_ir", "run_untyped_passes")}}
+                     ("__init__", "inline_function", "inline_ir", "run_untyped_passes")},
+                  "CompileResult._rebuild": compiler.CompileResult._rebuild,
+                  "CPUCodeLibrary.add_linking_library": CPUCodeLibrary.add_linking_library}
         differ = [k for k, fn in pieces.items() if _signature(fn) != SIGNATURES[k]]
         if differ:
             raise LookupError(f"{', '.join(differ)} not as expected")
@@ -221,7 +229,11 @@ class LoadCallee:
         dispatcher.compile(self.argtypes)
         found = dispatcher.overloads[self.argtypes]
         if found.fndesc.mangled_name != self.symbol:
-            ll.add_symbol(self.symbol, found.library.get_pointer_to_function(found.fndesc.mangled_name))
+            address = found.library.get_pointer_to_function(found.fndesc.mangled_name)
+            if not address:  # a call to nowhere would crash the process
+                raise RuntimeError(f"huntcrossley: the cached {self.module}.{self.qualname} defines "
+                                   "no code to call; delete the numba cache files")
+            ll.add_symbol(self.symbol, address)
 
 
 def register(dispatcher, module):
@@ -260,6 +272,8 @@ def _prepare(state):
         state.library = state.targetctx.codegen().create_library(state.func_id.func_qualname)
         state.library.enable_object_caching()
     library = state.library
+    if not isinstance(getattr(library, "_reload_init", None), set):  # not numba's library as known
+        return
     link = library.add_linking_library
 
     def add_linking_library(callee):
