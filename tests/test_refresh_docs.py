@@ -66,7 +66,9 @@ SETTINGS = {"docs/battery.md": {"3.8e5"},  # the opensim-like material's K
             # the RLS forgetting; an interval's level; "converged"'s relative width
             "docs/estimators.md": {"0.999", "99.9", "10"},
             "docs/paper-notes.md": {"0.999"},  # Quad Poly's forgetting
-            "docs/sweeps.md": {"97.5"}}  # a percentile
+            "docs/sweeps.md": {"97.5"},  # a percentile
+            # the paper's basis range over its peak depth (teleop/scale.py: L_paper / d_paper)
+            "docs/teleoperation.md": {"2.15"}}
 #: a decimal number with two or more significant digits, not part of a longer token (a version,
 #: an address, a file name, scientific notation, a hyphenated name): negative ones and the upper
 #: ends of ranges (``1.30-1.31``) too
