@@ -629,6 +629,8 @@ if sys.argv[2] == "foreign":  # the callee's cache entry written by numba's own 
     foreign = njit(cache=True, nogil=True, error_model="numpy", _nrt=False)(calls.row_sum.py_func)
     print(repr(float(foreign(a[0], work))))
     sys.exit()
+if sys.argv[2] == "reload_first":  # the module's second kernels compile and load, not the first
+    calls = importlib.reload(calls)
 for _ in range(2 if sys.argv[2] == "reload" else 1):
     if sys.argv[2] == "users":
         total = calls.users(a, work, out)
@@ -639,10 +641,14 @@ for _ in range(2 if sys.argv[2] == "reload" else 1):
         print(repr(float(total)))
         continue
     callee = calls.row_sum.overloads[calls.row_sum.signatures[0]].fndesc.mangled_name
+    called = "-"  # how the caller's code holds the callee: "declared" (a call through the linker)
     if calls.all_rows.signatures:  # not where a cached users() carries its code
-        module = calls.all_rows.overloads[calls.all_rows.signatures[0]].library._final_module
-        callee_defined = callee in {f.name for f in module.functions if not f.is_declaration}
-    print(repr(float(total)), callee, calls.all_rows.signatures and callee_defined)
+        caller = calls.all_rows.overloads[calls.all_rows.signatures[0]]
+        held = {f.name: f.is_declaration for f in caller.library._final_module.functions}
+        steps = any(type(step).__name__ == "LoadCallee" for step in caller.reload_init)
+        called = ("declared" if held.get(callee) else "defined" if callee in held else "none") + (
+            "+step" if steps else "")
+    print(repr(float(total)), callee, called)
     if sys.argv[2] == "reload":
         calls = importlib.reload(calls)  # its kernels again, under the same names
 """
@@ -665,12 +671,13 @@ def test_a_kernel_calls_a_cached_kernel_through_the_linker_in_this_process_and_t
         assert r.returncode == 0, r.stderr  # an unresolved symbol would abort the process
         return [line.split() for line in r.stdout.splitlines()]
 
-    [[total, symbol, defined]] = probe("all_rows")  # compiled afresh
-    assert (float(total), defined) == (4.0 * sum(k * k for k in range(12)), "False")
-    assert probe("all_rows") == [[total, symbol, "False"]]  # loaded, the caller first
+    [[total, symbol, called]] = probe("all_rows")  # compiled afresh
+    assert (float(total), called) == (4.0 * sum(k * k for k in range(12)), "declared+step")
+    # loaded, the caller first (a loaded library shows no code of its own: numba keeps none)
+    assert probe("all_rows") == [[total, symbol, "none+step"]]
     for cached in (tmp_path / "cache").rglob("calls.row_sum*"):
         cached.unlink()
-    assert probe("all_rows") == [[total, symbol, "False"]]  # the callee compiled afresh
+    assert probe("all_rows") == [[total, symbol, "none+step"]]  # the callee compiled afresh
     assert list((tmp_path / "cache").rglob("calls.row_sum*.nbi"))
     assert probe("users")[0][:2] == [total, symbol]  # compiled afresh
     for cached in [*(tmp_path / "cache").rglob("calls.row_sum*"),
@@ -683,3 +690,7 @@ def test_a_kernel_calls_a_cached_kernel_through_the_linker_in_this_process_and_t
     assert probe("foreign") == [[repr(4.0 * sum(k * k for k in range(4)))]]
     foreign = probe("all_rows")  # the caller calls the callee under the symbol it was compiled for
     assert foreign[0][0] == total and foreign[0][1] != symbol
+    for cached in (tmp_path / "cache").rglob("calls.all_rows*"):
+        cached.unlink()
+    assert probe("reload_first")[0][0] == total  # the caller compiled by the module's second kernels
+    assert probe("all_rows")[0][0] == total  # and loaded with what it calls

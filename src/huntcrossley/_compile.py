@@ -281,16 +281,22 @@ def take_turns(directory):
     _TURNS = None if directory is None else Path(directory)
 
 
-def _in_turn(dispatcher, compiled=None):
+def _in_turn(dispatcher, registered=None):
     """``dispatcher.compile`` (numba's: it loads from the disk cache before it compiles) taken in
-    turn (:func:`take_turns`), and ``compiled(argtypes)`` told of each specialisation it compiled
-    or loaded (:func:`huntcrossley._pipeline.register`)."""
+    turn (:func:`take_turns`), inside ``registered.compiling()`` and followed by
+    ``registered.compiled(argtypes)`` (:func:`huntcrossley._pipeline.register`); without
+    ``registered``, each specialisation loaded from the cache gets its library's steps back
+    (:func:`huntcrossley._pipeline.restore`)."""
+    import contextlib
+
     from numba.core import sigutils
 
     try:
-        import fcntl
-
         from numba.core.compiler_lock import global_compiler_lock
+    except ImportError:  # another numba: each compile takes numba's own lock, if any
+        global_compiler_lock = contextlib.nullcontext()
+    try:
+        import fcntl
     except ImportError:
         fcntl = None
     compile_now = dispatcher.compile
@@ -300,26 +306,31 @@ def _in_turn(dispatcher, compiled=None):
     def in_turn(sig, argtypes):
         if _TURNS is None or fcntl is None or argtypes in dispatcher.overloads:
             return compile_now(sig)
-        with global_compiler_lock:
-            lock = None
-            try:
-                lock = open(_TURNS / name, "a")  # noqa: SIM115  (held across the compile)
-                fcntl.flock(lock, fcntl.LOCK_EX)
-            except OSError:
-                if lock is not None:
-                    lock.close()
-                return compile_now(sig)
-            try:
-                return compile_now(sig)
-            finally:
-                lock.close()  # releases the lock
+        lock = None
+        try:
+            lock = open(_TURNS / name, "a")  # noqa: SIM115  (held across the compile)
+            fcntl.flock(lock, fcntl.LOCK_EX)
+        except OSError:
+            if lock is not None:
+                lock.close()
+            return compile_now(sig)
+        try:
+            return compile_now(sig)
+        finally:
+            lock.close()  # releases the lock
 
     def compile(sig):
         argtypes = tuple(sigutils.normalize_signature(sig)[0])
-        entry = in_turn(sig, argtypes)
-        if compiled is not None:
-            compiled(argtypes)
-        return entry
+        with global_compiler_lock:
+            if registered is None:
+                entry = in_turn(sig, argtypes)
+                if PIPELINE is not None and argtypes in dispatcher.overloads:
+                    _pipeline.restore(dispatcher.overloads[argtypes])
+                return entry
+            with registered.compiling():
+                entry = in_turn(sig, argtypes)
+            registered.compiled(argtypes)
+            return entry
 
     dispatcher.compile = compile
 

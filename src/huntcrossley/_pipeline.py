@@ -1,5 +1,6 @@
 """The compiler every kernel is compiled with (:data:`huntcrossley._compile.PIPELINE`): numba's
-nopython pipeline with two changes, both for a first compile's sake; the kernels compute the same.
+nopython pipeline with two changes, both for a first compile's sake; the kernels compute the same
+(what LLVM may inline from one kernel into another changes: "What that gives up", below).
 
 The inliner. numba's pass that inlines ``inline="always"`` functions translates the callee afresh
 at every call site, then deep-copies that translation twice before splicing it in, block by block,
@@ -20,7 +21,7 @@ a record's loop that calls its one-sample loop, which calls the estimator's star
 optimise and emit the start three times, and most of what LLVM optimised in a first
 ``huntcrossley reproduce`` was such copies. Here a kernel's call to a cached kernel (a
 :func:`~huntcrossley._compile.loop` or :func:`~huntcrossley._compile.occasional` with a disk cache;
-helpers are inlined, never called) is left to the JIT's linker: numba compiles (or loads) the
+helpers are inlined into their callers) is left to the JIT's linker: numba compiles (or loads) the
 callee to type the call, so it is in this process's JIT already, and the caller's code calls its
 symbol. Two things make that hold in the next process, which loads the caller from the disk cache:
 
@@ -30,13 +31,17 @@ symbol. Two things make that hold in the next process, which loads the caller fr
 - a cached kernel's symbol is the same in every process: numba names a kernel with a count of the
   functions this process compiled (``FunctionIdentity.unique_id``), here replaced by a digest of
   the kernel's module and name (:func:`stable_uid`), so that a callee compiled afresh (its cache
-  entry gone, or written by another process) defines the symbol its callers' code calls.
+  entry gone) defines the symbol its callers' code calls. The symbol does not change with the
+  callee's code: a callee whose return type changed since its caller was compiled is refused with
+  an error, and one whose cache entry carries another symbol (written by numba's own pipeline, or
+  by the module under another name) is given the caller's as a second name (:class:`LoadCallee`).
 
 What that gives up: LLVM can no longer inline a called loop or occasional function into its
 caller. Neither is meant to be inlined (a loop calls another once per sample at most, an occasional
 function runs now and then); ``huntcrossley bench``'s batch rows time the record loops that call
 them. A numba function of a user's own that calls a kernel links it as numba does, and inherits the
-steps that load the kernel's callees.
+steps that load the kernel's callees; its own cache entry is the user's, which
+:func:`huntcrossley._compile.refresh_cache` does not drop when the package changes.
 
 The pieces used are numba's without public names: the pass, its worker and the pipeline's builder,
 the cache's reload steps and a code library's linking hook (their signatures checked on import,
@@ -50,16 +55,20 @@ of callees' translations), that call site is inlined by numba's own copying path
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import functools
 import hashlib
 import importlib
 import re
+import threading
 import warnings
 import weakref
 
-__all__ = ["LoadCallee", "build", "register", "stable_uid"]
+__all__ = ["LoadCallee", "Registered", "build", "register", "restore", "stable_uid"]
 
-#: the signatures of numba's private pieces the inliner relies on (module docstring)
+#: the signatures of numba's private pieces the inliner and the calls through the linker rely on
+#: (module docstring)
 SIGNATURES = {
     "InlineInlinables._do_work": "(self, state, work_list, block, i, expr, inline_worker)",
     "InlineWorker.__init__": ("(self, typingctx=None, targetctx=None, locals=None, pipeline=None, "
@@ -177,12 +186,19 @@ def build():
     return Compiler
 
 
-#: every cached kernel of this process by (its module, its qualified name)
+#: every cached kernel of this process by (its source file, its qualified name): numba's cache
+#: key, which a script's kernels keep where their module is ``__main__`` in one process and
+#: ``__mp_main__`` in a worker
 _KERNELS = {}
 #: the stable uid of each cached kernel's Python function (:func:`stable_uid`)
 _UIDS = {}
 #: a compiled library of a cached kernel -> the step that loads it (:class:`LoadCallee`)
 _CALLEES = weakref.WeakKeyDictionary()
+#: a cached kernel's symbol -> the step that loads it (for libraries that lost their steps)
+_SYMBOLS = {}
+#: the Python functions of the cached kernels this thread is compiling (their stable uid applies
+#: to these compiles only, not to another dispatcher of the same function)
+_LOCAL = threading.local()
 
 
 def stable_uid(module, qualname):
@@ -200,34 +216,43 @@ class LoadCallee:
     ----------
     module : str
         The module that defines the callee (imported if this process has not yet).
-    qualname : str
-        The callee's qualified name.
+    filename, qualname : str
+        The callee's source file and qualified name (numba's cache key).
     argtypes : tuple
         The numba types the caller calls it with.
+    restype : numba type
+        What the callee returns to the caller: a callee compiled since with another return type
+        (another version of its source) is refused, where the call would corrupt memory.
     symbol : str
         The callee's symbol the caller's code calls. Should the callee's cache entry have been
-        written under another (by numba's own pipeline: a kernel pickled to another process comes
-        back with it), that symbol is made a name of the callee's code, where the JIT would leave
-        the call unresolved.
+        written under another (by numba's own pipeline, or from a module under another name), that
+        symbol is made a name of the callee's code: without it the JIT could not resolve the
+        call, which aborts the process.
     """
 
     module: str
+    filename: str
     qualname: str
     argtypes: tuple
+    restype: object
     symbol: str
 
     def __call__(self):
         import llvmlite.binding as ll
 
-        dispatcher = _KERNELS.get((self.module, self.qualname))
+        key = (self.filename, self.qualname)
+        dispatcher = _KERNELS.get(key)
         if dispatcher is None:
             importlib.import_module(self.module)
-            dispatcher = _KERNELS.get((self.module, self.qualname))
+            dispatcher = _KERNELS.get(key)
         if dispatcher is None:  # without it, the JIT could not resolve the caller's call
             raise RuntimeError(f"huntcrossley: a cached kernel calls {self.module}.{self.qualname}, "
                                "which this process does not define; delete the numba cache files")
         dispatcher.compile(self.argtypes)
         found = dispatcher.overloads[self.argtypes]
+        if found.signature.return_type != self.restype:
+            raise RuntimeError(f"huntcrossley: a cached kernel was compiled against another version "
+                               f"of {self.module}.{self.qualname}; delete the numba cache files")
         if found.fndesc.mangled_name != self.symbol:
             address = found.library.get_pointer_to_function(found.fndesc.mangled_name)
             if not address:  # a call to nowhere would crash the process
@@ -236,36 +261,65 @@ class LoadCallee:
             ll.add_symbol(self.symbol, address)
 
 
+class Registered:
+    """What :func:`register` gives a cached kernel's compile: :meth:`compiling` around it,
+    :meth:`compiled` after it."""
+
+    def __init__(self, dispatcher, module):
+        self.dispatcher, self.module = dispatcher, module
+        self.key = (dispatcher.py_func.__code__.co_filename, dispatcher.py_func.__qualname__)
+
+    @contextlib.contextmanager
+    def compiling(self):
+        """This thread's compiles of the kernel's function take its stable uid meanwhile."""
+        active = _LOCAL.__dict__.setdefault("active", [])
+        active.append(self.dispatcher.py_func)
+        try:
+            yield
+        finally:
+            active.pop()
+
+    def compiled(self, argtypes):
+        """Note a specialisation the kernel compiled or loaded: callers call it through the linker
+        from now on, and a library loaded from the cache gets its steps back (a user's function
+        that links it inherits them, as from one compiled in this process)."""
+        found = self.dispatcher.overloads.get(tuple(argtypes))
+        if found is None:
+            return
+        restore(found)
+        load = LoadCallee(self.module, *self.key, tuple(argtypes), found.signature.return_type,
+                          found.fndesc.mangled_name)
+        _CALLEES[found.library] = load
+        _SYMBOLS[load.symbol] = load
+
+
+def restore(found):
+    """Give a library loaded from the disk cache the steps its cache entry ran (numba's rebuilt
+    library starts without them)."""
+    found.library._reload_init.update(found.reload_init or ())
+
+
 def register(dispatcher, module):
     """Have the kernels call the cached kernel ``dispatcher`` (defined in ``module``) through the
     JIT's linker, under a symbol that is the same in every process (module docstring).
 
-    Returns the function its compile calls after compiling or loading a specialisation,
-    ``compiled(argtypes)``; None where this process has a cached kernel of that name already (a
-    module reloaded): the second is linked as numba links.
+    Returns a :class:`Registered`; None where this process has a cached kernel of that file and
+    name already (a module reloaded): that one's compiles keep numba's count, and its callers link
+    it as numba does.
     """
-    key = (module, dispatcher.py_func.__qualname__)
-    if key in _KERNELS:
+    registered = Registered(dispatcher, module)
+    if registered.key in _KERNELS:
         return None
-    _KERNELS[key] = dispatcher
-    _UIDS[dispatcher.py_func] = stable_uid(*key)
-
-    def compiled(argtypes):
-        found = dispatcher.overloads.get(tuple(argtypes))
-        if found is not None:
-            _CALLEES[found.library] = LoadCallee(*key, tuple(argtypes), found.fndesc.mangled_name)
-            # a library loaded from the cache starts without its steps: a user's function that
-            # links it inherits them from the library, as from one compiled in this process
-            found.library._reload_init.update(found.reload_init or ())
-
-    return compiled
+    _KERNELS[registered.key] = dispatcher
+    _UIDS[dispatcher.py_func] = stable_uid(module, dispatcher.py_func.__qualname__)
+    return registered
 
 
 def _prepare(state):
-    """Before a kernel's passes run: its stable uid, if it is a cached kernel, and its code
-    library's calls to cached kernels left to the JIT's linker (module docstring)."""
+    """Before a kernel's passes run: its stable uid, if it is a cached kernel's own compile, and
+    its code library's calls to cached kernels left to the JIT's linker (module docstring)."""
     uid = _UIDS.get(state.func_id.func)
-    if uid is not None:
+    if uid is not None and state.func_id.func in getattr(_LOCAL, "active", ()):
         state.func_id.unique_id = uid
         state.func_id.unique_name = f"{state.func_id.func_qualname}${uid}"
     if state.library is None:  # as numba's lowering would create it
@@ -273,15 +327,26 @@ def _prepare(state):
         state.library.enable_object_caching()
     library = state.library
     if not isinstance(getattr(library, "_reload_init", None), set):  # not numba's library as known
+        _warn_once()
         return
     link = library.add_linking_library
 
     def add_linking_library(callee):
         load = _CALLEES.get(callee)
         if load is None:  # numba's own code, or a kernel without a disk cache: linked
+            # with a step for each cached kernel it calls, should it have lost its own (a
+            # dispatcher other than the registered one loaded it)
+            library._reload_init.update(_SYMBOLS[f.name] for f in callee._get_module_for_linking().functions
+                                        if f.is_declaration and f.name in _SYMBOLS)
             return link(callee)
         callee._ensure_finalized()  # in this process's JIT, where the call resolves
         library._reload_init.add(load)
         return None
 
     library.add_linking_library = add_linking_library
+
+
+@functools.cache
+def _warn_once():
+    warnings.warn("huntcrossley: numba's code library is not as expected; kernels link the kernels "
+                  "they call as numba does (a slower first compile, the same kernels)", stacklevel=3)
