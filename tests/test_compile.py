@@ -629,6 +629,9 @@ if sys.argv[2] == "foreign":  # the callee's cache entry written by numba's own 
     foreign = njit(cache=True, nogil=True, error_model="numpy", _nrt=False)(calls.row_sum.py_func)
     print(repr(float(foreign(a[0], work))))
     sys.exit()
+if sys.argv[2] == "lost":  # as if the callee were no longer defined: its caller's entry unusable
+    from huntcrossley import _pipeline
+    _pipeline._KERNELS.clear()
 if sys.argv[2] == "reload_first":  # the module's second kernels compile and load, not the first
     calls = importlib.reload(calls)
 for _ in range(2 if sys.argv[2] == "reload" else 1):
@@ -659,16 +662,18 @@ def test_a_kernel_calls_a_cached_kernel_through_the_linker_in_this_process_and_t
     callee's code (huntcrossley._pipeline, "Calls between cached kernels"); the next process
     loads the caller first and its callee with it, or compiles the callee afresh if its cache
     files are gone, under the same symbol, or loads one written under another symbol (by numba's
-    own pipeline); a user's own cached numba function calling the loop loads too; a module
-    reloaded in the same process still computes. The expected sum is the
+    own pipeline); a caller whose callee cannot be loaded is compiled afresh; a user's own cached
+    numba function calling the loop loads too; a module reloaded in the same process still
+    computes, and its caller loads in the next process. The expected sum is the
     closed form: each row doubled and squared, 4 * sum(k^2 for k < 12) = 2024."""
     (tmp_path / "calls.py").write_text(CALLS_MODULE)
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
 
-    def probe(mode):
+    def probe(mode, told=None):
         r = subprocess.run([sys.executable, "-c", CALLS_PROBE, str(tmp_path), mode],
                            capture_output=True, text=True, env=env, timeout=600)
         assert r.returncode == 0, r.stderr  # an unresolved symbol would abort the process
+        assert told is None or told in r.stderr, r.stderr
         return [line.split() for line in r.stdout.splitlines()]
 
     [[total, symbol, called]] = probe("all_rows")  # compiled afresh
@@ -678,6 +683,8 @@ def test_a_kernel_calls_a_cached_kernel_through_the_linker_in_this_process_and_t
     for cached in (tmp_path / "cache").rglob("calls.row_sum*"):
         cached.unlink()
     assert probe("all_rows") == [[total, symbol, "none+step"]]  # the callee compiled afresh
+    # a step that cannot load its callee makes the caller's entry a cache miss: compiled afresh
+    assert probe("lost", told="compiling all_rows afresh")[0][0] == total
     assert list((tmp_path / "cache").rglob("calls.row_sum*.nbi"))
     assert probe("users")[0][:2] == [total, symbol]  # compiled afresh
     for cached in [*(tmp_path / "cache").rglob("calls.row_sum*"),

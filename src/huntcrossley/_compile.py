@@ -333,6 +333,18 @@ def _in_turn(dispatcher, registered=None):
             return entry
 
     dispatcher.compile = compile
+    cache = getattr(dispatcher, "_cache", None)
+    load = getattr(cache, "load_overload", None)
+    if PIPELINE is not None and load is not None:
+
+        def load_overload(sig, target_context):
+            try:
+                return load(sig, target_context)
+            except _pipeline.StaleCallee as exc:  # the entry's code would call the wrong code
+                warnings.warn(f"{exc}: compiling {dispatcher.py_func.__qualname__} afresh", stacklevel=2)
+                return None  # a cache miss: numba compiles and saves it over the entry
+
+        cache.load_overload = load_overload
 
 
 def _cached(dispatcher):

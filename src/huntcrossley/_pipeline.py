@@ -27,7 +27,8 @@ symbol. Two things make that hold in the next process, which loads the caller fr
 
 - the caller's cache entry carries a step numba runs before it loads a cached kernel
   (``reload_init``), one per callee, that loads or compiles the callee first
-  (:class:`LoadCallee`);
+  (:class:`LoadCallee`); where it cannot (:class:`StaleCallee`), the caller's entry is not used
+  and the caller is compiled afresh, with a warning;
 - a cached kernel's symbol is the same in every process: numba names a kernel with a count of the
   functions this process compiled (``FunctionIdentity.unique_id``), here replaced by a digest of
   the kernel's module and name (:func:`stable_uid`), so that a callee compiled afresh (its cache
@@ -65,7 +66,7 @@ import threading
 import warnings
 import weakref
 
-__all__ = ["LoadCallee", "Registered", "build", "register", "restore", "stable_uid"]
+__all__ = ["LoadCallee", "Registered", "StaleCallee", "build", "register", "restore", "stable_uid"]
 
 #: the signatures of numba's private pieces the inliner and the calls through the linker rely on
 #: (module docstring)
@@ -207,6 +208,11 @@ def stable_uid(module, qualname):
     return int(hashlib.sha256(f"{module}:{qualname}".encode()).hexdigest()[:15], 16)
 
 
+class StaleCallee(RuntimeError):
+    """A cached caller's step cannot load its callee as the caller was compiled against it: the
+    caller's cache entry is not used (:func:`huntcrossley._compile._in_turn` compiles it afresh)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class LoadCallee:
     """The step a caller's cache entry runs before the caller is loaded (numba's ``reload_init``):
@@ -246,18 +252,18 @@ class LoadCallee:
             importlib.import_module(self.module)
             dispatcher = _KERNELS.get(key)
         if dispatcher is None:  # without it, the JIT could not resolve the caller's call
-            raise RuntimeError(f"huntcrossley: a cached kernel calls {self.module}.{self.qualname}, "
-                               "which this process does not define; delete the numba cache files")
+            raise StaleCallee(f"huntcrossley: a cached kernel calls {self.module}.{self.qualname}, "
+                              "which this process does not define")
         dispatcher.compile(self.argtypes)
         found = dispatcher.overloads[self.argtypes]
         if found.signature.return_type != self.restype:
-            raise RuntimeError(f"huntcrossley: a cached kernel was compiled against another version "
-                               f"of {self.module}.{self.qualname}; delete the numba cache files")
+            raise StaleCallee(f"huntcrossley: a cached kernel was compiled against another version "
+                              f"of {self.module}.{self.qualname}")
         if found.fndesc.mangled_name != self.symbol:
             address = found.library.get_pointer_to_function(found.fndesc.mangled_name)
             if not address:  # a call to nowhere would crash the process
-                raise RuntimeError(f"huntcrossley: the cached {self.module}.{self.qualname} defines "
-                                   "no code to call; delete the numba cache files")
+                raise StaleCallee(f"huntcrossley: the cached {self.module}.{self.qualname} defines "
+                                  "no code to call")
             ll.add_symbol(self.symbol, address)
 
 
