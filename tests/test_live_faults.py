@@ -327,6 +327,11 @@ class Follower:
         return self.proc.returncode, json.loads(out), err
 
 
+def _period_now(t0):
+    """The master's period now, in a session started at ``t0`` (none before it)."""
+    return max(int((time.monotonic() - t0) / DT), 0)
+
+
 def _handshake(sock, follower, *, lead=0.3, duration=1.0, start=None):
     """Ping ``follower`` and start a session of ``duration`` s ``lead`` s ahead: ``(period 0 on
     the shared clock, nonce)`` once period 0 has begun, or None if it does not answer."""
@@ -370,7 +375,7 @@ def test_no_forward_packet_crashes_or_freezes_the_follower(tmp_path):
         deadline = t0 + 0.9
         k_fault = iter(FORWARD_FAULTS.values())
         while time.monotonic() < deadline:
-            k = max(int((time.monotonic() - t0) / DT), 0)
+            k = _period_now(t0)
             master.sendto(_forward(k, x=0.02), follower.address)
             sent += 1
             if k > 50 and faults < len(FORWARD_FAULTS) and sent % 5 == 0:
@@ -401,7 +406,7 @@ def test_a_master_sending_only_stale_packets_is_silent_to_the_follower(tmp_path)
         assert session is not None
         t0, _ = session
         while time.monotonic() < t0 + 3.5:  # period 100's command replayed after period 100
-            k = max(int((time.monotonic() - t0) / DT), 0)
+            k = _period_now(t0)
             master.sendto(_forward(min(k, 100), x=0.02), follower.address)
             time.sleep(0.005)
         code, result, err = follower.finish()
@@ -431,7 +436,7 @@ def test_a_start_during_the_session_is_acknowledged_only_with_its_nonce(tmp_path
             while (got := _receive(master, max(0.0, deadline - time.monotonic()))) is not None:
                 if got[0].type == wire.START_ACK:
                     acks.append(got[0].payload.tolist())
-                master.sendto(_forward(max(int((time.monotonic() - t0) / DT), 0)), follower.address)
+                master.sendto(_forward(_period_now(t0)), follower.address)
 
         start_with(1e308)
         start_with(math.nan)
@@ -482,7 +487,7 @@ def test_a_second_sender_never_gets_in(tmp_path):
         intruder.sendto(wire.encode(wire.PING, 1, time.monotonic()), follower.address)
         foreign = 2
         while time.monotonic() < t0 + 0.9:
-            k = max(int((time.monotonic() - t0) / DT), 0)
+            k = _period_now(t0)
             master.sendto(_forward(k, x=0.0), follower.address)
             intruder.sendto(_forward(k + 5, x=0.09), follower.address)
             foreign += 1
@@ -531,7 +536,7 @@ def test_a_numeric_error_in_a_period_stops_the_follower_cleanly(tmp_path, monkey
                 return
             t0, _ = session
             while time.monotonic() < t0 + 1.0:
-                k = max(int((time.monotonic() - t0) / DT), 0)
+                k = _period_now(t0)
                 sock.sendto(_forward(k), listening[0])
                 time.sleep(0.005)
         finally:
@@ -613,7 +618,7 @@ def test_with_a_shared_key_only_its_holder_gets_a_session(tmp_path):
         assert wire.decode(data)[0].type == wire.START_ACK and wire.authentic(data, key, nonce)
         sent = 0
         while time.monotonic() < t0 + 0.45:
-            k = max(int((time.monotonic() - t0) / DT), 0)
+            k = _period_now(t0)
             master.sendto(wire.encode(wire.FORWARD, k, k * DT, [0.0, 0.0], key=key, nonce=nonce),
                           follower.address)
             master.sendto(_forward(k), follower.address)  # the same without the MAC: refused
