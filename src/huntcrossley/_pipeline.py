@@ -191,14 +191,12 @@ def build():
 #: key, which a script's kernels keep where their module is ``__main__`` in one process and
 #: ``__mp_main__`` in a worker
 _KERNELS = {}
-#: the stable uid of each cached kernel's Python function (:func:`stable_uid`)
-_UIDS = {}
 #: a compiled library of a cached kernel -> the step that loads it (:class:`LoadCallee`)
 _CALLEES = weakref.WeakKeyDictionary()
 #: a cached kernel's symbol -> the step that loads it (for libraries that lost their steps)
 _SYMBOLS = {}
-#: the Python functions of the cached kernels this thread is compiling (their stable uid applies
-#: to these compiles only, not to another dispatcher of the same function)
+#: the cached kernels this thread is compiling, innermost last (:class:`Registered`: their stable
+#: uid applies to these compiles only, not to another dispatcher of the same function)
 _LOCAL = threading.local()
 
 
@@ -274,12 +272,13 @@ class Registered:
     def __init__(self, dispatcher, module):
         self.dispatcher, self.module = dispatcher, module
         self.key = (dispatcher.py_func.__code__.co_filename, dispatcher.py_func.__qualname__)
+        self.uid = stable_uid(module, dispatcher.py_func.__qualname__)
 
     @contextlib.contextmanager
     def compiling(self):
         """This thread's compiles of the kernel's function take its stable uid meanwhile."""
         active = _LOCAL.__dict__.setdefault("active", [])
-        active.append(self.dispatcher.py_func)
+        active.append(self)
         try:
             yield
         finally:
@@ -317,17 +316,16 @@ def register(dispatcher, module):
     if registered.key in _KERNELS:
         return None
     _KERNELS[registered.key] = dispatcher
-    _UIDS[dispatcher.py_func] = stable_uid(module, dispatcher.py_func.__qualname__)
     return registered
 
 
 def _prepare(state):
     """Before a kernel's passes run: its stable uid, if it is a cached kernel's own compile, and
     its code library's calls to cached kernels left to the JIT's linker (module docstring)."""
-    uid = _UIDS.get(state.func_id.func)
-    if uid is not None and state.func_id.func in getattr(_LOCAL, "active", ()):
-        state.func_id.unique_id = uid
-        state.func_id.unique_name = f"{state.func_id.func_qualname}${uid}"
+    own = [r for r in getattr(_LOCAL, "active", ()) if r.dispatcher.py_func is state.func_id.func]
+    if own:
+        state.func_id.unique_id = own[-1].uid
+        state.func_id.unique_name = f"{state.func_id.func_qualname}${own[-1].uid}"
     if state.library is None:  # as numba's lowering would create it
         state.library = state.targetctx.codegen().create_library(state.func_id.func_qualname)
         state.library.enable_object_caching()
