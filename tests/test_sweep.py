@@ -524,6 +524,69 @@ def test_workers_print_to_stderr_and_the_forkserver_module_acts_only_there(tmp_p
     assert "printed by a worker" in r.stderr
 
 
+#: a forkserver worker that runs a BLAS product large enough for OpenBLAS to thread, then prints
+#: its environment's thread settings and how many threads the process has
+_BLAS_THREADS = (
+    "import json, multiprocessing, os, sys\n"
+    "from huntcrossley.sweep.workers import start_worker_server\n"
+    "def work():\n"
+    "    import numpy as np\n"
+    "    a = np.ones((600, 600))\n"
+    "    a @ a\n"
+    "    print(json.dumps({'env': {k: os.environ.get(k) for k in ('OMP_NUM_THREADS', 'MKL_NUM_THREADS',\n"
+    "                                                      'OPENBLAS_NUM_THREADS')},\n"
+    "                      'threads': len(os.listdir('/proc/self/task'))}), file=sys.stderr)\n"
+    "if __name__ == '__main__':\n"
+    "    start_worker_server()\n"
+    "    worker = multiprocessing.get_context('forkserver').Process(target=work)\n"
+    "    worker.start()\n"
+    "    worker.join()\n"
+    "    sys.exit(3 + worker.exitcode)\n")
+
+
+@pytest.mark.skipif(not FORKSERVER or not os.path.isdir("/proc/self/task"),
+                    reason="needs a forkserver and Linux's /proc")
+def test_the_workers_run_blas_on_one_thread_as_dask_spawns_them(tmp_path):
+    """dask's nanny spawns a worker with ``distributed.nanny.pre-spawn-environ`` (one BLAS thread);
+    a worker forked from the forkserver gets that environment from the forkserver, set before
+    NumPy loaded there: its BLAS product starts no thread pool, and a user's dask configuration
+    of that environment is honoured."""
+    script = tmp_path / "blas_threads.py"
+    script.write_text(_BLAS_THREADS)
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
+    env["DASK_CONFIG"] = str(tmp_path / "no-dask-config")  # this test's, not the machine's
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300,
+                       env=env)
+    assert r.returncode == 3, r.stderr
+    seen = json.loads(r.stderr.strip().splitlines()[-1])
+    assert seen == {"env": dict.fromkeys(("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"),
+                                         "1"), "threads": 1}
+    (tmp_path / "dask").mkdir()
+    (tmp_path / "dask" / "workers.yaml").write_text(
+        "distributed:\n  nanny:\n    pre-spawn-environ:\n      OPENBLAS_NUM_THREADS: 2\n")
+    env["DASK_CONFIG"] = str(tmp_path / "dask")
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300,
+                       env=env)
+    assert r.returncode == 3, r.stderr
+    seen = json.loads(r.stderr.strip().splitlines()[-1])
+    assert seen["env"] == {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "2"}
+    if len(os.sched_getaffinity(0)) >= 2:  # OpenBLAS takes at most the cores there are
+        assert seen["threads"] == 2
+
+
+def test_the_workers_environment_defaults_are_dasks_own():
+    """The forkserver reads dask's configuration without importing distributed (which imports
+    NumPy): the defaults it mirrors are distributed's own file's."""
+    import distributed
+    import yaml
+
+    from huntcrossley.sweep._worker_environ import DASK_DEFAULTS
+
+    own = yaml.safe_load((Path(distributed.__file__).parent / "distributed.yaml").read_text())
+    assert DASK_DEFAULTS == own["distributed"]["nanny"]["pre-spawn-environ"]
+
+
 @pytest.mark.skipif(not FORKSERVER, reason="no forkserver on this platform")
 def test_the_workers_start_with_the_commands_stdout_closed(tmp_path):
     """With descriptor 1 closed (``>&-``) the forkserver's socket takes it: the forkserver must

@@ -20,30 +20,18 @@ readies the forkserver, whose state every worker is forked with.
 
 import atexit
 import gc
-import multiprocessing
 import os
-import re
 import signal
 import sys
 import warnings
 
-#: the code a forkserver runs (``multiprocessing.forkserver``): ``main(listener_fd, alive_fd, ...)``
-_FORKSERVER_CODE = re.compile(r"^from multiprocessing\.forkserver import main; main\((\d+), (\d+),")
-
-
-def in_forkserver():
-    """Whether this process is a multiprocessing forkserver: its command line is the ``-c`` code
-    that runs one, and it is no multiprocessing child (a worker forked from the forkserver
-    inherits that command line). Imported anywhere else (a doctest run collects every module),
-    this module does nothing."""
-    return (bool(_FORKSERVER_CODE.match(sys.orig_argv[-1] if sys.orig_argv else ""))
-            and multiprocessing.parent_process() is None)
+from huntcrossley.sweep.workers import FORKSERVER_CODE, in_forkserver
 
 
 def _standard_streams_open():
     """Whether descriptors 1 and 2 are this process's standard output and error, open, and not the
     descriptors the forkserver was handed (which take 1 or 2 when the command's are closed)."""
-    handed = {int(fd) for fd in _FORKSERVER_CODE.match(sys.orig_argv[-1]).groups()}
+    handed = {int(fd) for fd in FORKSERVER_CODE.match(sys.orig_argv[-1]).groups()}
     try:
         for stream, fd in ((sys.stdout, 1), (sys.stderr, 2)):
             if stream is None or stream.fileno() != fd or fd in handed:

@@ -13,16 +13,33 @@ before anything heavy (the command line imports neither NumPy nor the estimators
 from __future__ import annotations
 
 import multiprocessing
+import re
+import sys
 
-__all__ = ["FORKSERVER", "WORKER_MODULES", "start_worker_server"]
+__all__ = ["FORKSERVER", "WORKER_MODULES", "in_forkserver", "start_worker_server"]
 
 #: whether this platform has a forkserver (not on Windows)
 FORKSERVER = "forkserver" in multiprocessing.get_all_start_methods()
 
-#: what a sweep's worker imports: dask's worker, and what the experiments' points import; then
-#: numba is set up and the heap so made is frozen (:mod:`huntcrossley.sweep._preloaded`)
-WORKER_MODULES = ("distributed", "huntcrossley.sweep.experiments", "huntcrossley.experiments.comparison",
-                  "huntcrossley.teleop", "huntcrossley.experiments.battery", "huntcrossley.sweep._preloaded")
+#: what a sweep's worker imports, in this order: first the environment dask gives the workers it
+#: spawns, set before NumPy loads (:mod:`huntcrossley.sweep._worker_environ`); dask's worker, and
+#: what the experiments' points import; then numba is set up and the heap so made is frozen
+#: (:mod:`huntcrossley.sweep._preloaded`)
+WORKER_MODULES = ("huntcrossley.sweep._worker_environ", "distributed", "huntcrossley.sweep.experiments",
+                  "huntcrossley.experiments.comparison", "huntcrossley.teleop",
+                  "huntcrossley.experiments.battery", "huntcrossley.sweep._preloaded")
+
+#: the code a forkserver runs (``multiprocessing.forkserver``): ``main(listener_fd, alive_fd, ...)``
+FORKSERVER_CODE = re.compile(r"^from multiprocessing\.forkserver import main; main\((\d+), (\d+),")
+
+
+def in_forkserver():
+    """Whether this process is a multiprocessing forkserver: its command line is the ``-c`` code
+    that runs one, and it is no multiprocessing child (a worker forked from the forkserver
+    inherits that command line). The modules the forkserver preloads act only there: imported
+    anywhere else (a doctest run collects every module), they do nothing."""
+    return (bool(FORKSERVER_CODE.match(sys.orig_argv[-1] if sys.orig_argv else ""))
+            and multiprocessing.parent_process() is None)
 
 
 def start_worker_server():
