@@ -41,6 +41,12 @@ The checks:
   spring-damper contact's) fitted beside the law at its n, K and B refitted with it: named when
   ``c > 0`` cuts the squared error significantly (F-test at :data:`ALPHA`) and by
   :data:`EFFECT` of the RMS force;
+- **adhesion**: samples in contact pulling (a tensile force beyond the noise, :data:`TENSILE_SIGMAS`
+  deviations of it from the force's second differences, and :data:`EFFECT` of the RMS force) where
+  neither the law nor the law with a damper beside it pulls: at least :data:`MIN_BAND` of them,
+  and more than the noise alone would give at :data:`ALPHA`; named **adhesion or a force offset**
+  where as many pull while loading as unloading (an offset pulls in both, adhesion as the surface
+  leaves);
 - **contact offset or sign**: the fit's own findings (a contact point applied far from the depths'
   zero, a position read inverted, a B below zero beyond its interval) restated as findings.
 
@@ -56,8 +62,8 @@ import math
 
 import numpy as np
 from scipy.optimize import minimize_scalar
+from scipy.stats import binom, norm
 from scipy.stats import f as f_dist
-from scipy.stats import norm
 
 from huntcrossley.adequacy_events import ALPHA, EFFECT, MIN_BAND, TURNAROUND, holds, turnarounds
 from huntcrossley.adequacy_events import finding as _finding
@@ -320,6 +326,17 @@ def _whiteness(r, rms):
         "rate, or a viscoelastic model may describe the data")
 
 
+def _with_damper(d, dd, f, n):
+    """The law at exponent ``n`` with a damper ``c dd`` beside it, ``F = d^n (K + B dd) + c dd``, K,
+    B and c by least squares: (c, its force), or None where the columns do not separate."""
+    X = np.column_stack([_design(d, dd, n), dd])
+    norms = np.linalg.norm(X, axis=0)
+    if not np.all(norms > 0):
+        return None
+    coef, *_ = np.linalg.lstsq(X / norms, f, rcond=None)
+    return float(coef[2] / norms[2]), (X / norms) @ coef
+
+
 def _unscaled_damping(d, dd, f, r, n, rms):
     """A damper ``c dd`` not scaled by depth, fitted beside the law at its n (K and B refitted
     with it): a Kelvin-Voigt material's force (``K d + c dd``), or a simulator's spring-damper
@@ -329,13 +346,11 @@ def _unscaled_damping(d, dd, f, r, n, rms):
     N = len(d)
     if N < 2 * MIN_BAND or not np.std(dd) > 0:
         return None
-    X = np.column_stack([_design(d, dd, n), dd])
-    norms = np.linalg.norm(X, axis=0)
-    if not np.all(norms > 0):
+    fitted = _with_damper(d, dd, f, n)
+    if fitted is None:
         return None
-    coef, *_ = np.linalg.lstsq(X / norms, f, rcond=None)
-    c = float(coef[2] / norms[2])
-    resid = f - (X / norms) @ coef
+    c, model = fitted
+    resid = f - model
     ssr0, ssr1 = float(r @ r), float(resid @ resid)
     gain = ssr0 - ssr1
     if not (c > 0 and gain > 0 and ssr1 > 0):
@@ -351,6 +366,65 @@ def _unscaled_damping(d, dd, f, r, n, rms):
         "law's damping B d^n dd is zero",
         "a Kelvin-Voigt (spring and damper) model, or the law with a damper beside it: the material, "
         "or the simulator that recorded it, damps by the rate alone")
+
+
+#: how far below zero, in standard deviations of the force's noise, a sample in contact must pull
+#: to count as tensile (noise alone reaches it in about 3 samples in 10 million)
+TENSILE_SIGMAS = 5.0
+
+
+def _force_noise(f, segments):
+    """The force's noise standard deviation from its second differences within each segment
+    (``F_k+1 - 2 F_k + F_k-1`` has six times the noise's variance), robustly: their median
+    absolute value over the normal's 0.6745. A smooth motion sampled fast differs by little
+    else; a coarse sampling's curvature only raises it (fewer samples then count as tensile)."""
+    second = [np.diff(f[seg], 2) for seg in segments if len(seg) >= 3]
+    if not second:
+        return None
+    return float(np.median(np.abs(np.concatenate(second)))) / 0.6745 / math.sqrt(6.0)
+
+
+def _adhesion(d, dd, f, model, n, rms, unit_scale, unit, segments):
+    """Adhesion: samples in contact pulling (a tensile force), which the law, a compression
+    spring and a damper, gives only where its damping outweighs its spring (``B dd < -K``), and
+    the law with a damper beside it only where ``c dd`` does. A sample counts as tensile below
+    ``-T`` and ``T`` below both laws' force, ``T`` :data:`TENSILE_SIGMAS` deviations of the noise
+    (:func:`_force_noise`) or :data:`EFFECT` of the RMS force, whichever is larger. Named when
+    :data:`MIN_BAND` samples do and, under the noise alone (Gaussian), as many would be below
+    :data:`ALPHA` (a binomial tail); where as many pull while loading as while unloading, the
+    suggestion names a force offset first (adhesion pulls as the surface leaves)."""
+    sigma = _force_noise(f, segments)
+    if sigma is None or not sigma > 0:
+        return None
+    floor = max(TENSILE_SIGMAS * sigma, EFFECT * rms)
+    explained = model
+    damped = _with_damper(d, dd, f, n) if np.std(dd) > 0 else None
+    if damped is not None:
+        explained = np.minimum(model, damped[1])
+    tensile = (f < -floor) & (f < explained - floor)
+    count = int(np.count_nonzero(tensile))
+    if count < MIN_BAND:
+        return None
+    p = float(binom.sf(count - 1, len(f), norm.sf(floor / sigma)))
+    if p > ALPHA:
+        return None
+    unloading = int(np.count_nonzero(tensile & (dd < 0)))
+    loading = count - unloading
+    deepest = float(np.max(d[tensile])) / unit_scale
+    evidence = (f"{count} samples in contact pull, {unloading} of them as the depth falls, at depths up "
+                f"to {deepest:.4g} {unit}: the force reaches {float(np.min(f[tensile])):.4g} N "
+                f"({100 * float(-np.min(f[tensile])) / rms:.2g} % of the RMS force; the noise is "
+                f"{sigma:.2g} N, from the force's second differences; {_p(p)}), below zero where "
+                "the law, even with a damper beside it, pushes")
+    if loading >= unloading:
+        return _finding(
+            "adhesion or a force offset", evidence + ", as many while loading as unloading",
+            "check the force's zero first (a load cell not zeroed pulls on loading and unloading "
+            "alike: the force before contact shows it); else an adhesive contact model")
+    return _finding(
+        "adhesion", evidence,
+        "an adhesive contact model (a tensile term as the surface leaves, such as JKR's or DMT's for "
+        "a sphere), or fit the loading alone: the law describes compression only")
 
 
 def _conventions(result):
@@ -419,9 +493,10 @@ def diagnose(result, t, unit="m", rate_trusted=True):
             lambda: _strain(d, dd, f, r, B, rms, scale, unit),
             lambda: _whiteness(r, rms),
             lambda: _unscaled_damping(d, dd, f, r, n, rms),
+            lambda: _adhesion(d, dd, f, model, n, rms, scale, unit, segments),
         ]
-        if not rate_trusted:
-            checks = [checks[2], checks[4]]
+        if not rate_trusted:  # holds, depth bands and adhesion judge the force, not the rate
+            checks = [checks[2], checks[4], checks[7]]
         for check in checks:
             try:
                 found = check()
