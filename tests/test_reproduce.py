@@ -80,6 +80,27 @@ def test_quick_run_writes_report_numbers_and_figures(quick_run):
     assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no scratch left
 
 
+def test_a_quick_report_lists_what_it_shortened_as_its_studies_ran_it(quick_run):
+    """The quick run's table of what it shortened agrees with what its studies ran (their own
+    numbers in results.json), and a full run's column with the paper's 20 s record and the
+    battery's and the follower's full lists."""
+    from huntcrossley.experiments.battery import CASES
+
+    out, proc = quick_run
+    assert proc.returncode == 0, proc.stderr
+    results = json.loads((out / "results.json").read_text())
+    rows = {r["what"]: (r["this_run"], r["full_run"]) for r in results["run"]["shortened"]}
+    numbers = {k: results[k]["numbers"] for k in ("battery", "coverage", "monte_carlo")}
+    assert rows["section III's record (Table I, Figs. 2-3)"] == ("5 s", "20 s")
+    assert rows["the material battery"][0].startswith(f"{len(numbers['battery']['cases'])} of its cases")
+    assert rows["the material battery"][1] == f"all {len(CASES)} cases"
+    assert rows["the calibration of the intervals"][0] == f"{numbers['coverage']['seeds']} noise seeds"
+    assert rows["Table I over seeds"][0] == f"{len(numbers['monte_carlo']['seeds'])} seeds of 5 s"
+    assert rows["the estimators on the teleoperator's follower"][1] == f"all {len(ESTIMATORS)}"
+    page = (out / "report.html").read_text()
+    assert "What the quick run shortened" in page and "a full run" in page
+
+
 def test_report_states_noise_variances_captions_and_timings(quick_run):
     out, _ = quick_run
     page = (out / "report.html").read_text()

@@ -19,9 +19,9 @@ import numpy as np
 
 from huntcrossley import paper
 
-__all__ = ["AHEAD_FIRST", "QUICK_BATTERY", "QUICK_TELEOP", "Study", "battery_study", "chebyshev_reference",
-           "chebyshev_study", "compile_ahead", "comparison_study", "coverage_study", "first_contact",
-           "guape_study", "monte_carlo_study", "teleop_study"]
+__all__ = ["AHEAD_FIRST", "FULL", "QUICK", "QUICK_BATTERY", "QUICK_TELEOP", "Study", "battery_study",
+           "chebyshev_reference", "chebyshev_study", "compile_ahead", "comparison_study", "coverage_study",
+           "first_contact", "guape_study", "monte_carlo_study", "shortened", "teleop_study"]
 
 
 @dataclass
@@ -48,6 +48,11 @@ class Study:
 AHEAD_FIRST = ("ukf", "ekf", "bayes")
 #: the estimators a quick reproduction runs on the teleoperator's follower (a full one: all)
 QUICK_TELEOP = ("chebyshev_kf", "lm")
+#: what a quick reproduction (``reproduce --quick``) shortens beyond those two, its value against
+#: a full run's: the studies take them from here and the report lists them (:func:`shortened`)
+QUICK = {"comparison_s": 5.0, "coverage_seeds": 3, "guape_s": 3.0, "step_s": 10.0, "step_at_s": 5.0,
+         "monte_carlo_seeds": 4}
+FULL = {"coverage_seeds": 10, "step_s": 20.0, "step_at_s": 8.0, "monte_carlo_seeds": 10}
 
 
 def compile_ahead(quick=False):
@@ -122,7 +127,7 @@ def comparison_study(quick=False):
     from huntcrossley.experiments.comparison import compare
     from huntcrossley.experiments.scenarios import COMPARISON
 
-    setup = COMPARISON.with_(duration=5.0) if quick else COMPARISON
+    setup = COMPARISON.with_(duration=QUICK["comparison_s"]) if quick else COMPARISON
     traj, results = compare(setup)
     return Study(setup, {"trajectory": traj, "results": results},
                  {"reference_theta": chebyshev_reference(traj, setup)})
@@ -192,7 +197,7 @@ def coverage_study(quick=False):
     and noise seeds."""
     from huntcrossley.experiments.calibration import MATERIALS, METHODS, coverage_rows, coverage_table
 
-    seeds = 3 if quick else 10
+    seeds = (QUICK if quick else FULL)["coverage_seeds"]
     rows = coverage_rows(METHODS, tuple(MATERIALS), seeds)
     return Study(None, {"rows": rows}, {"seeds": seeds, "materials": {k: list(v) for k, v in
                                                                        MATERIALS.items()},
@@ -204,7 +209,7 @@ def guape_study(quick=False):
     from huntcrossley.experiments.scenarios import GUAPE
     from huntcrossley.experiments.simulate import simulate_guape
 
-    setup = GUAPE.with_(duration=3.0) if quick else GUAPE
+    setup = GUAPE.with_(duration=QUICK["guape_s"]) if quick else GUAPE
     run = simulate_guape(setup)
     return Study(setup, {"run": run}, run.summary())
 
@@ -248,8 +253,9 @@ def teleop_study(quick=False):
             "min_rendered_force", "tracking_rmse", "model_kind", "completed")}
 
     # a material that changes under the tool: threefold stiffer
-    step = TELEOP.with_(duration=10.0 if quick else 20.0,
-                        material_step=(3 * TELEOP.K, TELEOP.B, TELEOP.n, 5.0 if quick else 8.0))
+    length = QUICK if quick else FULL
+    step = TELEOP.with_(duration=length["step_s"],
+                        material_step=(3 * TELEOP.K, TELEOP.B, TELEOP.n, length["step_at_s"]))
     fast = 2.0
     changing = study.runs["material_step"] = {
         f"GuAPE, forgetting {TELEOP.forgetting:g} /s": simulate_teleop(step, monitor=False),
@@ -264,6 +270,31 @@ def teleop_study(quick=False):
     return study
 
 
+def shortened():
+    """What a quick reproduction shortens, as ``(what, quick, full)`` rows of text: the values the
+    studies take (:data:`QUICK`, :data:`FULL`, :data:`QUICK_BATTERY`, :data:`QUICK_TELEOP`, the
+    scenarios' own defaults for a full run)."""
+    from huntcrossley.estimators import ESTIMATORS
+    from huntcrossley.experiments.battery import CASES
+    from huntcrossley.experiments.scenarios import COMPARISON, GUAPE
+
+    return [
+        ("section III's record (Table I, Figs. 2-3)", f"{QUICK['comparison_s']:g} s",
+         f"{COMPARISON.duration:g} s"),
+        ("the material battery", f"{len(QUICK_BATTERY)} of its cases ({', '.join(QUICK_BATTERY)})",
+         f"all {len(CASES)} cases"),
+        ("the calibration of the intervals", f"{QUICK['coverage_seeds']} noise seeds",
+         f"{FULL['coverage_seeds']} noise seeds"),
+        ("GuAPE alone (section IV)", f"{QUICK['guape_s']:g} s", f"{GUAPE.duration:g} s"),
+        ("the estimators on the teleoperator's follower", ", ".join(QUICK_TELEOP),
+         f"all {len(ESTIMATORS)}"),
+        ("the teleoperated material change", f"{QUICK['step_s']:g} s, the change at "
+         f"{QUICK['step_at_s']:g} s", f"{FULL['step_s']:g} s, the change at {FULL['step_at_s']:g} s"),
+        ("Table I over seeds", f"{QUICK['monte_carlo_seeds']} seeds of {QUICK['comparison_s']:g} s",
+         f"{FULL['monte_carlo_seeds']} seeds of {COMPARISON.duration:g} s"),
+    ]
+
+
 def monte_carlo_study(quick=False):
     """Section III over many seeds (a sweep on a local dask cluster): mean and spread of Table I,
     and where the paper's single run falls against the spread of ours (their central 95 %, or
@@ -272,7 +303,8 @@ def monte_carlo_study(quick=False):
     from huntcrossley.experiments.scenarios import COMPARISON
     from huntcrossley.sweep import monte_carlo_table
 
-    seeds, setup = (4, COMPARISON.with_(duration=5.0)) if quick else (10, COMPARISON)
+    seeds, setup = ((QUICK["monte_carlo_seeds"], COMPARISON.with_(duration=QUICK["comparison_s"])) if quick
+                    else (FULL["monte_carlo_seeds"], COMPARISON))
     table = monte_carlo_table(seeds, setup, processes=not quick)  # threads: no start-up cost
     numbers = table.as_dict()
     numbers["paper_against_ours"] = {}
