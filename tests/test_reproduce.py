@@ -101,6 +101,51 @@ def test_a_quick_report_lists_what_it_shortened_as_its_studies_ran_it(quick_run)
     assert "What the quick run shortened" in page and "a full run" in page
 
 
+class _Tables(HTMLParser):
+    """Each <table> of a page as rows of (text, colspan) cells, the header row's included."""
+
+    def __init__(self):
+        super().__init__()
+        self.tables, self.cell = [], None
+
+    def handle_starttag(self, tag, attrs):
+        if tag == "table":
+            self.tables.append([])
+        elif tag == "tr" and self.tables:
+            self.tables[-1].append([])
+        elif tag in ("td", "th") and self.tables:
+            self.cell = ["", int(dict(attrs).get("colspan", 1))]
+            self.tables[-1][-1].append(self.cell)
+
+    def handle_endtag(self, tag):
+        if tag in ("td", "th"):
+            self.cell = None
+
+    def handle_data(self, data):
+        if self.cell is not None:
+            self.cell[0] += data
+
+
+def test_every_table_row_fills_its_columns_and_a_regressions_theta_spans_k_b_n(quick_run):
+    """Every row of every table spans as many columns as its header; in Table I the Chebyshev
+    estimators' theta is one cell across the K, B and n columns (it is none of them)."""
+    out, proc = quick_run
+    assert proc.returncode == 0, proc.stderr
+    parser = _Tables()
+    parser.feed((out / "report.html").read_text())
+    for table in parser.tables:
+        width = sum(span for _, span in table[0])
+        assert all(sum(span for _, span in row) == width for row in table[1:]), table[0]
+    table_one = next(t for t in parser.tables if any(text.startswith("K (") for text, _ in t[0]))
+    header = [text for text, _ in table_one[0]]
+    k_column = next(i for i, text in enumerate(header) if text.startswith("K ("))
+    assert header[k_column + 1].startswith("B (") and header[k_column + 2].startswith("n,")
+    for name in ("chebyshev_rls", "chebyshev_kf"):
+        row = next(r for r in table_one[1:] if r[0][0] == name)
+        text, span = row[k_column]
+        assert span == 3 and text.startswith("theta = [") and "no K, B, n" in text
+
+
 def test_report_states_noise_variances_captions_and_timings(quick_run):
     out, _ = quick_run
     page = (out / "report.html").read_text()

@@ -40,6 +40,7 @@ from huntcrossley.report.sections import (  # noqa: F401  (re-exported: the sect
     EXPERIMENTS,
     QUICK_BATTERY,
     Experiment,
+    Spanning,
     _fmt,
     exp_battery,
     exp_chebyshev,
@@ -295,6 +296,14 @@ def _provenance_table(prov):
             f"<table class='provenance'>{cells}</table><p>{html.escape(cite)}</p></details>")
 
 
+def _cell(value):
+    """One table cell: a value formatted, or a :class:`~huntcrossley.report.sections.Spanning`
+    text across its columns."""
+    if isinstance(value, Spanning):
+        return f"<td colspan='{value.columns}'>{html.escape(value.text)}</td>"
+    return f"<td>{html.escape(_fmt(value))}</td>"
+
+
 def _shortened_rows():
     """What ``--quick`` shortened, against a full run, as results.json gives it."""
     from huntcrossley.experiments.reproduction import shortened
@@ -376,8 +385,7 @@ def write_report(experiments, out, *, quick=False, run_id=None, not_run=(), inte
             head = "".join(f"<th>{html.escape(c)}</th>" for c in ex.columns)
             parts.append(f"<table><tr>{head}</tr>")
             for row in ex.rows:
-                cells = "".join(f"<td>{html.escape(_fmt(c))}</td>" for c in row)
-                parts.append(f"<tr>{cells}</tr>")
+                parts.append(f"<tr>{''.join(_cell(c) for c in row)}</tr>")
             parts.append("</table>")
             for title, columns, rows in ex.tables:
                 head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)

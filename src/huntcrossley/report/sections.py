@@ -18,9 +18,16 @@ from huntcrossley import paper
 from huntcrossley.experiments import reproduction
 from huntcrossley.experiments.reproduction import QUICK_BATTERY  # noqa: F401  (kept at its old path)
 
-__all__ = ["EXPERIMENTS", "Experiment", "exp_battery", "exp_chebyshev", "exp_comparison", "exp_coverage",
-           "exp_guape",
-           "exp_monte_carlo", "exp_teleop"]
+__all__ = ["EXPERIMENTS", "Experiment", "Spanning", "exp_battery", "exp_chebyshev", "exp_comparison",
+           "exp_coverage", "exp_guape", "exp_monte_carlo", "exp_teleop"]
+
+
+@dataclass(frozen=True)
+class Spanning:
+    """A table cell across ``columns`` columns (a regression's theta across K's, B's and n's)."""
+
+    text: str
+    columns: int
 
 
 @dataclass
@@ -136,10 +143,11 @@ def exp_comparison(out, quick):
             ours = _mean_var(r.stats[key], digits) if r.stats.get(key) is not None else None
             their = f"{theirs[key][0]:.{digits}f} ({theirs[key][1]:.3g})" if key in theirs else "-"
             cells.append(f"{ours} / {their}" if ours else None)
-        if r.stats.get("theta") is not None:
+        if r.stats.get("theta") is not None:  # a regression: no K, B, n, its theta across them
             mean, var = r.stats["theta"]["mean"], r.stats["theta"]["var"]
-            cells[0] = "theta = [" + ", ".join(f"{v:.4f}" for v in mean) + "]"
-            cells[1] = f"variance of each entry at most {max(var):.3g}"
+            cells = [Spanning("theta = [" + ", ".join(f"{v:.4f}" for v in mean) + "], variance of "
+                              f"each entry at most {max(var):.3g} (no K, B, n: a regression's "
+                              "coefficients)", 3)]
         converged = (f"{_fmt(r.converged)} ({_fmt(r.convergence_time)}) / "
                      f"{_fmt(theirs.get('converged'))}")
         mse = f"{_fmt(r.force_mse)} / {_fmt(theirs.get('force_mse'))}"
