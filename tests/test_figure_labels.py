@@ -253,6 +253,23 @@ def test_the_battery_figure():
     assert problems(figures.figure_battery(results)) == []
 
 
+def test_a_relative_error_at_round_off_is_said_so_not_printed():
+    """Percentages of two significant figures; an error below one part in a billion (a noise-free
+    record fitted exactly) is round-off, in the battery's cells too, where it read "B 2.9e-13%"."""
+    import dataclasses
+
+    from huntcrossley.experiments.battery import run_battery, select_cases
+
+    assert figures.percent(0.00099) == "0.099 %" and figures.percent(0.05, space="") == "5%"
+    assert figures.percent(2.9e-15) == "0 % to round-off" and figures.percent(0.0) == "0 % to round-off"
+    assert figures.percent(2e-9) == "2e-07 %"
+    [result] = run_battery(["lm"], select_cases("paper"))
+    exact = dataclasses.replace(result, errors={**result.errors, **{k: 2.9e-15 for k in "KBn"},
+                                                "force_rel": 2.9e-15, "B_force_rel": 2.9e-15})
+    texts = [t.get_text() for t in figures.figure_battery([exact]).axes[0].texts]
+    assert texts == [f"{exact.worst()[0]} 0% to round-off"], texts
+
+
 def test_coverage_figures_draw_fractions_from_0_to_1_and_errors_about_0(monkeypatch, tmp_path):
     """A coverage sweep's heatmap of F_covered on a fixed linear scale from 0 to 1 (not a log
     scale over 0.05 to 1), its box plots of standardised errors on linear axes (all positive,

@@ -22,7 +22,18 @@ from huntcrossley.model.chebyshev import ChebyshevBasis  # noqa: E402
 from huntcrossley.model.contact import HuntCrossley  # noqa: E402
 from huntcrossley.report.fit_figure import figure_fit  # noqa: E402, F401  (kept at its old path)
 
-__all__ = ["check_targets", "figure_1", "methods_in", "save"]
+__all__ = ["ROUND_OFF_RELATIVE", "check_targets", "figure_1", "methods_in", "percent", "save"]
+
+#: a relative error below this (one part in a billion, far below any sensor's) is round-off: said
+#: as such, not as a number of the run
+ROUND_OFF_RELATIVE = 1e-9
+
+
+def percent(value, space=" "):
+    """A relative error as a percentage (two significant figures), round-off said as such."""
+    if 0.0 <= value < ROUND_OFF_RELATIVE:
+        return f"0{space}% to round-off"
+    return f"{100 * value:.2g}{space}%"
 
 
 def save(fig, out_dir, stem, formats=("png", "svg")):
@@ -548,7 +559,7 @@ def figure_battery(results, title=""):
                 text = r.health
             else:
                 quantity, error, limit = worst
-                text = f"{LABELS.get(quantity, quantity)} {100 * error:.2g}%"
+                text = f"{LABELS.get(quantity, quantity)} {percent(error, space='')}"
             ax.text(j, i, text, ha="center", va="center", fontsize=6,
                     color="k" if r.passed else "w")
     cmap = ListedColormap(["#c0392b", "#b7e4b0"]).with_extremes(bad="0.9")

@@ -185,7 +185,9 @@ def exp_comparison(out, quick):
 
 
 def _percent(value):
-    return f"{100 * value:.2g} %"
+    from huntcrossley.report.figures import percent
+
+    return percent(value)
 
 
 def _whole_percent(value):
