@@ -146,6 +146,25 @@ def test_every_table_row_fills_its_columns_and_a_regressions_theta_spans_k_b_n(q
         assert span == 3 and text.startswith("theta = [") and "no K, B, n" in text
 
 
+def test_the_battery_section_describes_the_cases_it_ran(quick_run):
+    """The battery's intro spans what its cases span: the quick subset's own shallowest depth
+    (0.5 mm), not the whole battery's (0.1 mm), and K, n and the frequencies of its cases."""
+    from huntcrossley.experiments.battery import CASES, select_cases
+    from huntcrossley.experiments.reproduction import QUICK_BATTERY
+
+    out, proc = quick_run
+    assert proc.returncode == 0, proc.stderr
+    quick = select_cases(QUICK_BATTERY)
+    shallowest, deepest = min(c.depth[0] for c in quick), max(c.depth[1] for c in quick)
+    assert shallowest > min(c.depth[0] for c in CASES)  # the subset's scope is its own
+    page = (out / "report.html").read_text()
+    assert f"depths from {shallowest * 1e3:g} mm to {deepest * 1e2:g} cm" in page
+    scope = json.loads((out / "results.json").read_text())["battery"]["numbers"]["scope"]
+    assert scope["K"] == [min(c.K for c in quick), max(c.K for c in quick)]
+    tones = [f for c in quick for f, _ in c.tones]
+    assert scope["hz"] == [min(tones), max(tones)]
+
+
 def test_report_states_noise_variances_captions_and_timings(quick_run):
     out, _ = quick_run
     page = (out / "report.html").read_text()

@@ -148,7 +148,7 @@ def battery_study(quick=False):
     jobs = 1 if quick else max(1, min(2, len(os.sched_getaffinity(0))))
     results = run_battery(None, cases, jobs=jobs)
     methods = list(dict.fromkeys(r.method for r in results))
-    numbers = {"cases": [c.name for c in cases], "all_cases": len(CASES),
+    numbers = {"cases": [c.name for c in cases], "all_cases": len(CASES), "scope": _scope(cases),
                "passed": sum(r.passed for r in results), "total": len(results), "jobs": jobs,
                "methods": {}, "events": {}, "errors": {}}
     ratio = lambda worst: worst[1] / worst[2]  # noqa: E731  (the judged error against its limit)
@@ -189,6 +189,18 @@ def battery_study(quick=False):
                                "error": err, "limit": lim}
     numbers["results"] = [r.as_dict() for r in results]
     return Study(None, {"results": results}, numbers)
+
+
+def _scope(cases):
+    """What the battery's ``cases`` span, as its section describes them: the materials' K and n,
+    the depths (m), the motions' frequencies (Hz), and which events they hold."""
+    return {"K": [min(c.K for c in cases), max(c.K for c in cases)],
+            "n": [min(c.n for c in cases), max(c.n for c in cases)],
+            "depth": [min(c.depth[0] for c in cases), max(c.depth[1] for c in cases)],
+            "hz": [min(f for c in cases for f, _ in c.tones), max(f for c in cases for f, _ in c.tones)],
+            "noisy": any(c.noisy for c in cases), "hold": any(c.hold for c in cases),
+            "spike": any(c.spike for c in cases),
+            "change": max((c.change for c in cases if c.change != 1.0), default=None)}
 
 
 def coverage_study(quick=False):

@@ -184,6 +184,16 @@ def exp_comparison(out, quick):
     return ex
 
 
+def _plain(value):
+    """A number in a sentence: ``10``, ``2.5``, ``1e6``."""
+    return f"{value:g}".replace("e+0", "e").replace("e+", "e")
+
+
+def _length(metres):
+    """A depth in a sentence, in mm below a centimetre, else in cm."""
+    return f"{metres * 1e3:g} mm" if metres < 0.01 else f"{metres * 1e2:g} cm"
+
+
 def _percent(value):
     from huntcrossley.report.figures import percent
 
@@ -205,13 +215,21 @@ def exp_battery(out, quick):
     cases = num["cases"]
     ex = Experiment("battery", f"Beyond section III: the material battery ({len(cases)} cases"
                                + (", a subset" if quick else "") + ")")
+    scope = num["scope"]
+    events = [what for what, present in (
+        ("sensor noise (0.5 % of the RMS force, 1 % of the RMS rate)", scope["noisy"]),
+        (f"a {HOLD_S:g} s hold at constant depth", scope["hold"]),
+        ("one sample of 1000x the RMS force", scope["spike"]),
+        (f"a {scope['change']:g}-fold change of the material", scope["change"] is not None)) if present]
     ex.intro = (
         f"Every estimator with its defaults on {len(cases)} prescribed contacts "
         + (f"(a subset of the battery's {num['all_cases']}) " if quick else "")
-        + "that are not the paper's: materials with K from 10 to 1e6 N/m^n and n from 1 to 2.5, "
-        "depths from 0.1 mm to 15 cm, motion from 0.2 to 25 Hz, sensor noise (0.5 % of the RMS "
-        f"force, 1 % of the RMS rate), a {HOLD_S:g} s hold at constant depth, one sample of 1000x "
-        "the RMS force, and a tenfold change of the material (huntcrossley.experiments.battery, "
+        + f"that are not the paper's: materials with K from {_plain(scope['K'][0])} to "
+        f"{_plain(scope['K'][1])} N/m^n and n from {_plain(scope['n'][0])} to {_plain(scope['n'][1])}, "
+        f"depths from {_length(scope['depth'][0])} to {_length(scope['depth'][1])}, motion from "
+        f"{_plain(scope['hz'][0])} to {_plain(scope['hz'][1])} Hz"
+        + "".join(f", {e}" for e in events[:-1]) + (f" and {events[-1]}" if events else "")
+        + " (huntcrossley.experiments.battery, "
         "`huntcrossley battery`). Criteria, on the estimate at the end (10 s after a change): "
         "noise-free, K and B "
         "within 2 % and n within 1 % for gradient descent, LM, EKF and UKF, 5 % and 2 % for "
