@@ -186,6 +186,35 @@ def test_sweep_box_plots_and_heatmaps(monkeypatch, tmp_path):
     assert [(stem, found) for stem, found in drawn if found] == []
 
 
+def test_a_spread_of_few_runs_is_drawn_as_its_runs_and_of_many_as_a_box(monkeypatch, tmp_path):
+    """Four seeds: each panel holds the four runs as circles and their median as a line (no
+    quartiles from four points); twelve seeds: a box plot (its whiskers among the panel's lines)."""
+    from huntcrossley.sweep import plots
+
+    panels = {}
+
+    def keep(fig, out, stem, formats):
+        panels[stem] = fig.axes[0]  # lm's K panel
+        return []
+
+    monkeypatch.setattr(plots, "_save", keep)
+    for seeds in (4, 12):
+        panels.clear()
+        ds = _compare_dataset([("K", [300.0])], seeds=seeds)
+        plots.write_figures(ds, tmp_path)
+        [ax] = [a for stem, a in panels.items() if stem.startswith("box")]
+        runs = ds["K_mean"].values[0, :, 0]
+        circles = [line for line in ax.lines if line.get_marker() == "o" and line.get_linestyle() == "None"]
+        drawn = [line for line in ax.lines if line.get_linestyle() != "--"]  # not the dashed truth
+        if seeds < plots.FEW_RUNS:
+            assert len(circles) == 1 and sorted(circles[0].get_xdata()) == sorted(runs)
+            median = [list(line.get_xdata()) for line in drawn if line not in circles]
+            assert median == [[np.median(runs)] * 2]
+        else:
+            assert not any(len(c.get_xdata()) == seeds for c in circles)  # at most the outliers
+            assert len([line for line in drawn if line not in circles]) >= 5  # whiskers, caps, median
+
+
 def test_sweep_figures_over_three_parameters_name_the_third_as_a_quantity(monkeypatch, tmp_path):
     """A heatmap per value of a third parameter: its title says "force noise sigma_F = 0.001 N",
     not the setting's code form "noise_force=0.001"."""

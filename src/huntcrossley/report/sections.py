@@ -516,7 +516,7 @@ def exp_teleop(out, quick):
 def exp_monte_carlo(out, quick):
     """Section III over many seeds (a sweep on a local dask cluster): mean and spread of Table I."""
     from huntcrossley.experiments.comparison import paper_row
-    from huntcrossley.sweep.plots import write_figures
+    from huntcrossley.sweep.plots import FEW_RUNS, write_figures
     from huntcrossley.sweep.table import RANGE_RUNS
 
     study = reproduction.monte_carlo_study(quick)
@@ -557,12 +557,17 @@ def exp_monte_carlo(out, quick):
             f"Table I over {seeds} seeds: for each estimator (a row), the spread over the seeds of "
             "K, B and n, each the mean of the estimate from its convergence time t_c to the end "
             "(the final quarter if it did not converge), and of the force MSE over the second "
-            "half against the noise-free force; each panel on its own scale, the truth dashed. A "
-            "box spans the middle half of the runs and its line is the median; the whiskers reach "
-            "the furthest run within 1.5 box lengths of the box, and points mark runs beyond. A "
-            "dash marks a quantity the estimator does not have (the Chebyshev estimators estimate "
-            "a regression's theta, not K, B and n). Notice where the dashed truth "
-            "falls against each box: a box away from it is a bias, not noise.")
+            "half against the noise-free force; each panel on its own scale, the truth dashed. "
+            + ("Each run is a circle and the line their median (too few runs for a box). "
+               if seeds < FEW_RUNS else
+               "A box spans the middle half of the runs and its line is the median; the whiskers "
+               "reach the furthest run within 1.5 box lengths of the box, and points mark runs "
+               "beyond. ")
+            + "A dash marks a quantity the estimator does not have (the Chebyshev estimators "
+            "estimate a regression's theta, not K, B and n). Notice where the dashed truth "
+            "falls against each " + ("spread of runs" if seeds < FEW_RUNS else "box")
+            + ": " + ("runs away from it are a bias" if seeds < FEW_RUNS else "a box away from it is a bias")
+            + ", not noise.")
     return ex
 
 

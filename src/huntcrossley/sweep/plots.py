@@ -27,6 +27,8 @@ __all__ = ["QUANTITIES", "describe", "write_figures"]
 
 #: files of one kind at most (one per combination of the grid values not shown in a figure)
 MAX_FILES = 24
+#: below this many runs a spread is drawn as its runs (dots) and their median, not as a box
+FEW_RUNS = 10
 SEED = "seed"
 
 _K, _B, _DIMLESS = "N/m^n", "N s/m^(n+1)", "dimensionless"
@@ -212,7 +214,14 @@ def _limited(combos, kind, progress):
 
 
 def _hbox(ax, values):
-    """One horizontal box plot (matplotlib before and after its ``orientation`` keyword)."""
+    """One horizontal box plot (matplotlib before and after its ``orientation`` keyword); with
+    fewer than :data:`FEW_RUNS` runs, whose quartiles and whiskers would be drawn from a handful of
+    points, the runs themselves as dots and their median as a line."""
+    if len(values) < FEW_RUNS:
+        ax.plot(values, np.ones(len(values)), "o", ms=4, mfc="none", color="C0")
+        ax.plot([np.median(values)] * 2, [0.7, 1.3], color="C1", lw=1.5)
+        ax.set_ylim(0.5, 1.5)
+        return
     try:
         ax.boxplot([values], orientation="horizontal", widths=0.6)
     except TypeError:
