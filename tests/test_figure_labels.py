@@ -106,6 +106,23 @@ def test_section_ii_and_iii_figures(comparison):
         assert problems(fig) == []
 
 
+def test_fig_3s_theta_panel_is_scaled_to_the_settled_half(comparison):
+    """The Chebyshev coefficients' panel spans their second half and the reference (with a tenth
+    of padding), not the start's swings, which are many times wider."""
+    setup, traj, results = comparison
+    from huntcrossley.experiments.reproduction import chebyshev_reference
+
+    fig = figures.figure_3(traj, results, setup)
+    lo, hi = fig.axes[3].get_ylim()
+    theta = [results[n].history.theta for n in ("chebyshev_rls", "chebyshev_kf")]
+    reference = chebyshev_reference(traj, setup)[None, :]
+    half = np.concatenate([th[len(traj.t) // 2:] for th in theta] + [reference])
+    start = np.concatenate([th[: len(traj.t) // 2] for th in theta])
+    span = half.max() - half.min()
+    assert lo <= half.min() and hi >= half.max() and hi - lo <= 1.2 * span + 1e-9
+    assert np.ptp(start) > 2 * (hi - lo)  # the start swings beyond the panel, as its caption says
+
+
 def test_guape_figure():
     from huntcrossley.experiments.scenarios import GUAPE
     from huntcrossley.experiments.simulate import simulate_guape

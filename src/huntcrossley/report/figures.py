@@ -243,7 +243,9 @@ def figure_3(traj, results, setup, *, reference=None):
         reference = np.asarray(reference, float)
         for j, value in enumerate(reference):
             ax.axhline(value, color=f"C{j}", ls="--", lw=0.8)
-        settled = [results[n].history.theta[len(traj.t) // 4:] for n in cheb]
+        # scaled to the second half, where they have settled: the start's swings, tens of times
+        # the coefficients, leave the panel rather than flatten the rest of it
+        settled = [results[n].history.theta[len(traj.t) // 2:] for n in cheb]
         ax.set_ylim(*_robust_limits(np.concatenate(settled + [reference[None, :]])))
         from matplotlib.lines import Line2D
 
