@@ -133,6 +133,23 @@ def test_bags(tmp_path, ros1, ptype):
     assert res.B == pytest.approx(B, rel=0.1)
 
 
+@pytest.mark.parametrize("ros1", [True, False])
+def test_a_bag_with_a_nan_force_names_the_file_its_topic_and_the_time(tmp_path, capsys, ros1):
+    """A NaN force message: one line naming the bag, the force topic and the message's time (the
+    record's 0.1 s, its 200th sample at 2 kHz), exit status 2."""
+    pytest.importorskip("rosbags", reason="bags need the optional rosbags package")
+    t, d, dd, f = probe(2000, noise=0.002)
+    f = f.copy()
+    f[200] = np.nan
+    bag = tmp_path / ("probe.bag" if ros1 else "probe2")
+    write_bag(bag, t, d + 0.1, f, ros1=ros1)
+    assert main(["fit", str(bag), "--force-topic", "/probe/wrench", "--position-topic",
+                 "/probe/position", "--contact-offset", "0.1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"huntcrossley: error: {bag}: force ('/probe/wrench') is not finite at sample 200, "
+                   f"t = {t[200] - t[0]:.6g} s")
+
+
 def test_fit_cli_json_and_figure(tmp_path, capsys):
     # the phantoms record compression in mm: a bare --max-depth is in mm too
     assert main(["fit", str(DATA / "EF30_0T_A1.csv"), "--max-depth", "5", "--json",

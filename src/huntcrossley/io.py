@@ -171,7 +171,7 @@ class Record:
                 raise InputError(f"record {name} must be a 1-D array of samples, got shape {values.shape}")
             bad = np.flatnonzero(~np.isfinite(values))
             if bad.size:
-                raise InputError(f"record {name} is not finite at sample {int(bad[0])}")
+                raise InputError(self._not_finite(name, int(bad[0])))
             setattr(self, name, values)
         if len({len(self.t), len(self.d), len(self.dd), len(self.force)}) != 1:
             raise InputError(f"record t, d, dd, force differ in length ({len(self.t)}, {len(self.d)}, "
@@ -180,6 +180,19 @@ class Record:
             raise InputError(f"record position unit must be one of {', '.join(UNITS)}, "
                              f"got {self.position_unit!r}")
         _check_time(self.t, "record")
+
+
+    def _not_finite(self, name, k):
+        """The error for series ``name`` not finite at sample ``k``: a record read from a file (a
+        bag, whose series are interpolated onto the force's stamps) names the file, the column or
+        topic, and the sample's time (``t``, checked first, is finite by then)."""
+        if not self.source:
+            return f"record {name} is not finite at sample {k}"
+        column = self.columns.get({"d": "position", "dd": "rate"}.get(name, name))
+        what = {"t": "time", "d": "depth", "dd": "rate"}.get(name, name)
+        what += f" ({column!r})" if column else ""
+        when = "" if name == "t" else f", t = {float(np.asarray(self.t, dtype=float)[k]):.6g} s"
+        return f"{self.source}: {what} is not finite at sample {k}{when}"
 
 
 def _regular_file(path, what="file"):
