@@ -500,24 +500,30 @@ def test_a_sweep_interrupted_before_any_batch_says_nothing_is_stored(tmp_path, c
     assert "no batch was completed" in capsys.readouterr().err
 
 
+def _forkserver_worker(work, after=""):
+    """A script that starts the sweep's worker server and runs ``work`` (the body of a function,
+    indented four spaces) in one worker forked from it, then ``after`` (in the main block, indented
+    four spaces); its exit status is 3 plus the worker's."""
+    return ("import json, multiprocessing, os, sys\n"
+            "from huntcrossley.sweep.workers import start_worker_server\n"
+            f"def work():\n{work}"
+            "if __name__ == '__main__':\n"
+            "    start_worker_server()\n"
+            "    worker = multiprocessing.get_context('forkserver').Process(target=work)\n"
+            "    worker.start()\n"
+            "    worker.join()\n"
+            f"{after}"
+            "    sys.exit(3 + worker.exitcode)\n")
+
+
 @pytest.mark.skipif(not FORKSERVER, reason="no forkserver on this platform")
 def test_workers_print_to_stderr_and_the_forkserver_module_acts_only_there(tmp_path):
     """A worker that prints cannot garble the command's JSON on stdout; imported anywhere but in
     the forkserver (a doctest run imports every module), the module readying it does nothing."""
     script = tmp_path / "worker_prints.py"
-    script.write_text(
-        "import multiprocessing, sys\n"
-        "from huntcrossley.sweep.workers import start_worker_server\n"
-        "def shout():\n"
-        "    print('printed by a worker', flush=True)\n"
-        "if __name__ == '__main__':\n"
-        "    start_worker_server()\n"
-        "    worker = multiprocessing.get_context('forkserver').Process(target=shout)\n"
-        "    worker.start()\n"
-        "    worker.join()\n"
-        "    import huntcrossley.sweep._preloaded\n"
-        "    print('printed by the main process')\n"
-        "    sys.exit(3 + worker.exitcode)\n")
+    script.write_text(_forkserver_worker("    print('printed by a worker', flush=True)\n",
+                                         after="    import huntcrossley.sweep._preloaded\n"
+                                               "    print('printed by the main process')\n"))
     r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 3, r.stderr
     assert r.stdout == "printed by the main process\n"
@@ -526,22 +532,13 @@ def test_workers_print_to_stderr_and_the_forkserver_module_acts_only_there(tmp_p
 
 #: a forkserver worker that runs a BLAS product large enough for OpenBLAS to thread, then prints
 #: its environment's thread settings and how many threads the process has
-_BLAS_THREADS = (
-    "import json, multiprocessing, os, sys\n"
-    "from huntcrossley.sweep.workers import start_worker_server\n"
-    "def work():\n"
+_BLAS_THREADS = _forkserver_worker(
     "    import numpy as np\n"
     "    a = np.ones((600, 600))\n"
     "    a @ a\n"
     "    print(json.dumps({'env': {k: os.environ.get(k) for k in ('OMP_NUM_THREADS', 'MKL_NUM_THREADS',\n"
     "                                                      'OPENBLAS_NUM_THREADS')},\n"
-    "                      'threads': len(os.listdir('/proc/self/task'))}), file=sys.stderr)\n"
-    "if __name__ == '__main__':\n"
-    "    start_worker_server()\n"
-    "    worker = multiprocessing.get_context('forkserver').Process(target=work)\n"
-    "    worker.start()\n"
-    "    worker.join()\n"
-    "    sys.exit(3 + worker.exitcode)\n")
+    "                      'threads': len(os.listdir('/proc/self/task'))}), file=sys.stderr)\n")
 
 
 @pytest.mark.skipif(not FORKSERVER or not os.path.isdir("/proc/self/task"),
@@ -592,17 +589,7 @@ def test_the_workers_start_with_the_commands_stdout_closed(tmp_path):
     """With descriptor 1 closed (``>&-``) the forkserver's socket takes it: the forkserver must
     leave it alone rather than put standard error there, and its workers still start."""
     script = tmp_path / "stdout_closed.py"
-    script.write_text(
-        "import multiprocessing, sys\n"
-        "from huntcrossley.sweep.workers import start_worker_server\n"
-        "def work():\n"
-        "    sys.stderr.write('a worker ran\\n')\n"
-        "if __name__ == '__main__':\n"
-        "    start_worker_server()\n"
-        "    worker = multiprocessing.get_context('forkserver').Process(target=work)\n"
-        "    worker.start()\n"
-        "    worker.join()\n"
-        "    sys.exit(3 + worker.exitcode)\n")
+    script.write_text(_forkserver_worker("    sys.stderr.write('a worker ran\\n')\n"))
     r = subprocess.run([sys.executable, str(script)], stdout=None, stderr=subprocess.PIPE,
                        text=True, timeout=300, preexec_fn=lambda: os.close(1))
     assert r.returncode == 3, r.stderr
