@@ -209,41 +209,50 @@ def test_a_kelvin_voigt_record_names_its_damper_and_a_hunt_crossley_one_does_not
 
 
 def test_an_adhesive_record_names_adhesion_and_a_force_offset_is_told_from_it():
-    """The law pressed 0.2-9.2 mm at 1 Hz, and pulled by 0.15 N e^(-d / 1 mm) as the depth falls
-    (an adhesive surface): adhesion is named, the force it reports at the generator's least force
-    (to the noise's extremes) and the noise at the 3 mN it was made with. The same law without the
-    pull names nothing; with a force offset of -0.1 N (pulling on loading too) the finding says
-    it may be an offset; a Kelvin-Voigt record, whose damper pulls on unloading, names its damper,
-    not adhesion."""
+    """0.5 s in free air, then the law pressed 0.2-9.2 mm at 1 Hz and pulled by 0.15 N e^(-d / 1 mm)
+    as the depth falls (an adhesive surface): adhesion is named, with the generator's least force
+    (to the noise's extremes), and the force in free air reading zero. Without the free air the
+    finding names adhesion or an offset; the same law without the pull names nothing, nor with
+    low-passed noise of 5 % of its RMS force (a filtered load cell: its excursions go both ways);
+    with an offset of -0.1 N the force offset is named, at the offset's value; a Kelvin-Voigt
+    record, whose damper pulls as the depth falls, names its damper, not adhesion."""
     import re
+
+    from scipy.signal import butter, filtfilt
 
     from huntcrossley.io import Record
 
-    t = np.arange(0, 6.0, 1e-3)
-    depth = 0.0045 * (1 - np.cos(2 * np.pi * t)) + 0.0002
+    t = np.arange(0, 6.5, 1e-3)
+    pressed = t >= 0.5
+    depth = np.where(pressed, 0.0045 * (1 - np.cos(2 * np.pi * (t - 0.5))) + 0.0002, -0.001 + 0.002 * t)
     rate = np.gradient(depth, t)
     rng = np.random.default_rng(3)
-    law = np.maximum(depth**1.5 * (3000.0 + 300.0 * rate), 0.0)
-    adhesive = law - np.where(rate < 0, 0.15 * np.exp(-depth / 0.001), 0.0)
+    law = np.where(pressed, np.abs(depth) ** 1.5 * (3000.0 + 300.0 * rate), 0.0).clip(0.0)
+    pull = np.where(pressed & (rate < 0), 0.15 * np.exp(-np.abs(depth) / 0.001), 0.0)
     sigma = 0.003
 
-    def effects(force):
-        return {a["effect"]: a for a in fit_record(Record(t, depth, rate, force)).adequacy}
+    def effects(force, keep=slice(None)):
+        record = Record(t[keep] - t[keep][0], depth[keep], rate[keep], force[keep])
+        return {a["effect"]: a for a in fit_record(record).adequacy}
 
-    found = effects(adhesive + rng.normal(0, sigma, t.size))
+    adhesive = law - pull + rng.normal(0, sigma, t.size)
+    found = effects(adhesive)
     assert "adhesion" in found, list(found)
     evidence = found["adhesion"]["evidence"]
     least = float(re.search(r"the force reaches ([-\d.e+]+) N", evidence).group(1))
-    assert adhesive.min() - 6 * sigma <= least <= adhesive.min() + sigma
-    noise = float(re.search(r"the noise is ([\d.e+-]+) N", evidence).group(1))
-    assert noise == pytest.approx(sigma, rel=0.2)
-    assert "adhesive contact model" in found["adhesion"]["suggestion"]
-    clean = effects(law + rng.normal(0, sigma, t.size))
-    assert not [e for e in clean if "adhesion" in e], list(clean)
+    assert (law - pull)[pressed].min() - 6 * sigma <= least <= (law - pull)[pressed].min() + sigma
+    assert "no offset" in evidence and "adhesive contact model" in found["adhesion"]["suggestion"]
+    assert "adhesion or a force offset" in effects(adhesive, pressed)  # nothing out of contact
+    assert not [e for e in effects(law + rng.normal(0, sigma, t.size)) if "adhesion" in e or "offset" in e]
+    b, a = butter(2, 20.0 / 500.0)
+    coloured = filtfilt(b, a, rng.normal(0, 1, t.size))
+    coloured *= 0.05 * np.sqrt(np.mean(law[pressed] ** 2)) / coloured.std()
+    assert not [e for e in effects(law + coloured, pressed) if "adhesion" in e or "offset" in e]
     offset = effects(law - 0.1 + rng.normal(0, sigma, t.size))
-    assert "adhesion or a force offset" in offset and "adhesion" not in offset, list(offset)
-    assert "force's zero" in offset["adhesion or a force offset"]["suggestion"]
-    kelvin_voigt = 300.0 * depth + 5.0 * rate  # not clipped: its damper pulls as the depth falls
-    damped = effects(kelvin_voigt + rng.normal(0, 0.002, t.size))
+    assert "force offset" in offset and "adhesion" not in offset, list(offset)
+    read = float(re.search(r"the force reads ([-\d.e+]+) N", offset["force offset"]["evidence"]).group(1))
+    assert read == pytest.approx(-0.1, abs=3 * sigma / np.sqrt(500) + 5e-4)
+    kelvin_voigt = np.where(pressed, 300.0 * depth + 5.0 * rate, 0.0)  # its damper pulls on unloading
+    damped = effects(kelvin_voigt + rng.normal(0, 0.002, t.size), pressed)
     assert "damping not scaled by depth" in damped, list(damped)
     assert not [e for e in damped if "adhesion" in e], list(damped)

@@ -308,7 +308,7 @@ def test_a_relative_error_at_round_off_is_said_so_not_printed():
 
     assert figures.percent(0.00099) == "0.099 %" and figures.percent(0.05, space="") == "5%"
     assert figures.percent(2.9e-15) == "0 % to round-off" and figures.percent(0.0) == "0 % to round-off"
-    assert figures.percent(2e-9) == "2e-07 %"
+    assert figures.percent(2e-9) == "2e-07 %" and figures.percent(float("inf")) == "not finite"
     [result] = run_battery(["lm"], select_cases("paper"))
     exact = dataclasses.replace(result, errors={**result.errors, **{k: 2.9e-15 for k in "KBn"},
                                                 "force_rel": 2.9e-15, "B_force_rel": 2.9e-15})

@@ -572,6 +572,26 @@ def test_the_workers_run_blas_on_one_thread_as_dask_spawns_them(tmp_path):
         assert seen["threads"] == 2
 
 
+def test_the_workers_environment_follows_dasks_own_rule(monkeypatch):
+    """What the forkserver sets is what dask's nanny gives a worker it spawns
+    (``distributed.nanny._get_env_variables``): a variable already in the environment keeps its
+    value, one configured as None is left unset; a configuration that is no mapping sets nothing
+    (the nanny refuses it itself)."""
+    import dask.config
+    from distributed.nanny import _get_env_variables
+
+    from huntcrossley.sweep._worker_environ import worker_environ
+
+    key = "distributed.nanny.pre-spawn-environ"
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "3")
+    for configured in ({}, {"MKL_NUM_THREADS": None}, {"OMP_NUM_THREADS": 2, "EXTRA_SETTING": "x"}):
+        with dask.config.set({key: {**dask.config.get(key), **configured}}):
+            assert worker_environ() == _get_env_variables(key), configured
+    assert worker_environ()["OPENBLAS_NUM_THREADS"] == "3"
+    with dask.config.set({key: "not a mapping"}):
+        assert worker_environ() == {}
+
+
 def test_the_workers_environment_defaults_are_dasks_own():
     """The forkserver reads dask's configuration without importing distributed (which imports
     NumPy): the defaults it mirrors are distributed's own file's."""

@@ -41,12 +41,14 @@ The checks:
   spring-damper contact's) fitted beside the law at its n, K and B refitted with it: named when
   ``c > 0`` cuts the squared error significantly (F-test at :data:`ALPHA`) and by
   :data:`EFFECT` of the RMS force;
-- **adhesion**: samples in contact pulling (a tensile force beyond the noise, :data:`TENSILE_SIGMAS`
-  deviations of it from the force's second differences, and :data:`EFFECT` of the RMS force) where
-  neither the law nor the law with a damper beside it pulls: at least :data:`MIN_BAND` of them,
-  and more than the noise alone would give at :data:`ALPHA`; named **adhesion or a force offset**
-  where as many pull while loading as unloading (an offset pulls in both, adhesion as the surface
-  leaves);
+- **adhesion** or a **force offset**: samples in contact pulling (below zero and below the law,
+  even with a damper beside it, by :data:`TENSILE_SIGMAS` robust deviations of the residuals and
+  :data:`EFFECT` of the RMS force): at least :data:`MIN_BAND` of them, :data:`TENSILE_ASYMMETRY`
+  times as many as rise as far above the law at those depths (errors of either sign give as many
+  each way), a sign test at :data:`ALPHA`; the force out of contact tells the two apart (an
+  offset reads below zero there too, by :data:`EFFECT` of the RMS force and three deviations of
+  its spread, and is named whether or not the samples in contact pull), and without samples out
+  of contact the finding names both;
 - **contact offset or sign**: the fit's own findings (a contact point applied far from the depths'
   zero, a position read inverted, a B below zero beyond its interval) restated as findings.
 
@@ -368,63 +370,85 @@ def _unscaled_damping(d, dd, f, r, n, rms):
         "or the simulator that recorded it, damps by the rate alone")
 
 
-#: how far below zero, in standard deviations of the force's noise, a sample in contact must pull
-#: to count as tensile (noise alone reaches it in about 3 samples in 10 million)
+#: how far below zero, in robust standard deviations of the residuals, a sample in contact must
+#: pull to count as tensile (a Gaussian error reaches it in about 3 samples in 10 million)
 TENSILE_SIGMAS = 5.0
+#: how many times more samples must fall below the law by that much than rise above it in the same
+#: depths: an error of either sign (white or filtered noise, a misfit) gives about as many each way,
+#: adhesion or an offset only pulls
+TENSILE_ASYMMETRY = 4.0
 
 
-def _force_noise(f, segments):
-    """The force's noise standard deviation from its second differences within each segment
-    (``F_k+1 - 2 F_k + F_k-1`` has six times the noise's variance), robustly: their median
-    absolute value over the normal's 0.6745. A smooth motion sampled fast differs by little
-    else; a coarse sampling's curvature only raises it (fewer samples then count as tensile)."""
-    second = [np.diff(f[seg], 2) for seg in segments if len(seg) >= 3]
-    if not second:
+def _spread(r):
+    """The residuals' robust standard deviation, 1.4826 times their median absolute deviation: the
+    noise's whole spread whatever its colour (a filtered load cell's), the few tensile samples
+    barely moving it, a misfit only widening it."""
+    return 1.4826 * float(np.median(np.abs(r - np.median(r))))
+
+
+def _offset(free_force, rms):
+    """A force offset: the force out of contact (``free_force``, N) below zero by :data:`EFFECT` of
+    the RMS force in contact and by three robust deviations of its own spread. (One above zero is
+    the fit's: force before contact, read as a contact point shallower than the depths' zero.)"""
+    median = float(np.median(free_force))
+    if not median < -max(EFFECT * rms, 3.0 * _spread(free_force)):
         return None
-    return float(np.median(np.abs(np.concatenate(second)))) / 0.6745 / math.sqrt(6.0)
+    return _finding(
+        "force offset",
+        f"out of contact the force reads {median:.3g} N (the median of {free_force.size} samples, "
+        f"{100 * -median / rms:.2g} % of the RMS force in contact): the force's zero is off, and the "
+        "law, fitted to the offset force, is biased",
+        "zero the force (subtract its reading out of contact) and fit again")
 
 
-def _adhesion(d, dd, f, model, n, rms, unit_scale, unit, segments):
-    """Adhesion: samples in contact pulling (a tensile force), which the law, a compression
-    spring and a damper, gives only where its damping outweighs its spring (``B dd < -K``), and
-    the law with a damper beside it only where ``c dd`` does. A sample counts as tensile below
-    ``-T`` and ``T`` below both laws' force, ``T`` :data:`TENSILE_SIGMAS` deviations of the noise
-    (:func:`_force_noise`) or :data:`EFFECT` of the RMS force, whichever is larger. Named when
-    :data:`MIN_BAND` samples do and, under the noise alone (Gaussian), as many would be below
-    :data:`ALPHA` (a binomial tail); where as many pull while loading as while unloading, the
-    suggestion names a force offset first (adhesion pulls as the surface leaves)."""
-    sigma = _force_noise(f, segments)
-    if sigma is None or not sigma > 0:
-        return None
-    floor = max(TENSILE_SIGMAS * sigma, EFFECT * rms)
+def _adhesion(d, dd, f, r, model, n, rms, unit_scale, unit, free_force):
+    """Adhesion: samples in contact pulling (a tensile force), which the law, a compression spring
+    and a damper, gives only where its damping outweighs its spring (``B dd < -K``), and the law
+    with a damper beside it only where ``c dd`` does. A sample counts as tensile below ``-T`` and
+    ``T`` below both laws' force, ``T`` :data:`TENSILE_SIGMAS` robust deviations of the residuals
+    (:func:`_spread`) or :data:`EFFECT` of the RMS force, whichever is larger. Named when
+    :data:`MIN_BAND` samples do, :data:`TENSILE_ASYMMETRY` times as many as rise ``T`` above the
+    law at the same depths, and a sign test of the two counts is significant at :data:`ALPHA`.
+    ``free_force`` (the forces of the record's samples out of contact, or None where it has too
+    few) tells adhesion from a force offset, which :func:`_offset` names first; without it the
+    finding names both."""
+    if free_force is not None:
+        offset = _offset(free_force, rms)
+        if offset is not None:
+            return offset
+    floor = max(TENSILE_SIGMAS * _spread(r), EFFECT * rms)
     explained = model
     damped = _with_damper(d, dd, f, n) if np.std(dd) > 0 else None
     if damped is not None:
         explained = np.minimum(model, damped[1])
     tensile = (f < -floor) & (f < explained - floor)
-    count = int(np.count_nonzero(tensile))
-    if count < MIN_BAND:
+    below = int(np.count_nonzero(tensile))
+    if below < MIN_BAND:
         return None
-    p = float(binom.sf(count - 1, len(f), norm.sf(floor / sigma)))
-    if p > ALPHA:
+    deepest = float(np.max(d[tensile]))
+    above = int(np.count_nonzero((r > floor) & (d <= deepest)))
+    p = float(binom.sf(below - 1, below + above, 0.5))
+    if below < TENSILE_ASYMMETRY * above or p > ALPHA:
         return None
     unloading = int(np.count_nonzero(tensile & (dd < 0)))
-    loading = count - unloading
-    deepest = float(np.max(d[tensile])) / unit_scale
-    evidence = (f"{count} samples in contact pull, {unloading} of them as the depth falls, at depths up "
-                f"to {deepest:.4g} {unit}: the force reaches {float(np.min(f[tensile])):.4g} N "
-                f"({100 * float(-np.min(f[tensile])) / rms:.2g} % of the RMS force; the noise is "
-                f"{sigma:.2g} N, from the force's second differences; {_p(p)}), below zero where "
-                "the law, even with a damper beside it, pushes")
-    if loading >= unloading:
+    least = float(np.min(f[tensile]))
+    evidence = (f"{below} samples in contact pull, {unloading} of them as the depth falls, at depths up "
+                f"to {deepest / unit_scale:.4g} {unit}: the force reaches {least:.4g} N "
+                f"({100 * -least / rms:.2g} % of the RMS force), at least {floor:.2g} N below zero and "
+                f"below the law, even with a damper beside it, where {above} samples rise as far above "
+                f"it ({_p(p)}, a sign test)")
+    if free_force is not None:
         return _finding(
-            "adhesion or a force offset", evidence + ", as many while loading as unloading",
-            "check the force's zero first (a load cell not zeroed pulls on loading and unloading "
-            "alike: the force before contact shows it); else an adhesive contact model")
+            "adhesion", evidence + f"; out of contact the force reads {float(np.median(free_force)):.2g} N "
+            f"(the median of {free_force.size} samples): no offset",
+            "an adhesive contact model (a tensile term as the surface leaves, such as JKR's or DMT's "
+            "for a sphere), or fit the loading alone: the law describes compression only")
     return _finding(
-        "adhesion", evidence,
-        "an adhesive contact model (a tensile term as the surface leaves, such as JKR's or DMT's for "
-        "a sphere), or fit the loading alone: the law describes compression only")
+        "adhesion or a force offset", evidence + "; the record has no samples out of contact to tell "
+        "the two apart",
+        "check the force's zero (an offset reads below zero out of contact too); if it reads zero, an "
+        "adhesive contact model (a tensile term as the surface leaves, such as JKR's or DMT's for a "
+        "sphere), or fit the loading alone")
 
 
 def _conventions(result):
@@ -456,10 +480,12 @@ def _segments(t, gap=5.0):
     return [s for s in np.split(np.arange(len(t)), cuts) if len(s) >= 2]
 
 
-def diagnose(result, t, unit="m", rate_trusted=True):
+def diagnose(result, t, unit="m", rate_trusted=True, free_force=None):
     """The findings on ``result`` (a :class:`~huntcrossley.fit.FitResult`; ``t`` the times of its
     samples, s; ``unit`` the data's position unit, for the evidence's depths): a list of
     ``{"effect", "evidence", "suggestion"}``, empty when the law fits (module docstring).
+    ``free_force``: the forces of the record's samples out of contact (None where it has too few),
+    which tell adhesion from a force offset.
 
     With ``rate_trusted`` False (a derived rate whose estimated error is too large,
     :mod:`huntcrossley.rate`) the checks that read the rate (rate dependence, hysteresis,
@@ -493,10 +519,10 @@ def diagnose(result, t, unit="m", rate_trusted=True):
             lambda: _strain(d, dd, f, r, B, rms, scale, unit),
             lambda: _whiteness(r, rms),
             lambda: _unscaled_damping(d, dd, f, r, n, rms),
-            lambda: _adhesion(d, dd, f, model, n, rms, scale, unit, segments),
+            lambda: _adhesion(d, dd, f, r, model, n, rms, scale, unit, free_force),
         ]
-        if not rate_trusted:  # holds, depth bands and adhesion judge the force, not the rate
-            checks = [checks[2], checks[4], checks[7]]
+        if not rate_trusted:
+            checks = [checks[2], checks[4]]
         for check in checks:
             try:
                 found = check()

@@ -565,8 +565,11 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
         law=law, posterior=posterior, t=record.t[keep],
     )
     from huntcrossley.adequacy import RESTATED, diagnose, warning_text
+    from huntcrossley.adequacy_events import MIN_BAND
 
-    result.adequacy = diagnose(result, result.t, unit, rate_trusted=trusted)
+    free = f_all[d_all <= 0]  # out of contact: what tells a force offset from adhesion
+    result.adequacy = diagnose(result, result.t, unit, rate_trusted=trusted,
+                               free_force=free if free.size >= MIN_BAND else None)
     named = [a for a in result.adequacy if a["effect"] not in RESTATED]
     if named:  # the poor-fit warning's generic hint gives way to what the checks found
         effects = ", ".join(dict.fromkeys(a["effect"] for a in named))

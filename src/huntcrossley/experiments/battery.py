@@ -47,6 +47,10 @@ __all__ = ["CASES", "LABELS", "BatteryPoint", "Case", "CaseResult", "battery_met
 LABELS = {"K": "K", "B": "B", "n": "n", "force_rel": "F", "B_force_rel": "B F"}
 
 RATE_HZ = 1000.0
+#: a noisy case's sensor noise: standard deviations relative to the RMS force and the RMS rate
+NOISE_FORCE, NOISE_RATE = 0.005, 0.01
+#: a spike's size relative to the RMS force
+SPIKE = 1000.0
 MOTION_S = 20.0
 HOLD_S = 200.0
 
@@ -186,14 +190,14 @@ def generate(case: Case) -> Record:
     if np.any(K + B * dd <= 0):
         raise InputError(f"case {case.name}: the law would pull (K + B dd <= 0)")
     rng = np.random.default_rng(case.seed)
-    noise_f = 0.005 * float(np.sqrt(np.mean(f_true**2))) if case.noisy else 0.0
-    noise_v = 0.01 * float(np.sqrt(np.mean(dd**2))) if case.noisy else 0.0
+    noise_f = NOISE_FORCE * float(np.sqrt(np.mean(f_true**2))) if case.noisy else 0.0
+    noise_v = NOISE_RATE * float(np.sqrt(np.mean(dd**2))) if case.noisy else 0.0
     force = f_true + noise_f * rng.standard_normal(steps)
     dd_meas = dd + noise_v * rng.standard_normal(steps)
     spike = None
     if case.spike:
         spike = int(case.event_time * RATE_HZ)
-        force[spike] = 1000.0 * float(np.sqrt(np.mean(f_true**2)))
+        force[spike] = SPIKE * float(np.sqrt(np.mean(f_true**2)))
     return Record(t, d, dd, force, f_true, dd_meas, K, B, case.n, noise_f, hold, spike)
 
 

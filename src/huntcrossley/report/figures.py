@@ -31,6 +31,8 @@ ROUND_OFF_RELATIVE = 1e-9
 
 def percent(value, space=" "):
     """A relative error as a percentage (two significant figures), round-off said as such."""
+    if not np.isfinite(value):
+        return "not finite"
     if 0.0 <= value < ROUND_OFF_RELATIVE:
         return f"0{space}% to round-off"
     return f"{100 * value:.2g}{space}%"

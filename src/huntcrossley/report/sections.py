@@ -208,7 +208,7 @@ def _whole_percent(value):
 def exp_battery(out, quick):
     """Beyond section III: the material battery (every estimator with its defaults on materials,
     depths, motions and events that are not the paper's), pass or fail against fixed criteria."""
-    from huntcrossley.experiments.battery import HOLD_S, LABELS
+    from huntcrossley.experiments.battery import HOLD_S, LABELS, NOISE_FORCE, NOISE_RATE, SPIKE
     from huntcrossley.report import figures
 
     study = reproduction.battery_study(quick)
@@ -218,10 +218,12 @@ def exp_battery(out, quick):
                                + (", a subset" if quick else "") + ")")
     scope = num["scope"]
     events = [what for what, present in (
-        ("sensor noise (0.5 % of the RMS force, 1 % of the RMS rate)", scope["noisy"]),
+        (f"sensor noise ({100 * NOISE_FORCE:g} % of the RMS force, {100 * NOISE_RATE:g} % of the RMS "
+         "rate)", scope["noisy"]),
         (f"a {HOLD_S:g} s hold at constant depth", scope["hold"]),
-        ("one sample of 1000x the RMS force", scope["spike"]),
-        (f"a {scope['change']:g}-fold change of the material", scope["change"] is not None)) if present]
+        (f"one sample of {SPIKE:g}x the RMS force", scope["spike"]),
+        (f"a change of the material's K and B by a factor of {scope['change']:g}",
+         scope["change"] is not None)) if present]
     ex.intro = (
         f"Every estimator with its defaults on {len(cases)} prescribed contacts "
         + (f"(a subset of the battery's {num['all_cases']}) " if quick else "")
@@ -563,7 +565,8 @@ def exp_monte_carlo(out, quick):
                if seeds < FEW_RUNS else
                "A box spans the middle half of the runs and its line is the median; the whiskers "
                "reach the furthest run within 1.5 box lengths of the box, and points mark runs "
-               "beyond. ")
+               f"beyond (a panel of fewer than {FEW_RUNS} runs, where some runs gave no value, shows "
+               "its runs as circles and their median instead). ")
             + "A dash marks a quantity the estimator does not have (the Chebyshev estimators "
             "estimate a regression's theta, not K, B and n). Notice where the dashed truth "
             "falls against each " + ("spread of runs" if seeds < FEW_RUNS else "box")

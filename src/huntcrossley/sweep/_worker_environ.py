@@ -7,10 +7,11 @@ A worker forked from the forkserver has the forkserver's environment instead, an
 loaded before the nanny asks (dask's documentation warns of this for ``forkserver``). OpenBLAS
 then ran a thread pool in every worker, whose threads spin after each call (a linear method's
 least squares over its record): on two cores each worker's spin took time from the other's
-points. So the forkserver sets that environment itself, here, its defaults and a user's dask
-configuration of it, before anything imports NumPy; every worker inherits it, and so do the
-processes a worker starts. The C allocator's ``MALLOC_TRIM_THRESHOLD_`` among them is read when a
-process starts, so it does not reach a forked worker's allocator.
+points. So the forkserver sets that environment itself, here, by dask's rule (its defaults, a
+user's dask configuration of it, the variables already set in the environment kept), before
+anything imports NumPy; every worker inherits it, and so do the processes a worker starts. The C
+allocator's ``MALLOC_TRIM_THRESHOLD_`` among them is read when a process starts, so it does not
+reach a forked worker's allocator.
 """
 
 import os
@@ -26,13 +27,19 @@ DASK_DEFAULTS = {"MALLOC_TRIM_THRESHOLD_": 65536, "OMP_NUM_THREADS": 1, "MKL_NUM
 
 
 def worker_environ():
-    """The environment a spawned worker would get: :data:`DASK_DEFAULTS` updated with the user's
-    dask configuration of ``distributed.nanny.pre-spawn-environ`` (files and ``DASK_*``
-    variables), as strings."""
+    """The environment a spawned worker would get, by dask's own rule (its nanny's
+    ``_get_env_variables``): :data:`DASK_DEFAULTS` updated with the user's dask configuration of
+    ``distributed.nanny.pre-spawn-environ``, a variable set in this process's environment keeping
+    its value, one configured as None left unset; as strings. A configuration that is not a
+    mapping gives nothing here (dask's nanny then refuses it with its own error, and the
+    forkserver must start to say so)."""
     import dask.config  # dask's configuration alone: no NumPy
 
     configured = dask.config.get("distributed.nanny.pre-spawn-environ", default=None) or {}
-    return {name: str(value) for name, value in {**DASK_DEFAULTS, **configured}.items()}
+    if not isinstance(configured, dict):
+        return {}
+    return {name: os.environ.get(name, str(value))
+            for name, value in {**DASK_DEFAULTS, **configured}.items() if value is not None}
 
 
 if in_forkserver():
