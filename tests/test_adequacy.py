@@ -249,7 +249,8 @@ def test_an_adhesive_record_names_adhesion_and_a_force_offset_is_told_from_it():
     coloured *= 0.05 * np.sqrt(np.mean(law[pressed] ** 2)) / coloured.std()
     assert not [e for e in effects(law + coloured, pressed) if "adhesion" in e or "offset" in e]
     offset = effects(law - 0.1 + rng.normal(0, sigma, t.size))
-    assert "force offset" in offset and "adhesion" not in offset, list(offset)
+    assert list(offset)[0] == "force offset" and "adhesion" not in offset, list(offset)
+    assert all("may follow from the force offset" in a["evidence"] for a in list(offset.values())[1:])
     read = float(re.search(r"the force reads ([-\d.e+]+) N", offset["force offset"]["evidence"]).group(1))
     assert read == pytest.approx(-0.1, abs=3 * sigma / np.sqrt(500) + 5e-4)
     kelvin_voigt = np.where(pressed, 300.0 * depth + 5.0 * rate, 0.0)  # its damper pulls on unloading

@@ -530,7 +530,7 @@ def diagnose(result, t, unit="m", rate_trusted=True, free_force=None):
                 found = None
             if found is not None:
                 findings.append(found)
-    return _qualify_depth_bands(findings)
+    return _offset_first(_qualify_depth_bands(findings))
 
 
 #: the effects that make depth bands differ without any change of stiffness with depth: the
@@ -552,6 +552,19 @@ def _qualify_depth_bands(findings):
             f["suggestion"] = ("model the viscoelasticity first (a standard linear solid, a Maxwell arm "
                                "beside the law), then refit the depth bands")
     return findings
+
+
+def _offset_first(findings):
+    """A force offset found comes first, and the law's other misses say they may follow from it
+    (the law fitted to an offset force misses at every depth): zeroing the force comes first."""
+    offset = [f for f in findings if f["effect"] == "force offset"]
+    if not offset:
+        return findings
+    rest = [f for f in findings if f["effect"] != "force offset"]
+    for f in rest:
+        if f["effect"] not in RESTATED:
+            f["evidence"] += "; this may follow from the force offset found"
+    return offset + rest
 
 
 def warning_text(finding):
