@@ -248,7 +248,13 @@ def test_an_adhesive_record_names_adhesion_and_a_force_offset_is_told_from_it():
     coloured = filtfilt(b, a, rng.normal(0, 1, t.size))
     coloured *= 0.05 * np.sqrt(np.mean(law[pressed] ** 2)) / coloured.std()
     assert not [e for e in effects(law + coloured, pressed) if "adhesion" in e or "offset" in e]
-    offset = effects(law - 0.1 + rng.normal(0, sigma, t.size))
+    offset_force = law - 0.1 + rng.normal(0, sigma, t.size)
+    offset = effects(offset_force)
+    from huntcrossley.adequacy import diagnose
+
+    res = fit_record(Record(t, depth, rate, offset_force))  # the force alone judged, as for an untrusted rate
+    alone = diagnose(res, res.t, rate_trusted=False, free_force=offset_force[~pressed])
+    assert "force offset" in [a["effect"] for a in alone]
     assert list(offset)[0] == "force offset" and "adhesion" not in offset, list(offset)
     assert all("may follow from the force offset" in a["evidence"] for a in list(offset.values())[1:])
     read = float(re.search(r"the force reads ([-\d.e+]+) N", offset["force offset"]["evidence"]).group(1))

@@ -387,9 +387,12 @@ def _spread(r):
 
 
 def _offset(free_force, rms):
-    """A force offset: the force out of contact (``free_force``, N) below zero by :data:`EFFECT` of
-    the RMS force in contact and by three robust deviations of its own spread. (One above zero is
-    the fit's: force before contact, read as a contact point shallower than the depths' zero.)"""
+    """A force offset: the force out of contact (``free_force``, N; None where the record has too
+    few such samples) below zero by :data:`EFFECT` of the RMS force in contact and by three robust
+    deviations of its own spread. (One above zero is the fit's: force before contact, read as a
+    contact point shallower than the depths' zero.)"""
+    if free_force is None:
+        return None
     median = float(np.median(free_force))
     if not median < -max(EFFECT * rms, 3.0 * _spread(free_force)):
         return None
@@ -410,12 +413,10 @@ def _adhesion(d, dd, f, r, model, n, rms, unit_scale, unit, free_force):
     :data:`MIN_BAND` samples do, :data:`TENSILE_ASYMMETRY` times as many as rise ``T`` above the
     law at the same depths, and a sign test of the two counts is significant at :data:`ALPHA`.
     ``free_force`` (the forces of the record's samples out of contact, or None where it has too
-    few) tells adhesion from a force offset, which :func:`_offset` names first; without it the
+    few) tells adhesion from a force offset, which :func:`_offset` names instead; without it the
     finding names both."""
-    if free_force is not None:
-        offset = _offset(free_force, rms)
-        if offset is not None:
-            return offset
+    if free_force is not None and _offset(free_force, rms) is not None:
+        return None  # an offset pulls in contact too: that check names it
     floor = max(TENSILE_SIGMAS * _spread(r), EFFECT * rms)
     explained = model
     damped = _with_damper(d, dd, f, n) if np.std(dd) > 0 else None
@@ -519,10 +520,11 @@ def diagnose(result, t, unit="m", rate_trusted=True, free_force=None):
             lambda: _strain(d, dd, f, r, B, rms, scale, unit),
             lambda: _whiteness(r, rms),
             lambda: _unscaled_damping(d, dd, f, r, n, rms),
+            lambda: _offset(free_force, rms),
             lambda: _adhesion(d, dd, f, r, model, n, rms, scale, unit, free_force),
         ]
-        if not rate_trusted:
-            checks = [checks[2], checks[4]]
+        if not rate_trusted:  # the force alone: holds, depth bands, its zero
+            checks = [checks[2], checks[4], checks[7]]
         for check in checks:
             try:
                 found = check()
