@@ -172,8 +172,8 @@ def exp_comparison(out, quick):
             f"KF coefficients ({setup.terms} terms, L_d = {setup.L_delta:g} m; one colour per "
             f"coefficient, one line style per method, dashed the least-squares theta of the "
             f"noise-free record, [{reference}], which is what they converge to, not the "
-            "projection; the panel is scaled to the record's second half, and the start's swings "
-            "leave it), and the 50 ms RMS force error. Notice that Quad Poly's K, B, n wander "
+            "projection; the panel is scaled to the record's second half, so the start's larger "
+            "swings may leave it), and the 50 ms RMS force error. Notice that Quad Poly's K, B, n wander "
             "with the depth range visited, and that the Chebyshev estimators settle on the "
             "dashed values within a few seconds."),
     }
