@@ -60,11 +60,12 @@ scalar search (variable projection), the intervals from the Jacobian with normal
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 from scipy.optimize import minimize_scalar
-from scipy.stats import binom, norm
+from scipy.stats import binom, median_abs_deviation, norm
 from scipy.stats import f as f_dist
 
 from huntcrossley.adequacy_events import ALPHA, EFFECT, MIN_BAND, TURNAROUND, holds, turnarounds
@@ -330,7 +331,10 @@ def _whiteness(r, rms):
 
 def _with_damper(d, dd, f, n):
     """The law at exponent ``n`` with a damper ``c dd`` beside it, ``F = d^n (K + B dd) + c dd``, K,
-    B and c by least squares: (c, its force), or None where the columns do not separate."""
+    B and c by least squares: (c, its force), or None where the columns do not separate (a rate
+    that does not vary among them)."""
+    if not np.std(dd) > 0:
+        return None
     X = np.column_stack([_design(d, dd, n), dd])
     norms = np.linalg.norm(X, axis=0)
     if not np.all(norms > 0):
@@ -339,16 +343,16 @@ def _with_damper(d, dd, f, n):
     return float(coef[2] / norms[2]), (X / norms) @ coef
 
 
-def _unscaled_damping(d, dd, f, r, n, rms):
+def _unscaled_damping(d, f, r, damper, rms):
     """A damper ``c dd`` not scaled by depth, fitted beside the law at its n (K and B refitted
     with it): a Kelvin-Voigt material's force (``K d + c dd``), or a simulator's spring-damper
     contact, jumps with the rate at contact, where the law's damping ``B d^n dd`` is zero. Named
     when ``c > 0`` cuts the squared error significantly (F-test at :data:`ALPHA`) by at least
-    :data:`EFFECT` of the RMS force."""
+    :data:`EFFECT` of the RMS force. ``damper()`` gives that fit (:func:`_with_damper`)."""
     N = len(d)
-    if N < 2 * MIN_BAND or not np.std(dd) > 0:
+    if N < 2 * MIN_BAND:
         return None
-    fitted = _with_damper(d, dd, f, n)
+    fitted = damper()
     if fitted is None:
         return None
     c, model = fitted
@@ -380,10 +384,10 @@ TENSILE_ASYMMETRY = 4.0
 
 
 def _spread(r):
-    """The residuals' robust standard deviation, 1.4826 times their median absolute deviation: the
-    noise's whole spread whatever its colour (a filtered load cell's), the few tensile samples
-    barely moving it, a misfit only widening it."""
-    return 1.4826 * float(np.median(np.abs(r - np.median(r))))
+    """The residuals' robust standard deviation, their median absolute deviation scaled to a
+    normal's (scipy's ``median_abs_deviation``): the noise's whole spread whatever its colour (a
+    filtered load cell's), the few tensile samples barely moving it, a misfit only widening it."""
+    return float(median_abs_deviation(r, scale="normal"))
 
 
 def _offset(free_force, rms):
@@ -404,7 +408,7 @@ def _offset(free_force, rms):
         "zero the force (subtract its reading out of contact) and fit again")
 
 
-def _adhesion(d, dd, f, r, model, n, rms, unit_scale, unit, free_force):
+def _adhesion(d, dd, f, r, model, damper, rms, unit_scale, unit, free_force):
     """Adhesion: samples in contact pulling (a tensile force), which the law, a compression spring
     and a damper, gives only where its damping outweighs its spring (``B dd < -K``), and the law
     with a damper beside it only where ``c dd`` does. A sample counts as tensile below ``-T`` and
@@ -412,14 +416,13 @@ def _adhesion(d, dd, f, r, model, n, rms, unit_scale, unit, free_force):
     (:func:`_spread`) or :data:`EFFECT` of the RMS force, whichever is larger. Named when
     :data:`MIN_BAND` samples do, :data:`TENSILE_ASYMMETRY` times as many as rise ``T`` above the
     law at the same depths, and a sign test of the two counts is significant at :data:`ALPHA`.
-    ``free_force`` (the forces of the record's samples out of contact, or None where it has too
-    few) tells adhesion from a force offset, which :func:`_offset` names instead; without it the
-    finding names both."""
-    if free_force is not None and _offset(free_force, rms) is not None:
-        return None  # an offset pulls in contact too: that check names it
+    ``damper()`` gives the law with the damper (:func:`_with_damper`). ``free_force`` (the forces
+    of the record's samples out of contact, or None where it has too few) tells adhesion from a
+    force offset (:func:`_offset`, which :func:`diagnose` runs first: where it names one, this
+    check does not run); without it the finding names both."""
     floor = max(TENSILE_SIGMAS * _spread(r), EFFECT * rms)
     explained = model
-    damped = _with_damper(d, dd, f, n) if np.std(dd) > 0 else None
+    damped = damper()
     if damped is not None:
         explained = np.minimum(model, damped[1])
     tensile = (f < -floor) & (f < explained - floor)
@@ -512,6 +515,8 @@ def diagnose(result, t, unit="m", rate_trusted=True, free_force=None):
                 return findings
             model, n, B = law["pred"], law["n"], law["B"]
         r = f - model
+        damper = functools.cache(lambda: _with_damper(d, dd, f, n))  # two checks fit it
+        offset = _offset(free_force, rms)  # an offset pulls in contact too: it is named, not adhesion
         checks = [
             lambda: _rate_dependence(d, dd, f, r, n, rms, scale, unit, segments),
             lambda: _hysteresis(d, dd, f, model, r, rms, segments),
@@ -519,9 +524,10 @@ def diagnose(result, t, unit="m", rate_trusted=True, free_force=None):
             lambda: turnarounds(d, dd, f, model, r, rms, segments),
             lambda: _strain(d, dd, f, r, B, rms, scale, unit),
             lambda: _whiteness(r, rms),
-            lambda: _unscaled_damping(d, dd, f, r, n, rms),
-            lambda: _offset(free_force, rms),
-            lambda: _adhesion(d, dd, f, r, model, n, rms, scale, unit, free_force),
+            lambda: _unscaled_damping(d, f, r, damper, rms),
+            lambda: offset,
+            lambda: None if offset is not None else _adhesion(d, dd, f, r, model, damper, rms, scale,
+                                                              unit, free_force),
         ]
         if not rate_trusted:  # the force alone: holds, depth bands, its zero
             checks = [checks[2], checks[4], checks[7]]
