@@ -311,10 +311,10 @@ def _shortened_rows():
     return [{"what": what, "this_run": q, "full_run": full} for what, q, full in shortened()]
 
 
-def _shortened_table():
+def _shortened_table(shortened):
     """:func:`_shortened_rows` as the report's table."""
     rows = "".join(f"<tr><th>{html.escape(r['what'])}</th><td>{html.escape(r['this_run'])}</td>"
-                   f"<td>{html.escape(r['full_run'])}</td></tr>" for r in _shortened_rows())
+                   f"<td>{html.escape(r['full_run'])}</td></tr>" for r in shortened)
     return ("<details open><summary>What the quick run shortened</summary><table class='provenance'>"
             "<tr><th></th><th>this run</th><th>a full run</th></tr>" + rows + "</table>"
             "<p>Its numbers are of these shorter runs: quote a full run's (without --quick) for the "
@@ -369,8 +369,9 @@ def write_report(experiments, out, *, quick=False, run_id=None, not_run=(), inte
         + (f" Run {html.escape(run_id)}: results.json and the figures in figures/ are from this "
            "same run (figures/run.txt holds its id)." if run_id else "") + "</p>",
     ]
-    if quick:
-        parts.append(_shortened_table())
+    shortened = _shortened_rows() if quick else None
+    if shortened:
+        parts.append(_shortened_table(shortened))
     if provenance is not None:
         parts.append(_provenance_table(provenance))
     for ex in experiments:
@@ -405,7 +406,7 @@ def write_report(experiments, out, *, quick=False, run_id=None, not_run=(), inte
     results = {"paper": {"title": paper.TITLE, "authors": None, "venue": None},
                **({"provenance": provenance} if provenance is not None else {}),
                "run": {"id": run_id, "quick": quick, "complete": complete, "interrupted": interrupted,
-                       "not_run": list(not_run), "shortened": _shortened_rows() if quick else None}}
+                       "not_run": list(not_run), "shortened": shortened}}
     results.update({ex.key: {"title": ex.title, "ok": ex.error is None, "error": ex.error,
                              "seconds": ex.seconds, "compile_seconds": ex.compile_seconds,
                              "warnings": ex.warnings, "numbers": ex.numbers,
