@@ -181,7 +181,6 @@ class Record:
                              f"got {self.position_unit!r}")
         _check_time(self.t, "record")
 
-
     def _not_finite(self, name, k):
         """The error for series ``name`` not finite at sample ``k``: a record read from a file (a
         bag, whose series are interpolated onto the force's stamps) names the file, the column or
@@ -191,7 +190,7 @@ class Record:
         column = self.columns.get({"d": "position", "dd": "rate"}.get(name, name))
         what = {"t": "time", "d": "depth", "dd": "rate"}.get(name, name)
         what += f" ({column!r})" if column else ""
-        when = "" if name == "t" else f", t = {float(np.asarray(self.t, dtype=float)[k]):.6g} s"
+        when = "" if name == "t" else f", t = {float(self.t[k]):.6g} s"
         return f"{self.source}: {what} is not finite at sample {k}{when}"
 
 
