@@ -555,23 +555,23 @@ def exp_monte_carlo(out, quick):
                         f"its force MSE is {where} {ours}"])
     paths = write_figures(table.dataset, out, prefix="monte_carlo_", formats=("png",))
     ex.figures += paths
+    if seeds < FEW_RUNS:
+        drawn = ("Each run is a circle and the line their median (too few runs for a box). ",
+                 "spread of runs", "runs away from it are a bias")
+    else:
+        drawn = ("A box spans the middle half of the runs and its line is the median; the whiskers "
+                 "reach the furthest run within 1.5 box lengths of the box, and points mark runs "
+                 f"beyond (a panel of fewer than {FEW_RUNS} runs, where some runs gave no value, shows "
+                 "its runs as circles and their median instead). ", "box", "a box away from it is a bias")
     for path in paths:
         ex.captions[Path(path).stem] = (
             f"Table I over {seeds} seeds: for each estimator (a row), the spread over the seeds of "
             "K, B and n, each the mean of the estimate from its convergence time t_c to the end "
             "(the final quarter if it did not converge), and of the force MSE over the second "
             "half against the noise-free force; each panel on its own scale, the truth dashed. "
-            + ("Each run is a circle and the line their median (too few runs for a box). "
-               if seeds < FEW_RUNS else
-               "A box spans the middle half of the runs and its line is the median; the whiskers "
-               "reach the furthest run within 1.5 box lengths of the box, and points mark runs "
-               f"beyond (a panel of fewer than {FEW_RUNS} runs, where some runs gave no value, shows "
-               "its runs as circles and their median instead). ")
-            + "A dash marks a quantity the estimator does not have (the Chebyshev estimators "
+            f"{drawn[0]}A dash marks a quantity the estimator does not have (the Chebyshev estimators "
             "estimate a regression's theta, not K, B and n). Notice where the dashed truth "
-            "falls against each " + ("spread of runs" if seeds < FEW_RUNS else "box")
-            + ": " + ("runs away from it are a bias" if seeds < FEW_RUNS else "a box away from it is a bias")
-            + ", not noise.")
+            f"falls against each {drawn[1]}: {drawn[2]}, not noise.")
     return ex
 
 
