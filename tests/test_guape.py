@@ -138,6 +138,25 @@ def test_gains_must_have_the_right_sign(kw, what):
         GuAPE(10.0, 4.0, 2.0, gains=GuapeGains(**kw))
 
 
+@pytest.mark.parametrize("kw,what", [
+    ({"damping": -3.0}, "damping must be non-negative"), ({"stiffness": -1.0}, "stiffness must be"),
+    ({"prior_scale": 0.0}, "prior_scale must be positive"), ({"depth": -0.01}, "depth must be positive"),
+    ({"amplitude": -0.01}, "amplitude must be non-negative"), ({"omegas": (5.0,)}, "omegas must be two"),
+    ({"omegas": (5.0, float("nan"))}, "omegas must be two"), ({"omegas": (5.0, True)}, "omegas must be two"),
+    ({"omegas": ("5", 13.0)}, "omegas must be two"),
+    # (K + B |dd|) d^n at the command's deepest depth 0.0625 m and fastest rate 0.1725 m/s
+    ({"K": 1e12}, "1.56e[+]10 N at the command's deepest depth 0.0625 m"),
+])
+def test_a_guape_setup_refuses_what_it_cannot_run(kw, what):
+    with pytest.raises(InputError, match=what):
+        GUAPE.with_(**kw)
+
+
+def test_a_guape_setup_reads_its_frequencies_as_a_tuple():
+    assert GUAPE.with_(omegas=[2, 3.5]).omegas == (2.0, 3.5)
+    assert hash(GUAPE.with_(omegas=[2, 3.5])) == hash(GUAPE.with_(omegas=(2.0, 3.5)))
+
+
 def test_guape_cli_json(capsys, tmp_path):
     assert main(["guape", "--duration", "3", "--json", "--out", str(tmp_path)]) == 0
     out = json.loads(capsys.readouterr().out)

@@ -165,10 +165,11 @@ class GuapeSetup(Settings):
     depth, amplitude, omegas : float, float, tuple
         The reference command ``r = x_e + depth + amplitude (sin(w1 t) + 0.5 sin(w2 t))`` (chosen to
         press about 4 cm into the material, the depth the section VI teleoperator reaches, with two
-        tones inside the loop's 20 rad/s bandwidth, fast enough to excite the damping terms).
+        tones inside the loop's 20 rad/s bandwidth, fast enough to excite the damping terms);
+        depth > 0, amplitude >= 0, two positive frequencies in rad/s.
     prior_scale : float
         ``theta_hat(0) = prior_scale x`` the projected theta (chosen: 1.5, deliberately wrong, as
-        the paper's a-priori set is "greater than the true parameters").
+        the paper's a-priori set is "greater than the true parameters"; > 0).
     duration, dt : float
         10 s at 1 kHz.
     """
@@ -190,7 +191,19 @@ class GuapeSetup(Settings):
     dt: float = 1e-3
 
     def __post_init__(self):
-        self._check(("mass", "duration", "dt", "n_delta"))
+        self._check(("mass", "duration", "dt", "n_delta", "prior_scale", "depth"),
+                    ("damping", "stiffness", "amplitude"))
+        omegas = self.omegas
+        if not (isinstance(omegas, tuple | list) and len(omegas) == 2
+                and all(isinstance(w, int | float | np.integer | np.floating)
+                        and not isinstance(w, bool | np.bool_) and math.isfinite(w) and w > 0
+                        for w in omegas)):
+            raise InputError(f"omegas must be two positive finite frequencies (rad/s), got {omegas!r}")
+        object.__setattr__(self, "omegas", tuple(float(w) for w in omegas))  # frozen: hashable, as read
+        deepest = self.depth + 1.5 * self.amplitude
+        fastest = self.amplitude * (omegas[0] + 0.5 * omegas[1])
+        self._check_force("the material", self.K, self.B, self.n, deepest, fastest,
+                          f"the command's deepest depth {deepest:g} m and fastest rate {fastest:g} m/s")
 
     def command(self, t):
         """The reference command r(t) (m)."""
