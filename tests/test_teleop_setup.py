@@ -48,6 +48,8 @@ RULES = [
     (Estimation, {"estimator_settings": {"q": 1.0}}, "estimator_settings apply to a registered "
                                                      "estimator, not guape"),
     (Estimation, {"estimator": "lm", "estimator_settings": {"nope": 1}}, "lm has no setting nope"),
+    (Estimation, {"estimator": "lm", "estimator_settings": {"strict": True}},
+     "estimator_settings strict: the follower's estimator skips a bad sample"),
     (Estimation, {"estimator": "chebyshev_kf", "estimator_settings": {"terms": 5}},
      "estimator_settings terms: the follower's estimator takes the setup's basis"),
     (Estimation, {"c1": 0.0}, "c1 must be positive"),

@@ -266,7 +266,8 @@ class Estimator(Uncertain):
     @classmethod
     def defaults(cls):
         """The keyword settings and their defaults, from the constructor's signature (a variant's:
-        its base's, with the variant's settings)."""
+        its base's, with the variant's settings); all but ``strict``, which chooses what a bad
+        sample does (raise or be skipped), not how the method estimates."""
         if cls.variant_of:
             return {**ESTIMATORS[cls.variant_of].defaults(), **cls.variant_settings}
         return {name: p.default for name, p in inspect.signature(cls.__init__).parameters.items()

@@ -257,6 +257,9 @@ class Estimation(Settings):
         if settings and self.estimator == "guape":
             raise InputError("estimator_settings apply to a registered estimator, not guape "
                              "(GuAPE's gains are the setup's c1, c2, reference_omega, forgetting)")
+        if "strict" in settings:
+            raise InputError("estimator_settings strict: the follower's estimator skips a bad sample "
+                             "and counts it (its health says so); raising would stop the loop mid-run")
         if settings:
             known = ESTIMATORS[self.estimator].defaults()
             unknown = sorted(set(settings) - set(known))
