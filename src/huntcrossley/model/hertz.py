@@ -153,11 +153,12 @@ def _check_geometry(geometry):
     return geometry
 
 
-def _log_factor(R, geometry):
-    """``log c`` of ``K = c E*``: ``c = (4/3) sqrt(R)`` for a sphere, ``2 R`` for a flat punch."""
+def _factor(R, geometry):
+    """The geometry's factor ``c = c0 g(R)`` of ``K = c E*`` as ``(c0, g, log c)``: ``(4/3) sqrt(R)``
+    for a sphere, ``2 R`` for a flat punch (``log c`` for where a product leaves the float range)."""
     if geometry == "sphere":
-        return math.log(4.0 / 3.0) + 0.5 * math.log(R)
-    return math.log(2.0) + math.log(R)
+        return 4.0 / 3.0, math.sqrt(R), math.log(4.0 / 3.0) + 0.5 * math.log(R)
+    return 2.0, R, math.log(2.0) + math.log(R)
 
 
 def stiffness(modulus, radius, geometry="sphere"):
@@ -179,14 +180,9 @@ def stiffness(modulus, radius, geometry="sphere"):
     """
     E = positive("contact modulus", modulus)
     R = positive("radius", radius)
-    _check_geometry(geometry)
-    if geometry == "sphere":
-        scaled = 4.0 / 3.0 * E
-        steps = (scaled, scaled * math.sqrt(R))
-    else:
-        scaled = 2.0 * E
-        steps = (scaled, scaled * R)
-    return in_float_range("K", math.log(E) + _log_factor(R, geometry), *steps,
+    c0, g, log_c = _factor(R, _check_geometry(geometry))
+    scaled = c0 * E
+    return in_float_range("K", math.log(E) + log_c, scaled, scaled * g,
                           unit=f"N/m^{GEOMETRIES[geometry]:g}",
                           detail=f"E* = {E:g} Pa, {'R*' if geometry == 'sphere' else 'a'} = {R:g} m")
 
@@ -282,8 +278,8 @@ def equivalent_modulus(K, n, *, geometry="sphere", radius, depth=None, poisson_r
     K = positive("K", K)
     n = positive("n", n)
     R = positive("radius", radius)
-    log_c = _log_factor(R, geometry)
-    c = 4.0 / 3.0 * math.sqrt(R) if geometry == "sphere" else 2.0 * R
+    c0, g, log_c = _factor(R, geometry)
+    c = c0 * g
     n_geo = GEOMETRIES[geometry]
     # E* = K d^(n - n_geo) / c, with d^(n - n_geo) = 1 at the geometry's n
     steps, log_E, detail = [c], math.log(K) - log_c, f"K = {K:g}, n = {n:g}, radius {R:g} m"
