@@ -13,8 +13,8 @@ status             meaning
 ``diverged``       the follower's step stopped being finite: the record is cut short (what ran
                    away, and when, is in the reason)
 ``no hand-over``   the run completed, but the follower's estimate never met the hand-over
-                   tolerance (why: how close the force error came, which parameter is off and by
-                   how much)
+                   tolerance (why: how close the force error came and when, whether it was still
+                   falling at the end, which parameter is off and by how much)
 ``incomplete``     the run completed, but too soon for the hand-over: no estimate reached the
                    master, or the tolerance was met but the blend had not completed by the end
 =================  ================================================================================
@@ -177,14 +177,20 @@ def _never_met(run):
         inside = float(np.mean(run.x_f > s.x_e)) * s.duration
         return (f"the estimate never met {tol}: the follower was never in contact for a whole "
                 f"{s.handover_window:g} s window ({inside:.2g} s in contact in all)")
-    best = float(np.nanmin(rms))
+    at = int(np.nanargmin(rms))
+    best = float(rms[at])
     contact = run.F_e[run.x_f > s.x_e]
     scale = float(np.sqrt(np.mean(contact**2))) if contact.size else math.nan
     text = (f"the estimate never met {tol}: the follower's force error (RMS over "
-            f"{s.handover_window:g} s in contact) came down to {best:.3g} N at best, "
-            f"{best / s.handover_tol:.3g} times the tolerance")
+            f"{s.handover_window:g} s in contact) came down to {best:.3g} N at best, at "
+            f"{run.t[at]:.2f} s, {best / s.handover_tol:.3g} times the tolerance")
     if np.isfinite(scale) and scale > 0:
         text += f" ({100 * best / scale:.2g} % of the {scale:.3g} N RMS contact force)"
+    earlier = rms[:int(0.9 * len(rms))]  # still falling: its last tenth beat all before by 10 %
+    if at >= len(earlier) and np.isfinite(earlier).any() and best < 0.9 * float(np.nanmin(earlier)):
+        text += f"; it was still falling at the end of the {s.duration:g} s run"
+        if best <= 2.0 * s.handover_tol:
+            text += " (a longer one may meet it)"
     off = _parameter_error(run)
     if off:
         text += "; at the end " + off
