@@ -656,7 +656,7 @@ def test_a_rate_unit_it_cannot_read_is_refused(tmp_path):
                                            ("Depth (in)", "unknown length unit 'in'"),
                                            ("Force (MN)", "MN reads as meganewtons"),
                                            ("force_MN", "MN reads as meganewtons"),
-                                           ("Force (µN)", "unknown force unit 'un'"),
+                                           ("Force (pN)", "unknown force unit 'pn'"),
                                            ("Depth (%)", "unknown length unit '%'"),
                                            ("Load (N/m)", "unknown force unit 'n/m'"),
                                            ("depth_in", "unknown length unit 'in'"),
@@ -670,6 +670,71 @@ def test_a_unit_it_cannot_read_is_refused(tmp_path, column, needle):
     p = write_csv(tmp_path / "bad_unit.csv", [], names, zip(t, d, f, strict=True))
     with pytest.raises(InputError, match=re.escape(needle)):
         read_csv(p)
+
+
+@pytest.mark.parametrize("column,given,needle", [
+    # a unit it knows and does not read: an option cannot stand in for converting the column
+    ("Depth (in)", {"position_unit": "mm"}, "unknown length unit 'in'; this reads m, cm, mm, um, nm: "
+                                            "convert the column"),
+    ("Load (lbf)", {"force_unit": "N"}, "unknown force unit 'lbf'"),
+    # a unit it reads contradicts the one given: one of the two is wrong
+    ("Depth (nm)", {"position_unit": "um"}, "column 'Depth (nm)' is in nm but the position unit given is um"),
+    ("Time (ms)", {"time_unit": "s"}, "column 'Time (ms)' is in ms but the time unit given is s"),
+    ("Force (kN)", {"force_unit": "mN"}, "column 'Force (kN)' is in kn but the force unit given is mN"),
+    ("Force", {"force_unit": "MN"}, "force unit must be one of n, kn, mn, un, got 'MN'"),
+    ("Time (fortnights)", {}, "unknown time unit 'fortnights'; this reads s, sec, ms, us, ns, min, h: "
+                              "give --time-unit"),
+])
+def test_a_unit_option_never_overrides_a_unit_the_header_names(tmp_path, column, given, needle):
+    t, d, dd, f = probe(n=200, noise=0.0)
+    first = column.split()[0].lower()
+    names = {"time": [column, "depth", "force"], "depth": ["time", column, "force"]}.get(
+        first, ["time", "depth", column])
+    p = write_csv(tmp_path / "unit.csv", [], names, zip(t, d, f, strict=True))
+    with pytest.raises(InputError, match=re.escape(needle)):
+        read_csv(p, **given)
+
+
+def test_nanoindenter_units_and_unit_options_are_read(tmp_path):
+    """Depth in nm and load in uN (as nanoindenters export), time in ns (as rostopic writes it),
+    and a file whose header names no unit read with the options: the same record in SI."""
+    t, d, dd, f = probe(n=300, noise=0.0)
+    nano = write_csv(tmp_path / "nano.csv", [], ["Time (s)", "Depth (nm)", "Load (µN)"],
+                     zip(t, d * 1e9, f * 1e6, strict=True))
+    bare = write_csv(tmp_path / "bare.csv", [], ["time", "depth", "force"],
+                     zip(t * 1e9, d * 1e3, f * 1e3, strict=True))
+    a = read_csv(nano)
+    b = read_csv(bare, time_unit="ns", position_unit="mm", force_unit="mN")
+    for r in (a, b):  # to the file's ten digits
+        np.testing.assert_allclose(r.t, t, rtol=1e-9, atol=1e-15)
+        np.testing.assert_allclose(r.d, d, rtol=1e-9)
+        np.testing.assert_allclose(r.force, f, rtol=1e-9)
+    assert (a.position_unit, b.position_unit) == ("nm", "mm") and a.unnamed == b.unnamed == ()
+    assert read_csv(write_csv(tmp_path / "plain.csv", [], ["time", "depth", "force"],
+                              zip(t, d, f, strict=True))).unnamed == ("time", "position", "force")
+
+
+def test_a_time_column_in_ms_read_as_seconds_is_warned_of(tmp_path):
+    t, d, dd, f = probe(n=2000, noise=0.0)
+    p = write_csv(tmp_path / "ms.csv", [], ["time", "depth", "force"], zip(t * 1e3, d, f, strict=True))
+    step = float(np.median(np.diff(t))) * 1e3  # the record's step, read as seconds
+    warned = [w for w in fit_record(read_csv(p)).warnings if "--time-unit" in w]
+    assert warned == [f"the samples are {step:.3g} s apart ({1 / step:.3g} Hz): the time column 'time' "
+                      "names no unit, so it is read in seconds; if it is in ms (or another unit), give "
+                      "--time-unit"]
+    assert not [w for w in fit_record(read_csv(p, time_unit="ms")).warnings if "--time-unit" in w]
+
+
+def test_the_unit_options_on_the_command_line(tmp_path, capsys):
+    t, d, dd, f = probe(n=2000, noise=0.0)
+    p = write_csv(tmp_path / "bare.csv", [], ["time", "depth", "force"],
+                  zip(t * 1e3, d * 1e3, f * 1e3, strict=True))
+    assert main(["fit", str(p), "--time-unit", "ms", "--position-unit", "mm", "--force-unit", "mN",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["K"] == pytest.approx(K, rel=1e-5) and out["n"] == pytest.approx(N, rel=1e-5)
+    assert main(["fit", str(p), "--force-unit", "lbf"]) == 2
+    assert "invalid choice: 'lbf'" in capsys.readouterr().err
 
 
 def test_an_online_filter_runs_at_the_records_sample_step():

@@ -16,16 +16,20 @@ import re
 from huntcrossley._validate import InputError
 
 __all__ = ["FORCE_NAMES", "FORCE_UNITS", "POSITION_NAMES", "RATE_NAMES", "TIME_NAMES", "TIME_UNITS",
-           "UNITS", "column_scale", "pick_columns", "position_unit_of", "rate_scale", "unit_of"]
+           "SI_UNIT", "UNITS", "column_scale", "column_unit", "pick_columns", "position_unit_of",
+           "rate_scale", "unit_of"]
 
 #: length units a header, ``position_unit`` or a length's suffix may name, in metres
-UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6}
-#: time and force units a header may name, in seconds and newtons
-TIME_UNITS = {"s": 1.0, "sec": 1.0, "ms": 1e-3, "us": 1e-6, "min": 60.0, "h": 3600.0}
-FORCE_UNITS = {"n": 1.0, "kn": 1e3, "mn": 1e-3}
-#: units a column name's last word may be that this does not read: refused, not read as SI
-FOREIGN_SUFFIXES = {"in", "inch", "inches", "ft", "nm", "km", "lbf", "lb", "kgf", "gf", "dn", "un",
-                    "ns", "day", "days", "hr", "hrs", "msec", "pct"}
+UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "nm": 1e-9}
+#: time and force units a header (or ``time_unit``, ``force_unit``) may name, in seconds and newtons
+TIME_UNITS = {"s": 1.0, "sec": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9, "min": 60.0, "h": 3600.0}
+FORCE_UNITS = {"n": 1.0, "kn": 1e3, "mn": 1e-3, "un": 1e-6}
+#: units this knows and does not read (a column name's last word, or bracketed): refused, never
+#: read as SI nor as a unit an option gives
+FOREIGN_SUFFIXES = {"in", "inch", "inches", "ft", "km", "lbf", "lb", "kgf", "gf", "dn", "day", "days",
+                    "hr", "hrs", "msec", "pct"}
+#: the SI unit of each kind of column, the one read where neither header nor option names one
+SI_UNIT = {"position": "m", "time": "s", "force": "n"}
 TIME_NAMES = ("time", "t", "timestamp", "stamp")
 POSITION_NAMES = ("compression", "depth", "penetration", "position", "displacement", "extension", "x")
 FORCE_NAMES = ("load", "force", "fz", "f")
@@ -59,34 +63,47 @@ def unit_of(name, known=()):
     return None
 
 
-def column_scale(name, units, what):
-    """The factor to SI of a time or force column, from its header's unit (none: SI)."""
-    unit = unit_of(name, units)
-    if unit is None:
-        return 1.0
-    if unit == "mn" and re.search(r"(?<![a-zA-Z])MN(?![a-zA-Z])", name):  # read case-blind, but SI's
+def _meganewtons(text):
+    """Whether ``text`` writes MN, meganewtons as written, which a case-blind read takes for mN."""
+    return re.search(r"(?<![a-zA-Z])MN(?![a-zA-Z])", text) is not None
+
+
+def column_unit(name, units, what, given=None):
+    """The unit (a key of ``units``) of the ``what`` column (``"position"``, ``"time"`` or
+    ``"force"``) whose header is ``name``: ``given`` (the user's option), else its header's, else
+    SI. A header's unit this does not read is refused: one it knows (:data:`FOREIGN_SUFFIXES`)
+    always, another unless a unit is given; a given unit is refused when the header names another
+    this reads (one of the two is wrong)."""
+    header = unit_of(name, units)
+    option, kind = f"--{what}-unit", "length" if what == "position" else what
+    if header == "mn" and _meganewtons(name):
         raise InputError(f"column {name.strip()!r}: MN reads as meganewtons (mN is millinewtons); "
                          "name the unit as it is meant (mN, N or kN)")
-    if unit not in units:
-        raise InputError(f"column {name.strip()!r}: unknown {what} unit {unit!r}; this reads "
-                         f"{', '.join(units)}")
-    return units[unit]
+    if header in FOREIGN_SUFFIXES:
+        raise InputError(f"column {name.strip()!r}: unknown {kind} unit {header!r}; this reads "
+                         f"{', '.join(units)}: convert the column to one of them")
+    if given is None:
+        if header is not None and header not in units:
+            raise InputError(f"column {name.strip()!r}: unknown {kind} unit {header!r}; this reads "
+                             f"{', '.join(units)}: give {option} with the unit it is in")
+        return header or SI_UNIT[what]
+    key = _folded(given) if isinstance(given, str) else None
+    if key not in units or (key == "mn" and _meganewtons(given)):
+        raise InputError(f"{what} unit must be one of {', '.join(units)}, got {given!r}")
+    if header in units and units[header] != units[key]:
+        raise InputError(f"column {name.strip()!r} is in {header} but the {what} unit given is {given}")
+    return key
+
+
+def column_scale(name, units, what, given=None):
+    """The factor to SI of a time or force column (:func:`column_unit`)."""
+    return units[column_unit(name, units, what, given)]
 
 
 def position_unit_of(name, position_unit):
-    """The position column's unit: ``position_unit``, else the header's, else m."""
-    header_unit = unit_of(name, UNITS)
-    if position_unit is None:
-        if header_unit is not None and header_unit not in UNITS:
-            raise InputError(f"column {name.strip()!r}: unknown length unit {header_unit!r}; give "
-                             f"--position-unit ({', '.join(UNITS)})")
-        position_unit = header_unit or "m"
-    if position_unit not in UNITS:
-        raise InputError(f"position unit must be one of {', '.join(UNITS)}, got {position_unit!r}")
-    if header_unit in UNITS and header_unit != position_unit:
-        raise InputError(f"column {name.strip()!r} is in {header_unit} but the position unit given is "
-                         f"{position_unit}")
-    return position_unit
+    """The position column's unit: ``position_unit``, else the header's, else m
+    (:func:`column_unit`)."""
+    return column_unit(name, UNITS, "position", position_unit)
 
 
 def rate_scale(name, position_unit):

@@ -102,7 +102,6 @@ from huntcrossley.fit_checks import (
     reference_depth_of,
     reference_force,
     refuse_negative_force,
-    unit_unnamed,
 )
 from huntcrossley.fit_contact import (
     OFFSET_GAIN,
@@ -128,6 +127,9 @@ N_INTERVAL_MAX = 1.0
 #: a deepest depth beyond this (m), read from a position column that names no unit, is warned of
 #: (chosen: beyond any indentation a haptic or tissue test makes; a column in mm read as m)
 DEEP_UNNAMED = 0.1
+#: a median sample interval at least this (s), read from a time column that names no unit, is
+#: warned of (chosen: 10 Hz, slower than a contact record is sampled; a column in ms read as s)
+SLOW_UNNAMED = 0.1
 #: an applied contact point farther from the depths' 0 than this fraction of the deepest depth is
 #: warned about (a forgotten offset); nearer, it is the usual toe of an indentation test, reported
 OFFSET_WARN = 0.1
@@ -384,10 +386,15 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
     if not keep.any():
         raise InputError("no sample is in contact (depth > 0): check the contact offset and units")
     d, dd, force = d_all[keep], dd_all[keep], f_all[keep]
-    if unit == "m" and float(np.max(d)) > DEEP_UNNAMED and unit_unnamed(record):
+    if "position" in record.unnamed and float(np.max(d)) > DEEP_UNNAMED:
         warnings.append(f"the deepest depth is {float(np.max(d)):.3g} m: the position column "
                         f"{record.columns.get('position', '')!r} names no unit, so it is read in metres; "
                         "if it is in mm (or another unit), give --position-unit")
+    step = float(np.median(np.diff(record.t))) if len(record.t) > 1 else 0.0
+    if "time" in record.unnamed and step >= SLOW_UNNAMED:
+        warnings.append(f"the samples are {step:.3g} s apart ({1 / step:.3g} Hz): the time column "
+                        f"{record.columns.get('time', '')!r} names no unit, so it is read in seconds; "
+                        "if it is in ms (or another unit), give --time-unit")
     if len(d) < MIN_SAMPLES:
         raise InputError(f"only {len(d)} samples in contact; the fit needs at least {MIN_SAMPLES}")
     check_data(d, dd, force)

@@ -18,7 +18,7 @@ from huntcrossley.model.vector import D_MAX, D_MIN, FORCE_MAX, RATE_MAX
 __all__ = ["DEPTH_MIN", "EARLY_FORCE", "INVERTED_RHO", "MIN_SAMPLES", "check_data", "check_magnitudes",
            "default_reference_depth", "early_force", "metres", "offset_text", "online_reference",
            "online_uncertainty", "position_inverted", "reference_depth_of", "reference_force",
-           "refuse_negative_force", "unit_unnamed"]
+           "refuse_negative_force"]
 
 #: the fewest samples in contact a fit takes
 MIN_SAMPLES = 10
@@ -258,12 +258,3 @@ def early_force(d, force, limit):
     if count < max(MIN_SAMPLES, 0.01 * len(d)):
         return None
     return count, float(np.max(force[early]))
-
-
-def unit_unnamed(record):
-    """Whether the record's position column names no unit of its own (read as metres)."""
-    from huntcrossley.columns import unit_of
-    from huntcrossley.io import UNITS
-
-    name = record.columns.get("position")
-    return name is not None and unit_of(name, UNITS) is None

@@ -43,6 +43,7 @@ from huntcrossley.columns import (
     pick_columns,
     position_unit_of,
     rate_scale,
+    unit_of,
 )
 from huntcrossley.csvtext import (
     DELIMITERS,
@@ -57,8 +58,8 @@ from huntcrossley.csvtext import (
 )
 from huntcrossley.rate import RateEstimate, derive_rate, estimate_rate
 
-__all__ = ["DELIMITERS", "Length", "MAX_FILE_BYTES", "MAX_LINE_CHARS", "MAX_ROWS", "RATE_NAMES", "Record",
-           "UNITS", "concatenate", "derive_rate", "is_bag", "load", "metres", "parse_length", "read_bag",
+__all__ = ["DELIMITERS", "FORCE_UNITS", "Length", "MAX_FILE_BYTES", "MAX_LINE_CHARS", "MAX_ROWS",
+           "RATE_NAMES", "Record", "TIME_UNITS", "UNITS", "concatenate", "derive_rate", "is_bag", "load", "metres", "parse_length", "read_bag",
            "read_csv"]
 
 #: the largest file read (1 GiB)
@@ -142,7 +143,8 @@ class Record:
 
     ``position_unit`` is the unit the position was recorded in (lengths a user gives without a
     unit are read in it); ``rate_estimate`` says how a derived rate was made and how good it is
-    (None when a column gave the rate).
+    (None when a column gave the rate); ``unnamed`` lists the columns (``"time"``, ``"position"``,
+    ``"force"``) whose unit neither the file nor the reader's options named, read as SI.
     """
 
     t: np.ndarray
@@ -154,6 +156,7 @@ class Record:
     rate_derived: bool = False
     position_unit: str = "m"
     rate_estimate: RateEstimate | None = None
+    unnamed: tuple = ()
 
     def __post_init__(self):
         """The four series as 1-D float arrays of one length, every value finite; else an
@@ -244,7 +247,7 @@ def _with_rate(t, d, rate=None):
 
 
 def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col=None,
-             position_unit=None, contact_offset=0.0):
+             position_unit=None, time_unit=None, force_unit=None, contact_offset=0.0):
     """Read a CSV export, skipping any free-text lines before the column header, or an Aurora
     Scientific DMC data file (:mod:`huntcrossley.aurora_dmc`: its volts scaled by its own
     calibration, its time the sample number over its sample frequency).
@@ -261,8 +264,14 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
         named for another role called time, compression/depth/position/displacement, load/force,
         and (optional) one of :data:`RATE_NAMES` (:func:`huntcrossley.columns.pick_columns`: one
         column for two roles, or a used one whose name the header repeats, is refused).
-    position_unit : {"m", "cm", "mm", "um"}, optional
+    position_unit : {"m", "cm", "mm", "um", "nm"}, optional
         Unit of the position (and rate, per second) column; default the unit in its header, else m.
+    time_unit : {"s", "ms", "us", "ns", "min", "h"}, optional
+        Unit of the time column; default the unit in its header, else s.
+    force_unit : {"N", "kN", "mN", "uN"}, optional
+        Unit of the force column (case ignored but for ``MN``, refused); default its header's, else N.
+        A unit given that contradicts the header's is refused, as is a header's unit this does not
+        read when none is given.
     contact_offset : float or Length
         Position of the surface, in metres (or a :class:`Length`): depth = position - offset.
 
@@ -285,7 +294,7 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
         opening = list(itertools.islice(lines, MAX_PREAMBLE_LINES + 2))
         dmc = dmc_calibration(path, [shown(line) for line in opening], UNITS, FORCE_UNITS)
         if dmc is not None:
-            if time_col is not None or rate_col is not None:
+            if time_col is not None or time_unit is not None or rate_col is not None:
                 raise InputError(f"{path} is an Aurora DMC data file: its time is the sample number "
                                  "over the sample frequency and it has no rate channel")
             for name, role in ((position_col, "position"), (force_col, "force")):
@@ -309,17 +318,21 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
         it, ip, ifo = 0, 1, 2
     unit = position_unit_of(header[ip], position_unit)
     scale = UNITS[unit]
-    t = data[0] * column_scale(header[it], TIME_UNITS, "time")
+    t = data[0] * column_scale(header[it], TIME_UNITS, "time", time_unit)
     _check_time(t, path)
     d = data[1] * scale - metres(contact_offset, unit, "contact offset")
-    force = data[2] * column_scale(header[ifo], FORCE_UNITS, "force")
+    force = data[2] * column_scale(header[ifo], FORCE_UNITS, "force", force_unit)
+    unnamed = tuple(role for role, c, units, given in (("time", it, TIME_UNITS, time_unit),
+                                                       ("position", ip, UNITS, position_unit),
+                                                       ("force", ifo, FORCE_UNITS, force_unit))
+                    if given is None and unit_of(header[c], units) is None)
     names = {"time": header[it].strip(), "position": header[ip].strip(), "force": header[ifo].strip()}
     if ir is not None:
         names["rate"] = header[ir].strip()
     rate = data[3] * rate_scale(header[ir], unit) if ir is not None else None
     dd, derived, estimate = _with_rate(t, d, rate)
     return Record(t=t, d=d, dd=dd, force=force, source=str(path), columns=names, rate_derived=derived,
-                  position_unit=unit, rate_estimate=estimate)
+                  position_unit=unit, rate_estimate=estimate, unnamed=() if dmc is not None else unnamed)
 
 
 def _read_rows(path, reader, header, cols, first, decimal_comma=False):
@@ -525,7 +538,8 @@ def concatenate(records):
                   force=np.concatenate([r.force for r in records]),
                   source=" + ".join(r.source for r in records), columns=records[0].columns,
                   rate_derived=any(r.rate_derived for r in records),
-                  position_unit=units.pop() if len(units) == 1 else "m", rate_estimate=worst)
+                  position_unit=units.pop() if len(units) == 1 else "m", rate_estimate=worst,
+                  unnamed=tuple(sorted({role for r in records for role in r.unnamed})))
 
 
 def load(path, **options):
@@ -534,7 +548,8 @@ def load(path, **options):
     if not isinstance(path, str | os.PathLike):
         raise InputError(f"a path must be a file name, got {path!r}")
     bag_keys = {"force_topic", "position_topic", "axis", "position_unit", "contact_offset", "sign"}
-    csv_keys = {"time_col", "position_col", "force_col", "rate_col", "position_unit", "contact_offset"}
+    csv_keys = {"time_col", "position_col", "force_col", "rate_col", "position_unit", "time_unit",
+                "force_unit", "contact_offset"}
     unknown = sorted(set(options) - csv_keys - bag_keys)
     if unknown:
         raise InputError(f"load has no option {unknown[0]!r}; it takes "

@@ -17,7 +17,8 @@ def cmd_fit(args):
     from huntcrossley.io import UNITS, concatenate, is_bag
 
     options = dict(time_col=args.time_col, position_col=args.position_col, force_col=args.force_col,
-                   rate_col=args.rate_col, position_unit=args.position_unit, force_topic=args.force_topic,
+                   rate_col=args.rate_col, position_unit=args.position_unit, time_unit=args.time_unit,
+                   force_unit=args.force_unit, force_topic=args.force_topic,
                    position_topic=args.position_topic, axis=args.axis)
     files = [str(path) for path in args.file]
     offsets = args.contact_offset
@@ -137,7 +138,7 @@ def cmd_fit(args):
 
 #: the options of only one kind of file (load refuses them given for the other kind)
 _BAG_ONLY = {"force_topic", "position_topic", "axis"}
-_CSV_ONLY = {"time_col", "position_col", "force_col", "rate_col"}
+_CSV_ONLY = {"time_col", "position_col", "force_col", "rate_col", "time_unit", "force_unit"}
 
 
 def _lengths(text):
@@ -165,7 +166,7 @@ def _read(path, args, options, contact_offset):
 
 def _fit_arguments(p):
     from huntcrossley.fit import fit_methods
-    from huntcrossley.io import RATE_NAMES, UNITS
+    from huntcrossley.io import RATE_NAMES, TIME_UNITS, UNITS
 
     p.add_argument("file", nargs="+", metavar="FILE",
                    help="CSV file (instrument export or plain), Aurora DMC .ddf, ROS 1 .bag or ROS 2 "
@@ -184,6 +185,10 @@ def _fit_arguments(p):
                         "fit, docs/fitting.md)")
     p.add_argument("--position-unit", choices=tuple(UNITS), default=None,
                    help="unit of position (default: the column's own, else m)")
+    p.add_argument("--time-unit", choices=tuple(TIME_UNITS), default=None,
+                   help="CSV: unit of time (default: the column's own, else s)")
+    p.add_argument("--force-unit", choices=("N", "kN", "mN", "uN"), default=None,
+                   help="CSV: unit of force (default: the column's own, else N)")
     p.add_argument("--contact-offset", type=_lengths, default=None,
                    help="surface position, depth = position - offset (default: the contact point found "
                         "from the data where they call for it, else 0): a length such as 12, 12mm or "
