@@ -59,8 +59,8 @@ from huntcrossley.csvtext import (
 from huntcrossley.rate import RateEstimate, derive_rate, estimate_rate
 
 __all__ = ["DELIMITERS", "FORCE_UNITS", "Length", "MAX_FILE_BYTES", "MAX_LINE_CHARS", "MAX_ROWS",
-           "RATE_NAMES", "Record", "TIME_UNITS", "UNITS", "concatenate", "derive_rate", "is_bag", "load", "metres", "parse_length", "read_bag",
-           "read_csv"]
+           "RATE_NAMES", "Record", "TIME_UNITS", "UNITS", "concatenate", "derive_rate", "is_bag", "load",
+           "metres", "parse_length", "read_bag", "read_csv"]
 
 #: the largest file read (1 GiB)
 MAX_FILE_BYTES = 1 << 30
