@@ -207,3 +207,16 @@ def test_a_depth_spike_the_update_refuses_leaves_the_basis_range(name):
     for x, v in zip(d[-3000::300], dd[-3000::300], strict=True):
         want = x**1.4 * (2e4 + 300.0 * v)
         assert spiked.predict_force(x, v) == pytest.approx(want, abs=0.05)
+
+
+def test_the_most_terms_a_basis_takes_run_in_the_compiled_kernels():
+    """2 m = 998 parameters: the largest tuple size numba takes is 999; one term more is refused
+    before anything compiles (it failed inside numba)."""
+    from huntcrossley.estimators import make
+    from huntcrossley.model.chebyshev import MAX_TERMS
+
+    est = make("chebyshev_rls", terms=MAX_TERMS, L_delta=0.1)
+    est.update(0.05, 0.0, 0.05**1.5 * 300.0)
+    assert est.theta.shape == (2 * MAX_TERMS,) and np.isfinite(est.predict_force(0.05, 0.0))
+    with pytest.raises(InputError, match=f"terms must be at most {MAX_TERMS}, got {MAX_TERMS + 1}"):
+        make("chebyshev_rls", terms=MAX_TERMS + 1)

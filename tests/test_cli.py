@@ -120,7 +120,7 @@ def test_unknown_flags_point_to_the_subcommand_help(capsys):
     (["compare", "--noise-position", "1e300"], "argument --noise-position: must be at most 0.1"),
     (["compare", "--noise-velocity", "1e300"], "argument --noise-velocity: must be at most 10"),
     (["chebyshev", "--n-delta", "1e-300"], "overflow a float"),
-    (["chebyshev", "--terms", "10000000"], "argument --terms: must be at most 1000"),
+    (["chebyshev", "--terms", "10000000"], "argument --terms: must be at most 499"),
     (["compare", "--methods", ","], "--methods names no method"),
     (["compare", "--methods", "lm,lm"], "lm given twice"),
     (["compare", "--methods", ",lm"], "--methods has an empty entry in ',lm'"),

@@ -487,3 +487,28 @@ def test_non_finite_settings_are_refused_not_carried_into_the_state(name, settin
 def test_a_flag_takes_numpys_booleans_and_integers_0_and_1():
     assert make("ekf", log_params=np.bool_(False)).log_params is False
     assert make("ekf", use_rate=np.int64(1)).use_rate is True
+
+
+@pytest.mark.parametrize("name,settings,needle", [
+    ("bayes", {"forgetting": True}, "forgetting must be a number, got True"),
+    ("bayes", {"forgetting": "x"}, "forgetting must be a number, got 'x'"),
+    ("bayes", {"identify_ratio": None}, "identify_ratio must be a number, got None"),
+    ("haddadi", {"theta0": 1.0}, "theta0 must have 3 entries [ln K, B/K, n], got 1.0"),
+    ("haddadi", {"theta0": np.ones((3, 3))}, "theta0 must have 3 entries [ln K, B/K, n], got shape (3, 3)"),
+])
+def test_a_setting_of_the_wrong_kind_is_refused_in_one_line(name, settings, needle):
+    with pytest.raises(InputError) as caught:
+        make(name, **settings)
+    assert str(caught.value) == needle
+
+
+def test_a_kalman_state_beyond_the_float_range_is_refused_after_a_run():
+    """theta is set in the filter's scaled parameters: 1e300 times the scale overflows there."""
+    t = np.arange(2000) * 1e-3
+    d, dd = 0.03 + 0.01 * np.sin(3 * t), 0.03 * np.cos(3 * t)
+    est = make("ekf")
+    est.run(d, dd, d**1.5 * (300.0 + 122.0 * dd))
+    before = est.theta
+    with pytest.raises(InputError, match="beyond the float range in the filter's scaled parameters"):
+        est.theta = [1e300, 1e300, 1e300]
+    np.testing.assert_array_equal(est.theta, before)

@@ -32,8 +32,8 @@ def one_line(capsys, needle):
     (lambda: TELEOP.with_(reference_omega=1e300), "reference_omega must be below 2 / dt = 2000"),
     (lambda: TELEOP.with_(n_delta=1e-300), "gives inf N"),
     (lambda: TELEOP.with_(handover_window=1e300), "handover_window must be at most 1,000,000 samples"),
-    (lambda: TELEOP.with_(terms=10**9), "terms must be a whole number from 1 to 1000"),
-    (lambda: COMPARISON.with_(terms=0), "terms must be a whole number from 1 to 1000"),
+    (lambda: TELEOP.with_(terms=10**9), "terms must be a whole number from 1 to 499"),
+    (lambda: COMPARISON.with_(terms=0), "terms must be a whole number from 1 to 499"),
     (lambda: parse_spec({"experiment": "teleop", "grid": {"seed": [10**26]}}), "at most 2^63 - 1"),
     (lambda: parse_spec({"experiment": "teleop", "grid": {"seed": {"stop": 10**26}}}), "at most 2^63 - 1"),
     (lambda: parse_spec({"experiment": "teleop", "fixed": {"packet_rate": 1e-300}}), "packet_rate"),
@@ -60,7 +60,7 @@ def test_the_limits_hold_at_their_edges():
     ("reference_omega = 1e300\n", "reference_omega must be below"),
     ("handover_window = 1e300\n", "handover_window must be at most"),
     ("n_delta = 1e-300\n", "gives inf N"),
-    ("terms = 1000000000\n", "terms must be a whole number from 1 to 1000"),
+    ("terms = 1000000000\n", "terms must be a whole number from 1 to 499"),
 ])
 def test_a_config_number_beyond_range_is_one_line_and_exit_2(tmp_path, capsys, text, needle):
     config = tmp_path / "setup.toml"

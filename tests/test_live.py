@@ -134,13 +134,13 @@ def test_refused_packets_are_warned_of_on_a_completed_run(capsys):
     from huntcrossley.cli.live import _live_exit
 
     packets = {"malformed": 3, "malformed_by_reason": {"crc": 1, "model": 2},
-               "last_refused": "terms 1e+09 beyond 1000"}
+               "last_refused": "terms 1e+09 beyond 499"}
     result = {"completed": True, "stop_reason": "duration reached", "packets": packets,
               "follower": {"packets": {"malformed": 0, "malformed_by_reason": {}}}}
     assert _live_exit(result, "the live run") == 0
     err = capsys.readouterr().err.splitlines()
     assert err == ["huntcrossley: warning: the master refused 3 packets (1 crc, 2 model); the last: "
-                   "terms 1e+09 beyond 1000"]
+                   "terms 1e+09 beyond 499"]
 
 
 @settings(max_examples=300, deadline=None)

@@ -227,7 +227,7 @@ BAD_SPECS = [
     ('experiment = "teleop"\n[fixed]\nn_delta = 1e-300', "gives inf N at the basis depth"),
     ('experiment = "teleop"\n[fixed]\nhandover_window = 1e300', "handover_window must be at most"),
     ('experiment = "compare"\n[grid]\nterms = [3, 1000000000]',
-     "terms must be a whole number from 1 to 1000"),
+     "terms must be a whole number from 1 to 499"),
 ]
 
 

@@ -48,6 +48,12 @@ RULES = [
     (Estimation, {"estimator_settings": {"q": 1.0}}, "estimator_settings apply to a registered "
                                                      "estimator, not guape"),
     (Estimation, {"estimator": "lm", "estimator_settings": {"nope": 1}}, "lm has no setting nope"),
+    (Estimation, {"estimator": {"a": 1}}, "unknown estimator {'a': 1}"),
+    (Estimation, {"estimator": "lm", "estimator_settings": (1, 2)}, "estimator_settings must be a table"),
+    (Estimation, {"estimator": "bayes", "estimator_settings": {"forgetting": "x"}},
+     "forgetting must be a number, got 'x'"),
+    (Estimation, {"estimator": "haddadi", "estimator_settings": {"theta0": 1.0}},
+     "theta0 must have 3 entries [ln K, B/K, n], got 1.0"),
     (Estimation, {"estimator": "lm", "estimator_settings": {"strict": True}},
      "estimator_settings strict: the follower's estimator skips a bad sample"),
     (Estimation, {"estimator": "chebyshev_kf", "estimator_settings": {"terms": 5}},
@@ -99,7 +105,8 @@ CROSS_RULES = [
 
 #: a value of the wrong kind a sweep spec refuses as it reads it, in its own words
 SPEC_WORDS = {"delay_trace must be a file name": "fixed.delay_trace must be a string, got 3",
-              "operator_trace must be a file name": "fixed.operator_trace must be a string, got 7"}
+              "operator_trace must be a file name": "fixed.operator_trace must be a string, got 7",
+              "unknown estimator {'a': 1}": "fixed.estimator must be a string, got {'a': 1}"}
 
 
 def _toml(value):

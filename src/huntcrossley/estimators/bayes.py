@@ -91,7 +91,7 @@ import math
 
 import numpy as np
 
-from huntcrossley._validate import InputError, flag
+from huntcrossley._validate import InputError, finite, flag, in_unit_interval
 from huntcrossley.estimators._base import Estimator
 from huntcrossley.estimators.policy import drop_spikes, estimator_layout, kernel, project_hc
 from huntcrossley.estimators.posterior import Posterior, relative_width
@@ -356,8 +356,7 @@ class Bayes(Estimator):
             raise InputError(f"n_range must satisfy 0 < low < high <= 10, got {n_range!r}")
         if not (isinstance(nodes, int | np.integer) and 3 <= nodes <= MAX_NODES):
             raise InputError(f"nodes must be an integer from 3 to {MAX_NODES}, got {nodes!r}")
-        if not 0.0 < float(forgetting) <= 1.0:
-            raise InputError(f"forgetting must be in (0, 1], got {forgetting!r}")
+        forgetting = in_unit_interval("forgetting", forgetting)
         try:
             a0, sigma0 = noise_prior
             a0 = float(a0)
@@ -365,7 +364,7 @@ class Bayes(Estimator):
             raise InputError(f"noise_prior must be (a0, sigma0 or None), got {noise_prior!r}") from None
         if not (a0 > 0 and math.isfinite(a0)) or not (sigma0 is None or float(sigma0) > 0):
             raise InputError(f"noise_prior needs a0 > 0 and sigma0 > 0 or None, got {noise_prior!r}")
-        if not 0.0 < float(identify_ratio) < 1.0:
+        if not 0.0 < finite("identify_ratio", identify_ratio) < 1.0:
             raise InputError(f"identify_ratio must be in (0, 1), got {identify_ratio!r}")
         self.n_range = (lo, hi)
         self.nodes = int(nodes)

@@ -460,8 +460,9 @@ class Haddadi(LinearRegression):
         self._d_min = nonnegative("d_min", d_min)
         self._f_min = nonnegative("f_min", f_min)
         self._z_max = positive("z_max", z_max)
-        if len(theta0) != 3:
-            raise InputError("theta0 must have 3 entries [ln K, B/K, n]")
+        if np.shape(theta0) != (3,) or isinstance(theta0, str):
+            got = repr(theta0) if np.ndim(theta0) == 0 else f"shape {np.shape(theta0)}"
+            raise InputError(f"theta0 must have 3 entries [ln K, B/K, n], got {got}")
         super().__init__(theta0=theta0, p0=p0, forgetting=forgetting, r=r, strict=strict)
 
     @property

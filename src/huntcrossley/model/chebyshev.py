@@ -34,9 +34,9 @@ __all__ = [
 
 
 #: the most Chebyshev terms a basis may have. Far beyond any use (the approximation of d^n
-#: converges algebraically, and each term adds two parameters to estimate), and small enough that
-#: a projection or a regressor is computed at once.
-MAX_TERMS = 1000
+#: converges algebraically, and each term adds two parameters to estimate); the compiled kernels
+#: carry the 2 m parameters as a tuple's length, which numba keeps below 1000.
+MAX_TERMS = 499
 
 
 def _terms(value):

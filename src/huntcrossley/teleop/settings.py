@@ -246,14 +246,18 @@ class Estimation(Settings):
             return
         from huntcrossley.estimators import ESTIMATORS
 
-        if self.estimator != "guape" and self.estimator not in ESTIMATORS:
+        if not isinstance(self.estimator, str) or (self.estimator != "guape"
+                                                   and self.estimator not in ESTIMATORS):
             raise InputError(f"unknown estimator {self.estimator!r}; choose from guape, "
                              + ", ".join(ESTIMATORS))
-        settings = self.estimator_settings
+        given = settings = self.estimator_settings
         if isinstance(settings, tuple):  # pairs, as a copy may carry them
-            settings = dict(settings)
+            try:
+                settings = dict(settings)
+            except (TypeError, ValueError):
+                settings = None  # not pairs: refused below
         if not isinstance(settings, dict) or not all(isinstance(k, str) for k in settings):
-            raise InputError(f"estimator_settings must be a table of settings, got {settings!r}")
+            raise InputError(f"estimator_settings must be a table of settings, got {given!r}")
         if settings and self.estimator == "guape":
             raise InputError("estimator_settings apply to a registered estimator, not guape "
                              "(GuAPE's gains are the setup's c1, c2, reference_omega, forgetting)")
@@ -272,7 +276,12 @@ class Estimation(Settings):
                 raise InputError(f"estimator_settings {', '.join(own)}: the follower's estimator "
                                  "takes the setup's basis and period; set the setup's terms, "
                                  "n_delta or dt instead")
-            ESTIMATORS[self.estimator](**settings)  # its values, judged by it: now, not mid-run
+            try:  # its values, judged by it: now, not mid-run
+                ESTIMATORS[self.estimator](**settings)
+            except InputError:
+                raise
+            except (TypeError, ValueError) as exc:  # an estimator that checks a value less kindly
+                raise InputError(f"estimator_settings of {self.estimator}: {exc}") from None
         object.__setattr__(self, "estimator_settings", dict(settings))
 
     def __hash__(self):
