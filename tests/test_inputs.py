@@ -5,12 +5,13 @@ without echoing their content: as InputError from Python, one line and exit 2 fr
 import math
 import re
 
+import numpy as np
 import pytest
 
 from huntcrossley import InputError
 from huntcrossley.cli import main
 from huntcrossley.experiments.battery import BatteryPoint
-from huntcrossley.experiments.scenarios import COMPARISON, TELEOP
+from huntcrossley.experiments.scenarios import COMPARISON, GUAPE, TELEOP
 from huntcrossley.sweep import parse_spec, run_sweep
 from huntcrossley.sweep.run import check_scheduler
 
@@ -37,11 +38,56 @@ def one_line(capsys, needle):
     (lambda: parse_spec({"experiment": "teleop", "grid": {"seed": [10**26]}}), "at most 2^63 - 1"),
     (lambda: parse_spec({"experiment": "teleop", "grid": {"seed": {"stop": 10**26}}}), "at most 2^63 - 1"),
     (lambda: parse_spec({"experiment": "teleop", "fixed": {"packet_rate": 1e-300}}), "packet_rate"),
+    # the section III loop: e'' + kv e' + kp e = 0 by semi-implicit Euler, stable only while
+    # kv dt < 2 and kp dt^2 + 2 kv dt < 4: at 20 Hz, 40 * 0.05 = 2 and 400 * 0.0025 + 4 = 5
+    (lambda: COMPARISON.with_(dt=0.05, duration=5.0), "kv dt < 2 and kp dt^2 + 2 kv dt < 4, got 2 and 5"),
+    (lambda: COMPARISON.with_(kp=-400.0), "kp must be positive, got -400"),
+    (lambda: COMPARISON.with_(kv=0.0), "kv must be positive, got 0"),
+    (lambda: COMPARISON.with_(omega=1e6), "omega must be below pi / dt = 3141.59 rad/s"),
+    (lambda: COMPARISON.with_(stiffness=1e300), "stiffness must be at most 1e+09 N/m"),
+    (lambda: parse_spec({"experiment": "compare", "grid": {"dt": [0.001, 0.05]}}), "kv dt < 2"),
+    (lambda: GUAPE.with_(x_e=-1.0), "x_e (the surface) must be from 0 to 1 m"),
+    (lambda: GUAPE.with_(mass=1e300), "mass must be at most 1e+09 kg"),
 ])
 def test_numbers_beyond_range_are_refused_by_the_api(make, needle):
     with pytest.raises(InputError) as info:
         make()
     assert needle in str(info.value) and "\n" not in str(info.value)
+
+
+def test_the_stability_rule_admits_the_stable_loop_just_inside_it():
+    """At 25 Hz the rule's sums are 1.6 and 3.84: allowed, and the record stays bounded (the
+    trajectory's deepest point is 0.15 m)."""
+    from huntcrossley.experiments.scenarios import comparison_trajectory
+
+    record = comparison_trajectory(COMPARISON.with_(dt=0.04, duration=5.0))
+    assert np.max(np.abs(record.d)) < 0.16
+
+
+@pytest.mark.parametrize("settings,needle", [
+    ({"mass": 1e-300, "duration": 2.0}, "the section III record runs beyond the float range at t = 0.001 s"),
+])
+def test_a_record_that_runs_beyond_the_float_range_is_refused(settings, needle):
+    from huntcrossley.experiments.scenarios import comparison_trajectory
+
+    with pytest.raises(InputError, match=re.escape(needle)):
+        comparison_trajectory(COMPARISON.with_(**settings))
+
+
+@pytest.mark.parametrize("settings,kwargs,needle", [
+    ({"dt": 0.1, "duration": 20.0}, {}, "dt must be below 2 / omega = 0.1 s"),
+    ({"prior_scale": 1e300}, {}, "theta0 has a coefficient of 4.83e+300, beyond 1e+15"),
+    ({}, {"theta0": "abc"}, "theta0 must be numbers, got 'abc'"),
+    ({}, {"theta0": [math.nan] * 6}, "theta0 has 6 non-finite value(s)"),
+    ({}, {"gains": "x"}, "gains must be a GuapeGains, got str"),
+    ({}, {"environment": "x"}, "environment must have a force(d, dd) method, got str"),
+    ({}, {"implicit": "no"}, "implicit must be true or false, got 'no'"),
+])
+def test_the_follower_alone_refuses_what_it_cannot_run(settings, kwargs, needle):
+    from huntcrossley.experiments.simulate import simulate_guape
+
+    with pytest.raises(InputError, match=re.escape(needle)):
+        simulate_guape(GUAPE.with_(**{"duration": 0.5, **settings}), monitor=False, **kwargs)
 
 
 def test_the_limits_hold_at_their_edges():
@@ -96,8 +142,6 @@ import os  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 import textwrap  # noqa: E402
-
-import numpy as np  # noqa: E402
 
 from huntcrossley.sweep.spec import read_spec  # noqa: E402
 from huntcrossley.teleop.channel import read_delay_trace  # noqa: E402

@@ -43,7 +43,7 @@ import numpy as np
 from huntcrossley import paper
 from huntcrossley._compile import helper, loop, static_size
 from huntcrossley._state import Layout, StateField
-from huntcrossley._validate import InputError, nonnegative, positive
+from huntcrossley._validate import InputError, finite, finite_array, flag, nonnegative, positive
 from huntcrossley.linalg import cholesky, cholesky_solve, smallest_eigenvalue
 from huntcrossley.model.chebyshev import ChebyshevBasis, fill_regressor
 
@@ -308,12 +308,24 @@ class GuAPE:
     theta = StateField("The estimate theta_hat.")
 
     def __post_init__(self):
+        from huntcrossley.model.vector import PARAM_MAX
+
         positive("b", self.b)
         positive("dt", self.dt)
+        finite("x_e", self.x_e)
+        self.implicit = flag("implicit", self.implicit)
+        if not isinstance(self.gains, GuapeGains):
+            raise InputError(f"gains must be a GuapeGains, got {type(self.gains).__name__}")
+        if not self.gains.omega * self.dt < 2:
+            raise InputError(f"dt must be below 2 / omega = {2 / self.gains.omega:g} s (the reference "
+                             f"model is stepped by explicit Euler), got {self.dt:g}")
         p = self.basis.size
-        self.theta0 = np.zeros(p) if self.theta0 is None else np.array(self.theta0, dtype=float)
+        self.theta0 = np.zeros(p) if self.theta0 is None else finite_array("theta0", self.theta0)
         if self.theta0.shape != (p,):
             raise InputError(f"theta0 must have {p} entries for {self.basis.terms} terms")
+        if np.max(np.abs(self.theta0)) > PARAM_MAX:
+            raise InputError(f"theta0 has a coefficient of {np.max(np.abs(self.theta0)):.3g}, beyond "
+                             f"{PARAM_MAX:g}")
         self._diagonals = self.gains.diagonals(p)
         self._size = static_size(p)
         self._state = GUAPE_STATE.allocate(p=p)

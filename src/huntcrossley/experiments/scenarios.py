@@ -22,11 +22,19 @@ from huntcrossley._settings import MAX_SAMPLES, Settings
 from huntcrossley._validate import InputError
 from huntcrossley.model.law import hc_force
 from huntcrossley.plant import MassSpringDamper, semi_implicit_step
-from huntcrossley.teleop.settings import NOISE_LIMITS, SensorNoise
-from huntcrossley.teleop.setup import TELEOP, TeleopSetup
+from huntcrossley.teleop.settings import DEVICE_MAX, NOISE_LIMITS, SensorNoise
+from huntcrossley.teleop.setup import SURFACE_MAX, TELEOP, TeleopSetup
 
 __all__ = ["COMPARISON", "GUAPE", "MAX_SAMPLES", "NOISE_LIMITS", "TELEOP", "ComparisonSetup",
            "GuapeSetup", "TeleopSetup", "Trajectory", "comparison_trajectory"]
+
+
+def _device_within_bounds(setup):
+    """The device's mass, damping and stiffness within the teleoperator's bound on any device's."""
+    for name, unit in (("mass", "kg"), ("damping", "N s/m"), ("stiffness", "N/m")):
+        if not getattr(setup, name) <= DEVICE_MAX:
+            raise InputError(f"{name} must be at most {DEVICE_MAX:g} {unit} (far beyond any haptic "
+                             f"device's), got {getattr(setup, name):g}")
 
 
 @dataclass(frozen=True)
@@ -47,7 +55,10 @@ class ComparisonSetup(Settings):
         The remote device (chosen: 0.5 kg, 2 N s/m, 5 N/m).
     kp, kv : float
         Tracking controller gains (chosen: natural frequency 20 rad/s, critically damped); the
-        controller is computed-torque with measured-force compensation.
+        controller is computed-torque with measured-force compensation. Its tracking error obeys
+        ``e'' + kv e' + kp e = 0``, which semi-implicit Euler keeps stable only while ``kp, kv > 0``,
+        ``kv dt < 2`` and ``kp dt^2 + 2 kv dt < 4`` (the step matrix's Jury conditions); other
+        gains are refused.
     noise_force, noise_position, noise_velocity : float
         Sensor noise standard deviations (N, m, m/s), white Gaussian. Chosen to match a
         6-axis force sensor of the Nano17 class (0.01 N), an optical encoder (10 um) and a
@@ -82,9 +93,18 @@ class ComparisonSetup(Settings):
     seed: int = 0
 
     def __post_init__(self):
-        self._check(("dt", "duration", "mass", "L_delta"),
+        self._check(("dt", "duration", "mass", "L_delta", "kp", "kv"),
                     ("noise_force", "noise_position", "noise_velocity", "damping", "stiffness"))
         SensorNoise(self.noise_force, self.noise_position, self.noise_velocity)  # within NOISE_LIMITS
+        _device_within_bounds(self)
+        kv_dt, kp_dt2 = self.kv * self.dt, self.kp * self.dt**2
+        if not (kv_dt < 2.0 and kp_dt2 + 2.0 * kv_dt < 4.0):
+            raise InputError(f"the tracking loop kp={self.kp:g}, kv={self.kv:g} is unstable at "
+                             f"dt={self.dt:g} s: semi-implicit Euler needs kv dt < 2 and kp dt^2 + 2 kv "
+                             f"dt < 4, got {kv_dt:.3g} and {kp_dt2 + 2.0 * kv_dt:.3g}")
+        if not abs(self.omega) * self.dt < math.pi:
+            raise InputError(f"omega must be below pi / dt = {math.pi / self.dt:g} rad/s (the trajectory "
+                             f"would alias at 1 / dt samples per second), got {self.omega:g}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) or self.seed < 0:
             raise InputError(f"seed must be a non-negative whole number, got {self.seed!r}")
         deepest, fastest = self.offset + abs(self.amplitude), abs(self.amplitude * self.omega)
@@ -127,6 +147,11 @@ def comparison_trajectory(setup: ComparisonSetup = COMPARISON) -> Trajectory:
     _track(t, noise, (s.K, s.B, s.n), (s.offset, s.amplitude, s.omega),
            (device.mass, device.damping, device.stiffness, device.a1, device.a2, device.b),
            (s.kp, s.kv), s.dt, state, d, dd, f)
+    bad = np.flatnonzero(~(np.isfinite(d) & np.isfinite(dd) & np.isfinite(f)))
+    if bad.size:  # what the stability rule cannot see: the noise's push on a device too light
+        raise InputError(f"the section III record runs beyond the float range at t = {t[bad[0]]:.6g} s "
+                         f"(mass {s.mass:g} kg, damping {s.damping:g} N s/m, stiffness {s.stiffness:g} "
+                         f"N/m, kp {s.kp:g}, kv {s.kv:g}, force noise {s.noise_force:g} N)")
     return Trajectory(t, d, dd, f, d + noise[0], dd + noise[1], f + noise[2])
 
 
@@ -193,6 +218,10 @@ class GuapeSetup(Settings):
     def __post_init__(self):
         self._check(("mass", "duration", "dt", "n_delta", "prior_scale", "depth"),
                     ("damping", "stiffness", "amplitude"))
+        _device_within_bounds(self)
+        if not 0.0 <= self.x_e <= SURFACE_MAX:
+            raise InputError(f"x_e (the surface) must be from 0 to {SURFACE_MAX:g} m ahead of the device's "
+                             f"start at 0 m, got {self.x_e:g}")
         omegas = self.omegas
         if not (isinstance(omegas, tuple | list) and len(omegas) == 2
                 and all(isinstance(w, int | float | np.integer | np.floating)

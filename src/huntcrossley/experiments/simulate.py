@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from huntcrossley._validate import InputError
 from huntcrossley.experiments.scenarios import GUAPE, GuapeSetup
 from huntcrossley.guape import GuAPE, GuapeGains
 from huntcrossley.model.chebyshev import ChebyshevBasis
@@ -99,6 +100,8 @@ def simulate_guape(setup: GuapeSetup = GUAPE, *, environment=None, gains=None, i
     material = HuntCrossley(setup.K, setup.B, setup.n)
     theta_true = basis.project(material)
     env = environment if environment is not None else material
+    if not callable(getattr(env, "force", None)):
+        raise InputError(f"environment must have a force(d, dd) method, got {type(env).__name__}")
     if theta0 is None:
         theta0 = setup.prior_scale * theta_true
     ctrl = GuAPE(device.a1, device.a2, device.b, basis=basis, x_e=setup.x_e, theta0=theta0,
