@@ -460,3 +460,15 @@ def test_a_length_refuses_a_value_that_is_no_number(value):
 
     with pytest.raises(InputError, match="a length's value must be a number"):
         Length(value, "mm")
+
+
+def test_a_material_whose_chosen_operator_is_out_of_bounds_is_named():
+    """n = 0.01: 3 N is reached at (3 / 300)^100 = 1e-200 m, a contact slope n F / d that would
+    need a device of 2.5e192 kg; the refusal names the material, not only the mass."""
+    from huntcrossley.teleop import simulate_teleop
+
+    with pytest.raises(InputError) as info:
+        simulate_teleop(TELEOP.with_(n=0.01, duration=0.5), monitor=False)
+    text = str(info.value)
+    assert text.startswith("the material K=300, n=0.01 pressed with 3 N (a depth of 1e-200 m)")
+    assert "mass must be at most 1e+09 kg" in text and "\n" not in text

@@ -28,6 +28,7 @@ tolerance, mass, damping, gains or forgetting).
 from __future__ import annotations
 
 from huntcrossley import paper
+from huntcrossley._validate import InputError
 
 __all__ = ["PEAK_FORCE", "for_material", "peak_depth", "target_peak"]
 
@@ -73,9 +74,14 @@ def for_material(setup):
         changes.update(n_delta=2.0 / basis, taper_depth=TELEOP.taper_depth * TELEOP.n_delta / 2.0 * basis)
     if setup.handover_tol == TELEOP.handover_tol and force != PEAK_FORCE:
         changes["handover_tol"] = TELEOP.handover_tol * force / PEAK_FORCE
-    changes.update(_devices(setup, n * force / depth))
-    changes.update(_gains(setup.with_(**changes), n * force / depth))
-    return setup.with_(**changes) if changes else setup
+    try:
+        changes.update(_devices(setup, n * force / depth))
+        changes.update(_gains(setup.with_(**changes), n * force / depth))
+        return setup.with_(**changes) if changes else setup
+    except InputError as exc:  # name the material the choice was made for, not only what it gave
+        raise InputError(f"the material K={K:g}, n={n:g} pressed with {force:g} N (a depth of {depth:.3g} m) "
+                         f"asks for settings beyond their bounds ({exc}); give the devices, the operator "
+                         "and the basis in the setup, or another peak_force") from None
 
 
 def _paper_margin():
