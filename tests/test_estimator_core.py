@@ -512,3 +512,11 @@ def test_a_kalman_state_beyond_the_float_range_is_refused_after_a_run():
     with pytest.raises(InputError, match="beyond the float range in the filter's scaled parameters"):
         est.theta = [1e300, 1e300, 1e300]
     np.testing.assert_array_equal(est.theta, before)
+
+
+@pytest.mark.parametrize("name", ["gradient_descent", "lm"])
+@pytest.mark.parametrize("theta0", [(-1.0, 1.0, 1.0), (300.0, -122.0, 1.5), (300.0, 122.0, 0.0),
+                                    (1e16, 122.0, 1.5)])
+def test_a_start_outside_the_plausibility_box_is_refused(name, theta0):
+    with pytest.raises(InputError, match=r"theta0 must have K and B from 0 to 1e\+15 and n from 0.01 to 10"):
+        make(name, theta0=theta0)

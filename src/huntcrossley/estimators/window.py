@@ -88,9 +88,17 @@ unpack_window = WINDOW_STATE.unpack
 
 
 def _theta0(values):
+    """A start inside the plausibility box the updates keep the estimate in (a negative K sent
+    gradient descent away to K = 2e12, n = 9)."""
+    from huntcrossley.model.vector import N_MAX, N_MIN, PARAM_MAX
+
     theta = finite_array("theta0", values)
     if theta.shape != (3,):
         raise InputError("theta0 must be [K, B, n]")
+    K, B, n = theta
+    if not (0.0 <= K <= PARAM_MAX and 0.0 <= B <= PARAM_MAX and N_MIN <= n <= N_MAX):
+        raise InputError(f"theta0 must have K and B from 0 to {PARAM_MAX:g} and n from {N_MIN:g} to "
+                         f"{N_MAX:g}, got [{K:g}, {B:g}, {n:g}]")
     return theta.copy()
 
 
