@@ -135,3 +135,15 @@ def test_engine_records_fitted_without_their_rate_column(tmp_path, name):
     assert res.K == pytest.approx(K, rel=1e-5)
     assert res.B == pytest.approx(B, rel=1e-5)
     assert res.n == pytest.approx(n, rel=1e-6)
+
+
+@pytest.mark.parametrize("missing,trusted", [(4, True), (5, False)])
+def test_a_gap_of_exactly_five_sample_intervals_is_still_trusted(missing, trusted):
+    """Four rows missing at 1 kHz leave a 5 ms step, five median steps: at the limit, not beyond it
+    (the time stamps' round-off made it read as 5.0000001)."""
+    t = np.arange(4000) * 1e-3
+    keep = np.ones(t.size, bool)
+    keep[2000:2000 + missing] = False
+    est = estimate_rate(t[keep], 0.003 + 0.002 * np.sin(5.0 * t[keep]))
+    assert est.trusted is trusted
+    assert ("gap of 0.006 s (6 sample intervals)" in est.reason) is not trusted

@@ -202,7 +202,7 @@ def estimate_rate(t, d):
     step = float(np.median(steps))
     reasons = []
     gap = float(np.max(steps)) / step
-    if gap > MAX_GAP:
+    if gap > MAX_GAP * (1.0 + 1e-6):  # time stamps carry round-off: five steps read as 5.0000001
         i = int(np.argmax(steps))
         reasons.append(f"the record has a gap of {steps[i]:.3g} s ({gap:.3g} sample intervals) "
                        f"after {t[i]:.6g} s, across which the rate is not known")
