@@ -163,3 +163,18 @@ def test_an_output_name_taken_by_a_directory_is_refused_before_any_work(tmp_path
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1] == f"huntcrossley: error: cannot write {tmp_path / taken}: a directory has that name"
     assert sorted(p.name for p in tmp_path.iterdir()) == [taken]
+
+
+def test_a_refused_run_leaves_no_out_folder_behind(tmp_path, capsys):
+    empty = tmp_path / "empty.csv"
+    empty.write_text("")
+    out = tmp_path / "figures" / "fit"
+    assert main(["fit", str(empty), "--out", str(out)]) == 2
+    assert "is empty" in capsys.readouterr().err
+    assert not (tmp_path / "figures").exists()
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    assert main(["fit", str(empty), "--out", str(kept)]) == 2
+    assert kept.is_dir()  # the user's own folder stays
+    assert main(["figure", "1", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["figure1_chebyshev.png", "figure1_chebyshev.svg"]

@@ -86,6 +86,7 @@ def build_parser(commands=None):
 def main(argv=None):
     """Entry point of the ``huntcrossley`` command; returns the exit status."""
     words = sys.argv[1:] if argv is None else list(argv)
+    created = []  # --out folders made for this run: removed again if it writes nothing into them
     try:
         # the command is the first word that names one (only --help or --version come before it)
         names = {name for name, _, _ in COMMANDS}
@@ -96,8 +97,12 @@ def main(argv=None):
             raise _UsageError(f"unrecognized arguments: {' '.join(unknown)} "
                               f"(see '{PROG} {args.command} --help')")
         if getattr(args, "out", None) is not None:  # refuse a bad --out before any work
+            from pathlib import Path
+
             from huntcrossley._files import output_dir
 
+            wanted = Path(str(args.out)).absolute()
+            created = [q for q in (wanted, *wanted.parents) if not q.exists()]
             args.out = output_dir(args.out)
         code = args.func(args)
         # a command that stops on Ctrl-C itself (writing what it has) returns 130; on SIGTERM: 143
@@ -123,6 +128,12 @@ def main(argv=None):
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        for folder in created:  # the deepest first; one the run wrote into stays, with its parents
+            try:
+                folder.rmdir()
+            except OSError:
+                break
 
 
 class _Terminated(KeyboardInterrupt):
