@@ -790,3 +790,28 @@ def test_online_methods_fit_the_phantoms_as_the_batch_fit_does(name, method):
     assert res.identifiable["K"] and res.identifiable["n"] and res.B is None
     assert res.n == pytest.approx(batch.n, rel=0.05)
     assert res.reference_force["force"] == pytest.approx(batch.reference_force["force"], rel=0.05)
+
+
+def test_a_glitch_sample_is_named_as_what_the_fit_is_pulled_toward():
+    t, d, dd, f = probe(n=3000, noise=0.005)
+    f = f.copy()
+    f[1234] = 1e6  # one sample of a logger's glitch
+    result = fit_record(Record(t, d, dd, f))
+    K, B, n = result.law  # the law fitted, n identified or not
+    resid = f - d**n * (K + B * dd)
+    spread = 1.4826 * np.median(np.abs(resid - np.median(resid)))  # the residuals' robust spread
+    far = [w for w in result.warnings if "far off the rest:" in w]
+    assert len(far) == 1 and far[0].startswith("1 sample far off the rest: at t = 1.234 s, reads 1e+06 N")
+    assert f"{abs(resid[1234]) / spread:.3g} times the residuals' robust spread" in far[0]
+    assert any("the samples far off the rest may be why" in w for w in result.warnings)
+    clean = fit_record(Record(t, d, dd, probe(n=3000, noise=0.005)[3]))
+    assert not [w for w in clean.warnings if "far off" in w]
+
+
+@pytest.mark.parametrize("invert", [False, True])
+def test_noise_around_zero_is_refused_as_no_contact_force(invert):
+    rng = np.random.default_rng(3)
+    t, d, dd, _ = probe(n=3000)
+    with pytest.raises(InputError, match=r"no contact force: of the samples beyond a tenth of the largest "
+                                         r"force \(.* N\), \d+ are positive and \d+ negative"):
+        fit_record(Record(t, d, dd, rng.normal(0.0, 0.05, t.size)), invert_force=invert)

@@ -166,11 +166,11 @@ WHOLE_SETTINGS = {
     "docs/fitting.md": {"65,536", "2,000,000", "33", "15", "79"},
     # the battery's shallow-fast case moves at 12 and 21 Hz
     "docs/battery.md": {"21"},
-    "docs/live.md": {"130", "268", "264", "4096", "248", "9001", "16", "64", "28", "48", "23", "240"},
+    "docs/live.md": {"130", "268", "264", "4096", "248", "9001", "16", "64", "28", "48", "23", "240", "499"},
     "docs/paper-notes.md": {"16"},
     # examples/teleop_map.toml's point count (5 x 4 x 4 x 3)
     "docs/sweeps.md": {"130", "143", "128", "16", "53", "240"},
-    "docs/teleoperation.md": {"3600", "7200", "65,536", "16", "64"},
+    "docs/teleoperation.md": {"3600", "7200", "65,536", "16", "64", "499"},
 }
 #: a whole number of two or more digits (``1,000,000`` too), not part of a decimal, a longer
 #: token, a percentage or scientific notation

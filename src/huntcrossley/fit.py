@@ -38,7 +38,9 @@ What the data must have, else :class:`~huntcrossley.InputError` says what they l
 magnitudes within the estimators' plausibility limits (depth at most 100 m and at least
 :data:`DEPTH_MIN`, rate at most 1e4 m/s, force at most 1e9 N).
 
-Warnings (:attr:`FitResult.warnings`): a force RMSE above :data:`POOR_FIT` of the RMS force (one
+Warnings (:attr:`FitResult.warnings`): up to :data:`OUTLIER_SHARE` of the samples farther from the
+fit than :data:`OUTLIER` robust spreads of the residuals (a glitch the fit is pulled toward), a
+force RMSE above :data:`POOR_FIT` of the RMS force (one
 Hunt-Crossley law does not describe the data), n at the solver's limits (0.01 or 10) or outside
 them, a significantly negative B (which no passive material has), or an online estimator that did
 not end healthy (its :attr:`~huntcrossley.estimators.Estimator.health` is not ``"converged"``:
@@ -46,7 +48,8 @@ not end healthy (its :attr:`~huntcrossley.estimators.Estimator.health` is not ``
 
 Instrument conventions. ``invert_force`` reads a load cell that gives compression as negative,
 ``invert_position`` a position that decreases into the sample (depth = offset - position). Without
-them: a force that is mostly negative in contact is refused, naming ``invert_force``; a force that
+them: a force that is mostly negative in contact is refused, naming ``invert_force``, and so is one
+with neither sign clearly dominant (noise around zero: no contact force); a force that
 grows as the depth falls (rank correlation below :data:`INVERTED_RHO`) is read as an inverted
 position, with a warning naming the flag.
 
@@ -121,6 +124,9 @@ __all__ = ["DEPTH_MIN", "FitResult", "MIN_SAMPLES", "OFFSET_GAIN", "OFFSET_WARN"
 VIF_LIMIT = {"B": 1e3, "n": 1e4}
 #: force RMSE, relative to the RMS force, above which a fit is called poor
 POOR_FIT = 0.05
+#: a residual beyond this many robust spreads (scaled median absolute deviation) is far off the
+#: rest; up to OUTLIER_SHARE of the samples so are called glitches (more: the law's misfit)
+OUTLIER, OUTLIER_SHARE = 20.0, 0.01
 #: n is not determined (nor, with it, K and B, whose units carry n) when its 95 % interval is
 #: wider than this (chosen: wider than from a linear law, n = 1, to a quadratic one, n = 2)
 N_INTERVAL_MAX = 1.0
@@ -350,8 +356,7 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
     check_magnitudes(d_all, dd_all, f_all)
     if invert_force:
         f_all = -f_all
-    else:
-        refuse_negative_force(d_all, f_all)
+    refuse_negative_force(d_all, f_all, invert_force)
     if invert_position:
         d_all, dd_all = -d_all, -dd_all
     elif position_inverted(d_all, f_all):
@@ -506,10 +511,23 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
     rmse = math.sqrt(float(np.mean(resid**2)))
     rms_force = scales[2]
     ss_tot = float(np.sum((force - force.mean()) ** 2))
+    spread = 1.482602218505602 * float(np.median(np.abs(resid - np.median(resid))))  # a normal's sigma
+    wild = np.flatnonzero(np.abs(resid) > OUTLIER * spread) if spread > 0 else np.empty(0, dtype=int)
+    glitch = 0 < wild.size <= max(1, OUTLIER_SHARE * len(resid))
+    if glitch:
+        k = int(wild[np.argmax(np.abs(resid[wild]))])
+        which = f"{wild.size} samples far off the rest: the farthest," if wild.size > 1 else \
+            "1 sample far off the rest:"
+        warnings.append(f"{which} at t = {float(record.t[keep][k]):.6g} s, reads {float(force[k]):.4g} N, "
+                        f"{abs(float(resid[k])) / spread:.3g} times the residuals' robust spread "
+                        f"({spread:.3g} N) from the fit, which it pulls toward itself: a glitch in the "
+                        "recording? remove it")
     if rmse > POOR_FIT * rms_force:
         why = ("one Hunt-Crossley law does not describe these data (a narrower depth range may)"
                if method == "batch" else
                f"{method}'s final estimate does not describe these data (the batch fit may)")
+        if glitch:
+            why = "the samples far off the rest may be why"
         warnings.append(f"poor fit: the force RMSE, {rmse:.3g} N, is {100 * rmse / rms_force:.2g} % of "
                         f"the RMS force; {why}")
     r2 = 1.0 - float(resid @ resid) / ss_tot

@@ -160,14 +160,21 @@ def reference_force(values, with_b, names, cov, dof, d, dd, unit, reference_dept
     return reference, modulus
 
 
-def refuse_negative_force(d, force):
-    """Refuse a force that is mostly negative in contact (a load cell reading compression as
+def refuse_negative_force(d, force, inverted=False):
+    """Refuse a force with neither sign clearly dominant (no contact force, only noise around zero:
+    neither sign has 3 times the other's samples beyond a tenth of the largest), or, read as
+    given (not ``inverted``), one mostly negative in contact (a load cell reading compression as
     negative), naming the flag that reads it."""
     if not force.size or not np.any(force):
         return
     threshold = 0.1 * float(np.max(np.abs(force)))  # over every sample: the depth's sign may be wrong too
     negative = int(np.count_nonzero(force < -threshold))
-    if negative > int(np.count_nonzero(force > threshold)):
+    positive = int(np.count_nonzero(force > threshold))
+    if max(negative, positive) < 3 * min(negative, positive):
+        raise InputError(f"no contact force: of the samples beyond a tenth of the largest force "
+                         f"({threshold:.3g} N), {positive} are positive and {negative} negative, as "
+                         "noise around zero gives; check the force column and its sign")
+    if not inverted and negative > positive:
         inside = d > 0 if np.any(d > 0) else np.ones(len(d), dtype=bool)
         pushing, total = int(np.count_nonzero(force[inside] > 0)), int(np.count_nonzero(inside))
         raise InputError(f"only {pushing} of the {total} samples in contact have a positive "
