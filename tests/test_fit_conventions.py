@@ -346,3 +346,18 @@ def test_load_refuses_an_option_it_does_not_take_and_a_path_that_is_not_one(tmp_
         load(None)
     with pytest.raises(InputError, match="unknown length unit 'in'"):
         Length(5.0, "in")
+
+
+def test_a_given_offset_a_little_wrong_is_named_where_it_biases_the_fit():
+    """The surface 0.3 mm before the given zero on a 10 mm indentation: 3 % of the depth, no force
+    before contact above 1 % of the peak, no odd n; yet the fit from the given zero puts n at 1.32
+    (true 1.5) with an interval of +-0.001. The contact point found cuts the squared error far
+    below 2.5 %, and the warning names the surface's position."""
+    t, depth, rate, force = indentation(noise=0.002)
+    result = fit_record(Record(t, depth - 0.0003, rate, force), contact_offset=0.0)
+    assert not result.ci95["n"][0] <= N <= result.ci95["n"][1]  # the bias the warning is for
+    named = [w for w in result.warnings if "give --contact-offset -0.0003" in w]
+    assert len(named) == 1 and named[0].startswith("the depths look offset: the force sets in at the "
+                                                   "position -0.0003")
+    right = fit_record(Record(t, depth, rate, force), contact_offset=0.0)
+    assert not [w for w in right.warnings if "--contact-offset" in w]

@@ -62,12 +62,14 @@ error at the given depths to below :data:`OFFSET_GAIN` of it and its interval ex
 the given depths have no contact at all; and warned about, naming ``--contact-offset``, when it is
 farther from 0 than :data:`OFFSET_WARN` of the deepest depth (a forgotten offset rather than the
 toe of a test) or the given depths had no contact. Without ``find_contact``, the contact point is
-looked for when the fit looks like a forgotten offset (an n above 4, an n at or outside the
+looked for too, and a warning names ``--contact-offset`` when it would be applied and either the
+fit looks like a forgotten offset (an n above 4, an n at or outside the
 solver's limits with R^2 above 0.99, more than 5 % of the samples in contact carrying under
 1 % of the peak force, or force before contact: at least :data:`MIN_SAMPLES` samples, and 1 % of
-the record, at depths <= 0 carrying more than :data:`EARLY_FORCE` of the peak), and a warning
-names ``--contact-offset`` when it would be applied (the position to give: the offset the depths
-were read with, ``contact_offset``, plus the contact's depth); an odd n the contact point does
+the record, at depths <= 0 carrying more than :data:`EARLY_FORCE` of the peak) or the contact
+point is far (:data:`OFFSET_WARN`) or cuts the squared error below :data:`OFFSET_STRONG` of it
+(the position to give: the offset the depths were read with, ``contact_offset``, plus the
+contact's depth); an odd n the contact point does
 not explain, or force before contact it does not place, brings a hint too.
 
 Steadier numbers for repeat tests. K and n trade off across repeats; the force the law gives at a
@@ -139,6 +141,11 @@ SLOW_UNNAMED = 0.1
 #: an applied contact point farther from the depths' 0 than this fraction of the deepest depth is
 #: warned about (a forgotten offset); nearer, it is the usual toe of an indentation test, reported
 OFFSET_WARN = 0.1
+#: a contact point that cuts the squared error at the given depths below this fraction of it is
+#: warned about wherever it is: a given offset that wrong biases the fit beyond its intervals
+#: (chosen: a forgotten 0.3 mm on a 5.75 mm indentation cuts it to 1.4 %; the phantoms' toes, to
+#: 4 to 21 %)
+OFFSET_STRONG = 0.025
 
 
 def fit_methods():
@@ -541,12 +548,15 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
             warnings.append(f"n = {n_fit:.4g} is at the solver's limit ({bound:g}; its range is {N_MIN:g} "
                             f"to {N_MAX:g}): the law does not fit these data")
     odd_n = identifiable["n"] and (n_fit > 4.0 or (r2 > 0.99 and not N_MIN * 1.001 < n_fit < N_MAX * 0.999))
-    toe = float(np.mean(force < 0.01 * float(np.max(force))))  # samples in contact carrying ~no force
     early = early_force(d_all, f_all, limit)
     hinted = False
-    if not find_contact and (odd_n or toe > 0.05 or early is not None):
+    toe = float(np.mean(force < 0.01 * float(np.max(force))))  # samples in contact carrying ~no force
+    if not find_contact:  # a given offset is checked against the one the data hold (cheap: a profile)
         found = contact_point(d_all, dd_all, f_all, limit)
-        if found is not None and found["applied"]:
+        hint = odd_n or toe > 0.05 or early is not None
+        if found is not None and found["applied"] and (
+                hint or found["ssr_gain"] is None or found["ssr_gain"] < OFFSET_STRONG
+                or abs(found["depth"]) > OFFSET_WARN * float(np.max(d))):
             warnings.append(offset_text(found, unit, inverted["position"], "not fitted from there",
                                         contact_offset) + ", or leave it out for fit to find it")
             hinted = True
