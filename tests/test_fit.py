@@ -815,3 +815,38 @@ def test_noise_around_zero_is_refused_as_no_contact_force(invert):
     with pytest.raises(InputError, match=r"no contact force: of the samples beyond a tenth of the largest "
                                          r"force \(.* N\), \d+ are positive and \d+ negative"):
         fit_record(Record(t, d, dd, rng.normal(0.0, 0.05, t.size)), invert_force=invert)
+
+
+def _two_tone(position_noise, seed=100):
+    """A 5 mm two-tone indentation at 1 kHz, partly out of contact, K = 2e5, B = 4e5, n = 1.5,
+    0.05 N of force noise; the rate derived from the noisy depth, as a reader derives it."""
+    from huntcrossley.rate import estimate_rate
+
+    rng = np.random.default_rng(seed)
+    t = np.arange(4000) * 1e-3
+    w1, w2 = 2 * np.pi * 2.0, 2 * np.pi * 7.0
+    d = 0.005 * (0.6 * (1 - np.cos(w1 * t)) - 0.2 + 0.15 * np.sin(w2 * t))
+    dd = 0.005 * (0.6 * w1 * np.sin(w1 * t) + 0.15 * w2 * np.cos(w2 * t))
+    f = np.where(d > 0, np.clip(np.maximum(d, 0) ** 1.5 * (2e5 + 4e5 * dd), 0, None), 0.0)
+    measured = d + rng.normal(0, position_noise, t.size)
+    rate = estimate_rate(t, measured)
+    return Record(t, measured, rate.rate, f + rng.normal(0, 0.05, t.size), rate_derived=True,
+                  rate_estimate=rate)
+
+
+def test_noisy_depths_that_bias_the_fit_beyond_its_intervals_are_warned_of():
+    """50 um of depth noise on a 5 mm stroke: the fit takes the depths as exact and its n interval
+    misses 1.5 (errors in the regressor bias least squares); refitted with the noise added once
+    more, n moves by more than its half-width. At 1 um it stays well inside."""
+    noisy = fit_record(_two_tone(5e-5))
+    assert not noisy.ci95["n"][0] <= 1.5 <= noisy.ci95["n"][1]
+    warned = [w for w in noisy.warnings if w.startswith("the depths' noise (about ")]
+    assert len(warned) == 1 and "m, from the derived rate's residuals) biases the fit" in warned[0]
+    sigma = float(re.search(r"about ([\d.e+-]+) m", warned[0]).group(1))
+    assert sigma == pytest.approx(5e-5, rel=0.05)  # the noise added, estimated from the depths
+    moved = float(re.search(r"n moves ([+-][\d.]+) times its 95 % half-width", warned[0]).group(1))
+    assert moved < -0.5  # toward a smaller n, where the truth lies beyond the interval's upper end
+    assert noisy.ci95["n"][1] < 1.5
+    quiet = fit_record(_two_tone(1e-6))
+    assert quiet.ci95["n"][0] <= 1.5 <= quiet.ci95["n"][1]
+    assert not [w for w in quiet.warnings if "depths' noise" in w]

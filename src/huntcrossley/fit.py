@@ -93,12 +93,16 @@ from scipy.special import stdtrit
 from huntcrossley._validate import InputError, flag
 from huntcrossley.estimators import ESTIMATORS, make
 from huntcrossley.fit_checks import (
+    DEEP_UNNAMED,
     DEPTH_MIN,
     EARLY_FORCE,
     MIN_SAMPLES,
+    SLOW_UNNAMED,
     check_data,
     check_magnitudes,
+    depth_noise_warning,
     early_force,
+    glitches,
     metres,
     offset_text,
     online_reference,
@@ -107,6 +111,7 @@ from huntcrossley.fit_checks import (
     reference_depth_of,
     reference_force,
     refuse_negative_force,
+    unnamed_units,
 )
 from huntcrossley.fit_contact import (
     OFFSET_GAIN,
@@ -120,24 +125,15 @@ from huntcrossley.io import Length, Record
 from huntcrossley.model.contact import hunt_crossley_force, hunt_crossley_jacobian
 from huntcrossley.model.vector import N_MAX, N_MIN
 
-__all__ = ["DEPTH_MIN", "FitResult", "MIN_SAMPLES", "OFFSET_GAIN", "OFFSET_WARN", "POOR_FIT",
-           "PROFILE_SAMPLES", "VIF_LIMIT", "fit_methods", "fit_record"]
+__all__ = ["DEEP_UNNAMED", "DEPTH_MIN", "FitResult", "MIN_SAMPLES", "OFFSET_GAIN", "OFFSET_WARN", "POOR_FIT",
+           "PROFILE_SAMPLES", "SLOW_UNNAMED", "VIF_LIMIT", "fit_methods", "fit_record"]
 
 VIF_LIMIT = {"B": 1e3, "n": 1e4}
 #: force RMSE, relative to the RMS force, above which a fit is called poor
 POOR_FIT = 0.05
-#: a residual beyond this many robust spreads (scaled median absolute deviation) is far off the
-#: rest; up to OUTLIER_SHARE of the samples so are called glitches (more: the law's misfit)
-OUTLIER, OUTLIER_SHARE = 20.0, 0.01
 #: n is not determined (nor, with it, K and B, whose units carry n) when its 95 % interval is
 #: wider than this (chosen: wider than from a linear law, n = 1, to a quadratic one, n = 2)
 N_INTERVAL_MAX = 1.0
-#: a deepest depth beyond this (m), read from a position column that names no unit, is warned of
-#: (chosen: beyond any indentation a haptic or tissue test makes; a column in mm read as m)
-DEEP_UNNAMED = 0.1
-#: a median sample interval at least this (s), read from a time column that names no unit, is
-#: warned of (chosen: 10 Hz, slower than a contact record is sampled; a column in ms read as s)
-SLOW_UNNAMED = 0.1
 #: an applied contact point farther from the depths' 0 than this fraction of the deepest depth is
 #: warned about (a forgotten offset); nearer, it is the usual toe of an indentation test, reported
 OFFSET_WARN = 0.1
@@ -398,15 +394,7 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
     if not keep.any():
         raise InputError("no sample is in contact (depth > 0): check the contact offset and units")
     d, dd, force = d_all[keep], dd_all[keep], f_all[keep]
-    if "position" in record.unnamed and float(np.max(d)) > DEEP_UNNAMED:
-        warnings.append(f"the deepest depth is {float(np.max(d)):.3g} m: the position column "
-                        f"{record.columns.get('position', '')!r} names no unit, so it is read in metres; "
-                        "if it is in mm (or another unit), give --position-unit")
-    step = float(np.median(np.diff(record.t))) if len(record.t) > 1 else 0.0
-    if "time" in record.unnamed and step >= SLOW_UNNAMED:
-        warnings.append(f"the samples are {step:.3g} s apart ({1 / step:.3g} Hz): the time column "
-                        f"{record.columns.get('time', '')!r} names no unit, so it is read in seconds; "
-                        "if it is in ms (or another unit), give --time-unit")
+    warnings += unnamed_units(record, d)
     if len(d) < MIN_SAMPLES:
         raise InputError(f"only {len(d)} samples in contact; the fit needs at least {MIN_SAMPLES}")
     check_data(d, dd, force)
@@ -488,6 +476,11 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
             ci95[name] = [values[name] - h, values[name] + h]
         else:
             reasons.setdefault(f"ci95_{name}", "no interval: J^T J is singular at the solution")
+    if method == "batch" and record.rate_derived and estimate is not None and estimate.noise > 0 \
+            and np.all(np.isfinite(half)):
+        noisy = depth_noise_warning(estimate.noise, scales[0], (ds, dds, fs, theta_s, with_b, solve),
+                                    lambda shift: T @ shift[cols], half, names)
+        warnings += [noisy] if noisy else []
     identifiable = {"K": True, "B": with_b and trusted, "n": True}
     vif_final = dict(zip(names, _vif(J), strict=True))
     if not with_b:
@@ -518,17 +511,9 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
     rmse = math.sqrt(float(np.mean(resid**2)))
     rms_force = scales[2]
     ss_tot = float(np.sum((force - force.mean()) ** 2))
-    spread = 1.482602218505602 * float(np.median(np.abs(resid - np.median(resid))))  # a normal's sigma
-    wild = np.flatnonzero(np.abs(resid) > OUTLIER * spread) if spread > 0 else np.empty(0, dtype=int)
-    glitch = 0 < wild.size <= max(1, OUTLIER_SHARE * len(resid))
+    glitch = glitches(resid, force, record.t[keep])
     if glitch:
-        k = int(wild[np.argmax(np.abs(resid[wild]))])
-        which = f"{wild.size} samples far off the rest: the farthest," if wild.size > 1 else \
-            "1 sample far off the rest:"
-        warnings.append(f"{which} at t = {float(record.t[keep][k]):.6g} s, reads {float(force[k]):.4g} N, "
-                        f"{abs(float(resid[k])) / spread:.3g} times the residuals' robust spread "
-                        f"({spread:.3g} N) from the fit, which it pulls toward itself: a glitch in the "
-                        "recording? remove it")
+        warnings.append(glitch)
     if rmse > POOR_FIT * rms_force:
         why = ("one Hunt-Crossley law does not describe these data (a narrower depth range may)"
                if method == "batch" else

@@ -15,10 +15,11 @@ from huntcrossley.io import metres
 from huntcrossley.model.contact import hunt_crossley_force, hunt_crossley_jacobian
 from huntcrossley.model.vector import D_MAX, D_MIN, FORCE_MAX, RATE_MAX
 
-__all__ = ["DEPTH_MIN", "EARLY_FORCE", "INVERTED_RHO", "MIN_SAMPLES", "check_data", "check_magnitudes",
-           "default_reference_depth", "early_force", "metres", "offset_text", "online_reference",
-           "online_uncertainty", "position_inverted", "reference_depth_of", "reference_force",
-           "refuse_negative_force"]
+__all__ = ["DEEP_UNNAMED", "DEPTH_MIN", "EARLY_FORCE", "INVERTED_RHO", "MIN_SAMPLES", "NOISE_SHIFT",
+           "OUTLIER", "OUTLIER_SHARE", "SLOW_UNNAMED", "check_data", "check_magnitudes",
+           "default_reference_depth", "depth_noise_bias", "depth_noise_warning", "early_force", "glitches",
+           "metres", "offset_text", "online_reference", "online_uncertainty", "position_inverted",
+           "reference_depth_of", "reference_force", "refuse_negative_force", "unnamed_units"]
 
 #: the fewest samples in contact a fit takes
 MIN_SAMPLES = 10
@@ -265,3 +266,87 @@ def early_force(d, force, limit):
     if count < max(MIN_SAMPLES, 0.01 * len(d)):
         return None
     return count, float(np.max(force[early]))
+
+
+#: refits with the depths' noise added once more, and the seed of that noise
+NOISE_REFITS, NOISE_SEED = 4, 0
+#: a shift of the refits beyond this fraction of a 95 % interval's half-width is warned of
+NOISE_SHIFT = 0.5
+
+
+def depth_noise_warning(noise, scale, fit, to_values, half, names):
+    """The warning that the depths' noise (``noise``, m, from the derived rate's residuals) biases
+    a batch fit beyond :data:`NOISE_SHIFT` of an interval's half-width, or None. ``fit`` is
+    :func:`depth_noise_bias`'s first arguments (scaled depths, rates, forces, theta, with_b,
+    solve), ``scale`` the depths' scale, ``to_values`` maps a scaled shift to the fitted ``names``'
+    and ``half`` their 95 % half-widths."""
+    ds, dds, fs, theta_s, with_b, solve = fit
+    shift = to_values(depth_noise_bias(ds, dds, fs, theta_s, noise / scale, with_b, solve)) / half
+    if not np.max(np.abs(shift)) > NOISE_SHIFT:
+        return None
+    return (f"the depths' noise (about {noise:.3g} m, from the derived rate's residuals) biases the "
+            "fit, which takes them as exact: refitted with that noise added once more, "
+            + ", ".join(f"{name} moves {s:+.2g} times its 95 % half-width"
+                        for name, s in zip(names, shift, strict=True))
+            + " (about the bias the noise has caused; the intervals do not carry it)")
+
+
+def depth_noise_bias(ds, dds, fs, theta_s, noise_s, with_b, solve):
+    """How far the depths' own noise moves a batch fit that takes them as exact: the mean shift of
+    :data:`NOISE_REFITS` refits with that noise (``noise_s``, in the scaled depths' unit) added
+    once more, seeded. An error in the regressor biases a least-squares fit, and its intervals do
+    not carry it; doubling the noise's variance moves the fit about as far as the noise already has
+    (the first step of simulation-extrapolation), so the shift estimates the bias. Refitted
+    samples pushed out of contact (depth <= 0) are left out. Returns the scaled shift (3,)."""
+    rng = np.random.default_rng(NOISE_SEED)
+    shifts = []
+    for _ in range(NOISE_REFITS):
+        noisy = ds + rng.normal(0.0, noise_s, ds.size)
+        inside = noisy > 0
+        shifts.append(solve(noisy[inside], dds[inside], fs[inside], with_b, theta_s) - theta_s)
+    return np.mean(shifts, axis=0)
+
+
+#: a deepest depth beyond this (m), read from a position column that names no unit, is warned of
+#: (chosen: beyond any indentation a haptic or tissue test makes; a column in mm read as m)
+DEEP_UNNAMED = 0.1
+#: a median sample interval at least this (s), read from a time column that names no unit, is
+#: warned of (chosen: 10 Hz, slower than a contact record is sampled; a column in ms read as s)
+SLOW_UNNAMED = 0.1
+
+
+def unnamed_units(record, d):
+    """Warnings for a position or time column that names no unit (read as SI) whose values look
+    like another unit's: the deepest depth ``d`` beyond :data:`DEEP_UNNAMED`, samples
+    :data:`SLOW_UNNAMED` apart or more."""
+    out = []
+    if "position" in record.unnamed and float(np.max(d)) > DEEP_UNNAMED:
+        out.append(f"the deepest depth is {float(np.max(d)):.3g} m: the position column "
+                   f"{record.columns.get('position', '')!r} names no unit, so it is read in metres; "
+                   "if it is in mm (or another unit), give --position-unit")
+    step = float(np.median(np.diff(record.t))) if len(record.t) > 1 else 0.0
+    if "time" in record.unnamed and step >= SLOW_UNNAMED:
+        out.append(f"the samples are {step:.3g} s apart ({1 / step:.3g} Hz): the time column "
+                   f"{record.columns.get('time', '')!r} names no unit, so it is read in seconds; "
+                   "if it is in ms (or another unit), give --time-unit")
+    return out
+
+
+#: a residual beyond this many robust spreads (scaled median absolute deviation) is far off the
+#: rest; up to OUTLIER_SHARE of the samples so are called glitches (more: the law's misfit)
+OUTLIER, OUTLIER_SHARE = 20.0, 0.01
+
+
+def glitches(resid, force, t):
+    """The warning for up to :data:`OUTLIER_SHARE` of the samples whose residual lies beyond
+    :data:`OUTLIER` robust spreads, naming the farthest (its time and force), or None."""
+    spread = 1.482602218505602 * float(np.median(np.abs(resid - np.median(resid))))  # a normal's sigma
+    wild = np.flatnonzero(np.abs(resid) > OUTLIER * spread) if spread > 0 else np.empty(0, dtype=int)
+    if not 0 < wild.size <= max(1, OUTLIER_SHARE * len(resid)):
+        return None
+    k = int(wild[np.argmax(np.abs(resid[wild]))])
+    which = f"{wild.size} samples far off the rest: the farthest," if wild.size > 1 else \
+        "1 sample far off the rest:"
+    return (f"{which} at t = {float(t[k]):.6g} s, reads {float(force[k]):.4g} N, "
+            f"{abs(float(resid[k])) / spread:.3g} times the residuals' robust spread ({spread:.3g} N) "
+            "from the fit, which it pulls toward itself: a glitch in the recording? remove it")

@@ -532,14 +532,11 @@ class JointKalman(Estimator):
             raise InputError("theta must be [K, B, n]")
         if self.log_params and np.any(v[:2] <= 0):
             raise InputError("theta's K and B must be positive with log_params")
-        shift = math.exp(min(v[2] * self._state.views.ln_c[0], 709.0))
-        x = self.x.copy()
-        K, B = v[0] * shift, v[1] * shift
+        K, B = v[:2] * math.exp(min(v[2] * self._state.views.ln_c[0], 709.0))  # the filter's scale
         if not (math.isfinite(K) and math.isfinite(B)) or (self.log_params and not (K > 0 and B > 0)):
-            raise InputError(f"theta {[float(x) for x in v]} is beyond the float range in the "
-                             "filter's scaled parameters (K and B times the depth scale to the n)")
-        x[2:] = [math.log(K), math.log(B), v[2]] if self.log_params else [K, B, v[2]]
-        self.x = x
+            raise InputError(f"theta {v.tolist()} is beyond the float range in the filter's scaled "
+                             "parameters (K and B times the depth scale to the n)")
+        self.x = np.r_[self.x[:2], (math.log(K), math.log(B)) if self.log_params else (K, B), v[2]]
 
     def _run(self, d, dd, force, theta_hist, predicted, status):
         self._kernels[1](self._state.buffer, d, dd, force, theta_hist, predicted, status)
