@@ -3,8 +3,10 @@
 import numpy as np
 
 
-def write_bag(path, t, position, force, *, ros1, position_type="PointStamped", marker=False):
-    """``marker``: the position also on a third topic, ``/probe/marker``."""
+def write_bag(path, t, position, force, *, ros1, position_type="PointStamped", marker=False,
+              position_every=1):
+    """``marker``: the position also on a third topic, ``/probe/marker``; ``position_every``: the
+    position written at every that many force messages (a slower stream)."""
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
@@ -49,7 +51,8 @@ def write_bag(path, t, position, force, *, ros1, position_type="PointStamped", m
             w = T[wrench_type](header=header(stamp + 1.0, i),
                                wrench=T["geometry_msgs/msg/Wrench"](force=Vector3(x=0.0, y=0.0, z=f),
                                                                     torque=zero))
-            writer.write(cp, ns, serialize(position_msg(stamp + 1.0, x, i), pos_type))
+            if i % position_every == 0:
+                writer.write(cp, ns, serialize(position_msg(stamp + 1.0, x, i), pos_type))
             if cm is not None:
                 writer.write(cm, ns, serialize(position_msg(stamp + 1.0, x, i), pos_type))
             writer.write(cf, ns, serialize(w, wrench_type))

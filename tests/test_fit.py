@@ -133,6 +133,25 @@ def test_bags(tmp_path, ros1, ptype):
     assert res.B == pytest.approx(B, rel=0.1)
 
 
+def test_a_bag_whose_position_is_slower_is_read_on_the_positions_stamps(tmp_path):
+    """The pose at 100 Hz, the force at 1 kHz: read on the pose's stamps (the force interpolated
+    there, where it is sampled finely) the fit's intervals hold K, B and n; the pose interpolated
+    onto the force's stamps instead gave a piecewise-linear depth whose staircase rate biased all
+    three beyond their intervals."""
+    pytest.importorskip("rosbags", reason="bags need the optional rosbags package")
+    t, d, dd, f = probe(4000, noise=0.002)
+    bag = tmp_path / "slow_pose.bag"
+    write_bag(bag, t, d + 0.1, f, ros1=True, position_every=10)
+    rec = load(bag, force_topic="/probe/wrench", position_topic="/probe/position", contact_offset=0.1)
+    assert len(rec.t) == 400 and np.median(np.diff(rec.t)) == pytest.approx(0.01, rel=1e-6)
+    np.testing.assert_allclose(rec.d, d[::10], atol=1e-12)
+    np.testing.assert_allclose(rec.force, f[::10], atol=1e-9)  # the force at the pose's own stamps
+    res = fit_record(rec)
+    for name, truth in (("K", K), ("B", B), ("n", N)):
+        low, high = res.ci95[name]
+        assert low <= truth <= high, (name, low, truth, high)
+
+
 @pytest.mark.parametrize("ros1", [True, False])
 def test_a_bag_with_a_nan_force_names_the_file_its_topic_and_the_time(tmp_path, capsys, ros1):
     """A NaN force message: one line naming the bag, the force topic and the message's time (the

@@ -379,9 +379,10 @@ def read_bag(path, *, force_topic, position_topic, axis="z", position_unit="m", 
 
     The force is the ``axis`` component of ``geometry_msgs/WrenchStamped.wrench.force`` times
     ``sign``; the position is the ``axis`` component of a ``geometry_msgs/PointStamped`` (``point``)
-    or ``PoseStamped`` (``pose.position``) topic, linearly interpolated at the force time stamps
-    (the header stamps, not the recording times). Samples outside the position topic's time span
-    are dropped. ``contact_offset`` is in metres, or a :class:`Length`. The two topics must differ;
+    or ``PoseStamped`` (``pose.position``) topic, on the header stamps (not the recording times)
+    of the slower of the two (the position's when it is sampled more than 1.5 times less often,
+    else the force's), the other linearly interpolated there. Samples outside the other topic's
+    time span are dropped. ``contact_offset`` is in metres, or a :class:`Length`. The two topics must differ;
     a ``.db3`` or ``.mcap`` file is read with the ``metadata.yaml`` of its folder.
     """
     try:
@@ -439,16 +440,23 @@ def read_bag(path, *, force_topic, position_topic, axis="z", position_unit="m", 
         if len(tt) == 0:
             raise InputError(f"{path}: topic {name!r} has no messages")
         _check_time(tt, path)
-    keep = (tf >= tp[0]) & (tf <= tp[-1])
-    if keep.sum() < 5:
+    # on the slower stream's stamps, the faster interpolated there: a position interpolated between
+    # slower samples is piecewise linear, its rate a staircase, and it biased K, B and n
+    if min(len(tp), len(tf)) > 1 and float(np.median(np.diff(tp))) > 1.5 * float(np.median(np.diff(tf))):
+        keep = (tp >= tf[0]) & (tp <= tf[-1])
+        t, f = tp[keep], np.interp(tp[keep], tf, f)
+        pos = p[keep] * UNITS[position_unit]
+    else:
+        keep = (tf >= tp[0]) & (tf <= tp[-1])
+        t, f = tf[keep], f[keep]
+        pos = np.interp(t, tp, p) * UNITS[position_unit]
+    if len(t) < 5:
         raise InputError(f"{path}: the force and position topics overlap in fewer than 5 samples")
-    t = tf[keep]
-    pos = np.interp(t, tp, p) * UNITS[position_unit]
     d = pos - metres(contact_offset, position_unit, "contact offset")
     t = t - t[0]
     _check_time(t, path)
     dd, _, estimate = _with_rate(t, d)
-    return Record(t=t, d=d, dd=dd, force=sign * f[keep], source=str(path),
+    return Record(t=t, d=d, dd=dd, force=sign * f, source=str(path),
                   columns={"force": force_topic, "position": position_topic}, rate_derived=True,
                   position_unit=position_unit, rate_estimate=estimate)
 
