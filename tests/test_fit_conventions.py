@@ -361,3 +361,25 @@ def test_a_given_offset_a_little_wrong_is_named_where_it_biases_the_fit():
                                                    "position -0.0003")
     right = fit_record(Record(t, depth, rate, force), contact_offset=0.0)
     assert not [w for w in right.warnings if "--contact-offset" in w]
+
+
+def test_files_whose_contact_points_differ_are_told_apart(tmp_path, capsys):
+    """Two trials of one material whose surfaces lie at 3 mm and at 1 mm of their positions, fitted
+    as one record without --contact-offset: one contact point cannot fit both, and the warning
+    names each file's and the --contact-offset that sets them."""
+    t, depth, _, force = indentation(noise=0.002)
+    a = write(tmp_path / "a.csv", t, 1e3 * (depth + 0.003), force)
+    b = write(tmp_path / "b.csv", t, 1e3 * (depth + 0.001), force)
+    code, out, err = fit_cli(capsys, a, b)
+    assert code == 0
+    differ = [w for w in out["warnings"] if w.startswith("the files' contact points differ")]
+    assert len(differ) == 1
+    at = [float(x) for x in re.findall(r"\.csv at ([-\d.]+) mm", differ[0])]
+    assert at == [pytest.approx(3.0, abs=0.01), pytest.approx(1.0, abs=0.01)]
+    assert differ[0].endswith(f"--contact-offset {at[0]:.6g}mm,{at[1]:.6g}mm")
+    code, out, _ = fit_cli(capsys, a, b, "--contact-offset", f"{at[0]:.6g},{at[1]:.6g}")
+    assert code == 0 and not [w for w in out["warnings"] if "differ" in w]
+    assert out["n"] == pytest.approx(N, abs=0.02)
+    again = write(tmp_path / "c.csv", t, 1e3 * (depth + 0.003), force + 0.001)  # a's surface
+    code, out, _ = fit_cli(capsys, a, again)
+    assert code == 0 and not [w for w in out["warnings"] if "differ" in w]

@@ -16,8 +16,8 @@ from huntcrossley.fit_checks import MIN_SAMPLES
 from huntcrossley.model.contact import hunt_crossley_force
 from huntcrossley.model.vector import N_MAX, N_MIN
 
-__all__ = ["OFFSET_GAIN", "PROFILE_SAMPLES", "contact_doubt", "contact_point", "find_contact",
-           "initial_guess", "profile_ssr", "solve"]
+__all__ = ["OFFSET_GAIN", "PROFILE_SAMPLES", "contact_doubt", "contact_point", "contact_points_differ",
+           "find_contact", "initial_guess", "profile_ssr", "solve"]
 
 #: a found contact point is applied when it cuts the squared error at the given depths to below
 #: this fraction
@@ -163,3 +163,29 @@ def contact_doubt(J, column, contact, depth_scale, dof, s2):
     g = -np.linalg.solve(J.T @ J, J.T @ column)
     var_c = ((ci[1] - ci[0]) / 2.0 / stdtrit(dof, 0.975) / depth_scale) ** 2
     return s2 * np.linalg.inv(J.T @ J) + np.outer(g, g) * var_c
+
+
+def contact_points_differ(records, limit=None, invert_force=False, invert_position=False):
+    """The warning that several records, fitted as one with one contact point, hold contact points
+    of their own that differ (two whose 95 % intervals do not overlap), naming each file's and the
+    ``--contact-offset`` that sets them; None where they agree or are not found."""
+    from huntcrossley.io import UNITS
+
+    found = []
+    for r in records:
+        d, dd, force = r.d, r.dd, -r.force if invert_force else r.force
+        if invert_position:
+            d, dd = -d, -dd
+        point = contact_point(d, dd, force, limit)
+        if point is None or point["ci95"] is None:
+            return None
+        scale, sign = UNITS.get(r.position_unit, 1.0), -1.0 if invert_position else 1.0
+        low, high = sorted(sign * c / scale for c in point["ci95"])
+        found.append((r.source, sign * point["depth"] / scale, low, high, r.position_unit))
+    if not any(a[3] < b[2] or b[3] < a[2] for i, a in enumerate(found) for b in found[i + 1:]):
+        return None
+    where = "; ".join(f"{source} at {at:.6g} {unit} (95% CI [{low:.6g}, {high:.6g}] {unit})"
+                      for source, at, low, high, unit in found)
+    given = ",".join(f"{at:.6g}{unit}" for _, at, _, _, unit in found)
+    return (f"the files' contact points differ: {where}; one contact point for all does not fit them: "
+            f"give one per file, --contact-offset {given}")

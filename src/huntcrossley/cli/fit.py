@@ -59,6 +59,14 @@ def cmd_fit(args):
                         find_contact=args.contact_offset is None, reference_depth=args.reference_depth,
                         geometry=args.geometry, radius=args.radius,
                         contact_offset=given.pop() if len(given) == 1 else None)
+    if len(records) > 1 and offsets is None:  # one contact point was sought for all: do they share one?
+        from huntcrossley.fit_contact import contact_points_differ
+
+        differ = contact_points_differ(records, None if args.max_depth is None else
+                                       args.max_depth.metres(record.position_unit),
+                                       args.invert_force, result.inverted["position"])
+        if differ:
+            result.warnings.insert(0, differ)
     estimate = record.rate_estimate
     out = result.as_dict()
     out["file"] = " + ".join(files)
