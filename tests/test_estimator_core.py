@@ -520,3 +520,20 @@ def test_a_kalman_state_beyond_the_float_range_is_refused_after_a_run():
 def test_a_start_outside_the_plausibility_box_is_refused(name, theta0):
     with pytest.raises(InputError, match=r"theta0 must have K and B from 0 to 1e\+15 and n from 0.01 to 10"):
         make(name, theta0=theta0)
+
+
+@pytest.mark.parametrize("name", list(ESTIMATORS))
+def test_an_interval_of_the_wrong_kind_is_refused_alike_by_every_estimator(name):
+    t = np.arange(1500) * 1e-3
+    d, dd = 0.03 + 0.01 * np.sin(3 * t), 0.03 * np.cos(3 * t)
+    est = make(name)
+    est.run(d, dd, d**1.5 * (300.0 + 122.0 * dd))
+    for level, needle in ((None, "level must be a number, got None"), ("0.95", "level must be a number"),
+                          (True, "level must be a number, got True"), (1.5, "level must lie in (0, 1)")):
+        with pytest.raises(InputError, match=re.escape(needle)):
+            est.interval(level)
+        with pytest.raises(InputError, match=re.escape(needle)):
+            est.force_interval(0.03, 0.0, level)
+    for d_bad in (None, "0.05", True):
+        with pytest.raises(InputError, match="d must be a"):
+            est.force_interval(d_bad, 0.0)

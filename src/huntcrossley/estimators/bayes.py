@@ -91,12 +91,13 @@ import math
 
 import numpy as np
 
-from huntcrossley._validate import InputError, finite, flag, in_unit_interval
+from huntcrossley._validate import InputError, finite, flag, in_unit_interval, real_sample, sample_array
 from huntcrossley.estimators._base import Estimator
 from huntcrossley.estimators.policy import drop_spikes, estimator_layout, kernel, project_hc
 from huntcrossley.estimators.posterior import Posterior, relative_width
 from huntcrossley.estimators.posterior_kernels import node_posterior
 from huntcrossley.estimators.registry import register
+from huntcrossley.estimators.uncertainty import quantile
 
 __all__ = ["Bayes", "HOLD", "MAX_NODES"]
 
@@ -497,8 +498,7 @@ class Bayes(Estimator):
     def interval(self, level=0.95):
         """Equal-tailed credible intervals ``{"K": (lo, hi) or None, "B": ..., "n": ...}`` (None
         where not identified; K given B at its prior mean where B is not, module docstring)."""
-        if not 0.0 < level < 1.0:
-            raise InputError(f"level must be in (0, 1), got {level!r}")
+        quantile(level)  # level checked as every estimator checks it
         if not self.ready:
             return dict.fromkeys("KBn")
         return self._posterior().interval(level)
@@ -506,8 +506,13 @@ class Bayes(Estimator):
     def force_interval(self, d, dd, level=0.95):
         """The credible interval ``(lo, hi)`` of the force the law gives at depth ``d``, rate
         ``dd`` (floats or arrays; the model's force, without the measurement noise)."""
-        if not 0.0 < level < 1.0:
-            raise InputError(f"level must be in (0, 1), got {level!r}")
+        quantile(level)
+        if np.ndim(d) == 0 and np.ndim(dd) == 0:
+            d, dd = real_sample("d", d), real_sample("dd", dd)
+        else:
+            d, dd = sample_array("d", d), sample_array("dd", dd)
+            if d.shape != dd.shape:
+                raise InputError(f"d and dd differ in shape ({d.shape} and {dd.shape})")
         if not self.ready:
             return None
         lo, hi = self._posterior().force_interval(d, dd, level)

@@ -32,7 +32,7 @@ from statistics import NormalDist
 
 import numpy as np
 
-from huntcrossley._validate import InputError
+from huntcrossley._validate import InputError, finite, real_sample
 from huntcrossley.estimators import uncertainty_kernels as kernels
 from huntcrossley.model.contact import hunt_crossley_force, hunt_crossley_jacobian
 
@@ -55,7 +55,7 @@ NAMES = ("K", "B", "n")
 
 def quantile(level):
     """The two-sided normal quantile of an interval's ``level`` (0.95 -> 1.96)."""
-    level = float(level)
+    level = finite("level", level)
     if not 0.0 < level < 1.0:
         raise InputError(f"level must lie in (0, 1), got {level}")
     return _normal_quantile(level)
@@ -394,7 +394,7 @@ class Uncertain:
         ``prediction=True``, the prediction interval of a measured force (the estimated noise
         added). None without an estimate or a covariance; ``(0, 0)`` out of contact."""
         z = quantile(level)
-        d, dd = float(d), float(dd)
+        d, dd = real_sample("d", d), real_sample("dd", dd)
         if not (math.isfinite(d) and math.isfinite(dd)):
             return None
         force = self.predict_force(d, dd)
