@@ -537,3 +537,18 @@ def test_an_interval_of_the_wrong_kind_is_refused_alike_by_every_estimator(name)
     for d_bad in (None, "0.05", True):
         with pytest.raises(InputError, match="d must be a"):
             est.force_interval(d_bad, 0.0)
+
+
+@pytest.mark.parametrize("name", ["chebyshev_kf", "chebyshev_rls"])
+def test_a_regression_set_beyond_the_plausibility_bound_says_diverged(name):
+    """theta set to 1e300: it predicts 4e299 N where the truth is a few N, and every sample is then
+    rejected as implausible; the health is "diverged" (it said "rejecting")."""
+    t = np.arange(4000) * 1e-3
+    d, dd = 0.05 + 0.02 * np.sin(3 * t), 0.06 * np.cos(3 * t)
+    est = make(name)
+    est.run(d[:500], dd[:500], d[:500] ** 1.5 * (300.0 + 122.0 * dd[:500]))
+    est.theta = [1e300] * len(est.theta)
+    est.run(d, dd, d**1.5 * (300.0 + 122.0 * dd))
+    assert est.health == "diverged"
+    assert est.health_reason.startswith("a coefficient of the estimate, 1e+300, is beyond the plausibility "
+                                        "bound 1e+15")

@@ -483,6 +483,9 @@ class Estimator(Uncertain):
                                      or not N_MIN < params[2] < N_MAX):
             return "diverged", (f"the estimate sits on the plausibility bound (K={params[0]:.3g}, "
                                 f"B={params[1]:.3g}, n={params[2]:.3g})")
+        if model[0] != MODEL_HC and np.max(np.abs(params), initial=0.0) >= PARAM_MAX:
+            return "diverged", (f"a coefficient of the estimate, {np.max(np.abs(params)):.3g}, is beyond "
+                                f"the plausibility bound {PARAM_MAX:g}")
         if v.resid_n[0] >= WARMUP and (ratio := error_ratio(self)) > 10.0:  # Haddadi's: of ln F
             return "diverged", f"its prediction error is {ratio:.3g} times the {self._error_unit}"
         if rejecting:
