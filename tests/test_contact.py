@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -146,3 +147,34 @@ def test_bad_parameters_name_the_problem(K, B, n, what):
     with pytest.raises(InputError, match=rf"^{what} "):
         HuntCrossley(K, B, n)
 
+
+
+@pytest.mark.parametrize("k1,d1,k2,d2", [(2e4, 6.0, 5e4, 2.0), (1e300, 0.5, 1e300, 0.5),
+                                         (1e-200, 0.5, 1e-200, 0.5), (0.0, 0.5, 3.0, 1.0)])
+def test_drakes_pair_combination_without_overflow_or_underflow(k1, d1, k2, d2):
+    """k = k1 k2 / (k1 + k2), d = (k2 d1 + k1 d2) / (k1 + k2), in exact rationals: 1e300 each
+    gave inf, 1e-200 each 0, where the pair's k is 5e299 and 5e-201."""
+    from fractions import Fraction
+
+    from huntcrossley.model.contact import from_drake
+
+    F = [Fraction(x) for x in (k1, d1, k2, d2)]
+    k = F[0] * F[2] / (F[0] + F[2])
+    d = (F[2] * F[1] + F[0] * F[3]) / (F[0] + F[2])
+    m = from_drake(k1, d1, other_stiffness=k2, other_dissipation=d2)
+    assert m.K == pytest.approx(float(k), rel=1e-15) and m.B == pytest.approx(float(k * d), rel=1e-15)
+    assert m.n == 1.0
+
+
+@pytest.mark.parametrize("call,needle", [
+    (lambda m: m.force(None, 0.1), "d must be a real number, got None"),
+    (lambda m: m.force("0.1", 0.1), "d must be a real number, got '0.1'"),
+    (lambda m: m.force(0.1, True), "dd must be a real number, got True"),
+    (lambda m: m.force(np.array([0.1, 0.2]), np.array([0.1, 0.2, 0.3])),
+     "d and dd do not broadcast together (shapes (2,) and (3,))"),
+])
+def test_the_law_refuses_samples_of_the_wrong_kind(call, needle):
+    from huntcrossley import HuntCrossley, InputError
+
+    with pytest.raises(InputError, match=re.escape(needle)):
+        call(HuntCrossley(300.0, 122.0, 1.5))

@@ -18,8 +18,8 @@ from scipy.special import gammaln, gammasgn
 
 from huntcrossley import paper
 from huntcrossley._compile import helper
-from huntcrossley._validate import InputError, positive, positive_int
-from huntcrossley.model.contact import HuntCrossley
+from huntcrossley._validate import InputError, finite_array, positive, positive_int
+from huntcrossley.model.contact import HuntCrossley, samples
 
 __all__ = [
     "MAX_TERMS",
@@ -251,22 +251,25 @@ class ChebyshevBasis:
 
     def regressor(self, d, dd):
         """``phi(d, dd)``, shape ``broadcast(d, dd).shape + (2 m,)``; zero where ``d <= 0``."""
-        d, dd = np.broadcast_arrays(np.asarray(d, dtype=float), np.asarray(dd, dtype=float))
+        d, dd = np.broadcast_arrays(*map(np.asarray, samples(d, dd)))
         t = self.polynomials(d)
         return np.concatenate([t, t * dd[..., None]], axis=-1)
 
     def force(self, theta, d, dd):
         """``theta^T phi(d, dd)``, the approximated contact force (NaN where ``d`` or ``dd`` is:
         not a depth out of contact)."""
-        theta = np.asarray(theta, dtype=float)
+        theta = finite_array("theta", theta)
         if theta.shape != (self.size,):
             raise InputError(f"theta must have {self.size} entries for {self.terms} terms")
+        d, dd = samples(d, dd)
         force = self.regressor(d, dd) @ theta
         unknown = np.isnan(np.asarray(d, dtype=float)) | np.isnan(np.asarray(dd, dtype=float))
         return np.where(unknown, np.nan, force)[()] if np.any(unknown) else force
 
     def project(self, model: HuntCrossley):
         """``theta = [alpha, beta]`` for a Hunt-Crossley ``model`` (see :func:`project`)."""
+        if not isinstance(model, HuntCrossley):
+            raise InputError(f"project takes a HuntCrossley material, got {type(model).__name__}")
         alpha, beta = project(model.K, model.B, model.n, terms=self.terms, n_delta=self.n_delta)
         return np.concatenate([alpha, beta])
 

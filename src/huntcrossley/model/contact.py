@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from huntcrossley._validate import InputError, nonnegative, positive
+from huntcrossley._validate import InputError, nonnegative, positive, real_sample, sample_array
 from huntcrossley.model.law import hc_force, hc_force_array, hc_jacobian_array
 
 __all__ = [
@@ -28,7 +28,21 @@ __all__ = [
     "from_rigidbodydynamics",
     "from_simbody",
     "from_simbody_combined",
+    "samples",
 ]
+
+
+def samples(d, dd):
+    """``(d, dd)`` as floats (both scalars) or as float arrays of one broadcast shape; a string,
+    None, a bool or shapes that do not broadcast raise :class:`InputError` (NaN passes: a sample
+    the policy skips)."""
+    if np.ndim(d) == 0 and np.ndim(dd) == 0:
+        return real_sample("d", d), real_sample("dd", dd)
+    d, dd = sample_array("d", d), sample_array("dd", dd)
+    try:
+        return np.broadcast_arrays(d, dd)
+    except ValueError:
+        raise InputError(f"d and dd do not broadcast together (shapes {d.shape} and {dd.shape})") from None
 
 
 def hunt_crossley_force(d, dd, K, B, n, *, clip_tensile=True):
@@ -62,10 +76,10 @@ def hunt_crossley_force(d, dd, K, B, n, *, clip_tensile=True):
     0.0
     """
     K, B, n = float(K), float(B), float(n)
-    if np.ndim(d) == 0 and np.ndim(dd) == 0:
-        f = hc_force(float(d), float(dd), K, B, n)
+    d, dd = samples(d, dd)
+    if type(d) is float:
+        f = hc_force(d, dd, K, B, n)
         return max(f, 0.0) if clip_tensile and not math.isnan(f) else f
-    d, dd = np.broadcast_arrays(np.asarray(d, dtype=float), np.asarray(dd, dtype=float))
     out = np.empty(d.shape)
     hc_force_array(np.ascontiguousarray(d).ravel(), np.ascontiguousarray(dd).ravel(), K, B, n,
                    bool(clip_tensile), out.reshape(-1))
@@ -91,7 +105,7 @@ def hunt_crossley_jacobian(d, dd, K, B, n):
     >>> [round(float(v), 4) for v in hunt_crossley_jacobian([0.04], [0.1], 300.0, 122.0, 1.5)[0]]
     [0.008, 0.0008, -8.0395]
     """
-    d, dd = np.broadcast_arrays(np.asarray(d, dtype=float), np.asarray(dd, dtype=float))
+    d, dd = np.broadcast_arrays(*map(np.asarray, samples(d, dd)))
     out = np.empty((d.size, 3))
     hc_jacobian_array(np.ascontiguousarray(d).ravel(), np.ascontiguousarray(dd).ravel(), float(K),
                       float(B), float(n), out)
@@ -279,7 +293,11 @@ def from_drake(stiffness, dissipation, *, other_stiffness=None, other_dissipatio
     k1, d1, k2, d2 = _surfaces(stiffness, dissipation, other_stiffness, other_dissipation)
     if k1 + k2 == 0.0:
         return from_drake_combined(0.0, 0.0)  # as Drake: no stiffness, no force
-    return from_drake_combined(k1 * k2 / (k1 + k2), (k2 * d1 + k1 * d2) / (k1 + k2))
+    # Drake's formulas divided through by the stiffer k: no product of two k's to overflow or underflow
+    r = min(k1, k2) / max(k1, k2)
+    k = min(k1, k2) / (1.0 + r)
+    d = (d1 + r * d2) / (1.0 + r) if k1 <= k2 else (r * d1 + d2) / (1.0 + r)
+    return from_drake_combined(k, d)
 
 
 def from_drake_combined(stiffness, dissipation):

@@ -41,7 +41,7 @@ Examples
 >>> model_problem([1.0, 20.0, 3.0, 0.5, 1.0, 0.2, 0.1, 0.3, 0.0]) is None
 True
 >>> model_problem([1.0, 20.0, 1e9, 0.5, 1.0, 0.2, 0.1, 0.3, 0.0])
-'terms must be a whole number from 1 to 1000, got 1e+09'
+'terms must be a whole number from 1 to 499, got 1e+09'
 >>> model_problem([0.0, 0.0, 0.0, 300.0, 122.0, float("nan")])
 'the parameters must all be finite (or all NaN: no estimate yet)'
 """
