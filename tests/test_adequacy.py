@@ -203,6 +203,10 @@ def test_a_kelvin_voigt_record_names_its_damper_and_a_hunt_crossley_one_does_not
     c = float(re.search(r"takes c = ([\d.e+-]+) N s/m", found["damping not scaled by depth"]["evidence"])
               .group(1))
     assert c == pytest.approx(5.0, rel=0.05)
+    # named first, the law's other misses (the band fits, the residuals' order) qualified by it
+    assert res.adequacy[0]["effect"] == "damping not scaled by depth"
+    assert all(a["evidence"].endswith("this may follow from the damper not scaled by depth found")
+               for a in res.adequacy[1:])
     law = depth**1.5 * (300.0 + 30.0 * rate)
     res = fit_record(Record(t, depth, rate, law + rng.normal(0, 0.002 * law.max(), t.size)))
     assert "damping not scaled by depth" not in {a["effect"] for a in res.adequacy}

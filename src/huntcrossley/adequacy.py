@@ -77,6 +77,9 @@ __all__ = ["ALPHA", "EFFECT", "RESTATED", "TURNAROUND", "diagnose", "warning_tex
 
 #: the findings that restate the fit's own warnings (not warned about twice)
 RESTATED = ("contact offset", "position sign", "wrong sign")
+#: the effect named where a damper not scaled by depth fits what the law's B d^n dd misses, and the
+#: share of the law's squared error it may leave to be named first, as the likely cause of the rest
+UNSCALED, DOMINANT = "damping not scaled by depth", 0.25
 
 
 def _rho1(r):
@@ -364,14 +367,16 @@ def _unscaled_damping(d, f, r, damper, rms):
     p = float(f_dist.sf(gain / (ssr1 / (N - 4)), 1, N - 4))
     if p > ALPHA or math.sqrt(gain / N) < EFFECT * rms:
         return None
-    return _finding(
-        "damping not scaled by depth",
+    found = _finding(
+        UNSCALED,
         f"a damper c dd beside the law, not scaled by d^n (a Kelvin-Voigt model's damper), takes "
         f"c = {c:.3g} N s/m and cuts the force RMSE from {math.sqrt(ssr0 / N):.3g} N to "
         f"{math.sqrt(ssr1 / N):.3g} N ({_p(p)}): the force jumps with the rate at contact, where the "
         "law's damping B d^n dd is zero",
         "a Kelvin-Voigt (spring and damper) model, or the law with a damper beside it: the material, "
         "or the simulator that recorded it, damps by the rate alone")
+    found["dominant"] = ssr1 <= DOMINANT * ssr0  # read and dropped by _damper_first
+    return found
 
 
 #: how far below zero, in robust standard deviations of the residuals, a sample in contact must
@@ -538,7 +543,7 @@ def diagnose(result, t, unit="m", rate_trusted=True, free_force=None):
                 found = None
             if found is not None:
                 findings.append(found)
-    return _offset_first(_qualify_depth_bands(findings))
+    return _offset_first(_damper_first(findings))
 
 
 #: the effects that make depth bands differ without any change of stiffness with depth: the
@@ -560,6 +565,21 @@ def _qualify_depth_bands(findings):
             f["suggestion"] = ("model the viscoelasticity first (a standard linear solid, a Maxwell arm "
                                "beside the law), then refit the depth bands")
     return findings
+
+
+def _damper_first(findings):
+    """A damper not scaled by depth that explains most of the misfit (the squared error left at
+    most :data:`DOMINANT` of the law's) comes first, and the law's other misses say they may follow
+    from it (the law's B d^n dd, zero at contact, misses its force at every turn, in every band and
+    hold); found with it, the depth bands are not qualified as viscoelastic."""
+    damper = [f for f in findings if f["effect"] == UNSCALED]
+    if not (damper and damper[0].pop("dominant")):
+        return _qualify_depth_bands(findings)
+    rest = [f for f in findings if f["effect"] != UNSCALED]
+    for f in rest:
+        if f["effect"] not in RESTATED:
+            f["evidence"] += "; this may follow from the damper not scaled by depth found"
+    return damper + rest
 
 
 def _offset_first(findings):
