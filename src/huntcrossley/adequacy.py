@@ -367,16 +367,15 @@ def _unscaled_damping(d, f, r, damper, rms):
     p = float(f_dist.sf(gain / (ssr1 / (N - 4)), 1, N - 4))
     if p > ALPHA or math.sqrt(gain / N) < EFFECT * rms:
         return None
-    found = _finding(
+    return {**_finding(
         UNSCALED,
         f"a damper c dd beside the law, not scaled by d^n (a Kelvin-Voigt model's damper), takes "
         f"c = {c:.3g} N s/m and cuts the force RMSE from {math.sqrt(ssr0 / N):.3g} N to "
         f"{math.sqrt(ssr1 / N):.3g} N ({_p(p)}): the force jumps with the rate at contact, where the "
         "law's damping B d^n dd is zero",
         "a Kelvin-Voigt (spring and damper) model, or the law with a damper beside it: the material, "
-        "or the simulator that recorded it, damps by the rate alone")
-    found["dominant"] = ssr1 <= DOMINANT * ssr0  # read and dropped by _damper_first
-    return found
+        "or the simulator that recorded it, damps by the rate alone"),
+        "dominant": ssr1 <= DOMINANT * ssr0}  # read and dropped by _damper_first
 
 
 #: how far below zero, in robust standard deviations of the residuals, a sample in contact must
@@ -568,31 +567,31 @@ def _qualify_depth_bands(findings):
 
 
 def _damper_first(findings):
-    """A damper not scaled by depth that explains most of the misfit (the squared error left at
-    most :data:`DOMINANT` of the law's) comes first, and the law's other misses say they may follow
-    from it (the law's B d^n dd, zero at contact, misses its force at every turn, in every band and
-    hold); found with it, the depth bands are not qualified as viscoelastic."""
+    """A damper not scaled by depth that leaves at most :data:`DOMINANT` of the law's squared error
+    is named first, the law's other misses (its B d^n dd, zero at contact, misses the force at
+    every turn, in every band and hold) saying they may follow from it; else the depth bands are
+    qualified by the viscoelastic effects found."""
     damper = [f for f in findings if f["effect"] == UNSCALED]
     if not (damper and damper[0].pop("dominant")):
         return _qualify_depth_bands(findings)
-    rest = [f for f in findings if f["effect"] != UNSCALED]
-    for f in rest:
-        if f["effect"] not in RESTATED:
-            f["evidence"] += "; this may follow from the damper not scaled by depth found"
-    return damper + rest
+    return _first(findings, UNSCALED, "damper not scaled by depth")
 
 
 def _offset_first(findings):
     """A force offset found comes first, and the law's other misses say they may follow from it
     (the law fitted to an offset force misses at every depth): zeroing the force comes first."""
-    offset = [f for f in findings if f["effect"] == "force offset"]
-    if not offset:
+    if not any(f["effect"] == "force offset" for f in findings):
         return findings
-    rest = [f for f in findings if f["effect"] != "force offset"]
+    return _first(findings, "force offset", "force offset")
+
+
+def _first(findings, effect, cause):
+    """The finding ``effect`` first, the law's other misses saying they may follow from ``cause``."""
+    rest = [f for f in findings if f["effect"] != effect]
     for f in rest:
         if f["effect"] not in RESTATED:
-            f["evidence"] += "; this may follow from the force offset found"
-    return offset + rest
+            f["evidence"] += f"; this may follow from the {cause} found"
+    return [f for f in findings if f["effect"] == effect] + rest
 
 
 def warning_text(finding):
