@@ -869,3 +869,15 @@ def test_noisy_depths_that_bias_the_fit_beyond_its_intervals_are_warned_of():
     quiet = fit_record(_two_tone(1e-6))
     assert quiet.ci95["n"][0] <= 1.5 <= quiet.ci95["n"][1]
     assert not [w for w in quiet.warnings if "depths' noise" in w]
+
+
+@pytest.mark.parametrize("names", [("elapsed time", "indentation", "contact force"),
+                                   ("sim_time", "z", "normal force"),
+                                   ("%time", "Indentation (mm)", "Normal Load (N)")])
+def test_other_tools_column_names_are_found(tmp_path, names):
+    t, d, dd, f = probe(n=300, noise=0.0)
+    scale = 1e3 if "(mm)" in names[1] else 1.0
+    p = write_csv(tmp_path / "other.csv", [], list(names), zip(t, d * scale, f, strict=True))
+    rec = read_csv(p)
+    assert rec.columns == {"time": names[0], "position": names[1], "force": names[2]}
+    np.testing.assert_allclose(rec.d, d, rtol=1e-9)

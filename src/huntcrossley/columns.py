@@ -30,9 +30,10 @@ FOREIGN_SUFFIXES = {"in", "inch", "inches", "ft", "km", "lbf", "lb", "kgf", "gf"
                     "hr", "hrs", "msec", "pct"}
 #: the SI unit of each kind of column, the one read where neither header nor option names one
 SI_UNIT = {"position": "m", "time": "s", "force": "n"}
-TIME_NAMES = ("time", "t", "timestamp", "stamp")
-POSITION_NAMES = ("compression", "depth", "penetration", "position", "displacement", "extension", "x")
-FORCE_NAMES = ("load", "force", "fz", "f")
+TIME_NAMES = ("time", "t", "timestamp", "stamp", "elapsed time", "sim time", "%time")
+POSITION_NAMES = ("compression", "depth", "penetration", "position", "displacement", "extension",
+                  "indentation", "x", "z")
+FORCE_NAMES = ("load", "force", "fz", "f", "contact force", "normal force", "normal load")
 #: the column names taken as the depth rate when no ``rate_col`` is given (compared without their
 #: bracketed unit, ignoring case, with ``_`` and ``-`` read as spaces)
 RATE_NAMES = ("depth rate", "penetration rate", "rate", "velocity", "speed")
