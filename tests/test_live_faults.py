@@ -424,24 +424,27 @@ def test_a_start_during_the_session_is_acknowledged_only_with_its_nonce(tmp_path
     follower = Follower(tmp_path)
     master = _udp()
     try:
-        session = _handshake(master, follower.address, duration=1.0)
+        session = _handshake(master, follower.address, duration=3.0)
         assert session is not None
         t0, nonce = session
         acks = []
 
-        def start_with(value):
-            master.sendto(wire.encode(wire.START, 0, time.monotonic(), [t0, 1.0, DT, 2.0, value]),
+        def start_with(value, wait):
+            """Resend the start and serve the follower for ``wait`` s, or until an acknowledgement
+            (a loaded machine's follower may take longer than the silence windows to answer)."""
+            master.sendto(wire.encode(wire.START, 0, time.monotonic(), [t0, 3.0, DT, 2.0, value]),
                           follower.address)
-            deadline = time.monotonic() + 0.2
+            deadline = time.monotonic() + wait
             while (got := _receive(master, max(0.0, deadline - time.monotonic()))) is not None:
                 if got[0].type == wire.START_ACK:
                     acks.append(got[0].payload.tolist())
+                    return
                 master.sendto(_forward(_period_now(t0)), follower.address)
 
-        start_with(1e308)
-        start_with(math.nan)
+        start_with(1e308, 0.2)
+        start_with(math.nan, 0.2)
         assert acks == []
-        start_with(nonce)
+        start_with(nonce, 2.0)
         assert acks == [[nonce]]
         follower.finish()
     finally:
