@@ -48,6 +48,10 @@ def one_line(capsys, needle):
     (lambda: parse_spec({"experiment": "compare", "grid": {"dt": [0.001, 0.05]}}), "kv dt < 2"),
     (lambda: GUAPE.with_(x_e=-1.0), "x_e (the surface) must be from 0 to 1 m"),
     (lambda: GUAPE.with_(mass=1e300), "mass must be at most 1e+09 kg"),
+    # GuAPE's period factors p x p matrices: 499 terms would run for hours
+    (lambda: GUAPE.with_(terms=101), "GuAPE takes at most 100 Chebyshev terms"),
+    (lambda: TELEOP.with_(terms=101), "GuAPE takes at most 100 Chebyshev terms"),
+    (lambda: parse_spec({"experiment": "teleop", "grid": {"terms": [3, 200]}}), "GuAPE takes at most 100"),
 ])
 def test_numbers_beyond_range_are_refused_by_the_api(make, needle):
     with pytest.raises(InputError) as info:
