@@ -82,9 +82,11 @@ def test_constant_speed_makes_b_not_identifiable():
     res = fit_record(Record(t, d, dd, f))
     assert res.B is None and res.identifiable["B"] is False and res.ci95["B"] is None
     assert "collinear" in res.reasons["B"]
-    # K absorbs B times the (constant) rate
+    # K absorbs B times the (constant) rate, and says so (in the JSON's reasons too)
     assert res.K == pytest.approx(K + B * 0.01, rel=0.01)
     assert res.n == pytest.approx(N, rel=0.01)
+    assert res.identifiable["K"] and res.reasons["K"] == ("K is K + B v, B times the mean rate 0.01 m/s "
+                                                          "(B not identifiable)")
 
 
 def test_rate_derived_by_smoothing_not_raw_difference():

@@ -428,10 +428,10 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
             reasons["B"] = ("the rate is 0 in every sample in contact: B d^n dd carries no force to "
                             "fit B from")
         else:
-            spread = np.std(dd) / max(abs(np.mean(dd)), 1e-300)
-            reasons["B"] = (f"B d^n dd is collinear with K d^n (VIF {vif['B']:.3g}): the rate barely "
-                            f"varies (std/mean {spread:.3g}); K includes B times the mean rate "
-                            f"{np.mean(dd):.3g} m/s")
+            v, spread = float(np.mean(dd)), np.std(dd) / max(abs(np.mean(dd)), 1e-300)
+            reasons["B"] = (f"B d^n dd is collinear with K d^n (VIF {vif['B']:.3g}): the rate barely varies "
+                            f"(std/mean {spread:.3g}); K includes B times the mean rate {v:.3g} m/s")
+            reasons["K"] = f"K is K + B v, B times the mean rate {v:.3g} m/s (B not identifiable)"
         if method == "batch":
             theta_s = solve(ds, dds, fs, False, theta0)
         else:

@@ -108,7 +108,8 @@ def cmd_fit(args):
         ci = out["ci95"][name]
         interval = (f"95% CI [{ci[0]:.6g}, {ci[1]:.6g}]" if ci is not None
                     else f"no 95% CI: {result.reasons.get('ci95_' + name, 'not available')}")
-        flag = "" if result.identifiable[name] else f"  (not identifiable: {result.reasons[name]})"
+        flag = (f"  (not identifiable: {result.reasons[name]})" if not result.identifiable[name]
+                else f"  ({result.reasons[name]})" if name in result.reasons else "")
         print(f"  {name} = {value:.6g}{unit_text}   {interval}{flag}")
     ref = result.reference_force
     ci = ref["ci95"]
