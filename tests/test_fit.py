@@ -85,8 +85,8 @@ def test_constant_speed_makes_b_not_identifiable():
     # K absorbs B times the (constant) rate, and says so (in the JSON's reasons too)
     assert res.K == pytest.approx(K + B * 0.01, rel=0.01)
     assert res.n == pytest.approx(N, rel=0.01)
-    assert res.identifiable["K"] and res.reasons["K"] == ("K is K + B v: it includes B times the mean rate "
-                                                          "0.01 m/s, B not being identifiable")
+    assert res.identifiable["K"] and res.reasons["K"] == ("K is K + B v: it takes in B times the mean rate "
+                                                          "0.01 m/s (B unidentified)")
 
 
 def test_rate_derived_by_smoothing_not_raw_difference():

@@ -431,7 +431,7 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
             v, spread = float(np.mean(dd)), np.std(dd) / max(abs(np.mean(dd)), 1e-300)
             reasons["B"] = (f"B d^n dd is collinear with K d^n (VIF {vif['B']:.3g}): the rate barely varies "
                             f"(std/mean {spread:.3g}); K includes B times the mean rate {v:.3g} m/s")
-            reasons["K"] = f"K is K + B v: it includes B times the mean rate {v:.3g} m/s, B not being identifiable"
+            reasons["K"] = f"K is K + B v: it takes in B times the mean rate {v:.3g} m/s (B unidentified)"
         if method == "batch":
             theta_s = solve(ds, dds, fs, False, theta0)
         else:
