@@ -833,8 +833,9 @@ def test_a_glitch_sample_is_named_as_what_the_fit_is_pulled_toward():
 def test_noise_around_zero_is_refused_as_no_contact_force(invert):
     rng = np.random.default_rng(3)
     t, d, dd, _ = probe(n=3000)
-    with pytest.raises(InputError, match=r"no contact force: of the samples beyond a tenth of the largest "
-                                         r"force \(.* N\), \d+ are positive and \d+ negative"):
+    with pytest.raises(InputError, match=r"no contact force: of the samples beyond a tenth of the force's "
+                                         r"99th percentile \(.* N\), \d+ are positive and \d+ negative, "
+                                         r"and the force does not follow the depth"):
         fit_record(Record(t, d, dd, rng.normal(0.0, 0.05, t.size)), invert_force=invert)
 
 
@@ -883,3 +884,21 @@ def test_other_tools_column_names_are_found(tmp_path, names):
     rec = read_csv(p)
     assert rec.columns == {"time": names[0], "position": names[1], "force": names[2]}
     np.testing.assert_allclose(rec.d, d, rtol=1e-9)
+
+
+def test_adhesion_an_offset_and_glitches_of_either_sign_are_not_taken_for_noise():
+    """Records whose samples pull below zero a third as often as they push, or carry one huge
+    glitch of each sign, still have a force that grows with the depth: fitted, not refused."""
+    t, d, dd, f = probe(n=3000, noise=0.005)
+    peak = float(np.max(f))
+    pulled = np.where(dd < 0, f - 0.35 * peak, f)  # adhesion on every unloading stroke
+    offset = f - 0.12 * peak  # a load cell not zeroed
+    spikes = f.copy()
+    spikes[1000], spikes[2000] = 50 * peak, -50 * peak
+    negative_glitch = f.copy()
+    negative_glitch[1500] = -50 * peak
+    for force in (pulled, offset, spikes, negative_glitch):
+        assert np.count_nonzero(force < 0) > 0
+        fit_record(Record(t, d, dd, force))  # no InputError
+    far = [w for w in fit_record(Record(t, d, dd, negative_glitch)).warnings if "far off the rest" in w]
+    assert far and "at t = 1.5 s" in far[0]

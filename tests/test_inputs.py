@@ -12,6 +12,7 @@ from huntcrossley import InputError
 from huntcrossley.cli import main
 from huntcrossley.experiments.battery import BatteryPoint
 from huntcrossley.experiments.scenarios import COMPARISON, GUAPE, TELEOP
+from huntcrossley.guape import GuapeGains
 from huntcrossley.sweep import parse_spec, run_sweep
 from huntcrossley.sweep.run import check_scheduler
 
@@ -79,7 +80,10 @@ def test_a_record_that_runs_beyond_the_float_range_is_refused(settings, needle):
 
 
 @pytest.mark.parametrize("settings,kwargs,needle", [
-    ({"dt": 0.1, "duration": 20.0}, {}, "dt must be below 2 / omega = 0.1 s"),
+    ({"dt": 0.1, "duration": 20.0}, {}, "dt = 0.1 s steps the reference model (omega 20 rad/s, zeta 1) "
+                                        "unstably by explicit Euler"),
+    # zeta 0.5: eigenvalues -10 +- 17.3j, |1 + dt lambda| = 1.32 at dt = 0.075 although omega dt < 2
+    ({"dt": 0.075, "duration": 2.0}, {"gains": GuapeGains(zeta=0.5)}, "zeta 0.5) unstably"),
     ({"prior_scale": 1e300}, {}, "theta0 has a coefficient of 4.83e+300, beyond 1e+15"),
     ({}, {"theta0": "abc"}, "theta0 must be numbers, got 'abc'"),
     ({}, {"theta0": [math.nan] * 6}, "theta0 has 6 non-finite value(s)"),

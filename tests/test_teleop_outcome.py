@@ -78,12 +78,12 @@ def test_an_estimate_that_never_meets_the_tolerance_says_how_far_it_is():
     assert "never met the 1e-09 N tolerance" in reason and "came down to" in reason
     assert "theta_" in reason and "off by" in reason
     # its error still fell in the run's last tenth, but far from the tolerance: no promise made
-    assert "still falling at the end of the 3 s run" in reason and "a longer one" not in reason
+    assert "still coming down at the end of the 3 s run" in reason and "a longer one" not in reason
 
 
 def test_an_estimate_still_converging_near_the_tolerance_says_a_longer_run_may_meet_it():
     """A heavily damped soft material (B / K = 7.5 s, n = 2.2): the error is 1.15 times the
-    tolerance at 10 s, still falling; the same run for 20 s hands over."""
+    tolerance at 10 s, still coming down; the same run for 20 s hands over."""
     import numpy as np
     from numpy.lib.stride_tricks import sliding_window_view
 
@@ -97,10 +97,14 @@ def test_an_estimate_still_converging_near_the_tolerance_says_a_longer_run_may_m
     rms = np.concatenate([np.full(w - 1, np.nan), np.where(inside, np.sqrt(e2), np.nan)])
     tenth = int(0.9 * len(rms))
     assert np.nanargmin(rms) >= tenth and np.nanmin(rms) < 0.9 * np.nanmin(rms[:tenth])
+    assert rms[-1] <= np.nanmin(rms[int(0.8 * len(rms)):tenth])  # it ends below the ninth tenth's best
     assert 1.0 < np.nanmin(rms) / setup.handover_tol <= 2.0
     assert out["status"] == "no hand-over"
-    assert "still falling at the end of the 10 s run (a longer one may meet it)" in out["status_reason"]
+    assert "still coming down at the end of the 10 s run (a longer one may meet it)" in out["status_reason"]
     assert outcome(simulate_teleop(setup.with_(duration=20.0), monitor=False))["status"] == "ok"
+    # the same run with its estimate's force off by 0.05 N over the last 0.3 s: it rises at the end
+    run.F_hat_follower[-300:] += 0.05
+    assert "coming down" not in outcome(run)["status_reason"]
 
 
 def test_a_sweep_stores_each_points_outcome_and_counts_those_not_ok(tmp_path):

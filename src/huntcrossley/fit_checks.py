@@ -162,19 +162,29 @@ def reference_force(values, with_b, names, cov, dof, d, dd, unit, reference_dept
 
 
 def refuse_negative_force(d, force, inverted=False):
-    """Refuse a force with neither sign clearly dominant (no contact force, only noise around zero:
-    neither sign has 3 times the other's samples beyond a tenth of the largest), or, read as
-    given (not ``inverted``), one mostly negative in contact (a load cell reading compression as
-    negative), naming the flag that reads it."""
+    """Refuse a force with no contact force in it: neither sign has 3 times the other's samples
+    beyond a tenth of the force's 99th percentile of magnitude (a glitch does not set it), and the
+    force in contact does not follow the depth (Spearman's rank correlation within +-0.3): noise
+    around zero. Or, read as given (not ``inverted``), a force mostly negative (a load cell reading
+    compression as negative), naming the flag that reads it. Adhesion or an offset pulls samples
+    below zero, but the force still grows with the depth."""
     if not force.size or not np.any(force):
         return
-    threshold = 0.1 * float(np.max(np.abs(force)))  # over every sample: the depth's sign may be wrong too
+    # over every sample: the depth's sign may be wrong too
+    threshold = 0.1 * float(np.quantile(np.abs(force), 0.99))
     negative = int(np.count_nonzero(force < -threshold))
     positive = int(np.count_nonzero(force > threshold))
     if max(negative, positive) < 3 * min(negative, positive):
-        raise InputError(f"no contact force: of the samples beyond a tenth of the largest force "
-                         f"({threshold:.3g} N), {positive} are positive and {negative} negative, as "
-                         "noise around zero gives; check the force column and its sign")
+        from scipy.stats import spearmanr
+
+        inside = d > 0
+        rho = float(spearmanr(d[inside], force[inside])[0]) if np.count_nonzero(inside) >= MIN_SAMPLES \
+            else 0.0
+        if not abs(rho) > 0.3:
+            raise InputError(f"no contact force: of the samples beyond a tenth of the force's 99th "
+                             f"percentile ({threshold:.3g} N), {positive} are positive and {negative} "
+                             f"negative, and the force does not follow the depth (rank correlation "
+                             f"{rho:.2g}), as noise around zero gives; check the force column")
     if not inverted and negative > positive:
         inside = d > 0 if np.any(d > 0) else np.ones(len(d), dtype=bool)
         pushing, total = int(np.count_nonzero(force[inside] > 0)), int(np.count_nonzero(inside))
@@ -311,8 +321,9 @@ def depth_noise_bias(ds, dds, fs, theta_s, noise_s, with_b, solve):
 #: (chosen: beyond any indentation a haptic or tissue test makes; a column in mm read as m)
 DEEP_UNNAMED = 0.1
 #: a median sample interval at least this (s), read from a time column that names no unit, is
-#: warned of (chosen: 10 Hz, slower than a contact record is sampled; a column in ms read as s)
-SLOW_UNNAMED = 0.1
+#: warned of (chosen: 2 Hz, slower than a contact record is sampled, the phantoms' 10 Hz among them;
+#: 1 kHz in ms reads 1 s apart)
+SLOW_UNNAMED = 0.5
 
 
 def unnamed_units(record, d):

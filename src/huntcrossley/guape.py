@@ -322,9 +322,11 @@ class GuAPE:
         self.implicit = flag("implicit", self.implicit)
         if not isinstance(self.gains, GuapeGains):
             raise InputError(f"gains must be a GuapeGains, got {type(self.gains).__name__}")
-        if not self.gains.omega * self.dt < 2:
-            raise InputError(f"dt must be below 2 / omega = {2 / self.gains.omega:g} s (the reference "
-                             f"model is stepped by explicit Euler), got {self.dt:g}")
+        A_r, _ = reference_model(self.gains.omega, self.gains.zeta)
+        if not np.max(np.abs(1.0 + self.dt * np.linalg.eigvals(A_r))) < 1.0:  # explicit Euler's step
+            raise InputError(f"dt = {self.dt:g} s steps the reference model (omega {self.gains.omega:g} "
+                             f"rad/s, zeta {self.gains.zeta:g}) unstably by explicit Euler: its "
+                             "eigenvalues need |1 + dt lambda| < 1 (dt < 2 / omega at zeta = 1)")
         if self.basis.terms > MAX_TERMS:
             raise InputError(f"GuAPE takes at most {MAX_TERMS} Chebyshev terms (its period's cost grows "
                              f"as terms^3), got {self.basis.terms}")

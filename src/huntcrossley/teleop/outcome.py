@@ -14,7 +14,7 @@ status             meaning
                    away, and when, is in the reason)
 ``no hand-over``   the run completed, but the follower's estimate never met the hand-over
                    tolerance (why: how close the force error came and when, whether it was still
-                   falling at the end, which parameter is off and by how much)
+                   coming down at the end, which parameter is off and by how much)
 ``incomplete``     the run completed, but too soon for the hand-over: no estimate reached the
                    master, or the tolerance was met but the blend had not completed by the end
 =================  ================================================================================
@@ -186,9 +186,12 @@ def _never_met(run):
             f"{run.t[at]:.2f} s, {best / s.handover_tol:.3g} times the tolerance")
     if np.isfinite(scale) and scale > 0:
         text += f" ({100 * best / scale:.2g} % of the {scale:.3g} N RMS contact force)"
-    earlier = rms[:int(0.9 * len(rms))]  # still falling: its last tenth beat all before by 10 %
-    if at >= len(earlier) and np.isfinite(earlier).any() and best < 0.9 * float(np.nanmin(earlier)):
-        text += f"; it was still falling at the end of the {s.duration:g} s run"
+    # still coming down: its best came in the last tenth, 10 % below all before, and it ended below
+    # the ninth tenth's best (it swings with the operator's motion, so a trend, not its last value)
+    earlier, ninth = rms[:int(0.9 * len(rms))], rms[int(0.8 * len(rms)):int(0.9 * len(rms))]
+    if (at >= len(earlier) and np.isfinite(ninth).any() and best < 0.9 * float(np.nanmin(earlier))
+            and rms[np.isfinite(rms)][-1] <= float(np.nanmin(ninth))):
+        text += f"; it was still coming down at the end of the {s.duration:g} s run"
         if best <= 2.0 * s.handover_tol:
             text += " (a longer one may meet it)"
     off = _parameter_error(run)
