@@ -902,3 +902,17 @@ def test_adhesion_an_offset_and_glitches_of_either_sign_are_not_taken_for_noise(
         fit_record(Record(t, d, dd, force))  # no InputError
     far = [w for w in fit_record(Record(t, d, dd, negative_glitch)).warnings if "far off the rest" in w]
     assert far and "at t = 1.5 s" in far[0]
+
+
+def test_the_depth_noise_shift_is_about_the_bias_over_seeds():
+    """Over eight seeds at 50 um, the shift the warning reports for n is within half of the bias
+    the fits really have, (n - 1.5) over n's half-width, on average."""
+    reported, actual = [], []
+    for seed in range(200, 208):
+        result = fit_record(_two_tone(5e-5, seed=seed))
+        half = 0.5 * (result.ci95["n"][1] - result.ci95["n"][0])
+        actual.append((result.n - 1.5) / half)
+        warned = next(w for w in result.warnings if w.startswith("the depths' noise"))
+        reported.append(float(re.search(r"n moves ([+-][\d.]+) times", warned).group(1)))
+    assert np.mean(actual) < -0.5  # the bias the warning is for
+    assert abs(np.mean(reported) - np.mean(actual)) < 0.5 * abs(np.mean(actual))

@@ -478,8 +478,8 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
             reasons.setdefault(f"ci95_{name}", "no interval: J^T J is singular at the solution")
     if method == "batch" and record.rate_derived and estimate is not None and estimate.noise > 0 \
             and np.all(np.isfinite(half)):
-        noisy = depth_noise_warning(estimate.noise, scales[0], (ds, dds, fs, theta_s, with_b, solve),
-                                    lambda shift: T @ shift[cols], half, names)
+        noisy = depth_noise_warning(estimate.noise, (d_all, dd_all, f_all, limit, scales, theta_s, with_b,
+                                                     solve), lambda shift: T @ shift[cols], half, names)
         warnings += [noisy] if noisy else []
     identifiable = {"K": True, "B": with_b and trusted, "n": True}
     vif_final = dict(zip(names, _vif(J), strict=True))

@@ -284,14 +284,12 @@ NOISE_REFITS, NOISE_SEED = 4, 0
 NOISE_SHIFT = 0.5
 
 
-def depth_noise_warning(noise, scale, fit, to_values, half, names):
+def depth_noise_warning(noise, fit, to_values, half, names):
     """The warning that the depths' noise (``noise``, m, from the derived rate's residuals) biases
     a batch fit beyond :data:`NOISE_SHIFT` of an interval's half-width, or None. ``fit`` is
-    :func:`depth_noise_bias`'s first arguments (scaled depths, rates, forces, theta, with_b,
-    solve), ``scale`` the depths' scale, ``to_values`` maps a scaled shift to the fitted ``names``'
-    and ``half`` their 95 % half-widths."""
-    ds, dds, fs, theta_s, with_b, solve = fit
-    shift = to_values(depth_noise_bias(ds, dds, fs, theta_s, noise / scale, with_b, solve)) / half
+    :func:`depth_noise_bias`'s other arguments, ``to_values`` maps a scaled shift to the fitted
+    ``names``' and ``half`` their 95 % half-widths."""
+    shift = to_values(depth_noise_bias(noise, *fit)) / half
     if not np.max(np.abs(shift)) > NOISE_SHIFT:
         return None
     return (f"the depths' noise (about {noise:.3g} m, from the derived rate's residuals) biases the "
@@ -301,19 +299,21 @@ def depth_noise_warning(noise, scale, fit, to_values, half, names):
             + " (about the bias the noise has caused; the intervals do not carry it)")
 
 
-def depth_noise_bias(ds, dds, fs, theta_s, noise_s, with_b, solve):
-    """How far the depths' own noise moves a batch fit that takes them as exact: the mean shift of
-    :data:`NOISE_REFITS` refits with that noise (``noise_s``, in the scaled depths' unit) added
-    once more, seeded. An error in the regressor biases a least-squares fit, and its intervals do
-    not carry it; doubling the noise's variance moves the fit about as far as the noise already has
-    (the first step of simulation-extrapolation), so the shift estimates the bias. Refitted
-    samples pushed out of contact (depth <= 0) are left out. Returns the scaled shift (3,)."""
+def depth_noise_bias(noise, d, dd, force, limit, scales, theta_s, with_b, solve):
+    """How far the depths' own noise moves a batch fit that takes them as exact: the mean shift
+    (scaled, (3,)) of :data:`NOISE_REFITS` refits with that noise (``noise``, m) added once more to
+    every sample's depth ``d`` (in contact or not, m), seeded, and contact (``0 < d <= limit``)
+    chosen again. An error in the regressor biases a least-squares fit, and its intervals do not
+    carry it; doubling the noise's variance moves the fit about as far as the noise already has
+    (the first step of simulation-extrapolation), so the shift estimates the bias."""
     rng = np.random.default_rng(NOISE_SEED)
     shifts = []
     for _ in range(NOISE_REFITS):
-        noisy = ds + rng.normal(0.0, noise_s, ds.size)
-        inside = noisy > 0
-        shifts.append(solve(noisy[inside], dds[inside], fs[inside], with_b, theta_s) - theta_s)
+        noisy = d + rng.normal(0.0, noise, d.size)
+        inside = (noisy > 0) & (noisy <= (np.inf if limit is None else limit))
+        theta = solve(noisy[inside] / scales[0], dd[inside] / scales[1], force[inside] / scales[2], with_b,
+                      theta_s)
+        shifts.append(theta - theta_s)
     return np.mean(shifts, axis=0)
 
 
