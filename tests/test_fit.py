@@ -701,8 +701,8 @@ def test_a_unit_it_cannot_read_is_refused(tmp_path, column, needle):
     # a unit it reads contradicts the one given: one of the two is wrong
     ("Depth (nm)", {"position_unit": "um"}, "column 'Depth (nm)' is in nm but the position unit given is um"),
     ("Time (ms)", {"time_unit": "s"}, "column 'Time (ms)' is in ms but the time unit given is s"),
-    ("Force (kN)", {"force_unit": "mN"}, "column 'Force (kN)' is in kn but the force unit given is mN"),
-    ("Force", {"force_unit": "MN"}, "force unit must be one of n, kn, mn, un, got 'MN'"),
+    ("Force (kN)", {"force_unit": "mN"}, "column 'Force (kN)' is in kN but the force unit given is mN"),
+    ("Force", {"force_unit": "MN"}, "force unit must be one of N, kN, mN, uN, got 'MN'"),
     ("Time (fortnights)", {}, "unknown time unit 'fortnights'; this reads s, sec, ms, us, ns, min, h: "
                               "give --time-unit"),
 ])
@@ -916,3 +916,14 @@ def test_the_depth_noise_shift_is_about_the_bias_over_seeds():
         reported.append(float(re.search(r"n moves ([+-][\d.]+) times", warned).group(1)))
     assert np.mean(actual) < -0.5  # the bias the warning is for
     assert abs(np.mean(reported) - np.mean(actual)) < 0.5 * abs(np.mean(actual))
+
+
+def test_several_axes_as_the_position_are_refused_unless_one_is_named(tmp_path):
+    """x, y, z beside fz: which axis the force is along is not known, so the position is asked for
+    (x was taken silently, beside a force along z)."""
+    t, d, dd, f = probe(n=300, noise=0.0)
+    p = write_csv(tmp_path / "axes.csv", [], ["time", "x", "y", "z", "fz"],
+                  zip(t, 0 * d, 0 * d, d, f, strict=True))
+    with pytest.raises(InputError, match=re.escape("columns 'x', 'y', 'z' could each be the position")):
+        read_csv(p)
+    np.testing.assert_allclose(read_csv(p, position_col="z").d, d, rtol=1e-9)

@@ -571,8 +571,8 @@ def _damper_first(findings):
     is named first, the law's other misses (its B d^n dd, zero at contact, misses the force at
     every turn, in every band and hold) saying they may follow from it; else the depth bands are
     qualified by the viscoelastic effects found."""
-    damper = [f for f in findings if f["effect"] == UNSCALED]
-    if not (damper and damper[0].pop("dominant")):
+    damper = [f for f in findings if f["effect"] == UNSCALED]  # (an offset found is named first)
+    if not (damper and damper[0].pop("dominant")) or any(f["effect"] == "force offset" for f in findings):
         return _qualify_depth_bands(findings)
     return _first(findings, UNSCALED, "damper not scaled by depth")
 

@@ -69,6 +69,14 @@ def _meganewtons(text):
     return re.search(r"(?<![a-zA-Z])MN(?![a-zA-Z])", text) is not None
 
 
+#: a unit as it is written, where this reads it case-blind (the force units)
+_WRITTEN = {"n": "N", "kn": "kN", "mn": "mN", "un": "uN"}
+
+
+def _written(units):
+    return ", ".join(_WRITTEN.get(u, u) for u in units)
+
+
 def column_unit(name, units, what, given=None):
     """The unit (a key of ``units``) of the ``what`` column (``"position"``, ``"time"`` or
     ``"force"``) whose header is ``name``: ``given`` (the user's option), else its header's, else
@@ -82,17 +90,18 @@ def column_unit(name, units, what, given=None):
                          "name the unit as it is meant (mN, N or kN)")
     if header in FOREIGN_SUFFIXES:
         raise InputError(f"column {name.strip()!r}: unknown {kind} unit {header!r}; this reads "
-                         f"{', '.join(units)}: convert the column to one of them")
+                         f"{_written(units)}: convert the column to one of them")
     if given is None:
         if header is not None and header not in units:
             raise InputError(f"column {name.strip()!r}: unknown {kind} unit {header!r}; this reads "
-                             f"{', '.join(units)}: give {option} with the unit it is in")
+                             f"{_written(units)}: give {option} with the unit it is in")
         return header or SI_UNIT[what]
     key = _folded(given) if isinstance(given, str) else None
     if key not in units or (key == "mn" and _meganewtons(given)):
-        raise InputError(f"{what} unit must be one of {', '.join(units)}, got {given!r}")
+        raise InputError(f"{what} unit must be one of {_written(units)}, got {given!r}")
     if header in units and units[header] != units[key]:
-        raise InputError(f"column {name.strip()!r} is in {header} but the {what} unit given is {given}")
+        raise InputError(f"column {name.strip()!r} is in {_WRITTEN.get(header, header)} but the {what} "
+                         f"unit given is {given}")
     return key
 
 
@@ -199,6 +208,10 @@ def pick_columns(header, named):
                    f"{next(r for r, j in roles.items() if j == held)} column")
             raise InputError(f"no {role} column found{why} (give --{role}-col); the columns are: "
                              f"{', '.join(h.strip() for h in header)}")
+    axes = [j for j, name in enumerate(header) if _bare(name) in ("x", "y", "z")]
+    if named.get("position") is None and len(axes) > 1 and roles.get("position") in axes:
+        raise InputError(f"columns {', '.join(repr(header[j].strip()) for j in axes)} could each be the "
+                         "position (the axis of the force is not known): give --position-col")
     for role, i in roles.items():
         same = [j for j, name in enumerate(header) if name.strip().casefold() == header[i].strip().casefold()]
         if len(same) > 1:
