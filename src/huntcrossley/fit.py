@@ -93,11 +93,9 @@ from scipy.special import stdtrit
 from huntcrossley._validate import InputError, flag
 from huntcrossley.estimators import ESTIMATORS, make
 from huntcrossley.fit_checks import (
-    DEEP_UNNAMED,
     DEPTH_MIN,
     EARLY_FORCE,
     MIN_SAMPLES,
-    SLOW_UNNAMED,
     check_data,
     check_magnitudes,
     depth_noise_warning,
@@ -125,8 +123,8 @@ from huntcrossley.io import Length, Record
 from huntcrossley.model.contact import hunt_crossley_force, hunt_crossley_jacobian
 from huntcrossley.model.vector import N_MAX, N_MIN
 
-__all__ = ["DEEP_UNNAMED", "DEPTH_MIN", "FitResult", "MIN_SAMPLES", "OFFSET_GAIN", "OFFSET_WARN", "POOR_FIT",
-           "PROFILE_SAMPLES", "SLOW_UNNAMED", "VIF_LIMIT", "fit_methods", "fit_record"]
+__all__ = ["DEPTH_MIN", "FitResult", "MIN_SAMPLES", "OFFSET_GAIN", "OFFSET_WARN", "POOR_FIT",
+           "PROFILE_SAMPLES", "VIF_LIMIT", "fit_methods", "fit_record"]
 
 VIF_LIMIT = {"B": 1e3, "n": 1e4}
 #: force RMSE, relative to the RMS force, above which a fit is called poor
