@@ -927,3 +927,14 @@ def test_several_axes_as_the_position_are_refused_unless_one_is_named(tmp_path):
     with pytest.raises(InputError, match=re.escape("columns 'x', 'y', 'z' could each be the position")):
         read_csv(p)
     np.testing.assert_allclose(read_csv(p, position_col="z").d, d, rtol=1e-9)
+
+
+def test_a_concatenation_names_only_the_columns_its_files_share():
+    from huntcrossley.io import concatenate
+
+    t, d, dd, f = probe(n=300, noise=0.0)
+    a = Record(t, d, dd, f, source="a.csv", columns={"time": "t", "position": "depth (mm)", "force": "F"})
+    b = Record(t, d, dd, f, source="b.csv", columns={"time": "t", "position": "depth", "force": "F"},
+               unnamed=("position",))
+    both = concatenate([a, b])
+    assert both.columns == {"time": "t", "force": "F"} and both.unnamed == ("position",)

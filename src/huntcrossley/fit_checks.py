@@ -331,15 +331,17 @@ def unnamed_units(record, d):
     like another unit's: the deepest depth ``d`` beyond :data:`DEEP_UNNAMED`, samples
     :data:`SLOW_UNNAMED` apart or more."""
     out = []
+
+    def column(role):  # its name, where the record's files share one
+        return f"the {role} column" + (f" {record.columns[role]!r}" if role in record.columns else "")
+
     if "position" in record.unnamed and float(np.max(d)) > DEEP_UNNAMED:
-        out.append(f"the deepest depth is {float(np.max(d)):.3g} m: the position column "
-                   f"{record.columns.get('position', '')!r} names no unit, so it is read in metres; "
-                   "if it is in mm (or another unit), give --position-unit")
+        out.append(f"the deepest depth is {float(np.max(d)):.3g} m: {column('position')} names no unit, "
+                   "so it is read in metres; if it is in mm (or another unit), give --position-unit")
     step = float(np.median(np.diff(record.t))) if len(record.t) > 1 else 0.0
     if "time" in record.unnamed and step >= SLOW_UNNAMED:
-        out.append(f"the samples are {step:.3g} s apart ({1 / step:.3g} Hz): the time column "
-                   f"{record.columns.get('time', '')!r} names no unit, so it is read in seconds; "
-                   "if it is in ms (or another unit), give --time-unit")
+        out.append(f"the samples are {step:.3g} s apart ({1 / step:.3g} Hz): {column('time')} names no "
+                   "unit, so it is read in seconds; if it is in ms (or another unit), give --time-unit")
     return out
 
 

@@ -544,7 +544,9 @@ def concatenate(records):
     return Record(t=np.concatenate(times), d=np.concatenate([r.d for r in records]),
                   dd=np.concatenate([r.dd for r in records]),
                   force=np.concatenate([r.force for r in records]),
-                  source=" + ".join(r.source for r in records), columns=records[0].columns,
+                  source=" + ".join(r.source for r in records),
+                  columns={k: v for k, v in records[0].columns.items()  # the names all the files share
+                           if all(r.columns.get(k) == v for r in records)},
                   rate_derived=any(r.rate_derived for r in records),
                   position_unit=units.pop() if len(units) == 1 else "m", rate_estimate=worst,
                   unnamed=tuple(sorted({role for r in records for role in r.unnamed})))

@@ -96,7 +96,8 @@ def cmd_fit(args):
     lo, hi = (v / UNITS[unit] for v in result.depth_range)
     print(f"{out['file']}: {result.samples_used} samples in contact, depth {lo:.3g}-{hi:.3g} {unit}")
     print("  rate: " + (estimate.describe() if estimate is not None
-                        else f"from the column {record.columns.get('rate', '')!r}"))
+                        else f"from the column {record.columns['rate']!r}" if "rate" in record.columns
+                        else "from the files' rate columns"))
     units = result.units()
     for name in ("K", "B", "n"):
         value = out[name]
