@@ -124,3 +124,24 @@ def test_a_constant_beyond_the_float_range_is_refused(call, needle):
 def test_a_stiffness_in_range_past_an_overflowing_product_is_computed():
     # (4/3) E = 2e308 overflows; (4/3) E sqrt(0.01) = 2e307 does not
     assert hertz.hertz_law(1.5e308, 0.0, 0.01)[0] == pytest.approx(2e307, rel=1e-12)
+
+
+@pytest.mark.parametrize("call,needle", [
+    (lambda: hertz.contact_modulus(True, 0.3), "youngs_modulus must be a number, got True"),
+    (lambda: hertz.effective_radius("0.01"), "radius must be a number, got '0.01'"),
+    (lambda: hertz.equivalent_modulus(1e4, 1.5, geometry=["sphere"], radius=0.01),
+     "unknown geometry ['sphere']; choose one of sphere, flat-punch"),
+    # an integer beyond the float range reads as infinite: a rigid body, a plane
+    (lambda: hertz.contact_modulus(2**1100, 0.3), "both bodies are rigid"),
+    (lambda: hertz.effective_radius(2**1100), "both radii are infinite"),
+])
+def test_constants_of_the_wrong_kind_are_refused_in_one_line(call, needle):
+    with pytest.raises(InputError, match=re.escape(needle)):
+        call()
+
+
+def test_a_restitution_table_needs_a_sequence():
+    from huntcrossley.model.restitution import restitution_table
+
+    with pytest.raises(InputError, match="targets must be a sequence of restitutions, got None"):
+        restitution_table(None)

@@ -45,9 +45,13 @@ GEOMETRIES = {"sphere": 1.5, "flat-punch": 1.0}
 def _positive_or_inf(name, value, infinite):
     """A positive number, or infinite (``infinite`` says what that stands for)."""
     try:
+        if isinstance(value, bool | str | bytes) or type(value).__name__ in ("bool", "bool_"):
+            raise TypeError  # True is no modulus nor radius
         v = float(value)
     except (TypeError, ValueError):
         raise InputError(f"{name} must be a number, got {value!r}") from None
+    except OverflowError:  # an int beyond the float range: as large as a modulus or radius can be
+        v = math.inf
     if math.isnan(v) or v <= 0:
         raise InputError(f"{name} must be positive (inf for {infinite}), got {v:g}")
     return v
@@ -148,7 +152,7 @@ def effective_radius(radius, other_radius=math.inf):
 
 
 def _check_geometry(geometry):
-    if geometry not in GEOMETRIES:
+    if not isinstance(geometry, str) or geometry not in GEOMETRIES:
         raise InputError(f"unknown geometry {geometry!r}; choose one of {', '.join(GEOMETRIES)}")
     return geometry
 

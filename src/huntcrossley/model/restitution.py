@@ -302,6 +302,8 @@ def restitution(K, B, impact_speed):
 def restitution_table(targets=(0.1, 0.3, 0.5, 0.7, 0.8, 0.9, 0.95, 0.99)):
     """What each relation delivers at each target restitution: rows of
     ``(target, {relation: (a, delivered e)})``."""
+    if isinstance(targets, str) or not hasattr(targets, "__iter__"):
+        raise InputError(f"targets must be a sequence of restitutions, got {targets!r}")
     rows = []
     for target in targets:
         e = _check_restitution(finite("restitution", target))
