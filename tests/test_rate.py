@@ -82,12 +82,26 @@ def test_motion_too_fast_for_the_sampling_is_not_trusted():
     assert est.error > TRUST_LIMIT
 
 
-def test_a_gap_in_the_record_is_not_trusted():
-    d, _ = sine(4.0)
+def test_a_gap_in_the_record_is_bridged_by_deriving_each_stretch_on_its_own():
+    """100 samples missing: the rate is not known across the gap, but on each side it is; each
+    stretch is derived alone, and the rate matches the analytic derivative on both."""
+    d, truth = sine(4.0)
     keep = np.ones(T.size, bool)
     keep[1000:1100] = False
     est = estimate_rate(T[keep], d[keep])
-    assert not est.trusted and "gap of 0.101 s" in est.reason
+    assert est.trusted and est.stretches == 2 and "2 stretches between the record's gaps" in est.describe()
+    assert rel_rms(est.rate, truth[keep]) < 1e-4
+
+
+def test_gaps_too_close_for_a_rate_between_them_are_not_trusted():
+    """Every tenth sample of a stretch in the middle kept: 159 of the 1561 samples (the first of the
+    160 kept joins the stretch before it) lie between gaps closer than the nine samples a rate is
+    derived from, above 1 %."""
+    d, _ = sine(4.0)
+    keep = np.ones(T.size, bool)
+    keep[1000:2600] = np.arange(1600) % 10 == 0
+    est = estimate_rate(T[keep], d[keep])
+    assert not est.trusted and "159 samples lie between gaps closer than 9 samples" in est.reason
 
 
 def test_b_reported_unidentifiable_when_the_rate_cannot_be_trusted():
@@ -137,13 +151,13 @@ def test_engine_records_fitted_without_their_rate_column(tmp_path, name):
     assert res.n == pytest.approx(n, rel=1e-6)
 
 
-@pytest.mark.parametrize("missing,trusted", [(4, True), (5, False)])
-def test_a_gap_of_exactly_five_sample_intervals_is_still_trusted(missing, trusted):
+@pytest.mark.parametrize("missing,stretches", [(4, 1), (5, 2)])
+def test_a_gap_of_exactly_five_sample_intervals_is_bridged_by_the_derivative(missing, stretches):
     """Four rows missing at 1 kHz leave a 5 ms step, five median steps: at the limit, not beyond it
-    (the time stamps' round-off made it read as 5.0000001)."""
+    (the time stamps' round-off made it read as 5.0000001); five missing split the record."""
     t = np.arange(4000) * 1e-3
     keep = np.ones(t.size, bool)
     keep[2000:2000 + missing] = False
     est = estimate_rate(t[keep], 0.003 + 0.002 * np.sin(5.0 * t[keep]))
-    assert est.trusted is trusted
-    assert ("gap of 0.006 s (6 sample intervals)" in est.reason) is not trusted
+    assert est.trusted and est.stretches == stretches
+    assert rel_rms(est.rate, 0.01 * np.cos(5.0 * t[keep])) < 1e-6

@@ -22,8 +22,10 @@ fit, ``sigma^2 = mean(r^2) / (1 - 2 c_0 + |c|^2)``; the rate's random error is
 ``sigma |g|`` (``g`` the derivative weights) and its bias is estimated by the difference from a
 degree-7 fit over the same window, less that difference's own noise. Their root sum of squares,
 relative to the rate's RMS, is :attr:`RateEstimate.error`. The rate is not trusted (and ``fit``
-reports B unidentifiable, saying why) when that exceeds :data:`TRUST_LIMIT`, or when the record
-has a gap of more than :data:`MAX_GAP` median steps, across which no derivative can be known.
+reports B unidentifiable, saying why) when that exceeds :data:`TRUST_LIMIT`. Across a gap of more
+than :data:`MAX_GAP` median steps no derivative can be known: each stretch between gaps is derived
+on its own, and the rate is not trusted only when more than :data:`SHORT_SHARE` of the samples lie
+in stretches too short for one.
 """
 
 from __future__ import annotations
@@ -35,8 +37,8 @@ import numpy as np
 
 from huntcrossley._validate import InputError
 
-__all__ = ["DEGREE", "MAX_GAP", "MAX_HALF_WIDTH", "MIN_SAMPLES", "TRUST_LIMIT", "RateEstimate",
-           "derive_rate", "estimate_rate"]
+__all__ = ["DEGREE", "MAX_GAP", "MAX_HALF_WIDTH", "MIN_SAMPLES", "SHORT_SHARE", "TRUST_LIMIT",
+           "RateEstimate", "derive_rate", "estimate_rate"]
 
 #: degree of the local polynomial
 DEGREE = 5
@@ -75,6 +77,8 @@ class RateEstimate:
         Why not, in words ("" when trusted).
     resampled : bool
         Whether uneven sampling made the derivation go through an even grid.
+    stretches : int
+        How many stretches between gaps the rate was derived over, each on its own (1: no gap).
     """
 
     rate: np.ndarray
@@ -85,6 +89,7 @@ class RateEstimate:
     trusted: bool
     reason: str = ""
     resampled: bool = False
+    stretches: int = 1
 
     def describe(self):
         """One line: how the rate was derived and how good it is."""
@@ -93,6 +98,8 @@ class RateEstimate:
                 f"({window * self.step:.3g} s, chosen by cross-validation)")
         if self.resampled:
             text += " on an even resampling of the uneven time steps"
+        if self.stretches > 1:
+            text += f", in each of the {self.stretches} stretches between the record's gaps"
         if math.isfinite(self.error):
             text += f", estimated error {100 * self.error:.2g} % of its RMS"
         return text
@@ -200,12 +207,10 @@ def estimate_rate(t, d):
     if not (np.all(steps > 0) and math.isfinite(tau[-1])):
         raise InputError("time stamps must increase strictly to derive the depth rate")
     step = float(np.median(steps))
+    gaps = np.flatnonzero(steps > MAX_GAP * (1.0 + 1e-6) * step)  # round-off: five steps read 5.0000001
+    if gaps.size:
+        return _across_gaps(t, d, gaps, step)
     reasons = []
-    gap = float(np.max(steps)) / step
-    if gap > MAX_GAP * (1.0 + 1e-6):  # time stamps carry round-off: five steps read as 5.0000001
-        i = int(np.argmax(steps))
-        reasons.append(f"the record has a gap of {steps[i]:.3g} s ({gap:.3g} sample intervals) "
-                       f"after {t[i]:.6g} s, across which the rate is not known")
     # scaled copy: the filters are linear, and this keeps depths near 1e300 or 1e-300 in range
     centre = 0.5 * (float(np.max(d)) + float(np.min(d)))
     with np.errstate(over="ignore"):
@@ -241,6 +246,47 @@ def estimate_rate(t, d):
                        "which B can be fitted")
     return RateEstimate(rate=rate * scale, half_width=h, step=step, noise=noise * scale, error=error,
                         trusted=not reasons, reason="; ".join(reasons), resampled=resampled)
+
+
+#: the share of a record's samples that may lie in stretches between gaps too short for a rate
+#: (fewer than MIN_SAMPLES) before the rate is not trusted
+SHORT_SHARE = 0.01
+
+
+def _across_gaps(t, d, gaps, step):
+    """The rate of a record with gaps (steps beyond :data:`MAX_GAP` median steps, across which no
+    derivative can be known): each stretch between them derived on its own, as separate records
+    are. A stretch too short for a rate gets the slope between its ends (or 0 for one sample); up
+    to :data:`SHORT_SHARE` of the samples so, the rate is trusted as its stretches are."""
+    rate = np.zeros(len(t))
+    parts, short = [], 0
+    for idx in np.split(np.arange(len(t)), gaps + 1):
+        if len(idx) >= MIN_SAMPLES:
+            est = estimate_rate(t[idx], d[idx])
+            rate[idx] = est.rate
+            parts.append((len(idx), est))
+        else:
+            short += len(idx)
+            if len(idx) > 1:
+                rate[idx] = (d[idx[-1]] - d[idx[0]]) / (t[idx[-1]] - t[idx[0]])
+    widest = max((p[1] for p in parts), key=lambda e: e.half_width, default=None)
+    if widest is None:
+        raise InputError(f"no stretch between the record's gaps has the {MIN_SAMPLES} samples a rate "
+                         "is derived from")
+    reasons = [e.reason for _, e in parts if e.reason]
+    i = int(gaps[np.argmax(np.diff(t)[gaps])])
+    if short > SHORT_SHARE * len(t):
+        reasons.append(f"{short} samples lie between gaps closer than {MIN_SAMPLES} samples (the "
+                       f"widest gap, {t[i + 1] - t[i]:.3g} s, after {t[i]:.6g} s), where the rate is "
+                       "not known")
+    weights = np.array([m for m, _ in parts], dtype=float)
+    errors = np.array([e.error for _, e in parts])
+    error = (math.sqrt(float(np.sum(weights * errors**2) / np.sum(weights)))
+             if np.all(np.isfinite(errors)) else math.nan)
+    noise = math.sqrt(float(np.sum(weights * np.array([e.noise for _, e in parts]) ** 2) / np.sum(weights)))
+    return RateEstimate(rate=rate, half_width=widest.half_width, step=step, noise=noise, error=error,
+                        trusted=not reasons, reason="; ".join(reasons),
+                        resampled=any(e.resampled for _, e in parts), stretches=len(parts))
 
 
 def derive_rate(t, d):

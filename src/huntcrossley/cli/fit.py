@@ -76,7 +76,8 @@ def cmd_fit(args):
     if estimate is not None:
         out["rate"] = {"window_samples": 2 * estimate.half_width + 1, "step_s": estimate.step,
                        "estimated_error": estimate.error, "trusted": estimate.trusted,
-                       "reason": estimate.reason or None, "resampled": estimate.resampled}
+                       "reason": estimate.reason or None, "resampled": estimate.resampled,
+                       "stretches": estimate.stretches}
     if args.out:
         from huntcrossley.report import figures
 
