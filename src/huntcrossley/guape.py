@@ -47,13 +47,20 @@ from huntcrossley._validate import InputError, finite, finite_array, flag, nonne
 from huntcrossley.linalg import cholesky, cholesky_solve, smallest_eigenvalue
 from huntcrossley.model.chebyshev import ChebyshevBasis, fill_regressor
 
-__all__ = ["GUAPE_STATE", "MAX_TERMS", "GuAPE", "GuapeGains", "guape_buffer_step", "guape_step",
-           "reference_model"]
+__all__ = ["GUAPE_STATE", "MAX_TERMS", "GuAPE", "GuapeGains", "check_terms", "guape_buffer_step",
+           "guape_step", "reference_model"]
 
 #: the most Chebyshev terms GuAPE takes: each period it factors and inverts p x p matrices
 #: (p = 2 terms), a cost that grows as terms^3, so that 499 terms (the basis's most) would turn a
 #: 10 s run into hours with nothing to show for it; 100 terms is 33 times the paper's 3
 MAX_TERMS = 100
+
+
+def check_terms(terms):
+    """Refuse more Chebyshev terms than GuAPE takes (:data:`MAX_TERMS`) with an :class:`InputError`."""
+    if terms > MAX_TERMS:
+        raise InputError(f"GuAPE takes at most {MAX_TERMS} Chebyshev terms (its period's cost grows as "
+                         f"terms^3), got {terms}")
 
 #: GuAPE's state: reference model, swapping filter (xhat, W, eps), data accumulation (Q, psi),
 #: the estimate; its gains (diagonals) and reference model; the last step's outputs
@@ -327,9 +334,7 @@ class GuAPE:
             raise InputError(f"dt = {self.dt:g} s steps the reference model (omega {self.gains.omega:g} "
                              f"rad/s, zeta {self.gains.zeta:g}) unstably by explicit Euler: its "
                              "eigenvalues need |1 + dt lambda| < 1 (dt < 2 / omega at zeta = 1)")
-        if self.basis.terms > MAX_TERMS:
-            raise InputError(f"GuAPE takes at most {MAX_TERMS} Chebyshev terms (its period's cost grows "
-                             f"as terms^3), got {self.basis.terms}")
+        check_terms(self.basis.terms)
         p = self.basis.size
         self.theta0 = np.zeros(p) if self.theta0 is None else finite_array("theta0", self.theta0)
         if self.theta0.shape != (p,):

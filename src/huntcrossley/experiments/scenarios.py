@@ -20,7 +20,7 @@ from huntcrossley import paper
 from huntcrossley._compile import loop
 from huntcrossley._settings import MAX_SAMPLES, Settings
 from huntcrossley._validate import InputError
-from huntcrossley.guape import MAX_TERMS as GUAPE_TERMS
+from huntcrossley.guape import check_terms
 from huntcrossley.model.law import hc_force
 from huntcrossley.plant import MassSpringDamper, semi_implicit_step
 from huntcrossley.teleop.settings import DEVICE_MAX, NOISE_LIMITS, SensorNoise
@@ -220,9 +220,7 @@ class GuapeSetup(Settings):
         self._check(("mass", "duration", "dt", "n_delta", "prior_scale", "depth"),
                     ("damping", "stiffness", "amplitude"))
         _device_within_bounds(self)
-        if self.terms > GUAPE_TERMS:
-            raise InputError(f"GuAPE takes at most {GUAPE_TERMS} Chebyshev terms (its period's cost grows "
-                             f"as terms^3), got {self.terms}")
+        check_terms(self.terms)
         if not 0.0 <= self.x_e <= SURFACE_MAX:
             raise InputError(f"x_e (the surface) must be from 0 to {SURFACE_MAX:g} m ahead of the device's "
                              f"start at 0 m, got {self.x_e:g}")

@@ -286,11 +286,10 @@ class TeleopSetup(Settings):
         if not self.reference_omega * self.dt < 2:
             raise InputError(f"reference_omega must be below 2 / dt = {2 / self.dt:g} rad/s (the "
                              f"reference model is stepped by explicit Euler), got {self.reference_omega:g}")
-        from huntcrossley.guape import MAX_TERMS as GUAPE_TERMS
+        from huntcrossley.guape import check_terms
 
-        if self.estimator == "guape" and self.terms > GUAPE_TERMS:
-            raise InputError(f"GuAPE takes at most {GUAPE_TERMS} Chebyshev terms (its period's cost grows "
-                             f"as terms^3), got {self.terms}")
+        if self.estimator == "guape":
+            check_terms(self.terms)
         if self.environment is None:
             self._check_material_force("the material", self.K, self.B, self.n)
             if not self.K > 0:  # the operator's push finds no depth where it is held
