@@ -72,9 +72,9 @@ CAL = ["Channel\tAI0\tAI1", "Units\tmm\tmN", "Scale (units/V)\t1\t500", "Offset 
 @pytest.mark.parametrize("calibration, frequency, options, message", [
     (CAL[:2], "1000", {}, "without its Scale (units/V), Offset (volts) row(s)"),
     (["Channel\tAI0\tAI1", "Units\tmm\tmm", *CAL[2:]], "1000", {},
-     "no channel in a force unit (n, kn, mn) with a non-zero scale"),
+     "no channel in a force unit (N, kN, mN, uN) with a non-zero scale"),
     (["Channel\tAI0\tAI1", CAL[1], "Scale (units/V)\t1\t0", CAL[3]], "1000", {},
-     "no channel in a force unit (n, kn, mn) with a non-zero scale"),
+     "no channel in a force unit (N, kN, mN, uN) with a non-zero scale"),
     (["Channel\tAI0\tAI0", *CAL[1:]], "1000", {}, "channel 'AI0' is named twice"),
     (["Channel\tAI0\tAI1", CAL[1], "Scale (units/V)\t1\tinf", CAL[3]], "1000", {},
      "the Scale (units/V) row holds inf: must be finite"),

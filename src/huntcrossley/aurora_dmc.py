@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from huntcrossley._validate import InputError
+from huntcrossley.columns import written
 
 __all__ = ["MAX_FREQUENCY", "dmc_calibration", "dmc_scaled", "dmc_unit"]
 
@@ -83,7 +84,7 @@ def dmc_calibration(path, opening, lengths, forces):
     def first(known, what):
         found = [n for n, (u, sc, _) in channels.items() if u.lower() in known and sc != 0.0]
         if not found:
-            raise InputError(f"{path}: no channel in a {what} unit ({', '.join(known)}) with a "
+            raise InputError(f"{path}: no channel in a {what} unit ({written(known)}) with a "
                              "non-zero scale")
         return found[0]  # the measured inputs (AI) come before the commands (AO)
 

@@ -17,7 +17,7 @@ from huntcrossley._validate import InputError
 
 __all__ = ["FORCE_NAMES", "FORCE_UNITS", "POSITION_NAMES", "RATE_NAMES", "TIME_NAMES", "TIME_UNITS",
            "SI_UNIT", "UNITS", "column_scale", "column_unit", "pick_columns", "position_unit_of",
-           "rate_scale", "unit_of"]
+           "rate_scale", "unit_of", "written"]
 
 #: length units a header, ``position_unit`` or a length's suffix may name, in metres
 UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "nm": 1e-9}
@@ -73,7 +73,8 @@ def _meganewtons(text):
 _WRITTEN = {"n": "N", "kn": "kN", "mn": "mN", "un": "uN"}
 
 
-def _written(units):
+def written(units):
+    """Units as they are written, comma-separated (``N, kN, mN, uN``: the force units read case-blind)."""
     return ", ".join(_WRITTEN.get(u, u) for u in units)
 
 
@@ -90,15 +91,15 @@ def column_unit(name, units, what, given=None):
                          "name the unit as it is meant (mN, N or kN)")
     if header in FOREIGN_SUFFIXES:
         raise InputError(f"column {name.strip()!r}: unknown {kind} unit {header!r}; this reads "
-                         f"{_written(units)}: convert the column to one of them")
+                         f"{written(units)}: convert the column to one of them")
     if given is None:
         if header is not None and header not in units:
             raise InputError(f"column {name.strip()!r}: unknown {kind} unit {header!r}; this reads "
-                             f"{_written(units)}: give {option} with the unit it is in")
+                             f"{written(units)}: give {option} with the unit it is in")
         return header or SI_UNIT[what]
     key = _folded(given) if isinstance(given, str) else None
     if key not in units or (key == "mn" and _meganewtons(given)):
-        raise InputError(f"{what} unit must be one of {_written(units)}, got {given!r}")
+        raise InputError(f"{what} unit must be one of {written(units)}, got {given!r}")
     if header in units and units[header] != units[key]:
         raise InputError(f"column {name.strip()!r} is in {_WRITTEN.get(header, header)} but the {what} "
                          f"unit given is {given}")
