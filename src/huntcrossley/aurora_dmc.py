@@ -99,7 +99,7 @@ def dmc_unit(path, dmc, name, role):
     unit = dmc["channels"].get(name, ("", 0.0, 0.0))[0]
     if unit.lower() not in known:
         raise InputError(f"{path}: channel {name!r} is in {unit or 'no unit'}, not a {role} unit "
-                         f"({', '.join(sorted(known))})")
+                         f"({written(sorted(known))})")
     return unit
 
 
