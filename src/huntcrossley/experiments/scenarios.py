@@ -19,23 +19,15 @@ import numpy as np
 from huntcrossley import paper
 from huntcrossley._compile import loop
 from huntcrossley._settings import MAX_SAMPLES, Settings
-from huntcrossley._validate import InputError
+from huntcrossley._validate import InputError, positive
 from huntcrossley.guape import check_terms
 from huntcrossley.model.law import hc_force
 from huntcrossley.plant import MassSpringDamper, semi_implicit_step
-from huntcrossley.teleop.settings import DEVICE_MAX, NOISE_LIMITS, SensorNoise
+from huntcrossley.teleop.settings import NOISE_LIMITS, SensorNoise, device_within_bounds
 from huntcrossley.teleop.setup import SURFACE_MAX, TELEOP, TeleopSetup
 
 __all__ = ["COMPARISON", "GUAPE", "MAX_SAMPLES", "NOISE_LIMITS", "TELEOP", "ComparisonSetup",
            "GuapeSetup", "TeleopSetup", "Trajectory", "comparison_trajectory"]
-
-
-def _device_within_bounds(setup):
-    """The device's mass, damping and stiffness within the teleoperator's bound on any device's."""
-    for name, unit in (("mass", "kg"), ("damping", "N s/m"), ("stiffness", "N/m")):
-        if not getattr(setup, name) <= DEVICE_MAX:
-            raise InputError(f"{name} must be at most {DEVICE_MAX:g} {unit} (far beyond any haptic "
-                             f"device's), got {getattr(setup, name):g}")
 
 
 @dataclass(frozen=True)
@@ -97,7 +89,7 @@ class ComparisonSetup(Settings):
         self._check(("dt", "duration", "mass", "L_delta", "kp", "kv"),
                     ("noise_force", "noise_position", "noise_velocity", "damping", "stiffness"))
         SensorNoise(self.noise_force, self.noise_position, self.noise_velocity)  # within NOISE_LIMITS
-        _device_within_bounds(self)
+        device_within_bounds(self)
         kv_dt, kp_dt2 = self.kv * self.dt, self.kp * self.dt**2
         if not (kv_dt < 2.0 and kp_dt2 + 2.0 * kv_dt < 4.0):
             raise InputError(f"the tracking loop kp={self.kp:g}, kv={self.kv:g} is unstable at "
@@ -219,18 +211,19 @@ class GuapeSetup(Settings):
     def __post_init__(self):
         self._check(("mass", "duration", "dt", "n_delta", "prior_scale", "depth"),
                     ("damping", "stiffness", "amplitude"))
-        _device_within_bounds(self)
+        device_within_bounds(self)
         check_terms(self.terms)
         if not 0.0 <= self.x_e <= SURFACE_MAX:
             raise InputError(f"x_e (the surface) must be from 0 to {SURFACE_MAX:g} m ahead of the device's "
                              f"start at 0 m, got {self.x_e:g}")
-        omegas = self.omegas
-        if not (isinstance(omegas, tuple | list) and len(omegas) == 2
-                and all(isinstance(w, int | float | np.integer | np.floating)
-                        and not isinstance(w, bool | np.bool_) and math.isfinite(w) and w > 0
-                        for w in omegas)):
-            raise InputError(f"omegas must be two positive finite frequencies (rad/s), got {omegas!r}")
-        object.__setattr__(self, "omegas", tuple(float(w) for w in omegas))  # frozen: hashable, as read
+        try:  # two positive numbers, as every setting's number is checked
+            if not (isinstance(self.omegas, tuple | list) and len(self.omegas) == 2):
+                raise InputError
+            omegas = tuple(positive("omega", w) for w in self.omegas)
+        except InputError:
+            raise InputError(f"omegas must be two positive finite frequencies (rad/s), got "
+                             f"{self.omegas!r}") from None
+        object.__setattr__(self, "omegas", omegas)  # frozen: hashable, as read
         deepest = self.depth + 1.5 * self.amplitude
         fastest = self.amplitude * (omegas[0] + 0.5 * omegas[1])
         self._check_force("the material", self.K, self.B, self.n, deepest, fastest,

@@ -34,7 +34,7 @@ from huntcrossley.model.vector import FORCE_MAX
 from huntcrossley.teleop.channel import PARETO_SHAPE, REORDER_DELAY
 
 __all__ = ["NOISE_LIMITS", "ChannelSettings", "Devices", "Estimation", "OperatorSettings",
-           "Rendering", "SensorNoise", "trace_clash"]
+           "Rendering", "SensorNoise", "device_within_bounds", "trace_clash"]
 
 #: the largest sensor noise (standard deviation) the follower and the section III study take: a
 #: thousandth of the magnitude beyond which every estimator rejects a sample as implausible (1e9 N,
@@ -188,10 +188,7 @@ class Devices(Settings):
     def __post_init__(self):
         self._check_types()
         self.plant()  # noqa: B018  (validates mass, damping, stiffness)
-        for name, unit in (("mass", "kg"), ("damping", "N s/m"), ("stiffness", "N/m")):
-            if not getattr(self, name) <= DEVICE_MAX:
-                raise InputError(f"{name} must be at most {DEVICE_MAX:g} {unit} (far beyond any haptic "
-                                 f"device's), got {getattr(self, name):g}")
+        device_within_bounds(self)
         positive("force_limit", self.force_limit)
         positive("force_rate_limit", self.force_rate_limit)
 
@@ -330,6 +327,15 @@ class Rendering(Settings):
 #: the largest mass (kg), damping (N s/m) and stiffness (N/m) of a device (chosen: far beyond any
 #: haptic device's, and far below where the simulation's squares would overflow)
 DEVICE_MAX = 1e9
+
+
+def device_within_bounds(settings):
+    """Refuse a device (``settings`` with ``mass``, ``damping`` and ``stiffness``, any scenario's)
+    beyond :data:`DEVICE_MAX` in any of the three."""
+    for name, unit in (("mass", "kg"), ("damping", "N s/m"), ("stiffness", "N/m")):
+        if not getattr(settings, name) <= DEVICE_MAX:
+            raise InputError(f"{name} must be at most {DEVICE_MAX:g} {unit} (far beyond any haptic "
+                             f"device's), got {getattr(settings, name):g}")
 #: the largest user force a setup may ask of the operator, N: any contact's (the estimators'
 #: plausibility bound; a material's scaled operator, :mod:`~huntcrossley.teleop.scale`, may ask far
 #: more than a hand's push of a near-void material)
