@@ -353,7 +353,9 @@ OUTLIER, OUTLIER_SHARE = 20.0, 0.01
 def glitches(resid, force, t):
     """The warning for up to :data:`OUTLIER_SHARE` of the samples whose residual lies beyond
     :data:`OUTLIER` robust spreads, naming the farthest (its time and force), or None."""
-    spread = 1.482602218505602 * float(np.median(np.abs(resid - np.median(resid))))  # a normal's sigma
+    from scipy.stats import median_abs_deviation
+
+    spread = float(median_abs_deviation(resid, scale="normal"))  # as the adequacy checks' spread
     wild = np.flatnonzero(np.abs(resid) > OUTLIER * spread) if spread > 0 else np.empty(0, dtype=int)
     if not 0 < wild.size <= max(1, OUTLIER_SHARE * len(resid)):
         return None

@@ -261,8 +261,7 @@ class ChebyshevBasis:
         theta = finite_array("theta", theta)
         if theta.shape != (self.size,):
             raise InputError(f"theta must have {self.size} entries for {self.terms} terms")
-        d, dd = samples(d, dd)
-        force = self.regressor(d, dd) @ theta
+        force = self.regressor(d, dd) @ theta  # (the regressor checks the samples)
         unknown = np.isnan(np.asarray(d, dtype=float)) | np.isnan(np.asarray(dd, dtype=float))
         return np.where(unknown, np.nan, force)[()] if np.any(unknown) else force
 
