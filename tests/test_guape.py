@@ -118,8 +118,23 @@ def test_hunt_crossley_environment_settles_and_force_error_vanishes():
 
 
 def test_naive_explicit_step_diverges_at_1khz_with_the_papers_gains():
-    with pytest.raises(FloatingPointError, match="diverged"):
+    with pytest.raises(FloatingPointError, match="diverged") as caught:
         simulate_guape(GUAPE.with_(duration=2.0), implicit=False)
+    # it says when, and keeps the finite run up to there
+    run = caught.value.run
+    assert 0 < len(run.t) < 2000 and caught.value.time == pytest.approx(len(run.t) * 1e-3)
+    assert f"t = {caught.value.time:.4g} s, step {len(run.t) + 1} of 2000" in str(caught.value)
+    assert np.all(np.isfinite(run.x)) and np.all(np.isfinite(run.theta_hat))
+    assert len(run.u) == len(run.force_hat) == len(run.t)
+
+
+def test_a_basis_scaled_far_below_the_rates_diverges_saying_so():
+    # N_d = 1e-3 /m maps the ~6 cm stroke onto 6e-5 of the basis's interval: the projection's
+    # coefficients grow from ~4 to ~1e7 (project(300, 122, 1.5, n_delta=1e-3)), and the loop with them
+    from huntcrossley.experiments.simulate import GuapeDiverged
+
+    with pytest.raises(GuapeDiverged, match=r"diverged at t = .* of 1000"):
+        simulate_guape(GUAPE.with_(duration=1.0, n_delta=1e-3))
 
 
 def test_explicit_step_is_fine_when_not_stiff():

@@ -17,7 +17,18 @@ from huntcrossley.model.chebyshev import ChebyshevBasis
 from huntcrossley.model.contact import HuntCrossley
 from huntcrossley.plant import MassSpringDamper, euler_step
 
-__all__ = ["ChebyshevEnvironment", "GuapeRun", "pd_since", "simulate_guape"]
+__all__ = ["ChebyshevEnvironment", "GuapeDiverged", "GuapeRun", "pd_since", "simulate_guape"]
+
+
+class GuapeDiverged(FloatingPointError):
+    """A GuAPE simulation whose state stopped being finite; ``run`` holds it up to there and
+    ``time`` is when (s)."""
+
+    def __init__(self, run, time, steps):
+        self.run, self.time = run, time
+        super().__init__(f"GuAPE diverged at t = {time:.4g} s, step {len(run.t) + 1} of {steps}: its "
+                         "state would no longer be finite, so the closed loop is unstable with this "
+                         "setup and these gains (the run up to there is this exception's .run)")
 
 
 @dataclass(frozen=True)
@@ -94,6 +105,11 @@ def simulate_guape(setup: GuapeSetup = GUAPE, *, environment=None, gains=None, i
     Returns
     -------
     GuapeRun
+
+    Raises
+    ------
+    GuapeDiverged
+        A ``FloatingPointError`` saying when the loop went unstable, holding the run up to there.
     """
     device = MassSpringDamper(setup.mass, setup.damping, setup.stiffness)
     basis = ChebyshevBasis(terms=setup.terms, n_delta=setup.n_delta)
@@ -114,13 +130,22 @@ def simulate_guape(setup: GuapeSetup = GUAPE, *, environment=None, gains=None, i
     hist = {k: np.empty(steps) for k in ("u", "y_r", "lambda_min", "force", "force_hat")}
     xs = np.empty((steps, 2))
     thetas = np.empty((steps, basis.size))
+    def run_until(k):
+        return GuapeRun(t=t[:k], x=xs[:k], r=r[:k], theta_hat=thetas[:k], theta_true=theta_true,
+                        controller=ctrl, **{name: h[:k] for name, h in hist.items()})
+
     for k in range(steps):
         xs[k] = x
         thetas[k] = ctrl.theta
         f = env.force(x[0] - setup.x_e, x[1])
-        u = ctrl.step(x, r[k], monitor=monitor)
+        try:
+            u = ctrl.step(x, r[k], monitor=monitor)
+        except FloatingPointError:
+            raise GuapeDiverged(run_until(k), float(t[k]), steps) from None
         hist["u"][k], hist["y_r"][k], hist["lambda_min"][k], hist["force_hat"][k] = (
             u, ctrl.out[3], ctrl.out[4], ctrl.out[5])
         hist["force"][k] = f
         euler_step(x, device.a1, device.a2, device.b, u, f, setup.dt)
-    return GuapeRun(t=t, x=xs, r=r, theta_hat=thetas, theta_true=theta_true, controller=ctrl, **hist)
+        if not np.all(np.isfinite(x)):  # the device itself, driven beyond what floats hold
+            raise GuapeDiverged(run_until(k + 1), float(t[k]), steps)
+    return run_until(steps)
