@@ -267,3 +267,41 @@ def test_an_adhesive_record_names_adhesion_and_a_force_offset_is_told_from_it():
     damped = effects(kelvin_voigt + rng.normal(0, 0.002, t.size), pressed)
     assert "damping not scaled by depth" in damped, list(damped)
     assert not [e for e in damped if "adhesion" in e], list(damped)
+
+
+def test_a_positive_force_offset_is_told_from_force_before_the_surface():
+    """The same free air and pressing as above, the force reading 0.1 N high throughout (a load cell
+    not zeroed): the offset is named first, at its value, with the --force-offset that zeroes it,
+    and the depths are not blamed; fitted again with it, K and n are the generator's within their
+    intervals. Force before the surface (the surface 0.5 mm shallower than the depths' 0, the
+    force rising toward it from nothing, 0 farther out) is not an offset: the contact point is."""
+    import re
+
+    from huntcrossley.io import Record
+
+    t = np.arange(0, 6.5, 1e-3)
+    pressed = t >= 0.5
+    depth = np.where(pressed, 0.0045 * (1 - np.cos(2 * np.pi * (t - 0.5))) + 0.0002, -0.001 + 0.002 * t)
+    rate = np.gradient(depth, t)
+    rng = np.random.default_rng(5)
+    sigma = 0.003
+    law = np.where(pressed, np.abs(depth) ** 1.5 * (3000.0 + 300.0 * rate), 0.0).clip(0.0)
+    record = Record(t, depth, rate, law + 0.1 + rng.normal(0, sigma, t.size))
+    res = fit_record(record)
+    first = res.adequacy[0]
+    assert first["effect"] == "force offset", [a["effect"] for a in res.adequacy]
+    read = float(re.search(r"the force reads ([-\d.e+]+) N", first["evidence"]).group(1))
+    assert read == pytest.approx(0.1, abs=3 * sigma / np.sqrt(500) + 5e-4)
+    assert f"--force-offset {read:.4g}N" in first["suggestion"]
+    assert not [w for w in res.warnings if "--contact-offset" in w], res.warnings
+    zeroed = fit_record(record, force_offset=read)
+    assert zeroed.force_offset == read and zeroed.as_dict()["force_offset"] == read
+    assert "force offset" not in [a["effect"] for a in zeroed.adequacy]
+    for name, true in (("K", 3000.0), ("n", 1.5)):
+        low, high = zeroed.ci95[name]
+        assert low <= true <= high, (name, zeroed.ci95[name])
+    shallower = depth + 0.0005  # the force sets in 0.5 mm before the depths' 0
+    early = np.where(shallower > 0, np.abs(shallower) ** 1.5 * (3000.0 + 300.0 * rate), 0.0).clip(0.0)
+    res = fit_record(Record(t, depth, rate, early + rng.normal(0, sigma, t.size)))
+    assert "force offset" not in [a["effect"] for a in res.adequacy]
+    assert [w for w in res.warnings if "--contact-offset" in w], res.warnings

@@ -60,6 +60,28 @@ def test_an_inverted_force_is_refused_naming_the_flag_and_read_with_it(tmp_path,
         fit_record(read_csv(path))
 
 
+def test_a_force_offset_is_named_with_the_option_that_zeroes_it(tmp_path, capsys):
+    # a load cell reading compression as negative and 0.2 N low of it at rest: read inverted, the
+    # force out of contact reads +0.2 N, flat over the 3 mm of approach
+    t, depth, _, force = indentation()
+    path = write(tmp_path / "untared.csv", t, 1e3 * depth, -(force + 0.2))
+    code, out, err = fit_cli(capsys, path, "--contact-offset", "0", "--invert-force")
+    assert code == 0 and out["adequacy"][0]["effect"] == "force offset", out["adequacy"]
+    given = re.search(r"--force-offset ([-\d.e+]+)N", err).group(1)
+    assert float(given) == pytest.approx(0.2, abs=0.01)
+    code, out, err = fit_cli(capsys, path, "--contact-offset", "0", "--invert-force", "--force-offset",
+                             f"{1e3 * float(given):.6g}mN")
+    assert code == 0 and out["force_offset"] == pytest.approx(float(given))
+    assert "force offset" not in [a["effect"] for a in out["adequacy"]]
+    fitted_right(out)
+    for bad in ("5lbf", "nan", "1e400N", "abc"):
+        assert main(["fit", path, "--force-offset", bad]) == 2
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert len(lines) == 1 and "force" in lines[0], lines
+    with pytest.raises(InputError, match="force offset must be a number"):
+        fit_record(read_csv(path), force_offset="0.2")
+
+
 def test_an_inverted_position_is_read_inverted_with_a_warning(tmp_path, capsys):
     t, depth, _, force = indentation()
     path = write(tmp_path / "height.csv", t, 1e3 * (0.012 - depth), force)  # falls into the sample

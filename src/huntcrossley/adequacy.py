@@ -41,14 +41,16 @@ The checks:
   spring-damper contact's) fitted beside the law at its n, K and B refitted with it: named when
   ``c > 0`` cuts the squared error significantly (F-test at :data:`ALPHA`) and by
   :data:`EFFECT` of the RMS force;
-- **adhesion** or a **force offset**: samples in contact pulling (below zero and below the law,
-  even with a damper beside it, by :data:`TENSILE_SIGMAS` robust deviations of the residuals and
-  :data:`EFFECT` of the RMS force): at least :data:`MIN_BAND` of them, :data:`TENSILE_ASYMMETRY`
-  times as many as rise as far above the law at those depths (errors of either sign give as many
-  each way), a sign test at :data:`ALPHA`; the force out of contact tells the two apart (an
-  offset reads below zero there too, by :data:`EFFECT` of the RMS force and three deviations of
-  its spread, and is named whether or not the samples in contact pull), and without samples out
-  of contact the finding names both;
+- **adhesion** or a **force offset** (:mod:`huntcrossley.adequacy_zero`): samples in contact
+  pulling (below zero and below the law, even with a damper beside it, by ``TENSILE_SIGMAS``
+  robust deviations of the residuals and :data:`EFFECT` of the RMS force): at least
+  :data:`MIN_BAND` of them, ``TENSILE_ASYMMETRY`` times as many as rise as far above the law at
+  those depths (errors of either sign give as many each way), a sign test at :data:`ALPHA`; the
+  force out of contact tells the two apart (an offset reads away from zero there, by three
+  deviations of its spread and :data:`EFFECT` of the RMS force or, smaller, by enough to move the
+  refitted law beyond half its intervals; below zero it is named whether or not the samples in
+  contact pull, above zero where it is flat, not rising toward the surface as force before it
+  does), and without samples out of contact the finding names both;
 - **contact offset or sign**: the fit's own findings (a contact point applied far from the depths'
   zero, a position read inverted, a B below zero beyond its interval) restated as findings.
 
@@ -65,12 +67,13 @@ import math
 
 import numpy as np
 from scipy.optimize import minimize_scalar
-from scipy.stats import binom, median_abs_deviation, norm
 from scipy.stats import f as f_dist
+from scipy.stats import norm
 
 from huntcrossley.adequacy_events import ALPHA, EFFECT, MIN_BAND, TURNAROUND, holds, turnarounds
 from huntcrossley.adequacy_events import finding as _finding
 from huntcrossley.adequacy_events import p_text as _p
+from huntcrossley.adequacy_zero import adhesion, force_offset
 from huntcrossley.model.contact import hunt_crossley_force, hunt_crossley_jacobian
 
 __all__ = ["ALPHA", "EFFECT", "RESTATED", "TURNAROUND", "diagnose", "warning_text"]
@@ -151,6 +154,17 @@ def _refit(d, dd, f, n=None, B=None):
     except np.linalg.LinAlgError:
         pass
     return {"K": K, "B": Bv, "n": float(n), "ci": ci, "ssr": ssr_value, "pred": pred, "p": len(names)}
+
+
+def _zeroed_moves(d, dd, f, c):
+    """What subtracting a force offset ``c`` does to the law refitted to the samples: the text
+    naming the first of n, K, B to move by more than half its 95 % interval, or None."""
+    base, zeroed = _refit(d, dd, f), _refit(d, dd, f - c)
+    for name in ("n", "K", "B"):
+        half = base["ci"].get(name)
+        if half is not None and abs(zeroed[name] - base[name]) > 0.5 * half:
+            return f"zeroed, the law's {name} moves from {_value(base, name)} to {zeroed[name]:.4g}"
+    return None
 
 
 def _value(fit, name):
@@ -378,87 +392,6 @@ def _unscaled_damping(d, f, r, damper, rms):
         "dominant": ssr1 <= DOMINANT * ssr0}  # read and dropped by _damper_first
 
 
-#: how far below zero, in robust standard deviations of the residuals, a sample in contact must
-#: pull to count as tensile (a Gaussian error reaches it in about 3 samples in 10 million)
-TENSILE_SIGMAS = 5.0
-#: how many times more samples must fall below the law by that much than rise above it in the same
-#: depths: an error of either sign (white or filtered noise, a misfit) gives about as many each way,
-#: adhesion or an offset only pulls
-TENSILE_ASYMMETRY = 4.0
-
-
-def _spread(r):
-    """The residuals' robust standard deviation, their median absolute deviation scaled to a
-    normal's (scipy's ``median_abs_deviation``): the noise's whole spread whatever its colour (a
-    filtered load cell's), the few tensile samples barely moving it, a misfit only widening it."""
-    return float(median_abs_deviation(r, scale="normal"))
-
-
-def _offset(free_force, rms):
-    """A force offset: the force out of contact (``free_force``, N; None where the record has too
-    few such samples) below zero by :data:`EFFECT` of the RMS force in contact and by three robust
-    deviations of its own spread. (One above zero is the fit's: force before contact, read as a
-    contact point shallower than the depths' zero.)"""
-    if free_force is None:
-        return None
-    median = float(np.median(free_force))
-    if not median < -max(EFFECT * rms, 3.0 * _spread(free_force)):
-        return None
-    return _finding(
-        "force offset",
-        f"out of contact the force reads {median:.3g} N (the median of {free_force.size} samples, "
-        f"{100 * -median / rms:.2g} % of the RMS force in contact): the force's zero is off, and the "
-        "law, fitted to the offset force, is biased",
-        "zero the force (subtract its reading out of contact) and fit again")
-
-
-def _adhesion(d, dd, f, r, model, damper, rms, unit_scale, unit, free_force):
-    """Adhesion: samples in contact pulling (a tensile force), which the law, a compression spring
-    and a damper, gives only where its damping outweighs its spring (``B dd < -K``), and the law
-    with a damper beside it only where ``c dd`` does. A sample counts as tensile below ``-T`` and
-    ``T`` below both laws' force, ``T`` :data:`TENSILE_SIGMAS` robust deviations of the residuals
-    (:func:`_spread`) or :data:`EFFECT` of the RMS force, whichever is larger. Named when
-    :data:`MIN_BAND` samples do, :data:`TENSILE_ASYMMETRY` times as many as rise ``T`` above the
-    law at the same depths, and a sign test of the two counts is significant at :data:`ALPHA`.
-    ``damper()`` gives the law with the damper (:func:`_with_damper`). ``free_force`` (the forces
-    of the record's samples out of contact, or None where it has too few) tells adhesion from a
-    force offset (:func:`_offset`, which :func:`diagnose` runs first: where it names one, this
-    check does not run); without it the finding names both."""
-    floor = max(TENSILE_SIGMAS * _spread(r), EFFECT * rms)
-    explained = model
-    damped = damper()
-    if damped is not None:
-        explained = np.minimum(model, damped[1])
-    tensile = (f < -floor) & (f < explained - floor)
-    below = int(np.count_nonzero(tensile))
-    if below < MIN_BAND:
-        return None
-    deepest = float(np.max(d[tensile]))
-    above = int(np.count_nonzero((r > floor) & (d <= deepest)))
-    p = float(binom.sf(below - 1, below + above, 0.5))
-    if below < TENSILE_ASYMMETRY * above or p > ALPHA:
-        return None
-    unloading = int(np.count_nonzero(tensile & (dd < 0)))
-    least = float(np.min(f[tensile]))
-    evidence = (f"{below} samples in contact pull, {unloading} of them as the depth falls, at depths up "
-                f"to {deepest / unit_scale:.4g} {unit}: the force reaches {least:.4g} N "
-                f"({100 * -least / rms:.2g} % of the RMS force), at least {floor:.2g} N below zero and "
-                f"below the law, even with a damper beside it, where {above} samples rise as far above "
-                f"it ({_p(p)}, a sign test)")
-    if free_force is not None:
-        return _finding(
-            "adhesion", evidence + f"; out of contact the force reads {float(np.median(free_force)):.2g} N "
-            f"(the median of {free_force.size} samples): no offset",
-            "an adhesive contact model (a tensile term as the surface leaves, such as JKR's or DMT's "
-            "for a sphere), or fit the loading alone: the law describes compression only")
-    return _finding(
-        "adhesion or a force offset", evidence + "; the record has no samples out of contact to tell "
-        "the two apart",
-        "check the force's zero (an offset reads below zero out of contact too); if it reads zero, an "
-        "adhesive contact model (a tensile term as the surface leaves, such as JKR's or DMT's for a "
-        "sphere), or fit the loading alone")
-
-
 def _conventions(result):
     """The fit's own findings about the contact offset and the signs, restated."""
     out = []
@@ -488,12 +421,13 @@ def _segments(t, gap=5.0):
     return [s for s in np.split(np.arange(len(t)), cuts) if len(s) >= 2]
 
 
-def diagnose(result, t, unit="m", rate_trusted=True, free_force=None):
+def diagnose(result, t, unit="m", rate_trusted=True, free_force=None, free_depth=None):
     """The findings on ``result`` (a :class:`~huntcrossley.fit.FitResult`; ``t`` the times of its
     samples, s; ``unit`` the data's position unit, for the evidence's depths): a list of
     ``{"effect", "evidence", "suggestion"}``, empty when the law fits (module docstring).
     ``free_force``: the forces of the record's samples out of contact (None where it has too few),
-    which tell adhesion from a force offset.
+    which tell adhesion from a force offset; ``free_depth`` their depths (<= 0), which tell a
+    positive offset from force before the surface.
 
     With ``rate_trusted`` False (a derived rate whose estimated error is too large,
     :mod:`huntcrossley.rate`) the checks that read the rate (rate dependence, hysteresis,
@@ -520,7 +454,9 @@ def diagnose(result, t, unit="m", rate_trusted=True, free_force=None):
             model, n, B = law["pred"], law["n"], law["B"]
         r = f - model
         damper = functools.cache(lambda: _with_damper(d, dd, f, n))  # two checks fit it
-        offset = _offset(free_force, rms)  # an offset pulls in contact too: it is named, not adhesion
+        # an offset pulls in contact too: it is named, not adhesion
+        offset = force_offset(free_force, free_depth, rms, scale, unit, result.force_offset,
+                              moves=lambda c: _zeroed_moves(d, dd, f, c))
         checks = [
             lambda: _rate_dependence(d, dd, f, r, n, rms, scale, unit, segments),
             lambda: _hysteresis(d, dd, f, model, r, rms, segments),
@@ -530,8 +466,8 @@ def diagnose(result, t, unit="m", rate_trusted=True, free_force=None):
             lambda: _whiteness(r, rms),
             lambda: _unscaled_damping(d, f, r, damper, rms),
             lambda: offset,
-            lambda: None if offset is not None else _adhesion(d, dd, f, r, model, damper, rms, scale,
-                                                              unit, free_force),
+            lambda: None if offset is not None else adhesion(d, dd, f, r, model, damper, rms, scale,
+                                                             unit, free_force),
         ]
         if not rate_trusted:  # the force alone: holds, depth bands, its zero
             checks = [checks[2], checks[4], checks[7]]

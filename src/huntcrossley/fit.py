@@ -90,16 +90,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.special import stdtrit
 
-from huntcrossley._validate import InputError, flag
+from huntcrossley._validate import InputError, finite, flag
 from huntcrossley.estimators import ESTIMATORS, make
 from huntcrossley.fit_checks import (
     DEPTH_MIN,
-    EARLY_FORCE,
     MIN_SAMPLES,
     check_data,
     check_magnitudes,
     depth_noise_warning,
-    early_force,
     glitches,
     metres,
     offset_text,
@@ -113,8 +111,11 @@ from huntcrossley.fit_checks import (
 )
 from huntcrossley.fit_contact import (
     OFFSET_GAIN,
+    OFFSET_STRONG,
+    OFFSET_WARN,
     PROFILE_SAMPLES,
     contact_doubt,
+    contact_hints,
     contact_point,
     initial_guess,
     solve,
@@ -123,7 +124,7 @@ from huntcrossley.io import Length, Record
 from huntcrossley.model.contact import hunt_crossley_force, hunt_crossley_jacobian
 from huntcrossley.model.vector import N_MAX, N_MIN
 
-__all__ = ["DEPTH_MIN", "FitResult", "MIN_SAMPLES", "OFFSET_GAIN", "OFFSET_WARN", "POOR_FIT",
+__all__ = ["DEPTH_MIN", "FitResult", "MIN_SAMPLES", "OFFSET_GAIN", "OFFSET_STRONG", "OFFSET_WARN", "POOR_FIT",
            "PROFILE_SAMPLES", "VIF_LIMIT", "fit_methods", "fit_record"]
 
 VIF_LIMIT = {"B": 1e3, "n": 1e4}
@@ -132,14 +133,6 @@ POOR_FIT = 0.05
 #: n is not determined (nor, with it, K and B, whose units carry n) when its 95 % interval is
 #: wider than this (chosen: wider than from a linear law, n = 1, to a quadratic one, n = 2)
 N_INTERVAL_MAX = 1.0
-#: an applied contact point farther from the depths' 0 than this fraction of the deepest depth is
-#: warned about (a forgotten offset); nearer, it is the usual toe of an indentation test, reported
-OFFSET_WARN = 0.1
-#: a contact point that cuts the squared error at the given depths below this fraction of it is
-#: warned about wherever it is: a given offset that wrong biases the fit beyond its intervals
-#: (chosen: a forgotten 0.3 mm on a 5.75 mm indentation cuts it to 1.4 %; the phantoms' toes, to
-#: 4 to 21 %)
-OFFSET_STRONG = 0.025
 
 
 def fit_methods():
@@ -190,6 +183,8 @@ class FitResult:
     #: "suggestion"}], empty when the law fits; ``t`` the samples' times (s)
     adequacy: list = field(default_factory=list)
     t: np.ndarray | None = field(default=None, repr=False)
+    #: the force offset subtracted from every sample (N, ``fit_record``'s ``force_offset``)
+    force_offset: float = 0.0
 
     @property
     def determined(self):
@@ -220,7 +215,7 @@ class FitResult:
                 "warnings": self.warnings, "health": self.health,
                 "health_reason": self.health_reason, "reference_force": self.reference_force,
                 "equivalent_modulus": self.equivalent_modulus, "contact_point": self.contact_point,
-                "inverted": self.inverted, "adequacy": self.adequacy}
+                "inverted": self.inverted, "force_offset": self.force_offset, "adequacy": self.adequacy}
 
 
 def _record_settings(method, t):
@@ -296,7 +291,7 @@ def _from_scaled(theta_s, scales):
 
 def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=False,
                invert_position=False, find_contact=False, reference_depth=None, geometry=None,
-               radius=None, contact_offset=0.0):
+               radius=None, contact_offset=0.0, force_offset=0.0):
     """Fit K, B, n to ``record`` (module docstring).
 
     Parameters
@@ -326,6 +321,9 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
         (its reader's ``contact_offset``), so that a contact point found is named as the position
         to give; None where the depths of several files count from different ones (the hint then
         names the shift).
+    force_offset : float
+        The force the load cell reads at no load (N, compression positive, as after
+        ``invert_force``), subtracted from every sample: a zero that is off (module docstring).
 
     Returns
     -------
@@ -354,9 +352,12 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
     invert_position = flag("invert_position", invert_position)
     inverted = {"force": invert_force, "position": invert_position}
     d_all, dd_all, f_all = record.d, record.dd, record.force
-    check_magnitudes(d_all, dd_all, f_all)
     if invert_force:
         f_all = -f_all
+    force_offset = finite("force offset", force_offset)
+    if force_offset:
+        f_all = f_all - force_offset
+    check_magnitudes(d_all, dd_all, f_all)
     refuse_negative_force(d_all, f_all, invert_force)
     if invert_position:
         d_all, dd_all = -d_all, -dd_all
@@ -415,8 +416,10 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
         if health != "converged":
             warnings.append(f"{method}: {health} ({health_reason})")
         if not (est.has_estimate and any(est.identified.values())):
-            return _undetermined(record, keep, d, dd, force, method, est, health, health_reason,
-                                 warnings, contact, inverted, unit, reference_depth)
+            undetermined = _undetermined(record, keep, d, dd, force, method, est, health, health_reason,
+                                         warnings, contact, inverted, unit, reference_depth)
+            undetermined.force_offset = force_offset
+            return undetermined
     J = hunt_crossley_jacobian(ds, dds, *theta_s)
     vif = dict(zip(("K", "B", "n"), _vif(J), strict=True))
     with_b = True
@@ -531,30 +534,8 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
             warnings.append(f"n = {n_fit:.4g} is at the solver's limit ({bound:g}; its range is {N_MIN:g} "
                             f"to {N_MAX:g}): the law does not fit these data")
     odd_n = identifiable["n"] and (n_fit > 4.0 or (r2 > 0.99 and not N_MIN * 1.001 < n_fit < N_MAX * 0.999))
-    early = early_force(d_all, f_all, limit)
-    hinted = False
-    toe = float(np.mean(force < 0.01 * float(np.max(force))))  # samples in contact carrying ~no force
-    if not find_contact:  # a given offset is checked against the one the data hold (cheap: a profile)
-        found = contact_point(d_all, dd_all, f_all, limit)
-        hint = odd_n or toe > 0.05 or early is not None
-        if found is not None and found["applied"] and (
-                hint or found["ssr_gain"] is None or found["ssr_gain"] < OFFSET_STRONG
-                or abs(found["depth"]) > OFFSET_WARN * float(np.max(d))):
-            warnings.append(offset_text(found, unit, inverted["position"], "not fitted from there",
-                                        contact_offset) + ", or leave it out for fit to find it")
-            hinted = True
-    if early is not None and not hinted and not (contact is not None and contact["applied"]):
-        warnings.append(f"{early[0]} samples at depths <= 0 (out of contact as the depths are given) "
-                        f"carry up to {early[1]:.3g} N, more than {100 * EARLY_FORCE:g} % of the peak "
-                        "force and the noise: the surface lies shallower than the depths' 0, or the "
-                        "force is offset (the load cell's zero); check --contact-offset"
-                        + (", or leave it out for fit to find the contact point" if not find_contact
-                           else ""))
-    if odd_n and not hinted and not (contact is not None and contact["applied"]):
-        warnings.append(f"n = {n_fit:.4g} is how a forgotten contact offset looks (depths counted from "
-                        "before or after the surface): give --contact-offset (the surface's position)"
-                        + (", or leave it out for fit to find the contact point" if not find_contact else
-                           "; the contact point found from the data did not improve the fit"))
+    warnings += contact_hints((d_all, dd_all, f_all), (d, force), limit, unit, inverted["position"],
+                              contact_offset, contact, find_contact, (odd_n, n_fit))
     # an estimator with its own uncertainty (every Estimator) reports it; else the fit's stands
     online = online_uncertainty(est, reasons) if hasattr(est, "interval") else None
     if online is not None:  # the estimator's own intervals and identification replace the fit's
@@ -580,14 +561,14 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
         vif={k: float(v) for k, v in vif_final.items()}, d=d, dd=dd, force=force, warnings=warnings,
         damping=values["B"] if with_b else 0.0, health=health, health_reason=health_reason,
         reference_force=reference, equivalent_modulus=modulus, contact_point=contact, inverted=inverted,
-        law=law, posterior=posterior, t=record.t[keep],
+        law=law, posterior=posterior, t=record.t[keep], force_offset=force_offset,
     )
     from huntcrossley.adequacy import RESTATED, diagnose, warning_text
     from huntcrossley.adequacy_events import MIN_BAND
 
-    free = f_all[d_all <= 0]  # out of contact: what tells a force offset from adhesion
-    result.adequacy = diagnose(result, result.t, unit, rate_trusted=trusted,
-                               free_force=free if free.size >= MIN_BAND else None)
+    free = d_all <= 0  # out of contact: what tells a force offset from adhesion
+    result.adequacy = diagnose(result, result.t, unit, rate_trusted=trusted, free_depth=d_all[free],
+                               free_force=f_all[free] if np.count_nonzero(free) >= MIN_BAND else None)
     named = [a for a in result.adequacy if a["effect"] not in RESTATED]
     if named:  # the poor-fit warning's generic hint gives way to what the checks found
         effects = ", ".join(dict.fromkeys(a["effect"] for a in named))

@@ -11,17 +11,28 @@ import math
 import numpy as np
 from scipy.special import stdtrit
 
+from huntcrossley.adequacy_events import MIN_BAND
+from huntcrossley.adequacy_zero import force_offset as zero_offset
 from huntcrossley.estimators.nonlinear import fit_least_squares
-from huntcrossley.fit_checks import MIN_SAMPLES
+from huntcrossley.fit_checks import EARLY_FORCE, MIN_SAMPLES, early_force, offset_text
 from huntcrossley.model.contact import hunt_crossley_force
 from huntcrossley.model.vector import N_MAX, N_MIN
 
-__all__ = ["OFFSET_GAIN", "PROFILE_SAMPLES", "contact_doubt", "contact_point", "contact_points_differ",
-           "find_contact", "initial_guess", "profile_ssr", "solve"]
+__all__ = ["OFFSET_GAIN", "OFFSET_STRONG", "OFFSET_WARN", "PROFILE_SAMPLES", "contact_doubt",
+           "contact_hints", "contact_point", "contact_points_differ", "find_contact", "initial_guess",
+           "profile_ssr", "solve"]
 
 #: a found contact point is applied when it cuts the squared error at the given depths to below
 #: this fraction
 OFFSET_GAIN = 0.25
+#: an applied contact point farther from the depths' 0 than this fraction of the deepest depth is
+#: warned about (a forgotten offset); nearer, it is the usual toe of an indentation test, reported
+OFFSET_WARN = 0.1
+#: a contact point that cuts the squared error at the given depths below this fraction of it is
+#: warned about wherever it is: a given offset that wrong biases the fit beyond its intervals
+#: (chosen: a forgotten 0.3 mm on a 5.75 mm indentation cuts it to 1.4 %; the phantoms' toes, to
+#: 4 to 21 %)
+OFFSET_STRONG = 0.025
 #: the contact point is profiled on at most this many samples (every k-th of a longer record: its
 #: interval is then that of the subsample, wider than the whole record's)
 PROFILE_SAMPLES = 2000
@@ -189,3 +200,46 @@ def contact_points_differ(records, limit=None, invert_force=False, invert_positi
     given = ",".join(f"{at:.6g}{unit}" for _, at, _, _, unit in found)
     return (f"the files' contact points differ: {where}; one contact point for all does not fit them: "
             f"give one per file, --contact-offset {given}")
+
+
+def contact_hints(record_data, contact_data, limit, unit, inverted, contact_offset, contact, found_first,
+                  odd):
+    """The fit's warnings that its depths or force look offset (module docstring of
+    :mod:`huntcrossley.fit`): ``record_data`` the whole record's depths, rates and forces,
+    ``contact_data`` the used samples' depths and forces, ``contact`` the contact point found (with
+    ``found_first``) or None, ``odd`` ``(whether n looks like a forgotten offset, n)``. Where the
+    force out of contact reads an offset (the adequacy check's "force offset"), the depths are not
+    blamed for it."""
+    d_all, dd_all, f_all = record_data
+    d, force = contact_data
+    odd_n, n_fit = odd
+    placed = contact is not None and contact["applied"]
+    warnings = []
+    free = d_all <= 0
+    offset = zero_offset(f_all[free] if np.count_nonzero(free) >= MIN_BAND else None, d_all[free],
+                         math.sqrt(float(np.mean(force**2))))
+    early = early_force(d_all, f_all, limit)
+    hinted = offset is not None
+    toe = float(np.mean(force < 0.01 * float(np.max(force))))  # samples in contact carrying ~no force
+    if not found_first and not hinted:  # a given offset is checked against the one the data hold
+        found = contact_point(d_all, dd_all, f_all, limit)
+        hint = odd_n or toe > 0.05 or early is not None
+        if found is not None and found["applied"] and (
+                hint or found["ssr_gain"] is None or found["ssr_gain"] < OFFSET_STRONG
+                or abs(found["depth"]) > OFFSET_WARN * float(np.max(d))):
+            warnings.append(offset_text(found, unit, inverted, "not fitted from there", contact_offset)
+                            + ", or leave it out for fit to find it")
+            hinted = True
+    if early is not None and not hinted and not placed:
+        warnings.append(f"{early[0]} samples at depths <= 0 (out of contact as the depths are given) "
+                        f"carry up to {early[1]:.3g} N, more than {100 * EARLY_FORCE:g} % of the peak "
+                        "force and the noise: the surface lies shallower than the depths' 0, or the "
+                        "force is offset (the load cell's zero); check --contact-offset"
+                        + (", or leave it out for fit to find the contact point" if not found_first
+                           else ""))
+    if odd_n and not hinted and not placed:
+        warnings.append(f"n = {n_fit:.4g} is how a forgotten contact offset looks (depths counted from "
+                        "before or after the surface): give --contact-offset (the surface's position)"
+                        + (", or leave it out for fit to find the contact point" if not found_first else
+                           "; the contact point found from the data did not improve the fit"))
+    return warnings

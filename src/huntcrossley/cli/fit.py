@@ -3,7 +3,10 @@
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import math
+import re
 import sys
 
 from huntcrossley._validate import InputError
@@ -58,7 +61,8 @@ def cmd_fit(args):
                         invert_force=args.invert_force, invert_position=args.invert_position,
                         find_contact=args.contact_offset is None, reference_depth=args.reference_depth,
                         geometry=args.geometry, radius=args.radius,
-                        contact_offset=given.pop() if len(given) == 1 else None)
+                        contact_offset=given.pop() if len(given) == 1 else None,
+                        force_offset=args.force_offset)
     if len(records) > 1 and offsets is None:  # one contact point was sought for all: do they share one?
         from huntcrossley.fit_contact import contact_points_differ
 
@@ -158,6 +162,27 @@ def _lengths(text):
     return tuple(parse(part) for part in text.split(","))
 
 
+_FORCE = re.compile(r"\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(N|kN|mN|uN|µN)?\s*")
+
+
+def _force(text):
+    """argparse type: a force in N, ``0.05``, ``0.05N`` or ``50mN``."""
+    from huntcrossley.columns import FORCE_UNITS
+
+    m = _FORCE.fullmatch(text)
+    if m is None:
+        raise argparse.ArgumentTypeError(f"not a force: {text!r} (a number, optionally followed by N, "
+                                         "kN, mN or uN)")
+    unit = (m.group(2) or "N").replace("µ", "u").lower()
+    value = float(m.group(1)) * FORCE_UNITS[unit]
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"not a finite force: {text!r}")
+    return value
+
+
+_force.__name__ = "force"
+
+
 def _read(path, args, options, contact_offset):
     """One file's record, ``contact_offset`` (a Length or None) applied; with --invert-position,
     read so that the reader's check for samples in contact does not refuse it."""
@@ -210,6 +235,10 @@ def _fit_arguments(p):
                         "in the position's unit")
     p.add_argument("--invert-force", action="store_true",
                    help="the load cell reads compression as negative: use the force's negative")
+    p.add_argument("--force-offset", type=_force, default=0.0,
+                   help="the force the load cell reads at no load, subtracted from every sample (a zero "
+                        "that is off): a force such as 0.05, 0.05N or 50mN, compression positive as "
+                        "the fit reads it (after --invert-force); default 0")
     p.add_argument("--invert-position", action="store_true",
                    help="the position decreases into the sample: depth = offset - position")
     p.add_argument("--reference-depth", type=_length("positive"), default=None,
