@@ -290,3 +290,28 @@ def test_a_glitch_after_a_dropped_end_sample_is_dropped_not_taken_for_a_step():
     force[[10, 49, 51, 52]] = 1000.0
     dropped, _ = _hold_like_the_regressions(d, dd, force)
     assert dropped == [10, 49, 51, 52]
+
+
+@pytest.mark.parametrize("name", ["ekf", "ukf", "lm", "gradient_descent", "bayes"])
+def test_where_the_law_would_pull_the_surface_has_left_the_probe(name):
+    """A damping-dominated material (B / K = 20 s/m) retracted at up to 0.057 m/s: the law pulls
+    (B dd < -K) on 15 % of the samples, and the force there is zero, the surface left behind.
+    Those samples are out of contact, as many as numpy counts; fitted to the raw law they biased
+    K by -5 % and B by -7.5 %, every 95 % interval missing the truth. Now each covers it."""
+    K, B, n = 2000.0, 4e4, 1.5
+    t = np.arange(0, 10.0, 1e-3)
+    depth = 0.0055 + 0.0045 * np.sin(4 * np.pi * t)
+    rate = 0.0045 * 4 * np.pi * np.cos(4 * np.pi * t)
+    law = depth**n * (K + B * rate)
+    pulls = float(np.mean(law < 0))
+    assert 0.15 < pulls < 0.16
+    for seed in range(2):
+        rng = np.random.default_rng(seed)
+        est = make(name)
+        est.run(depth + rng.normal(0, 1e-5, t.size), rate + rng.normal(0, 1e-3, t.size),
+                np.maximum(law, 0.0) + rng.normal(0, 0.01, t.size))
+        assert est.counts["out-of-contact"] / t.size == pytest.approx(pulls, abs=0.003), est.counts
+        interval = est.interval(0.95)
+        for key, true in (("K", K), ("B", B), ("n", n)):
+            assert interval[key] is not None and interval[key][0] <= true <= interval[key][1], (seed, key,
+                                                                                                 interval)

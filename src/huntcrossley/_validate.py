@@ -238,3 +238,12 @@ def known_methods(methods, known) -> list:
     if twice:
         raise InputError(f"{', '.join(twice)} given twice; each method runs once")
     return methods
+
+
+def either(name, value, old_name, old, default):
+    """A setting given by its own name or by an older one of the same meaning (``default`` where
+    neither is): both given is refused."""
+    if value is not None and old is not None:
+        raise InputError(f"{name} and {old_name} are the same setting; give {name} alone")
+    chosen = value if value is not None else old
+    return default if chosen is None else chosen

@@ -10,7 +10,8 @@ code  name            meaning
 ====  ==============  ===============================================================
 0     used            the estimate was updated
 1     non-finite      d, dd or force is NaN or infinite: skipped
-2     out-of-contact  d <= 1e-12 m: skipped (no contact force to learn from)
+2     out-of-contact  d <= 1e-12 m, or the estimate's law pulls where the force reads zero
+                      (the surface has left the probe: ``policy.separated``): skipped
 3     gated           outside the method's validity region (e.g. Haddadi's limits)
 4     rejected        implausible sample, or an update that would leave a non-finite or
                       implausible state (below): undone

@@ -12,9 +12,9 @@ similar magnitudes, the stiffness and damping positive); ``use_rate``, the measu
 a third measurement (the paper measures only F and d).
 
 Scale-free defaults (``scale_free=True``). The first samples in contact are held back (at least
-``BOOTSTRAP``, more while they do not yet determine K, B and n, at most ``BOOTSTRAP_MAX``): from
-them come the start (:func:`~huntcrossley.estimators.start.first_guess`), a centre
-depth ``c`` (their geometric mean) and the record's scales, and the filter then runs on
+``BOOTSTRAP``, more while they do not yet determine K, B and n, at most ``BOOTSTRAP_MAX``): from them
+come the start (:func:`~huntcrossley.estimators.start.first_guess`), a centre depth ``c`` (their
+geometric mean) and the record's scales, and the filter then runs on
 ``x = [d, dd, ln(K c^n), ln(B c^n), n]``: the same law, ``F = (d / c)^n (K c^n + B c^n dd)``, in
 coordinates where the stiffness and exponent directions are nearly orthogonal. ``p0``, ``q`` and
 ``r`` are then relative (named ``p0_log``, ``q_log``, ``r_rel``, 3 each; ``p0``, ``q``, ``r`` are
@@ -39,12 +39,13 @@ from numba import types
 
 from huntcrossley._compile import helper, loop, occasional
 from huntcrossley._state import Layout, StateField, symmetric_positive_definite
-from huntcrossley._validate import InputError, finite_array, flag, nonnegative_vector, positive
+from huntcrossley._validate import InputError, either, finite_array, flag, nonnegative_vector, positive
 from huntcrossley.estimators._base import Estimator
 from huntcrossley.estimators.kalman_data import fit_accumulate, fit_reset, fit_sample, hc_information
 from huntcrossley.estimators.levenberg_marquardt import LM_FTOL, LM_TAU, LMScratch, lm_solve
 from huntcrossley.estimators.policy import (
     CHANGE,
+    OUT_OF_CONTACT,
     REJECT,
     REJECTED,
     USED,
@@ -56,6 +57,7 @@ from huntcrossley.estimators.policy import (
     learn,
     project_hc,
     screen,
+    separated,
     skipped_prediction,
 )
 from huntcrossley.estimators.start import (
@@ -290,6 +292,8 @@ def begin_sample(s, g, d, dd, force, log_params):
         return status, math.nan, False, False
     K, B, n = state_params(s.x, log_params, s.ln_c[0])
     predicted = hc_force(d, dd, K, B, n)
+    if separated(s, predicted, force):
+        return OUT_OF_CONTACT, 0.0, False, False  # the surface has left the probe
     r2 = (force - predicted) ** 2
     decision = gate(s, r2, 1e-12 * max(s.force_var[0], force * force))
     if decision == REJECT:
@@ -402,15 +406,6 @@ def _measurement_noise(est, values):
         raise InputError("r must be positive for every measurement used")
 
 
-def _scale_free_setting(new_name, new, old_name, old, default):
-    """A scale-free setting given by its own name or by the old one (the same meaning)."""
-    if new is not None and old is not None:
-        raise InputError(f"{new_name} and {old_name} are the same setting with scale_free=True; "
-                         f"give {new_name} alone")
-    value = new if new is not None else old
-    return nonnegative_vector(new_name, default if value is None else value, 3)
-
-
 class JointKalman(Estimator):
     """The Python side of both filters: the settings, the state, health (module docstring). A
     filter supplies ``_kernels``, its compiled loops ``step(buf, d, dd, force) -> (status,
@@ -450,9 +445,9 @@ class JointKalman(Estimator):
                 raise InputError("theta0 is learned from the data with scale_free=True; give "
                                  "scale_free=False to start from a given theta0")
             self.theta0 = None
-            self.p0_log = _scale_free_setting("p0_log", p0_log, "p0", p0, P0_RELATIVE)
-            self.q_log = _scale_free_setting("q_log", q_log, "q", q, Q_RELATIVE)
-            self.r_rel = _scale_free_setting("r_rel", r_rel, "r", r, R_RELATIVE)
+            self.p0_log = nonnegative_vector("p0_log", either("p0_log", p0_log, "p0", p0, P0_RELATIVE), 3)
+            self.q_log = nonnegative_vector("q_log", either("q_log", q_log, "q", q, Q_RELATIVE), 3)
+            self.r_rel = nonnegative_vector("r_rel", either("r_rel", r_rel, "r", r, R_RELATIVE), 3)
             self.p0, self.q0, self.r0 = self.p0_log, self.q_log, self.r_rel  # the old names
         else:
             if not (p0_log is None and q_log is None and r_rel is None):

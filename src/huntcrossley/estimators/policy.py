@@ -19,9 +19,9 @@ from huntcrossley._state import Layout
 from huntcrossley.model.vector import D_MAX, D_MIN, FORCE_MAX, N_MAX, N_MIN, PARAM_MAX, RATE_MAX, export_hc
 
 __all__ = ["ACCEPT", "CHANGE", "GATED", "NON_FINITE", "OUT_OF_CONTACT", "REJECT", "REJECTED",
-           "STATUS_NAMES", "USED", "bookkeep", "contract_kernels", "drop_spikes", "estimator_layout",
-           "export_theta_hc", "gate", "guard_fields", "in_box", "kernel", "learn", "project_hc", "screen",
-           "skipped_prediction"]
+           "SEPARATION_NOISE", "SEPARATION_SHARE", "STATUS_NAMES", "USED", "bookkeep", "contract_kernels",
+           "drop_spikes", "estimator_layout", "export_theta_hc", "gate", "guard_fields", "in_box", "kernel",
+           "learn", "project_hc", "screen", "separated", "skipped_prediction"]
 
 #: compile a piece of an estimator's step (its ``predict_kernel``, ``correct_kernel``,
 #: ``export_kernel``): the compiled path of every estimator's per-sample code,
@@ -363,6 +363,26 @@ def screen(d, dd, force):
     return USED
 
 
+#: a sample whose force reads within this many running RMS errors of zero, and within this share of
+#: the running RMS force, where the estimate's law pulls is taken as the surface having left the
+#: probe (:func:`separated`; the share keeps an estimate far off, whose errors are large, learning)
+SEPARATION_NOISE, SEPARATION_SHARE = 3.0, 0.05
+
+
+@helper
+def separated(s, predicted, force):
+    """Whether a sample in contact by its depth is out of contact in fact: the estimate's law pulls
+    there (``predicted < 0``: the probe retracts faster than the material recovers, ``B dd < -K``)
+    and the force reads within :data:`SEPARATION_NOISE` running RMS errors of zero and within
+    :data:`SEPARATION_SHARE` of the running RMS force (at most zero before they are learned). A
+    material cannot pull on a probe it has let go: the law's force is zero there
+    (:class:`~huntcrossley.model.contact.HuntCrossley`'s clipped force), and fitting the raw,
+    pulling law to it would bias K, B and n. A force clearly above zero where the law pulls is the
+    estimate's error, and is learned from."""
+    return predicted < 0.0 and force <= min(SEPARATION_NOISE * math.sqrt(s.resid_var[0]),
+                                            SEPARATION_SHARE * math.sqrt(s.force_var[0]))
+
+
 @helper
 def in_box(K, B, n, bound):
     """Whether ``K``, ``B`` lie within ``+-bound`` and ``n`` within ``[N_MIN, N_MAX]`` (False on NaN)."""
@@ -425,14 +445,17 @@ def step_{tag}(buf, d, dd, force):
         predicted = skipped_prediction(status)
     else:
         predicted = predict(s, g, d, dd)
-        r2 = (force - predicted) ** 2
-        decision = gate(s, r2, 1e-12 * max(s.force_var[0], force * force))
-        if decision == REJECT:
-            status = REJECTED
-        elif correct(s, g, d, dd, force, decision == CHANGE):
-            learn(s, force - predicted, force * force, decision == CHANGE)
+        if separated(s, predicted, force):
+            status, predicted = OUT_OF_CONTACT, 0.0
         else:
-            status = REJECTED
+            r2 = (force - predicted) ** 2
+            decision = gate(s, r2, 1e-12 * max(s.force_var[0], force * force))
+            if decision == REJECT:
+                status = REJECTED
+            elif correct(s, g, d, dd, force, decision == CHANGE):
+                learn(s, force - predicted, force * force, decision == CHANGE)
+            else:
+                status = REJECTED
     bookkeep(s, status, s.theta, predicted)
     return status, predicted
 
@@ -486,14 +509,15 @@ def contract_kernels(unpack, predict, correct, export=export_theta_hc, *, origin
         ``run(buf, d, dd, force, theta_hist, predicted, status)``, ``predict(buf, d, dd)`` and
         ``export(buf, model)``, compiled (``huntcrossley._compile.loop``).
 
-    The step is the policy of ``_base``: the screen, then the prediction, the innovation test on
+    The step is the policy of ``_base``: the screen, then the prediction (a sample where the law
+    pulls and the force reads zero is out of contact: :func:`separated`), the innovation test on
     its error (a floor of 1e-12 of the larger of the running mean squared force and this force
     squared), the method's correction, the running statistics, the bookkeeping.
     """
     namespace = {"unpack": unpack, "predict": predict, "correct": correct, "export": export,
                  "screen": screen, "skipped_prediction": skipped_prediction, "gate": gate,
-                 "learn": learn, "bookkeep": bookkeep, "USED": USED, "REJECT": REJECT,
-                 "REJECTED": REJECTED, "CHANGE": CHANGE}
+                 "learn": learn, "bookkeep": bookkeep, "separated": separated, "USED": USED,
+                 "REJECT": REJECT, "REJECTED": REJECTED, "CHANGE": CHANGE, "OUT_OF_CONTACT": OUT_OF_CONTACT}
     # step first: the record loop calls it compiled
     made = generate(_CONTRACT_LOOPS, namespace, [(key, loop) for key in ContractKernels._fields],
                     module=getattr(origin, "__module__", None),

@@ -42,6 +42,7 @@ from huntcrossley.estimators import uncertainty
 from huntcrossley.estimators._base import Estimator, ThetaField
 from huntcrossley.estimators.policy import (
     CHANGE,
+    OUT_OF_CONTACT,
     REJECT,
     REJECTED,
     USED,
@@ -51,6 +52,7 @@ from huntcrossley.estimators.policy import (
     learn,
     project_hc,
     screen,
+    separated,
     skipped_prediction,
 )
 from huntcrossley.estimators.start import first_guess
@@ -221,6 +223,8 @@ def window_begin(s, g, d, dd, h):
                 return REJECTED, predicted, 0.0, False
         return USED, predicted, 0.0, False
     predicted = hc_force(d, dd, s.theta[0], s.theta[1], s.theta[2])
+    if separated(s, predicted, h):  # the surface has left the probe: out of contact
+        return OUT_OF_CONTACT, 0.0, 0.0, False
     r2 = (h - predicted) ** 2
     decision = gate(s, r2, 1e-12 * max(s.force_var[0], h * h))
     if decision == REJECT:
