@@ -742,7 +742,7 @@ def test_a_time_column_in_ms_read_as_seconds_is_warned_of(tmp_path):
     warned = [w for w in fit_record(read_csv(p)).warnings if "--time-unit" in w]
     assert warned == [f"the samples are {step:.3g} s apart ({1 / step:.3g} Hz): the time column 'time' "
                       "names no unit, so it is read in seconds; if it is in ms (or another unit), give "
-                      "--time-unit"]
+                      "--time-unit ms"]
     assert not [w for w in fit_record(read_csv(p, time_unit="ms")).warnings if "--time-unit" in w]
 
 

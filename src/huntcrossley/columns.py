@@ -15,9 +15,9 @@ import re
 
 from huntcrossley._validate import InputError
 
-__all__ = ["FORCE_NAMES", "FORCE_UNITS", "POSITION_NAMES", "RATE_NAMES", "TIME_NAMES", "TIME_UNITS",
-           "SI_UNIT", "UNITS", "column_scale", "column_unit", "pick_columns", "position_unit_of",
-           "rate_scale", "unit_of", "written"]
+__all__ = ["FORCE_NAMES", "FORCE_UNITS", "IMPLIED_UNITS", "POSITION_NAMES", "RATE_NAMES", "TIME_NAMES",
+           "TIME_UNITS", "SI_UNIT", "UNITS", "column_scale", "column_unit", "pick_columns",
+           "position_unit_of", "rate_scale", "unit_of", "written"]
 
 #: length units a header, ``position_unit`` or a length's suffix may name, in metres
 UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "nm": 1e-9}
@@ -32,8 +32,12 @@ FOREIGN_SUFFIXES = {"in", "inch", "inches", "ft", "km", "lbf", "lb", "kgf", "gf"
 SI_UNIT = {"position": "m", "time": "s", "force": "n"}
 TIME_NAMES = ("time", "t", "timestamp", "stamp", "elapsed time", "sim time", "%time")
 POSITION_NAMES = ("compression", "depth", "penetration", "position", "displacement", "extension",
-                  "indentation", "x", "z")
-FORCE_NAMES = ("load", "force", "fz", "f", "contact force", "normal force", "normal load")
+                  "indentation", "compressive extension", "x", "z")
+FORCE_NAMES = ("load", "force", "fz", "f", "contact force", "normal force", "normal load", "compressive load",
+               "contact normal force")
+#: a time column so named without a unit is in this unit by convention: ``rostopic echo -p``'s
+#: nanoseconds since the epoch
+IMPLIED_UNITS = {"%time": "ns", "field.header.stamp": "ns"}
 #: the column names taken as the depth rate when no ``rate_col`` is given (compared without their
 #: bracketed unit, ignoring case, with ``_`` and ``-`` read as spaces)
 RATE_NAMES = ("depth rate", "penetration rate", "rate", "velocity", "speed")
@@ -96,7 +100,7 @@ def column_unit(name, units, what, given=None):
         if header is not None and header not in units:
             raise InputError(f"column {name.strip()!r}: unknown {kind} unit {header!r}; this reads "
                              f"{written(units)}: give {option} with the unit it is in")
-        return header or SI_UNIT[what]
+        return header or IMPLIED_UNITS.get(_bare(name), SI_UNIT[what])
     key = _folded(given) if isinstance(given, str) else None
     if key not in units or (key == "mn" and _meganewtons(given)):
         raise InputError(f"{what} unit must be one of {written(units)}, got {given!r}")
@@ -158,18 +162,37 @@ def _named(header, wanted):
     return found[0]
 
 
+def _names_of(name):
+    """A column's name without its unit (:func:`_bare`), and the tails of a dotted one of three
+    characters or more (a flattened message's field: ``field.wrench.force.z`` is ``force.z``)."""
+    bare = _bare(name)
+    parts = bare.split(".")
+    return [bare, *(tail for k in range(1, len(parts)) if len(tail := ".".join(parts[k:])) > 2)]
+
+
 def _by_name(header, candidates, taken):
-    """The first column not ``taken`` named one of ``candidates``: an exact name first, then a name
-    that begins with one (of three letters or more); None if none is."""
+    """The first column not ``taken`` named one of ``candidates`` (:func:`_names_of`): an exact name
+    first, then a name that begins with one (of three letters or more); None if none is."""
     for cand in candidates:
         for i, name in enumerate(header):
-            if i not in taken and _bare(name) == cand:
+            if i not in taken and cand in _names_of(name):
                 return i
     for cand in candidates:
         for i, name in enumerate(header):
-            if i not in taken and len(cand) > 2 and _bare(name).startswith(cand):
+            if i not in taken and len(cand) > 2 and any(n.startswith(cand) for n in _names_of(name)):
                 return i
     return None
+
+
+def _axis_siblings(header, i):
+    """The columns named as column ``i`` is but for a last axis letter (``force_x``, ``force_y``,
+    ``force_z``; ``Force X (N)``; ``pose.position.z``), ``i`` among them; just ``[i]`` where its name
+    ends in none or no other column shares its stem."""
+    stem = re.fullmatch(r"(.+?)[\s.]?([xyz])", _bare(header[i]))
+    if stem is None or len(stem.group(1)) < 2:
+        return [i]
+    pattern = re.compile(re.escape(stem.group(1)) + r"[\s.]?[xyz]")
+    return [j for j, name in enumerate(header) if pattern.fullmatch(_bare(name))]
 
 
 def _numbers(indices):
@@ -209,6 +232,11 @@ def pick_columns(header, named):
                    f"{next(r for r, j in roles.items() if j == held)} column")
             raise InputError(f"no {role} column found{why} (give --{role}-col); the columns are: "
                              f"{', '.join(h.strip() for h in header)}")
+    for role in ("position", "force"):
+        siblings = _axis_siblings(header, roles[role])
+        if named.get(role) is None and len(siblings) > 1:
+            raise InputError(f"columns {', '.join(repr(header[j].strip()) for j in siblings)} could each be "
+                             f"the {role}, one axis each: give --{role}-col (the axis normal to the surface)")
     axes = [j for j, name in enumerate(header) if _bare(name) in ("x", "y", "z")]
     if named.get("position") is None and len(axes) > 1 and roles.get("position") in axes:
         raise InputError(f"columns {', '.join(repr(header[j].strip()) for j in axes)} could each be the "

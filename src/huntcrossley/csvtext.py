@@ -6,15 +6,18 @@ when it is not what a CSV export holds (:mod:`huntcrossley.io` reads the rows).
 from __future__ import annotations
 
 import csv
+import re
 
 from huntcrossley._validate import InputError
+from huntcrossley.columns import FORCE_UNITS, FOREIGN_SUFFIXES, TIME_UNITS, UNITS, unit_of
 
 __all__ = ["DELIMITERS", "MAX_LINE_CHARS", "MAX_PREAMBLE_LINES", "delimiter_of", "is_number", "text_lines",
-           "not_utf8", "read_header", "refuse_wide_text", "shown"]
+           "not_utf8", "read_header", "reader_of", "refuse_wide_text", "shown"]
 
-#: field separators of a CSV export, tried in this order; with ';' or tabs between the fields the
-#: decimal point may be a comma (an export made under a European locale)
-DELIMITERS = (",", ";", "\t")
+#: field separators of a CSV export, tried in this order; with ';', tabs or spaces between the
+#: fields the decimal point may be a comma (an export made under a European locale); spaces last
+#: (numpy's ``savetxt``, MATLAB's ``save -ascii``: a run of them is one separator)
+DELIMITERS = (",", ";", "\t", " ")
 #: the longest line read, in characters (a CSV export's lines are far shorter)
 MAX_LINE_CHARS = 65_536
 #: the most lines before the column header
@@ -74,30 +77,90 @@ def _is_header(row):
     return len(row) >= 2 and not any(is_number(c) for c in row)
 
 
-def _find_header(reader):
+def _fits(row, header):
+    """Whether ``row`` has the header's fields, or one more that is empty (a separator ending each
+    data row, as MATLAB's ``fprintf('%f,%f,\\n')`` writes)."""
+    return len(row) == len(header) or (len(row) == len(header) + 1 and not row[-1].strip())
+
+
+#: a units row's cell: a unit, bare or bracketed, of at most this many characters
+_UNIT_CELL = re.compile(r"[\(\[]?\s*([^\s\d\(\)\[\]][^\s\(\)\[\]]{0,11})?\s*[\)\]]?")
+_KNOWN_UNITS = {*UNITS, *TIME_UNITS, *FORCE_UNITS, *FOREIGN_SUFFIXES}
+
+
+def _units_row(row):
+    """The units of a row that an instrument writes under its header (``s, mm, N`` or ``(s), (mm),
+    (N)``: one short word per field, or none, at least one a time, length or force unit this
+    knows), lower case but as written, or None where the row is no such row."""
+    found = [_UNIT_CELL.fullmatch(cell.strip()) for cell in row]
+    if not all(found) or any(is_number(cell) for cell in row):
+        return None
+    units = [(m.group(1) or "").strip() for m in found]
+    known = [u for u in units if u.lower().replace("µ", "u").replace("μ", "u") in _KNOWN_UNITS
+             or ("/" in u and u.split("/")[0].lower() in UNITS)]
+    return units if known else None
+
+
+def _with_units(header, units):
+    """The header's names with the units row's units bracketed after them (a name naming a unit
+    of its own keeps it, and the row's must agree)."""
+    named = []
+    for name, unit in zip(header, units, strict=False):
+        own = unit_of(name, _KNOWN_UNITS)
+        if unit in ("", "-") or (own is not None and own == unit_of(f"x ({unit})", _KNOWN_UNITS)):
+            named.append(name)
+        elif own is not None:
+            raise InputError(f"column {name.strip()!r} names its unit, and the units row under the "
+                             f"header says {unit!r}; one of them is wrong")
+        else:
+            named.append(f"{name.strip()} ({unit})")
+    return named + header[len(named):]
+
+
+def _find_header(reader, numeric=False):
     """``(header, (line number, first data row), why)``: the header is the first line of two or
-    more fields, none of them a number, followed by a line with as many fields. Without one,
-    header is None and ``why`` says what the opening lines held: ``"empty"`` (no line with text),
-    ``"end"`` (the file ended) or ``"limit"`` (:data:`MAX_PREAMBLE_LINES` lines read)."""
-    previous = None
+    more fields, none of them a number, followed by a line with as many fields (:func:`_fits`;
+    ``numeric``: of numbers or empty fields only), or by a units row and then such a line, whose
+    units are bracketed after the names (:func:`_units_row`); a ``#`` before the first name (a
+    comment sign, numpy's ``savetxt`` header) is dropped. Without one, header is None and ``why``
+    says what the opening lines held: ``"empty"`` (no line with text), ``"end"`` (the file ended)
+    or ``"limit"`` (:data:`MAX_PREAMBLE_LINES` lines read)."""
+    previous, units = None, None
     for _ in range(MAX_PREAMBLE_LINES + 1):
         row = next(reader, None)
         if row is None:
             return None, None, "empty" if previous is None else "end"
         if not any(c.strip() for c in row):
             continue
-        if previous is not None and _is_header(previous) and len(row) == len(previous):
-            return previous, (reader.line_num, row), None
-        previous = row
+        if previous is not None and _is_header(previous) and _fits(row, previous):
+            if units is None and len(row) == len(previous) and (found := _units_row(row)) is not None:
+                units = found
+                continue
+            if not numeric or all(is_number(c) or not c.strip() for c in row):
+                header = list(previous)
+                header[0] = re.sub(r"^\s*#\s*", "", header[0])
+                return (header if units is None else _with_units(header, units)), (reader.line_num,
+                                                                                   row), None
+        previous, units = row, None
     return None, None, "limit"
+
+
+def reader_of(lines, delimiter):
+    """A ``csv.reader`` of ``lines`` split at ``delimiter``, a space after it skipped (a quoted
+    field may follow ``, ``); with spaces for the separator, a run of spaces or tabs is one and a
+    line's leading ``#`` (a comment sign before the header's names) is none."""
+    if delimiter == " ":
+        lines = (" ".join(line.split()).removeprefix("# ").removeprefix("#") + "\n" for line in lines)
+    return csv.reader(lines, delimiter=delimiter, skipinitialspace=True)
 
 
 def delimiter_of(opening):
     """The first of :data:`DELIMITERS` under which the file's ``opening`` lines hold a column
-    header followed by a row of as many fields (',' if none does: the error then says why)."""
+    header followed by a row of as many fields (',' if none does: the error then says why); with
+    spaces, a row of numbers (a line of free text splits into words too)."""
     for delimiter in DELIMITERS:
         try:
-            if _find_header(csv.reader(opening, delimiter=delimiter))[0] is not None:
+            if _find_header(reader_of(opening, delimiter), numeric=delimiter == " ")[0] is not None:
                 return delimiter
         except csv.Error:
             continue
@@ -107,7 +170,7 @@ def delimiter_of(opening):
 def read_header(path, reader):
     """``(header, first data row and its line number, columns)``, found by :func:`_find_header`."""
     try:
-        header, first, why = _find_header(reader)
+        header, first, why = _find_header(reader, numeric=reader.dialect.delimiter == " ")
     except csv.Error as exc:
         raise InputError(f"{path}: line {reader.line_num}: {exc}") from None
     if header is not None:

@@ -113,11 +113,14 @@ from huntcrossley.fit_contact import (
     OFFSET_GAIN,
     OFFSET_STRONG,
     OFFSET_WARN,
+    PRELOADED,
     PROFILE_SAMPLES,
     contact_doubt,
     contact_hints,
     contact_point,
     initial_guess,
+    preload,
+    preloaded_text,
     solve,
 )
 from huntcrossley.io import Length, Record
@@ -391,7 +394,9 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
                              + (f"; a length without a unit is in the data's unit, "
                                 f"{record.position_unit}" if bare else ""))
     if not keep.any():
-        raise InputError("no sample is in contact (depth > 0): check the contact offset and units")
+        raise InputError("no sample is in contact (depth > 0)" + (
+            f" at the depths as given, and {preloaded_text(d_all, f_all)}" if find_contact
+            and preload(d_all, f_all) > PRELOADED else ": check the contact offset and units"))
     d, dd, force = d_all[keep], dd_all[keep], f_all[keep]
     warnings += unnamed_units(record, d)
     if len(d) < MIN_SAMPLES:

@@ -340,8 +340,10 @@ def unnamed_units(record, d):
                    "so it is read in metres; if it is in mm (or another unit), give --position-unit")
     step = float(np.median(np.diff(record.t))) if len(record.t) > 1 else 0.0
     if "time" in record.unnamed and step >= SLOW_UNNAMED:
+        guess = "ns" if step >= 1e5 else "us" if step >= 1e2 else "ms"  # at a loop's kHz or so
         out.append(f"the samples are {step:.3g} s apart ({1 / step:.3g} Hz): {column('time')} names no "
-                   "unit, so it is read in seconds; if it is in ms (or another unit), give --time-unit")
+                   f"unit, so it is read in seconds; if it is in {guess} (or another unit), give --time-unit "
+                   f"{guess}")
     return out
 
 

@@ -18,9 +18,9 @@ from huntcrossley.fit_checks import EARLY_FORCE, MIN_SAMPLES, early_force, offse
 from huntcrossley.model.contact import hunt_crossley_force
 from huntcrossley.model.vector import N_MAX, N_MIN
 
-__all__ = ["OFFSET_GAIN", "OFFSET_STRONG", "OFFSET_WARN", "PROFILE_SAMPLES", "contact_doubt",
+__all__ = ["OFFSET_GAIN", "OFFSET_STRONG", "OFFSET_WARN", "PRELOADED", "PROFILE_SAMPLES", "contact_doubt",
            "contact_hints", "contact_point", "contact_points_differ", "find_contact", "initial_guess",
-           "profile_ssr", "solve"]
+           "preload", "profile_ssr", "solve"]
 
 #: a found contact point is applied when it cuts the squared error at the given depths to below
 #: this fraction
@@ -33,6 +33,9 @@ OFFSET_WARN = 0.1
 #: (chosen: a forgotten 0.3 mm on a 5.75 mm indentation cuts it to 1.4 %; the phantoms' toes, to
 #: 4 to 21 %)
 OFFSET_STRONG = 0.025
+#: a record whose shallowest samples press with more than this fraction of its peak force never
+#: leaves contact: where the surface lies is not in it (:func:`preload`)
+PRELOADED = 0.05
 #: the contact point is profiled on at most this many samples (every k-th of a longer record: its
 #: interval is then that of the subsample, wider than the whole record's)
 PROFILE_SAMPLES = 2000
@@ -81,10 +84,27 @@ def profile_ssr(d, dd, force, d0, limit):
     return ssr, int(np.count_nonzero(inside) + np.count_nonzero(outside))
 
 
+def preload(d, force):
+    """The median force of a record's shallowest samples (its shallowest 1 %, at least five) over
+    its peak force: near zero where the record reaches out of contact, above :data:`PRELOADED`
+    where it never leaves it (a sine about a preload: its surface lies shallower than every sample,
+    by as much as the law's extrapolation says, which is no measurement)."""
+    peak = float(np.max(force))
+    if not peak > 0:
+        return 0.0
+    k = min(max(len(d) // 100, 5), len(d))
+    shallowest = np.argpartition(d, k - 1)[:k]
+    return float(np.median(force[shallowest])) / peak
+
+
 def find_contact(d, dd, force, limit):
     """The depth of first contact as a fourth parameter, by profiling (module docstring):
-    ``{"depth", "ci95", "ssr", "ssr_at_zero", "samples"}``, or None when the data do not bound it."""
+    ``{"depth", "ci95", "ssr", "ssr_at_zero", "samples"}``, or None when the data do not bound it
+    (a record that never leaves contact among them: :func:`preload`)."""
     from scipy.stats import f as f_dist
+
+    if preload(d, force) > PRELOADED:
+        return None
 
     stride = -(-len(d) // PROFILE_SAMPLES)  # a longer record is profiled on every stride-th sample
     d, dd, force = d[::stride], dd[::stride], force[::stride]
@@ -241,5 +261,14 @@ def contact_hints(record_data, contact_data, limit, unit, inverted, contact_offs
         warnings.append(f"n = {n_fit:.4g} is how a forgotten contact offset looks (depths counted from "
                         "before or after the surface): give --contact-offset (the surface's position)"
                         + (", or leave it out for fit to find the contact point" if not found_first else
+                           f"; {preloaded_text(d_all, f_all)}" if preload(d_all, f_all) > PRELOADED else
                            "; the contact point found from the data did not improve the fit"))
     return warnings
+
+
+def preloaded_text(d, force):
+    """Why a record that never leaves contact (:func:`preload`) holds no contact point."""
+    share = 100 * preload(d, force)
+    return (f"the record never leaves contact (its shallowest samples press with {share:.2g} % of the "
+            "peak force), so where the surface lies is not in it: give --contact-offset (the surface's "
+            "position)")

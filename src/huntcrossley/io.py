@@ -52,6 +52,7 @@ from huntcrossley.csvtext import (
     delimiter_of,
     not_utf8,
     read_header,
+    reader_of,
     refuse_wide_text,
     shown,
     text_lines,
@@ -231,7 +232,7 @@ def _check_time(t, path):
         span = float(t[-1] - t[0])
     if not span <= MAX_SPAN:
         raise InputError(f"{path}: the time stamps span {span:.3g} s, more than {MAX_SPAN:g} s (32 years): "
-                         "give time in seconds")
+                         "give time in seconds (--time-unit ns reads nanoseconds since the epoch, ROS's)")
 
 
 def _with_rate(t, d, rate=None):
@@ -241,7 +242,8 @@ def _with_rate(t, d, rate=None):
     if not np.any(d > 0):
         lo, hi = float(np.min(d)), float(np.max(d))
         raise InputError(f"no sample is in contact (depth > 0): the depth runs from {lo:.6g} to "
-                         f"{hi:.6g} m; check the contact offset and units")
+                         f"{hi:.6g} m; check the contact offset and units (a position that falls into "
+                         "the sample needs --invert-position)")
     estimate = estimate_rate(t, d)
     return estimate.rate, True, estimate
 
@@ -306,7 +308,7 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
             # read as a header), keeping the line numbers
             opening = ["\n"] * dmc["data_line"] + opening[dmc["data_line"]:]
         delimiter = delimiter_of(opening)
-        reader = csv.reader(itertools.chain(opening, lines), delimiter=delimiter)
+        reader = reader_of(itertools.chain(opening, lines), delimiter)
         header, first, columns = read_header(path, reader)
         roles = pick_columns(header, {"time": time_col, "position": position_col, "force": force_col,
                                       "rate": rate_col})
@@ -342,7 +344,7 @@ def _read_rows(path, reader, header, cols, first, decimal_comma=False):
     names = [header[c].strip() for c in cols]
 
     def take(line, row):
-        if len(row) != len(header):
+        if len(row) != len(header) and (len(row) != len(header) + 1 or row[-1].strip()):
             raise InputError(f"{path}: line {line} has {len(row)} fields, the header has {len(header)}")
         for j, c in enumerate(cols):
             cell = row[c].strip()

@@ -76,6 +76,7 @@ def cmd_fit(args):
     out["file"] = " + ".join(files)
     out["files"] = files
     out["position_unit"] = record.position_unit
+    out["columns"] = dict(record.columns)  # which column played which role: check them
     out["rate_derived"] = record.rate_derived
     if estimate is not None:
         out["rate"] = {"window_samples": 2 * estimate.half_width + 1, "step_s": estimate.step,
@@ -100,6 +101,8 @@ def cmd_fit(args):
     unit = record.position_unit
     lo, hi = (v / UNITS[unit] for v in result.depth_range)
     print(f"{out['file']}: {result.samples_used} samples in contact, depth {lo:.3g}-{hi:.3g} {unit}")
+    if record.columns:
+        print("  columns: " + ", ".join(f"{role} {name!r}" for role, name in record.columns.items()))
     print("  rate: " + (estimate.describe() if estimate is not None
                         else f"from the column {record.columns['rate']!r}" if "rate" in record.columns
                         else "from the files' rate columns"))
