@@ -459,3 +459,25 @@ def test_exact_quantiles_agree_with_many_draws_and_give_way_to_them_where_a_trun
     x = p.reference_samples()  # the force's interval from the draws then
     expected = np.quantile(0.004 ** x[:, 2] * (x[:, 0] + x[:, 1] * 0.01), [0.025, 0.975])
     assert est.force_interval(0.004, 0.01) == pytest.approx(tuple(expected), rel=1e-12)
+
+
+@pytest.mark.parametrize("n", [1.0, 1.02, 1.5])
+def test_the_estimate_kept_is_inside_its_own_intervals_at_a_high_signal_to_noise(n):
+    """K = 1e6 N/m^n to 1 mm, 0.01 N of force noise (1e-5 of the peak), no depth noise: the
+    posterior of n is far narrower than the grid's step (0.05). The estimate the step keeps (and
+    update reports) is the posterior median, inside n's and K's 95 % intervals and within 0.2 % of
+    the generator's K; the vertex of a parabola through b at three nodes, kept before, was 0.8 % off
+    at n = 1, outside both. (The intervals themselves can miss the truth at this signal to noise,
+    on a node: the cubic between the nodes is then the limit.)"""
+    t = np.arange(0, 10.0, 1e-3)
+    depth = 1e-3 * (0.55 + 0.45 * np.sin(2 * np.pi * t))
+    rate = 1e-3 * 0.45 * 2 * np.pi * np.cos(2 * np.pi * t)
+    for seed in range(2):
+        rng = np.random.default_rng(seed)
+        force = depth**n * (1e6 + 3e4 * rate) + rng.normal(0, 0.01, t.size)
+        est = make("bayes")
+        est.run(depth, rate + rng.normal(0, 1e-3, t.size), force)
+        interval = est.interval(0.95)
+        assert interval["n"][0] <= est.n <= interval["n"][1], (est.n, interval["n"])
+        assert interval["K"][0] <= est.K <= interval["K"][1], (est.K, interval["K"])
+        assert est.K == pytest.approx(1e6, rel=2e-3)

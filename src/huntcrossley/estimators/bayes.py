@@ -47,8 +47,9 @@ are interpolated by cubics (four nodes), which resolves a posterior of n far nar
 grid's step: ``b(n)`` is smooth, nearly quadratic about its minimum, and ``-a ln b(n)`` is then the
 Student-t shape the posterior of n takes (intervals cover at a force noise of 0.01 % of the peak,
 tested at 1 %, measured down to 0.01 %). The estimate the kernel keeps (``theta``, what
-``update`` reports and the teleoperator renders) is ``n*``, the vertex of the parabola through
-``b`` at the most likely node and its neighbours, and the posterior mean of K, B there (clipped at 0
+``update`` reports and the teleoperator renders) is ``n*``, the posterior median of n read from
+the same interpolated density (:mod:`~huntcrossley.estimators.posterior_point`: inside n's
+equal-tailed intervals), and the posterior mean of K, B there (clipped at 0
 with ``positive``: where the mean lies below 0, the mode of the truncated posterior, on the
 boundary, K given B = 0 or B given K = 0).
 
@@ -96,6 +97,7 @@ from huntcrossley.estimators._base import Estimator
 from huntcrossley.estimators.policy import drop_spikes, estimator_layout, kernel, project_hc
 from huntcrossley.estimators.posterior import Posterior, relative_width
 from huntcrossley.estimators.posterior_kernels import node_posterior
+from huntcrossley.estimators.posterior_point import FINE_POINTS, between_nodes, median_n
 from huntcrossley.estimators.registry import register
 from huntcrossley.estimators.uncertainty import quantile
 
@@ -106,8 +108,8 @@ HOLD, MAX_NODES = 50, 256
 
 STATE = estimator_layout(
     "BayesState", __name__, theta=(3,), stats=(MAX_NODES, 5), totals=(3,), prior=(MAX_NODES, 7),
-    log_prior=(MAX_NODES,), noise=(2,), scales=(5,), held=(3, HOLD), nheld=(1,), node=(MAX_NODES, 6),
-    scratch=("node",),
+    log_prior=(MAX_NODES,), noise=(2,), scales=(5,), held=(3, HOLD), nheld=(1,), node=(MAX_NODES, 7),
+    fine=(2, FINE_POINTS), scratch=("node", "fine"),
     settings=("nodes", "n_lo", "n_step", "forgetting", "a0", "noise_abs", "noise_rel", "k_mean", "k_sd",
               "b_mean", "b_sd", "physical_k", "physical_b", "positive"))
 
@@ -143,7 +145,8 @@ def _absorb(s, g, d, dd, force):
 @kernel
 def _estimate(s, g):
     """Every node's posterior (mean of beta', b, log marginal likelihood less its common terms),
-    then theta: the vertex in n of ``b`` about the most likely node, K and B interpolated there."""
+    then theta: the posterior median of n (:func:`~huntcrossley.estimators.posterior_point.median_n`),
+    K and B interpolated there."""
     G = int(g.nodes)
     worth = s.totals[1] / s.totals[2] if s.totals[2] > 0.0 else 1.0  # module docstring, "Forgetting"
     a = s.noise[0] + 0.5 * worth * s.totals[1]
@@ -161,24 +164,16 @@ def _estimate(s, g):
         s.node[j, 3] = L00
         s.node[j, 4] = L01
         s.node[j, 5] = L11
+        s.node[j, 6] = math.log(det)
         if L > best_L:
             best_L = L
             best = j
-    t = 0.0
-    k = min(max(best, 1), G - 2)
-    if G >= 3:
-        lo, mid, hi = s.node[k - 1, 2], s.node[k, 2], s.node[k + 1, 2]
-        curv = lo - 2.0 * mid + hi
-        t = float(best - k)
-        if curv > 0.0:
-            t = min(max(0.5 * (lo - hi) / curv, -1.0), 1.0)
-        wl, wm, wh = 0.5 * t * (t - 1.0), 1.0 - t * t, 0.5 * t * (t + 1.0)
-        muk = wl * s.node[k - 1, 0] + wm * s.node[k, 0] + wh * s.node[k + 1, 0]
-        mub = wl * s.node[k - 1, 1] + wm * s.node[k, 1] + wh * s.node[k + 1, 1]
-    else:
-        k = best
-        muk, mub = s.node[k, 0], s.node[k, 1]
-    n = g.n_lo + (k + t) * g.n_step
+    n = g.n_lo + best * g.n_step
+    muk, mub = s.node[best, 0], s.node[best, 1]
+    if G >= 3:  # the posterior median of n, and K and B interpolated there
+        n = median_n(s.node, s.prior, g.n_lo, g.n_step, G, a, b0, best, s.fine)
+        muk = between_nodes(s.node, 0, g.n_lo, g.n_step, G, n)
+        mub = between_nodes(s.node, 1, g.n_lo, g.n_step, G, n)
     scale = s.scales[2] * math.exp(-n * s.scales[0])
     ubar = s.scales[4]
     if g.positive > 0.0:  # the mode of the truncated posterior: on the boundary, the conditional

@@ -101,18 +101,24 @@ def nodes(stats, prior, log_prior, worth, C, b0, ubar):
 
 
 @helper
-def _node_weights(grid, step, m):
-    """The nodes ``k-1 .. k+2`` about ``m`` and the cubic's weights on them (``t`` = -1, 0, 1, 2);
-    on a grid of three, the quadratic's on ``k-1 .. k+1`` (the fourth weight 0)."""
-    G = len(grid)
+def even_weights(lo, step, G, m):
+    """On the grid ``lo + i step`` of ``G`` nodes: the nodes ``k-1 .. k+2`` about ``m`` and the
+    cubic's weights on them (``t`` = -1, 0, 1, 2); on a grid of three, the quadratic's on
+    ``k-1 .. k+1`` (the fourth weight 0)."""
     if G < 4:
-        k = min(max(int(np.rint((m - grid[0]) / step)), 1), G - 2)
-        t = (m - grid[k]) / step
+        k = min(max(int(np.rint((m - lo) / step)), 1), G - 2)
+        t = (m - lo) / step - k
         return k, 0.5 * t * (t - 1.0), 1.0 - t * t, 0.5 * t * (t + 1.0), 0.0
-    k = min(max(int(math.floor((m - grid[0]) / step)), 1), G - 3)
-    t = (m - grid[k]) / step
+    k = min(max(int(math.floor((m - lo) / step)), 1), G - 3)
+    t = (m - lo) / step - k
     return (k, -t * (t - 1.0) * (t - 2.0) / 6.0, (t + 1.0) * (t - 1.0) * (t - 2.0) / 2.0,
             -(t + 1.0) * t * (t - 2.0) / 2.0, (t + 1.0) * t * (t - 1.0) / 6.0)
+
+
+@helper
+def _node_weights(grid, step, m):
+    """The nodes about ``m`` and the weights between them (:func:`even_weights`)."""
+    return even_weights(grid[0], step, len(grid), m)
 
 
 @helper
