@@ -27,7 +27,7 @@ LIBRARY = {"model", "estimators", "guape", "teleop", "io", "rate", "fit", "adequ
            "paper", "_compile", "_pipeline", "_state", "_validate", "_files", "_json", "_lazy", "_settings",
            "_text", "_progress",
            "fit_checks", "fit_contact", "contact", "chebyshev", "aurora_dmc", "columns", "csvtext",
-           "adequacy_events", "adequacy_zero"}
+           "adequacy_events", "adequacy_zero", "timestamps"}
 
 
 def _modules():

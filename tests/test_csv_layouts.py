@@ -154,3 +154,19 @@ def test_a_record_that_never_leaves_contact_has_no_contact_point(tmp_path, capsy
     depth_csv = write(tmp_path / "depth.csv", ["time,depth,force", *rows(t, depth, force)])
     assert main(["fit", depth_csv, "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["contact_point"] is None
+
+
+@pytest.mark.parametrize("seconds,nanoseconds", [("header.stamp.sec", "header.stamp.nanosec"),
+                                                 ("field.header.stamp.secs", "field.header.stamp.nsecs")])
+def test_a_ros_stamp_in_whole_seconds_and_nanoseconds_is_one_time(tmp_path, seconds, nanoseconds):
+    t, depth, force = record()
+    stamp = 1_700_000_000 + t
+    whole = np.floor(stamp).astype(np.int64)
+    nano = np.round((stamp - whole) * 1e9).astype(np.int64)
+    lines = [f"{seconds},{nanoseconds},wrench.force.z,pose.position.z",
+             *[f"{s},{ns},{float(f)!r},{float(d)!r}" for s, ns, f, d in zip(whole, nano, force, depth,
+                                                                             strict=True)]]
+    r = read_csv(write(tmp_path / "ros2.csv", lines))
+    assert r.columns["time"] == seconds
+    np.testing.assert_allclose(r.t - r.t[0], t - t[0], atol=1e-6)
+    covers(fit_record(r))

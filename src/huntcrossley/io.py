@@ -58,6 +58,7 @@ from huntcrossley.csvtext import (
     text_lines,
 )
 from huntcrossley.rate import RateEstimate, derive_rate, estimate_rate
+from huntcrossley.timestamps import check_time, nanoseconds_of
 
 __all__ = ["DELIMITERS", "FORCE_UNITS", "Length", "MAX_FILE_BYTES", "MAX_LINE_CHARS", "MAX_ROWS",
            "RATE_NAMES", "Record", "TIME_UNITS", "UNITS", "concatenate", "derive_rate", "is_bag", "load",
@@ -67,8 +68,6 @@ __all__ = ["DELIMITERS", "FORCE_UNITS", "Length", "MAX_FILE_BYTES", "MAX_LINE_CH
 MAX_FILE_BYTES = 1 << 30
 #: the most data rows read (about 33 minutes at 1 kHz)
 MAX_ROWS = 2_000_000
-#: the longest time span read, s (32 years: a longer one is a time column not in seconds)
-MAX_SPAN = 1e9
 #: how each kind of bag file begins: others are refused first (the bag reader read zeros whole)
 BAG_MAGIC = {".bag": b"#ROSBAG V2.0\n", ".db3": b"SQLite format 3\x00", ".mcap": b"\x89MCAP0\r\n"}
 #: the largest ``metadata.yaml`` of a ROS 2 bag folder read (it lists the storage files)
@@ -183,7 +182,7 @@ class Record:
         if self.position_unit not in UNITS:
             raise InputError(f"record position unit must be one of {', '.join(UNITS)}, "
                              f"got {self.position_unit!r}")
-        _check_time(self.t, "record")
+        check_time(self.t, "record")
 
     def _not_finite(self, name, k):
         """The error for series ``name`` not finite at sample ``k``: a record read from a file (a
@@ -216,23 +215,6 @@ def _regular_file(path, what="file"):
         raise InputError(f"{path} is {info.st_size / 2**20:,.0f} MiB; files of at most "
                          f"{MAX_FILE_BYTES >> 20:,} MiB are read")
     return path
-
-
-def _check_time(t, path):
-    step = np.diff(t)
-    if np.any(step < 0):
-        i = int(np.argmax(step < 0)) + 1
-        raise InputError(f"{path}: time goes backwards at sample {i} ({t[i - 1]:g} s then {t[i]:g} s)")
-    if np.any(step == 0):
-        i = int(np.argmax(step == 0)) + 1
-        raise InputError(f"{path}: time stamp repeats at sample {i} ({t[i]:g} s)"
-                         + (" (time stamps this large cannot resolve the steps between samples)"
-                            if abs(t[i]) > 1e15 else ""))
-    with np.errstate(over="ignore"):
-        span = float(t[-1] - t[0])
-    if not span <= MAX_SPAN:
-        raise InputError(f"{path}: the time stamps span {span:.3g} s, more than {MAX_SPAN:g} s (32 years): "
-                         "give time in seconds (--time-unit ns reads nanoseconds since the epoch, ROS's)")
 
 
 def _with_rate(t, d, rate=None):
@@ -313,15 +295,17 @@ def read_csv(path, *, time_col=None, position_col=None, force_col=None, rate_col
         roles = pick_columns(header, {"time": time_col, "position": position_col, "force": force_col,
                                       "rate": rate_col})
         it, ip, ifo, ir = (roles.get(role) for role in ("time", "position", "force", "rate"))
-        cols = [c for c in (it, ip, ifo, ir) if c is not None]
+        ins = nanoseconds_of(header, it)  # a ROS stamp's nanoseconds, beside its whole seconds
+        cols = [c for c in (it, ip, ifo, ir, ins) if c is not None]
         data = _read_rows(path, reader, header, cols, first, decimal_comma=delimiter != ",")
     if dmc is not None:  # volts to the channels' units, and the sample number to seconds
         data, header = dmc_scaled(path, dmc, data, [header[c].strip() for c in cols])
         it, ip, ifo = 0, 1, 2
     unit = position_unit_of(header[ip], position_unit)
     scale = UNITS[unit]
-    t = data[0] * column_scale(header[it], TIME_UNITS, "time", time_unit)
-    _check_time(t, path)
+    t = (data[0] + 1e-9 * data[-1] if ins is not None else data[0]) * column_scale(header[it], TIME_UNITS,
+                                                                                  "time", time_unit)
+    check_time(t, path)
     d = data[1] * scale - metres(contact_offset, unit, "contact offset")
     force = data[2] * column_scale(header[ifo], FORCE_UNITS, "force", force_unit)
     unnamed = tuple(role for role, c, units, given in (("time", it, TIME_UNITS, time_unit),
@@ -441,7 +425,7 @@ def read_bag(path, *, force_topic, position_topic, axis="z", position_unit="m", 
     for name, tt in ((force_topic, tf), (position_topic, tp)):
         if len(tt) == 0:
             raise InputError(f"{path}: topic {name!r} has no messages")
-        _check_time(tt, path)
+        check_time(tt, path)
     # on the slower stream's stamps, the faster interpolated there: a position interpolated between
     # slower samples is piecewise linear, its rate a staircase, and it biased K, B and n
     if min(len(tp), len(tf)) > 1 and float(np.median(np.diff(tp))) > 1.5 * float(np.median(np.diff(tf))):
@@ -456,7 +440,7 @@ def read_bag(path, *, force_topic, position_topic, axis="z", position_unit="m", 
         raise InputError(f"{path}: the force and position topics overlap in fewer than 5 samples")
     d = pos - metres(contact_offset, position_unit, "contact offset")
     t = t - t[0]
-    _check_time(t, path)
+    check_time(t, path)
     dd, _, estimate = _with_rate(t, d)
     return Record(t=t, d=d, dd=dd, force=sign * f, source=str(path),
                   columns={"force": force_topic, "position": position_topic}, rate_derived=True,
