@@ -170,3 +170,14 @@ def test_a_ros_stamp_in_whole_seconds_and_nanoseconds_is_one_time(tmp_path, seco
     assert r.columns["time"] == seconds
     np.testing.assert_allclose(r.t - r.t[0], t - t[0], atol=1e-6)
     covers(fit_record(r))
+
+
+def test_a_merged_log_with_empty_cells_is_refused_saying_why(tmp_path):
+    t, depth, force = record()
+    lines = ["__time,/ft/wrench/force/z,/tool/pose/position/z"]
+    for i, (a, f, d) in enumerate(zip(t, force, depth, strict=True)):  # the pose at half the rate
+        lines.append(f"{float(a)!r},{float(f)!r}," + (repr(float(d)) if i % 2 == 0 else ""))
+    with pytest.raises(InputError, match=r"line 3, column '/tool/pose/position/z': empty \(a log merged "
+                                         r"from streams sampled apart"):
+        read_csv(write(tmp_path / "merged.csv", lines), position_col="/tool/pose/position/z",
+                 force_col="/ft/wrench/force/z")

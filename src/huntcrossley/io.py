@@ -338,8 +338,9 @@ def _read_rows(path, reader, header, cols, first, decimal_comma=False):
                 if not_utf8(cell):
                     raise InputError(f"{path}: line {line} is not UTF-8 text; save the file as "
                                      "UTF-8") from None
-                raise InputError(f"{path}: line {line}, column {names[j]!r}: not a number: "
-                                 f"{cell[:40]!r}") from None
+                raise InputError(f"{path}: line {line}, column {names[j]!r}: " + (
+                    f"not a number: {cell[:40]!r}" if cell else "empty (a log merged from streams "
+                    "sampled apart leaves cells empty: resample them onto one time base)")) from None
             if not math.isfinite(v):
                 raise InputError(f"{path}: line {line}, column {names[j]!r}: {cell or 'empty'}")
             out[j].append(v)
