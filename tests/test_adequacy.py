@@ -305,3 +305,30 @@ def test_a_positive_force_offset_is_told_from_force_before_the_surface():
     res = fit_record(Record(t, depth, rate, early + rng.normal(0, sigma, t.size)))
     assert "force offset" not in [a["effect"] for a in res.adequacy]
     assert [w for w in res.warnings if "--contact-offset" in w], res.warnings
+
+
+def test_a_small_force_offset_is_named_and_force_before_the_surface_is_not_one():
+    """The paper's material pressed 0-40 mm at 1 Hz from 2 mm of free air, 0.01 N of noise: an
+    offset of 0.02 N, under 2 % of the RMS force, still biases K beyond its interval (K about 273
+    or 333 where the law's is 300) and is named, at its value; depths counted from 3 mm below the
+    surface, the force rising toward it out of contact, are not taken for an offset."""
+    import re
+
+    from huntcrossley.io import Record
+
+    t = np.arange(0, 3.0, 1e-3)
+    depth = 0.02 * (1 - np.cos(2 * np.pi * t)) - 0.002
+    rate = 0.02 * 2 * np.pi * np.sin(2 * np.pi * t)
+    law = np.where(depth > 0, np.abs(depth) ** 1.5 * (300.0 + 122.0 * rate), 0.0).clip(0.0)
+    noise = np.random.default_rng(0).normal(0, 0.01, t.size)
+    for offset in (0.02, -0.02):
+        res = fit_record(Record(t, depth, rate, law + noise + offset))
+        found = {a["effect"]: a for a in res.adequacy}
+        assert "force offset" in found, list(found)
+        read = float(re.search(r"the force reads ([-\d.e+]+) N", found["force offset"]["evidence"]).group(1))
+        assert read == pytest.approx(offset, abs=0.003)
+        assert "zeroed, the law's" in found["force offset"]["evidence"]
+    shallow = depth + 0.003  # the surface 3 mm before the depths' 0
+    early = np.where(shallow > 0, np.abs(shallow) ** 1.5 * (300.0 + 122.0 * rate), 0.0).clip(0.0)
+    res = fit_record(Record(t, depth, rate, early + noise))
+    assert "force offset" not in [a["effect"] for a in res.adequacy]

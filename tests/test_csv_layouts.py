@@ -181,3 +181,40 @@ def test_a_merged_log_with_empty_cells_is_refused_saying_why(tmp_path):
                                          r"from streams sampled apart"):
         read_csv(write(tmp_path / "merged.csv", lines), position_col="/tool/pose/position/z",
                  force_col="/ft/wrench/force/z")
+
+
+def test_a_ramp_and_hold_from_the_surface_is_not_taken_for_a_preload():
+    """A 0.5 s ramp from the surface to 4 mm, then a 29.5 s hold: most samples hold, yet the
+    shallowest by depth carry nothing; a sine about a 2 mm preload carries a fifth of its peak there."""
+    from huntcrossley.fit_contact import PRELOADED, preload
+
+    t = np.arange(0, 30.0, 1e-3)
+    held = np.where(t < 0.5, 0.004 * t / 0.5, 0.004)
+    assert preload(held, 300.0 * held**1.5) < 0.01
+    sine = 0.002 + 0.001 * np.sin(2 * np.pi * 5 * t[:2000])
+    share = preload(sine, 2000.0 * sine**1.5)
+    assert share == pytest.approx((1 / 3) ** 1.5, rel=0.1) and share > PRELOADED
+
+
+def test_the_reviewed_corners_of_the_layouts(tmp_path):
+    t, depth, force = record()
+    data = rows(t, depth * 1e3, force)
+    # a units row of fewer cells, and one spelling a unit its header names otherwise (sec for s)
+    r = read_csv(write(tmp_path / "fewer.csv", ["Time,Position,Force", "s,mm", *data]))
+    assert r.columns["position"] == "Position (mm)" and r.columns["force"] == "Force"
+    r = read_csv(write(tmp_path / "sec.csv", ["Time (s),Position,Force (N)", "sec,mm,N", *data]))
+    np.testing.assert_allclose(r.t, t, rtol=1e-12, atol=1e-15)
+    # spaces with a decimal comma; savetxt's header lines holding commas above space-separated data
+    spaced = [" ".join(f"{v:.12g}".replace(".", ",") for v in row)
+              for row in zip(t, depth, force, strict=True)]
+    r = read_csv(write(tmp_path / "comma.txt", ["t depth force", *spaced]))
+    np.testing.assert_allclose(r.d, depth, rtol=1e-10, atol=1e-15)
+    r = read_csv(write(tmp_path / "notes.txt", ["# gel, 1 Hz", "# rig A, probe 5 mm", "# t depth force",
+                                                *rows(t, depth, force, sep=" ")]))
+    assert r.columns == {"time": "t", "position": "depth", "force": "force"}
+    # a set-point beside a measurement, found by the same name: the user says which
+    path = write(tmp_path / "cmd.csv", ["time,field.desired.force.z,field.actual.force.z,depth",
+                                        *rows(t, force * 0 + 1.0, force, depth)])
+    with pytest.raises(InputError, match="could each be the force: give --force-col"):
+        read_csv(path)
+    assert read_csv(path, force_col="field.actual.force.z").columns["force"] == "field.actual.force.z"

@@ -126,6 +126,10 @@ def test_naive_explicit_step_diverges_at_1khz_with_the_papers_gains():
     assert f"t = {caught.value.time:.4g} s, step {len(run.t) + 1} of 2000" in str(caught.value)
     assert np.all(np.isfinite(run.x)) and np.all(np.isfinite(run.theta_hat))
     assert len(run.u) == len(run.force_hat) == len(run.t)
+    import pickle
+
+    again = pickle.loads(pickle.dumps(caught.value))  # as a sweep's worker would hand it back
+    assert str(again) == str(caught.value) and len(again.run.t) == len(run.t)
 
 
 def test_a_basis_scaled_far_below_the_rates_diverges_saying_so():

@@ -4,14 +4,17 @@ offset below zero resembles."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
-from scipy.stats import binom, median_abs_deviation
+from scipy.stats import binom, median_abs_deviation, spearmanr
 
 from huntcrossley.adequacy_events import ALPHA, EFFECT, MIN_BAND
 from huntcrossley.adequacy_events import finding as _finding
 from huntcrossley.adequacy_events import p_text as _p
 
-__all__ = ["FLAT_OFFSET", "TENSILE_ASYMMETRY", "TENSILE_SIGMAS", "adhesion", "force_offset", "spread"]
+__all__ = ["FLAT_OFFSET", "FLAT_TREND", "TENSILE_ASYMMETRY", "TENSILE_SIGMAS", "adhesion", "force_offset",
+           "spread"]
 
 #: how far below zero, in robust standard deviations of the residuals, a sample in contact must
 #: pull to count as tensile (a Gaussian error reaches it in about 3 samples in 10 million)
@@ -23,6 +26,8 @@ TENSILE_ASYMMETRY = 4.0
 #: a positive force out of contact is an offset, not force before the surface, when the half of
 #: those samples farthest from the surface reads at least this fraction of the nearer half
 FLAT_OFFSET = 0.5
+#: ... and when the force out of contact does not follow the depth: a rank correlation under this
+FLAT_TREND = 0.3
 
 
 def spread(r):
@@ -32,33 +37,43 @@ def spread(r):
     return float(median_abs_deviation(r, scale="normal"))
 
 
+def _median_error(x):
+    """The standard error of the median of ``x``: ``1.2533`` robust deviations (:func:`spread`)
+    over the root of its count, deflated by its lag-1 autocorrelation ``rho`` to ``N (1 - rho) /
+    (1 + rho)`` independent samples (a filtered load cell's noise, correlated, is no offset)."""
+    c = x - np.median(x)
+    den = float(c @ c)
+    rho = min(max(float(c[1:] @ c[:-1]) / den, 0.0), 0.999) if den > 0 and len(x) > 2 else 0.0
+    return 1.2533 * spread(x) / math.sqrt(max(len(x) * (1.0 - rho) / (1.0 + rho), 1.0))
+
+
 def force_offset(free_force, free_depth, rms, unit_scale=1.0, unit="m", subtracted=0.0, moves=None):
     """A force offset, the load cell's zero off: the force out of contact (``free_force``, N, at
-    depths ``free_depth`` <= 0; None where the record has too few such samples) away from zero by
-    :data:`EFFECT` of the RMS force in contact ``rms`` and by three robust deviations of its own
-    spread, or, smaller than the first, by the second where zeroing it moves the law beyond its
-    intervals (``moves(offset)``: the text saying how, or None). One below zero is an offset
-    whatever its course; one above it only where it is flat
-    (the half of the samples farthest from the surface reads at least :data:`FLAT_OFFSET` of the
-    nearer half), since force rising toward the surface from nothing is force before the
-    surface, a contact shallower than the depths' 0. ``unit_scale`` and ``unit``: the data's
-    position unit, for the evidence; ``subtracted``: the force offset already subtracted (N), which
-    the suggestion adds to."""
-    if free_force is None:
+    depths ``free_depth`` <= 0; None where the record has too few such samples) whose median is
+    away from zero by three of its standard errors (:func:`_median_error`) and by :data:`EFFECT`
+    of the RMS force in contact ``rms``, or, smaller, by enough that zeroing it moves the law
+    beyond half its intervals (``moves(offset)``: the text saying how, or None). One below zero is
+    an offset whatever its course; one above it only where it is flat: the half of the samples
+    farthest from the surface reads at least :data:`FLAT_OFFSET` of the nearer half, and the force
+    does not follow the depth (Spearman's rank correlation under :data:`FLAT_TREND`), since force
+    rising toward the surface is force before the surface, a contact shallower than the depths'
+    0. ``unit_scale`` and ``unit``: the data's position unit, for the evidence; ``subtracted``:
+    the force offset already subtracted (N), which the suggestion adds to."""
+    if free_force is None or len(free_force) < 3:
         return None
     median = float(np.median(free_force))
-    if not abs(median) > 3.0 * spread(free_force):
-        return None
-    moved = None
-    if not abs(median) > EFFECT * rms and (moves is None or (moved := moves(median)) is None):
+    if not abs(median) > 3.0 * _median_error(free_force):
         return None
     if median > 0:
         if free_depth is None or len(free_depth) < 2 * MIN_BAND:
             return None
         order = np.argsort(free_depth)
         far, near = (float(np.median(free_force[half])) for half in np.array_split(order, 2))
-        if not far >= FLAT_OFFSET * near:
+        if not (far >= FLAT_OFFSET * near and spearmanr(free_depth, free_force).statistic < FLAT_TREND):
             return None
+    moved = None
+    if not abs(median) > EFFECT * rms and (moves is None or (moved := moves(median)) is None):
+        return None
     reading = subtracted + median
     course = (f", as much far from the surface as near it, over {np.ptp(free_depth) / unit_scale:.3g} "
               f"{unit} of depths" if median > 0 else "")

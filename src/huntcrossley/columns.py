@@ -14,6 +14,7 @@ from __future__ import annotations
 import re
 
 from huntcrossley._validate import InputError
+from huntcrossley.timestamps import nanoseconds_of
 
 __all__ = ["FORCE_NAMES", "FORCE_UNITS", "IMPLIED_UNITS", "POSITION_NAMES", "RATE_NAMES", "TIME_NAMES",
            "TIME_UNITS", "SI_UNIT", "UNITS", "column_scale", "column_unit", "pick_columns",
@@ -184,6 +185,20 @@ def _by_name(header, candidates, taken):
     return None
 
 
+def _rivals(header, candidates, i, taken):
+    """The columns besides ``i`` (found by a name beginning with one of ``candidates``, or by a
+    dotted name's tail) that begin with the same candidate and are no other role's by name
+    (``field.desired.force.z`` beside ``field.actual.force.z``: a set-point beside a measurement);
+    none where ``i`` is named exactly."""
+    names = _names_of(header[i])
+    if any(c in names for c in candidates):
+        return []
+    cand = next(c for c in candidates if len(c) > 2 and any(n.startswith(c) for n in names))
+    others = {c for role, cs in ROLES for c in cs if cand not in cs}
+    return [j for j, name in enumerate(header) if j != i and j not in taken
+            and any(n.startswith(cand) for n in _names_of(name)) and not others & set(_names_of(name))]
+
+
 def _axis_siblings(header, i):
     """The columns named as column ``i`` is but for a last axis letter (``force_x``, ``force_y``,
     ``force_z``; ``Force X (N)``; ``pose.position.z``), ``i`` among them; just ``[i]`` where its name
@@ -225,6 +240,11 @@ def pick_columns(header, named):
             continue
         i = _by_name(header, candidates, set(roles.values()))
         if i is not None:
+            rivals = [j for j in _rivals(header, candidates, i, set(roles.values()))
+                      if j != nanoseconds_of(header, i)]  # a stamp's seconds and nanoseconds are one
+            if rivals and role != "rate" and len(_axis_siblings(header, i)) == 1:
+                raise InputError(f"columns {', '.join(repr(header[j].strip()) for j in [i, *rivals])} could "
+                                 f"each be the {role}: give --{role}-col")
             roles[role] = i
         elif role != "rate":  # without a rate column, the rate is derived from the depth
             held = _by_name(header, candidates, ())

@@ -101,13 +101,19 @@ def _units_row(row):
     return units if known else None
 
 
+def _same_unit(a, b):
+    """Whether two units (lower case) are one: the same, or of one kind and factor (``s``, ``sec``)."""
+    return a == b or any(a in table and b in table and table[a] == table[b]
+                         for table in (UNITS, TIME_UNITS, FORCE_UNITS))
+
+
 def _with_units(header, units):
     """The header's names with the units row's units bracketed after them (a name naming a unit
     of its own keeps it, and the row's must agree)."""
     named = []
     for name, unit in zip(header, units, strict=False):
         own = unit_of(name, _KNOWN_UNITS)
-        if unit in ("", "-") or (own is not None and own == unit_of(f"x ({unit})", _KNOWN_UNITS)):
+        if unit in ("", "-") or (own is not None and _same_unit(own, unit_of(f"x ({unit})", _KNOWN_UNITS))):
             named.append(name)
         elif own is not None:
             raise InputError(f"column {name.strip()!r} names its unit, and the units row under the "
@@ -119,8 +125,9 @@ def _with_units(header, units):
 
 def _find_header(reader, numeric=False):
     """``(header, (line number, first data row), why)``: the header is the first line of two or
-    more fields, none of them a number, followed by a line with as many fields (:func:`_fits`;
-    ``numeric``: of numbers or empty fields only), or by a units row and then such a line, whose
+    more fields, none of them a number, followed by a line with as many fields (:func:`_fits`)
+    holding a number (``numeric``: of numbers or empty fields only), or by a units row and then
+    such a line, whose
     units are bracketed after the names (:func:`_units_row`); a ``#`` before the first name (a
     comment sign, numpy's ``savetxt`` header) is dropped. Without one, header is None and ``why``
     says what the opening lines held: ``"empty"`` (no line with text), ``"end"`` (the file ended)
@@ -132,11 +139,15 @@ def _find_header(reader, numeric=False):
             return None, None, "empty" if previous is None else "end"
         if not any(c.strip() for c in row):
             continue
-        if previous is not None and _is_header(previous) and _fits(row, previous):
-            if units is None and len(row) == len(previous) and (found := _units_row(row)) is not None:
-                units = found
-                continue
-            if not numeric or all(is_number(c) or not c.strip() for c in row):
+        below_header = previous is not None and _is_header(previous)
+        if below_header and units is None and len(row) <= len(previous) + 1 and (
+                found := _units_row(row)) is not None:
+            units = found
+            continue
+        if below_header and _fits(row, previous):
+            numbers = [is_number(c) or is_number(c.replace(",", ".")) for c in row]
+            empty_or_numbers = all(n or not c.strip() for n, c in zip(numbers, row, strict=True))
+            if empty_or_numbers if numeric else any(numbers):
                 header = list(previous)
                 header[0] = re.sub(r"^\s*#\s*", "", header[0])
                 return (header if units is None else _with_units(header, units)), (reader.line_num,

@@ -85,15 +85,19 @@ def profile_ssr(d, dd, force, d0, limit):
 
 
 def preload(d, force):
-    """The median force of a record's shallowest samples (its shallowest 1 %, at least five) over
-    its peak force: near zero where the record reaches out of contact, above :data:`PRELOADED`
-    where it never leaves it (a sine about a preload: its surface lies shallower than every sample,
-    by as much as the law's extrapolation says, which is no measurement)."""
+    """The median force of a record's shallowest samples (those within 2 % of its depth range of
+    the shallowest, at least five) over its peak force: near zero where the record reaches out of
+    contact, or starts at the surface (a ramp and a hold: by depth, not by count, so that the long
+    hold does not count the ramp's middle as its shallowest), above :data:`PRELOADED` where it
+    never leaves contact (a sine about a preload: its surface lies shallower than every sample, by
+    as much as the law's extrapolation says, which is no measurement)."""
     peak = float(np.max(force))
-    if not peak > 0:
+    if not peak > 0 or len(d) == 0:
         return 0.0
-    k = min(max(len(d) // 100, 5), len(d))
-    shallowest = np.argpartition(d, k - 1)[:k]
+    low = float(np.min(d))
+    shallowest = np.flatnonzero(d <= low + 0.02 * (float(np.max(d)) - low))
+    if shallowest.size < 5:
+        shallowest = np.argpartition(d, min(4, len(d) - 1))[:5]
     return float(np.median(force[shallowest])) / peak
 
 

@@ -46,10 +46,13 @@ so that ``p(n | data) ~ p(n) p(y | n)``. Between nodes ``b``, ``ln|Lambda|``, ``
 are interpolated by cubics (four nodes), which resolves a posterior of n far narrower than the
 grid's step: ``b(n)`` is smooth, nearly quadratic about its minimum, and ``-a ln b(n)`` is then the
 Student-t shape the posterior of n takes (intervals cover at a force noise of 0.01 % of the peak,
-tested at 1 %, measured down to 0.01 %). The estimate the kernel keeps (``theta``, what
-``update`` reports and the teleoperator renders) is ``n*``, the posterior median of n read from
-the same interpolated density (:mod:`~huntcrossley.estimators.posterior_point`: inside n's
-equal-tailed intervals), and the posterior mean of K, B there (clipped at 0
+tested at 1 %, measured down to 0.01 %; far below that, 1e-5 of the peak, the cubic is the
+limit, and with n on a node its intervals can miss it: more ``nodes`` or a narrower ``n_range``
+resolve it). The estimate the kernel keeps (``theta``, what
+``update`` reports and the teleoperator renders) is ``n*``, the posterior median of n over the
+two grid steps each side of its most likely node, read from the same interpolated density
+(:mod:`~huntcrossley.estimators.posterior_point`: inside n's equal-tailed intervals), and the
+posterior mean of K, B there (clipped at 0
 with ``positive``: where the mean lies below 0, the mode of the truncated posterior, on the
 boundary, K given B = 0 or B given K = 0).
 
@@ -145,7 +148,8 @@ def _absorb(s, g, d, dd, force):
 @kernel
 def _estimate(s, g):
     """Every node's posterior (mean of beta', b, log marginal likelihood less its common terms),
-    then theta: the posterior median of n (:func:`~huntcrossley.estimators.posterior_point.median_n`),
+    then theta: the posterior median of n about the most likely node
+    (:func:`~huntcrossley.estimators.posterior_point.median_n`),
     K and B interpolated there."""
     G = int(g.nodes)
     worth = s.totals[1] / s.totals[2] if s.totals[2] > 0.0 else 1.0  # module docstring, "Forgetting"

@@ -371,16 +371,18 @@ SEPARATION_NOISE, SEPARATION_SHARE = 3.0, 0.05
 
 @helper
 def separated(s, predicted, force):
-    """Whether a sample in contact by its depth is out of contact in fact: the estimate's law pulls
-    there (``predicted < 0``: the probe retracts faster than the material recovers, ``B dd < -K``)
+    """Whether a sample in contact by its depth is out of contact in fact: the estimate's law, eq.
+    (1), pulls there (``predicted < 0``: the probe retracts faster than the material recovers,
+    ``B dd < -K``)
     and the force reads within :data:`SEPARATION_NOISE` running RMS errors of zero and within
     :data:`SEPARATION_SHARE` of the running RMS force (at most zero before they are learned). A
     material cannot pull on a probe it has let go: the law's force is zero there
     (:class:`~huntcrossley.model.contact.HuntCrossley`'s clipped force), and fitting the raw,
-    pulling law to it would bias K, B and n. A force clearly above zero where the law pulls is the
-    estimate's error, and is learned from."""
-    return predicted < 0.0 and force <= min(SEPARATION_NOISE * math.sqrt(s.resid_var[0]),
-                                            SEPARATION_SHARE * math.sqrt(s.force_var[0]))
+    pulling law to it would bias K, B and n (a deviation from the paper, listed in
+    ``docs/paper-notes.md``). A force clearly away from zero where the law pulls is the estimate's
+    error, and is learned from (or rejected)."""
+    return predicted < 0.0 and abs(force) <= min(SEPARATION_NOISE * math.sqrt(s.resid_var[0]),
+                                                 SEPARATION_SHARE * math.sqrt(s.force_var[0]))
 
 
 @helper

@@ -1,6 +1,7 @@
-"""The point estimate ``bayes`` keeps as it learns: the posterior median of n, read from the same
-density between the grid's nodes as its intervals are (:mod:`~huntcrossley.estimators.posterior`),
-compiled into its step.
+"""The point estimate ``bayes`` keeps as it learns: the posterior median of n about its most
+likely node (over the two grid steps each side, where nearly all of its mass lies once the data
+have narrowed it), read from the same density between the grid's nodes as its intervals are
+(:mod:`~huntcrossley.estimators.posterior`), compiled into its step.
 
 The nodes' quantities are the state's (``node``: a row per node, columns ``muk, mub, b, L00, L01,
 L11, ln|Lambda|``; ``prior``: column 5 the log prior of n plus half the prior precision's

@@ -24,11 +24,14 @@ class GuapeDiverged(FloatingPointError):
     """A GuAPE simulation whose state stopped being finite; ``run`` holds it up to there and
     ``time`` is when (s)."""
 
-    def __init__(self, run, time, steps):
-        self.run, self.time = run, time
-        super().__init__(f"GuAPE diverged at t = {time:.4g} s, step {len(run.t) + 1} of {steps}: its "
-                         "state would no longer be finite, so the closed loop is unstable with this "
-                         "setup and these gains (the run up to there is this exception's .run)")
+    def __init__(self, run, time, steps, step):
+        self.run, self.time, self.steps, self.step = run, time, steps, step
+        super().__init__(f"GuAPE diverged at t = {time:.4g} s, step {step} of {steps}: its state would "
+                         "no longer be finite, so the closed loop is unstable with this setup and these "
+                         "gains (the run up to there is this exception's .run)")
+
+    def __reduce__(self):  # rebuilt from its fields (a sweep's worker hands it back pickled)
+        return type(self), (self.run, self.time, self.steps, self.step)
 
 
 @dataclass(frozen=True)
@@ -141,11 +144,11 @@ def simulate_guape(setup: GuapeSetup = GUAPE, *, environment=None, gains=None, i
         try:
             u = ctrl.step(x, r[k], monitor=monitor)
         except FloatingPointError:
-            raise GuapeDiverged(run_until(k), float(t[k]), steps) from None
+            raise GuapeDiverged(run_until(k), float(t[k]), steps, k + 1) from None
         hist["u"][k], hist["y_r"][k], hist["lambda_min"][k], hist["force_hat"][k] = (
             u, ctrl.out[3], ctrl.out[4], ctrl.out[5])
         hist["force"][k] = f
         euler_step(x, device.a1, device.a2, device.b, u, f, setup.dt)
         if not np.all(np.isfinite(x)):  # the device itself, driven beyond what floats hold
-            raise GuapeDiverged(run_until(k + 1), float(t[k]), steps)
+            raise GuapeDiverged(run_until(k + 1), float(t[k]), steps, k + 1)
     return run_until(steps)
