@@ -315,3 +315,22 @@ def test_where_the_law_would_pull_the_surface_has_left_the_probe(name):
         for key, true in (("K", K), ("B", B), ("n", n)):
             assert interval[key] is not None and interval[key][0] <= true <= interval[key][1], (seed, key,
                                                                                                  interval)
+
+
+@pytest.mark.parametrize("name", ["lm", "gradient_descent", "ekf", "ukf", "bayes", "haddadi"])
+def test_a_damping_below_zero_beyond_its_interval_is_no_converged_estimate(name):
+    """A force lagging the depth (a sensor's filter, a bus delay) reads as negative damping: here the
+    record's own B is -60 N s/m^2.5 (K = 300, n = 1.5, 0-40 mm at 1 Hz, 0.01 N of noise). Every
+    method that identifies B below zero says so, "diverged" as for a negative K; those that hold B
+    positive (the filters' ln B, bayes's truncation) cannot fit it, and do not say "converged"."""
+    t = np.arange(0, 20.0, 1e-3)
+    d = 0.02 * (1 - np.cos(2 * np.pi * t)) + 1e-4
+    dd = 0.02 * 2 * np.pi * np.sin(2 * np.pi * t)
+    force = d**1.5 * (300.0 - 60.0 * dd) + np.random.default_rng(0).normal(0, 0.01, t.size)
+    est = make(name)
+    est.run(d, dd, force)
+    assert est.health != "converged", est.health_reason
+    if name in ("lm", "gradient_descent", "haddadi"):  # B free in sign
+        interval = est.interval(0.999)["B"]
+        assert interval is not None and interval[1] < 0, (est.health, est.health_reason)
+        assert est.health == "diverged" and "below zero beyond its 99.9 % interval" in est.health_reason

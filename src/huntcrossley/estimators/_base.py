@@ -501,6 +501,13 @@ class Estimator(Uncertain):
             return "diverged", (f"the estimate's K = {params[0]:.4g} is below zero: no passive contact "
                                 "has a negative stiffness (the force's sign, or the law, is wrong for "
                                 "these data)")
+        # (at 99.9 %: a B of 0, an elastic material's, is not called negative one time in 40)
+        damping = self.interval(0.999).get("B") if model[0] == MODEL_HC and self.identifies else None
+        if damping is not None and damping[1] < 0.0:
+            return "diverged", (f"the estimate's B = {params[1]:.4g} is below zero beyond its 99.9 % "
+                                f"interval ({damping[0]:.4g} to {damping[1]:.4g}): no passive contact "
+                                "dissipates negatively (a force lagging the depth, or a rate lagging the "
+                                "force, reads as negative damping; or the law is wrong for these data)")
         if not math.isfinite(v.drift[0]):
             return "converging", f"fewer than {2 * CHECKPOINT} samples used so far"
         if wide:
