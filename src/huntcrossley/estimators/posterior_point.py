@@ -23,7 +23,7 @@ from huntcrossley.estimators.posterior_kernels import even_weights
 __all__ = ["FINE_POINTS", "ZOOMS", "between_nodes", "density_at", "median_n"]
 
 #: points of the fine grid the median is read from, and how often it zooms in on the density's mass
-FINE_POINTS, ZOOMS = 65, 3
+FINE_POINTS, ZOOMS = 33, 3
 #: a point counts towards the mass where its density exceeds 1e-14 of the peak
 _LOG_KEPT = math.log(1e-14)
 

@@ -6,6 +6,7 @@ control period, so that the swapping filter's identity holds to round-off (see `
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -149,6 +150,6 @@ def simulate_guape(setup: GuapeSetup = GUAPE, *, environment=None, gains=None, i
             u, ctrl.out[3], ctrl.out[4], ctrl.out[5])
         hist["force"][k] = f
         euler_step(x, device.a1, device.a2, device.b, u, f, setup.dt)
-        if not np.all(np.isfinite(x)):  # the device itself, driven beyond what floats hold
+        if not (math.isfinite(x[0]) and math.isfinite(x[1])):  # the device, beyond what floats hold
             raise GuapeDiverged(run_until(k + 1), float(t[k]), steps, k + 1)
     return run_until(steps)
