@@ -232,8 +232,8 @@ def contact_hints(record_data, contact_data, limit, unit, inverted, contact_offs
     :mod:`huntcrossley.fit`): ``record_data`` the whole record's depths, rates and forces,
     ``contact_data`` the used samples' depths and forces, ``contact`` the contact point found (with
     ``found_first``) or None, ``odd`` ``(whether n looks like a forgotten offset, n)``. Where the
-    force out of contact reads an offset (the adequacy check's "force offset"), the depths are not
-    blamed for it."""
+    force out of contact reads a positive offset (the adequacy check's "force offset"), the depths
+    are not blamed for it."""
     d_all, dd_all, f_all = record_data
     d, force = contact_data
     odd_n, n_fit = odd
@@ -243,7 +243,9 @@ def contact_hints(record_data, contact_data, limit, unit, inverted, contact_offs
     offset = zero_offset(f_all[free] if np.count_nonzero(free) >= MIN_BAND else None, d_all[free],
                          math.sqrt(float(np.mean(force**2))))
     early = early_force(d_all, f_all, limit)
-    hinted = offset is not None
+    # a flat force above zero out of contact is the load cell's, not force before the surface; one
+    # below zero says nothing of where the surface is
+    hinted = offset is not None and float(np.median(f_all[free])) > 0
     toe = float(np.mean(force < 0.01 * float(np.max(force))))  # samples in contact carrying ~no force
     if not found_first and not hinted:  # a given offset is checked against the one the data hold
         found = contact_point(d_all, dd_all, f_all, limit)
