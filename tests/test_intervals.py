@@ -849,3 +849,21 @@ def test_parameters_sharing_a_reason_are_named_once_with_it():
     assert est.health == "unexcited"
     assert est.health_reason.count("not identified") == 1
     assert est.health_reason.startswith("K, B, n not identified: ")
+
+
+def test_an_estimate_without_a_covariance_is_not_called_no_estimate():
+    """Haddadi on a force read by a coarse ADC (steps of 5 % of the peak) starts again near the end
+    of a 20 s record (the paper's material, 0-40 mm at 1 kHz): it holds an estimate, but no
+    covariance to judge it by yet; the reason says so, not "no estimate yet"."""
+    rng = np.random.default_rng(0)
+    t = np.arange(20000) * 1e-3
+    d = 0.02 + 0.02 * np.sin(2 * np.pi * t)
+    dd = 0.02 * 2 * np.pi * np.cos(2 * np.pi * t)
+    force = np.maximum(d, 0) ** 1.5 * (300.0 + 122.0 * dd)
+    nd, nv, nf = rng.normal(0, 1e-5, t.size), rng.normal(0, 1e-3, t.size), rng.normal(0, 0.01, t.size)
+    step = 0.05 * force.max()
+    est = make("haddadi")
+    est.run(d + nd, dd + nv, np.round((force + nf) / step) * step)
+    assert est.has_estimate and est.interval()["K"] is None
+    assert est.identification["K"].startswith("its estimate has no covariance to judge it by")
+    assert est.health != "converged"

@@ -287,6 +287,9 @@ class Uncertain:
             return NO_HC
         if not self.identifies:
             return "this method keeps no covariance of K, B, n"
+        if self.has_estimate:  # a number, but nothing to judge it by: never to be read as one
+            return ("its estimate has no covariance to judge it by (it has just started again, or "
+                    "the covariance is singular): K, B and n are undetermined")
         return "no estimate yet"
 
     def _information(self):
