@@ -172,12 +172,10 @@ def _estimate(s, g):
         if L > best_L:
             best_L = L
             best = j
-    n = g.n_lo + best * g.n_step
-    muk, mub = s.node[best, 0], s.node[best, 1]
-    if G >= 3:  # the posterior median of n, and K and B interpolated there
-        n = median_n(s.node, s.prior, g.n_lo, g.n_step, G, a, b0, best, s.fine)
-        muk = between_nodes(s.node, 0, g.n_lo, g.n_step, G, n)
-        mub = between_nodes(s.node, 1, g.n_lo, g.n_step, G, n)
+    # the posterior median of n (a grid has three nodes or more), and K and B interpolated there
+    n = median_n(s.node, s.prior, g.n_lo, g.n_step, G, a, b0, best, s.fine)
+    muk = between_nodes(s.node, 0, g.n_lo, g.n_step, G, n)
+    mub = between_nodes(s.node, 1, g.n_lo, g.n_step, G, n)
     scale = s.scales[2] * math.exp(-n * s.scales[0])
     ubar = s.scales[4]
     if g.positive > 0.0:  # the mode of the truncated posterior: on the boundary, the conditional

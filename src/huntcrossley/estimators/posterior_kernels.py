@@ -21,7 +21,8 @@ from huntcrossley._compile import helper, loop
 from huntcrossley.estimators.student_t import t_cdf_at
 
 __all__ = ["CELL_NODES", "CELL_ROWS", "DENSITY_NODES", "MARGINALS", "NODE_ROWS", "cells", "exact_quantiles",
-           "fine_grid", "interpolate", "log_density", "marginal", "node_posterior", "nodes"]
+           "even_weights", "fine_grid", "interpolate", "log_density", "log_density_of", "marginal",
+           "node_posterior", "nodes"]
 
 _LOG_KEPT = math.log(1e-14) - 1e-6  # below it exp() is below 1e-14 whatever its rounding
 _NEAR_ZERO_MERGE = 0.1  # the merging spans, where a truncation at 0 counts (exact_quantiles)
@@ -167,13 +168,20 @@ DENSITY_NODES = ("lp", "l0", "logdet", "bn")
 
 
 @helper
+def log_density_of(prior, logdet, bn, a, b0):
+    """The posterior log density of n, unnormalised, from its parts at one n: the log prior with
+    half the prior precision's log-determinant (``lp + l0``), less half the posterior's
+    log-determinant, less ``a ln max(bn, b0)``."""
+    return prior - 0.5 * logdet - a * math.log(max(bn, b0))
+
+
+@helper
 def _log_density_at(rows, grid, step, a, b0, m):
-    """The posterior log density of n at ``m``, unnormalised: ``lp + l0 - logdet / 2 - a ln
-    max(bn, b0)`` of the rows :data:`DENSITY_NODES` between the nodes."""
+    """The posterior log density of n at ``m`` (:func:`log_density_of`) of the rows
+    :data:`DENSITY_NODES` between the nodes."""
     k, w0, w1, w2, w3 = _node_weights(grid, step, m)
-    bn = max(_between(rows, 3, k, w0, w1, w2, w3), b0)
-    return (_between(rows, 0, k, w0, w1, w2, w3) + _between(rows, 1, k, w0, w1, w2, w3)
-            - 0.5 * _between(rows, 2, k, w0, w1, w2, w3) - a * math.log(bn))
+    return log_density_of(_between(rows, 0, k, w0, w1, w2, w3) + _between(rows, 1, k, w0, w1, w2, w3),
+                          _between(rows, 2, k, w0, w1, w2, w3), _between(rows, 3, k, w0, w1, w2, w3), a, b0)
 
 
 @loop

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 
 from huntcrossley._compile import helper
-from huntcrossley.estimators.posterior_kernels import even_weights
+from huntcrossley.estimators.posterior_kernels import even_weights, log_density_of
 
 __all__ = ["FINE_POINTS", "ZOOMS", "between_nodes", "density_at", "median_n"]
 
@@ -38,15 +38,11 @@ def between_nodes(node, column, lo, step, G, m):
 
 @helper
 def density_at(node, prior, lo, step, G, a, b0, m):
-    """The log posterior density of n at ``m`` less a constant: the log prior (with half the prior
-    precision's log-determinant) less half the posterior's log-determinant less ``a ln max(b,
-    b0)``, each interpolated between the nodes."""
-    k, w0, w1, w2, w3 = even_weights(lo, step, G, m)
-    log_prior = w0 * prior[k - 1, 5] + w1 * prior[k, 5] + w2 * prior[k + 1, 5]
-    if G >= 4:
-        log_prior += w3 * prior[k + 2, 5]
-    b = max(between_nodes(node, 2, lo, step, G, m), b0)
-    return log_prior - 0.5 * between_nodes(node, 6, lo, step, G, m) - a * math.log(b)
+    """The log posterior density of n at ``m`` less a constant
+    (:func:`~huntcrossley.estimators.posterior_kernels.log_density_of`), each part interpolated
+    between the nodes."""
+    return log_density_of(between_nodes(prior, 5, lo, step, G, m), between_nodes(node, 6, lo, step, G, m),
+                          between_nodes(node, 2, lo, step, G, m), a, b0)
 
 
 @helper
