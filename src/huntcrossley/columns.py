@@ -18,7 +18,7 @@ from huntcrossley.timestamps import nanoseconds_of
 
 __all__ = ["FORCE_NAMES", "FORCE_UNITS", "IMPLIED_UNITS", "POSITION_NAMES", "RATE_NAMES", "TIME_NAMES",
            "TIME_UNITS", "SI_UNIT", "UNITS", "column_scale", "column_unit", "pick_columns",
-           "position_unit_of", "rate_scale", "unit_of", "written"]
+           "folded", "position_unit_of", "rate_scale", "unit_of", "written"]
 
 #: length units a header, ``position_unit`` or a length's suffix may name, in metres
 UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "nm": 1e-9}
@@ -46,7 +46,8 @@ RATE_NAMES = ("depth rate", "penetration rate", "rate", "velocity", "speed")
 _SUFFIXES = {*UNITS, *TIME_UNITS, *FORCE_UNITS}
 
 
-def _folded(text):
+def folded(text):
+    """``text`` lower case, ``µ`` and ``μ`` as ``u``: a unit as this compares it."""
     return text.lower().replace("µ", "u").replace("μ", "u")
 
 
@@ -60,8 +61,8 @@ def unit_of(name, known=()):
     m = re.search(r"[\(\[]\s*([^\(\)\[\]]*?)\s*[\)\]]", name)
     if m and not re.fullmatch(r"[\d\s.]*", m.group(1)):
         words = m.group(1).split(",")[0].split()
-        return _folded(words[0]) if len(words) == 1 else None
-    words = [_folded(w) for w in re.split(r"[\s_\-]+", name.strip()) if w]
+        return folded(words[0]) if len(words) == 1 else None
+    words = [folded(w) for w in re.split(r"[\s_\-]+", name.strip()) if w]
     if len(words) > 1 and (words[-1] in known or words[-1] in FOREIGN_SUFFIXES or "/" in words[-1]):
         return words[-1]
     if len(words) > 2 and words[-2] in UNITS and words[-1] in TIME_UNITS:
@@ -102,7 +103,7 @@ def column_unit(name, units, what, given=None):
             raise InputError(f"column {name.strip()!r}: unknown {kind} unit {header!r}; this reads "
                              f"{written(units)}: give {option} with the unit it is in")
         return header or IMPLIED_UNITS.get(_bare(name), SI_UNIT[what])
-    key = _folded(given) if isinstance(given, str) else None
+    key = folded(given) if isinstance(given, str) else None
     if key not in units or (key == "mn" and _meganewtons(given)):
         raise InputError(f"{what} unit must be one of {written(units)}, got {given!r}")
     if header in units and units[header] != units[key]:
@@ -138,7 +139,7 @@ def rate_scale(name, position_unit):
 def _bare(name):
     """A column name without its unit (bracketed, or a known unit as its last word), lower case,
     with ``_`` and ``-`` read as spaces."""
-    words = _folded(re.sub(r"[_\-\s]+", " ", re.sub(r"[\(\[].*?[\)\]]", "", name))).strip().split()
+    words = folded(re.sub(r"[_\-\s]+", " ", re.sub(r"[\(\[].*?[\)\]]", "", name))).strip().split()
     if len(words) > 2 and words[-2] in UNITS and words[-1] in TIME_UNITS:  # velocity_mm_s
         words = words[:-2]
     elif len(words) > 1 and (words[-1] in _SUFFIXES | FOREIGN_SUFFIXES or "/" in words[-1]):
@@ -180,9 +181,15 @@ def _by_name(header, candidates, taken):
                 return i
     for cand in candidates:
         for i, name in enumerate(header):
-            if i not in taken and len(cand) > 2 and any(n.startswith(cand) for n in _names_of(name)):
+            if i not in taken and _begins(name, cand):
                 return i
     return None
+
+
+def _begins(name, cand):
+    """Whether the column ``name`` (or a dotted one's tail) begins with the candidate ``cand``,
+    of three letters or more."""
+    return len(cand) > 2 and any(n.startswith(cand) for n in _names_of(name))
 
 
 def _rivals(header, candidates, i, taken):
@@ -193,10 +200,10 @@ def _rivals(header, candidates, i, taken):
     names = _names_of(header[i])
     if any(c in names for c in candidates):
         return []
-    cand = next(c for c in candidates if len(c) > 2 and any(n.startswith(c) for n in names))
+    cand = next(c for c in candidates if _begins(header[i], c))
     others = {c for role, cs in ROLES for c in cs if cand not in cs}
-    return [j for j, name in enumerate(header) if j != i and j not in taken
-            and any(n.startswith(cand) for n in _names_of(name)) and not others & set(_names_of(name))]
+    return [j for j, name in enumerate(header) if j != i and j not in taken and _begins(name, cand)
+            and not others & set(_names_of(name))]
 
 
 def _axis_siblings(header, i):

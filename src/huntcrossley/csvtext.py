@@ -9,10 +9,10 @@ import csv
 import re
 
 from huntcrossley._validate import InputError
-from huntcrossley.columns import FORCE_UNITS, FOREIGN_SUFFIXES, TIME_UNITS, UNITS, unit_of
+from huntcrossley.columns import FORCE_UNITS, FOREIGN_SUFFIXES, TIME_UNITS, UNITS, folded, unit_of
 
-__all__ = ["DELIMITERS", "MAX_LINE_CHARS", "MAX_PREAMBLE_LINES", "delimiter_of", "is_number", "text_lines",
-           "not_utf8", "read_header", "reader_of", "refuse_wide_text", "shown"]
+__all__ = ["DELIMITERS", "MAX_LINE_CHARS", "MAX_PREAMBLE_LINES", "delimiter_of", "fits", "is_number",
+           "text_lines", "not_utf8", "read_header", "reader_of", "refuse_wide_text", "shown"]
 
 #: field separators of a CSV export, tried in this order; with ';', tabs or spaces between the
 #: fields the decimal point may be a comma (an export made under a European locale); spaces last
@@ -77,7 +77,7 @@ def _is_header(row):
     return len(row) >= 2 and not any(is_number(c) for c in row)
 
 
-def _fits(row, header):
+def fits(row, header):
     """Whether ``row`` has the header's fields, or one more that is empty (a separator ending each
     data row, as MATLAB's ``fprintf('%f,%f,\\n')`` writes)."""
     return len(row) == len(header) or (len(row) == len(header) + 1 and not row[-1].strip())
@@ -96,7 +96,7 @@ def _units_row(row):
     if not all(found) or any(is_number(cell) for cell in row):
         return None
     units = [(m.group(1) or "").strip() for m in found]
-    known = [u for u in units if u.lower().replace("µ", "u").replace("μ", "u") in _KNOWN_UNITS
+    known = [u for u in units if folded(u) in _KNOWN_UNITS
              or ("/" in u and u.split("/")[0].lower() in UNITS)]
     return units if known else None
 
@@ -125,7 +125,7 @@ def _with_units(header, units):
 
 def _find_header(reader, numeric=False):
     """``(header, (line number, first data row), why)``: the header is the first line of two or
-    more fields, none of them a number, followed by a line with as many fields (:func:`_fits`)
+    more fields, none of them a number, followed by a line with as many fields (:func:`fits`)
     holding a number (``numeric``: of numbers or empty fields only), or by a units row and then
     such a line, whose
     units are bracketed after the names (:func:`_units_row`); a ``#`` before the first name (a
@@ -144,8 +144,8 @@ def _find_header(reader, numeric=False):
                 found := _units_row(row)) is not None:
             units = found
             continue
-        if below_header and _fits(row, previous):
-            numbers = [is_number(c) or is_number(c.replace(",", ".")) for c in row]
+        if below_header and fits(row, previous):
+            numbers = [is_number(c.replace(",", ".")) for c in row]  # a decimal comma too
             empty_or_numbers = all(n or not c.strip() for n, c in zip(numbers, row, strict=True))
             if empty_or_numbers if numeric else any(numbers):
                 header = list(previous)

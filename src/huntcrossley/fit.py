@@ -91,6 +91,7 @@ import numpy as np
 from scipy.special import stdtrit
 
 from huntcrossley._validate import InputError, finite, flag
+from huntcrossley.adequacy_events import MIN_BAND
 from huntcrossley.estimators import ESTIMATORS, make
 from huntcrossley.fit_checks import (
     DEPTH_MIN,
@@ -539,7 +540,9 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
             warnings.append(f"n = {n_fit:.4g} is at the solver's limit ({bound:g}; its range is {N_MIN:g} "
                             f"to {N_MAX:g}): the law does not fit these data")
     odd_n = identifiable["n"] and (n_fit > 4.0 or (r2 > 0.99 and not N_MIN * 1.001 < n_fit < N_MAX * 0.999))
-    warnings += contact_hints((d_all, dd_all, f_all), (d, force), limit, unit, inverted["position"],
+    out = d_all <= 0  # out of contact: what tells a force offset from adhesion and from early force
+    free = (f_all[out] if np.count_nonzero(out) >= MIN_BAND else None, d_all[out])
+    warnings += contact_hints((d_all, dd_all, f_all), (d, force), free, limit, unit, inverted["position"],
                               contact_offset, contact, find_contact, (odd_n, n_fit))
     # an estimator with its own uncertainty (every Estimator) reports it; else the fit's stands
     online = online_uncertainty(est, reasons) if hasattr(est, "interval") else None
@@ -569,11 +572,9 @@ def fit_record(record: Record, *, method="batch", max_depth=None, invert_force=F
         law=law, posterior=posterior, t=record.t[keep], force_offset=force_offset,
     )
     from huntcrossley.adequacy import RESTATED, diagnose, warning_text
-    from huntcrossley.adequacy_events import MIN_BAND
 
-    free = d_all <= 0  # out of contact: what tells a force offset from adhesion
-    result.adequacy = diagnose(result, result.t, unit, rate_trusted=trusted, free_depth=d_all[free],
-                               free_force=f_all[free] if np.count_nonzero(free) >= MIN_BAND else None)
+    result.adequacy = diagnose(result, result.t, unit, rate_trusted=trusted, free_force=free[0],
+                               free_depth=free[1])
     named = [a for a in result.adequacy if a["effect"] not in RESTATED]
     if named:  # the poor-fit warning's generic hint gives way to what the checks found
         effects = ", ".join(dict.fromkeys(a["effect"] for a in named))

@@ -11,7 +11,6 @@ import math
 import numpy as np
 from scipy.special import stdtrit
 
-from huntcrossley.adequacy_events import MIN_BAND
 from huntcrossley.adequacy_zero import force_offset as zero_offset
 from huntcrossley.estimators.nonlinear import fit_least_squares
 from huntcrossley.fit_checks import EARLY_FORCE, MIN_SAMPLES, early_force, offset_text
@@ -226,26 +225,25 @@ def contact_points_differ(records, limit=None, invert_force=False, invert_positi
             f"give one per file, --contact-offset {given}")
 
 
-def contact_hints(record_data, contact_data, limit, unit, inverted, contact_offset, contact, found_first,
-                  odd):
+def contact_hints(record_data, contact_data, free, limit, unit, inverted, contact_offset, contact,
+                  found_first, odd):
     """The fit's warnings that its depths or force look offset (module docstring of
     :mod:`huntcrossley.fit`): ``record_data`` the whole record's depths, rates and forces,
-    ``contact_data`` the used samples' depths and forces, ``contact`` the contact point found (with
-    ``found_first``) or None, ``odd`` ``(whether n looks like a forgotten offset, n)``. Where the
-    force out of contact reads a positive offset (the adequacy check's "force offset"), the depths
-    are not blamed for it."""
+    ``contact_data`` the used samples' depths and forces, ``free`` the forces out of contact (None
+    where too few) and their depths, ``contact`` the contact point found (with ``found_first``) or
+    None, ``odd`` ``(whether n looks like a forgotten offset, n)``. Where the force out of contact
+    reads a positive offset (the adequacy check's "force offset"), the depths are not blamed for
+    it."""
     d_all, dd_all, f_all = record_data
     d, force = contact_data
     odd_n, n_fit = odd
     placed = contact is not None and contact["applied"]
     warnings = []
-    free = d_all <= 0
-    offset = zero_offset(f_all[free] if np.count_nonzero(free) >= MIN_BAND else None, d_all[free],
-                         math.sqrt(float(np.mean(force**2))))
+    offset = zero_offset(*free, math.sqrt(float(np.mean(force**2))))
     early = early_force(d_all, f_all, limit)
     # a flat force above zero out of contact is the load cell's, not force before the surface; one
     # below zero says nothing of where the surface is
-    hinted = offset is not None and float(np.median(f_all[free])) > 0
+    hinted = offset is not None and float(np.median(free[0])) > 0
     toe = float(np.mean(force < 0.01 * float(np.max(force))))  # samples in contact carrying ~no force
     if not found_first and not hinted:  # a given offset is checked against the one the data hold
         found = contact_point(d_all, dd_all, f_all, limit)

@@ -50,6 +50,7 @@ from huntcrossley.csvtext import (
     MAX_LINE_CHARS,
     MAX_PREAMBLE_LINES,
     delimiter_of,
+    fits,
     not_utf8,
     read_header,
     reader_of,
@@ -328,7 +329,7 @@ def _read_rows(path, reader, header, cols, first, decimal_comma=False):
     names = [header[c].strip() for c in cols]
 
     def take(line, row):
-        if len(row) != len(header) and (len(row) != len(header) + 1 or row[-1].strip()):
+        if not fits(row, header):
             raise InputError(f"{path}: line {line} has {len(row)} fields, the header has {len(header)}")
         for j, c in enumerate(cols):
             cell = row[c].strip()

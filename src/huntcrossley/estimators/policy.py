@@ -373,8 +373,7 @@ SEPARATION_NOISE, SEPARATION_SHARE = 3.0, 0.05
 def separated(s, predicted, force):
     """Whether a sample in contact by its depth is out of contact in fact: the estimate's law, eq.
     (1), pulls there (``predicted < 0``: the probe retracts faster than the material recovers,
-    ``B dd < -K``)
-    and the force reads within :data:`SEPARATION_NOISE` running RMS errors of zero and within
+    ``B dd < -K``) and the force reads within :data:`SEPARATION_NOISE` running RMS errors of zero and within
     :data:`SEPARATION_SHARE` of the running RMS force (at most zero before they are learned). A
     material cannot pull on a probe it has let go: the law's force is zero there
     (:class:`~huntcrossley.model.contact.HuntCrossley`'s clipped force), and fitting the raw,
